@@ -1,0 +1,7 @@
+"""The in-tree methods; importing this package registers each of them.
+
+Every module here keeps its heavy imports (torch, casadi) inside the code that needs them, so
+that listing methods stays fast.
+"""
+
+from methods import pseudoinverse  # noqa: F401

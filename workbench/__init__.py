@@ -1,0 +1,22 @@
+"""The excess-degrees-of-freedom workbench: tasks, plants, the method interface and metrics.
+
+Public entry points::
+
+    from workbench import load_task, make, run
+    result = run(make("pseudoinverse"), load_task("cyclic-square"), seed=0)
+    result.row()  # the result columns of DESIGN.md
+"""
+
+from workbench.errors import WorkbenchError
+from workbench.method import HistoryRecord, Method, Solution
+from workbench.metrics import evaluate
+from workbench.registry import available, make, register
+from workbench.runner import RESULT_COLUMNS, Result, run
+from workbench.standard_tasks import load_task, standard_task_names
+from workbench.task import Sequence, Smoothness, Task
+
+__all__ = [
+    "RESULT_COLUMNS", "HistoryRecord", "Method", "Result", "Sequence", "Smoothness", "Solution",
+    "Task", "WorkbenchError", "available", "evaluate", "load_task", "make", "register", "run",
+    "standard_task_names",
+]

@@ -1,0 +1,134 @@
+"""The ``workbench`` command line.
+
+``workbench list`` shows methods, tasks and studies, one line each. ``workbench solve TASK
+METHOD`` solves a standard task (or a task file) and prints the result row; ``--json`` prints
+one JSON object with every result column, ``x`` (per sequence, per step, the articulatory vector)
+and ``y`` (the achieved target-space vectors); ``--plot FILE`` draws the postures. A user error
+prints one line on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"workbench: error: {message} (see 'workbench --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="workbench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--load", metavar="MODULE_OR_FILE", action="append", default=[],
+                        help="import a module or .py file first, so that the methods it registers exist")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands.add_parser("list", help="methods, tasks and studies, one line each")
+    solve = commands.add_parser("solve", help="solve one task with one method and print the result row")
+    solve.add_argument("task", help="a standard task name or a task file (.toml)")
+    solve.add_argument("method", help="a registered method name")
+    solve.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    solve.add_argument("--set", dest="overrides", metavar="KEY=VALUE", nargs="+", action="extend",
+                       default=[], help="method parameters, e.g. --set damping=0.05 start=random")
+    solve.add_argument("--json", action="store_true", help="print one JSON object with x and y")
+    solve.add_argument("--plot", metavar="FILE", help="draw the postures to FILE (.png, .svg, .pdf)")
+    return parser
+
+
+def _first_line(text: str) -> str:
+    return (text or "").strip().split("\n")[0].strip()
+
+
+def cmd_list() -> int:
+    import studies
+    from workbench import registry
+    from workbench.standard_tasks import load_task, standard_task_names
+
+    print("methods:")
+    for name in registry.available():
+        print(f"  {name:<22} {_first_line(registry.get(name).__doc__)}")
+    print("tasks:")
+    for name in standard_task_names():
+        print(f"  {name:<22} {load_task(name).description}")
+    print("studies:")
+    names = studies.available()
+    for name in names:
+        print(f"  {name}")
+    if not names:
+        print("  (none yet)")
+    return 0
+
+
+def _parse_overrides(pairs: list[str]) -> dict[str, str]:
+    overrides = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise WorkbenchError(f"--set expects KEY=VALUE, got {pair!r}")
+        overrides[key.strip()] = value.strip()
+    return overrides
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return _jsonable(value.item())
+    return value
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from workbench.plotting import plot_postures
+    from workbench.registry import make
+    from workbench.runner import run
+    from workbench.standard_tasks import load_task
+
+    task = load_task(args.task)
+    method = make(args.method, **_parse_overrides(args.overrides))
+    result = run(method, task, args.seed)
+    row = result.row()
+    if args.json:
+        payload = {key: _jsonable(value) for key, value in row.items()}
+        payload["params"] = result.params
+        xs = result.solution.x if result.solution is not None and row["status"] != "failed" else []
+        payload["x"] = [np.asarray(x).tolist() for x in xs]
+        payload["y"] = [task.plant.fk(np.asarray(x)).tolist() for x in xs]
+        print(json.dumps(payload))
+    else:
+        width = max(len(key) for key in row)
+        for key, value in row.items():
+            print(f"{key:<{width}}  {value}")
+    if args.plot:
+        if row["status"] == "failed":
+            print(f"workbench: no plot: the method failed ({row['message']})", file=sys.stderr)
+        else:
+            title = f"{task.name} / {method.name} (seed {args.seed}): {row['status']}, max error {row['max_error']:.2g}"
+            plot_postures(task, result.solution.x, args.plot, title)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    import robots
+
+    args = build_parser().parse_args(argv)
+    try:
+        from workbench.registry import load_plugin
+
+        for plugin in args.load:
+            load_plugin(plugin)
+        if args.command == "list":
+            return cmd_list()
+        return cmd_solve(args)
+    except (WorkbenchError, robots.RobotError) as error:
+        print(f"workbench: error: {error}", file=sys.stderr)
+        return 2

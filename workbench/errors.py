@@ -1,0 +1,38 @@
+"""The workbench's error types.
+
+Every error a user can cause (a malformed task, an unknown name, a bad parameter) is a
+:class:`WorkbenchError` whose message is one sentence naming the field or name at fault, so that
+the CLI can print it on one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+
+class WorkbenchError(ValueError):
+    """Base class of every error the workbench raises for bad input."""
+
+
+class TaskError(WorkbenchError):
+    """A task, sequence or constraint is invalid; the message names the field."""
+
+
+class TaskFileError(TaskError):
+    """A task file cannot be read or does not follow the task-file format."""
+
+
+class PlantError(WorkbenchError):
+    """A plant specification is invalid or a plant lacks a backend a method needs."""
+
+
+class UnknownNameError(WorkbenchError):
+    """A method, task, plant or study name is not registered; the message lists the known ones."""
+
+
+class ParameterError(WorkbenchError):
+    """A method parameter is unknown or has a value of the wrong type or range."""
+
+
+def unknown_name(kind: str, name: str, known: list[str]) -> UnknownNameError:
+    """Build the error for an unknown ``kind`` called ``name``, listing what is available."""
+    listing = ", ".join(sorted(known)) or "none"
+    return UnknownNameError(f"unknown {kind} {name!r}; available: {listing}")

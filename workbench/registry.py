@@ -1,0 +1,152 @@
+"""The method registry: decorator registration in-tree, entry points for other packages.
+
+In-tree methods (package ``methods``) register with ``@register("name")``. Another package
+exposes its methods through the entry-point group ``workbench.methods``::
+
+    [project.entry-points."workbench.methods"]
+    my-ik = "my_package.ik:MyIK"
+
+Entry points are loaded only when their method is made, so a missing or heavy dependency of one
+method never breaks the others.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import importlib.util
+import json
+import sys
+import types
+import typing
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+from workbench.errors import ParameterError, WorkbenchError, unknown_name
+from workbench.method import Method
+
+ENTRY_POINT_GROUP = "workbench.methods"
+
+_registry: dict[str, type[Method]] = {}
+
+
+def register(name: str):
+    """Class decorator: register a :class:`Method` subclass under ``name``."""
+
+    def decorate(cls: type[Method]) -> type[Method]:
+        if not (isinstance(cls, type) and issubclass(cls, Method)):
+            raise WorkbenchError(f"@register({name!r}) must decorate a Method subclass")
+        if not dataclasses.is_dataclass(cls.Params):
+            raise WorkbenchError(f"method {name!r}: Params must be a dataclass")
+        existing = _registry.get(name)
+        if existing is not None and existing.__qualname__ != cls.__qualname__:
+            raise WorkbenchError(f"method name {name!r} is registered twice")
+        cls.name = name
+        _registry[name] = cls
+        return cls
+
+    return decorate
+
+
+def _load_in_tree() -> None:
+    import methods  # noqa: F401  (importing registers the in-tree methods)
+
+
+def _entry_points() -> dict[str, Any]:
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def available() -> list[str]:
+    """Names of every method: in-tree and from installed packages' entry points."""
+    _load_in_tree()
+    return sorted(set(_registry) | set(_entry_points()))
+
+
+def get(name: str) -> type[Method]:
+    """The method class registered as ``name``."""
+    _load_in_tree()
+    if name in _registry:
+        return _registry[name]
+    eps = _entry_points()
+    if name not in eps:
+        raise unknown_name("method", name, available())
+    cls = eps[name].load()
+    if not (isinstance(cls, type) and issubclass(cls, Method)):
+        raise WorkbenchError(f"entry point {name!r} does not name a Method subclass")
+    return register(name)(cls)
+
+
+def make(name: str, **overrides: Any) -> Method:
+    """Build method ``name`` with parameter overrides; string values (from the CLI) are parsed
+    to the parameter's declared type."""
+    cls = get(name)
+    return cls(make_params(cls, overrides))
+
+
+def make_params(cls: type[Method], overrides: dict[str, Any]) -> Any:
+    """``cls.Params`` with ``overrides`` applied and validated."""
+    fields = {f.name: f for f in dataclasses.fields(cls.Params)}
+    hints = typing.get_type_hints(cls.Params)
+    values = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            known = ", ".join(fields) or "none"
+            raise ParameterError(f"method {cls.name!r} has no parameter {key!r}; parameters: {known}")
+        values[key] = _coerce(cls.name, key, value, hints[key]) if isinstance(value, str) else value
+    try:
+        return cls.Params(**values)
+    except (TypeError, ValueError) as error:
+        raise ParameterError(f"method {cls.name!r}: {error}") from None
+
+
+def _coerce(method: str, key: str, text: str, hint: Any) -> Any:
+    """Parse the CLI string ``text`` as the type ``hint`` of parameter ``key``."""
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin is typing.Literal:
+        for choice in args:
+            if str(choice) == text:
+                return choice
+        choices = ", ".join(map(str, args))
+        raise ParameterError(f"{method}: {key} must be one of {choices}, got {text!r}")
+    if origin in (typing.Union, types.UnionType):
+        if text.lower() == "none" and type(None) in args:
+            return None
+        for arg in args:
+            if arg is not type(None):
+                return _coerce(method, key, text, arg)
+    if hint is bool:
+        if text.lower() in ("true", "1", "yes", "on"):
+            return True
+        if text.lower() in ("false", "0", "no", "off"):
+            return False
+        raise ParameterError(f"{method}: {key} must be true or false, got {text!r}")
+    if hint in (int, float, str):
+        try:
+            return hint(text)
+        except ValueError:
+            raise ParameterError(f"{method}: {key} must be {hint.__name__}, got {text!r}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        raise ParameterError(f"{method}: cannot parse {key}={text!r} as JSON") from None
+
+
+def load_plugin(spec: str) -> None:
+    """Import a module (``package.module``) or a Python file (``path/to/file.py``) so that its
+    ``@register`` decorators run: the quickest way to try a method without packaging it."""
+    if spec.endswith(".py"):
+        path = Path(spec)
+        if not path.is_file():
+            raise WorkbenchError(f"plugin file {spec!r} does not exist")
+        name = f"workbench_plugin_{path.stem}"
+        module_spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(module_spec)
+        sys.modules[name] = module
+        module_spec.loader.exec_module(module)
+        return
+    try:
+        importlib.import_module(spec)
+    except ModuleNotFoundError as error:
+        raise WorkbenchError(f"plugin module {spec!r} cannot be imported: {error}") from None

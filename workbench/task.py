@@ -1,0 +1,252 @@
+"""Tasks: sets of sequences of configurational constraints, with a temporal constraint.
+
+A :class:`Task` is the one description every method reads (DESIGN.md, "The problem every method
+solves"): a plant ``y = c(x)``; sequences of steps, each with a configurational constraint on
+``y``; optional constraints on ``x`` itself and optimality criteria, in force at every step; the
+gain matrix ``Gamma``; the temporal constraint (:class:`Smoothness`); and the tolerance that
+decides whether a solution is *satisfied*.
+
+The sequential imitation problem (eq. 12) is: meet every configurational constraint and, among
+the trajectories that do, prefer the one with the smallest temporal cost
+(:func:`workbench.metrics.temporal_cost`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from workbench.arrays import float_array
+from workbench.constraints import ButtonConstraint, StepConstraint, TargetConstraint
+from workbench.errors import TaskError
+from workbench.functions import ArticulatoryFunction
+from workbench.plants import Plant
+
+DEFAULT_TOLERANCE = 0.01  # workspace units
+
+
+@dataclass(frozen=True, eq=False)
+class ArticulatoryConstraint:
+    """A hard constraint ``k(x)`` in ``constraint`` at every step (e.g. joint limits on ``x``).
+
+    Its error counts towards *satisfied* like the plant's, in the units of ``k``.
+    """
+
+    function: ArticulatoryFunction
+    constraint: TargetConstraint
+
+    def __post_init__(self) -> None:
+        if self.constraint.dim != self.function.dim:
+            raise TaskError(
+                f"constraint has {self.constraint.dim} components for a function of {self.function.dim}"
+            )
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """A gain that anneals to zero over iterations (the paper's treatment of optimality criteria).
+
+    Attributes:
+        initial: Gain at iteration 0.
+        kind: ``constant``; ``linear`` (``initial * max(0, 1 - t / horizon)``); or
+            ``exponential`` (``initial * 0.5 ** (t / horizon)``, ``horizon`` a half-life).
+        horizon: Iterations (or trials) over which the gain falls, > 0.
+    """
+
+    initial: float = 1.0
+    kind: Literal["constant", "linear", "exponential"] = "linear"
+    horizon: float = 100.0
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.initial) or self.initial < 0:
+            raise TaskError(f"criterion gain must be a finite number >= 0, got {self.initial}")
+        if self.kind not in ("constant", "linear", "exponential"):
+            raise TaskError(f"criterion schedule must be constant, linear or exponential, got {self.kind!r}")
+        if not np.isfinite(self.horizon) or self.horizon <= 0:
+            raise TaskError(f"criterion horizon must be > 0, got {self.horizon}")
+
+    def __call__(self, iteration: float) -> float:
+        """The gain at ``iteration`` (0-based)."""
+        if self.kind == "constant":
+            return self.initial
+        if self.kind == "linear":
+            return self.initial * max(0.0, 1.0 - iteration / self.horizon)
+        return self.initial * 0.5 ** (iteration / self.horizon)
+
+
+@dataclass(frozen=True, eq=False)
+class Criterion:
+    """An optimality criterion ``k(x)`` pulled towards ``target`` with an annealed gain.
+
+    Unlike a constraint its error need not reach zero, so it never decides *satisfied*; it adds
+    ``1/2 gain (k(x) - target)^2`` per step to the objective.
+    """
+
+    function: ArticulatoryFunction
+    target: float = 0.0
+    gain: GainSchedule = field(default_factory=GainSchedule)
+
+    def cost(self, x: np.ndarray) -> float:
+        """``1/2 sum_i |k(x_i) - target|^2`` over the steps ``x`` (n, dof), at unit gain."""
+        values = np.stack([self.function.value(row) for row in np.atleast_2d(x)])
+        return 0.5 * float(np.sum((values - self.target) ** 2))
+
+
+@dataclass(frozen=True, eq=False)
+class Smoothness:
+    """The temporal constraint: ``I = 1/2 sum_i (d_i - d_{i-1})^T Lambda G (d_i - d_{i-1})
+    + gamma sum_i |x_i - x0|^2``.
+
+    Attributes:
+        weight: ``Lambda``: a number (``weight * I``), a ``(dof,)`` diagonal or ``(dof, dof)``.
+        mask: ``G``: per-unit 0/1 diagonal (don't-cares on smoothness), ``(dof,)``; all ones
+            when ``None``.
+        domain: ``d(x)``: ``articulatory`` (``d = x``) or ``joint`` (``d = q``, joint
+            coordinates: metres and radians).
+        posture: Canonical posture ``x0``, ``(dof,)``; ``None`` for no posture term.
+        posture_weight: ``gamma`` >= 0.
+    """
+
+    weight: float | np.ndarray = 1.0
+    mask: np.ndarray | None = None
+    domain: Literal["articulatory", "joint"] = "articulatory"
+    posture: np.ndarray | None = None
+    posture_weight: float = 0.0
+
+    def matrix(self, dof: int) -> np.ndarray:
+        """``Lambda G`` as a ``(dof, dof)`` matrix."""
+        weight = np.asarray(self.weight, dtype=float)
+        if weight.ndim == 0:
+            Lambda = float(weight) * np.eye(dof)
+        elif weight.ndim == 1:
+            Lambda = np.diag(weight)
+        else:
+            Lambda = weight
+        G = np.ones(dof) if self.mask is None else np.asarray(self.mask, dtype=float)
+        return Lambda @ np.diag(G)
+
+    def check(self, dof: int) -> None:
+        """Raise :class:`TaskError` naming the field that does not fit ``dof`` units."""
+        weight = float_array(self.weight, "smoothness.weight")
+        if weight.ndim == 1 and weight.shape != (dof,) or weight.ndim == 2 and weight.shape != (dof, dof):
+            raise TaskError(f"smoothness.weight must be a number, {dof} entries or {dof}x{dof}")
+        if weight.ndim > 2:
+            raise TaskError("smoothness.weight must be a number, a vector or a matrix")
+        if np.any(np.linalg.eigvalsh(self.matrix(dof) + self.matrix(dof).T) < -1e-12):
+            raise TaskError("smoothness.weight must be positive semi-definite")
+        if self.mask is not None:
+            mask = float_array(self.mask, "smoothness.mask", (dof,))
+            if not np.all((mask == 0) | (mask == 1)):
+                raise TaskError("smoothness.mask entries must be 0 or 1")
+        if self.domain not in ("articulatory", "joint"):
+            raise TaskError(f"smoothness.domain must be articulatory or joint, got {self.domain!r}")
+        if self.posture is not None:
+            float_array(self.posture, "smoothness.posture", (dof,))
+        if not np.isfinite(self.posture_weight) or self.posture_weight < 0:
+            raise TaskError(f"smoothness.posture_weight must be >= 0, got {self.posture_weight}")
+        if self.posture_weight > 0 and self.posture is None:
+            raise TaskError("smoothness.posture_weight is set but smoothness.posture is missing")
+
+
+@dataclass(frozen=True, eq=False)
+class Sequence:
+    """One sequence ``j``: its steps' configurational constraints, in order.
+
+    Attributes:
+        name: Name in tables and figures.
+        steps: One constraint per time step ``i``.
+        cyclic: Whether the closing step (last to first) counts in the temporal constraint.
+    """
+
+    name: str
+    steps: tuple[StepConstraint, ...]
+    cyclic: bool = False
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def errors(self, y: np.ndarray) -> np.ndarray:
+        """Each step's configurational error at achieved targets ``y`` (n, target_dim)."""
+        return np.array([float(step.error(row)) for step, row in zip(self.steps, y)])
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A task: every method reads this and nothing else.
+
+    Attributes:
+        name: Registered name or the task file's ``name``.
+        plant: The plant ``y = c(x)``.
+        sequences: The sequences to perform.
+        tolerance: Largest configurational error (workspace units) that counts as satisfied.
+        smoothness: The temporal constraint.
+        gain: ``Gamma``, symmetric positive definite ``(target_dim, target_dim)``; identity if
+            ``None``.
+        constraints: Hard constraints on ``x`` itself, in force at every step.
+        criteria: Optimality criteria on ``x``, with annealed gains.
+        description: One line for ``workbench list``.
+    """
+
+    name: str
+    plant: Plant
+    sequences: tuple[Sequence, ...]
+    tolerance: float = DEFAULT_TOLERANCE
+    smoothness: Smoothness = field(default_factory=Smoothness)
+    gain: np.ndarray | None = None
+    constraints: tuple[ArticulatoryConstraint, ...] = ()
+    criteria: tuple[Criterion, ...] = ()
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.plant, Plant):
+            raise TaskError(f"plant must be a plant object, got {type(self.plant).__name__}")
+        if not self.sequences:
+            raise TaskError("sequences is empty: a task needs at least one sequence")
+        if not np.isfinite(self.tolerance) or self.tolerance <= 0:
+            raise TaskError(f"tolerance must be a positive number, got {self.tolerance}")
+        k = self.plant.target_dim
+        names = [s.name for s in self.sequences]
+        if len(set(names)) != len(names):
+            raise TaskError(f"sequence names must be unique, got {names}")
+        for j, sequence in enumerate(self.sequences):
+            if not sequence.steps:
+                raise TaskError(f"sequences[{j}] ({sequence.name!r}) has no steps")
+            for i, step in enumerate(sequence.steps):
+                if step.dim != k:
+                    raise TaskError(
+                        f"sequences[{j}].steps[{i}] has {step.dim} components; "
+                        f"plant {self.plant.name!r} has {k} target components"
+                    )
+                if isinstance(step, ButtonConstraint) and len(self.plant.endpoints) < 2:
+                    raise TaskError(
+                        f"sequences[{j}]: assign = 'closest' needs a plant with two or more endpoints"
+                    )
+        self.smoothness.check(self.plant.dof)
+        for n, constraint in enumerate(self.constraints):
+            constraint.function.check(self.plant.dof, f"constraints[{n}]")
+        for n, criterion in enumerate(self.criteria):
+            criterion.function.check(self.plant.dof, f"criteria[{n}]")
+            if criterion.function.dim != 1:
+                raise TaskError(f"criteria[{n}] must be a scalar function of x")
+        if self.gain is not None:
+            Gamma = float_array(self.gain, "gain", (k, k))
+            if not np.allclose(Gamma, Gamma.T) or np.any(np.linalg.eigvalsh(Gamma) <= 0):
+                raise TaskError("gain (Gamma) must be symmetric positive definite")
+            object.__setattr__(self, "gain", Gamma)
+
+    @property
+    def Gamma(self) -> np.ndarray:
+        """The gain matrix ``Gamma``, ``(target_dim, target_dim)``."""
+        return np.eye(self.plant.target_dim) if self.gain is None else self.gain
+
+    @property
+    def n_steps(self) -> int:
+        """Total number of steps over all sequences."""
+        return sum(len(s) for s in self.sequences)
+
+    def with_sequences(self, sequences: tuple[Sequence, ...], name: str | None = None) -> Task:
+        """A copy of this task with other sequences (for studies that vary the targets)."""
+        return Task(name or self.name, self.plant, sequences, self.tolerance, self.smoothness,
+                    self.gain, self.constraints, self.criteria, self.description)
