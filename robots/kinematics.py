@@ -1,0 +1,274 @@
+"""Forward kinematics compiled from a Pinocchio model, evaluated by CasADi or Torch.
+
+:func:`compile_model` walks the model once (``model.parents``, ``model.jointPlacements``, each
+joint's type and axis, the endpoint frames' placements) and produces a :class:`Program`: the joint
+steps in topological order plus one endpoint per frame. :func:`evaluate` interprets a program with
+an *ops* object that supplies the handful of array primitives it needs; :class:`CasadiOps` and
+:class:`TorchOps` are the two backends. Geometry is never re-typed by hand, so a backend can only
+disagree with Pinocchio through a bug in this file, which the tests would catch.
+
+Poses follow Pinocchio's convention: joint i's world pose is
+``oMi[i] = oMi[parent] * jointPlacements[i] * J_i(q_i)`` with J_i a rotation about, or a
+translation along, the joint's unit axis; a frame's origin is ``oMi[parentJoint] * placement``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from robots.errors import RobotError
+
+Motion = Literal["revolute", "prismatic"]
+
+AXIS_TOLERANCE = 1e-9
+"""How far from 1 an unaligned joint's axis norm may be (Pinocchio does not normalise it)."""
+
+_UNIT_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+@dataclass(frozen=True, eq=False)
+class JointStep:
+    """One joint: constant placement in its parent's frame, then its motion.
+
+    Attributes:
+        parent: Index of the parent step in :attr:`Program.joints`, or -1 for the world.
+        rotation: Placement rotation (3, 3) in the parent joint's frame.
+        translation: Placement translation (3,) in the parent joint's frame, workspace units.
+        motion: "revolute" (q in radians) or "prismatic" (q in workspace units).
+        axis: Unit axis (3,) of the motion in the joint's own frame.
+        q_index: Index of the joint's coordinate in q.
+    """
+
+    parent: int
+    rotation: np.ndarray
+    translation: np.ndarray
+    motion: Motion
+    axis: np.ndarray
+    q_index: int
+
+
+@dataclass(frozen=True, eq=False)
+class Endpoint:
+    """An endpoint frame's origin: ``translation`` (3,) in the frame of step ``parent`` (-1 for the
+    world), in workspace units."""
+
+    parent: int
+    translation: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Program:
+    """Forward kinematics y = stack over endpoints of (frame origin)[coords], as data."""
+
+    joints: tuple[JointStep, ...]
+    endpoints: tuple[Endpoint, ...]
+    coords: tuple[int, ...]
+
+
+def joint_motion(model: pin.Model, joint_id: int) -> tuple[Motion, np.ndarray]:
+    """The motion kind and unit axis of joint ``joint_id``; RobotError if it is not supported.
+
+    Supported are Pinocchio's one-coordinate revolute and prismatic joints, axis-aligned
+    (JointModelRX/RY/RZ, PX/PY/PZ) or not (RevoluteUnaligned, PrismaticUnaligned).
+    """
+    joint = model.joints[joint_id]
+    kind = joint.shortname().removeprefix("JointModel")
+    name = model.names[joint_id]
+    if kind in {"RevoluteUnaligned", "PrismaticUnaligned"}:
+        axis = np.array(joint.extract().axis, dtype=float)
+        norm = np.linalg.norm(axis)
+        if abs(norm - 1.0) > AXIS_TOLERANCE:
+            raise RobotError(f"joint {name!r} has an axis of norm {norm:.6g}, not 1.")
+        return ("revolute" if kind.startswith("Revolute") else "prismatic"), axis
+    if len(kind) == 2 and kind[0] in "RP" and kind[1] in _UNIT_AXES:
+        return ("revolute" if kind[0] == "R" else "prismatic"), np.array(_UNIT_AXES[kind[1]])
+    raise RobotError(
+        f"joint {name!r} has type {joint.shortname()}; only revolute and prismatic joints with "
+        "one coordinate are supported."
+    )
+
+
+def check_joints(model: pin.Model) -> None:
+    """RobotError unless every joint of ``model`` is supported (see :func:`joint_motion`)."""
+    for joint_id in range(1, model.njoints):
+        joint_motion(model, joint_id)
+
+
+def compile_model(model: pin.Model, frame_ids: Sequence[int], coords: Sequence[int]) -> Program:
+    """Compile the kinematics of ``model`` from the world to the frames ``frame_ids``.
+
+    Only the joints on the paths from the world to the frames become steps, so a large tree costs
+    only its relevant branches. ``coords`` are the components (0: x, 1: y, 2: z) kept per frame.
+    """
+    frames = [model.frames[fid] for fid in frame_ids]
+    needed: set[int] = set()
+    for frame in frames:
+        joint_id = frame.parentJoint
+        while joint_id != 0:
+            needed.add(joint_id)
+            joint_id = model.parents[joint_id]
+    step_of = {0: -1}
+    joints = []
+    for joint_id in sorted(needed):  # Pinocchio numbers every parent before its children.
+        motion, axis = joint_motion(model, joint_id)
+        placement = model.jointPlacements[joint_id]
+        joints.append(
+            JointStep(
+                parent=step_of[model.parents[joint_id]],
+                rotation=np.array(placement.rotation),
+                translation=np.array(placement.translation),
+                motion=motion,
+                axis=axis,
+                q_index=model.joints[joint_id].idx_q,
+            )
+        )
+        step_of[joint_id] = len(joints) - 1
+    endpoints = tuple(
+        Endpoint(step_of[frame.parentJoint], np.array(frame.placement.translation))
+        for frame in frames
+    )
+    return Program(tuple(joints), endpoints, tuple(coords))
+
+
+class Ops(Protocol):
+    """The array primitives :func:`evaluate` needs, on the backend's own array type."""
+
+    def constant(self, value: np.ndarray) -> Any:
+        """A constant matrix (3, 3) or vector (3,)."""
+
+    def coordinate(self, q: Any, index: int) -> Any:
+        """Scalar q[index] (batched over leading dimensions where the backend has them)."""
+
+    def cos(self, s: Any) -> Any: ...
+
+    def sin(self, s: Any) -> Any: ...
+
+    def times(self, s: Any, value: np.ndarray) -> Any:
+        """Scalar s times the constant matrix or vector ``value``."""
+
+    def compose(self, a: Any, b: Any) -> Any:
+        """Matrix product a b of two rotations (3, 3)."""
+
+    def apply(self, rotation: Any, v: Any) -> Any:
+        """Rotation (3, 3) applied to the vector (3,) v."""
+
+    def select(self, v: Any, indices: tuple[int, ...]) -> Any:
+        """The components ``indices`` of the vector v."""
+
+    def concat(self, parts: list[Any]) -> Any:
+        """The vectors ``parts`` stacked end to end."""
+
+
+def evaluate(program: Program, q: Any, ops: Ops) -> Any:
+    """Interpret ``program`` at joint coordinates ``q`` with the primitives ``ops``.
+
+    A revolute joint rotates by R(q) = I + sin(q) K + (1 - cos(q)) K^2 (Rodrigues, K the cross-
+    product matrix of its unit axis); a prismatic joint translates by q * axis.
+    """
+    world = (ops.constant(np.eye(3)), ops.constant(np.zeros(3)))
+    poses = []
+    for step in program.joints:
+        rotation, position = poses[step.parent] if step.parent >= 0 else world
+        position = position + ops.apply(rotation, ops.constant(step.translation))
+        rotation = ops.compose(rotation, ops.constant(step.rotation))
+        qi = ops.coordinate(q, step.q_index)
+        if step.motion == "revolute":
+            k = _cross_matrix(step.axis)
+            turn = ops.constant(np.eye(3)) + ops.times(ops.sin(qi), k)
+            rotation = ops.compose(rotation, turn + ops.times(1 - ops.cos(qi), k @ k))
+        else:
+            position = position + ops.apply(rotation, ops.times(qi, step.axis))
+        poses.append((rotation, position))
+    origins = []
+    for endpoint in program.endpoints:
+        rotation, position = poses[endpoint.parent] if endpoint.parent >= 0 else world
+        origin = position + ops.apply(rotation, ops.constant(endpoint.translation))
+        origins.append(ops.select(origin, program.coords))
+    return ops.concat(origins)
+
+
+def _cross_matrix(axis: np.ndarray) -> np.ndarray:
+    """K with K v = axis x v."""
+    ax, ay, az = axis
+    return np.array([[0.0, -az, ay], [az, 0.0, -ax], [-ay, ax, 0.0]])
+
+
+class CasadiOps:
+    """:class:`Ops` on CasADi column vectors and 3x3 matrices (SX or MX)."""
+
+    def __init__(self) -> None:
+        import casadi
+
+        self._ca = casadi
+
+    def constant(self, value: np.ndarray) -> Any:
+        return self._ca.DM(value)
+
+    def coordinate(self, q: Any, index: int) -> Any:
+        return q[index]
+
+    def cos(self, s: Any) -> Any:
+        return self._ca.cos(s)
+
+    def sin(self, s: Any) -> Any:
+        return self._ca.sin(s)
+
+    def times(self, s: Any, value: np.ndarray) -> Any:
+        return s * self._ca.DM(value)
+
+    def compose(self, a: Any, b: Any) -> Any:
+        return self._ca.mtimes(a, b)
+
+    def apply(self, rotation: Any, v: Any) -> Any:
+        return self._ca.mtimes(rotation, v)
+
+    def select(self, v: Any, indices: tuple[int, ...]) -> Any:
+        return v[list(indices)]
+
+    def concat(self, parts: list[Any]) -> Any:
+        return self._ca.vertcat(*parts)
+
+
+class TorchOps:
+    """:class:`Ops` on Torch tensors batched over leading dimensions: vectors (..., 3), rotations
+    (..., 3, 3), scalars (...); constants take the dtype and device of ``like``."""
+
+    def __init__(self, like: Any) -> None:
+        import torch
+
+        self._torch = torch
+        self._dtype = like.dtype
+        self._device = like.device
+
+    def constant(self, value: np.ndarray) -> Any:
+        return self._torch.as_tensor(value, dtype=self._dtype, device=self._device)
+
+    def coordinate(self, q: Any, index: int) -> Any:
+        return q[..., index]
+
+    def cos(self, s: Any) -> Any:
+        return self._torch.cos(s)
+
+    def sin(self, s: Any) -> Any:
+        return self._torch.sin(s)
+
+    def times(self, s: Any, value: np.ndarray) -> Any:
+        return s.reshape(s.shape + (1,) * value.ndim) * self.constant(value)
+
+    def compose(self, a: Any, b: Any) -> Any:
+        return self._torch.matmul(a, b)
+
+    def apply(self, rotation: Any, v: Any) -> Any:
+        return self._torch.matmul(rotation, v.unsqueeze(-1)).squeeze(-1)
+
+    def select(self, v: Any, indices: tuple[int, ...]) -> Any:
+        return v[..., list(indices)]
+
+    def concat(self, parts: list[Any]) -> Any:
+        # An endpoint fixed to the world is a constant (3,); broadcast it to the batch.
+        return self._torch.cat(self._torch.broadcast_tensors(*parts), dim=-1)

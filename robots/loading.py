@@ -1,0 +1,70 @@
+"""Finding robots: the registered plants by name, or a user's URDF."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from robots.articulation import Articulation
+from robots.errors import RobotError
+from robots.kinematics import check_joints
+from robots.models import BUILDERS
+from robots.robot import Robot
+from robots.urdf import read_urdf
+
+
+def available() -> list[str]:
+    """Names of the registered robots, sorted."""
+    return sorted(BUILDERS)
+
+
+def load(name: str) -> Robot:
+    """A fresh instance of the registered robot ``name`` (see :func:`available`)."""
+    try:
+        builder = BUILDERS[name]
+    except KeyError:
+        raise RobotError(
+            f"there is no robot {name!r}; the robots are: {', '.join(available())}."
+        ) from None
+    return builder()
+
+
+def from_urdf(
+    path: str | Path,
+    frames: str | Sequence[str],
+    coords: str = "xyz",
+    articulation: Articulation | None = None,
+    name: str | None = None,
+) -> Robot:
+    """The robot of the URDF file ``path`` whose targets are the origins of ``frames``.
+
+    Args:
+        path: A URDF file with revolute and prismatic joints only (fixed joints are merged).
+        frames: Endpoint frame name(s) (links or joints of the file), in target order.
+        coords: World axes measured per frame, e.g. "xyz" or "xy".
+        articulation: The map from articulatory units to joint coordinates, in Pinocchio's joint
+            order; by default each unit maps [-1, 1] linearly onto its joint's URDF limits.
+        name: The robot's name; by default the URDF's robot name.
+    """
+    model = read_urdf(path)
+    if articulation is None:
+        check_joints(model)
+        articulation = _from_limits(model, path)
+    return Robot(model, frames, coords, articulation, name)
+
+
+def _from_limits(model: pin.Model, path: str | Path) -> Articulation:
+    """Linear units onto the URDF limits; RobotError for a joint whose limits are unusable."""
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    largest = np.finfo(float).max
+    for joint_id in range(1, model.njoints):
+        i = model.joints[joint_id].idx_q
+        if not (-largest < lower[i] < upper[i] < largest):
+            raise RobotError(
+                f"joint {model.names[joint_id]!r} in {path} has no usable limits "
+                f"([{lower[i]:g}, {upper[i]:g}]); pass articulation= to map its unit."
+            )
+    return Articulation.linear_from_limits(lower, upper)

@@ -1,0 +1,226 @@
+"""The plant y = c(x): a Pinocchio model seen through an articulation and its endpoint frames."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from robots import _checks as checks
+from robots import urdf
+from robots.articulation import Articulation
+from robots.errors import RobotError
+from robots.kinematics import CasadiOps, TorchOps, check_joints, compile_model, evaluate, joint_motion
+
+if TYPE_CHECKING:
+    import casadi
+    import torch
+
+AXES = "xyz"
+"""The world axes a target component can measure."""
+
+
+class Robot:
+    """A plant y = c(x) from articulatory units x to endpoint positions y.
+
+    x (dof,) are the paper's articulatory units, each in [-1, 1]; the articulation maps them to the
+    model's joint coordinates q (workspace units for prismatic joints, radians for revolute ones);
+    y (target_dim,) stacks, frame by frame, the ``coords`` components of each endpoint frame's
+    origin in the world frame (workspace units).
+
+    NumPy values and Jacobians come straight from Pinocchio; :meth:`casadi_fk` and :meth:`torch_fk`
+    are generated from the same model by :mod:`robots.kinematics`. The robot keeps its own copy of
+    the model, whose position limits it sets to the joint interval the articulation maps [-1, 1]
+    onto; treat ``model`` as read-only. One Robot holds one ``pin.Data`` scratch buffer, so do not
+    share an instance between threads.
+
+    Attributes:
+        name: The robot's name.
+        model: The Pinocchio model.
+        frames: Names of the endpoint frames, in target order.
+        coords: The world axes measured per frame, e.g. "xy" for the planar arms.
+        articulation: The map x -> q.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frames: str | Sequence[str],
+        coords: str,
+        articulation: Articulation,
+        name: str | None = None,
+    ) -> None:
+        """Wrap a copy of ``model``; RobotError if a frame, coords, joint or articulation is bad."""
+        check_joints(model)
+        if articulation.dof != model.nq:
+            raise RobotError(
+                f"the articulation has {articulation.dof} units but the model has {model.nq} "
+                "joint coordinates."
+            )
+        distinct = isinstance(coords, str) and len(set(coords)) == len(coords) > 0
+        if not distinct or not set(coords) <= set(AXES):
+            raise RobotError(f"coords must be distinct letters from {AXES!r}; got {coords!r}.")
+        frames = (frames,) if isinstance(frames, str) else tuple(frames)
+        if not frames or len(set(frames)) != len(frames):
+            raise RobotError(f"frames must be one or more distinct frame names; got {frames}.")
+        for frame in frames:
+            if not model.existFrame(frame):
+                known = ", ".join(dict.fromkeys(f.name for f in model.frames))
+                raise RobotError(f"the model has no frame {frame!r}; its frames are: {known}.")
+        self.name: str = name or model.name
+        self.model: pin.Model = pin.Model(model)
+        self.frames: tuple[str, ...] = frames
+        self.coords: str = coords
+        self.articulation: Articulation = articulation
+        self.model.lowerPositionLimit, self.model.upperPositionLimit = articulation.joint_limits(
+            self.lower, self.upper
+        )
+        self._data = self.model.createData()
+        self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
+        self._axes = [AXES.index(c) for c in coords]
+        self._program = compile_model(self.model, self._frame_ids, self._axes)
+        self._casadi_fk: casadi.Function | None = None
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, dof={self.dof}, frames={self.frames}, coords={self.coords!r})"
+        )
+
+    # ------------------------------------------------------------------------------- dimensions
+
+    @property
+    def dof(self) -> int:
+        """Number of articulatory units (= joint coordinates, model.nq)."""
+        return self.model.nq
+
+    @property
+    def target_dim(self) -> int:
+        """Dimension of target space, len(frames) * len(coords)."""
+        return len(self.frames) * len(self.coords)
+
+    @property
+    def endpoints(self) -> tuple[tuple[int, ...], ...]:
+        """Per endpoint frame, the indices of its components in y, e.g. ((0, 1), (2, 3))."""
+        n = len(self.coords)
+        return tuple(tuple(range(k * n, (k + 1) * n)) for k in range(len(self.frames)))
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower articulatory bounds (dof,): -1, the paper's output-unit range."""
+        return np.full(self.dof, -1.0)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper articulatory bounds (dof,): +1."""
+        return np.full(self.dof, 1.0)
+
+    # -------------------------------------------------------------------------- NumPy (Pinocchio)
+
+    def fk(self, x: np.ndarray) -> np.ndarray:
+        """Target vector y = c(x): (dof,) -> (target_dim,), or (N, dof) -> (N, target_dim)."""
+        return self._joint_fk(self.to_joint(x))
+
+    def joint_fk(self, q: np.ndarray) -> np.ndarray:
+        """Target vector as a function of joint coordinates q, shaped like :meth:`fk`."""
+        return self._joint_fk(checks.configuration(q, self.dof, "q"))
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """dy/dx: (dof,) -> (target_dim, dof), or (N, dof) -> (N, target_dim, dof).
+
+        Pinocchio's frame Jacobian (LOCAL_WORLD_ALIGNED, translational rows ``coords``) times the
+        articulation's diagonal dq/dx, the chain rule through asin.
+        """
+        x = checks.configuration(x, self.dof, "x")
+        q = np.atleast_2d(self.to_joint(x))
+        dq_dx = np.atleast_2d(self.articulation.dq_dx(x))
+        jacobians = np.empty((len(q), self.target_dim, self.dof))
+        for n, (qn, dn) in enumerate(zip(q, dq_dx)):
+            for fid, rows in zip(self._frame_ids, self.endpoints):
+                frame_jacobian = pin.computeFrameJacobian(
+                    self.model, self._data, qn, fid, pin.LOCAL_WORLD_ALIGNED
+                )
+                jacobians[n, list(rows), :] = frame_jacobian[self._axes] * dn
+        return jacobians if x.ndim == 2 else jacobians[0]
+
+    def to_joint(self, x: np.ndarray) -> np.ndarray:
+        """Joint coordinates q of articulatory units x (see :meth:`Articulation.to_joint`)."""
+        return self.articulation.to_joint(x)
+
+    def to_articulatory(self, q: np.ndarray) -> np.ndarray:
+        """Articulatory units x of joint coordinates q (:meth:`Articulation.to_articulatory`)."""
+        return self.articulation.to_articulatory(q)
+
+    def link_points(self, x: np.ndarray) -> list[np.ndarray]:
+        """For drawing posture x (dof,): per endpoint frame, the polyline (k, len(coords)).
+
+        The polyline is the arm as the paper draws it: it starts at the origin of the first
+        revolute joint on the path to the frame (the arm's base, wherever the prismatic joints
+        before it have moved it; the world origin for a chain of prismatic joints only), goes
+        through the origin of each later joint and ends at the frame, with consecutive duplicate
+        points removed.
+        """
+        x = checks.configuration(x, self.dof, "x")
+        if x.ndim != 1:
+            raise RobotError(f"link_points draws one posture, shape ({self.dof},); got {x.shape}.")
+        pin.forwardKinematics(self.model, self._data, self.to_joint(x))
+        polylines = []
+        for fid in self._frame_ids:
+            chain = [self.model.frames[fid].parentJoint]
+            while chain[-1] != 0:
+                chain.append(self.model.parents[chain[-1]])
+            chain = chain[::-1]  # root (0) ... the frame's joint
+            revolute = [j for j in chain[1:] if joint_motion(self.model, j)[0] == "revolute"]
+            start = chain.index(revolute[0]) if revolute else 0
+            points = [self._data.oMi[j].translation for j in chain[start:]]
+            points.append(pin.updateFramePlacement(self.model, self._data, fid).translation)
+            points = np.array(points)[:, self._axes]
+            keep = np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12]
+            polylines.append(points[keep])
+        return polylines
+
+    # ------------------------------------------------------------------------ generated backends
+
+    def casadi_fk(self) -> casadi.Function:
+        """CasADi function "fk": x (dof, 1) -> y (target_dim, 1), built once per robot in SX."""
+        if self._casadi_fk is None:
+            import casadi
+
+            x = casadi.SX.sym("x", self.dof)
+            y = evaluate(self._program, self.articulation.casadi_to_joint(x), CasadiOps())
+            self._casadi_fk = casadi.Function("fk", [x], [casadi.SX(y)], ["x"], ["y"])
+        return self._casadi_fk
+
+    def torch_fk(self, x: torch.Tensor) -> torch.Tensor:
+        """Differentiable y = c(x) for a float tensor x (..., dof) -> (..., target_dim), same dtype.
+
+        asin units give NaN outside [-1, 1]; keep x inside (e.g. x = tanh(activation)).
+        """
+        import torch
+
+        if not isinstance(x, torch.Tensor) or not x.is_floating_point():
+            kind = type(x).__name__
+            raise RobotError(f"torch_fk takes a floating-point torch.Tensor; got a {kind}.")
+        if x.ndim == 0 or x.shape[-1] != self.dof:
+            raise RobotError(f"x must have shape (..., {self.dof}); got {tuple(x.shape)}.")
+        return evaluate(self._program, self.articulation.torch_to_joint(x), TorchOps(x))
+
+    # -------------------------------------------------------------------------------- export
+
+    def to_urdf(self, path: str | Path) -> Path:
+        """Write the model as URDF to ``path`` (see :func:`robots.urdf.write_urdf`); returns it."""
+        return urdf.write_urdf(path, self.model, self.frames, self.name)
+
+    # -------------------------------------------------------------------------------- private
+
+    def _joint_fk(self, q: np.ndarray) -> np.ndarray:
+        batch = np.atleast_2d(q)
+        y = np.empty((len(batch), self.target_dim))
+        for n, qn in enumerate(batch):
+            pin.forwardKinematics(self.model, self._data, qn)
+            for fid, rows in zip(self._frame_ids, self.endpoints):
+                origin = pin.updateFramePlacement(self.model, self._data, fid).translation
+                y[n, list(rows)] = origin[self._axes]
+        return y if q.ndim == 2 else y[0]
