@@ -28,7 +28,7 @@ import numpy as np
 from workbench.method import HistoryRecord, Method, Solution
 from workbench.metrics import smoothness, step_errors
 from workbench.registry import register
-from workbench.residuals import step_residual
+from workbench.residuals import step_error, step_residual
 from workbench.task import Task
 
 
@@ -151,7 +151,7 @@ class Pseudoinverse(Method):
         t = 1.0
         for _ in range(halvings):
             candidate = np.clip(x + t * dx, lower, upper)
-            if step_residual(task, step, candidate).error <= error:
+            if step_error(task, step, candidate) <= error:
                 return candidate
             t *= 0.5
         return x

@@ -177,11 +177,6 @@ class ButtonConstraint:
             choices.append(TargetConstraint.build(target))
         object.__setattr__(self, "_choices", tuple(choices))
 
-    @property
-    def kinds(self) -> tuple[str, ...]:
-        """Kinds before assignment: every component is ``eq`` for one of the choices."""
-        return ("eq",) * self.dim
-
     def assigned(self, y: np.ndarray) -> int:
         """Index of the endpoint nearest to the button at achieved ``y``."""
         y = np.asarray(y, dtype=float)

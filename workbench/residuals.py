@@ -52,3 +52,12 @@ def step_residual(task: Task, step: StepConstraint, x: np.ndarray) -> StepResidu
     residual = np.concatenate(residuals)
     return StepResidual(residual, np.concatenate(weights), np.vstack(jacobians),
                         float(np.linalg.norm(residual)))
+
+
+def step_error(task: Task, step: StepConstraint, x: np.ndarray) -> float:
+    """The step's configurational error at ``x`` (as :func:`step_residual`, without Jacobians)."""
+    y = task.plant.fk(x)
+    squared = float(np.sum(step.resolve(y).residual(y) ** 2))
+    for hard in task.constraints:
+        squared += float(np.sum(hard.constraint.residual(hard.function.value(x)) ** 2))
+    return float(np.sqrt(squared))

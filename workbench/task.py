@@ -245,8 +245,3 @@ class Task:
     def n_steps(self) -> int:
         """Total number of steps over all sequences."""
         return sum(len(s) for s in self.sequences)
-
-    def with_sequences(self, sequences: tuple[Sequence, ...], name: str | None = None) -> Task:
-        """A copy of this task with other sequences (for studies that vary the targets)."""
-        return Task(name or self.name, self.plant, sequences, self.tolerance, self.smoothness,
-                    self.gain, self.constraints, self.criteria, self.description)
