@@ -116,3 +116,23 @@ def test_evaluate_on_a_solution_from_elsewhere():
     # and the pseudoinverse finds that unique solution
     found = run(make("pseudoinverse"), task, 0).solution.x[0]
     np.testing.assert_allclose(found, x, atol=1e-8)
+
+
+def test_step_residual_rows_and_jacobian_against_finite_differences():
+    task = load_task("two-arm")
+    step = task.sequences[0].steps[0]
+    x = np.random.default_rng(5).uniform(-0.8, 0.8, 6)
+    rows = step_residual(task, step, x)
+    assert rows.residual.shape == (2,) and rows.jacobian.shape == (2, 6)  # the free arm dropped
+    assert rows.error == pytest.approx(step.error(task.plant.fk(x)))
+    from workbench.residuals import step_error
+
+    assert step_error(task, step, x) == pytest.approx(rows.error)
+    # residual = y* - c(x) on the assigned endpoint's rows, so d residual / dx = -J on those rows
+    h = 1e-6
+    fd = np.column_stack([
+        (step.residual(task.plant.fk(x + h * e)) - step.residual(task.plant.fk(x - h * e))) / (2 * h)
+        for e in np.eye(6)
+    ])
+    active = step.H(task.plant.fk(x)) > 0
+    np.testing.assert_allclose(-fd[active], rows.jacobian, atol=1e-7)
