@@ -7,18 +7,26 @@ the suite then asserts that it does fail (so a declaration that has become false
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from workbench import load_task, make, run
 from workbench.metrics import BOUNDS_SLACK
+from workbench.runner import Result
+
+
+@lru_cache(maxsize=None)
+def solved(method_name: str, task_name: str, seed: int = 0) -> Result:
+    """One run of a method with its default parameters, shared by the checks that only read it."""
+    return run(make(method_name), load_task(task_name), seed=seed)
 
 
 def check_meets_constraints(method_name: str, task_name: str) -> None:
     """The solution is ``satisfied`` as the workbench measures it, or, for a declared known
     failure, it is not."""
-    method = make(method_name)
-    result = run(method, load_task(task_name), seed=0)
-    reason = type(method).known_failures.get(task_name)
+    result = solved(method_name, task_name)
+    reason = make(method_name).known_failures.get(task_name)
     row = result.row()
     if reason is None:
         assert row["status"] == "satisfied", (
@@ -33,7 +41,7 @@ def check_meets_constraints(method_name: str, task_name: str) -> None:
 def check_within_bounds(method_name: str, task_name: str) -> None:
     """Every returned posture lies within the plant's articulatory bounds."""
     task = load_task(task_name)
-    result = run(make(method_name), task, seed=0)
+    result = solved(method_name, task_name)
     if result.solution is None or result.metrics.status == "failed":
         return  # a failed row has no postures; check_meets_constraints judges it
     for x in result.solution.x:
@@ -43,8 +51,7 @@ def check_within_bounds(method_name: str, task_name: str) -> None:
 
 def check_deterministic(method_name: str, task_name: str) -> None:
     """The same seed gives the same trajectory and the same result columns (but time)."""
-    task = load_task(task_name)
-    first, second = (run(make(method_name), task, seed=3) for _ in range(2))
+    first, second = solved(method_name, task_name), run(make(method_name), load_task(task_name), seed=0)
     a, b = first.row(), second.row()
     a.pop("wall_s"), b.pop("wall_s")
     assert a.keys() == b.keys()
