@@ -5,3 +5,4 @@ that listing methods stays fast.
 """
 
 from methods import pseudoinverse  # noqa: F401
+from methods import trajopt  # noqa: F401

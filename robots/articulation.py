@@ -191,6 +191,17 @@ class Articulation:
         ]
         return casadi.vertcat(*units)
 
+    def casadi_to_articulatory(self, q: casadi.SX | casadi.MX) -> casadi.SX | casadi.MX:
+        """:meth:`to_articulatory` for a CasADi column q (dof, 1): x = f^-1((q - offset) / scale),
+        smooth for every q (sin for asin units)."""
+        import casadi
+
+        units = [
+            (casadi.sin((q[i] - o) / s) if kind == "asin" else (q[i] - o) / s)
+            for i, (kind, s, o) in enumerate(zip(self.kinds, self.scale, self.offset))
+        ]
+        return casadi.vertcat(*units)
+
     # ---------------------------------------------------------------------------------- private
 
     @property

@@ -83,6 +83,7 @@ class Robot:
         self._axes = [AXES.index(c) for c in coords]
         self._program = compile_model(self.model, self._frame_ids, self._axes)
         self._casadi_fk: casadi.Function | None = None
+        self._casadi_joint_fk: casadi.Function | None = None
 
     def __repr__(self) -> str:
         return (
@@ -192,6 +193,17 @@ class Robot:
             y = evaluate(self._program, self.articulation.casadi_to_joint(x), CasadiOps())
             self._casadi_fk = casadi.Function("fk", [x], [casadi.SX(y)], ["x"], ["y"])
         return self._casadi_fk
+
+    def casadi_joint_fk(self) -> casadi.Function:
+        """CasADi function "joint_fk": q (dof, 1) -> y (target_dim, 1), joint coordinates in, SX,
+        built once per robot from the same compiled model as :meth:`casadi_fk`."""
+        if self._casadi_joint_fk is None:
+            import casadi
+
+            q = casadi.SX.sym("q", self.dof)
+            y = evaluate(self._program, q, CasadiOps())
+            self._casadi_joint_fk = casadi.Function("joint_fk", [q], [casadi.SX(y)], ["q"], ["y"])
+        return self._casadi_joint_fk
 
     def torch_fk(self, x: torch.Tensor) -> torch.Tensor:
         """Differentiable y = c(x) for a float tensor x (..., dof) -> (..., target_dim), same dtype.

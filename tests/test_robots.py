@@ -167,6 +167,17 @@ def test_casadi_matches_pinocchio(robot: Robot) -> None:
     np.testing.assert_allclose(np.array(fk(x[0])).ravel(), robot.fk(x[0]), rtol=0, atol=1e-12)
 
 
+def test_casadi_joint_fk_and_inverse_articulation_match(robot: Robot) -> None:
+    x = interior(robot, np.random.default_rng(13), 10)
+    q = robot.to_joint(x)
+    joint_fk = robot.casadi_joint_fk()
+    np.testing.assert_allclose(np.array(joint_fk.map(len(q))(q.T)).T, robot.joint_fk(q), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array(joint_fk.map(len(q))(q.T)).T, robot.fk(x), rtol=0, atol=1e-12)
+    qs = ca.SX.sym("q", robot.dof)
+    back = ca.Function("back", [qs], [robot.articulation.casadi_to_articulatory(qs)])
+    np.testing.assert_allclose(np.array(back.map(len(q))(q.T)).T, x, rtol=0, atol=1e-12)
+
+
 def test_torch_matches_pinocchio(robot: Robot) -> None:
     x = interior(robot, np.random.default_rng(4), 24)
     expected = robot.fk(x)

@@ -183,9 +183,13 @@ class ButtonConstraint:
         distances = [np.linalg.norm(y[list(g)] - self.button) for g in self.endpoints]
         return int(np.argmin(distances))
 
+    def choice(self, endpoint: int) -> TargetConstraint:
+        """The constraint with the button assigned to ``endpoint`` (others free)."""
+        return self._choices[endpoint]
+
     def resolve(self, y: np.ndarray) -> TargetConstraint:
         """The constraint in force at ``y``: the button on the nearest endpoint, others free."""
-        return self._choices[self.assigned(y)]
+        return self.choice(self.assigned(y))
 
     def H(self, y: np.ndarray) -> np.ndarray:
         return self.resolve(y).H(y)
