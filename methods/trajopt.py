@@ -141,16 +141,15 @@ class Problem:
         objective = 0
         first = 0
         for count, sequence in zip(counts, task.sequences):
-            cols = range(first, first + count)
-            pairs = list(zip(cols[:-1], cols[1:]))
+            block = D[:, first:first + count]
+            steps = block[:, 1:] - block[:, :-1]  # (dof, count - 1): d_i - d_{i-1}
             if sequence.cyclic and count > 1:
-                pairs.append((cols[-1], cols[0]))
-            for a, b in pairs:
-                step = D[:, b] - D[:, a]
-                objective += 0.5 * ca.mtimes([step.T, W, step])
-            for i in cols:
-                if spec.posture_weight > 0:
-                    objective += spec.posture_weight * ca.sumsqr(X[:, i] - ca.DM(spec.posture))
+                steps = ca.horzcat(steps, block[:, 0] - block[:, -1])
+            objective += 0.5 * ca.sum1(ca.sum2(steps * ca.mtimes(W, steps)))
+            if spec.posture_weight > 0:
+                offsets = X[:, first:first + count] - ca.repmat(ca.DM(spec.posture), 1, count)
+                objective += spec.posture_weight * ca.sumsqr(offsets)
+            for i in range(first, first + count):
                 for criterion in task.criteria:
                     k = criterion.function.casadi(X[:, i])
                     objective += criterion.gain.initial * 0.5 * ca.sumsqr(k - criterion.target)
@@ -161,6 +160,7 @@ class Problem:
         for hard in task.constraints:
             rows.append(ca.vec(ca.horzcat(*[hard.function.casadi(X[:, i]) for i in range(total)])))
         nlp = {"x": ca.vec(Z), "f": objective, "g": ca.vertcat(*rows)}
+        self.nlp = nlp  # the symbolic problem, for benchmarks against other solvers
         self.objective = ca.Function("objective", [nlp["x"]], [objective])
         self.solver = ca.nlpsol("trajopt", solver, nlp, {**QUIET.get(solver, {}), **options})
         self.x_of_z = x_of_z.map(total)
