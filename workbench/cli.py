@@ -41,7 +41,26 @@ def build_parser() -> argparse.ArgumentParser:
                        default=[], help="method parameters, e.g. --set damping=0.05 start=random")
     solve.add_argument("--json", action="store_true", help="print one JSON object with x and y")
     solve.add_argument("--plot", metavar="FILE", help="draw the postures to FILE (.png, .svg, .pdf)")
+    run = commands.add_parser("run", help="run (or resume) a study: CSV tables, summary.md and figures")
+    run.add_argument("study", help="a study name (see 'workbench list')")
+    run.add_argument("--out", metavar="DIR", help="output folder (default: results/STUDY)")
+    run.add_argument("--seeds", type=int, help="number of seeds (default: the study's)")
+    run.add_argument("--methods", type=_names, help="comma-separated method names or labels")
+    run.add_argument("--tasks", type=_names, help="comma-separated task names")
+    run.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
+    run.add_argument("--time-limit", type=float, help="seconds per row (default: the study's)")
+    run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    for name, text in (("plot", "rebuild the figures of a study folder from its CSVs"),
+                       ("report", "rebuild summary.md of a study folder from its CSVs")):
+        command = commands.add_parser(name, help=text)
+        command.add_argument("folder", metavar="DIR")
     return parser
+
+
+def _names(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
 
 
 def _first_line(text: str) -> str:
@@ -60,11 +79,8 @@ def cmd_list() -> int:
     for name in standard_task_names():
         print(f"  {name:<22} {load_task(name).description}")
     print("studies:")
-    names = studies.available()
-    for name in names:
-        print(f"  {name}")
-    if not names:
-        print("  (none yet)")
+    for name in studies.available():
+        print(f"  {name:<22} {studies.load(name).description}")
     return 0
 
 
@@ -116,6 +132,41 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    import time
+
+    import studies
+    from workbench.study_runner import run_study
+
+    study = studies.load(args.study)
+    folder = args.out or f"results/{study.name}"
+    start = time.perf_counter()
+    done = run_study(study, folder, seeds=args.seeds, methods=args.methods, tasks=args.tasks,
+                     workers=args.workers, dask=args.dask, fresh=args.fresh, quiet=args.quiet,
+                     time_limit=args.time_limit)
+    print(f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
+          f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
+          f"see {done.folder / 'summary.md'} and {done.folder / 'figures'}")
+    return 0
+
+
+def cmd_rebuild(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    folder = Path(args.folder)
+    if not (folder / "results.csv").exists():
+        raise WorkbenchError(f"{folder} has no results.csv: run a study into it first")
+    if args.command == "report":
+        from workbench.report import write_summary
+
+        print(write_summary(folder))
+    else:
+        from workbench.figures import draw_figures
+
+        print(f"{len(draw_figures(folder))} figure files in {folder / 'figures'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     import robots
@@ -128,6 +179,10 @@ def main(argv: list[str] | None = None) -> int:
             load_plugin(plugin)
         if args.command == "list":
             return cmd_list()
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command in ("plot", "report"):
+            return cmd_rebuild(args)
         return cmd_solve(args)
     except (WorkbenchError, robots.RobotError) as error:
         print(f"workbench: error: {error}", file=sys.stderr)

@@ -1,7 +1,7 @@
 """Figures of solutions, in the manner of the paper's Figure 9.
 
-Each panel overlays a sequence's postures, step by step, from light to dark, with the buttons
-(the ``eq`` targets) drawn as circles. Plants without links (linear or function plants) are drawn
+Each panel overlays a sequence's postures, step by step, from light to dark (each endpoint
+numbered with its step), the base as a square and the buttons (the ``eq`` targets) as circles. Plants without links (linear or function plants) are drawn
 as each articulatory unit's value over the steps. Figures use :class:`matplotlib.figure.Figure`
 directly, so no GUI backend is ever needed.
 """
@@ -32,20 +32,38 @@ def _buttons(sequence: Sequence, dims: int) -> np.ndarray:
     return np.array(points).reshape(-1, 2)
 
 
+def _square_limits(points: np.ndarray, margin: float = 0.08, least: float = 0.6) -> tuple:
+    """Equal x and y ranges around ``points`` (k, 2), at least ``least`` wide."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre, half = 0.5 * (low + high), max(0.5 * float(np.max(high - low)) + margin, 0.5 * least)
+    return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
+
+
 def _draw_postures(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str) -> None:
     plant = task.plant
     shades = np.linspace(0.35, 1.0, len(x))
-    for shade, posture in zip(shades, x):
-        for line in plant.link_points(posture):
+    drawn = []
+    for step, (shade, posture) in enumerate(zip(shades, x), 1):
+        lines = plant.link_points(posture)
+        for line in lines:
             ax.plot(line[:, 0], line[:, 1], "-o", color=(0.1, 0.2, 0.6, shade), lw=1.6, ms=2.5)
-        base = plant.link_points(posture)[0][0]
+            drawn.append(line[:, :2])
+        base = lines[0][0]
         ax.plot(base[0], base[1], "s", color=(0.2, 0.2, 0.2, shade), ms=6)
+        for line in lines:
+            ax.annotate(str(step), line[-1, :2], textcoords="offset points", xytext=(3, 3), fontsize=6,
+                        color=(0.1, 0.2, 0.6, shade))
     buttons = _buttons(sequence, len(getattr(plant, "coords", "xy")))
     if len(buttons):
         ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=11, mew=1.5)
+        drawn.append(buttons)
+    xlim, ylim = _square_limits(np.vstack(drawn))
     ax.set_aspect("equal")
-    ax.set_xlim(-1, 1)
-    ax.set_ylim(-1, 1)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_xlabel("x (workspace units)", fontsize=8)
+    ax.set_ylabel("y (workspace units)", fontsize=8)
+    ax.tick_params(labelsize=7)
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=9)
 

@@ -29,6 +29,7 @@ from workbench.method import Method
 ENTRY_POINT_GROUP = "workbench.methods"
 
 _registry: dict[str, type[Method]] = {}
+_plugins: list[str] = []  # what load_plugin imported, in order, for worker processes to repeat
 
 
 def register(name: str):
@@ -137,6 +138,10 @@ def load_plugin(spec: str) -> None:
     """Import a module (``package.module``) or a Python file (``path/to/file.py``) so that its
     ``@register`` decorators run: the quickest way to try a method without packaging it."""
     if spec.endswith(".py"):
+        spec = str(Path(spec).resolve())
+    if spec not in _plugins:
+        _plugins.append(spec)
+    if spec.endswith(".py"):
         path = Path(spec)
         if not path.is_file():
             raise WorkbenchError(f"plugin file {spec!r} does not exist")
@@ -150,3 +155,8 @@ def load_plugin(spec: str) -> None:
         importlib.import_module(spec)
     except ModuleNotFoundError as error:
         raise WorkbenchError(f"plugin module {spec!r} cannot be imported: {error}") from None
+
+
+def loaded_plugins() -> tuple[str, ...]:
+    """The plugins loaded in this process (worker processes load the same ones)."""
+    return tuple(_plugins)

@@ -20,7 +20,7 @@ from workbench.task import Task
 
 #: Result columns in their fixed order (DESIGN.md, "Result rows").
 RESULT_COLUMNS: tuple[str, ...] = (
-    "study", "task", "method", "param_hash", "seed",
+    "study", "task", "method", "label", "param_hash", "seed",
     "status", "satisfied", "max_error", "rms_error", "smoothness", "smoothness_joint",
     "objective", "iterations", "iterations_to_tol", "wall_s", "message", "params",
 )
@@ -44,20 +44,25 @@ class Result:
     wall_s: float
     solution: Solution | None
     study: str = ""
+    label: str = ""
 
     def row(self) -> dict[str, Any]:
         """The result row, with the columns of :data:`RESULT_COLUMNS` in order."""
         values = asdict(self.metrics)
         values.update(
-            study=self.study, task=self.task, method=self.method, seed=self.seed,
+            study=self.study, task=self.task, method=self.method, label=self.label or self.method,
+            seed=self.seed,
             param_hash=param_hash(self.params), wall_s=self.wall_s,
             params=json.dumps(self.params, sort_keys=True, default=str),
         )
         return {column: values[column] for column in RESULT_COLUMNS}
 
 
-def run(method: Method, task: Task, seed: int, study: str = "") -> Result:
-    """Solve ``task`` with ``method`` and ``seed``; never raises for a method's own failure."""
+def run(method: Method, task: Task, seed: int, study: str = "", label: str = "") -> Result:
+    """Solve ``task`` with ``method`` and ``seed``; never raises for a method's own failure.
+
+    ``study`` and ``label`` (the method's name in tables, e.g. with its parameter set) only mark
+    the result row."""
     start = time.perf_counter()
     try:
         solution = method.solve(task, seed)
@@ -66,7 +71,7 @@ def run(method: Method, task: Task, seed: int, study: str = "") -> Result:
         last = traceback.extract_tb(error.__traceback__)[-1]
         where = f" at {last.filename.rsplit('/', 1)[-1]}:{last.lineno}"
         metrics = failed_metrics(f"{type(error).__name__}: {error}{where}")
-        return Result(task.name, method.name, method.param_dict(), seed, metrics, wall, None, study)
+        return Result(task.name, method.name, method.param_dict(), seed, metrics, wall, None, study, label)
     wall = time.perf_counter() - start
     return Result(task.name, method.name, method.param_dict(), seed, evaluate(task, solution), wall,
-                  solution, study)
+                  solution, study, label)

@@ -1,0 +1,131 @@
+"""The study runner: end to end, resumed after a kill, failures kept, the same rows on Dask."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pandas as pd
+import pytest
+
+from workbench.registry import load_plugin
+from workbench.results_io import read_table
+from workbench.runner import RESULT_COLUMNS
+from workbench.study import MethodSpec, Study
+from workbench.study_runner import run_study
+
+load_plugin("study_methods")
+
+SMALL = Study(
+    name="small",
+    description="two tasks, two real methods",
+    tasks=("line-a", "toy-linear"),
+    methods=(MethodSpec("pseudoinverse"), MethodSpec("trajopt", {"starts": 2}, "trajopt-2")),
+    seeds=2,
+)
+
+
+def comparable(folder) -> pd.DataFrame:
+    """The result columns that must not depend on how the rows were run (all but time)."""
+    return read_table(folder, "results.csv").drop(columns=["wall_s"]).reset_index(drop=True)
+
+
+def test_a_study_end_to_end(tmp_path):
+    done = run_study(SMALL, tmp_path, quiet=True)
+    assert (done.total, done.computed, done.failed) == (8, 8, 0)
+    results = read_table(tmp_path, "results.csv")
+    assert tuple(results.columns) == RESULT_COLUMNS
+    assert set(results["label"]) == {"pseudoinverse", "trajopt-2"}
+    assert results["satisfied"].all()
+    assert not results.duplicated(["task", "method", "param_hash", "seed"]).any()
+    trajectories = read_table(tmp_path, "trajectories.csv")
+    assert len(trajectories) == 2 * 2 * (5 + 2)  # methods x seeds x (line-a + toy-linear steps)
+    assert len(read_table(tmp_path, "histories.csv")) > 8
+    summary = (tmp_path / "summary.md").read_text()
+    assert "## line-a" in summary and "## toy-linear" in summary and "| trajopt-2 | 2 | 2/2 |" in summary
+    figures = {p.relative_to(tmp_path / "figures").as_posix() for p in (tmp_path / "figures").rglob("*.*")}
+    assert {"comparison.png", "comparison.svg", "convergence/line-a.png", "postures/toy-linear__trajopt-2.svg"} <= figures
+    again = run_study(SMALL, tmp_path, quiet=True, outputs=False)
+    assert (again.computed, again.skipped) == (0, 8)
+    pd.testing.assert_frame_equal(comparable(tmp_path), results.drop(columns=["wall_s"]))
+
+
+def test_failures_and_hangs_become_failed_rows_and_the_study_completes(tmp_path):
+    study = Study("misbehaving", "", tasks=("line-a",), seeds=2, methods=(
+        MethodSpec("test-raiser"), MethodSpec("test-center", {"delay": 30.0}, "hang"), MethodSpec("pseudoinverse")))
+    start = time.monotonic()
+    done = run_study(study, tmp_path, quiet=True, time_limit=3.0, workers=2)
+    assert time.monotonic() - start < 60
+    results = read_table(tmp_path, "results.csv").set_index(["label", "seed"])
+    assert done.failed == 4 and len(results) == 6
+    assert results.loc[("test-raiser", 1), "message"].startswith("RuntimeError: boom on line-a with seed 1")
+    assert "time limit of 3 s" in results.loc[("hang", 0), "message"]
+    assert (results.loc["pseudoinverse", "status"] == "satisfied").all()
+    assert "Failed rows:" in (tmp_path / "summary.md").read_text()
+
+
+RUNNER = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from workbench.registry import load_plugin
+    from workbench.study_runner import run_study
+    load_plugin("study_methods")
+    from study_methods import SLOW
+    if __name__ == "__main__":  # worker processes are spawned: they import this file too
+        run_study(SLOW, sys.argv[1], quiet=True, outputs=False)
+""")
+
+
+def _rows(folder) -> int:
+    path = folder / "results.csv"
+    return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
+
+
+def test_a_killed_run_resumes_to_the_same_rows(tmp_path):
+    from study_methods import SLOW
+
+    script = tmp_path / "runner.py"
+    script.write_text(RUNNER.format(tests=os.path.dirname(__file__)))
+    reference, resumed = tmp_path / "reference", tmp_path / "resumed"
+    run_study(SLOW, reference, quiet=True, outputs=False)
+    kills = 0
+    for threshold in (2, 6):  # SIGKILL the runner and its workers part-way, twice
+        process = subprocess.Popen([sys.executable, str(script), str(resumed)], start_new_session=True)
+        deadline = time.monotonic() + 120
+        while _rows(resumed) < threshold and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            kills += 1
+        process.wait()
+        read_table(resumed, "results.csv")  # parses after every kill
+    assert kills == 2 and 0 < _rows(resumed) < 12
+    run_study(SLOW, resumed, quiet=True, outputs=False)
+    pd.testing.assert_frame_equal(comparable(resumed), comparable(reference))
+    for name in ("histories.csv", "trajectories.csv"):
+        pd.testing.assert_frame_equal(read_table(resumed, name), read_table(reference, name))
+
+
+def test_dask_local_gives_the_same_result_columns(tmp_path):
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    run_study(SMALL, tmp_path / "local", quiet=True, outputs=False)
+    run_study(SMALL, tmp_path / "dask", quiet=True, outputs=False, dask="local", workers=2)
+    pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "local"))
+
+
+def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
+    run_study(SMALL, tmp_path, quiet=True, outputs=False, tasks=["line-a"])
+    assert not (tmp_path / "summary.md").exists()
+    for command in ("report", "plot"):
+        out = subprocess.run([sys.executable, "-m", "workbench", command, str(tmp_path)], capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+    assert "## line-a" in (tmp_path / "summary.md").read_text()
+    assert (tmp_path / "figures" / "postures" / "line-a__pseudoinverse.png").stat().st_size > 10_000
+    missing = subprocess.run([sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],
+                             capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 2 and "has no results.csv" in missing.stderr

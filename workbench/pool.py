@@ -1,0 +1,204 @@
+"""Where a study's cells are computed: local worker processes, or a Dask cluster.
+
+Both executors take cells and yield :class:`~workbench.results_io.CellOutput` objects as they
+finish, in any order; the result of a cell does not depend on where it ran. :func:`compute` is the
+one function that turns a cell into its output, everywhere.
+
+:class:`LocalPool` keeps ``workers`` long-lived processes (spawned, so each imports the project
+once). A cell that runs past the time limit has its worker terminated and replaced, and becomes a
+``failed`` row saying so; a worker that dies (a crash in native code) gives a ``failed`` row too.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import time
+from collections.abc import Iterable, Iterator
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+from workbench.results_io import CellOutput
+from workbench.study import Cell
+
+
+def _limit_threads() -> None:
+    """One thread per worker for Torch, so that workers do not compete for the cores and every
+    executor computes with the same settings."""
+    import sys
+
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+def compute(cell: Cell, plugins: tuple[str, ...] = ()) -> CellOutput:
+    """Solve one cell and return its rows (a method's exception becomes a failed row).
+
+    ``plugins`` are loaded first (:func:`workbench.registry.load_plugin`), so that methods a user
+    registered with ``--load`` exist in worker processes too."""
+    import numpy as np
+
+    from workbench.registry import load_plugin, loaded_plugins, make
+    from workbench.runner import run
+    from workbench.standard_tasks import load_task
+
+    for plugin in plugins:
+        if plugin not in loaded_plugins():
+            load_plugin(plugin)
+    _limit_threads()
+    try:
+        task = load_task(cell.task)
+        method = make(cell.method, **cell.param_dict)
+    except Exception as error:  # cannot happen for a validated grid, but never lose the worker
+        return failed_output(cell, f"{type(error).__name__}: {error}", 0.0)
+    result = run(method, task, cell.seed, study=cell.study, label=cell.label)
+    row = result.row()
+    row["task"] = cell.task
+    _limit_threads()  # a method may have imported torch just now
+    key = {k: row[k] for k in ("study", "task", "method", "param_hash", "seed")}
+    solution = result.solution
+    history, trajectory = [], []
+    if solution is not None:
+        history = [{**key, "iteration": r.iteration, "error": r.error, "smoothness": r.smoothness,
+                    "objective": r.objective} for r in solution.history]
+        if row["status"] != "failed":
+            trajectory = [{**key, "sequence": j, "step": i, "x": json.dumps(np.asarray(x).tolist())}
+                          for j, xs in enumerate(solution.x) for i, x in enumerate(xs)]
+    return CellOutput(row, history, trajectory)
+
+
+def failed_output(cell: Cell, message: str, wall_s: float) -> CellOutput:
+    """The row of a cell that could not be computed (time limit, dead worker)."""
+    from workbench.metrics import failed_metrics
+    from workbench.registry import make
+    from workbench.runner import Result
+
+    method = make(cell.method, **cell.param_dict)
+    result = Result(cell.task, cell.method, method.param_dict(), cell.seed, failed_metrics(message), wall_s,
+                    None, cell.study, cell.label)
+    return CellOutput(result.row())
+
+
+def _worker(connection: Connection, plugins: tuple[str, ...]) -> None:
+    """A worker process: compute cells sent on ``connection`` until it receives ``None``."""
+    while True:
+        cell = connection.recv()
+        if cell is None:
+            return
+        connection.send(compute(cell, plugins))
+
+
+class LocalPool:
+    """``workers`` processes on this machine, with a time limit per cell (seconds)."""
+
+    def __init__(self, workers: int, time_limit: float, plugins: tuple[str, ...] = ()) -> None:
+        self.workers = max(1, int(workers))
+        self.time_limit = float(time_limit)
+        self.plugins = plugins
+        self._context = multiprocessing.get_context("spawn")
+
+    def _start(self) -> tuple[Any, Connection]:
+        parent, child = self._context.Pipe()
+        process = self._context.Process(target=_worker, args=(child, self.plugins), daemon=True)
+        process.start()
+        child.close()
+        return process, parent
+
+    def run(self, cells: Iterable[Cell]) -> Iterator[CellOutput]:
+        """Compute ``cells``, yielding each output as it finishes."""
+        queue = list(cells)[::-1]
+        idle = [self._start() for _ in range(min(self.workers, len(queue)))]
+        busy: dict[Connection, tuple[Any, Cell, float]] = {}
+        try:
+            while queue or busy:
+                while idle and queue:
+                    process, connection = idle.pop()
+                    cell = queue.pop()
+                    connection.send(cell)
+                    busy[connection] = (process, cell, time.monotonic())
+                now = time.monotonic()
+                timeout = min(start + self.time_limit - now for _, _, start in busy.values())
+                ready = wait(list(busy), timeout=max(0.0, timeout))
+                for connection in ready:
+                    process, cell, start = busy.pop(connection)
+                    try:
+                        output = connection.recv()
+                    except (EOFError, OSError):
+                        process.join(timeout=5)
+                        yield failed_output(cell, f"the worker process died (exit code {process.exitcode})",
+                                            time.monotonic() - start)
+                        idle.append(self._start())
+                        continue
+                    idle.append((process, connection))
+                    yield output
+                now = time.monotonic()
+                for connection, (process, cell, start) in list(busy.items()):
+                    if now - start >= self.time_limit:
+                        process.terminate()
+                        process.join(timeout=5)
+                        del busy[connection]
+                        yield failed_output(cell, f"stopped at the time limit of {self.time_limit:g} s",
+                                            now - start)
+                        idle.append(self._start())
+        finally:
+            for process, connection in idle + [(p, c) for c, (p, _, _) in busy.items()]:
+                try:
+                    connection.send(None)
+                except (BrokenPipeError, OSError):
+                    pass
+                process.join(timeout=2)
+                if process.is_alive():
+                    process.terminate()
+
+
+class DaskPool:
+    """A Dask distributed cluster: ``address`` (``tcp://host:port``) or ``local`` for a
+    LocalCluster of ``workers`` single-threaded processes.
+
+    Dask cannot stop one running task, so the time limit is applied to the whole grid's progress:
+    when no cell finishes for ``time_limit`` seconds, the cells still running become ``failed``
+    rows and are cancelled.
+    """
+
+    def __init__(self, address: str, workers: int, time_limit: float, plugins: tuple[str, ...] = ()) -> None:
+        self.address = address
+        self.workers = max(1, int(workers))
+        self.time_limit = float(time_limit)
+        self.plugins = plugins
+
+    def run(self, cells: Iterable[Cell]) -> Iterator[CellOutput]:
+        try:
+            from distributed import Client, LocalCluster, as_completed
+        except ImportError:
+            from workbench.errors import WorkbenchError
+
+            raise WorkbenchError("--dask needs the optional extra: pip install -e '.[dask]'") from None
+        cluster = None
+        if self.address == "local":
+            cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(self.address)
+        try:
+            cells = list(cells)
+            futures = {client.submit(compute, cell, self.plugins, pure=False): cell for cell in cells}
+            pending = as_completed(futures, timeout=self.time_limit)
+            started = time.monotonic()
+            try:
+                for future in pending:
+                    cell = futures.pop(future)
+                    if future.status == "error":
+                        yield failed_output(cell, f"dask: {future.exception()}", time.monotonic() - started)
+                    else:
+                        yield future.result()
+                    started = time.monotonic()
+            except TimeoutError:
+                for future, cell in futures.items():
+                    future.cancel()
+                    yield failed_output(cell, f"no cell finished within the time limit of {self.time_limit:g} s",
+                                        time.monotonic() - started)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()

@@ -1,0 +1,135 @@
+"""``summary.md``: per task, the methods side by side, from ``results.csv`` alone.
+
+Each figure is the median over seeds with a 95% bootstrap interval of the median (2000 resamples
+of the seeds, a fixed generator, so the same rows give the same summary). The page is stamped
+with the date, the CPU, the package versions and the project's git commit.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from workbench.results_io import read_table
+
+RESAMPLES = 2000
+PACKAGES = ("edof-workbench", "numpy", "pandas", "torch", "casadi", "pin", "matplotlib")
+
+
+def bootstrap_median(values: np.ndarray, resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float, float]:
+    """Median of ``values`` (NaN dropped) and the 2.5 and 97.5 percentiles of its bootstrap."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return (np.nan, np.nan, np.nan)
+    if values.size == 1:
+        return (float(values[0]), np.nan, np.nan)
+    rng = np.random.default_rng(seed)
+    medians = np.median(rng.choice(values, (resamples, values.size), replace=True), axis=1)
+    low, high = np.percentile(medians, [2.5, 97.5])
+    return (float(np.median(values)), float(low), float(high))
+
+
+def _format(stat: tuple[float, float, float], style: str) -> str:
+    median, low, high = stat
+    if not np.isfinite(median):
+        return "–"
+    fmt = (lambda v: f"{v:.2e}") if style == "e" else (lambda v: f"{v:.4g}")
+    if not np.isfinite(low):
+        return fmt(median)
+    return f"{fmt(median)} [{fmt(low)}, {fmt(high)}]"
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return f"{line.split(':', 1)[1].strip()} ({os.cpu_count()} cores)"
+    except OSError:
+        pass
+    return f"{platform.processor() or platform.machine()} ({os.cpu_count()} cores)"
+
+
+def _commit() -> str:
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (not a git checkout)"
+    return commit + (" (with uncommitted changes)" if dirty else "")
+
+
+def stamp() -> str:
+    """One paragraph: date, CPU, Python and package versions, git commit."""
+    versions = []
+    for package in PACKAGES:
+        try:
+            versions.append(f"{package} {metadata.version(package)}")
+        except metadata.PackageNotFoundError:
+            continue
+    now = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    return (f"Generated {now} on {_cpu()}, Python {platform.python_version()}; "
+            f"{', '.join(versions)}; commit {_commit()}.")
+
+
+def task_table(rows: pd.DataFrame) -> str:
+    """The Markdown table of one task's rows: one line per method label."""
+    lines = [
+        "| method | rows | satisfied | smoothness | max error | rms error | iterations to tol | wall time (s) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, group in rows.groupby("label", sort=False):
+        satisfied = int(group["satisfied"].astype(bool).sum())
+        failed = int((group["status"] == "failed").sum())
+        rate = f"{satisfied}/{len(group)}" + (f" ({failed} failed)" if failed else "")
+        lines.append(
+            f"| {label} | {len(group)} | {rate} "
+            f"| {_format(bootstrap_median(group['smoothness']), 'g')} "
+            f"| {_format(bootstrap_median(group['max_error']), 'e')} "
+            f"| {_format(bootstrap_median(group['rms_error']), 'e')} "
+            f"| {_format(bootstrap_median(group['iterations_to_tol']), 'g')} "
+            f"| {_format(bootstrap_median(group['wall_s']), 'g')} |"
+        )
+    return "\n".join(lines)
+
+
+def summary_markdown(results: pd.DataFrame) -> str:
+    """The whole summary page for a results table."""
+    studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
+    parts = [
+        f"# Study summary: {studies}",
+        "",
+        stamp(),
+        "",
+        "Per task and method: the number of rows (seeds), how many are satisfied (every step's "
+        "configurational error within the task's tolerance, postures within bounds), and the median "
+        "over seeds with a 95% bootstrap interval of the median, in brackets, of smoothness "
+        "(1/2 sum |x_i - x_{i-1}|^2, articulatory units, closing step of cyclic sequences included), "
+        "max and RMS configurational error (workspace units), iterations (trials for learners) until "
+        "the error was within tolerance, and wall time per solve.",
+    ]
+    for task, rows in results.groupby("task", sort=False):
+        parts += ["", f"## {task}", "", task_table(rows)]
+        failures = rows[rows["status"] == "failed"]
+        if len(failures):
+            parts += ["", "Failed rows:", ""]
+            parts += [f"- {r.label}, seed {r.seed}: {r.message}" for r in failures.itertuples()]
+    return "\n".join(parts) + "\n"
+
+
+def write_summary(folder: str | Path) -> Path:
+    """Write ``summary.md`` in ``folder`` from its ``results.csv``."""
+    folder = Path(folder)
+    path = folder / "summary.md"
+    path.write_text(summary_markdown(read_table(folder, "results.csv")), encoding="utf-8")
+    return path

@@ -1,0 +1,108 @@
+"""Studies: declarative grids of tasks x methods (with parameter sets) x seeds.
+
+A study module in ``studies/`` defines ``STUDY = Study(...)``; :mod:`workbench.study_runner`
+expands it into :class:`Cell` objects, one result row each, keyed by (study, task, method,
+parameter hash, seed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from workbench.errors import WorkbenchError
+from workbench.registry import make
+from workbench.runner import param_hash
+
+FIGURES = ("postures", "convergence", "comparison")
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A method with one parameter set.
+
+    Attributes:
+        method: Registered method name.
+        params: Parameter overrides (the method's defaults otherwise).
+        label: Name in tables and figures; by default the method name, with the overrides.
+    """
+
+    method: str
+    params: dict[str, Any] = field(default_factory=dict)
+    label: str = ""
+
+    @property
+    def name(self) -> str:
+        """The label, or ``method[key=value, ...]``."""
+        if self.label:
+            return self.label
+        if not self.params:
+            return self.method
+        return f"{self.method}[{', '.join(f'{k}={v}' for k, v in sorted(self.params.items()))}]"
+
+
+@dataclass(frozen=True)
+class Study:
+    """A grid of tasks x methods x seeds, and the figures to draw from its rows.
+
+    Attributes:
+        name: The study's name (``workbench run NAME``).
+        description: One line for ``workbench list``.
+        tasks: Standard task names or task-file paths.
+        methods: Method specs; empty means every registered method with its defaults.
+        seeds: Number of seeds, ``0 .. seeds - 1``.
+        figures: Which of :data:`FIGURES` to draw.
+        time_limit: Seconds one row may take before it is stopped and recorded as ``failed``.
+    """
+
+    name: str
+    description: str
+    tasks: tuple[str, ...]
+    methods: tuple[MethodSpec, ...] = ()
+    seeds: int = 10
+    figures: tuple[str, ...] = FIGURES
+    time_limit: float = 300.0
+
+    def __post_init__(self) -> None:
+        if not self.tasks:
+            raise WorkbenchError(f"study {self.name!r} has no tasks")
+        if self.seeds < 1:
+            raise WorkbenchError(f"study {self.name!r}: seeds must be >= 1, got {self.seeds}")
+        unknown = set(self.figures) - set(FIGURES)
+        if unknown:
+            raise WorkbenchError(f"study {self.name!r}: unknown figures {sorted(unknown)}; known: {FIGURES}")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One row of a study: everything a worker needs to compute it."""
+
+    study: str
+    task: str
+    method: str
+    params: tuple[tuple[str, Any], ...]  # the overrides, sorted (key, value) pairs
+    label: str
+    seed: int
+    param_hash: str  # hash of the method's full parameters (defaults and overrides)
+
+    @property
+    def param_dict(self) -> dict[str, Any]:
+        return dict(self.params)
+
+    @property
+    def key(self) -> tuple[str, str, str, str, int]:
+        """(study, task, method, parameter hash, seed): the identity of a result row."""
+        return (self.study, self.task, self.method, self.param_hash, self.seed)
+
+    def describe(self) -> str:
+        return f"{self.task} / {self.label} / seed {self.seed}"
+
+
+def cells(study: Study, methods: list[MethodSpec], tasks: list[str], seeds: int) -> list[Cell]:
+    """The grid, in a fixed order: task, then method, then seed."""
+    hashes = {spec.name: param_hash(make(spec.method, **spec.params).param_dict()) for spec in methods}
+    return [
+        Cell(study.name, task, spec.method, tuple(sorted(spec.params.items())), spec.name, seed,
+             hashes[spec.name])
+        for task in tasks for spec in methods for seed in range(seeds)
+    ]
