@@ -31,13 +31,13 @@ def float_array(
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise error(f"{field} must be numeric, got {value!r}") from None
+        raise error(f"{field} must be numeric (and rectangular), got {value!r}") from None
     if shape is not None:
         ok = array.ndim == len(shape) and all(
             want is None or want == got for want, got in zip(shape, array.shape)
         )
         if not ok:
-            want_text = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+            want_text = str(tuple("N" if s is None else s for s in shape)).replace("'", "")
             raise error(f"{field} must have shape {want_text}, got {array.shape}")
     if not allow_inf and np.isinf(array).any():
         raise error(f"{field} contains inf")

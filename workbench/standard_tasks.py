@@ -26,7 +26,7 @@ def standard_task_names() -> list[str]:
 def load_task(name_or_path: str | Path) -> Task:
     """A standard task by name, or any task file by path (``.toml``)."""
     text = str(name_or_path)
-    if text.endswith(".toml") or Path(text).is_file():
+    if text.endswith(".toml") or Path(text).exists():
         return load_task_file(text)
     if text not in standard_task_names():
         raise unknown_name("task", text, standard_task_names())

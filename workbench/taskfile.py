@@ -63,12 +63,16 @@ def load_task_file(path: str | Path) -> Task:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise TaskFileError(f"task file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise TaskFileError(f"task file {str(path)!r} is a folder, not a file") from None
     except (OSError, UnicodeDecodeError) as error:
         raise TaskFileError(f"task file {str(path)!r} cannot be read: {error}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise TaskFileError(f"task file {str(path)!r} is not valid TOML: {error}") from None
+    except RecursionError:
+        raise TaskFileError(f"task file {str(path)!r} nests arrays or tables too deeply to read") from None
     return task_from_dict(data, base_dir=path.parent, source=str(path))
 
 
