@@ -20,7 +20,7 @@ import numpy as np
 import scipy
 from scipy.optimize import minimize
 
-from methods.trajopt import Trajopt, TrajoptParams, _row_bounds, problem
+from methods.trajopt import TrajoptParams, _row_bounds, problem
 from workbench.constraints import TargetConstraint
 from workbench.standard_tasks import load_task
 from workbench.task import Sequence, Task
