@@ -9,6 +9,7 @@ import sys
 import textwrap
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -93,7 +94,8 @@ def test_a_killed_run_resumes_to_the_same_rows(tmp_path):
     reference, resumed = tmp_path / "reference", tmp_path / "resumed"
     run_study(SLOW, reference, quiet=True, outputs=False)
     kills = 0
-    for threshold in (2, 6):  # SIGKILL the runner and its workers part-way, twice
+    thresholds = sorted(np.random.default_rng(7).choice(np.arange(1, 11), size=3, replace=False))
+    for threshold in thresholds:  # SIGKILL the runner and its workers at random points
         process = subprocess.Popen([sys.executable, str(script), str(resumed)], start_new_session=True)
         deadline = time.monotonic() + 120
         while _rows(resumed) < threshold and process.poll() is None and time.monotonic() < deadline:
@@ -103,18 +105,20 @@ def test_a_killed_run_resumes_to_the_same_rows(tmp_path):
             kills += 1
         process.wait()
         read_table(resumed, "results.csv")  # parses after every kill
-    assert kills == 2 and 0 < _rows(resumed) < 12
+    assert kills == 3 and 0 < _rows(resumed) < 12
     run_study(SLOW, resumed, quiet=True, outputs=False)
     pd.testing.assert_frame_equal(comparable(resumed), comparable(reference))
     for name in ("histories.csv", "trajectories.csv"):
         pd.testing.assert_frame_equal(read_table(resumed, name), read_table(reference, name))
 
 
-def test_dask_local_gives_the_same_result_columns(tmp_path):
+def test_one_worker_two_workers_and_dask_give_the_same_result_columns(tmp_path):
     pytest.importorskip("distributed", reason="the dask extra is not installed")
-    run_study(SMALL, tmp_path / "local", quiet=True, outputs=False)
+    run_study(SMALL, tmp_path / "one", quiet=True, outputs=False)
+    run_study(SMALL, tmp_path / "two", quiet=True, outputs=False, workers=2)
     run_study(SMALL, tmp_path / "dask", quiet=True, outputs=False, dask="local", workers=2)
-    pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "local"))
+    pd.testing.assert_frame_equal(comparable(tmp_path / "two"), comparable(tmp_path / "one"))
+    pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "one"))
 
 
 def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
