@@ -25,10 +25,10 @@ from typing import Literal
 
 import numpy as np
 
-from workbench.method import HistoryRecord, Method, Solution
-from workbench.metrics import smoothness, step_errors
+from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.residuals import step_error, step_residual
+from workbench.stepwise import solve_stepwise
 from workbench.task import Task
 
 
@@ -64,17 +64,6 @@ class PseudoinverseParams:
             raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
 
 
-def start_posture(task: Task, start: str, rng: np.random.Generator) -> np.ndarray:
-    """The first posture: the centre of the articulatory bounds, or uniform within them
-    (unbounded units start at 0)."""
-    lower, upper = task.plant.lower, task.plant.upper
-    bounded = np.isfinite(lower) & np.isfinite(upper)
-    x = np.where(bounded, 0.5 * (lower + upper), 0.0)
-    if start == "random":
-        x = np.where(bounded, rng.uniform(np.where(bounded, lower, 0), np.where(bounded, upper, 0)), x)
-    return np.clip(x, lower, upper)
-
-
 def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
     """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(n, m)`` for ``J`` ``(m, n)``."""
     if damping == 0:
@@ -89,21 +78,7 @@ class Pseudoinverse(Method):
     Params = PseudoinverseParams
 
     def solve(self, task: Task, seed: int) -> Solution:
-        rng = np.random.default_rng(seed)
-        p = self.params
-        paths: list[list[list[np.ndarray]]] = []  # per sequence, per step: x after each iteration
-        for sequence in task.sequences:
-            x = start_posture(task, p.start, rng)
-            steps = []
-            for step in sequence.steps:
-                path = self._solve_step(task, step, x)
-                steps.append(path)
-                x = path[-1]
-            paths.append(steps)
-        return Solution(
-            x=[np.stack([path[-1] for path in steps]) for steps in paths],
-            history=self._history(task, paths),
-        )
+        return solve_stepwise(task, seed, self.params.start, self._solve_step)
 
     def _solve_step(self, task: Task, step, x_prev: np.ndarray) -> list[np.ndarray]:
         """Newton iterations for one step from ``x_prev``; the postures after each iteration."""
@@ -155,14 +130,3 @@ class Pseudoinverse(Method):
                 return candidate
             t *= 0.5
         return x
-
-    @staticmethod
-    def _history(task: Task, paths) -> list[HistoryRecord]:
-        """Record ``k``: every step's posture after ``k`` of its Newton iterations."""
-        longest = max(len(path) for steps in paths for path in steps)
-        history = []
-        for k in range(longest):
-            xs = [np.stack([path[min(k, len(path) - 1)] for path in steps]) for steps in paths]
-            error = max(step_errors(task, s, x).max() for s, x in zip(task.sequences, xs))
-            history.append(HistoryRecord(k + 1, float(error), smoothness(xs, task.sequences)))
-        return history

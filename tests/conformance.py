@@ -16,9 +16,13 @@ from workbench.metrics import BOUNDS_SLACK
 from workbench.runner import Result
 
 
-@lru_cache(maxsize=None)
 def solved(method_name: str, task_name: str, seed: int = 0) -> Result:
     """One run of a method with its default parameters, shared by the checks that only read it."""
+    return _solved(method_name, task_name, seed)
+
+
+@lru_cache(maxsize=None)
+def _solved(method_name: str, task_name: str, seed: int) -> Result:
     return run(make(method_name), load_task(task_name), seed=seed)
 
 

@@ -5,6 +5,11 @@ At a posture ``x`` a step's configurational constraints reduce to the rows that 
 then those of the task's hard constraints on ``x``. Don't-cares and met inequalities drop out.
 :func:`step_residual` returns those rows with their Jacobian, so that every per-step method
 (pseudoinverse, Jacobian transpose) reads the task the same way.
+
+With a non-diagonal ``Gamma`` the rows kept are those of ``Gamma H (y* - c(x))`` where ``H`` is
+1, so a don't-care component never moves the posture through ``Gamma``'s off-diagonal terms:
+``J_A^T (Gamma r)_A`` is then the gradient of ``1/2 r^T Gamma r`` restricted to the rows in force,
+which equals the paper's literal ``J^T Gamma H (y* - c(x))`` whenever ``Gamma`` is diagonal.
 """
 
 from __future__ import annotations
