@@ -8,3 +8,4 @@ from methods import pseudoinverse  # noqa: F401
 from methods import trajopt  # noqa: F401
 from methods import jacobian_transpose  # noqa: F401
 from methods import direct_inverse  # noqa: F401
+from methods import sequential_network  # noqa: F401

@@ -1,0 +1,186 @@
+"""The forward model ``y' = c'(x)``, learned by system identification (eq. 9) and then frozen.
+
+The model subnetwork of Figure 4 takes the articulatory units ``x`` to logistic hidden units
+(0..1) and on to the target units, which are logistic with asymptotes at the ends of the target
+box (the paper's "range -1..1" for the manipulators' workspace, in general the range of the
+identification data widened by :data:`TARGET_MARGIN` on each side)::
+
+    g = sigma(V_h x + c_h),    y' = lo + (hi - lo) * sigma(V_y g + c_y)
+
+Identification ("Simulations"): random articulatory vectors uniform within the plant's bounds,
+the plant's response ``y = c(x)`` as target, gradient descent with momentum on
+``E_m = 1/2 |y - y'|^2`` (eq. 9), averaged over each trial's batch. After learning the model
+serves only to multiply a target-space vector by its Jacobian transpose (eq. 7,
+:meth:`ForwardModel.vjp`); the error it multiplies is measured on the real plant.
+
+Every tensor carries a leading batch dimension ``B``: ``B`` independent models, one per network.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import torch
+
+from methods.sequential_network.functional import logistic
+from workbench.plants import Plant
+
+TARGET_MARGIN = 0.1
+"""Fraction of the identification data's range added on each side to place the target units'
+asymptotes."""
+
+MODEL_WEIGHTS = ("V_h", "c_h", "V_y", "c_y")
+"""The model's learned tensors."""
+
+RMS_WINDOW = 200
+"""Identification trials at the end whose errors (measured on fresh samples before each update,
+so out-of-sample) give the reported RMS error."""
+
+
+@dataclass(frozen=True)
+class ForwardModel:
+    """``B`` frozen model subnetworks ``c'``: ``(B, N, dof) -> (B, N, target_dim)``.
+
+    Attributes:
+        V_h: Hidden weights ``(B, M, dof)``.
+        c_h: Hidden biases ``(B, M)``.
+        V_y: Target-unit weights ``(B, K, M)``.
+        c_y: Target-unit biases ``(B, K)``.
+        lo: Lower asymptotes of the target units ``(B, K)``, workspace units.
+        hi: Upper asymptotes ``(B, K)``.
+    """
+
+    V_h: torch.Tensor
+    c_h: torch.Tensor
+    V_y: torch.Tensor
+    c_y: torch.Tensor
+    lo: torch.Tensor
+    hi: torch.Tensor
+
+    def _forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Hidden activations ``g`` and target-unit logistic values ``sigma(V_y g + c_y)``."""
+        g = logistic(torch.baddbmm(self.c_h[:, None], x, self.V_h.transpose(1, 2)))
+        return g, logistic(torch.baddbmm(self.c_y[:, None], g, self.V_y.transpose(1, 2)))
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        """``y' = c'(x)``: ``(B, N, dof) -> (B, N, K)``."""
+        return torch.addcmul(self.lo[:, None], (self.hi - self.lo)[:, None], self._forward(x)[1])
+
+    def vjp(self, x: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        """``(dy'/dx)^T v`` at ``x`` (B, N, dof) for ``v`` (B, N, K): eq. (7), read right to left.
+
+        Activation flows forward to instantiate the Jacobian; ``v`` itself need not depend on
+        ``y'`` (the paper sends ``Gamma H (y* - c(x))``, measured on the real plant).
+        """
+        g, z = self._forward(x)
+        delta = v * (self.hi - self.lo)[:, None] * z * (1 - z)
+        return (delta @ self.V_y * g * (1 - g)) @ self.V_h
+
+    def jacobian(self, x: torch.Tensor) -> torch.Tensor:
+        """``dy'/dx`` at ``x`` (B, N, dof): ``(B, N, K, dof)``."""
+        g, z = self._forward(x)
+        outer = ((self.hi - self.lo)[:, None] * z * (1 - z))[..., None]  # (B, N, K, 1)
+        inner = self.V_y[:, None] * (g * (1 - g))[:, :, None, :]  # (B, N, K, M)
+        return outer * (inner @ self.V_h[:, None])
+
+    def gradient(self, x: torch.Tensor, y: torch.Tensor) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+        """The gradient of eq. (9), ``E_m = 1/2 |y - y'|^2`` averaged over the N samples, with
+        respect to each weight tensor, at inputs ``x`` (B, N, dof) and plant responses ``y``
+        (B, N, K); and each network's mean ``|y - y'|^2`` (B,)."""
+        g, z = self._forward(x)
+        error = torch.addcmul(self.lo[:, None], (self.hi - self.lo)[:, None], z) - y  # y' - y
+        delta = error * ((self.hi - self.lo) / x.shape[1])[:, None] * z * (1 - z)
+        delta_h = delta @ self.V_y * g * (1 - g)
+        grads = {"V_h": delta_h.transpose(1, 2) @ x, "c_h": delta_h.sum(1),
+                 "V_y": delta.transpose(1, 2) @ g, "c_y": delta.sum(1)}
+        return grads, error.pow(2).sum(-1).mean(-1)
+
+    def distorted(self, fraction: float, generators: list[torch.Generator]) -> ForwardModel:
+        """A copy with Gaussian noise of ``fraction`` of each weight tensor's power added
+        ("Inaccuracies in the model": the paper used one half), per network from its generator."""
+        if fraction == 0:
+            return self
+        noisy = {}
+        for name in MODEL_WEIGHTS:
+            weights = getattr(self, name)
+            power = weights.pow(2).flatten(1).mean(1)  # (B,)
+            noise = torch.stack([torch.randn(weights.shape[1:], generator=g, dtype=weights.dtype)
+                                 for g in generators])
+            scale = torch.sqrt(fraction * power).reshape(-1, *[1] * (weights.ndim - 1))
+            noisy[name] = weights + scale * noise
+        return replace(self, **noisy)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """A learned model and how well it learned.
+
+    Attributes:
+        model: The frozen model.
+        rms_error: Per network (B,), the RMS of ``|y - y'|`` over the last :data:`RMS_WINDOW`
+            trials' fresh samples, workspace units.
+        curve: Per network, the RMS error of each block of 100 trials (B, blocks).
+    """
+
+    model: ForwardModel
+    rms_error: np.ndarray
+    curve: np.ndarray
+
+
+def sample_articulatory(plant: Plant, generator: torch.Generator, n: int) -> torch.Tensor:
+    """``n`` articulatory vectors uniform within the plant's bounds ([-1, 1] where unbounded)."""
+    lower = np.where(np.isfinite(plant.lower), plant.lower, -1.0)
+    upper = np.where(np.isfinite(plant.upper), plant.upper, 1.0)
+    unit = torch.rand(n, plant.dof, generator=generator, dtype=torch.float64)
+    return torch.as_tensor(lower) + torch.as_tensor(upper - lower) * unit
+
+
+def identify(
+    plant: Plant,
+    generators: list[torch.Generator],
+    hidden: int,
+    trials: int,
+    batch: int,
+    rate: float,
+    momentum: float,
+    init_scale: float,
+) -> Identification:
+    """Learn ``B = len(generators)`` forward models of ``plant`` by eq. (9), one per generator.
+
+    Each network draws its identification data (``trials * batch`` articulatory vectors) and then
+    its initial weights, uniform in ``[-init_scale, init_scale]``, from its own generator.
+    """
+    D, K, n = plant.dof, plant.target_dim, trials * batch
+    X = torch.stack([sample_articulatory(plant, g, n) for g in generators])  # (B, n, D)
+    Y = torch.as_tensor(plant.fk(X.reshape(-1, D).numpy())).reshape(len(generators), n, K)
+
+    def uniform(g: torch.Generator, *shape: int) -> torch.Tensor:
+        return init_scale * (2 * torch.rand(shape, generator=g, dtype=torch.float64) - 1)
+
+    low, high = Y.amin(1), Y.amax(1)
+    width = torch.clamp(high - low, min=1e-9)
+    model = ForwardModel(
+        V_h=torch.stack([uniform(g, hidden, D) for g in generators]),
+        c_h=torch.zeros(len(generators), hidden, dtype=torch.float64),
+        V_y=torch.stack([uniform(g, K, hidden) for g in generators]),
+        c_y=torch.zeros(len(generators), K, dtype=torch.float64),
+        lo=low - TARGET_MARGIN * width,
+        hi=high + TARGET_MARGIN * width,
+    )
+    velocity = {name: torch.zeros_like(getattr(model, name)) for name in MODEL_WEIGHTS}
+    squared = torch.empty(len(generators), trials, dtype=torch.float64)
+    for t in range(trials):
+        part = slice(t * batch, (t + 1) * batch)
+        grads, squared[:, t] = model.gradient(X[:, part], Y[:, part])
+        for name, v in velocity.items():
+            v.mul_(momentum).sub_(grads[name], alpha=rate)
+            getattr(model, name).add_(v)
+    blocks = squared[:, : trials - trials % 100].reshape(len(generators), -1, 100) if trials >= 100 \
+        else squared[:, None]
+    return Identification(
+        model=model,
+        rms_error=squared[:, -RMS_WINDOW:].mean(1).sqrt().numpy(),
+        curve=blocks.mean(-1).sqrt().numpy(),
+    )
+

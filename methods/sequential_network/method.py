@@ -1,0 +1,131 @@
+"""The registered method ``sequential-network``: Jordan's (1988) learner through the workbench
+interface.
+
+``solve(task, seed)`` learns the task with one network and returns its recall;
+:meth:`SequentialNetwork.solve_many` learns it with one network per seed as one batched Torch
+computation, each network giving the numbers of its own ``solve``. The learned networks stay on
+the instance (``learned_``), so a study can go on learning a second task (``warm_start``), or
+:meth:`SequentialNetwork.recall` them from other states or with other state dynamics.
+
+Torch is imported by the functions that need it, so that registering the method stays light.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from methods.sequential_network.params import SequentialNetworkParams
+from workbench.errors import WorkbenchError
+from workbench.method import Method, Solution
+from workbench.registry import register
+from workbench.task import Task
+
+if TYPE_CHECKING:
+    from methods.sequential_network.learner import Learned
+
+
+@register("sequential-network")
+class SequentialNetwork(Method):
+    """The paper's sequential network with a learned forward model, trained by eq. (13).
+
+    Attributes:
+        learned_: What the last ``solve`` / ``solve_many`` learned (networks, frozen forward
+            models, plans by sequence name), or absent before the first call.
+        seeds_: The seeds of those networks.
+    """
+
+    Params = SequentialNetworkParams
+    known_failures = {
+        "four-squares": (
+            "four sequences on one network of four hidden units learn too slowly under gradient "
+            "descent with momentum: seed 0 stalls after 669 trials (no 1 % progress in 500) with "
+            "a recall error of 0.41; optimizer=adam, update=pass, learning_rate=0.1, trials=3000 "
+            "satisfies 3 of seeds 0-3 (recall errors 0.002-0.007; the fourth stalls at 0.0102)"
+        ),
+    }
+
+    def solve(self, task: Task, seed: int) -> Solution:
+        """Learn ``task`` with one network from ``seed`` and return its recall."""
+        return self.solve_many(task, [seed])[0]
+
+    def solve_many(self, task: Task, seeds: list[int]) -> list[Solution]:
+        """Learn ``task`` with one independent network per seed, batched; per seed its Solution."""
+        from methods.sequential_network.learner import learn
+
+        previous = self._previous(task, len(seeds)) if self.params.warm_start else None
+        self.learned_, solutions = learn(task, self.params, list(seeds), previous)
+        self.seeds_ = list(seeds)
+        return solutions
+
+    def recall(
+        self,
+        task: Task,
+        n_steps: int | None = None,
+        state: np.ndarray | None = None,
+        phase: float | None = None,
+        radius: float | None = None,
+        feedback: Literal["target", "sensed"] | None = None,
+    ) -> list[np.ndarray]:
+        """Run the learned networks freely on the plans of ``task``'s sequences.
+
+        Args:
+            task: Its sequences name the plans (sequences the networks have learned).
+            n_steps: Steps per sequence (default: the sequence's length).
+            state: Start state (B, S) or (S,) instead of ``<0, 1>`` (e.g. random, to see the
+                learned cycle attract).
+            phase, radius: Replace the state units' ``atan(xi / mu)`` and ``r``. Interpolation
+                (Figure 13): a quarter of the phase over four times the steps advances the state
+                by a quarter step per output, so three outputs fall between learned postures.
+            feedback: ``target`` (the target units' outputs) or ``sensed`` (the plant's
+                endpoint); default the ``recall_feedback`` parameter.
+
+        Returns:
+            Per sequence, the articulatory units (B, n_steps, dof) of the B learned networks.
+        """
+        import torch
+
+        from methods.sequential_network.network import StateDynamics
+        from methods.sequential_network.trial import free_run
+
+        learned = self._previous(task, None)
+        dynamics = learned.net.dynamics
+        if phase is not None or radius is not None:
+            old_phase = float(np.arctan2(dynamics.xi, dynamics.mu))
+            old_radius = float(np.hypot(dynamics.mu, dynamics.xi))
+            dynamics = StateDynamics.from_phase(
+                old_phase if phase is None else phase, old_radius if radius is None else radius,
+                dynamics.beta, dynamics.target_dim, dynamics.articulatory, dynamics.decay,
+            )
+        start = None
+        if state is not None:
+            B = learned.net.weights["hidden.weight"].shape[0]
+            start = torch.as_tensor(np.broadcast_to(state, (B, dynamics.size)).copy())
+        return [
+            free_run(learned.net, learned.model, task, learned.plan_index(s.name),
+                     n_steps or len(s), feedback or self.params.recall_feedback, start, dynamics)
+            for s in task.sequences
+        ]
+
+    def _previous(self, task: Task, batch: int | None) -> Learned | None:
+        """The learned state if it fits ``task``'s plant (and ``batch`` networks), for warm
+        starts (``None`` before the first solve) and recall (an error if missing)."""
+        learned = getattr(self, "learned_", None)
+        if learned is None:
+            if batch is None:
+                raise WorkbenchError("sequential-network has not learned anything yet: call solve first")
+            return None
+        if (learned.dof, learned.target_dim) != (task.plant.dof, task.plant.target_dim):
+            raise WorkbenchError(
+                f"the learned networks drive a plant of {learned.dof} units and {learned.target_dim} "
+                f"targets; task {task.name!r} has {task.plant.dof} and {task.plant.target_dim}"
+            )
+        B = learned.net.weights["hidden.weight"].shape[0]
+        if batch is not None and B != batch:
+            raise WorkbenchError(f"warm start needs {B} seeds, as learned; got {batch}")
+        if batch is None:
+            unknown = [s.name for s in task.sequences if s.name not in learned.plan_names]
+            if unknown:
+                raise WorkbenchError(f"no plan learned for sequence(s) {', '.join(unknown)}")
+        return learned

@@ -1,0 +1,194 @@
+"""The parameters of the sequential-network learner, every one documented with its paper source.
+
+This module imports no Torch, so that registering the method stays light.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+
+@dataclass(frozen=True)
+class SequentialNetworkParams:
+    """Parameters of :class:`~methods.sequential_network.method.SequentialNetwork`.
+
+    Architecture ("Sequential networks", "Simulations"; Figures 2-4):
+
+    Attributes:
+        plan_units: Plan units, fed by the external input and constant within a sequence (6).
+        hidden_units: Logistic (0..1) hidden units of the sequential subnetwork (4).
+        plans: ``random``: one fixed random plan vector per sequence, uniform in [-1, 1]^P,
+            from the seed. ``learned``: one *local* plan unit per sequence (a standard basis
+            vector) feeding ``plan_units`` *distributed* plan units, logistic with asymptotes
+            -1 and 1, whose weights are learned from the error reaching them (footnotes 20-21).
+        phase: Phase angle ``atan(xi / mu)`` of the state oscillators, radians; ``None`` gives
+            ``2 pi / n`` with ``n`` the longest sequence of the task, so that an n-step cyclic
+            sequence is one period.
+        radius: ``r = sqrt(mu^2 + xi^2)``, the modulus of the eigenvalues ``mu +- i xi``;
+            < 1 makes the oscillator decay towards its driven orbit.
+        feedback_gain: ``beta``, the fixed gain of the recurrent connections from the target
+            units (and from the articulatory units, with ``articulatory_feedback``) to the
+            state units. Small, because in recall the state receives the model's outputs,
+            ``y*`` plus the model's error (about 0.08 RMS), where learning fed it ``y*``: over
+            20 ``cyclic-square`` seeds the worst recall error was 0.008 with 0.1, 0.004 with
+            0.05 (tolerance 0.01).
+        articulatory_feedback: Add one state unit per articulatory unit, a first-order linear
+            filter ``s <- articulatory_decay * s + beta * x`` (footnote 21).
+        articulatory_decay: The auto-connection of those filter units, in [0, 1).
+        init_scale: Weights start uniform in ``[-init_scale, init_scale]``, biases at 0
+            (learned plan weights at a tenth of that: "small random values").
+
+    Forward model (system identification, "Nonlinear constraints", eq. 9):
+
+    Attributes:
+        model_hidden_units: Logistic hidden units of the model subnetwork (4).
+        model_trials: Identification trials, each one gradient step of eq. (9) (2000).
+        model_batch: Random articulatory vectors per identification trial, uniform within the
+            plant's bounds.
+        model_rate: Learning rate of identification (gradient of the batch-mean ``E_m``).
+        model_momentum: Momentum of identification.
+        model_distortion: After identification, add Gaussian noise to every weight and bias
+            tensor of the frozen model with ``fraction`` of that tensor's mean power (the
+            paper's "Inaccuracies in the model" used 0.5); 0 for none.
+        jacobian: ``model``: the error is sent back through the frozen model's Jacobian
+            transpose (the paper); ``plant``: the plant's true Jacobian instead, in every phase
+            (a study option: eq. 8 with known kinematics).
+
+    Learning trials ("Combining configurational and temporal constraints", eq. 13):
+
+    Attributes:
+        trials: Most learning trials before refinement; a trial runs one sequence, sequences
+            interspersed in turn (trial ``t`` runs sequence ``t mod m``).
+        update: ``trial``: the weights change after every trial; ``pass``: after a pass
+            through all ``m`` sequences, with the gradients of its trials summed (eq. 3).
+        optimizer: ``momentum`` (gradient descent with momentum, the paper's) or ``adam``.
+        learning_rate: ``alpha`` of eq. (3), or Adam's step size.
+        momentum: Momentum coefficient (Adam: ``beta_1``; ``beta_2`` is 0.999).
+        lambda_gain: ``kappa`` in the paper's rule ``lambda = kappa * E``: ``lambda``
+            proportional to the trial's total configurational error
+            ``E = 1/2 sum_i |H_i (y*_i - c(x_i))|^2_Gamma`` (plus the hard constraints on ``x``),
+            workspace units squared. 3 was the best of 0.3, 1 and 3 for trials to tolerance on
+            ``cyclic-square`` over 20 seeds. ``lambda`` also weighs the canonical-posture term
+            ``gamma sum |x_i - x0|^2``, part of the task's temporal constraint, so that it fades
+            with ``lambda`` ("large initial values of lambda and gamma").
+        closing_step: Include the closing step ``x_1 - x_n`` of a cyclic sequence in the
+            smoothness gradient (eq. 12 itself sums ``i = 2..n`` only; the workbench's
+            smoothness metric and ``trajopt`` count it).
+        stop_error: Stop learning once every sequence's learning-trial error is within
+            ``stop_error * task.tolerance`` (the paper stops when the sequence is performed);
+            the recall then adds the model's error fed back through ``beta``.
+        patience: Also stop when the largest learning error has not fallen by 1 % for this many
+            trials (an unreachable or contradictory task).
+
+    Beyond the paper (:mod:`~methods.sequential_network.learner`, "Phases"; all 0 or
+    ``model`` reproduce the paper, :data:`REFINED` is the measured setting):
+
+    Attributes:
+        refine_trials: After the stop condition, go on for this many trials with ``lambda``
+            decoupled from the error, then settle by the paper's rule.
+        lambda_floor: ``lambda = max(kappa E, lambda_floor)`` during refinement.
+        multiplier_rate: Gain ``rho`` of the multipliers ``mu_i <- mu_i + rho H_i (y*_i - c(x_i))``
+            that shift the targets during refinement and so keep the constraints met while
+            ``lambda`` stays up (0: a plain penalty, whose equilibrium misses the targets).
+        refine_jacobian: The Jacobian the error is sent back through after the learning phase:
+            the frozen ``model``'s, or the ``plant``'s.
+
+    Recall:
+
+    Attributes:
+        recall_feedback: What the state units receive when the network runs freely after
+            learning: ``target``: the target units' outputs ``c'(x)`` (the paper);
+            ``sensed``: the plant's endpoint ``c(x)``.
+        warm_start: Continue from the network already on the instance (same plant): keep its
+            forward model and weights, reuse plan vectors of sequences it knows by name and draw
+            new ones for the others. Otherwise every ``solve`` starts afresh from the seed.
+    """
+
+    plan_units: int = 6
+    hidden_units: int = 4
+    plans: Literal["random", "learned"] = "random"
+    phase: float | None = None
+    radius: float = 0.9
+    feedback_gain: float = 0.05
+    articulatory_feedback: bool = False
+    articulatory_decay: float = 0.5
+    init_scale: float = 0.5
+
+    model_hidden_units: int = 4
+    model_trials: int = 2000
+    model_batch: int = 10
+    model_rate: float = 0.3
+    model_momentum: float = 0.9
+    model_distortion: float = 0.0
+    jacobian: Literal["model", "plant"] = "model"
+
+    trials: int = 1500
+    update: Literal["trial", "pass"] = "trial"
+    optimizer: Literal["momentum", "adam"] = "momentum"
+    learning_rate: float = 1.0
+    momentum: float = 0.9
+    lambda_gain: float = 3.0
+    closing_step: bool = False
+    stop_error: float = 0.2
+    patience: int = 500
+
+    refine_trials: int = 0
+    lambda_floor: float = 0.0
+    multiplier_rate: float = 0.0
+    refine_jacobian: Literal["model", "plant"] = "model"
+
+    recall_feedback: Literal["target", "sensed"] = "target"
+    warm_start: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("plan_units", "hidden_units", "model_hidden_units", "model_trials",
+                     "model_batch", "trials", "patience"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if not isinstance(self.refine_trials, int) or self.refine_trials < 0:
+            raise ValueError(f"refine_trials must be an integer >= 0, got {self.refine_trials!r}")
+        _choice("plans", self.plans, ("random", "learned"))
+        _choice("jacobian", self.jacobian, ("model", "plant"))
+        _choice("refine_jacobian", self.refine_jacobian, ("model", "plant"))
+        _choice("update", self.update, ("trial", "pass"))
+        _choice("optimizer", self.optimizer, ("momentum", "adam"))
+        _choice("recall_feedback", self.recall_feedback, ("target", "sensed"))
+        if self.phase is not None and not (math.isfinite(self.phase) and 0 < self.phase < math.pi):
+            raise ValueError(f"phase must be in (0, pi) radians or None, got {self.phase}")
+        _within("radius", self.radius, 0.0, 1.0, closed_high=True)
+        _within("articulatory_decay", self.articulatory_decay, 0.0, 1.0, closed_low=True)
+        _within("momentum", self.momentum, 0.0, 1.0, closed_low=True)
+        _within("model_momentum", self.model_momentum, 0.0, 1.0, closed_low=True)
+        for name in ("init_scale", "model_rate", "learning_rate", "stop_error"):
+            _within(name, getattr(self, name), 0.0, math.inf)
+        for name in ("feedback_gain", "model_distortion", "lambda_gain", "lambda_floor", "multiplier_rate"):
+            _within(name, getattr(self, name), 0.0, math.inf, closed_low=True)
+
+
+REFINED: dict[str, object] = dict(
+    refine_trials=1000, lambda_floor=0.1, multiplier_rate=0.02, refine_jacobian="plant", closing_step=True,
+)
+"""The refinement beyond the paper as parameter overrides, ``make("sequential-network",
+**REFINED)``: learn by the paper's rule to the stop condition (with the closing step in the
+gradient), then 1000 trials with ``lambda >= 0.1``, multipliers of gain 0.02 and the plant's
+Jacobian, then settle. On ``cyclic-square`` over 20 seeds: 20 satisfied, median trials to
+tolerance 69, median smoothness 1.03 times ``trajopt``'s optimum (the paper's rule: 1.78)."""
+
+
+def _choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+
+
+def _within(name: str, value: float, low: float, high: float, closed_low: bool = False,
+            closed_high: bool = False) -> None:
+    """Raise ValueError unless ``value`` is a finite number in the interval from ``low`` to
+    ``high`` (each end open or closed)."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value >= low if closed_low else value > low)
+    ok = ok and (value <= high if closed_high else value < high)
+    if not ok:
+        left, right = "[" if closed_low else "(", "]" if closed_high else ")"
+        raise ValueError(f"{name} must be in {left}{low}, {high}{right}, got {value!r}")

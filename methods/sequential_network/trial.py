@@ -1,0 +1,278 @@
+"""One learning trial (eq. 13) and one free run (recall) of ``B`` sequential networks.
+
+A learning trial on sequence ``j`` ("Simulations"): the plan ``p_j`` is clamped, the state
+started at ``<0, 1>``, and at every step ``i`` activation passes forward to the articulatory
+units ``x_i``, to the real plant ``y_i = c(x_i)`` (Pinocchio) and to the model's target units
+``y'_i = c'(x_i)``. The step's constraint in force is chosen at ``y_i``
+(``step.resolve(y_i)``: for a button, the endpoint nearest to it, again at every step) and gives
+the masked error ``H_i (y*_i - c(x_i)) = step.residual(y_i)``. Then the state units receive the
+*teacher-forced* target values (footnote 19): the constraint's interval applied to the target
+units' outputs, ``clip(y'_i, lo_i, hi_i)``, which is the external target ``y*_i`` on an ``eq``
+component, the actual output on a don't-care, and on an inequality or range the actual output
+where it is met and the violated bound where it is not.
+
+After the pass, eq. (13) is formed at the articulatory units: the weighted error
+``H_i Gamma H_i (y*_i - c(x_i))`` sent back through the frozen model's Jacobian transpose (or the
+plant's); for a diagonal ``Gamma`` this is eq. (13)'s ``Gamma H_i (y*_i - c(x_i))``, and for a full
+one it keeps a don't-care from receiving error through ``Gamma``'s off-diagonal terms (the
+gradient of ``1/2 |H (y* - c)|^2_Gamma``, as :func:`workbench.residuals.step_residual` weighs the
+rows in force). The hard constraints on ``x`` and the optimality criteria (their gains at the
+trial's ``g(t)``) enter through their own Jacobians, and the smoothness terms
+``-lambda Lambda G (x_i - x_{i-1})`` at step ``i`` and ``+lambda Lambda G (x_i - x_{i-1})`` at
+step ``i - 1`` (in the domain ``d(x)``, with the canonical-posture term);
+:meth:`SequentialNet.gradient` takes the sum into the weights.
+
+The gradient is that of eq. (12) with the state inputs ``s_i`` held fixed (the plan part of
+``q_i`` follows learned plan weights). Under teacher forcing the
+fed-back values on ``eq`` components are the external targets, so on tasks of equalities the
+inputs do not depend on the weights at all and the gradient is exact; where actual outputs are
+fed back (don't-cares, met inequalities, articulatory feedback) their dependence on the weights
+is not followed back through time, as in the paper's one-step backpropagation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from methods.sequential_network.forward_model import ForwardModel
+from methods.sequential_network.network import SequentialNet, StateDynamics
+from workbench.constraints import StepConstraint, TargetConstraint
+from workbench.task import Task
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The terms of eq. (12) for one task, as tensors.
+
+    Attributes:
+        task: The task.
+        Gamma: ``Gamma`` (K, K).
+        W: The symmetric part of ``Lambda G`` (dof, dof).
+        closing: Per sequence, whether the closing step ``x_1 - x_n`` is in the gradient.
+    """
+
+    task: Task
+    Gamma: torch.Tensor
+    W: torch.Tensor
+    closing: tuple[bool, ...]
+
+    @classmethod
+    def of(cls, task: Task, closing_step: bool) -> Objective:
+        """The objective of ``task``; ``closing_step`` adds cyclic sequences' closing steps."""
+        M = task.smoothness.matrix(task.plant.dof)
+        return cls(task, torch.as_tensor(task.Gamma), torch.as_tensor(0.5 * (M + M.T)),
+                   tuple(closing_step and s.cyclic for s in task.sequences))
+
+
+@dataclass(frozen=True)
+class Pass:
+    """What one teacher-forced pass through sequence ``j`` leaves for eq. (13).
+
+    Attributes:
+        q: Inputs ``<p_j | s_i>`` (B, n, P + S).
+        h: Hidden activations (B, n, H).
+        a: Articulatory net inputs (B, n, dof).
+        x: Articulatory units (B, n, dof).
+        residual: ``H_i (y*_i - c(x_i))`` (B, n, K), measured on the plant, workspace units.
+        H: The diagonal of ``H_i`` (B, n, K): 1 on the rows in force.
+    """
+
+    q: torch.Tensor
+    h: torch.Tensor
+    a: torch.Tensor
+    x: torch.Tensor
+    residual: np.ndarray
+    H: np.ndarray
+
+
+@dataclass(frozen=True)
+class Terms:
+    """Eq. (12)-(13) at one pass, per network, before the smoothness weight ``lambda`` is chosen.
+
+    Attributes:
+        constraint_descent: The configurational part of ``-dJ/dx_i`` (B, n, dof): the error sent
+            back through the Jacobian transpose, the hard constraints' and the criteria's terms.
+        temporal_gradient: ``dT/dx_i`` (B, n, dof), the smoothness terms of eq. (13) for steps
+            ``i`` and ``i - 1`` (and the posture term).
+        configurational: ``E = 1/2 sum_i (|Gamma^(1/2) r_i|^2 + |r_hard,i|^2)`` (B,).
+        temporal: The temporal constraint ``T = 1/2 sum (d_i - d_{i-1})^T Lambda G (..) +
+            gamma sum |x_i - x0|^2`` (B,).
+        criteria: ``sum 1/2 g(t) (k(x_i) - k*)^2`` (B,).
+        errors: Each step's error ``sqrt(|r_i|^2 + |r_hard,i|^2)`` (B, n), workspace units.
+    """
+
+    constraint_descent: torch.Tensor
+    temporal_gradient: torch.Tensor
+    configurational: np.ndarray
+    temporal: np.ndarray
+    criteria: np.ndarray
+    errors: np.ndarray
+
+    def descent(self, lam: np.ndarray) -> torch.Tensor:
+        """``-dJ/dx_i`` (B, n, dof) with smoothness weight ``lam`` (B,): eq. (13)'s articulatory
+        error vectors."""
+        return self.constraint_descent - torch.as_tensor(lam)[:, None, None] * self.temporal_gradient
+
+    def J(self, lam: np.ndarray) -> np.ndarray:
+        """Eq. (12), ``E + lambda T`` plus the criteria, per network (B,)."""
+        return self.configurational + lam * self.temporal + self.criteria
+
+
+def _groups(constraints: list[TargetConstraint]) -> list[tuple[TargetConstraint, list[int]]]:
+    """The distinct constraints among ``constraints`` (one per network) with the rows that
+    carry each: a button resolves to one of a few, so each is applied batched."""
+    groups: dict[int, list[int]] = {}
+    for b, constraint in enumerate(constraints):
+        groups.setdefault(id(constraint), []).append(b)
+    return [(constraints[rows[0]], rows) for rows in groups.values()]
+
+
+def _apply(groups: list[tuple[TargetConstraint, list[int]]], values: np.ndarray, method: str) -> np.ndarray:
+    """``constraint.<method>(values[rows])`` for every group, assembled row by row."""
+    if len(groups) == 1:
+        return getattr(groups[0][0], method)(values)
+    out = np.empty_like(values)
+    for constraint, rows in groups:
+        out[rows] = getattr(constraint, method)(values[rows])
+    return out
+
+
+def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
+                   plan_index: int) -> Pass:
+    """Run sequence ``j`` of ``task`` on plan ``plan_index`` with teacher forcing."""
+    steps: tuple[StepConstraint, ...] = task.sequences[j].steps
+    p = net.plan(plan_index)
+    drive = net.plan_drive(p)
+    s = net.dynamics.initial(p.shape[0])
+    states, hs, as_, xs, residuals, masks = [], [], [], [], [], []
+    for step in steps:
+        h, a, x = net.step(drive, s)  # (B, H), (B, dof), (B, dof)
+        y = task.plant.fk(x.numpy())  # (B, K), the real plant
+        groups = _groups([step.resolve(row) for row in y])
+        residuals.append(_apply(groups, y, "residual"))
+        masks.append(_apply(groups, y, "H"))
+        # clip(y', lo, hi); a constraint that fixes every component feeds back its targets
+        # whatever it clips, so y' is not needed.
+        fixed = all(np.all(c.lower == c.upper) for c, _ in groups)
+        outputs = y if fixed else model(x[:, None])[:, 0].numpy()
+        states.append(s)
+        s = net.dynamics.step(s, torch.as_tensor(_apply(groups, outputs, "reference")), x)
+        hs.append(h)
+        as_.append(a)
+        xs.append(x)
+    q = torch.cat([p[:, None].expand(-1, len(steps), -1), torch.stack(states, 1)], dim=-1)
+    return Pass(q, torch.stack(hs, 1), torch.stack(as_, 1), torch.stack(xs, 1),
+                np.stack(residuals, 1), np.stack(masks, 1))
+
+
+def _hard_terms(task: Task, x: np.ndarray, trial: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hard constraints on ``x`` and the criteria at ``x`` (N, dof): their descent
+    ``sum J_k^T r - g(t) J_k^T (k - k*)`` (N, dof), ``|r_hard|^2`` (N,) and the criteria's
+    ``1/2 g (k - k*)^2`` (N,); zeros when the task has neither."""
+    descent = np.zeros_like(x)
+    squared = np.zeros(len(x))
+    cost = np.zeros(len(x))
+    for hard in task.constraints:
+        r = hard.constraint.residual(hard.function.value(x))  # (N, dim)
+        squared += np.sum(r**2, axis=-1)
+        descent += np.stack([hard.function.jacobian(row).T @ rn for row, rn in zip(x, r)])
+    for criterion in task.criteria:
+        gain = criterion.gain(trial)
+        k = criterion.function.value(x) - criterion.target  # (N, 1)
+        cost += 0.5 * gain * np.sum(k**2, axis=-1)
+        descent -= gain * np.stack([criterion.function.jacobian(row).T @ kn for row, kn in zip(x, k)])
+    return descent, squared, cost
+
+
+def _domain(task: Task, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """The smoothness domain ``d(x)`` at ``x`` (B, n, dof) and its elementwise derivative
+    ``dd/dx`` (every articulation map acts unit by unit): ``x`` itself and ``None`` (the
+    identity) for the articulatory domain, joint coordinates and the articulation's ``dq/dx``
+    for the joint domain (the identity for plants without joints)."""
+    if task.smoothness.domain != "joint":
+        return x, None
+    flat = x.reshape(-1, x.shape[-1]).numpy()
+    d = torch.as_tensor(task.plant.to_joint(flat)).reshape(x.shape)
+    articulation = getattr(task.plant, "articulation", None)
+    return d, None if articulation is None else torch.as_tensor(articulation.dq_dx(flat)).reshape(x.shape)
+
+
+def temporal(objective: Objective, j: int, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The temporal constraint ``T`` (B,) of sequence ``j`` at ``x`` (B, n, dof) and its gradient
+    ``dT/dx`` (B, n, dof): the smoothness terms of eq. (13) for steps ``i`` and ``i - 1``."""
+    spec = objective.task.smoothness
+    n = x.shape[1]
+    d, slope = _domain(objective.task, x)
+    diffs = d[:, 1:] - d[:, :-1]  # d_i - d_{i-1}, i = 2..n
+    closing = objective.closing[j] and n > 1
+    if closing:
+        diffs = torch.cat([diffs, d[:, :1] - d[:, -1:]], dim=1)  # d_1 - d_n
+    weighted = diffs @ objective.W  # Lambda G (d_i - d_{i-1})
+    grad = torch.zeros_like(d)
+    grad[:, 1:] += weighted[:, : n - 1]
+    grad[:, :-1] -= weighted[:, : n - 1]
+    if closing:
+        grad[:, 0] += weighted[:, -1]
+        grad[:, -1] -= weighted[:, -1]
+    value = 0.5 * (diffs * weighted).sum((1, 2))
+    if slope is not None:
+        grad = grad * slope
+    if spec.posture_weight > 0:
+        offset = x - torch.as_tensor(spec.posture)
+        value = value + spec.posture_weight * offset.pow(2).sum((1, 2))
+        grad = grad + 2 * spec.posture_weight * offset
+    return value, grad
+
+
+def terms(objective: Objective, model: ForwardModel, run: Pass, j: int, trial: int,
+          shift: np.ndarray | None = None, plant_rows: np.ndarray | None = None) -> Terms:
+    """Eq. (13)'s pieces at the articulatory units for pass ``run`` of sequence ``j``, with the
+    criteria's gains at ``trial``.
+
+    ``shift`` (B, n, K), the refinement's multipliers, moves the targets the error is sent back
+    from, ``H (y* + shift - c(x))``; the reported error and ``E`` stay those of the real targets.
+    The networks where ``plant_rows`` (B,) is true send it back through the plant's Jacobian
+    ``dc/dx`` instead of the model's ``dc'/dx``.
+    """
+    task = objective.task
+    B, n, D = run.x.shape
+    residual = torch.as_tensor(run.residual)
+    H = torch.as_tensor(run.H)
+    weighted = H * (residual @ objective.Gamma)  # H Gamma H (y* - c(x))
+    sent = weighted if shift is None else H * ((residual + H * torch.as_tensor(shift)) @ objective.Gamma)
+    descent = model.vjp(run.x, sent)
+    if plant_rows is not None and plant_rows.any():
+        rows = np.flatnonzero(plant_rows)
+        J = task.plant.jacobian(run.x[rows].reshape(-1, D).numpy())
+        J = torch.as_tensor(J).reshape(len(rows), n, -1, D)
+        descent[rows] = (sent[rows, :, :, None] * J).sum(-2)  # J^T sent, elementwise per row
+    hard, squared, cost = _hard_terms(task, run.x.reshape(-1, D).numpy(), trial)
+    T, grad_T = temporal(objective, j, run.x)
+    squared = squared.reshape(B, n)
+    E = 0.5 * ((residual * weighted).sum((1, 2)).numpy() + squared.sum(1))
+    errors = np.sqrt(np.sum(run.residual**2, axis=-1) + squared)
+    return Terms(descent + torch.as_tensor(hard).reshape(B, n, D), grad_T, E, T.numpy(),
+                 cost.reshape(B, n).sum(1), errors)
+
+
+def free_run(net: SequentialNet, model: ForwardModel, task: Task, plan_index: int, n_steps: int,
+             feedback: str, state: torch.Tensor | None = None,
+             dynamics: StateDynamics | None = None) -> np.ndarray:
+    """Recall: the network runs by itself for ``n_steps`` from ``state`` (default ``<0, 1>``),
+    feeding back its target units' outputs (``feedback="target"``) or the plant's endpoint
+    (``"sensed"``); optional ``dynamics`` replace the state units' fixed weights. Returns the
+    articulatory units (B, n_steps, dof)."""
+    dynamics = dynamics or net.dynamics
+    B = net.weights["hidden.weight"].shape[0]
+    drive = net.plan_drive(net.plan(plan_index))
+    s = dynamics.initial(B) if state is None else state
+    xs = []
+    for _ in range(n_steps):
+        _, _, x = net.step(drive, s)
+        fed = model(x[:, None])[:, 0] if feedback == "target" else torch.as_tensor(task.plant.fk(x.numpy()))
+        s = dynamics.step(s, fed, x)
+        xs.append(x)
+    return torch.stack(xs, 1).numpy()

@@ -1,0 +1,242 @@
+"""The sequential-network learner: architecture, forward model, teacher forcing, batching, recall,
+warm starts and parameters. Its gradient is tested in ``test_sequential_network_gradient.py``;
+the conformance suite runs it on every standard task."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from methods.sequential_network import SequentialNetworkParams, learner
+from methods.sequential_network.forward_model import identify
+from methods.sequential_network.network import StateDynamics
+from methods.sequential_network.params import REFINED
+from methods.sequential_network.trial import teacher_forced
+from workbench import evaluate, load_task, make
+from workbench.constraints import TargetConstraint
+from workbench.errors import ParameterError, WorkbenchError
+from workbench.metrics import smoothness
+from workbench.task import Sequence, Task
+
+QUICK = dict(model_trials=200, trials=60)
+"""Small budgets for tests of the machinery, not of the learning."""
+
+
+def test_registering_the_method_does_not_import_torch():
+    # The package alone, without methods/__init__.py (whose other methods are not ours to judge).
+    code = (
+        "import importlib.util, sys, types\n"
+        "package = types.ModuleType('methods')\n"
+        "package.__path__ = list(importlib.util.find_spec('methods').submodule_search_locations)\n"
+        "sys.modules['methods'] = package\n"
+        "import methods.sequential_network\n"
+        "print('sequential-network' in __import__('workbench').registry._registry, 'torch' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True", "False"]
+
+
+def test_state_dynamics_oscillate_with_the_phase_and_radius():
+    dynamics = StateDynamics.from_phase(2 * math.pi / 5, 0.9, 0.05, target_dim=4)
+    assert dynamics.size == 4
+    assert torch.equal(dynamics.initial(1), torch.tensor([[0.0, 1.0, 0.0, 1.0]], dtype=torch.float64))
+    A = torch.stack([dynamics.step(e[None], torch.zeros(1, 4), torch.zeros(1, 6))[0]
+                     for e in torch.eye(4, dtype=torch.float64)], dim=1)  # columns: images of e_k
+    eigenvalues = torch.linalg.eigvals(A)
+    assert torch.allclose(eigenvalues.abs(), torch.full((4,), 0.9, dtype=torch.float64))
+    assert torch.allclose(eigenvalues.angle().abs(), torch.full((4,), 2 * math.pi / 5, dtype=torch.float64))
+    fed = dynamics.step(torch.zeros(1, 4), torch.tensor([[1.0, 2.0, 3.0, 4.0]]), torch.zeros(1, 6))
+    assert torch.allclose(fed, 0.05 * torch.tensor([[1.0, 2.0, 3.0, 4.0]], dtype=torch.float64))
+    assert learner.default_phase(load_task("cyclic-square")) == pytest.approx(math.pi / 2)
+
+
+def test_articulatory_feedback_adds_first_order_filters():
+    dynamics = StateDynamics.from_phase(1.0, 0.9, 0.5, target_dim=2, articulatory=6, decay=0.25)
+    s = dynamics.initial(1)
+    assert s.shape == (1, 8) and torch.all(s[0, 2:] == 0)
+    x = torch.linspace(-1, 1, 6, dtype=torch.float64)[None]
+    after = dynamics.step(torch.ones(1, 8, dtype=torch.float64), torch.zeros(1, 2), x)
+    assert torch.allclose(after[0, 2:], 0.25 + 0.5 * x[0])
+
+
+def test_forward_model_learns_and_reports_its_error():
+    task = load_task("cyclic-square")
+    found = identify(task.plant, [torch.Generator().manual_seed(0)], 4, 2000, 10, 0.3, 0.9, 0.5)
+    assert found.curve[0, -1] < 0.5 * found.curve[0, 0]
+    assert 0 < found.rms_error[0] < 0.12  # workspace units; the arm reaches 0.9
+    model = found.model
+    x = torch.rand(1, 5, 6, generator=torch.Generator().manual_seed(1), dtype=torch.float64) * 2 - 1
+    v = torch.randn(1, 5, 2, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    vjp = model.vjp(x, v)
+    assert torch.allclose(vjp, (v[..., None, :] @ model.jacobian(x))[..., 0, :], atol=1e-14)
+    x.requires_grad_(True)
+    (model(x) * v).sum().backward()
+    assert torch.allclose(vjp, x.grad, atol=1e-14)
+
+
+def test_model_distortion_has_the_given_fraction_of_the_weights_power():
+    plant = load_task("cyclic-square").plant
+    model = identify(plant, [torch.Generator().manual_seed(0)], 40, 50, 10, 0.3, 0.9, 0.5).model
+    noisy = model.distorted(0.5, [torch.Generator().manual_seed(1)])
+    ratio = (noisy.V_h - model.V_h).pow(2).mean() / model.V_h.pow(2).mean()
+    assert 0.35 < float(ratio) < 0.65  # 240 samples of a chi-square around one half
+    assert model.distorted(0.0, []) is model
+
+
+def test_teacher_forcing_feeds_targets_and_actual_outputs():
+    """Eq components feed back their external target, free components the target units'
+    output, inequalities the output clipped into their interval."""
+    plant = load_task("cyclic-square").plant
+    steps = (TargetConstraint.build([0.3, np.nan]), TargetConstraint.build([0.2, 9.0], kinds=["ge", "le"]),
+             TargetConstraint.build([0.3, 0.0]))
+    task = Task("mixed", plant, (Sequence("s", steps),))
+    params = SequentialNetworkParams(model_trials=50, radius=0.5, phase=1.0, feedback_gain=0.5)
+    generators = [torch.Generator().manual_seed(0)]
+    learned = learner.build(task, params, generators)
+    learned.net.add_plans(generators, 1, params.init_scale, False)
+    run = teacher_forced(learned.net, learned.model, task, 0, 0)
+    dynamics, states = learned.net.dynamics, run.q[0, :, params.plan_units:]
+    unforced = [dynamics.step(states[i][None], torch.zeros(1, 2, dtype=torch.float64), run.x[:, i])[0]
+                for i in range(2)]
+    fed = [(states[i + 1] - unforced[i]) / dynamics.beta for i in range(2)]  # s' = A s + beta y
+    outputs = learned.model(run.x)[0]
+    assert fed[0][0] == pytest.approx(0.3) and fed[0][1] == pytest.approx(float(outputs[0, 1]))
+    assert fed[1][0] == pytest.approx(max(0.2, float(outputs[1, 0])))
+    assert fed[1][1] == pytest.approx(min(9.0, float(outputs[1, 1])))
+
+
+@pytest.mark.parametrize(
+    "name, overrides",
+    [
+        ("cyclic-square", dict(trials=60)),
+        ("two-arm", dict(trials=40)),
+        ("four-squares", dict(trials=24, plans="learned", articulatory_feedback=True, update="pass",
+                              optimizer="adam", learning_rate=0.05)),
+        ("cyclic-square", dict(REFINED, stop_error=30.0, trials=10, refine_trials=40)),
+    ],
+    ids=["cyclic", "buttons", "learned-plans-adam", "refinement"],
+)
+def test_batched_networks_equal_their_single_runs(name, overrides):
+    task, seeds = load_task(name), [4, 0]
+    overrides = dict(overrides, model_trials=100)
+    many = make("sequential-network", **overrides).solve_many(task, seeds)
+    for seed, batched in zip(seeds, many):
+        single = make("sequential-network", **overrides).solve(task, seed)
+        assert len(single.history) == len(batched.history)
+        for a, b in zip(single.x, batched.x):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-10)
+        errors = [r.error for r in single.history], [r.error for r in batched.history]
+        np.testing.assert_allclose(*errors, rtol=0, atol=1e-10)
+
+
+def test_same_seed_same_numbers_other_seed_other_numbers():
+    task = load_task("cyclic-square")
+    first, again, other = (make("sequential-network", **QUICK).solve(task, s) for s in (5, 5, 6))
+    np.testing.assert_array_equal(first.x[0], again.x[0])
+    assert not np.allclose(first.x[0], other.x[0])
+
+
+def test_history_info_and_recall():
+    task = load_task("cyclic-square")
+    method = make("sequential-network")
+    solution = method.solve(task, 0)
+    history = solution.history
+    assert [r.iteration for r in history] == list(range(1, len(history) + 1))
+    assert history[-1].error <= 0.2 * task.tolerance < history[0].error
+    assert solution.info["trials"] == len(history) and 0 < solution.info["model_rms_error"] < 0.2
+    assert len(solution.info["model_curve"]) == 20  # one RMS per 100 identification trials
+    np.testing.assert_array_equal(method.recall(task)[0][0], solution.x[0])
+    # The history's smoothness is the workbench metric of the learning trials.
+    assert history[-1].smoothness == pytest.approx(smoothness(solution.x, task.sequences), rel=0.05)
+    assert evaluate(task, solution).satisfied
+
+
+def test_recall_from_other_states_dynamics_and_feedback():
+    task = load_task("cyclic-square")
+    method = make("sequential-network", **QUICK)
+    method.solve(task, 0)
+    free = method.recall(task, n_steps=12, state=np.array([0.3, -0.2]))[0]
+    assert free.shape == (1, 12, 6) and np.all(np.abs(free) < 1)
+    slow = method.recall(task, n_steps=16, phase=math.pi / 8)[0]
+    assert slow.shape == (1, 16, 6)
+    np.testing.assert_array_equal(slow[0, 0], method.recall(task)[0][0, 0])  # same start state
+    sensed, targets = method.recall(task, feedback="sensed")[0], method.recall(task)[0]
+    np.testing.assert_array_equal(sensed[0, 0], targets[0, 0])  # the first step precedes feedback
+    assert not np.array_equal(sensed[0, 1:], targets[0, 1:])
+    with pytest.raises(WorkbenchError, match="no plan learned for sequence"):
+        method.recall(load_task("line-a"))
+
+
+def test_warm_start_keeps_the_model_and_learns_a_second_task():
+    first, second = load_task("cyclic-square"), load_task("shifted-square")
+    method = make("sequential-network", warm_start=True, **QUICK)
+    method.solve(first, 0)
+    model = method.learned_.model
+    method.solve(second, 0)
+    assert torch.equal(method.learned_.model.V_h, model.V_h)  # the frozen model is kept
+    assert method.learned_.plan_names == ["ccw", "ccw-shifted"]
+    assert method.recall(first)[0].shape == (1, 4, 6)  # the first task's plan is still there
+    with pytest.raises(WorkbenchError, match="drive a plant of 6 units"):
+        method.solve(load_task("toy-linear"), 0)
+    with pytest.raises(WorkbenchError, match="has not learned anything yet"):
+        make("sequential-network").recall(first)
+
+
+def test_study_options_run():
+    task = load_task("cyclic-square")
+    for overrides in (dict(jacobian="plant"), dict(model_distortion=0.5), dict(plans="learned"),
+                      dict(articulatory_feedback=True), dict(closing_step=True), dict(update="pass"),
+                      dict(optimizer="adam", learning_rate=0.03), dict(recall_feedback="sensed")):
+        solution = make("sequential-network", **QUICK, **overrides).solve(task, 1)
+        assert solution.status == "ok" and np.all(np.isfinite(solution.x[0])), overrides
+
+
+def test_refinement_keeps_learning_after_the_stop_condition():
+    task = load_task("cyclic-square")
+    solution = make("sequential-network", **dict(REFINED, refine_trials=30)).solve(task, 0)
+    start = solution.info["refine_start"]
+    assert start is not None and len(solution.history) >= start + 30
+    assert evaluate(task, solution).satisfied
+
+
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        (dict(hidden_units=0), "hidden_units must be an integer >= 1"),
+        (dict(plans="local"), "plans must be one of random, learned"),
+        (dict(radius=1.5), r"radius must be in \(0.0, 1.0\]"),
+        (dict(phase=4.0), r"phase must be in \(0, pi\)"),
+        (dict(momentum=1.0), r"momentum must be in \[0.0, 1.0\)"),
+        (dict(learning_rate=-1.0), "learning_rate must be in"),
+        (dict(refine_trials=-1), "refine_trials must be an integer >= 0"),
+    ],
+)
+def test_bad_parameters_name_the_parameter(overrides, words):
+    with pytest.raises(ParameterError, match=words):
+        make("sequential-network", **overrides)
+
+
+def test_units_without_bounds_are_linear():
+    from workbench.plants import LinearPlant
+
+    task = Task("free", LinearPlant(np.eye(2)), (Sequence("s", (TargetConstraint.build([0.5, -0.8]),
+                                                                TargetConstraint.build([0.6, -0.8]))),))
+    method = make("sequential-network", model_trials=500, learning_rate=0.1)
+    solution = method.solve(task, 0)
+    assert evaluate(task, solution).satisfied
+    assert method.learned_.net.output.half.tolist() == [0.0, 0.0]  # x = a
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_divergence_gives_failed_solutions_that_say_why():
+    from workbench.plants import LinearPlant
+
+    task = Task("free", LinearPlant(np.eye(2)), (Sequence("s", (TargetConstraint.build([0.5, -0.8]),)),))
+    method = make("sequential-network", model_trials=100, trials=20, learning_rate=1e200)
+    solutions = method.solve_many(task, [0, 1])
+    assert all(s.status == "failed" and "diverged after trial" in s.message for s in solutions)
