@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import math
 import sys
 from typing import Any
@@ -47,7 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seeds", type=int, help="number of seeds (default: the study's)")
     run.add_argument("--methods", type=_names, help="comma-separated method names or labels")
     run.add_argument("--tasks", type=_names, help="comma-separated task names")
-    run.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    run.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                     help="local worker processes (default: one per CPU core)")
     run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
     run.add_argument("--time-limit", type=float, help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
