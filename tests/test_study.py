@@ -133,3 +133,20 @@ def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
     missing = subprocess.run([sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode == 2 and "has no results.csv" in missing.stderr
+
+
+def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume(tmp_path):
+    """Reproducibility of every registered method (not only the fast ones) wherever it ran."""
+    from workbench import available
+
+    study = Study("every", "", tasks=("line-a",), seeds=2,
+                  methods=tuple(MethodSpec(m) for m in available() if not m.startswith("test-")))
+    run_study(study, tmp_path / "one", quiet=True, outputs=False, workers=1)
+    run_study(study, tmp_path / "two", quiet=True, outputs=False, workers=2)
+    partial = tmp_path / "resumed"
+    run_study(study, partial, quiet=True, outputs=False, seeds=1)  # half the grid, then the rest
+    run_study(study, partial, quiet=True, outputs=False)
+    reference = comparable(tmp_path / "one")
+    assert len(reference) == 2 * len(study.methods) and reference["status"].ne("failed").all()
+    pd.testing.assert_frame_equal(comparable(tmp_path / "two"), reference)
+    pd.testing.assert_frame_equal(comparable(partial), reference)
