@@ -59,8 +59,8 @@ def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
         title = (f"{row.task} / {row.label}, seed {row.seed}: {row.status}, max error {row.max_error:.2g}, "
                  f"smoothness {row.smoothness:.3g}")
         stem = folder / "figures" / "postures" / f"{_slug(row.task)}__{_slug(row.label)}"
-        for suffix in FORMATS:
-            paths.append(plot_postures(load_task(row.task), trajectories(cell), stem.with_suffix(suffix), title))
+        plot_postures(load_task(row.task), trajectories(cell), stem.with_suffix(FORMATS[0]), title, also=FORMATS[1:])
+        paths += [stem.with_suffix(suffix) for suffix in FORMATS]
     return paths
 
 

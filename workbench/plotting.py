@@ -80,9 +80,11 @@ def _draw_units(ax, x: np.ndarray, title: str) -> None:
     ax.set_title(title, fontsize=9)
 
 
-def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str = "") -> Path:
+def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str = "",
+                  also: tuple[str, ...] = ()) -> Path:
     """Draw every sequence of ``xs`` (per sequence ``(n, dof)``) on ``task`` and save to ``path``
-    (the format follows the suffix: ``.png``, ``.svg``, ``.pdf``)."""
+    (the format follows the suffix: ``.png``, ``.svg``, ``.pdf``), and to the same path with
+    each suffix in ``also`` (the figure is drawn once)."""
     drawable = hasattr(task.plant, "link_points")
     count = len(xs)
     columns = min(count, 4)
@@ -101,5 +103,6 @@ def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str
         figure.suptitle(title, fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
+    for target in (path, *(path.with_suffix(suffix) for suffix in also)):
+        figure.savefig(target, dpi=120)
     return path
