@@ -150,3 +150,18 @@ def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume
     assert len(reference) == 2 * len(study.methods) and reference["status"].ne("failed").all()
     pd.testing.assert_frame_equal(comparable(tmp_path / "two"), reference)
     pd.testing.assert_frame_equal(comparable(partial), reference)
+
+
+def test_cells_of_a_batched_method_go_together_and_others_alone():
+    from workbench.pool import batches
+    from workbench.study import cells
+
+    study = Study("b", "", tasks=("line-a", "line-b"), seeds=3,
+                  methods=(MethodSpec("pseudoinverse"), MethodSpec("sequential-network")))
+    grid = cells(study, list(study.methods), list(study.tasks), 3)
+    items = batches(grid, size=2)
+    assert sorted(c.key for item in items for c in item) == sorted(c.key for c in grid)  # each once
+    learner = [item for item in items if item[0].method == "sequential-network"]
+    assert [len(item) for item in learner] == [2, 2, 1, 1]  # 3 seeds per task, at most 2 a batch
+    assert all(len({(c.task, c.param_hash) for c in item}) == 1 for item in learner)
+    assert all(len(item) == 1 for item in items if item[0].method == "pseudoinverse")

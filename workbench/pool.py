@@ -1,8 +1,10 @@
 """Where a study's cells are computed: local worker processes, or a Dask cluster.
 
-Both executors take cells and yield :class:`~workbench.results_io.CellOutput` objects as they
-finish, in any order; the result of a cell does not depend on where it ran. :func:`compute` is the
-one function that turns a cell into its output, everywhere.
+Both executors take work items (:func:`batches`: one cell, or the cells of a method with
+``solve_many`` that differ only in their seed, computed as one batch) and yield
+:class:`~workbench.results_io.CellOutput` objects as they finish, in any order; the result of a
+cell does not depend on where it ran, nor on the batch it ran in. :func:`compute` is the one
+function that turns a work item into its outputs, everywhere.
 
 :class:`LocalPool` keeps ``workers`` long-lived processes (spawned, so each imports the project
 once). A cell that runs past the time limit has its worker terminated and replaced, and becomes a
@@ -31,30 +33,64 @@ def _limit_threads() -> None:
         sys.modules["torch"].set_num_threads(1)
 
 
-def compute(cell: Cell, plugins: tuple[str, ...] = ()) -> CellOutput:
-    """Solve one cell and return its rows (a method's exception becomes a failed row).
+def batches(cells: list[Cell], size: int = 16) -> list[tuple[Cell, ...]]:
+    """Work items: cells of a method with ``solve_many`` that differ only in the seed go together
+    (up to ``size``), every other cell alone."""
+    from workbench.registry import get
+
+    items: list[tuple[Cell, ...]] = []
+    groups: dict[tuple, list[Cell]] = {}
+    for cell in cells:
+        if hasattr(get(cell.method), "solve_many"):
+            group = groups.setdefault((cell.task, cell.method, cell.params, cell.label), [])
+            if not group:
+                items.append(())  # a place in the order, filled below
+                group.append(len(items) - 1)
+            group.append(cell)
+        else:
+            items.append((cell,))
+    for group in groups.values():
+        index, members = group[0], group[1:]
+        chunks = [tuple(members[i:i + size]) for i in range(0, len(members), size)]
+        items[index] = chunks[0]
+        items.extend(chunks[1:])
+    return items
+
+
+def compute(cells: tuple[Cell, ...], plugins: tuple[str, ...] = ()) -> list[CellOutput]:
+    """Solve one work item (one cell, or cells batched over seeds) and return their rows; a
+    method's exception becomes failed rows.
 
     ``plugins`` are loaded first (:func:`workbench.registry.load_plugin`), so that methods a user
     registered with ``--load`` exist in worker processes too."""
-    import numpy as np
-
     from workbench.registry import load_plugin, loaded_plugins, make
-    from workbench.runner import run
+    from workbench.runner import run, run_many
     from workbench.standard_tasks import load_task
 
     for plugin in plugins:
         if plugin not in loaded_plugins():
             load_plugin(plugin)
     _limit_threads()
+    first = cells[0]
     try:
-        task = load_task(cell.task)
-        method = make(cell.method, **cell.param_dict)
+        task = load_task(first.task)
+        method = make(first.method, **first.param_dict)
     except Exception as error:  # cannot happen for a validated grid, but never lose the worker
-        return failed_output(cell, f"{type(error).__name__}: {error}", 0.0)
-    result = run(method, task, cell.seed, study=cell.study, label=cell.label)
+        return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]
+    if len(cells) == 1:
+        results = [run(method, task, first.seed, study=first.study, label=first.label)]
+    else:
+        results = run_many(method, task, [cell.seed for cell in cells], study=first.study, label=first.label)
+    _limit_threads()  # a method may have imported torch just now
+    return [_output(cell, result) for cell, result in zip(cells, results)]
+
+
+def _output(cell: Cell, result) -> CellOutput:
+    """A result's rows for the three tables."""
+    import numpy as np
+
     row = result.row()
     row["task"] = cell.task
-    _limit_threads()  # a method may have imported torch just now
     key = {k: row[k] for k in ("study", "task", "method", "param_hash", "seed")}
     solution = result.solution
     history, trajectory = [], []
@@ -80,12 +116,12 @@ def failed_output(cell: Cell, message: str, wall_s: float) -> CellOutput:
 
 
 def _worker(connection: Connection, plugins: tuple[str, ...]) -> None:
-    """A worker process: compute cells sent on ``connection`` until it receives ``None``."""
+    """A worker process: compute work items sent on ``connection`` until it receives ``None``."""
     while True:
-        cell = connection.recv()
-        if cell is None:
+        item = connection.recv()
+        if item is None:
             return
-        connection.send(compute(cell, plugins))
+        connection.send(compute(item, plugins))
 
 
 class LocalPool:
@@ -104,41 +140,44 @@ class LocalPool:
         child.close()
         return process, parent
 
-    def run(self, cells: Iterable[Cell]) -> Iterator[CellOutput]:
-        """Compute ``cells``, yielding each output as it finishes."""
-        queue = list(cells)[::-1]
+    def run(self, items: Iterable[tuple[Cell, ...]]) -> Iterator[CellOutput]:
+        """Compute the work items, yielding each cell's output as its item finishes. An item's
+        time limit is the per-cell limit times its number of cells."""
+        queue = list(items)[::-1]
         idle = [self._start() for _ in range(min(self.workers, len(queue)))]
-        busy: dict[Connection, tuple[Any, Cell, float]] = {}
+        busy: dict[Connection, tuple[Any, tuple[Cell, ...], float]] = {}
         try:
             while queue or busy:
                 while idle and queue:
                     process, connection = idle.pop()
-                    cell = queue.pop()
-                    connection.send(cell)
-                    busy[connection] = (process, cell, time.monotonic())
+                    item = queue.pop()
+                    connection.send(item)
+                    busy[connection] = (process, item, time.monotonic())
                 now = time.monotonic()
-                timeout = min(start + self.time_limit - now for _, _, start in busy.values())
+                timeout = min(start + self.time_limit * len(item) - now for _, item, start in busy.values())
                 ready = wait(list(busy), timeout=max(0.0, timeout))
                 for connection in ready:
-                    process, cell, start = busy.pop(connection)
+                    process, item, start = busy.pop(connection)
                     try:
-                        output = connection.recv()
+                        outputs = connection.recv()
                     except (EOFError, OSError):
                         process.join(timeout=5)
-                        yield failed_output(cell, f"the worker process died (exit code {process.exitcode})",
-                                            time.monotonic() - start)
+                        for cell in item:
+                            yield failed_output(cell, f"the worker process died (exit code {process.exitcode})",
+                                                (time.monotonic() - start) / len(item))
                         idle.append(self._start())
                         continue
                     idle.append((process, connection))
-                    yield output
+                    yield from outputs
                 now = time.monotonic()
-                for connection, (process, cell, start) in list(busy.items()):
-                    if now - start >= self.time_limit:
+                for connection, (process, item, start) in list(busy.items()):
+                    if now - start >= self.time_limit * len(item):
                         process.terminate()
                         process.join(timeout=5)
                         del busy[connection]
-                        yield failed_output(cell, f"stopped at the time limit of {self.time_limit:g} s",
-                                            now - start)
+                        for cell in item:
+                            yield failed_output(cell, f"stopped at the time limit of {self.time_limit:g} s per row",
+                                                (now - start) / len(item))
                         idle.append(self._start())
         finally:
             for process, connection in idle + [(p, c) for c, (p, _, _) in busy.items()]:
@@ -156,8 +195,8 @@ class DaskPool:
     LocalCluster of ``workers`` single-threaded processes.
 
     Dask cannot stop one running task, so the time limit is applied to the whole grid's progress:
-    when no cell finishes for ``time_limit`` seconds, the cells still running become ``failed``
-    rows and are cancelled.
+    when no work item finishes for ``time_limit`` seconds times the largest item's cells, the
+    cells still running become ``failed`` rows and are cancelled.
     """
 
     def __init__(self, address: str, workers: int, time_limit: float, plugins: tuple[str, ...] = ()) -> None:
@@ -166,7 +205,7 @@ class DaskPool:
         self.time_limit = float(time_limit)
         self.plugins = plugins
 
-    def run(self, cells: Iterable[Cell]) -> Iterator[CellOutput]:
+    def run(self, items: Iterable[tuple[Cell, ...]]) -> Iterator[CellOutput]:
         try:
             from distributed import Client, LocalCluster, as_completed
         except ImportError:
@@ -181,23 +220,25 @@ class DaskPool:
         else:
             client = Client(self.address)
         try:
-            cells = list(cells)
-            futures = {client.submit(compute, cell, self.plugins, pure=False): cell for cell in cells}
-            pending = as_completed(futures, timeout=self.time_limit)
+            futures = {client.submit(compute, item, self.plugins, pure=False): item for item in items}
+            largest = max((len(item) for item in futures.values()), default=1)
+            pending = as_completed(futures, timeout=self.time_limit * largest)
             started = time.monotonic()
             try:
                 for future in pending:
-                    cell = futures.pop(future)
+                    item = futures.pop(future)
                     if future.status == "error":
-                        yield failed_output(cell, f"dask: {future.exception()}", time.monotonic() - started)
+                        for cell in item:
+                            yield failed_output(cell, f"dask: {future.exception()}", time.monotonic() - started)
                     else:
-                        yield future.result()
+                        yield from future.result()
                     started = time.monotonic()
             except TimeoutError:
-                for future, cell in futures.items():
+                for future, item in futures.items():
                     future.cancel()
-                    yield failed_output(cell, f"no cell finished within the time limit of {self.time_limit:g} s",
-                                        time.monotonic() - started)
+                    for cell in item:
+                        yield failed_output(cell, f"no work finished within the time limit of {self.time_limit:g} s",
+                                            time.monotonic() - started)
         finally:
             client.close()
             if cluster is not None:

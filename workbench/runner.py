@@ -75,3 +75,20 @@ def run(method: Method, task: Task, seed: int, study: str = "", label: str = "")
     wall = time.perf_counter() - start
     return Result(task.name, method.name, method.param_dict(), seed, evaluate(task, solution), wall,
                   solution, study, label)
+
+
+def run_many(method: Method, task: Task, seeds: list[int], study: str = "", label: str = "") -> list[Result]:
+    """:func:`run` for several seeds at once, through the method's ``solve_many(task, seeds)``
+    (one batched computation giving each seed the numbers of its own ``solve``). The rows share
+    the batch's time equally; an exception fails every row of the batch."""
+    start = time.perf_counter()
+    try:
+        solutions = method.solve_many(task, list(seeds))
+    except Exception as error:  # a failing method becomes failed rows, never a crash
+        wall = (time.perf_counter() - start) / len(seeds)
+        metrics = failed_metrics(f"{type(error).__name__}: {error}")
+        return [Result(task.name, method.name, method.param_dict(), seed, metrics, wall, None, study, label)
+                for seed in seeds]
+    wall = (time.perf_counter() - start) / len(seeds)
+    return [Result(task.name, method.name, method.param_dict(), seed, evaluate(task, solution), wall, solution,
+                   study, label) for seed, solution in zip(seeds, solutions)]

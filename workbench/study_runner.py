@@ -16,7 +16,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from workbench.errors import UnknownNameError, WorkbenchError
-from workbench.pool import DaskPool, LocalPool
+from workbench.pool import DaskPool, LocalPool, batches
 from workbench.registry import available, loaded_plugins
 from workbench.results_io import ResultStore
 from workbench.standard_tasks import load_task
@@ -99,7 +99,7 @@ def run_study(
     failed = 0
     with tqdm(total=len(grid), initial=len(grid) - len(todo), disable=quiet, unit="row",
               desc=study.name, dynamic_ncols=True) as progress:
-        for output in executor.run(todo):
+        for output in executor.run(batches(todo)):
             store.append(output)
             failed += output.row["status"] == "failed"
             progress.set_postfix(failed=failed, refresh=False)
