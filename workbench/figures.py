@@ -100,32 +100,41 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
 
 
 def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """Two panels, tasks along x and one bar per method: the median smoothness of the satisfied
+    rows (a method with none on a task gets an ``x`` instead of a bar: an unsatisfied
+    trajectory's smoothness means nothing), and the median max error of all rows that ran."""
     usable = results[results["status"] != "failed"]
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
-    figure = Figure(figsize=(max(7.0, 1.1 * len(tasks) * max(1, len(labels)) * 0.45 + 2), 6.4),
-                    layout="constrained")
+    figure = Figure(figsize=(min(16.0, 2.0 + 1.3 * len(tasks)), 7.0), layout="constrained")
     smooth_ax, error_ax = figure.subplots(2, 1, sharex=True)
     width = 0.8 / max(1, len(labels))
     positions = np.arange(len(tasks))
     for k, label in enumerate(labels):
         offset = positions - 0.4 + width * (k + 0.5)
-        for ax, column in ((smooth_ax, "smoothness"), (error_ax, "max_error")):
-            stats = [usable[(usable["task"] == t) & (usable["label"] == label)][column].quantile([0.25, 0.5, 0.75])
-                     for t in tasks]
-            q25, q50, q75 = (np.array([s.iloc[i] for s in stats]) for i in range(3))
-            ax.bar(offset, q50, width, label=label if ax is smooth_ax else None,
+        rows = usable[usable["label"] == label]
+        colour = f"C{k % 10}"
+        for ax, column, subset in ((smooth_ax, "smoothness", rows[rows["satisfied"].astype(bool)]),
+                                   (error_ax, "max_error", rows)):
+            stats = np.array([subset[subset["task"] == t][column].quantile([0.25, 0.5, 0.75]).to_numpy()
+                              for t in tasks])  # (tasks, 3), NaN where there is no row
+            q25, q50, q75 = stats.T
+            ax.bar(offset, q50, width, color=colour, label=label if ax is smooth_ax else None,
                    yerr=[q50 - q25, q75 - q50], capsize=2, error_kw={"lw": 0.8})
-    smooth_ax.set_ylabel("smoothness (articulatory units²)")
+            if ax is smooth_ax:
+                missing = np.isnan(q50)
+                ax.plot(offset[missing], np.zeros(missing.sum()), "x", color=colour, ms=7, mew=2)
+    smooth_ax.set_ylabel("smoothness of satisfied rows\n(articulatory units²)")
     error_ax.set_ylabel("max error (workspace units)")
     error_ax.set_yscale("log")
-    for task in tasks:
+    for i, task in enumerate(tasks):
         tolerance = load_task(task).tolerance
-        i = tasks.index(task)
         error_ax.hlines(tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
     error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)
-    smooth_ax.set_title("median over seeds, inter-quartile whiskers; dotted: each task's tolerance", fontsize=9)
-    smooth_ax.legend(fontsize=7, ncols=min(4, len(labels)))
+    smooth_ax.set_title("median over seeds with inter-quartile whiskers; x: no satisfied row; "
+                        "dotted: each task's tolerance", fontsize=9)
+    smooth_ax.set_ylim(0, 1.2 * smooth_ax.get_ylim()[1])  # room for the legend above the bars
+    smooth_ax.legend(fontsize=8, ncols=min(5, len(labels)), loc="upper right")
     for ax in (smooth_ax, error_ax):
         ax.grid(alpha=0.3, axis="y")
     return _save(figure, folder / "figures" / "comparison")
