@@ -129,7 +129,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         if row["status"] == "failed":
             print(f"workbench: no plot: the method failed ({row['message']})", file=sys.stderr)
         else:
-            title = f"{task.name} / {method.name} (seed {args.seed}): {row['status']}, max error {row['max_error']:.2g}"
+            title = f"{task.name} / {method.name} (seed {args.seed})\n{row['status']}, max error {row['max_error']:.2g}"
             plot_postures(task, result.solution.x, args.plot, title)
     return 0
 

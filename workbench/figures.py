@@ -56,7 +56,7 @@ def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
                     & (traj["param_hash"] == row.param_hash) & (traj["seed"] == row.seed)]
         if cell.empty:
             continue
-        title = (f"{row.task} / {row.label}, seed {row.seed}: {row.status}, max error {row.max_error:.2g}, "
+        title = (f"{row.task} / {row.label}, seed {row.seed}\n{row.status}, max error {row.max_error:.2g}, "
                  f"smoothness {row.smoothness:.3g}")
         stem = folder / "figures" / "postures" / f"{_slug(row.task)}__{_slug(row.label)}"
         plot_postures(load_task(row.task), trajectories(cell), stem.with_suffix(FORMATS[0]), title, also=FORMATS[1:])
