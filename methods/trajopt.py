@@ -101,6 +101,12 @@ class TrajoptParams:
             raise ValueError(f"options must be a dict, got {self.options!r}")
 
 
+def _in_joint_space(plant) -> bool:
+    """Whether the NLP's variables are joint coordinates: for plants with an articulation map
+    and a joint-space CasADi function (Pinocchio robots); otherwise they are ``x`` itself."""
+    return hasattr(plant, "casadi_joint_fk") and hasattr(plant, "articulation")
+
+
 class Problem:
     """The NLP of one task shape, built once: decision variables, objective, constraint rows.
 
@@ -120,7 +126,7 @@ class Problem:
 
         # -- decision variables: one column per step (joint coordinates for robots) ------------
         z = ca.SX.sym("z", dof)
-        if hasattr(plant, "casadi_joint_fk"):  # a Pinocchio robot: optimise in joint space
+        if _in_joint_space(plant):
             x_of_z = ca.Function("x", [z], [plant.articulation.casadi_to_articulatory(z)])
             y_of_z = plant.casadi_joint_fk()
             lower, upper = plant.articulation.joint_limits(plant.lower, plant.upper)
@@ -164,7 +170,7 @@ class Problem:
         self.objective = ca.Function("objective", [nlp["x"]], [objective])
         self.solver = ca.nlpsol("trajopt", solver, nlp, {**QUIET.get(solver, {}), **options})
         self.x_of_z = x_of_z.map(total)
-        self.to_z = plant.to_joint if hasattr(plant, "casadi_joint_fk") else (lambda x: np.asarray(x))
+        self.to_z = plant.to_joint if _in_joint_space(plant) else (lambda x: np.asarray(x))
         self.lbz = np.tile(lower, total)
         self.ubz = np.tile(upper, total)
         self.build_s = time.perf_counter() - start
@@ -176,7 +182,7 @@ _problems: OrderedDict[str, Problem] = OrderedDict()
 def _signature(task: Task, solver: str, options: dict[str, Any]) -> str:
     """A key for the NLP's shape: everything that changes it except the targets (bounds)."""
     plant = task.plant
-    fk = plant.casadi_joint_fk() if hasattr(plant, "casadi_joint_fk") else plant.casadi_fk()
+    fk = plant.casadi_joint_fk() if _in_joint_space(plant) else plant.casadi_fk()
     spec = task.smoothness
     parts: list[Any] = [
         type(plant).__name__, plant.dof, plant.target_dim, plant.lower, plant.upper, fk.serialize(),

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,8 @@ from workbench.standard_tasks import load_task
 from workbench.study import FIGURES
 
 FORMATS = (".png", ".svg")
+
+_task = lru_cache(maxsize=None)(load_task)  # each task read once per draw_figures call
 
 
 def _slug(text: str) -> str:
@@ -50,16 +53,15 @@ def best_rows(results: pd.DataFrame) -> pd.DataFrame:
 
 def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
     paths = []
-    traj = read_table(folder, "trajectories.csv")
+    cells = dict(list(read_table(folder, "trajectories.csv").groupby(["task", "method", "param_hash", "seed"])))
     for row in best_rows(results).itertuples():
-        cell = traj[(traj["task"] == row.task) & (traj["method"] == row.method)
-                    & (traj["param_hash"] == row.param_hash) & (traj["seed"] == row.seed)]
-        if cell.empty:
+        cell = cells.get((row.task, row.method, row.param_hash, row.seed))
+        if cell is None:
             continue
         title = (f"{row.task} / {row.label}, seed {row.seed}\n{row.status}, max error {row.max_error:.2g}, "
                  f"smoothness {row.smoothness:.3g}")
         stem = folder / "figures" / "postures" / f"{_slug(row.task)}__{_slug(row.label)}"
-        plot_postures(load_task(row.task), trajectories(cell), stem.with_suffix(FORMATS[0]), title, also=FORMATS[1:])
+        plot_postures(_task(row.task), trajectories(cell), stem.with_suffix(FORMATS[0]), title, also=FORMATS[1:])
         paths += [stem.with_suffix(suffix) for suffix in FORMATS]
     return paths
 
@@ -86,7 +88,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
             label = labels.get((method, param_hash), method)
             (line,) = ax.plot(curves.index, q50, lw=1.6, label=f"{label} ({curves.shape[1]} seeds)")
             ax.fill_between(curves.index, q25, q75, color=line.get_color(), alpha=0.2, lw=0)
-        tolerance = load_task(task).tolerance
+        tolerance = _task(task).tolerance
         ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}")
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -128,7 +130,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     error_ax.set_ylabel("max error (workspace units)")
     error_ax.set_yscale("log")
     for i, task in enumerate(tasks):
-        tolerance = load_task(task).tolerance
+        tolerance = _task(task).tolerance
         error_ax.hlines(tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
     error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)
     smooth_ax.set_title("median over seeds with inter-quartile whiskers; x: no satisfied row; "
@@ -143,6 +145,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
 def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES) -> list[Path]:
     """Draw the figures named in ``which`` from the CSVs in ``folder``; returns the files."""
     folder = Path(folder)
+    _task.cache_clear()
     results = read_table(folder, "results.csv")
     drawers = {"postures": draw_postures, "convergence": draw_convergence, "comparison": draw_comparison}
     paths = []

@@ -43,10 +43,6 @@ class CellOutput:
     history: list[dict[str, Any]] = field(default_factory=list)
     trajectory: list[dict[str, Any]] = field(default_factory=list)
 
-    @property
-    def key(self) -> tuple:
-        return tuple(self.row[k] for k in KEY)
-
 
 def _key(values: dict[str, Any]) -> tuple:
     return (str(values["study"]), str(values["task"]), str(values["method"]), str(values["param_hash"]),

@@ -94,9 +94,6 @@ class Cell:
         """(study, task, method, parameter hash, seed): the identity of a result row."""
         return (self.study, self.task, self.method, self.param_hash, self.seed)
 
-    def describe(self) -> str:
-        return f"{self.task} / {self.label} / seed {self.seed}"
-
 
 def cells(study: Study, methods: list[MethodSpec], tasks: list[str], seeds: int) -> list[Cell]:
     """The grid, in a fixed order: task, then method, then seed."""
