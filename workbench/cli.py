@@ -54,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--time-limit", type=float, help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quick", action="store_true",
+                     help="paper studies only: reduced size (fewer trials and starts), as the tests run them")
     for name, text in (("plot", "rebuild the figures of a study folder from its CSVs"),
                        ("report", "rebuild summary.md of a study folder from its CSVs")):
         command = commands.add_parser(name, help=text)
@@ -138,11 +140,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     import time
 
     import studies
+    from workbench.study import Study
     from workbench.study_runner import run_study
 
     study = studies.load(args.study)
     folder = args.out or f"results/{study.name}"
     start = time.perf_counter()
+    if not isinstance(study, Study):
+        return _run_paper(study, folder, args, start)
+    if args.quick:
+        raise WorkbenchError(f"--quick applies to paper studies; {study.name!r} is a grid study")
     done = run_study(study, folder, seeds=args.seeds, methods=args.methods, tasks=args.tasks,
                      workers=args.workers, dask=args.dask, fresh=args.fresh, quiet=args.quiet,
                      time_limit=args.time_limit)
@@ -150,6 +157,30 @@ def cmd_run(args: argparse.Namespace) -> int:
           f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
           f"see {done.folder / 'summary.md'} and {done.folder / 'figures'}")
     return 0
+
+
+def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> int:
+    """``workbench run`` for a paper study or the ``paper`` suite."""
+    import time
+
+    import studies
+    from workbench.reproduction import PaperSuite, run_suite
+
+    for option in ("methods", "tasks", "dask", "time_limit"):
+        if getattr(args, option) is not None:
+            raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
+    names = study.studies if isinstance(study, PaperSuite) else (study.name,)
+    if isinstance(study, PaperSuite):
+        records = run_suite([studies.load(n) for n in names], folder, args.seeds, args.quick, args.fresh, args.quiet)
+        summary = f"{folder}/summary.md"
+    else:
+        records = run_suite([study], folder, args.seeds, args.quick, args.fresh, args.quiet)
+        summary = f"{folder}/{study.name}/summary.md"
+    for record in records:
+        verdict = {"failed": "FAILED"}.get(record["status"], "supported" if record["supported"] else "not supported")
+        print(f"{record['study']:<20} {verdict:<14} {record['verdict']}")
+    print(f"{study.name}: {len(records)} studies in {folder} in {time.perf_counter() - start:.1f} s; see {summary}")
+    return 1 if any(r["status"] == "failed" for r in records) else 0
 
 
 def cmd_rebuild(args: argparse.Namespace) -> int:

@@ -39,7 +39,9 @@ def _square_limits(points: np.ndarray, margin: float = 0.08, least: float = 0.6)
     return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
 
 
-def _draw_postures(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str) -> None:
+def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str) -> None:
+    """Overlay ``x`` (n, dof), the postures of ``sequence``'s steps, on ``ax``, light to dark,
+    with the base, the step numbers at the endpoints and the buttons."""
     plant = task.plant
     shades = np.linspace(0.35, 1.0, len(x))
     drawn = []
@@ -94,7 +96,7 @@ def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str
     for ax, x, sequence in zip(axes, xs, task.sequences):
         label = f"{sequence.name} ({len(sequence)} steps)"
         if drawable:
-            _draw_postures(ax, task, sequence, np.asarray(x), label)
+            draw_sequence(ax, task, sequence, np.asarray(x), label)
         else:
             _draw_units(ax, np.asarray(x), label)
     for ax in axes[count:]:

@@ -178,6 +178,7 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
     shifts = [np.zeros((B, len(s), task.plant.target_dim)) for s in task.sequences]  # mu_i
     histories: list[list[HistoryRecord]] = [[] for _ in range(B)]
     lam_last = np.zeros(B)
+    postures: list[list] = [[] for _ in range(B)]  # (trial, sequence, x) when recording
     diverged = np.zeros(B, dtype=int)  # trial after which the weights became non-finite (0: never)
     best = np.full(B, np.inf)  # best largest learning error so far
     last_progress = np.zeros(B, dtype=int)  # trial of its last improvement by PROGRESS
@@ -203,6 +204,9 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
         errors[active, j] = now.errors.max(1)[active]
         costs[active, j] = now.J(lam)[active]
         xs[j][active] = run.x.numpy()[active]
+        if params.record_postures:
+            for b in np.flatnonzero(active):
+                postures[b].append((t + 1, j, xs[j][b].tolist()))
         lam_last[active] = lam[active]
         error, total = errors.max(1), costs.sum(1)
         smooth = np.where(np.isnan(error), np.nan, _smoothness(xs, task))
@@ -224,7 +228,9 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
             phase[broken] = DONE
             for w in net.weights.values():
                 w[torch.as_tensor(broken)] = 0.0
+    recorded = {"trial_postures": postures} if params.record_postures else {}
     return histories, {
+        **recorded,
         "trials": [len(h) for h in histories],
         "refine_start": [int(r) if r >= 0 else None for r in refine_start],
         "final_lambda": lam_last.tolist(),

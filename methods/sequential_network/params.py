@@ -104,6 +104,9 @@ class SequentialNetworkParams:
         warm_start: Continue from the network already on the instance (same plant): keep its
             forward model and weights, reuse plan vectors of sequences it knows by name and draw
             new ones for the others. Otherwise every ``solve`` starts afresh from the seed.
+        record_postures: Keep every learning trial's postures in the solution's
+            ``info["trial_postures"]``: a list of ``(trial, sequence index, x)`` with ``x`` the
+            (n, dof) articulatory vectors of that trial, for figures such as Figure 9.
     """
 
     plan_units: int = 6
@@ -141,6 +144,7 @@ class SequentialNetworkParams:
 
     recall_feedback: Literal["target", "sensed"] = "target"
     warm_start: bool = False
+    record_postures: bool = False
 
     def __post_init__(self) -> None:
         for name in ("plan_units", "hidden_units", "model_hidden_units", "model_trials",

@@ -1,0 +1,82 @@
+"""What the paper studies share: learning with the sequential network, trajopt's optimum, figures.
+
+Every reproduction learns with ``sequential-network`` at its defaults (the paper's rule), one
+network per seed as one batched computation, unless the study says otherwise; ``trajopt`` gives
+the optimum of the same task where the study has one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from workbench.figures import FORMATS
+from workbench.method import Method, Solution
+from workbench.metrics import Metrics, evaluate
+from workbench.registry import make
+from workbench.runner import Result, run
+from workbench.task import Task
+
+QUICK_TRIALS = 600
+"""Learning trials at reduced size (the tests); the full size uses the method's default."""
+
+
+def learner(quick: bool, **params) -> Method:
+    """``sequential-network`` with ``params`` (fewer trials when ``quick``)."""
+    if quick:
+        params = {"trials": QUICK_TRIALS, "patience": 300} | params
+    return make("sequential-network", **params)
+
+
+def learn(task: Task, seeds: list[int], quick: bool, method: Method | None = None,
+          **params) -> tuple[Method, list[Solution], list[Metrics]]:
+    """Learn ``task`` with one network per seed (on ``method`` if given, e.g. to warm-start);
+    returns the method (holding the learned networks), the solutions and their metrics."""
+    method = method or learner(quick, **params)
+    solutions = method.solve_many(task, seeds)
+    return method, solutions, [evaluate(task, s) for s in solutions]
+
+
+def optimum(task: Task, quick: bool) -> Result:
+    """``trajopt``'s best of 20 random starts (4 when ``quick``) on ``task``, seed 0."""
+    return run(make("trajopt", starts=4 if quick else 20), task, 0)
+
+
+def with_sequences(task: Task, name: str, *others: Task) -> Task:
+    """``task`` with the sequences of ``others`` added (same plant): one network learns them all."""
+    sequences = task.sequences + tuple(s for other in others for s in other.sequences)
+    return replace(task, name=name, sequences=sequences)
+
+
+def endpoints(task: Task, x: np.ndarray) -> np.ndarray:
+    """The target-space outputs ``c(x_i)`` of postures ``x`` (n, dof): (n, target_dim)."""
+    return np.array([task.plant.fk(posture) for posture in np.asarray(x)])
+
+
+def save(figure: Figure, folder: Path, stem: str) -> list[Path]:
+    """Save ``figure`` as ``folder/stem`` in every format of the study figures."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for suffix in FORMATS:
+        path = folder / f"{stem}{suffix}"
+        figure.savefig(path, dpi=120)
+        paths.append(path)
+    return paths
+
+
+def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Median and inter-quartile band of curves of different lengths, each held at its last
+    value after it ends."""
+    longest = max(len(c) for c in curves)
+    padded = np.array([np.concatenate([c, np.full(longest - len(c), c[-1])]) for c in curves])
+    q1, median, q3 = np.nanpercentile(padded, [25, 50, 75], axis=0)
+    return median, q1, q3
+
+
+def error_curve(solution: Solution) -> np.ndarray:
+    """The learning error per trial (largest step error over the latest trial of every
+    sequence)."""
+    return np.array([record.error for record in solution.history])

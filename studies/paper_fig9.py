@@ -1,0 +1,93 @@
+"""``paper-fig9``: learning the cyclic sequence of Figure 8, postures during learning as Figure 9.
+
+Manipulator I learns ``cyclic-square`` (four buttons, counterclockwise) with the paper's rule.
+Measured per seed: the learning trial at which every step's error first lies within the task's
+tolerance (the paper: trial 77), whether the recall (the network running freely on its plan)
+satisfies the task, and the smoothness of the recalled trajectory beside ``trajopt``'s optimum.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from studies._paper import error_curve, learn, median_band, optimum, save
+from workbench.plotting import draw_sequence
+from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.standard_tasks import load_task
+
+PAPER_TRIAL = 77
+
+
+def panel_trials(solved_at: int) -> list[int]:
+    """Four trials to draw, as Figure 9's panels: the first, two on the way, the solving one."""
+    return sorted({1, max(1, solved_at // 4), max(1, solved_at // 2), solved_at})
+
+
+def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+    task = load_task("cyclic-square")
+    _, solutions, metrics = learn(task, seeds, quick, record_postures=True)
+    best = optimum(task, quick)
+    trials = np.array([m.iterations_to_tol for m in metrics], dtype=float)
+    rows = pd.DataFrame({
+        "seed": seeds, "trials_to_tolerance": trials,
+        "satisfied": [m.satisfied for m in metrics], "max_error": [m.max_error for m in metrics],
+        "smoothness": [m.smoothness for m in metrics], "trials": [len(s.history) for s in solutions],
+    })
+    measures = [
+        Measure.of("trials to tolerance", trials, paper=PAPER_TRIAL),
+        Measure.share("satisfied in recall", [m.satisfied for m in metrics]),
+        Measure.of("smoothness of the recall (articulatory units^2)", [m.smoothness for m in metrics],
+                   optimum=best.metrics.smoothness),
+    ]
+    median = float(np.nanmedian(trials)) if np.isfinite(trials).any() else np.nan
+    share = float(np.mean([m.satisfied for m in metrics]))
+    supported = bool(np.isfinite(median) and median <= 2 * PAPER_TRIAL and share >= 0.8)
+    verdict = (f"Median {median:.0f} trials to tolerance (paper: by trial {PAPER_TRIAL}); "
+               f"{share:.0%} of seeds satisfied in recall; smoothness {np.median(rows.smoothness):.3f} "
+               f"against trajopt's optimum {best.metrics.smoothness:.3f}.")
+    paths = _draw(task, solutions, trials, figures)
+    return Finding(measures, supported, verdict, rows, paths)
+
+
+def _draw(task, solutions, trials, figures: Path) -> list[Path]:
+    """Figure 9: seed 0's postures on chosen learning trials; and the error against trial."""
+    first = solutions[0]
+    solved_at = int(trials[0]) if np.isfinite(trials[0]) else len(first.history)
+    recorded = {trial: np.array(x) for trial, _, x in first.info["trial_postures"]}
+    chosen = panel_trials(solved_at)
+    figure = Figure(figsize=(3.3 * len(chosen), 3.6), layout="constrained")
+    for ax, trial in zip(figure.subplots(1, len(chosen), squeeze=False).ravel(), chosen):
+        error = first.history[trial - 1].error
+        draw_sequence(ax, task, task.sequences[0], recorded[trial], f"trial {trial}: max error {error:.3f}")
+    figure.suptitle("Figure 9: epochs in the learning of the sequence (seed 0)", fontsize=10)
+    paths = save(figure, figures, "fig9_postures")
+    figure = Figure(figsize=(5.5, 3.6), layout="constrained")
+    ax = figure.subplots()
+    median, q1, q3 = median_band([error_curve(s) for s in solutions])
+    steps = np.arange(1, len(median) + 1)
+    ax.fill_between(steps, q1, q3, alpha=0.3, label="inter-quartile range")
+    ax.plot(steps, median, label=f"median of {len(solutions)} seeds")
+    ax.axhline(task.tolerance, color="k", ls=":", label="tolerance")
+    ax.axvline(PAPER_TRIAL, color="crimson", ls="--", label=f"paper: solved by trial {PAPER_TRIAL}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("learning trial")
+    ax.set_ylabel("largest step error (workspace units)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    ax.set_title("cyclic-square: error during learning", fontsize=9)
+    return paths + save(figure, figures, "fig9_error")
+
+
+STUDY = PaperStudy(
+    name="paper-fig9",
+    figure="Figs. 8-9",
+    claim="As can be seen in the last panel, by trial 77 the system has found a solution for the "
+          "sequential imitation problem.",
+    measured="trials to tolerance, recall satisfied, smoothness beside trajopt; postures at chosen trials",
+    reproduce=reproduce,
+)

@@ -1,0 +1,277 @@
+"""Reproductions of the paper's simulations: each claim quoted beside our measurement.
+
+A paper study (``studies/paper_*.py``) defines ``STUDY = PaperStudy(...)``: the figure it
+reproduces, the paper's words, and a ``reproduce(seeds, figures, quick)`` function that runs the
+simulation for those seeds, draws its figures into ``figures`` and returns a :class:`Finding`:
+the measured quantities per seed (:class:`Measure`), ``trajopt``'s optimum where one exists, the
+per-seed table, and a verdict that says, with the numbers, whether the measurement supports the
+claim. A claim our measurement does not support is reported as such: that is a result.
+
+:func:`run_paper_study` writes a study's folder (``results.csv``, ``measures.csv``,
+``finding.json``, ``summary.md``, ``figures/``), each file replaced atomically once the study is
+done, so that an interrupted run leaves either the whole folder or the previous one; a rerun
+skips a study whose ``finding.json`` was made with the same seeds and size. :func:`run_suite`
+runs several (``workbench run paper``) into one folder each, a study that raises becoming a
+failed line of the suite's table, and writes the table of claims and measurements.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from workbench.errors import WorkbenchError
+
+
+@dataclass(frozen=True)
+class Measure:
+    """One measured quantity, one value per seed (NaN where a seed gives none).
+
+    Attributes:
+        name: What is measured, with its unit, e.g. ``"trials to tolerance"``.
+        values: Per seed.
+        optimum: ``trajopt``'s value of the same quantity, where one exists.
+        paper: The paper's figure for it, where it gives one.
+        count: A yes/no quantity (values 1 or 0): reported as how many seeds say yes.
+    """
+
+    name: str
+    values: tuple[float, ...]
+    optimum: float | None = None
+    paper: float | None = None
+    count: bool = False
+
+    @classmethod
+    def of(cls, name: str, values, optimum: float | None = None, paper: float | None = None) -> Measure:
+        return cls(name, tuple(float(v) for v in np.asarray(values, dtype=float).ravel()),
+                   None if optimum is None else float(optimum), paper)
+
+    @classmethod
+    def share(cls, name: str, flags) -> Measure:
+        """A yes/no quantity per seed, e.g. ``"satisfied in recall"``."""
+        return cls(name, tuple(float(bool(f)) for f in flags), count=True)
+
+    def quartiles(self) -> tuple[float, float, float]:
+        """Median and the 25th and 75th percentiles over the finite values (NaN if none)."""
+        finite = np.asarray(self.values, dtype=float)
+        finite = finite[np.isfinite(finite)]
+        if finite.size == 0:
+            return (np.nan, np.nan, np.nan)
+        q1, median, q3 = np.percentile(finite, [25, 50, 75])
+        return (float(median), float(q1), float(q3))
+
+    def text(self) -> str:
+        """``median [q1, q3] (k of n seeds)``, or ``k of n seeds`` for a count."""
+        if self.count:
+            return f"{int(sum(self.values))} of {len(self.values)} seeds"
+        median, q1, q3 = self.quartiles()
+        finite = int(np.isfinite(self.values).sum())
+        if not np.isfinite(median):
+            return f"none of {len(self.values)} seeds"
+        counted = "" if finite == len(self.values) else f" ({finite} of {len(self.values)} seeds)"
+        return f"{_number(median)} [{_number(q1)}, {_number(q3)}]{counted}"
+
+
+@dataclass
+class Finding:
+    """What a reproduction measured.
+
+    Attributes:
+        measures: The quantities the claim is judged by.
+        supported: Whether the measurement supports the paper's claim.
+        verdict: One or two sentences saying why, with the numbers.
+        rows: The per-seed (per-condition) table, written as ``results.csv``.
+        figures: The figure files drawn (paths).
+    """
+
+    measures: list[Measure]
+    supported: bool
+    verdict: str
+    rows: pd.DataFrame
+    figures: list[Path] = field(default_factory=list)
+
+
+Reproduce = Callable[[list[int], Path, bool], Finding]
+
+
+@dataclass(frozen=True)
+class PaperStudy:
+    """One of the paper's simulations.
+
+    Attributes:
+        name: ``workbench run NAME``, e.g. ``paper-fig9``.
+        figure: The paper's figure(s) or section, e.g. ``"Figs. 8-9"``.
+        claim: The paper's statement, quoted.
+        measured: What we measure to judge it, in a few words.
+        reproduce: ``(seeds, figures folder, quick) -> Finding``; ``quick`` runs a reduced size
+            (fewer trials or starts) for the tests.
+        seeds: Seeds ``0 .. seeds - 1`` by default.
+    """
+
+    name: str
+    figure: str
+    claim: str
+    measured: str
+    reproduce: Reproduce
+    seeds: int = 10
+
+    @property
+    def description(self) -> str:
+        return f"{self.figure}: {self.measured}"
+
+
+@dataclass(frozen=True)
+class PaperSuite:
+    """Several paper studies run one after the other (``workbench run paper``)."""
+
+    name: str
+    description: str
+    studies: tuple[str, ...]
+
+
+def _number(value: float) -> str:
+    if not np.isfinite(value):
+        return "–"
+    if value != 0 and (abs(value) < 1e-3 or abs(value) >= 1e5):
+        return f"{value:.2e}"
+    return f"{value:.4g}"
+
+
+def _write(path: Path, text: str) -> None:
+    """Replace ``path`` by ``text`` atomically (a temporary file, then a rename)."""
+    temporary = path.with_name(path.name + ".tmp")
+    with open(temporary, "w", encoding="utf-8") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
+
+
+def measures_frame(measures: list[Measure]) -> pd.DataFrame:
+    """The long table of measures: one line per (quantity, seed index)."""
+    return pd.DataFrame(
+        [{"quantity": m.name, "index": i, "value": v} for m in measures for i, v in enumerate(m.values)],
+        columns=["quantity", "index", "value"],
+    )
+
+
+def summary_markdown(study: PaperStudy, finding: Finding, seeds: list[int], quick: bool, seconds: float) -> str:
+    """One study's ``summary.md``: the claim, the measures, the verdict, the figures."""
+    from workbench.report import stamp
+
+    lines = [
+        f"# {study.name}: {study.figure}",
+        "",
+        stamp(),
+        "",
+        f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}){', reduced size' if quick else ''}; {seconds:.1f} s.",
+        "",
+        f"**The paper:** \"{study.claim}\"",
+        "",
+        f"**Measured:** {study.measured}.",
+        "",
+        "| quantity | median [inter-quartile range] over seeds | paper | trajopt |",
+        "|---|---|---:|---:|",
+    ]
+    for m in finding.measures:
+        paper = "" if m.paper is None else _number(m.paper)
+        optimum = "" if m.optimum is None else _number(m.optimum)
+        lines.append(f"| {m.name} | {m.text()} | {paper} | {optimum} |")
+    lines += ["", f"**Verdict:** {'supported' if finding.supported else 'not supported'}. {finding.verdict}"]
+    if finding.figures:
+        lines += ["", "Figures: " + ", ".join(f"[{p.name}](figures/{p.name})" for p in finding.figures)]
+    return "\n".join(lines) + "\n"
+
+
+def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False,
+                    fresh: bool = False) -> dict:
+    """Run ``study`` into ``folder`` unless its finding for these seeds and size is there already.
+
+    Returns the study's line of the suite table (``finding.json``'s content)."""
+    count = seeds or study.seeds
+    if count < 1:
+        raise WorkbenchError(f"--seeds must be >= 1, got {count}")
+    folder = Path(folder)
+    done = folder / "finding.json"
+    if done.exists() and not fresh:
+        record = json.loads(done.read_text(encoding="utf-8"))
+        if record.get("seeds") == count and record.get("quick") == quick:
+            return record | {"skipped": True}
+    figures = folder / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    seed_list = list(range(count))
+    start = time.perf_counter()
+    finding = study.reproduce(seed_list, figures, quick)
+    seconds = time.perf_counter() - start
+    _write(folder / "results.csv", finding.rows.to_csv(index=False))
+    _write(folder / "measures.csv", measures_frame(finding.measures).to_csv(index=False))
+    _write(folder / "summary.md", summary_markdown(study, finding, seed_list, quick, seconds))
+    record = {
+        "study": study.name, "figure": study.figure, "claim": study.claim, "measured": study.measured,
+        "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
+        "supported": finding.supported, "verdict": finding.verdict,
+        "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
+                      "paper": m.paper}
+                     for m in finding.measures],
+    }
+    _write(done, json.dumps(record, indent=1))
+    return record
+
+
+def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None = None, quick: bool = False,
+              fresh: bool = False, quiet: bool = False) -> list[dict]:
+    """Run every study into ``folder/<name>``; a study that raises becomes a failed record (the
+    others run on). Writes ``folder/summary.md``, the table of claims and measurements."""
+    from tqdm import tqdm
+
+    folder = Path(folder)
+    records = []
+    with tqdm(studies, disable=quiet, unit="study", desc="paper", dynamic_ncols=True) as progress:
+        for study in progress:
+            progress.set_postfix_str(study.name, refresh=True)
+            try:
+                records.append(run_paper_study(study, folder / study.name, seeds, quick, fresh))
+            except Exception as error:  # one failing reproduction must not lose the others
+                last = traceback.extract_tb(error.__traceback__)[-1]
+                records.append({"study": study.name, "figure": study.figure, "claim": study.claim,
+                                "measured": study.measured, "status": "failed", "supported": False,
+                                "verdict": f"failed: {type(error).__name__}: {error} at "
+                                           f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
+                                "measures": []})
+    folder.mkdir(parents=True, exist_ok=True)
+    _write(folder / "summary.md", suite_markdown(records))
+    return records
+
+
+def suite_markdown(records: list[dict]) -> str:
+    """The table of claims: per study the paper's words, our measurement, trajopt, the verdict."""
+    from workbench.report import stamp
+
+    lines = [
+        "# The paper's simulations: claims and measurements",
+        "",
+        stamp(),
+        "",
+        "Each figure is the median over seeds with the inter-quartile range in brackets; each study's "
+        "own `summary.md` has the details and its figures.",
+        "",
+        "| study | figure | the paper | measured | trajopt | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        measured = "<br>".join(f"{m['name']}: {m['text']}" for m in r["measures"]) or "–"
+        optimum = "<br>".join(f"{m['name']}: {_number(m['optimum'])}" for m in r["measures"]
+                              if m.get("optimum") is not None) or "–"
+        verdict = ("failed" if r["status"] == "failed" else
+                   "supported" if r["supported"] else "not supported")
+        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | \"{r['claim']}\" | "
+                     f"{measured} | {optimum} | **{verdict}**: {r['verdict']} |")
+    return "\n".join(lines) + "\n"
