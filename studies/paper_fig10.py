@@ -1,0 +1,105 @@
+"""``paper-fig10``: generalisation. After learning ``cyclic-square``, the same network learns
+``shifted-square`` (every button moved down by 0.2), a new sequence with its own plan vector.
+
+Measured per seed: the largest step error after 5 learning trials on the shifted sequence (the
+paper: "nearly found a solution"), and the trials to tolerance, both after ``cyclic-square`` and
+from scratch (a fresh network of the same seed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from studies._paper import error_curve, learn, learner, median_band, optimum, save
+from workbench.plotting import draw_sequence
+from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.standard_tasks import load_task
+
+AFTER = 5
+NEARLY = 3.0
+"""'Nearly found a solution': the largest step error within this many times the tolerance."""
+
+
+def error_after(solution, trial: int) -> float:
+    """The learning error after ``trial`` trials (the last one if learning stopped earlier)."""
+    curve = error_curve(solution)
+    return float(curve[min(trial, len(curve)) - 1])
+
+
+def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+    first, shifted = load_task("cyclic-square"), load_task("shifted-square")
+    method = learner(quick, warm_start=True, record_postures=True)
+    learn(first, seeds, quick, method)
+    _, warm, warm_metrics = learn(shifted, seeds, quick, method)
+    _, cold, cold_metrics = learn(shifted, seeds, quick, record_postures=True)
+    best = optimum(shifted, quick)
+    rows = pd.DataFrame({
+        "seed": seeds,
+        "error_after_5_warm": [error_after(s, AFTER) for s in warm],
+        "error_after_5_scratch": [error_after(s, AFTER) for s in cold],
+        "trials_to_tolerance_warm": [m.iterations_to_tol for m in warm_metrics],
+        "trials_to_tolerance_scratch": [m.iterations_to_tol for m in cold_metrics],
+        "satisfied_warm": [m.satisfied for m in warm_metrics],
+        "satisfied_scratch": [m.satisfied for m in cold_metrics],
+        "smoothness_warm": [m.smoothness for m in warm_metrics],
+    })
+    measures = [
+        Measure.of(f"error after {AFTER} trials, after cyclic-square", rows.error_after_5_warm),
+        Measure.of(f"error after {AFTER} trials, from scratch", rows.error_after_5_scratch),
+        Measure.of("trials to tolerance, after cyclic-square", rows.trials_to_tolerance_warm),
+        Measure.of("trials to tolerance, from scratch", rows.trials_to_tolerance_scratch),
+        Measure.share("satisfied in recall, after cyclic-square", rows.satisfied_warm),
+        Measure.of("smoothness, after cyclic-square", rows.smoothness_warm, optimum=best.metrics.smoothness),
+    ]
+    warm5, cold5 = np.median(rows.error_after_5_warm), np.median(rows.error_after_5_scratch)
+    warm_t, cold_t = np.nanmedian(rows.trials_to_tolerance_warm), np.nanmedian(rows.trials_to_tolerance_scratch)
+    nearly = NEARLY * shifted.tolerance
+    supported = bool(warm5 <= nearly and warm_t < cold_t)
+    verdict = (f"Learning time decreases ({warm_t:.0f} trials to tolerance after cyclic-square against {cold_t:.0f} "
+               f"from scratch, medians), and after {AFTER} trials the error is {warm5:.3f} against {cold5:.3f} from "
+               f"scratch; {'within' if warm5 <= nearly else 'not within'} {NEARLY:g} times the tolerance "
+               f"({nearly:g}), our reading of 'nearly found a solution'.")
+    return Finding(measures, supported, verdict, rows, _draw(shifted, warm[0], cold[0], warm, cold, figures))
+
+
+def _draw(task, warm0, cold0, warm, cold, figures: Path) -> list[Path]:
+    """Figure 10: seed 0's postures on trial 5 of the shifted sequence, after cyclic-square and
+    from scratch; and the error against trial for both."""
+    figure = Figure(figsize=(11, 3.8), layout="constrained")
+    axes = figure.subplots(1, 3)
+    for ax, solution, label in ((axes[0], warm0, "after cyclic-square"), (axes[1], cold0, "from scratch")):
+        recorded = {trial: np.array(x) for trial, _, x in solution.info["trial_postures"]}
+        trial = min(AFTER, max(recorded))
+        draw_sequence(ax, task, task.sequences[0], recorded[trial],
+                      f"{label}: trial {trial}, error {error_after(solution, trial):.3f}")
+    ax = axes[2]
+    for solutions, label in ((warm, "after cyclic-square"), (cold, "from scratch")):
+        median, q1, q3 = median_band([error_curve(s) for s in solutions])
+        steps = np.arange(1, len(median) + 1)
+        ax.fill_between(steps, q1, q3, alpha=0.25)
+        ax.plot(steps, median, label=f"{label} (median, IQR)")
+    ax.axhline(task.tolerance, color="k", ls=":", label="tolerance")
+    ax.axvline(AFTER, color="crimson", ls="--", label=f"trial {AFTER}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("learning trial on shifted-square")
+    ax.set_ylabel("largest step error (workspace units)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    figure.suptitle("Figure 10: learning a shifted sequence (seed 0)", fontsize=10)
+    return save(figure, figures, "fig10_shifted")
+
+
+STUDY = PaperStudy(
+    name="paper-fig10",
+    figure="Fig. 10",
+    claim="It was expected that the previous learning should generalize, so that learning time for the "
+          "second sequence should decrease ... After only 5 learning trials on the second sequence, the "
+          "system has nearly found a solution.",
+    measured="error after 5 trials and trials to tolerance on shifted-square, after cyclic-square and from scratch",
+    reproduce=reproduce,
+)

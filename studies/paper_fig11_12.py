@@ -1,0 +1,102 @@
+"""``paper-fig11-12``: coarticulation. Two straight lines of buttons that share their middle
+button, (0.3, 0), learned by one network (the sequences of ``line-a`` and ``line-b``).
+
+Measured per seed: the articulatory distance ``|x_a - x_b|`` between the two postures at the
+shared button, and whether both sequences are satisfied; the same with one network per line
+(two independent networks, so their postures differ for reasons other than context too);
+``trajopt``'s optimum of the two-sequence task (its lines are independent, each at one of many
+local optima).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from studies._paper import learn, optimum, save, with_sequences
+from workbench.plotting import draw_sequence
+from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.standard_tasks import load_task
+from workbench.task import Task
+
+SHARED = np.array([0.3, 0.0])
+DIFFERENT = 0.1
+"""Articulatory distance (units of the [-1, 1] articulatory bounds) beyond which two postures
+count as different: a tenth of the largest step the learned lines take is about this size."""
+
+
+def lines_task() -> Task:
+    """One task holding both lines, so one network learns both (interspersed trials)."""
+    return with_sequences(load_task("line-a"), "line-a+line-b", load_task("line-b"))
+
+
+def shared_steps(task: Task) -> list[int]:
+    """Per sequence, the index of the step whose target is the shared button."""
+    return [next(i for i, step in enumerate(s.steps) if np.allclose(step.target, SHARED)) for s in task.sequences]
+
+
+def shared_distance(task: Task, xs: list[np.ndarray]) -> float:
+    """``|x_a - x_b|`` at the shared button."""
+    (i, j), (a, b) = shared_steps(task), xs
+    return float(np.linalg.norm(np.asarray(a)[i] - np.asarray(b)[j]))
+
+
+def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+    task = lines_task()
+    _, solutions, metrics = learn(task, seeds, quick)
+    best = optimum(task, quick)
+    distances = np.array([shared_distance(task, s.x) for s in solutions])
+    satisfied = [m.satisfied for m in metrics]
+    trajopt_distance = shared_distance(task, best.solution.x)
+    _, alone_a, metrics_a = learn(load_task("line-a"), seeds, quick)
+    _, alone_b, metrics_b = learn(load_task("line-b"), seeds, quick)
+    alone = np.array([shared_distance(task, [a.x[0], b.x[0]]) for a, b in zip(alone_a, alone_b)])
+    rows = pd.DataFrame({"seed": seeds, "shared_distance": distances, "satisfied": satisfied,
+                         "separate_networks_distance": alone,
+                         "separate_satisfied": [a.satisfied and b.satisfied for a, b in zip(metrics_a, metrics_b)],
+                         "max_error": [m.max_error for m in metrics], "smoothness": [m.smoothness for m in metrics]})
+    measures = [
+        Measure.of("articulatory distance between the postures at (0.3, 0)", distances, optimum=trajopt_distance),
+        Measure.share("both lines satisfied", satisfied),
+        Measure.of("the same distance with one network per line", alone),
+        Measure.of("smoothness of the recall", [m.smoothness for m in metrics], optimum=best.metrics.smoothness),
+    ]
+    both = distances[np.array(satisfied, dtype=bool)]
+    supported = bool(len(both) >= 0.8 * len(seeds) and np.median(both) > DIFFERENT)
+    verdict = (f"On the {len(both)} of {len(seeds)} seeds that satisfy both lines the postures at the shared "
+               f"button differ by {np.median(both) if len(both) else np.nan:.3f} (median; more than "
+               f"{DIFFERENT} counts as different); with one network per line {np.median(alone):.3f}; trajopt's "
+               f"optimum: {trajopt_distance:.3f}.")
+    shown = next((k for k, ok in enumerate(satisfied) if ok), 0)
+    paths = _draw(task, solutions[shown].x, seeds[shown], distances[shown], best, figures)
+    return Finding(measures, supported, verdict, rows, paths)
+
+
+def _draw(task: Task, xs: list[np.ndarray], seed: int, distance: float, best, figures: Path) -> list[Path]:
+    """Figures 11 and 12: each line's recalled postures (the first satisfied seed) beside trajopt's."""
+    figure = Figure(figsize=(13, 3.8), layout="constrained")
+    axes = figure.subplots(1, 4).ravel()
+    for k, (sequence, steps) in enumerate(zip(task.sequences, shared_steps(task))):
+        draw_sequence(axes[k], task, sequence, xs[k], f"learner, {sequence.name} (seed {seed})")
+        draw_sequence(axes[2 + k], task, sequence, best.solution.x[k], f"trajopt, {sequence.name}")
+        for ax, x in ((axes[k], xs[k]), (axes[2 + k], best.solution.x[k])):
+            for line in task.plant.link_points(np.asarray(x)[steps]):
+                ax.plot(line[:, 0], line[:, 1], "-", color="crimson", lw=2.4, alpha=0.8)
+    figure.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {distance:.2f} "
+                    f"apart (learner, seed {seed}) and {shared_distance(task, best.solution.x):.2f} (trajopt)",
+                    fontsize=10)
+    return save(figure, figures, "fig11_12_lines")
+
+
+STUDY = PaperStudy(
+    name="paper-fig11-12",
+    figure="Figs. 11-12",
+    claim="the button at the medial position is at the same position in Cartesian space. However, "
+          "because of the smoothness constraint, the inverse kinematic solutions found by the network "
+          "are different in the two figures. This is an example of coarticulation",
+    measured="articulatory distance between the two postures at the shared button; both lines satisfied",
+    reproduce=reproduce,
+)

@@ -1,0 +1,90 @@
+"""``paper-fig7``: many inverse kinematic solutions for one target.
+
+The paper's Figure 7 shows postures "found by the network for the same target point embedded in
+different sequences". Here: the postures at the button (0.3, 0) that networks found when they
+learned ``line-a`` (where it is the third of five buttons along y = 0) and ``line-b`` (the third
+along x = 0.3), one network per line and seed. Measured: how many of those postures are distinct
+(greedily grouped within :data:`~studies.paper_fig11_12.DIFFERENT` articulatory units), the
+largest articulatory distance between two of them, and the largest endpoint error at the button.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from studies._paper import learn, save
+from studies.paper_fig11_12 import DIFFERENT, SHARED
+from workbench.plotting import draw_sequence
+from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.standard_tasks import load_task
+
+MIDDLE = 2  # the shared button is the third step of both lines
+
+
+def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
+    """Indices of postures that are each more than ``radius`` from every earlier kept one."""
+    kept: list[int] = []
+    for k, posture in enumerate(postures):
+        if all(np.linalg.norm(posture - postures[i]) > radius for i in kept):
+            kept.append(k)
+    return kept
+
+
+def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+    rows, postures = [], []
+    for name in ("line-a", "line-b"):
+        task = load_task(name)
+        _, solutions, metrics = learn(task, seeds, quick)
+        for seed, solution, metric in zip(seeds, solutions, metrics):
+            x = np.asarray(solution.x[0])[MIDDLE]
+            error = float(np.linalg.norm(task.plant.fk(x) - SHARED))
+            rows.append({"context": name, "seed": seed, "satisfied": metric.satisfied, "error_at_button": error,
+                         **{f"x{u + 1}": v for u, v in enumerate(x)}})
+            if metric.satisfied:
+                postures.append((name, seed, x))
+    table = pd.DataFrame(rows)
+    found = np.array([p[2] for p in postures]).reshape(-1, 6)
+    kept = distinct(found)
+    spread = max((np.linalg.norm(a - b) for a in found for b in found), default=np.nan)
+    measures = [
+        Measure.share("sequence satisfied (both contexts, all seeds)", table["satisfied"]),
+        Measure.of("distinct postures at (0.3, 0) among the satisfied", [len(kept)]),
+        Measure.of("largest articulatory distance between two of them", [spread]),
+        Measure.of("endpoint error at the button (workspace units)", table["error_at_button"]),
+    ]
+    supported = len(kept) >= 4
+    verdict = (f"{len(found)} satisfied networks reach (0.3, 0) with {len(kept)} postures more than {DIFFERENT} "
+               f"apart (largest distance {spread:.2f} articulatory units).")
+    return Finding(measures, supported, verdict, table, _draw([postures[k] for k in kept], figures))
+
+
+def _draw(postures: list, figures: Path) -> list[Path]:
+    """Figure 7: distinct postures for the one target, one panel each (at most eight)."""
+    tasks = {name: load_task(name) for name in ("line-a", "line-b")}
+    shown = postures[:8]
+    columns = min(4, max(1, len(shown)))
+    rows = int(np.ceil(len(shown) / columns)) or 1
+    figure = Figure(figsize=(3.0 * columns, 3.0 * rows + 0.4), layout="constrained")
+    axes = figure.subplots(rows, columns, squeeze=False).ravel()
+    for ax, (name, seed, x) in zip(axes, shown):
+        task = tasks[name]
+        draw_sequence(ax, task, task.sequences[0], x[None, :], f"in {name}, seed {seed}")
+        ax.plot(*SHARED, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
+    for ax in axes[len(shown):]:
+        ax.set_visible(False)
+    figure.suptitle("Figure 7: various inverse kinematic solutions for the target (0.3, 0)", fontsize=10)
+    return save(figure, figures, "fig7_postures")
+
+
+STUDY = PaperStudy(
+    name="paper-fig7",
+    figure="Fig. 7",
+    claim="there are a wide variety of postures corresponding to each Cartesian position ... they are "
+          "in fact solutions found by the network for the same target point embedded in different sequences",
+    measured="distinct postures the learner found for one target in different contexts",
+    reproduce=reproduce,
+)

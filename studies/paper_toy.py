@@ -1,0 +1,76 @@
+"""``paper-toy``: the linear example of "A smoothness constraint".
+
+Three output units, two steps: ``x1 + x2 = 1.6`` then ``x2 + x3 = 0.4``, each ``x`` in
+``[0, 1]^3`` (task ``toy-linear``). Among the infinitely many pairs that meet the constraints the
+paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``. Measured per seed: the largest
+component-wise distance of the learner's recall to that pair, and of ``trajopt``'s optimum.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from studies._paper import learn, optimum, save
+from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.standard_tasks import load_task
+
+PAPER_ANSWER = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
+
+
+def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+    task = load_task("toy-linear")
+    _, solutions, metrics = learn(task, seeds, quick)
+    best = optimum(task, quick)
+    learned = np.array([s.x[0] for s in solutions])  # (seeds, 2, 3)
+    distance = np.abs(learned - PAPER_ANSWER).max(axis=(1, 2))
+    trajopt_distance = float(np.abs(best.solution.x[0] - PAPER_ANSWER).max())
+    rows = pd.DataFrame({
+        "seed": seeds, "distance_to_paper": distance, "satisfied": [m.satisfied for m in metrics],
+        "max_error": [m.max_error for m in metrics], "smoothness": [m.smoothness for m in metrics],
+        **{f"x{i + 1}_{j + 1}": learned[:, i, j] for i in range(2) for j in range(3)},
+    })
+    measures = [
+        Measure.of("largest distance to [1, 0.6, 0], [1, 0.4, 0]", distance, optimum=trajopt_distance, paper=0.0),
+        Measure.share("satisfied", [m.satisfied for m in metrics]),
+        Measure.of("smoothness (1/2 |x_2 - x_1|^2)", [m.smoothness for m in metrics],
+                   optimum=best.metrics.smoothness, paper=0.02),
+    ]
+    supported = bool(np.median(distance) <= task.tolerance and trajopt_distance <= 1e-6
+                     and all(m.satisfied for m in metrics))
+    verdict = (f"The learner's recall lies within {np.median(distance):.4f} (median; worst "
+               f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, all satisfied; "
+               f"trajopt's optimum within {trajopt_distance:.1e}.")
+    return Finding(measures, supported, verdict, rows, _draw(learned, best.solution.x[0], figures))
+
+
+def _draw(learned: np.ndarray, trajopt_x: np.ndarray, figures: Path) -> list[Path]:
+    """Per step, each unit's value: the paper's answer, trajopt's, the learner's seeds."""
+    figure = Figure(figsize=(7.5, 3.4), layout="constrained")
+    units = np.arange(1, 4)
+    for step, ax in enumerate(figure.subplots(1, 2, sharey=True)):
+        ax.bar(units - 0.25, PAPER_ANSWER[step], 0.25, color="0.75", label="the paper's answer")
+        ax.bar(units, trajopt_x[step], 0.25, color="tab:orange", label="trajopt")
+        spread = np.percentile(learned[:, step], [25, 50, 75], axis=0)
+        ax.bar(units + 0.25, spread[1], 0.25, yerr=[spread[1] - spread[0], spread[2] - spread[1]],
+               color="tab:blue", label=f"learner (median, IQR of {len(learned)} seeds)")
+        ax.set_xticks(units, [f"x{u}" for u in units])
+        ax.set_title(f"step {step + 1}: " + ("x1 + x2 = 1.6" if step == 0 else "x2 + x3 = 0.4"), fontsize=9)
+        ax.set_ylim(0, 1.15)
+        ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, loc="upper right")
+    figure.suptitle("A smoothness constraint: the smoothest solution of the linear example", fontsize=10)
+    return save(figure, figures, "toy_solutions")
+
+
+STUDY = PaperStudy(
+    name="paper-toy",
+    figure="A smoothness constraint",
+    claim="Of the infinite number of solution sequences, the following solution is 'best,' if it is "
+          "desired to perform the sequence smoothly and quickly: [1.0, 0.6, 0.0], [1.0, 0.4, 0.0].",
+    measured="distance of the learner's and trajopt's solutions to the paper's pair",
+    reproduce=reproduce,
+)
