@@ -1,0 +1,138 @@
+"""``paper-interference``: interspersed against blocked presentation of two sequences.
+
+The two sequences are ``cyclic-square`` (A) and ``shifted-square`` (B, the same square moved
+down by 0.2): the pair of the paper's "Generalization and Interference" section, similar enough
+for learning one to generalise to the other and different enough (every button moved by 0.2,
+twenty tolerances) for it to interfere. (``line-a``/``line-b`` share a button and so test
+coarticulation rather than interference.)
+
+- *Interspersed*: one network per seed learns a task holding both sequences (trial ``t`` runs
+  sequence ``t mod 2``) until both are within tolerance.
+- *Blocked*: the same networks (same seeds) learn A alone, then go on learning B alone
+  (``warm_start``); A is then recalled again on its plan (``method.recall``) and evaluated:
+  forgetting.
+
+Measured per seed: trials to tolerance (interspersed: until both are within tolerance; blocked:
+A's trials plus B's, counted only if both recalls are satisfied at the end, else NaN), the trials
+spent, and each sequence's recall error at the end of each scheme.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from studies._paper import error_curve, learn, learner, median_band, save, with_sequences
+from workbench.method import Solution
+from workbench.metrics import evaluate
+from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.standard_tasks import load_task
+
+
+def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+    a, b = load_task("cyclic-square"), load_task("shifted-square")
+    both = with_sequences(a, "cyclic-square+shifted-square", b)
+    # Interspersed.
+    _, mixed, mixed_metrics = learn(both, seeds, quick)
+    mixed_errors = [[float(np.max(evaluate(t, Solution(x=[s.x[j]])).max_error)) for j, t in enumerate((a, b))]
+                    for s in mixed]
+    # Blocked: A, then B on the same networks.
+    method = learner(quick, warm_start=True)
+    _, first, first_metrics = learn(a, seeds, quick, method=method)
+    _, second, second_metrics = learn(b, seeds, quick, method=method)
+    recalled = method.recall(a)[0]
+    forgotten = [evaluate(a, Solution(x=[recalled[k]])) for k in range(len(seeds))]
+    rows = []
+    for k, seed in enumerate(seeds):
+        blocked_both = bool(forgotten[k].satisfied and second_metrics[k].satisfied)
+        blocked_trials = first_metrics[k].iterations_to_tol + second_metrics[k].iterations_to_tol
+        rows.append({
+            "seed": seed,
+            "interspersed_trials_to_tolerance": mixed_metrics[k].iterations_to_tol,
+            "interspersed_trials": len(mixed[k].history),
+            "interspersed_satisfied": mixed_metrics[k].satisfied,
+            "interspersed_error_a": mixed_errors[k][0], "interspersed_error_b": mixed_errors[k][1],
+            "blocked_trials_a": first_metrics[k].iterations_to_tol,
+            "blocked_trials_b": second_metrics[k].iterations_to_tol,
+            "blocked_trials_to_tolerance": blocked_trials if blocked_both else np.nan,
+            "blocked_trials": len(first[k].history) + len(second[k].history),
+            "blocked_error_a_before_b": first_metrics[k].max_error,
+            "blocked_error_a_after_b": forgotten[k].max_error, "blocked_error_b": second_metrics[k].max_error,
+            "blocked_satisfied": blocked_both,
+        })
+    rows = pd.DataFrame(rows)
+    tol = a.tolerance
+    measures = [
+        Measure.of("interspersed: trials until both are within tolerance", rows.interspersed_trials_to_tolerance),
+        Measure.of("blocked: trials until both are within tolerance (A's + B's; NaN if A is forgotten)",
+                   rows.blocked_trials_to_tolerance),
+        Measure.of("blocked: A's trials + B's trials to tolerance, forgetting aside",
+                   rows.blocked_trials_a + rows.blocked_trials_b),
+        Measure.share("interspersed: both satisfied in recall", rows.interspersed_satisfied),
+        Measure.share("blocked: both satisfied in recall at the end", rows.blocked_satisfied),
+        Measure.of("interspersed: recall error of A (workspace units)", rows.interspersed_error_a),
+        Measure.of("interspersed: recall error of B", rows.interspersed_error_b),
+        Measure.of("blocked: recall error of A before learning B", rows.blocked_error_a_before_b),
+        Measure.of("blocked: recall error of A after learning B (forgetting)", rows.blocked_error_a_after_b),
+        Measure.of("blocked: recall error of B", rows.blocked_error_b),
+    ]
+    mixed_sat, blocked_sat = float(rows.interspersed_satisfied.mean()), float(rows.blocked_satisfied.mean())
+    after = float(rows.blocked_error_a_after_b.median())
+    mixed_trials = float(np.nanmedian(rows.interspersed_trials_to_tolerance)) \
+        if rows.interspersed_trials_to_tolerance.notna().any() else np.nan
+    sum_trials = float(np.nanmedian(rows.blocked_trials_a + rows.blocked_trials_b))
+    supported = bool(mixed_sat >= 0.8 and (blocked_sat < mixed_sat or mixed_trials < sum_trials))
+    verdict = (
+        f"Interspersed: {mixed_sat:.0%} of seeds perform both sequences, median {mixed_trials:.0f} trials "
+        f"until both are within tolerance. Blocked: A then B take a median {sum_trials:.0f} trials "
+        f"(A {np.nanmedian(rows.blocked_trials_a):.0f}, then B {np.nanmedian(rows.blocked_trials_b):.0f}), "
+        f"but learning B moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
+        f"{after:.3f} (tolerance {tol}): {blocked_sat:.0%} of seeds perform both at the end. "
+        + ("Interspersing costs more trials than the two blocks together, but only it keeps both."
+           if mixed_trials > sum_trials else "")
+    )
+    paths = _draw(mixed, first, second, rows, tol, figures)
+    return Finding(measures, supported, verdict, rows, paths)
+
+
+def _draw(mixed, first, second, rows, tolerance, figures: Path) -> list[Path]:
+    """Error against trial for both schemes (median and inter-quartile band over seeds), A's
+    forgetting marked at the end of the blocked curve."""
+    figure = Figure(figsize=(6.5, 4.0), layout="constrained")
+    ax = figure.subplots()
+    with warnings.catch_warnings():  # the first trial has no error for B yet: NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        median, q1, q3 = median_band([error_curve(s) for s in mixed])
+    steps = np.arange(1, len(median) + 1)
+    ax.fill_between(steps, q1, q3, alpha=0.25, color="navy")
+    ax.plot(steps, median, color="navy", label="interspersed (largest error of A and B)")
+    blocked = [np.concatenate([error_curve(f), error_curve(s)]) for f, s in zip(first, second)]
+    median, q1, q3 = median_band(blocked)
+    steps = np.arange(1, len(median) + 1)
+    ax.fill_between(steps, q1, q3, alpha=0.25, color="darkorange")
+    ax.plot(steps, median, color="darkorange", label="blocked: A, then B (error of the block's sequence)")
+    ends = [len(f.history) + len(s.history) for f, s in zip(first, second)]
+    ax.plot(ends, rows.blocked_error_a_after_b, "x", color="crimson", ms=7, label="blocked: A recalled after B")
+    ax.axhline(tolerance, color="k", ls=":", label="tolerance")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("learning trial")
+    ax.set_ylabel("largest step error (workspace units)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(f"cyclic-square (A) and shifted-square (B): median of {len(mixed)} seeds", fontsize=9)
+    return save(figure, figures, "interference_error")
+
+
+STUDY = PaperStudy(
+    name="paper-interference",
+    figure="Generalization and Interference",
+    claim="The presentation scheme is also important—trials should be interspersed, rather than blocked.",
+    measured="trials to tolerance for both presentation schemes (interspersed, blocked); each sequence's "
+             "recall error at the end (forgetting of the first block)",
+    reproduce=reproduce,
+)
