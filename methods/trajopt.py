@@ -29,9 +29,15 @@ feasible trajectory wins. With ``assignment = "initial"`` each start keeps the a
 nearest at its initial guess. A button pressed by the assigned endpoint is pressed by the nearer
 one too, so the workbench's closest-endpoint error of the result is zero.
 
-Starts. ``starts`` initial trajectories are drawn from the seed, every step uniform over the
-articulatory box; ``solve(task, seed, initial=xs)`` adds a given trajectory (for example another
-method's solution) as one more start. The best feasible start (largest constraint violation at
+Starts. ``starts`` initial trajectories are drawn from the seed. By default (``start =
+"corner"``) each is one corner of the articulatory box (every unit at its lower or upper bound,
+each with probability 1/2), held at every step: a constant trajectory costs nothing in the
+smoothness term, so the solver starts at the smooth end and has only to meet the constraints, and
+the optima of the standard tasks fold the arm with revolute units at their bounds, the sign
+pattern picking the basin. On ``cyclic-square`` a corner start reaches the best known optimum
+(smoothness 0.5260) about 5 times as often as a start with every step uniform over the box
+(``start = "uniform"``, measured over 150 starts each: 14% against 3%). ``solve(task, seed,
+initial=xs)`` adds a given trajectory (for example another method's solution) as one more start. The best feasible start (largest constraint violation at
 most ``feasibility_tolerance``) with the lowest objective is returned; if none is feasible, the
 least infeasible one, with the solver's return status in the message.
 """
@@ -72,6 +78,8 @@ class TrajoptParams:
             6e-5 from it (2e-7 at 1e-13); a reference optimum should be tighter than the
             methods it judges.
         starts: Random initial trajectories drawn from the seed, >= 1.
+        start: How each is drawn: a ``corner`` of the articulatory box held at every step, or
+            every step ``uniform`` over the box.
         assignment: Closest-endpoint buttons: ``enumerate`` every assignment, or keep each
             start's ``initial`` nearest endpoints.
         max_assignments: Enumerate only while there are at most this many assignments.
@@ -82,6 +90,7 @@ class TrajoptParams:
     options: dict[str, Any] = field(default_factory=dict)
     tolerance: float = 1e-13
     starts: int = 8
+    start: Literal["corner", "uniform"] = "corner"
     assignment: Literal["enumerate", "initial"] = "enumerate"
     max_assignments: int = 64
     feasibility_tolerance: float = 1e-6
@@ -91,6 +100,8 @@ class TrajoptParams:
             raise ValueError(f"tolerance must be > 0, got {self.tolerance}")
         if self.starts < 1:
             raise ValueError(f"starts must be >= 1, got {self.starts}")
+        if self.start not in ("corner", "uniform"):
+            raise ValueError(f"start must be 'corner' or 'uniform', got {self.start!r}")
         if self.assignment not in ("enumerate", "initial"):
             raise ValueError(f"assignment must be 'enumerate' or 'initial', got {self.assignment!r}")
         if self.max_assignments < 1:
@@ -229,11 +240,21 @@ def _first_line(error: Exception) -> str:
     return str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
 
 
-def _random_trajectory(rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray, n: int) -> np.ndarray:
-    """``n`` postures uniform over the articulatory box; unbounded units uniform in [-1, 1]
-    (shifted inside a one-sided bound)."""
+def _box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The finite box starts are drawn from: the articulatory bounds, with an unbounded unit
+    given [-1, 1] (shifted inside a one-sided bound)."""
     lo = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), np.minimum(upper, 1.0) - 2.0, -1.0))
     hi = np.where(np.isfinite(upper), upper, lo + 2.0)
+    return lo, hi
+
+
+def _random_trajectory(rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray, n: int,
+                       start: str = "corner") -> np.ndarray:
+    """``n`` postures from ``rng``: one corner of the box at every step (``corner``), or every
+    step uniform over the box (``uniform``)."""
+    lo, hi = _box(lower, upper)
+    if start == "corner":
+        return np.repeat(np.where(rng.random(lo.shape[0]) < 0.5, lo, hi)[None, :], n, axis=0)
     return rng.uniform(lo, hi, (n, lower.shape[0]))
 
 
@@ -259,7 +280,8 @@ class Trajopt(Method):
             return Solution(x=[], status="failed", message=f"{p.solver}: {_first_line(error)}")
         rng = np.random.default_rng(seed)
         plant = task.plant
-        starts = [_random_trajectory(rng, plant.lower, plant.upper, task.n_steps) for _ in range(p.starts)]
+        starts = [_random_trajectory(rng, plant.lower, plant.upper, task.n_steps, p.start)
+                  for _ in range(p.starts)]
         if initial is not None:
             starts.append(np.clip(np.vstack([np.asarray(x, dtype=float) for x in initial]), plant.lower, plant.upper))
         buttons = _button_steps(task)

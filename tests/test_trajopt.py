@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from methods.trajopt import problem
+from methods.trajopt import _random_trajectory, problem
 from workbench import available, load_task, make, run
 from workbench.constraints import TargetConstraint
 from workbench.functions import Components, SquaredDistance
@@ -142,3 +142,21 @@ def test_other_casadi_solvers_are_selectable():
     result = run(make("trajopt", solver="sqpmethod", starts=2, options=options), load_task("toy-linear"), seed=0)
     assert result.metrics.status == "satisfied", result.metrics
     np.testing.assert_allclose(result.solution.x[0], [[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]], atol=1e-9)
+
+
+def test_corner_starts_hold_one_corner_of_the_box_and_follow_the_seed():
+    plant = load_task("cyclic-square").plant
+    first = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, 5)
+    again = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, 5)
+    np.testing.assert_array_equal(first, again)
+    assert np.all(first == first[0]) and np.all((first[0] == plant.lower) | (first[0] == plant.upper))
+    uniform = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, 5, "uniform")
+    assert np.all((uniform >= plant.lower) & (uniform <= plant.upper)) and not np.all(uniform == uniform[0])
+
+
+@pytest.mark.parametrize("start", ["corner", "uniform"])
+def test_the_same_seed_gives_the_same_solution(start):
+    task = load_task("cyclic-square")
+    a, b = (run(make("trajopt", starts=3, start=start), task, seed=4) for _ in range(2))
+    np.testing.assert_array_equal(a.solution.x[0], b.solution.x[0])
+    assert a.metrics.status == "satisfied"
