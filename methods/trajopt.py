@@ -30,11 +30,11 @@ nearest at its initial guess. A button pressed by the assigned endpoint is press
 one too, so the workbench's closest-endpoint error of the result is zero.
 
 Starts. ``starts`` initial trajectories are drawn from the seed. By default (``start =
-"corner"``) each is one corner of the articulatory box (every unit at its lower or upper bound,
-each with probability 1/2), held at every step: a constant trajectory costs nothing in the
-smoothness term, so the solver starts at the smooth end and has only to meet the constraints, and
-the optima of the standard tasks fold the arm with revolute units at their bounds, the sign
-pattern picking the basin. On ``cyclic-square`` a corner start reaches the best known optimum
+"corner"``) each holds one corner of the articulatory box (every unit at its lower or upper
+bound, each with probability 1/2) at every step of a sequence, each sequence drawing its own: a
+constant sequence costs nothing in the smoothness term, so the solver starts at the smooth end
+and has only to meet the constraints, and the optima of the standard tasks fold the arm with
+revolute units at their bounds, the sign pattern picking the basin. On ``cyclic-square`` a corner start reaches the best known optimum
 (smoothness 0.5260) about 5 times as often as a start with every step uniform over the box
 (``start = "uniform"``, measured over 150 starts each: 14% against 3%). ``solve(task, seed,
 initial=xs)`` adds a given trajectory (for example another method's solution) as one more start. The best feasible start (largest constraint violation at
@@ -248,14 +248,15 @@ def _box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _random_trajectory(rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray, n: int,
+def _random_trajectory(rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray, counts: list[int],
                        start: str = "corner") -> np.ndarray:
-    """``n`` postures from ``rng``: one corner of the box at every step (``corner``), or every
-    step uniform over the box (``uniform``)."""
+    """Postures for sequences of ``counts`` steps from ``rng``: for each sequence one corner of
+    the box at every step (``corner``), or every step uniform over the box (``uniform``)."""
     lo, hi = _box(lower, upper)
     if start == "corner":
-        return np.repeat(np.where(rng.random(lo.shape[0]) < 0.5, lo, hi)[None, :], n, axis=0)
-    return rng.uniform(lo, hi, (n, lower.shape[0]))
+        return np.vstack([np.repeat(np.where(rng.random(lo.shape[0]) < 0.5, lo, hi)[None, :], count, axis=0)
+                          for count in counts])
+    return rng.uniform(lo, hi, (sum(counts), lower.shape[0]))
 
 
 def _button_steps(task: Task) -> list[tuple[int, int]]:
@@ -280,7 +281,8 @@ class Trajopt(Method):
             return Solution(x=[], status="failed", message=f"{p.solver}: {_first_line(error)}")
         rng = np.random.default_rng(seed)
         plant = task.plant
-        starts = [_random_trajectory(rng, plant.lower, plant.upper, task.n_steps, p.start)
+        counts = [len(s) for s in task.sequences]
+        starts = [_random_trajectory(rng, plant.lower, plant.upper, counts, p.start)
                   for _ in range(p.starts)]
         if initial is not None:
             starts.append(np.clip(np.vstack([np.asarray(x, dtype=float) for x in initial]), plant.lower, plant.upper))
@@ -314,9 +316,8 @@ class Trajopt(Method):
             f"{p.solver}: {stats.get('return_status', 'unknown')}; no start met the constraints "
             f"(least violation {violation:.3g})"
         )
-        counts = np.cumsum([len(s) for s in task.sequences])[:-1]
         return Solution(
-            x=list(np.split(x, counts)),
+            x=list(np.split(x, np.cumsum(counts)[:-1])),
             history=history,
             message=message,
             info={

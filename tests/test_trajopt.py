@@ -146,11 +146,12 @@ def test_other_casadi_solvers_are_selectable():
 
 def test_corner_starts_hold_one_corner_of_the_box_and_follow_the_seed():
     plant = load_task("cyclic-square").plant
-    first = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, 5)
-    again = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, 5)
+    first = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, [5, 5])
+    again = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, [5, 5])
     np.testing.assert_array_equal(first, again)
-    assert np.all(first == first[0]) and np.all((first[0] == plant.lower) | (first[0] == plant.upper))
-    uniform = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, 5, "uniform")
+    for block in (first[:5], first[5:]):  # each sequence holds its own corner
+        assert np.all(block == block[0]) and np.all((block[0] == plant.lower) | (block[0] == plant.upper))
+    uniform = _random_trajectory(np.random.default_rng(3), plant.lower, plant.upper, [5], "uniform")
     assert np.all((uniform >= plant.lower) & (uniform <= plant.upper)) and not np.all(uniform == uniform[0])
 
 
