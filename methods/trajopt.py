@@ -77,6 +77,12 @@ class TrajoptParams:
             multiplier (toy-linear's ``x3 = 0`` at the first step) only about ``sqrt(mu)`` =
             6e-5 from it (2e-7 at 1e-13); a reference optimum should be tighter than the
             methods it judges.
+        mu_strategy: IPOPT's barrier update ``ipopt.mu_strategy`` unless ``options`` sets it.
+            ``adaptive`` (not IPOPT's default, ``monotone``): from the random starts the
+            monotone rule drives the barrier parameter to its floor near the first stationary
+            point, often a saddle, and then crawls out of it with short steps; the adaptive rule
+            took 2 to 5 times fewer iterations on the benchmark circle (n = 64, 256) and halved
+            the ``compare`` study's trajopt time, with every row as smooth or smoother.
         starts: Random initial trajectories drawn from the seed, >= 1.
         start: How each is drawn: a ``corner`` of the articulatory box held at every step, or
             every step ``uniform`` over the box.
@@ -89,6 +95,7 @@ class TrajoptParams:
     solver: str = "ipopt"
     options: dict[str, Any] = field(default_factory=dict)
     tolerance: float = 1e-13
+    mu_strategy: Literal["adaptive", "monotone"] = "adaptive"
     starts: int = 8
     start: Literal["corner", "uniform"] = "corner"
     assignment: Literal["enumerate", "initial"] = "enumerate"
@@ -100,6 +107,8 @@ class TrajoptParams:
             raise ValueError(f"tolerance must be > 0, got {self.tolerance}")
         if self.starts < 1:
             raise ValueError(f"starts must be >= 1, got {self.starts}")
+        if self.mu_strategy not in ("adaptive", "monotone"):
+            raise ValueError(f"mu_strategy must be 'adaptive' or 'monotone', got {self.mu_strategy!r}")
         if self.start not in ("corner", "uniform"):
             raise ValueError(f"start must be 'corner' or 'uniform', got {self.start!r}")
         if self.assignment not in ("enumerate", "initial"):
@@ -274,7 +283,7 @@ class Trajopt(Method):
     def solve(self, task: Task, seed: int, initial: list[np.ndarray] | None = None) -> Solution:
         """Solve ``task`` from ``starts`` random trajectories (and ``initial``, if given)."""
         p = self.params
-        options = {"ipopt.tol": p.tolerance, **p.options} if p.solver == "ipopt" else p.options
+        options = {"ipopt.tol": p.tolerance, "ipopt.mu_strategy": p.mu_strategy, **p.options} if p.solver == "ipopt" else p.options
         try:
             built = problem(task, p.solver, options)
         except RuntimeError as error:  # CasADi refuses the solver name or an option

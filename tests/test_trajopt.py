@@ -161,3 +161,13 @@ def test_the_same_seed_gives_the_same_solution(start):
     a, b = (run(make("trajopt", starts=3, start=start), task, seed=4) for _ in range(2))
     np.testing.assert_array_equal(a.solution.x[0], b.solution.x[0])
     assert a.metrics.status == "satisfied"
+
+
+def test_both_barrier_strategies_reach_the_same_optimum_of_a_convex_task():
+    """toy-linear has one optimum: IPOPT's monotone barrier rule (its default) and the adaptive
+    one (trajopt's default) must agree on it to 1e-9 in the objective."""
+    task = load_task("toy-linear")
+    monotone = run(make("trajopt", starts=2, mu_strategy="monotone"), task, seed=0)
+    adaptive = run(make("trajopt", starts=2), task, seed=0)
+    assert adaptive.solution.info["objective"] == pytest.approx(monotone.solution.info["objective"], abs=1e-9)
+    np.testing.assert_allclose(adaptive.solution.x[0], monotone.solution.x[0], atol=1e-6)
