@@ -1,11 +1,20 @@
 """Benchmark of trajopt: a circle of n buttons for Manipulator I, n = 4 ... 4096.
 
-For each n: the NLP's build time, the time of one IPOPT solve after the build (median of
-``--repeats``), IPOPT's iterations; for n <= 64 the same NLP (same objective, rows, bounds and exact
-first derivatives from CasADi) through ``scipy.optimize.minimize(method="SLSQP")`` from the same
-initial guess, with the time ratio and the objective difference. Prints a Markdown table.
+For each n: the NLP's build time; one IPOPT solve after the build from the zero posture at every
+step (median of ``--repeats``), its iterations and objective; for n <= 64 the same NLP (same
+objective, rows, bounds and exact first derivatives from CasADi) through
+``scipy.optimize.minimize(method="SLSQP")`` from the same initial guess, with the time ratio and
+the objective difference; and IPOPT from ``--corners`` of trajopt's own starts (corner starts of
+seeds 0, 1, ...): median solve time and iterations, and the best objective. IPOPT runs with
+trajopt's defaults (``tolerance``, ``mu_strategy``; ``--mu-strategy`` overrides the latter).
+Prints a Markdown table.
 
-    python benchmarks/trajopt.py [--sizes 4 16 64 256 1024 4096] [--repeats 3]
+The zero start is symmetric under the mirror image y -> -y with the sequence reversed, and so is
+every iterate from it: IPOPT ends on the symmetric stationary point, a saddle (the Hessian of the
+Lagrangian has negative curvature along the constraints there), which is why its objective is
+higher than from the corner starts: time it for continuity, judge trajopt by the corner starts.
+
+    python -m benchmarks.trajopt [--sizes 4 16 64 256 1024 4096] [--repeats 3] [--corners 3] [--mu-strategy monotone]
 """
 
 from __future__ import annotations
@@ -20,7 +29,7 @@ import numpy as np
 import scipy
 from scipy.optimize import minimize
 
-from methods.trajopt import TrajoptParams, _row_bounds, problem
+from methods.trajopt import TrajoptParams, _random_trajectory, _row_bounds, problem
 from workbench.constraints import TargetConstraint
 from workbench.standard_tasks import load_task
 from workbench.task import Sequence, Task
@@ -42,10 +51,14 @@ def initial_guess(task: Task) -> np.ndarray:
     return np.zeros(task.n_steps * task.plant.dof)
 
 
-def ipopt_solve(task: Task, repeats: int) -> dict:
-    options = {"ipopt.tol": TrajoptParams().tolerance}
+def ipopt_options(mu_strategy: str) -> dict:
+    """trajopt's IPOPT options: its tolerance and barrier rule."""
+    return {"ipopt.tol": TrajoptParams().tolerance, "ipopt.mu_strategy": mu_strategy}
+
+
+def ipopt_solve(task: Task, repeats: int, mu_strategy: str) -> dict:
     start = time.perf_counter()
-    built = problem(task, "ipopt", options)
+    built = problem(task, "ipopt", ipopt_options(mu_strategy))
     build = time.perf_counter() - start
     lbg, ubg = _row_bounds(task, {})
     times, result = [], None
@@ -56,6 +69,25 @@ def ipopt_solve(task: Task, repeats: int) -> dict:
     stats = built.solver.stats()
     return {"build": build, "solve": statistics.median(times), "iterations": stats["iter_count"],
             "status": stats["return_status"], "objective": float(result["f"]), "built": built}
+
+
+def corner_solves(task: Task, built, corners: int) -> dict:
+    """IPOPT from trajopt's corner starts of seeds ``0 .. corners - 1``: median time and iterations,
+    the best objective and the statuses."""
+    lbg, ubg = _row_bounds(task, {})
+    plant = task.plant
+    times, iterations, objectives, statuses = [], [], [], set()
+    for seed in range(corners):
+        x0 = _random_trajectory(np.random.default_rng(seed), plant.lower, plant.upper, [task.n_steps])
+        begin = time.perf_counter()
+        result = built.solver(x0=built.to_z(x0).ravel(), lbx=built.lbz, ubx=built.ubz, lbg=lbg, ubg=ubg)
+        times.append(time.perf_counter() - begin)
+        stats = built.solver.stats()
+        iterations.append(stats["iter_count"])
+        objectives.append(float(result["f"]))
+        statuses.add(stats["return_status"])
+    return {"solve": statistics.median(times), "iterations": statistics.median(iterations),
+            "objective": min(objectives), "status": ", ".join(sorted(statuses))}
 
 
 def slsqp_solve(task: Task, built) -> dict:
@@ -88,32 +120,41 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[4, 16, 64, 256, 1024, 4096])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--corners", type=int, default=3)
+    parser.add_argument("--mu-strategy", default=TrajoptParams().mu_strategy, choices=["adaptive", "monotone"])
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-          f"casadi {ca.__version__}, scipy {scipy.__version__}, numpy {np.__version__}")
+          f"casadi {ca.__version__}, scipy {scipy.__version__}, numpy {np.__version__}; "
+          f"IPOPT mu_strategy {args.mu_strategy}")
     print()
-    print("| n | variables | build (s) | IPOPT solve (ms) | IPOPT iterations | status | "
-          "SLSQP solve (ms) | SLSQP / IPOPT time | objective difference |")
-    print("|---:|---:|---:|---:|---:|---|---:|---:|---:|")
+    print("| n | variables | build (s) | IPOPT solve (ms) | IPOPT iterations | status | objective | "
+          "SLSQP solve (ms) | SLSQP / IPOPT time | objective difference | "
+          "corner starts: solve (ms) | iterations | best objective | status |")
+    print("|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|")
     rows = []
     for n in args.sizes:
         task = circle_task(n)
-        ip = ipopt_solve(task, args.repeats)
+        ip = ipopt_solve(task, args.repeats, args.mu_strategy)
         line = (f"| {n} | {n * task.plant.dof} | {ip['build']:.3f} | {1e3 * ip['solve']:.1f} | {ip['iterations']} "
-                f"| {ip['status']} |")
+                f"| {ip['status']} | {ip['objective']:.6f} |")
         if n <= 64:
             sq = slsqp_solve(task, ip["built"])
             line += (f" {1e3 * sq['solve']:.1f} | {sq['solve'] / ip['solve']:.0f}x | "
                      f"{sq['objective'] - ip['objective']:.2e} |")
         else:
             line += " | | |"
+        if args.corners > 0:
+            co = corner_solves(task, ip["built"], args.corners)
+            line += f" {1e3 * co['solve']:.1f} | {co['iterations']:g} | {co['objective']:.6f} | {co['status']} |"
+        else:
+            line += " | | | |"
         print(line, flush=True)
         rows.append((n, ip["solve"]))
     sizes, times = np.array(rows).T
     big = sizes >= 64
     if big.sum() >= 2:
         slope = np.polyfit(np.log(sizes[big]), np.log(times[big]), 1)[0]
-        print(f"\nsolve time ~ n^{slope:.2f} for n >= 64 (least squares in log-log)")
+        print(f"\nzero-start solve time ~ n^{slope:.2f} for n >= 64 (least squares in log-log)")
 
 
 if __name__ == "__main__":

@@ -34,12 +34,13 @@ Starts. ``starts`` initial trajectories are drawn from the seed. By default (``s
 bound, each with probability 1/2) at every step of a sequence, each sequence drawing its own: a
 constant sequence costs nothing in the smoothness term, so the solver starts at the smooth end
 and has only to meet the constraints, and the optima of the standard tasks fold the arm with
-revolute units at their bounds, the sign pattern picking the basin. On ``cyclic-square`` a corner start reaches the best known optimum
-(smoothness 0.5260) about 5 times as often as a start with every step uniform over the box
-(``start = "uniform"``, measured over 150 starts each: 14% against 3%). ``solve(task, seed,
-initial=xs)`` adds a given trajectory (for example another method's solution) as one more start. The best feasible start (largest constraint violation at
-most ``feasibility_tolerance``) with the lowest objective is returned; if none is feasible, the
-least infeasible one, with the solver's return status in the message.
+revolute units at their bounds, the sign pattern picking the basin. On ``cyclic-square`` a
+corner start reaches the best known optimum (smoothness 0.5260) about 5 times as often as a
+start with every step uniform over the box (``start = "uniform"``; measured over 150 starts
+each: 14% against 3%). ``solve(task, seed, initial=xs)`` adds a given trajectory (for example
+another method's solution) as one more start. The best feasible start (largest constraint
+violation at most ``feasibility_tolerance``) with the lowest objective is returned; if none is
+feasible, the least infeasible one, with the solver's return status in the message.
 """
 
 from __future__ import annotations
@@ -81,8 +82,9 @@ class TrajoptParams:
             ``adaptive`` (not IPOPT's default, ``monotone``): from the random starts the
             monotone rule drives the barrier parameter to its floor near the first stationary
             point, often a saddle, and then crawls out of it with short steps; the adaptive rule
-            took 2 to 5 times fewer iterations on the benchmark circle (n = 64, 256) and halved
-            the ``compare`` study's trajopt time, with every row as smooth or smoother.
+            took about half the iterations on the benchmark circle (n = 64, 256), reached
+            smoother optima at n >= 256, and cut the ``compare`` study's trajopt time by a third,
+            with every task's median as smooth or smoother (``benchmarks/README.md``).
         starts: Random initial trajectories drawn from the seed, >= 1.
         start: How each is drawn: a ``corner`` of the articulatory box held at every step, or
             every step ``uniform`` over the box.
@@ -283,7 +285,9 @@ class Trajopt(Method):
     def solve(self, task: Task, seed: int, initial: list[np.ndarray] | None = None) -> Solution:
         """Solve ``task`` from ``starts`` random trajectories (and ``initial``, if given)."""
         p = self.params
-        options = {"ipopt.tol": p.tolerance, "ipopt.mu_strategy": p.mu_strategy, **p.options} if p.solver == "ipopt" else p.options
+        options = p.options
+        if p.solver == "ipopt":
+            options = {"ipopt.tol": p.tolerance, "ipopt.mu_strategy": p.mu_strategy, **p.options}
         try:
             built = problem(task, p.solver, options)
         except RuntimeError as error:  # CasADi refuses the solver name or an option
