@@ -178,7 +178,8 @@ REFINED: dict[str, object] = dict(
 **REFINED)``: learn by the paper's rule to the stop condition (with the closing step in the
 gradient), then 1000 trials with ``lambda >= 0.1``, multipliers of gain 0.02 and the plant's
 Jacobian, then settle. On ``cyclic-square`` over 20 seeds: 20 satisfied, median trials to
-tolerance 69, median smoothness 1.03 times ``trajopt``'s optimum (the paper's rule: 1.78)."""
+tolerance 69, median smoothness 0.555, 1.06 times ``trajopt``'s best-known optimum 0.5260 (the paper's
+rule: 0.958, 1.82 times)."""
 
 
 def _choice(name: str, value: str, choices: tuple[str, ...]) -> None:
