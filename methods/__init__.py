@@ -1,7 +1,8 @@
 """The in-tree methods; importing this package registers each of them.
 
 Every module here keeps its heavy imports (torch, casadi) inside the code that needs them, so
-that listing methods stays fast.
+that listing methods stays fast. The peers (:mod:`methods.peers`) are registered only where the
+optional extra ``peers`` is installed.
 """
 
 from methods import pseudoinverse  # noqa: F401
@@ -9,3 +10,9 @@ from methods import trajopt  # noqa: F401
 from methods import jacobian_transpose  # noqa: F401
 from methods import direct_inverse  # noqa: F401
 from methods import sequential_network  # noqa: F401
+from methods import peers
+
+if peers.registered("pink"):
+    from methods.peers import pink_ik  # noqa: F401
+if peers.registered("rtb-lm"):
+    from methods.peers import rtb_ik  # noqa: F401

@@ -1,0 +1,82 @@
+"""Peer inverse-kinematics libraries wrapped as methods (the optional extra ``peers``).
+
+``pink`` (:mod:`.pink_ik`, the ``pin-pink`` package: differential IK as a QP with Pinocchio's
+configuration limits) and ``rtb-lm`` (:mod:`.rtb_ik`, the Robotics Toolbox's ``ik_LM``
+Levenberg-Marquardt solver on an ETS built from the same geometry). Each solves every step of a
+sequence for a Pinocchio plant (:class:`robots.Robot`), warm-started from the previous step like
+``pseudoinverse`` (:func:`workbench.stepwise.solve_stepwise`).
+
+A peer is registered only when its library imports (``pip install -e ".[peers]"``): a method
+that could only fail would fill every study that asks for all methods (``compare``) with failed
+rows. :data:`MISSING` names the peers left out and why (the tests' skip reasons).
+:func:`registered` checks the libraries with ``importlib.util.find_spec``, so listing methods
+never imports them.
+
+Both peers read what a joint-space IK solver can express: per endpoint frame either every
+component ``eq`` (a position target) or every component ``free`` (no task); a task with
+inequalities, a don't-care on one axis of a frame, hard constraints on ``x``, criteria, or a plant
+that is not a Pinocchio model gives a ``failed`` Solution that names the reason
+(:class:`Unsupported`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+
+from robots import Robot
+from workbench.constraints import StepConstraint
+from workbench.task import Task
+
+REQUIREMENTS = {"pink": ("pink", "qpsolvers"), "rtb-lm": ("roboticstoolbox", "spatialmath")}
+"""The modules each peer needs, by method name."""
+
+MISSING: dict[str, str] = {}
+"""Peers not registered because their libraries are missing, by method name: the reason."""
+
+
+class Unsupported(Exception):
+    """A task the peer's IK formulation cannot express; the message says what."""
+
+
+def registered(name: str) -> bool:
+    """Whether every module peer ``name`` needs is installed (recorded in :data:`MISSING` if not)."""
+    absent = [module for module in REQUIREMENTS[name] if importlib.util.find_spec(module) is None]
+    if absent:
+        MISSING[name] = f"needs {', '.join(absent)}: pip install -e '.[peers]'"
+    return not absent
+
+
+def check_task(task: Task, method: str) -> Robot:
+    """The task's plant if ``method`` can solve the task, else :class:`Unsupported`."""
+    if not isinstance(task.plant, Robot):
+        raise Unsupported(f"{method} solves Pinocchio plants only; {task.plant.name!r} is not one")
+    if task.constraints or task.criteria:
+        raise Unsupported(f"{method} has no hard constraints on x or optimality criteria")
+    return task.plant
+
+
+def frame_targets(robot: Robot, step: StepConstraint, y: np.ndarray) -> dict[int, np.ndarray]:
+    """Per constrained endpoint frame (index into ``robot.frames``), its target components
+    ``coords`` (workspace units), for the constraint in force at ``y`` (a button picks its
+    endpoint); :class:`Unsupported` unless each frame's components are all ``eq`` or all ``free``."""
+    constraint = step.resolve(y)
+    targets = {}
+    for k, rows in enumerate(robot.endpoints):
+        kinds = {constraint.kinds[i] for i in rows}
+        if kinds == {"free"}:
+            continue
+        if kinds != {"eq"}:
+            raise Unsupported(f"frame {robot.frames[k]!r} has components {sorted(kinds)}; a peer takes "
+                              "a position target (every component eq) or none (every one free)")
+        targets[k] = constraint.lower[list(rows)]
+    return targets
+
+
+def position(robot: Robot, frame: int, current: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """A 3-D position target for ``frame``: ``target`` on the measured axes ``robot.coords``, the
+    frame's ``current`` world position (3,) on the others (fixed for the planar arms)."""
+    out = np.array(current, dtype=float)
+    out[["xyz".index(c) for c in robot.coords]] = target
+    return out

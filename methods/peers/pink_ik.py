@@ -1,0 +1,132 @@
+"""``pink``: differential inverse kinematics with pink (``pin-pink``), step by step.
+
+Per step, warm-started from the previous posture, pink iterations in joint coordinates ``q``::
+
+    v = argmin_v  sum_frames |J_f v - e_f|^2 + damping |v|^2   s.t. the configuration limits
+    q <- q + v dt
+
+with one ``FrameTask`` (position cost 1, orientation cost 0) per constrained endpoint frame and,
+with ``limits``, pink's ``ConfigurationLimit`` on the Robot model's joint limits (the interval the
+articulation maps [-1, 1] onto), so every posture stays within the bounds. The QP is solved by
+``solver`` through qpsolvers. Postures are returned in articulatory units ``x`` (the
+articulation's inverse map).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from methods.peers import Unsupported, check_task, frame_targets, position
+from workbench.method import Method, Solution
+from workbench.registry import register
+from workbench.residuals import step_error
+from workbench.stepwise import solve_stepwise
+from workbench.task import Task
+
+
+@dataclass(frozen=True)
+class PinkParams:
+    """Parameters of :class:`PinkIK`.
+
+    Attributes:
+        max_iterations: pink iterations per step, >= 1.
+        tolerance: Stop a step when its error is below this, workspace units.
+        dt: Integration time step of each iteration, in [s] (pink's velocity is integrated over it).
+        damping: pink's Levenberg-Marquardt damping of the QP (its default, 1e-12).
+        limits: Whether the QP holds pink's ``ConfigurationLimit``.
+        limit_gain: ``config_limit_gain`` of that limit (pink's default 0.5), in (0, 1].
+        solver: The qpsolvers backend.
+        start: First posture of each sequence: the centre of the bounds, or uniform random.
+    """
+
+    max_iterations: int = 100
+    tolerance: float = 1e-9
+    dt: float = 1.0
+    damping: float = 1e-12
+    limits: bool = True
+    limit_gain: float = 0.5
+    solver: str = "daqp"
+    start: Literal["center", "random"] = "center"
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if not self.tolerance > 0:
+            raise ValueError(f"tolerance must be > 0, got {self.tolerance}")
+        if not self.dt > 0:
+            raise ValueError(f"dt must be > 0, got {self.dt}")
+        if not self.damping >= 0:
+            raise ValueError(f"damping must be >= 0, got {self.damping}")
+        if not 0 < self.limit_gain <= 1:
+            raise ValueError(f"limit_gain must be in (0, 1], got {self.limit_gain}")
+        if self.start not in ("center", "random"):
+            raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
+
+
+@register("pink")
+class PinkIK(Method):
+    """pink's QP-based differential IK per step, with the model's configuration limits."""
+
+    Params = PinkParams
+    known_failures = {
+        "toy-linear": "pink solves Pinocchio models; toy-linear's plant is the linear map y = C x",
+    }
+
+    def solve(self, task: Task, seed: int) -> Solution:
+        import pinocchio as pin
+        import qpsolvers
+        from pink.limits import ConfigurationLimit
+
+        try:
+            robot = check_task(task, "pink")
+        except Unsupported as error:
+            return Solution(x=[], status="failed", message=str(error))
+        if self.params.solver not in qpsolvers.available_solvers:
+            known = ", ".join(qpsolvers.available_solvers) or "none"
+            return Solution(x=[], status="failed",
+                            message=f"QP solver {self.params.solver!r} is not installed; available: {known}")
+        model = robot.model
+        data = model.createData()
+        limits = [ConfigurationLimit(model, self.params.limit_gain)] if self.params.limits else []
+
+        def solve_step(task: Task, step, x_prev: np.ndarray) -> list[np.ndarray]:
+            return self._solve_step(task, step, x_prev, robot, data, limits, pin)
+
+        try:
+            return solve_stepwise(task, seed, self.params.start, solve_step)
+        except Unsupported as error:
+            return Solution(x=[], status="failed", message=str(error))
+
+    def _solve_step(self, task: Task, step, x_prev: np.ndarray, robot, data, limits, pin) -> list[np.ndarray]:
+        """pink iterations for one step from ``x_prev``; the postures after each iteration."""
+        import pink
+        from pink.exceptions import PinkError
+        from pink.tasks import FrameTask
+
+        p = self.params
+        q = robot.to_joint(x_prev)
+        configuration = pink.Configuration(robot.model, data, q, copy_data=False)
+        tasks = []
+        for k, target in frame_targets(robot, step, robot.fk(x_prev)).items():
+            frame = robot.frames[k]
+            frame_task = FrameTask(frame, position_cost=1.0, orientation_cost=0.0)
+            current = configuration.get_transform_frame_to_world(frame).translation
+            frame_task.set_target(pin.SE3(np.eye(3), position(robot, k, current, target)))
+            tasks.append(frame_task)
+        path: list[np.ndarray] = []
+        x = x_prev
+        for _ in range(p.max_iterations):
+            if not tasks or step_error(task, step, x) <= p.tolerance:
+                break
+            try:
+                velocity = pink.solve_ik(configuration, tasks, p.dt, solver=p.solver,
+                                         damping=p.damping, limits=limits)
+            except PinkError as error:
+                raise Unsupported(f"pink failed: {error}") from None
+            configuration.integrate_inplace(velocity, p.dt)
+            x = np.clip(robot.to_articulatory(configuration.q), robot.lower, robot.upper)
+            path.append(x)
+        return path or [x]
