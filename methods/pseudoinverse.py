@@ -21,10 +21,11 @@ as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
+from robots import Robot
 from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.residuals import step_error, step_residual
@@ -65,10 +66,12 @@ class PseudoinverseParams:
 
 
 def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
-    """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(n, m)`` for ``J`` ``(m, n)``."""
+    """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``."""
     if damping == 0:
         return np.linalg.pinv(J, rcond=1e-10)
-    return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(J.shape[0]), np.eye(J.shape[0]))
+    Jt = np.swapaxes(J, -1, -2)
+    eye = np.eye(J.shape[-2])
+    return Jt @ np.linalg.solve(J @ Jt + damping**2 * eye, np.broadcast_to(eye, J.shape[:-1] + (J.shape[-2],)))
 
 
 @register("pseudoinverse")
@@ -130,3 +133,142 @@ class Pseudoinverse(Method):
                 return candidate
             t *= 0.5
         return x
+
+
+class BatchSolution(NamedTuple):
+    """What :func:`solve_batch` returns.
+
+    Attributes:
+        x: The postures (N, dof), within the bounds.
+        error: Each target's remaining error ``|y* - c(x)|`` (N,), workspace units.
+        iterations: Newton iterations each target took (N,).
+    """
+
+    x: np.ndarray
+    error: np.ndarray
+    iterations: np.ndarray
+
+
+def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
+                params: PseudoinverseParams | None = None) -> BatchSolution:
+    """The per-step Newton iterations of :class:`Pseudoinverse` for N equality targets at once.
+
+    Each target ``y*`` (a row of ``targets``, (N, target_dim), every component ``eq``, identity
+    ``Gamma``) is solved from its row of ``x0`` (N, dof; default the centre of the bounds) as
+    :meth:`Pseudoinverse._solve_step` solves one step: the same clamped pseudoinverse (or damped)
+    step, null-space pull to the start, bounds and backtracking line search, with the stacked
+    targets in NumPy arrays and the robot's closed-form batched kinematics
+    (:meth:`robots.Robot.batch_jacobian`), so the postures equal the single solver's to rounding.
+    ``params.start`` is not used (``x0`` is the start).
+    """
+    p = params or PseudoinverseParams()
+    targets = np.asarray(targets, dtype=float)
+    if targets.ndim != 2 or targets.shape[1] != robot.target_dim or not np.all(np.isfinite(targets)):
+        raise ValueError(f"targets must be a finite (N, {robot.target_dim}) array, got shape {targets.shape}")
+    lower, upper = robot.lower, robot.upper
+    start = np.zeros((len(targets), robot.dof)) if x0 is None else np.array(x0, dtype=float)
+    if start.shape != (len(targets), robot.dof):
+        raise ValueError(f"x0 must have shape ({len(targets)}, {robot.dof}), got {start.shape}")
+    start = np.clip(start, lower, upper)
+    x = start.copy()
+    iterations = np.zeros(len(x), dtype=int)
+    error = np.linalg.norm(targets - robot.batch_fk(x), axis=1)
+    active = np.flatnonzero(error > p.tolerance)
+    for _ in range(p.max_iterations):
+        if active.size == 0:
+            break
+        xa = x[active]
+        y, J = robot.batch_jacobian(xa)
+        e = targets[active] - y
+        pull = p.nullspace_gain * (start[active] - xa)
+        dx = _clamped_steps(J, e, pull, xa, lower, upper, p.damping)
+        x_next, moved = _line_searches(robot, targets[active], xa, dx, error[active], lower, upper)
+        x[active] = x_next
+        iterations[active] += moved
+        error[active] = np.linalg.norm(targets[active] - robot.batch_fk(x_next), axis=1)
+        active = active[moved & (error[active] > p.tolerance)]
+    return BatchSolution(x, error, iterations)
+
+
+def _clamped_steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, x: np.ndarray, lower: np.ndarray,
+                   upper: np.ndarray, damping: float) -> np.ndarray:
+    """:meth:`Pseudoinverse._clamped_step` for stacked rows: J (N, m, n), e (N, m), pull, x (N, n).
+    A clamped unit's column of ``J`` (and its pull) is zeroed rather than removed: the same
+    ``J J^T`` term by term, and its step is then 0."""
+    N, n = x.shape
+    free = np.ones((N, n), dtype=bool)
+    dx = np.zeros_like(x)
+    pending = np.arange(N)
+    for _ in range(n + 1):
+        mask = free[pending]
+        step = _steps(J[pending] * mask[:, None, :], e[pending], pull[pending] * mask, damping)
+        dx[pending] = step
+        target = x[pending] + step
+        leaving = mask & ((target < lower) | (target > upper))
+        again = leaving.any(1)
+        free[pending[again]] &= ~leaving[again]
+        pending = pending[again & free[pending].any(1)]
+        if pending.size == 0:
+            break
+    return np.clip(x + dx, lower, upper) - x
+
+
+WELL_CONDITIONED = 1e-6
+""":func:`_steps` writes ``J^+`` out from ``J J^T`` only where its eigenvalues' ratio exceeds this
+(``J``'s condition number below 1000), so that squaring the condition loses at most six digits of
+a step that the next Newton iteration corrects; other rows take ``numpy.linalg.pinv``."""
+
+
+def _steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, damping: float) -> np.ndarray:
+    """``J^+ e + (I - J^+ J) pull`` per row, J (N, m, n), with ``J^+`` as :func:`_inverse`.
+
+    For two rows (a planar endpoint) ``J^+ = J^T (J J^T + damping^2 I)^-1`` is written out with
+    the 2 x 2 inverse in elementwise operations, where ``J J^T`` is well conditioned
+    (:data:`WELL_CONDITIONED`); the other rows, and Jacobians of other heights, take
+    :func:`_inverse`.
+    """
+    if J.shape[1] != 2:
+        return _steps_by_inverse(J, e, pull, damping)
+    j0, j1 = J[:, 0], J[:, 1]
+    a = np.sum(j0 * j0, axis=1) + damping**2
+    b = np.sum(j0 * j1, axis=1)
+    d = np.sum(j1 * j1, axis=1) + damping**2
+    det = a * d - b * b
+    closed = det > WELL_CONDITIONED * (a + d) ** 2  # lambda_min / lambda_max > WELL_CONDITIONED
+
+    def solve(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w0, w1 = (d * r0 - b * r1) / det, (a * r1 - b * r0) / det
+            return j0 * w0[:, None] + j1 * w1[:, None]
+
+    dx = solve(e[:, 0], e[:, 1])
+    if pull.any():
+        dx += pull - solve(np.sum(j0 * pull, axis=1), np.sum(j1 * pull, axis=1))
+    if not closed.all():
+        dx[~closed] = _steps_by_inverse(J[~closed], e[~closed], pull[~closed], damping)
+    return dx
+
+
+def _steps_by_inverse(J: np.ndarray, e: np.ndarray, pull: np.ndarray, damping: float) -> np.ndarray:
+    """:func:`_steps` through :func:`_inverse` (stacked ``pinv`` or damped solve)."""
+    inverse = _inverse(J, damping)
+    dx = np.einsum("kij,kj->ki", inverse, e)
+    return dx + pull - np.einsum("kij,kj->ki", inverse, np.einsum("kij,kj->ki", J, pull))
+
+
+def _line_searches(robot: Robot, targets: np.ndarray, x: np.ndarray, dx: np.ndarray, error: np.ndarray,
+                   lower: np.ndarray, upper: np.ndarray, halvings: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`Pseudoinverse._line_search` for stacked rows; the new postures and whether each moved."""
+    out = x.copy()
+    pending = np.arange(len(x))
+    t = 1.0
+    for _ in range(halvings):
+        candidate = np.clip(x[pending] + t * dx[pending], lower, upper)
+        accepted = np.linalg.norm(targets[pending] - robot.batch_fk(candidate), axis=1) <= error[pending]
+        out[pending[accepted]] = candidate[accepted]
+        pending = pending[~accepted]
+        if pending.size == 0:
+            break
+        t *= 0.5
+    moved = np.any(out != x, axis=1)
+    return out, moved

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -204,15 +205,15 @@ class Articulation:
 
     # ---------------------------------------------------------------------------------- private
 
-    @property
+    @cached_property
     def _scale(self) -> np.ndarray:
         return np.asarray(self.scale)
 
-    @property
+    @cached_property
     def _offset(self) -> np.ndarray:
         return np.asarray(self.offset)
 
-    @property
+    @cached_property
     def _asin_mask(self) -> np.ndarray:
         return np.asarray([kind == "asin" for kind in self.kinds], dtype=bool)
 

@@ -272,3 +272,105 @@ class TorchOps:
     def concat(self, parts: list[Any]) -> Any:
         # An endpoint fixed to the world is a constant (3,); broadcast it to the batch.
         return self._torch.cat(self._torch.broadcast_tensors(*parts), dim=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class Planar:
+    """A :class:`Program` whose rotations are all about the world z axis, in closed form.
+
+    Every placement rotation is a turn by ``turn[k]`` about z and every revolute joint turns about
+    ``axis_sign[k] * z``, so a pose is an angle ``phi`` and a position, and a joint's world frame
+    is ``phi_parent + turn + sign q`` at ``p_parent + R(phi_parent) t``. :func:`planar_kinematics`
+    evaluates that with elementwise NumPy operations over a batch, so each row's value does not
+    depend on the batch it is in.
+
+    Attributes:
+        program: The compiled program.
+        turn: Per joint step, its placement's rotation angle about z, radians.
+        axis_sign: Per joint step, +1 or -1: a revolute joint's axis is ``axis_sign * z``.
+    """
+
+    program: Program
+    turn: tuple[float, ...]
+    axis_sign: tuple[float, ...]
+
+
+def planar(program: Program, tolerance: float = 1e-12) -> Planar | None:
+    """The closed form of ``program`` if every rotation in it is about z, else ``None``."""
+    z = np.array([0.0, 0.0, 1.0])
+    turns, signs = [], []
+    for step in program.joints:
+        R = step.rotation
+        if abs(R[2, 2] - 1.0) > tolerance or np.abs(R[:2, 2]).max() > tolerance or np.abs(R[2, :2]).max() > tolerance:
+            return None
+        turns.append(float(np.arctan2(R[1, 0], R[0, 0])))
+        if step.motion == "revolute":
+            if np.abs(np.abs(step.axis @ z) - 1.0) > tolerance:
+                return None
+            signs.append(float(np.sign(step.axis @ z)))
+        else:
+            signs.append(0.0)
+    return Planar(program, tuple(turns), tuple(signs))
+
+
+def planar_kinematics(model: Planar, q: np.ndarray, jacobian: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """Endpoint positions ``y`` (N, K) of joint coordinates ``q`` (N, nq) and, with ``jacobian``,
+    ``dy/dq`` (N, K, nq): a revolute joint's column is ``sign * z x (p - o)`` (``o`` its origin),
+    a prismatic one's its world axis."""
+    program = model.program
+    N = q.shape[0]
+    poses = []  # per joint step: (phi, cos phi, sin phi, origin (x, y, z)) after its motion
+    columns = []  # per joint step: its motion's world direction (prismatic) or origin (revolute)
+    for step, turn, sign in zip(program.joints, model.turn, model.axis_sign):
+        phi, c, s, (x, y, z) = poses[step.parent] if step.parent >= 0 else (0.0, 1.0, 0.0, (0.0, 0.0, 0.0))
+        x, y, z = _moved((x, y, z), c, s, step.translation)
+        phi = phi + turn
+        if turn != 0.0:
+            c, s = np.cos(phi), np.sin(phi)
+        qi = q[:, step.q_index]
+        if step.motion == "revolute":
+            columns.append((x, y, z))
+            phi = phi + sign * qi
+            c, s = np.cos(phi), np.sin(phi)
+        else:
+            ax, ay, az = step.axis
+            dx, dy = c * ax - s * ay, s * ax + c * ay
+            columns.append((dx, dy, az))
+            x, y, z = x + qi * dx, y + qi * dy, z + qi * az
+        poses.append((phi, c, s, (x, y, z)))
+    K = len(program.endpoints) * len(program.coords)
+    values = np.empty((N, K))
+    J = np.zeros((N, K, q.shape[1])) if jacobian else None
+    for e, endpoint in enumerate(program.endpoints):
+        phi, c, s, (x, y, z) = poses[endpoint.parent] if endpoint.parent >= 0 else (0.0, 1.0, 0.0, (0.0, 0.0, 0.0))
+        origin = _moved((x, y, z), c, s, endpoint.translation)
+        rows = range(e * len(program.coords), (e + 1) * len(program.coords))
+        for row, axis in zip(rows, program.coords):
+            values[:, row] = origin[axis]
+        if J is None:
+            continue
+        step = endpoint.parent
+        while step >= 0:
+            joint = program.joints[step]
+            column = columns[step]
+            if joint.motion == "revolute":
+                sign = model.axis_sign[step]
+                direction = (-sign * (origin[1] - column[1]), sign * (origin[0] - column[0]), 0.0)
+            else:
+                direction = column
+            for row, axis in zip(rows, program.coords):
+                J[:, row, joint.q_index] = direction[axis]
+            step = joint.parent
+    return values, J
+
+
+def _moved(origin: tuple[Any, Any, Any], c: Any, s: Any, t: np.ndarray) -> tuple[Any, Any, Any]:
+    """``origin + R_z t`` for ``R_z = [[c, -s], [s, c]]`` on x, y; zero components of ``t`` are
+    skipped (adding ``0 * c`` changes no bit, so the value is the same)."""
+    x, y, z = origin
+    tx, ty, tz = (float(v) for v in t)
+    if tx != 0.0:
+        x, y = x + c * tx, y + s * tx
+    if ty != 0.0:
+        x, y = x - s * ty, y + c * ty
+    return x, y, z + tz

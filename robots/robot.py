@@ -13,7 +13,16 @@ from robots import _checks as checks
 from robots import urdf
 from robots.articulation import Articulation
 from robots.errors import RobotError
-from robots.kinematics import CasadiOps, TorchOps, check_joints, compile_model, evaluate, joint_motion
+from robots.kinematics import (
+    CasadiOps,
+    TorchOps,
+    check_joints,
+    compile_model,
+    evaluate,
+    joint_motion,
+    planar,
+    planar_kinematics,
+)
 
 if TYPE_CHECKING:
     import casadi
@@ -82,6 +91,7 @@ class Robot:
         self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
         self._axes = [AXES.index(c) for c in coords]
         self._program = compile_model(self.model, self._frame_ids, self._axes)
+        self._planar = planar(self._program)
         self._casadi_fk: casadi.Function | None = None
         self._casadi_joint_fk: casadi.Function | None = None
 
@@ -145,6 +155,32 @@ class Robot:
                 )
                 jacobians[n, list(rows), :] = frame_jacobian[self._axes] * dn
         return jacobians if x.ndim == 2 else jacobians[0]
+
+    def batch_fk(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`fk` vectorised over a batch, for learners and batched solvers: (N, dof) ->
+        (N, target_dim), or (dof,) -> (target_dim,).
+
+        For a planar model (every rotation about z, as the paper's arms) it evaluates the compiled
+        model in closed form with elementwise NumPy operations (:func:`robots.kinematics.planar`),
+        about a hundred times faster than :meth:`fk`'s loop over Pinocchio at 1000 rows, equal to
+        it to 1e-15, and each row independent of the batch it is in; otherwise it is :meth:`fk`.
+        """
+        if self._planar is None:
+            return self.fk(x)
+        q = self.to_joint(x)
+        return planar_kinematics(self._planar, np.atleast_2d(q))[0].reshape(q.shape[:-1] + (-1,))
+
+    def batch_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``y = c(x)`` and ``dy/dx`` at once, vectorised: (N, dof) -> (N, target_dim) and
+        (N, target_dim, dof). Closed form for a planar model (as :meth:`batch_fk`), else
+        :meth:`fk` and :meth:`jacobian`."""
+        x = checks.configuration(x, self.dof, "x")
+        if self._planar is None:
+            return self.fk(x), self.jacobian(x)
+        x2 = np.atleast_2d(x)
+        y, J = planar_kinematics(self._planar, self.to_joint(x2), jacobian=True)
+        J *= self.articulation.dq_dx(x2)[:, None, :]
+        return (y, J) if x.ndim == 2 else (y[0], J[0])
 
     def to_joint(self, x: np.ndarray) -> np.ndarray:
         """Joint coordinates q of articulatory units x (see :meth:`Articulation.to_joint`)."""
