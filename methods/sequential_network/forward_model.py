@@ -18,6 +18,7 @@ Every tensor carries a leading batch dimension ``B``: ``B`` independent models, 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -128,6 +129,13 @@ class Identification:
     curve: np.ndarray
 
 
+def plant_fk(plant: Plant) -> Callable[[np.ndarray], np.ndarray]:
+    """The plant's ``y = c(x)`` for a batch (N, dof): a Robot's closed-form vectorised
+    ``batch_fk`` (equal to its Pinocchio ``fk`` to 1e-15, each row independent of the batch),
+    or the plant's ``fk``."""
+    return getattr(plant, "batch_fk", plant.fk)
+
+
 def sample_articulatory(plant: Plant, generator: torch.Generator, n: int) -> torch.Tensor:
     """``n`` articulatory vectors uniform within the plant's bounds ([-1, 1] where unbounded)."""
     lower = np.where(np.isfinite(plant.lower), plant.lower, -1.0)
@@ -153,7 +161,7 @@ def identify(
     """
     D, K, n = plant.dof, plant.target_dim, trials * batch
     X = torch.stack([sample_articulatory(plant, g, n) for g in generators])  # (B, n, D)
-    Y = torch.as_tensor(plant.fk(X.reshape(-1, D).numpy())).reshape(len(generators), n, K)
+    Y = torch.as_tensor(plant_fk(plant)(X.reshape(-1, D).numpy())).reshape(len(generators), n, K)
 
     def uniform(g: torch.Generator, *shape: int) -> torch.Tensor:
         return init_scale * (2 * torch.rand(shape, generator=g, dtype=torch.float64) - 1)

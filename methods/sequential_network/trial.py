@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from methods.sequential_network.forward_model import ForwardModel
+from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.network import SequentialNet, StateDynamics
 from workbench.constraints import StepConstraint, TargetConstraint
 from workbench.task import Task
@@ -147,10 +147,11 @@ def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
     p = net.plan(plan_index)
     drive = net.plan_drive(p)
     s = net.dynamics.initial(p.shape[0])
+    fk = plant_fk(task.plant)
     states, hs, as_, xs, residuals, masks = [], [], [], [], [], []
     for step in steps:
         h, a, x = net.step(drive, s)  # (B, H), (B, dof), (B, dof)
-        y = task.plant.fk(x.numpy())  # (B, K), the real plant
+        y = fk(x.numpy())  # (B, K), the real plant
         groups = _groups([step.resolve(row) for row in y])
         residuals.append(_apply(groups, y, "residual"))
         masks.append(_apply(groups, y, "H"))
@@ -269,10 +270,11 @@ def free_run(net: SequentialNet, model: ForwardModel, task: Task, plan_index: in
     B = net.weights["hidden.weight"].shape[0]
     drive = net.plan_drive(net.plan(plan_index))
     s = dynamics.initial(B) if state is None else state
+    fk = plant_fk(task.plant)
     xs = []
     for _ in range(n_steps):
         _, _, x = net.step(drive, s)
-        fed = model(x[:, None])[:, 0] if feedback == "target" else torch.as_tensor(task.plant.fk(x.numpy()))
+        fed = model(x[:, None])[:, 0] if feedback == "target" else torch.as_tensor(fk(x.numpy()))
         s = dynamics.step(s, fed, x)
         xs.append(x)
     return torch.stack(xs, 1).numpy()
