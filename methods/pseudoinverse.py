@@ -21,16 +21,18 @@ as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
-from robots import Robot
 from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.residuals import step_error, step_residual
 from workbench.stepwise import solve_stepwise
 from workbench.task import Task
+
+if TYPE_CHECKING:
+    from robots import Robot
 
 
 @dataclass(frozen=True)

@@ -23,11 +23,15 @@ from __future__ import annotations
 
 import importlib.util
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from robots import Robot
 from workbench.constraints import StepConstraint
 from workbench.task import Task
+
+if TYPE_CHECKING:
+    from robots import Robot
 
 REQUIREMENTS = {"pink": ("pink", "qpsolvers"), "rtb-lm": ("roboticstoolbox", "spatialmath")}
 """The modules each peer needs, by method name."""
@@ -50,6 +54,8 @@ def registered(name: str) -> bool:
 
 def check_task(task: Task, method: str) -> Robot:
     """The task's plant if ``method`` can solve the task, else :class:`Unsupported`."""
+    from robots import Robot
+
     if not isinstance(task.plant, Robot):
         raise Unsupported(f"{method} solves Pinocchio plants only; {task.plant.name!r} is not one")
     if task.constraints or task.criteria:

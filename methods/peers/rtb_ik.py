@@ -17,17 +17,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from methods.peers import Unsupported, check_task, frame_targets, position
-from robots import Robot
-from robots.kinematics import compile_model
 from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.stepwise import solve_stepwise
 from workbench.task import Task
+
+if TYPE_CHECKING:
+    from robots import Robot
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,8 @@ def _constant(rtb: Any, translation: np.ndarray, rotation: np.ndarray) -> list[A
 def chains(robot: Robot) -> tuple[Chain, ...]:
     """Per endpoint frame of ``robot``, its :class:`Chain`, from the compiled model."""
     import roboticstoolbox as rtb
+
+    from robots.kinematics import compile_model
 
     frame_ids = [robot.model.getFrameId(frame) for frame in robot.frames]
     program = compile_model(robot.model, frame_ids, [0, 1, 2])
