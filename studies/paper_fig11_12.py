@@ -59,7 +59,8 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                          "separate_satisfied": [a.satisfied and b.satisfied for a, b in zip(metrics_a, metrics_b)],
                          "max_error": [m.max_error for m in metrics], "smoothness": [m.smoothness for m in metrics]})
     measures = [
-        Measure.of("articulatory distance between the postures at (0.3, 0)", distances, optimum=trajopt_distance),
+        Measure.of("articulatory distance between the postures at (0.3, 0), seeds satisfying both",
+                   np.where(satisfied, distances, np.nan), optimum=trajopt_distance),
         Measure.share("both lines satisfied", satisfied),
         Measure.of("the same distance with one network per line", alone),
         Measure.of("smoothness of the recall", [m.smoothness for m in metrics], optimum=best.metrics.smoothness),
