@@ -133,3 +133,11 @@ def test_every_paper_study_is_in_the_suite():
     suite = studies.load("paper")
     names = {n for n in studies.available() if isinstance(studies.load(n), PaperStudy)}
     assert set(suite.studies) == names
+
+
+def test_the_same_seeds_give_the_same_rows(tmp_path):
+    study = studies.load("paper-fig13")
+    first = run_paper_study(study, tmp_path / "a", seeds=2, quick=True)
+    second = run_paper_study(study, tmp_path / "b", seeds=2, quick=True)
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / "results.csv"), pd.read_csv(tmp_path / "b" / "results.csv"))
+    assert first["measures"] == second["measures"] and first["verdict"] == second["verdict"]
