@@ -8,12 +8,9 @@ the optimum of the same task where the study has one.
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
-from workbench.figures import FORMATS
 from workbench.method import Method, Solution
 from workbench.metrics import Metrics, evaluate
 from workbench.registry import make
@@ -54,17 +51,6 @@ def with_sequences(task: Task, name: str, *others: Task) -> Task:
 def endpoints(task: Task, x: np.ndarray) -> np.ndarray:
     """The target-space outputs ``c(x_i)`` of postures ``x`` (n, dof): (n, target_dim)."""
     return np.array([task.plant.fk(posture) for posture in np.asarray(x)])
-
-
-def save(figure: Figure, folder: Path, stem: str) -> list[Path]:
-    """Save ``figure`` as ``folder/stem`` in every format of the study figures."""
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for suffix in FORMATS:
-        path = folder / f"{stem}{suffix}"
-        figure.savefig(path, dpi=120)
-        paths.append(path)
-    return paths
 
 
 def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import error_curve, learn, learner, median_band, optimum, save
+from studies._paper import error_curve, learn, learner, median_band, optimum
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -91,7 +92,7 @@ def _draw(task, warm0, cold0, warm, cold, figures: Path) -> list[Path]:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     figure.suptitle("Figure 10: learning a shifted sequence (seed 0)", fontsize=10)
-    return save(figure, figures, "fig10_shifted")
+    return save_figure(figure, figures / "fig10_shifted")
 
 
 STUDY = PaperStudy(

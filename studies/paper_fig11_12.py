@@ -16,7 +16,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, save, with_sequences
+from studies._paper import learn, optimum, with_sequences
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -89,7 +90,7 @@ def _draw(task: Task, xs: list[np.ndarray], seed: int, distance: float, best, fi
     figure.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {distance:.2f} "
                     f"apart (learner, seed {seed}) and {shared_distance(task, best.solution.x):.2f} (trajopt)",
                     fontsize=10)
-    return save(figure, figures, "fig11_12_lines")
+    return save_figure(figure, figures / "fig11_12_lines")
 
 
 STUDY = PaperStudy(

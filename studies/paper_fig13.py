@@ -20,7 +20,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import endpoints, learn, save
+from studies._paper import endpoints, learn
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -95,7 +96,7 @@ def _draw(task, x: np.ndarray, buttons: np.ndarray, seed: int, figures: Path) ->
     right.set_ylabel("y (workspace units)", fontsize=8)
     right.set_title("the manipulator interpolates between learned positions", fontsize=9)
     figure.suptitle("Figure 13: performance when the state trajectory is reparameterised", fontsize=10)
-    return save(figure, figures, "fig13_interpolation")
+    return save_figure(figure, figures / "fig13_interpolation")
 
 
 STUDY = PaperStudy(

@@ -29,7 +29,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import endpoints, learn, save, with_sequences
+from studies._paper import endpoints, learn, with_sequences
+from workbench.figures import save_figure
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
 
@@ -200,7 +201,7 @@ def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Pa
     ax.legend(fontsize=6)
     ax.set_title(f"median over {len(seeds)} seeds (band: inter-quartile)", fontsize=9)
     figure.suptitle("Figures 14-15: starting the manipulator in an unknown position", fontsize=10)
-    return save(figure, figures, "fig14_15_attractor")
+    return save_figure(figure, figures / "fig14_15_attractor")
 
 
 STUDY = PaperStudy(

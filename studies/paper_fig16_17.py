@@ -27,7 +27,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, save
+from studies._paper import learn
+from workbench.figures import save_figure
 from workbench.metrics import step_errors
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -188,7 +189,7 @@ def _draw(task, found: dict, label: str, figures: Path, stem: str = "fig17_plans
         ax.set_ylabel("activation", fontsize=8)
         ax.grid(alpha=0.3, axis="y")
     figure.suptitle(f"Figure 17: distributed plan activations and performance (seed 0; {label})", fontsize=10)
-    return save(figure, figures, stem)
+    return save_figure(figure, figures / stem)
 
 
 STUDY = PaperStudy(

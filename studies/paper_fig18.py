@@ -19,7 +19,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, save
+from studies._paper import learn, optimum
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -107,7 +108,7 @@ def _draw(task, table: pd.DataFrame, shown: dict, seed: int, figures: Path) -> l
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     figure.suptitle("Figure 18: learning with a distorted forward model", fontsize=10)
-    return save(figure, figures, "fig18_distorted_model")
+    return save_figure(figure, figures / "fig18_distorted_model")
 
 
 STUDY = PaperStudy(

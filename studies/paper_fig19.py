@@ -26,7 +26,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import endpoints, learn, optimum, save
+from studies._paper import endpoints, learn, optimum
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -176,7 +177,7 @@ def _draw(task, solution, seed0, figures: Path) -> list[Path]:
     right.set_title(f"endpoint paths; free endpoint within {np.nanmean(co['nearest']):.3f}\n"
                     "of its previous or next button on average", fontsize=9)
     figure.suptitle("Figure 19: learning a sequence with the second manipulator", fontsize=10)
-    return save(figure, figures, "fig19_two_arm")
+    return save_figure(figure, figures / "fig19_two_arm")
 
 
 STUDY = PaperStudy(

@@ -16,8 +16,9 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, save
+from studies._paper import learn
 from studies.paper_fig11_12 import DIFFERENT, SHARED
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -77,7 +78,7 @@ def _draw(postures: list, figures: Path) -> list[Path]:
     for ax in axes[len(shown):]:
         ax.set_visible(False)
     figure.suptitle("Figure 7: various inverse kinematic solutions for the target (0.3, 0)", fontsize=10)
-    return save(figure, figures, "fig7_postures")
+    return save_figure(figure, figures / "fig7_postures")
 
 
 STUDY = PaperStudy(

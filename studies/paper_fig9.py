@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import error_curve, learn, median_band, optimum, save
+from studies._paper import error_curve, learn, median_band, optimum
+from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -64,7 +65,7 @@ def _draw(task, solutions, trials, figures: Path) -> list[Path]:
         error = first.history[trial - 1].error
         draw_sequence(ax, task, task.sequences[0], recorded[trial], f"trial {trial}: max error {error:.3f}")
     figure.suptitle("Figure 9: epochs in the learning of the sequence (seed 0)", fontsize=10)
-    paths = save(figure, figures, "fig9_postures")
+    paths = save_figure(figure, figures / "fig9_postures")
     figure = Figure(figsize=(5.5, 3.6), layout="constrained")
     ax = figure.subplots()
     median, q1, q3 = median_band([error_curve(s) for s in solutions])
@@ -80,7 +81,7 @@ def _draw(task, solutions, trials, figures: Path) -> list[Path]:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     ax.set_title("cyclic-square: error during learning", fontsize=9)
-    return paths + save(figure, figures, "fig9_error")
+    return paths + save_figure(figure, figures / "fig9_error")
 
 
 STUDY = PaperStudy(

@@ -26,7 +26,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import error_curve, learn, learner, median_band, save, with_sequences
+from studies._paper import error_curve, learn, learner, median_band, with_sequences
+from workbench.figures import save_figure
 from workbench.method import Solution
 from workbench.metrics import evaluate
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -125,7 +126,7 @@ def _draw(mixed, first, second, rows, tolerance, figures: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(f"cyclic-square (A) and shifted-square (B): median of {len(mixed)} seeds", fontsize=9)
-    return save(figure, figures, "interference_error")
+    return save_figure(figure, figures / "interference_error")
 
 
 STUDY = PaperStudy(

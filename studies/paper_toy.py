@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, save
+from studies._paper import learn, optimum
+from workbench.figures import save_figure
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
 
@@ -63,7 +64,7 @@ def _draw(learned: np.ndarray, trajopt_x: np.ndarray, figures: Path) -> list[Pat
         ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7, loc="upper right")
     figure.suptitle("A smoothness constraint: the smoothest solution of the linear example", fontsize=10)
-    return save(figure, figures, "toy_solutions")
+    return save_figure(figure, figures / "toy_solutions")
 
 
 STUDY = PaperStudy(

@@ -33,7 +33,8 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._=-]+", "_", text).strip("_")
 
 
-def _save(figure: Figure, stem: Path) -> list[Path]:
+def save_figure(figure: Figure, stem: Path) -> list[Path]:
+    """Save ``figure`` as ``stem`` with every suffix of :data:`FORMATS`; the paths written."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     for suffix in FORMATS:
@@ -97,7 +98,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
         ax.set_title(f"{task}: convergence, median and inter-quartile range over seeds", fontsize=9)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-        paths += _save(figure, folder / "figures" / "convergence" / _slug(task))
+        paths += save_figure(figure, folder / "figures" / "convergence" / _slug(task))
     return paths
 
 
@@ -139,7 +140,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     smooth_ax.legend(fontsize=8, ncols=min(5, len(labels)), loc="upper right")
     for ax in (smooth_ax, error_ax):
         ax.grid(alpha=0.3, axis="y")
-    return _save(figure, folder / "figures" / "comparison")
+    return save_figure(figure, folder / "figures" / "comparison")
 
 
 def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES) -> list[Path]:
