@@ -38,7 +38,7 @@ from methods.sequential_network.forward_model import ForwardModel, Identificatio
 from methods.sequential_network.network import OutputMap, SequentialNet, StateDynamics
 from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
-from methods.sequential_network.trial import Objective, free_run, teacher_forced, terms
+from methods.sequential_network.trial import ForcedStates, Objective, free_run, teacher_forced, terms
 from workbench.method import HistoryRecord, Solution
 from workbench.task import Task
 
@@ -164,10 +164,15 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
     History record ``t`` (one per trial) holds, over the latest trial of every sequence, the
     largest step error (workspace units), the smoothness metric and the sum of the ``J^j`` of
     eq. (1) (error and smoothness NaN until every sequence has had a trial).
+
+    The states of a sequence whose fed-back values are all known (:class:`ForcedStates`) are
+    computed once here, and its trials are taken over all steps at once; the other sequences'
+    trials run step by step (:func:`~methods.sequential_network.trial.teacher_forced`).
     """
     net, model = learned.net, learned.model
     B, m = net.weights["hidden.weight"].shape[0], len(task.sequences)
     objective = Objective.of(task, params.closing_step)
+    forced = [ForcedStates.of(s.steps, net.dynamics) for s in task.sequences]
     optimizer = make_optimizer(params.optimizer, net.weights, params.learning_rate, params.momentum)
     phase = np.full(B, LEARN)
     refined = np.zeros(B, dtype=int)  # refinement trials done
@@ -176,7 +181,8 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
     costs = np.full((B, m), np.nan)  # latest J^j
     xs = [np.zeros((B, len(s), task.plant.dof)) for s in task.sequences]
     shifts = [np.zeros((B, len(s), task.plant.target_dim)) for s in task.sequences]  # mu_i
-    histories: list[list[HistoryRecord]] = [[] for _ in range(B)]
+    records: list[np.ndarray] = []  # per trial (3, B): error, smoothness, sum of J^j
+    done_after = np.zeros(B, dtype=int)  # trials each network performed
     lam_last = np.zeros(B)
     postures: list[list] = [[] for _ in range(B)]  # (trial, sequence, x) when recording
     diverged = np.zeros(B, dtype=int)  # trial after which the weights became non-finite (0: never)
@@ -188,17 +194,19 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
         if not active.any():
             break
         j = t % m
-        run = teacher_forced(net, model, task, j, plans[j])
+        run = teacher_forced(net, model, task, j, plans[j], forced[j])
         refining = phase == REFINE
         plant_rows = np.full(B, params.jacobian == "plant")
         if params.refine_jacobian == "plant":
             plant_rows |= phase != LEARN
-        shift = np.where(refining[:, None, None], shifts[j], 0.0) if refining.any() else None
+        shift = None
+        if refining.any():
+            shift = np.where(refining[:, None, None], shifts[j], 0.0)
+            refined += refining
+            shifts[j] += params.multiplier_rate * refining[:, None, None] * run.residual
         now = terms(objective, model, run, j, t, shift, plant_rows)
         lam = params.lambda_gain * now.configurational
         lam = np.where(refining, np.maximum(lam, params.lambda_floor), lam)
-        refined += refining
-        shifts[j] += params.multiplier_rate * refining[:, None, None] * run.residual
         step = net.gradient(run.q, run.h, run.a, now.descent(lam), plans[j])
         grads = step if grads is None else {k: grads[k] + step[k] for k in grads}
         errors[active, j] = now.errors.max(1)[active]
@@ -210,8 +218,8 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
         lam_last[active] = lam[active]
         error, total = errors.max(1), costs.sum(1)
         smooth = np.where(np.isnan(error), np.nan, _smoothness(xs, task))
-        for b in np.flatnonzero(active):
-            histories[b].append(HistoryRecord(t + 1, float(error[b]), float(smooth[b]), float(total[b])))
+        records.append(np.stack([error, smooth, total]))
+        done_after[active] = t + 1
         if params.update == "pass" and (t + 1) % m:
             continue
         improved = error < (1 - PROGRESS) * best  # NaN compares False
@@ -222,17 +230,37 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
         refine_start[started] = t + 1
         optimizer.step(net.weights, grads, torch.as_tensor(phase != DONE))  # done: keep these weights
         grads = None
-        broken = ~np.all([torch.isfinite(w).flatten(1).all(1).numpy() for w in net.weights.values()], axis=0)
+        broken = _non_finite(net.weights)
         if broken.any():  # diverged: stop those networks, and zero them so the batch runs on
             diverged[broken & (phase != DONE)] = t + 1
             phase[broken] = DONE
             for w in net.weights.values():
                 w[torch.as_tensor(broken)] = 0.0
     recorded = {"trial_postures": postures} if params.record_postures else {}
-    return histories, {
+    return _histories(records, done_after), {
         **recorded,
-        "trials": [len(h) for h in histories],
+        "trials": done_after.tolist(),
         "refine_start": [int(r) if r >= 0 else None for r in refine_start],
         "final_lambda": lam_last.tolist(),
         "diverged_at": [int(d) or None for d in diverged],
     }
+
+
+def _non_finite(weights: dict[str, torch.Tensor]) -> np.ndarray:
+    """The networks (B,) with a non-finite weight. Screened by one sum per network first: a NaN or
+    an infinity anywhere makes the sum non-finite (an overflow of finite weights only sends the
+    networks to the exact test)."""
+    tensors = [w.flatten(1) for w in weights.values()]
+    if torch.isfinite(torch.cat(tensors, dim=1).sum(1)).all():
+        return np.zeros(tensors[0].shape[0], dtype=bool)
+    return ~np.all([torch.isfinite(w).all(1).numpy() for w in tensors], axis=0)
+
+
+def _histories(records: list[np.ndarray], done_after: np.ndarray) -> list[list[HistoryRecord]]:
+    """Per network ``b`` the :class:`HistoryRecord` of each trial it performed (its first
+    ``done_after[b]``: a network that is done stays done) from the per-trial ``records`` (3, B)."""
+    if not records:
+        return [[] for _ in done_after]
+    table = np.stack(records, axis=-1).tolist()  # (3, B, trials)
+    return [[HistoryRecord(t + 1, e, s, c) for t, e, s, c in zip(range(n), *(row[b] for row in table))]
+            for b, n in enumerate(done_after.tolist())]

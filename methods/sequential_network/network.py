@@ -91,9 +91,9 @@ class StateDynamics:
         s[:, 1:2 * self.pairs:2] = 1.0
         return s
 
-    def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor | None) -> torch.Tensor:
         """The next state from state ``s`` (B, S), fed-back target values (B, K) and
-        articulatory units (B, dof): ``mu s_1 + xi s_2 + beta y_1``, ``-xi s_1 + mu s_2 + beta y_2``
+        articulatory units (B, dof; unused, may be ``None``, without articulatory feedback): ``mu s_1 + xi s_2 + beta y_1``, ``-xi s_1 + mu s_2 + beta y_2``
         per oscillator pair, ``decay s + beta x`` per filter unit (elementwise, so that a
         network's state does not depend on the batch it is in)."""
         auto, cross, partner = self._coefficients
@@ -218,14 +218,21 @@ class SequentialNet:
         plan_weights = w["hidden.weight"][:, :, : self.plan_units].transpose(1, 2)
         return torch.baddbmm(w["hidden.bias"][:, None], plan[:, None], plan_weights)
 
-    def step(self, drive: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Hidden ``h`` (B, H), articulatory net input ``a`` and units ``x`` (B, dof) at state
-        ``s`` (B, S) under the plan drive ``drive`` (:meth:`plan_drive`)."""
+    def forward(self, drive: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Hidden ``h_i`` (B, N, H), articulatory net inputs ``a_i`` and units ``x_i`` (B, N, dof)
+        at states ``s_i`` (B, N, S) under the plan drive ``drive`` (:meth:`plan_drive`): the
+        forward pass of ``N`` steps whose states are known."""
         w = self.weights
         P = self.plan_units
-        h = logistic(torch.baddbmm(drive, s[:, None], w["hidden.weight"][:, :, P:].transpose(1, 2)))
+        h = logistic(torch.baddbmm(drive, s, w["hidden.weight"][:, :, P:].transpose(1, 2)))
         a = torch.baddbmm(w["output.bias"][:, None], h, w["output.weight"].transpose(1, 2))
-        return h[:, 0], a[:, 0], self.output(a[:, 0])
+        return h, a, self.output(a)
+
+    def step(self, drive: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`forward` of one step: ``h`` (B, H), ``a`` and ``x`` (B, dof) at state ``s``
+        (B, S)."""
+        h, a, x = self.forward(drive, s[:, None])
+        return h[:, 0], a[:, 0], x[:, 0]
 
     def gradient(self, q: torch.Tensor, h: torch.Tensor, a: torch.Tensor, descent: torch.Tensor,
                  plan_index: int) -> Weights:

@@ -21,17 +21,22 @@ class Momentum:
         self.velocity = {name: torch.zeros_like(w) for name, w in weights.items()}
 
     def step(self, weights: Weights, grads: Weights, active: torch.Tensor) -> None:
-        """Update ``weights`` in place for the networks where ``active`` (B,) is true."""
+        """Update ``weights`` in place for the networks where ``active`` (B,) is true.
+
+        The same elementwise arithmetic on every tensor, each operation applied to all of them
+        by one ``torch._foreach_*`` call (as ``torch.optim`` does)."""
+        names = list(weights)
+        velocity = torch._foreach_sub(torch._foreach_mul([self.velocity[k] for k in names], self.momentum),
+                                      torch._foreach_mul([grads[k] for k in names], self.rate))
+        moved = torch._foreach_add([weights[k] for k in names], velocity)
         every = bool(active.all())
-        for name, w in weights.items():
-            v = self.momentum * self.velocity[name] - self.rate * grads[name]
+        for name, v, w in zip(names, velocity, moved):
             if every:
-                self.velocity[name] = v
-                weights[name] = w + v
+                self.velocity[name], weights[name] = v, w
                 continue
             mask = _expand(active, w)
             self.velocity[name] = torch.where(mask, v, self.velocity[name])
-            weights[name] = torch.where(mask, w + v, w)
+            weights[name] = torch.where(mask, w, weights[name])
 
 
 class Adam:

@@ -121,16 +121,20 @@ class Terms:
         return self.configurational + lam * self.temporal + self.criteria
 
 
-def _groups(constraints: list[TargetConstraint]) -> list[tuple[TargetConstraint, list[int]]]:
-    """The distinct constraints among ``constraints`` (one per network) with the rows that
-    carry each: a button resolves to one of a few, so each is applied batched."""
+def _groups(step: StepConstraint, y: np.ndarray) -> list[tuple[TargetConstraint, np.ndarray]]:
+    """The distinct constraints in force at ``y`` (B, K) with the rows that carry each: a
+    :class:`TargetConstraint` is in force at every row; a button resolves to one of a few, row by
+    row, so each is applied batched."""
+    if isinstance(step, TargetConstraint):
+        return [(step, np.arange(len(y)))]
+    constraints = [step.resolve(row) for row in y]
     groups: dict[int, list[int]] = {}
     for b, constraint in enumerate(constraints):
         groups.setdefault(id(constraint), []).append(b)
-    return [(constraints[rows[0]], rows) for rows in groups.values()]
+    return [(constraints[rows[0]], np.array(rows)) for rows in groups.values()]
 
 
-def _apply(groups: list[tuple[TargetConstraint, list[int]]], values: np.ndarray, method: str) -> np.ndarray:
+def _apply(groups: list[tuple[TargetConstraint, np.ndarray]], values: np.ndarray, method: str) -> np.ndarray:
     """``constraint.<method>(values[rows])`` for every group, assembled row by row."""
     if len(groups) == 1:
         return getattr(groups[0][0], method)(values)
@@ -140,9 +144,72 @@ def _apply(groups: list[tuple[TargetConstraint, list[int]]], values: np.ndarray,
     return out
 
 
-def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
-                   plan_index: int) -> Pass:
-    """Run sequence ``j`` of ``task`` on plan ``plan_index`` with teacher forcing."""
+@dataclass(frozen=True)
+class ForcedStates:
+    """The teacher-forced states of a sequence whose fed-back values are all known before the
+    trial: every step's constraint fixes every target component (``eq``), so the state units
+    receive ``y*_i`` whatever the network does, and there is no articulatory feedback.
+
+    Attributes:
+        s: The states ``s_1 .. s_n`` (n, S): ``s_1 = <0, 1>``, ``s_{i+1}`` driven by ``y*_i``;
+            the same for every network, whose state units share their fixed weights.
+        targets: ``y*_i`` (n, K), workspace units.
+    """
+
+    s: torch.Tensor
+    targets: np.ndarray
+
+    @classmethod
+    def of(cls, steps: tuple[StepConstraint, ...], dynamics: StateDynamics) -> ForcedStates | None:
+        """The states of the sequence of ``steps`` under ``dynamics``, or ``None`` when a fed-back
+        value depends on the outputs (a button, whose endpoint is chosen at ``y_i``; a
+        don't-care, inequality or range, which feed back ``clip(y'_i, lo_i, hi_i)``;
+        articulatory feedback)."""
+        fixed = all(isinstance(step, TargetConstraint) and all(kind == "eq" for kind in step.kinds)
+                    for step in steps)
+        if dynamics.articulatory or not fixed:
+            return None
+        targets = np.stack([step.lower for step in steps])
+        s = dynamics.initial(1)
+        states = []
+        for y_star in torch.as_tensor(targets):
+            states.append(s)
+            s = dynamics.step(s, y_star[None], None)
+        return cls(torch.cat(states), targets)
+
+
+def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int,
+                   forced: ForcedStates | None = None) -> Pass:
+    """Run sequence ``j`` of ``task`` on plan ``plan_index`` with teacher forcing.
+
+    When the fed-back values are known before the trial (:class:`ForcedStates`; ``forced``, or
+    found here when not given) the state sequence does not depend on the weights and the pass
+    is taken at once (:func:`forced_pass`); otherwise step by step (:func:`stepwise_pass`).
+    Both give the same numbers.
+    """
+    steps = task.sequences[j].steps
+    forced = forced or ForcedStates.of(steps, net.dynamics)
+    if forced is not None:
+        return forced_pass(net, task, plan_index, forced)
+    return stepwise_pass(net, model, task, j, plan_index)
+
+
+def forced_pass(net: SequentialNet, task: Task, plan_index: int, forced: ForcedStates) -> Pass:
+    """The teacher-forced pass at known states ``forced.s``: one forward pass over all ``n``
+    steps, one plant call on the ``B n`` postures, the error ``H_i (y*_i - c(x_i)) =
+    y*_i - c(x_i)`` with ``H_i = I``."""
+    p = net.plan(plan_index)
+    B, (n, S) = p.shape[0], forced.s.shape
+    s = forced.s.expand(B, n, S)
+    h, a, x = net.forward(net.plan_drive(p), s)
+    y = plant_fk(task.plant)(x.reshape(B * n, -1).numpy()).reshape(B, n, -1)
+    return _pass(p, s, h, a, x, forced.targets - y, np.ones_like(y))
+
+
+def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int,
+                  plan_index: int) -> Pass:
+    """The teacher-forced pass step by step: the constraint in force and the fed-back values of
+    step ``i`` are found at its outputs, and drive the state ``s_{i+1}``."""
     steps: tuple[StepConstraint, ...] = task.sequences[j].steps
     p = net.plan(plan_index)
     drive = net.plan_drive(p)
@@ -152,7 +219,7 @@ def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
     for step in steps:
         h, a, x = net.step(drive, s)  # (B, H), (B, dof), (B, dof)
         y = fk(x.numpy())  # (B, K), the real plant
-        groups = _groups([step.resolve(row) for row in y])
+        groups = _groups(step, y)
         residuals.append(_apply(groups, y, "residual"))
         masks.append(_apply(groups, y, "H"))
         # clip(y', lo, hi); a constraint that fixes every component feeds back its targets
@@ -164,9 +231,16 @@ def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
         hs.append(h)
         as_.append(a)
         xs.append(x)
-    q = torch.cat([p[:, None].expand(-1, len(steps), -1), torch.stack(states, 1)], dim=-1)
-    return Pass(q, torch.stack(hs, 1), torch.stack(as_, 1), torch.stack(xs, 1),
-                np.stack(residuals, 1), np.stack(masks, 1))
+    return _pass(p, torch.stack(states, 1), torch.stack(hs, 1), torch.stack(as_, 1), torch.stack(xs, 1),
+                 np.stack(residuals, 1), np.stack(masks, 1))
+
+
+def _pass(p: torch.Tensor, s: torch.Tensor, h: torch.Tensor, a: torch.Tensor, x: torch.Tensor,
+          residual: np.ndarray, H: np.ndarray) -> Pass:
+    """The :class:`Pass` of plan ``p`` (B, P) at states ``s`` (B, n, S): the inputs
+    ``q_i = <p | s_i>`` and the rest as given."""
+    q = torch.cat([p[:, None].expand(-1, s.shape[1], -1), s], dim=-1)
+    return Pass(q, h, a, x, residual, H)
 
 
 def _hard_terms(task: Task, x: np.ndarray, trial: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
