@@ -40,7 +40,7 @@ from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.trial import ForcedStates, Objective, free_run, teacher_forced, terms
 from workbench.method import HistoryRecord, Solution
-from workbench.task import Task
+from workbench.task import Sequence, Task
 
 PROGRESS = 0.01
 """Relative improvement of the best learning error that counts as progress for ``patience``."""
@@ -131,16 +131,13 @@ def learn(task: Task, params: SequentialNetworkParams, seeds: list[int],
     return learned, solutions
 
 
-def _smoothness(xs: list[np.ndarray], task: Task) -> np.ndarray:
-    """The workbench's smoothness metric (:func:`workbench.metrics.smoothness`) of every
-    network at once: ``xs`` per sequence (B, n, dof); returns (B,)."""
-    total = 0.0
-    for x, sequence in zip(xs, task.sequences):
-        steps = np.diff(x, axis=1)
-        if sequence.cyclic and x.shape[1] > 1:
-            steps = np.concatenate([steps, x[:, :1] - x[:, -1:]], axis=1)
-        total = total + 0.5 * np.sum(steps**2, axis=(1, 2))
-    return total
+def _smoothness(x: np.ndarray, sequence: Sequence) -> np.ndarray:
+    """The workbench's smoothness metric (:func:`workbench.metrics.smoothness`) of ``sequence``
+    performed as ``x`` (B, n, dof), every network at once: (B,)."""
+    steps = np.diff(x, axis=1)
+    if sequence.cyclic and x.shape[1] > 1:
+        steps = np.concatenate([steps, x[:, :1] - x[:, -1:]], axis=1)
+    return 0.5 * np.sum(steps**2, axis=(1, 2))
 
 
 def _advance(phase: np.ndarray, met: np.ndarray, stalled: np.ndarray, over: bool,
@@ -177,9 +174,10 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
     phase = np.full(B, LEARN)
     refined = np.zeros(B, dtype=int)  # refinement trials done
     refine_start = np.full(B, -1)
-    errors = np.full((B, m), np.nan)  # latest learning error of each sequence
-    costs = np.full((B, m), np.nan)  # latest J^j
-    xs = [np.zeros((B, len(s), task.plant.dof)) for s in task.sequences]
+    # Of the latest trial of each sequence (rows of networks that are done are not read again):
+    errors = np.full((B, m), np.nan)  # the learning error
+    costs = np.full((B, m), np.nan)  # J^j
+    smooths = np.zeros((B, m))  # the smoothness metric
     shifts = [np.zeros((B, len(s), task.plant.target_dim)) for s in task.sequences]  # mu_i
     records: list[np.ndarray] = []  # per trial (3, B): error, smoothness, sum of J^j
     done_after = np.zeros(B, dtype=int)  # trials each network performed
@@ -209,15 +207,14 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
         lam = np.where(refining, np.maximum(lam, params.lambda_floor), lam)
         step = net.gradient(run.q, run.h, run.a, now.descent(lam), plans[j])
         grads = step if grads is None else {k: grads[k] + step[k] for k in grads}
-        errors[active, j] = now.errors.max(1)[active]
-        costs[active, j] = now.J(lam)[active]
-        xs[j][active] = run.x.numpy()[active]
+        x = run.x.numpy()
+        errors[:, j], costs[:, j], smooths[:, j] = now.errors.max(1), now.J(lam), _smoothness(x, task.sequences[j])
         if params.record_postures:
             for b in np.flatnonzero(active):
-                postures[b].append((t + 1, j, xs[j][b].tolist()))
+                postures[b].append((t + 1, j, x[b].tolist()))
         lam_last[active] = lam[active]
         error, total = errors.max(1), costs.sum(1)
-        smooth = np.where(np.isnan(error), np.nan, _smoothness(xs, task))
+        smooth = np.where(np.isnan(error), np.nan, smooths.sum(1))
         records.append(np.stack([error, smooth, total]))
         done_after[active] = t + 1
         if params.update == "pass" and (t + 1) % m:
@@ -247,13 +244,13 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
 
 
 def _non_finite(weights: dict[str, torch.Tensor]) -> np.ndarray:
-    """The networks (B,) with a non-finite weight. Screened by one sum per network first: a NaN or
-    an infinity anywhere makes the sum non-finite (an overflow of finite weights only sends the
-    networks to the exact test)."""
-    tensors = [w.flatten(1) for w in weights.values()]
-    if torch.isfinite(torch.cat(tensors, dim=1).sum(1)).all():
+    """The networks (B,) with a non-finite weight. Screened first by the norm of each tensor
+    over all networks: a NaN or an infinity anywhere makes it non-finite (an overflow of finite
+    weights only sends them to the exact test)."""
+    tensors = list(weights.values())
+    if math.isfinite(sum(map(float, torch._foreach_norm(tensors)))):
         return np.zeros(tensors[0].shape[0], dtype=bool)
-    return ~np.all([torch.isfinite(w).all(1).numpy() for w in tensors], axis=0)
+    return ~np.all([torch.isfinite(w).flatten(1).all(1).numpy() for w in tensors], axis=0)
 
 
 def _histories(records: list[np.ndarray], done_after: np.ndarray) -> list[list[HistoryRecord]]:
@@ -261,6 +258,6 @@ def _histories(records: list[np.ndarray], done_after: np.ndarray) -> list[list[H
     ``done_after[b]``: a network that is done stays done) from the per-trial ``records`` (3, B)."""
     if not records:
         return [[] for _ in done_after]
-    table = np.stack(records, axis=-1).tolist()  # (3, B, trials)
-    return [[HistoryRecord(t + 1, e, s, c) for t, e, s, c in zip(range(n), *(row[b] for row in table))]
-            for b, n in enumerate(done_after.tolist())]
+    error, smooth, total = np.stack(records, axis=-1).tolist()  # each (B, trials)
+    return [list(map(HistoryRecord, range(1, n + 1), *rows))
+            for n, *rows in zip(done_after.tolist(), error, smooth, total)]

@@ -241,19 +241,20 @@ class SequentialNet:
         step (the paper's restored activations, footnote 17), with the inputs ``q_i`` held fixed.
         """
         w = self.weights
-        delta_a = descent * self.output.derivative(a)  # -dJ/da, (B, N, dof)
-        delta_h = delta_a @ w["output.weight"] * h * (1 - h)  # -dJ/d(hidden net input)
+        # dJ/da (B, N, dof), negated once: negation is exact, so -(u v) = (-u) v bit for bit.
+        grad_a = (descent * self.output.derivative(a)).neg_()
+        grad_h = grad_a @ w["output.weight"] * h * (1 - h)  # dJ/d(hidden net input)
         grads = {
-            "hidden.weight": -delta_h.transpose(1, 2) @ q,
-            "hidden.bias": -delta_h.sum(1),
-            "output.weight": -delta_a.transpose(1, 2) @ h,
-            "output.bias": -delta_a.sum(1),
+            "hidden.weight": grad_h.transpose(1, 2) @ q,
+            "hidden.bias": grad_h.sum(1),
+            "output.weight": grad_a.transpose(1, 2) @ h,
+            "output.bias": grad_a.sum(1),
         }
         if self.learned_plans:
             P = self.plan_units
-            delta_p = (delta_h @ w["hidden.weight"][:, :, :P]).sum(1)  # -dJ/dp_j, (B, P)
+            grad_p = (grad_h @ w["hidden.weight"][:, :, :P]).sum(1)  # dJ/dp_j, (B, P)
             p = self.plan(plan_index)
             plan = torch.zeros_like(w["plan.weight"])
-            plan[:, :, plan_index] = -delta_p * (1 - p * p) / 2
+            plan[:, :, plan_index] = grad_p * (1 - p * p) / 2
             grads["plan.weight"] = plan
         return grads

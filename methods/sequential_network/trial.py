@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch.nn import functional
 
 from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.network import SequentialNet, StateDynamics
@@ -279,19 +280,15 @@ def temporal(objective: Objective, j: int, x: torch.Tensor) -> tuple[torch.Tenso
     """The temporal constraint ``T`` (B,) of sequence ``j`` at ``x`` (B, n, dof) and its gradient
     ``dT/dx`` (B, n, dof): the smoothness terms of eq. (13) for steps ``i`` and ``i - 1``."""
     spec = objective.task.smoothness
-    n = x.shape[1]
     d, slope = _domain(objective.task, x)
-    diffs = d[:, 1:] - d[:, :-1]  # d_i - d_{i-1}, i = 2..n
-    closing = objective.closing[j] and n > 1
-    if closing:
-        diffs = torch.cat([diffs, d[:, :1] - d[:, -1:]], dim=1)  # d_1 - d_n
-    weighted = diffs @ objective.W  # Lambda G (d_i - d_{i-1})
-    grad = torch.zeros_like(d)
-    grad[:, 1:] += weighted[:, : n - 1]
-    grad[:, :-1] -= weighted[:, : n - 1]
-    if closing:
-        grad[:, 0] += weighted[:, -1]
-        grad[:, -1] -= weighted[:, -1]
+    if objective.closing[j] and x.shape[1] > 1:
+        diffs = torch.roll(d, -1, 1) - d  # d_i - d_{i-1}, i = 2..n, then d_1 - d_n
+        weighted = diffs @ objective.W  # Lambda G (d_i - d_{i-1})
+        grad = torch.roll(weighted, 1, 1) - weighted  # the terms at step i, and at i - 1
+    else:
+        diffs = d[:, 1:] - d[:, :-1]
+        weighted = diffs @ objective.W
+        grad = functional.pad(weighted, (0, 0, 1, 0)) - functional.pad(weighted, (0, 0, 0, 1))
     value = 0.5 * (diffs * weighted).sum((1, 2))
     if slope is not None:
         grad = grad * slope
@@ -325,12 +322,13 @@ def terms(objective: Objective, model: ForwardModel, run: Pass, j: int, trial: i
         J = torch.as_tensor(J).reshape(len(rows), n, -1, D)
         descent[rows] = (sent[rows, :, :, None] * J).sum(-2)  # J^T sent, elementwise per row
     hard, squared, cost = _hard_terms(task, run.x.reshape(-1, D).numpy(), trial)
+    if task.constraints or task.criteria:
+        descent = descent + torch.as_tensor(hard).reshape(B, n, D)
     T, grad_T = temporal(objective, j, run.x)
     squared = squared.reshape(B, n)
     E = 0.5 * ((residual * weighted).sum((1, 2)).numpy() + squared.sum(1))
     errors = np.sqrt(np.sum(run.residual**2, axis=-1) + squared)
-    return Terms(descent + torch.as_tensor(hard).reshape(B, n, D), grad_T, E, T.numpy(),
-                 cost.reshape(B, n).sum(1), errors)
+    return Terms(descent, grad_T, E, T.numpy(), cost.reshape(B, n).sum(1), errors)
 
 
 def free_run(net: SequentialNet, model: ForwardModel, task: Task, plan_index: int, n_steps: int,
