@@ -16,7 +16,7 @@ from methods.sequential_network import SequentialNetworkParams, learner
 from methods.sequential_network.forward_model import identify
 from methods.sequential_network.network import StateDynamics
 from methods.sequential_network.params import REFINED
-from methods.sequential_network.trial import teacher_forced
+from methods.sequential_network.trial import ForcedStates, Objective, stepwise_pass, teacher_forced, terms
 from workbench import evaluate, load_task, make
 from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError, WorkbenchError
@@ -108,6 +108,56 @@ def test_teacher_forcing_feeds_targets_and_actual_outputs():
     assert fed[0][0] == pytest.approx(0.3) and fed[0][1] == pytest.approx(float(outputs[0, 1]))
     assert fed[1][0] == pytest.approx(max(0.2, float(outputs[1, 0])))
     assert fed[1][1] == pytest.approx(min(9.0, float(outputs[1, 1])))
+
+
+def _pass_and_gradient(task: Task, seeds: list[int], stepwise: bool = False):
+    """A fresh batch of networks for ``seeds`` on ``task``: one teacher-forced pass through its
+    sequence 0 (the stepwise one if asked) and the eq. (13) gradient of that pass."""
+    params = SequentialNetworkParams(model_trials=50)
+    generators = [torch.Generator().manual_seed(seed) for seed in seeds]
+    learned = learner.build(task, params, generators)
+    learned.net.add_plans(generators, len(task.sequences), params.init_scale, False)
+    run = (stepwise_pass(learned.net, learned.model, task, 0, 0) if stepwise
+           else teacher_forced(learned.net, learned.model, task, 0, 0))
+    now = terms(Objective.of(task, True), learned.model, run, 0, 0)
+    return run, learned.net.gradient(run.q, run.h, run.a, now.descent(np.full(len(seeds), 0.3)), 0)
+
+
+def test_forced_states_only_where_every_fed_back_value_is_a_target():
+    dynamics = StateDynamics.from_phase(1.0, 0.9, 0.05, target_dim=2)
+    square = load_task("cyclic-square").sequences[0].steps
+    forced = ForcedStates.of(square, dynamics)
+    assert forced is not None and forced.s.shape == (4, 2)
+    np.testing.assert_array_equal(forced.targets, [step.target for step in square])
+    assert ForcedStates.of(load_task("two-arm").sequences[0].steps, dynamics) is None  # buttons
+    assert ForcedStates.of((TargetConstraint.build([0.3, np.nan]),), dynamics) is None  # a don't-care
+    assert ForcedStates.of((TargetConstraint.build([0.3, 0.1], kinds=["eq", "ge"]),), dynamics) is None
+    with_filters = StateDynamics.from_phase(1.0, 0.9, 0.05, target_dim=2, articulatory=6)
+    assert ForcedStates.of(square, with_filters) is None  # articulatory feedback
+
+
+@pytest.mark.parametrize("name", ["cyclic-square", "four-squares"])
+def test_forced_pass_equals_the_stepwise_pass_bit_for_bit(name):
+    task = load_task(name)
+    forced, forced_grads = _pass_and_gradient(task, [0, 1, 2])
+    stepwise, stepwise_grads = _pass_and_gradient(task, [0, 1, 2], stepwise=True)
+    for field in ("q", "h", "a", "x"):
+        assert torch.equal(getattr(forced, field), getattr(stepwise, field)), field
+    np.testing.assert_array_equal(forced.residual, stepwise.residual)
+    np.testing.assert_array_equal(forced.H, stepwise.H)
+    for key, grad in forced_grads.items():
+        assert torch.equal(grad, stepwise_grads[key]), key
+
+
+def test_forced_pass_of_a_batch_equals_its_single_runs_bit_for_bit():
+    task = load_task("cyclic-square")
+    for size in (3, 64):
+        run, grads = _pass_and_gradient(task, list(range(size)))
+        for b in sorted({0, 1, size - 1}):
+            one, one_grads = _pass_and_gradient(task, [b])
+            assert torch.equal(run.x[b], one.x[0]) and np.array_equal(run.residual[b], one.residual[0])
+            for key, grad in grads.items():
+                assert torch.equal(grad[b], one_grads[key][0]), (size, b, key)
 
 
 @pytest.mark.parametrize(

@@ -204,11 +204,13 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
             shifts[j] += params.multiplier_rate * refining[:, None, None] * run.residual
         now = terms(objective, model, run, j, t, shift, plant_rows)
         lam = params.lambda_gain * now.configurational
-        lam = np.where(refining, np.maximum(lam, params.lambda_floor), lam)
+        if shift is not None:
+            lam = np.where(refining, np.maximum(lam, params.lambda_floor), lam)
         step = net.gradient(run.q, run.h, run.a, now.descent(lam), plans[j])
         grads = step if grads is None else {k: grads[k] + step[k] for k in grads}
         x = run.x.numpy()
-        errors[:, j], costs[:, j], smooths[:, j] = now.errors.max(1), now.J(lam), _smoothness(x, task.sequences[j])
+        errors[:, j], costs[:, j] = now.errors.max(1), now.J(lam)
+        smooths[:, j] = _smoothness(x, task.sequences[j])
         if params.record_postures:
             for b in np.flatnonzero(active):
                 postures[b].append((t + 1, j, x[b].tolist()))

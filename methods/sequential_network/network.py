@@ -93,9 +93,10 @@ class StateDynamics:
 
     def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor | None) -> torch.Tensor:
         """The next state from state ``s`` (B, S), fed-back target values (B, K) and
-        articulatory units (B, dof; unused, may be ``None``, without articulatory feedback): ``mu s_1 + xi s_2 + beta y_1``, ``-xi s_1 + mu s_2 + beta y_2``
-        per oscillator pair, ``decay s + beta x`` per filter unit (elementwise, so that a
-        network's state does not depend on the batch it is in)."""
+        articulatory units (B, dof; unused, and may be ``None``, without articulatory feedback):
+        ``mu s_1 + xi s_2 + beta y_1``, ``-xi s_1 + mu s_2 + beta y_2`` per oscillator pair,
+        ``decay s + beta x`` per filter unit (elementwise, so that a network's state does not
+        depend on the batch it is in)."""
         auto, cross, partner = self._coefficients
         if self.size == self.target_dim:  # no padding: every state unit is fed by a target unit
             fed = targets

@@ -28,6 +28,14 @@ fed-back values on ``eq`` components are the external targets, so on tasks of eq
 inputs do not depend on the weights at all and the gradient is exact; where actual outputs are
 fed back (don't-cares, met inequalities, articulatory feedback) their dependence on the weights
 is not followed back through time, as in the paper's one-step backpropagation.
+
+Two ways to run a pass, chosen by :func:`teacher_forced`, with the same numbers bit for bit:
+when every step's constraint fixes every target component (all ``eq``, no buttons) and there is
+no articulatory feedback, the state units receive ``y*_i`` whatever the weights are, so the
+states are known before the trial (:class:`ForcedStates`, computed once per sequence) and the
+whole pass is one batched forward over the ``n`` steps and one plant call
+(:func:`forced_pass`); otherwise the fed-back values depend on the outputs and the pass goes
+step by step (:func:`stepwise_pass`).
 """
 
 from __future__ import annotations
