@@ -16,7 +16,13 @@ from methods.sequential_network import SequentialNetworkParams, learner
 from methods.sequential_network.forward_model import identify
 from methods.sequential_network.network import StateDynamics
 from methods.sequential_network.params import REFINED
-from methods.sequential_network.trial import ForcedStates, Objective, stepwise_pass, teacher_forced, terms
+from methods.sequential_network.trial import (
+    ForcedStates,
+    Objective,
+    stepwise_pass,
+    teacher_forced,
+    terms,
+)
 from workbench import evaluate, load_task, make
 from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError, WorkbenchError
