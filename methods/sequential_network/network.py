@@ -91,11 +91,12 @@ class StateDynamics:
         s[:, 1:2 * self.pairs:2] = 1.0
         return s
 
-    def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor | None) -> torch.Tensor:
         """The next state from state ``s`` (B, S), fed-back target values (B, K) and
-        articulatory units (B, dof): ``mu s_1 + xi s_2 + beta y_1``, ``-xi s_1 + mu s_2 + beta y_2``
-        per oscillator pair, ``decay s + beta x`` per filter unit (elementwise, so that a
-        network's state does not depend on the batch it is in)."""
+        articulatory units (B, dof; unused, and may be ``None``, without articulatory feedback):
+        ``mu s_1 + xi s_2 + beta y_1``, ``-xi s_1 + mu s_2 + beta y_2`` per oscillator pair,
+        ``decay s + beta x`` per filter unit (elementwise, so that a network's state does not
+        depend on the batch it is in)."""
         auto, cross, partner = self._coefficients
         if self.size == self.target_dim:  # no padding: every state unit is fed by a target unit
             fed = targets
@@ -218,14 +219,21 @@ class SequentialNet:
         plan_weights = w["hidden.weight"][:, :, : self.plan_units].transpose(1, 2)
         return torch.baddbmm(w["hidden.bias"][:, None], plan[:, None], plan_weights)
 
-    def step(self, drive: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Hidden ``h`` (B, H), articulatory net input ``a`` and units ``x`` (B, dof) at state
-        ``s`` (B, S) under the plan drive ``drive`` (:meth:`plan_drive`)."""
+    def forward(self, drive: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Hidden ``h_i`` (B, N, H), articulatory net inputs ``a_i`` and units ``x_i`` (B, N, dof)
+        at states ``s_i`` (B, N, S) under the plan drive ``drive`` (:meth:`plan_drive`): the
+        forward pass of ``N`` steps whose states are known."""
         w = self.weights
         P = self.plan_units
-        h = logistic(torch.baddbmm(drive, s[:, None], w["hidden.weight"][:, :, P:].transpose(1, 2)))
+        h = logistic(torch.baddbmm(drive, s, w["hidden.weight"][:, :, P:].transpose(1, 2)))
         a = torch.baddbmm(w["output.bias"][:, None], h, w["output.weight"].transpose(1, 2))
-        return h[:, 0], a[:, 0], self.output(a[:, 0])
+        return h, a, self.output(a)
+
+    def step(self, drive: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`forward` of one step: ``h`` (B, H), ``a`` and ``x`` (B, dof) at state ``s``
+        (B, S)."""
+        h, a, x = self.forward(drive, s[:, None])
+        return h[:, 0], a[:, 0], x[:, 0]
 
     def gradient(self, q: torch.Tensor, h: torch.Tensor, a: torch.Tensor, descent: torch.Tensor,
                  plan_index: int) -> Weights:
@@ -234,19 +242,20 @@ class SequentialNet:
         step (the paper's restored activations, footnote 17), with the inputs ``q_i`` held fixed.
         """
         w = self.weights
-        delta_a = descent * self.output.derivative(a)  # -dJ/da, (B, N, dof)
-        delta_h = delta_a @ w["output.weight"] * h * (1 - h)  # -dJ/d(hidden net input)
+        # dJ/da (B, N, dof), negated once: negation is exact, so -(u v) = (-u) v bit for bit.
+        grad_a = (descent * self.output.derivative(a)).neg_()
+        grad_h = grad_a @ w["output.weight"] * h * (1 - h)  # dJ/d(hidden net input)
         grads = {
-            "hidden.weight": -delta_h.transpose(1, 2) @ q,
-            "hidden.bias": -delta_h.sum(1),
-            "output.weight": -delta_a.transpose(1, 2) @ h,
-            "output.bias": -delta_a.sum(1),
+            "hidden.weight": grad_h.transpose(1, 2) @ q,
+            "hidden.bias": grad_h.sum(1),
+            "output.weight": grad_a.transpose(1, 2) @ h,
+            "output.bias": grad_a.sum(1),
         }
         if self.learned_plans:
             P = self.plan_units
-            delta_p = (delta_h @ w["hidden.weight"][:, :, :P]).sum(1)  # -dJ/dp_j, (B, P)
+            grad_p = (grad_h @ w["hidden.weight"][:, :, :P]).sum(1)  # dJ/dp_j, (B, P)
             p = self.plan(plan_index)
             plan = torch.zeros_like(w["plan.weight"])
-            plan[:, :, plan_index] = -delta_p * (1 - p * p) / 2
+            plan[:, :, plan_index] = grad_p * (1 - p * p) / 2
             grads["plan.weight"] = plan
         return grads

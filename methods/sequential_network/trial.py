@@ -28,6 +28,14 @@ fed-back values on ``eq`` components are the external targets, so on tasks of eq
 inputs do not depend on the weights at all and the gradient is exact; where actual outputs are
 fed back (don't-cares, met inequalities, articulatory feedback) their dependence on the weights
 is not followed back through time, as in the paper's one-step backpropagation.
+
+Two ways to run a pass, chosen by :func:`teacher_forced`, with the same numbers bit for bit:
+when every step's constraint fixes every target component (all ``eq``, no buttons) and there is
+no articulatory feedback, the state units receive ``y*_i`` whatever the weights are, so the
+states are known before the trial (:class:`ForcedStates`, computed once per sequence) and the
+whole pass is one batched forward over the ``n`` steps and one plant call
+(:func:`forced_pass`); otherwise the fed-back values depend on the outputs and the pass goes
+step by step (:func:`stepwise_pass`).
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from torch.nn import functional
 
 from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.network import SequentialNet, StateDynamics
@@ -121,16 +130,20 @@ class Terms:
         return self.configurational + lam * self.temporal + self.criteria
 
 
-def _groups(constraints: list[TargetConstraint]) -> list[tuple[TargetConstraint, list[int]]]:
-    """The distinct constraints among ``constraints`` (one per network) with the rows that
-    carry each: a button resolves to one of a few, so each is applied batched."""
+def _groups(step: StepConstraint, y: np.ndarray) -> list[tuple[TargetConstraint, np.ndarray]]:
+    """The distinct constraints in force at ``y`` (B, K) with the rows that carry each: a
+    :class:`TargetConstraint` is in force at every row; a button resolves to one of a few, row by
+    row, so each is applied batched."""
+    if isinstance(step, TargetConstraint):
+        return [(step, np.arange(len(y)))]
+    constraints = [step.resolve(row) for row in y]
     groups: dict[int, list[int]] = {}
     for b, constraint in enumerate(constraints):
         groups.setdefault(id(constraint), []).append(b)
-    return [(constraints[rows[0]], rows) for rows in groups.values()]
+    return [(constraints[rows[0]], np.array(rows)) for rows in groups.values()]
 
 
-def _apply(groups: list[tuple[TargetConstraint, list[int]]], values: np.ndarray, method: str) -> np.ndarray:
+def _apply(groups: list[tuple[TargetConstraint, np.ndarray]], values: np.ndarray, method: str) -> np.ndarray:
     """``constraint.<method>(values[rows])`` for every group, assembled row by row."""
     if len(groups) == 1:
         return getattr(groups[0][0], method)(values)
@@ -140,9 +153,72 @@ def _apply(groups: list[tuple[TargetConstraint, list[int]]], values: np.ndarray,
     return out
 
 
-def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
-                   plan_index: int) -> Pass:
-    """Run sequence ``j`` of ``task`` on plan ``plan_index`` with teacher forcing."""
+@dataclass(frozen=True)
+class ForcedStates:
+    """The teacher-forced states of a sequence whose fed-back values are all known before the
+    trial: every step's constraint fixes every target component (``eq``), so the state units
+    receive ``y*_i`` whatever the network does, and there is no articulatory feedback.
+
+    Attributes:
+        s: The states ``s_1 .. s_n`` (n, S): ``s_1 = <0, 1>``, ``s_{i+1}`` driven by ``y*_i``;
+            the same for every network, whose state units share their fixed weights.
+        targets: ``y*_i`` (n, K), workspace units.
+    """
+
+    s: torch.Tensor
+    targets: np.ndarray
+
+    @classmethod
+    def of(cls, steps: tuple[StepConstraint, ...], dynamics: StateDynamics) -> ForcedStates | None:
+        """The states of the sequence of ``steps`` under ``dynamics``, or ``None`` when a fed-back
+        value depends on the outputs (a button, whose endpoint is chosen at ``y_i``; a
+        don't-care, inequality or range, which feed back ``clip(y'_i, lo_i, hi_i)``;
+        articulatory feedback)."""
+        fixed = all(isinstance(step, TargetConstraint) and all(kind == "eq" for kind in step.kinds)
+                    for step in steps)
+        if dynamics.articulatory or not fixed:
+            return None
+        targets = np.stack([step.lower for step in steps])
+        s = dynamics.initial(1)
+        states = []
+        for y_star in torch.as_tensor(targets):
+            states.append(s)
+            s = dynamics.step(s, y_star[None], None)
+        return cls(torch.cat(states), targets)
+
+
+def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int,
+                   forced: ForcedStates | None = None) -> Pass:
+    """Run sequence ``j`` of ``task`` on plan ``plan_index`` with teacher forcing.
+
+    When the fed-back values are known before the trial (:class:`ForcedStates`; ``forced``, or
+    found here when not given) the state sequence does not depend on the weights and the pass
+    is taken at once (:func:`forced_pass`); otherwise step by step (:func:`stepwise_pass`).
+    Both give the same numbers.
+    """
+    steps = task.sequences[j].steps
+    forced = forced or ForcedStates.of(steps, net.dynamics)
+    if forced is not None:
+        return forced_pass(net, task, plan_index, forced)
+    return stepwise_pass(net, model, task, j, plan_index)
+
+
+def forced_pass(net: SequentialNet, task: Task, plan_index: int, forced: ForcedStates) -> Pass:
+    """The teacher-forced pass at known states ``forced.s``: one forward pass over all ``n``
+    steps, one plant call on the ``B n`` postures, the error ``H_i (y*_i - c(x_i)) =
+    y*_i - c(x_i)`` with ``H_i = I``."""
+    p = net.plan(plan_index)
+    B, (n, S) = p.shape[0], forced.s.shape
+    s = forced.s.expand(B, n, S)
+    h, a, x = net.forward(net.plan_drive(p), s)
+    y = plant_fk(task.plant)(x.reshape(B * n, -1).numpy()).reshape(B, n, -1)
+    return _pass(p, s, h, a, x, forced.targets - y, np.ones_like(y))
+
+
+def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int,
+                  plan_index: int) -> Pass:
+    """The teacher-forced pass step by step: the constraint in force and the fed-back values of
+    step ``i`` are found at its outputs, and drive the state ``s_{i+1}``."""
     steps: tuple[StepConstraint, ...] = task.sequences[j].steps
     p = net.plan(plan_index)
     drive = net.plan_drive(p)
@@ -152,7 +228,7 @@ def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
     for step in steps:
         h, a, x = net.step(drive, s)  # (B, H), (B, dof), (B, dof)
         y = fk(x.numpy())  # (B, K), the real plant
-        groups = _groups([step.resolve(row) for row in y])
+        groups = _groups(step, y)
         residuals.append(_apply(groups, y, "residual"))
         masks.append(_apply(groups, y, "H"))
         # clip(y', lo, hi); a constraint that fixes every component feeds back its targets
@@ -164,9 +240,16 @@ def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int,
         hs.append(h)
         as_.append(a)
         xs.append(x)
-    q = torch.cat([p[:, None].expand(-1, len(steps), -1), torch.stack(states, 1)], dim=-1)
-    return Pass(q, torch.stack(hs, 1), torch.stack(as_, 1), torch.stack(xs, 1),
-                np.stack(residuals, 1), np.stack(masks, 1))
+    return _pass(p, torch.stack(states, 1), torch.stack(hs, 1), torch.stack(as_, 1), torch.stack(xs, 1),
+                 np.stack(residuals, 1), np.stack(masks, 1))
+
+
+def _pass(p: torch.Tensor, s: torch.Tensor, h: torch.Tensor, a: torch.Tensor, x: torch.Tensor,
+          residual: np.ndarray, H: np.ndarray) -> Pass:
+    """The :class:`Pass` of plan ``p`` (B, P) at states ``s`` (B, n, S): the inputs
+    ``q_i = <p | s_i>`` and the rest as given."""
+    q = torch.cat([p[:, None].expand(-1, s.shape[1], -1), s], dim=-1)
+    return Pass(q, h, a, x, residual, H)
 
 
 def _hard_terms(task: Task, x: np.ndarray, trial: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -205,19 +288,15 @@ def temporal(objective: Objective, j: int, x: torch.Tensor) -> tuple[torch.Tenso
     """The temporal constraint ``T`` (B,) of sequence ``j`` at ``x`` (B, n, dof) and its gradient
     ``dT/dx`` (B, n, dof): the smoothness terms of eq. (13) for steps ``i`` and ``i - 1``."""
     spec = objective.task.smoothness
-    n = x.shape[1]
     d, slope = _domain(objective.task, x)
-    diffs = d[:, 1:] - d[:, :-1]  # d_i - d_{i-1}, i = 2..n
-    closing = objective.closing[j] and n > 1
-    if closing:
-        diffs = torch.cat([diffs, d[:, :1] - d[:, -1:]], dim=1)  # d_1 - d_n
-    weighted = diffs @ objective.W  # Lambda G (d_i - d_{i-1})
-    grad = torch.zeros_like(d)
-    grad[:, 1:] += weighted[:, : n - 1]
-    grad[:, :-1] -= weighted[:, : n - 1]
-    if closing:
-        grad[:, 0] += weighted[:, -1]
-        grad[:, -1] -= weighted[:, -1]
+    if objective.closing[j] and x.shape[1] > 1:
+        diffs = torch.roll(d, -1, 1) - d  # d_i - d_{i-1}, i = 2..n, then d_1 - d_n
+        weighted = diffs @ objective.W  # Lambda G (d_i - d_{i-1})
+        grad = torch.roll(weighted, 1, 1) - weighted  # the terms at step i, and at i - 1
+    else:
+        diffs = d[:, 1:] - d[:, :-1]
+        weighted = diffs @ objective.W
+        grad = functional.pad(weighted, (0, 0, 1, 0)) - functional.pad(weighted, (0, 0, 0, 1))
     value = 0.5 * (diffs * weighted).sum((1, 2))
     if slope is not None:
         grad = grad * slope
@@ -251,12 +330,13 @@ def terms(objective: Objective, model: ForwardModel, run: Pass, j: int, trial: i
         J = torch.as_tensor(J).reshape(len(rows), n, -1, D)
         descent[rows] = (sent[rows, :, :, None] * J).sum(-2)  # J^T sent, elementwise per row
     hard, squared, cost = _hard_terms(task, run.x.reshape(-1, D).numpy(), trial)
+    if task.constraints or task.criteria:
+        descent = descent + torch.as_tensor(hard).reshape(B, n, D)
     T, grad_T = temporal(objective, j, run.x)
     squared = squared.reshape(B, n)
     E = 0.5 * ((residual * weighted).sum((1, 2)).numpy() + squared.sum(1))
     errors = np.sqrt(np.sum(run.residual**2, axis=-1) + squared)
-    return Terms(descent + torch.as_tensor(hard).reshape(B, n, D), grad_T, E, T.numpy(),
-                 cost.reshape(B, n).sum(1), errors)
+    return Terms(descent, grad_T, E, T.numpy(), cost.reshape(B, n).sum(1), errors)
 
 
 def free_run(net: SequentialNet, model: ForwardModel, task: Task, plan_index: int, n_steps: int,
