@@ -27,7 +27,8 @@ import numpy as np
 
 from workbench.method import Method, Solution
 from workbench.registry import register
-from workbench.residuals import step_error, step_residual
+from workbench.constraints import StepConstraint
+from workbench.residuals import StepRows, step_rows
 from workbench.stepwise import solve_stepwise
 from workbench.task import Task
 
@@ -67,8 +68,25 @@ class PseudoinverseParams:
             raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
 
 
+WELL_CONDITIONED = 1e-6
+""":func:`_inverse` (one Jacobian) and :func:`_steps` (stacked rows) write ``J^+`` out from
+``J J^T`` only where its eigenvalues' ratio exceeds this (``J``'s condition number below 1000), so
+that squaring the condition loses at most six digits of a step that the next Newton iteration
+corrects; other Jacobians take ``numpy.linalg.pinv``."""
+
+
 def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
-    """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``."""
+    """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``.
+
+    One ``J`` of two rows whose ``J J^T`` (plus ``damping^2 I``) is well conditioned
+    (:data:`WELL_CONDITIONED`) is inverted in closed form, ``J^T`` times the 2 x 2 inverse.
+    """
+    if J.ndim == 2 and J.shape[0] == 2:
+        (a, b), (_, d) = (J @ J.T).tolist()
+        a, d = a + damping**2, d + damping**2
+        det = a * d - b * b
+        if det > WELL_CONDITIONED * (a + d) ** 2:
+            return J.T @ np.array([[d / det, -b / det], [-b / det, a / det]])
     if damping == 0:
         return np.linalg.pinv(J, rcond=1e-10)
     Jt = np.swapaxes(J, -1, -2)
@@ -85,37 +103,58 @@ class Pseudoinverse(Method):
     def solve(self, task: Task, seed: int) -> Solution:
         return solve_stepwise(task, seed, self.params.start, self._solve_step)
 
-    def _solve_step(self, task: Task, step, x_prev: np.ndarray) -> list[np.ndarray]:
-        """Newton iterations for one step from ``x_prev``; the postures after each iteration."""
+    def _solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray]:
+        """Newton iterations for one step from ``x_prev``; the postures after each iteration.
+
+        The rows come from :func:`workbench.residuals.step_rows` (evaluated straight from the
+        robot in the common case of ``eq`` targets).
+        """
         p = self.params
         lower, upper = task.plant.lower, task.plant.upper
+        rows = step_rows(task, step)
         x = x_prev.copy()
         path = []
         for iteration in range(p.max_iterations):
-            now = step_residual(task, step, x)
+            now = rows.residual(x)
             if now.error <= p.tolerance:
                 break
-            pull = p.nullspace_gain * (x_prev - x)
-            for criterion in task.criteria:
-                k = criterion.function.value(x) - criterion.target
-                pull = pull - criterion.gain(iteration) * criterion.function.jacobian(x).T @ k
-            dx = self._clamped_step(now.jacobian, now.weighted, pull, x, lower, upper)
-            x_next = self._line_search(task, step, x, dx, now.error, lower, upper)
+            dx = self._clamped_step(now.jacobian, now.weighted, self._pull(task, x_prev, x, iteration), x,
+                                    lower, upper)
+            x_next = self._line_search(rows, x, dx, now.error, lower, upper)
             if np.array_equal(x_next, x):
                 break  # no step reduces the error: a local minimum or a clamped, unreachable target
             x = x_next
             path.append(x)
         return path or [x]
 
-    def _clamped_step(self, J, e, pull, x, lower, upper) -> np.ndarray:
-        """The Newton step with units that would leave their bounds clamped out of ``J``."""
+    def _pull(self, task: Task, x_prev: np.ndarray, x: np.ndarray, iteration: int) -> np.ndarray | None:
+        """The null-space pull ``z`` at ``x``, or ``None`` where it is 0 (no gain, no criteria)."""
+        if self.params.nullspace_gain == 0 and not task.criteria:
+            return None
+        pull = self.params.nullspace_gain * (x_prev - x)
+        for criterion in task.criteria:
+            k = criterion.function.value(x) - criterion.target
+            pull = pull - criterion.gain(iteration) * criterion.function.jacobian(x).T @ k
+        return pull
+
+    def _clamped_step(self, J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, x: np.ndarray,
+                      lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """The Newton step with units that would leave their bounds clamped out of ``J``
+        (``pull`` ``None``: no null-space term)."""
         free = np.ones(x.shape[0], dtype=bool)
         dx = np.zeros_like(x)
         for _ in range(x.shape[0] + 1):
-            Jf = J[:, free]
+            clamped = not free.all()
+            Jf = J[:, free] if clamped else J
             inverse = _inverse(Jf, self.params.damping)  # (n_free, m)
-            dx = np.zeros_like(x)
-            dx[free] = inverse @ e + (np.eye(free.sum()) - inverse @ Jf) @ pull[free]
+            step = inverse @ e
+            if pull is not None:
+                step = step + (np.eye(Jf.shape[1]) - inverse @ Jf) @ pull[free]
+            if clamped:
+                dx = np.zeros_like(x)
+                dx[free] = step
+            else:
+                dx = step
             target = x + dx
             leaving = free & ((target < lower) | (target > upper))
             if not leaving.any():
@@ -126,12 +165,13 @@ class Pseudoinverse(Method):
         return np.clip(x + dx, lower, upper) - x
 
     @staticmethod
-    def _line_search(task, step, x, dx, error, lower, upper, halvings: int = 12) -> np.ndarray:
+    def _line_search(rows: StepRows, x: np.ndarray, dx: np.ndarray, error: float, lower: np.ndarray,
+                     upper: np.ndarray, halvings: int = 12) -> np.ndarray:
         """``x + t dx`` with the largest ``t = 2^-j`` that does not increase the step error."""
         t = 1.0
         for _ in range(halvings):
             candidate = np.clip(x + t * dx, lower, upper)
-            if step_error(task, step, candidate) <= error:
+            if rows.error(candidate) <= error:
                 return candidate
             t *= 0.5
         return x
@@ -213,12 +253,6 @@ def _clamped_steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, x: np.ndarray
         if pending.size == 0:
             break
     return np.clip(x + dx, lower, upper) - x
-
-
-WELL_CONDITIONED = 1e-6
-""":func:`_steps` writes ``J^+`` out from ``J J^T`` only where its eigenvalues' ratio exceeds this
-(``J``'s condition number below 1000), so that squaring the condition loses at most six digits of
-a step that the next Newton iteration corrects; other rows take ``numpy.linalg.pinv``."""
 
 
 def _steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, damping: float) -> np.ndarray:

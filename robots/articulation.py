@@ -133,19 +133,22 @@ class Articulation:
         ends = np.stack([self.to_joint(lower_x), self.to_joint(upper_x)])
         return ends.min(axis=0), ends.max(axis=0)
 
-    def to_joint(self, x: np.ndarray) -> np.ndarray:
+    def to_joint(self, x: np.ndarray, check: bool = True) -> np.ndarray:
         """Joint coordinates q = offset + scale * f(x), shape of x ((dof,) or (N, dof)).
 
         Raises RobotError if an asin unit lies outside [-1, 1] by more than :data:`ASIN_SLACK`.
+        ``check=False`` skips that and the shape and finiteness checks, for a solver's iterates
+        that are float arrays kept within the bounds; the value is the same.
         """
-        x = self._check(x, "x")
-        outside = self._asin_mask & (np.abs(x) > 1.0 + ASIN_SLACK)
-        if outside.any():
-            first = tuple(np.argwhere(outside)[0])
-            raise RobotError(
-                f"articulatory unit {first[-1]} is asin-coded, so it must lie in [-1, 1]; "
-                f"got {x[first]:.12g}."
-            )
+        if check:
+            x = self._check(x, "x")
+            outside = self._asin_mask & (np.abs(x) > 1.0 + ASIN_SLACK)
+            if outside.any():
+                first = tuple(np.argwhere(outside)[0])
+                raise RobotError(
+                    f"articulatory unit {first[-1]} is asin-coded, so it must lie in [-1, 1]; "
+                    f"got {x[first]:.12g}."
+                )
         f = np.where(self._asin_mask, np.arcsin(np.clip(x, -1.0, 1.0)), x)
         return self._offset + self._scale * f
 
@@ -158,13 +161,14 @@ class Articulation:
         u = (self._check(q, "q") - self._offset) / self._scale
         return np.where(self._asin_mask, np.sin(u), u)
 
-    def dq_dx(self, x: np.ndarray) -> np.ndarray:
+    def dq_dx(self, x: np.ndarray, check: bool = True) -> np.ndarray:
         """Diagonal of the Jacobian dq/dx, shaped like x.
 
         ``scale`` for linear units and ``scale / sqrt(1 - x^2)`` for asin units, with x clipped to
         |x| <= :data:`DERIVATIVE_CLIP` so that the value stays finite at the bounds.
+        ``check=False`` skips the input checks, as in :meth:`to_joint`.
         """
-        x = np.clip(self._check(x, "x"), -DERIVATIVE_CLIP, DERIVATIVE_CLIP)
+        x = np.clip(self._check(x, "x") if check else x, -DERIVATIVE_CLIP, DERIVATIVE_CLIP)
         return self._scale * np.where(self._asin_mask, 1.0 / np.sqrt(1.0 - x**2), 1.0)
 
     # ------------------------------------------------------------------------ symbolic backends

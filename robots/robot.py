@@ -90,6 +90,7 @@ class Robot:
         self._data = self.model.createData()
         self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
         self._axes = [AXES.index(c) for c in coords]
+        self._rows = [slice(rows[0], rows[-1] + 1) for rows in self.endpoints]
         self._program = compile_model(self.model, self._frame_ids, self._axes)
         self._planar = planar(self._program)
         self._casadi_fk: casadi.Function | None = None
@@ -149,12 +150,22 @@ class Robot:
         dq_dx = np.atleast_2d(self.articulation.dq_dx(x))
         jacobians = np.empty((len(q), self.target_dim, self.dof))
         for n, (qn, dn) in enumerate(zip(q, dq_dx)):
-            for fid, rows in zip(self._frame_ids, self.endpoints):
-                frame_jacobian = pin.computeFrameJacobian(
-                    self.model, self._data, qn, fid, pin.LOCAL_WORLD_ALIGNED
-                )
-                jacobians[n, list(rows), :] = frame_jacobian[self._axes] * dn
+            jacobians[n] = self._pinocchio(qn, dn)[1]
         return jacobians if x.ndim == 2 else jacobians[0]
+
+    def fk_jacobian(self, x: np.ndarray, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """``y = c(x)`` (target_dim,) and ``dy/dx`` (target_dim, dof) at one posture x (dof,),
+        from one Pinocchio pass per endpoint frame: equal bit for bit to :meth:`fk` and
+        :meth:`jacobian`, at about the cost of the Jacobian alone.
+
+        ``check=False`` skips the input checks, for a solver's iterates (float arrays (dof,)
+        kept within the bounds): x is then trusted.
+        """
+        if check:
+            x = checks.configuration(x, self.dof, "x")
+            if x.ndim != 1:
+                raise RobotError(f"fk_jacobian takes one posture, shape ({self.dof},); got {x.shape}.")
+        return self._pinocchio(self.articulation.to_joint(x, check), self.articulation.dq_dx(x, check))
 
     def batch_fk(self, x: np.ndarray) -> np.ndarray:
         """:meth:`fk` vectorised over a batch, for learners and batched solvers: (N, dof) ->
@@ -267,8 +278,22 @@ class Robot:
         batch = np.atleast_2d(q)
         y = np.empty((len(batch), self.target_dim))
         for n, qn in enumerate(batch):
-            pin.forwardKinematics(self.model, self._data, qn)
-            for fid, rows in zip(self._frame_ids, self.endpoints):
-                origin = pin.updateFramePlacement(self.model, self._data, fid).translation
-                y[n, list(rows)] = origin[self._axes]
+            y[n] = self._pinocchio(qn)[0]
         return y if q.ndim == 2 else y[0]
+
+    def _pinocchio(self, q: np.ndarray, dq_dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """``y`` (target_dim,) at joint coordinates q (dof,) and, given the diagonal ``dq_dx``,
+        ``dy/dx`` (target_dim, dof): ``computeFrameJacobian`` updates the frame's placement as
+        ``forwardKinematics`` and ``updateFramePlacement`` do, to the same bits."""
+        y = np.empty(self.target_dim)
+        if dq_dx is None:
+            pin.forwardKinematics(self.model, self._data, q)
+            for fid, rows in zip(self._frame_ids, self._rows):
+                y[rows] = pin.updateFramePlacement(self.model, self._data, fid).translation[self._axes]
+            return y, None
+        J = np.empty((self.target_dim, self.dof))
+        for fid, rows in zip(self._frame_ids, self._rows):
+            frame_jacobian = pin.computeFrameJacobian(self.model, self._data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            J[rows] = frame_jacobian[self._axes] * dq_dx
+            y[rows] = self._data.oMf[fid].translation[self._axes]
+        return y, J

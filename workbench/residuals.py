@@ -15,10 +15,12 @@ which equals the paper's literal ``J^T Gamma H (y* - c(x))`` whenever ``Gamma`` 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from workbench.constraints import StepConstraint
+from robots import Robot
+from workbench.constraints import StepConstraint, TargetConstraint
 from workbench.task import Task
 
 
@@ -66,3 +68,67 @@ def step_error(task: Task, step: StepConstraint, x: np.ndarray) -> float:
     for hard in task.constraints:
         squared += float(np.sum(hard.constraint.residual(hard.function.value(x)) ** 2))
     return float(np.sqrt(squared))
+
+
+class StepRows(Protocol):
+    """:func:`step_residual` and :func:`step_error` of one step of a task, as one object."""
+
+    def residual(self, x: np.ndarray) -> StepResidual:
+        """The active rows at ``x``, as :func:`step_residual`."""
+
+    def error(self, x: np.ndarray) -> float:
+        """The step's configurational error at ``x``, as :func:`step_error`."""
+
+
+@dataclass(frozen=True)
+class GeneralRows:
+    """:class:`StepRows` of any step of any task: :func:`step_residual` and :func:`step_error`."""
+
+    task: Task
+    step: StepConstraint
+
+    def residual(self, x: np.ndarray) -> StepResidual:
+        return step_residual(self.task, self.step, x)
+
+    def error(self, x: np.ndarray) -> float:
+        return step_error(self.task, self.step, x)
+
+
+class EqualityRows:
+    """:class:`StepRows` of a step whose components are all ``eq``, on a robot, with no hard
+    constraints and identity ``Gamma`` (see :func:`step_rows`): every row is in force, so the
+    residual is ``y* - c(x)``, from :meth:`robots.Robot.fk_jacobian` without input checks
+    (a solver's iterates are finite and within the bounds). It equals :class:`GeneralRows`
+    bit for bit but for the error's last digit at the line search's points (a norm there, the
+    square root of a sum of squares in :func:`step_error`).
+
+    :meth:`error` evaluates the Jacobian too and keeps it, so that :meth:`residual` at the same
+    array (the line search's accepted point, by identity, not modified since) costs nothing.
+    """
+
+    def __init__(self, robot: Robot, target: np.ndarray) -> None:
+        self._robot = robot
+        self._target = target
+        self._at: np.ndarray | None = None
+        self._now: StepResidual | None = None
+
+    def residual(self, x: np.ndarray) -> StepResidual:
+        if x is not self._at:
+            self.error(x)
+        return self._now
+
+    def error(self, x: np.ndarray) -> float:
+        y, J = self._robot.fk_jacobian(x, check=False)
+        r = self._target - y
+        self._at, self._now = x, StepResidual(r, r, J, float(np.linalg.norm(r)))
+        return self._now.error
+
+
+def step_rows(task: Task, step: StepConstraint) -> StepRows:
+    """:class:`EqualityRows` where they apply (a :class:`robots.Robot` plant, a target
+    constraint of ``eq`` components only, no hard constraints, identity ``Gamma``), else
+    :class:`GeneralRows`."""
+    common = (isinstance(task.plant, Robot) and isinstance(step, TargetConstraint)
+              and all(kind == "eq" for kind in step.kinds) and not task.constraints
+              and (task.gain is None or np.array_equal(task.gain, np.eye(task.plant.target_dim))))
+    return EqualityRows(task.plant, step.lower) if common else GeneralRows(task, step)

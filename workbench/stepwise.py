@@ -10,6 +10,7 @@ keeps its last posture), so the convergence curves of per-step methods compare.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -48,11 +49,20 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
 
 
 def stepwise_history(task: Task, paths: list[list[list[np.ndarray]]]) -> list[HistoryRecord]:
-    """Record ``k``: every step's posture after ``k`` of its iterations."""
+    """Record ``k``: every step's posture after ``k`` of its iterations.
+
+    Each posture's step error is evaluated once (:func:`workbench.metrics.step_errors` over every
+    posture a sequence visits, each with its own step's constraint), then gathered per record.
+    """
     longest = max(len(path) for steps in paths for path in steps)
-    history = []
-    for k in range(longest):
-        xs = [np.stack([path[min(k, len(path) - 1)] for path in steps]) for steps in paths]
-        error = max(step_errors(task, s, x).max() for s, x in zip(task.sequences, xs))
-        history.append(HistoryRecord(k + 1, float(error), smoothness(xs, task.sequences)))
-    return history
+    k = np.arange(longest)[:, None]
+    visited, errors = [], np.zeros(longest)  # per sequence: every posture it visits
+    for sequence, steps in zip(task.sequences, paths):
+        lengths = np.array([len(path) for path in steps])
+        X = np.concatenate(steps)
+        owners = replace(sequence, steps=tuple(step for step, n in zip(sequence.steps, lengths) for _ in range(n)))
+        at = np.cumsum(lengths) - lengths + np.minimum(k, lengths - 1)  # (longest, n_steps) rows of X
+        errors = np.maximum(errors, step_errors(task, owners, X)[at].max(axis=1))
+        visited.append((X, at))
+    return [HistoryRecord(r + 1, float(errors[r]), smoothness([X[at[r]] for X, at in visited], task.sequences))
+            for r in range(longest)]
