@@ -142,9 +142,8 @@ class Pseudoinverse(Method):
         """The Newton step with units that would leave their bounds clamped out of ``J``
         (``pull`` ``None``: no null-space term)."""
         free = np.ones(x.shape[0], dtype=bool)
-        dx = np.zeros_like(x)
+        clamped = False
         for _ in range(x.shape[0] + 1):
-            clamped = not free.all()
             Jf = J[:, free] if clamped else J
             inverse = _inverse(Jf, self.params.damping)  # (n_free, m)
             step = inverse @ e
@@ -156,13 +155,16 @@ class Pseudoinverse(Method):
             else:
                 dx = step
             target = x + dx
-            leaving = free & ((target < lower) | (target > upper))
+            leaving = (target < lower) | (target > upper)
+            if clamped:
+                leaving &= free
             if not leaving.any():
                 break
             free &= ~leaving
+            clamped = True
             if not free.any():
                 break
-        return np.clip(x + dx, lower, upper) - x
+        return np.minimum(np.maximum(target, lower), upper) - x  # np.clip, faster
 
     @staticmethod
     def _line_search(rows: StepRows, x: np.ndarray, dx: np.ndarray, error: float, lower: np.ndarray,
@@ -170,7 +172,7 @@ class Pseudoinverse(Method):
         """``x + t dx`` with the largest ``t = 2^-j`` that does not increase the step error."""
         t = 1.0
         for _ in range(halvings):
-            candidate = np.clip(x + t * dx, lower, upper)
+            candidate = np.minimum(np.maximum(x + t * dx, lower), upper)  # np.clip, faster
             if rows.error(candidate) <= error:
                 return candidate
             t *= 0.5

@@ -149,7 +149,7 @@ class Articulation:
                     f"articulatory unit {first[-1]} is asin-coded, so it must lie in [-1, 1]; "
                     f"got {x[first]:.12g}."
                 )
-        f = np.where(self._asin_mask, np.arcsin(np.clip(x, -1.0, 1.0)), x)
+        f = np.where(self._asin_mask, np.arcsin(np.minimum(np.maximum(x, -1.0), 1.0)), x)  # = np.clip, faster
         return self._offset + self._scale * f
 
     def to_articulatory(self, q: np.ndarray) -> np.ndarray:
@@ -168,7 +168,7 @@ class Articulation:
         |x| <= :data:`DERIVATIVE_CLIP` so that the value stays finite at the bounds.
         ``check=False`` skips the input checks, as in :meth:`to_joint`.
         """
-        x = np.clip(self._check(x, "x") if check else x, -DERIVATIVE_CLIP, DERIVATIVE_CLIP)
+        x = np.minimum(np.maximum(self._check(x, "x") if check else x, -DERIVATIVE_CLIP), DERIVATIVE_CLIP)
         return self._scale * np.where(self._asin_mask, 1.0 / np.sqrt(1.0 - x**2), 1.0)
 
     # ------------------------------------------------------------------------ symbolic backends

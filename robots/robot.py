@@ -91,6 +91,8 @@ class Robot:
         self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
         self._axes = [AXES.index(c) for c in coords]
         self._rows = [slice(rows[0], rows[-1] + 1) for rows in self.endpoints]
+        contiguous = self._axes == list(range(self._axes[0], self._axes[0] + len(self._axes)))
+        self._axes_index = slice(self._axes[0], self._axes[-1] + 1) if contiguous else self._axes
         self._program = compile_model(self.model, self._frame_ids, self._axes)
         self._planar = planar(self._program)
         self._casadi_fk: casadi.Function | None = None
@@ -289,11 +291,11 @@ class Robot:
         if dq_dx is None:
             pin.forwardKinematics(self.model, self._data, q)
             for fid, rows in zip(self._frame_ids, self._rows):
-                y[rows] = pin.updateFramePlacement(self.model, self._data, fid).translation[self._axes]
+                y[rows] = pin.updateFramePlacement(self.model, self._data, fid).translation[self._axes_index]
             return y, None
         J = np.empty((self.target_dim, self.dof))
         for fid, rows in zip(self._frame_ids, self._rows):
             frame_jacobian = pin.computeFrameJacobian(self.model, self._data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-            J[rows] = frame_jacobian[self._axes] * dq_dx
-            y[rows] = self._data.oMf[fid].translation[self._axes]
+            J[rows] = frame_jacobian[self._axes_index] * dq_dx
+            y[rows] = self._data.oMf[fid].translation[self._axes_index]
         return y, J

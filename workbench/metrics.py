@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench.constraints import TargetConstraint
 from workbench.method import Solution
 from workbench.task import Sequence, Task
 
@@ -28,10 +29,11 @@ BOUNDS_SLACK = 1e-9  # articulatory units a posture may leave its bounds by (rou
 
 
 def differences(x: np.ndarray, cyclic: bool) -> np.ndarray:
-    """Successive differences ``x_i - x_{i-1}`` of ``x`` (n, d), with ``x_1 - x_n`` if cyclic."""
-    steps = np.diff(x, axis=0)
-    if cyclic and len(x) > 1:
-        steps = np.vstack([steps, x[:1] - x[-1:]])
+    """Successive differences ``x_i - x_{i-1}`` of ``x`` (n, d), with ``x_1 - x_n`` if cyclic;
+    of each (n, d) block for stacked ``x`` (..., n, d)."""
+    steps = np.diff(x, axis=-2)
+    if cyclic and x.shape[-2] > 1:
+        steps = np.concatenate([steps, x[..., :1, :] - x[..., -1:, :]], axis=-2)
     return steps
 
 
@@ -61,11 +63,23 @@ def temporal_cost(task: Task, xs: list[np.ndarray]) -> float:
     return total
 
 
-def step_errors(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
+def step_errors(task: Task, sequence: Sequence, x: np.ndarray, repeats: np.ndarray | None = None) -> np.ndarray:
     """Each step's configurational error (n,): the plant constraint's and the hard constraints'
-    on ``x``, combined as one Euclidean norm."""
+    on ``x``, combined as one Euclidean norm.
+
+    With ``repeats`` (one count per step), step ``i``'s constraint applies to ``repeats[i]``
+    consecutive rows of ``x`` (a per-step method's iterates); a target constraint's rows are then
+    evaluated at once, to the same values.
+    """
     y = task.plant.fk(x)
-    squared = sequence.errors(y) ** 2
+    if repeats is None:
+        squared = sequence.errors(y) ** 2
+    else:
+        ends = np.cumsum(repeats)
+        squared = np.concatenate([
+            step.error(y[end - n:end]) if isinstance(step, TargetConstraint)
+            else np.array([float(step.error(row)) for row in y[end - n:end]])
+            for step, n, end in zip(sequence.steps, repeats, ends)]) ** 2
     for constraint in task.constraints:
         values = np.stack([constraint.function.value(row) for row in x])
         squared = squared + constraint.constraint.error(values) ** 2

@@ -14,6 +14,7 @@ which equals the paper's literal ``J^T Gamma H (y* - c(x))`` whenever ``Gamma`` 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -99,7 +100,7 @@ class EqualityRows:
     constraints and identity ``Gamma`` (see :func:`step_rows`): every row is in force, so the
     residual is ``y* - c(x)``, from :meth:`robots.Robot.fk_jacobian` without input checks
     (a solver's iterates are finite and within the bounds). It equals :class:`GeneralRows`
-    bit for bit but for the error's last digit at the line search's points (a norm there, the
+    bit for bit but for the error's last digit at the line search's points (a norm here, the
     square root of a sum of squares in :func:`step_error`).
 
     :meth:`error` evaluates the Jacobian too and keeps it, so that :meth:`residual` at the same
@@ -120,7 +121,7 @@ class EqualityRows:
     def error(self, x: np.ndarray) -> float:
         y, J = self._robot.fk_jacobian(x, check=False)
         r = self._target - y
-        self._at, self._now = x, StepResidual(r, r, J, float(np.linalg.norm(r)))
+        self._at, self._now = x, StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm, faster
         return self._now.error
 
 

@@ -10,13 +10,12 @@ keeps its last posture), so the convergence curves of per-step methods compare.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 
 from workbench.constraints import StepConstraint
 from workbench.method import HistoryRecord, Solution
-from workbench.metrics import smoothness, step_errors
+from workbench.metrics import differences, step_errors
 from workbench.task import Task
 
 StepSolver = Callable[[Task, StepConstraint, np.ndarray], list[np.ndarray]]
@@ -51,18 +50,17 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
 def stepwise_history(task: Task, paths: list[list[list[np.ndarray]]]) -> list[HistoryRecord]:
     """Record ``k``: every step's posture after ``k`` of its iterations.
 
-    Each posture's step error is evaluated once (:func:`workbench.metrics.step_errors` over every
-    posture a sequence visits, each with its own step's constraint), then gathered per record.
+    The records' figures are those of :func:`workbench.metrics.step_errors` and
+    :func:`workbench.metrics.smoothness` at each record's postures, to the same values: each
+    posture's error is evaluated once, and the smoothness of every record at once.
     """
     longest = max(len(path) for steps in paths for path in steps)
     k = np.arange(longest)[:, None]
-    visited, errors = [], np.zeros(longest)  # per sequence: every posture it visits
+    errors, smooth = np.zeros(longest), 0
     for sequence, steps in zip(task.sequences, paths):
         lengths = np.array([len(path) for path in steps])
-        X = np.concatenate(steps)
-        owners = replace(sequence, steps=tuple(step for step, n in zip(sequence.steps, lengths) for _ in range(n)))
-        at = np.cumsum(lengths) - lengths + np.minimum(k, lengths - 1)  # (longest, n_steps) rows of X
-        errors = np.maximum(errors, step_errors(task, owners, X)[at].max(axis=1))
-        visited.append((X, at))
-    return [HistoryRecord(r + 1, float(errors[r]), smoothness([X[at[r]] for X, at in visited], task.sequences))
-            for r in range(longest)]
+        visited = np.concatenate(steps)  # every posture of the sequence, step by step
+        at = np.cumsum(lengths) - lengths + np.minimum(k, lengths - 1)  # (longest, steps): record k's
+        errors = np.maximum(errors, step_errors(task, sequence, visited, lengths)[at].max(axis=1))
+        smooth = smooth + 0.5 * np.sum(differences(visited[at], sequence.cyclic) ** 2, axis=(1, 2))
+    return [HistoryRecord(r + 1, float(errors[r]), float(smooth[r])) for r in range(longest)]
