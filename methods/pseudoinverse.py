@@ -121,7 +121,7 @@ class Pseudoinverse(Method):
             dx = self._clamped_step(now.jacobian, now.weighted, self._pull(task, x_prev, x, iteration), x,
                                     lower, upper)
             x_next = self._line_search(rows, x, dx, now.error, lower, upper)
-            if np.array_equal(x_next, x):
+            if (x_next == x).all():
                 break  # no step reduces the error: a local minimum or a clamped, unreachable target
             x = x_next
             path.append(x)
@@ -193,6 +193,12 @@ class BatchSolution(NamedTuple):
     iterations: np.ndarray
 
 
+STALL_ITERATIONS = 3
+""":func:`solve_batch` stops a row whose error has not decreased over this many iterations: at a
+clamped local minimum a row can keep moving by rounding (1e-16) with the same error, where the
+per-step method meets a step that does not move at all."""
+
+
 def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
                 params: PseudoinverseParams | None = None) -> BatchSolution:
     """The per-step Newton iterations of :class:`Pseudoinverse` for N equality targets at once.
@@ -203,6 +209,8 @@ def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
     step, null-space pull to the start, bounds and backtracking line search, with the stacked
     targets in NumPy arrays and the robot's closed-form batched kinematics
     (:meth:`robots.Robot.batch_jacobian`), so the postures equal the single solver's to rounding.
+    The line search evaluates ``y`` and ``J`` together, and the next iteration starts from them.
+    A row also stops after :data:`STALL_ITERATIONS` iterations without a decrease of its error.
     ``params.start`` is not used (``x0`` is the start).
     """
     p = params or PseudoinverseParams()
@@ -216,49 +224,56 @@ def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
     start = np.clip(start, lower, upper)
     x = start.copy()
     iterations = np.zeros(len(x), dtype=int)
-    error = np.linalg.norm(targets - robot.batch_fk(x), axis=1)
+    stalled = np.zeros(len(x), dtype=int)  # iterations since the error last decreased
+    y, J = robot.batch_jacobian(x)
+    error = np.linalg.norm(targets - y, axis=1)
     active = np.flatnonzero(error > p.tolerance)
+    y, J = y[active], J[active]
     for _ in range(p.max_iterations):
         if active.size == 0:
             break
-        xa = x[active]
-        y, J = robot.batch_jacobian(xa)
-        e = targets[active] - y
-        pull = p.nullspace_gain * (start[active] - xa)
-        dx = _clamped_steps(J, e, pull, xa, lower, upper, p.damping)
-        x_next, moved = _line_searches(robot, targets[active], xa, dx, error[active], lower, upper)
+        xa, ta, ea = x[active], targets[active], error[active]
+        pull = None if p.nullspace_gain == 0 else p.nullspace_gain * (start[active] - xa)
+        dx = _clamped_steps(J, ta - y, pull, xa, lower, upper, p.damping)
+        x_next, moved, error_next, y, J = _line_searches(robot, ta, xa, dx, ea, lower, upper)
         x[active] = x_next
         iterations[active] += moved
-        error[active] = np.linalg.norm(targets[active] - robot.batch_fk(x_next), axis=1)
-        active = active[moved & (error[active] > p.tolerance)]
+        error[active] = error_next
+        stalled[active] = np.where(error_next < ea, 0, stalled[active] + 1)
+        keep = moved & (error_next > p.tolerance) & (stalled[active] < STALL_ITERATIONS)
+        active, y, J = active[keep], y[keep], J[keep]
     return BatchSolution(x, error, iterations)
 
 
-def _clamped_steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, x: np.ndarray, lower: np.ndarray,
+def _clamped_steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, x: np.ndarray, lower: np.ndarray,
                    upper: np.ndarray, damping: float) -> np.ndarray:
-    """:meth:`Pseudoinverse._clamped_step` for stacked rows: J (N, m, n), e (N, m), pull, x (N, n).
-    A clamped unit's column of ``J`` (and its pull) is zeroed rather than removed: the same
-    ``J J^T`` term by term, and its step is then 0."""
-    N, n = x.shape
-    free = np.ones((N, n), dtype=bool)
-    dx = np.zeros_like(x)
-    pending = np.arange(N)
-    for _ in range(n + 1):
-        mask = free[pending]
-        step = _steps(J[pending] * mask[:, None, :], e[pending], pull[pending] * mask, damping)
-        dx[pending] = step
-        target = x[pending] + step
-        leaving = mask & ((target < lower) | (target > upper))
-        again = leaving.any(1)
-        free[pending[again]] &= ~leaving[again]
-        pending = pending[again & free[pending].any(1)]
-        if pending.size == 0:
+    """:meth:`Pseudoinverse._clamped_step` for stacked rows: J (N, m, n), e (N, m), pull (or
+    ``None``), x (N, n). A clamped unit's column of ``J`` (and its pull) is zeroed rather than
+    removed: the same ``J J^T`` term by term, and its step is then 0."""
+    n = x.shape[1]
+    dx = _steps(J, e, pull, damping)  # every unit free
+    target = x + dx
+    leaving = (target < lower) | (target > upper)
+    rows = np.flatnonzero(leaving.any(1) & ~leaving.all(1))  # the rows to clamp, and their arrays:
+    free, Jr, er, xr = ~leaving[rows], J[rows], e[rows], x[rows]
+    pr = None if pull is None else pull[rows]
+    for _ in range(n):
+        if rows.size == 0:
             break
-    return np.clip(x + dx, lower, upper) - x
+        step = _steps(Jr * free[:, None, :], er, None if pr is None else pr * free, damping)
+        tr = xr + step
+        leaving = free & ((tr < lower) | (tr > upper))
+        free &= ~leaving
+        again = leaving.any(1) & free.any(1)
+        dx[rows], target[rows] = step, tr  # final for the rows that stop here
+        rows, free, Jr, er, xr = rows[again], free[again], Jr[again], er[again], xr[again]
+        pr = None if pr is None else pr[again]
+    return np.minimum(np.maximum(target, lower), upper, out=target) - x  # np.clip, faster
 
 
-def _steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, damping: float) -> np.ndarray:
-    """``J^+ e + (I - J^+ J) pull`` per row, J (N, m, n), with ``J^+`` as :func:`_inverse`.
+def _steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, damping: float) -> np.ndarray:
+    """``J^+ e + (I - J^+ J) pull`` per row, J (N, m, n), with ``J^+`` as :func:`_inverse`
+    (``pull`` ``None``: ``J^+ e``).
 
     For two rows (a planar endpoint) ``J^+ = J^T (J J^T + damping^2 I)^-1`` is written out with
     the 2 x 2 inverse in elementwise operations, where ``J J^T`` is well conditioned
@@ -280,33 +295,44 @@ def _steps(J: np.ndarray, e: np.ndarray, pull: np.ndarray, damping: float) -> np
             return j0 * w0[:, None] + j1 * w1[:, None]
 
     dx = solve(e[:, 0], e[:, 1])
-    if pull.any():
+    if pull is not None and pull.any():
         dx += pull - solve(np.sum(j0 * pull, axis=1), np.sum(j1 * pull, axis=1))
     if not closed.all():
-        dx[~closed] = _steps_by_inverse(J[~closed], e[~closed], pull[~closed], damping)
+        dx[~closed] = _steps_by_inverse(J[~closed], e[~closed], None if pull is None else pull[~closed], damping)
     return dx
 
 
-def _steps_by_inverse(J: np.ndarray, e: np.ndarray, pull: np.ndarray, damping: float) -> np.ndarray:
+def _steps_by_inverse(J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, damping: float) -> np.ndarray:
     """:func:`_steps` through :func:`_inverse` (stacked ``pinv`` or damped solve)."""
     inverse = _inverse(J, damping)
     dx = np.einsum("kij,kj->ki", inverse, e)
+    if pull is None:
+        return dx
     return dx + pull - np.einsum("kij,kj->ki", inverse, np.einsum("kij,kj->ki", J, pull))
 
 
 def _line_searches(robot: Robot, targets: np.ndarray, x: np.ndarray, dx: np.ndarray, error: np.ndarray,
-                   lower: np.ndarray, upper: np.ndarray, halvings: int = 12) -> tuple[np.ndarray, np.ndarray]:
-    """:meth:`Pseudoinverse._line_search` for stacked rows; the new postures and whether each moved."""
-    out = x.copy()
-    pending = np.arange(len(x))
-    t = 1.0
-    for _ in range(halvings):
-        candidate = np.clip(x[pending] + t * dx[pending], lower, upper)
-        accepted = np.linalg.norm(targets[pending] - robot.batch_fk(candidate), axis=1) <= error[pending]
-        out[pending[accepted]] = candidate[accepted]
-        pending = pending[~accepted]
+                   lower: np.ndarray, upper: np.ndarray,
+                   halvings: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`Pseudoinverse._line_search` for stacked rows: the new postures, whether each moved,
+    and at the new postures the error, ``y`` and ``J`` (evaluated with each candidate)."""
+    out = np.minimum(np.maximum(x + dx, lower), upper)  # t = 1 for every row; np.clip, faster
+    out_y, out_J = robot.batch_jacobian(out, check=False)
+    out_error = np.linalg.norm(targets - out_y, axis=1)
+    pending = np.flatnonzero(out_error > error)
+    t = 0.5
+    for _ in range(halvings - 1):
         if pending.size == 0:
             break
+        candidate = np.minimum(np.maximum(x[pending] + t * dx[pending], lower), upper)
+        y, J = robot.batch_jacobian(candidate, check=False)
+        candidate_error = np.linalg.norm(targets[pending] - y, axis=1)
+        accepted = candidate_error <= error[pending]
+        rows = pending[accepted]
+        out[rows], out_error[rows], out_y[rows], out_J[rows] = (
+            candidate[accepted], candidate_error[accepted], y[accepted], J[accepted])
+        pending = pending[~accepted]
         t *= 0.5
+    out[pending], out_error[pending] = x[pending], error[pending]  # no step reduces the error
     moved = np.any(out != x, axis=1)
-    return out, moved
+    return out, moved, out_error, out_y, out_J

@@ -21,9 +21,9 @@ from workbench.task import Task
 StepSolver = Callable[[Task, StepConstraint, np.ndarray], list[np.ndarray]]
 
 
-def start_posture(task: Task, start: str, rng: np.random.Generator) -> np.ndarray:
+def start_posture(task: Task, start: str, rng: np.random.Generator | None) -> np.ndarray:
     """The first posture of a sequence: the centre of the articulatory bounds (``center``), or
-    uniform within them (``random``); unbounded units start at 0."""
+    uniform within them (``random``, drawn from ``rng``); unbounded units start at 0."""
     lower, upper = task.plant.lower, task.plant.upper
     bounded = np.isfinite(lower) & np.isfinite(upper)
     low, high = np.where(bounded, lower, 0.0), np.where(bounded, upper, 0.0)
@@ -33,7 +33,7 @@ def start_posture(task: Task, start: str, rng: np.random.Generator) -> np.ndarra
 
 def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) -> Solution:
     """Solve every step with ``solve_step``, warm-started from the step before."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed) if start == "random" else None  # a centre start draws nothing
     paths: list[list[list[np.ndarray]]] = []  # per sequence, per step: x after each iteration
     for sequence in task.sequences:
         x = start_posture(task, start, rng)
