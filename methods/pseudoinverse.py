@@ -25,9 +25,9 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 
+from workbench.constraints import StepConstraint
 from workbench.method import Method, Solution
 from workbench.registry import register
-from workbench.constraints import StepConstraint
 from workbench.residuals import StepRows, step_rows
 from workbench.stepwise import solve_stepwise
 from workbench.task import Task

@@ -19,6 +19,6 @@ def configuration(values: Any, dof: int, name: str) -> np.ndarray:
         raise RobotError(f"{name} must be an array of numbers; {error}.") from None
     if array.ndim not in (1, 2) or array.shape[-1] != dof:
         raise RobotError(f"{name} must have shape ({dof},) or (N, {dof}); got {array.shape}.")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise RobotError(f"{name} contains NaN or inf.")
     return array

@@ -287,8 +287,8 @@ class Robot:
 
     def _pinocchio(self, q: np.ndarray, dq_dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """``y`` (target_dim,) at joint coordinates q (dof,) and, given the diagonal ``dq_dx``,
-        ``dy/dx`` (target_dim, dof): ``computeFrameJacobian`` updates the frame's placement as
-        ``forwardKinematics`` and ``updateFramePlacement`` do, to the same bits."""
+        ``dy/dx`` (target_dim, dof): ``computeFrameJacobian`` computes the joint placements as
+        ``forwardKinematics`` does, to the same bits."""
         y = np.empty(self.target_dim)
         if dq_dx is None:
             pin.forwardKinematics(self.model, self._data, q)
@@ -299,5 +299,5 @@ class Robot:
         for fid, rows in zip(self._frame_ids, self._rows):
             frame_jacobian = pin.computeFrameJacobian(self.model, self._data, q, fid, pin.LOCAL_WORLD_ALIGNED)
             J[rows] = frame_jacobian[self._axes_index] * dq_dx
-            y[rows] = self._data.oMf[fid].translation[self._axes_index]
+            y[rows] = pin.updateFramePlacement(self.model, self._data, fid).translation[self._axes_index]
         return y, J

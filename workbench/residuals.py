@@ -99,9 +99,9 @@ class EqualityRows:
     """:class:`StepRows` of a step whose components are all ``eq``, on a robot, with no hard
     constraints and identity ``Gamma`` (see :func:`step_rows`): every row is in force, so the
     residual is ``y* - c(x)``, from :meth:`robots.Robot.fk_jacobian` without input checks
-    (a solver's iterates are finite and within the bounds). It equals :class:`GeneralRows`
-    bit for bit but for the error's last digit at the line search's points (a norm here, the
-    square root of a sum of squares in :func:`step_error`).
+    (a solver's iterates are finite and within the bounds). Equal to :class:`GeneralRows` bit for
+    bit, errors included (a norm in :meth:`residual`, the square root of a sum of squares in
+    :meth:`error`, as :func:`step_residual` and :func:`step_error` compute them).
 
     :meth:`error` evaluates the Jacobian too and keeps it, so that :meth:`residual` at the same
     array (the line search's accepted point, by identity, not modified since) costs nothing.
@@ -121,8 +121,8 @@ class EqualityRows:
     def error(self, x: np.ndarray) -> float:
         y, J = self._robot.fk_jacobian(x, check=False)
         r = self._target - y
-        self._at, self._now = x, StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm, faster
-        return self._now.error
+        self._at, self._now = x, StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm(r)
+        return math.sqrt((r * r).sum())
 
 
 def step_rows(task: Task, step: StepConstraint) -> StepRows:
