@@ -15,15 +15,15 @@ import numpy as np
 
 from workbench.constraints import StepConstraint
 from workbench.method import HistoryRecord, Solution
-from workbench.metrics import smoothness, step_errors
+from workbench.metrics import differences, step_errors
 from workbench.task import Task
 
 StepSolver = Callable[[Task, StepConstraint, np.ndarray], list[np.ndarray]]
 
 
-def start_posture(task: Task, start: str, rng: np.random.Generator) -> np.ndarray:
+def start_posture(task: Task, start: str, rng: np.random.Generator | None) -> np.ndarray:
     """The first posture of a sequence: the centre of the articulatory bounds (``center``), or
-    uniform within them (``random``); unbounded units start at 0."""
+    uniform within them (``random``, drawn from ``rng``); unbounded units start at 0."""
     lower, upper = task.plant.lower, task.plant.upper
     bounded = np.isfinite(lower) & np.isfinite(upper)
     low, high = np.where(bounded, lower, 0.0), np.where(bounded, upper, 0.0)
@@ -33,7 +33,7 @@ def start_posture(task: Task, start: str, rng: np.random.Generator) -> np.ndarra
 
 def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) -> Solution:
     """Solve every step with ``solve_step``, warm-started from the step before."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed) if start == "random" else None  # a centre start draws nothing
     paths: list[list[list[np.ndarray]]] = []  # per sequence, per step: x after each iteration
     for sequence in task.sequences:
         x = start_posture(task, start, rng)
@@ -48,11 +48,19 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
 
 
 def stepwise_history(task: Task, paths: list[list[list[np.ndarray]]]) -> list[HistoryRecord]:
-    """Record ``k``: every step's posture after ``k`` of its iterations."""
+    """Record ``k``: every step's posture after ``k`` of its iterations.
+
+    The records' figures are those of :func:`workbench.metrics.step_errors` and
+    :func:`workbench.metrics.smoothness` at each record's postures, to the same values: each
+    posture's error is evaluated once, and the smoothness of every record at once.
+    """
     longest = max(len(path) for steps in paths for path in steps)
-    history = []
-    for k in range(longest):
-        xs = [np.stack([path[min(k, len(path) - 1)] for path in steps]) for steps in paths]
-        error = max(step_errors(task, s, x).max() for s, x in zip(task.sequences, xs))
-        history.append(HistoryRecord(k + 1, float(error), smoothness(xs, task.sequences)))
-    return history
+    k = np.arange(longest)[:, None]
+    errors, smooth = np.zeros(longest), 0
+    for sequence, steps in zip(task.sequences, paths):
+        lengths = np.array([len(path) for path in steps])
+        visited = np.concatenate(steps)  # every posture of the sequence, step by step
+        at = np.cumsum(lengths) - lengths + np.minimum(k, lengths - 1)  # (longest, steps): record k's
+        errors = np.maximum(errors, step_errors(task, sequence, visited, lengths)[at].max(axis=1))
+        smooth = smooth + 0.5 * np.sum(differences(visited[at], sequence.cyclic) ** 2, axis=(1, 2))
+    return [HistoryRecord(r + 1, float(errors[r]), float(smooth[r])) for r in range(longest)]
