@@ -16,6 +16,7 @@ Sections (each figure beside a reference measured in the same run, since the mac
    seeds, with the least-squares exponent in log-log.
 4. The ``compare`` study's wall time (``python -m workbench run compare --fresh --quiet``).
 5. Profiles (pyinstrument) of each method's slowest path: the top frames.
+6. Issue #8's targets against the figures of this run, met or not.
 
 Not part of the test suite (pytest collects ``tests/`` only).
 """
@@ -71,7 +72,7 @@ def best_of(fn: Callable[[], object], repeats: int) -> float:
 
 # ------------------------------------------------------------------------------------- peers
 
-def peers_section(n_targets: int, out: list[str]) -> None:
+def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> None:
     robot = load_task("cyclic-square").plant
     rng = np.random.default_rng(0)
     targets = robot.fk(rng.uniform(robot.lower, robot.upper, (n_targets, robot.dof)))
@@ -111,6 +112,10 @@ def peers_section(n_targets: int, out: list[str]) -> None:
         wall, cpu = (time.perf_counter() - start) / len(T), (time.process_time() - cpu) / len(T)
         batch.append((label, wall, cpu, np.mean(found.error <= SUCCESS), np.mean(~np.all(np.abs(found.x) <= 1, 1))))
     reference = rows[0][1]
+    walls = {name: wall for name, wall, _, _ in rows}
+    figures.update(pseudoinverse=reference, pseudoinverse_outside=rows[0][3], pink=walls.get("pink", np.nan),
+                   ik_lm=walls.get("ik_LM alone (raw call, its own restarts)", np.nan),
+                   **{f"batch_{label}": wall for label, wall, *_ in batch})
     out += [f"## 1. Peers: {n_targets} random reachable targets of Manipulator I (seed 0), each from the centre posture\n",
             "| solver | time per solve (us) | ratio to pseudoinverse | success | outside bounds |",
             "|---|---:|---:|---:|---:|"]
@@ -138,7 +143,7 @@ def learner_trial_time(batch: int, trials: int, task_name: str = "cyclic-square"
     return (time.perf_counter() - start) / len(histories[0])
 
 
-def learner_section(quick: bool, out: list[str]) -> None:
+def learner_section(quick: bool, out: list[str], figures: dict[str, float]) -> None:
     trials = 100 if quick else 200
     default_threads = torch.get_num_threads()
     out += ["## 2. sequential-network: learning trials of cyclic-square\n",
@@ -150,6 +155,7 @@ def learner_section(quick: bool, out: list[str]) -> None:
         for batch in (1, 64, 1000):
             t = single if batch == 1 else learner_trial_time(batch, trials if batch < 1000 else trials // 4)
             out.append(f"| {threads} | {batch} | {1e6 * t:.0f} | {1e6 * t / batch:.2f} | {t / batch / single:.4f} |")
+            figures[f"learner_{threads}_{batch}"] = t / batch
     torch.set_num_threads(default_threads)
     out.append("")
 
@@ -160,15 +166,17 @@ def circle_steps(n: int) -> Task:
     return trajopt_bench.circle_task(n)
 
 
-def growth_section(quick: bool, out: list[str]) -> None:
+def growth_section(quick: bool, out: list[str], figures: dict[str, float]) -> None:
     sizes = [4, 16, 64, 256, 1024] if quick else [4, 16, 64, 256, 1024, 4096]
     rows = {"trajopt (build + solve)": [], "pseudoinverse": []}
     for n in sizes:
         task = circle_steps(n)
         rows["trajopt (build + solve)"].append(best_of(lambda: make("trajopt").solve(task, 0), 1))
         rows["pseudoinverse"].append(best_of(lambda: make("pseudoinverse").solve(task, 0), 1 if n > 256 else 3))
-    ipopt = [trajopt_bench.ipopt_solve(circle_steps(n), 1)["solve"] for n in sizes]
+    mu_strategy = make("trajopt").params.mu_strategy
+    ipopt = [trajopt_bench.ipopt_solve(circle_steps(n), 1, mu_strategy)["solve"] for n in sizes]
     rows["trajopt: one IPOPT solve after the build"] = ipopt
+    figures["trajopt_256"] = ipopt[sizes.index(256)]
     learn_sizes = [4, 8, 16, 32, 64]
     default_threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -217,11 +225,12 @@ def learner_trial_time_task(task: Task, trials: int) -> float:
 
 # ------------------------------------------------------------------------------------ compare
 
-def compare_section(out: list[str]) -> None:
+def compare_section(out: list[str], figures: dict[str, float]) -> None:
     command = [sys.executable, "-m", "workbench", "run", "compare", "--fresh", "--quiet", "--out", "/tmp/bench-compare"]
     start = time.perf_counter()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - start
+    figures["compare"] = wall if done.returncode == 0 else np.nan
     last = (done.stdout.strip().splitlines() or [done.stderr.strip()])[-1]
     out += ["## 4. The compare study\n", f"`{' '.join(command[1:])}`: {wall:.0f} s "
             f"({wall / 180:.2f} of the 3-minute target), exit status {done.returncode}: {last}", ""]
@@ -253,6 +262,29 @@ def profiles_section(out: list[str]) -> None:
         text = profiler.output_text(unicode=False, color=False, show_all=False)
         lines = [line for line in text.splitlines() if line.strip() and "|" in line or line.startswith("`-")]
         out += [f"### {label}\n", "```", *lines[:28], "```", ""]
+
+
+# ------------------------------------------------------------------------------------ targets
+
+def targets_section(figures: dict[str, float], out: list[str]) -> None:
+    """Issue #8's targets against this run's figures (a target whose figure was not measured in
+    this run, e.g. with ``--no-compare`` or without the peers, says so)."""
+    f = figures.get
+    rows = [
+        ("pseudoinverse per target <= 0.1 x pink with limits", f("pseudoinverse", np.nan) / f("pink", np.nan), 0.1, "x pink"),
+        ("pseudoinverse per target <= 2 x ik_LM", f("pseudoinverse", np.nan) / f("ik_lm", np.nan), 2.0, "x ik_LM"),
+        ("no pseudoinverse solution outside the bounds", f("pseudoinverse_outside", np.nan), 0.0, "share outside"),
+        ("solve_batch < 3 us per target (100 000 targets)", 1e6 * f("batch_100000", np.nan), 3.0, "us"),
+        ("sequential-network < 150 us per trial, one network (1 thread)", 1e6 * f("learner_1_1", np.nan), 150.0, "us"),
+        ("sequential-network < 5 us per network, 1000 batched (1 thread)", 1e6 * f("learner_1_1000", np.nan), 5.0, "us"),
+        ("trajopt: n = 256 solve after the build < 20 ms", 1e3 * f("trajopt_256", np.nan), 20.0, "ms"),
+        ("compare study < 3 minutes", f("compare", np.nan), 180.0, "s"),
+    ]
+    out += ["## 6. Targets of issue #8, from the figures of this run\n", "| target | measured | met |", "|---|---:|---|"]
+    for name, value, limit, unit in rows:
+        met = "not measured" if not np.isfinite(value) else ("yes" if value <= limit else "no")
+        out.append(f"| {name} | {value:.3g} {unit} | {met} |")
+    out += ["", "Why the targets not met are not, and where each method's floor lies: `benchmarks/README.md`.", ""]
 
 
 # ---------------------------------------------------------------------------------------- main
@@ -292,11 +324,12 @@ def main() -> None:
     import warnings
     warnings.filterwarnings("ignore")
     out = ["# Benchmark results", "", "Written by `python benchmarks/run_all.py`.", ""] + stamp()
-    sections = [lambda: peers_section(200 if args.quick else 1000, out), lambda: learner_section(args.quick, out),
-                lambda: growth_section(args.quick, out)]
+    figures: dict[str, float] = {}
+    sections = [lambda: peers_section(200 if args.quick else 1000, out, figures),
+                lambda: learner_section(args.quick, out, figures), lambda: growth_section(args.quick, out, figures)]
     if not args.no_compare:
-        sections.append(lambda: compare_section(out))
-    sections.append(lambda: profiles_section(out))
+        sections.append(lambda: compare_section(out, figures))
+    sections += [lambda: profiles_section(out), lambda: targets_section(figures, out)]
     for section in sections:
         section()
         print("\n".join(out[-3:]), flush=True)
