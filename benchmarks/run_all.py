@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import io
 import platform
 import subprocess
 import sys
