@@ -66,3 +66,24 @@ def error_curve(solution: Solution) -> np.ndarray:
     """The learning error per trial (largest step error over the latest trial of every
     sequence)."""
     return np.array([record.error for record in solution.history])
+
+
+def draw_error_bands(ax, curves: dict[str, list[np.ndarray]], tolerance: float, xlabel: str = "learning trial",
+                     mark: tuple[int, str] | None = None) -> None:
+    """Per label, the median over seeds of learning-error curves with their inter-quartile band
+    (:func:`median_band`), on log axes, with the task's tolerance and an optional marked trial
+    ``(trial, label)``."""
+    for label, group in curves.items():
+        median, q1, q3 = median_band(group)
+        steps = np.arange(1, len(median) + 1)
+        (line,) = ax.plot(steps, median, label=f"{label} (median, IQR of {len(group)} seeds)")
+        ax.fill_between(steps, q1, q3, alpha=0.25, color=line.get_color(), lw=0)
+    ax.axhline(tolerance, color="k", ls=":", label="tolerance")
+    if mark is not None:
+        ax.axvline(mark[0], color="crimson", ls="--", label=mark[1])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("largest step error (workspace units)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import error_curve, learn, learner, median_band, optimum
+from studies._paper import draw_error_bands, error_curve, learn, learner, optimum
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -78,19 +78,9 @@ def _draw(task, warm0, cold0, warm, cold, figures: Path) -> list[Path]:
         draw_sequence(ax, task, task.sequences[0], recorded[trial],
                       f"{label}: trial {trial}, error {error_after(solution, trial):.3f}")
     ax = axes[2]
-    for solutions, label in ((warm, "after cyclic-square"), (cold, "from scratch")):
-        median, q1, q3 = median_band([error_curve(s) for s in solutions])
-        steps = np.arange(1, len(median) + 1)
-        ax.fill_between(steps, q1, q3, alpha=0.25)
-        ax.plot(steps, median, label=f"{label} (median, IQR)")
-    ax.axhline(task.tolerance, color="k", ls=":", label="tolerance")
-    ax.axvline(AFTER, color="crimson", ls="--", label=f"trial {AFTER}")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("learning trial on shifted-square")
-    ax.set_ylabel("largest step error (workspace units)")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    draw_error_bands(ax, {"after cyclic-square": [error_curve(s) for s in warm],
+                          "from scratch": [error_curve(s) for s in cold]},
+                     task.tolerance, "learning trial on shifted-square", (AFTER, f"trial {AFTER}"))
     figure.suptitle("Figure 10: learning a shifted sequence (seed 0)", fontsize=10)
     return save_figure(figure, figures / "fig10_shifted")
 

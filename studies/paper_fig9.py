@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import error_curve, learn, median_band, optimum
+from studies._paper import draw_error_bands, error_curve, learn, optimum
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -68,18 +68,8 @@ def _draw(task, solutions, trials, figures: Path) -> list[Path]:
     paths = save_figure(figure, figures / "fig9_postures")
     figure = Figure(figsize=(5.5, 3.6), layout="constrained")
     ax = figure.subplots()
-    median, q1, q3 = median_band([error_curve(s) for s in solutions])
-    steps = np.arange(1, len(median) + 1)
-    ax.fill_between(steps, q1, q3, alpha=0.3, label="inter-quartile range")
-    ax.plot(steps, median, label=f"median of {len(solutions)} seeds")
-    ax.axhline(task.tolerance, color="k", ls=":", label="tolerance")
-    ax.axvline(PAPER_TRIAL, color="crimson", ls="--", label=f"paper: solved by trial {PAPER_TRIAL}")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("learning trial")
-    ax.set_ylabel("largest step error (workspace units)")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    draw_error_bands(ax, {"cyclic-square": [error_curve(s) for s in solutions]}, task.tolerance,
+                     mark=(PAPER_TRIAL, f"paper: solved by trial {PAPER_TRIAL}"))
     ax.set_title("cyclic-square: error during learning", fontsize=9)
     return paths + save_figure(figure, figures / "fig9_error")
 

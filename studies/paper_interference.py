@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import error_curve, learn, learner, median_band, with_sequences
+from studies._paper import draw_error_bands, error_curve, learn, learner, with_sequences
 from workbench.figures import save_figure
 from workbench.method import Solution
 from workbench.metrics import evaluate
@@ -105,25 +105,13 @@ def _draw(mixed, first, second, rows, tolerance, figures: Path) -> list[Path]:
     forgetting marked at the end of the blocked curve."""
     figure = Figure(figsize=(6.5, 4.0), layout="constrained")
     ax = figure.subplots()
+    blocked = [np.concatenate([error_curve(f), error_curve(s)]) for f, s in zip(first, second)]
     with warnings.catch_warnings():  # the first trial has no error for B yet: NaN
         warnings.simplefilter("ignore", RuntimeWarning)
-        median, q1, q3 = median_band([error_curve(s) for s in mixed])
-    steps = np.arange(1, len(median) + 1)
-    ax.fill_between(steps, q1, q3, alpha=0.25, color="navy")
-    ax.plot(steps, median, color="navy", label="interspersed (largest error of A and B)")
-    blocked = [np.concatenate([error_curve(f), error_curve(s)]) for f, s in zip(first, second)]
-    median, q1, q3 = median_band(blocked)
-    steps = np.arange(1, len(median) + 1)
-    ax.fill_between(steps, q1, q3, alpha=0.25, color="darkorange")
-    ax.plot(steps, median, color="darkorange", label="blocked: A, then B (error of the block's sequence)")
+        draw_error_bands(ax, {"interspersed (largest error of A and B)": [error_curve(s) for s in mixed],
+                              "blocked: A, then B (error of the block's sequence)": blocked}, tolerance)
     ends = [len(f.history) + len(s.history) for f, s in zip(first, second)]
     ax.plot(ends, rows.blocked_error_a_after_b, "x", color="crimson", ms=7, label="blocked: A recalled after B")
-    ax.axhline(tolerance, color="k", ls=":", label="tolerance")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("learning trial")
-    ax.set_ylabel("largest step error (workspace units)")
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(f"cyclic-square (A) and shifted-square (B): median of {len(mixed)} seeds", fontsize=9)
     return save_figure(figure, figures / "interference_error")
