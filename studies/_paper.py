@@ -48,11 +48,6 @@ def with_sequences(task: Task, name: str, *others: Task) -> Task:
     return replace(task, name=name, sequences=sequences)
 
 
-def endpoints(task: Task, x: np.ndarray) -> np.ndarray:
-    """The target-space outputs ``c(x_i)`` of postures ``x`` (n, dof): (n, target_dim)."""
-    return np.array([task.plant.fk(posture) for posture in np.asarray(x)])
-
-
 def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Median and inter-quartile band of curves of different lengths, each held at its last
     value after it ends."""

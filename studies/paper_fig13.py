@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import endpoints, learn
+from studies._paper import learn
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -53,7 +53,7 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     buttons = np.array([step.target for step in task.sequences[0].steps])
     rows = []
     for seed, x, metric in zip(seeds, xs, metrics):
-        points = endpoints(task, x)
+        points = task.plant.fk(x)
         learned_error = np.linalg.norm(points[::SPLIT] - buttons, axis=1).max()
         distance, fraction = segment_offsets(points, buttons)
         rows.append({"seed": seed, "learned_satisfied": metric.satisfied, "error_at_learned": learned_error,
@@ -80,13 +80,13 @@ def _draw(task, x: np.ndarray, buttons: np.ndarray, seed: int, figures: Path) ->
     figure = Figure(figsize=(9, 4.2), layout="constrained")
     left, right = figure.subplots(1, 2)
     draw_sequence(left, task, task.sequences[0], x, f"16 outputs, phase / 4 (seed {seed})")
-    points = endpoints(task, x)
+    points = task.plant.fk(x)
     loop = np.vstack([buttons, buttons[:1]])
     right.plot(loop[:, 0], loop[:, 1], ":", color="0.5", label="straight segments")
     path = np.vstack([points, points[:1]])
     right.plot(path[:, 0], path[:, 1], "-", color="tab:blue", label="endpoint path")
-    right.plot(np.delete(points, slice(None, None, SPLIT), 0)[:, 0], np.delete(points, slice(None, None, SPLIT), 0)[:, 1],
-               "o", color="tab:blue", ms=4, label="in-between outputs")
+    between = np.delete(points, slice(None, None, SPLIT), 0)
+    right.plot(between[:, 0], between[:, 1], "o", color="tab:blue", ms=4, label="in-between outputs")
     right.plot(points[::SPLIT, 0], points[::SPLIT, 1], "s", color="navy", ms=6, label="learned positions")
     right.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=12, mew=1.5, label="buttons")
     right.set_aspect("equal")

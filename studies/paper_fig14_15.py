@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import endpoints, learn, with_sequences
+from studies._paper import learn, with_sequences
 from workbench.figures import save_figure
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -69,7 +69,7 @@ def _runs(method, task, n, starts: np.ndarray) -> list[list[np.ndarray]]:
     runs = []
     for state in starts:
         xs = method.recall(task, n_steps=CYCLES * n, state=state)
-        runs.append([np.array([endpoints(task, x) for x in per_seq]) for per_seq in xs])
+        runs.append([np.array([task.plant.fk(x) for x in per_seq]) for per_seq in xs])
     return runs
 
 
@@ -79,8 +79,8 @@ def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -
     single = load_task("cyclic-square")
     n = len(single.sequences[0])
     method, _, metrics = learn(single, seeds, quick, radius=radius)
-    cycle = np.array([endpoints(single, x) for x in method.recall(single)[0]])  # (B, n, 2)
-    own = np.array([endpoints(single, x) for x in method.recall(single, n_steps=CYCLES * n)[0]])
+    cycle = np.array([single.plant.fk(x) for x in method.recall(single)[0]])  # (B, n, 2)
+    own = np.array([single.plant.fk(x) for x in method.recall(single, n_steps=CYCLES * n)[0]])
     runs = _runs(method, single, n, starts)
     # distance of each start's path to that seed's learned cycle: (K, B, T)
     dist = np.array([[segment_distance(run[0][b], cycle[b]) for b in range(len(seeds))] for run in runs])
@@ -88,7 +88,7 @@ def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -
 
     both = with_sequences(single, "cyclic-square+cw", load_task("cyclic-square-cw"))
     method2, _, metrics2 = learn(both, seeds, quick, radius=radius)
-    cycles2 = [np.array([endpoints(both, x) for x in xs]) for xs in method2.recall(both)]  # per plan (B, n, 2)
+    cycles2 = [np.array([both.plant.fk(x) for x in xs]) for xs in method2.recall(both)]  # per plan (B, n, 2)
     runs2 = _runs(method2, both, n, starts)
     captured_own = np.zeros((len(starts), len(seeds), 2), dtype=bool)
     captured_other = np.zeros_like(captured_own)

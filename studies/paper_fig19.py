@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import endpoints, learn, optimum
+from studies._paper import learn, optimum
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -46,7 +46,7 @@ def random_reference(task, expected: list[int]) -> np.ndarray:
     plant, n = task.plant, len(task.sequences[0])
     values = []
     for _ in range(RANDOM_POSTURES):
-        y = np.array([plant.fk(x) for x in rng.uniform(plant.lower, plant.upper, (n, plant.dof))])
+        y = plant.fk(rng.uniform(plant.lower, plant.upper, (n, plant.dof)))
         values.append(float(np.mean(coarticulation(task, y, expected)["nearest"])))
     return np.array(values)
 
@@ -88,7 +88,7 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     expected = obvious(task)
     _, solutions, metrics = learn(task, seeds, quick, record_postures=True)
     best = optimum(task, quick)
-    y_best = endpoints(task, best.solution.x[0])
+    y_best = task.plant.fk(best.solution.x[0])
     best_assignment = [s.assigned(r) for s, r in zip(steps, y_best)]
     best_co = coarticulation(task, y_best, best_assignment)
     neutral = np.tile(task.plant.fk(np.zeros(task.plant.dof)), (len(steps), 1))
@@ -97,11 +97,11 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     random_median, random_low = float(np.median(randoms)), float(np.percentile(randoms, 5))
     rows, found = [], []
     for seed, solution, m in zip(seeds, solutions, metrics):
-        y = endpoints(task, solution.x[0])
+        y = task.plant.fk(solution.x[0])
         assignment = [s.assigned(r) for s, r in zip(steps, y)]
         co = coarticulation(task, y, assignment)
         changed = [trial for trial, _, x in solution.info["trial_postures"]
-                   if [s.assigned(r) for s, r in zip(steps, endpoints(task, np.array(x)))] != expected]
+                   if [s.assigned(r) for s, r in zip(steps, task.plant.fk(np.array(x)))] != expected]
         found.append((y, assignment, co))
         rows.append({
             "seed": seed, "satisfied": m.satisfied, "max_error": m.max_error,

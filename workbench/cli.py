@@ -169,9 +169,9 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     for option in ("methods", "tasks", "dask", "time_limit"):
         if getattr(args, option) is not None:
             raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
-    names = study.studies if isinstance(study, PaperSuite) else (study.name,)
     if isinstance(study, PaperSuite):
-        records = run_suite([studies.load(n) for n in names], folder, args.seeds, args.quick, args.fresh, args.quiet)
+        records = run_suite([studies.load(n) for n in study.studies], folder, args.seeds, args.quick, args.fresh,
+                            args.quiet)
         summary = f"{folder}/summary.md"
     else:
         records = run_suite([study], folder, args.seeds, args.quick, args.fresh, args.quiet)
