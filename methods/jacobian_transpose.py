@@ -8,7 +8,7 @@ eq. (8) moves the posture along the transposed Jacobian of the weighted error::
 ``y* - c(x)`` is in workspace units, ``Gamma`` is the task's gain (a stiffness matrix, unit-free
 here), ``J = dc/dx`` the plant's Jacobian (workspace units per articulatory unit) and ``alpha``
 a step size (articulatory units squared per workspace unit squared). The rows in force come from
-:func:`workbench.residuals.step_residual` (free components dropped, inequality rows only while
+:func:`workbench.residuals.step_rows` (free components dropped, inequality rows only while
 violated, the task's hard constraints on ``x`` appended with unit gain), so ``d = J_A^T (Gamma H
 (y* - c))_A`` on the active rows ``A``: for a diagonal ``Gamma`` that is ``J^T Gamma H (y* - c)``
 exactly, and for a full one it is ``J^T H Gamma H (y* - c)``, which does not push a don't-care
@@ -47,7 +47,7 @@ import numpy as np
 from workbench.constraints import StepConstraint
 from workbench.method import Method, Solution
 from workbench.registry import register
-from workbench.residuals import step_residual
+from workbench.residuals import StepRows, step_rows
 from workbench.stepwise import solve_stepwise
 from workbench.task import Task
 
@@ -97,17 +97,18 @@ class Descent:
     direction: np.ndarray  # d, (dof,)
 
 
-def descent(task: Task, step: StepConstraint, x: np.ndarray, iteration: int) -> Descent:
-    """``E`` and ``d = J^T Gamma H (y* - c(x))`` (plus the criteria's pulls) at ``x``."""
-    rows = step_residual(task, step, x)
-    energy = 0.5 * float(rows.residual @ rows.weighted)
-    direction = rows.jacobian.T @ rows.weighted
+def descent(task: Task, rows: StepRows, x: np.ndarray, iteration: int) -> Descent:
+    """``E`` and ``d = J^T Gamma H (y* - c(x))`` (plus the criteria's pulls) at ``x``, from the
+    step's rows (:func:`workbench.residuals.step_rows`)."""
+    now = rows.residual(x)
+    energy = 0.5 * float(now.residual @ now.weighted)
+    direction = now.jacobian.T @ now.weighted
     for criterion in task.criteria:
         gain = criterion.gain(iteration)
         k = criterion.function.value(x) - criterion.target
         energy += 0.5 * gain * float(k @ k)
         direction = direction - gain * criterion.function.jacobian(x).T @ k
-    return Descent(rows.error, energy, direction)
+    return Descent(now.error, energy, direction)
 
 
 @register("jacobian-transpose")
@@ -123,9 +124,10 @@ class JacobianTranspose(Method):
         """Jacobian-transpose iterations for one step from ``x_prev``; the postures after each."""
         p = self.params
         lower, upper = task.plant.lower, task.plant.upper
+        rows = step_rows(task, step)
         x, alpha, path = x_prev.copy(), p.alpha, []
         for iteration in range(p.max_iterations):
-            now = descent(task, step, x, iteration)
+            now = descent(task, rows, x, iteration)
             if now.error <= p.tolerance:
                 break
             d = now.direction
@@ -136,7 +138,7 @@ class JacobianTranspose(Method):
                 x = np.clip(x + alpha * d, lower, upper)
             else:
                 alpha = GROWTH * alpha if path else alpha
-                accepted = self._line_search(task, step, x, d, now.energy, alpha, iteration)
+                accepted = self._line_search(task, rows, x, d, now.energy, alpha, iteration)
                 if accepted is None:
                     break  # no step decreases E: a stationary point within the bounds
                 x, alpha = accepted
@@ -144,7 +146,7 @@ class JacobianTranspose(Method):
         return path or [x]
 
     @staticmethod
-    def _line_search(task: Task, step: StepConstraint, x: np.ndarray, d: np.ndarray, energy: float,
+    def _line_search(task: Task, rows: StepRows, x: np.ndarray, d: np.ndarray, energy: float,
                      alpha: float, iteration: int) -> tuple[np.ndarray, float] | None:
         """The clipped ``x + alpha d`` with the largest ``alpha / 2^j`` that gives Armijo's
         sufficient decrease of ``E`` (criteria at iteration ``iteration``'s gains), with that
@@ -155,7 +157,7 @@ class JacobianTranspose(Method):
             moved = candidate - x
             if not moved.any():
                 return None
-            if descent(task, step, candidate, iteration).energy <= energy - ARMIJO * float(d @ moved):
+            if descent(task, rows, candidate, iteration).energy <= energy - ARMIJO * float(d @ moved):
                 return candidate, alpha
             alpha *= 0.5
         return None

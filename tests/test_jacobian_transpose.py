@@ -11,6 +11,7 @@ from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError
 from workbench.functions import SquaredDistance
 from workbench.plants import load_plant
+from workbench.residuals import step_rows
 from workbench.task import Criterion, GainSchedule
 
 GAMMA = np.array([[2.0, 0.5], [0.5, 1.0]])  # a full stiffness matrix, symmetric positive definite
@@ -58,7 +59,7 @@ def test_direction_is_minus_the_gradient_of_E(target, kinds, gain, criteria):
     task = one_step_task(target, kinds, gain, criteria)
     x = np.array([0.1, 0.3, 0.4, -0.2, 0.3, 0.5])
     assert task.plant.fk(x)[1] > 0.1  # the inequality is violated here, so its row is active
-    d = descent(task, task.sequences[0].steps[0], x, 0)
+    d = descent(task, step_rows(task, task.sequences[0].steps[0]), x, 0)
     h = 1e-6
     gradient = np.array([(energy(task, x + h * u) - energy(task, x - h * u)) / (2 * h) for u in np.eye(6)])
     np.testing.assert_allclose(d.direction, -gradient, rtol=1e-7, atol=1e-9)
