@@ -12,6 +12,7 @@ import pinocchio as pin
 from robots import _checks as checks
 from robots import urdf
 from robots.articulation import Articulation
+from robots.compiled import Kinematics, kinematics
 from robots.errors import RobotError
 from robots.kinematics import (
     CasadiOps,
@@ -95,6 +96,9 @@ class Robot:
         self._axes_index = slice(self._axes[0], self._axes[-1] + 1) if contiguous else self._axes
         self._program = compile_model(self.model, self._frame_ids, self._axes)
         self._planar = planar(self._program)
+        self.compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
+        """The closed form's arrays for compiled solvers (:mod:`robots.compiled`), ``None`` unless
+        the model is planar."""
         self._casadi_fk: casadi.Function | None = None
         self._casadi_joint_fk: casadi.Function | None = None
 

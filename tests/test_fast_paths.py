@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams, solve_batch
+from robots.compiled import fk_jacobian_many
 from workbench import load_task
 from workbench.constraints import TargetConstraint
 from workbench.functions import Components
 from workbench.metrics import smoothness, step_errors
 from workbench.residuals import EqualityRows, GeneralRows, step_rows
-from workbench.stepwise import stepwise_history
+from workbench.stepwise import StepPath, stepwise_history
 from workbench.task import ArticulatoryConstraint, Sequence, Task
 
 PLANTS = ("cyclic-square", "two-arm", "planar-2link-arc")  # tasks naming each Pinocchio plant
@@ -38,24 +39,56 @@ def test_batch_kinematics_do_not_depend_on_the_batch():
         np.testing.assert_array_equal(robot.batch_fk(x[n:n + 1])[0], whole[n])
 
 
-@pytest.mark.parametrize("params, atol", [(PseudoinverseParams(), 1e-12),
-                                          (PseudoinverseParams(nullspace_gain=0.3), 1e-8)],
-                         ids=["plain", "nullspace"])
-def test_solve_batch_equals_the_per_step_method(params, atol):
-    """Equal to 1e-12; with a null-space pull, which moves the posture at every iteration until
-    the error is below the tolerance, a rounding difference can stop one solver an iteration
-    after the other (seen: 3e-9 on one unit of one target), hence 1e-8 there."""
+@pytest.mark.parametrize("task_name", PLANTS)
+def test_compiled_kinematics_equal_pinocchio(task_name):
+    """:func:`robots.compiled.fk_jacobian` against Pinocchio, at random postures and within 1e-3
+    of the bounds (where a sine-coded unit's cos q = sqrt((1 - x)(1 + x)) replaces cos(asin x))."""
+    robot = load_task(task_name).plant
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-1, 1, (300, robot.dof))
+    x[:100] = np.sign(x[:100]) * rng.uniform(0.999, 1.0, (100, robot.dof))
+    x[0] = 1.0
+    y, J = fk_jacobian_many(robot.compiled, x, robot.target_dim)
+    np.testing.assert_allclose(y, robot.fk(x), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(J[1:], robot.jacobian(x[1:]), rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(J[0], robot.jacobian(x[0]), rtol=1e-9)  # dq/dx ~ 7e5 at the bound
+
+
+@pytest.mark.parametrize("params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3),
+                                    PseudoinverseParams(damping=0.01)], ids=["plain", "nullspace", "damped"])
+def test_solve_batch_equals_the_per_step_method(params):
+    """The same compiled iterations: equal bit for bit wherever the batch's stall rule did not
+    stop a row early (it does only at a clamped minimum, where the error no longer falls)."""
     robot = load_task("cyclic-square").plant
     rng = np.random.default_rng(2)
     targets = robot.fk(rng.uniform(-1, 1, (60, robot.dof)))
     batch = solve_batch(robot, targets, params=params)
     method = Pseudoinverse(params)
-    for target, x, error in zip(targets, batch.x, batch.error):
+    stalled = 0
+    for target, x, error, iterations in zip(targets, batch.x, batch.error, batch.iterations):
         task = Task("one", robot, (Sequence("s", (TargetConstraint.build(target),)),))
-        single = method.solve(task, 0).x[0][0]
-        np.testing.assert_allclose(x, single, rtol=0, atol=atol)
+        single = method._solve_step(task, task.sequences[0].steps[0], np.zeros(robot.dof))
+        if len(single.x) == iterations or error <= params.tolerance:
+            np.testing.assert_array_equal(x, single.x[-1])
+        else:
+            stalled += 1
+            np.testing.assert_array_equal(x, single.x[iterations - 1])
         assert error == pytest.approx(np.linalg.norm(target - robot.fk(x)), abs=1e-14)
-    assert np.all(np.abs(batch.x) <= 1.0)
+    assert stalled <= 3 and np.all(np.abs(batch.x) <= 1.0)
+
+
+def test_solve_batch_without_compiled_kinematics_solves_each_target_by_the_method(monkeypatch):
+    """A robot without the closed form (not planar) is solved target by target in Python: the
+    same postures, to the rounding that parts the two kinematics, on the targets it solves."""
+    robot = load_task("cyclic-square").plant
+    targets = robot.fk(np.random.default_rng(8).uniform(-1, 1, (20, robot.dof)))
+    compiled = solve_batch(robot, targets)
+    monkeypatch.setattr(robot, "compiled", None)
+    python = solve_batch(robot, targets)
+    solved = (compiled.error <= 1e-9) & (python.error <= 1e-9)
+    assert solved.sum() >= 18
+    np.testing.assert_allclose(python.x[solved], compiled.x[solved], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(python.iterations[solved], compiled.iterations[solved])
 
 
 def test_solve_batch_from_given_starts_and_damped():
@@ -108,27 +141,45 @@ def test_equality_rows_equal_the_general_rows(task_name):
 
 
 @pytest.mark.parametrize("task_name", ("cyclic-square", "two-arm"))
-def test_fast_single_step_equals_the_general_path(task_name, monkeypatch):
+@pytest.mark.parametrize("params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3)],
+                         ids=["plain", "nullspace"])
+def test_compiled_single_step_equals_the_general_path(task_name, params, monkeypatch):
     """Reachable targets, targets at the edge of the workspace (units near their bounds) and
-    unreachable ones beyond it, from random starts: every iterate of the fast path equals the
-    general path's to 1e-12, and the bounds are met and active."""
+    unreachable ones beyond it, from random starts: the compiled iterations
+    (:mod:`methods.newton`) and the Python ones on the general rows (Pinocchio's kinematics)
+    solve the same targets, in the same number of iterations, with every iterate equal to 1e-9.
+
+    They differ by rounding only (the closed-form kinematics and Pinocchio's agree to 1e-15), but
+    at a clamped local minimum, where an unsolved target's iterations end, a rounding difference
+    flips a unit's clamping and the paths part: the unsolved targets are held to staying unsolved.
+    """
     robot = load_task(task_name).plant
     rng = np.random.default_rng(5)
     edge = robot.fk(np.sign(rng.uniform(-1, 1, (20, robot.dof))) * rng.uniform(0.9, 1, (20, robot.dof)))
     targets = np.vstack([robot.fk(rng.uniform(-1, 1, (20, robot.dof))), edge, 1.2 * edge])
     starts = rng.uniform(-1, 1, targets.shape[:1] + (robot.dof,))
-    method = Pseudoinverse()
+    method = Pseudoinverse(params)
     tasks = [one_step(robot, target) for target in targets]
     fast = [method._solve_step(task, task.sequences[0].steps[0], x0) for task, x0 in zip(tasks, starts)]
+    assert all(isinstance(path, StepPath) for path in fast)
+    for task, path in zip(tasks, fast):  # its errors are the step's, as the workbench evaluates them
+        # (to 1e-13: within 1e-8 of a bound Pinocchio's cos(asin x) and the closed form's
+        # sqrt((1 - x)(1 + x)) part by up to 4e-14 in y)
+        np.testing.assert_allclose(path.error, step_errors(task, task.sequences[0], path.x, [len(path.x)]),
+                                   rtol=0, atol=1e-13)
     monkeypatch.setattr("methods.pseudoinverse.step_rows", GeneralRows)
-    clamped = 0
-    for task, x0, fast_path in zip(tasks, starts, fast):
-        general_path = method._solve_step(task, task.sequences[0].steps[0], x0)
-        assert len(fast_path) == len(general_path)
-        np.testing.assert_allclose(np.stack(fast_path), np.stack(general_path), rtol=0, atol=1e-12)
-        assert np.all(np.abs(np.stack(fast_path)) <= 1.0)
-        clamped += np.any(np.abs(np.stack(fast_path)) == 1.0)
-    assert clamped >= 10  # the bounds were active
+    solved = clamped = 0
+    for task, target, x0, (fast_path, _) in zip(tasks, targets, starts, fast):
+        general_path = np.stack(method._solve_step(task, task.sequences[0].steps[0], x0))
+        ok = [np.linalg.norm(target - robot.fk(path[-1])) <= params.tolerance for path in (fast_path, general_path)]
+        assert ok[0] == ok[1]
+        if ok[0]:
+            assert len(fast_path) == len(general_path)
+            np.testing.assert_allclose(fast_path, general_path, rtol=0, atol=1e-9)
+            solved += 1
+        assert np.all(np.abs(fast_path) <= 1.0)
+        clamped += np.any(np.abs(fast_path) == 1.0)
+    assert solved >= 10 and clamped >= 10  # reachable targets were solved, and the bounds were active
 
 
 @pytest.mark.parametrize("task_name", ("cyclic-square", "cyclic-square-cw", "two-arm"))

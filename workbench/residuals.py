@@ -109,7 +109,8 @@ class EqualityRows:
 
     def __init__(self, robot: Robot, target: np.ndarray) -> None:
         self._robot = robot
-        self._target = target
+        self.target = target
+        """The step's target ``y*`` (target_dim,)."""
         self._at: np.ndarray | None = None
         self._now: StepResidual | None = None
 
@@ -120,7 +121,7 @@ class EqualityRows:
 
     def error(self, x: np.ndarray) -> float:
         y, J = self._robot.fk_jacobian(x, check=False)
-        r = self._target - y
+        r = self.target - y
         self._at, self._now = x, StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm(r)
         return math.sqrt((r * r).sum())
 
