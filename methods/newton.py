@@ -19,17 +19,11 @@ import numpy as np
 
 from robots.compiled import Kinematics, fk_jacobian, scratch
 
-WELL_CONDITIONED = 1e-6
-"""``J^+`` is written out from ``J J^T`` (two rows: the closed-form 2 x 2 inverse) only where
-its eigenvalues' ratio exceeds this (``J``'s condition number below 1000), so that squaring the
-condition loses at most six digits of a step that the next Newton iteration corrects; other
-Jacobians take ``numpy.linalg.pinv`` (or, damped, a linear solve)."""
-
 LINE_SEARCH_HALVINGS = 12
 """The line search tries ``t = 1, 1/2, ..., 2^-11`` before it gives up the step."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def inverse(J: np.ndarray, damping: float) -> np.ndarray:
     """``J^+`` (``damping`` 0: Moore-Penrose, singular values below 1e-10 of the largest cut)
     or the damped least-squares inverse ``J^T (J J^T + damping^2 I)^-1``, (n, m) for ``J``
@@ -43,46 +37,81 @@ def inverse(J: np.ndarray, damping: float) -> np.ndarray:
     return np.ascontiguousarray(Vt.T) @ np.ascontiguousarray((U * f).T)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def orthogonal_rows(J: np.ndarray, free: np.ndarray, rows: np.ndarray) -> tuple[float, float]:
+    """The singular value decomposition ``J_F = U S V^T`` of a two-row Jacobian restricted to
+    the ``free`` columns (the others taken as 0), by one-sided Jacobi rotations of its rows:
+    ``rows`` (2, n) becomes ``U^T J_F = S V^T``, whose rows are orthogonal with norms the
+    singular values. Returns ``U``'s cosine and sine: ``u_0 = (c, -s)``, ``u_1 = (s, c)``.
+
+    For two rows one rotation orthogonalises them up to rounding, which a second corrects; the
+    singular values come out to high relative accuracy (Demmel and Veselic 1992), as LAPACK's.
+    """
+    n = J.shape[1]
+    for i in range(n):
+        rows[0, i], rows[1, i] = (J[0, i], J[1, i]) if free[i] else (0.0, 0.0)
+    c, s = 1.0, 0.0
+    for _ in range(3):
+        a = b = d = 0.0
+        for i in range(n):
+            a += rows[0, i] * rows[0, i]
+            b += rows[0, i] * rows[1, i]
+            d += rows[1, i] * rows[1, i]
+        if abs(b) <= 1e-17 * np.sqrt(a * d):
+            break
+        zeta = (d - a) / (2.0 * b)
+        t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+        cr = 1.0 / np.sqrt(1.0 + t * t)
+        sr = cr * t
+        for i in range(n):
+            rows[0, i], rows[1, i] = cr * rows[0, i] - sr * rows[1, i], sr * rows[0, i] + cr * rows[1, i]
+        c, s = c * cr - s * sr, s * cr + c * sr
+    return c, s
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def free_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, free: np.ndarray,
-              damping: float, out: np.ndarray) -> None:
+              damping: float, rows: np.ndarray, out: np.ndarray) -> None:
     """``J_F^+ e + (I - J_F^+ J_F) pull_F`` into ``out`` (n,), ``J_F`` the columns of the
     ``free`` units (a clamped unit's column and pull taken as 0, so its step is 0), ``pull``
-    ignored unless ``use_pull``.
+    ignored unless ``use_pull``; ``J_F^+`` the pseudoinverse or, with ``damping``, the damped
+    least-squares inverse (:func:`inverse`).
 
-    Two rows (a planar endpoint) whose ``J_F J_F^T + damping^2 I`` is well conditioned
-    (:data:`WELL_CONDITIONED`) take the closed-form 2 x 2 inverse, in scalars; other Jacobians
-    :func:`inverse`.
+    Two rows (a planar endpoint) take the decomposition of :func:`orthogonal_rows` (``rows``
+    (2, n) its work array): with ``R = U^T J_F``, ``J_F^+ v = sum_i R_i^T f_i (u_i . v)``,
+    ``f_i = 1 / s_i^2`` (0 for ``s_i`` below 1e-10 of the largest, as ``numpy.linalg.pinv``) or
+    ``1 / (s_i^2 + damping^2)``, and ``u_i . J_F p = R_i . p``. Other heights take :func:`inverse`.
     """
     m, n = J.shape
     if m == 2:
-        a = b = d = 0.0
+        c, s = orthogonal_rows(J, free, rows)
+        s0 = s1 = 0.0
         for i in range(n):
-            if free[i]:
-                a += J[0, i] * J[0, i]
-                b += J[0, i] * J[1, i]
-                d += J[1, i] * J[1, i]
-        a, d = a + damping * damping, d + damping * damping
-        det = a * d - b * b
-        if det > WELL_CONDITIONED * (a + d) ** 2:
-            w0, w1 = (d * e[0] - b * e[1]) / det, (a * e[1] - b * e[0]) / det
-            v0 = v1 = 0.0
-            if use_pull:
-                for i in range(n):
-                    if free[i]:
-                        v0 += J[0, i] * pull[i]
-                        v1 += J[1, i] * pull[i]
-            u0, u1 = (d * v0 - b * v1) / det, (a * v1 - b * v0) / det  # (J J^T)^-1 J pull
+            s0 += rows[0, i] * rows[0, i]
+            s1 += rows[1, i] * rows[1, i]
+        if damping == 0.0:
+            cut = 1e-20 * max(s0, s1)  # (1e-10 of the largest singular value)^2
+            f0, f1 = (1.0 / s0 if s0 > cut else 0.0), (1.0 / s1 if s1 > cut else 0.0)
+        else:
+            f0, f1 = 1.0 / (s0 + damping * damping), 1.0 / (s1 + damping * damping)
+        g0, g1 = f0 * (c * e[0] - s * e[1]), f1 * (s * e[0] + c * e[1])
+        h0 = h1 = 0.0
+        if use_pull:
             for i in range(n):
-                if not free[i]:
-                    out[i] = 0.0
-                elif use_pull:
-                    out[i] = J[0, i] * w0 + J[1, i] * w1 + pull[i] - (J[0, i] * u0 + J[1, i] * u1)
-                else:
-                    out[i] = J[0, i] * w0 + J[1, i] * w1
-            return
+                if free[i]:
+                    h0 += rows[0, i] * pull[i]
+                    h1 += rows[1, i] * pull[i]
+            h0, h1 = f0 * h0, f1 * h1
+        for i in range(n):
+            if not free[i]:
+                out[i] = 0.0
+            elif use_pull:
+                out[i] = rows[0, i] * g0 + rows[1, i] * g1 + pull[i] - (rows[0, i] * h0 + rows[1, i] * h1)
+            else:
+                out[i] = rows[0, i] * g0 + rows[1, i] * g1
+        return
     mask = free.astype(np.float64)
-    Jf = J * mask  # zero columns for the clamped units: the same J J^T, and their rows of J^+ are 0
+    Jf = J * mask  # zero columns for the clamped units: their rows of J^+ are 0
     inv = inverse(Jf, damping)
     out[:] = inv @ e
     if use_pull:
@@ -90,17 +119,17 @@ def free_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, fr
         out += pf - inv @ (Jf @ pf)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def clamped_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, x: np.ndarray,
-                 lower: np.ndarray, upper: np.ndarray, damping: float, free: np.ndarray,
+                 lower: np.ndarray, upper: np.ndarray, damping: float, free: np.ndarray, rows: np.ndarray,
                  dx: np.ndarray) -> None:
     """The step (:func:`free_step`) with every unit that would leave its bounds clamped out of
     ``J`` and the step recomputed, then ``x + step`` clipped to the bounds: ``dx`` (n,) is the
-    clipped point minus ``x``. ``free`` (n,) is a work array."""
+    clipped point minus ``x``. ``free`` (n,) and ``rows`` (2, n) are work arrays."""
     n = x.shape[0]
     free[:] = True
     for _ in range(n + 1):
-        free_step(J, e, pull, use_pull, free, damping, dx)
+        free_step(J, e, pull, use_pull, free, damping, rows, dx)
         leaving = False
         for i in range(n):
             if free[i] and (x[i] + dx[i] < lower[i] or x[i] + dx[i] > upper[i]):
@@ -112,7 +141,7 @@ def clamped_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool,
         dx[i] = min(max(x[i] + dx[i], lower[i]), upper[i]) - x[i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def residual(target: np.ndarray, y: np.ndarray, r: np.ndarray) -> float:
     """``r = y* - y`` into ``r``; returns its norm."""
     total = 0.0
@@ -124,7 +153,8 @@ def residual(target: np.ndarray, y: np.ndarray, r: np.ndarray) -> float:
 
 class Workspace(NamedTuple):
     """The work arrays of :func:`iterate` (dof units, m target components): the posture, the
-    line search's candidate, the step, the pull, the free units, and at the posture and at the
+    line search's candidate, the step, the pull, the free units, the rows of
+    :func:`orthogonal_rows`, and at the posture and at the
     candidate ``y``, ``J`` and the residual, with the kinematics' own (:func:`robots.compiled.scratch`)."""
 
     x: np.ndarray
@@ -132,6 +162,7 @@ class Workspace(NamedTuple):
     dx: np.ndarray
     pull: np.ndarray
     free: np.ndarray
+    rows: np.ndarray
     y: np.ndarray
     J: np.ndarray
     r: np.ndarray
@@ -142,17 +173,17 @@ class Workspace(NamedTuple):
     units: np.ndarray
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def workspace(k: Kinematics, m: int) -> Workspace:
     """A :class:`Workspace` for the kinematics ``k`` and ``m`` target components."""
     dof = k.scale.shape[0]
     poses, units = scratch(k)
     return Workspace(np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof, dtype=np.bool_),
-                     np.empty(m), np.empty((m, dof)), np.empty(m), np.empty(m), np.empty((m, dof)), np.empty(m),
+                     np.empty((2, dof)), np.empty(m), np.empty((m, dof)), np.empty(m), np.empty(m), np.empty((m, dof)), np.empty(m),
                      poses, units)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def iterate(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndarray, upper: np.ndarray,
             max_iterations: int, tolerance: float, damping: float, nullspace_gain: float,
             stall_iterations: int, w: Workspace, path: np.ndarray, errors: np.ndarray) -> tuple[int, float]:
@@ -179,7 +210,7 @@ def iterate(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndar
         if use_pull:
             for i in range(dof):
                 w.pull[i] = nullspace_gain * (start[i] - x[i])
-        clamped_step(w.J, w.r, w.pull, use_pull, x, lower, upper, damping, w.free, w.dx)
+        clamped_step(w.J, w.r, w.pull, use_pull, x, lower, upper, damping, w.free, w.rows, w.dx)
         t, accepted = 1.0, False
         for _ in range(LINE_SEARCH_HALVINGS):
             for i in range(dof):
@@ -202,7 +233,7 @@ def iterate(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndar
     return count, error
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def solve_step(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndarray,
                upper: np.ndarray, max_iterations: int, tolerance: float, damping: float,
                nullspace_gain: float, stall_iterations: int, path: np.ndarray,
@@ -212,7 +243,7 @@ def solve_step(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.n
                    stall_iterations, workspace(k, target.shape[0]), path, errors)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def solve_many(k: Kinematics, targets: np.ndarray, starts: np.ndarray, lower: np.ndarray,
                upper: np.ndarray, max_iterations: int, tolerance: float, damping: float,
                nullspace_gain: float, stall_iterations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -29,7 +29,6 @@ from typing import TYPE_CHECKING, Literal, NamedTuple
 import numpy as np
 
 from methods import newton
-from methods.newton import WELL_CONDITIONED
 from workbench.constraints import StepConstraint, TargetConstraint
 from workbench.method import Method, Solution
 from workbench.registry import register
@@ -73,11 +72,17 @@ class PseudoinverseParams:
             raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
 
 
+WELL_CONDITIONED = 1e-6
+""":func:`_inverse` writes ``J^+`` out from ``J J^T`` (two rows: the closed-form 2 x 2 inverse)
+only where its eigenvalues' ratio exceeds this (``J``'s condition number below 1000), so that
+squaring the condition loses at most six digits of a step that the next Newton iteration
+corrects; other Jacobians take ``numpy.linalg.pinv`` (or, damped, a linear solve)."""
+
 def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
     """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``.
 
     One ``J`` of two rows whose ``J J^T`` (plus ``damping^2 I``) is well conditioned
-    (:data:`methods.newton.WELL_CONDITIONED`) is inverted in closed form, ``J^T`` times the 2 x 2
+    (:data:`WELL_CONDITIONED`) is inverted in closed form, ``J^T`` times the 2 x 2
     inverse.
     """
     if J.ndim == 2 and J.shape[0] == 2:

@@ -87,14 +87,14 @@ def kinematics(model: Planar, articulation: Articulation) -> Kinematics:
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def scratch(k: Kinematics) -> tuple[np.ndarray, np.ndarray]:
     """The work arrays of :func:`fk_jacobian` for ``k``: per joint step its pose (n, 8), per
     unit ``q`` and ``dq/dx`` (2, dof); allocated once by a caller that evaluates many postures."""
     return np.empty((k.parent.shape[0], 8)), np.empty((2, k.scale.shape[0]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def fk_jacobian(k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, poses: np.ndarray,
                 units: np.ndarray) -> None:
     """``y = c(x)`` into ``y`` (target_dim,) and ``dy/dx`` into ``J`` (target_dim, dof) at the
@@ -109,72 +109,74 @@ def fk_jacobian(k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, pose
     (linear units) or ``scale / sqrt(1 - x^2)`` (asin units, x clipped to
     :data:`robots.articulation.DERIVATIVE_CLIP`).
     """
+    (parent, translation, turn_cos, turn_sin, revolute, sign, axis, q_index, endpoint_parent,
+     endpoint_translation, coords, asin, sine_coded, scale, offset) = k
     q, dq = units[0], units[1]
     for i in range(x.shape[0]):
-        if k.asin[i]:
-            if not k.sine_coded[i]:  # (a sine-coded unit's q is not read)
-                q[i] = k.offset[i] + k.scale[i] * np.arcsin(min(max(x[i], -1.0), 1.0))
+        if asin[i]:
+            if not sine_coded[i]:  # (a sine-coded unit's q is not read)
+                q[i] = offset[i] + scale[i] * np.arcsin(min(max(x[i], -1.0), 1.0))
             xc = min(max(x[i], -DERIVATIVE_CLIP), DERIVATIVE_CLIP)
-            dq[i] = k.scale[i] * (1.0 / np.sqrt(1.0 - xc * xc))
+            dq[i] = scale[i] * (1.0 / np.sqrt(1.0 - xc * xc))
         else:
-            q[i] = k.offset[i] + k.scale[i] * x[i]
-            dq[i] = k.scale[i]
+            q[i] = offset[i] + scale[i] * x[i]
+            dq[i] = scale[i]
     # poses[j]: cos and sin of the rotation, the origin (3) after the motion, the column point (3):
     # a revolute joint's origin, a prismatic joint's world axis.
-    for j in range(k.parent.shape[0]):
-        p = k.parent[j]
+    for j in range(parent.shape[0]):
+        p = parent[j]
         if p >= 0:
             c, s = poses[p, 0], poses[p, 1]
             px, py, pz = poses[p, 2], poses[p, 3], poses[p, 4]
         else:
             c, s, px, py, pz = 1.0, 0.0, 0.0, 0.0, 0.0
-        tx, ty, tz = k.translation[j, 0], k.translation[j, 1], k.translation[j, 2]
+        tx, ty, tz = translation[j, 0], translation[j, 1], translation[j, 2]
         px, py, pz = px + c * tx - s * ty, py + s * tx + c * ty, pz + tz
-        c, s = c * k.turn_cos[j] - s * k.turn_sin[j], s * k.turn_cos[j] + c * k.turn_sin[j]
-        i = k.q_index[j]
-        if k.revolute[j]:
+        c, s = c * turn_cos[j] - s * turn_sin[j], s * turn_cos[j] + c * turn_sin[j]
+        i = q_index[j]
+        if revolute[j]:
             poses[j, 5], poses[j, 6], poses[j, 7] = px, py, pz
-            if k.sine_coded[i]:
+            if sine_coded[i]:
                 xi = min(max(x[i], -1.0), 1.0)
-                cq, sq = np.sqrt((1.0 - xi) * (1.0 + xi)), k.scale[i] * xi  # (1 - x)(1 + x): no cancellation
+                cq, sq = np.sqrt((1.0 - xi) * (1.0 + xi)), scale[i] * xi  # (1 - x)(1 + x): no cancellation
             else:
                 cq, sq = np.cos(q[i]), np.sin(q[i])
-            sq *= k.sign[j]
+            sq *= sign[j]
             c, s = c * cq - s * sq, s * cq + c * sq
         else:
-            ax, ay, az = k.axis[j, 0], k.axis[j, 1], k.axis[j, 2]
+            ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
             dx, dy = c * ax - s * ay, s * ax + c * ay
             poses[j, 5], poses[j, 6], poses[j, 7] = dx, dy, az
             px, py, pz = px + q[i] * dx, py + q[i] * dy, pz + q[i] * az
         poses[j, 0], poses[j, 1] = c, s
         poses[j, 2], poses[j, 3], poses[j, 4] = px, py, pz
     J[:, :] = 0.0
-    width = k.coords.shape[0]
-    for e in range(k.endpoint_parent.shape[0]):
-        p = k.endpoint_parent[e]
-        tx, ty, tz = k.endpoint_translation[e, 0], k.endpoint_translation[e, 1], k.endpoint_translation[e, 2]
+    width = coords.shape[0]
+    for e in range(endpoint_parent.shape[0]):
+        p = endpoint_parent[e]
+        tx, ty, tz = endpoint_translation[e, 0], endpoint_translation[e, 1], endpoint_translation[e, 2]
         if p >= 0:
             c, s = poses[p, 0], poses[p, 1]
             ex, ey, ez = poses[p, 2] + c * tx - s * ty, poses[p, 3] + s * tx + c * ty, poses[p, 4] + tz
         else:
             ex, ey, ez = tx, ty, tz
         for r in range(width):
-            axis = k.coords[r]
+            axis = coords[r]
             y[e * width + r] = ex if axis == 0 else (ey if axis == 1 else ez)
         j = p
         while j >= 0:
-            if k.revolute[j]:
-                dx, dy, dz = -k.sign[j] * (ey - poses[j, 6]), k.sign[j] * (ex - poses[j, 5]), 0.0
+            if revolute[j]:
+                dx, dy, dz = -sign[j] * (ey - poses[j, 6]), sign[j] * (ex - poses[j, 5]), 0.0
             else:
                 dx, dy, dz = poses[j, 5], poses[j, 6], poses[j, 7]
-            qi = k.q_index[j]
+            qi = q_index[j]
             for r in range(width):
-                axis = k.coords[r]
+                axis = coords[r]
                 J[e * width + r, qi] = (dx if axis == 0 else (dy if axis == 1 else dz)) * dq[qi]
-            j = k.parent[j]
+            j = parent[j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def fk_jacobian_many(k: Kinematics, x: np.ndarray, target_dim: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`fk_jacobian` for each row of ``x`` (N, dof): ``y`` (N, target_dim) and ``dy/dx``
     (N, target_dim, dof)."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from methods.newton import free_step
 from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams, solve_batch
 from robots.compiled import fk_jacobian_many
 from workbench import load_task
@@ -198,3 +199,33 @@ def test_stepwise_history_equals_its_definition(task_name):
         xs = [np.stack([path[min(k, len(path) - 1)] for path in steps]) for steps in paths]
         assert record.error == max(step_errors(task, s, x).max() for s, x in zip(task.sequences, xs))
         assert record.smoothness == smoothness(xs, task.sequences)
+
+
+@pytest.mark.parametrize("damping", [0.0, 0.05])
+def test_two_row_step_equals_numpy_pinv(damping):
+    """:func:`methods.newton.free_step`'s two-row step (one-sided Jacobi) against
+    ``numpy.linalg.pinv`` (or the damped solve): well-conditioned, ill-conditioned (condition
+    1e3 to 1e8) and rank-one Jacobians, with clamped columns and a null-space pull."""
+    rng = np.random.default_rng(9)
+    checked = 0
+    for condition in (1.0, 1e3, 1e6, 1e8, np.inf):
+        for _ in range(40):
+            J = rng.normal(size=(2, 6))
+            if condition > 1:  # the second row nearly (or exactly) a multiple of the first
+                J[1] = 0.7 * J[0] + (0.0 if np.isinf(condition) else rng.normal(size=6) * np.linalg.norm(J[0]) / condition)
+            free = rng.uniform(size=6) > 0.25
+            e, pull = rng.normal(size=2), rng.normal(size=6)
+            Jf = J * free
+            if damping == 0:
+                inverse = np.linalg.pinv(Jf, rcond=1e-10)
+            else:
+                inverse = Jf.T @ np.linalg.inv(Jf @ Jf.T + damping**2 * np.eye(2))
+            for use_pull in (False, True):
+                expected = inverse @ e + (pull * free - inverse @ (Jf @ (pull * free)) if use_pull else 0.0)
+                out = np.empty(6)
+                free_step(J, e, pull, use_pull, free, damping, np.empty((2, 6)), out)
+                scale = np.linalg.norm(expected) * (1e2 if np.isinf(condition) else condition)
+                np.testing.assert_allclose(out, expected, rtol=0, atol=1e-13 * max(scale, 1.0))
+                assert np.all(out[~free] == 0.0)
+                checked += 1
+    assert checked == 400
