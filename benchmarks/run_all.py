@@ -8,7 +8,8 @@ Sections (each figure beside a reference measured in the same run, since the mac
    solved from the centre posture by ``pseudoinverse``, ``pink`` (with its configuration limits)
    and ``rtb-lm`` (``ik_LM``) through the method interface, and by the raw ``ik_LM`` call; time
    per solve, success (error <= 1e-6), share of postures outside the joint bounds; and
-   :func:`methods.pseudoinverse.solve_batch` on the same targets and on 100 000.
+   :func:`methods.pseudoinverse.solve_batch` on the same targets and on 100 000 (one thread per
+   core, and one thread).
 2. The learner: learning trials of ``cyclic-square`` per network, one network and 64 / 1000
    batched (Torch with one intra-op thread, and with its default).
 3. Growth: time against the number of steps (trajopt and pseudoinverse: circles of 4..4096
@@ -105,9 +106,11 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
         ok = (np.linalg.norm(tips - targets, axis=1) <= SUCCESS) & ~outside
         rows.append(("ik_LM alone (raw call, its own restarts)", wall, ok.mean(), outside.mean()))
     batch = []
-    for label, T in ((f"{n_targets}", targets), ("100000", robot.fk(rng.uniform(-1, 1, (100_000, robot.dof))))):
+    solve_batch(robot, targets[:2])  # loads the compiled loop outside the timing
+    many = robot.fk(rng.uniform(-1, 1, (100_000, robot.dof)))
+    for label, T, threads in ((f"{n_targets}", targets, None), ("100000", many, None), ("100000, one thread", many, 1)):
         start, cpu = time.perf_counter(), time.process_time()
-        found = solve_batch(robot, T)
+        found = solve_batch(robot, T, threads=threads)
         wall, cpu = (time.perf_counter() - start) / len(T), (time.process_time() - cpu) / len(T)
         batch.append((label, wall, cpu, np.mean(found.error <= SUCCESS), np.mean(~np.all(np.abs(found.x) <= 1, 1))))
     reference = rows[0][1]
@@ -120,7 +123,8 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
             "|---|---:|---:|---:|---:|"]
     for name, wall, ok, outside in rows:
         out.append(f"| {name} | {1e6 * wall:.1f} | {wall / reference:.3f} | {ok:.3f} | {outside:.3f} |")
-    out += ["", "`pseudoinverse.solve_batch` (the same Newton iterations, all targets as stacked arrays):", "",
+    out += ["", "`pseudoinverse.solve_batch` (the same compiled Newton iterations, target after target, in one "
+            "thread per core by default; CPU time counts every thread):", "",
             "| targets | wall per target (us) | CPU per target (us) | ratio to per-target pseudoinverse | success | outside bounds |",
             "|---:|---:|---:|---:|---:|---:|"]
     for label, wall, cpu, ok, outside in batch:
@@ -290,6 +294,7 @@ def targets_section(figures: dict[str, float], out: list[str]) -> None:
 
 def stamp() -> list[str]:
     import casadi
+    import numba
     import pinocchio
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
@@ -301,7 +306,7 @@ def stamp() -> list[str]:
     except (OSError, StopIteration):
         pass
     versions = [f"python {platform.python_version()}", f"numpy {np.__version__}", f"torch {torch.__version__}",
-                f"pinocchio {pinocchio.__version__}", f"casadi {casadi.__version__}"]
+                f"pinocchio {pinocchio.__version__}", f"casadi {casadi.__version__}", f"numba {numba.__version__}"]
     for module in ("pink", "roboticstoolbox"):
         try:
             versions.append(f"{module} {__import__(module).__version__}")

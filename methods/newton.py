@@ -5,9 +5,11 @@ components are all ``eq``, identity ``Gamma``, no hard constraints and no optima
 and :func:`methods.pseudoinverse.solve_batch` run :func:`solve_step`: the iterations of
 ``Pseudoinverse._iterate`` (the clamped pseudoinverse or damped step with the null-space pull to
 the step's start, the bounds, the backtracking line search) on the compiled kinematics of
-:func:`robots.compiled.fk_jacobian`, with no Python and no allocation in the loop. Tests hold it
-to the Python iterations on the general rows (:class:`workbench.residuals.GeneralRows`,
-Pinocchio's kinematics).
+:func:`robots.compiled.fk_jacobian`, with no Python and no allocation in the loop; the
+pseudoinverse comes from a singular value decomposition by one-sided Jacobi rotations
+(:func:`orthogonal_rows`), so no LAPACK call is compiled. Tests hold it to the Python iterations
+on the general rows (:class:`workbench.residuals.GeneralRows`, Pinocchio's kinematics) and the
+step to ``numpy.linalg.pinv``.
 """
 
 from __future__ import annotations
@@ -23,113 +25,108 @@ LINE_SEARCH_HALVINGS = 12
 """The line search tries ``t = 1, 1/2, ..., 2^-11`` before it gives up the step."""
 
 
-@numba.njit(cache=True, error_model="numpy")
-def inverse(J: np.ndarray, damping: float) -> np.ndarray:
-    """``J^+`` (``damping`` 0: Moore-Penrose, singular values below 1e-10 of the largest cut)
-    or the damped least-squares inverse ``J^T (J J^T + damping^2 I)^-1``, (n, m) for ``J``
-    (m, n), both from the singular value decomposition ``J = U S V^T``: ``V f(S) U^T`` with
-    ``f(s) = 1 / s`` or ``s / (s^2 + damping^2)``."""
-    U, S, Vt = np.linalg.svd(J, full_matrices=False)
-    if damping == 0.0:
-        f = np.where(S > 1e-10 * S[0], 1.0 / np.maximum(S, 1e-300), 0.0)
-    else:
-        f = S / (S * S + damping * damping)
-    return np.ascontiguousarray(Vt.T) @ np.ascontiguousarray((U * f).T)
+JACOBI_SWEEPS = 30
+"""At most this many sweeps of :func:`orthogonal_rows` over the pairs of rows (two rows need one
+or two, four a handful)."""
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def orthogonal_rows(J: np.ndarray, free: np.ndarray, rows: np.ndarray) -> tuple[float, float]:
-    """The singular value decomposition ``J_F = U S V^T`` of a two-row Jacobian restricted to
-    the ``free`` columns (the others taken as 0), by one-sided Jacobi rotations of its rows:
-    ``rows`` (2, n) becomes ``U^T J_F = S V^T``, whose rows are orthogonal with norms the
-    singular values. Returns ``U``'s cosine and sine: ``u_0 = (c, -s)``, ``u_1 = (s, c)``.
+def orthogonal_rows(J: np.ndarray, free: np.ndarray, rows: np.ndarray, Ut: np.ndarray) -> None:
+    """The singular value decomposition ``J_F = U S V^T`` of the Jacobian restricted to the
+    ``free`` columns (the others taken as 0), by one-sided Jacobi rotations of its rows:
+    ``rows`` (m, n) becomes ``U^T J_F = S V^T``, whose rows are orthogonal with norms the
+    singular values, and ``Ut`` (m, m) becomes ``U^T``.
 
-    For two rows one rotation orthogonalises them up to rounding, which a second corrects; the
-    singular values come out to high relative accuracy (Demmel and Veselic 1992), as LAPACK's.
+    Each rotation makes one pair of rows orthogonal; sweeps over the pairs repeat until every
+    pair is orthogonal to rounding. The singular values come out to high relative accuracy
+    (Demmel and Veselic 1992), as LAPACK's do.
     """
-    n = J.shape[1]
-    for i in range(n):
-        rows[0, i], rows[1, i] = (J[0, i], J[1, i]) if free[i] else (0.0, 0.0)
-    c, s = 1.0, 0.0
-    for _ in range(3):
-        a = b = d = 0.0
+    m, n = J.shape
+    for r in range(m):
         for i in range(n):
-            a += rows[0, i] * rows[0, i]
-            b += rows[0, i] * rows[1, i]
-            d += rows[1, i] * rows[1, i]
-        if abs(b) <= 1e-17 * np.sqrt(a * d):
+            rows[r, i] = J[r, i] if free[i] else 0.0
+        for i in range(m):
+            Ut[r, i] = 1.0 if i == r else 0.0
+    for _ in range(JACOBI_SWEEPS):
+        rotated = False
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                a = b = d = 0.0
+                for i in range(n):
+                    a += rows[p, i] * rows[p, i]
+                    b += rows[p, i] * rows[q, i]
+                    d += rows[q, i] * rows[q, i]
+                if abs(b) <= 1e-17 * np.sqrt(a * d):
+                    continue
+                rotated = True
+                zeta = (d - a) / (2.0 * b)
+                t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(n):
+                    rows[p, i], rows[q, i] = c * rows[p, i] - s * rows[q, i], s * rows[p, i] + c * rows[q, i]
+                for i in range(m):
+                    Ut[p, i], Ut[q, i] = c * Ut[p, i] - s * Ut[q, i], s * Ut[p, i] + c * Ut[q, i]
+        if not rotated:
             break
-        zeta = (d - a) / (2.0 * b)
-        t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
-        cr = 1.0 / np.sqrt(1.0 + t * t)
-        sr = cr * t
-        for i in range(n):
-            rows[0, i], rows[1, i] = cr * rows[0, i] - sr * rows[1, i], sr * rows[0, i] + cr * rows[1, i]
-        c, s = c * cr - s * sr, s * cr + c * sr
-    return c, s
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def free_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, free: np.ndarray,
-              damping: float, rows: np.ndarray, out: np.ndarray) -> None:
+              damping: float, rows: np.ndarray, Ut: np.ndarray, gains: np.ndarray, out: np.ndarray) -> None:
     """``J_F^+ e + (I - J_F^+ J_F) pull_F`` into ``out`` (n,), ``J_F`` the columns of the
     ``free`` units (a clamped unit's column and pull taken as 0, so its step is 0), ``pull``
-    ignored unless ``use_pull``; ``J_F^+`` the pseudoinverse or, with ``damping``, the damped
-    least-squares inverse (:func:`inverse`).
+    ignored unless ``use_pull``; ``J_F^+`` the Moore-Penrose pseudoinverse or, with
+    ``damping``, the damped least-squares inverse ``J_F^T (J_F J_F^T + damping^2 I)^-1``.
 
-    Two rows (a planar endpoint) take the decomposition of :func:`orthogonal_rows` (``rows``
-    (2, n) its work array): with ``R = U^T J_F``, ``J_F^+ v = sum_i R_i^T f_i (u_i . v)``,
-    ``f_i = 1 / s_i^2`` (0 for ``s_i`` below 1e-10 of the largest, as ``numpy.linalg.pinv``) or
-    ``1 / (s_i^2 + damping^2)``, and ``u_i . J_F p = R_i . p``. Other heights take :func:`inverse`.
+    From the decomposition of :func:`orthogonal_rows` (``R = U^T J_F``, work arrays ``rows``
+    (m, n), ``Ut`` (m, m), ``gains`` (m,)): ``J_F^+ v = sum_i R_i^T f_i (u_i . v)``, with
+    ``f_i = 1 / s_i^2`` (0 for ``s_i`` below 1e-10 of the largest, as ``numpy.linalg.pinv``)
+    or ``1 / (s_i^2 + damping^2)``; ``u_i . J_F p = R_i . p``.
     """
     m, n = J.shape
-    if m == 2:
-        c, s = orthogonal_rows(J, free, rows)
-        s0 = s1 = 0.0
+    orthogonal_rows(J, free, rows, Ut)
+    largest = 0.0
+    for r in range(m):
+        gains[r] = 0.0
         for i in range(n):
-            s0 += rows[0, i] * rows[0, i]
-            s1 += rows[1, i] * rows[1, i]
-        if damping == 0.0:
-            cut = 1e-20 * max(s0, s1)  # (1e-10 of the largest singular value)^2
-            f0, f1 = (1.0 / s0 if s0 > cut else 0.0), (1.0 / s1 if s1 > cut else 0.0)
+            gains[r] += rows[r, i] * rows[r, i]  # s_r^2
+        largest = max(largest, gains[r])
+    for r in range(m):
+        squared = gains[r]
+        if damping != 0.0:
+            f = 1.0 / (squared + damping * damping)
         else:
-            f0, f1 = 1.0 / (s0 + damping * damping), 1.0 / (s1 + damping * damping)
-        g0, g1 = f0 * (c * e[0] - s * e[1]), f1 * (s * e[0] + c * e[1])
-        h0 = h1 = 0.0
+            f = 1.0 / squared if squared > 1e-20 * largest else 0.0  # (1e-10 s_max)^2
+        g = 0.0
+        for j in range(m):
+            g += Ut[r, j] * e[j]
         if use_pull:
             for i in range(n):
                 if free[i]:
-                    h0 += rows[0, i] * pull[i]
-                    h1 += rows[1, i] * pull[i]
-            h0, h1 = f0 * h0, f1 * h1
-        for i in range(n):
-            if not free[i]:
-                out[i] = 0.0
-            elif use_pull:
-                out[i] = rows[0, i] * g0 + rows[1, i] * g1 + pull[i] - (rows[0, i] * h0 + rows[1, i] * h1)
-            else:
-                out[i] = rows[0, i] * g0 + rows[1, i] * g1
-        return
-    mask = free.astype(np.float64)
-    Jf = J * mask  # zero columns for the clamped units: their rows of J^+ are 0
-    inv = inverse(Jf, damping)
-    out[:] = inv @ e
-    if use_pull:
-        pf = pull * mask
-        out += pf - inv @ (Jf @ pf)
+                    g -= rows[r, i] * pull[i]
+        gains[r] = f * g
+    for i in range(n):
+        if not free[i]:
+            out[i] = 0.0
+            continue
+        out[i] = pull[i] if use_pull else 0.0
+        for r in range(m):
+            out[i] += rows[r, i] * gains[r]
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def clamped_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, x: np.ndarray,
                  lower: np.ndarray, upper: np.ndarray, damping: float, free: np.ndarray, rows: np.ndarray,
-                 dx: np.ndarray) -> None:
+                 Ut: np.ndarray, gains: np.ndarray, dx: np.ndarray) -> None:
     """The step (:func:`free_step`) with every unit that would leave its bounds clamped out of
     ``J`` and the step recomputed, then ``x + step`` clipped to the bounds: ``dx`` (n,) is the
-    clipped point minus ``x``. ``free`` (n,) and ``rows`` (2, n) are work arrays."""
+    clipped point minus ``x``. ``free`` (n,), ``rows`` (m, n), ``Ut`` (m, m) and ``gains`` (m,) are
+    work arrays."""
     n = x.shape[0]
     free[:] = True
     for _ in range(n + 1):
-        free_step(J, e, pull, use_pull, free, damping, rows, dx)
+        free_step(J, e, pull, use_pull, free, damping, rows, Ut, gains, dx)
         leaving = False
         for i in range(n):
             if free[i] and (x[i] + dx[i] < lower[i] or x[i] + dx[i] > upper[i]):
@@ -153,8 +150,8 @@ def residual(target: np.ndarray, y: np.ndarray, r: np.ndarray) -> float:
 
 class Workspace(NamedTuple):
     """The work arrays of :func:`iterate` (dof units, m target components): the posture, the
-    line search's candidate, the step, the pull, the free units, the rows of
-    :func:`orthogonal_rows`, and at the posture and at the
+    line search's candidate, the step, the pull, the free units, the work arrays of
+    :func:`free_step`, and at the posture and at the
     candidate ``y``, ``J`` and the residual, with the kinematics' own (:func:`robots.compiled.scratch`)."""
 
     x: np.ndarray
@@ -163,6 +160,8 @@ class Workspace(NamedTuple):
     pull: np.ndarray
     free: np.ndarray
     rows: np.ndarray
+    Ut: np.ndarray
+    gains: np.ndarray
     y: np.ndarray
     J: np.ndarray
     r: np.ndarray
@@ -179,7 +178,8 @@ def workspace(k: Kinematics, m: int) -> Workspace:
     dof = k.scale.shape[0]
     poses, units = scratch(k)
     return Workspace(np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof, dtype=np.bool_),
-                     np.empty((2, dof)), np.empty(m), np.empty((m, dof)), np.empty(m), np.empty(m), np.empty((m, dof)), np.empty(m),
+                     np.empty((m, dof)), np.empty((m, m)), np.empty(m),
+                     np.empty(m), np.empty((m, dof)), np.empty(m), np.empty(m), np.empty((m, dof)), np.empty(m),
                      poses, units)
 
 
@@ -210,7 +210,7 @@ def iterate(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndar
         if use_pull:
             for i in range(dof):
                 w.pull[i] = nullspace_gain * (start[i] - x[i])
-        clamped_step(w.J, w.r, w.pull, use_pull, x, lower, upper, damping, w.free, w.rows, w.dx)
+        clamped_step(w.J, w.r, w.pull, use_pull, x, lower, upper, damping, w.free, w.rows, w.Ut, w.gains, w.dx)
         t, accepted = 1.0, False
         for _ in range(LINE_SEARCH_HALVINGS):
             for i in range(dof):
@@ -243,7 +243,7 @@ def solve_step(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.n
                    stall_iterations, workspace(k, target.shape[0]), path, errors)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", nogil=True)
 def solve_many(k: Kinematics, targets: np.ndarray, starts: np.ndarray, lower: np.ndarray,
                upper: np.ndarray, max_iterations: int, tolerance: float, damping: float,
                nullspace_gain: float, stall_iterations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

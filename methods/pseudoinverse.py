@@ -23,6 +23,8 @@ as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest 
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, NamedTuple
 
@@ -218,8 +220,12 @@ clamped local minimum a row can keep moving by rounding (1e-16) with the same er
 would otherwise spend every remaining iteration."""
 
 
+ROWS_PER_THREAD = 5000
+""":func:`solve_batch` gives each thread at least this many rows (fewer rows: fewer threads)."""
+
+
 def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
-                params: PseudoinverseParams | None = None) -> BatchSolution:
+                params: PseudoinverseParams | None = None, threads: int | None = None) -> BatchSolution:
     """The per-step Newton iterations of :class:`Pseudoinverse` for N equality targets at once.
 
     Each target ``y*`` (a row of ``targets``, (N, target_dim), every component ``eq``, identity
@@ -230,6 +236,10 @@ def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
     compiled iterations, and a row also stops after :data:`STALL_ITERATIONS` iterations without a
     decrease of its error; other robots' rows are solved one by one by the method.
     ``params.start`` is not used (``x0`` is the start).
+
+    The compiled loop releases the GIL: ``threads`` (default: the cores this process may use, at
+    least :data:`ROWS_PER_THREAD` rows each) solve consecutive blocks of rows at once. A row's
+    result does not depend on its block, so the solution is the same for every ``threads``.
     """
     p = params or PseudoinverseParams()
     targets = np.asarray(targets, dtype=float)
@@ -241,8 +251,17 @@ def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
         raise ValueError(f"x0 must have shape ({len(targets)}, {robot.dof}), got {start.shape}")
     start = np.clip(start, lower, upper)
     if robot.compiled is not None:
-        return BatchSolution(*newton.solve_many(robot.compiled, targets, start, lower, upper, p.max_iterations,
-                                                p.tolerance, p.damping, p.nullspace_gain, STALL_ITERATIONS))
+        if threads is None:
+            threads = min(len(os.sched_getaffinity(0)), len(targets) // ROWS_PER_THREAD)
+        ends = np.linspace(0, len(targets), max(1, threads) + 1).astype(int)
+
+        def block(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return newton.solve_many(robot.compiled, targets[a:b], start[a:b], lower, upper, p.max_iterations,
+                                     p.tolerance, p.damping, p.nullspace_gain, STALL_ITERATIONS)
+
+        with ThreadPoolExecutor(len(ends) - 1) as pool:
+            blocks = list(pool.map(block, ends[:-1], ends[1:]))
+        return BatchSolution(*(np.concatenate(parts) for parts in zip(*blocks)))
     method = Pseudoinverse(p)
     x, error, iterations = start.copy(), np.empty(len(targets)), np.zeros(len(targets), dtype=int)
     for n, target in enumerate(targets):

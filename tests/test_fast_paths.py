@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from methods.newton import free_step
-from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams, solve_batch
+from methods.pseudoinverse import BatchSolution, Pseudoinverse, PseudoinverseParams, solve_batch
 from robots.compiled import fk_jacobian_many
 from workbench import load_task
 from workbench.constraints import TargetConstraint
@@ -202,30 +202,42 @@ def test_stepwise_history_equals_its_definition(task_name):
 
 
 @pytest.mark.parametrize("damping", [0.0, 0.05])
-def test_two_row_step_equals_numpy_pinv(damping):
-    """:func:`methods.newton.free_step`'s two-row step (one-sided Jacobi) against
-    ``numpy.linalg.pinv`` (or the damped solve): well-conditioned, ill-conditioned (condition
-    1e3 to 1e8) and rank-one Jacobians, with clamped columns and a null-space pull."""
+@pytest.mark.parametrize("m", [2, 4])
+def test_compiled_step_equals_numpy_pinv(m, damping):
+    """:func:`methods.newton.free_step` (one-sided Jacobi) against ``numpy.linalg.pinv`` (or
+    the damped solve) for m-row Jacobians: well-conditioned, ill-conditioned (condition 1e3 to
+    1e8) and rank-deficient ones, with clamped columns and a null-space pull."""
     rng = np.random.default_rng(9)
     checked = 0
     for condition in (1.0, 1e3, 1e6, 1e8, np.inf):
         for _ in range(40):
-            J = rng.normal(size=(2, 6))
+            J = rng.normal(size=(m, 6))
             if condition > 1:  # the second row nearly (or exactly) a multiple of the first
                 J[1] = 0.7 * J[0] + (0.0 if np.isinf(condition) else rng.normal(size=6) * np.linalg.norm(J[0]) / condition)
             free = rng.uniform(size=6) > 0.25
-            e, pull = rng.normal(size=2), rng.normal(size=6)
+            e, pull = rng.normal(size=m), rng.normal(size=6)
             Jf = J * free
             if damping == 0:
                 inverse = np.linalg.pinv(Jf, rcond=1e-10)
             else:
-                inverse = Jf.T @ np.linalg.inv(Jf @ Jf.T + damping**2 * np.eye(2))
+                inverse = Jf.T @ np.linalg.inv(Jf @ Jf.T + damping**2 * np.eye(m))
             for use_pull in (False, True):
                 expected = inverse @ e + (pull * free - inverse @ (Jf @ (pull * free)) if use_pull else 0.0)
                 out = np.empty(6)
-                free_step(J, e, pull, use_pull, free, damping, np.empty((2, 6)), out)
-                scale = np.linalg.norm(expected) * (1e2 if np.isinf(condition) else condition)
+                free_step(J, e, pull, use_pull, free, damping, np.empty((m, 6)), np.empty((m, m)), np.empty(m), out)
+                scale = np.linalg.norm(expected) * (1e2 if np.isinf(condition) else max(condition, 1e2))
                 np.testing.assert_allclose(out, expected, rtol=0, atol=1e-13 * max(scale, 1.0))
                 assert np.all(out[~free] == 0.0)
                 checked += 1
     assert checked == 400
+
+
+def test_solve_batch_is_the_same_on_any_number_of_threads():
+    robot = load_task("two-arm").plant
+    rng = np.random.default_rng(10)
+    targets = robot.fk(rng.uniform(-1, 1, (301, robot.dof)))
+    one = solve_batch(robot, targets, threads=1)
+    for threads in (2, 3):
+        other = solve_batch(robot, targets, threads=threads)
+        for field in BatchSolution._fields:
+            np.testing.assert_array_equal(getattr(other, field), getattr(one, field))
