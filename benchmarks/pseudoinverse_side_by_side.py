@@ -77,6 +77,7 @@ def worker(what: str) -> dict:
         sys.path.insert(0, str(Path(os.environ["PYTHONPATH"]) / "benchmarks"))
         import trajopt as trajopt_bench
         task = trajopt_bench.circle_task(int(arg))
+        make("pseudoinverse").solve(trajopt_bench.circle_task(4), 0)  # imports and loads outside the timing
         times = []
         for _ in range(1 if int(arg) > 256 else 3):
             start = time.perf_counter()
