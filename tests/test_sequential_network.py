@@ -14,7 +14,7 @@ import torch
 
 from methods.sequential_network import SequentialNetworkParams, learner
 from methods.sequential_network.forward_model import identify
-from methods.sequential_network.network import StateDynamics
+from methods.sequential_network.network import StateDynamics, views
 from methods.sequential_network.params import REFINED
 from methods.sequential_network.trial import (
     ForcedStates,
@@ -164,6 +164,37 @@ def test_forced_pass_of_a_batch_equals_its_single_runs_bit_for_bit():
             assert torch.equal(run.x[b], one.x[0]) and np.array_equal(run.residual[b], one.residual[0])
             for key, grad in grads.items():
                 assert torch.equal(grad[b], one_grads[key][0]), (size, b, key)
+
+
+def test_packed_weights_are_views_and_the_gradient_fills_a_given_buffer():
+    task = load_task("four-squares")
+    params = SequentialNetworkParams(model_trials=50, plans="learned")
+    generators = [torch.Generator().manual_seed(seed) for seed in (0, 1)]
+    learned = learner.build(task, params, generators)
+    learned.net.add_plans(generators, len(task.sequences), params.init_scale, True)
+    before = {name: w.clone() for name, w in learned.net.weights.items()}
+    flat = learned.net.pack()
+    assert flat.shape == (2, sum(w[0].numel() for w in before.values()))
+    for name, w in learned.net.weights.items():
+        assert torch.equal(w, before[name]), name
+        assert w.untyped_storage().data_ptr() == flat.untyped_storage().data_ptr(), name  # a view
+    run = teacher_forced(learned.net, learned.model, task, 1, 1)
+    descent = terms(Objective.of(task, False), learned.model, run, 1, 0).descent(np.full(2, 0.3))
+    buffer = torch.full_like(flat, np.nan)
+    written = learned.net.gradient(run.q, run.h, run.a, descent, 1, out=views(buffer, learned.net.weights))
+    fresh = learned.net.gradient(run.q, run.h, run.a, descent, 1)
+    assert not buffer.isnan().any()
+    for name, grad in fresh.items():
+        assert torch.equal(written[name], grad), name
+
+
+def test_the_trial_log_records_the_latest_trial_of_every_sequence():
+    log = learner.TrialLog.empty(trials=4, networks=1, m=2)
+    log.error[:, 0], log.smoothness[:, 0], log.cost[:, 0] = [1.0, 4.0, 2.0, 3.0], [1, 2, 3, 4], [1, 2, 3, 4]
+    history = log.histories(trials=3, done_after=np.array([3]))[0]
+    assert [r.iteration for r in history] == [1, 2, 3]
+    assert all(math.isnan(v) for v in (history[0].error, history[0].smoothness, history[0].objective))
+    assert [(r.error, r.smoothness, r.objective) for r in history[1:]] == [(4.0, 3.0, 3.0), (4.0, 5.0, 5.0)]
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,7 @@
 
 Modules: :mod:`.params` (the parameters), :mod:`.forward_model` (system identification, eq. 9),
 :mod:`.network` (plan, state, hidden and articulatory units), :mod:`.functional` (a logistic
-function exact under batching), :mod:`.trial` (a learning trial, eq. 13, and recall),
+layer exact under batching), :mod:`.trial` (a learning trial, eq. 13, and recall),
 :mod:`.optim` (momentum, Adam), :mod:`.learner` (the batched training loop and its phases) and
 :mod:`.method` (the workbench method). Only :mod:`.params` and :mod:`.method` are imported
 here; they do not import Torch.

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import torch
 
-from methods.sequential_network.functional import logistic
+from methods.sequential_network.functional import logistic_layer
 from workbench.plants import Plant
 
 TARGET_MARGIN = 0.1
@@ -59,14 +60,27 @@ class ForwardModel:
     lo: torch.Tensor
     hi: torch.Tensor
 
+    @cached_property
+    def _width(self) -> torch.Tensor:
+        """``hi - lo`` (B, 1, K): the target units' range."""
+        return (self.hi - self.lo)[:, None]
+
+    @cached_property
+    def _layers(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``c_h`` (B, 1, M), ``V_h^T`` (B, dof, M), ``c_y`` (B, 1, K), ``V_y^T`` (B, M, K):
+        views of the weights (identification updates them in place), shaped for
+        :func:`logistic_layer`."""
+        return self.c_h[:, None], self.V_h.transpose(1, 2), self.c_y[:, None], self.V_y.transpose(1, 2)
+
     def _forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Hidden activations ``g`` and target-unit logistic values ``sigma(V_y g + c_y)``."""
-        g = logistic(torch.baddbmm(self.c_h[:, None], x, self.V_h.transpose(1, 2)))
-        return g, logistic(torch.baddbmm(self.c_y[:, None], g, self.V_y.transpose(1, 2)))
+        c_h, V_h_t, c_y, V_y_t = self._layers
+        g = logistic_layer(c_h, x, V_h_t)
+        return g, logistic_layer(c_y, g, V_y_t)
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
         """``y' = c'(x)``: ``(B, N, dof) -> (B, N, K)``."""
-        return torch.addcmul(self.lo[:, None], (self.hi - self.lo)[:, None], self._forward(x)[1])
+        return torch.addcmul(self.lo[:, None], self._width, self._forward(x)[1])
 
     def vjp(self, x: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """``(dy'/dx)^T v`` at ``x`` (B, N, dof) for ``v`` (B, N, K): eq. (7), read right to left.
@@ -75,13 +89,13 @@ class ForwardModel:
         ``y'`` (the paper sends ``Gamma H (y* - c(x))``, measured on the real plant).
         """
         g, z = self._forward(x)
-        delta = v * (self.hi - self.lo)[:, None] * z * (1 - z)
-        return (delta @ self.V_y * g * (1 - g)) @ self.V_h
+        delta = v * self._width * z * torch.rsub(z, 1)  # torch.rsub(z, 1) = 1 - z, without Python's operator
+        return torch.bmm(torch.bmm(delta, self.V_y) * g * torch.rsub(g, 1), self.V_h)
 
     def jacobian(self, x: torch.Tensor) -> torch.Tensor:
         """``dy'/dx`` at ``x`` (B, N, dof): ``(B, N, K, dof)``."""
         g, z = self._forward(x)
-        outer = ((self.hi - self.lo)[:, None] * z * (1 - z))[..., None]  # (B, N, K, 1)
+        outer = (self._width * z * (1 - z))[..., None]  # (B, N, K, 1)
         inner = self.V_y[:, None] * (g * (1 - g))[:, :, None, :]  # (B, N, K, M)
         return outer * (inner @ self.V_h[:, None])
 
@@ -90,11 +104,11 @@ class ForwardModel:
         respect to each weight tensor, at inputs ``x`` (B, N, dof) and plant responses ``y``
         (B, N, K); and each network's mean ``|y - y'|^2`` (B,)."""
         g, z = self._forward(x)
-        error = torch.addcmul(self.lo[:, None], (self.hi - self.lo)[:, None], z) - y  # y' - y
-        delta = error * ((self.hi - self.lo) / x.shape[1])[:, None] * z * (1 - z)
-        delta_h = delta @ self.V_y * g * (1 - g)
-        grads = {"V_h": delta_h.transpose(1, 2) @ x, "c_h": delta_h.sum(1),
-                 "V_y": delta.transpose(1, 2) @ g, "c_y": delta.sum(1)}
+        error = torch.addcmul(self.lo[:, None], self._width, z) - y  # y' - y
+        delta = error * ((self.hi - self.lo) / x.shape[1])[:, None] * z * torch.rsub(z, 1)
+        delta_h = torch.bmm(delta, self.V_y) * g * torch.rsub(g, 1)
+        grads = {"V_h": torch.bmm(delta_h.transpose(1, 2), x), "c_h": delta_h.sum(1),
+                 "V_y": torch.bmm(delta.transpose(1, 2), g), "c_y": delta.sum(1)}
         return grads, error.pow(2).sum(-1).mean(-1)
 
     def distorted(self, fraction: float, generators: list[torch.Generator]) -> ForwardModel:

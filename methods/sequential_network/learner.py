@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from methods.sequential_network.forward_model import ForwardModel, Identification, identify
-from methods.sequential_network.network import OutputMap, SequentialNet, StateDynamics
+from methods.sequential_network.network import OutputMap, SequentialNet, StateDynamics, views
 from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.trial import ForcedStates, Objective, free_run, teacher_forced, terms
@@ -131,13 +131,64 @@ def learn(task: Task, params: SequentialNetworkParams, seeds: list[int],
     return learned, solutions
 
 
-def _smoothness(x: np.ndarray, sequence: Sequence) -> np.ndarray:
-    """The workbench's smoothness metric (:func:`workbench.metrics.smoothness`) of ``sequence``
-    performed as ``x`` (B, n, dof), every network at once: (B,)."""
-    steps = np.diff(x, axis=1)
-    if sequence.cyclic and x.shape[1] > 1:
-        steps = np.concatenate([steps, x[:, :1] - x[:, -1:]], axis=1)
+def _smoothness(x: np.ndarray, following: np.ndarray) -> np.ndarray:
+    """The workbench's smoothness metric (:func:`workbench.metrics.smoothness`) of a sequence
+    performed as ``x`` (B, n, dof), every network at once: (B,). ``following`` (:func:`_following`)
+    indexes the step after each of the sequence's steps."""
+    steps = x[:, following] - x[:, : len(following)]
     return 0.5 * np.sum(steps**2, axis=(1, 2))
+
+
+def _following(sequence: Sequence) -> np.ndarray:
+    """For :func:`_smoothness`: the index of each step's successor, ``1 .. n - 1``, then ``0``
+    for the closing step of a cyclic sequence."""
+    n = len(sequence)
+    return np.arange(1, n + 1) % n if sequence.cyclic and n > 1 else np.arange(1, n)
+
+
+@dataclass
+class TrialLog:
+    """Every trial's figures per network, written in place (``(trials, B)`` arrays), and the
+    history records built from them once at the end.
+
+    Attributes:
+        error: The trial's largest step error.
+        cost: Its ``J^j`` (eq. 1).
+        smoothness: Its smoothness metric.
+        lam: Its ``lambda``.
+        m: Sequences: trial ``t`` runs sequence ``t mod m``.
+    """
+
+    error: np.ndarray
+    cost: np.ndarray
+    smoothness: np.ndarray
+    lam: np.ndarray
+    m: int
+
+    @classmethod
+    def empty(cls, trials: int, networks: int, m: int) -> TrialLog:
+        """A log for up to ``trials`` trials of ``networks`` networks on ``m`` sequences."""
+        return cls(*(np.empty((trials, networks)) for _ in range(4)), m)
+
+    def _latest(self, values: np.ndarray, trials: int) -> np.ndarray:
+        """Per trial ``t < trials`` and network, ``values`` of the latest trial of each sequence
+        up to ``t`` (NaN before its first): ``(trials, B, m)``, C-contiguous, so that a reduction
+        over the sequences adds in the same order as on one trial's ``(B, m)``."""
+        t = np.arange(trials)[:, None]
+        latest = t - (t - np.arange(self.m)) % self.m  # (trials, m); negative: none yet
+        padded = np.concatenate([np.full((1, values.shape[1]), np.nan), values[:trials]])
+        return np.ascontiguousarray(padded[np.maximum(latest + 1, 0)].transpose(0, 2, 1))
+
+    def histories(self, trials: int, done_after: np.ndarray) -> list[list[HistoryRecord]]:
+        """Per network ``b`` the :class:`HistoryRecord` of each of its first ``done_after[b]``
+        trials (of the ``trials`` run): over the latest trial of every sequence the largest step
+        error, the smoothness metric and the sum of the ``J^j`` (error and smoothness NaN until
+        every sequence has had a trial)."""
+        error = self._latest(self.error, trials).max(-1)
+        smooth = np.where(np.isnan(error), np.nan, self._latest(self.smoothness, trials).sum(-1))
+        total = self._latest(self.cost, trials).sum(-1)
+        rows = zip(done_after.tolist(), error.T.tolist(), smooth.T.tolist(), total.T.tolist())
+        return [list(map(HistoryRecord, range(1, n + 1), *figures)) for n, *figures in rows]
 
 
 def _advance(phase: np.ndarray, met: np.ndarray, stalled: np.ndarray, over: bool,
@@ -154,112 +205,107 @@ def _advance(phase: np.ndarray, met: np.ndarray, stalled: np.ndarray, over: bool
     return start
 
 
+def _plant_rows(phase: np.ndarray, params: SequentialNetworkParams) -> np.ndarray | None:
+    """The networks (B,) that send the error back through the plant's Jacobian in their
+    current phase, or ``None`` when none can."""
+    if params.jacobian == "plant":
+        return np.ones(len(phase), dtype=bool)
+    return phase != LEARN if params.refine_jacobian == "plant" else None
+
+
 def _train(task: Task, params: SequentialNetworkParams, learned: Learned,
            plans: list[int]) -> tuple[list[list[HistoryRecord]], dict[str, list]]:
-    """The learning trials, in place on ``learned.net``; per network its history and info.
-
-    History record ``t`` (one per trial) holds, over the latest trial of every sequence, the
-    largest step error (workspace units), the smoothness metric and the sum of the ``J^j`` of
-    eq. (1) (error and smoothness NaN until every sequence has had a trial).
+    """The learning trials, in place on ``learned.net``; per network its history
+    (:meth:`TrialLog.histories`, one record per trial) and info.
 
     The states of a sequence whose fed-back values are all known (:class:`ForcedStates`) are
     computed once here, and its trials are taken over all steps at once; the other sequences'
-    trials run step by step (:func:`~methods.sequential_network.trial.teacher_forced`).
+    trials run step by step (:func:`~methods.sequential_network.trial.teacher_forced`). The
+    per-network bookkeeping of a trial is a few whole-array operations, whatever ``B`` is.
     """
     net, model = learned.net, learned.model
     B, m = net.weights["hidden.weight"].shape[0], len(task.sequences)
     objective = Objective.of(task, params.closing_step)
     forced = [ForcedStates.of(s.steps, net.dynamics) for s in task.sequences]
-    optimizer = make_optimizer(params.optimizer, net.weights, params.learning_rate, params.momentum)
+    following = [_following(s) for s in task.sequences]
+    weights = net.pack()  # (B, total), every entry of net.weights a view of it
+    grads = torch.empty_like(weights)  # the update's gradient, in the same layout
+    step = grads if params.update == "trial" else torch.empty_like(weights)  # a trial's
+    step_views = views(step, net.weights)
+    optimizer = make_optimizer(params.optimizer, weights, params.learning_rate, params.momentum)
+    log = TrialLog.empty(params.trials + params.refine_trials, B, m)
     phase = np.full(B, LEARN)
+    active = np.ones(B, dtype=bool)  # phase != DONE
+    plant_rows = _plant_rows(phase, params)
     refined = np.zeros(B, dtype=int)  # refinement trials done
     refine_start = np.full(B, -1)
-    # Of the latest trial of each sequence (rows of networks that are done are not read again):
-    errors = np.full((B, m), np.nan)  # the learning error
-    costs = np.full((B, m), np.nan)  # J^j
-    smooths = np.zeros((B, m))  # the smoothness metric
+    errors = np.full((B, m), np.nan)  # the learning error of the latest trial of each sequence
     shifts = [np.zeros((B, len(s), task.plant.target_dim)) for s in task.sequences]  # mu_i
-    records: list[np.ndarray] = []  # per trial (3, B): error, smoothness, sum of J^j
     done_after = np.zeros(B, dtype=int)  # trials each network performed
-    lam_last = np.zeros(B)
     postures: list[list] = [[] for _ in range(B)]  # (trial, sequence, x) when recording
     diverged = np.zeros(B, dtype=int)  # trial after which the weights became non-finite (0: never)
     best = np.full(B, np.inf)  # best largest learning error so far
     last_progress = np.zeros(B, dtype=int)  # trial of its last improvement by PROGRESS
-    grads = None
-    for t in range(params.trials + params.refine_trials):
-        active = phase != DONE
-        if not active.any():
-            break
+    stop_error = params.stop_error * task.tolerance
+    for t in range(len(log.lam)):
         j = t % m
         run = teacher_forced(net, model, task, j, plans[j], forced[j])
-        refining = phase == REFINE
-        plant_rows = np.full(B, params.jacobian == "plant")
-        if params.refine_jacobian == "plant":
-            plant_rows |= phase != LEARN
         shift = None
-        if refining.any():
+        if params.refine_trials and (refining := phase == REFINE).any():
             shift = np.where(refining[:, None, None], shifts[j], 0.0)
             refined += refining
             shifts[j] += params.multiplier_rate * refining[:, None, None] * run.residual
         now = terms(objective, model, run, j, t, shift, plant_rows)
-        lam = params.lambda_gain * now.configurational
+        lam = np.multiply(params.lambda_gain, now.configurational, out=log.lam[t])
         if shift is not None:
-            lam = np.where(refining, np.maximum(lam, params.lambda_floor), lam)
-        step = net.gradient(run.q, run.h, run.a, now.descent(lam), plans[j])
-        grads = step if grads is None else {k: grads[k] + step[k] for k in grads}
+            np.copyto(lam, np.maximum(lam, params.lambda_floor), where=refining)
+        net.gradient(run.q, run.h, run.a, now.descent(lam), plans[j], out=step_views)
+        if step is not grads:  # the sum of a pass's gradients (eq. 3)
+            if j == 0:
+                grads.copy_(step)
+            else:
+                grads.add_(step)
         x = run.x.numpy()
-        errors[:, j], costs[:, j] = now.errors.max(1), now.J(lam)
-        smooths[:, j] = _smoothness(x, task.sequences[j])
+        errors[:, j] = now.errors.max(1, out=log.error[t])
+        log.cost[t] = now.J(lam)
+        log.smoothness[t] = _smoothness(x, following[j])
         if params.record_postures:
             for b in np.flatnonzero(active):
                 postures[b].append((t + 1, j, x[b].tolist()))
-        lam_last[active] = lam[active]
-        error, total = errors.max(1), costs.sum(1)
-        smooth = np.where(np.isnan(error), np.nan, smooths.sum(1))
-        records.append(np.stack([error, smooth, total]))
         done_after[active] = t + 1
         if params.update == "pass" and (t + 1) % m:
             continue
+        error = errors.max(1)
         improved = error < (1 - PROGRESS) * best  # NaN compares False
         best[improved], last_progress[improved] = error[improved], t
-        started = _advance(phase, active & (error <= params.stop_error * task.tolerance),
-                           active & (t - last_progress >= params.patience), t + 1 >= params.trials,
-                           refined, params)
-        refine_start[started] = t + 1
-        optimizer.step(net.weights, grads, torch.as_tensor(phase != DONE))  # done: keep these weights
-        grads = None
-        broken = _non_finite(net.weights)
+        met, stalled = active & (error <= stop_error), active & (t - last_progress >= params.patience)
+        over = t + 1 >= params.trials
+        if over or (met | stalled).any() or params.refine_trials and (phase == REFINE).any():
+            refine_start[_advance(phase, met, stalled, over, refined, params)] = t + 1  # else: no change
+            active, plant_rows = phase != DONE, _plant_rows(phase, params)
+        optimizer.step(weights, grads, active)  # done: keep these weights
+        broken = _non_finite(weights)
         if broken.any():  # diverged: stop those networks, and zero them so the batch runs on
-            diverged[broken & (phase != DONE)] = t + 1
+            diverged[broken & active] = t + 1
             phase[broken] = DONE
-            for w in net.weights.values():
-                w[torch.as_tensor(broken)] = 0.0
+            active, plant_rows = phase != DONE, _plant_rows(phase, params)
+            weights[torch.from_numpy(broken)] = 0.0
+        if not active.any():
+            break
     recorded = {"trial_postures": postures} if params.record_postures else {}
-    return _histories(records, done_after), {
+    return log.histories(t + 1, done_after), {
         **recorded,
         "trials": done_after.tolist(),
         "refine_start": [int(r) if r >= 0 else None for r in refine_start],
-        "final_lambda": lam_last.tolist(),
+        "final_lambda": log.lam[done_after - 1, np.arange(B)].tolist(),  # every network ran trial 1
         "diverged_at": [int(d) or None for d in diverged],
     }
 
 
-def _non_finite(weights: dict[str, torch.Tensor]) -> np.ndarray:
-    """The networks (B,) with a non-finite weight. Screened first by the norm of each tensor
-    over all networks: a NaN or an infinity anywhere makes it non-finite (an overflow of finite
-    weights only sends them to the exact test)."""
-    tensors = list(weights.values())
-    if math.isfinite(sum(map(float, torch._foreach_norm(tensors)))):
-        return np.zeros(tensors[0].shape[0], dtype=bool)
-    return ~np.all([torch.isfinite(w).flatten(1).all(1).numpy() for w in tensors], axis=0)
-
-
-def _histories(records: list[np.ndarray], done_after: np.ndarray) -> list[list[HistoryRecord]]:
-    """Per network ``b`` the :class:`HistoryRecord` of each trial it performed (its first
-    ``done_after[b]``: a network that is done stays done) from the per-trial ``records`` (3, B)."""
-    if not records:
-        return [[] for _ in done_after]
-    error, smooth, total = np.stack(records, axis=-1).tolist()  # each (B, trials)
-    return [list(map(HistoryRecord, range(1, n + 1), *rows))
-            for n, *rows in zip(done_after.tolist(), error, smooth, total)]
+def _non_finite(weights: torch.Tensor) -> np.ndarray:
+    """The networks (B,) with a non-finite weight among ``weights`` (B, total). Screened first by
+    the norm of all of them: a NaN or an infinity anywhere makes it non-finite (an overflow of
+    finite weights only sends them to the exact test)."""
+    if math.isfinite(torch.linalg.vector_norm(weights)):
+        return np.zeros(weights.shape[0], dtype=bool)
+    return ~torch.isfinite(weights).all(1).numpy()

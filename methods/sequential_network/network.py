@@ -28,7 +28,7 @@ from functools import cached_property
 import numpy as np
 import torch
 
-from methods.sequential_network.functional import logistic
+from methods.sequential_network.functional import logistic_layer
 
 Weights = dict[str, torch.Tensor]
 """Learned weights by name, each ``(B, ...)``."""
@@ -139,11 +139,27 @@ class OutputMap:
         x = torch.addcmul(self.centre, self.half, torch.tanh(a * 0.5))
         return x if self.bounded else torch.where(self.half > 0, x, a)
 
+    @cached_property
+    def _half_slope(self) -> torch.Tensor:
+        """``half / 2`` (dof,), the slope at ``a = 0``."""
+        return self.half * 0.5
+
     def derivative(self, a: torch.Tensor) -> torch.Tensor:
         """``dx/da`` (..., dof), elementwise: ``half (1 - tanh^2(a / 2)) / 2``."""
         t = torch.tanh(a * 0.5)
-        slope = self.half * 0.5 * (1 - t * t)
+        slope = self._half_slope * torch.rsub(t * t, 1)  # 1 - t^2
         return slope if self.bounded else torch.where(self.half > 0, slope, torch.ones_like(a))
+
+
+def views(flat: torch.Tensor, like: Weights) -> Weights:
+    """Views of ``flat`` (B, total) shaped as the tensors of ``like`` (B, ...), one after the
+    other in its order: the layout of :meth:`SequentialNet.pack`."""
+    out, start = {}, 0
+    for name, w in like.items():
+        size = math.prod(w.shape[1:])
+        out[name] = flat[:, start:start + size].view(w.shape)
+        start += size
+    return out
 
 
 def uniform(generator: torch.Generator, scale: float, *shape: int) -> torch.Tensor:
@@ -181,6 +197,14 @@ class SequentialNet:
             "output.bias": torch.zeros(len(generators), dof, dtype=torch.float64),
         }
         return cls(weights, None, dynamics, output)
+
+    def pack(self) -> torch.Tensor:
+        """The learned weights as one ``(B, total)`` tensor, every entry of :attr:`weights`
+        becoming a view of it (:func:`views`), so that an optimiser updates them all at once, in
+        place."""
+        flat = torch.cat([w.flatten(1) for w in self.weights.values()], dim=1)
+        self.weights = views(flat, self.weights)
+        return flat
 
     @property
     def plan_units(self) -> int:
@@ -225,7 +249,7 @@ class SequentialNet:
         forward pass of ``N`` steps whose states are known."""
         w = self.weights
         P = self.plan_units
-        h = logistic(torch.baddbmm(drive, s, w["hidden.weight"][:, :, P:].transpose(1, 2)))
+        h = logistic_layer(drive, s, w["hidden.weight"][:, :, P:].transpose(1, 2))
         a = torch.baddbmm(w["output.bias"][:, None], h, w["output.weight"].transpose(1, 2))
         return h, a, self.output(a)
 
@@ -236,26 +260,26 @@ class SequentialNet:
         return h[:, 0], a[:, 0], x[:, 0]
 
     def gradient(self, q: torch.Tensor, h: torch.Tensor, a: torch.Tensor, descent: torch.Tensor,
-                 plan_index: int) -> Weights:
+                 plan_index: int, out: Weights | None = None) -> Weights:
         """``grad_w J = -sum_i (dx_i/dw)^T dx_i`` for articulatory error vectors ``dx_i`` (B, N, dof)
         (``-dJ/dx_i``), backpropagated through the network at the stored activations of each
         step (the paper's restored activations, footnote 17), with the inputs ``q_i`` held fixed.
+
+        Written into ``out`` (tensors shaped as :attr:`weights`, new ones if not given), and
+        returned.
         """
         w = self.weights
+        grads = out or {name: torch.empty_like(v) for name, v in w.items()}
         # dJ/da (B, N, dof), negated once: negation is exact, so -(u v) = (-u) v bit for bit.
         grad_a = (descent * self.output.derivative(a)).neg_()
-        grad_h = grad_a @ w["output.weight"] * h * (1 - h)  # dJ/d(hidden net input)
-        grads = {
-            "hidden.weight": grad_h.transpose(1, 2) @ q,
-            "hidden.bias": grad_h.sum(1),
-            "output.weight": grad_a.transpose(1, 2) @ h,
-            "output.bias": grad_a.sum(1),
-        }
+        grad_h = torch.bmm(grad_a, w["output.weight"]) * h * torch.rsub(h, 1)  # dJ/d(hidden net input)
+        torch.bmm(grad_h.transpose(1, 2), q, out=grads["hidden.weight"])
+        torch.sum(grad_h, 1, out=grads["hidden.bias"])
+        torch.bmm(grad_a.transpose(1, 2), h, out=grads["output.weight"])
+        torch.sum(grad_a, 1, out=grads["output.bias"])
         if self.learned_plans:
             P = self.plan_units
-            grad_p = (grad_h @ w["hidden.weight"][:, :, :P]).sum(1)  # dJ/dp_j, (B, P)
+            grad_p = torch.bmm(grad_h, w["hidden.weight"][:, :, :P]).sum(1)  # dJ/dp_j, (B, P)
             p = self.plan(plan_index)
-            plan = torch.zeros_like(w["plan.weight"])
-            plan[:, :, plan_index] = grad_p * (1 - p * p) / 2
-            grads["plan.weight"] = plan
+            grads["plan.weight"].zero_()[:, :, plan_index] = grad_p * (1 - p * p) / 2
         return grads

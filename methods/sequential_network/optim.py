@@ -1,42 +1,37 @@
 """Weight updates for ``B`` networks at once: gradient descent with momentum, or Adam.
 
-Both act on a dict of weight tensors with a leading batch dimension and take a mask of the
-networks still learning; a masked-out network's weights and optimiser state stay exactly as they
-were, so a batched run equals the single runs of its networks.
+Both act in place on the networks' weights packed in one ``(B, total)`` tensor
+(:meth:`~methods.sequential_network.network.SequentialNet.pack`), with the gradient in the same
+layout, and take a mask of the networks still learning; a masked-out network's weights and
+optimiser state stay exactly as they were, so a batched run equals the single runs of its
+networks. Every operation is elementwise, so it gives each weight the bits it would have in a
+tensor of its own.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
-
-from methods.sequential_network.network import Weights
 
 
 class Momentum:
     """``v <- momentum * v - rate * grad``, ``w <- w + v`` (eq. 3 with momentum)."""
 
-    def __init__(self, weights: Weights, rate: float, momentum: float) -> None:
+    def __init__(self, weights: torch.Tensor, rate: float, momentum: float) -> None:
         self.rate = rate
         self.momentum = momentum
-        self.velocity = {name: torch.zeros_like(w) for name, w in weights.items()}
+        self.velocity = torch.zeros_like(weights)
 
-    def step(self, weights: Weights, grads: Weights, active: torch.Tensor) -> None:
-        """Update ``weights`` in place for the networks where ``active`` (B,) is true.
-
-        The same elementwise arithmetic on every tensor, each operation applied to all of them
-        by one ``torch._foreach_*`` call (as ``torch.optim`` does)."""
-        names = list(weights)
-        velocity = torch._foreach_sub(torch._foreach_mul([self.velocity[k] for k in names], self.momentum),
-                                      torch._foreach_mul([grads[k] for k in names], self.rate))
-        moved = torch._foreach_add([weights[k] for k in names], velocity)
-        every = bool(active.all())
-        for name, v, w in zip(names, velocity, moved):
-            if every:
-                self.velocity[name], weights[name] = v, w
-                continue
-            mask = _expand(active, w)
-            self.velocity[name] = torch.where(mask, v, self.velocity[name])
-            weights[name] = torch.where(mask, w, weights[name])
+    def step(self, weights: torch.Tensor, grads: torch.Tensor, active: np.ndarray) -> None:
+        """Update ``weights`` (B, total) in place for the networks where ``active`` (B,) is true."""
+        velocity = self.velocity * self.momentum - grads * self.rate
+        if active.all():
+            self.velocity = velocity
+            weights.add_(velocity)
+            return
+        mask = torch.from_numpy(active)[:, None]
+        self.velocity = torch.where(mask, velocity, self.velocity)
+        weights.copy_(torch.where(mask, weights + velocity, weights))
 
 
 class Adam:
@@ -45,34 +40,26 @@ class Adam:
     BETA_2 = 0.999
     EPSILON = 1e-8
 
-    def __init__(self, weights: Weights, rate: float, momentum: float) -> None:
+    def __init__(self, weights: torch.Tensor, rate: float, momentum: float) -> None:
         self.rate = rate
         self.beta_1 = momentum
-        self.first = {name: torch.zeros_like(w) for name, w in weights.items()}
-        self.second = {name: torch.zeros_like(w) for name, w in weights.items()}
-        self.steps = torch.zeros(next(iter(weights.values())).shape[0], dtype=torch.float64)
+        self.first = torch.zeros_like(weights)
+        self.second = torch.zeros_like(weights)
+        self.steps = torch.zeros(weights.shape[0], 1, dtype=torch.float64)
 
-    def step(self, weights: Weights, grads: Weights, active: torch.Tensor) -> None:
-        """Update ``weights`` in place for the networks where ``active`` (B,) is true."""
-        self.steps = torch.where(active, self.steps + 1, self.steps)
-        for name, w in weights.items():
-            mask = _expand(active, w)
-            g = grads[name]
-            m = self.beta_1 * self.first[name] + (1 - self.beta_1) * g
-            v = self.BETA_2 * self.second[name] + (1 - self.BETA_2) * g * g
-            t = _expand(self.steps, w)
-            corrected = torch.sqrt(v / (1 - self.BETA_2**t)) + self.EPSILON
-            update = self.rate * (m / (1 - self.beta_1**t)) / corrected
-            self.first[name] = torch.where(mask, m, self.first[name])
-            self.second[name] = torch.where(mask, v, self.second[name])
-            weights[name] = torch.where(mask, w - update, w)
+    def step(self, weights: torch.Tensor, grads: torch.Tensor, active: np.ndarray) -> None:
+        """Update ``weights`` (B, total) in place for the networks where ``active`` (B,) is true."""
+        mask = torch.from_numpy(active)[:, None]
+        t = self.steps = torch.where(mask, self.steps + 1, self.steps)
+        m = self.beta_1 * self.first + (1 - self.beta_1) * grads
+        v = self.BETA_2 * self.second + (1 - self.BETA_2) * grads * grads
+        corrected = torch.sqrt(v / (1 - self.BETA_2**t)) + self.EPSILON
+        update = self.rate * (m / (1 - self.beta_1**t)) / corrected
+        self.first = torch.where(mask, m, self.first)
+        self.second = torch.where(mask, v, self.second)
+        weights.copy_(torch.where(mask, weights - update, weights))
 
 
-def _expand(per_network: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
-    """A (B,) tensor shaped to broadcast against ``like`` (B, ...)."""
-    return per_network.reshape(-1, *[1] * (like.ndim - 1))
-
-
-def make_optimizer(kind: str, weights: Weights, rate: float, momentum: float) -> Momentum | Adam:
-    """The optimiser named ``kind`` (``momentum`` or ``adam``)."""
+def make_optimizer(kind: str, weights: torch.Tensor, rate: float, momentum: float) -> Momentum | Adam:
+    """The optimiser named ``kind`` (``momentum`` or ``adam``) for ``weights`` (B, total)."""
     return (Adam if kind == "adam" else Momentum)(weights, rate, momentum)

@@ -58,22 +58,33 @@ class Objective:
 
     Attributes:
         task: The task.
-        Gamma: ``Gamma`` (K, K).
-        W: The symmetric part of ``Lambda G`` (dof, dof).
+        Gamma: ``Gamma`` (K, K), or ``None`` for the identity.
+        W: The symmetric part of ``Lambda G`` (dof, dof), or ``None`` for the identity.
         closing: Per sequence, whether the closing step ``x_1 - x_n`` is in the gradient.
     """
 
     task: Task
-    Gamma: torch.Tensor
-    W: torch.Tensor
+    Gamma: torch.Tensor | None
+    W: torch.Tensor | None
     closing: tuple[bool, ...]
 
     @classmethod
     def of(cls, task: Task, closing_step: bool) -> Objective:
         """The objective of ``task``; ``closing_step`` adds cyclic sequences' closing steps."""
         M = task.smoothness.matrix(task.plant.dof)
-        return cls(task, torch.as_tensor(task.Gamma), torch.as_tensor(0.5 * (M + M.T)),
+        return cls(task, _matrix(task.Gamma), _matrix(0.5 * (M + M.T)),
                    tuple(closing_step and s.cyclic for s in task.sequences))
+
+
+def _matrix(M: np.ndarray) -> torch.Tensor | None:
+    """``M`` as a tensor, or ``None`` for the identity: a product with it gives every finite
+    value back exactly (up to the sign of a zero), so :func:`_times` skips it."""
+    return None if np.array_equal(M, np.eye(len(M))) else torch.as_tensor(M)
+
+
+def _times(v: torch.Tensor, M: torch.Tensor | None) -> torch.Tensor:
+    """``v @ M`` for ``v`` (..., k), ``M`` as :func:`_matrix` gives it."""
+    return v if M is None else v @ M
 
 
 @dataclass(frozen=True)
@@ -86,7 +97,8 @@ class Pass:
         a: Articulatory net inputs (B, n, dof).
         x: Articulatory units (B, n, dof).
         residual: ``H_i (y*_i - c(x_i))`` (B, n, K), measured on the plant, workspace units.
-        H: The diagonal of ``H_i`` (B, n, K): 1 on the rows in force.
+        mask: The diagonal of ``H_i`` (B, n, K): 1 on the rows in force; ``None`` when every
+            row is (``H_i = I``, which multiplies exactly, so is skipped).
     """
 
     q: torch.Tensor
@@ -94,7 +106,12 @@ class Pass:
     a: torch.Tensor
     x: torch.Tensor
     residual: np.ndarray
-    H: np.ndarray
+    mask: np.ndarray | None
+
+    @property
+    def H(self) -> np.ndarray:
+        """The diagonal of ``H_i`` (B, n, K)."""
+        return np.ones_like(self.residual) if self.mask is None else self.mask
 
 
 @dataclass(frozen=True)
@@ -109,7 +126,7 @@ class Terms:
         configurational: ``E = 1/2 sum_i (|Gamma^(1/2) r_i|^2 + |r_hard,i|^2)`` (B,).
         temporal: The temporal constraint ``T = 1/2 sum (d_i - d_{i-1})^T Lambda G (..) +
             gamma sum |x_i - x0|^2`` (B,).
-        criteria: ``sum 1/2 g(t) (k(x_i) - k*)^2`` (B,).
+        criteria: ``sum 1/2 g(t) (k(x_i) - k*)^2`` (B,), or 0 for a task without criteria.
         errors: Each step's error ``sqrt(|r_i|^2 + |r_hard,i|^2)`` (B, n), workspace units.
     """
 
@@ -117,13 +134,13 @@ class Terms:
     temporal_gradient: torch.Tensor
     configurational: np.ndarray
     temporal: np.ndarray
-    criteria: np.ndarray
+    criteria: np.ndarray | float
     errors: np.ndarray
 
     def descent(self, lam: np.ndarray) -> torch.Tensor:
         """``-dJ/dx_i`` (B, n, dof) with smoothness weight ``lam`` (B,): eq. (13)'s articulatory
         error vectors."""
-        return self.constraint_descent - torch.as_tensor(lam)[:, None, None] * self.temporal_gradient
+        return self.constraint_descent - torch.from_numpy(lam[:, None, None]) * self.temporal_gradient
 
     def J(self, lam: np.ndarray) -> np.ndarray:
         """Eq. (12), ``E + lambda T`` plus the criteria, per network (B,)."""
@@ -211,8 +228,8 @@ def forced_pass(net: SequentialNet, task: Task, plan_index: int, forced: ForcedS
     B, (n, S) = p.shape[0], forced.s.shape
     s = forced.s.expand(B, n, S)
     h, a, x = net.forward(net.plan_drive(p), s)
-    y = plant_fk(task.plant)(x.reshape(B * n, -1).numpy()).reshape(B, n, -1)
-    return _pass(p, s, h, a, x, forced.targets - y, np.ones_like(y))
+    y = plant_fk(task.plant)(x.numpy().reshape(B * n, -1)).reshape(B, n, -1)
+    return _pass(p, s, h, a, x, forced.targets - y, None)
 
 
 def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int,
@@ -245,17 +262,23 @@ def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int,
 
 
 def _pass(p: torch.Tensor, s: torch.Tensor, h: torch.Tensor, a: torch.Tensor, x: torch.Tensor,
-          residual: np.ndarray, H: np.ndarray) -> Pass:
+          residual: np.ndarray, mask: np.ndarray | None) -> Pass:
     """The :class:`Pass` of plan ``p`` (B, P) at states ``s`` (B, n, S): the inputs
     ``q_i = <p | s_i>`` and the rest as given."""
     q = torch.cat([p[:, None].expand(-1, s.shape[1], -1), s], dim=-1)
-    return Pass(q, h, a, x, residual, H)
+    return Pass(q, h, a, x, residual, mask)
 
 
-def _hard_terms(task: Task, x: np.ndarray, trial: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The hard constraints on ``x`` and the criteria at ``x`` (N, dof): their descent
-    ``sum J_k^T r - g(t) J_k^T (k - k*)`` (N, dof), ``|r_hard|^2`` (N,) and the criteria's
-    ``1/2 g (k - k*)^2`` (N,); zeros when the task has neither."""
+def _hard_terms(task: Task, x: torch.Tensor,
+                trial: int) -> tuple[torch.Tensor | None, np.ndarray | float, np.ndarray | float]:
+    """The hard constraints on ``x`` and the criteria at ``x`` (B, n, dof): their descent
+    ``sum J_k^T r - g(t) J_k^T (k - k*)`` (B, n, dof), ``|r_hard|^2`` (B, n) and the sum of the
+    criteria's ``1/2 g (k - k*)^2`` per network (B,); ``None``, 0 and 0 when the task has
+    neither."""
+    if not (task.constraints or task.criteria):
+        return None, 0.0, 0.0
+    B, n, D = x.shape
+    x = x.reshape(-1, D).numpy()
     descent = np.zeros_like(x)
     squared = np.zeros(len(x))
     cost = np.zeros(len(x))
@@ -268,7 +291,7 @@ def _hard_terms(task: Task, x: np.ndarray, trial: int) -> tuple[np.ndarray, np.n
         k = criterion.function.value(x) - criterion.target  # (N, 1)
         cost += 0.5 * gain * np.sum(k**2, axis=-1)
         descent -= gain * np.stack([criterion.function.jacobian(row).T @ kn for row, kn in zip(x, k)])
-    return descent, squared, cost
+    return torch.as_tensor(descent).reshape(B, n, D), squared.reshape(B, n), cost.reshape(B, n).sum(1)
 
 
 def _domain(task: Task, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -291,11 +314,11 @@ def temporal(objective: Objective, j: int, x: torch.Tensor) -> tuple[torch.Tenso
     d, slope = _domain(objective.task, x)
     if objective.closing[j] and x.shape[1] > 1:
         diffs = torch.roll(d, -1, 1) - d  # d_i - d_{i-1}, i = 2..n, then d_1 - d_n
-        weighted = diffs @ objective.W  # Lambda G (d_i - d_{i-1})
+        weighted = _times(diffs, objective.W)  # Lambda G (d_i - d_{i-1})
         grad = torch.roll(weighted, 1, 1) - weighted  # the terms at step i, and at i - 1
     else:
         diffs = d[:, 1:] - d[:, :-1]
-        weighted = diffs @ objective.W
+        weighted = _times(diffs, objective.W)
         grad = functional.pad(weighted, (0, 0, 1, 0)) - functional.pad(weighted, (0, 0, 0, 1))
     value = 0.5 * (diffs * weighted).sum((1, 2))
     if slope is not None:
@@ -318,25 +341,30 @@ def terms(objective: Objective, model: ForwardModel, run: Pass, j: int, trial: i
     ``dc/dx`` instead of the model's ``dc'/dx``.
     """
     task = objective.task
-    B, n, D = run.x.shape
-    residual = torch.as_tensor(run.residual)
-    H = torch.as_tensor(run.H)
-    weighted = H * (residual @ objective.Gamma)  # H Gamma H (y* - c(x))
-    sent = weighted if shift is None else H * ((residual + H * torch.as_tensor(shift)) @ objective.Gamma)
+    n, D = run.x.shape[1:]
+    residual = torch.from_numpy(run.residual)
+    H = None if run.mask is None else torch.from_numpy(run.mask)
+    weighted = _in_force(H, _times(residual, objective.Gamma))  # H Gamma H (y* - c(x))
+    sent = weighted if shift is None else _in_force(
+        H, _times(residual + _in_force(H, torch.from_numpy(shift)), objective.Gamma))
     descent = model.vjp(run.x, sent)
     if plant_rows is not None and plant_rows.any():
         rows = np.flatnonzero(plant_rows)
         J = task.plant.jacobian(run.x[rows].reshape(-1, D).numpy())
         J = torch.as_tensor(J).reshape(len(rows), n, -1, D)
         descent[rows] = (sent[rows, :, :, None] * J).sum(-2)  # J^T sent, elementwise per row
-    hard, squared, cost = _hard_terms(task, run.x.reshape(-1, D).numpy(), trial)
-    if task.constraints or task.criteria:
-        descent = descent + torch.as_tensor(hard).reshape(B, n, D)
+    hard, squared, cost = _hard_terms(task, run.x, trial)
+    if hard is not None:
+        descent = descent + hard
     T, grad_T = temporal(objective, j, run.x)
-    squared = squared.reshape(B, n)
-    E = 0.5 * ((residual * weighted).sum((1, 2)).numpy() + squared.sum(1))
+    E = 0.5 * ((residual * weighted).sum((1, 2)).numpy() + (0.0 if hard is None else squared.sum(1)))
     errors = np.sqrt(np.sum(run.residual**2, axis=-1) + squared)
-    return Terms(descent, grad_T, E, T.numpy(), cost.reshape(B, n).sum(1), errors)
+    return Terms(descent, grad_T, E, T.numpy(), cost, errors)
+
+
+def _in_force(H: torch.Tensor | None, v: torch.Tensor) -> torch.Tensor:
+    """``H v`` for the diagonal ``H`` of :attr:`Pass.mask` (``None``: the identity)."""
+    return v if H is None else H * v
 
 
 def free_run(net: SequentialNet, model: ForwardModel, task: Task, plan_index: int, n_steps: int,
