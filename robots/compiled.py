@@ -175,15 +175,3 @@ def fk_jacobian(k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, pose
                 J[e * width + r, qi] = (dx if axis == 0 else (dy if axis == 1 else dz)) * dq[qi]
             j = parent[j]
 
-
-@numba.njit(cache=True, error_model="numpy")
-def fk_jacobian_many(k: Kinematics, x: np.ndarray, target_dim: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`fk_jacobian` for each row of ``x`` (N, dof): ``y`` (N, target_dim) and ``dy/dx``
-    (N, target_dim, dof)."""
-    N, dof = x.shape
-    y = np.empty((N, target_dim))
-    J = np.empty((N, target_dim, dof))
-    poses, units = scratch(k)
-    for n in range(N):
-        fk_jacobian(k, x[n], y[n], J[n], poses, units)
-    return y, J

@@ -8,8 +8,13 @@ import numpy as np
 import pytest
 
 from methods.newton import free_step
-from methods.pseudoinverse import BatchSolution, Pseudoinverse, PseudoinverseParams, solve_batch
-from robots.compiled import fk_jacobian_many
+from methods.pseudoinverse import (
+    BatchSolution,
+    Pseudoinverse,
+    PseudoinverseParams,
+    solve_batch,
+)
+from robots.compiled import fk_jacobian, scratch
 from workbench import load_task
 from workbench.constraints import TargetConstraint
 from workbench.functions import Components
@@ -49,7 +54,10 @@ def test_compiled_kinematics_equal_pinocchio(task_name):
     x = rng.uniform(-1, 1, (300, robot.dof))
     x[:100] = np.sign(x[:100]) * rng.uniform(0.999, 1.0, (100, robot.dof))
     x[0] = 1.0
-    y, J = fk_jacobian_many(robot.compiled, x, robot.target_dim)
+    y, J = np.empty((len(x), robot.target_dim)), np.empty((len(x), robot.target_dim, robot.dof))
+    poses, units = scratch(robot.compiled)
+    for n in range(len(x)):
+        fk_jacobian(robot.compiled, x[n], y[n], J[n], poses, units)
     np.testing.assert_allclose(y, robot.fk(x), rtol=0, atol=1e-14)
     np.testing.assert_allclose(J[1:], robot.jacobian(x[1:]), rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(J[0], robot.jacobian(x[0]), rtol=1e-9)  # dq/dx ~ 7e5 at the bound
