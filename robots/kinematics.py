@@ -313,14 +313,10 @@ def planar(program: Program, tolerance: float = 1e-12) -> Planar | None:
     return Planar(program, tuple(turns), tuple(signs))
 
 
-def planar_kinematics(model: Planar, q: np.ndarray, jacobian: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-    """Endpoint positions ``y`` (N, K) of joint coordinates ``q`` (N, nq) and, with ``jacobian``,
-    ``dy/dq`` (N, K, nq): a revolute joint's column is ``sign * z x (p - o)`` (``o`` its origin),
-    a prismatic one's its world axis."""
+def planar_kinematics(model: Planar, q: np.ndarray) -> np.ndarray:
+    """Endpoint positions ``y`` (N, K) of joint coordinates ``q`` (N, nq)."""
     program = model.program
-    N = q.shape[0]
     poses = []  # per joint step: (phi, cos phi, sin phi, origin (x, y, z)) after its motion
-    columns = []  # per joint step: its motion's world direction (prismatic) or origin (revolute)
     for step, turn, sign in zip(program.joints, model.turn, model.axis_sign):
         phi, c, s, (x, y, z) = poses[step.parent] if step.parent >= 0 else (0.0, 1.0, 0.0, (0.0, 0.0, 0.0))
         x, y, z = _moved((x, y, z), c, s, step.translation)
@@ -329,39 +325,21 @@ def planar_kinematics(model: Planar, q: np.ndarray, jacobian: bool = False) -> t
             c, s = np.cos(phi), np.sin(phi)
         qi = q[:, step.q_index]
         if step.motion == "revolute":
-            columns.append((x, y, z))
             phi = phi + sign * qi
             c, s = np.cos(phi), np.sin(phi)
         else:
             ax, ay, az = step.axis
             dx, dy = c * ax - s * ay, s * ax + c * ay
-            columns.append((dx, dy, az))
             x, y, z = x + qi * dx, y + qi * dy, z + qi * az
         poses.append((phi, c, s, (x, y, z)))
     K = len(program.endpoints) * len(program.coords)
-    values = np.empty((N, K))
-    J = np.zeros((N, K, q.shape[1])) if jacobian else None
+    values = np.empty((q.shape[0], K))
     for e, endpoint in enumerate(program.endpoints):
         phi, c, s, (x, y, z) = poses[endpoint.parent] if endpoint.parent >= 0 else (0.0, 1.0, 0.0, (0.0, 0.0, 0.0))
         origin = _moved((x, y, z), c, s, endpoint.translation)
-        rows = range(e * len(program.coords), (e + 1) * len(program.coords))
-        for row, axis in zip(rows, program.coords):
+        for row, axis in enumerate(program.coords, start=e * len(program.coords)):
             values[:, row] = origin[axis]
-        if J is None:
-            continue
-        step = endpoint.parent
-        while step >= 0:
-            joint = program.joints[step]
-            column = columns[step]
-            if joint.motion == "revolute":
-                sign = model.axis_sign[step]
-                direction = (-sign * (origin[1] - column[1]), sign * (origin[0] - column[0]), 0.0)
-            else:
-                direction = column
-            for row, axis in zip(rows, program.coords):
-                J[:, row, joint.q_index] = direction[axis]
-            step = joint.parent
-    return values, J
+    return values
 
 
 def _moved(origin: tuple[Any, Any, Any], c: Any, s: Any, t: np.ndarray) -> tuple[Any, Any, Any]:

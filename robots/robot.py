@@ -185,21 +185,7 @@ class Robot:
         if self._planar is None:
             return self.fk(x)
         q = self.to_joint(x)
-        return planar_kinematics(self._planar, np.atleast_2d(q))[0].reshape(q.shape[:-1] + (-1,))
-
-    def batch_jacobian(self, x: np.ndarray, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """``y = c(x)`` and ``dy/dx`` at once, vectorised: (N, dof) -> (N, target_dim) and
-        (N, target_dim, dof). Closed form for a planar model (as :meth:`batch_fk`), else
-        :meth:`fk` and :meth:`jacobian`. ``check=False`` skips the input checks of the closed
-        form, for a solver's iterates (float arrays kept within the bounds)."""
-        if check or self._planar is None:
-            x = checks.configuration(x, self.dof, "x")
-        if self._planar is None:
-            return self.fk(x), self.jacobian(x)
-        x2 = np.atleast_2d(x)
-        y, J = planar_kinematics(self._planar, self.articulation.to_joint(x2, check), jacobian=True)
-        J *= self.articulation.dq_dx(x2, check)[:, None, :]
-        return (y, J) if x.ndim == 2 else (y[0], J[0])
+        return planar_kinematics(self._planar, np.atleast_2d(q)).reshape(q.shape[:-1] + (-1,))
 
     def to_joint(self, x: np.ndarray) -> np.ndarray:
         """Joint coordinates q of articulatory units x (see :meth:`Articulation.to_joint`)."""
