@@ -188,6 +188,26 @@ def test_compiled_single_step_equals_the_general_path(task_name, params, monkeyp
     assert solved >= 10 and clamped >= 10  # reachable targets were solved, and the bounds were active
 
 
+def test_stepwise_history_takes_the_errors_of_step_paths():
+    """Paths given as :class:`StepPath` (the compiled pseudoinverse's) give the records that the
+    same postures as lists give, where the history evaluates every error itself."""
+    task = load_task("cyclic-square")
+    method = Pseudoinverse(PseudoinverseParams(start="random"))
+    x = np.random.default_rng(11).uniform(-1, 1, task.plant.dof)
+    paths = []
+    for step in task.sequences[0].steps:
+        path = method._solve_step(task, step, x)
+        assert isinstance(path, StepPath)
+        paths.append(path)
+        x = path.x[-1]
+    from_paths = stepwise_history(task, [paths])
+    from_lists = stepwise_history(task, [[list(path.x) for path in paths]])
+    assert len(from_paths) == len(from_lists) > 1
+    for given, evaluated in zip(from_paths, from_lists):
+        assert given.error == pytest.approx(evaluated.error, rel=0, abs=1e-13)
+        assert given.smoothness == evaluated.smoothness
+
+
 @pytest.mark.parametrize("task_name", ("cyclic-square", "cyclic-square-cw", "two-arm"))
 def test_stepwise_history_equals_its_definition(task_name):
     """Record k's figures are step_errors and smoothness at every step's k-th posture, exactly."""

@@ -58,7 +58,7 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
         for step in sequence.steps:
             path = solve_step(task, step, x)
             steps.append(path)
-            x = path.x[-1] if isinstance(path, StepPath) else path[-1]
+            x = _postures(path)[-1]
         paths.append(steps)
     return Solution(x=[np.stack([_postures(path)[-1] for path in steps]) for steps in paths],
                     history=stepwise_history(task, paths))
