@@ -1,26 +1,22 @@
 """``summary.md``: per task, the methods side by side, from ``results.csv`` alone.
 
 Each figure is the median over seeds with a 95% bootstrap interval of the median (2000 resamples
-of the seeds, a fixed generator, so the same rows give the same summary). The page is stamped
-with the date, the CPU, the package versions and the project's git commit.
+of the seeds, a fixed generator, so the same rows give the same summary). The page names
+the date, the CPU, the package versions and the git commit of the runs that computed the rows
+(:mod:`workbench.provenance`), so the same files give the same page.
 """
 
 from __future__ import annotations
 
-import datetime as dt
-import os
-import platform
-import subprocess
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from workbench.provenance import runs_paragraph
 from workbench.results_io import read_table
 
 RESAMPLES = 2000
-PACKAGES = ("edof-workbench", "numpy", "pandas", "torch", "casadi", "pin", "matplotlib")
 
 
 def bootstrap_median(values: np.ndarray, resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float, float]:
@@ -45,41 +41,6 @@ def _format(stat: tuple[float, float, float], style: str) -> str:
     if not np.isfinite(low):
         return fmt(median)
     return f"{fmt(median)} [{fmt(low)}, {fmt(high)}]"
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return f"{line.split(':', 1)[1].strip()} ({os.cpu_count()} cores)"
-    except OSError:
-        pass
-    return f"{platform.processor() or platform.machine()} ({os.cpu_count()} cores)"
-
-
-def _commit() -> str:
-    root = Path(__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown (not a git checkout)"
-    return commit + (" (with uncommitted changes)" if dirty else "")
-
-
-def stamp() -> str:
-    """One paragraph: date, CPU, Python and package versions, git commit."""
-    versions = []
-    for package in PACKAGES:
-        try:
-            versions.append(f"{package} {metadata.version(package)}")
-        except metadata.PackageNotFoundError:
-            continue
-    now = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    return (f"Generated {now} on {_cpu()}, Python {platform.python_version()}; "
-            f"{', '.join(versions)}; commit {_commit()}.")
 
 
 def _units(group: pd.DataFrame) -> str:
@@ -120,13 +81,13 @@ def task_table(rows: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def summary_markdown(results: pd.DataFrame) -> str:
+def summary_markdown(results: pd.DataFrame, provenance: str = "") -> str:
     """The whole summary page for a results table."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
     parts = [
         f"# Study summary: {studies}",
         "",
-        stamp(),
+        provenance,
         "",
         "Per task and method: the number of rows (seeds), how many are satisfied (every step's "
         "configurational error within the task's tolerance, postures within bounds), and the median "
@@ -156,5 +117,5 @@ def write_summary(folder: str | Path) -> Path:
     """Write ``summary.md`` in ``folder`` from its ``results.csv``."""
     folder = Path(folder)
     path = folder / "summary.md"
-    path.write_text(summary_markdown(read_table(folder, "results.csv")), encoding="utf-8")
+    path.write_text(summary_markdown(read_table(folder, "results.csv"), runs_paragraph(folder)), encoding="utf-8")
     return path

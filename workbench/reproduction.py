@@ -165,12 +165,12 @@ def measures_frame(measures: list[Measure]) -> pd.DataFrame:
 
 def summary_markdown(study: PaperStudy, finding: Finding, seeds: list[int], quick: bool, seconds: float) -> str:
     """One study's ``summary.md``: the claim, the measures, the verdict, the figures."""
-    from workbench.report import stamp
+    from workbench.provenance import describe, environment
 
     lines = [
         f"# {study.name}: {study.figure}",
         "",
-        stamp(),
+        describe(environment()),
         "",
         f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}){', reduced size' if quick else ''}; {seconds:.1f} s.",
         "",
@@ -253,12 +253,12 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
 
 def suite_markdown(records: list[dict]) -> str:
     """The table of claims: per study the paper's words, our measurement, trajopt, the verdict."""
-    from workbench.report import stamp
+    from workbench.provenance import describe, environment
 
     lines = [
         "# The paper's simulations: claims and measurements",
         "",
-        stamp(),
+        describe(environment()),
         "",
         "Each figure is the median over seeds with the inter-quartile range in brackets; each study's "
         "own `summary.md` has the details and its figures.",

@@ -28,6 +28,7 @@ from typing import Any
 
 import pandas as pd
 
+from workbench.provenance import RUNS
 from workbench.runner import RESULT_COLUMNS
 
 KEY = ("study", "task", "method", "param_hash", "seed")
@@ -94,7 +95,7 @@ class ResultStore:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         if fresh:
-            for name in FILES:
+            for name in (*FILES, RUNS):
                 (self.folder / name).unlink(missing_ok=True)
         self.done: set[tuple] = set()
         self._recover()

@@ -17,6 +17,7 @@ from tqdm import tqdm
 
 from workbench.errors import UnknownNameError, WorkbenchError
 from workbench.pool import DaskPool, LocalPool, batches
+from workbench.provenance import append_run
 from workbench.registry import available, get, loaded_plugins
 from workbench.results_io import ResultStore
 from workbench.standard_tasks import load_task
@@ -110,6 +111,8 @@ def run_study(
     limit = time_limit or study.time_limit
     plugins = loaded_plugins()
     executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
+    if todo:
+        append_run(store.folder, len(todo))
     failed = 0
     with tqdm(total=len(grid), initial=len(grid) - len(todo), disable=quiet, unit="row",
               desc=study.name, dynamic_ncols=True) as progress:
