@@ -13,7 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from workbench.figures import draw_figures
 from workbench.registry import load_plugin
+from workbench.report import write_summary
 from workbench.results_io import read_table
 from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS
 from workbench.study import MethodSpec, Study
@@ -47,9 +49,9 @@ def test_a_study_end_to_end(tmp_path):
     assert len(trajectories) == 2 * 2 * (5 + 2)  # methods x seeds x (line-a + toy-linear steps)
     assert len(read_table(tmp_path, "histories.csv")) > 8
     summary = (tmp_path / "summary.md").read_text()
-    assert "## line-a" in summary and "## toy-linear" in summary and "| trajopt-2 | 2 | 2/2 |" in summary
+    assert "## line-a" in summary and "## toy-linear" in summary and "| trajopt-2 | 2/2 |" in summary
     figures = {p.relative_to(tmp_path / "figures").as_posix() for p in (tmp_path / "figures").rglob("*.*")}
-    assert {"comparison.png", "comparison.svg", "convergence/line-a.png", "postures/toy-linear__trajopt-2.svg"} <= figures
+    assert {"comparison.png", "comparison.svg", "convergence/line-a.png", "postures/toy-linear.svg"} <= figures
     again = run_study(SMALL, tmp_path, quiet=True, outputs=False)
     assert (again.computed, again.skipped) == (0, 8)
     pd.testing.assert_frame_equal(comparable(tmp_path), results.drop(columns=list(TIME_COLUMNS)))
@@ -90,7 +92,9 @@ def test_failures_and_hangs_become_the_same_rows_beside_three_cpu_bound_processe
 RUNNER = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
-    from workbench.registry import load_plugin
+    from workbench.figures import draw_figures
+from workbench.registry import load_plugin
+from workbench.report import write_summary
     from workbench.study_runner import run_study
     load_plugin("study_methods")
 
@@ -149,10 +153,21 @@ def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
                              text=True, timeout=120)
         assert out.returncode == 0, out.stderr
     assert "## line-a" in (tmp_path / "summary.md").read_text()
-    assert (tmp_path / "figures" / "postures" / "line-a__pseudoinverse.png").stat().st_size > 10_000
+    assert (tmp_path / "figures" / "postures" / "line-a.png").stat().st_size > 10_000
     missing = subprocess.run([sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],
                              capture_output=True, text=True, timeout=60)
-    assert missing.returncode == 2 and "has no results.csv" in missing.stderr
+    assert missing.returncode == 2 and "nothing" in missing.stderr and "Traceback" not in missing.stderr
+
+
+def test_a_rebuilt_summary_and_figures_are_byte_identical_to_the_runs(tmp_path):
+    """The summary and figures are functions of the folder's files alone: the run's machine and
+    commit come from runs.jsonl, not from the process that rebuilds them."""
+    run_study(SMALL, tmp_path, quiet=True, tasks=["toy-linear"])
+    written = {path: path.read_bytes() for path in [tmp_path / "summary.md", *(tmp_path / "figures").rglob("*.*")]}
+    (tmp_path / "summary.md").unlink()
+    write_summary(tmp_path)
+    draw_figures(tmp_path)
+    assert {path: path.read_bytes() for path in written} == written
 
 
 def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume(tmp_path):

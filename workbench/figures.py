@@ -1,15 +1,17 @@
 """A study's figures, drawn from its CSV files alone (PNG and SVG, in ``figures/``).
 
-- ``postures/<task>__<method>``: the best seed's postures, step by step, with the buttons, in the
-  manner of the paper's Figure 9 (best: the smoothest satisfied row; where none is satisfied,
-  the one with the least max error).
+- ``postures/<task>``: small multiples, one row per method, one column per sequence, on shared
+  axes: the best seed's postures, step by step, with the base and buttons, in the manner of the
+  paper's Figure 9 (best: the smoothest satisfied row; where none is satisfied, the one with the
+  least max error; an unsatisfied method's title in red).
 - ``convergence/<task>``: the workbench's evaluated max configurational error of each history
   record, against the method's own unit (iteration, trial, epoch) and against seconds since
   ``solve`` began; per method the median over seeds with the inter-quartile band; a seed that
   stopped early keeps its last value. A learner's curve is its free-running recall (ending at the
   row's value), its teacher-forced trials dashed beside it.
-- ``comparison``: per task and method, median smoothness and median max error with
-  inter-quartile whiskers.
+- ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
+  smoothness as a ratio to the best known for the task, and the max error, medians with
+  inter-quartile whiskers on log axes.
 """
 
 from __future__ import annotations
@@ -18,15 +20,18 @@ import re
 from functools import lru_cache
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
 from workbench.history import ANSWERS
-from workbench.plotting import plot_postures
+from workbench.plotting import draw_sequence, draw_units, legend_handles, sequence_points, square_limits
 from workbench.results_io import read_table, trajectories
 from workbench.standard_tasks import load_task
+from workbench.standings import best_known, smoothness_ratios
 from workbench.study import FIGURES
+from workbench.task import Task
 
 FORMATS = (".png", ".svg")
 
@@ -38,13 +43,15 @@ def _slug(text: str) -> str:
 
 
 def save_figure(figure: Figure, stem: Path) -> list[Path]:
-    """Save ``figure`` as ``stem`` with every suffix of :data:`FORMATS`; the paths written."""
+    """Save ``figure`` as ``stem`` with every suffix of :data:`FORMATS`; the paths written. No
+    date and fixed SVG identifiers, so the same data give the same files, byte for byte."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
-    for suffix in FORMATS:
-        path = stem.with_suffix(suffix)
-        figure.savefig(path, dpi=120)
-        paths.append(path)
+    with matplotlib.rc_context({"svg.hashsalt": "workbench"}):  # the same figure, the same bytes
+        for suffix in FORMATS:
+            path = stem.with_suffix(suffix)
+            figure.savefig(path, dpi=120, metadata={"Date": None} if suffix in (".svg", ".pdf") else None)
+            paths.append(path)
     return paths
 
 
@@ -59,18 +66,63 @@ def best_rows(results: pd.DataFrame) -> pd.DataFrame:
 
 
 def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
-    paths = []
+    """Per task one figure of small multiples: a row per method (its best seed, :func:`best_rows`),
+    a column per sequence, every panel on the same axes' limits."""
     cells = dict(list(read_table(folder, "trajectories.csv").groupby(["task", "method", "param_hash", "seed"])))
-    for row in best_rows(results).itertuples():
-        cell = cells.get((row.task, row.method, row.param_hash, row.seed))
-        if cell is None:
-            continue
-        title = (f"{row.task} / {row.label}, seed {row.seed}\n{row.status}, max error {row.max_error:.2g}, "
-                 f"smoothness {row.smoothness:.3g}")
-        stem = folder / "figures" / "postures" / f"{_slug(row.task)}__{_slug(row.label)}"
-        plot_postures(_task(row.task), trajectories(cell), stem.with_suffix(FORMATS[0]), title, also=FORMATS[1:])
-        paths += [stem.with_suffix(suffix) for suffix in FORMATS]
+    paths = []
+    order = {label: k for k, label in enumerate(dict.fromkeys(results["label"]))}
+    for task_name, chosen in best_rows(results).groupby("task", sort=False):
+        chosen = chosen.sort_values("label", key=lambda labels: labels.map(order), kind="stable")
+        task = _task(task_name)
+        drawn = [(row, trajectories(cells[row.task, row.method, row.param_hash, row.seed]))
+                 for row in chosen.itertuples() if (row.task, row.method, row.param_hash, row.seed) in cells]
+        if drawn:
+            paths += save_figure(_posture_grid(task, drawn), folder / "figures" / "postures" / _slug(task_name))
     return paths
+
+
+def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
+    """Per method its axes, one per sequence: a row per method when there are several sequences,
+    else the methods wrapped three to a row."""
+    if sequences > 1:
+        return [list(line) for line in figure.subplots(methods, sequences, squeeze=False, sharex=True, sharey=True)]
+    columns = min(methods, 3)
+    axes = figure.subplots(-(-methods // columns), columns, squeeze=False, sharex=True, sharey=True).ravel()
+    for ax in axes[methods:]:
+        ax.set_visible(False)
+    return [[ax] for ax in axes[:methods]]
+
+
+def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
+    """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits."""
+    linked = hasattr(task.plant, "link_points")
+    sequences = len(task.sequences)
+    columns, lines = (sequences, len(drawn)) if sequences > 1 else (min(len(drawn), 3), -(-len(drawn) // 3))
+    size = 2.7 if columns > 2 else 3.3
+    figure = Figure(figsize=(max(size * columns, 6.0), size * lines + 1.1), layout="constrained")
+    panels = _posture_panels(figure, len(drawn), sequences)
+    if linked:
+        points = np.vstack([sequence_points(task, sequence, np.asarray(x))
+                            for _, xs in drawn for sequence, x in zip(task.sequences, xs)])
+        limits = square_limits(points)
+    for (row, xs), axes in zip(drawn, panels):
+        verdict = "satisfied" if row.satisfied else "NOT satisfied"
+        for k, (ax, sequence, x) in enumerate(zip(axes, task.sequences, xs)):
+            title = sequence.name if sequences > 1 else ""
+            if k == 0:
+                title = (f"{row.label}, seed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, smoothness "
+                         f"{row.smoothness:.3g}" + (f"\n{title}" if title else ""))
+            if linked:
+                draw_sequence(ax, task, sequence, np.asarray(x), title, limits=limits)
+            else:
+                draw_units(ax, np.asarray(x), title)
+            ax.title.set_color("black" if row.satisfied else "firebrick")
+            ax.label_outer()
+    if linked:
+        figure.legend(handles=legend_handles(), loc="outside lower center", ncols=2, fontsize=7)
+    figure.suptitle(f"{task.name}: each method's best seed\n(satisfied: the smoothest; otherwise the least max "
+                    f"error; red: not satisfied), on shared axes", fontsize=9)
+    return figure
 
 
 def _curves(histories: pd.DataFrame, by: str) -> pd.DataFrame:
@@ -137,44 +189,70 @@ def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str, dashed: bool =
         ax.fill_between(curves.index, q25, q75, color=colour, alpha=0.2, lw=0)
 
 
+ERROR_FLOOR = 1e-12
+"""Where the comparison draws a max error of exactly 0 (workspace units), on its log axis."""
+
+
+def _quartiles(values: pd.Series) -> tuple[float, float, float]:
+    values = values.dropna()
+    if values.empty:
+        return (np.nan, np.nan, np.nan)
+    q25, q50, q75 = values.quantile([0.25, 0.5, 0.75]).to_numpy()
+    return (q25, q50, q75)
+
+
 def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
-    """Two panels, tasks along x and one bar per method: the median smoothness of the satisfied
-    rows (a method with none on a task gets an ``x`` instead of a bar: an unsatisfied
-    trajectory's smoothness means nothing), and the median max error of all rows that ran."""
-    usable = results[results["status"] != "failed"]
+    """Three panels, tasks along x and one mark per method: the share of seeds satisfied; the
+    satisfied rows' smoothness as a ratio to the task's best-known (:mod:`workbench.standings`),
+    median and inter-quartile whiskers on a log axis, an ``x`` above where none is satisfied; the
+    max error of every row that ran, the same way, zeros drawn at :data:`ERROR_FLOOR`."""
+    usable = results[results["status"] != "failed"].copy()
+    usable["ratio"] = smoothness_ratios(usable, best_known(results))
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
-    figure = Figure(figsize=(min(16.0, 2.0 + 1.3 * len(tasks)), 7.0), layout="constrained")
-    smooth_ax, error_ax = figure.subplots(2, 1, sharex=True)
+    figure = Figure(figsize=(min(16.0, 3.0 + 1.3 * len(tasks)), 9.0), layout="constrained")
+    share_ax, ratio_ax, error_ax = figure.subplots(3, 1, sharex=True, height_ratios=[1.0, 1.6, 1.6])
     width = 0.8 / max(1, len(labels))
     positions = np.arange(len(tasks))
+    none_satisfied = []
     for k, label in enumerate(labels):
         offset = positions - 0.4 + width * (k + 0.5)
-        rows = usable[usable["label"] == label]
         colour = f"C{k % 10}"
-        for ax, column, subset in ((smooth_ax, "smoothness", rows[rows["satisfied"].astype(bool)]),
-                                   (error_ax, "max_error", rows)):
-            stats = np.array([subset[subset["task"] == t][column].quantile([0.25, 0.5, 0.75]).to_numpy()
-                              for t in tasks])  # (tasks, 3), NaN where there is no row
+        everything = results[results["label"] == label]
+        rows = usable[usable["label"] == label]
+        share = np.array([everything.loc[everything["task"] == t, "satisfied"].astype(bool).mean()
+                          if (everything["task"] == t).any() else np.nan for t in tasks])
+        share_ax.bar(offset, share, width, color=colour, label=label)
+        for ax, column in ((ratio_ax, "ratio"), (error_ax, "max_error")):
+            values = rows[column] if column == "ratio" else rows[column].clip(lower=ERROR_FLOOR)
+            stats = np.array([_quartiles(values[rows["task"] == t]) for t in tasks])  # (tasks, 3)
             q25, q50, q75 = stats.T
-            ax.bar(offset, q50, width, color=colour, label=label if ax is smooth_ax else None,
-                   yerr=[q50 - q25, q75 - q50], capsize=2, error_kw={"lw": 0.8})
-            if ax is smooth_ax:
-                missing = np.isnan(q50)
-                ax.plot(offset[missing], np.zeros(missing.sum()), "x", color=colour, ms=7, mew=2)
-    smooth_ax.set_ylabel("smoothness of satisfied rows\n(articulatory units²)")
-    error_ax.set_ylabel("max error (workspace units)")
+            ax.errorbar(offset, q50, yerr=[q50 - q25, q75 - q50], fmt="o", color=colour, ms=4.5, capsize=2,
+                        lw=0.9)
+        none_satisfied += [(x, colour) for x, ok in zip(offset, share) if ok == 0]
+    share_ax.set_ylim(0, 1.05)
+    share_ax.set_ylabel("share of seeds satisfied\n(higher is better)")
+    share_ax.legend(fontsize=8, ncols=min(5, len(labels)), loc="lower left", bbox_to_anchor=(0, 1.02))
+    ratio_ax.set_yscale("log")
+    ratio_ax.axhline(1.0, color="k", lw=0.8)
+    low, high = ratio_ax.get_ylim()
+    ceiling = max(high, 2.0)
+    for x, colour in none_satisfied:
+        ratio_ax.plot(x, ceiling, "x", color=colour, ms=7, mew=2, clip_on=False)
+    ratio_ax.set_ylim(min(low, 0.95), ceiling * 1.3)
+    ratio_ax.set_ylabel("smoothness ÷ best known,\nsatisfied rows (log; lower is better)")
     error_ax.set_yscale("log")
+    error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
+    error_ax.set_ylabel(f"max error, all rows (workspace units;\nlog; lower is better; 0 drawn at {ERROR_FLOOR:g})")
     for i, task in enumerate(tasks):
-        tolerance = _task(task).tolerance
-        error_ax.hlines(tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
+        error_ax.hlines(_task(task).tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
     error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)
-    smooth_ax.set_title("median over seeds with inter-quartile whiskers; x: no satisfied row; "
-                        "dotted: each task's tolerance", fontsize=9)
-    smooth_ax.set_ylim(0, 1.2 * smooth_ax.get_ylim()[1])  # room for the legend above the bars
-    smooth_ax.legend(fontsize=8, ncols=min(5, len(labels)), loc="upper right")
-    for ax in (smooth_ax, error_ax):
-        ax.grid(alpha=0.3, axis="y")
+    for ax in (share_ax, ratio_ax, error_ax):
+        ax.grid(alpha=0.3, axis="y", which="both")
+        for i in positions[1:]:
+            ax.axvline(i - 0.5, color="0.85", lw=0.6)
+    figure.suptitle("Median over seeds with inter-quartile whiskers. Ratio 1: the smoothest satisfying trajectory "
+                    "known for the task; x: no satisfied seed (no ratio). Dotted: each task's tolerance.", fontsize=9)
     return save_figure(figure, folder / "figures" / "comparison")
 
 

@@ -1,8 +1,9 @@
 """Figures of solutions, in the manner of the paper's Figure 9.
 
 Each panel overlays a sequence's postures, step by step, from light to dark (each endpoint
-numbered with its step), the base as a square and the buttons (the ``eq`` targets) as circles. Plants without links (linear or function plants) are drawn
-as each articulatory unit's value over the steps. Figures use :class:`matplotlib.figure.Figure`
+numbered with its step just beyond the hand, clear of the button it touches), the base as a square
+and the buttons (the ``eq`` targets) as circles, with a key to all three. Plants without links
+(linear or function plants) are drawn as each articulatory unit's value over the steps. Figures use :class:`matplotlib.figure.Figure`
 directly, so no GUI backend is ever needed.
 """
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from workbench.constraints import ButtonConstraint
 from workbench.task import Sequence, Task
@@ -32,34 +34,57 @@ def _buttons(sequence: Sequence, dims: int) -> np.ndarray:
     return np.array(points).reshape(-1, 2)
 
 
-def _square_limits(points: np.ndarray, margin: float = 0.08, least: float = 0.6) -> tuple:
+def square_limits(points: np.ndarray, margin: float = 0.08, least: float = 0.6) -> tuple:
     """Equal x and y ranges around ``points`` (k, 2), at least ``least`` wide."""
     low, high = points.min(axis=0), points.max(axis=0)
     centre, half = 0.5 * (low + high), max(0.5 * float(np.max(high - low)) + margin, 0.5 * least)
     return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
 
 
-def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str) -> None:
-    """Overlay ``x`` (n, dof), the postures of ``sequence``'s steps, on ``ax``, light to dark,
-    with the base, the step numbers at the endpoints and the buttons."""
+def sequence_points(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
+    """Every 2-D point a drawing of ``x`` (n, dof) on ``sequence`` shows: joints and buttons."""
+    points = [line[:, :2] for posture in x for line in task.plant.link_points(posture)]
+    points.append(_buttons(sequence, len(getattr(task.plant, "coords", "xy"))))
+    return np.vstack(points)
+
+
+STEP_LABEL_OFFSET = 10.0
+"""Points between an endpoint and its step number, beyond the hand along the last link: clear of
+the button circle (11 points across) the endpoint sits on, and of the arm itself."""
+
+
+def _number_step(ax, step: int, line: np.ndarray, colour) -> None:
+    """Write ``step`` just beyond the endpoint of ``line`` (a chain's points), along its last link."""
+    point = line[-1, :2]
+    reach = point - line[-2, :2] if len(line) > 1 else np.array([0.0, 1.0])
+    norm = float(np.hypot(*reach))
+    direction = reach / norm if norm > 1e-9 else np.array([0.0, 1.0])
+    ax.annotate(str(step), point, textcoords="offset points", xytext=STEP_LABEL_OFFSET * direction, fontsize=6,
+                color=colour, ha="center", va="center")
+
+
+def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str,
+                  limits: tuple | None = None, numbers: bool = True) -> None:
+    """Overlay ``x`` (n, dof), the postures of ``sequence``'s steps, on ``ax``, light (first step)
+    to dark (last), with the base (square), the buttons (circles) and, if ``numbers``, each step's
+    number beside its endpoints. ``limits`` (x and y ranges) default to the drawing's own."""
     plant = task.plant
     shades = np.linspace(0.35, 1.0, len(x))
-    drawn = []
+    buttons = _buttons(sequence, len(getattr(plant, "coords", "xy")))
+    drawn = sequence_points(task, sequence, x)
     for step, (shade, posture) in enumerate(zip(shades, x), 1):
+        colour = (0.1, 0.2, 0.6, shade)
         lines = plant.link_points(posture)
         for line in lines:
-            ax.plot(line[:, 0], line[:, 1], "-o", color=(0.1, 0.2, 0.6, shade), lw=1.6, ms=2.5)
-            drawn.append(line[:, :2])
+            ax.plot(line[:, 0], line[:, 1], "-o", color=colour, lw=1.6, ms=2.5)
         base = lines[0][0]
         ax.plot(base[0], base[1], "s", color=(0.2, 0.2, 0.2, shade), ms=6)
-        for line in lines:
-            ax.annotate(str(step), line[-1, :2], textcoords="offset points", xytext=(3, 3), fontsize=6,
-                        color=(0.1, 0.2, 0.6, shade))
-    buttons = _buttons(sequence, len(getattr(plant, "coords", "xy")))
+        if numbers:
+            for line in lines:
+                _number_step(ax, step, line, colour)
     if len(buttons):
         ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=11, mew=1.5)
-        drawn.append(buttons)
-    xlim, ylim = _square_limits(np.vstack(drawn))
+    xlim, ylim = limits or square_limits(drawn)
     ax.set_aspect("equal")
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
@@ -70,7 +95,19 @@ def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str)
     ax.set_title(title, fontsize=9)
 
 
-def _draw_units(ax, x: np.ndarray, title: str) -> None:
+def legend_handles() -> list[Line2D]:
+    """The key of a posture drawing: base, buttons, first and last step's posture."""
+    return [
+        Line2D([], [], ls="none", marker="s", color=(0.2, 0.2, 0.2), ms=6, label="base"),
+        Line2D([], [], ls="none", marker="o", mfc="none", mec="crimson", ms=11, mew=1.5, label="button (target)"),
+        Line2D([], [], marker="o", color=(0.1, 0.2, 0.6, 0.35), lw=1.6, ms=2.5, label="first step's posture"),
+        Line2D([], [], marker="o", color=(0.1, 0.2, 0.6, 1.0), lw=1.6, ms=2.5,
+               label="last step's posture (numbers: steps)"),
+    ]
+
+
+def draw_units(ax, x: np.ndarray, title: str) -> None:
+    """Each articulatory unit's value over the steps (a plant without links)."""
     steps = np.arange(1, len(x) + 1)
     for unit in range(x.shape[1]):
         ax.plot(steps, x[:, unit], "-o", label=f"x{unit + 1}")
@@ -98,11 +135,13 @@ def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str
         if drawable:
             draw_sequence(ax, task, sequence, np.asarray(x), label)
         else:
-            _draw_units(ax, np.asarray(x), label)
+            draw_units(ax, np.asarray(x), label)
     for ax in axes[count:]:
         ax.set_visible(False)
     if title:
         figure.suptitle(title, fontsize=10)
+    if drawable:
+        figure.legend(handles=legend_handles(), loc="outside lower center", ncols=4, fontsize=7)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     for target in (path, *(path.with_suffix(suffix) for suffix in also)):

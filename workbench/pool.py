@@ -131,11 +131,11 @@ def failed_output(cell: Cell, message: str, wall_s: float) -> CellOutput:
     """The row of a cell that could not be computed (time limit, dead worker)."""
     from workbench.metrics import failed_metrics
     from workbench.registry import make
-    from workbench.runner import Result
+    from workbench.runner import Result, declared_failure
 
     method = make(cell.method, **cell.param_dict)
     result = Result(cell.task, cell.method, method.param_dict(), cell.seed, failed_metrics(message), wall_s,
-                    None, cell.study, cell.label, unit=method.unit)
+                    None, cell.study, cell.label, unit=method.unit, known_failure=declared_failure(method, cell.task))
     return CellOutput(result.row())
 
 

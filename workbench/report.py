@@ -1,4 +1,5 @@
-"""``summary.md``: per task, the methods side by side, from ``results.csv`` alone.
+"""``summary.md``: the leaderboard, then per task the methods side by side, from the folder's files
+alone (``results.csv``, ``runs.jsonl``).
 
 Each figure is the median over seeds with a 95% bootstrap interval of the median (2000 resamples
 of the seeds, a fixed generator, so the same rows give the same summary). The page names
@@ -15,6 +16,14 @@ import pandas as pd
 
 from workbench.provenance import runs_paragraph
 from workbench.results_io import read_table
+from workbench.standings import (
+    RATIO_SHIFT,
+    SMOOTHNESS_FLOOR,
+    TIME_SHIFT,
+    best_known,
+    leaderboard,
+    smoothness_ratios,
+)
 
 RESAMPLES = 2000
 
@@ -38,7 +47,7 @@ def _format(stat: tuple[float, float, float], style: str) -> str:
     if not np.isfinite(median):
         return "–"
     fmt = (lambda v: f"{v:.2e}") if style == "e" else (lambda v: f"{v:.4g}")
-    if not np.isfinite(low):
+    if not np.isfinite(low) or low == high:  # one value, or every resample gives the same median
         return fmt(median)
     return f"{fmt(median)} [{fmt(low)}, {fmt(high)}]"
 
@@ -58,63 +67,135 @@ def setup_table(results: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def task_table(rows: pd.DataFrame) -> str:
+def _g(value: float, digits: int = 3) -> str:
+    return f"{value:.{digits}g}" if np.isfinite(value) else "–"
+
+
+def leaderboard_table(results: pd.DataFrame, best: pd.DataFrame) -> str:
+    """The leaderboard (:func:`workbench.standings.leaderboard`) as Markdown, best first."""
+    lines = ["| method | satisfied | smoothness × best (satisfied rows) | wall time (s) | seconds to tol "
+             "(rows reaching it) | failed | known failures |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    for r in leaderboard(results, best).itertuples():
+        lines.append(f"| {r.label} | {r.satisfied}/{r.rows} ({100 * r.share_satisfied:.0f}%) "
+                     f"| {_g(r.smoothness_ratio)} ({r.satisfied}) | {_g(r.wall_s)} "
+                     f"| {_g(r.seconds_to_tol)} ({r.reached_tol}) | {r.failed} | {r.known_failures} |")
+    return "\n".join(lines)
+
+
+LEADERBOARD_TEXT = (
+    "Per method and parameter set, over every task and seed. **satisfied**: the rows whose every "
+    "step's configurational error is within the task's tolerance with the postures in bounds, and "
+    "their share. **smoothness × best**: each satisfied row's smoothness S (1/2 sum |x_i - x_{i-1}|^2, "
+    "articulatory units squared) as a ratio (S + e) / (S* + e) to its task's best-known smoothness S* "
+    "(the least of the study's satisfied rows over every method and seed, or the task file's "
+    f"`reference_smoothness` where that is less; e = {SMOOTHNESS_FLOOR:g} keeps a task whose best "
+    "trajectory does not move finite), combined over the method's satisfied rows (their number in "
+    "brackets) by a geometric mean (shift "
+    f"{RATIO_SHIFT:g}: every ratio is at least 1); 1 means the smoothest trajectory known on every task it "
+    "satisfies. Unsatisfied rows have no ratio. **wall time** and **seconds to tol**: the shifted "
+    f"geometric mean exp(mean(log(t + s))) - s with s = {TIME_SHIFT * 1e3:g} ms (times below a "
+    "millisecond differ by the timer and the scheduler, not the method) of every row's seconds in "
+    "`solve`, and of the seconds until the first answer within tolerance over the rows that reached it "
+    "(their number in brackets). **known failures**: the tasks on which the method declares a known "
+    "failure (`Method.known_failures`). Sorted by share satisfied, then smoothness ratio, then wall "
+    "time. Lower is better in every column but satisfied."
+)
+
+
+def _satisfied_cell(group: pd.DataFrame) -> str:
+    satisfied = int((group["satisfied"].astype(bool) & (group["status"] != "failed")).sum())
+    failed = int((group["status"] == "failed").sum())
+    known = group["known_failure"]
+    return (f"{satisfied}/{len(group)}" + (f" ({failed} failed)" if failed else "")
+            + (" (known failure)" if (known != "").any() else ""))
+
+
+def _wall_cell(group: pd.DataFrame) -> str:
+    """Median wall time per row with its interval; for rows that share a batch's time, the
+    batch's seconds and how many rows share them (an interval of equal shares would say nothing)."""
+    shared = int(group["shared_by"].max())
+    if shared > 1:
+        batch = group["wall_s"] * group["shared_by"]
+        return f"{_g(float(batch.median()), 4)} per batch of {shared} seeds ({_g(float(group['wall_s'].median()), 4)} each)"
+    return _format(bootstrap_median(group["wall_s"]), "g")
+
+
+def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
     """The Markdown table of one task's rows: one line per method label."""
+    ratios = smoothness_ratios(rows, best)
     lines = [
-        "| method | rows | satisfied | smoothness | max error | rms error | iterations to tol | seconds to tol "
-        "| wall time (s) |",
+        ("| method | satisfied | smoothness (satisfied rows) | × best | max error (all rows) "
+         "| unsatisfied rows: max error, smoothness | iterations to tol | seconds to tol | wall time (s) |"),
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for label, group in rows.groupby("label", sort=False):
-        satisfied = int(group["satisfied"].astype(bool).sum())
-        failed = int((group["status"] == "failed").sum())
-        rate = f"{satisfied}/{len(group)}" + (f" ({failed} failed)" if failed else "")
+        ran = group[group["status"] != "failed"]
+        good = ran[ran["satisfied"].astype(bool)]
+        bad = ran[~ran["satisfied"].astype(bool)]
+        missed = (f"{len(bad)}: {_format(bootstrap_median(bad['max_error']), 'e')}, "
+                  f"{_format(bootstrap_median(bad['smoothness']), 'g')}" if len(bad) else "–")
+        iterations = _format(bootstrap_median(group["iterations_to_tol"]), "g")
         lines.append(
-            f"| {label} | {len(group)} | {rate} "
-            f"| {_format(bootstrap_median(group['smoothness']), 'g')} "
-            f"| {_format(bootstrap_median(group['max_error']), 'e')} "
-            f"| {_format(bootstrap_median(group['rms_error']), 'e')} "
-            f"| {_format(bootstrap_median(group['iterations_to_tol']), 'g')} {_units(group)} "
+            f"| {label} | {_satisfied_cell(group)} "
+            f"| {_format(bootstrap_median(good['smoothness']), 'g')} ({len(good)}) "
+            f"| {_g(float(ratios[good.index].median()) if len(good) else np.nan)} "
+            f"| {_format(bootstrap_median(ran['max_error']), 'e')} "
+            f"| {missed} "
+            f"| {iterations}{'' if iterations == '–' else ' ' + _units(group)} "
             f"| {_format(bootstrap_median(group['seconds_to_tol']), 'g')} "
-            f"| {_format(bootstrap_median(group['wall_s']), 'g')} |"
+            f"| {_wall_cell(group)} |"
         )
     return "\n".join(lines)
 
 
-def summary_markdown(results: pd.DataFrame, provenance: str = "") -> str:
-    """The whole summary page for a results table."""
+TASK_TEXT = (
+    "Per task and method: how many rows (seeds) are satisfied; the median over seeds with a 95% "
+    "bootstrap interval of the median in brackets (none where every resample gives the same median) of the satisfied rows' smoothness (their number "
+    "in brackets) and its median ratio to the task's best-known smoothness (as in the leaderboard); "
+    "the max configurational error (workspace units) of every row that ran; the unsatisfied rows' "
+    "number, max error and smoothness, apart; iterations until the error was within tolerance, in "
+    "each method's own unit (the first answer of its history, as the workbench evaluates it, within "
+    "tolerance); seconds since `solve` began until then; and the wall time per solve. Wall time "
+    "excludes each method's one-time setup of a process (imports, compilation, cached symbolic "
+    "builds), given in the last table; a batched method's seeds (the learner's, learned together) "
+    "share one batch's time, given as the batch's seconds. A method that declares a known failure "
+    "on a task is marked so, with its reason below the table."
+)
+
+
+def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str]:
+    reference = best.loc[task]
+    known = (f"{_g(float(reference['smoothness']), 4)} ({reference['source']})" if reference["source"]
+             else "none (no row is satisfied)")
+    parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.", "", task_table(rows, best)]
+    declared = rows[rows["known_failure"] != ""].drop_duplicates("label")
+    if len(declared):
+        parts += ["", "Known failures (declared by the method):", ""]
+        parts += [f"- {r.label}: {r.known_failure}" for r in declared.itertuples()]
+    failures = rows[rows["status"] == "failed"]
+    if len(failures):
+        parts += ["", "Failed rows:", ""]
+        parts += [f"- {r.label}, seed {r.seed}: {r.message}" for r in failures.itertuples()]
+    return parts
+
+
+def summary_markdown(results: pd.DataFrame, provenance: str = "",
+                     references: dict[str, float | None] | None = None) -> str:
+    """The whole summary page for a results table; ``references`` as for
+    :func:`workbench.standings.best_known`."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
-    parts = [
-        f"# Study summary: {studies}",
-        "",
-        provenance,
-        "",
-        "Per task and method: the number of rows (seeds), how many are satisfied (every step's "
-        "configurational error within the task's tolerance, postures within bounds), and the median "
-        "over seeds with a 95% bootstrap interval of the median, in brackets, of smoothness "
-        "(1/2 sum |x_i - x_{i-1}|^2, articulatory units, closing step of cyclic sequences included), "
-        "max and RMS configurational error (workspace units), iterations until the error was within "
-        "tolerance in each method's own unit (the first record of its history, as the workbench evaluates "
-        "it, within tolerance), seconds since the solve began until then, and wall time per solve. Wall "
-        "time excludes each method's one-time setup of a process (imports, compilation, cached symbolic "
-        "builds), given once in the table below; the rows of a batched method (the learner, its seeds "
-        "learned together) share the batch's time equally.",
-        "",
-        "### One-time setup",
-        "",
-        setup_table(results),
-    ]
+    best = best_known(results, references)
+    parts = [f"# Study summary: {studies}", "", provenance, "", "## Leaderboard", "",
+             leaderboard_table(results, best), "", LEADERBOARD_TEXT, "", "## Per task", "", TASK_TEXT]
     for task, rows in results.groupby("task", sort=False):
-        parts += ["", f"## {task}", "", task_table(rows)]
-        failures = rows[rows["status"] == "failed"]
-        if len(failures):
-            parts += ["", "Failed rows:", ""]
-            parts += [f"- {r.label}, seed {r.seed}: {r.message}" for r in failures.itertuples()]
+        parts += _task_section(task, rows, best)
+    parts += ["", "## One-time setup", "", setup_table(results)]
     return "\n".join(parts) + "\n"
 
 
 def write_summary(folder: str | Path) -> Path:
-    """Write ``summary.md`` in ``folder`` from its ``results.csv``."""
+    """Write ``summary.md`` in ``folder`` from its ``results.csv`` and ``runs.jsonl``."""
     folder = Path(folder)
     path = folder / "summary.md"
     path.write_text(summary_markdown(read_table(folder, "results.csv"), runs_paragraph(folder)), encoding="utf-8")

@@ -35,6 +35,8 @@ KEY = ("study", "task", "method", "param_hash", "seed")
 HISTORY_COLUMNS = (*KEY, "iteration", "unit", "kind", "start", "seconds", "error", "smoothness", "objective",
                    "best_objective")
 TRAJECTORY_COLUMNS = (*KEY, "sequence", "step", "x")
+TEXT_COLUMNS = ("message", "known_failure")
+"""Result columns that are free text: an empty cell reads as ``""``, not NaN."""
 FILES = {"results.csv": RESULT_COLUMNS, "histories.csv": HISTORY_COLUMNS,
          "trajectories.csv": TRAJECTORY_COLUMNS}
 
@@ -148,11 +150,17 @@ class ResultStore:
 
 
 def read_table(folder: Path, name: str) -> pd.DataFrame:
-    """One of the tables as a DataFrame, with keys typed (``param_hash`` as text)."""
+    """One of the tables as a DataFrame, with keys typed (``param_hash`` as text) and the
+    :data:`TEXT_COLUMNS` as text."""
     path = Path(folder) / name
     if not path.exists():
         raise FileNotFoundError(f"{path} does not exist: run the study first")
-    return pd.read_csv(path, dtype={"param_hash": str, "study": str, "message": str}, keep_default_na=True)
+    frame = pd.read_csv(path, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)},
+                        keep_default_na=True)
+    for column in TEXT_COLUMNS:
+        if column in frame:
+            frame[column] = frame[column].fillna("")
+    return frame
 
 
 def trajectories(frame: pd.DataFrame) -> list:

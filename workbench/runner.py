@@ -24,8 +24,8 @@ from workbench.task import Task
 RESULT_COLUMNS: tuple[str, ...] = (
     "study", "task", "method", "label", "param_hash", "seed",
     "status", "satisfied", "max_error", "rms_error", "smoothness", "smoothness_joint",
-    "objective", "iterations", "unit", "iterations_to_tol", "seconds_to_tol", "wall_s", "setup_s", "message",
-    "params",
+    "objective", "iterations", "unit", "iterations_to_tol", "seconds_to_tol", "wall_s", "setup_s", "shared_by",
+    "known_failure", "message", "params",
 )
 
 
@@ -45,6 +45,10 @@ class Result:
 
     Attributes:
         wall_s: Seconds in ``solve`` (a batch's seconds shared equally by its seeds).
+        shared_by: How many rows share ``wall_s`` and ``setup_s`` equally (the seeds of one
+            batch of a ``batched`` method; 1 for a row timed alone).
+        known_failure: The method's declared :class:`~workbench.method.KnownFailure` on this
+            task (``"<status>: <reason>"``), or ``""`` where it declares none.
         setup_s: Seconds in the method's one-time :meth:`~workbench.method.Method.setup`
             before it (near zero once a process has paid it).
         history: The solution's history as the workbench evaluated it (``None`` if there is no
@@ -64,6 +68,8 @@ class Result:
     setup_s: float = 0.0
     history: EvaluatedHistory | None = None
     unit: str = "iteration"
+    shared_by: int = 1
+    known_failure: str = ""
 
     def row(self) -> dict[str, Any]:
         """The result row, with the columns of :data:`RESULT_COLUMNS` in order."""
@@ -71,10 +77,16 @@ class Result:
         values.update(
             study=self.study, task=self.task, method=self.method, label=self.label or self.method,
             seed=self.seed, param_hash=param_hash(self.params), wall_s=self.wall_s, setup_s=self.setup_s,
-            unit=self.unit,
+            unit=self.unit, shared_by=self.shared_by, known_failure=self.known_failure,
             params=json.dumps(self.params, sort_keys=True, default=str),
         )
         return {column: values[column] for column in RESULT_COLUMNS}
+
+
+def declared_failure(method: Method, task_name: str) -> str:
+    """The method's declared known failure on ``task_name`` as ``"<status>: <reason>"``, or ``""``."""
+    failure = type(method).known_failures.get(task_name)
+    return "" if failure is None else f"{failure.status}: {failure.reason}"
 
 
 def _failure(error: Exception) -> str:
@@ -125,7 +137,7 @@ def _solved(method: Method, task: Task, seeds: list[int], study: str, label: str
     def result(seed: int, metrics: Metrics, wall: float, solution: Solution | None = None,
                history: EvaluatedHistory | None = None) -> Result:
         return Result(task.name, method.name, method.param_dict(), seed, metrics, wall, solution, study, label,
-                      setup_s / len(seeds), history, method.unit)
+                      setup_s / len(seeds), history, method.unit, len(seeds), declared_failure(method, task.name))
 
     setup_s, problem = _setup(method, task)
     if problem:

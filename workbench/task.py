@@ -187,6 +187,10 @@ class Task:
         constraints: Hard constraints on ``x`` itself, in force at every step.
         criteria: Optimality criteria on ``x``, with annealed gains.
         description: One line for ``workbench list``.
+        reference_smoothness: The smoothness (articulatory units squared) of the smoothest
+            satisfying trajectory known for this task from outside the study (e.g. a long
+            multi-start optimisation), or ``None``; reports measure every method against the
+            least of it and every satisfied row of the study.
     """
 
     name: str
@@ -198,6 +202,7 @@ class Task:
     constraints: tuple[ArticulatoryConstraint, ...] = ()
     criteria: tuple[Criterion, ...] = ()
     description: str = ""
+    reference_smoothness: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, Plant):
@@ -206,6 +211,9 @@ class Task:
             raise TaskError("sequences is empty: a task needs at least one sequence")
         if not np.isfinite(self.tolerance) or self.tolerance <= 0:
             raise TaskError(f"tolerance must be a positive number, got {self.tolerance}")
+        if self.reference_smoothness is not None and not (np.isfinite(self.reference_smoothness)
+                                                          and self.reference_smoothness >= 0):
+            raise TaskError(f"reference_smoothness must be a finite number >= 0, got {self.reference_smoothness}")
         k = self.plant.target_dim
         names = [s.name for s in self.sequences]
         if len(set(names)) != len(names):

@@ -20,7 +20,8 @@ Beyond DESIGN.md: ``buttons`` with ``assign = "closest"`` or a fixed list of end
 with 0-based ``components``, or ``function = "linear"`` with ``matrix``; then ``targets``,
 ``kinds``, ``lower``, ``upper`` as for a step); ``[[criteria]]`` (``function = "norm"``,
 optional ``center``, ``target``, ``gain``, ``schedule``, ``horizon``); ``gain`` (``Gamma``: a
-list for its diagonal or a matrix); per-sequence ``cyclic``.
+list for its diagonal or a matrix); per-sequence ``cyclic``; ``reference_smoothness``, the smoothness of the smoothest satisfying
+trajectory known for the task (reports measure every method's smoothness as a ratio to it).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ MAX_STEPS = 100_000  # per sequence: larger files are refused rather than exhaus
 MAX_SEQUENCES = 10_000
 
 TOP_KEYS = {"name", "description", "plant", "cyclic", "tolerance", "gain", "smoothness",
-            "sequences", "constraints", "criteria"}
+            "sequences", "constraints", "criteria", "reference_smoothness"}
 SEQUENCE_KEYS = {"name", "targets", "buttons", "kinds", "lower", "upper", "assign", "cyclic"}
 SMOOTHNESS_KEYS = {"weight", "mask", "domain", "posture", "posture_weight"}
 CONSTRAINT_KEYS = {"function", "components", "matrix", "targets", "kinds", "lower", "upper"}
@@ -105,6 +106,8 @@ def _build(data: dict[str, Any], base_dir: Path | None) -> Task:
         constraints=tuple(_constraint(c, n) for n, c in enumerate(_list(data.get("constraints", []), "constraints"))),
         criteria=tuple(_criterion(c, n) for n, c in enumerate(_list(data.get("criteria", []), "criteria"))),
         description=_string(data.get("description", ""), "description"),
+        reference_smoothness=(_number(data["reference_smoothness"], "reference_smoothness")
+                              if "reference_smoothness" in data else None),
     )
 
 

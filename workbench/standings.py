@@ -1,0 +1,120 @@
+"""How far each method is from the best: smoothness ratios and the leaderboard of a study.
+
+One home for the numbers that rank methods, read by ``summary.md`` (:mod:`workbench.report`)
+and the comparison figure (:mod:`workbench.figures`):
+
+- A task's **best-known smoothness** ``S*`` is the least smoothness (articulatory units squared)
+  of its satisfied rows, over every method and seed of the study, or the task's stated
+  ``reference_smoothness`` where that is less (:attr:`workbench.task.Task.reference_smoothness`).
+- A satisfied row's **smoothness ratio** is ``(S + e) / (S* + e)``, with ``e`` =
+  :data:`SMOOTHNESS_FLOOR`: 1 for the smoothest trajectory known, 2 for one twice as rough; the
+  floor keeps a task whose best trajectory does not move (``S* = 0``) finite. Unsatisfied rows
+  have no ratio: the smoothness of a trajectory that misses its targets ranks nothing.
+- The **shifted geometric mean** of positive values ``v_i`` with shift ``s`` is
+  ``exp(mean(log(v_i + s))) - s``: a typical factor that neither a few large outliers (as in an
+  arithmetic mean) nor a few tiny values (as in a plain geometric mean) dominate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from workbench.errors import WorkbenchError
+
+SMOOTHNESS_FLOOR = 1e-6
+"""``e`` of the smoothness ratio, articulatory units squared."""
+
+RATIO_SHIFT = 0.0
+"""Shift of the ratios' geometric mean: none, each ratio being at least 1."""
+
+TIME_SHIFT = 1e-3
+"""Shift of the times' geometric mean, seconds: differences below a millisecond are the timer's
+and the scheduler's, not the method's."""
+
+
+def shifted_geometric_mean(values, shift: float) -> float:
+    """``exp(mean(log(v + shift))) - shift`` over the finite ``values`` (NaN if there are none)."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return float("nan")
+    if np.any(values + shift <= 0):
+        raise ValueError(f"the shifted geometric mean needs values > {-shift}, got {values.min()}")
+    return float(np.exp(np.mean(np.log(values + shift))) - shift)
+
+
+def _satisfied(results: pd.DataFrame) -> pd.Series:
+    return results["satisfied"].astype(bool) & (results["status"] != "failed")
+
+
+def reference_smoothness(task: str) -> float | None:
+    """The stated ``reference_smoothness`` of the task named ``task``, where it can be loaded."""
+    from workbench.standard_tasks import load_task
+
+    try:
+        return load_task(task).reference_smoothness
+    except (WorkbenchError, OSError):
+        return None
+
+
+def best_known(results: pd.DataFrame, references: dict[str, float | None] | None = None) -> pd.DataFrame:
+    """Per task (the index): ``smoothness`` ``S*``, and ``source``, where it comes from (``label,
+    seed N``, or ``the task's reference``); NaN and ``""`` where no row is satisfied and no
+    reference is stated. ``references`` maps task to stated value (by default each task's own,
+    :func:`reference_smoothness`)."""
+    tasks = list(dict.fromkeys(results["task"]))
+    if references is None:
+        references = {task: reference_smoothness(task) for task in tasks}
+    satisfied = results[_satisfied(results)]
+    out = []
+    for task in tasks:
+        rows = satisfied[satisfied["task"] == task].sort_values(["smoothness", "seed"], kind="stable")
+        best, source = float("nan"), ""
+        if len(rows):
+            first = rows.iloc[0]
+            best, source = float(first["smoothness"]), f"{first['label']}, seed {int(first['seed'])}"
+        stated = references.get(task)
+        if stated is not None and not best <= stated:  # NaN best: the reference alone
+            best, source = float(stated), "the task's reference"
+        out.append({"task": task, "smoothness": best, "source": source})
+    return pd.DataFrame(out, columns=["task", "smoothness", "source"]).set_index("task")
+
+
+def smoothness_ratios(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.Series:
+    """Per row, ``(S + e) / (S* + e)`` where the row is satisfied, NaN elsewhere."""
+    best = best_known(results) if best is None else best
+    reference = results["task"].map(best["smoothness"]).to_numpy(dtype=float)
+    ratio = (results["smoothness"].to_numpy(dtype=float) + SMOOTHNESS_FLOOR) / (reference + SMOOTHNESS_FLOOR)
+    return pd.Series(np.where(_satisfied(results), ratio, np.nan), index=results.index, name="smoothness_ratio")
+
+
+LEADERBOARD_COLUMNS = ("label", "rows", "satisfied", "share_satisfied", "smoothness_ratio", "wall_s",
+                       "reached_tol", "seconds_to_tol", "failed", "known_failures")
+
+
+def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per method label over every task and seed: ``rows``; ``satisfied`` rows and their
+    ``share_satisfied``; ``smoothness_ratio``, the shifted geometric mean (:data:`RATIO_SHIFT`) of
+    the satisfied rows' smoothness ratios; ``wall_s``, that of every row's wall time
+    (:data:`TIME_SHIFT`); ``reached_tol``, the rows whose error came within tolerance, and
+    ``seconds_to_tol``, the shifted geometric mean of their seconds until then; ``failed`` rows;
+    ``known_failures``, the tasks on which the method declares a known failure. Sorted by share
+    satisfied (most first), then smoothness ratio, then wall time."""
+    ratios = smoothness_ratios(results, best)
+    out = []
+    for label, rows in results.groupby("label", sort=False):
+        satisfied = int(ratios[rows.index].notna().sum())
+        reached = rows["seconds_to_tol"].dropna()
+        declared = rows.loc[rows["known_failure"] != "", "task"]
+        out.append({
+            "label": label, "rows": len(rows), "satisfied": satisfied, "share_satisfied": satisfied / len(rows),
+            "smoothness_ratio": shifted_geometric_mean(ratios[rows.index], RATIO_SHIFT),
+            "wall_s": shifted_geometric_mean(rows["wall_s"], TIME_SHIFT),
+            "reached_tol": len(reached), "seconds_to_tol": shifted_geometric_mean(reached, TIME_SHIFT),
+            "failed": int((rows["status"] == "failed").sum()), "known_failures": declared.nunique(),
+        })
+    board = pd.DataFrame(out, columns=list(LEADERBOARD_COLUMNS))
+    board["_ratio"] = board["smoothness_ratio"].fillna(np.inf)
+    board = board.sort_values(["share_satisfied", "_ratio", "wall_s"], ascending=[False, True, True], kind="stable")
+    return board.drop(columns="_ratio").reset_index(drop=True)
