@@ -100,6 +100,7 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
     columns, lines = (sequences, len(drawn)) if sequences > 1 else (min(len(drawn), 3), -(-len(drawn) // 3))
     size = 2.7 if columns > 2 else 3.3
     figure = Figure(figsize=(max(size * columns, 6.0), size * lines + 1.1), layout="constrained")
+    figure.get_layout_engine().set(h_pad=0.1)  # room between a panel and the two-line title below it
     panels = _posture_panels(figure, len(drawn), sequences)
     if linked:
         points = np.vstack([sequence_points(task, sequence, np.asarray(x))
@@ -243,7 +244,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     ratio_ax.set_ylabel("smoothness ÷ best known,\nsatisfied rows (log; lower is better)")
     error_ax.set_yscale("log")
     error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
-    error_ax.set_ylabel(f"max error, all rows (workspace units;\nlog; lower is better; 0 drawn at {ERROR_FLOOR:g})")
+    error_ax.set_ylabel(f"max error, all rows (workspace units;\nlog; lower is better;\nbelow {ERROR_FLOOR:g}, 0 included: "
+                        f"drawn at {ERROR_FLOOR:g})")
     for i, task in enumerate(tasks):
         error_ax.hlines(_task(task).tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
     error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)

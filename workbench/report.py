@@ -47,7 +47,7 @@ def _format(stat: tuple[float, float, float], style: str) -> str:
     if not np.isfinite(median):
         return "–"
     fmt = (lambda v: f"{v:.2e}") if style == "e" else (lambda v: f"{v:.4g}")
-    if not np.isfinite(low) or low == high:  # one value, or every resample gives the same median
+    if not np.isfinite(low) or fmt(low) == fmt(high):  # one value, or an interval too narrow to print
         return fmt(median)
     return f"{fmt(median)} [{fmt(low)}, {fmt(high)}]"
 
@@ -151,7 +151,7 @@ def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
 
 TASK_TEXT = (
     "Per task and method: how many rows (seeds) are satisfied; the median over seeds with a 95% "
-    "bootstrap interval of the median in brackets (none where every resample gives the same median) of the satisfied rows' smoothness (their number "
+    "bootstrap interval of the median in brackets (none where it is too narrow to print) of the satisfied rows' smoothness (their number "
     "in brackets) and its median ratio to the task's best-known smoothness (as in the leaderboard); "
     "the max configurational error (workspace units) of every row that ran; the unsatisfied rows' "
     "number, max error and smoothness, apart; iterations until the error was within tolerance, in "
