@@ -92,9 +92,7 @@ def test_failures_and_hangs_become_the_same_rows_beside_three_cpu_bound_processe
 RUNNER = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
-    from workbench.figures import draw_figures
-from workbench.registry import load_plugin
-from workbench.report import write_summary
+    from workbench.registry import load_plugin
     from workbench.study_runner import run_study
     load_plugin("study_methods")
 
