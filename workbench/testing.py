@@ -153,7 +153,7 @@ def check_solve_many(method_name: str, task_name: str) -> None:
     solution = method.solve_many(task, [1, 0])[1]
     metrics, history = judge(task, solution)
     batched = Result(alone.task, alone.method, alone.params, 0, metrics, alone.wall_s, solution, history=history,
-                     unit=alone.unit)
+                     unit=alone.unit, known_failure=alone.known_failure)
     _same_rows(alone, batched, "between solve and solve_many")
 
 
