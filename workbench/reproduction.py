@@ -230,13 +230,13 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
               fresh: bool = False, quiet: bool = False) -> list[dict]:
     """Run every study into ``folder/<name>``; a study that raises becomes a failed record (the
     others run on). Writes ``folder/summary.md``, the table of claims and measurements."""
-    from tqdm import tqdm
+    from workbench.progress import Progress
 
     folder = Path(folder)
     records = []
-    with tqdm(studies, disable=quiet, unit="study", desc="paper", dynamic_ncols=True) as progress:
-        for study in progress:
-            progress.set_postfix_str(study.name, refresh=True)
+    with Progress(len(studies), "paper", "studies", quiet=quiet) as progress:
+        for study in studies:
+            progress.running(study.name)
             try:
                 records.append(run_paper_study(study, folder / study.name, seeds, quick, fresh))
             except Exception as error:  # one failing reproduction must not lose the others
@@ -246,6 +246,7 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
                                 "verdict": f"failed: {type(error).__name__}: {error} at "
                                            f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
                                 "measures": []})
+            progress.advance(failed=records[-1]["status"] == "failed")
     folder.mkdir(parents=True, exist_ok=True)
     _write(folder / "summary.md", suite_markdown(records))
     return records

@@ -13,10 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from tqdm import tqdm
-
 from workbench.errors import UnknownNameError, WorkbenchError
 from workbench.pool import DaskPool, LocalPool, batches
+from workbench.progress import Progress
 from workbench.provenance import append_run
 from workbench.registry import available, get, loaded_plugins
 from workbench.results_io import ResultStore
@@ -93,7 +92,8 @@ def run_study(
         workers: Local worker processes (or Dask LocalCluster workers).
         dask: ``tcp://host:port`` of a Dask scheduler, or ``local``; ``None`` for local processes.
         fresh: Discard the folder's earlier rows instead of resuming.
-        quiet: No progress bar.
+        quiet: No progress on stderr (:class:`workbench.progress.Progress`: a bar on a terminal,
+            a line every few seconds otherwise).
         time_limit: Seconds per cell (the study's own limit by default).
         outputs: Write ``summary.md`` and ``figures/`` after the rows.
         record_every: Keep every k-th intermediate history record (the study's own by default).
@@ -113,14 +113,10 @@ def run_study(
     executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
     if todo:
         append_run(store.folder, len(todo))
-    failed = 0
-    with tqdm(total=len(grid), initial=len(grid) - len(todo), disable=quiet, unit="row",
-              desc=study.name, dynamic_ncols=True) as progress:
+    with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress:
         for output in executor.run(batches(todo)):
             store.append(output)
-            failed += output.row["status"] == "failed"
-            progress.set_postfix(failed=failed, refresh=False)
-            progress.update()
+            progress.advance(failed=output.row["status"] == "failed")
     store.finish()
     if outputs:
         from workbench.figures import draw_figures
@@ -128,4 +124,4 @@ def run_study(
 
         write_summary(store.folder)
         draw_figures(store.folder, study.figures)
-    return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), failed)
+    return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), progress.failed)
