@@ -13,7 +13,11 @@ from workbench.study import MethodSpec, Study
 
 @dataclass(frozen=True)
 class DelayParams:
-    delay: float = 0.0  # seconds to sleep before answering
+    """Attributes:
+    delay: Seconds to sleep before answering.
+    """
+
+    delay: float = 0.0
 
 
 @register("test-center")

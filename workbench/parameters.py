@@ -1,0 +1,115 @@
+"""A method's parameters as a user sets them: name, type, default and description.
+
+A method declares its parameters as the fields of its ``Params`` dataclass and documents them in
+that class's docstring, one entry per field under an ``Attributes:`` header (Google style; a
+docstring may have several such sections, each under a heading of its own)::
+
+    Attributes:
+        damping: Damped-least-squares factor (0: the plain pseudoinverse).
+        start: First posture of each sequence: the centre of the bounds, or uniform random
+            within them from the seed.
+
+:func:`parameters` reads both; ``workbench describe METHOD`` prints them. Types and defaults are
+written as ``--set KEY=VALUE`` takes them (:func:`workbench.registry.make_params`): a choice as
+``center | random``, ``none`` and ``true``/``false`` in lower case, lists and dicts as JSON.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import re
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+SECTION = re.compile(r"^(\s*)(Attributes|Args|Parameters):\s*$")
+ENTRY = re.compile(r"^(\s*)(\w+)(?:\s*\([^)]*\))?:\s*(.*)$")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One field of a method's ``Params``, as ``workbench describe`` shows it.
+
+    Attributes:
+        name: The field's name, the ``KEY`` of ``--set KEY=VALUE``.
+        type: Its type as a user writes the value, e.g. ``int``, ``center | random``.
+        default: Its default value, written the same way.
+        doc: Its description from the docstring, one paragraph ("" if it has none).
+    """
+
+    name: str
+    type: str
+    default: str
+    doc: str
+
+
+def parameters(params_class: type) -> list[Parameter]:
+    """The fields of a ``Params`` dataclass with their types, defaults and docstring entries."""
+    hints = typing.get_type_hints(params_class)
+    docs = attribute_docs(params_class.__doc__ or "")
+    return [Parameter(f.name, type_name(hints[f.name]), value_text(_default(f)), docs.get(f.name, ""))
+            for f in dataclasses.fields(params_class)]
+
+
+def attribute_docs(docstring: str) -> dict[str, str]:
+    """Name -> description of every entry under an ``Attributes:`` (or ``Args:``,
+    ``Parameters:``) header of a Google-style docstring, its continuation lines joined. A section
+    ends at a line indented less than its entries (a heading, the next section)."""
+    lines: dict[str, list[str]] = {}
+    inside, indent, name = False, None, None  # in a section; its entries' indent; the entry being read
+    for line in inspect.cleandoc(docstring).splitlines():
+        depth = len(line) - len(line.lstrip())
+        entry = ENTRY.match(line)
+        if not line.strip():
+            continue
+        if SECTION.match(line):
+            inside, indent, name = True, None, None
+        elif not inside:
+            continue
+        elif entry and depth == (depth if indent is None else indent):
+            indent, name = depth, entry.group(2)
+            lines[name] = [entry.group(3)]
+        elif name is not None and depth > indent:
+            lines[name].append(line.strip())
+        else:
+            inside = False
+    return {key: " ".join(filter(None, words)).strip() for key, words in lines.items()}
+
+
+def type_name(hint: Any) -> str:
+    """A type as ``--set`` parses its value: ``float``, ``center | random``, ``float | none``,
+    ``JSON tuple[int, ...]``."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is typing.Literal:
+        return " | ".join(value_text(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join("none" if a is type(None) else type_name(a) for a in args)
+    if hint in (int, float, str, bool):
+        return hint.__name__
+    return f"JSON {inspect.formatannotation(hint).replace('typing.', '')}"
+
+
+def value_text(value: Any) -> str:
+    """A value as ``--set`` takes it: ``center``, ``1e-09``, ``none``, ``true``, ``[32, 32]``."""
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (int, float)):
+        return repr(value)
+    try:
+        return json.dumps(value)
+    except TypeError:
+        return repr(value)
+
+
+def _default(field: dataclasses.Field) -> Any:
+    """A field's default, calling its ``default_factory`` if it has one."""
+    if field.default_factory is not dataclasses.MISSING:
+        return field.default_factory()
+    return field.default
