@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import json
+import shlex
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from workbench import load_task
+from workbench.cli import EXAMPLES, build_parser
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def workbench(*args: str, cwd=None) -> subprocess.CompletedProcess:
@@ -51,11 +56,97 @@ def test_solve_prints_the_row_and_takes_parameters_and_task_files(tmp_path):
     assert '"damping": 0.01' in row["params"]
 
 
+def test_solve_takes_set_before_the_positional_arguments(tmp_path):
+    out = workbench("solve", "--set", "damping=0.01", "start=random", "--seed", "4", "line-a", "pseudoinverse",
+                    "--set", "nullspace_gain=0.5")
+    assert out.returncode == 0, out.stderr
+    row = dict(line.split(maxsplit=1) for line in out.stdout.splitlines() if len(line.split()) > 1)
+    assert row["task"] == "line-a" and row["method"] == "pseudoinverse"
+    assert '"damping": 0.01' in row["params"] and '"start": "random"' in row["params"]
+    assert '"nullspace_gain": 0.5' in row["params"]
+
+
+@pytest.mark.parametrize("words", [
+    "solve --set damping=0.05 start=random cyclic-square pseudoinverse",
+    "solve cyclic-square pseudoinverse --set damping=0.05 start=random --json",
+    "solve --set damping=0.05 cyclic-square pseudoinverse --set start=random",
+    "solve --set=damping=0.05 start=random --json cyclic-square pseudoinverse",
+    "solve cyclic-square --set damping=0.05 --set start=random pseudoinverse",
+])
+def test_set_takes_one_or_more_pairs_in_any_place(words):
+    args = build_parser().parse_args(words.split())
+    assert (args.task, args.method) == ("cyclic-square", "pseudoinverse")
+    assert args.overrides == ["damping=0.05", "start=random"]
+
+
+def test_describe_shows_unit_batching_known_failures_and_every_parameter():
+    out = workbench("describe", "direct-inverse")
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0].startswith("direct-inverse: A network trained on pairs (c(x), x)")
+    assert "unit:     epoch (what one record of its history counts)" in lines and "batched:  no" in lines
+    assert "  cyclic-square: not_satisfied (max error 0.0725 to 0.217)" in lines
+    failure = lines.index("  cyclic-square: not_satisfied (max error 0.0725 to 0.217)")
+    assert lines[failure + 1].startswith("      excess degrees of freedom: the network answers the mean")
+    samples = lines.index("  samples (int, default 2000)")
+    assert lines[samples + 1] == "      Training pairs (c(x), x), >= 2."
+    for line in ("  hidden (JSON tuple[int, ...], default [32, 32, 32])", "  optimizer (lbfgs | adam, default lbfgs)",
+                 "  learning_rate (float | none, default none)"):
+        assert line in lines
+    learner = workbench("describe", "sequential-network").stdout
+    assert "batched:  yes" in learner and "  warm_start (bool, default false)\n      Continue from the network" in learner
+
+
+def test_describe_loads_a_method_file_as_check_does():
+    for args in (("describe", "damped-least-squares", "--load", "examples/damped_least_squares.py"),
+                 ("--load", "examples/damped_least_squares.py", "describe", "damped-least-squares")):
+        out = workbench(*args, cwd=ROOT)
+        assert out.returncode == 0, out.stderr
+        assert "  damping (float, default 0.05)\n      The damping factor, > 0" in out.stdout
+
+
+def help_examples(capsys) -> dict[str, list[str]]:
+    """Per command ("" for the top level), the example command lines its --help shows."""
+    examples = {}
+    for command in EXAMPLES:
+        with pytest.raises(SystemExit) as exit:
+            build_parser().parse_args([command, "--help"] if command else ["--help"])
+        assert exit.value.code == 0
+        shown = capsys.readouterr().out.split("\nexamples:\n")[1]
+        examples[command] = [line.strip() for line in shown.splitlines() if line.startswith("  workbench ")]
+    return examples
+
+
+def test_every_help_shows_examples_and_each_one_works(capsys, tmp_path):
+    examples = help_examples(capsys)
+    commands = set(EXAMPLES) - {""}
+
+    def command(line: str) -> str:
+        return next(word for word in shlex.split(line, comments=True) if word in commands)
+
+    assert sorted(map(command, examples[""])) == sorted(commands)  # the top level: one for each command
+    assert all(examples[c] and {command(line) for line in examples[c]} == {c} for c in commands)
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    ran = set()
+    for line in dict.fromkeys(line for lines in examples.values() for line in lines):
+        words = shlex.split(line, comments=True)
+        build_parser().parse_args(words[1:])  # every example parses (a bad one exits)
+        if command(line) == "run" and "--seeds" not in words:  # a whole study takes minutes: parsed only
+            continue
+        out = workbench(*words[1:], cwd=tmp_path)
+        assert out.returncode == 0 and "error" not in out.stderr, (line, out.stderr)
+        ran.add(command(line))
+    assert ran == commands
+    assert (tmp_path / "results" / "quick" / "summary.md").exists() and (tmp_path / "cyclic-square.png").exists()
+
+
 @pytest.mark.parametrize(
     "args, words",
     [
         (("solve", "no-such-task", "pseudoinverse"), "unknown task 'no-such-task'"),
         (("solve", "cyclic-square", "no-such-method"), "unknown method 'no-such-method'"),
+        (("describe", "no-such-method"), "unknown method 'no-such-method'"),
+        (("describe",), "required: method"),
         (("solve", "cyclic-square", "pseudoinverse", "--set", "damping"), "--set expects KEY=VALUE"),
         (("solve", "cyclic-square", "pseudoinverse", "--set", "damping=x"), "damping must be float"),
         (("solve", "missing.toml", "pseudoinverse"), "does not exist"),

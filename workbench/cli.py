@@ -1,7 +1,8 @@
-"""The workbench command line: list, solve, run, check, report and plot.
+"""The workbench command line: list, describe, solve, check, run, report and plot.
 
-``workbench list`` shows methods, tasks and studies, one line each. ``workbench solve TASK
-METHOD`` solves a standard task (or a task file) and prints the result row; ``--json`` prints
+``workbench list`` shows methods, tasks and studies, one line each; ``workbench describe METHOD``
+a method's parameters (type, default, description), unit and known failures. ``workbench solve
+TASK METHOD`` solves a standard task (or a task file) and prints the result row; ``--json`` prints
 one JSON object with every result column, ``x`` (per sequence, per step, the articulatory vector),
 ``y`` (the achieved target-space vectors) and ``history`` (its records as the workbench evaluated
 them); ``--plot FILE`` draws the postures. ``workbench check METHOD`` runs the conformance checks
@@ -15,6 +16,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 from typing import Any
 
@@ -23,31 +25,112 @@ import numpy as np
 from workbench.errors import WorkbenchError
 
 
+DESCRIPTION = """\
+Redundant-manipulator tasks solved by several methods behind one interface (M. I. Jordan's 1988
+sequential network beside classical solvers), measured the same way: solve a task with a method,
+run studies (tasks x methods x seeds) into tables, summaries and figures, and reproduce the
+paper's simulations."""
+
+EXAMPLES = {
+    "": """\
+  workbench list                                      # methods, tasks and studies
+  workbench describe pseudoinverse                    # a method's parameters and known failures
+  workbench solve cyclic-square pseudoinverse --set damping=0.05
+  workbench check jacobian-transpose --tasks line-a,two-arm
+  workbench run compare --seeds 1 --tasks toy-linear --methods pseudoinverse --out results/quick
+  workbench report results/quick                      # summary.md again, from the CSVs
+  workbench plot results/quick                        # the figures again, from the CSVs
+
+'workbench COMMAND --help' shows a command's options and more examples.""",
+    "list": """\
+  workbench list
+  workbench --load examples/damped_least_squares.py list   # with the methods a file registers""",
+    "describe": """\
+  workbench describe pseudoinverse
+  workbench describe sequential-network
+  workbench describe damped-least-squares --load examples/damped_least_squares.py""",
+    "solve": """\
+  workbench solve cyclic-square pseudoinverse --plot cyclic-square.png
+  workbench solve two-arm pseudoinverse --seed 3 --set damping=0.05 start=random --json
+  workbench solve --set damping=0.05 --set start=random cyclic-square pseudoinverse""",
+    "check": """\
+  workbench check pseudoinverse --tasks toy-linear,line-a
+  workbench check damped-least-squares --load examples/damped_least_squares.py""",
+    "run": """\
+  workbench run compare --seeds 1 --tasks toy-linear --methods pseudoinverse --out results/quick
+  workbench run compare --out results/compare         # every method on every task, 10 seeds: minutes
+  workbench run paper --quick --out results/paper     # the paper's simulations, reduced size""",
+    "report": """\
+  workbench report results/quick                      # a folder 'workbench run' wrote""",
+    "plot": """\
+  workbench plot results/quick                        # a folder 'workbench run' wrote""",
+}
+"""Per command ("" for ``workbench`` itself), the examples its ``--help`` ends with; the tests run
+every one that is quick and parse the others."""
+
+
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit status 2."""
+    """An argument parser whose errors are one line on stderr and exit status 2, and whose
+    ``--set`` takes one or more ``KEY=VALUE`` words (:func:`_one_pair_per_set`)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"workbench: error: {message} (see 'workbench --help')\n")
 
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        words = sys.argv[1:] if args is None else list(args)
+        return super().parse_known_args(_one_pair_per_set(words), namespace)
+
+
+def _one_pair_per_set(words: list[str]) -> list[str]:
+    """``--set a=1 b=2`` as ``--set a=1 --set b=2``: every further ``KEY=VALUE`` word after a
+    ``--set`` and its pair gets a ``--set`` of its own, so that ``--set`` (one pair per use) also
+    takes several, and the first word that is not a pair (a positional argument, an option) ends
+    them: the positional arguments may come before or after."""
+    out: list[str] = []
+    more = False  # the last word was a --set's pair: a pair after it is one more
+    for word in words:
+        pair = "=" in word and not word.startswith("-")
+        if more and pair:
+            out.append("--set")
+        more = (pair and (more or out[-1:] == ["--set"])) or word.startswith("--set=")
+        out.append(word)
+    return out
+
+
+def _command(commands, name: str, text: str) -> argparse.ArgumentParser:
+    """A subcommand whose ``--help`` ends with its :data:`EXAMPLES`."""
+    return commands.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".",
+                               epilog="examples:\n" + EXAMPLES[name],
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="workbench", description=__doc__.split("\n\n")[0])
+    parser = _Parser(prog="workbench", description=DESCRIPTION, epilog="examples:\n" + EXAMPLES[""],
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     parser.add_argument("--load", metavar="MODULE_OR_FILE", action="append", default=[],
                         help="import a module or .py file first, so that the methods it registers exist")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    commands.add_parser("list", help="methods, tasks and studies, one line each")
-    solve = commands.add_parser("solve", help="solve one task with one method and print the result row")
+    _command(commands, "list", "methods, tasks and studies, one line each")
+    describe = _command(commands, "describe", "a method's parameters (type, default, meaning), unit and known "
+                                              "failures")
+    describe.add_argument("method", help="a registered method name (with --load FILE for your own)")
+    solve = _command(commands, "solve", "solve one task with one method and print the result row")
     solve.add_argument("task", help="a standard task name or a task file (.toml)")
     solve.add_argument("method", help="a registered method name")
     solve.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    solve.add_argument("--set", dest="overrides", metavar="KEY=VALUE", nargs="+", action="extend",
-                       default=[], help="method parameters, e.g. --set damping=0.05 start=random")
+    solve.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
+                       help="a method parameter (see 'workbench describe METHOD'); repeat it, or give several "
+                            "after one --set: --set damping=0.05 start=random")
     solve.add_argument("--json", action="store_true", help="print one JSON object with x and y")
     solve.add_argument("--plot", metavar="FILE", help="draw the postures to FILE (.png, .svg, .pdf)")
     solve.add_argument("--record-every", type=int, default=1, metavar="K",
                        help="keep every K-th intermediate history record (default 1)")
-    run = commands.add_parser("run", help="run (or resume) a study: CSV tables, summary.md and figures")
+    check = _command(commands, "check", "run the conformance checks on a method and print a pass/fail table")
+    check.add_argument("method", help="a registered method name (with --load FILE for your own)")
+    check.add_argument("--tasks", type=_names,
+                       help="comma-separated task names or files (default: every standard task)")
+    run = _command(commands, "run", "run (or resume) a study: CSV tables, summary.md and figures")
     run.add_argument("study", help="a study name (see 'workbench list')")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/STUDY)")
     run.add_argument("--seeds", type=int, help="number of seeds (default: the study's)")
@@ -58,22 +141,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
     run.add_argument("--time-limit", type=float, help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--record-every", type=int, metavar="K",
                      help="keep every K-th intermediate history record (default: the study's, 1)")
     run.add_argument("--quick", action="store_true",
                      help="paper studies only: reduced size (fewer trials and starts), as the tests run them")
-    check = commands.add_parser("check", help="run the conformance checks on a method and print a pass/fail table")
-    check.add_argument("method", help="a registered method name (with --load FILE for your own)")
-    check.add_argument("--tasks", type=_names,
-                       help="comma-separated task names or files (default: every standard task)")
-    for command in (solve, run, check):  # --load after the command too, as in 'workbench check M --load FILE'
+    for command in (describe, solve, run, check):  # --load after the command too, as in 'workbench check M --load FILE'
         command.add_argument("--load", dest="load_after", metavar="MODULE_OR_FILE", action="append", default=[],
                              help="import a module or .py file first (as the global --load)")
-    for name, text in (("plot", "rebuild the figures of a study folder from its CSVs"),
-                       ("report", "rebuild summary.md of a study folder from its CSVs")):
-        command = commands.add_parser(name, help=text)
-        command.add_argument("folder", metavar="DIR")
+    for name, text in (("report", "rebuild summary.md of a study folder from its CSVs"),
+                       ("plot", "rebuild the figures of a study folder from its CSVs")):
+        _command(commands, name, text).add_argument("folder", metavar="DIR")
     return parser
 
 
@@ -110,6 +188,45 @@ def cmd_list() -> int:
     for name in studies.available():
         print(f"  {name:<22} {studies.load(name).description}")
     return 0
+
+
+def cmd_describe(args: argparse.Namespace) -> int:
+    """A method's summary (its docstring's first paragraph), unit, batching, known failures and
+    parameters (:func:`workbench.parameters.parameters`)."""
+    import inspect
+    import shutil
+    import textwrap
+
+    from workbench.parameters import parameters
+    from workbench.registry import get
+
+    cls = get(args.method)
+    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 1
+
+    def paragraph(text: str) -> str:
+        return textwrap.fill(_plain(text), width, initial_indent=" " * 6, subsequent_indent=" " * 6)
+
+    summary = " ".join(inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0].split())
+    print(textwrap.fill(f"{cls.name}: {_plain(summary)}", width, subsequent_indent="  ") + "\n")
+    print(f"unit:     {cls.unit} (what one record of its history counts)")
+    print(f"batched:  {'yes (a study sends it the seeds of a task together)' if cls.batched else 'no'}")
+    print(f"class:    {cls.__module__}.{cls.__qualname__}\n")
+    print("known failures (what 'workbench check' holds it to):" if cls.known_failures else "known failures: none")
+    for task, failure in cls.known_failures.items():
+        bounds = f" (max error {failure.max_error[0]:.3g} to {failure.max_error[1]:.3g})" if failure.max_error else ""
+        print(f"  {task}: {failure.status}{bounds}\n{paragraph(failure.reason)}")
+    declared = parameters(cls.Params)
+    print(f"\nparameters (workbench solve TASK {cls.name} --set KEY=VALUE ...):" if declared else "\nparameters: none")
+    for p in declared:
+        print(f"  {p.name} ({p.type}, default {p.default})")
+        print(paragraph(p.doc or f"(undocumented: no entry under 'Attributes:' in {cls.Params.__name__}'s docstring)"))
+    return 0
+
+
+def _plain(text: str) -> str:
+    """Docstring markup as plain text: ``code`` as code, :class:`~a.b.C` as C."""
+    text = re.sub(r":\w+:`~?([\w.]+)`", lambda m: m.group(1).rsplit(".", 1)[-1], text)
+    return text.replace("``", "")
 
 
 def _parse_overrides(pairs: list[str]) -> dict[str, str]:
@@ -259,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         for plugin in args.load + getattr(args, "load_after", []):
             load_plugin(plugin)
         commands = {"list": lambda _: cmd_list(), "run": cmd_run, "plot": cmd_rebuild, "report": cmd_rebuild,
-                    "check": cmd_check, "solve": cmd_solve}
+                    "check": cmd_check, "solve": cmd_solve, "describe": cmd_describe}
         status = commands[args.command](args)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler below, not at exit
         return status
