@@ -144,7 +144,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     usable = results[results["status"] != "failed"]
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
-    figure = Figure(figsize=(min(16.0, 2.0 + 1.3 * len(tasks)), 7.0), layout="constrained")
+    figure = Figure(figsize=(min(16.0, max(7.0, 2.0 + 1.3 * len(tasks))), 7.0), layout="constrained")  # room for the legend
     smooth_ax, error_ax = figure.subplots(2, 1, sharex=True)
     width = 0.8 / max(1, len(labels))
     positions = np.arange(len(tasks))
