@@ -59,11 +59,13 @@ def test_on_a_terminal_it_is_a_tqdm_bar_with_failures_and_the_eta():
         progress.running("paper_fig7")
         clock.now += 30
         progress.advance()
+        progress.running("paper_fig9")
         clock.now += 2
         progress.advance(failed=True)
+        progress.running("paper_fig10")
     drawn = screen.getvalue().split("\r")
     assert len(drawn) > 2 and drawn[-1].endswith("\n")  # redrawn in place, then left on its line
-    assert "2/4 studies" in drawn[-1] and "1 failed, ETA 4 s, now paper_fig7" in drawn[-1], drawn
+    assert "2/4 studies" in drawn[-1] and "1 failed, ETA 4 s, now paper_fig10" in drawn[-1], drawn
 
 
 def test_quiet_writes_nothing():

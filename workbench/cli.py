@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve = _command(commands, "solve", "solve one task with one method and print the result row")
     solve.add_argument("task", help="a standard task name or a task file (.toml)")
     solve.add_argument("method", help="a registered method name")
-    solve.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    solve.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     solve.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
                        help="a method parameter (see 'workbench describe METHOD'); repeat it, or give several "
                             "after one --set: --set damping=0.05 start=random")
@@ -128,18 +128,18 @@ def build_parser() -> argparse.ArgumentParser:
                        help="keep every K-th intermediate history record (default 1)")
     check = _command(commands, "check", "run the conformance checks on a method and print a pass/fail table")
     check.add_argument("method", help="a registered method name (with --load FILE for your own)")
-    check.add_argument("--tasks", type=_names,
+    check.add_argument("--tasks", type=_names, metavar="A,B",
                        help="comma-separated task names or files (default: every standard task)")
     run = _command(commands, "run", "run (or resume) a study: CSV tables, summary.md and figures")
     run.add_argument("study", help="a study name (see 'workbench list')")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/STUDY)")
-    run.add_argument("--seeds", type=int, help="number of seeds (default: the study's)")
-    run.add_argument("--methods", type=_names, help="comma-separated method names or labels")
-    run.add_argument("--tasks", type=_names, help="comma-separated task names")
-    run.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+    run.add_argument("--seeds", type=int, metavar="N", help="number of seeds (default: the study's)")
+    run.add_argument("--methods", type=_names, metavar="A,B", help="comma-separated method names or labels")
+    run.add_argument("--tasks", type=_names, metavar="A,B", help="comma-separated task names")
+    run.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
                      help="local worker processes (default: one per CPU core)")
     run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
-    run.add_argument("--time-limit", type=float, help="seconds per row (default: the study's)")
+    run.add_argument("--time-limit", type=float, metavar="SECONDS", help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--record-every", type=int, metavar="K",
@@ -194,33 +194,57 @@ def cmd_describe(args: argparse.Namespace) -> int:
     """A method's summary (its docstring's first paragraph), unit, batching, known failures and
     parameters (:func:`workbench.parameters.parameters`)."""
     import inspect
-    import shutil
     import textwrap
 
-    from workbench.parameters import parameters
     from workbench.registry import get
 
     cls = get(args.method)
-    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 1
-
-    def paragraph(text: str) -> str:
-        return textwrap.fill(_plain(text), width, initial_indent=" " * 6, subsequent_indent=" " * 6)
-
     summary = " ".join(inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0].split())
-    print(textwrap.fill(f"{cls.name}: {_plain(summary)}", width, subsequent_indent="  ") + "\n")
+    print(textwrap.fill(f"{cls.name}: {_plain(summary)}", _width(), subsequent_indent="  ") + "\n")
     print(f"unit:     {cls.unit} (what one record of its history counts)")
     print(f"batched:  {'yes (a study sends it the seeds of a task together)' if cls.batched else 'no'}")
     print(f"class:    {cls.__module__}.{cls.__qualname__}\n")
-    print("known failures (what 'workbench check' holds it to):" if cls.known_failures else "known failures: none")
+    print("\n".join(_known_failure_lines(cls) + [""] + _parameter_lines(cls)))
+    return 0
+
+
+def _known_failure_lines(cls) -> list[str]:
+    """Per known failure, the task, status and error range, then the reason."""
+    if not cls.known_failures:
+        return ["known failures: none"]
+    lines = ["known failures (what 'workbench check' holds it to):"]
     for task, failure in cls.known_failures.items():
         bounds = f" (max error {failure.max_error[0]:.3g} to {failure.max_error[1]:.3g})" if failure.max_error else ""
-        print(f"  {task}: {failure.status}{bounds}\n{paragraph(failure.reason)}")
+        lines += [f"  {task}: {failure.status}{bounds}", _paragraph(failure.reason)]
+    return lines
+
+
+def _parameter_lines(cls) -> list[str]:
+    """Per parameter, its name, type and default, then its description."""
+    from workbench.parameters import parameters
+
     declared = parameters(cls.Params)
-    print(f"\nparameters (workbench solve TASK {cls.name} --set KEY=VALUE ...):" if declared else "\nparameters: none")
+    if not declared:
+        return ["parameters: none"]
+    lines = [f"parameters (workbench solve TASK {cls.name} --set KEY=VALUE ...):"]
     for p in declared:
-        print(f"  {p.name} ({p.type}, default {p.default})")
-        print(paragraph(p.doc or f"(undocumented: no entry under 'Attributes:' in {cls.Params.__name__}'s docstring)"))
-    return 0
+        undocumented = f"(undocumented: no entry under 'Attributes:' in {cls.Params.__name__}'s docstring)"
+        lines += [f"  {p.name} ({p.type}, default {p.default})", _paragraph(p.doc or undocumented)]
+    return lines
+
+
+def _width() -> int:
+    """The width to wrap text to: the terminal's, at most 100 columns."""
+    import shutil
+
+    return min(shutil.get_terminal_size((100, 24)).columns, 100) - 1
+
+
+def _paragraph(text: str) -> str:
+    """``text`` as plain text, wrapped and indented by six spaces."""
+    import textwrap
+
+    return textwrap.fill(_plain(text), _width(), initial_indent=" " * 6, subsequent_indent=" " * 6)
 
 
 def _plain(text: str) -> str:

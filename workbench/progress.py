@@ -75,23 +75,25 @@ class Progress:
         self.close()
 
     def running(self, name: str) -> None:
-        """Name the item under way (shown after the ETA)."""
+        """Name the item under way (shown after the ETA until it finishes)."""
         self.current = name
+        now = self._clock()
         if self._bar is not None:
-            self._bar.set_postfix_str(self.status(self._clock()))
+            self._bar.set_postfix_str(self.status(now))
+        self._tick(now)
 
     def advance(self, failed: bool = False) -> None:
         """One more item finished (``failed`` if it did)."""
         now = self._clock()
         self.done += 1
         self.failed += bool(failed)
+        self.current = ""
         if self._first is None or now - self._first[0] < SAME_BATCH:
             self._first = (now if self._first is None else self._first[0], self.done)
         if self._bar is not None:
             self._bar.set_postfix_str(self.status(now), refresh=False)
             self._bar.update()
-        elif self._lines and now - self._printed >= EVERY and self.done < self.total:  # close writes the last
-            self._write(now)
+        self._tick(now)
 
     def close(self) -> None:
         """End the bar, or write the last plain line."""
@@ -116,6 +118,12 @@ class Progress:
             return []
         left = eta(self._first, now, self.done, self.total)
         return ["ETA ?" if left is None else f"ETA {duration(left)}"] + ([f"now {self.current}"] if self.current else [])
+
+    def _tick(self, now: float) -> None:
+        """Write a plain line if :data:`EVERY` seconds have passed since the last one (and items
+        remain: :meth:`close` writes the last line)."""
+        if self._lines and now - self._printed >= EVERY and self.done < self.total:
+            self._write(now)
 
     def _write(self, now: float, final: bool = False) -> None:
         print(self.line(now, final), file=self._stream, flush=True)
