@@ -94,7 +94,8 @@ def test_describe_shows_unit_batching_known_failures_and_every_parameter():
                  "  learning_rate (float | none, default none)"):
         assert line in lines
     learner = workbench("describe", "sequential-network").stdout
-    assert "batched:  yes" in learner and "  warm_start (bool, default false)\n      Continue from the network" in learner
+    assert "batched:  yes" in learner and "\nRecall:\n  recall_feedback (target | sensed, default target)\n" in learner
+    assert "  warm_start (bool, default false)\n      Continue from the network" in learner
 
 
 def test_describe_loads_a_method_file_as_check_does():

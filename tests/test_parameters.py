@@ -24,18 +24,20 @@ def test_attribute_sections_under_headings_with_continuation_lines():
         phase: Phase angle, radians; ``None`` gives
             ``2 pi / n``.
 
-    Learning (eq. 13):
+    Learning, a heading
+    of two lines (eq. 13):
 
     Attributes:
         rate: Learning rate.
             rate_like: still the rate's description.
     ''')
-    assert docs == {"units": "Hidden units (4).", "phase": "Phase angle, radians; ``None`` gives ``2 pi / n``.",
-                    "rate": "Learning rate. rate_like: still the rate's description."}
+    assert docs == {"units": ("Architecture:", "Hidden units (4)."),
+                    "phase": ("Architecture:", "Phase angle, radians; ``None`` gives ``2 pi / n``."),
+                    "rate": ("Learning, a heading of two lines (eq. 13):", "Learning rate. rate_like: still the rate's description.")}
     assert attribute_docs("""Attributes:
     damping: The damping factor.
     iterations: Iterations per step.
-    """) == {"damping": "The damping factor.", "iterations": "Iterations per step."}
+    """) == {"damping": ("", "The damping factor."), "iterations": ("", "Iterations per step.")}
     assert attribute_docs("No sections.\n\n    units: not an entry.") == {}
 
 
@@ -53,11 +55,11 @@ def test_types_and_defaults_read_as_set_takes_them():
         options: dict[str, Any] = field(default_factory=dict)
 
     assert parameters(Params) == [
-        Parameter("start", "center | random", "center", "Where."),
-        Parameter("rate", "float | none", "none", ""),
-        Parameter("flag", "bool", "false", ""),
-        Parameter("hidden", "JSON tuple[int, ...]", "[32, 32]", ""),
-        Parameter("options", "JSON dict[str, Any]", "{}", ""),
+        Parameter("start", "center | random", "center", "", "Where."),
+        Parameter("rate", "float | none", "none", "", ""),
+        Parameter("flag", "bool", "false", "", ""),
+        Parameter("hidden", "JSON tuple[int, ...]", "[32, 32]", "", ""),
+        Parameter("options", "JSON dict[str, Any]", "{}", "", ""),
     ]
 
 

@@ -68,6 +68,13 @@ def test_on_a_terminal_it_is_a_tqdm_bar_with_failures_and_the_eta():
     assert "2/4 studies" in drawn[-1] and "1 failed, ETA 4 s, now paper_fig10" in drawn[-1], drawn
 
 
+def test_a_run_with_nothing_left_to_do_writes_one_line():
+    clock, log = Clock(), io.StringIO()
+    with Progress(12, "compare", "rows", done=12, stream=log, clock=clock):
+        clock.now += 2
+    assert log.getvalue() == "compare: 12/12 rows, 0 failed, 2 s elapsed\n"
+
+
 def test_quiet_writes_nothing():
     log = io.StringIO()
     with Progress(3, "compare", "rows", quiet=True, stream=log) as progress:

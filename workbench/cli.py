@@ -220,14 +220,18 @@ def _known_failure_lines(cls) -> list[str]:
 
 
 def _parameter_lines(cls) -> list[str]:
-    """Per parameter, its name, type and default, then its description."""
+    """Per parameter, its name, type and default, then its description; under the docstring's
+    headings if it has any."""
     from workbench.parameters import parameters
 
     declared = parameters(cls.Params)
     if not declared:
         return ["parameters: none"]
-    lines = [f"parameters (workbench solve TASK {cls.name} --set KEY=VALUE ...):"]
+    lines, group = [f"parameters (workbench solve TASK {cls.name} --set KEY=VALUE ...):"], ""
     for p in declared:
+        if p.group != group:  # a heading of the docstring: "Recall:"
+            group = p.group
+            lines += ["", _paragraph(group, indent=0)]
         undocumented = f"(undocumented: no entry under 'Attributes:' in {cls.Params.__name__}'s docstring)"
         lines += [f"  {p.name} ({p.type}, default {p.default})", _paragraph(p.doc or undocumented)]
     return lines
@@ -240,11 +244,11 @@ def _width() -> int:
     return min(shutil.get_terminal_size((100, 24)).columns, 100) - 1
 
 
-def _paragraph(text: str) -> str:
-    """``text`` as plain text, wrapped and indented by six spaces."""
+def _paragraph(text: str, indent: int = 6) -> str:
+    """``text`` as plain text, wrapped and indented."""
     import textwrap
 
-    return textwrap.fill(_plain(text), _width(), initial_indent=" " * 6, subsequent_indent=" " * 6)
+    return textwrap.fill(_plain(text), _width(), initial_indent=" " * indent, subsequent_indent=" " * indent)
 
 
 def _plain(text: str) -> str:

@@ -37,12 +37,14 @@ class Parameter:
         name: The field's name, the ``KEY`` of ``--set KEY=VALUE``.
         type: Its type as a user writes the value, e.g. ``int``, ``center | random``.
         default: Its default value, written the same way.
+        group: The heading of its docstring section ("" if none), e.g. ``Recall:``.
         doc: Its description from the docstring, one paragraph ("" if it has none).
     """
 
     name: str
     type: str
     default: str
+    group: str
     doc: str
 
 
@@ -50,33 +52,41 @@ def parameters(params_class: type) -> list[Parameter]:
     """The fields of a ``Params`` dataclass with their types, defaults and docstring entries."""
     hints = typing.get_type_hints(params_class)
     docs = attribute_docs(params_class.__doc__ or "")
-    return [Parameter(f.name, type_name(hints[f.name]), value_text(_default(f)), docs.get(f.name, ""))
+    return [Parameter(f.name, type_name(hints[f.name]), value_text(_default(f)), *docs.get(f.name, ("", "")))
             for f in dataclasses.fields(params_class)]
 
 
-def attribute_docs(docstring: str) -> dict[str, str]:
-    """Name -> description of every entry under an ``Attributes:`` (or ``Args:``,
-    ``Parameters:``) header of a Google-style docstring, its continuation lines joined. A section
-    ends at a line indented less than its entries (a heading, the next section)."""
-    lines: dict[str, list[str]] = {}
+def attribute_docs(docstring: str) -> dict[str, tuple[str, str]]:
+    """Name -> (heading, description) of every entry under an ``Attributes:`` (or ``Args:``,
+    ``Parameters:``) header of a Google-style docstring, continuation lines joined. The heading
+    is the paragraph just before the header if it ends with a colon (``Forward model (eq. 9):``),
+    else "". A section ends at a line indented less than its entries (a heading, the summary)."""
+    entries: dict[str, tuple[str, list[str]]] = {}
     inside, indent, name = False, None, None  # in a section; its entries' indent; the entry being read
+    paragraph: list[str] = []  # the last paragraph outside the sections
+    heading, fresh = "", True  # the section's heading; whether a line outside starts a paragraph
     for line in inspect.cleandoc(docstring).splitlines():
         depth = len(line) - len(line.lstrip())
         entry = ENTRY.match(line)
         if not line.strip():
+            fresh = True
             continue
         if SECTION.match(line):
             inside, indent, name = True, None, None
-        elif not inside:
-            continue
-        elif entry and depth == (depth if indent is None else indent):
+            heading = " ".join(paragraph) if paragraph and paragraph[-1].endswith(":") else ""
+            paragraph = []
+        elif inside and entry and depth == (depth if indent is None else indent):
             indent, name = depth, entry.group(2)
-            lines[name] = [entry.group(3)]
-        elif name is not None and depth > indent:
-            lines[name].append(line.strip())
-        else:
+            entries[name] = (heading, [entry.group(3)])
+        elif inside and name is not None and depth > indent:
+            entries[name][1].append(line.strip())
+        else:  # a line outside the sections; one that ends a section starts a paragraph
+            if fresh or inside:
+                paragraph = []
+            paragraph.append(line.strip())
             inside = False
-    return {key: " ".join(filter(None, words)).strip() for key, words in lines.items()}
+        fresh = False
+    return {key: (heading, " ".join(filter(None, words))) for key, (heading, words) in entries.items()}
 
 
 def type_name(hint: Any) -> str:

@@ -65,7 +65,7 @@ class Progress:
         self._bar = tqdm(total=total, initial=done, desc=desc, unit=unit, file=self._stream, bar_format=BAR,
                          dynamic_ncols=True, postfix=self.status(self._start)) if terminal else None
         self._lines = not quiet and not terminal
-        if self._lines:
+        if self._lines and done < total:  # else close writes the one line
             self._write(self._start)
 
     def __enter__(self) -> Progress:
