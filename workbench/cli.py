@@ -48,7 +48,7 @@ EXAMPLES = {
     "describe": """\
   workbench describe pseudoinverse
   workbench describe sequential-network
-  workbench describe damped-least-squares --load examples/damped_least_squares.py""",
+  workbench describe damped-least-squares --load examples/damped_least_squares.py   # your own method""",
     "solve": """\
   workbench solve cyclic-square pseudoinverse --plot cyclic-square.png
   workbench solve two-arm pseudoinverse --seed 3 --set damping=0.05 start=random --json
@@ -61,9 +61,9 @@ EXAMPLES = {
   workbench run compare --out results/compare         # every method on every task, 10 seeds: minutes
   workbench run paper --quick --out results/paper     # the paper's simulations, reduced size""",
     "report": """\
-  workbench report results/quick                      # a folder 'workbench run' wrote""",
+  workbench report results/quick                      # after 'workbench run ... --out results/quick'""",
     "plot": """\
-  workbench plot results/quick                        # a folder 'workbench run' wrote""",
+  workbench plot results/quick                        # after 'workbench run ... --out results/quick'""",
 }
 """Per command ("" for ``workbench`` itself), the examples its ``--help`` ends with; the tests run
 every one that is quick and parse the others."""
@@ -151,7 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
                              help="import a module or .py file first (as the global --load)")
     for name, text in (("report", "rebuild summary.md of a study folder from its CSVs"),
                        ("plot", "rebuild the figures of a study folder from its CSVs")):
-        _command(commands, name, text).add_argument("folder", metavar="DIR")
+        _command(commands, name, text).add_argument("folder", metavar="DIR",
+                                                    help="a study folder that 'workbench run' wrote")
     return parser
 
 

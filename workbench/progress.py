@@ -63,7 +63,7 @@ class Progress:
         self._first: tuple[float, int] | None = None
         terminal = not quiet and self._stream.isatty()
         self._bar = tqdm(total=total, initial=done, desc=desc, unit=unit, file=self._stream, bar_format=BAR,
-                         dynamic_ncols=True, postfix=self.status(self._start)) if terminal else None
+                         dynamic_ncols=True, postfix=self._status(self._start)) if terminal else None
         self._lines = not quiet and not terminal
         if self._lines and done < total:  # else close writes the one line
             self._write(self._start)
@@ -79,7 +79,7 @@ class Progress:
         self.current = name
         now = self._clock()
         if self._bar is not None:
-            self._bar.set_postfix_str(self.status(now))
+            self._bar.set_postfix_str(self._status(now))
         self._tick(now)
 
     def advance(self, failed: bool = False) -> None:
@@ -91,7 +91,7 @@ class Progress:
         if self._first is None or now - self._first[0] < SAME_BATCH:
             self._first = (now if self._first is None else self._first[0], self.done)
         if self._bar is not None:
-            self._bar.set_postfix_str(self.status(now), refresh=False)
+            self._bar.set_postfix_str(self._status(now), refresh=False)
             self._bar.update()
         self._tick(now)
 
@@ -102,11 +102,11 @@ class Progress:
         elif self._lines:
             self._write(self._clock(), final=True)
 
-    def status(self, now: float) -> str:
+    def _status(self, now: float) -> str:
         """What follows the counts on the bar: ``0 failed, ETA 1:40, now paper_fig7``."""
         return ", ".join([f"{self.failed} failed", *self._outlook(now)])
 
-    def line(self, now: float, final: bool = False) -> str:
+    def _line(self, now: float, final: bool = False) -> str:
         """The plain line: ``compare: 120/450 rows, 0 failed, 35 s elapsed, ETA 1:40``; the
         ``final`` one without the ETA."""
         return ", ".join([f"{self.desc}: {self.done}/{self.total} {self.unit}", f"{self.failed} failed",
@@ -126,5 +126,5 @@ class Progress:
             self._write(now)
 
     def _write(self, now: float, final: bool = False) -> None:
-        print(self.line(now, final), file=self._stream, flush=True)
+        print(self._line(now, final), file=self._stream, flush=True)
         self._printed = now
