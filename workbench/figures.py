@@ -211,7 +211,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     usable["ratio"] = smoothness_ratios(usable, best_known(results))
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
-    figure = Figure(figsize=(min(16.0, 3.0 + 1.3 * len(tasks)), 9.0), layout="constrained")
+    figure = Figure(figsize=(min(16.0, max(7.0, 3.0 + 1.3 * len(tasks))), 9.0),  # 7: room for the legend
+                    layout="constrained")
     share_ax, ratio_ax, error_ax = figure.subplots(3, 1, sharex=True, height_ratios=[1.0, 1.6, 1.6])
     width = 0.8 / max(1, len(labels))
     positions = np.arange(len(tasks))
