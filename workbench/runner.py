@@ -29,8 +29,9 @@ RESULT_COLUMNS: tuple[str, ...] = (
 )
 
 
-TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "seconds_to_tol")
-"""The result columns that are measured times: all others are the same for the same seed."""
+TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "seconds_to_tol", "shared_by")
+"""The result columns that are measured times, and how many rows share them (a seed learned in a
+batch or alone): all others are the same for the same seed, wherever and however it ran."""
 
 
 def param_hash(params: dict[str, Any]) -> str:
