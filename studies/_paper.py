@@ -49,6 +49,27 @@ def with_sequences(task: Task, name: str, *others: Task) -> Task:
     return replace(task, name=name, sequences=sequences)
 
 
+def median_seed(values) -> int | None:
+    """Index of the seed to draw: the one whose value is the median of the finite ``values``
+    (one per seed, NaN where a seed has none); for an even count the lower-middle one, ties to the
+    lowest index; None if no value is finite."""
+    values = np.asarray(values, dtype=float)
+    finite = np.flatnonzero(np.isfinite(values))
+    if finite.size == 0:
+        return None
+    middle = np.sort(values[finite])[(finite.size - 1) // 2]
+    return int(finite[values[finite] == middle][0])
+
+
+def shown_seed(values, seeds: list[int], measure: str) -> tuple[int, str]:
+    """The index of the seed a figure draws (:func:`median_seed` of ``values``, the first seed if
+    none is finite) and the words its title gives for it."""
+    k = median_seed(values)
+    if k is None:
+        return 0, f"seed {seeds[0]}: no seed has a value of {measure}"
+    return k, f"seed {seeds[k]}, the median of {measure}"
+
+
 def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Median and inter-quartile band of curves of different lengths, each held at its last
     value after it ends."""

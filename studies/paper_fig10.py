@@ -20,6 +20,7 @@ from studies._paper import (
     learn,
     learner,
     optimum,
+    shown_seed,
     trial_postures,
     trials_to_tolerance,
 )
@@ -72,12 +73,13 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"from scratch, medians), and after {AFTER} trials the error is {warm5:.3f} against {cold5:.3f} from "
                f"scratch; {'within' if warm5 <= nearly else 'not within'} {NEARLY:g} times the tolerance "
                f"({nearly:g}), our reading of 'nearly found a solution'.")
-    return Finding(measures, supported, verdict, rows, _draw(shifted, warm[0], cold[0], warm, cold, figures))
+    k, which = shown_seed(rows.error_after_5_warm, seeds, f"the error after {AFTER} trials after cyclic-square")
+    return Finding(measures, supported, verdict, rows, _draw(shifted, warm[k], cold[k], warm, cold, which, figures))
 
 
-def _draw(task, warm0, cold0, warm, cold, figures: Path) -> list[Path]:
-    """Figure 10: seed 0's postures on trial 5 of the shifted sequence, after cyclic-square and
-    from scratch; and the error against trial for both."""
+def _draw(task, warm0, cold0, warm, cold, which: str, figures: Path) -> list[Path]:
+    """Figure 10: one seed's postures (``which``: the median seed) on trial 5 of the shifted
+    sequence, after cyclic-square and from scratch; and the error against trial for both."""
     figure = Figure(figsize=(11, 3.8), layout="constrained")
     axes = figure.subplots(1, 3)
     for ax, solution, label in ((axes[0], warm0, "after cyclic-square"), (axes[1], cold0, "from scratch")):
@@ -89,7 +91,7 @@ def _draw(task, warm0, cold0, warm, cold, figures: Path) -> list[Path]:
     draw_error_bands(ax, {"after cyclic-square": [error_curve(task, s) for s in warm],
                           "from scratch": [error_curve(task, s) for s in cold]},
                      task.tolerance, "learning trial on shifted-square", (AFTER, f"trial {AFTER}"))
-    figure.suptitle("Figure 10: learning a shifted sequence (seed 0)", fontsize=10)
+    figure.suptitle(f"Figure 10: learning a shifted sequence ({which})", fontsize=10)
     return save_figure(figure, figures / "fig10_shifted")
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, with_sequences
+from studies._paper import learn, optimum, shown_seed, with_sequences
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -72,23 +72,27 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"button differ by {np.median(both) if len(both) else np.nan:.3f} (median; more than "
                f"{DIFFERENT} counts as different); with one network per line {np.median(alone):.3f}; trajopt's "
                f"optimum: {trajopt_distance:.3f}.")
-    shown = next((k for k, ok in enumerate(satisfied) if ok), 0)
-    paths = _draw(task, solutions[shown].x, seeds[shown], distances[shown], best, figures)
+    if len(both):
+        shown, which = shown_seed(measures[0].values, seeds, "the distance over the seeds satisfying both")
+    else:
+        shown, which = shown_seed(distances, seeds, "the distance over all seeds (none satisfies both)")
+    paths = _draw(task, solutions[shown].x, which, distances[shown], best, figures)
     return Finding(measures, supported, verdict, rows, paths)
 
 
-def _draw(task: Task, xs: list[np.ndarray], seed: int, distance: float, best, figures: Path) -> list[Path]:
-    """Figures 11 and 12: each line's recalled postures (the first satisfied seed) beside trajopt's."""
+def _draw(task: Task, xs: list[np.ndarray], which: str, distance: float, best, figures: Path) -> list[Path]:
+    """Figures 11 and 12: each line's recalled postures (of the seed ``which`` names, the median
+    distance ``|x_a - x_b|``) beside trajopt's."""
     figure = Figure(figsize=(13, 3.8), layout="constrained")
     axes = figure.subplots(1, 4).ravel()
     for k, (sequence, steps) in enumerate(zip(task.sequences, shared_steps(task))):
-        draw_sequence(axes[k], task, sequence, xs[k], f"learner, {sequence.name} (seed {seed})")
+        draw_sequence(axes[k], task, sequence, xs[k], f"learner, {sequence.name}")
         draw_sequence(axes[2 + k], task, sequence, best.solution.x[k], f"trajopt, {sequence.name}")
         for ax, x in ((axes[k], xs[k]), (axes[2 + k], best.solution.x[k])):
             for line in task.plant.link_points(np.asarray(x)[steps]):
                 ax.plot(line[:, 0], line[:, 1], "-", color="crimson", lw=2.4, alpha=0.8)
-    figure.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {distance:.2f} "
-                    f"apart (learner, seed {seed}) and {shared_distance(task, best.solution.x):.2f} (trajopt)",
+    figure.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {distance:.3f} "
+                    f"apart (learner; {which}) and {shared_distance(task, best.solution.x):.3f} (trajopt)",
                     fontsize=10)
     return save_figure(figure, figures / "fig11_12_lines")
 

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn
+from studies._paper import learn, shown_seed
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -72,14 +72,16 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     verdict = (f"{share:.0%} of the in-between endpoints lie between their two buttons (median over seeds), at "
                f"most {far:.3f} from the straight segment (side {side:g}); the learned positions are reached "
                f"within {table.error_at_learned.median():.3f}.")
-    return Finding(measures, supported, verdict, table, _draw(task, xs[0], buttons, seeds[0], figures))
+    k, which = shown_seed(table.max_segment_distance, seeds, "the largest distance to a segment")
+    return Finding(measures, supported, verdict, table, _draw(task, xs[k], buttons, which, figures))
 
 
-def _draw(task, x: np.ndarray, buttons: np.ndarray, seed: int, figures: Path) -> list[Path]:
-    """Figure 13: the arm at every output of the reparameterised cycle, and its endpoint path."""
+def _draw(task, x: np.ndarray, buttons: np.ndarray, which: str, figures: Path) -> list[Path]:
+    """Figure 13: the arm at every output of the reparameterised cycle, and its endpoint path, for
+    the seed ``which`` names."""
     figure = Figure(figsize=(9, 4.2), layout="constrained")
     left, right = figure.subplots(1, 2)
-    draw_sequence(left, task, task.sequences[0], x, f"16 outputs, phase / 4 (seed {seed})")
+    draw_sequence(left, task, task.sequences[0], x, "16 outputs, phase / 4")
     points = task.plant.fk(x)
     loop = np.vstack([buttons, buttons[:1]])
     right.plot(loop[:, 0], loop[:, 1], ":", color="0.5", label="straight segments")
@@ -95,7 +97,7 @@ def _draw(task, x: np.ndarray, buttons: np.ndarray, seed: int, figures: Path) ->
     right.set_xlabel("x (workspace units)", fontsize=8)
     right.set_ylabel("y (workspace units)", fontsize=8)
     right.set_title("the manipulator interpolates between learned positions", fontsize=9)
-    figure.suptitle("Figure 13: performance when the state trajectory is reparameterised", fontsize=10)
+    figure.suptitle(f"Figure 13: performance when the state trajectory is reparameterised ({which})", fontsize=10)
     return save_figure(figure, figures / "fig13_interpolation")
 
 

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, with_sequences
+from studies._paper import learn, median_seed, shown_seed, with_sequences
 from workbench.figures import save_figure
 from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
@@ -64,13 +64,15 @@ def cycle_match(last: np.ndarray, cycle: np.ndarray) -> float:
     return float(min(np.linalg.norm(last - np.roll(cycle, -r, axis=0), axis=1).max() for r in range(n)))
 
 
-def _runs(method, task, n, starts: np.ndarray) -> list[list[np.ndarray]]:
-    """Per start (B, S), per sequence, the endpoints (B, steps, 2) of a free run."""
-    runs = []
+def _runs(method, task, n, starts: np.ndarray) -> tuple[list[list[np.ndarray]], np.ndarray]:
+    """Per start (B, S), per sequence, the endpoints (B, steps, 2) of a free run; and the first
+    sequence's postures (K, B, steps, dof)."""
+    runs, postures = [], []
     for state in starts:
         xs = method.recall(task, n_steps=CYCLES * n, state=state)
         runs.append([np.array([task.plant.fk(x) for x in per_seq]) for per_seq in xs])
-    return runs
+        postures.append(np.asarray(xs[0]))
+    return runs, np.array(postures)
 
 
 def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -> dict:
@@ -81,7 +83,7 @@ def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -
     method, _, metrics = learn(single, seeds, quick, radius=radius)
     cycle = np.array([single.plant.fk(x) for x in method.recall(single)[0]])  # (B, n, 2)
     own = np.array([single.plant.fk(x) for x in method.recall(single, n_steps=CYCLES * n)[0]])
-    runs = _runs(method, single, n, starts)
+    runs, postures = _runs(method, single, n, starts)
     # distance of each start's path to that seed's learned cycle: (K, B, T)
     dist = np.array([[segment_distance(run[0][b], cycle[b]) for b in range(len(seeds))] for run in runs])
     own_dist = np.array([segment_distance(own[b], cycle[b]) for b in range(len(seeds))])  # (B, T)
@@ -89,7 +91,7 @@ def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -
     both = with_sequences(single, "cyclic-square+cw", load_task("cyclic-square-cw"))
     method2, _, metrics2 = learn(both, seeds, quick, radius=radius)
     cycles2 = [np.array([both.plant.fk(x) for x in xs]) for xs in method2.recall(both)]  # per plan (B, n, 2)
-    runs2 = _runs(method2, both, n, starts)
+    runs2, _ = _runs(method2, both, n, starts)
     captured_own = np.zeros((len(starts), len(seeds), 2), dtype=bool)
     captured_other = np.zeros_like(captured_own)
     for k, run in enumerate(runs2):
@@ -104,7 +106,7 @@ def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -
         own_last=own_dist[:, -n:].mean(axis=1),
         captured_own=captured_own.mean(axis=(0, 2)), captured_other=captured_other.mean(axis=(0, 2)),
         end_points=np.array([[run[0][b][-1] for b in range(len(seeds))] for run in runs]),
-        postures=method.recall(single, n_steps=CYCLES * n, state=starts[0])[0][0],  # seed 0, first start
+        postures=postures,
     )
 
 
@@ -161,16 +163,22 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
 
 
 def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Path]:
+    """Figures 14-15 for the seed whose distance to its learned cycle over cycle :data:`CYCLES`
+    from random starts is the median, from its median start: the arm at the start and over the
+    last cycle; the endpoint path beside the learned cycle; the distance against step for every
+    seed."""
     from workbench.plotting import draw_sequence
 
     task = load_task("cyclic-square")
     n = len(task.sequences[0])
     figure = Figure(figsize=(10.5, 3.8), layout="constrained")
     axes = figure.subplots(1, 3)
-    run = base["runs"][0][0][0]  # first start, ccw plan, seed 0: endpoints (T, 2)
-    cycle = base["cycle"][0]
+    b, which = shown_seed(base["last"], seeds, f"the distance over cycle {CYCLES}")
+    start = median_seed(base["dist"][:, b, -n:].mean(axis=1))
+    run = base["runs"][start][0][b]  # the median start of the median seed, ccw plan: endpoints (T, 2)
+    cycle = base["cycle"][b]
     # Figure 14: the arm at the unknown start posture (1), then over the last cycle (2-5).
-    postures = base["postures"]
+    postures = base["postures"][start, b]
     draw_sequence(axes[0], task, task.sequences[0], np.vstack([postures[:1], postures[-n:]]),
                   f"Fig. 14: start posture (1), cycle {CYCLES} (2-{n + 1})")
     # Figure 15: the endpoint path from that start.
@@ -183,7 +191,8 @@ def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Pa
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6)
-    ax.set_title("Fig. 15: attractor dynamics (seed 0, radius 0.9)", fontsize=9)
+    ax.set_title(f"Fig. 15: attractor dynamics (radius 0.9), start {start + 1} of {len(base['runs'])},\n"
+                 f"the median of this seed's starts", fontsize=9)
     ax.set_xlabel("x (workspace units)", fontsize=8)
     ax.set_ylabel("y (workspace units)", fontsize=8)
     # Distance over time.
@@ -200,7 +209,8 @@ def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Pa
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6)
     ax.set_title(f"median over {len(seeds)} seeds (band: inter-quartile)", fontsize=9)
-    figure.suptitle("Figures 14-15: starting the manipulator in an unknown position", fontsize=10)
+    figure.suptitle(f"Figures 14-15: starting the manipulator in an unknown position ({which} from random "
+                    f"starts)", fontsize=10)
     return save_figure(figure, figures / "fig14_15_attractor")
 
 

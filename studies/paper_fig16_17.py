@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, trials_to_tolerance
+from studies._paper import learn, shown_seed, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.metrics import step_errors
 from workbench.plotting import draw_sequence
@@ -164,23 +164,25 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         f"{along[list(SETTINGS)[0]]['horizontal']:.2f}, {along[list(SETTINGS)[0]]['direction']:.2f}; "
         f"random plans 1/3 each, 95th percentile {null_share['vertical'][1]:.2f})."
     )
-    paths = _draw(task, adam, "Adam per pass, 3000 trials", figures)
-    paths += _draw(task, paper, "paper's rule, 650 trials", figures, "fig17_paper_rule")
+    paths = _draw(task, adam, "Adam per pass, 3000 trials", seeds, figures)
+    paths += _draw(task, paper, "paper's rule, 650 trials", seeds, figures, "fig17_paper_rule")
     return Finding(measures, supported, verdict, pd.DataFrame(rows), paths)
 
 
-def _draw(task, found: dict, label: str, figures: Path, stem: str = "fig17_plans") -> list[Path]:
-    """Figure 17 for seed 0: per sequence its recalled postures over a bar chart of its
-    distributed plan activations."""
+def _draw(task, found: dict, label: str, seeds: list[int], figures: Path, stem: str = "fig17_plans") -> list[Path]:
+    """Figure 17 for the seed whose share of the plans' variance along the vertical centre is the
+    median (the verdict's reading of "encodes the vertical dimension"): per sequence its recalled
+    postures over a bar chart of its distributed plan activations."""
     m = len(task.sequences)
     figure = Figure(figsize=(3.2 * m, 6.4), layout="constrained")
     axes = figure.subplots(2, m, height_ratios=[3, 1.4])
-    solution = found["solutions"][0]
+    b, which = shown_seed(found["shares"]["vertical"], seeds, "the variance share along the vertical")
+    solution = found["solutions"][b]
     for j, sequence in enumerate(task.sequences):
         error = step_errors(task, sequence, solution.x[j]).max()
         draw_sequence(axes[0, j], task, sequence, np.asarray(solution.x[j]), f"{sequence.name}\nrecall error {error:.3f}")
         ax = axes[1, j]
-        activation = found["plans"][0, j]
+        activation = found["plans"][b, j]
         ax.bar(np.arange(1, len(activation) + 1), activation, color=["navy" if a >= 0 else "crimson" for a in activation])
         ax.set_ylim(-1.05, 1.05)
         ax.axhline(0, color="k", lw=0.6)
@@ -188,7 +190,8 @@ def _draw(task, found: dict, label: str, figures: Path, stem: str = "fig17_plans
         ax.set_xlabel("distributed plan unit", fontsize=8)
         ax.set_ylabel("activation", fontsize=8)
         ax.grid(alpha=0.3, axis="y")
-    figure.suptitle(f"Figure 17: distributed plan activations and performance (seed 0; {label})", fontsize=10)
+    figure.suptitle(f"Figure 17: distributed plan activations and performance ({label}; {which} "
+                    f"{found['shares']['vertical'][b]:.2f})", fontsize=10)
     return save_figure(figure, figures / stem)
 
 

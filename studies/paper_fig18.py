@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, trials_to_tolerance
+from studies._paper import learn, optimum, shown_seed, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -63,7 +63,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                          "trials_to_tolerance": trials_to_tolerance(task, solution),
                          "satisfied": metric.satisfied, "max_error": metric.max_error,
                          "smoothness": metric.smoothness, "model_rms_error": solution.info["model_rms_error"]})
-        shown[power] = solutions[0].x[0]
+        smooth = [m.smoothness if m.satisfied else np.nan for m in metrics]
+        k, which = shown_seed(smooth, seeds, "smoothness (satisfied seeds)")
+        shown[power] = (solutions[k].x[0], which)
     table = pd.DataFrame(rows)
     by = {power: table[table.noise_power == power] for power in POWERS}
     measures = []
@@ -91,16 +93,18 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"steps J'^T e have a positive inner product with the true J^T e for "
                f"{noisy.descent_share.median():.0%} of random postures and errors (without noise "
                f"{clean.descent_share.median():.0%}): the paper's condition holds only in part.")
-    return Finding(measures, supported, verdict, table, _draw(task, table, shown, seeds[0], figures))
+    return Finding(measures, supported, verdict, table, _draw(task, table, shown, figures))
 
 
-def _draw(task, table: pd.DataFrame, shown: dict, seed: int, figures: Path) -> list[Path]:
-    """Figure 18: seed 0's recalled postures with the clean and the distorted model; trials and
+def _draw(task, table: pd.DataFrame, shown: dict, figures: Path) -> list[Path]:
+    """Figure 18: the recalled postures with the clean and the distorted model (``shown``: noise
+    power -> postures and the words naming their seed, the one of median smoothness); trials and
     smoothness against the noise power."""
     figure = Figure(figsize=(13, 3.8), layout="constrained")
     axes = figure.subplots(1, 4)
     for ax, power in zip(axes[:2], (0.0, PAPER_POWER)):
-        draw_sequence(ax, task, task.sequences[0], shown[power], f"noise power {power:g} (seed {seed})")
+        x, which = shown[power]
+        draw_sequence(ax, task, task.sequences[0], x, f"noise power {power:g}: " + which.replace(", ", ",\n", 1))
     for ax, column, label in ((axes[2], "trials_to_tolerance", "trials to tolerance"),
                               (axes[3], "smoothness", "smoothness (satisfied seeds)")):
         data = [table[(table.noise_power == p) & (table.satisfied.astype(bool))][column].dropna() for p in POWERS]

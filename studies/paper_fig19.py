@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, trial_postures, trials_to_tolerance
+from studies._paper import learn, optimum, shown_seed, trial_postures, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -144,17 +144,20 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         f"{float(np.mean(best_co['nearest'])):.3f} in trajopt's optimum: "
         + ("it anticipates or perseveres." if coarticulates else "no nearer than chance.")
     )
-    paths = _draw(task, solutions[0], found[0], figures)
+    k, which = shown_seed(rows.free_nearest_mean, seeds, "the free endpoint's distance")
+    paths = _draw(task, solutions[k], found[k], which, figures)
     return Finding(measures, supported, verdict, rows, paths)
 
 
-def _draw(task, solution, seed0, figures: Path) -> list[Path]:
-    """Figure 19 for seed 0: both arms' postures over the sequence; each endpoint's path with
-    the steps at which it is free marked."""
-    y, assignment, co = seed0
+def _draw(task, solution, found, which: str, figures: Path) -> list[Path]:
+    """Figure 19 for the seed ``which`` names (the median of the free endpoint's mean distance to
+    its previous or next button): both arms' postures over the sequence; each endpoint's path
+    with the steps at which it is free marked; ``found`` is that seed's endpoints, assignment and
+    :func:`coarticulation`."""
+    y, assignment, co = found
     figure = Figure(figsize=(9.5, 4.4), layout="constrained")
     left, right = figure.subplots(1, 2)
-    draw_sequence(left, task, task.sequences[0], np.asarray(solution.x[0]), "postures over the sequence (seed 0)")
+    draw_sequence(left, task, task.sequences[0], np.asarray(solution.x[0]), "postures over the sequence")
     steps = task.sequences[0].steps
     buttons = np.array([s.button for s in steps])
     right.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=14, mew=1.5)
@@ -176,7 +179,7 @@ def _draw(task, solution, seed0, figures: Path) -> list[Path]:
     right.set_ylabel("y (workspace units)", fontsize=8)
     right.set_title(f"endpoint paths; free endpoint within {np.nanmean(co['nearest']):.3f}\n"
                     "of its previous or next button on average", fontsize=9)
-    figure.suptitle("Figure 19: learning a sequence with the second manipulator", fontsize=10)
+    figure.suptitle(f"Figure 19: learning a sequence with the second manipulator ({which})", fontsize=10)
     return save_figure(figure, figures / "fig19_two_arm")
 
 

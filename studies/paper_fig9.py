@@ -14,7 +14,15 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import draw_error_bands, error_curve, learn, optimum, trial_postures, trials_to_tolerance
+from studies._paper import (
+    draw_error_bands,
+    error_curve,
+    learn,
+    optimum,
+    shown_seed,
+    trial_postures,
+    trials_to_tolerance,
+)
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -50,21 +58,23 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     verdict = (f"Median {median:.0f} trials to tolerance (paper: by trial {PAPER_TRIAL}); "
                f"{share:.0%} of seeds satisfied in recall; smoothness {np.median(rows.smoothness):.3f} "
                f"against trajopt's optimum {best.metrics.smoothness:.3f}.")
-    paths = _draw(task, solutions, trials, figures)
+    paths = _draw(task, solutions, trials, seeds, figures)
     return Finding(measures, supported, verdict, rows, paths)
 
 
-def _draw(task, solutions, trials, figures: Path) -> list[Path]:
-    """Figure 9: seed 0's postures on chosen learning trials; and the error against trial."""
-    first = solutions[0]
-    solved_at = int(trials[0]) if np.isfinite(trials[0]) else first.info["trials"]
+def _draw(task, solutions, trials, seeds: list[int], figures: Path) -> list[Path]:
+    """Figure 9: the postures on chosen learning trials of the seed whose trials to tolerance are
+    the median; and the error against trial."""
+    k, which = shown_seed(trials, seeds, "trials to tolerance")
+    first = solutions[k]
+    solved_at = int(trials[k]) if np.isfinite(trials[k]) else first.info["trials"]
     recorded, curve = trial_postures(first), error_curve(task, first)
     chosen = panel_trials(solved_at)
     figure = Figure(figsize=(3.3 * len(chosen), 3.6), layout="constrained")
     for ax, trial in zip(figure.subplots(1, len(chosen), squeeze=False).ravel(), chosen):
         error = curve[trial - 1]
         draw_sequence(ax, task, task.sequences[0], recorded[trial], f"trial {trial}: max error {error:.3f}")
-    figure.suptitle("Figure 9: epochs in the learning of the sequence (seed 0)", fontsize=10)
+    figure.suptitle(f"Figure 9: epochs in the learning of the sequence ({which})", fontsize=10)
     paths = save_figure(figure, figures / "fig9_postures")
     figure = Figure(figsize=(5.5, 3.6), layout="constrained")
     ax = figure.subplots()

@@ -4,12 +4,15 @@ finding we measure, and the framework writes, resumes and reports honestly."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
 import pytest
 
 import studies
+from matplotlib.figure import Figure
+from studies._paper import median_seed, shown_seed
 from workbench.cli import main
 from workbench.reproduction import Finding, Measure, PaperStudy, run_paper_study, run_suite
 
@@ -31,6 +34,26 @@ def findings(tmp_path_factory):
         return cache[name]
 
     return get
+
+
+@pytest.fixture(scope="module")
+def titles():
+    """The figure titles (``suptitle``) drawn while the studies run, in order."""
+    drawn = []
+    original = Figure.suptitle
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
+        yield drawn
+
+
+def test_median_seed_is_the_lower_middle_finite_value_ties_to_the_lowest():
+    assert median_seed([3.0, 1.0, 2.0]) == 2
+    assert median_seed([4.0, np.nan, 1.0, 3.0, 2.0]) == 4  # finite 4, 1, 3, 2: lower middle 2
+    assert median_seed([np.nan, 5.0, 5.0, 5.0]) == 1
+    assert median_seed([2.0, 1.0, 1.0, 2.0]) == 1
+    assert median_seed([np.nan, np.nan]) is None
+    assert shown_seed([np.nan, 0.5, 0.1], [7, 8, 9], "d") == (2, "seed 9, the median of d")
+    assert shown_seed([np.nan], [7], "d") == (0, "seed 7: no seed has a value of d")
 
 
 def test_measure_quartiles_and_text():
@@ -68,12 +91,19 @@ def test_fig10_previous_learning_generalises(findings):
     assert (rows["error_after_5_warm"] < rows["error_after_5_scratch"]).all()
 
 
-def test_fig11_12_verdict_follows_the_numbers(findings):
+def test_fig11_12_verdict_follows_the_numbers(findings, titles):
     record, rows = findings("paper-fig11-12")
     both = rows[rows["satisfied"]]["shared_distance"]
     assert record["supported"] == bool(len(both) >= 0.8 * SEEDS and both.median() > 0.1)
     # separate networks per line reach the shared button with different postures
     assert rows["separate_networks_distance"].median() > 0.1
+    # the figure draws the seed of median distance among the satisfied (among all if none is)
+    title = next(t for t in titles if t.startswith("Figures 11-12"))
+    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median", title)
+    pool = both if len(both) else rows["shared_distance"]
+    median = pool.sort_values(kind="stable").iloc[(len(pool) - 1) // 2]
+    assert float(shown[1]) == pytest.approx(median, abs=5e-4)
+    assert rows.shared_distance[rows.seed == int(shown[2])].item() == pytest.approx(median)
 
 
 def test_fig13_the_arm_interpolates_between_learned_positions(findings):
