@@ -9,9 +9,9 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.figure import Figure
 
 import studies
-from matplotlib.figure import Figure
 from studies._paper import median_seed, shown_seed
 from workbench.cli import main
 from workbench.reproduction import Finding, Measure, PaperStudy, run_paper_study, run_suite
