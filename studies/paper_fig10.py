@@ -74,7 +74,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"scratch; {'within' if warm5 <= nearly else 'not within'} {NEARLY:g} times the tolerance "
                f"({nearly:g}), our reading of 'nearly found a solution'.")
     k, which = shown_seed(rows.error_after_5_warm, seeds, f"the error after {AFTER} trials after cyclic-square")
-    return Finding(measures, supported, verdict, rows, _draw(shifted, warm[k], cold[k], warm, cold, which, figures))
+    headline = (f"error after {AFTER} trials {warm5:.3f} (scratch {cold5:.3f}; 'nearly': {nearly:g}); "
+                f"{warm_t:.0f} trials to tolerance (scratch {cold_t:.0f})")
+    return Finding(measures, supported, verdict, headline, rows, _draw(shifted, warm[k], cold[k], warm, cold, which, figures))
 
 
 def _draw(task, warm0, cold0, warm, cold, which: str, figures: Path) -> list[Path]:
@@ -101,6 +103,10 @@ STUDY = PaperStudy(
     claim="It was expected that the previous learning should generalize, so that learning time for the "
           "second sequence should decrease ... After only 5 learning trials on the second sequence, the "
           "system has nearly found a solution.",
+    short_claim="Earlier learning generalises: after 5 trials a shifted sequence is nearly solved.",
     measured="error after 5 trials and trials to tolerance on shifted-square, after cyclic-square and from scratch",
     reproduce=reproduce,
+    ablations=(
+        "from scratch: a fresh network of the same seed learns shifted-square alone",
+    ),
 )

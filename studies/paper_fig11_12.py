@@ -77,7 +77,10 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     else:
         shown, which = shown_seed(distances, seeds, "the distance over all seeds (none satisfies both)")
     paths = _draw(task, solutions[shown].x, which, distances[shown], best, figures)
-    return Finding(measures, supported, verdict, rows, paths)
+    headline = (f"postures at the shared button {np.median(both) if len(both) else np.nan:.3f} apart (median, "
+                f"{len(both)}/{len(seeds)} satisfied); separate networks {np.median(alone):.3f}; trajopt "
+                f"{trajopt_distance:.3f}")
+    return Finding(measures, supported, verdict, headline, rows, paths)
 
 
 def _draw(task: Task, xs: list[np.ndarray], which: str, distance: float, best, figures: Path) -> list[Path]:
@@ -103,6 +106,10 @@ STUDY = PaperStudy(
     claim="the button at the medial position is at the same position in Cartesian space. However, "
           "because of the smoothness constraint, the inverse kinematic solutions found by the network "
           "are different in the two figures. This is an example of coarticulation",
+    short_claim="One button in two contexts: smoothness gives different postures, coarticulation.",
     measured="articulatory distance between the two postures at the shared button; both lines satisfied",
     reproduce=reproduce,
+    ablations=(
+        "one network per line (two independent networks)",
+    ),
 )

@@ -73,7 +73,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"most {far:.3f} from the straight segment (side {side:g}); the learned positions are reached "
                f"within {table.error_at_learned.median():.3f}.")
     k, which = shown_seed(table.max_segment_distance, seeds, "the largest distance to a segment")
-    return Finding(measures, supported, verdict, table, _draw(task, xs[k], buttons, which, figures))
+    headline = (f"{share:.0%} of in-between endpoints between their buttons, at most {far:.3f} off the segment; "
+                f"learned positions within {table.error_at_learned.median():.3f}")
+    return Finding(measures, supported, verdict, headline, table, _draw(task, xs[k], buttons, which, figures))
 
 
 def _draw(task, x: np.ndarray, buttons: np.ndarray, which: str, figures: Path) -> list[Path]:
@@ -107,6 +109,7 @@ STUDY = PaperStudy(
     claim="the weights mu and xi were modulated so as to change the phase angle by one-fourth. Also, the "
           "state units were updated four times more frequently than the remainder of the network ... the "
           "manipulator automatically interpolates between the learned positions.",
+    short_claim="A quarter phase step makes the arm interpolate between learned positions.",
     measured="endpoint path between buttons with a quarter of the phase over 16 outputs; its distance to the straight segments",
     reproduce=reproduce,
 )

@@ -159,7 +159,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         f"cycle of the closed loop."
     )
     paths = _draw(base, variant, seeds, figures)
-    return Finding(measures, supported, verdict, rows, paths)
+    headline = (f"distance to the learned cycle from {first:.3f} to {last:.3f} in {CYCLES} cycles; "
+                f"{capture:.0%} of starts captured (two plans)")
+    return Finding(measures, supported, verdict, headline, rows, paths)
 
 
 def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Path]:
@@ -222,7 +224,11 @@ STUDY = PaperStudy(
           "positions, the manipulator endpoint was drawn in to one of the two learned cycles, depending "
           "on which plan was present on the plan units. The learned trajectories are limit cycles that "
           "partition target space into two basins of attraction.",
+    short_claim="Learned cycles are attractors; each plan's cycle captures random starts.",
     measured="distance to the learned cycle over time from random states; share of starts captured by "
              "each plan's cycle (two plans)",
     reproduce=reproduce,
+    ablations=(
+        "state oscillators that do not decay (radius 1) beside the default radius 0.9",
+    ),
 )

@@ -166,7 +166,10 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     )
     paths = _draw(task, adam, "Adam per pass, 3000 trials", seeds, figures)
     paths += _draw(task, paper, "paper's rule, 650 trials", seeds, figures, "fig17_paper_rule")
-    return Finding(measures, supported, verdict, pd.DataFrame(rows), paths)
+    headline = (f"paper's rule: {share[list(SETTINGS)[0]]:.0%} perform all four at {PAPER_TRIALS} trials; vertical "
+                f"carries {along[list(SETTINGS)[0]]['vertical']:.2f} of plan variance (chance 95th percentile "
+                f"{null_share['vertical'][1]:.2f})")
+    return Finding(measures, supported, verdict, headline, pd.DataFrame(rows), paths)
 
 
 def _draw(task, found: dict, label: str, seeds: list[int], figures: Path, stem: str = "fig17_plans") -> list[Path]:
@@ -201,8 +204,13 @@ STUDY = PaperStudy(
     claim="The results after 650 learning trials are shown in Figure 17. ... The first such unit clearly "
           "encodes the vertical dimension of the workspace. ... In general, these units developed "
           "representations that appear to be useful parameterizations of the sequences to be performed.",
+    short_claim="After 650 trials learned plan units encode the sequences; one the vertical.",
     measured="trials to tolerance for all four sequences; satisfied per sequence; the distributed plan "
              "activations per sequence and their largest correlation with the sequences' vertical "
              "centre, horizontal centre and direction, beside chance",
     reproduce=reproduce,
+    ablations=(
+        "the paper's rule for up to 3000 trials",
+        "beyond the paper: Adam, one update per pass through the four sequences, step 0.1, 3000 trials",
+    ),
 )

@@ -93,7 +93,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"steps J'^T e have a positive inner product with the true J^T e for "
                f"{noisy.descent_share.median():.0%} of random postures and errors (without noise "
                f"{clean.descent_share.median():.0%}): the paper's condition holds only in part.")
-    return Finding(measures, supported, verdict, table, _draw(task, table, shown, figures))
+    headline = (f"noise {PAPER_POWER:g}: {solved}/{len(seeds)} seeds solve it, in {trials[0]:.0f} trials (clean "
+                f"{trials[1]:.0f}), smoothness {smooth[0]:.3f} (clean {smooth[1]:.3f})")
+    return Finding(measures, supported, verdict, headline, table, _draw(task, table, shown, figures))
 
 
 def _draw(task, table: pd.DataFrame, shown: dict, figures: Path) -> list[Path]:
@@ -123,6 +125,10 @@ STUDY = PaperStudy(
           "for the system to find an exact solution to the problem, even with an distorted model. The "
           "distortion had two effects on the solution: first, it took longer to learn the sequence than "
           "before, and second, the solution was fairly awkward",
+    short_claim="With a half-power-noise model an exact solution is found, slower and awkward.",
     measured="trials to tolerance, satisfied share and smoothness against noise power 0, 0.25, 0.5, 1.0",
     reproduce=reproduce,
+    ablations=(
+        "noise powers 0, 0.25 and 1.0 beside the paper's 0.5",
+    ),
 )

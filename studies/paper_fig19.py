@@ -146,7 +146,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     )
     k, which = shown_seed(rows.free_nearest_mean, seeds, "the free endpoint's distance")
     paths = _draw(task, solutions[k], found[k], which, figures)
-    return Finding(measures, supported, verdict, rows, paths)
+    headline = (f"{int(rows.obvious.sum())}/{len(seeds)} obvious assignments, {share_sat:.0%} satisfied; free "
+                f"endpoint {nearest:.3f} from its buttons (chance 5th percentile {random_low:.3f})")
+    return Finding(measures, supported, verdict, headline, rows, paths)
 
 
 def _draw(task, solution, found, which: str, figures: Path) -> list[Path]:
@@ -189,6 +191,7 @@ STUDY = PaperStudy(
     claim="The system was able to find the obvious endpoint-to-button assignments for this task. "
           "Furthermore, the system coarticulates: as the assigned endpoint touches a button, the other "
           "endpoint tends to anticipate or persevere other actions in the sequence.",
+    short_claim="Obvious endpoint-to-button assignments are found; the free endpoint anticipates or perseveres.",
     measured="assignments over the sequence against the obvious one; satisfied; the free endpoint's "
              "distance to its previous or next button against the neutral posture's and trajopt's",
     reproduce=reproduce,

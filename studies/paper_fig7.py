@@ -60,7 +60,8 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     supported = len(kept) >= 4
     verdict = (f"{len(found)} satisfied networks reach (0.3, 0) with {len(kept)} postures more than {DIFFERENT} "
                f"apart (largest distance {spread:.2f} articulatory units).")
-    return Finding(measures, supported, verdict, table, _draw([postures[k] for k in kept], figures))
+    headline = f"{len(kept)} distinct postures among {len(found)} satisfied networks, up to {spread:.2f} apart"
+    return Finding(measures, supported, verdict, headline, table, _draw([postures[k] for k in kept], figures))
 
 
 def _draw(postures: list, figures: Path) -> list[Path]:
@@ -86,6 +87,7 @@ STUDY = PaperStudy(
     figure="Fig. 7",
     claim="there are a wide variety of postures corresponding to each Cartesian position ... they are "
           "in fact solutions found by the network for the same target point embedded in different sequences",
+    short_claim="The network finds many postures for one target in different sequences.",
     measured="distinct postures the learner found for one target in different contexts",
     reproduce=reproduce,
 )

@@ -59,7 +59,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"{share:.0%} of seeds satisfied in recall; smoothness {np.median(rows.smoothness):.3f} "
                f"against trajopt's optimum {best.metrics.smoothness:.3f}.")
     paths = _draw(task, solutions, trials, seeds, figures)
-    return Finding(measures, supported, verdict, rows, paths)
+    headline = (f"{median:.0f} trials to tolerance (median; paper {PAPER_TRIAL}); {share:.0%} satisfied; "
+                f"smoothness {np.median(rows.smoothness):.3f}, trajopt {best.metrics.smoothness:.3f}")
+    return Finding(measures, supported, verdict, headline, rows, paths)
 
 
 def _draw(task, solutions, trials, seeds: list[int], figures: Path) -> list[Path]:
@@ -89,6 +91,7 @@ STUDY = PaperStudy(
     figure="Figs. 8-9",
     claim="As can be seen in the last panel, by trial 77 the system has found a solution for the "
           "sequential imitation problem.",
+    short_claim="By trial 77 the network has solved the cyclic sequence.",
     measured="trials to tolerance, recall satisfied, smoothness beside trajopt; postures at chosen trials",
     reproduce=reproduce,
 )

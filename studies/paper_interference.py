@@ -98,7 +98,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
            if mixed_trials > sum_trials else "")
     )
     paths = _draw((a, b, both), mixed, first, second, rows, figures)
-    return Finding(measures, supported, verdict, rows, paths)
+    headline = (f"interspersed: {mixed_sat:.0%} keep both, {mixed_trials:.0f} trials; blocked: {blocked_sat:.0%}, "
+                f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B")
+    return Finding(measures, supported, verdict, headline, rows, paths)
 
 
 def _draw(tasks, mixed, first, second, rows, figures: Path) -> list[Path]:
@@ -123,6 +125,7 @@ STUDY = PaperStudy(
     name="paper-interference",
     figure="Generalization and Interference",
     claim="The presentation scheme is also important—trials should be interspersed, rather than blocked.",
+    short_claim="Trials should be interspersed rather than blocked.",
     measured="trials to tolerance for both presentation schemes (interspersed, blocked); each sequence's "
              "recall error at the end (forgetting of the first block)",
     reproduce=reproduce,

@@ -45,7 +45,9 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     verdict = (f"The learner's recall lies within {np.median(distance):.4f} (median; worst "
                f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, all satisfied; "
                f"trajopt's optimum within {trajopt_distance:.1e}.")
-    return Finding(measures, supported, verdict, rows, _draw(learned, best.solution.x[0], figures))
+    headline = (f"recall {np.median(distance):.4f} from the paper's pair (median, "
+                f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); trajopt {trajopt_distance:.1e}")
+    return Finding(measures, supported, verdict, headline, rows, _draw(learned, best.solution.x[0], figures))
 
 
 def _draw(learned: np.ndarray, trajopt_x: np.ndarray, figures: Path) -> list[Path]:
@@ -72,6 +74,7 @@ STUDY = PaperStudy(
     figure="A smoothness constraint",
     claim="Of the infinite number of solution sequences, the following solution is 'best,' if it is "
           "desired to perform the sequence smoothly and quickly: [1.0, 0.6, 0.0], [1.0, 0.4, 0.0].",
+    short_claim="The smoothest of the infinitely many solutions is [1, 0.6, 0], [1, 0.4, 0].",
     measured="distance of the learner's and trajopt's solutions to the paper's pair",
     reproduce=reproduce,
 )

@@ -14,36 +14,70 @@ from matplotlib.figure import Figure
 import studies
 from studies._paper import median_seed, shown_seed
 from workbench.cli import main
-from workbench.reproduction import Finding, Measure, PaperStudy, run_paper_study, run_suite
+from workbench.reproduction import (
+    HEADLINE_WORDS,
+    SHORT_CLAIM_WORDS,
+    Finding,
+    Measure,
+    PaperStudy,
+    run_paper_study,
+    run_suite,
+    words,
+)
 
 SEEDS = 3
 
 
 @pytest.fixture(scope="module")
-def findings(tmp_path_factory):
-    """Each study's finding.json and results table, computed once at reduced size."""
-    cache = {}
-
-    def get(name: str) -> tuple[dict, pd.DataFrame]:
-        if name not in cache:
-            folder = tmp_path_factory.mktemp(name)
-            record = run_paper_study(studies.load(name), folder, seeds=SEEDS, quick=True)
-            cache[name] = (record, pd.read_csv(folder / "results.csv"))
-            assert (folder / "summary.md").read_text().count(studies.load(name).claim[:40]) == 1
-            assert list((folder / "figures").glob("*.png")) and list((folder / "figures").glob("*.svg"))
-        return cache[name]
-
-    return get
-
-
-@pytest.fixture(scope="module")
-def titles():
-    """The figure titles (``suptitle``) drawn while the studies run, in order."""
+def suite(tmp_path_factory):
+    """The paper suite at reduced size in one folder, run once: the folder, its records and the
+    figure titles (``suptitle``) drawn, in order."""
+    folder = tmp_path_factory.mktemp("paper")
     drawn = []
     original = Figure.suptitle
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
-        yield drawn
+        records = run_suite([studies.load(n) for n in studies.load("paper").studies], folder, SEEDS, quick=True,
+                            quiet=True)
+    return folder, records, drawn
+
+
+@pytest.fixture
+def findings(suite):
+    """A study's finding.json record and results table from the suite's run."""
+    folder, records, _ = suite
+    by_name = {r["study"]: r for r in records}
+    return lambda name: (by_name[name], pd.read_csv(folder / name / "results.csv"))
+
+
+def test_every_study_runs_and_writes_its_folder(suite):
+    folder, records, _ = suite
+    assert [r["status"] for r in records] == ["done"] * len(studies.load("paper").studies)
+    for record in records:
+        study = folder / record["study"]
+        assert (study / "summary.md").read_text().count(studies.load(record["study"]).claim[:40]) == 1
+        assert list((study / "figures").glob("*.png")) and list((study / "figures").glob("*.svg"))
+
+
+def test_short_claims_and_headlines_are_short(suite):
+    for name in studies.load("paper").studies:
+        assert 0 < words(studies.load(name).short_claim) < SHORT_CLAIM_WORDS, name
+    for record in suite[1]:
+        assert 0 < words(record["headline"]) < HEADLINE_WORDS, record["headline"]
+
+
+def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
+    folder, records, _ = suite
+    text = (folder / "summary.md").read_text()
+    table = [line for line in text.splitlines() if line.startswith("| [paper-")]
+    assert len(table) == len(records)
+    for line in table:
+        cells = line.strip("|").split(" | ")
+        assert len(cells) == 5 and max(len(c) for c in cells) <= 200, line
+        assert cells[4].strip("* ") in ("supported", "not supported")
+    for record in records:
+        assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
+        assert record["verdict"] in text and record["claim"] in text
 
 
 def test_median_seed_is_the_lower_middle_finite_value_ties_to_the_lowest():
@@ -91,14 +125,14 @@ def test_fig10_previous_learning_generalises(findings):
     assert (rows["error_after_5_warm"] < rows["error_after_5_scratch"]).all()
 
 
-def test_fig11_12_verdict_follows_the_numbers(findings, titles):
+def test_fig11_12_verdict_follows_the_numbers(findings, suite):
     record, rows = findings("paper-fig11-12")
     both = rows[rows["satisfied"]]["shared_distance"]
     assert record["supported"] == bool(len(both) >= 0.8 * SEEDS and both.median() > 0.1)
     # separate networks per line reach the shared button with different postures
     assert rows["separate_networks_distance"].median() > 0.1
     # the figure draws the seed of median distance among the satisfied (among all if none is)
-    title = next(t for t in titles if t.startswith("Figures 11-12"))
+    title = next(t for t in suite[2] if t.startswith("Figures 11-12"))
     shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median", title)
     pool = both if len(both) else rows["shared_distance"]
     median = pool.sort_values(kind="stable").iloc[(len(pool) - 1) // 2]
@@ -122,7 +156,7 @@ def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
 
 
 def _finding(seeds, figures, quick):
-    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", pd.DataFrame({"seed": seeds}))
+    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", "ok", pd.DataFrame({"seed": seeds}))
 
 
 def _broken(seeds, figures, quick):
@@ -131,7 +165,7 @@ def _broken(seeds, figures, quick):
 
 def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
     calls = []
-    study = PaperStudy("probe", "Fig. 0", "a claim", "a measure",
+    study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure",
                        lambda s, f, q: calls.append(len(s)) or _finding(s, f, q), seeds=2)
     first = run_paper_study(study, tmp_path)
     again = run_paper_study(study, tmp_path)
@@ -142,8 +176,8 @@ def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
 
 
 def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):
-    good = PaperStudy("good", "Fig. 1", "claim one", "m", _finding, seeds=2)
-    bad = PaperStudy("bad", "Fig. 2", "claim two", "m", _broken, seeds=2)
+    good = PaperStudy("good", "Fig. 1", "claim one", "one", "m", _finding, seeds=2)
+    bad = PaperStudy("bad", "Fig. 2", "claim two", "two", "m", _broken, seeds=2)
     records = run_suite([bad, good], tmp_path, quiet=True)
     assert [r["status"] for r in records] == ["failed", "done"]
     assert "the simulation broke" in records[0]["verdict"]

@@ -88,6 +88,7 @@ class Finding:
         measures: The quantities the claim is judged by.
         supported: Whether the measurement supports the paper's claim.
         verdict: One or two sentences saying why, with the numbers.
+        headline: The verdict's numbers in under :data:`HEADLINE_WORDS` words, for the suite's table.
         rows: The per-seed (per-condition) table, written as ``results.csv``.
         figures: The figure files drawn (paths).
     """
@@ -95,11 +96,21 @@ class Finding:
     measures: list[Measure]
     supported: bool
     verdict: str
+    headline: str
     rows: pd.DataFrame
     figures: list[Path] = field(default_factory=list)
 
 
 Reproduce = Callable[[list[int], Path, bool], Finding]
+
+SHORT_CLAIM_WORDS = 15
+HEADLINE_WORDS = 20
+"""A study's ``short_claim`` and a finding's ``headline`` have fewer words than these."""
+
+
+def words(text: str) -> int:
+    """The number of words of ``text`` (runs of non-space characters)."""
+    return len(text.split())
 
 
 @dataclass(frozen=True)
@@ -110,18 +121,22 @@ class PaperStudy:
         name: ``workbench run NAME``, e.g. ``paper-fig9``.
         figure: The paper's figure(s) or section, e.g. ``"Figs. 8-9"``.
         claim: The paper's statement, quoted.
+        short_claim: The claim in under :data:`SHORT_CLAIM_WORDS` words, for the suite's table.
         measured: What we measure to judge it, in a few words.
         reproduce: ``(seeds, figures folder, quick) -> Finding``; ``quick`` runs a reduced size
             (fewer trials or starts) for the tests.
         seeds: Seeds ``0 .. seeds - 1`` by default.
+        ablations: The variants the study runs beside the paper's setting, one phrase each.
     """
 
     name: str
     figure: str
     claim: str
+    short_claim: str
     measured: str
     reproduce: Reproduce
     seeds: int = 10
+    ablations: tuple[str, ...] = ()
 
     @property
     def description(self) -> str:
@@ -163,32 +178,45 @@ def measures_frame(measures: list[Measure]) -> pd.DataFrame:
     )
 
 
-def summary_markdown(study: PaperStudy, finding: Finding, seeds: list[int], quick: bool, seconds: float) -> str:
-    """One study's ``summary.md``: the claim, the measures, the verdict, the figures."""
+def _verdict_word(record: dict) -> str:
+    return "failed" if record["status"] == "failed" else "supported" if record["supported"] else "not supported"
+
+
+def _section(record: dict, links: str = "") -> list[str]:
+    """A study's claim in full, what is measured, the measures, the verdict, the ablations and
+    the figures (linked below ``links``), from its ``finding.json`` record."""
+    lines = [f"**The paper:** \"{record['claim']}\"", "", f"**Measured:** {record['measured']}.", ""]
+    if record["measures"]:
+        lines += ["| quantity | median [inter-quartile range] over seeds | paper | trajopt |", "|---|---|---:|---:|"]
+        for m in record["measures"]:
+            paper = "" if m["paper"] is None else _number(m["paper"])
+            optimum = "" if m["optimum"] is None else _number(m["optimum"])
+            lines.append(f"| {m['name']} | {m['text']} | {paper} | {optimum} |")
+        lines.append("")
+    lines.append(f"**Verdict:** {_verdict_word(record)}. {record['verdict']}")
+    if record.get("ablations"):
+        lines += ["", "**Beside the paper's setting:** " + "; ".join(record["ablations"]) + "."]
+    if record.get("figures"):
+        lines += ["", "Figures: " + ", ".join(f"[{name}]({links}figures/{name})" for name in record["figures"])]
+    return lines
+
+
+def _run_line(record: dict) -> str:
+    """The seeds, the size and the seconds of a study's run (or that it failed)."""
+    if record["status"] == "failed":
+        return "The run failed."
+    count = record["seeds"]
+    return (f"Seeds 0-{count - 1} ({count}){', reduced size' if record['quick'] else ''}; "
+            f"{record['seconds']:.1f} s.")
+
+
+def summary_markdown(record: dict) -> str:
+    """One study's ``summary.md`` from its ``finding.json`` record: the claim, the measures,
+    the verdict, the figures."""
     from workbench.provenance import describe, environment
 
-    lines = [
-        f"# {study.name}: {study.figure}",
-        "",
-        describe(environment()),
-        "",
-        f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}){', reduced size' if quick else ''}; {seconds:.1f} s.",
-        "",
-        f"**The paper:** \"{study.claim}\"",
-        "",
-        f"**Measured:** {study.measured}.",
-        "",
-        "| quantity | median [inter-quartile range] over seeds | paper | trajopt |",
-        "|---|---|---:|---:|",
-    ]
-    for m in finding.measures:
-        paper = "" if m.paper is None else _number(m.paper)
-        optimum = "" if m.optimum is None else _number(m.optimum)
-        lines.append(f"| {m.name} | {m.text()} | {paper} | {optimum} |")
-    lines += ["", f"**Verdict:** {'supported' if finding.supported else 'not supported'}. {finding.verdict}"]
-    if finding.figures:
-        lines += ["", "Figures: " + ", ".join(f"[{p.name}](figures/{p.name})" for p in finding.figures)]
-    return "\n".join(lines) + "\n"
+    lines = [f"# {record['study']}: {record['figure']}", "", describe(environment()), "", _run_line(record), ""]
+    return "\n".join(lines + _section(record)) + "\n"
 
 
 def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False,
@@ -213,17 +241,23 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     seconds = time.perf_counter() - start
     _write(folder / "results.csv", finding.rows.to_csv(index=False))
     _write(folder / "measures.csv", measures_frame(finding.measures).to_csv(index=False))
-    _write(folder / "summary.md", summary_markdown(study, finding, seed_list, quick, seconds))
-    record = {
-        "study": study.name, "figure": study.figure, "claim": study.claim, "measured": study.measured,
+    record = _study_record(study) | {
         "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
-        "supported": finding.supported, "verdict": finding.verdict,
+        "supported": finding.supported, "verdict": finding.verdict, "headline": finding.headline,
         "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
                       "paper": m.paper}
                      for m in finding.measures],
+        "figures": [p.name for p in finding.figures],
     }
+    _write(folder / "summary.md", summary_markdown(record))
     _write(done, json.dumps(record, indent=1))
     return record
+
+
+def _study_record(study: PaperStudy) -> dict:
+    """The part of a ``finding.json`` record that is the study's own words."""
+    return {"study": study.name, "figure": study.figure, "claim": study.claim, "short_claim": study.short_claim,
+            "measured": study.measured, "ablations": list(study.ablations)}
 
 
 def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None = None, quick: bool = False,
@@ -241,18 +275,20 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
                 records.append(run_paper_study(study, folder / study.name, seeds, quick, fresh))
             except Exception as error:  # one failing reproduction must not lose the others
                 last = traceback.extract_tb(error.__traceback__)[-1]
-                records.append({"study": study.name, "figure": study.figure, "claim": study.claim,
-                                "measured": study.measured, "status": "failed", "supported": False,
-                                "verdict": f"failed: {type(error).__name__}: {error} at "
-                                           f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
-                                "measures": []})
+                records.append(_study_record(study) | {
+                    "status": "failed", "supported": False, "headline": f"the run raised {type(error).__name__}",
+                    "verdict": f"failed: {type(error).__name__}: {error} at "
+                               f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
+                    "measures": [], "figures": []})
     folder.mkdir(parents=True, exist_ok=True)
     _write(folder / "summary.md", suite_markdown(records))
     return records
 
 
 def suite_markdown(records: list[dict]) -> str:
-    """The table of claims: per study the paper's words, our measurement, trajopt, the verdict."""
+    """The suite's ``summary.md``: a table of one line per study (its claim in short, the
+    measured numbers, the verdict), then one section per study with the claim in full, the
+    measures, the verdict's full wording, the ablations and the figures."""
     from workbench.provenance import describe, environment
 
     lines = [
@@ -260,18 +296,16 @@ def suite_markdown(records: list[dict]) -> str:
         "",
         describe(environment()),
         "",
-        "Each figure is the median over seeds with the inter-quartile range in brackets; each study's "
-        "own `summary.md` has the details and its figures.",
+        "One line per simulation: the paper's claim in short, what we measured, the verdict. Below, per "
+        "simulation, the claim quoted in full and the measures: the median over seeds with the "
+        "inter-quartile range in brackets.",
         "",
-        "| study | figure | the paper | measured | trajopt | verdict |",
-        "|---|---|---|---|---|---|",
+        "| study | figure | claim | measured | verdict |",
+        "|---|---|---|---|---|",
     ]
     for r in records:
-        measured = "<br>".join(f"{m['name']}: {m['text']}" for m in r["measures"]) or "–"
-        optimum = "<br>".join(f"{m['name']}: {_number(m['optimum'])}" for m in r["measures"]
-                              if m.get("optimum") is not None) or "–"
-        verdict = ("failed" if r["status"] == "failed" else
-                   "supported" if r["supported"] else "not supported")
-        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | \"{r['claim']}\" | "
-                     f"{measured} | {optimum} | **{verdict}**: {r['verdict']} |")
+        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {r['short_claim']} | "
+                     f"{r['headline']} | **{_verdict_word(r)}** |")
+    for r in records:
+        lines += ["", f"## {r['study']}: {r['figure']}", "", _run_line(r), "", *_section(r, f"{r['study']}/")]
     return "\n".join(lines) + "\n"
