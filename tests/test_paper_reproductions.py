@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -14,6 +15,8 @@ from matplotlib.figure import Figure
 import studies
 from studies._paper import median_seed, shown_seed
 from workbench.cli import main
+from workbench.errors import WorkbenchError
+from workbench.provenance import describe
 from workbench.reproduction import (
     HEADLINE_WORDS,
     SHORT_CLAIM_WORDS,
@@ -23,6 +26,7 @@ from workbench.reproduction import (
     run_paper_study,
     run_suite,
     words,
+    write_paper_summaries,
 )
 
 SEEDS = 3
@@ -78,6 +82,39 @@ def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
     for record in records:
         assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
         assert record["verdict"] in text and record["claim"] in text
+
+
+def _summaries(folder) -> dict:
+    return {path: path.read_bytes() for path in sorted(folder.rglob("summary.md"))}
+
+
+def test_summaries_are_rebuilt_byte_for_byte_from_the_folder(suite):
+    folder = suite[0]
+    written = _summaries(folder)
+    assert len(written) == len(suite[1]) + 1
+    assert write_paper_summaries(folder) == [folder / name / "summary.md" for name in studies.load("paper").studies] \
+        + [folder / "summary.md"]
+    assert _summaries(folder) == written
+    assert write_paper_summaries(folder / "paper-fig9") == [folder / "paper-fig9" / "summary.md"]
+    assert _summaries(folder) == written
+
+
+def test_a_summary_names_the_machine_the_study_ran_on(suite, tmp_path):
+    shutil.copytree(suite[0] / "paper-toy", tmp_path / "paper-toy")
+    finding = tmp_path / "paper-toy" / "finding.json"
+    record = json.loads(finding.read_text())
+    assert set(record["environment"]) == {"date", "cpu", "python", "packages", "commit"}
+    assert describe(record["environment"]) in (tmp_path / "paper-toy" / "summary.md").read_text()
+    record["environment"]["cpu"] = "a machine elsewhere (64 cores)"
+    finding.write_text(json.dumps(record))
+    write_paper_summaries(tmp_path)
+    assert "a machine elsewhere (64 cores)" in (tmp_path / "paper-toy" / "summary.md").read_text()
+    assert "a machine elsewhere (64 cores)" in (tmp_path / "summary.md").read_text()
+
+
+def test_a_folder_without_a_paper_study_is_an_error(tmp_path):
+    with pytest.raises(WorkbenchError, match="no finding.json"):
+        write_paper_summaries(tmp_path)
 
 
 def test_median_seed_is_the_lower_middle_finite_value_ties_to_the_lowest():
@@ -183,6 +220,10 @@ def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):
     assert "the simulation broke" in records[0]["verdict"]
     table = (tmp_path / "summary.md").read_text()
     assert "**failed**" in table and "**supported**" in table and "claim two" in table
+    assert json.loads((tmp_path / "bad" / "finding.json").read_text())["status"] == "failed"
+    written = _summaries(tmp_path)
+    write_paper_summaries(tmp_path)
+    assert _summaries(tmp_path) == written and (tmp_path / "bad" / "summary.md") in written
 
 
 def test_cli_runs_one_paper_study_and_rejects_grid_options(tmp_path, capsys):

@@ -13,6 +13,11 @@ done, so that an interrupted run leaves either the whole folder or the previous 
 skips a study whose ``finding.json`` was made with the same seeds and size. :func:`run_suite`
 runs several (``workbench run paper``) into one folder each, a study that raises becoming a
 failed line of the suite's table, and writes the table of claims and measurements.
+
+``finding.json`` is the run's record: the study's words, the measures, the verdict and the
+machine it ran on (:func:`workbench.provenance.environment`, read when the study ran). Every
+``summary.md`` is made from these records alone by :func:`write_paper_summaries`, at the end of a
+run as by ``workbench report``, so a rebuilt page is the run's, byte for byte.
 """
 
 from __future__ import annotations
@@ -29,6 +34,11 @@ import numpy as np
 import pandas as pd
 
 from workbench.errors import WorkbenchError
+from workbench.provenance import describe, environment
+
+FINDING = "finding.json"
+FORMAT = 2
+"""The layout of ``finding.json``: a record of another layout is run again, not skipped."""
 
 
 @dataclass(frozen=True)
@@ -210,13 +220,53 @@ def _run_line(record: dict) -> str:
             f"{record['seconds']:.1f} s.")
 
 
+def _provenance(record: dict) -> str:
+    """The sentence naming where and with what the study ran, from its record."""
+    if "environment" not in record:
+        return "The run did not record its machine (finding.json has no environment)."
+    return describe(record["environment"])
+
+
 def summary_markdown(record: dict) -> str:
     """One study's ``summary.md`` from its ``finding.json`` record: the claim, the measures,
     the verdict, the figures."""
-    from workbench.provenance import describe, environment
-
-    lines = [f"# {record['study']}: {record['figure']}", "", describe(environment()), "", _run_line(record), ""]
+    lines = [f"# {record['study']}: {record['figure']}", "", _provenance(record), "", _run_line(record), ""]
     return "\n".join(lines + _section(record)) + "\n"
+
+
+def _read_record(folder: Path) -> dict:
+    return json.loads((folder / FINDING).read_text(encoding="utf-8"))
+
+
+def _suite_order(names: list[str]) -> list[str]:
+    """``names`` in the order of the ``paper`` suite (``studies/paper.py``), then the others sorted."""
+    import studies
+
+    order = studies.load("paper").studies
+    return [n for n in order if n in names] + sorted(n for n in names if n not in order)
+
+
+def write_paper_summaries(folder: str | Path) -> list[Path]:
+    """Rewrite the ``summary.md`` files of a paper-study folder from its ``finding.json`` alone
+    (the run's record, with its machine), or of a suite folder (subfolders with a
+    ``finding.json``): each study's and the suite's table. The same files give the same pages,
+    byte for byte. Returns the paths written."""
+    folder = Path(folder)
+    if (folder / FINDING).exists():
+        path = folder / "summary.md"
+        _write(path, summary_markdown(_read_record(folder)))
+        return [path]
+    names = _suite_order([d.name for d in folder.iterdir() if (d / FINDING).exists()]) if folder.is_dir() else []
+    if not names:
+        raise WorkbenchError(f"{folder} holds no paper study: no {FINDING} in it or in its subfolders")
+    records = [_read_record(folder / name) for name in names]
+    paths = []
+    for name, record in zip(names, records):
+        paths.append(folder / name / "summary.md")
+        _write(paths[-1], summary_markdown(record))
+    paths.append(folder / "summary.md")
+    _write(paths[-1], suite_markdown(records))
+    return paths
 
 
 def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False,
@@ -228,10 +278,10 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     if count < 1:
         raise WorkbenchError(f"--seeds must be >= 1, got {count}")
     folder = Path(folder)
-    done = folder / "finding.json"
+    done = folder / FINDING
     if done.exists() and not fresh:
-        record = json.loads(done.read_text(encoding="utf-8"))
-        if record.get("seeds") == count and record.get("quick") == quick:
+        record = _read_record(folder)
+        if record.get("seeds") == count and record.get("quick") == quick and record.get("format") == FORMAT:
             return record | {"skipped": True}
     figures = folder / "figures"
     figures.mkdir(parents=True, exist_ok=True)
@@ -242,21 +292,21 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     _write(folder / "results.csv", finding.rows.to_csv(index=False))
     _write(folder / "measures.csv", measures_frame(finding.measures).to_csv(index=False))
     record = _study_record(study) | {
-        "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
+        "environment": environment(), "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
         "supported": finding.supported, "verdict": finding.verdict, "headline": finding.headline,
         "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
                       "paper": m.paper}
                      for m in finding.measures],
         "figures": [p.name for p in finding.figures],
     }
-    _write(folder / "summary.md", summary_markdown(record))
     _write(done, json.dumps(record, indent=1))
+    write_paper_summaries(folder)
     return record
 
 
 def _study_record(study: PaperStudy) -> dict:
     """The part of a ``finding.json`` record that is the study's own words."""
-    return {"study": study.name, "figure": study.figure, "claim": study.claim, "short_claim": study.short_claim,
+    return {"format": FORMAT, "study": study.name, "figure": study.figure, "claim": study.claim, "short_claim": study.short_claim,
             "measured": study.measured, "ablations": list(study.ablations)}
 
 
@@ -276,25 +326,23 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
             except Exception as error:  # one failing reproduction must not lose the others
                 last = traceback.extract_tb(error.__traceback__)[-1]
                 records.append(_study_record(study) | {
-                    "status": "failed", "supported": False, "headline": f"the run raised {type(error).__name__}",
+                    "environment": environment(), "status": "failed", "supported": False,
+                    "headline": f"the run raised {type(error).__name__}",
                     "verdict": f"failed: {type(error).__name__}: {error} at "
                                f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
                     "measures": [], "figures": []})
-    folder.mkdir(parents=True, exist_ok=True)
-    _write(folder / "summary.md", suite_markdown(records))
+                (folder / study.name).mkdir(parents=True, exist_ok=True)
+                _write(folder / study.name / FINDING, json.dumps(records[-1], indent=1))
+    write_paper_summaries(folder)
     return records
 
 
 def suite_markdown(records: list[dict]) -> str:
     """The suite's ``summary.md``: a table of one line per study (its claim in short, the
     measured numbers, the verdict), then one section per study with the claim in full, the
-    measures, the verdict's full wording, the ablations and the figures."""
-    from workbench.provenance import describe, environment
-
+    measures, the verdict's full wording, the ablations and the figures, and where it ran."""
     lines = [
         "# The paper's simulations: claims and measurements",
-        "",
-        describe(environment()),
         "",
         "One line per simulation: the paper's claim in short, what we measured, the verdict. Below, per "
         "simulation, the claim quoted in full and the measures: the median over seeds with the "
@@ -307,5 +355,6 @@ def suite_markdown(records: list[dict]) -> str:
         lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {r['short_claim']} | "
                      f"{r['headline']} | **{_verdict_word(r)}** |")
     for r in records:
-        lines += ["", f"## {r['study']}: {r['figure']}", "", _run_line(r), "", *_section(r, f"{r['study']}/")]
+        lines += ["", f"## {r['study']}: {r['figure']}", "", f"{_provenance(r)} {_run_line(r)}", "",
+                  *_section(r, f"{r['study']}/")]
     return "\n".join(lines) + "\n"
