@@ -70,6 +70,21 @@ def shown_seed(values, seeds: list[int], measure: str) -> tuple[int, str]:
     return k, f"seed {seeds[k]}, the median of {measure}"
 
 
+def curves_data(name: str, curves: list[np.ndarray]) -> dict[str, np.ndarray]:
+    """Curves of different lengths as figure data: ``name`` (curves, longest), NaN after each
+    ends, and ``name_lengths``."""
+    lengths = np.array([len(c) for c in curves])
+    stacked = np.full((len(curves), lengths.max()), np.nan)
+    for row, curve in zip(stacked, curves):
+        row[: len(curve)] = curve
+    return {name: stacked, f"{name}_lengths": lengths}
+
+
+def data_curves(data: dict[str, np.ndarray], name: str) -> list[np.ndarray]:
+    """The curves :func:`curves_data` stored as ``name``."""
+    return [row[:length] for row, length in zip(data[name], data[f"{name}_lengths"])]
+
+
 def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Median and inter-quartile band of curves of different lengths, each held at its last
     value after it ends."""

@@ -15,6 +15,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from studies._paper import (
+    curves_data,
+    data_curves,
     draw_error_bands,
     error_curve,
     learn,
@@ -40,7 +42,7 @@ def error_after(task, solution, trial: int) -> float:
     return float(curve[min(trial, len(curve)) - 1])
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     first, shifted = load_task("cyclic-square"), load_task("shifted-square")
     method = learner(quick, warm_start=True)
     learn(first, seeds, quick, method)
@@ -76,24 +78,37 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     k, which = shown_seed(rows.error_after_5_warm, seeds, f"the error after {AFTER} trials after cyclic-square")
     headline = (f"error after {AFTER} trials {warm5:.3f} (scratch {cold5:.3f}; 'nearly': {nearly:g}); "
                 f"{warm_t:.0f} trials to tolerance (scratch {cold_t:.0f})")
-    return Finding(measures, supported, verdict, headline, rows, _draw(shifted, warm[k], cold[k], warm, cold, which, figures))
+    return Finding(measures, supported, verdict, headline, rows, _figure_data(shifted, warm, cold, k, which))
 
 
-def _draw(task, warm0, cold0, warm, cold, which: str, figures: Path) -> list[Path]:
-    """Figure 10: one seed's postures (``which``: the median seed) on trial 5 of the shifted
-    sequence, after cyclic-square and from scratch; and the error against trial for both."""
-    figure = Figure(figsize=(11, 3.8), layout="constrained")
-    axes = figure.subplots(1, 3)
-    for ax, solution, label in ((axes[0], warm0, "after cyclic-square"), (axes[1], cold0, "from scratch")):
+def _figure_data(task, warm, cold, k: int, which: str) -> dict[str, np.ndarray]:
+    """What Figure 10 draws: seed ``k``'s postures (``which`` names it) on trial 5 of the shifted
+    sequence (or its last trial if it stopped earlier) after cyclic-square (``warm_*``) and from
+    scratch (``scratch_*``), the trial and its error; every seed's error curves for both."""
+    data = {"which": np.array(which), **curves_data("warm_curves", [error_curve(task, s) for s in warm]),
+            **curves_data("scratch_curves", [error_curve(task, s) for s in cold])}
+    for name, solution in (("warm", warm[k]), ("scratch", cold[k])):
         recorded = trial_postures(solution)
         trial = min(AFTER, max(recorded))
-        draw_sequence(ax, task, task.sequences[0], recorded[trial],
-                      f"{label}: trial {trial}, error {error_after(task, solution, trial):.3f}")
+        data |= {f"{name}_trial": np.array(trial), f"{name}_postures": recorded[trial],
+                 f"{name}_error": np.array(error_after(task, solution, trial))}
+    return data
+
+
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 10: one seed's postures on trial 5 of the shifted sequence, after cyclic-square and
+    from scratch; and the error against trial for both."""
+    task = load_task("shifted-square")
+    figure = Figure(figsize=(11, 3.8), layout="constrained")
+    axes = figure.subplots(1, 3)
+    for ax, name, label in ((axes[0], "warm", "after cyclic-square"), (axes[1], "scratch", "from scratch")):
+        draw_sequence(ax, task, task.sequences[0], data[f"{name}_postures"],
+                      f"{label}: trial {data[f'{name}_trial']}, error {data[f'{name}_error']:.3f}")
     ax = axes[2]
-    draw_error_bands(ax, {"after cyclic-square": [error_curve(task, s) for s in warm],
-                          "from scratch": [error_curve(task, s) for s in cold]},
+    draw_error_bands(ax, {"after cyclic-square": data_curves(data, "warm_curves"),
+                          "from scratch": data_curves(data, "scratch_curves")},
                      task.tolerance, "learning trial on shifted-square", (AFTER, f"trial {AFTER}"))
-    figure.suptitle(f"Figure 10: learning a shifted sequence ({which})", fontsize=10)
+    figure.suptitle(f"Figure 10: learning a shifted sequence ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig10_shifted")
 
 
@@ -106,6 +121,7 @@ STUDY = PaperStudy(
     short_claim="Earlier learning generalises: after 5 trials a shifted sequence is nearly solved.",
     measured="error after 5 trials and trials to tolerance on shifted-square, after cyclic-square and from scratch",
     reproduce=reproduce,
+    draw=draw,
     ablations=(
         "from scratch: a fresh network of the same seed learns shifted-square alone",
     ),

@@ -45,7 +45,7 @@ def shared_distance(task: Task, xs: list[np.ndarray]) -> float:
     return float(np.linalg.norm(np.asarray(a)[i] - np.asarray(b)[j]))
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = lines_task()
     _, solutions, metrics = learn(task, seeds, quick)
     best = optimum(task, quick)
@@ -76,27 +76,32 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         shown, which = shown_seed(measures[0].values, seeds, "the distance over the seeds satisfying both")
     else:
         shown, which = shown_seed(distances, seeds, "the distance over all seeds (none satisfies both)")
-    paths = _draw(task, solutions[shown].x, which, distances[shown], best, figures)
     headline = (f"postures at the shared button {np.median(both) if len(both) else np.nan:.3f} apart (median, "
                 f"{len(both)}/{len(seeds)} satisfied); separate networks {np.median(alone):.3f}; trajopt "
                 f"{trajopt_distance:.3f}")
-    return Finding(measures, supported, verdict, headline, rows, paths)
+    data = {"which": np.array(which), "distance": np.array(distances[shown]),
+            "trajopt_distance": np.array(trajopt_distance),
+            **{f"learner_{k}": np.asarray(x) for k, x in enumerate(solutions[shown].x)},
+            **{f"trajopt_{k}": np.asarray(x) for k, x in enumerate(best.solution.x)}}
+    return Finding(measures, supported, verdict, headline, rows, data)
 
 
-def _draw(task: Task, xs: list[np.ndarray], which: str, distance: float, best, figures: Path) -> list[Path]:
-    """Figures 11 and 12: each line's recalled postures (of the seed ``which`` names, the median
-    distance ``|x_a - x_b|``) beside trajopt's."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figures 11 and 12: each line's recalled postures (``learner_k``, steps x dof, of the seed
+    ``which`` names, the median distance ``|x_a - x_b|``) beside trajopt's (``trajopt_k``), the
+    postures at the shared button in red."""
+    task = lines_task()
     figure = Figure(figsize=(13, 3.8), layout="constrained")
     axes = figure.subplots(1, 4).ravel()
     for k, (sequence, steps) in enumerate(zip(task.sequences, shared_steps(task))):
-        draw_sequence(axes[k], task, sequence, xs[k], f"learner, {sequence.name}")
-        draw_sequence(axes[2 + k], task, sequence, best.solution.x[k], f"trajopt, {sequence.name}")
-        for ax, x in ((axes[k], xs[k]), (axes[2 + k], best.solution.x[k])):
-            for line in task.plant.link_points(np.asarray(x)[steps]):
+        learned, best = data[f"learner_{k}"], data[f"trajopt_{k}"]
+        draw_sequence(axes[k], task, sequence, learned, f"learner, {sequence.name}")
+        draw_sequence(axes[2 + k], task, sequence, best, f"trajopt, {sequence.name}")
+        for ax, x in ((axes[k], learned), (axes[2 + k], best)):
+            for line in task.plant.link_points(x[steps]):
                 ax.plot(line[:, 0], line[:, 1], "-", color="crimson", lw=2.4, alpha=0.8)
-    figure.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {distance:.3f} "
-                    f"apart (learner; {which}) and {shared_distance(task, best.solution.x):.3f} (trajopt)",
-                    fontsize=10)
+    figure.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {data['distance']:.3f} "
+                    f"apart (learner; {data['which']}) and {data['trajopt_distance']:.3f} (trajopt)", fontsize=10)
     return save_figure(figure, figures / "fig11_12_lines")
 
 
@@ -109,6 +114,7 @@ STUDY = PaperStudy(
     short_claim="One button in two contexts: smoothness gives different postures, coarticulation.",
     measured="articulatory distance between the two postures at the shared button; both lines satisfied",
     reproduce=reproduce,
+    draw=draw,
     ablations=(
         "one network per line (two independent networks)",
     ),

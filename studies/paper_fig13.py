@@ -43,7 +43,7 @@ def segment_offsets(points: np.ndarray, buttons: np.ndarray) -> tuple[np.ndarray
     return np.array(distances), np.array(fractions)
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     method, solutions, metrics = learn(task, seeds, quick)
     dynamics = method.learned_.net.dynamics
@@ -75,12 +75,15 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     k, which = shown_seed(table.max_segment_distance, seeds, "the largest distance to a segment")
     headline = (f"{share:.0%} of in-between endpoints between their buttons, at most {far:.3f} off the segment; "
                 f"learned positions within {table.error_at_learned.median():.3f}")
-    return Finding(measures, supported, verdict, headline, table, _draw(task, xs[k], buttons, which, figures))
+    data = {"which": np.array(which), "postures": np.asarray(xs[k])}
+    return Finding(measures, supported, verdict, headline, table, data)
 
 
-def _draw(task, x: np.ndarray, buttons: np.ndarray, which: str, figures: Path) -> list[Path]:
-    """Figure 13: the arm at every output of the reparameterised cycle, and its endpoint path, for
-    the seed ``which`` names."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 13: the arm at every output of the reparameterised cycle (``postures``, 16 x dof),
+    and its endpoint path, for the seed ``which`` names."""
+    task, x, which = load_task("cyclic-square"), data["postures"], data["which"]
+    buttons = np.array([step.target for step in task.sequences[0].steps])
     figure = Figure(figsize=(9, 4.2), layout="constrained")
     left, right = figure.subplots(1, 2)
     draw_sequence(left, task, task.sequences[0], x, "16 outputs, phase / 4")
@@ -112,4 +115,5 @@ STUDY = PaperStudy(
     short_claim="A quarter phase step makes the arm interpolate between learned positions.",
     measured="endpoint path between buttons with a quarter of the phase over 16 outputs; its distance to the straight segments",
     reproduce=reproduce,
+    draw=draw,
 )

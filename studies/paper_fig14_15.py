@@ -110,7 +110,7 @@ def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -
     )
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     rng = np.random.default_rng(1988)
     count = QUICK_STARTS if quick else STARTS
     starts = rng.uniform(-1.0, 1.0, (count, len(seeds), 2))
@@ -158,29 +158,40 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         f"<0, 1>, which is not a periodic orbit of the state units, so the learned cycle is no limit "
         f"cycle of the closed loop."
     )
-    paths = _draw(base, variant, seeds, figures)
     headline = (f"distance to the learned cycle from {first:.3f} to {last:.3f} in {CYCLES} cycles; "
                 f"{capture:.0%} of starts captured (two plans)")
-    return Finding(measures, supported, verdict, headline, rows, paths)
+    return Finding(measures, supported, verdict, headline, rows, _figure_data(base, variant, seeds))
 
 
-def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Path]:
-    """Figures 14-15 for the seed whose distance to its learned cycle over cycle :data:`CYCLES`
-    from random starts is the median, from its median start: the arm at the start and over the
-    last cycle; the endpoint path beside the learned cycle; the distance against step for every
-    seed."""
+def _figure_data(base: dict, variant: dict, seeds: list[int]) -> dict[str, np.ndarray]:
+    """What Figures 14-15 draw: for the seed whose distance to its learned cycle over cycle
+    :data:`CYCLES` from random starts is the median (``which``), from its median start
+    (``start`` of ``starts``), the postures of the free run (``postures``, steps x dof), its
+    endpoints (``run``, steps x 2) and the learned cycle (``cycle``, n x 2); per radius (``base``
+    0.9, ``variant`` 1) every seed's distance against step, the median over its random starts
+    (``*_random``, seeds x steps) and from ``<0, 1>`` (``*_own``)."""
+    n = base["cycle"].shape[1]
+    b, which = shown_seed(base["last"], seeds, f"the distance over cycle {CYCLES}")
+    start = median_seed(base["dist"][:, b, -n:].mean(axis=1))
+    radii = (("base", base), ("variant", variant))
+    return {"which": np.array(which), "start": np.array(start), "starts": np.array(len(base["runs"])),
+            "postures": base["postures"][start, b], "run": base["runs"][start][0][b], "cycle": base["cycle"][b],
+            **{f"{name}_random": np.median(found["dist"], axis=0) for name, found in radii},
+            **{f"{name}_own": found["own_dist"] for name, found in radii}}
+
+
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figures 14-15 for one seed and start (see :func:`_figure_data`): the arm at the start and
+    over the last cycle; the endpoint path beside the learned cycle; the distance against step
+    for every seed."""
     from workbench.plotting import draw_sequence
 
     task = load_task("cyclic-square")
     n = len(task.sequences[0])
     figure = Figure(figsize=(10.5, 3.8), layout="constrained")
     axes = figure.subplots(1, 3)
-    b, which = shown_seed(base["last"], seeds, f"the distance over cycle {CYCLES}")
-    start = median_seed(base["dist"][:, b, -n:].mean(axis=1))
-    run = base["runs"][start][0][b]  # the median start of the median seed, ccw plan: endpoints (T, 2)
-    cycle = base["cycle"][b]
+    run, cycle, postures = data["run"], data["cycle"], data["postures"]
     # Figure 14: the arm at the unknown start posture (1), then over the last cycle (2-5).
-    postures = base["postures"][start, b]
     draw_sequence(axes[0], task, task.sequences[0], np.vstack([postures[:1], postures[-n:]]),
                   f"Fig. 14: start posture (1), cycle {CYCLES} (2-{n + 1})")
     # Figure 15: the endpoint path from that start.
@@ -193,25 +204,24 @@ def _draw(base: dict, variant: dict, seeds: list[int], figures: Path) -> list[Pa
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6)
-    ax.set_title(f"Fig. 15: attractor dynamics (radius 0.9), start {start + 1} of {len(base['runs'])},\n"
+    ax.set_title(f"Fig. 15: attractor dynamics (radius 0.9), start {data['start'] + 1} of {data['starts']},\n"
                  f"the median of this seed's starts", fontsize=9)
     ax.set_xlabel("x (workspace units)", fontsize=8)
     ax.set_ylabel("y (workspace units)", fontsize=8)
     # Distance over time.
     ax = axes[2]
-    steps = np.arange(1, base["dist"].shape[2] + 1)
-    for found, label, colour in ((base, "radius 0.9", "navy"), (variant, f"radius {VARIANT_RADIUS:g}", "darkgreen")):
-        per_seed = np.median(found["dist"], axis=0)  # (B, T)
-        q1, median, q3 = np.percentile(per_seed, [25, 50, 75], axis=0)
+    steps = np.arange(1, data["base_random"].shape[1] + 1)
+    for name, label, colour in (("base", "radius 0.9", "navy"), ("variant", f"radius {VARIANT_RADIUS:g}", "darkgreen")):
+        q1, median, q3 = np.percentile(data[f"{name}_random"], [25, 50, 75], axis=0)
         ax.fill_between(steps, q1, q3, alpha=0.25, color=colour)
         ax.plot(steps, median, color=colour, label=f"{label}: random starts")
-        ax.plot(steps, np.median(found["own_dist"], axis=0), ls="--", color=colour, label=f"{label}: from <0, 1>")
+        ax.plot(steps, np.median(data[f"{name}_own"], axis=0), ls="--", color=colour, label=f"{label}: from <0, 1>")
     ax.set_xlabel("step of the free run")
     ax.set_ylabel("distance to the learned cycle")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6)
-    ax.set_title(f"median over {len(seeds)} seeds (band: inter-quartile)", fontsize=9)
-    figure.suptitle(f"Figures 14-15: starting the manipulator in an unknown position ({which} from random "
+    ax.set_title(f"median over {len(data['base_random'])} seeds (band: inter-quartile)", fontsize=9)
+    figure.suptitle(f"Figures 14-15: starting the manipulator in an unknown position ({data['which']} from random "
                     f"starts)", fontsize=10)
     return save_figure(figure, figures / "fig14_15_attractor")
 
@@ -228,6 +238,7 @@ STUDY = PaperStudy(
     measured="distance to the learned cycle over time from random states; share of starts captured by "
              "each plan's cycle (two plans)",
     reproduce=reproduce,
+    draw=draw,
     ablations=(
         "state oscillators that do not decay (radius 1) beside the default radius 0.9",
     ),

@@ -92,7 +92,7 @@ def chance(statistic, feature: np.ndarray, draws: int = 4000) -> tuple[float, fl
     return float(np.median(values)), float(np.percentile(values, 95))
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     import torch
 
     task = load_task("four-squares")
@@ -164,38 +164,58 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         f"{along[list(SETTINGS)[0]]['horizontal']:.2f}, {along[list(SETTINGS)[0]]['direction']:.2f}; "
         f"random plans 1/3 each, 95th percentile {null_share['vertical'][1]:.2f})."
     )
-    paths = _draw(task, adam, "Adam per pass, 3000 trials", seeds, figures)
-    paths += _draw(task, paper, "paper's rule, 650 trials", seeds, figures, "fig17_paper_rule")
     headline = (f"paper's rule: {share[list(SETTINGS)[0]]:.0%} perform all four at {PAPER_TRIALS} trials; vertical "
                 f"carries {along[list(SETTINGS)[0]]['vertical']:.2f} of plan variance (chance 95th percentile "
                 f"{null_share['vertical'][1]:.2f})")
-    return Finding(measures, supported, verdict, headline, pd.DataFrame(rows), paths)
+    data = {**_figure_data(adam, "adam", seeds), **_figure_data(paper, "paper", seeds)}
+    return Finding(measures, supported, verdict, headline, pd.DataFrame(rows), data)
 
 
-def _draw(task, found: dict, label: str, seeds: list[int], figures: Path, stem: str = "fig17_plans") -> list[Path]:
-    """Figure 17 for the seed whose share of the plans' variance along the vertical centre is the
-    median (the verdict's reading of "encodes the vertical dimension"): per sequence its recalled
-    postures over a bar chart of its distributed plan activations."""
+DRAWN = (("adam", "Adam per pass, 3000 trials", "fig17_plans"),
+         ("paper", "paper's rule, 650 trials", "fig17_paper_rule"))
+"""The settings Figure 17 is drawn for: the figure data's prefix, the setting, the file's stem."""
+
+
+def _figure_data(found: dict, prefix: str, seeds: list[int]) -> dict[str, np.ndarray]:
+    """What Figure 17 draws for one setting (keys starting ``prefix``): for the seed whose share of
+    the plans' variance along the vertical centre is the median (the verdict's reading of
+    "encodes the vertical dimension"; ``_which``, the share ``_share``), per sequence ``j`` its
+    recalled postures (``_x{j}``, steps x dof) and its distributed plan activations (``_plans``,
+    sequences x units)."""
+    shares = found["shares"]["vertical"]
+    b, which = shown_seed(shares, seeds, "the variance share along the vertical")
+    return {f"{prefix}_which": np.array(which), f"{prefix}_share": np.array(shares[b]),
+            f"{prefix}_plans": found["plans"][b],
+            **{f"{prefix}_x{j}": np.asarray(x) for j, x in enumerate(found["solutions"][b].x)}}
+
+
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 17 per setting of :data:`DRAWN`, for its median seed (see :func:`_figure_data`):
+    per sequence its recalled postures over a bar chart of its distributed plan activations."""
+    task = load_task("four-squares")
     m = len(task.sequences)
-    figure = Figure(figsize=(3.2 * m, 6.4), layout="constrained")
-    axes = figure.subplots(2, m, height_ratios=[3, 1.4])
-    b, which = shown_seed(found["shares"]["vertical"], seeds, "the variance share along the vertical")
-    solution = found["solutions"][b]
-    for j, sequence in enumerate(task.sequences):
-        error = step_errors(task, sequence, solution.x[j]).max()
-        draw_sequence(axes[0, j], task, sequence, np.asarray(solution.x[j]), f"{sequence.name}\nrecall error {error:.3f}")
-        ax = axes[1, j]
-        activation = found["plans"][b, j]
-        ax.bar(np.arange(1, len(activation) + 1), activation, color=["navy" if a >= 0 else "crimson" for a in activation])
-        ax.set_ylim(-1.05, 1.05)
-        ax.axhline(0, color="k", lw=0.6)
-        ax.set_xticks(np.arange(1, len(activation) + 1))
-        ax.set_xlabel("distributed plan unit", fontsize=8)
-        ax.set_ylabel("activation", fontsize=8)
-        ax.grid(alpha=0.3, axis="y")
-    figure.suptitle(f"Figure 17: distributed plan activations and performance ({label}; {which} "
-                    f"{found['shares']['vertical'][b]:.2f})", fontsize=10)
-    return save_figure(figure, figures / stem)
+    paths = []
+    for prefix, label, stem in DRAWN:
+        figure = Figure(figsize=(3.2 * m, 6.4), layout="constrained")
+        axes = figure.subplots(2, m, height_ratios=[3, 1.4])
+        for j, sequence in enumerate(task.sequences):
+            x = data[f"{prefix}_x{j}"]
+            error = step_errors(task, sequence, x).max()
+            draw_sequence(axes[0, j], task, sequence, x, f"{sequence.name}\nrecall error {error:.3f}")
+            ax = axes[1, j]
+            activation = data[f"{prefix}_plans"][j]
+            ax.bar(np.arange(1, len(activation) + 1), activation,
+                   color=["navy" if a >= 0 else "crimson" for a in activation])
+            ax.set_ylim(-1.05, 1.05)
+            ax.axhline(0, color="k", lw=0.6)
+            ax.set_xticks(np.arange(1, len(activation) + 1))
+            ax.set_xlabel("distributed plan unit", fontsize=8)
+            ax.set_ylabel("activation", fontsize=8)
+            ax.grid(alpha=0.3, axis="y")
+        figure.suptitle(f"Figure 17: distributed plan activations and performance ({label}; "
+                        f"{data[f'{prefix}_which']} {data[f'{prefix}_share']:.2f})", fontsize=10)
+        paths += save_figure(figure, figures / stem)
+    return paths
 
 
 STUDY = PaperStudy(
@@ -209,6 +229,7 @@ STUDY = PaperStudy(
              "activations per sequence and their largest correlation with the sequences' vertical "
              "centre, horizontal centre and direction, beside chance",
     reproduce=reproduce,
+    draw=draw,
     ablations=(
         "the paper's rule for up to 3000 trials",
         "beyond the paper: Adam, one update per pass through the four sequences, step 0.1, 3000 trials",

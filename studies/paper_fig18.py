@@ -27,6 +27,8 @@ from workbench.standard_tasks import load_task
 
 POWERS = (0.0, 0.25, 0.5, 1.0)
 PAPER_POWER = 0.5
+DRAWN = (0.0, PAPER_POWER)
+"""The noise powers whose recalled postures Figure 18 draws."""
 SAMPLES = 200  # random postures per network for the Jacobian comparison
 
 
@@ -51,7 +53,7 @@ def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.mean(cosine > 0, axis=1), np.median(cosine, axis=1)
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     best = optimum(task, quick)
     rows, shown = [], {}
@@ -63,9 +65,11 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                          "trials_to_tolerance": trials_to_tolerance(task, solution),
                          "satisfied": metric.satisfied, "max_error": metric.max_error,
                          "smoothness": metric.smoothness, "model_rms_error": solution.info["model_rms_error"]})
-        smooth = [m.smoothness if m.satisfied else np.nan for m in metrics]
-        k, which = shown_seed(smooth, seeds, "smoothness (satisfied seeds)")
-        shown[power] = (solutions[k].x[0], which)
+        if power in DRAWN:
+            smooth = [m.smoothness if m.satisfied else np.nan for m in metrics]
+            k, which = shown_seed(smooth, seeds, "smoothness (satisfied seeds)")
+            shown |= {f"postures_{DRAWN.index(power)}": np.asarray(solutions[k].x[0]),
+                      f"which_{DRAWN.index(power)}": np.array(which)}
     table = pd.DataFrame(rows)
     by = {power: table[table.noise_power == power] for power in POWERS}
     measures = []
@@ -95,22 +99,30 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"{clean.descent_share.median():.0%}): the paper's condition holds only in part.")
     headline = (f"noise {PAPER_POWER:g}: {solved}/{len(seeds)} seeds solve it, in {trials[0]:.0f} trials (clean "
                 f"{trials[1]:.0f}), smoothness {smooth[0]:.3f} (clean {smooth[1]:.3f})")
-    return Finding(measures, supported, verdict, headline, table, _draw(task, table, shown, figures))
+    columns = ("noise_power", "satisfied", "trials_to_tolerance", "smoothness")
+    return Finding(measures, supported, verdict, headline, table,
+                   shown | {column: table[column].to_numpy(dtype=float) for column in columns})
 
 
-def _draw(task, table: pd.DataFrame, shown: dict, figures: Path) -> list[Path]:
-    """Figure 18: the recalled postures with the clean and the distorted model (``shown``: noise
-    power -> postures and the words naming their seed, the one of median smoothness); trials and
-    smoothness against the noise power."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 18: the recalled postures (``postures_i``, steps x dof) with the clean and the
+    distorted model (noise power ``DRAWN[i]``; ``which_i`` names the seed, the one of median
+    smoothness); trials to tolerance and smoothness of the satisfied rows against the noise power
+    (per row of results.csv: ``noise_power``, ``satisfied``, ``trials_to_tolerance``,
+    ``smoothness``)."""
+    task = load_task("cyclic-square")
     figure = Figure(figsize=(13, 3.8), layout="constrained")
     axes = figure.subplots(1, 4)
-    for ax, power in zip(axes[:2], (0.0, PAPER_POWER)):
-        x, which = shown[power]
-        draw_sequence(ax, task, task.sequences[0], x, f"noise power {power:g}: " + which.replace(", ", ",\n", 1))
+    for i, (ax, power) in enumerate(zip(axes[:2], DRAWN)):
+        which = str(data[f"which_{i}"])
+        draw_sequence(ax, task, task.sequences[0], data[f"postures_{i}"],
+                      f"noise power {power:g}: " + which.replace(", ", ",\n", 1))
+    satisfied = data["satisfied"].astype(bool)
     for ax, column, label in ((axes[2], "trials_to_tolerance", "trials to tolerance"),
                               (axes[3], "smoothness", "smoothness (satisfied seeds)")):
-        data = [table[(table.noise_power == p) & (table.satisfied.astype(bool))][column].dropna() for p in POWERS]
-        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[f"{p:g}" for p in POWERS])
+        values = [data[column][(data["noise_power"] == p) & satisfied] for p in POWERS]
+        values = [v[np.isfinite(v)] for v in values]
+        ax.boxplot([v if len(v) else [np.nan] for v in values], tick_labels=[f"{p:g}" for p in POWERS])
         ax.set_xlabel("noise power / weight power")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -128,6 +140,7 @@ STUDY = PaperStudy(
     short_claim="With a half-power-noise model an exact solution is found, slower and awkward.",
     measured="trials to tolerance, satisfied share and smoothness against noise power 0, 0.25, 0.5, 1.0",
     reproduce=reproduce,
+    draw=draw,
     ablations=(
         "noise powers 0, 0.25 and 1.0 beside the paper's 0.5",
     ),

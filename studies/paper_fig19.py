@@ -82,7 +82,7 @@ def coarticulation(task, y: np.ndarray, assignment: list[int]) -> dict[str, np.n
             "anticipates": following < previous}
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("two-arm")
     steps = task.sequences[0].steps
     expected = obvious(task)
@@ -145,21 +145,25 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         + ("it anticipates or perseveres." if coarticulates else "no nearer than chance.")
     )
     k, which = shown_seed(rows.free_nearest_mean, seeds, "the free endpoint's distance")
-    paths = _draw(task, solutions[k], found[k], which, figures)
     headline = (f"{int(rows.obvious.sum())}/{len(seeds)} obvious assignments, {share_sat:.0%} satisfied; free "
                 f"endpoint {nearest:.3f} from its buttons (chance 5th percentile {random_low:.3f})")
-    return Finding(measures, supported, verdict, headline, rows, paths)
+    y, assignment, _ = found[k]
+    data = {"which": np.array(which), "postures": np.asarray(solutions[k].x[0]), "endpoints": y,
+            "assignment": np.array(assignment), "nearest": np.array(rows.free_nearest_mean[k])}
+    return Finding(measures, supported, verdict, headline, rows, data)
 
 
-def _draw(task, solution, found, which: str, figures: Path) -> list[Path]:
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     """Figure 19 for the seed ``which`` names (the median of the free endpoint's mean distance to
-    its previous or next button): both arms' postures over the sequence; each endpoint's path
-    with the steps at which it is free marked; ``found`` is that seed's endpoints, assignment and
-    :func:`coarticulation`."""
-    y, assignment, co = found
+    its previous or next button, ``nearest``, workspace units): both arms' postures over the
+    sequence (``postures``, steps x dof); each endpoint's path (``endpoints``, steps x 4) with the
+    steps at which it is free marked (``assignment``: per step, the endpoint pressing the
+    button)."""
+    task = load_task("two-arm")
+    y, assignment = data["endpoints"], data["assignment"]
     figure = Figure(figsize=(9.5, 4.4), layout="constrained")
     left, right = figure.subplots(1, 2)
-    draw_sequence(left, task, task.sequences[0], np.asarray(solution.x[0]), "postures over the sequence")
+    draw_sequence(left, task, task.sequences[0], data["postures"], "postures over the sequence")
     steps = task.sequences[0].steps
     buttons = np.array([s.button for s in steps])
     right.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=14, mew=1.5)
@@ -179,9 +183,9 @@ def _draw(task, solution, found, which: str, figures: Path) -> list[Path]:
     right.legend(fontsize=7)
     right.set_xlabel("x (workspace units)", fontsize=8)
     right.set_ylabel("y (workspace units)", fontsize=8)
-    right.set_title(f"endpoint paths; free endpoint within {np.nanmean(co['nearest']):.3f}\n"
+    right.set_title(f"endpoint paths; free endpoint within {data['nearest']:.3f}\n"
                     "of its previous or next button on average", fontsize=9)
-    figure.suptitle(f"Figure 19: learning a sequence with the second manipulator ({which})", fontsize=10)
+    figure.suptitle(f"Figure 19: learning a sequence with the second manipulator ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig19_two_arm")
 
 
@@ -195,4 +199,5 @@ STUDY = PaperStudy(
     measured="assignments over the sequence against the obvious one; satisfied; the free endpoint's "
              "distance to its previous or next button against the neutral posture's and trajopt's",
     reproduce=reproduce,
+    draw=draw,
 )

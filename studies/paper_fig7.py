@@ -35,7 +35,7 @@ def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
     return kept
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     rows, postures = [], []
     for name in ("line-a", "line-b"):
         task = load_task(name)
@@ -61,19 +61,25 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     verdict = (f"{len(found)} satisfied networks reach (0.3, 0) with {len(kept)} postures more than {DIFFERENT} "
                f"apart (largest distance {spread:.2f} articulatory units).")
     headline = f"{len(kept)} distinct postures among {len(found)} satisfied networks, up to {spread:.2f} apart"
-    return Finding(measures, supported, verdict, headline, table, _draw([postures[k] for k in kept], figures))
+    shown = [postures[k] for k in kept]
+    data = {"contexts": np.array([p[0] for p in shown], dtype=str),
+            "seeds": np.array([p[1] for p in shown], dtype=int),
+            "postures": np.array([p[2] for p in shown]).reshape(-1, 6)}
+    return Finding(measures, supported, verdict, headline, table, data)
 
 
-def _draw(postures: list, figures: Path) -> list[Path]:
-    """Figure 7: distinct postures for the one target, one panel each (at most eight)."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 7: the distinct postures (``postures``, one row of 6 articulatory units each, with
+    the ``contexts`` and ``seeds`` that found them) for the one target, one panel each (at most
+    eight)."""
     tasks = {name: load_task(name) for name in ("line-a", "line-b")}
-    shown = postures[:8]
+    shown = list(zip(data["contexts"], data["seeds"], data["postures"]))[:8]
     columns = min(4, max(1, len(shown)))
     rows = int(np.ceil(len(shown) / columns)) or 1
     figure = Figure(figsize=(3.0 * columns, 3.0 * rows + 0.4), layout="constrained")
     axes = figure.subplots(rows, columns, squeeze=False).ravel()
     for ax, (name, seed, x) in zip(axes, shown):
-        task = tasks[name]
+        task = tasks[str(name)]
         draw_sequence(ax, task, task.sequences[0], x[None, :], f"in {name}, seed {seed}")
         ax.plot(*SHARED, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
     for ax in axes[len(shown):]:
@@ -90,4 +96,5 @@ STUDY = PaperStudy(
     short_claim="The network finds many postures for one target in different sequences.",
     measured="distinct postures the learner found for one target in different contexts",
     reproduce=reproduce,
+    draw=draw,
 )

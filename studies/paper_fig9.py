@@ -15,6 +15,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from studies._paper import (
+    curves_data,
+    data_curves,
     draw_error_bands,
     error_curve,
     learn,
@@ -36,7 +38,7 @@ def panel_trials(solved_at: int) -> list[int]:
     return sorted({1, max(1, solved_at // 4), max(1, solved_at // 2), solved_at})
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     _, solutions, metrics = learn(task, seeds, quick)
     best = optimum(task, quick)
@@ -58,29 +60,38 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     verdict = (f"Median {median:.0f} trials to tolerance (paper: by trial {PAPER_TRIAL}); "
                f"{share:.0%} of seeds satisfied in recall; smoothness {np.median(rows.smoothness):.3f} "
                f"against trajopt's optimum {best.metrics.smoothness:.3f}.")
-    paths = _draw(task, solutions, trials, seeds, figures)
     headline = (f"{median:.0f} trials to tolerance (median; paper {PAPER_TRIAL}); {share:.0%} satisfied; "
                 f"smoothness {np.median(rows.smoothness):.3f}, trajopt {best.metrics.smoothness:.3f}")
-    return Finding(measures, supported, verdict, headline, rows, paths)
+    return Finding(measures, supported, verdict, headline, rows, _figure_data(task, solutions, trials, seeds))
 
 
-def _draw(task, solutions, trials, seeds: list[int], figures: Path) -> list[Path]:
-    """Figure 9: the postures on chosen learning trials of the seed whose trials to tolerance are
-    the median; and the error against trial."""
+def _figure_data(task, solutions, trials, seeds: list[int]) -> dict[str, np.ndarray]:
+    """What Figure 9 draws: the postures (``postures``, panels x steps x dof) on the chosen
+    ``trials`` of the seed whose trials to tolerance are the median (``which``), the largest step
+    error on those trials (``errors``), and every seed's error curve (``curves``)."""
     k, which = shown_seed(trials, seeds, "trials to tolerance")
-    first = solutions[k]
-    solved_at = int(trials[k]) if np.isfinite(trials[k]) else first.info["trials"]
-    recorded, curve = trial_postures(first), error_curve(task, first)
+    shown = solutions[k]
+    solved_at = int(trials[k]) if np.isfinite(trials[k]) else shown.info["trials"]
+    recorded, curve = trial_postures(shown), error_curve(task, shown)
     chosen = panel_trials(solved_at)
+    return {"which": np.array(which), "trials": np.array(chosen), "postures": np.array([recorded[t] for t in chosen]),
+            "errors": np.array([curve[t - 1] for t in chosen]),
+            **curves_data("curves", [error_curve(task, s) for s in solutions])}
+
+
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 9: one seed's postures on chosen learning trials; and the error against trial."""
+    task = load_task("cyclic-square")
+    chosen = data["trials"]
     figure = Figure(figsize=(3.3 * len(chosen), 3.6), layout="constrained")
-    for ax, trial in zip(figure.subplots(1, len(chosen), squeeze=False).ravel(), chosen):
-        error = curve[trial - 1]
-        draw_sequence(ax, task, task.sequences[0], recorded[trial], f"trial {trial}: max error {error:.3f}")
-    figure.suptitle(f"Figure 9: epochs in the learning of the sequence ({which})", fontsize=10)
+    for ax, trial, x, error in zip(figure.subplots(1, len(chosen), squeeze=False).ravel(), chosen, data["postures"],
+                                   data["errors"]):
+        draw_sequence(ax, task, task.sequences[0], x, f"trial {trial}: max error {error:.3f}")
+    figure.suptitle(f"Figure 9: epochs in the learning of the sequence ({data['which']})", fontsize=10)
     paths = save_figure(figure, figures / "fig9_postures")
     figure = Figure(figsize=(5.5, 3.6), layout="constrained")
     ax = figure.subplots()
-    draw_error_bands(ax, {"cyclic-square": [error_curve(task, s) for s in solutions]}, task.tolerance,
+    draw_error_bands(ax, {"cyclic-square": data_curves(data, "curves")}, task.tolerance,
                      mark=(PAPER_TRIAL, f"paper: solved by trial {PAPER_TRIAL}"))
     ax.set_title("cyclic-square: error during learning", fontsize=9)
     return paths + save_figure(figure, figures / "fig9_error")
@@ -94,4 +105,5 @@ STUDY = PaperStudy(
     short_claim="By trial 77 the network has solved the cyclic sequence.",
     measured="trials to tolerance, recall satisfied, smoothness beside trajopt; postures at chosen trials",
     reproduce=reproduce,
+    draw=draw,
 )

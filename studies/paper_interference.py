@@ -26,7 +26,16 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import draw_error_bands, error_curve, learn, learner, trials_to_tolerance, with_sequences
+from studies._paper import (
+    curves_data,
+    data_curves,
+    draw_error_bands,
+    error_curve,
+    learn,
+    learner,
+    trials_to_tolerance,
+    with_sequences,
+)
 from workbench.figures import save_figure
 from workbench.method import Solution
 from workbench.metrics import evaluate
@@ -34,7 +43,7 @@ from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     a, b = load_task("cyclic-square"), load_task("shifted-square")
     both = with_sequences(a, "cyclic-square+shifted-square", b)
     # Interspersed.
@@ -97,27 +106,30 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         + ("Interspersing costs more trials than the two blocks together, but only it keeps both."
            if mixed_trials > sum_trials else "")
     )
-    paths = _draw((a, b, both), mixed, first, second, rows, figures)
     headline = (f"interspersed: {mixed_sat:.0%} keep both, {mixed_trials:.0f} trials; blocked: {blocked_sat:.0%}, "
                 f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B")
-    return Finding(measures, supported, verdict, headline, rows, paths)
+    blocked = [np.concatenate([error_curve(a, f), error_curve(b, s)]) for f, s in zip(first, second)]
+    data = {**curves_data("interspersed", [error_curve(both, s) for s in mixed]), **curves_data("blocked", blocked),
+            "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)]),
+            "forgotten": rows.blocked_error_a_after_b.to_numpy()}
+    return Finding(measures, supported, verdict, headline, rows, data)
 
 
-def _draw(tasks, mixed, first, second, rows, figures: Path) -> list[Path]:
-    """Error against trial for both schemes (median and inter-quartile band over seeds), A's
-    forgetting marked at the end of the blocked curve; ``tasks`` are A, B and both."""
-    a, b, both = tasks
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Error against trial for both schemes (median and inter-quartile band over seeds of the
+    curves ``interspersed`` and ``blocked``), A's recall error after B (``forgotten``, workspace
+    units) marked at the end of each seed's blocked run (``ends``, trials)."""
     figure = Figure(figsize=(6.5, 4.0), layout="constrained")
     ax = figure.subplots()
-    blocked = [np.concatenate([error_curve(a, f), error_curve(b, s)]) for f, s in zip(first, second)]
+    interspersed = data_curves(data, "interspersed")
     with warnings.catch_warnings():  # the first trial has no error for B yet: NaN
         warnings.simplefilter("ignore", RuntimeWarning)
-        draw_error_bands(ax, {"interspersed (largest error of A and B)": [error_curve(both, s) for s in mixed],
-                              "blocked: A, then B (error of the block's sequence)": blocked}, a.tolerance)
-    ends = [f.info["trials"] + s.info["trials"] for f, s in zip(first, second)]
-    ax.plot(ends, rows.blocked_error_a_after_b, "x", color="crimson", ms=7, label="blocked: A recalled after B")
+        draw_error_bands(ax, {"interspersed (largest error of A and B)": interspersed,
+                              "blocked: A, then B (error of the block's sequence)": data_curves(data, "blocked")},
+                         load_task("cyclic-square").tolerance)
+    ax.plot(data["ends"], data["forgotten"], "x", color="crimson", ms=7, label="blocked: A recalled after B")
     ax.legend(fontsize=7)
-    ax.set_title(f"cyclic-square (A) and shifted-square (B): median of {len(mixed)} seeds", fontsize=9)
+    ax.set_title(f"cyclic-square (A) and shifted-square (B): median of {len(interspersed)} seeds", fontsize=9)
     return save_figure(figure, figures / "interference_error")
 
 
@@ -129,4 +141,5 @@ STUDY = PaperStudy(
     measured="trials to tolerance for both presentation schemes (interspersed, blocked); each sequence's "
              "recall error at the end (forgetting of the first block)",
     reproduce=reproduce,
+    draw=draw,
 )

@@ -22,7 +22,7 @@ from workbench.standard_tasks import load_task
 PAPER_ANSWER = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("toy-linear")
     _, solutions, metrics = learn(task, seeds, quick)
     best = optimum(task, quick)
@@ -47,11 +47,14 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"trajopt's optimum within {trajopt_distance:.1e}.")
     headline = (f"recall {np.median(distance):.4f} from the paper's pair (median, "
                 f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); trajopt {trajopt_distance:.1e}")
-    return Finding(measures, supported, verdict, headline, rows, _draw(learned, best.solution.x[0], figures))
+    return Finding(measures, supported, verdict, headline, rows,
+                   {"learned": learned, "trajopt": np.asarray(best.solution.x[0])})
 
 
-def _draw(learned: np.ndarray, trajopt_x: np.ndarray, figures: Path) -> list[Path]:
-    """Per step, each unit's value: the paper's answer, trajopt's, the learner's seeds."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Per step, each unit's value: the paper's answer, trajopt's (``trajopt``, steps x units),
+    the learner's seeds (``learned``, seeds x steps x units: median and inter-quartile range)."""
+    learned, trajopt_x = data["learned"], data["trajopt"]
     figure = Figure(figsize=(7.5, 3.4), layout="constrained")
     units = np.arange(1, 4)
     for step, ax in enumerate(figure.subplots(1, 2, sharey=True)):
@@ -77,4 +80,5 @@ STUDY = PaperStudy(
     short_claim="The smoothest of the infinitely many solutions is [1, 0.6, 0], [1, 0.4, 0].",
     measured="distance of the learner's and trajopt's solutions to the paper's pair",
     reproduce=reproduce,
+    draw=draw,
 )

@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -16,6 +18,7 @@ import studies
 from studies._paper import median_seed, shown_seed
 from workbench.cli import main
 from workbench.errors import WorkbenchError
+from workbench.figures import save_figure
 from workbench.provenance import describe
 from workbench.reproduction import (
     HEADLINE_WORDS,
@@ -23,6 +26,7 @@ from workbench.reproduction import (
     Finding,
     Measure,
     PaperStudy,
+    paper_folders,
     run_paper_study,
     run_suite,
     words,
@@ -97,6 +101,37 @@ def test_summaries_are_rebuilt_byte_for_byte_from_the_folder(suite):
     assert _summaries(folder) == written
     assert write_paper_summaries(folder / "paper-fig9") == [folder / "paper-fig9" / "summary.md"]
     assert _summaries(folder) == written
+
+
+def _pngs(folder) -> dict:
+    return {path.relative_to(folder): path.read_bytes() for path in sorted(folder.rglob("*.png"))}
+
+
+def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path):
+    shutil.copytree(suite[0], tmp_path / "paper")
+    folder = tmp_path / "paper"
+    written, figures = _summaries(folder), _pngs(folder)
+    for study in folder.iterdir():
+        if study.is_dir():
+            shutil.rmtree(study / "figures")
+    for command, target in (("report", folder), ("plot", folder), ("report", folder / "paper-fig9"),
+                            ("plot", folder / "paper-fig11-12")):
+        out = subprocess.run([sys.executable, "-m", "workbench", command, str(target)], capture_output=True,
+                             text=True, timeout=300)
+        assert out.returncode == 0 and not out.stderr, out.stderr
+        lines = {"report": len(_summaries(target)), "plot": len(paper_folders(target))}[command]
+        assert len(out.stdout.splitlines()) == lines
+    assert out.stdout == f"paper-fig11-12: 2 figure files in {folder / 'paper-fig11-12' / 'figures'}\n"
+    assert _summaries(folder) == written
+    assert _pngs(folder) == figures and len(figures) == 13
+
+
+def test_plot_on_a_study_without_figure_data_says_how_to_draw_it(suite, tmp_path, capsys):
+    shutil.copytree(suite[0] / "paper-toy", tmp_path / "paper-toy")
+    (tmp_path / "paper-toy" / "figure_data.npz").unlink()
+    assert main(["plot", str(tmp_path)]) == 0
+    assert capsys.readouterr().out == (f"paper-toy: no figure data; its figures are drawn by its run: workbench run "
+                                       f"paper-toy --fresh --out {tmp_path}\n")
 
 
 def test_a_summary_names_the_machine_the_study_ran_on(suite, tmp_path):
@@ -192,18 +227,26 @@ def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
     assert by["descent_share"].median()[0.5] < by["descent_share"].median()[0.0]
 
 
-def _finding(seeds, figures, quick):
-    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", "ok", pd.DataFrame({"seed": seeds}))
+def _finding(seeds, quick):
+    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", "ok", pd.DataFrame({"seed": seeds}),
+                   {"seeds": np.array(seeds)})
 
 
-def _broken(seeds, figures, quick):
+def _broken(seeds, quick):
     raise RuntimeError("the simulation broke")
+
+
+def _draw_seeds(data, figures):
+    """A figure of the probe's one array."""
+    figure = Figure()
+    figure.subplots().plot(data["seeds"])
+    return save_figure(figure, figures / "seeds")
 
 
 def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
     calls = []
     study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure",
-                       lambda s, f, q: calls.append(len(s)) or _finding(s, f, q), seeds=2)
+                       lambda s, q: calls.append(len(s)) or _finding(s, q), _draw_seeds, seeds=2)
     first = run_paper_study(study, tmp_path)
     again = run_paper_study(study, tmp_path)
     assert calls == [2] and again["skipped"] and first["measures"] == again["measures"]
@@ -213,8 +256,8 @@ def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
 
 
 def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):
-    good = PaperStudy("good", "Fig. 1", "claim one", "one", "m", _finding, seeds=2)
-    bad = PaperStudy("bad", "Fig. 2", "claim two", "two", "m", _broken, seeds=2)
+    good = PaperStudy("good", "Fig. 1", "claim one", "one", "m", _finding, _draw_seeds, seeds=2)
+    bad = PaperStudy("bad", "Fig. 2", "claim two", "two", "m", _broken, _draw_seeds, seeds=2)
     records = run_suite([bad, good], tmp_path, quiet=True)
     assert [r["status"] for r in records] == ["failed", "done"]
     assert "the simulation broke" in records[0]["verdict"]

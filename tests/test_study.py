@@ -144,10 +144,14 @@ def test_one_worker_two_workers_and_dask_give_the_same_result_columns(tmp_path):
 def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
     run_study(SMALL, tmp_path, quiet=True, outputs=False, tasks=["line-a"])
     assert not (tmp_path / "summary.md").exists()
+    printed = {}
     for command in ("report", "plot"):
         out = subprocess.run([sys.executable, "-m", "workbench", command, str(tmp_path)], capture_output=True,
                              text=True, timeout=120)
         assert out.returncode == 0, out.stderr
+        printed[command] = out.stdout
+    assert printed["report"] == f"wrote {tmp_path / 'summary.md'}\n"
+    assert printed["plot"].endswith(f"figure files in {tmp_path / 'figures'}\n")
     assert "## line-a" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "figures" / "postures" / "line-a__pseudoinverse.png").stat().st_size > 10_000
     missing = subprocess.run([sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],

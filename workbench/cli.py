@@ -232,19 +232,45 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_rebuild(args: argparse.Namespace) -> int:
+    """``workbench report DIR`` / ``workbench plot DIR``: a study folder's summaries or figures,
+    rebuilt from its files alone (a grid study's CSVs; a paper study's or suite's finding.json
+    and figure_data.npz)."""
     from pathlib import Path
 
+    from workbench.reproduction import paper_folders
+
     folder = Path(args.folder)
+    if paper_folders(folder):
+        return _rebuild_paper(folder, args.command)
     if not (folder / "results.csv").exists():
-        raise WorkbenchError(f"{folder} has no results.csv: run a study into it first")
+        raise WorkbenchError(f"{folder} has no results.csv (a grid study) nor finding.json (a paper study, in it "
+                             f"or its subfolders): run a study into it first")
     if args.command == "report":
         from workbench.report import write_summary
 
-        print(write_summary(folder))
+        print(f"wrote {write_summary(folder)}")
     else:
         from workbench.figures import draw_figures
 
         print(f"{len(draw_figures(folder))} figure files in {folder / 'figures'}")
+    return 0
+
+
+def _rebuild_paper(folder, command: str) -> int:
+    """``report``: every summary.md of a paper folder, one line per file; ``plot``: each study's
+    figures, one line per study."""
+    from workbench.reproduction import redraw_paper_figures, write_paper_summaries
+
+    if command == "report":
+        for path in write_paper_summaries(folder):
+            print(f"wrote {path}")
+        return 0
+    for study, paths in redraw_paper_figures(folder).items():
+        if paths is None:
+            print(f"{study.name}: no figure data; its figures are drawn by its run: "
+                  f"workbench run {study.name} --fresh --out {study.parent}")
+        else:
+            print(f"{study.name}: {len(paths)} figure files in {study / 'figures'}")
     return 0
 
 

@@ -1,14 +1,15 @@
 """Reproductions of the paper's simulations: each claim quoted beside our measurement.
 
 A paper study (``studies/paper_*.py``) defines ``STUDY = PaperStudy(...)``: the figure it
-reproduces, the paper's words, and a ``reproduce(seeds, figures, quick)`` function that runs the
-simulation for those seeds, draws its figures into ``figures`` and returns a :class:`Finding`:
-the measured quantities per seed (:class:`Measure`), ``trajopt``'s optimum where one exists, the
-per-seed table, and a verdict that says, with the numbers, whether the measurement supports the
-claim. A claim our measurement does not support is reported as such: that is a result.
+reproduces, the paper's words, a ``reproduce(seeds, quick)`` function that runs the simulation
+for those seeds and returns a :class:`Finding`: the measured quantities per seed
+(:class:`Measure`), ``trajopt``'s optimum where one exists, the per-seed table, a verdict that
+says, with the numbers, whether the measurement supports the claim, and what its figures draw
+(named arrays); and a ``draw(data, figures)`` function that draws the figures from those arrays
+alone. A claim our measurement does not support is reported as such: that is a result.
 
 :func:`run_paper_study` writes a study's folder (``results.csv``, ``measures.csv``,
-``finding.json``, ``summary.md``, ``figures/``), each file replaced atomically once the study is
+``figure_data.npz``, ``finding.json``, ``summary.md``, ``figures/``), each file replaced atomically once the study is
 done, so that an interrupted run leaves either the whole folder or the previous one; a rerun
 skips a study whose ``finding.json`` was made with the same seeds and size. :func:`run_suite`
 runs several (``workbench run paper``) into one folder each, a study that raises becoming a
@@ -27,7 +28,7 @@ import os
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,8 @@ from workbench.errors import WorkbenchError
 from workbench.provenance import describe, environment
 
 FINDING = "finding.json"
-FORMAT = 2
+FIGURE_DATA = "figure_data.npz"
+FORMAT = 3
 """The layout of ``finding.json``: a record of another layout is run again, not skipped."""
 
 
@@ -100,7 +102,8 @@ class Finding:
         verdict: One or two sentences saying why, with the numbers.
         headline: The verdict's numbers in under :data:`HEADLINE_WORDS` words, for the suite's table.
         rows: The per-seed (per-condition) table, written as ``results.csv``.
-        figures: The figure files drawn (paths).
+        figure_data: What the figures draw, named arrays (strings as 0-d arrays), saved as
+            ``figure_data.npz`` and drawn from it by the study's ``draw``.
     """
 
     measures: list[Measure]
@@ -108,10 +111,11 @@ class Finding:
     verdict: str
     headline: str
     rows: pd.DataFrame
-    figures: list[Path] = field(default_factory=list)
+    figure_data: dict[str, np.ndarray]
 
 
-Reproduce = Callable[[list[int], Path, bool], Finding]
+Reproduce = Callable[[list[int], bool], Finding]
+Draw = Callable[[dict[str, np.ndarray], Path], list[Path]]
 
 SHORT_CLAIM_WORDS = 15
 HEADLINE_WORDS = 20
@@ -133,8 +137,10 @@ class PaperStudy:
         claim: The paper's statement, quoted.
         short_claim: The claim in under :data:`SHORT_CLAIM_WORDS` words, for the suite's table.
         measured: What we measure to judge it, in a few words.
-        reproduce: ``(seeds, figures folder, quick) -> Finding``; ``quick`` runs a reduced size
-            (fewer trials or starts) for the tests.
+        reproduce: ``(seeds, quick) -> Finding``; ``quick`` runs a reduced size (fewer trials or
+            starts) for the tests.
+        draw: ``(figure data, figures folder) -> paths``: the figures, from the finding's
+            ``figure_data`` alone.
         seeds: Seeds ``0 .. seeds - 1`` by default.
         ablations: The variants the study runs beside the paper's setting, one phrase each.
     """
@@ -145,6 +151,7 @@ class PaperStudy:
     short_claim: str
     measured: str
     reproduce: Reproduce
+    draw: Draw
     seeds: int = 10
     ablations: tuple[str, ...] = ()
 
@@ -222,8 +229,6 @@ def _run_line(record: dict) -> str:
 
 def _provenance(record: dict) -> str:
     """The sentence naming where and with what the study ran, from its record."""
-    if "environment" not in record:
-        return "The run did not record its machine (finding.json has no environment)."
     return describe(record["environment"])
 
 
@@ -235,7 +240,12 @@ def summary_markdown(record: dict) -> str:
 
 
 def _read_record(folder: Path) -> dict:
-    return json.loads((folder / FINDING).read_text(encoding="utf-8"))
+    """``folder``'s ``finding.json``; a :class:`WorkbenchError` if it has another :data:`FORMAT`."""
+    record = json.loads((folder / FINDING).read_text(encoding="utf-8"))
+    if record.get("format") != FORMAT:
+        raise WorkbenchError(f"{folder / FINDING} was written by an older workbench; run the study again: "
+                             f"workbench run {record.get('study', folder.name)} --fresh --out {folder.parent}")
+    return record
 
 
 def _suite_order(names: list[str]) -> list[str]:
@@ -246,27 +256,49 @@ def _suite_order(names: list[str]) -> list[str]:
     return [n for n in order if n in names] + sorted(n for n in names if n not in order)
 
 
+def paper_folders(folder: str | Path) -> list[Path]:
+    """The paper-study folders ``folder`` holds: itself if it has a ``finding.json``, else (a
+    suite folder) its subfolders that have one, in the suite's order; none if it is neither."""
+    folder = Path(folder)
+    if (folder / FINDING).exists():
+        return [folder]
+    if not folder.is_dir():
+        return []
+    return [folder / name for name in _suite_order([d.name for d in folder.iterdir() if (d / FINDING).exists()])]
+
+
 def write_paper_summaries(folder: str | Path) -> list[Path]:
     """Rewrite the ``summary.md`` files of a paper-study folder from its ``finding.json`` alone
     (the run's record, with its machine), or of a suite folder (subfolders with a
     ``finding.json``): each study's and the suite's table. The same files give the same pages,
     byte for byte. Returns the paths written."""
     folder = Path(folder)
-    if (folder / FINDING).exists():
-        path = folder / "summary.md"
-        _write(path, summary_markdown(_read_record(folder)))
-        return [path]
-    names = _suite_order([d.name for d in folder.iterdir() if (d / FINDING).exists()]) if folder.is_dir() else []
-    if not names:
+    studies = paper_folders(folder)
+    if not studies:
         raise WorkbenchError(f"{folder} holds no paper study: no {FINDING} in it or in its subfolders")
-    records = [_read_record(folder / name) for name in names]
+    records = [_read_record(study) for study in studies]
     paths = []
-    for name, record in zip(names, records):
-        paths.append(folder / name / "summary.md")
+    for study, record in zip(studies, records):
+        paths.append(study / "summary.md")
         _write(paths[-1], summary_markdown(record))
-    paths.append(folder / "summary.md")
-    _write(paths[-1], suite_markdown(records))
+    if studies != [folder]:
+        paths.append(folder / "summary.md")
+        _write(paths[-1], suite_markdown(records))
     return paths
+
+
+def redraw_paper_figures(folder: str | Path) -> dict[Path, list[Path] | None]:
+    """Per paper-study folder of ``folder`` (:func:`paper_folders`), its figures redrawn from its
+    ``figure_data.npz`` alone (the paths written), or None where the run left none to draw (a
+    failed run, or one by an older workbench that did not store it)."""
+    import studies
+
+    drawn: dict[Path, list[Path] | None] = {}
+    for study in paper_folders(folder):
+        record = json.loads((study / FINDING).read_text(encoding="utf-8"))
+        usable = record.get("format") == FORMAT and record.get("status") == "done" and (study / FIGURE_DATA).exists()
+        drawn[study] = draw_paper_figures(studies.load(record["study"]), study) if usable else None
+    return drawn
 
 
 def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False,
@@ -280,34 +312,54 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     folder = Path(folder)
     done = folder / FINDING
     if done.exists() and not fresh:
-        record = _read_record(folder)
+        record = json.loads(done.read_text(encoding="utf-8"))
         if record.get("seeds") == count and record.get("quick") == quick and record.get("format") == FORMAT:
             return record | {"skipped": True}
-    figures = folder / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
-    seed_list = list(range(count))
+    folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    finding = study.reproduce(seed_list, figures, quick)
+    finding = study.reproduce(list(range(count)), quick)
     seconds = time.perf_counter() - start
     _write(folder / "results.csv", finding.rows.to_csv(index=False))
     _write(folder / "measures.csv", measures_frame(finding.measures).to_csv(index=False))
+    _write_arrays(folder / FIGURE_DATA, finding.figure_data)
+    figures = draw_paper_figures(study, folder)
     record = _study_record(study) | {
         "environment": environment(), "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
         "supported": finding.supported, "verdict": finding.verdict, "headline": finding.headline,
         "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
                       "paper": m.paper}
                      for m in finding.measures],
-        "figures": [p.name for p in finding.figures],
+        "figures": [p.name for p in figures],
     }
     _write(done, json.dumps(record, indent=1))
     write_paper_summaries(folder)
     return record
 
 
+def _write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Replace ``path`` by an ``.npz`` of ``arrays`` atomically."""
+    temporary = path.with_name(path.name + ".tmp")
+    with open(temporary, "wb") as handle:
+        np.savez(handle, **arrays)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
+
+
+def draw_paper_figures(study: PaperStudy, folder: str | Path) -> list[Path]:
+    """Draw ``study``'s figures into ``folder/figures`` from ``folder/figure_data.npz`` alone, as
+    its run does; the paths written."""
+    folder = Path(folder)
+    with np.load(folder / FIGURE_DATA, allow_pickle=False) as stored:
+        data = {name: stored[name] for name in stored.files}
+    (folder / "figures").mkdir(exist_ok=True)
+    return study.draw(data, folder / "figures")
+
+
 def _study_record(study: PaperStudy) -> dict:
     """The part of a ``finding.json`` record that is the study's own words."""
-    return {"format": FORMAT, "study": study.name, "figure": study.figure, "claim": study.claim, "short_claim": study.short_claim,
-            "measured": study.measured, "ablations": list(study.ablations)}
+    return {"format": FORMAT, "study": study.name, "figure": study.figure, "claim": study.claim,
+            "short_claim": study.short_claim, "measured": study.measured, "ablations": list(study.ablations)}
 
 
 def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None = None, quick: bool = False,
