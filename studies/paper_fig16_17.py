@@ -213,7 +213,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             ax.set_ylabel("activation", fontsize=8)
             ax.grid(alpha=0.3, axis="y")
         figure.suptitle(f"Figure 17: distributed plan activations and performance ({label}; "
-                        f"{data[f'{prefix}_which']} {data[f'{prefix}_share']:.2f})", fontsize=10)
+                        f"{data[f'{prefix}_which']}: {data[f'{prefix}_share']:.2f})", fontsize=10)
         paths += save_figure(figure, figures / stem)
     return paths
 

@@ -67,7 +67,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                          "smoothness": metric.smoothness, "model_rms_error": solution.info["model_rms_error"]})
         if power in DRAWN:
             smooth = [m.smoothness if m.satisfied else np.nan for m in metrics]
-            k, which = shown_seed(smooth, seeds, "smoothness (satisfied seeds)")
+            satisfied = sum(m.satisfied for m in metrics)
+            k, which = shown_seed(smooth, seeds, f"smoothness ({satisfied}/{len(seeds)} satisfied)")
             shown |= {f"postures_{DRAWN.index(power)}": np.asarray(solutions[k].x[0]),
                       f"which_{DRAWN.index(power)}": np.array(which)}
     table = pd.DataFrame(rows)

@@ -24,6 +24,8 @@ from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
 
 MIDDLE = 2  # the shared button is the third step of both lines
+CONTEXTS = ("line-a", "line-b")
+PER_CONTEXT = 4  # postures drawn per context
 
 
 def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
@@ -37,7 +39,7 @@ def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     rows, postures = [], []
-    for name in ("line-a", "line-b"):
+    for name in CONTEXTS:
         task = load_task(name)
         _, solutions, metrics = learn(task, seeds, quick)
         for seed, solution, metric in zip(seeds, solutions, metrics):
@@ -70,10 +72,11 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     """Figure 7: the distinct postures (``postures``, one row of 6 articulatory units each, with
-    the ``contexts`` and ``seeds`` that found them) for the one target, one panel each (at most
-    eight)."""
-    tasks = {name: load_task(name) for name in ("line-a", "line-b")}
-    shown = list(zip(data["contexts"], data["seeds"], data["postures"]))[:8]
+    the ``contexts`` and ``seeds`` that found them) for the one target, one panel each, the first
+    :data:`PER_CONTEXT` of each context."""
+    tasks = {name: load_task(name) for name in CONTEXTS}
+    picks = [k for name in CONTEXTS for k in np.flatnonzero(data["contexts"] == name)[:PER_CONTEXT]]
+    shown = [(data["contexts"][k], data["seeds"][k], data["postures"][k]) for k in picks]
     columns = min(4, max(1, len(shown)))
     rows = int(np.ceil(len(shown) / columns)) or 1
     figure = Figure(figsize=(3.0 * columns, 3.0 * rows + 0.4), layout="constrained")
@@ -84,7 +87,8 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         ax.plot(*SHARED, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
     for ax in axes[len(shown):]:
         ax.set_visible(False)
-    figure.suptitle("Figure 7: various inverse kinematic solutions for the target (0.3, 0)", fontsize=10)
+    figure.suptitle(f"Figure 7: various inverse kinematic solutions for the target (0.3, 0): {len(shown)} of the "
+                    f"{len(data['contexts'])} distinct postures, the first {PER_CONTEXT} per context", fontsize=10)
     return save_figure(figure, figures / "fig7_postures")
 
 
