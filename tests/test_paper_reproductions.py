@@ -212,6 +212,24 @@ def test_fig11_12_verdict_follows_the_numbers(findings, suite):
     assert rows.shared_distance[rows.seed == int(shown[2])].item() == pytest.approx(median)
 
 
+def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(tmp_path, monkeypatch):
+    """At full size 5 of 10 seeds satisfy both lines; their distances' median is not the first
+    satisfied seed's, which the figure used to draw."""
+    drawn = []
+    original = Figure.suptitle
+    monkeypatch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
+    run_paper_study(studies.load("paper-fig11-12"), tmp_path)
+    rows = pd.read_csv(tmp_path / "results.csv")
+    both = rows[rows["satisfied"]].sort_values("shared_distance", kind="stable")
+    median = both.iloc[(len(both) - 1) // 2]
+    assert len(both) >= 3 and median.seed != both.seed.min()
+    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median of the distance over the seeds "
+                      r"satisfying both\)", drawn[0])
+    assert int(shown[2]) == median.seed and float(shown[1]) == pytest.approx(median.shared_distance, abs=5e-4)
+    with np.load(tmp_path / "figure_data.npz") as data:
+        assert float(data["distance"]) == median.shared_distance
+
+
 def test_fig13_the_arm_interpolates_between_learned_positions(findings):
     record, rows = findings("paper-fig13")
     assert record["supported"]
