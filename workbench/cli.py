@@ -265,12 +265,12 @@ def _rebuild_paper(folder, command: str) -> int:
         for path in write_paper_summaries(folder):
             print(f"wrote {path}")
         return 0
-    for study, paths in redraw_paper_figures(folder).items():
+    for name, study, paths in redraw_paper_figures(folder):
         if paths is None:
-            print(f"{study.name}: no figure data; its figures are drawn by its run: "
-                  f"workbench run {study.name} --fresh --out {study.parent}")
+            print(f"{name}: no figure data; its figures are drawn by its run: "
+                  f"workbench run {name} --fresh --out {study.parent}")
         else:
-            print(f"{study.name}: {len(paths)} figure files in {study / 'figures'}")
+            print(f"{name}: {len(paths)} figure files in {study / 'figures'}")
     return 0
 
 

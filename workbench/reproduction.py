@@ -287,17 +287,18 @@ def write_paper_summaries(folder: str | Path) -> list[Path]:
     return paths
 
 
-def redraw_paper_figures(folder: str | Path) -> dict[Path, list[Path] | None]:
-    """Per paper-study folder of ``folder`` (:func:`paper_folders`), its figures redrawn from its
-    ``figure_data.npz`` alone (the paths written), or None where the run left none to draw (a
-    failed run, or one by an older workbench that did not store it)."""
+def redraw_paper_figures(folder: str | Path) -> list[tuple[str, Path, list[Path] | None]]:
+    """Per paper-study folder of ``folder`` (:func:`paper_folders`): the study's name, the folder
+    and its figures redrawn from its ``figure_data.npz`` alone (the paths written), or None where
+    the run left none to draw (a failed run, or one by an older workbench that did not store it)."""
     import studies
 
-    drawn: dict[Path, list[Path] | None] = {}
+    drawn = []
     for study in paper_folders(folder):
         record = json.loads((study / FINDING).read_text(encoding="utf-8"))
         usable = record.get("format") == FORMAT and record.get("status") == "done" and (study / FIGURE_DATA).exists()
-        drawn[study] = draw_paper_figures(studies.load(record["study"]), study) if usable else None
+        name = record.get("study", study.name)
+        drawn.append((name, study, draw_paper_figures(studies.load(name), study) if usable else None))
     return drawn
 
 
