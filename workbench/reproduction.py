@@ -227,15 +227,10 @@ def _run_line(record: dict) -> str:
             f"{record['seconds']:.1f} s.")
 
 
-def _provenance(record: dict) -> str:
-    """The sentence naming where and with what the study ran, from its record."""
-    return describe(record["environment"])
-
-
 def summary_markdown(record: dict) -> str:
     """One study's ``summary.md`` from its ``finding.json`` record: the claim, the measures,
     the verdict, the figures."""
-    lines = [f"# {record['study']}: {record['figure']}", "", _provenance(record), "", _run_line(record), ""]
+    lines = [f"# {record['study']}: {record['figure']}", "", describe(record["environment"]), "", _run_line(record), ""]
     return "\n".join(lines + _section(record)) + "\n"
 
 
@@ -408,6 +403,6 @@ def suite_markdown(records: list[dict]) -> str:
         lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {r['short_claim']} | "
                      f"{r['headline']} | **{_verdict_word(r)}** |")
     for r in records:
-        lines += ["", f"## {r['study']}: {r['figure']}", "", f"{_provenance(r)} {_run_line(r)}", "",
+        lines += ["", f"## {r['study']}: {r['figure']}", "", f"{describe(r['environment'])} {_run_line(r)}", "",
                   *_section(r, f"{r['study']}/")]
     return "\n".join(lines) + "\n"
