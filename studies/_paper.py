@@ -135,5 +135,5 @@ def draw_error_bands(ax, curves: dict[str, list[np.ndarray]], tolerance: float, 
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("largest step error (workspace units)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)
