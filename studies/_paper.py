@@ -49,6 +49,42 @@ def with_sequences(task: Task, name: str, *others: Task) -> Task:
     return replace(task, name=name, sequences=sequences)
 
 
+def median_seed(values) -> int | None:
+    """Index of the seed to draw: the one whose value is the median of the finite ``values``
+    (one per seed, NaN where a seed has none); for an even count the lower-middle one, ties to the
+    lowest index; None if no value is finite."""
+    values = np.asarray(values, dtype=float)
+    finite = np.flatnonzero(np.isfinite(values))
+    if finite.size == 0:
+        return None
+    middle = np.sort(values[finite])[(finite.size - 1) // 2]
+    return int(finite[values[finite] == middle][0])
+
+
+def shown_seed(values, seeds: list[int], measure: str) -> tuple[int, str]:
+    """The index of the seed a figure draws (:func:`median_seed` of ``values``, the first seed if
+    none is finite) and the words its title gives for it."""
+    k = median_seed(values)
+    if k is None:
+        return 0, f"seed {seeds[0]}: no seed has a value of {measure}"
+    return k, f"seed {seeds[k]}, the median of {measure}"
+
+
+def curves_data(name: str, curves: list[np.ndarray]) -> dict[str, np.ndarray]:
+    """Curves of different lengths as figure data: ``name`` (curves, longest), NaN after each
+    ends, and ``name_lengths``."""
+    lengths = np.array([len(c) for c in curves])
+    stacked = np.full((len(curves), lengths.max()), np.nan)
+    for row, curve in zip(stacked, curves):
+        row[: len(curve)] = curve
+    return {name: stacked, f"{name}_lengths": lengths}
+
+
+def data_curves(data: dict[str, np.ndarray], name: str) -> list[np.ndarray]:
+    """The curves :func:`curves_data` stored as ``name``."""
+    return [row[:length] for row, length in zip(data[name], data[f"{name}_lengths"])]
+
+
 def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Median and inter-quartile band of curves of different lengths, each held at its last
     value after it ends."""
@@ -99,5 +135,5 @@ def draw_error_bands(ax, curves: dict[str, list[np.ndarray]], tolerance: float, 
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("largest step error (workspace units)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)

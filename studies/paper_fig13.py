@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn
+from studies._paper import learn, shown_seed
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -43,7 +43,7 @@ def segment_offsets(points: np.ndarray, buttons: np.ndarray) -> tuple[np.ndarray
     return np.array(distances), np.array(fractions)
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     method, solutions, metrics = learn(task, seeds, quick)
     dynamics = method.learned_.net.dynamics
@@ -72,14 +72,21 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     verdict = (f"{share:.0%} of the in-between endpoints lie between their two buttons (median over seeds), at "
                f"most {far:.3f} from the straight segment (side {side:g}); the learned positions are reached "
                f"within {table.error_at_learned.median():.3f}.")
-    return Finding(measures, supported, verdict, table, _draw(task, xs[0], buttons, seeds[0], figures))
+    k, which = shown_seed(table.max_segment_distance, seeds, "the largest distance to a segment")
+    headline = (f"{share:.0%} of in-between endpoints between their buttons, at most {far:.3f} off the segment; "
+                f"learned positions within {table.error_at_learned.median():.3f}")
+    data = {"which": np.array(which), "postures": np.asarray(xs[k])}
+    return Finding(measures, supported, verdict, headline, table, data)
 
 
-def _draw(task, x: np.ndarray, buttons: np.ndarray, seed: int, figures: Path) -> list[Path]:
-    """Figure 13: the arm at every output of the reparameterised cycle, and its endpoint path."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 13: the arm at every output of the reparameterised cycle (``postures``, 16 x dof),
+    and its endpoint path, for the seed ``which`` names."""
+    task, x, which = load_task("cyclic-square"), data["postures"], data["which"]
+    buttons = np.array([step.target for step in task.sequences[0].steps])
     figure = Figure(figsize=(9, 4.2), layout="constrained")
     left, right = figure.subplots(1, 2)
-    draw_sequence(left, task, task.sequences[0], x, f"16 outputs, phase / 4 (seed {seed})")
+    draw_sequence(left, task, task.sequences[0], x, "16 outputs, phase / 4")
     points = task.plant.fk(x)
     loop = np.vstack([buttons, buttons[:1]])
     right.plot(loop[:, 0], loop[:, 1], ":", color="0.5", label="straight segments")
@@ -95,7 +102,7 @@ def _draw(task, x: np.ndarray, buttons: np.ndarray, seed: int, figures: Path) ->
     right.set_xlabel("x (workspace units)", fontsize=8)
     right.set_ylabel("y (workspace units)", fontsize=8)
     right.set_title("the manipulator interpolates between learned positions", fontsize=9)
-    figure.suptitle("Figure 13: performance when the state trajectory is reparameterised", fontsize=10)
+    figure.suptitle(f"Figure 13: performance when the state trajectory is reparameterised ({which})", fontsize=10)
     return save_figure(figure, figures / "fig13_interpolation")
 
 
@@ -105,6 +112,8 @@ STUDY = PaperStudy(
     claim="the weights mu and xi were modulated so as to change the phase angle by one-fourth. Also, the "
           "state units were updated four times more frequently than the remainder of the network ... the "
           "manipulator automatically interpolates between the learned positions.",
+    short_claim="A quarter phase step makes the arm interpolate between learned positions.",
     measured="endpoint path between buttons with a quarter of the phase over 16 outputs; its distance to the straight segments",
     reproduce=reproduce,
+    draw=draw,
 )

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, trials_to_tolerance
+from studies._paper import learn, optimum, shown_seed, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -27,6 +27,8 @@ from workbench.standard_tasks import load_task
 
 POWERS = (0.0, 0.25, 0.5, 1.0)
 PAPER_POWER = 0.5
+DRAWN = (0.0, PAPER_POWER)
+"""The noise powers whose recalled postures Figure 18 draws."""
 SAMPLES = 200  # random postures per network for the Jacobian comparison
 
 
@@ -51,7 +53,7 @@ def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.mean(cosine > 0, axis=1), np.median(cosine, axis=1)
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     best = optimum(task, quick)
     rows, shown = [], {}
@@ -63,7 +65,12 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                          "trials_to_tolerance": trials_to_tolerance(task, solution),
                          "satisfied": metric.satisfied, "max_error": metric.max_error,
                          "smoothness": metric.smoothness, "model_rms_error": solution.info["model_rms_error"]})
-        shown[power] = solutions[0].x[0]
+        if power in DRAWN:
+            smooth = [m.smoothness if m.satisfied else np.nan for m in metrics]
+            satisfied = sum(m.satisfied for m in metrics)
+            k, which = shown_seed(smooth, seeds, f"smoothness ({satisfied}/{len(seeds)} satisfied)")
+            shown |= {f"postures_{DRAWN.index(power)}": np.asarray(solutions[k].x[0]),
+                      f"which_{DRAWN.index(power)}": np.array(which)}
     table = pd.DataFrame(rows)
     by = {power: table[table.noise_power == power] for power in POWERS}
     measures = []
@@ -91,20 +98,32 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
                f"steps J'^T e have a positive inner product with the true J^T e for "
                f"{noisy.descent_share.median():.0%} of random postures and errors (without noise "
                f"{clean.descent_share.median():.0%}): the paper's condition holds only in part.")
-    return Finding(measures, supported, verdict, table, _draw(task, table, shown, seeds[0], figures))
+    headline = (f"noise {PAPER_POWER:g}: {solved}/{len(seeds)} seeds solve it, in {trials[0]:.0f} trials (clean "
+                f"{trials[1]:.0f}), smoothness {smooth[0]:.3f} (clean {smooth[1]:.3f})")
+    columns = ("noise_power", "satisfied", "trials_to_tolerance", "smoothness")
+    return Finding(measures, supported, verdict, headline, table,
+                   shown | {column: table[column].to_numpy(dtype=float) for column in columns})
 
 
-def _draw(task, table: pd.DataFrame, shown: dict, seed: int, figures: Path) -> list[Path]:
-    """Figure 18: seed 0's recalled postures with the clean and the distorted model; trials and
-    smoothness against the noise power."""
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 18: the recalled postures (``postures_i``, steps x dof) with the clean and the
+    distorted model (noise power ``DRAWN[i]``; ``which_i`` names the seed, the one of median
+    smoothness); trials to tolerance and smoothness of the satisfied rows against the noise power
+    (per row of results.csv: ``noise_power``, ``satisfied``, ``trials_to_tolerance``,
+    ``smoothness``)."""
+    task = load_task("cyclic-square")
     figure = Figure(figsize=(13, 3.8), layout="constrained")
     axes = figure.subplots(1, 4)
-    for ax, power in zip(axes[:2], (0.0, PAPER_POWER)):
-        draw_sequence(ax, task, task.sequences[0], shown[power], f"noise power {power:g} (seed {seed})")
+    for i, (ax, power) in enumerate(zip(axes[:2], DRAWN)):
+        which = str(data[f"which_{i}"])
+        draw_sequence(ax, task, task.sequences[0], data[f"postures_{i}"],
+                      f"noise power {power:g}: " + which.replace(", ", ",\n", 1))
+    satisfied = data["satisfied"].astype(bool)
     for ax, column, label in ((axes[2], "trials_to_tolerance", "trials to tolerance"),
                               (axes[3], "smoothness", "smoothness (satisfied seeds)")):
-        data = [table[(table.noise_power == p) & (table.satisfied.astype(bool))][column].dropna() for p in POWERS]
-        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[f"{p:g}" for p in POWERS])
+        values = [data[column][(data["noise_power"] == p) & satisfied] for p in POWERS]
+        values = [v[np.isfinite(v)] for v in values]
+        ax.boxplot([v if len(v) else [np.nan] for v in values], tick_labels=[f"{p:g}" for p in POWERS])
         ax.set_xlabel("noise power / weight power")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -119,6 +138,11 @@ STUDY = PaperStudy(
           "for the system to find an exact solution to the problem, even with an distorted model. The "
           "distortion had two effects on the solution: first, it took longer to learn the sequence than "
           "before, and second, the solution was fairly awkward",
+    short_claim="With a half-power-noise model an exact solution is found, slower and awkward.",
     measured="trials to tolerance, satisfied share and smoothness against noise power 0, 0.25, 0.5, 1.0",
     reproduce=reproduce,
+    draw=draw,
+    ablations=(
+        "noise powers 0, 0.25 and 1.0 beside the paper's 0.5",
+    ),
 )

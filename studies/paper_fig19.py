@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, trial_postures, trials_to_tolerance
+from studies._paper import learn, optimum, shown_seed, trial_postures, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy
@@ -82,7 +82,7 @@ def coarticulation(task, y: np.ndarray, assignment: list[int]) -> dict[str, np.n
             "anticipates": following < previous}
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("two-arm")
     steps = task.sequences[0].steps
     expected = obvious(task)
@@ -144,17 +144,26 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
         f"{float(np.mean(best_co['nearest'])):.3f} in trajopt's optimum: "
         + ("it anticipates or perseveres." if coarticulates else "no nearer than chance.")
     )
-    paths = _draw(task, solutions[0], found[0], figures)
-    return Finding(measures, supported, verdict, rows, paths)
+    k, which = shown_seed(rows.free_nearest_mean, seeds, "the free endpoint's distance")
+    headline = (f"{int(rows.obvious.sum())}/{len(seeds)} obvious assignments, {share_sat:.0%} satisfied; free "
+                f"endpoint {nearest:.3f} from its buttons (chance 5th percentile {random_low:.3f})")
+    y, assignment, _ = found[k]
+    data = {"which": np.array(which), "postures": np.asarray(solutions[k].x[0]), "endpoints": y,
+            "assignment": np.array(assignment), "nearest": np.array(rows.free_nearest_mean[k])}
+    return Finding(measures, supported, verdict, headline, rows, data)
 
 
-def _draw(task, solution, seed0, figures: Path) -> list[Path]:
-    """Figure 19 for seed 0: both arms' postures over the sequence; each endpoint's path with
-    the steps at which it is free marked."""
-    y, assignment, co = seed0
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 19 for the seed ``which`` names (the median of the free endpoint's mean distance to
+    its previous or next button, ``nearest``, workspace units): both arms' postures over the
+    sequence (``postures``, steps x dof); each endpoint's path (``endpoints``, steps x 4) with the
+    steps at which it is free marked (``assignment``: per step, the endpoint pressing the
+    button)."""
+    task = load_task("two-arm")
+    y, assignment = data["endpoints"], data["assignment"]
     figure = Figure(figsize=(9.5, 4.4), layout="constrained")
     left, right = figure.subplots(1, 2)
-    draw_sequence(left, task, task.sequences[0], np.asarray(solution.x[0]), "postures over the sequence (seed 0)")
+    draw_sequence(left, task, task.sequences[0], data["postures"], "postures over the sequence")
     steps = task.sequences[0].steps
     buttons = np.array([s.button for s in steps])
     right.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=14, mew=1.5)
@@ -174,9 +183,9 @@ def _draw(task, solution, seed0, figures: Path) -> list[Path]:
     right.legend(fontsize=7)
     right.set_xlabel("x (workspace units)", fontsize=8)
     right.set_ylabel("y (workspace units)", fontsize=8)
-    right.set_title(f"endpoint paths; free endpoint within {np.nanmean(co['nearest']):.3f}\n"
+    right.set_title(f"endpoint paths; free endpoint within {data['nearest']:.3f}\n"
                     "of its previous or next button on average", fontsize=9)
-    figure.suptitle("Figure 19: learning a sequence with the second manipulator", fontsize=10)
+    figure.suptitle(f"Figure 19: learning a sequence with the second manipulator ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig19_two_arm")
 
 
@@ -186,7 +195,9 @@ STUDY = PaperStudy(
     claim="The system was able to find the obvious endpoint-to-button assignments for this task. "
           "Furthermore, the system coarticulates: as the assigned endpoint touches a button, the other "
           "endpoint tends to anticipate or persevere other actions in the sequence.",
+    short_claim="Obvious endpoint-to-button assignments are found; the free endpoint anticipates or perseveres.",
     measured="assignments over the sequence against the obvious one; satisfied; the free endpoint's "
              "distance to its previous or next button against the neutral posture's and trajopt's",
     reproduce=reproduce,
+    draw=draw,
 )

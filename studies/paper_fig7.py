@@ -24,6 +24,8 @@ from workbench.reproduction import Finding, Measure, PaperStudy
 from workbench.standard_tasks import load_task
 
 MIDDLE = 2  # the shared button is the third step of both lines
+CONTEXTS = ("line-a", "line-b")
+PER_CONTEXT = 4  # postures drawn per context
 
 
 def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
@@ -35,9 +37,9 @@ def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
     return kept
 
 
-def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     rows, postures = [], []
-    for name in ("line-a", "line-b"):
+    for name in CONTEXTS:
         task = load_task(name)
         _, solutions, metrics = learn(task, seeds, quick)
         for seed, solution, metric in zip(seeds, solutions, metrics):
@@ -60,24 +62,33 @@ def reproduce(seeds: list[int], figures: Path, quick: bool) -> Finding:
     supported = len(kept) >= 4
     verdict = (f"{len(found)} satisfied networks reach (0.3, 0) with {len(kept)} postures more than {DIFFERENT} "
                f"apart (largest distance {spread:.2f} articulatory units).")
-    return Finding(measures, supported, verdict, table, _draw([postures[k] for k in kept], figures))
+    headline = f"{len(kept)} distinct postures among {len(found)} satisfied networks, up to {spread:.2f} apart"
+    shown = [postures[k] for k in kept]
+    data = {"contexts": np.array([p[0] for p in shown], dtype=str),
+            "seeds": np.array([p[1] for p in shown], dtype=int),
+            "postures": np.array([p[2] for p in shown]).reshape(-1, 6)}
+    return Finding(measures, supported, verdict, headline, table, data)
 
 
-def _draw(postures: list, figures: Path) -> list[Path]:
-    """Figure 7: distinct postures for the one target, one panel each (at most eight)."""
-    tasks = {name: load_task(name) for name in ("line-a", "line-b")}
-    shown = postures[:8]
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 7: the distinct postures (``postures``, one row of 6 articulatory units each, with
+    the ``contexts`` and ``seeds`` that found them) for the one target, one panel each, the first
+    :data:`PER_CONTEXT` of each context."""
+    tasks = {name: load_task(name) for name in CONTEXTS}
+    picks = [k for name in CONTEXTS for k in np.flatnonzero(data["contexts"] == name)[:PER_CONTEXT]]
+    shown = [(data["contexts"][k], data["seeds"][k], data["postures"][k]) for k in picks]
     columns = min(4, max(1, len(shown)))
     rows = int(np.ceil(len(shown) / columns)) or 1
     figure = Figure(figsize=(3.0 * columns, 3.0 * rows + 0.4), layout="constrained")
     axes = figure.subplots(rows, columns, squeeze=False).ravel()
     for ax, (name, seed, x) in zip(axes, shown):
-        task = tasks[name]
+        task = tasks[str(name)]
         draw_sequence(ax, task, task.sequences[0], x[None, :], f"in {name}, seed {seed}")
         ax.plot(*SHARED, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
     for ax in axes[len(shown):]:
         ax.set_visible(False)
-    figure.suptitle("Figure 7: various inverse kinematic solutions for the target (0.3, 0)", fontsize=10)
+    figure.suptitle(f"Figure 7: various inverse kinematic solutions for the target (0.3, 0): {len(shown)} of the "
+                    f"{len(data['contexts'])} distinct postures, the first {PER_CONTEXT} per context", fontsize=10)
     return save_figure(figure, figures / "fig7_postures")
 
 
@@ -86,6 +97,8 @@ STUDY = PaperStudy(
     figure="Fig. 7",
     claim="there are a wide variety of postures corresponding to each Cartesian position ... they are "
           "in fact solutions found by the network for the same target point embedded in different sequences",
+    short_claim="The network finds many postures for one target in different sequences.",
     measured="distinct postures the learner found for one target in different contexts",
     reproduce=reproduce,
+    draw=draw,
 )

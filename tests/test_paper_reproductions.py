@@ -4,33 +4,162 @@ finding we measure, and the framework writes, resumes and reports honestly."""
 from __future__ import annotations
 
 import json
+import re
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.figure import Figure
 
 import studies
+from studies._paper import median_seed, shown_seed
 from workbench.cli import main
-from workbench.reproduction import Finding, Measure, PaperStudy, run_paper_study, run_suite
+from workbench.errors import WorkbenchError
+from workbench.figures import save_figure
+from workbench.provenance import describe
+from workbench.reproduction import (
+    HEADLINE_WORDS,
+    SHORT_CLAIM_WORDS,
+    Finding,
+    Measure,
+    PaperStudy,
+    paper_folders,
+    run_paper_study,
+    run_suite,
+    words,
+    write_paper_summaries,
+)
 
 SEEDS = 3
 
 
 @pytest.fixture(scope="module")
-def findings(tmp_path_factory):
-    """Each study's finding.json and results table, computed once at reduced size."""
-    cache = {}
+def suite(tmp_path_factory):
+    """The paper suite at reduced size in one folder, run once: the folder, its records and the
+    figure titles (``suptitle``) drawn, in order."""
+    folder = tmp_path_factory.mktemp("paper")
+    drawn = []
+    original = Figure.suptitle
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
+        records = run_suite([studies.load(n) for n in studies.load("paper").studies], folder, SEEDS, quick=True,
+                            quiet=True)
+    return folder, records, drawn
 
-    def get(name: str) -> tuple[dict, pd.DataFrame]:
-        if name not in cache:
-            folder = tmp_path_factory.mktemp(name)
-            record = run_paper_study(studies.load(name), folder, seeds=SEEDS, quick=True)
-            cache[name] = (record, pd.read_csv(folder / "results.csv"))
-            assert (folder / "summary.md").read_text().count(studies.load(name).claim[:40]) == 1
-            assert list((folder / "figures").glob("*.png")) and list((folder / "figures").glob("*.svg"))
-        return cache[name]
 
-    return get
+@pytest.fixture
+def findings(suite):
+    """A study's finding.json record and results table from the suite's run."""
+    folder, records, _ = suite
+    by_name = {r["study"]: r for r in records}
+    return lambda name: (by_name[name], pd.read_csv(folder / name / "results.csv"))
+
+
+def test_every_study_runs_and_writes_its_folder(suite):
+    folder, records, _ = suite
+    assert [r["status"] for r in records] == ["done"] * len(studies.load("paper").studies)
+    for record in records:
+        study = folder / record["study"]
+        assert (study / "summary.md").read_text().count(studies.load(record["study"]).claim[:40]) == 1
+        assert list((study / "figures").glob("*.png")) and list((study / "figures").glob("*.svg"))
+
+
+def test_short_claims_and_headlines_are_short(suite):
+    for name in studies.load("paper").studies:
+        assert 0 < words(studies.load(name).short_claim) < SHORT_CLAIM_WORDS, name
+    for record in suite[1]:
+        assert 0 < words(record["headline"]) < HEADLINE_WORDS, record["headline"]
+
+
+def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
+    folder, records, _ = suite
+    text = (folder / "summary.md").read_text()
+    table = [line for line in text.splitlines() if line.startswith("| [paper-")]
+    assert len(table) == len(records)
+    for line in table:
+        cells = line.strip("|").split(" | ")
+        assert len(cells) == 5 and max(len(c) for c in cells) <= 200, line
+        assert cells[4].strip("* ") in ("supported", "not supported")
+    for record in records:
+        assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
+        assert record["verdict"] in text and record["claim"] in text
+
+
+def _summaries(folder) -> dict:
+    return {path: path.read_bytes() for path in sorted(folder.rglob("summary.md"))}
+
+
+def test_summaries_are_rebuilt_byte_for_byte_from_the_folder(suite):
+    folder = suite[0]
+    written = _summaries(folder)
+    assert len(written) == len(suite[1]) + 1
+    assert write_paper_summaries(folder) == [folder / name / "summary.md" for name in studies.load("paper").studies] \
+        + [folder / "summary.md"]
+    assert _summaries(folder) == written
+    assert write_paper_summaries(folder / "paper-fig9") == [folder / "paper-fig9" / "summary.md"]
+    assert _summaries(folder) == written
+
+
+def _pngs(folder) -> dict:
+    return {path.relative_to(folder): path.read_bytes() for path in sorted(folder.rglob("*.png"))}
+
+
+def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path):
+    shutil.copytree(suite[0], tmp_path / "paper")
+    folder = tmp_path / "paper"
+    written, figures = _summaries(folder), _pngs(folder)
+    for study in folder.iterdir():
+        if study.is_dir():
+            shutil.rmtree(study / "figures")
+    for command, target in (("report", folder), ("plot", folder), ("report", folder / "paper-fig9"),
+                            ("plot", folder / "paper-fig11-12")):
+        out = subprocess.run([sys.executable, "-m", "workbench", command, str(target)], capture_output=True,
+                             text=True, timeout=300)
+        assert out.returncode == 0 and not out.stderr, out.stderr
+        lines = {"report": len(_summaries(target)), "plot": len(paper_folders(target))}[command]
+        assert len(out.stdout.splitlines()) == lines
+    assert out.stdout == f"paper-fig11-12: 2 figure files in {folder / 'paper-fig11-12' / 'figures'}\n"
+    assert _summaries(folder) == written
+    assert _pngs(folder) == figures and len(figures) == 13
+
+
+def test_plot_on_a_study_without_figure_data_says_how_to_draw_it(suite, tmp_path, capsys):
+    shutil.copytree(suite[0] / "paper-toy", tmp_path / "paper-toy")
+    (tmp_path / "paper-toy" / "figure_data.npz").unlink()
+    assert main(["plot", str(tmp_path)]) == 0
+    assert capsys.readouterr().out == (f"paper-toy: no figure data; its figures are drawn by its run: workbench run "
+                                       f"paper-toy --fresh --out {tmp_path}\n")
+
+
+def test_a_summary_names_the_machine_the_study_ran_on(suite, tmp_path):
+    shutil.copytree(suite[0] / "paper-toy", tmp_path / "paper-toy")
+    finding = tmp_path / "paper-toy" / "finding.json"
+    record = json.loads(finding.read_text())
+    assert set(record["environment"]) == {"date", "cpu", "python", "packages", "commit"}
+    assert describe(record["environment"]) in (tmp_path / "paper-toy" / "summary.md").read_text()
+    record["environment"]["cpu"] = "a machine elsewhere (64 cores)"
+    finding.write_text(json.dumps(record))
+    write_paper_summaries(tmp_path)
+    assert "a machine elsewhere (64 cores)" in (tmp_path / "paper-toy" / "summary.md").read_text()
+    assert "a machine elsewhere (64 cores)" in (tmp_path / "summary.md").read_text()
+
+
+def test_a_folder_without_a_paper_study_is_an_error(tmp_path):
+    with pytest.raises(WorkbenchError, match="no finding.json"):
+        write_paper_summaries(tmp_path)
+
+
+def test_median_seed_is_the_lower_middle_finite_value_ties_to_the_lowest():
+    assert median_seed([3.0, 1.0, 2.0]) == 2
+    assert median_seed([4.0, np.nan, 1.0, 3.0, 2.0]) == 4  # finite 4, 1, 3, 2: lower middle 2
+    assert median_seed([np.nan, 5.0, 5.0, 5.0]) == 1
+    assert median_seed([2.0, 1.0, 1.0, 2.0]) == 1
+    assert median_seed([np.nan, np.nan]) is None
+    assert shown_seed([np.nan, 0.5, 0.1], [7, 8, 9], "d") == (2, "seed 9, the median of d")
+    assert shown_seed([np.nan], [7], "d") == (0, "seed 7: no seed has a value of d")
 
 
 def test_measure_quartiles_and_text():
@@ -68,12 +197,37 @@ def test_fig10_previous_learning_generalises(findings):
     assert (rows["error_after_5_warm"] < rows["error_after_5_scratch"]).all()
 
 
-def test_fig11_12_verdict_follows_the_numbers(findings):
+def test_fig11_12_verdict_follows_the_numbers(findings, suite):
     record, rows = findings("paper-fig11-12")
     both = rows[rows["satisfied"]]["shared_distance"]
     assert record["supported"] == bool(len(both) >= 0.8 * SEEDS and both.median() > 0.1)
     # separate networks per line reach the shared button with different postures
     assert rows["separate_networks_distance"].median() > 0.1
+    # the figure draws the seed of median distance among the satisfied (among all if none is)
+    title = next(t for t in suite[2] if t.startswith("Figures 11-12"))
+    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median", title)
+    pool = both if len(both) else rows["shared_distance"]
+    median = pool.sort_values(kind="stable").iloc[(len(pool) - 1) // 2]
+    assert float(shown[1]) == pytest.approx(median, abs=5e-4)
+    assert rows.shared_distance[rows.seed == int(shown[2])].item() == pytest.approx(median)
+
+
+def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(tmp_path, monkeypatch):
+    """At full size 5 of 10 seeds satisfy both lines; their distances' median is not the first
+    satisfied seed's, which the figure used to draw."""
+    drawn = []
+    original = Figure.suptitle
+    monkeypatch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
+    run_paper_study(studies.load("paper-fig11-12"), tmp_path)
+    rows = pd.read_csv(tmp_path / "results.csv")
+    both = rows[rows["satisfied"]].sort_values("shared_distance", kind="stable")
+    median = both.iloc[(len(both) - 1) // 2]
+    assert len(both) >= 3 and median.seed != both.seed.min()
+    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median of the distance over the seeds "
+                      r"satisfying both\)", drawn[0])
+    assert int(shown[2]) == median.seed and float(shown[1]) == pytest.approx(median.shared_distance, abs=5e-4)
+    with np.load(tmp_path / "figure_data.npz") as data:
+        assert float(data["distance"]) == median.shared_distance
 
 
 def test_fig13_the_arm_interpolates_between_learned_positions(findings):
@@ -91,18 +245,26 @@ def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
     assert by["descent_share"].median()[0.5] < by["descent_share"].median()[0.0]
 
 
-def _finding(seeds, figures, quick):
-    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", pd.DataFrame({"seed": seeds}))
+def _finding(seeds, quick):
+    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", "ok", pd.DataFrame({"seed": seeds}),
+                   {"seeds": np.array(seeds)})
 
 
-def _broken(seeds, figures, quick):
+def _broken(seeds, quick):
     raise RuntimeError("the simulation broke")
+
+
+def _draw_seeds(data, figures):
+    """A figure of the probe's one array."""
+    figure = Figure()
+    figure.subplots().plot(data["seeds"])
+    return save_figure(figure, figures / "seeds")
 
 
 def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
     calls = []
-    study = PaperStudy("probe", "Fig. 0", "a claim", "a measure",
-                       lambda s, f, q: calls.append(len(s)) or _finding(s, f, q), seeds=2)
+    study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure",
+                       lambda s, q: calls.append(len(s)) or _finding(s, q), _draw_seeds, seeds=2)
     first = run_paper_study(study, tmp_path)
     again = run_paper_study(study, tmp_path)
     assert calls == [2] and again["skipped"] and first["measures"] == again["measures"]
@@ -112,13 +274,17 @@ def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
 
 
 def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):
-    good = PaperStudy("good", "Fig. 1", "claim one", "m", _finding, seeds=2)
-    bad = PaperStudy("bad", "Fig. 2", "claim two", "m", _broken, seeds=2)
+    good = PaperStudy("good", "Fig. 1", "claim one", "one", "m", _finding, _draw_seeds, seeds=2)
+    bad = PaperStudy("bad", "Fig. 2", "claim two", "two", "m", _broken, _draw_seeds, seeds=2)
     records = run_suite([bad, good], tmp_path, quiet=True)
     assert [r["status"] for r in records] == ["failed", "done"]
     assert "the simulation broke" in records[0]["verdict"]
     table = (tmp_path / "summary.md").read_text()
     assert "**failed**" in table and "**supported**" in table and "claim two" in table
+    assert json.loads((tmp_path / "bad" / "finding.json").read_text())["status"] == "failed"
+    written = _summaries(tmp_path)
+    write_paper_summaries(tmp_path)
+    assert _summaries(tmp_path) == written and (tmp_path / "bad" / "summary.md") in written
 
 
 def test_cli_runs_one_paper_study_and_rejects_grid_options(tmp_path, capsys):

@@ -1,18 +1,24 @@
 """Reproductions of the paper's simulations: each claim quoted beside our measurement.
 
 A paper study (``studies/paper_*.py``) defines ``STUDY = PaperStudy(...)``: the figure it
-reproduces, the paper's words, and a ``reproduce(seeds, figures, quick)`` function that runs the
-simulation for those seeds, draws its figures into ``figures`` and returns a :class:`Finding`:
-the measured quantities per seed (:class:`Measure`), ``trajopt``'s optimum where one exists, the
-per-seed table, and a verdict that says, with the numbers, whether the measurement supports the
-claim. A claim our measurement does not support is reported as such: that is a result.
+reproduces, the paper's words, a ``reproduce(seeds, quick)`` function that runs the simulation
+for those seeds and returns a :class:`Finding`: the measured quantities per seed
+(:class:`Measure`), ``trajopt``'s optimum where one exists, the per-seed table, a verdict that
+says, with the numbers, whether the measurement supports the claim, and what its figures draw
+(named arrays); and a ``draw(data, figures)`` function that draws the figures from those arrays
+alone. A claim our measurement does not support is reported as such: that is a result.
 
 :func:`run_paper_study` writes a study's folder (``results.csv``, ``measures.csv``,
-``finding.json``, ``summary.md``, ``figures/``), each file replaced atomically once the study is
+``figure_data.npz``, ``finding.json``, ``summary.md``, ``figures/``), each file replaced atomically once the study is
 done, so that an interrupted run leaves either the whole folder or the previous one; a rerun
 skips a study whose ``finding.json`` was made with the same seeds and size. :func:`run_suite`
 runs several (``workbench run paper``) into one folder each, a study that raises becoming a
 failed line of the suite's table, and writes the table of claims and measurements.
+
+``finding.json`` is the run's record: the study's words, the measures, the verdict and the
+machine it ran on (:func:`workbench.provenance.environment`, read when the study ran). Every
+``summary.md`` is made from these records alone by :func:`write_paper_summaries`, at the end of a
+run as by ``workbench report``, so a rebuilt page is the run's, byte for byte.
 """
 
 from __future__ import annotations
@@ -22,13 +28,19 @@ import os
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from workbench.errors import WorkbenchError
+from workbench.provenance import describe, environment
+
+FINDING = "finding.json"
+FIGURE_DATA = "figure_data.npz"
+FORMAT = 3
+"""The layout of ``finding.json``: a record of another layout is run again, not skipped."""
 
 
 @dataclass(frozen=True)
@@ -88,18 +100,31 @@ class Finding:
         measures: The quantities the claim is judged by.
         supported: Whether the measurement supports the paper's claim.
         verdict: One or two sentences saying why, with the numbers.
+        headline: The verdict's numbers in under :data:`HEADLINE_WORDS` words, for the suite's table.
         rows: The per-seed (per-condition) table, written as ``results.csv``.
-        figures: The figure files drawn (paths).
+        figure_data: What the figures draw, named arrays (strings as 0-d arrays), saved as
+            ``figure_data.npz`` and drawn from it by the study's ``draw``.
     """
 
     measures: list[Measure]
     supported: bool
     verdict: str
+    headline: str
     rows: pd.DataFrame
-    figures: list[Path] = field(default_factory=list)
+    figure_data: dict[str, np.ndarray]
 
 
-Reproduce = Callable[[list[int], Path, bool], Finding]
+Reproduce = Callable[[list[int], bool], Finding]
+Draw = Callable[[dict[str, np.ndarray], Path], list[Path]]
+
+SHORT_CLAIM_WORDS = 15
+HEADLINE_WORDS = 20
+"""A study's ``short_claim`` and a finding's ``headline`` have fewer words than these."""
+
+
+def words(text: str) -> int:
+    """The number of words of ``text`` (runs of non-space characters)."""
+    return len(text.split())
 
 
 @dataclass(frozen=True)
@@ -110,18 +135,25 @@ class PaperStudy:
         name: ``workbench run NAME``, e.g. ``paper-fig9``.
         figure: The paper's figure(s) or section, e.g. ``"Figs. 8-9"``.
         claim: The paper's statement, quoted.
+        short_claim: The claim in under :data:`SHORT_CLAIM_WORDS` words, for the suite's table.
         measured: What we measure to judge it, in a few words.
-        reproduce: ``(seeds, figures folder, quick) -> Finding``; ``quick`` runs a reduced size
-            (fewer trials or starts) for the tests.
+        reproduce: ``(seeds, quick) -> Finding``; ``quick`` runs a reduced size (fewer trials or
+            starts) for the tests.
+        draw: ``(figure data, figures folder) -> paths``: the figures, from the finding's
+            ``figure_data`` alone.
         seeds: Seeds ``0 .. seeds - 1`` by default.
+        ablations: The variants the study runs beside the paper's setting, one phrase each.
     """
 
     name: str
     figure: str
     claim: str
+    short_claim: str
     measured: str
     reproduce: Reproduce
+    draw: Draw
     seeds: int = 10
+    ablations: tuple[str, ...] = ()
 
     @property
     def description(self) -> str:
@@ -163,32 +195,106 @@ def measures_frame(measures: list[Measure]) -> pd.DataFrame:
     )
 
 
-def summary_markdown(study: PaperStudy, finding: Finding, seeds: list[int], quick: bool, seconds: float) -> str:
-    """One study's ``summary.md``: the claim, the measures, the verdict, the figures."""
-    from workbench.provenance import describe, environment
+def _verdict_word(record: dict) -> str:
+    return "failed" if record["status"] == "failed" else "supported" if record["supported"] else "not supported"
 
-    lines = [
-        f"# {study.name}: {study.figure}",
-        "",
-        describe(environment()),
-        "",
-        f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}){', reduced size' if quick else ''}; {seconds:.1f} s.",
-        "",
-        f"**The paper:** \"{study.claim}\"",
-        "",
-        f"**Measured:** {study.measured}.",
-        "",
-        "| quantity | median [inter-quartile range] over seeds | paper | trajopt |",
-        "|---|---|---:|---:|",
-    ]
-    for m in finding.measures:
-        paper = "" if m.paper is None else _number(m.paper)
-        optimum = "" if m.optimum is None else _number(m.optimum)
-        lines.append(f"| {m.name} | {m.text()} | {paper} | {optimum} |")
-    lines += ["", f"**Verdict:** {'supported' if finding.supported else 'not supported'}. {finding.verdict}"]
-    if finding.figures:
-        lines += ["", "Figures: " + ", ".join(f"[{p.name}](figures/{p.name})" for p in finding.figures)]
-    return "\n".join(lines) + "\n"
+
+def _section(record: dict, links: str = "") -> list[str]:
+    """A study's claim in full, what is measured, the measures, the verdict, the ablations and
+    the figures (linked below ``links``), from its ``finding.json`` record."""
+    lines = [f"**The paper:** \"{record['claim']}\"", "", f"**Measured:** {record['measured']}.", ""]
+    if record["measures"]:
+        lines += ["| quantity | median [inter-quartile range] over seeds | paper | trajopt |", "|---|---|---:|---:|"]
+        for m in record["measures"]:
+            paper = "" if m["paper"] is None else _number(m["paper"])
+            optimum = "" if m["optimum"] is None else _number(m["optimum"])
+            lines.append(f"| {m['name']} | {m['text']} | {paper} | {optimum} |")
+        lines.append("")
+    lines.append(f"**Verdict:** {_verdict_word(record)}. {record['verdict']}")
+    if record.get("ablations"):
+        lines += ["", "**Beside the paper's setting:** " + "; ".join(record["ablations"]) + "."]
+    if record.get("figures"):
+        lines += ["", "Figures: " + ", ".join(f"[{name}]({links}figures/{name})" for name in record["figures"])]
+    return lines
+
+
+def _run_line(record: dict) -> str:
+    """The seeds, the size and the seconds of a study's run (or that it failed)."""
+    if record["status"] == "failed":
+        return "The run failed."
+    count = record["seeds"]
+    return (f"Seeds 0-{count - 1} ({count}){', reduced size' if record['quick'] else ''}; "
+            f"{record['seconds']:.1f} s.")
+
+
+def summary_markdown(record: dict) -> str:
+    """One study's ``summary.md`` from its ``finding.json`` record: the claim, the measures,
+    the verdict, the figures."""
+    lines = [f"# {record['study']}: {record['figure']}", "", describe(record["environment"]), "", _run_line(record), ""]
+    return "\n".join(lines + _section(record)) + "\n"
+
+
+def _read_record(folder: Path) -> dict:
+    """``folder``'s ``finding.json``; a :class:`WorkbenchError` if it has another :data:`FORMAT`."""
+    record = json.loads((folder / FINDING).read_text(encoding="utf-8"))
+    if record.get("format") != FORMAT:
+        raise WorkbenchError(f"{folder / FINDING} was written by an older workbench; run the study again: "
+                             f"workbench run {record.get('study', folder.name)} --fresh --out {folder.parent}")
+    return record
+
+
+def _suite_order(names: list[str]) -> list[str]:
+    """``names`` in the order of the ``paper`` suite (``studies/paper.py``), then the others sorted."""
+    import studies
+
+    order = studies.load("paper").studies
+    return [n for n in order if n in names] + sorted(n for n in names if n not in order)
+
+
+def paper_folders(folder: str | Path) -> list[Path]:
+    """The paper-study folders ``folder`` holds: itself if it has a ``finding.json``, else (a
+    suite folder) its subfolders that have one, in the suite's order; none if it is neither."""
+    folder = Path(folder)
+    if (folder / FINDING).exists():
+        return [folder]
+    if not folder.is_dir():
+        return []
+    return [folder / name for name in _suite_order([d.name for d in folder.iterdir() if (d / FINDING).exists()])]
+
+
+def write_paper_summaries(folder: str | Path) -> list[Path]:
+    """Rewrite the ``summary.md`` files of a paper-study folder from its ``finding.json`` alone
+    (the run's record, with its machine), or of a suite folder (subfolders with a
+    ``finding.json``): each study's and the suite's table. The same files give the same pages,
+    byte for byte. Returns the paths written."""
+    folder = Path(folder)
+    studies = paper_folders(folder)
+    if not studies:
+        raise WorkbenchError(f"{folder} holds no paper study: no {FINDING} in it or in its subfolders")
+    records = [_read_record(study) for study in studies]
+    paths = []
+    for study, record in zip(studies, records):
+        paths.append(study / "summary.md")
+        _write(paths[-1], summary_markdown(record))
+    if studies != [folder]:
+        paths.append(folder / "summary.md")
+        _write(paths[-1], suite_markdown(records))
+    return paths
+
+
+def redraw_paper_figures(folder: str | Path) -> list[tuple[str, Path, list[Path] | None]]:
+    """Per paper-study folder of ``folder`` (:func:`paper_folders`): the study's name, the folder
+    and its figures redrawn from its ``figure_data.npz`` alone (the paths written), or None where
+    the run left none to draw (a failed run, or one by an older workbench that did not store it)."""
+    import studies
+
+    drawn = []
+    for study in paper_folders(folder):
+        record = json.loads((study / FINDING).read_text(encoding="utf-8"))
+        usable = record.get("format") == FORMAT and record.get("status") == "done" and (study / FIGURE_DATA).exists()
+        name = record.get("study", study.name)
+        drawn.append((name, study, draw_paper_figures(studies.load(name), study) if usable else None))
+    return drawn
 
 
 def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False,
@@ -200,30 +306,56 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     if count < 1:
         raise WorkbenchError(f"--seeds must be >= 1, got {count}")
     folder = Path(folder)
-    done = folder / "finding.json"
+    done = folder / FINDING
     if done.exists() and not fresh:
         record = json.loads(done.read_text(encoding="utf-8"))
-        if record.get("seeds") == count and record.get("quick") == quick:
+        if record.get("seeds") == count and record.get("quick") == quick and record.get("format") == FORMAT:
             return record | {"skipped": True}
-    figures = folder / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
-    seed_list = list(range(count))
+    folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    finding = study.reproduce(seed_list, figures, quick)
+    finding = study.reproduce(list(range(count)), quick)
     seconds = time.perf_counter() - start
     _write(folder / "results.csv", finding.rows.to_csv(index=False))
     _write(folder / "measures.csv", measures_frame(finding.measures).to_csv(index=False))
-    _write(folder / "summary.md", summary_markdown(study, finding, seed_list, quick, seconds))
-    record = {
-        "study": study.name, "figure": study.figure, "claim": study.claim, "measured": study.measured,
-        "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
-        "supported": finding.supported, "verdict": finding.verdict,
+    _write_arrays(folder / FIGURE_DATA, finding.figure_data)
+    figures = draw_paper_figures(study, folder)
+    record = _study_record(study) | {
+        "environment": environment(), "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
+        "supported": finding.supported, "verdict": finding.verdict, "headline": finding.headline,
         "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
                       "paper": m.paper}
                      for m in finding.measures],
+        "figures": [p.name for p in figures],
     }
     _write(done, json.dumps(record, indent=1))
+    write_paper_summaries(folder)
     return record
+
+
+def _write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Replace ``path`` by an ``.npz`` of ``arrays`` atomically."""
+    temporary = path.with_name(path.name + ".tmp")
+    with open(temporary, "wb") as handle:
+        np.savez(handle, **arrays)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
+
+
+def draw_paper_figures(study: PaperStudy, folder: str | Path) -> list[Path]:
+    """Draw ``study``'s figures into ``folder/figures`` from ``folder/figure_data.npz`` alone, as
+    its run does; the paths written."""
+    folder = Path(folder)
+    with np.load(folder / FIGURE_DATA, allow_pickle=False) as stored:
+        data = {name: stored[name] for name in stored.files}
+    (folder / "figures").mkdir(exist_ok=True)
+    return study.draw(data, folder / "figures")
+
+
+def _study_record(study: PaperStudy) -> dict:
+    """The part of a ``finding.json`` record that is the study's own words."""
+    return {"format": FORMAT, "study": study.name, "figure": study.figure, "claim": study.claim,
+            "short_claim": study.short_claim, "measured": study.measured, "ablations": list(study.ablations)}
 
 
 def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None = None, quick: bool = False,
@@ -241,38 +373,37 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
                 records.append(run_paper_study(study, folder / study.name, seeds, quick, fresh))
             except Exception as error:  # one failing reproduction must not lose the others
                 last = traceback.extract_tb(error.__traceback__)[-1]
-                records.append({"study": study.name, "figure": study.figure, "claim": study.claim,
-                                "measured": study.measured, "status": "failed", "supported": False,
-                                "verdict": f"failed: {type(error).__name__}: {error} at "
-                                           f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
-                                "measures": []})
+                records.append(_study_record(study) | {
+                    "environment": environment(), "status": "failed", "supported": False,
+                    "headline": f"the run raised {type(error).__name__}",
+                    "verdict": f"failed: {type(error).__name__}: {error} at "
+                               f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
+                    "measures": [], "figures": []})
+                (folder / study.name).mkdir(parents=True, exist_ok=True)
+                _write(folder / study.name / FINDING, json.dumps(records[-1], indent=1))
             progress.advance(failed=records[-1]["status"] == "failed")
-    folder.mkdir(parents=True, exist_ok=True)
-    _write(folder / "summary.md", suite_markdown(records))
+    write_paper_summaries(folder)
     return records
 
 
 def suite_markdown(records: list[dict]) -> str:
-    """The table of claims: per study the paper's words, our measurement, trajopt, the verdict."""
-    from workbench.provenance import describe, environment
-
+    """The suite's ``summary.md``: a table of one line per study (its claim in short, the
+    measured numbers, the verdict), then one section per study with the claim in full, the
+    measures, the verdict's full wording, the ablations and the figures, and where it ran."""
     lines = [
         "# The paper's simulations: claims and measurements",
         "",
-        describe(environment()),
+        "One line per simulation: the paper's claim in short, what we measured, the verdict. Below, per "
+        "simulation, the claim quoted in full and the measures: the median over seeds with the "
+        "inter-quartile range in brackets.",
         "",
-        "Each figure is the median over seeds with the inter-quartile range in brackets; each study's "
-        "own `summary.md` has the details and its figures.",
-        "",
-        "| study | figure | the paper | measured | trajopt | verdict |",
-        "|---|---|---|---|---|---|",
+        "| study | figure | claim | measured | verdict |",
+        "|---|---|---|---|---|",
     ]
     for r in records:
-        measured = "<br>".join(f"{m['name']}: {m['text']}" for m in r["measures"]) or "–"
-        optimum = "<br>".join(f"{m['name']}: {_number(m['optimum'])}" for m in r["measures"]
-                              if m.get("optimum") is not None) or "–"
-        verdict = ("failed" if r["status"] == "failed" else
-                   "supported" if r["supported"] else "not supported")
-        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | \"{r['claim']}\" | "
-                     f"{measured} | {optimum} | **{verdict}**: {r['verdict']} |")
+        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {r['short_claim']} | "
+                     f"{r['headline']} | **{_verdict_word(r)}** |")
+    for r in records:
+        lines += ["", f"## {r['study']}: {r['figure']}", "", f"{describe(r['environment'])} {_run_line(r)}", "",
+                  *_section(r, f"{r['study']}/")]
     return "\n".join(lines) + "\n"
