@@ -67,7 +67,9 @@ def shown_seed(values, seeds: list[int], measure: str) -> tuple[int, str]:
     k = median_seed(values)
     if k is None:
         return 0, f"seed {seeds[0]}: no seed has a value of {measure}"
-    return k, f"seed {seeds[k]}, the median of {measure}"
+    values = np.asarray(values, dtype=float)
+    median = float(np.median(values[np.isfinite(values)]))
+    return k, f"seed {seeds[k]}, nearest the median of {measure} ({values[k]:.3g}; median {median:.3g})"
 
 
 def curves_data(name: str, curves: list[np.ndarray]) -> dict[str, np.ndarray]:

@@ -20,3 +20,19 @@ def test_the_best_seed_is_the_smoothest_satisfied_else_the_least_error():
     ], columns=["task", "label", "seed", "status", "satisfied", "max_error", "smoothness"])
     chosen = best_rows(rows).set_index("label")["seed"].to_dict()
     assert chosen == {"a": 1, "b": 9, "c": 3}
+
+
+def test_a_multi_start_curve_is_its_best_so_far_ending_at_the_answer_it_returns():
+    from workbench.figures import ERROR_FLOOR, _curves
+
+    records = pd.DataFrame({
+        "seed": [0] * 6 + [1] * 3,
+        "iteration": [1, 2, 3, 4, 5, 5, 1, 2, 2],
+        "kind": ["iterate"] * 5 + ["result"] + ["iterate", "iterate", "result"],
+        "error": [1.0, 0.5, 0.8, 0.0, 0.2, 0.3, 0.9, 0.4, 0.4],
+    })
+    curves = _curves(records, "iteration", best_so_far=True)
+    assert curves[0].tolist() == [1.0, 0.5, 0.5, ERROR_FLOOR, 0.3]  # a zero at the floor; the answer last
+    assert curves[1].tolist() == [0.9, 0.4, 0.4, 0.4, 0.4]  # carried forward after it stopped
+    plain = _curves(records[records["kind"] == "iterate"], "iteration")
+    assert plain[0].tolist() == [1.0, 0.5, 0.8, ERROR_FLOOR, 0.2]

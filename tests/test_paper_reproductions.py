@@ -158,7 +158,7 @@ def test_median_seed_is_the_lower_middle_finite_value_ties_to_the_lowest():
     assert median_seed([np.nan, 5.0, 5.0, 5.0]) == 1
     assert median_seed([2.0, 1.0, 1.0, 2.0]) == 1
     assert median_seed([np.nan, np.nan]) is None
-    assert shown_seed([np.nan, 0.5, 0.1], [7, 8, 9], "d") == (2, "seed 9, the median of d")
+    assert shown_seed([np.nan, 0.5, 0.1], [7, 8, 9], "d") == (2, "seed 9, nearest the median of d (0.1; median 0.3)")
     assert shown_seed([np.nan], [7], "d") == (0, "seed 7: no seed has a value of d")
 
 
@@ -223,8 +223,8 @@ def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(tmp_path
     both = rows[rows["satisfied"]].sort_values("shared_distance", kind="stable")
     median = both.iloc[(len(both) - 1) // 2]
     assert len(both) >= 3 and median.seed != both.seed.min()
-    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median of the distance over the seeds "
-                      r"satisfying both\)", drawn[0])
+    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), nearest the median of the distance over "
+                      r"the seeds satisfying both", drawn[0])
     assert int(shown[2]) == median.seed and float(shown[1]) == pytest.approx(median.shared_distance, abs=5e-4)
     with np.load(tmp_path / "figure_data.npz") as data:
         assert float(data["distance"]) == median.shared_distance

@@ -15,6 +15,7 @@ from workbench.standings import (
     SMOOTHNESS_FLOOR,
     TIME_SHIFT,
     best_known,
+    common_tasks,
     leaderboard,
     shifted_geometric_mean,
     smoothness_ratios,
@@ -61,10 +62,11 @@ def test_the_best_known_smoothness_counts_satisfied_rows_only():
     assert best.loc["t2", "smoothness"] == 2.0 and best.loc["t2", "source"] == "b, seed 1"
 
 
-def test_a_stated_reference_counts_only_where_it_is_smoother():
+def test_a_stated_reference_is_the_best_known_even_where_a_row_is_smoother():
     best = best_known(table(), {"t1": 0.25, "t2": 3.0})
     assert best.loc["t1", "smoothness"] == 0.25 and best.loc["t1", "source"] == "the task's reference"
-    assert best.loc["t2", "smoothness"] == 2.0  # the study found a smoother trajectory than the reference
+    assert best.loc["t2", "smoothness"] == 3.0  # a row below it uses its tolerance's slack: ratio < 1
+    assert smoothness_ratios(table(), best)[6] == pytest.approx((2 + SMOOTHNESS_FLOOR) / (3 + SMOOTHNESS_FLOOR))
 
 
 def test_a_task_with_no_satisfied_row_and_no_reference_has_no_best():
@@ -92,7 +94,7 @@ def test_a_best_trajectory_that_does_not_move_gives_finite_ratios():
 
 def test_the_leaderboard_by_hand():
     board = leaderboard(table(), best_known(table(), NO_REFERENCES)).set_index("label")
-    assert list(board.index) == ["a", "b", "c"]  # a and b satisfy 3/3 and 2/3 ... c none
+    assert list(board.index) == ["a", "b", "c"]  # share satisfied 3/3, 2/3, 0/2
     a, b, c = board.loc["a"], board.loc["b"], board.loc["c"]
     assert (a["rows"], a["satisfied"], a["share_satisfied"]) == (3, 3, 1.0)
     assert (b["rows"], b["satisfied"]) == (3, 2) and b["share_satisfied"] == pytest.approx(2 / 3)
@@ -103,11 +105,25 @@ def test_the_leaderboard_by_hand():
     assert b["smoothness_ratio"] == pytest.approx(math.sqrt((2 + e) / (1 + e) * 1.0))
     assert math.isnan(c["smoothness_ratio"])
     s = TIME_SHIFT
-    assert a["wall_s"] == pytest.approx(0.003)
-    assert c["wall_s"] == pytest.approx(2.0)
+    assert a["wall_s"] == pytest.approx(0.003) and b["wall_s"] == pytest.approx(0.1)
+    assert c["wall_s"] == pytest.approx(2.0)  # its failed row's 2 s are left out: the other one's
     assert a["seconds_to_tol"] == pytest.approx(((0.001 + s) ** 2 * (0.003 + s)) ** (1 / 3) - s)
-    assert (a["reached_tol"], b["reached_tol"], c["reached_tol"]) == (3, 2, 0)
+    assert b["seconds_to_tol"] == pytest.approx(0.009)  # its satisfied rows only
+    assert math.isnan(c["seconds_to_tol"])
     assert (a["known_failures"], b["known_failures"], c["known_failures"]) == (0, 1, 0)
+    assert not a["batched"]
+
+
+def test_the_common_tasks_compare_methods_on_the_same_tasks():
+    rows = table()
+    rows = rows[rows["label"] != "c"]  # c satisfies nothing: with it no task is common
+    assert common_tasks(table()) == [] and common_tasks(rows) == ["t1", "t2"]
+    only_t2 = rows[~((rows["label"] == "b") & (rows["task"] == "t1"))]
+    assert common_tasks(only_t2) == ["t2"]
+    board = leaderboard(only_t2, best_known(only_t2, NO_REFERENCES)).set_index("label")
+    e = SMOOTHNESS_FLOOR
+    assert board.loc["a", "common_ratio"] == pytest.approx((8 + e) / (2 + e)) and board.loc["a", "common_rows"] == 1
+    assert board.loc["b", "common_ratio"] == pytest.approx(1.0)
 
 
 def test_the_summary_opens_with_the_leaderboard_and_keeps_unsatisfied_smoothness_apart():
@@ -116,11 +132,11 @@ def test_the_summary_opens_with_the_leaderboard_and_keeps_unsatisfied_smoothness
     t1 = text[text.index("## t1"):text.index("## t2")]
     b_line = next(line for line in t1.splitlines() if line.startswith("| b |"))
     cells = [cell.strip() for cell in b_line.strip("|").split("|")]
-    # satisfied, smoothness of satisfied rows (one: 2.0), ratio, max error, unsatisfied rows apart
+    # satisfied; smoothness of the satisfied rows (one: 2.0) and its ratio; their error; the
+    # unsatisfied rows' error and smoothness apart
     assert cells[1] == "1/2 (known failure)"
-    assert cells[2] == "2 (1)" and cells[3] == "2"
-    assert cells[5].startswith("1: 3.00e-01") and cells[5].endswith(", 0.5")
-    assert "0.5" not in cells[2]
+    assert cells[2] == "2" and cells[3] == "2" and cells[4] == "1.00e-03"
+    assert cells[5] == "3.00e-01" and cells[6] == "0.5"
     assert "Best-known smoothness S*: 1 (a, seed 0)." in t1
     assert "- b: not_satisfied: too few units" in t1
 
@@ -138,3 +154,20 @@ def test_a_task_file_may_state_its_reference_smoothness():
     for bad in ("low", -1.0):
         with pytest.raises(TaskFileError, match="reference_smoothness"):
             task_from_dict({**data, "reference_smoothness": bad})
+
+
+def test_the_stated_references_are_the_closed_form_optima():
+    from workbench.standard_tasks import load_task
+
+    a, b = 0.5, 0.4  # planar-2link's links; targets on the arc of radius 0.75 from -30 to +30 degrees
+    task = load_task("planar-2link-arc")
+    targets = np.array([step.target for step in task.sequences[0].steps])
+    radius, angles = np.hypot(*targets.T), np.arctan2(targets[:, 1], targets[:, 0])
+    assert np.allclose(radius, 0.75)
+    elbow = np.arccos((0.75 ** 2 - a ** 2 - b ** 2) / (2 * a * b))
+    x1 = np.sin(angles - np.arctan2(b * np.sin(elbow), a + b * np.cos(elbow)))
+    assert task.reference_smoothness == pytest.approx(0.5 * np.sum(np.diff(x1) ** 2), rel=1e-10)
+    np.testing.assert_allclose(task.plant.fk(np.column_stack([x1, np.full(5, elbow / (np.pi / 4) - 1)])), targets,
+                               atol=1e-12)  # the closed form reaches every target
+    paper = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
+    assert load_task("toy-linear").reference_smoothness == pytest.approx(0.5 * np.sum(np.diff(paper, axis=0) ** 2))

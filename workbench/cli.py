@@ -149,8 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     for command in (describe, solve, run, check):  # --load after the command too, as in 'workbench check M --load FILE'
         command.add_argument("--load", dest="load_after", metavar="MODULE_OR_FILE", action="append", default=[],
                              help="import a module or .py file first (as the global --load)")
-    for name, text in (("report", "rebuild summary.md of a study folder from its CSVs"),
-                       ("plot", "rebuild the figures of a study folder from its CSVs")):
+    for name, text in (("report", "rebuild summary.md of a study folder from its files"),
+                       ("plot", "rebuild the figures of a study folder from its files")):
         _command(commands, name, text).add_argument("folder", metavar="DIR",
                                                     help="a study folder that 'workbench run' wrote")
     return parser
@@ -353,7 +353,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     for record in records:
         verdict = {"failed": "FAILED"}.get(record["status"], "supported" if record["supported"] else "not supported")
         print(f"{record['study']:<20} {verdict:<14} {record['verdict']}")
-    print(f"{study.name}: {len(records)} studies in {folder} in {time.perf_counter() - start:.1f} s; see {summary}")
+    print(f"{study.name}: {len(records)} {'study' if len(records) == 1 else 'studies'} in {folder} in {time.perf_counter() - start:.1f} s; see {summary}")
     return 1 if any(r["status"] == "failed" for r in records) else 0
 
 
@@ -386,6 +386,8 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     from workbench.reproduction import paper_folders
 
     folder = Path(args.folder)
+    if not folder.is_dir():
+        raise WorkbenchError(f"{folder} does not exist or is not a folder")
     if paper_folders(folder):
         return _rebuild_paper(folder, args.command)
     if not (folder / "results.csv").exists():

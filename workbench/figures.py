@@ -7,8 +7,9 @@
 - ``convergence/<task>``: the workbench's evaluated max configurational error of each history
   record, against the method's own unit (iteration, trial, epoch) and against seconds since
   ``solve`` began; per method the median over seeds with the inter-quartile band; a seed that
-  stopped early keeps its last value. A learner's curve is its free-running recall (ending at the
-  row's value), its teacher-forced trials dashed beside it.
+  stopped early keeps its last value; a multi-start method's is its best error so far over its
+  starts in turn. A learner's curve is its free-running recall (ending at the row's value), its
+  teacher-forced trials dashed beside it.
 - ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
   smoothness as a ratio to the best known for the task, and the max error, medians with
   inter-quartile whiskers on log axes.
@@ -34,6 +35,10 @@ from workbench.study import FIGURES
 from workbench.task import Task
 
 FORMATS = (".png", ".svg")
+
+ERROR_FLOOR = 1e-12
+"""Where the figures draw a max error below it, exactly 0 included (workspace units), on their
+log axes."""
 
 _task = lru_cache(maxsize=None)(load_task)  # each task read once per draw_figures call
 
@@ -126,11 +131,22 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
     return figure
 
 
-def _curves(histories: pd.DataFrame, by: str) -> pd.DataFrame:
-    """``by`` (iteration or seconds) x seed table of evaluated errors, each seed carried
-    forward after it stopped."""
-    table = histories.pivot_table(index=by, columns="seed", values="error", aggfunc="last")
-    return table.sort_index().ffill()
+def _curves(histories: pd.DataFrame, by: str, best_so_far: bool = False) -> pd.DataFrame:
+    """``by`` (iteration or seconds) x seed table of evaluated errors, zeros at :data:`ERROR_FLOOR`,
+    each seed carried forward after it stopped; ``best_so_far``: each seed's running least error
+    over its iterates (a multi-start method's starts in turn: how soon any of them came within
+    tolerance), ending at its ``result`` record, the answer it returns."""
+    def table(records: pd.DataFrame) -> pd.DataFrame:
+        return records.pivot_table(index=by, columns="seed", values="error", aggfunc="last").sort_index()
+
+    if not best_so_far:
+        return table(histories).ffill().clip(lower=ERROR_FLOOR)
+    results = histories["kind"] == "result"
+    curves = table(histories[~results]).cummin()  # NaN where a seed has no record stays NaN
+    answers = table(histories[results])
+    curves = curves.combine_first(answers)  # the results' iterations join the index
+    curves.update(answers)  # each seed's answer at its result record, carried forward below
+    return curves.ffill().clip(lower=ERROR_FLOOR)
 
 
 def _curve_records(histories: pd.DataFrame) -> pd.DataFrame:
@@ -146,7 +162,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
     labels = results.drop_duplicates(["method", "param_hash"]).set_index(["method", "param_hash"])["label"]
     paths = []
     for task, rows in results.groupby("task", sort=False):
-        figure = Figure(figsize=(11.0, 4.2), layout="constrained")
+        figure = Figure(figsize=(11.0, 5.2), layout="constrained")
         by_unit, by_time = figure.subplots(1, 2, sharey=True)
         units = set()
         for k, ((method, param_hash), group) in enumerate(
@@ -155,43 +171,43 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
             units.add(unit)
             colour = f"C{k % 10}"
             several = group["start"].nunique() > 1  # a multi-start method: its starts' iterates in turn
-            name = f"{label} ({unit}s{', every start in turn' if several else ''})"
+            name = f"{label} ({unit}s{', best so far over its starts in turn' if several else ''})"
             for ax, by in ((by_unit, "iteration"), (by_time, "seconds")):
-                _draw_band(ax, _curves(_curve_records(group), by), colour, name, thin=several)
+                _draw_band(ax, _curves(_curve_records(group), by, best_so_far=several), colour,
+                           name if ax is by_unit else None)
             learning = group[group["kind"] == "trial"]
             if len(learning):  # a learner: its teacher-forced trials, dashed
                 _draw_band(by_unit, _curves(learning, "iteration"), colour, f"{label}: teacher-forced trials",
                            dashed=True)
         tolerance = _task(task).tolerance
         for ax in (by_unit, by_time):
-            ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}")
+            ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}" if ax is by_unit else None)
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")
         by_unit.set_xlabel(f"the method's own unit: {', '.join(sorted(units))} (log)")
         by_time.set_xlabel("seconds since solve began (log)")
-        by_unit.set_ylabel("max configurational error (workspace units)\nas the workbench evaluates it")
-        by_unit.legend(fontsize=7)
+        by_unit.set_ylabel("max configurational error (workspace units)\nas the workbench evaluates it "
+                           f"(log; below {ERROR_FLOOR:g},\n0 included: drawn at {ERROR_FLOOR:g})")
+        figure.legend(loc="outside lower center", ncols=3, fontsize=7)
         figure.suptitle(f"{task}: convergence, median and inter-quartile range over seeds; lower is better",
                         fontsize=9)
         paths += save_figure(figure, folder / "figures" / "convergence" / _slug(task))
     return paths
 
 
-def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str, dashed: bool = False, thin: bool = False) -> None:
+def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str | None, dashed: bool = False) -> None:
     """The median over seeds of ``curves`` with its inter-quartile band (``dashed``: a learner's
-    trials, no band; ``thin``: the iterates of several starts in turn, no band, light)."""
+    trials, no band); markers where there are three records or fewer, so that a method that
+    answers at once still shows."""
     if curves.empty:
         return
     q25, q50, q75 = (curves.quantile(q, axis=1) for q in (0.25, 0.5, 0.75))
-    ax.plot(curves.index, q50, lw=0.7 if thin else 1.0 if dashed else 1.6, ls="--" if dashed else "-",
-            color=colour, alpha=0.6 if thin else 1.0, label=f"{label} ({curves.shape[1]} seeds)")
-    if not (dashed or thin):
+    ax.plot(curves.index, q50, lw=1.0 if dashed else 1.6, ls="--" if dashed else "-", color=colour,
+            marker="o" if len(curves) <= 3 else None, ms=4,
+            label=None if label is None else f"{label} ({curves.shape[1]} seeds)")
+    if not dashed:
         ax.fill_between(curves.index, q25, q75, color=colour, alpha=0.2, lw=0)
-
-
-ERROR_FLOOR = 1e-12
-"""Where the comparison draws a max error of exactly 0 (workspace units), on its log axis."""
 
 
 def _quartiles(values: pd.Series) -> tuple[float, float, float]:
@@ -225,6 +241,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         share = np.array([everything.loc[everything["task"] == t, "satisfied"].astype(bool).mean()
                           if (everything["task"] == t).any() else np.nan for t in tasks])
         share_ax.bar(offset, share, width, color=colour, label=label)
+        for x in offset[share == 0]:  # no bar is not no data: say 0
+            share_ax.text(x, 0.02, "0", color=colour, ha="center", va="bottom", fontsize=7, fontweight="bold")
         for ax, column in ((ratio_ax, "ratio"), (error_ax, "max_error")):
             values = rows[column] if column == "ratio" else rows[column].clip(lower=ERROR_FLOOR)
             stats = np.array([_quartiles(values[rows["task"] == t]) for t in tasks])  # (tasks, 3)

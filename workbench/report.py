@@ -21,6 +21,7 @@ from workbench.standings import (
     SMOOTHNESS_FLOOR,
     TIME_SHIFT,
     best_known,
+    common_tasks,
     leaderboard,
     smoothness_ratios,
 )
@@ -52,12 +53,6 @@ def _format(stat: tuple[float, float, float], style: str) -> str:
     return f"{fmt(median)} [{fmt(low)}, {fmt(high)}]"
 
 
-def _units(group: pd.DataFrame) -> str:
-    """The plural of the rows' history unit (``trials``), for the iterations column."""
-    units = sorted(set(group["unit"].dropna().astype(str)))
-    return "/".join(f"{unit}s" for unit in units)
-
-
 def setup_table(results: pd.DataFrame) -> str:
     """Per method, the one-time setup its rows paid (imports, compilation, cached builds: not
     in their wall time), in all and at most in one row."""
@@ -73,14 +68,17 @@ def _g(value: float, digits: int = 3) -> str:
 
 def leaderboard_table(results: pd.DataFrame, best: pd.DataFrame) -> str:
     """The leaderboard (:func:`workbench.standings.leaderboard`) as Markdown, best first."""
-    lines = ["| method | satisfied | smoothness × best (satisfied rows) | wall time (s) | seconds to tol "
-             "(rows reaching it) | failed | known failures |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+    common = common_tasks(results)
+    lines = ["| method | satisfied | smoothness × best (satisfied rows) "
+             f"| × best on the {len(common)} common tasks | wall time (s) | seconds to tol | failed "
+             "| known failures |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in leaderboard(results, best).itertuples():
+        wall = _g(r.wall_s) + (" (batch share)" if r.batched else "")
         lines.append(f"| {r.label} | {r.satisfied}/{r.rows} ({100 * r.share_satisfied:.0f}%) "
-                     f"| {_g(r.smoothness_ratio)} ({r.satisfied}) | {_g(r.wall_s)} "
-                     f"| {_g(r.seconds_to_tol)} ({r.reached_tol}) | {r.failed} | {r.known_failures} |")
-    return "\n".join(lines)
+                     f"| {_g(r.smoothness_ratio)} ({r.satisfied}) | {_g(r.common_ratio)} ({r.common_rows}) "
+                     f"| {wall} | {_g(r.seconds_to_tol)} | {r.failed} | {r.known_failures} |")
+    return "\n".join(lines) + f"\n\nCommon tasks (every method satisfies at least one seed): {', '.join(common) or 'none'}."
 
 
 LEADERBOARD_TEXT = (
@@ -88,19 +86,22 @@ LEADERBOARD_TEXT = (
     "step's configurational error is within the task's tolerance with the postures in bounds, and "
     "their share. **smoothness × best**: each satisfied row's smoothness S (1/2 sum |x_i - x_{i-1}|^2, "
     "articulatory units squared) as a ratio (S + e) / (S* + e) to its task's best-known smoothness S* "
-    "(the least of the study's satisfied rows over every method and seed, or the task file's "
-    f"`reference_smoothness` where that is less; e = {SMOOTHNESS_FLOOR:g} keeps a task whose best "
-    "trajectory does not move finite), combined over the method's satisfied rows (their number in "
-    "brackets) by a geometric mean (shift "
-    f"{RATIO_SHIFT:g}: every ratio is at least 1); 1 means the smoothest trajectory known on every task it "
-    "satisfies (a trajectory that uses its tolerance's slack can be smoother than the exact optimum). "
-    "Unsatisfied rows have no ratio. **wall time** and **seconds to tol**: the shifted "
+    "(the task file's `reference_smoothness`, its exact optimum, where one is stated, else the least of "
+    "the study's satisfied rows over every method and seed; e = "
+    f"{SMOOTHNESS_FLOOR:g} keeps a task whose best trajectory does not move finite), combined over the "
+    f"method's satisfied rows (their number in brackets) by a geometric mean (shift {RATIO_SHIFT:g}: the "
+    "ratios are never near 0). 1 means the smoothest trajectory known on every task it satisfies; below 1, "
+    "smoother than a stated optimum, by the slack its tolerance leaves. Unsatisfied rows have no ratio, so "
+    "methods that satisfy different tasks are compared on different tasks: the next column restricts "
+    "every method to the **common tasks**, on which each has a satisfied seed. **wall time**: the shifted "
     f"geometric mean exp(mean(log(t + s))) - s with s = {TIME_SHIFT * 1e3:g} ms (times below a "
-    "millisecond differ by the timer and the scheduler, not the method) of every row's seconds in "
-    "`solve`, and of the seconds until the first answer within tolerance over the rows that reached it "
-    "(their number in brackets). **known failures**: the tasks on which the method declares a known "
-    "failure (`Method.known_failures`). Sorted by share satisfied, then smoothness ratio, then wall "
-    "time. Lower is better in every column but satisfied."
+    "millisecond differ by the timer and the scheduler, not the method) of the seconds in `solve` of "
+    "every row that ran (failed rows, stopped at the time limit, are left out and counted apart); a "
+    "batched method's rows share one batch's time, so theirs is a share (the batch takes that times the "
+    "seeds). **seconds to tol**: the same mean of the satisfied rows' seconds until their first answer "
+    "within tolerance. **known failures**: the tasks on which the method declares a known failure "
+    "(`Method.known_failures`). Sorted by share satisfied, then smoothness ratio, then wall time. Lower "
+    "is better in every column but satisfied."
 )
 
 
@@ -122,28 +123,33 @@ def _wall_cell(group: pd.DataFrame) -> str:
     return _format(bootstrap_median(group["wall_s"]), "g")
 
 
+def _plural(count: str, unit: str) -> str:
+    """``"2 iterations"``, ``"1 iteration"``; ``"–"`` where there is no count."""
+    return "–" if count == "–" else f"{count} {unit}" + ("" if count == "1" else "s")
+
+
 def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
     """The Markdown table of one task's rows: one line per method label."""
     ratios = smoothness_ratios(rows, best)
     lines = [
-        ("| method | satisfied | smoothness (satisfied rows) | × best | max error (all rows) "
-         "| unsatisfied rows: max error, smoothness | iterations to tol | seconds to tol | wall time (s) |"),
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        ("| method | satisfied | smoothness (satisfied rows) | × best | max error (satisfied rows) "
+         "| max error (unsatisfied rows) | smoothness (unsatisfied rows) | iterations to tol | seconds to tol "
+         "| wall time (s) |"),
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for label, group in rows.groupby("label", sort=False):
         ran = group[group["status"] != "failed"]
         good = ran[ran["satisfied"].astype(bool)]
         bad = ran[~ran["satisfied"].astype(bool)]
-        missed = (f"{len(bad)}: {_format(bootstrap_median(bad['max_error']), 'e')}, "
-                  f"{_format(bootstrap_median(bad['smoothness']), 'g')}" if len(bad) else "–")
         iterations = _format(bootstrap_median(group["iterations_to_tol"]), "g")
         lines.append(
             f"| {label} | {_satisfied_cell(group)} "
-            f"| {_format(bootstrap_median(good['smoothness']), 'g')} ({len(good)}) "
+            f"| {_format(bootstrap_median(good['smoothness']), 'g')} "
             f"| {_g(float(ratios[good.index].median()) if len(good) else np.nan)} "
-            f"| {_format(bootstrap_median(ran['max_error']), 'e')} "
-            f"| {missed} "
-            f"| {iterations}{'' if iterations == '–' else ' ' + _units(group)} "
+            f"| {_format(bootstrap_median(good['max_error']), 'e')} "
+            f"| {_format(bootstrap_median(bad['max_error']), 'e')} "
+            f"| {_format(bootstrap_median(bad['smoothness']), 'g')} "
+            f"| {_plural(iterations, '/'.join(sorted(set(group['unit']))))} "
             f"| {_format(bootstrap_median(group['seconds_to_tol']), 'g')} "
             f"| {_wall_cell(group)} |"
         )
@@ -151,24 +157,26 @@ def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
 
 
 TASK_TEXT = (
-    "Per task and method: how many rows (seeds) are satisfied; the median over seeds with a 95% "
-    "bootstrap interval of the median in brackets (none where it is too narrow to print) of the satisfied rows' smoothness (their number "
-    "in brackets) and its median ratio to the task's best-known smoothness (as in the leaderboard); "
-    "the max configurational error (workspace units) of every row that ran; the unsatisfied rows' "
-    "number, max error and smoothness, apart; iterations until the error was within tolerance, in "
-    "each method's own unit (the first answer of its history, as the workbench evaluates it, within "
-    "tolerance); seconds since `solve` began until then; and the wall time per solve. Wall time "
-    "excludes each method's one-time setup of a process (imports, compilation, cached symbolic "
-    "builds), given in the last table; a batched method's seeds (the learner's, learned together) "
-    "share one batch's time, given as the batch's seconds. A method that declares a known failure "
-    "on a task is marked so, with its reason below the table."
+    "Per task and method: how many rows (seeds) are satisfied, of how many; then the median over seeds "
+    "with a 95% bootstrap interval of the median in brackets (none where it is too narrow to print) of "
+    "the satisfied rows' smoothness and its median ratio to the task's best-known smoothness (as in the "
+    "leaderboard) and their max configurational error (workspace units); the unsatisfied rows' max error "
+    "and smoothness, apart; iterations until the error was within tolerance, in each method's own unit "
+    "(the first answer of its history, as the workbench evaluates it, within tolerance: a learner's "
+    "answers are its free-running recalls, recorded every `recall_every` trials, 25 by default, so its "
+    "count is a multiple of that or its last trial, where the paper studies count teacher-forced "
+    "trials); seconds since `solve` began until then; and the wall time per solve. Wall time excludes "
+    "each method's one-time setup of a process (imports, compilation, cached symbolic builds), given in "
+    "the last table; a batched method's seeds (the learner's, learned together) share one batch's time, "
+    "given as the batch's seconds. A method that declares a known failure on a task is marked so, with "
+    "its reason below the table."
 )
 
 
 def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str]:
     reference = best.loc[task]
     known = (f"{_g(float(reference['smoothness']), 4)} ({reference['source']})" if reference["source"]
-             else "none (no row is satisfied)")
+             else "none (no reference is stated and no row is satisfied)")
     parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.", "", task_table(rows, best)]
     declared = rows[rows["known_failure"] != ""].drop_duplicates("label")
     if len(declared):

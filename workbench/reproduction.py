@@ -199,6 +199,11 @@ def _verdict_word(record: dict) -> str:
     return "failed" if record["status"] == "failed" else "supported" if record["supported"] else "not supported"
 
 
+def _cell(text: str) -> str:
+    """``text`` for a Markdown table cell: a ``|`` in it (as in ``|x|``) would end the cell."""
+    return str(text).replace("|", "\\|")
+
+
 def _section(record: dict, links: str = "") -> list[str]:
     """A study's claim in full, what is measured, the measures, the verdict, the ablations and
     the figures (linked below ``links``), from its ``finding.json`` record."""
@@ -208,7 +213,7 @@ def _section(record: dict, links: str = "") -> list[str]:
         for m in record["measures"]:
             paper = "" if m["paper"] is None else _number(m["paper"])
             optimum = "" if m["optimum"] is None else _number(m["optimum"])
-            lines.append(f"| {m['name']} | {m['text']} | {paper} | {optimum} |")
+            lines.append(f"| {_cell(m['name'])} | {_cell(m['text'])} | {paper} | {optimum} |")
         lines.append("")
     lines.append(f"**Verdict:** {_verdict_word(record)}. {record['verdict']}")
     if record.get("ablations"):
@@ -386,6 +391,16 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
     return records
 
 
+def _one_machine(records: list[dict]) -> str:
+    """The provenance sentence of ``records`` said once, where they ran on one machine with the
+    same packages and commit (their dates spanning first to last); ``""`` where they did not."""
+    environments = [r["environment"] for r in records]
+    if not environments or any({**e, "date": ""} != {**environments[0], "date": ""} for e in environments):
+        return ""
+    dates = sorted(e["date"] for e in environments)
+    return describe({**environments[0], "date": dates[0] if dates[0] == dates[-1] else f"{dates[0]} to {dates[-1]}"})
+
+
 def suite_markdown(records: list[dict]) -> str:
     """The suite's ``summary.md``: a table of one line per study (its claim in short, the
     measured numbers, the verdict), then one section per study with the claim in full, the
@@ -401,9 +416,12 @@ def suite_markdown(records: list[dict]) -> str:
         "|---|---|---|---|---|",
     ]
     for r in records:
-        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {r['short_claim']} | "
-                     f"{r['headline']} | **{_verdict_word(r)}** |")
+        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {_cell(r['short_claim'])} | "
+                     f"{_cell(r['headline'])} | **{_verdict_word(r)}** |")
+    machine = _one_machine(records)
+    if machine:
+        lines += ["", machine]
     for r in records:
-        lines += ["", f"## {r['study']}: {r['figure']}", "", f"{describe(r['environment'])} {_run_line(r)}", "",
-                  *_section(r, f"{r['study']}/")]
+        run = _run_line(r) if machine else f"{describe(r['environment'])} {_run_line(r)}"
+        lines += ["", f"## {r['study']}: {r['figure']}", "", run, "", *_section(r, f"{r['study']}/")]
     return "\n".join(lines) + "\n"

@@ -3,13 +3,17 @@
 One home for the numbers that rank methods, read by ``summary.md`` (:mod:`workbench.report`)
 and the comparison figure (:mod:`workbench.figures`):
 
-- A task's **best-known smoothness** ``S*`` is the least smoothness (articulatory units squared)
-  of its satisfied rows, over every method and seed of the study, or the task's stated
-  ``reference_smoothness`` where that is less (:attr:`workbench.task.Task.reference_smoothness`).
+- A task's **best-known smoothness** ``S*`` is its stated ``reference_smoothness``
+  (:attr:`workbench.task.Task.reference_smoothness`, the exact optimum where it is known), or
+  else the least smoothness (articulatory units squared) of its satisfied rows, over every method
+  and seed of the study.
 - A satisfied row's **smoothness ratio** is ``(S + e) / (S* + e)``, with ``e`` =
-  :data:`SMOOTHNESS_FLOOR`: 1 for the smoothest trajectory known, 2 for one twice as rough; the
+  :data:`SMOOTHNESS_FLOOR`: 1 for the smoothest trajectory known, 2 for one twice as rough, below
+  1 for a trajectory smoother than a stated optimum (it uses the slack its tolerance leaves); the
   floor keeps a task whose best trajectory does not move (``S* = 0``) finite. Unsatisfied rows
   have no ratio: the smoothness of a trajectory that misses its targets ranks nothing.
+- The **common tasks** are those on which every method has a satisfied row: the ratios over them
+  compare methods on the same tasks.
 - The **shifted geometric mean** of positive values ``v_i`` with shift ``s`` is
   ``exp(mean(log(v_i + s))) - s``: a typical factor that neither a few large outliers (as in an
   arithmetic mean) nor a few tiny values (as in a plain geometric mean) dominate.
@@ -26,7 +30,7 @@ SMOOTHNESS_FLOOR = 1e-6
 """``e`` of the smoothness ratio, articulatory units squared."""
 
 RATIO_SHIFT = 0.0
-"""Shift of the ratios' geometric mean: none, each ratio being at least 1."""
+"""Shift of the ratios' geometric mean: none, the ratios being about 1 or more (never near 0)."""
 
 TIME_SHIFT = 1e-3
 """Shift of the times' geometric mean, seconds: differences below a millisecond are the timer's
@@ -59,9 +63,9 @@ def reference_smoothness(task: str) -> float | None:
 
 
 def best_known(results: pd.DataFrame, references: dict[str, float | None] | None = None) -> pd.DataFrame:
-    """Per task (the index): ``smoothness`` ``S*``, and ``source``, where it comes from (``label,
-    seed N``, or ``the task's reference``); NaN and ``""`` where no row is satisfied and no
-    reference is stated. ``references`` maps task to stated value (by default each task's own,
+    """Per task (the index): ``smoothness`` ``S*``, and ``source``, where it comes from (``the
+    task's reference``, or ``label, seed N``); NaN and ``""`` where no reference is stated and no
+    row is satisfied. ``references`` maps task to stated value (by default each task's own,
     :func:`reference_smoothness`)."""
     tasks = list(dict.fromkeys(results["task"]))
     if references is None:
@@ -75,7 +79,7 @@ def best_known(results: pd.DataFrame, references: dict[str, float | None] | None
             first = rows.iloc[0]
             best, source = float(first["smoothness"]), f"{first['label']}, seed {int(first['seed'])}"
         stated = references.get(task)
-        if stated is not None and not best <= stated:  # NaN best: the reference alone
+        if stated is not None:
             best, source = float(stated), "the task's reference"
         out.append({"task": task, "smoothness": best, "source": source})
     return pd.DataFrame(out, columns=["task", "smoothness", "source"]).set_index("task")
@@ -89,29 +93,43 @@ def smoothness_ratios(results: pd.DataFrame, best: pd.DataFrame | None = None) -
     return pd.Series(np.where(_satisfied(results), ratio, np.nan), index=results.index, name="smoothness_ratio")
 
 
-LEADERBOARD_COLUMNS = ("label", "rows", "satisfied", "share_satisfied", "smoothness_ratio", "wall_s",
-                       "reached_tol", "seconds_to_tol", "failed", "known_failures")
+def common_tasks(results: pd.DataFrame) -> list[str]:
+    """The tasks on which every method label has at least one satisfied row."""
+    satisfied = results[_satisfied(results)]
+    labels = set(results["label"])
+    return [task for task in dict.fromkeys(results["task"])
+            if set(satisfied.loc[satisfied["task"] == task, "label"]) == labels]
+
+
+LEADERBOARD_COLUMNS = ("label", "rows", "satisfied", "share_satisfied", "smoothness_ratio", "common_ratio",
+                       "common_rows", "wall_s", "batched", "seconds_to_tol", "failed", "known_failures")
 
 
 def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per method label over every task and seed: ``rows``; ``satisfied`` rows and their
     ``share_satisfied``; ``smoothness_ratio``, the shifted geometric mean (:data:`RATIO_SHIFT`) of
-    the satisfied rows' smoothness ratios; ``wall_s``, that of every row's wall time
-    (:data:`TIME_SHIFT`); ``reached_tol``, the rows whose error came within tolerance, and
-    ``seconds_to_tol``, the shifted geometric mean of their seconds until then; ``failed`` rows;
-    ``known_failures``, the tasks on which the method declares a known failure. Sorted by share
-    satisfied (most first), then smoothness ratio, then wall time."""
+    the satisfied rows' smoothness ratios, and ``common_ratio`` the same over the satisfied rows
+    (``common_rows`` of them) of the :func:`common_tasks`; ``wall_s``, the shifted geometric mean
+    (:data:`TIME_SHIFT`) of the wall time of the rows that ran (not failed), ``batched`` if rows
+    share a batch's time; ``seconds_to_tol``, that of the satisfied rows' seconds until their
+    first answer within tolerance; ``failed`` rows; ``known_failures``, the tasks on which the
+    method declares a known failure. Sorted by share satisfied (most first), then smoothness
+    ratio, then wall time."""
     ratios = smoothness_ratios(results, best)
+    common = results["task"].isin(common_tasks(results))
     out = []
     for label, rows in results.groupby("label", sort=False):
-        satisfied = int(ratios[rows.index].notna().sum())
-        reached = rows["seconds_to_tol"].dropna()
+        satisfied = ratios[rows.index].notna()
+        ran = rows[rows["status"] != "failed"]
         declared = rows.loc[rows["known_failure"] != "", "task"]
         out.append({
-            "label": label, "rows": len(rows), "satisfied": satisfied, "share_satisfied": satisfied / len(rows),
+            "label": label, "rows": len(rows), "satisfied": int(satisfied.sum()),
+            "share_satisfied": float(satisfied.mean()),
             "smoothness_ratio": shifted_geometric_mean(ratios[rows.index], RATIO_SHIFT),
-            "wall_s": shifted_geometric_mean(rows["wall_s"], TIME_SHIFT),
-            "reached_tol": len(reached), "seconds_to_tol": shifted_geometric_mean(reached, TIME_SHIFT),
+            "common_ratio": shifted_geometric_mean(ratios[rows.index][common[rows.index]], RATIO_SHIFT),
+            "common_rows": int((satisfied & common[rows.index]).sum()),
+            "wall_s": shifted_geometric_mean(ran["wall_s"], TIME_SHIFT), "batched": bool((rows["shared_by"] > 1).any()),
+            "seconds_to_tol": shifted_geometric_mean(rows.loc[satisfied, "seconds_to_tol"], TIME_SHIFT),
             "failed": int((rows["status"] == "failed").sum()), "known_failures": declared.nunique(),
         })
     board = pd.DataFrame(out, columns=list(LEADERBOARD_COLUMNS))

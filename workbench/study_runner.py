@@ -10,6 +10,7 @@ CSV files alone (:mod:`workbench.report`, :mod:`workbench.figures`), as ``workbe
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,6 +123,8 @@ def run_study(
         from workbench.figures import draw_figures
         from workbench.report import write_summary
 
+        if not quiet:
+            print(f"{study.name}: writing summary.md and figures/ ...", file=sys.stderr, flush=True)
         write_summary(store.folder)
         draw_figures(store.folder, study.figures)
     return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), progress.failed)

@@ -44,8 +44,9 @@ class SequentialNetwork(Method):
             "four sequences on one network of four hidden units learn too slowly under gradient "
             "descent with momentum: seed 0 stalls after 669 trials (no 1 % progress in 500) with "
             "a recall error of 0.41; optimizer=adam, update=pass, learning_rate=0.1, trials=3000 "
-            "satisfies 3 of seeds 0-3 (recall errors 0.002-0.007; the fourth stalls at 0.0102)",
-            max_error=(0.2, 0.6),
+            "satisfies 3 of seeds 0-3 (recall errors 0.002-0.007; the fourth stalls at 0.0102); over "
+            "seeds 0-9 the recall errors at the defaults range from 0.025 to 0.83",
+            max_error=(0.02, 0.9),
         ),
     }
 
