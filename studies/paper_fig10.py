@@ -78,7 +78,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     k, which = shown_seed(rows.error_after_5_warm, seeds, f"the error after {AFTER} trials after cyclic-square")
     headline = (f"error after {AFTER} trials {warm5:.3f} (scratch {cold5:.3f}; 'nearly': {nearly:g}); "
                 f"{warm_t:.0f} trials to tolerance (scratch {cold_t:.0f})")
-    return Finding(measures, supported, verdict, headline, rows, _figure_data(shifted, warm, cold, k, which))
+    return Finding(measures, verdict, headline, rows, _figure_data(shifted, warm, cold, k, which), supported=supported)
 
 
 def _figure_data(task, warm, cold, k: int, which: str) -> dict[str, np.ndarray]:

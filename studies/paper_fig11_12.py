@@ -83,7 +83,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             "trajopt_distance": np.array(trajopt_distance),
             **{f"learner_{k}": np.asarray(x) for k, x in enumerate(solutions[shown].x)},
             **{f"trajopt_{k}": np.asarray(x) for k, x in enumerate(best.solution.x)}}
-    return Finding(measures, supported, verdict, headline, rows, data)
+    return Finding(measures, verdict, headline, rows, data, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -76,7 +76,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     headline = (f"{share:.0%} of in-between endpoints between their buttons, at most {far:.3f} off the segment; "
                 f"learned positions within {table.error_at_learned.median():.3f}")
     data = {"which": np.array(which), "postures": np.asarray(xs[k])}
-    return Finding(measures, supported, verdict, headline, table, data)
+    return Finding(measures, verdict, headline, table, data, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

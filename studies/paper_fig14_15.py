@@ -160,7 +160,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
     headline = (f"distance to the learned cycle from {first:.3f} to {last:.3f} in {CYCLES} cycles; "
                 f"{capture:.0%} of starts captured (two plans)")
-    return Finding(measures, supported, verdict, headline, rows, _figure_data(base, variant, seeds))
+    return Finding(measures, verdict, headline, rows, _figure_data(base, variant, seeds), supported=supported)
 
 
 def _figure_data(base: dict, variant: dict, seeds: list[int]) -> dict[str, np.ndarray]:

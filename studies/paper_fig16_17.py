@@ -168,7 +168,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                 f"carries {along[list(SETTINGS)[0]]['vertical']:.2f} of plan variance (chance 95th percentile "
                 f"{null_share['vertical'][1]:.2f})")
     data = {**_figure_data(adam, "adam", seeds), **_figure_data(paper, "paper", seeds)}
-    return Finding(measures, supported, verdict, headline, pd.DataFrame(rows), data)
+    return Finding(measures, verdict, headline, pd.DataFrame(rows), data, supported=supported)
 
 
 DRAWN = (("adam", "Adam per pass, 3000 trials", "fig17_plans"),

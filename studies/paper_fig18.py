@@ -101,8 +101,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     headline = (f"noise {PAPER_POWER:g}: {solved}/{len(seeds)} seeds solve it, in {trials[0]:.0f} trials (clean "
                 f"{trials[1]:.0f}), smoothness {smooth[0]:.3f} (clean {smooth[1]:.3f})")
     columns = ("noise_power", "satisfied", "trials_to_tolerance", "smoothness")
-    return Finding(measures, supported, verdict, headline, table,
-                   shown | {column: table[column].to_numpy(dtype=float) for column in columns})
+    return Finding(measures, verdict, headline, table,
+                   shown | {column: table[column].to_numpy(dtype=float) for column in columns}, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -150,7 +150,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     y, assignment, _ = found[k]
     data = {"which": np.array(which), "postures": np.asarray(solutions[k].x[0]), "endpoints": y,
             "assignment": np.array(assignment), "nearest": np.array(rows.free_nearest_mean[k])}
-    return Finding(measures, supported, verdict, headline, rows, data)
+    return Finding(measures, verdict, headline, rows, data, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

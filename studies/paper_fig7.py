@@ -67,7 +67,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     data = {"contexts": np.array([p[0] for p in shown], dtype=str),
             "seeds": np.array([p[1] for p in shown], dtype=int),
             "postures": np.array([p[2] for p in shown]).reshape(-1, 6)}
-    return Finding(measures, supported, verdict, headline, table, data)
+    return Finding(measures, verdict, headline, table, data, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -62,7 +62,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                f"against trajopt's optimum {best.metrics.smoothness:.3f}.")
     headline = (f"{median:.0f} trials to tolerance (median; paper {PAPER_TRIAL}); {share:.0%} satisfied; "
                 f"smoothness {np.median(rows.smoothness):.3f}, trajopt {best.metrics.smoothness:.3f}")
-    return Finding(measures, supported, verdict, headline, rows, _figure_data(task, solutions, trials, seeds))
+    return Finding(measures, verdict, headline, rows, _figure_data(task, solutions, trials, seeds), supported=supported)
 
 
 def _figure_data(task, solutions, trials, seeds: list[int]) -> dict[str, np.ndarray]:

@@ -112,7 +112,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     data = {**curves_data("interspersed", [error_curve(both, s) for s in mixed]), **curves_data("blocked", blocked),
             "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)]),
             "forgotten": rows.blocked_error_a_after_b.to_numpy()}
-    return Finding(measures, supported, verdict, headline, rows, data)
+    return Finding(measures, verdict, headline, rows, data, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -47,8 +47,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                f"trajopt's optimum within {trajopt_distance:.1e}.")
     headline = (f"recall {np.median(distance):.4f} from the paper's pair (median, "
                 f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); trajopt {trajopt_distance:.1e}")
-    return Finding(measures, supported, verdict, headline, rows,
-                   {"learned": learned, "trajopt": np.asarray(best.solution.x[0])})
+    return Finding(measures, verdict, headline, rows,
+                   {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}, supported=supported)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -45,7 +45,7 @@ def test_fig14_15_learned_cycle_is_a_transient_not_an_attractor(folder):
     assert default.captured_by_own_plan.max() < 0.5
     # Oscillators that do not decay keep the learned (counterclockwise) cycle from <0, 1>.
     assert np.median(rows[rows.radius == 1.0].distance_last_cycle_from_01) < 0.03
-    assert record["supported"] is False
+    assert record["verdict_level"] == "not supported"
 
 
 def test_fig16_17_paper_rule_fails_four_squares_and_plans_code_position(folder):
@@ -59,7 +59,7 @@ def test_fig16_17_paper_rule_fails_four_squares_and_plans_code_position(folder):
     assert (adam.variance_share_vertical + adam.variance_share_horizontal).median() > 0.8
     plans = [c for c in rows.columns if c.startswith("plan_")]
     assert len(plans) == 16 and rows[plans].abs().max().max() <= 1.0
-    assert record["supported"] is False
+    assert record["verdict_level"] == "not supported"
 
 
 def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(folder):
@@ -67,7 +67,7 @@ def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(folder):
     assert rows.obvious.all() and rows.satisfied.all()
     # Random postures put it a median 0.36 (5th percentile 0.22) from those buttons.
     assert (rows.free_nearest_mean < 0.15).all()
-    assert record["supported"] is True
+    assert record["verdict_level"] == "supported"
 
 
 def test_interference_blocked_forgets_interspersed_keeps_both(folder):
@@ -76,4 +76,4 @@ def test_interference_blocked_forgets_interspersed_keeps_both(folder):
     assert (rows.blocked_error_a_before_b <= 0.01).all()
     assert (rows.blocked_error_a_after_b > 10 * 0.01).all()
     assert not rows.blocked_satisfied.any()
-    assert record["supported"] is True
+    assert record["verdict_level"] == "supported"

@@ -26,6 +26,8 @@ from workbench.reproduction import (
     Finding,
     Measure,
     PaperStudy,
+    Reading,
+    Rule,
     paper_folders,
     run_paper_study,
     run_suite,
@@ -172,7 +174,7 @@ def test_measure_quartiles_and_text():
 
 def test_toy_learner_and_trajopt_find_the_papers_pair(findings):
     record, rows = findings("paper-toy")
-    assert record["supported"]
+    assert record["verdict_level"] == "supported"
     assert (rows["distance_to_paper"] < 0.01).all() and rows["satisfied"].all()
     assert record["measures"][0]["optimum"] < 1e-6
 
@@ -200,12 +202,12 @@ def test_fig10_previous_learning_generalises(findings):
 def test_fig11_12_verdict_follows_the_numbers(findings, suite):
     record, rows = findings("paper-fig11-12")
     both = rows[rows["satisfied"]]["shared_distance"]
-    assert record["supported"] == bool(len(both) >= 0.8 * SEEDS and both.median() > 0.1)
+    assert (record["verdict_level"] == "supported") == bool(len(both) >= 0.8 * SEEDS and both.median() > 0.1)
     # separate networks per line reach the shared button with different postures
     assert rows["separate_networks_distance"].median() > 0.1
     # the figure draws the seed of median distance among the satisfied (among all if none is)
     title = next(t for t in suite[2] if t.startswith("Figures 11-12"))
-    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), the median", title)
+    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), nearest the median", title)
     pool = both if len(both) else rows["shared_distance"]
     median = pool.sort_values(kind="stable").iloc[(len(pool) - 1) // 2]
     assert float(shown[1]) == pytest.approx(median, abs=5e-4)
@@ -232,7 +234,7 @@ def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(tmp_path
 
 def test_fig13_the_arm_interpolates_between_learned_positions(findings):
     record, rows = findings("paper-fig13")
-    assert record["supported"]
+    assert record["verdict_level"] == "supported"
     assert (rows["share_between"] >= 0.9).all() and (rows["error_at_learned"] < 0.05).all()
     assert (rows["max_segment_distance"] < 0.2).all()
 
@@ -246,8 +248,8 @@ def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
 
 
 def _finding(seeds, quick):
-    return Finding([Measure.of("seed sum", [sum(seeds)])], True, "ok", "ok", pd.DataFrame({"seed": seeds}),
-                   {"seeds": np.array(seeds)})
+    return Finding([Measure.of("seed sum", [sum(seeds)])], "ok", "ok", pd.DataFrame({"seed": seeds}),
+                   {"seeds": np.array(seeds)}, supported=True)
 
 
 def _broken(seeds, quick):
@@ -271,6 +273,34 @@ def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
     run_paper_study(study, tmp_path, seeds=3)
     assert calls == [2, 3]
     assert json.loads((tmp_path / "finding.json").read_text())["seeds"] == 3
+
+
+def _median_rule(at_most: float) -> Reading:
+    return Reading(f"median <= {at_most}", lambda n: "supported" if n["median"] <= at_most else "not supported")
+
+
+RULE = Rule(_median_rule(2.0), stricter=_median_rule(1.0), looser=_median_rule(4.0))
+
+
+def test_a_rule_written_before_the_run_gives_the_verdict_and_its_sensitivity(tmp_path):
+    def measured(seeds, quick):
+        return Finding([Measure.of("d", [1.5, 1.5])], "median 1.5", "median 1.5", pd.DataFrame({"seed": seeds}),
+                       {"seeds": np.array(seeds)}, numbers={"median": 1.5},
+                       ablations=pd.DataFrame({"condition": ["paper", "ours"], "median": [1.5, 0.5]}),
+                       params={"learner": {"momentum": 0.0}})
+
+    study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure", measured, _draw_seeds, seeds=2, rule=RULE)
+    record = run_paper_study(study, tmp_path)
+    assert record["verdict_level"] == "supported"  # 1.5 <= 2
+    assert record["sensitivity"] == {"stricter": "not supported", "looser": "supported"}
+    assert record["rule"]["reading"] == "median <= 2.0" and record["params"] == {"learner": {"momentum": 0.0}}
+    summary = (tmp_path / "summary.md").read_text()
+    assert "**Reading (stated before the run):** median <= 2.0" in summary
+    assert "under a stricter reading (median <= 1.0): not supported" in summary
+    assert "| condition | median |" in summary and "| ours | 0.5 |" in summary
+    assert pd.read_csv(tmp_path / "ablations.csv")["median"].tolist() == [1.5, 0.5]
+    with pytest.raises(ValueError, match="one of"):
+        Reading("r", lambda n: "maybe").judge({})
 
 
 def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):

@@ -338,7 +338,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     import time
 
     import studies
-    from workbench.reproduction import PaperSuite, run_suite
+    from workbench.reproduction import PaperSuite, run_suite, verdict_word
 
     for option in ("methods", "tasks", "dask", "time_limit", "record_every"):
         if getattr(args, option) is not None:
@@ -351,8 +351,8 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
         records = run_suite([study], folder, args.seeds, args.quick, args.fresh, args.quiet)
         summary = f"{folder}/{study.name}/summary.md"
     for record in records:
-        verdict = {"failed": "FAILED"}.get(record["status"], "supported" if record["supported"] else "not supported")
-        print(f"{record['study']:<20} {verdict:<14} {record['verdict']}")
+        print(f"{record['study']:<20} {verdict_word(record).upper() if record['status'] == 'failed' else verdict_word(record):<14} "
+              f"{record['verdict']}")
     print(f"{study.name}: {len(records)} {'study' if len(records) == 1 else 'studies'} in {folder} in {time.perf_counter() - start:.1f} s; see {summary}")
     return 1 if any(r["status"] == "failed" for r in records) else 0
 

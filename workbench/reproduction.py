@@ -27,9 +27,10 @@ import json
 import os
 import time
 import traceback
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -39,7 +40,7 @@ from workbench.provenance import describe, environment
 
 FINDING = "finding.json"
 FIGURE_DATA = "figure_data.npz"
-FORMAT = 3
+FORMAT = 4
 """The layout of ``finding.json``: a record of another layout is run again, not skipped."""
 
 
@@ -92,26 +93,69 @@ class Measure:
         return f"{_number(median)} [{_number(q1)}, {_number(q3)}]{counted}"
 
 
+VERDICTS = ("supported", "partly supported", "not supported", "not testable as stated")
+"""What a reading of a claim can conclude from a study's numbers."""
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of a claim: the rule in words, with its thresholds, and the verdict it gives
+    on the study's numbers (:attr:`Finding.numbers`), one of :data:`VERDICTS`."""
+
+    rule: str
+    verdict: Callable[[Mapping[str, float]], str]
+
+    def judge(self, numbers: Mapping[str, float]) -> str:
+        """The verdict on ``numbers``; a :class:`ValueError` if the rule answers outside :data:`VERDICTS`."""
+        verdict = self.verdict(numbers)
+        if verdict not in VERDICTS:
+            raise ValueError(f"a reading's verdict is one of {VERDICTS}, got {verdict!r}")
+        return verdict
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How a study judges its claim, written in its module before it measures: its reading of
+    the claim, and a stricter and a looser one, whose verdicts on the same numbers are the
+    sensitivity line."""
+
+    reading: Reading
+    stricter: Reading
+    looser: Reading
+
+    def texts(self) -> dict[str, str]:
+        return {"reading": self.reading.rule, "stricter": self.stricter.rule, "looser": self.looser.rule}
+
+
 @dataclass
 class Finding:
     """What a reproduction measured.
 
     Attributes:
         measures: The quantities the claim is judged by.
-        supported: Whether the measurement supports the paper's claim.
         verdict: One or two sentences saying why, with the numbers.
         headline: The verdict's numbers in under :data:`HEADLINE_WORDS` words, for the suite's table.
         rows: The per-seed (per-condition) table, written as ``results.csv``.
         figure_data: What the figures draw, named arrays (strings as 0-d arrays), saved as
             ``figure_data.npz`` and drawn from it by the study's ``draw``.
+        numbers: The figures the study's :class:`Rule` reads (e.g. ``{"median trials": 68.5}``).
+        ablations: What was tried beside the reading's setting: one row per condition, its
+            settings and what it measured; written as ``ablations.csv`` and tabled in the summary.
+        params: The parameter sets the study ran with, by name (e.g. the learner's full
+            parameters, ``{"learner": {...}}``).
+        supported: For a study without a :class:`Rule` yet: whether the measurement supports
+            the claim.
     """
 
     measures: list[Measure]
-    supported: bool
     verdict: str
     headline: str
     rows: pd.DataFrame
     figure_data: dict[str, np.ndarray]
+    numbers: dict[str, float] = field(default_factory=dict)
+    ablations: pd.DataFrame | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    supported: bool | None = None
 
 
 Reproduce = Callable[[list[int], bool], Finding]
@@ -143,6 +187,7 @@ class PaperStudy:
             ``figure_data`` alone.
         seeds: Seeds ``0 .. seeds - 1`` by default.
         ablations: The variants the study runs beside the paper's setting, one phrase each.
+        rule: How it judges the claim (:class:`Rule`), stated before it measures.
     """
 
     name: str
@@ -154,6 +199,18 @@ class PaperStudy:
     draw: Draw
     seeds: int = 10
     ablations: tuple[str, ...] = ()
+    rule: Rule | None = None
+
+    def judge(self, finding: Finding) -> dict[str, Any]:
+        """The record's verdict fields: ``verdict_level`` under the study's reading, the
+        ``rule`` in words and the ``sensitivity`` (the verdicts under the stricter and looser
+        readings); without a rule, from the finding's ``supported``."""
+        if self.rule is None:
+            return {"verdict_level": "supported" if finding.supported else "not supported", "rule": {},
+                    "sensitivity": {}}
+        return {"verdict_level": self.rule.reading.judge(finding.numbers), "rule": self.rule.texts(),
+                "sensitivity": {"stricter": self.rule.stricter.judge(finding.numbers),
+                                "looser": self.rule.looser.judge(finding.numbers)}}
 
     @property
     def description(self) -> str:
@@ -195,8 +252,9 @@ def measures_frame(measures: list[Measure]) -> pd.DataFrame:
     )
 
 
-def _verdict_word(record: dict) -> str:
-    return "failed" if record["status"] == "failed" else "supported" if record["supported"] else "not supported"
+def verdict_word(record: dict) -> str:
+    """A ``finding.json`` record's verdict: one of :data:`VERDICTS`, or ``failed``."""
+    return "failed" if record["status"] == "failed" else record["verdict_level"]
 
 
 def _cell(text: str) -> str:
@@ -215,12 +273,33 @@ def _section(record: dict, links: str = "") -> list[str]:
             optimum = "" if m["optimum"] is None else _number(m["optimum"])
             lines.append(f"| {_cell(m['name'])} | {_cell(m['text'])} | {paper} | {optimum} |")
         lines.append("")
-    lines.append(f"**Verdict:** {_verdict_word(record)}. {record['verdict']}")
+    rule = record.get("rule") or {}
+    if rule:
+        lines += [f"**Reading (stated before the run):** {rule['reading']}", ""]
+    lines.append(f"**Verdict:** {verdict_word(record)}. {record['verdict']}")
+    if record.get("sensitivity"):
+        sensitivity = record["sensitivity"]
+        lines += ["", f"**Sensitivity:** under a stricter reading ({rule['stricter']}): "
+                      f"{sensitivity['stricter']}; under a looser reading ({rule['looser']}): {sensitivity['looser']}."]
     if record.get("ablations"):
         lines += ["", "**Beside the paper's setting:** " + "; ".join(record["ablations"]) + "."]
+    if record.get("ablation_table"):
+        lines += ["", *_markdown_table(record["ablation_table"])]
+    if record.get("params"):
+        lines += ["", "**Ran with:** " + "; ".join(f"{name}: `{json.dumps(values, sort_keys=True)}`"
+                                                    for name, values in record["params"].items())]
     if record.get("figures"):
         lines += ["", "Figures: " + ", ".join(f"[{name}]({links}figures/{name})" for name in record["figures"])]
     return lines
+
+
+def _markdown_table(rows: list[dict]) -> list[str]:
+    """``rows`` (dicts with the same keys) as a Markdown table, numbers as :func:`_number` writes them."""
+    columns = list(rows[0])
+    def text(value: Any) -> str:
+        return _number(value) if isinstance(value, float) else _cell(value)
+    return [f"| {' | '.join(_cell(c) for c in columns)} |", f"|{'---|' * len(columns)}",
+            *(f"| {' | '.join(text(row[c]) for c in columns)} |" for row in rows)]
 
 
 def _run_line(record: dict) -> str:
@@ -324,9 +403,13 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     _write(folder / "measures.csv", measures_frame(finding.measures).to_csv(index=False))
     _write_arrays(folder / FIGURE_DATA, finding.figure_data)
     figures = draw_paper_figures(study, folder)
-    record = _study_record(study) | {
+    table = [] if finding.ablations is None else json.loads(finding.ablations.to_json(orient="records"))
+    if finding.ablations is not None:
+        _write(folder / "ablations.csv", finding.ablations.to_csv(index=False))
+    record = _study_record(study) | study.judge(finding) | {
         "environment": environment(), "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
-        "supported": finding.supported, "verdict": finding.verdict, "headline": finding.headline,
+        "verdict": finding.verdict, "headline": finding.headline, "numbers": finding.numbers,
+        "ablation_table": table, "params": finding.params,
         "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
                       "paper": m.paper}
                      for m in finding.measures],
@@ -379,7 +462,7 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
             except Exception as error:  # one failing reproduction must not lose the others
                 last = traceback.extract_tb(error.__traceback__)[-1]
                 records.append(_study_record(study) | {
-                    "environment": environment(), "status": "failed", "supported": False,
+                    "environment": environment(), "status": "failed", "verdict_level": "failed",
                     "headline": f"the run raised {type(error).__name__}",
                     "verdict": f"failed: {type(error).__name__}: {error} at "
                                f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
@@ -417,7 +500,7 @@ def suite_markdown(records: list[dict]) -> str:
     ]
     for r in records:
         lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {_cell(r['short_claim'])} | "
-                     f"{_cell(r['headline'])} | **{_verdict_word(r)}** |")
+                     f"{_cell(r['headline'])} | **{verdict_word(r)}** |")
     machine = _one_machine(records)
     if machine:
         lines += ["", machine]
