@@ -340,3 +340,19 @@ def test_divergence_gives_failed_solutions_that_say_why():
     method = make("sequential-network", model_trials=100, trials=20, learning_rate=1e200)
     solutions = method.solve_many(task, [0, 1])
     assert all(s.status == "failed" and "diverged after trial" in s.message for s in solutions)
+
+
+def test_every_parameter_has_a_source_and_paper_holds_only_the_papers():
+    from dataclasses import fields
+
+    from methods.sequential_network.params import PAPER, SOURCES, SequentialNetworkParams
+
+    names = {f.name for f in fields(SequentialNetworkParams)}
+    assert set(SOURCES) == names
+    assert all(source.startswith(("paper: ", "ours")) for source in SOURCES.values())
+    stated = {name for name, source in SOURCES.items() if source.startswith("paper: ")}
+    # PAPER sets what the paper states, plus the zeros and defaults that switch off what it lacks
+    switched_off = {"refine_trials", "lambda_floor", "multiplier_rate", "refine_jacobian", "momentum", "update",
+                    "model_batch", "model_momentum"}
+    assert set(PAPER) <= stated | switched_off
+    SequentialNetworkParams(**PAPER)  # a valid parameter set

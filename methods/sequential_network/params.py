@@ -63,7 +63,8 @@ class SequentialNetworkParams:
             interspersed in turn (trial ``t`` runs sequence ``t mod m``).
         update: ``trial``: the weights change after every trial; ``pass``: after a pass
             through all ``m`` sequences, with the gradients of its trials summed (eq. 3).
-        optimizer: ``momentum`` (gradient descent with momentum, the paper's) or ``adam``.
+        optimizer: ``momentum`` (gradient descent with momentum; with ``momentum = 0`` the
+            paper's steepest descent, eq. 4) or ``adam``.
         learning_rate: ``alpha`` of eq. (3), or Adam's step size.
         momentum: Momentum coefficient (Adam: ``beta_1``; ``beta_2`` is 0.999).
         lambda_gain: ``kappa`` in the paper's rule ``lambda = kappa * E``: ``lambda``
@@ -183,6 +184,58 @@ gradient), then 1000 trials with ``lambda >= 0.1``, multipliers of gain 0.02 and
 Jacobian, then settle. On ``cyclic-square`` over 20 seeds: 20 satisfied, median trials to
 tolerance 69, median smoothness 0.555, 1.06 times ``trajopt``'s best-known optimum 0.5260 (the paper's
 rule: 0.958, 1.82 times)."""
+
+
+PAPER: dict[str, object] = dict(
+    plan_units=6, hidden_units=4, model_hidden_units=4, plans="random",
+    optimizer="momentum", momentum=0.0, update="pass",
+    model_trials=2000, model_batch=1, model_momentum=0.0,
+    jacobian="model", recall_feedback="target", articulatory_feedback=False,
+    closing_step=False, refine_trials=0, lambda_floor=0.0, multiplier_rate=0.0, refine_jacobian="model",
+)
+"""What the paper states, as parameter overrides (``make("sequential-network", **PAPER)``);
+every other parameter is unstated and keeps the value :data:`SOURCES` calls ours. The defaults
+differ from it where :data:`SOURCES` says why."""
+
+SOURCES: dict[str, str] = {
+    "plan_units": "paper: 'The networks have six plan units' (Simulations)",
+    "hidden_units": "paper: 'four hidden units in both the model subnetwork and the sequential subnetwork'",
+    "model_hidden_units": "paper: as hidden_units",
+    "plans": "paper: 'plan vectors were simply particular random vectors, one for each sequence' (learned: Figs. 16-17)",
+    "optimizer": "paper: 'the steepest descent learning rule shown in Equation 4 is assumed'",
+    "momentum": "ours (default 0.9): the paper states steepest descent (PAPER: 0); with 0.9 cyclic-square's "
+                "trials to tolerance fall to the paper's order (77)",
+    "update": "ours (default trial): the paper updates after 'an entire pass through the set of sequences' "
+              "(PAPER: pass); for one sequence the two are the same",
+    "model_trials": "paper: 'After approximately 2000 trials for each network'",
+    "model_batch": "ours (default 10): the paper's trial is one posture (PAPER: 1); 10 gives a model good "
+                   "enough for the defaults' feedback gain",
+    "model_momentum": "ours (default 0.9): the paper states steepest descent throughout (PAPER: 0)",
+    "model_rate": "ours: the paper gives no learning rate",
+    "jacobian": "paper: the error is propagated through the model's Jacobian transpose (eq. 8)",
+    "recall_feedback": "paper: 'the target values were fed back through the recurrent links' (target units in recall)",
+    "articulatory_feedback": "paper: only Figs. 16-17 used articulatory feedback (footnote 21)",
+    "articulatory_decay": "ours: footnote 21 says 'first-order linear filter' without its constant",
+    "closing_step": "paper: eq. 12 sums i = 2..n (no closing step)",
+    "refine_trials": "ours: no refinement phase in the paper (0 reproduces it)",
+    "lambda_floor": "ours: as refine_trials",
+    "multiplier_rate": "ours: as refine_trials",
+    "refine_jacobian": "ours: as refine_trials",
+    "phase": "ours: the paper gives no phase angle; one period per cyclic sequence",
+    "radius": "ours: the paper gives no modulus of mu +- i xi",
+    "feedback_gain": "ours: the paper gives no beta",
+    "init_scale": "ours: the paper gives no initial weight range ('small random values' for learned plans)",
+    "model_distortion": "paper: 0 except 'Inaccuracies in the model' (0.5 of the weights' power)",
+    "trials": "ours: the paper reports trials to solution (77), not a cap",
+    "learning_rate": "ours: the paper gives no alpha",
+    "lambda_gain": "ours: the paper makes lambda proportional to the error without its constant",
+    "stop_error": "ours: the paper stops when the sequence is performed, without a threshold",
+    "patience": "ours: the paper does not stop a run that stalls",
+    "warm_start": "paper: Fig. 10 continues from the network that learned Fig. 8 (a study option)",
+    "recall_every": "ours: what the workbench records, not how the network learns",
+}
+"""Per parameter, ``paper: <where it says so>`` or ``ours: <why>``; a test holds every parameter
+to a source and :data:`PAPER` to the ones that are the paper's."""
 
 
 def _choice(name: str, value: str, choices: tuple[str, ...]) -> None:
