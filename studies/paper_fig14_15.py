@@ -31,7 +31,9 @@ from matplotlib.figure import Figure
 
 from studies._paper import learn, median_seed, shown_seed, with_sequences
 from workbench.figures import save_figure
-from workbench.reproduction import Finding, Measure, PaperStudy
+from collections.abc import Mapping
+
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 CYCLES = 10
@@ -45,6 +47,82 @@ CAPTURE = 0.05
 is captured by it (a quarter of the half-side 0.2 of the square)."""
 
 VARIANT_RADIUS = 1.0
+
+PERFORMS = 0.2
+"""Workspace units: a network's own free-running cycle counts as a learned trajectory only if
+each of its endpoints lies within this of its button, in order up to phase: half the square's
+side, so that each endpoint is nearer its own button than the neighbouring ones. A cycle that
+has collapsed to a point captures everything and is no learned trajectory."""
+
+SHARE, PART_SHARE = 0.8, 0.5
+"""Share of random starts (median over seeds) that a reference cycle must capture: to support
+the claim, to support it in part."""
+
+OTHER, PART_OTHER = 0.1, 0.25
+"""With two plans, the largest share of starts the *absent* plan's cycle may capture (median
+over seeds): "depending on which plan was present on the plan units"."""
+
+FEEDBACKS = ("target", "sensed")
+"""Recall feedback: the target units' outputs (the paper: "feedback connections from the target
+units to the state units") or the plant's endpoint."""
+
+REFERENCES = ("own", "buttons")
+"""What a start must be drawn in to: the network's own free-running cycle from the trials'
+start (when it performs the sequence, :data:`PERFORMS`), or the taught buttons."""
+
+
+def _holds(numbers: Mapping[str, float], feedback: str, reference: str, share: float, other: float) -> bool:
+    """Both halves of the claim at ``feedback`` and ``reference``: with one plan the learned
+    cycle captures at least ``share`` of random starts; with two plans the present plan's cycle
+    captures at least ``share`` and the absent plan's at most ``other``."""
+    key = f"{feedback}_{reference}"
+    return (numbers[f"capture_one_plan_{key}"] >= share and numbers[f"capture_present_plan_{key}"] >= share
+            and numbers[f"capture_absent_plan_{key}"] <= other)
+
+
+def _level(numbers: Mapping[str, float], conditions: list[tuple[str, str]]) -> str:
+    """``supported`` if the claim holds at :data:`SHARE` for one of ``conditions`` (feedback,
+    reference), ``partly supported`` if at :data:`PART_SHARE`, else ``not supported``."""
+    if any(_holds(numbers, f, r, SHARE, OTHER) for f, r in conditions):
+        return "supported"
+    if any(_holds(numbers, f, r, PART_SHARE, PART_OTHER) for f, r in conditions):
+        return "partly supported"
+    return "not supported"
+
+
+def _paper_reading(numbers: Mapping[str, float]) -> str:
+    """The study's reading: the own cycle with the paper's recall (target feedback); partly
+    supported at best when only the sensed endpoint fed back meets it."""
+    level = _level(numbers, [("target", "own")])
+    if level == "not supported" and _level(numbers, [("sensed", "own")]) != "not supported":
+        return "partly supported"
+    return level
+
+
+_CLAIM = (f"a random start is drawn in to a cycle when its cycle {CYCLES} lies within {CAPTURE} of it (every "
+          f"endpoint, best phase); supported when, with one plan, the learned cycle captures >= {SHARE:.0%} of "
+          f"random starts and, with two plans, the present plan's cycle >= {SHARE:.0%} and the absent plan's "
+          f"<= {OTHER:.0%} (medians over seeds; partly: {PART_SHARE:.0%} and {PART_OTHER:.0%})")
+
+RULE = Rule(
+    reading=Reading(
+        _CLAIM + "; the learned cycle is the network's own free-running cycle from the trials' start with the "
+        f"paper's recall (target units fed back), counted only if it performs the sequence (each endpoint within "
+        f"{PERFORMS} of its button); partly supported also when this holds, at either level, only with the "
+        "sensed endpoint fed back",
+        _paper_reading,
+    ),
+    stricter=Reading(
+        _CLAIM + "; the learned cycle is the taught buttons themselves, with the paper's recall (target units fed "
+        "back)",
+        lambda numbers: _level(numbers, [("target", "buttons")]),
+    ),
+    looser=Reading(
+        _CLAIM + "; the learned cycle is the network's own cycle or the taught buttons, with either feedback",
+        lambda numbers: _level(numbers, [(f, r) for f in FEEDBACKS for r in REFERENCES]),
+    ),
+)
+
 
 
 def segment_distance(points: np.ndarray, cycle: np.ndarray) -> np.ndarray:

@@ -38,7 +38,9 @@ from methods.sequential_network.forward_model import ForwardModel, Identificatio
 from methods.sequential_network.network import OutputMap, SequentialNet, StateDynamics, views
 from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
-from methods.sequential_network.trial import ForcedStates, Objective, free_run, teacher_forced, terms
+from methods.sequential_network.trial import (
+    ForcedStates, Objective, free_run, start_state, teacher_forced, terms,
+)
 from workbench.history import HistoryRecord, Recording, recording
 from workbench.method import Solution
 from workbench.task import Task
@@ -118,7 +120,7 @@ def learn(task: Task, params: SequentialNetworkParams, seeds: list[int],
     plans = [learned.plan_index(s.name) for s in task.sequences]
     records = TrialRecords(len(seeds), len(task.sequences), clock)
     info = _train(task, params, learned, plans, records)
-    recall = _recall(learned, task, plans, params.recall_feedback)
+    recall = _recall(learned, task, plans, params)
     records.recall_all(info["trials"], recall)
     solutions = []
     for b in range(len(seeds)):
@@ -180,9 +182,15 @@ class TrialRecords:
             self.records[b].append(HistoryRecord(t, tuple(x[b].copy() for x in recalled), seconds, "recall"))
 
 
-def _recall(learned: Learned, task: Task, plans: list[int], feedback: str) -> list[np.ndarray]:
-    """Every sequence's free-running recall by every network: per sequence (B, n, dof)."""
-    return [free_run(learned.net, learned.model, task, plans[j], len(s), feedback) for j, s in enumerate(task.sequences)]
+def _recall(learned: Learned, task: Task, plans: list[int], params: SequentialNetworkParams) -> list[np.ndarray]:
+    """Every sequence's free-running recall by every network, from the state its trials start
+    from (``start_state``): per sequence (B, n, dof)."""
+    net = learned.net
+    B = net.weights["hidden.weight"].shape[0]
+    starts = [start_state(s, net.dynamics, params.start_state) for s in task.sequences]
+    return [free_run(net, learned.model, task, plans[j], len(s), params.recall_feedback,
+                     None if starts[j] is None else starts[j].expand(B, -1))
+            for j, s in enumerate(task.sequences)]
 
 
 def _advance(phase: np.ndarray, met: np.ndarray, stalled: np.ndarray, over: bool,
@@ -220,7 +228,8 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned, plans:
     net, model = learned.net, learned.model
     B, m = net.weights["hidden.weight"].shape[0], len(task.sequences)
     objective = Objective.of(task, params.closing_step)
-    forced = [ForcedStates.of(s.steps, net.dynamics) for s in task.sequences]
+    forced = [ForcedStates.of(s.steps, net.dynamics, start_state(s, net.dynamics, params.start_state))
+              for s in task.sequences]
     weights = net.pack()  # (B, total), every entry of net.weights a view of it
     grads = torch.empty_like(weights)  # the update's gradient, in the same layout
     step = grads if params.update == "trial" else torch.empty_like(weights)  # a trial's
@@ -242,7 +251,7 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned, plans:
     for t in range(len(lams)):
         j = t % m
         if t and t % params.recall_every == 0:  # after t trials
-            records.recall(t, _recall(learned, task, plans, params.recall_feedback), active)
+            records.recall(t, _recall(learned, task, plans, params), active)
         run = teacher_forced(net, model, task, j, plans[j], forced[j])
         shift = None
         if params.refine_trials and (refining := phase == REFINE).any():

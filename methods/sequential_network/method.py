@@ -81,8 +81,9 @@ class SequentialNetwork(Method):
         Args:
             task: Its sequences name the plans (sequences the networks have learned).
             n_steps: Steps per sequence (default: the sequence's length).
-            state: Start state (B, S) or (S,) instead of ``<0, 1>`` (e.g. random, to see the
-                learned cycle attract).
+            state: Start state (B, S) or (S,) instead of the trials' (``<0, 1>``, or with
+                ``start_state = "periodic"`` the state's periodic orbit under ``dynamics``),
+                e.g. random, to see the learned cycle attract.
             phase, radius: Replace the state units' ``atan(xi / mu)`` and ``r``. Interpolation
                 (Figure 13): a quarter of the phase over four times the steps advances the state
                 by a quarter step per output, so three outputs fall between learned postures.
@@ -95,7 +96,7 @@ class SequentialNetwork(Method):
         import torch
 
         from methods.sequential_network.network import StateDynamics
-        from methods.sequential_network.trial import free_run
+        from methods.sequential_network.trial import free_run, start_state
 
         learned = self._previous(task, None)
         dynamics = learned.net.dynamics
@@ -106,13 +107,15 @@ class SequentialNetwork(Method):
                 old_phase if phase is None else phase, old_radius if radius is None else radius,
                 dynamics.beta, dynamics.target_dim, dynamics.articulatory, dynamics.decay,
             )
-        start = None
-        if state is not None:
-            B = learned.net.weights["hidden.weight"].shape[0]
-            start = torch.as_tensor(np.broadcast_to(state, (B, dynamics.size)).copy())
+        B = learned.net.weights["hidden.weight"].shape[0]
+
+        def start(sequence) -> torch.Tensor | None:
+            s = start_state(sequence, dynamics, self.params.start_state) if state is None else state
+            return None if s is None else torch.as_tensor(np.broadcast_to(s, (B, dynamics.size)).copy())
+
         return [
             free_run(learned.net, learned.model, task, learned.plan_index(s.name),
-                     n_steps or len(s), feedback or self.params.recall_feedback, start, dynamics)
+                     n_steps or len(s), feedback or self.params.recall_feedback, start(s), dynamics)
             for s in task.sequences
         ]
 

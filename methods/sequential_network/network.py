@@ -91,6 +91,25 @@ class StateDynamics:
         s[:, 1:2 * self.pairs:2] = 1.0
         return s
 
+    def periodic(self, targets: torch.Tensor) -> torch.Tensor:
+        """The start ``s_1`` (1, S) of the state's periodic orbit when the target units feed back
+        ``targets`` (n, K) over and over (no articulatory units): the fixed point of the n-step
+        map, ``s_1 = (I - A^n)^-1 sum_i A^(n-i) beta y*_i``, so that driven by ``y*_1 .. y*_n`` the
+        state is back at ``s_1`` after ``n`` steps. A ``ValueError`` when ``A^n`` has an
+        eigenvalue 1 (``radius = 1`` with a whole number of periods per cycle: no unique orbit)."""
+        S = self.size
+        starts = torch.cat([torch.zeros(1, S, dtype=torch.float64), torch.eye(S, dtype=torch.float64)])
+        s = starts
+        for y in targets:
+            s = self.step(s, y.expand(len(starts), -1), None)
+        offset = s[0]  # sum_i A^(n-i) beta y*_i
+        power = (s[1:] - offset).T  # A^n, column k from the start e_k
+        I = torch.eye(S, dtype=torch.float64)
+        if torch.linalg.matrix_rank(I - power, tol=1e-9) < S:
+            raise ValueError("the state units have no unique periodic orbit (radius 1?): start_state='periodic' "
+                             "needs radius < 1")
+        return torch.linalg.solve(I - power, offset)[None]
+
     def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor | None) -> torch.Tensor:
         """The next state from state ``s`` (B, S), fed-back target values (B, K) and
         articulatory units (B, dof; unused, and may be ``None``, without articulatory feedback):

@@ -37,6 +37,13 @@ class SequentialNetworkParams:
         articulatory_feedback: Add one state unit per articulatory unit, a first-order linear
             filter ``s <- articulatory_decay * s + beta * x`` (footnote 21).
         articulatory_decay: The auto-connection of those filter units, in [0, 1).
+        start_state: Where every trial (and the recall) of a cyclic sequence starts the state
+            units: ``unit``: ``<0, 1>`` per oscillator pair ("Simulations"), so that a trial of
+            decaying oscillators (``radius < 1``) is a transient that never repeats;
+            ``periodic``: the start of the state's periodic orbit when teacher forcing feeds
+            back ``y*_1 .. y*_n`` over and over, so that every trial is one period of the
+            orbit the learned cycle runs on (needs ``radius < 1``, fixed targets and no
+            articulatory feedback). Sequences that are not cyclic start at ``<0, 1>``.
         init_scale: Weights start uniform in ``[-init_scale, init_scale]``, biases at 0
             (learned plan weights at a tenth of that: "small random values").
 
@@ -121,6 +128,7 @@ class SequentialNetworkParams:
     feedback_gain: float = 0.05
     articulatory_feedback: bool = False
     articulatory_decay: float = 0.5
+    start_state: Literal["unit", "periodic"] = "unit"
     init_scale: float = 0.5
 
     model_hidden_units: int = 4
@@ -163,6 +171,7 @@ class SequentialNetworkParams:
         _choice("update", self.update, ("trial", "pass"))
         _choice("optimizer", self.optimizer, ("momentum", "adam"))
         _choice("recall_feedback", self.recall_feedback, ("target", "sensed"))
+        _choice("start_state", self.start_state, ("unit", "periodic"))
         if self.phase is not None and not (math.isfinite(self.phase) and 0 < self.phase < math.pi):
             raise ValueError(f"phase must be in (0, pi) radians or None, got {self.phase}")
         _within("radius", self.radius, 0.0, 1.0, closed_high=True)
@@ -224,6 +233,9 @@ SOURCES: dict[str, str] = {
     "phase": "ours: the paper gives no phase angle; one period per cyclic sequence",
     "radius": "ours: the paper gives no modulus of mu +- i xi",
     "feedback_gain": "ours: the paper gives no beta",
+    "start_state": "ours (default unit, the paper's '<0, 1>'): periodic starts each cyclic trial on the state's "
+                   "periodic orbit, so that decaying oscillators learn the cycle they run on in recall "
+                   "rather than a transient (issue 16; the attractor study, Figs. 14-15)",
     "init_scale": "ours: the paper gives no initial weight range ('small random values' for learned plans)",
     "model_distortion": "paper: 0 except 'Inaccuracies in the model' (0.5 of the weights' power)",
     "trials": "ours: the paper reports trials to solution (77), not a cap",

@@ -49,7 +49,7 @@ from torch.nn import functional
 from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.network import SequentialNet, StateDynamics
 from workbench.constraints import StepConstraint, TargetConstraint
-from workbench.task import Task
+from workbench.task import Sequence, Task
 
 
 @dataclass(frozen=True)
@@ -177,22 +177,44 @@ class ForcedStates:
     targets: np.ndarray
 
     @classmethod
-    def of(cls, steps: tuple[StepConstraint, ...], dynamics: StateDynamics) -> ForcedStates | None:
-        """The states of the sequence of ``steps`` under ``dynamics``, or ``None`` when a fed-back
-        value depends on the outputs (a button, whose endpoint is chosen at ``y_i``; a
-        don't-care, inequality or range, which feed back ``clip(y'_i, lo_i, hi_i)``;
-        articulatory feedback)."""
-        fixed = all(isinstance(step, TargetConstraint) and all(kind == "eq" for kind in step.kinds)
-                    for step in steps)
-        if dynamics.articulatory or not fixed:
+    def of(cls, steps: tuple[StepConstraint, ...], dynamics: StateDynamics,
+           start: torch.Tensor | None = None) -> ForcedStates | None:
+        """The states of the sequence of ``steps`` under ``dynamics`` from ``start`` (1, S;
+        default ``<0, 1>``), or ``None`` when a fed-back value depends on the outputs (a button,
+        whose endpoint is chosen at ``y_i``; a don't-care, inequality or range, which feed back
+        ``clip(y'_i, lo_i, hi_i)``; articulatory feedback)."""
+        if not known_targets(steps, dynamics):
             return None
         targets = np.stack([step.lower for step in steps])
-        s = dynamics.initial(1)
+        s = dynamics.initial(1) if start is None else start
         states = []
         for y_star in torch.as_tensor(targets):
             states.append(s)
             s = dynamics.step(s, y_star[None], None)
         return cls(torch.cat(states), targets)
+
+
+def known_targets(steps: tuple[StepConstraint, ...], dynamics: StateDynamics) -> bool:
+    """Whether the state units receive values known before the trial: every step's constraint
+    fixes every target component (``eq``) and there is no articulatory feedback."""
+    fixed = all(isinstance(step, TargetConstraint) and all(kind == "eq" for kind in step.kinds)
+                for step in steps)
+    return fixed and not dynamics.articulatory
+
+
+def start_state(sequence: Sequence, dynamics: StateDynamics, how: str) -> torch.Tensor | None:
+    """The state ``s_1`` (1, S) a trial or recall of ``sequence`` starts from: ``None`` for
+    ``<0, 1>`` (``how = "unit"``, or a sequence that is not cyclic); with ``how = "periodic"``
+    the start of the state's periodic orbit under teacher forcing
+    (:meth:`StateDynamics.periodic` driven by ``y*_1 .. y*_n``), so that every trial of a cyclic
+    sequence is one period of the orbit and no transient is learned. That needs targets known
+    before the trial (:func:`known_targets`; else a ``ValueError``)."""
+    if how == "unit" or not sequence.cyclic:
+        return None
+    if not known_targets(sequence.steps, dynamics):
+        raise ValueError(f"start_state='periodic' needs fixed targets (eq) and no articulatory feedback; "
+                         f"sequence {sequence.name!r} has not")
+    return dynamics.periodic(torch.as_tensor(np.stack([step.lower for step in sequence.steps])))
 
 
 def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int,
