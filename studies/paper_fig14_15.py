@@ -1,52 +1,58 @@
 """``paper-fig14-15``: is the learned cycle an attractor? Two plans, two basins (Figs. 14-15).
 
-One network per seed learns ``cyclic-square`` (four buttons counterclockwise) with the paper's
-rule; then it runs freely (recall, the target units' outputs fed back) for :data:`CYCLES`
-cycles from random states of the state units, uniform in ``[-1, 1]^S`` like the trained start
-``<0, 1>``, drawn from a seeded generator. The *learned cycle* is the recall from ``<0, 1>``:
-the four endpoints the network was trained to reach (satisfied when within tolerance).
+One network per seed learns ``cyclic-square`` (four buttons counterclockwise); a second learns
+it together with ``cyclic-square-cw`` (the same buttons clockwise, its own plan). Then each runs
+freely for :data:`CYCLES` cycles from random states of the state units, uniform in ``[-1, 1]^2``
+("initialized with random values for the state units"), drawn from a seeded generator, and its
+last cycle is compared with two references:
 
-Measured per seed (median over its starts):
+- ``own``: the network's own free-running cycle, its last cycle after :data:`CYCLES` cycles from
+  the state its trials start from, counted as a learned trajectory only if it performs the
+  sequence (:data:`PERFORMS`);
+- ``buttons``: the taught buttons, in the plan's order.
 
-- the endpoint's distance to the learned cycle (the closed path through its four endpoints) at
-  the first step and over the last cycle;
-- whether the learned cycle persists: the distance over the last cycle when started from
-  ``<0, 1>`` itself;
-- with a second network per seed learning both ``cyclic-square`` and ``cyclic-square-cw`` (two
-  plans, ``with_sequences``): the share of random starts *captured* by the cycle of the plan on
-  the plan units, and by the other plan's cycle. Captured: every endpoint of the last cycle
-  within :data:`CAPTURE` of that plan's learned endpoints, in order, up to a rotation of phase.
+A start is *captured* by a reference when every endpoint of its last cycle lies within
+:data:`CAPTURE` of it, in order up to a rotation of phase (:func:`cycle_match`). Both recall
+feedbacks are run: the target units' outputs ``c'(x)`` (the paper's) and the plant's endpoint
+``c(x)`` (sensed).
 
-The same is measured with ``radius = 1`` (state oscillators that do not decay), a variant beside
-the default ``radius = 0.9``; the verdict is the default's.
+The protocol (:data:`PROTOCOLS`). The state units are decaying oscillators (``r < 1``). Started
+at ``<0, 1>`` every trial, the teacher-forced state is a transient that never repeats (with
+``r = 0.9``, ``beta = 0.05`` it returns to about ``(0, 0.65)`` after one cycle, while its
+periodic orbit has norm 0.005-0.1): the network learns states that recall never revisits. The
+study's protocol starts every trial on the state's periodic orbit (``start_state =
+"periodic"``), so that the trained states are the ones the learned cycle runs through; the old
+protocol (``<0, 1>``) and the old parameters are ablation rows.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from methods.sequential_network.params import PAPER
 from studies._paper import learn, median_seed, shown_seed, with_sequences
 from workbench.figures import save_figure
-from collections.abc import Mapping
-
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
+from workbench.task import Task
 
 CYCLES = 10
 """Cycles of free running from each start."""
+
+BEFORE = "<0, 1>, r 0.9, beta 0.05 (before)"
+"""The protocol the study ran before issue 16: trials from ``<0, 1>`` at the learner's defaults."""
 
 STARTS, QUICK_STARTS = 20, 6
 """Random start states per seed (full size, reduced size)."""
 
 CAPTURE = 0.05
-"""Workspace units: a last cycle within this of a learned cycle (each endpoint, up to phase)
+"""Workspace units: a last cycle within this of a reference cycle (each endpoint, up to phase)
 is captured by it (a quarter of the half-side 0.2 of the square)."""
-
-VARIANT_RADIUS = 1.0
 
 PERFORMS = 0.2
 """Workspace units: a network's own free-running cycle counts as a learned trajectory only if
@@ -123,16 +129,29 @@ RULE = Rule(
     ),
 )
 
+PROTOCOLS: dict[str, dict[str, object]] = {
+    "periodic": dict(start_state="periodic", radius=0.8, feedback_gain=0.5),
+    "periodic, PAPER": PAPER | dict(start_state="periodic", radius=0.8, feedback_gain=0.5),
+    "<0, 1>, r 0.8, beta 0.5": dict(radius=0.8, feedback_gain=0.5),
+    BEFORE: {},
+}
+"""Learner overrides per protocol. ``periodic`` (the verdict's): every trial started on the
+state's periodic orbit, with ours for two values the paper does not give, ``r = 0.8`` and
+``beta = 0.5`` (the issue's setting; with ``beta = 0.05`` the orbit's norm is 0.005-0.1, swamped
+by the plan), the learner's defaults otherwise (momentum 0.9: with the paper's steepest descent
+the network does not learn ``cyclic-square`` within its trials, see the next row). Beside it: the
+same on the paper's parameter set
+(:data:`~methods.sequential_network.params.PAPER`); the paper's ``<0, 1>`` start with the same
+``r`` and ``beta`` (the start alone changed); and the study as it was (``<0, 1>``, ``r = 0.9``,
+``beta = 0.05``)."""
 
+VERDICT_PROTOCOL = "periodic"
 
-def segment_distance(points: np.ndarray, cycle: np.ndarray) -> np.ndarray:
-    """Distance of each point (T, 2) to the closed polygon through ``cycle`` (n, 2)."""
-    a, b = cycle, np.roll(cycle, -1, axis=0)
-    ab = b - a
-    p = points[:, None, :] - a[None]
-    t = np.clip(np.einsum("tnk,nk->tn", p, ab) / np.maximum(np.einsum("nk,nk->n", ab, ab), 1e-12), 0, 1)
-    nearest = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+TWO = "cyclic-square+cw"
+"""The two-plan task: ``cyclic-square`` and ``cyclic-square-cw`` on one network."""
+
+PLANS = ("ccw", "cw")
+"""The two plans' sequences (their names in the two tasks)."""
 
 
 def cycle_match(last: np.ndarray, cycle: np.ndarray) -> float:
@@ -142,165 +161,252 @@ def cycle_match(last: np.ndarray, cycle: np.ndarray) -> float:
     return float(min(np.linalg.norm(last - np.roll(cycle, -r, axis=0), axis=1).max() for r in range(n)))
 
 
-def _runs(method, task, n, starts: np.ndarray) -> tuple[list[list[np.ndarray]], np.ndarray]:
-    """Per start (B, S), per sequence, the endpoints (B, steps, 2) of a free run; and the first
-    sequence's postures (K, B, steps, dof)."""
-    runs, postures = [], []
-    for state in starts:
-        xs = method.recall(task, n_steps=CYCLES * n, state=state)
-        runs.append([np.array([task.plant.fk(x) for x in per_seq]) for per_seq in xs])
-        postures.append(np.asarray(xs[0]))
-    return runs, np.array(postures)
+def _endpoints(task: Task, xs: np.ndarray) -> np.ndarray:
+    """Endpoints (B, T, 2) of postures ``xs`` (B, T, dof)."""
+    return np.array([task.plant.fk(x) for x in xs])
 
 
-def _measure(seeds: list[int], quick: bool, radius: float, starts: np.ndarray) -> dict:
-    """Learn both networks at ``radius`` and measure attraction and capture from ``starts``
-    (K, B, S)."""
+def _free_runs(method, task: Task, starts: np.ndarray, feedback: str) -> np.ndarray:
+    """Per sequence of ``task`` (its plan on the plan units), per start, the endpoints of a free
+    run of :data:`CYCLES` cycles: (m, K, B, T, 2) for ``starts`` (K, B, S)."""
+    n = len(task.sequences[0])
+    runs = [method.recall(task, n_steps=CYCLES * n, state=state, feedback=feedback) for state in starts]
+    return np.array([[_endpoints(task, run[j]) for run in runs] for j in range(len(task.sequences))])
+
+
+def _own_cycles(method, task: Task, feedback: str) -> np.ndarray:
+    """Per sequence, each network's own free-running cycle: its last ``n`` endpoints after
+    :data:`CYCLES` cycles from the trials' start (m, B, n, 2)."""
+    n = len(task.sequences[0])
+    return np.array([_endpoints(task, xs)[:, -n:] for xs in method.recall(task, n_steps=CYCLES * n, feedback=feedback)])
+
+
+def _buttons(task: Task) -> np.ndarray:
+    """Per sequence its targets ``y*_i`` (m, n, 2), in order."""
+    return np.array([[step.lower for step in s.steps] for s in task.sequences])
+
+
+def _captured(last: np.ndarray, reference: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """Per network, the share of starts whose last cycle ``last`` (K, B, n, 2) is within
+    :data:`CAPTURE` of its ``reference`` (B, n, 2); 0 where ``valid`` (B,) is false."""
+    hit = np.array([[cycle_match(last[k, b], reference[b]) <= CAPTURE for b in range(last.shape[1])]
+                    for k in range(len(last))])
+    share = hit.mean(axis=0)
+    return share if valid is None else np.where(valid, share, 0.0)
+
+
+def _performs(cycles: np.ndarray, buttons: np.ndarray) -> np.ndarray:
+    """Per network, the largest endpoint distance (best phase) of its cycle ``cycles`` (B, n, 2)
+    from ``buttons`` (n, 2)."""
+    return np.array([cycle_match(c, buttons) for c in cycles])
+
+
+def _measure(protocol: str, seeds: list[int], quick: bool, starts: np.ndarray) -> dict:
+    """Learn one plan and two plans under ``protocol`` and measure capture per feedback and
+    reference: per network, shares (B,) keyed ``capture_{one,present,absent}_plan_{feedback}_{reference}``
+    and the own cycles' distance to the buttons, ``own_off_one_{feedback}`` and per plan
+    ``own_off_two_{feedback}_{ccw,cw}``; with the figures' runs."""
     single = load_task("cyclic-square")
+    both = with_sequences(single, TWO, load_task("cyclic-square-cw"))
     n = len(single.sequences[0])
-    method, _, metrics = learn(single, seeds, quick, radius=radius)
-    cycle = np.array([single.plant.fk(x) for x in method.recall(single)[0]])  # (B, n, 2)
-    own = np.array([single.plant.fk(x) for x in method.recall(single, n_steps=CYCLES * n)[0]])
-    runs, postures = _runs(method, single, n, starts)
-    # distance of each start's path to that seed's learned cycle: (K, B, T)
-    dist = np.array([[segment_distance(run[0][b], cycle[b]) for b in range(len(seeds))] for run in runs])
-    own_dist = np.array([segment_distance(own[b], cycle[b]) for b in range(len(seeds))])  # (B, T)
+    overrides = PROTOCOLS[protocol]
+    method, _, metrics = learn(single, seeds, quick, **overrides)
+    method2, _, metrics2 = learn(both, seeds, quick, **overrides)
+    found: dict = {"metrics": metrics, "metrics2": metrics2, "params": method.param_dict()}
+    buttons, buttons2 = _buttons(single), _buttons(both)
+    for feedback in FEEDBACKS:
+        own, own2 = _own_cycles(method, single, feedback), _own_cycles(method2, both, feedback)
+        runs, runs2 = _free_runs(method, single, starts, feedback), _free_runs(method2, both, starts, feedback)
+        off = _performs(own[0], buttons[0])
+        off2 = np.array([_performs(own2[j], buttons2[j]) for j in range(2)])  # (2, B)
+        found[f"own_off_one_{feedback}"] = off
+        for j, s in enumerate(both.sequences):
+            found[f"own_off_two_{feedback}_{s.name}"] = off2[j]
+        refs = {"own": (own[0], off <= PERFORMS), "buttons": (np.broadcast_to(buttons[0], own[0].shape), None)}
+        refs2 = {"own": (own2, off2 <= PERFORMS), "buttons": (np.broadcast_to(buttons2[:, None], own2.shape), None)}
+        for reference in REFERENCES:
+            key = f"{feedback}_{reference}"
+            found[f"capture_one_plan_{key}"] = _captured(runs[0][:, :, -n:], *refs[reference])
+            cycles, valid = refs2[reference]
+            present = [_captured(runs2[j][:, :, -n:], cycles[j], None if valid is None else valid[j]) for j in range(2)]
+            absent = [_captured(runs2[j][:, :, -n:], cycles[1 - j], None if valid is None else valid[1 - j])
+                      for j in range(2)]
+            found[f"capture_present_plan_{key}"] = np.mean(present, axis=0)
+            found[f"capture_absent_plan_{key}"] = np.mean(absent, axis=0)
+        found[f"own_{feedback}"], found[f"runs_{feedback}"] = own[0], runs[0]
+        found[f"by_cycle_{feedback}"] = _by_cycle(runs[0], buttons[0])
+        if feedback == "target":
+            found.update(own2=own2, runs2=runs2)
+    return found
 
-    both = with_sequences(single, "cyclic-square+cw", load_task("cyclic-square-cw"))
-    method2, _, metrics2 = learn(both, seeds, quick, radius=radius)
-    cycles2 = [np.array([both.plant.fk(x) for x in xs]) for xs in method2.recall(both)]  # per plan (B, n, 2)
-    runs2, _ = _runs(method2, both, n, starts)
-    captured_own = np.zeros((len(starts), len(seeds), 2), dtype=bool)
-    captured_other = np.zeros_like(captured_own)
-    for k, run in enumerate(runs2):
-        for j in range(2):
-            for b in range(len(seeds)):
-                last = run[j][b][-n:]
-                captured_own[k, b, j] = cycle_match(last, cycles2[j][b]) <= CAPTURE
-                captured_other[k, b, j] = cycle_match(last, cycles2[1 - j][b]) <= CAPTURE
-    return dict(
-        metrics=metrics, metrics2=metrics2, cycle=cycle, runs=runs, dist=dist, own_dist=own_dist,
-        first=np.median(dist[:, :, 0], axis=0), last=np.median(dist[:, :, -n:].mean(axis=2), axis=0),
-        own_last=own_dist[:, -n:].mean(axis=1),
-        captured_own=captured_own.mean(axis=(0, 2)), captured_other=captured_other.mean(axis=(0, 2)),
-        end_points=np.array([[run[0][b][-1] for b in range(len(seeds))] for run in runs]),
-        postures=postures,
-    )
+
+def _by_cycle(runs: np.ndarray, buttons: np.ndarray) -> np.ndarray:
+    """Per start, network and cycle, the largest endpoint distance of that cycle from the
+    ``buttons`` (n, 2) at the best phase (:func:`cycle_match`): (K, B, :data:`CYCLES`) for
+    ``runs`` (K, B, T, 2)."""
+    n = len(buttons)
+    K, B = runs.shape[:2]
+    return np.array([[[cycle_match(runs[k, b, c * n:(c + 1) * n], buttons) for c in range(CYCLES)]
+                      for b in range(B)] for k in range(K)])
+
+
+CAPTURES = [f"capture_{which}_plan_{f}_{r}" for which in ("one", "present", "absent")
+            for f in FEEDBACKS for r in REFERENCES]
+"""The shares the rule reads, per network."""
+
+
+def _numbers(found: dict) -> dict[str, float]:
+    """The rule's numbers: the median over seeds of every share in :data:`CAPTURES`."""
+    return {key: float(np.median(found[key])) for key in CAPTURES}
+
+
+def _ablations(found: dict[str, dict]) -> pd.DataFrame:
+    """One row per protocol x feedback x reference: the medians over seeds of the three shares,
+    the own cycles' distance to the buttons and how many networks met the task's tolerance."""
+    rows = []
+    for protocol, f in found.items():
+        for feedback in FEEDBACKS:
+            for reference in REFERENCES:
+                key = f"{feedback}_{reference}"
+                rows.append({
+                    "protocol": protocol, "feedback": feedback, "reference": reference,
+                    "satisfied (one plan, two plans)": f"{sum(m.satisfied for m in f['metrics'])}, "
+                                                       f"{sum(m.satisfied for m in f['metrics2'])} of {len(f['metrics'])}",
+                    "own cycle off the buttons (one plan)": float(np.median(f[f"own_off_one_{feedback}"])),
+                    "own cycles off the buttons (two plans: ccw, cw)":
+                        ", ".join(f"{np.median(f[f'own_off_two_{feedback}_{p}']):.3f}" for p in PLANS),
+                    "captured, one plan": float(np.median(f[f"capture_one_plan_{key}"])),
+                    "captured by the present plan's": float(np.median(f[f"capture_present_plan_{key}"])),
+                    "captured by the absent plan's": float(np.median(f[f"capture_absent_plan_{key}"])),
+                })
+    return pd.DataFrame(rows)
+
+
+def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
+    """Per protocol and seed: satisfaction, the own cycles' distance to the buttons and every
+    share of :data:`CAPTURES`."""
+    return pd.concat([
+        pd.DataFrame({
+            "protocol": protocol, "seed": seeds,
+            "satisfied_one_plan": [m.satisfied for m in f["metrics"]],
+            "satisfied_two_plans": [m.satisfied for m in f["metrics2"]],
+            **{f"own_off_one_{fb}": f[f"own_off_one_{fb}"] for fb in FEEDBACKS},
+            **{f"own_off_two_{fb}_{p}": f[f"own_off_two_{fb}_{p}"] for fb in FEEDBACKS for p in PLANS},
+            **{key: f[key] for key in CAPTURES},
+        }) for protocol, f in found.items()
+    ], ignore_index=True)
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     rng = np.random.default_rng(1988)
-    count = QUICK_STARTS if quick else STARTS
-    starts = rng.uniform(-1.0, 1.0, (count, len(seeds), 2))
-    found = {radius: _measure(seeds, quick, radius, starts) for radius in (0.9, VARIANT_RADIUS)}
-    base, variant = found[0.9], found[VARIANT_RADIUS]
-    rows = pd.concat([
-        pd.DataFrame({
-            "radius": radius, "seed": seeds,
-            "satisfied_one_plan": [m.satisfied for m in f["metrics"]],
-            "satisfied_two_plans": [m.satisfied for m in f["metrics2"]],
-            "distance_first_step": f["first"], "distance_last_cycle": f["last"],
-            "distance_last_cycle_from_01": f["own_last"],
-            "captured_by_own_plan": f["captured_own"], "captured_by_other_plan": f["captured_other"],
-        }) for radius, f in found.items()
-    ], ignore_index=True)
-    measures = [
-        Measure.of("distance to the learned cycle at the first step, random starts (workspace units)", base["first"]),
-        Measure.of(f"distance to the learned cycle over cycle {CYCLES}, random starts", base["last"]),
-        Measure.of(f"distance to the learned cycle over cycle {CYCLES}, started at <0, 1>", base["own_last"]),
-        Measure.of("share of random starts captured by the present plan's cycle (two plans)", base["captured_own"]),
-        Measure.of("share of random starts captured by the other plan's cycle", base["captured_other"]),
-        Measure.of(f"radius {VARIANT_RADIUS:g}: distance at the first step, random starts", variant["first"]),
-        Measure.of(f"radius {VARIANT_RADIUS:g}: distance over cycle {CYCLES}, random starts", variant["last"]),
-        Measure.of(f"radius {VARIANT_RADIUS:g}: distance over cycle {CYCLES}, started at <0, 1>", variant["own_last"]),
-        Measure.of(f"radius {VARIANT_RADIUS:g}: share captured by the present plan's cycle", variant["captured_own"]),
-    ]
-    first, last = float(np.median(base["first"])), float(np.median(base["last"]))
-    own_last, capture = float(np.median(base["own_last"])), float(np.median(base["captured_own"]))
-    ends = base["end_points"].reshape(-1, 2)
-    centre = np.median(ends, axis=0)
-    spread = float(np.median(np.linalg.norm(ends - centre, axis=1)))
-    supported = bool(last < 0.5 * first and last <= CAPTURE and capture >= 0.5)
+    starts = rng.uniform(-1.0, 1.0, (QUICK_STARTS if quick else STARTS, len(seeds), 2))
+    found = {protocol: _measure(protocol, seeds, quick, starts) for protocol in PROTOCOLS}
+    base, before = found[VERDICT_PROTOCOL], found[BEFORE]
+    numbers = _numbers(base)
+    measures = [Measure.of(f"{key.replace('_', ' ')} (share of random starts)", base[key]) for key in CAPTURES]
+    measures += [Measure.of(f"own cycle off the buttons, one plan, {fb} feedback (workspace units)",
+                            base[f"own_off_one_{fb}"]) for fb in FEEDBACKS]
+    n = numbers
     verdict = (
-        f"From random states the endpoint's distance to the learned cycle goes from {first:.3f} to "
-        f"{last:.3f} after {CYCLES} cycles, and from <0, 1> itself it ends at {own_last:.3f}: the "
-        f"recalled cycle is a transient of the decaying state oscillators (radius 0.9, feedback gain "
-        f"0.05): the runs' last endpoints lie at a median {spread:.3f} from ({centre[0]:.2f}, "
-        f"{centre[1]:.2f}), near the centre of the square, not on the cycle. With two plans, {capture:.0%} of random starts "
-        f"(median over seeds) are captured by the present plan's cycle, "
-        f"{float(np.median(base['captured_other'])):.0%} by the other's. With radius "
-        f"{VARIANT_RADIUS:g} the state keeps cycling: from <0, 1> the distance after {CYCLES} cycles is "
-        f"{float(np.median(variant['own_last'])):.3f}, but random starts stay where they start "
-        f"({float(np.median(variant['first'])):.3f} -> {float(np.median(variant['last'])):.3f}; "
-        f"captured {float(np.median(variant['captured_own'])):.0%}). The learner trains one cycle from "
-        f"<0, 1>, which is not a periodic orbit of the state units, so the learned cycle is no limit "
-        f"cycle of the closed loop."
+        f"Trained on the state's periodic orbit (r 0.8, beta 0.5), with the paper's recall "
+        f"(target units fed back) a median {n['capture_one_plan_target_own']:.0%} of random starts fall onto the "
+        f"network's own cycle within {CAPTURE} by cycle {CYCLES}, and with two plans "
+        f"{n['capture_present_plan_target_own']:.0%} onto the present plan's, {n['capture_absent_plan_target_own']:.0%} "
+        f"onto the absent plan's; that own cycle lies {float(np.median(base['own_off_one_target'])):.3f} off the "
+        f"buttons (the forward model's error, fed back), so against the buttons themselves "
+        f"{n['capture_one_plan_target_buttons']:.0%} (one plan) and {n['capture_present_plan_target_buttons']:.0%} "
+        f"(two plans) are captured. With the sensed endpoint fed back the own cycle lies "
+        f"{float(np.median(base['own_off_one_sensed'])):.3f} off the buttons and captures "
+        f"{n['capture_one_plan_sensed_own']:.0%} and {n['capture_present_plan_sensed_own']:.0%} (buttons: "
+        f"{n['capture_one_plan_sensed_buttons']:.0%}, {n['capture_present_plan_sensed_buttons']:.0%}). With two plans "
+        f"the network learns the clockwise cycle (its own cycle, sensed feedback, "
+        f"{float(np.median(base['own_off_two_sensed_cw'])):.3f} off the buttons) but not the counter-clockwise one "
+        f"({float(np.median(base['own_off_two_sensed_ccw'])):.3f}), whose periodic state orbit is (1 + r) / (1 - r) = 9 "
+        f"times smaller: the two-basin test fails on learning before attraction. Before "
+        f"(trials from <0, 1>, r 0.9, beta 0.05) the own cycle from <0, 1> decays "
+        f"{float(np.median(before['own_off_one_target'])):.3f} off the buttons, and the buttons capture "
+        f"{float(np.median(before['capture_one_plan_target_buttons'])):.0%} of starts."
     )
-    headline = (f"distance to the learned cycle from {first:.3f} to {last:.3f} in {CYCLES} cycles; "
-                f"{capture:.0%} of starts captured (two plans)")
-    return Finding(measures, verdict, headline, rows, _figure_data(base, variant, seeds), supported=supported)
+    headline = (f"periodic-orbit training: {n['capture_one_plan_target_own']:.0%} of starts drawn to the own cycle, "
+                f"{n['capture_present_plan_target_own']:.0%} to the present plan's (two plans)")
+    return Finding(measures, verdict, headline, _rows(found, seeds), _figure_data(found, seeds), numbers=numbers,
+                   ablations=_ablations(found),
+                   params={f"learner ({p})": found[p]["params"] for p in (VERDICT_PROTOCOL, BEFORE)})
 
 
-def _figure_data(base: dict, variant: dict, seeds: list[int]) -> dict[str, np.ndarray]:
-    """What Figures 14-15 draw: for the seed whose distance to its learned cycle over cycle
-    :data:`CYCLES` from random starts is the median (``which``), from its median start
-    (``start`` of ``starts``), the postures of the free run (``postures``, steps x dof), its
-    endpoints (``run``, steps x 2) and the learned cycle (``cycle``, n x 2); per radius (``base``
-    0.9, ``variant`` 1) every seed's distance against step, the median over its random starts
-    (``*_random``, seeds x steps) and from ``<0, 1>`` (``*_own``)."""
-    n = base["cycle"].shape[1]
-    b, which = shown_seed(base["last"], seeds, f"the distance over cycle {CYCLES}")
-    start = median_seed(base["dist"][:, b, -n:].mean(axis=1))
-    radii = (("base", base), ("variant", variant))
-    return {"which": np.array(which), "start": np.array(start), "starts": np.array(len(base["runs"])),
-            "postures": base["postures"][start, b], "run": base["runs"][start][0][b], "cycle": base["cycle"][b],
-            **{f"{name}_random": np.median(found["dist"], axis=0) for name, found in radii},
-            **{f"{name}_own": found["own_dist"] for name, found in radii}}
+def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarray]:
+    """What Figures 14-15 draw, for the verdict's protocol and the seed whose one-plan capture
+    by its own cycle (target feedback) is the median (``which``): per feedback ``fb``, from that
+    seed's median start by the last cycle's distance to the buttons (``start_fb`` of
+    ``starts``), the endpoints of the free run (``run_fb``, T x 2) and its own cycle
+    (``cycle_fb``, n x 2); the ``buttons``; with two plans (target feedback) the endpoints of
+    every start's last cycle under each plan (``last2``, plans x K x n x 2) and each plan's own
+    cycle (``cycles2``); per protocol ``k`` (``protocols``) and feedback the median over starts
+    of each cycle's distance to the buttons (``by_cycle_k_fb``, seeds x cycles)."""
+    base = found[VERDICT_PROTOCOL]
+    n = base["own_target"].shape[1]
+    b, which = shown_seed(base["capture_one_plan_target_own"], seeds, "the share captured by the own cycle")
+    data = {"which": np.array(which), "starts": np.array(len(base["runs_target"])),
+            "buttons": _buttons(load_task("cyclic-square"))[0], "last2": base["runs2"][:, :, b, -n:],
+            "cycles2": base["own2"][:, b], "protocols": np.array(list(found))}
+    for fb in FEEDBACKS:
+        start = median_seed(base[f"by_cycle_{fb}"][:, b, -1])
+        data |= {f"start_{fb}": np.array(start), f"run_{fb}": base[f"runs_{fb}"][start, b],
+                 f"cycle_{fb}": base[f"own_{fb}"][b]}
+        data |= {f"by_cycle_{k}_{fb}": np.median(f[f"by_cycle_{fb}"], axis=0) for k, f in enumerate(found.values())}
+    return data
+
+
+def _draw_run(ax, data: dict[str, np.ndarray], feedback: str) -> None:
+    """Fig. 15 with ``feedback``: the free run from a random state beside the own cycle and
+    the buttons."""
+    run, cycle = data[f"run_{feedback}"], data[f"cycle_{feedback}"]
+    ax.plot(*np.vstack([cycle, cycle[:1]]).T, "-", color="crimson", lw=1.2, label="own cycle (from the trials' start)")
+    ax.plot(*data["buttons"].T, "o", mfc="none", mec="k", ms=9, label="buttons")
+    ax.plot(run[:, 0], run[:, 1], "-o", ms=2, lw=0.6, color="navy", label="free run from a random state")
+    ax.plot(*run[0], "s", color="navy", ms=6, label="start")
+    ax.plot(*run[-1], "*", color="orange", ms=10, label=f"after {CYCLES} cycles")
+    ax.set_title(f"Fig. 15, {feedback} feedback: start {int(data[f'start_{feedback}']) + 1} of "
+                 f"{int(data['starts'])}\n(this seed's median by cycle {CYCLES})", fontsize=9)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
-    """Figures 14-15 for one seed and start (see :func:`_figure_data`): the arm at the start and
-    over the last cycle; the endpoint path beside the learned cycle; the distance against step
-    for every seed."""
-    from workbench.plotting import draw_sequence
-
-    task = load_task("cyclic-square")
-    n = len(task.sequences[0])
-    figure = Figure(figsize=(10.5, 3.8), layout="constrained")
-    axes = figure.subplots(1, 3)
-    run, cycle, postures = data["run"], data["cycle"], data["postures"]
-    # Figure 14: the arm at the unknown start posture (1), then over the last cycle (2-5).
-    draw_sequence(axes[0], task, task.sequences[0], np.vstack([postures[:1], postures[-n:]]),
-                  f"Fig. 14: start posture (1), cycle {CYCLES} (2-{n + 1})")
-    # Figure 15: the endpoint path from that start.
-    ax = axes[1]
-    closed = np.vstack([cycle, cycle[:1]])
-    ax.plot(closed[:, 0], closed[:, 1], "-", color="crimson", lw=1.2, label="learned cycle (from <0, 1>)")
-    ax.plot(run[:, 0], run[:, 1], "-o", ms=2, lw=0.8, color="navy", label="free run from a random state")
-    ax.plot(*run[0], "s", color="navy", ms=6, label="start")
-    ax.plot(*run[-1], "*", color="orange", ms=10, label=f"after {CYCLES} cycles")
-    ax.set_aspect("equal")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6)
-    ax.set_title(f"Fig. 15: attractor dynamics (radius 0.9), start {data['start'] + 1} of {data['starts']},\n"
-                 f"the median of this seed's starts", fontsize=9)
-    ax.set_xlabel("x (workspace units)", fontsize=8)
-    ax.set_ylabel("y (workspace units)", fontsize=8)
-    # Distance over time.
+    """Figures 14-15 (see :func:`_figure_data`): the endpoint's free run from a random state
+    beside the network's own cycle and the buttons (Fig. 15), with each feedback; with two
+    plans, where each start's last cycle lies under each plan; each cycle's distance to the
+    buttons, per protocol and feedback."""
+    figure = Figure(figsize=(15, 4.2), layout="constrained")
+    axes = figure.subplots(1, 4)
+    _draw_run(axes[0], data, "target")
+    _draw_run(axes[1], data, "sensed")
     ax = axes[2]
-    steps = np.arange(1, data["base_random"].shape[1] + 1)
-    for name, label, colour in (("base", "radius 0.9", "navy"), ("variant", f"radius {VARIANT_RADIUS:g}", "darkgreen")):
-        q1, median, q3 = np.percentile(data[f"{name}_random"], [25, 50, 75], axis=0)
-        ax.fill_between(steps, q1, q3, alpha=0.25, color=colour)
-        ax.plot(steps, median, color=colour, label=f"{label}: random starts")
-        ax.plot(steps, np.median(data[f"{name}_own"], axis=0), ls="--", color=colour, label=f"{label}: from <0, 1>")
-    ax.set_xlabel("step of the free run")
-    ax.set_ylabel("distance to the learned cycle")
+    for j, (colour, name) in enumerate((("navy", "ccw plan present"), ("darkgreen", "cw plan present"))):
+        ends = data["last2"][j].reshape(-1, 2)
+        ax.plot(ends[:, 0], ends[:, 1], ".", color=colour, ms=4, alpha=0.6, label=f"{name}: cycle {CYCLES}")
+        cycle2 = data["cycles2"][j]
+        ax.plot(*np.vstack([cycle2, cycle2[:1]]).T, "-", color=colour, lw=1, label=f"{name}: own cycle")
+    ax.plot(*data["buttons"].T, "o", mfc="none", mec="k", ms=9, label="buttons")
+    ax.set_title("two plans, target feedback:\nevery start's last cycle, per plan present", fontsize=9)
+    for ax in axes[:3]:
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+        ax.set_xlabel("x (workspace units)", fontsize=8)
+        ax.set_ylabel("y (workspace units)", fontsize=8)
+    ax = axes[3]
+    cycles = np.arange(1, CYCLES + 1)
+    for k, protocol in enumerate(data["protocols"]):
+        for fb, style in zip(FEEDBACKS, ("-", "--")):
+            (line,) = ax.plot(cycles, np.median(data[f"by_cycle_{k}_{fb}"], axis=0), style,
+                              color=f"C{k}", label=f"{protocol}, {fb}")
+    ax.axhline(CAPTURE, color="k", ls=":", label=f"capture ({CAPTURE})")
+    ax.set_yscale("log")
+    ax.set_xlabel("cycle of the free run")
+    ax.set_ylabel("distance of the cycle to the buttons\n(largest endpoint, best phase)", fontsize=8)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6)
-    ax.set_title(f"median over {len(data['base_random'])} seeds (band: inter-quartile)", fontsize=9)
-    figure.suptitle(f"Figures 14-15: starting the manipulator in an unknown position ({data['which']} from random "
-                    f"starts)", fontsize=10)
+    ax.legend(fontsize=5)
+    ax.set_title(f"one plan: median over starts, then {data['by_cycle_0_target'].shape[0]} seeds", fontsize=9)
+    figure.suptitle(f"Figures 14-15, trained on the state's periodic orbit ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig14_15_attractor")
 
 
@@ -313,11 +419,14 @@ STUDY = PaperStudy(
           "on which plan was present on the plan units. The learned trajectories are limit cycles that "
           "partition target space into two basins of attraction.",
     short_claim="Learned cycles are attractors; each plan's cycle captures random starts.",
-    measured="distance to the learned cycle over time from random states; share of starts captured by "
-             "each plan's cycle (two plans)",
+    measured="share of random states whose cycle 10 is within 0.05 of the own cycle or the buttons, one plan and "
+             "two plans, target and sensed feedback, after training on the state's periodic orbit",
     reproduce=reproduce,
     draw=draw,
     ablations=(
-        "state oscillators that do not decay (radius 1) beside the default radius 0.9",
+        "the paper's parameter set (steepest descent) with the same protocol",
+        "trials from <0, 1> with the same r and beta (the start alone changed)",
+        "the study as it was: trials from <0, 1>, defaults, r 0.9, beta 0.05",
     ),
+    rule=RULE,
 )

@@ -34,18 +34,29 @@ def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("paper_dynamics")
 
 
-def test_fig14_15_learned_cycle_is_a_transient_not_an_attractor(folder):
-    record, rows = _run("paper-fig14-15", folder / "fig14_15")
-    default = rows[rows.radius == 0.9]
-    assert default.satisfied_one_plan.all() and default.satisfied_two_plans.all()
-    # From <0, 1> the first cycle is the learned one, yet ten cycles later the endpoint is far from
-    # it (the square's half-side is 0.2): it has spiralled in to a point near the centre.
-    assert (default.distance_last_cycle_from_01 > 0.1).all()
-    assert (default.distance_last_cycle > default.distance_first_step).all()
-    assert default.captured_by_own_plan.max() < 0.5
-    # Oscillators that do not decay keep the learned (counterclockwise) cycle from <0, 1>.
-    assert np.median(rows[rows.radius == 1.0].distance_last_cycle_from_01) < 0.03
-    assert record["verdict_level"] == "not supported"
+def test_fig14_15_periodic_orbit_training_makes_the_cycle_an_attractor_of_one_plan(folder):
+    from studies.paper_fig14_15 import BEFORE, CAPTURE, PERFORMS
+
+    _, rows = _run("paper-fig14-15", folder / "fig14_15")
+    periodic, before = rows[rows.protocol == "periodic"], rows[rows.protocol == BEFORE]
+    # Trained on the state's periodic orbit, with the sensed endpoint fed back the network's own
+    # cycle is on the buttons and draws most random starts onto them by cycle 10.
+    assert (periodic.own_off_one_sensed < CAPTURE).all()
+    assert periodic.capture_one_plan_sensed_buttons.median() >= 0.5
+    # With the target units fed back the own cycle sits off the buttons (the model's error), so
+    # no start is captured by the buttons, though the own cycle draws starts in.
+    assert (periodic.own_off_one_target > CAPTURE).all()
+    assert (periodic.capture_one_plan_target_buttons == 0).all()
+    assert periodic.capture_one_plan_target_own.max() == 1.0
+    # Two plans: the clockwise cycle is learned, the counter-clockwise one is not, and the absent
+    # plan's cycle captures nothing.
+    assert (periodic.own_off_two_sensed_cw < CAPTURE).all() and (periodic.own_off_two_sensed_ccw > PERFORMS).all()
+    assert (periodic[[c for c in rows if c.startswith("capture_absent_plan")]] == 0).all().all()
+    # Before (trials from <0, 1>, r 0.9, beta 0.05): the learned one-cycle transient is met, but
+    # in free running the state decays and the endpoint spirals off the buttons.
+    assert before.satisfied_one_plan.all() and before.satisfied_two_plans.all()
+    assert (before.own_off_one_target > PERFORMS).all() and (before.own_off_one_sensed > PERFORMS).all()
+    assert (before[[c for c in rows if c.startswith("capture_")]] == 0).all().all()
 
 
 def test_fig16_17_paper_rule_fails_four_squares_and_plans_code_position(folder):

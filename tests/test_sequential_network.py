@@ -19,6 +19,7 @@ from methods.sequential_network.params import REFINED
 from methods.sequential_network.trial import (
     ForcedStates,
     Objective,
+    start_state,
     stepwise_pass,
     teacher_forced,
     terms,
@@ -356,3 +357,16 @@ def test_every_parameter_has_a_source_and_paper_holds_only_the_papers():
                     "model_batch", "model_momentum"}
     assert set(PAPER) <= stated | switched_off
     SequentialNetworkParams(**PAPER)  # a valid parameter set
+
+
+def test_periodic_start_state_is_the_orbit_teacher_forcing_returns_to():
+    task = load_task("cyclic-square")
+    sequence = task.sequences[0]
+    dynamics = StateDynamics.from_phase(2 * math.pi / 4, 0.8, 0.5, 2)
+    assert start_state(sequence, dynamics, "unit") is None  # <0, 1>, as before
+    s1 = start_state(sequence, dynamics, "periodic")
+    forced = ForcedStates.of(sequence.steps, dynamics, s1)
+    after = dynamics.step(forced.s[-1:], torch.as_tensor(forced.targets[-1:]), None)
+    assert torch.allclose(after, s1, atol=1e-12) and not torch.allclose(s1, dynamics.initial(1))
+    with pytest.raises(ValueError, match="radius"):
+        StateDynamics.from_phase(2 * math.pi / 4, 1.0, 0.5, 2).periodic(torch.as_tensor(forced.targets))
