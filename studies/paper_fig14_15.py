@@ -270,8 +270,7 @@ def _ablations(found: dict[str, dict]) -> pd.DataFrame:
                 key = f"{feedback}_{reference}"
                 rows.append({
                     "protocol": protocol, "feedback": feedback, "reference": reference,
-                    "satisfied (one plan, two plans)": f"{sum(m.satisfied for m in f['metrics'])}, "
-                                                       f"{sum(m.satisfied for m in f['metrics2'])} of {len(f['metrics'])}",
+                    "satisfied (one plan, two plans)": _satisfied(f),
                     "own cycle off the buttons (one plan)": float(np.median(f[f"own_off_one_{feedback}"])),
                     "own cycles off the buttons (two plans: ccw, cw)":
                         ", ".join(f"{np.median(f[f'own_off_two_{feedback}_{p}']):.3f}" for p in PLANS),
@@ -280,6 +279,12 @@ def _ablations(found: dict[str, dict]) -> pd.DataFrame:
                     "captured by the absent plan's": float(np.median(f[f"capture_absent_plan_{key}"])),
                 })
     return pd.DataFrame(rows)
+
+
+def _satisfied(found: dict) -> str:
+    """How many networks met the task's tolerance in their recall, one plan and two plans."""
+    one, two = (sum(m.satisfied for m in found[key]) for key in ("metrics", "metrics2"))
+    return f"{one}, {two} of {len(found['metrics'])}"
 
 
 def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
@@ -297,41 +302,53 @@ def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
     ], ignore_index=True)
 
 
+def _verdict(found: dict[str, dict]) -> str:
+    """The verdict's sentences: the verdict protocol's shares per feedback and reference, why
+    two plans fail, and the other protocols' own cycles."""
+    base = found[VERDICT_PROTOCOL]
+
+    def med(key: str, protocol: str = VERDICT_PROTOCOL) -> float:
+        return float(np.median(found[protocol][key]))
+
+    r, beta = PROTOCOLS[VERDICT_PROTOCOL]["radius"], PROTOCOLS[VERDICT_PROTOCOL]["feedback_gain"]
+    share = {key: f"{med(key):.0%}" for key in CAPTURES}
+    return (
+        f"Trained on the state's periodic orbit (r {r}, beta {beta}), with the paper's recall (target units fed "
+        f"back) a median {share['capture_one_plan_target_own']} of random starts fall onto the network's own cycle "
+        f"within {CAPTURE} by cycle {CYCLES}; that cycle lies {med('own_off_one_target'):.3f} off the buttons (the "
+        f"forward model's error, fed back), so the buttons capture {share['capture_one_plan_target_buttons']}. With "
+        f"the sensed endpoint fed back the own cycle lies {med('own_off_one_sensed'):.3f} off the buttons and "
+        f"captures {share['capture_one_plan_sensed_own']} (buttons: {share['capture_one_plan_sensed_buttons']}). "
+        f"With two plans the present plan's cycle captures {share['capture_present_plan_target_own']} (target) and "
+        f"{share['capture_present_plan_sensed_own']} (sensed), the absent plan's "
+        f"{share['capture_absent_plan_target_own']} and {share['capture_absent_plan_sensed_own']}: the network learns "
+        f"the clockwise cycle (own cycle, sensed, {med('own_off_two_sensed_cw'):.3f} off the buttons) but not the "
+        f"counter-clockwise one ({med('own_off_two_sensed_ccw'):.3f}), whose periodic state orbit is "
+        f"(1 + r) / (1 - r) = {(1 + r) / (1 - r):.0f} times smaller, so the two-basin test fails on learning before "
+        f"attraction. On the paper's parameter set (steepest descent) the one-plan own cycle lies "
+        f"{med('own_off_one_sensed', 'periodic, PAPER'):.3f} off the buttons (sensed): not learned. Before (trials "
+        f"from <0, 1>, r 0.9, beta 0.05) the one-cycle transient is learned but the free run decays "
+        f"{med('own_off_one_target', BEFORE):.3f} off the buttons and no start is captured "
+        f"({med('capture_one_plan_sensed_buttons', BEFORE):.0%})."
+    )
+
+
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     rng = np.random.default_rng(1988)
     starts = rng.uniform(-1.0, 1.0, (QUICK_STARTS if quick else STARTS, len(seeds), 2))
     found = {protocol: _measure(protocol, seeds, quick, starts) for protocol in PROTOCOLS}
-    base, before = found[VERDICT_PROTOCOL], found[BEFORE]
+    base = found[VERDICT_PROTOCOL]
     numbers = _numbers(base)
     measures = [Measure.of(f"{key.replace('_', ' ')} (share of random starts)", base[key]) for key in CAPTURES]
     measures += [Measure.of(f"own cycle off the buttons, one plan, {fb} feedback (workspace units)",
                             base[f"own_off_one_{fb}"]) for fb in FEEDBACKS]
+    verdict = _verdict(found)
     n = numbers
-    verdict = (
-        f"Trained on the state's periodic orbit (r 0.8, beta 0.5), with the paper's recall "
-        f"(target units fed back) a median {n['capture_one_plan_target_own']:.0%} of random starts fall onto the "
-        f"network's own cycle within {CAPTURE} by cycle {CYCLES}, and with two plans "
-        f"{n['capture_present_plan_target_own']:.0%} onto the present plan's, {n['capture_absent_plan_target_own']:.0%} "
-        f"onto the absent plan's; that own cycle lies {float(np.median(base['own_off_one_target'])):.3f} off the "
-        f"buttons (the forward model's error, fed back), so against the buttons themselves "
-        f"{n['capture_one_plan_target_buttons']:.0%} (one plan) and {n['capture_present_plan_target_buttons']:.0%} "
-        f"(two plans) are captured. With the sensed endpoint fed back the own cycle lies "
-        f"{float(np.median(base['own_off_one_sensed'])):.3f} off the buttons and captures "
-        f"{n['capture_one_plan_sensed_own']:.0%} and {n['capture_present_plan_sensed_own']:.0%} (buttons: "
-        f"{n['capture_one_plan_sensed_buttons']:.0%}, {n['capture_present_plan_sensed_buttons']:.0%}). With two plans "
-        f"the network learns the clockwise cycle (its own cycle, sensed feedback, "
-        f"{float(np.median(base['own_off_two_sensed_cw'])):.3f} off the buttons) but not the counter-clockwise one "
-        f"({float(np.median(base['own_off_two_sensed_ccw'])):.3f}), whose periodic state orbit is (1 + r) / (1 - r) = 9 "
-        f"times smaller: the two-basin test fails on learning before attraction. Before "
-        f"(trials from <0, 1>, r 0.9, beta 0.05) the own cycle from <0, 1> decays "
-        f"{float(np.median(before['own_off_one_target'])):.3f} off the buttons, and the buttons capture "
-        f"{float(np.median(before['capture_one_plan_target_buttons'])):.0%} of starts."
-    )
     headline = (f"periodic-orbit training: {n['capture_one_plan_target_own']:.0%} of starts drawn to the own cycle, "
                 f"{n['capture_present_plan_target_own']:.0%} to the present plan's (two plans)")
     return Finding(measures, verdict, headline, _rows(found, seeds), _figure_data(found, seeds), numbers=numbers,
                    ablations=_ablations(found),
-                   params={f"learner ({p})": found[p]["params"] for p in (VERDICT_PROTOCOL, BEFORE)})
+                   params={f"learner ({p})": f["params"] for p, f in found.items()})
 
 
 def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarray]:

@@ -1,7 +1,8 @@
 """One learning trial (eq. 13) and one free run (recall) of ``B`` sequential networks.
 
 A learning trial on sequence ``j`` ("Simulations"): the plan ``p_j`` is clamped, the state
-started at ``<0, 1>``, and at every step ``i`` activation passes forward to the articulatory
+started at ``<0, 1>`` (or, with ``start_state = "periodic"``, on its periodic orbit:
+:func:`start_state`), and at every step ``i`` activation passes forward to the articulatory
 units ``x_i``, to the real plant ``y_i = c(x_i)`` (Pinocchio) and to the model's target units
 ``y'_i = c'(x_i)``. The step's constraint in force is chosen at ``y_i``
 (``step.resolve(y_i)``: for a button, the endpoint nearest to it, again at every step) and gives
