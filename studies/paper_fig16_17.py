@@ -31,7 +31,7 @@ from studies._paper import learn, shown_seed, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.metrics import step_errors
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_TRIALS = 650
@@ -42,6 +42,51 @@ SETTINGS = {
     "paper's rule, 3000 trials": dict(trials=3000),
     "Adam per pass, 3000 trials": dict(optimizer="adam", update="pass", learning_rate=0.1, trials=3000),
 }
+PRIMARY_RATE = 0.3
+"""The learning rate the verdict rests on (ours: the paper gives no alpha; the issue's value, named
+before these runs); the sweep beside it is an ablation."""
+SWEEP_RATES = (0.1, 0.3, 1.0)
+ERROR_BOUND = 0.05
+"""A quarter of a square's side (0.2): a recall within it traces each square recognisably."""
+
+
+def _has_vertical_unit(numbers) -> bool:
+    return numbers["vertical_unit_share"] >= 0.5
+
+
+RULE = Rule(
+    reading=Reading(
+        "PAPER (steepest descent, one update per pass through the four sequences; learned plans, four "
+        "distributed plan units, articulatory feedback; ours: learning rate 0.3), 650 trials, no early "
+        "stop: supported if (i) in at least half of the seeds some distributed plan unit encodes the "
+        "vertical dimension (its |correlation| with the sequences' vertical centre exceeds the 95th "
+        "percentile of the largest |correlation| of four random plan units, uniform in [-1, 1]) and "
+        "(ii) the network performs the four sequences recognisably (median over seeds of the largest "
+        "recall error, target feedback, below 0.05, a quarter of a square's side); partly supported "
+        "if one of (i), (ii) holds; not supported if neither",
+        lambda n: ("supported" if _has_vertical_unit(n) and n["median_error"] < ERROR_BOUND else
+                   "partly supported" if _has_vertical_unit(n) or n["median_error"] < ERROR_BOUND else
+                   "not supported")),
+    stricter=Reading(
+        "as the reading, but (i) in at least 8 of 10 seeds and the median share of the plans' variance "
+        "along the vertical contrast above its chance 95th percentile, and (ii) all four sequences "
+        "within tolerance in recall for at least half of the seeds: supported if both; partly "
+        "supported if the plan part alone; not supported otherwise",
+        lambda n: ("supported" if n["vertical_unit_share"] >= 0.8
+                   and n["vertical_variance_share"] > n["vertical_variance_chance95"]
+                   and n["satisfied_share"] >= 0.5 else
+                   "partly supported" if n["vertical_unit_share"] >= 0.8
+                   and n["vertical_variance_share"] > n["vertical_variance_chance95"] else
+                   "not supported")),
+    looser=Reading(
+        "the plan part alone: supported if (i) holds in at least half of the seeds at 650 trials at any "
+        "learning rate of the sweep (0.1, 0.3, 1), whatever the recall error; not supported otherwise",
+        lambda n: "supported" if n["vertical_unit_share_any_rate"] >= 0.5 else "not supported"),
+)
+"""How the claim is judged, written before the runs from the paper's words ("The results after 650
+learning trials ... The first such unit clearly encodes the vertical dimension")."""
+
+
 QUICK_TRIALS = {"paper's rule, 650 trials": PAPER_TRIALS, "paper's rule, 3000 trials": 1000,
                 "Adam per pass, 3000 trials": 1200}
 

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from studies._paper import learn, optimum, shown_seed, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 POWERS = (0.0, 0.25, 0.5, 1.0)
@@ -30,6 +30,47 @@ PAPER_POWER = 0.5
 DRAWN = (0.0, PAPER_POWER)
 """The noise powers whose recalled postures Figure 18 draws."""
 SAMPLES = 200  # random postures per network for the Jacobian comparison
+
+
+def _baseline(numbers) -> bool:
+    """Whether a noise-free seed reached tolerance: something to be slower and rougher than."""
+    return numbers["solved_clean"] >= 1
+
+
+def _slower_rougher(numbers) -> bool:
+    return (numbers["trials_noisy"] > numbers["trials_clean"]
+            and numbers["smoothness_noisy"] > numbers["smoothness_clean"])
+
+
+RULE = Rule(
+    reading=Reading(
+        "the paper's 'it was still possible ... to find an exact solution': PAPER (steepest descent, a "
+        "one-posture identification trial, target feedback in recall; ours: learning rate 1, lambda "
+        "gain 3, no stop on patience) with Gaussian noise of 0.5 of each model weight tensor's power: "
+        "supported if at least 1 seed of 10 reaches the task's tolerance on a learning trial (Fig. 9's "
+        "measure) and those seeds take more trials to tolerance (median) than the noise-free seeds and "
+        "their solution (the postures of that first trial within tolerance) has a larger smoothness "
+        "cost (median); partly supported if a seed solves it but not both slower and rougher; not "
+        "supported if none; not testable as stated if no noise-free seed reaches tolerance",
+        lambda n: ("not testable as stated" if not _baseline(n) else "not supported" if n["solved_noisy"] < 1
+                   else "supported" if _slower_rougher(n) else "partly supported")),
+    stricter=Reading(
+        "at least half of the seeds at noise 0.5 reach tolerance in learning and perform it within "
+        "tolerance in the paper's recall (the target units' outputs fed back), slower and rougher as "
+        "in the reading: supported; at least one seed reaches tolerance in learning: partly "
+        "supported; none: not supported (not testable as stated as in the reading)",
+        lambda n: ("not testable as stated" if not _baseline(n) else
+                   "supported" if n["solved_recall_target_noisy"] >= 0.5 * n["seeds"] and _slower_rougher(n) else
+                   "partly supported" if n["solved_noisy"] >= 1 else "not supported")),
+    looser=Reading(
+        "any seed at noise 0.5 reaches tolerance in learning or in a recall with either feedback, "
+        "whatever its speed and smoothness: supported; none: not supported",
+        lambda n: ("supported" if max(n["solved_noisy"], n["solved_recall_target_noisy"],
+                                      n["solved_recall_sensed_noisy"]) >= 1 else "not supported")),
+)
+"""How the claim is judged, written before the runs from the paper's words ("it was still possible
+for the system to find an exact solution ... it took longer to learn ... the solution was fairly
+awkward")."""
 
 
 def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
