@@ -3,12 +3,14 @@
 One network per seed learns ``four-squares`` with modifiable plans (``plans="learned"``: one
 local plan unit per sequence feeding four distributed plan units, logistic with asymptotes -1
 and 1, footnote 20) and feedback from the articulatory units to six extra state units (first-
-order filters, footnote 21). Three settings:
-
-- the paper's rule for the paper's 650 trials;
-- the paper's rule for up to 3000 trials (stopping when no 1 % progress in 500);
-- beyond the paper: Adam, one update per pass through the four sequences, step 0.1, 3000
-  trials (the setting the method's ``known_failures`` names for this task).
+order filters, footnote 21). The reading's condition is :data:`PRIMARY`: the paper's
+:data:`~methods.sequential_network.params.PAPER` (steepest descent, the weights changed once per
+pass through the four sequences, eq. 3: "w does not change until an entire pass through the set
+of sequences has been made"; a one-posture identification trial) at learning rate 0.3 (ours) for
+the paper's 650 trials, with no stop on a stall (``patience = trials``). Beside it (ablations):
+rates 0.1 and 1, rate 0.3 for 3000 trials, and the defaults (one update per trial, momentum 0.9,
+a ten-posture identification trial), also with per-pass updates at rate 0.3 (the issue's probe).
+Every condition reports the trials it actually ran.
 
 Measured per seed: trials until all four sequences are within tolerance (NaN when never),
 whether the recall satisfies each sequence, and the distributed plan activations
@@ -16,7 +18,8 @@ whether the recall satisfies each sequence, and the distributed plan activations
 Their summary: over the four sequences, the largest ``|correlation|`` of any plan unit with the
 sequences' vertical centre (the paper: unit 1 encodes the vertical dimension), horizontal
 centre and direction (counterclockwise or clockwise), beside chance: the same statistic for
-random plan vectors (uniform in [-1, 1]^4 per sequence).
+random plan vectors (uniform in [-1, 1]^4 per sequence); and the share of the plans' variance
+across the sequences along each of those contrasts.
 """
 
 from __future__ import annotations
@@ -27,21 +30,32 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, shown_seed, trials_to_tolerance
+from studies._paper import (
+    curves_data,
+    data_curves,
+    draw_error_bands,
+    error_curve,
+    learn,
+    shown_seed,
+    trials_to_tolerance,
+)
 from workbench.figures import save_figure
 from workbench.metrics import step_errors
 from workbench.plotting import draw_sequence
+from methods.sequential_network.params import PAPER
+from workbench.registry import make
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_TRIALS = 650
+LONGER_TRIALS = 3000
+QUICK_LONGER_TRIALS = 1000
+"""The longer condition at --quick size."""
 PLAN_UNITS = 4  # "a set of four distributed plan units"
-COMMON = dict(plans="learned", articulatory_feedback=True, plan_units=PLAN_UNITS)
-SETTINGS = {
-    "paper's rule, 650 trials": dict(trials=PAPER_TRIALS),
-    "paper's rule, 3000 trials": dict(trials=3000),
-    "Adam per pass, 3000 trials": dict(optimizer="adam", update="pass", learning_rate=0.1, trials=3000),
-}
+FIGURE = dict(plans="learned", articulatory_feedback=True, plan_units=PLAN_UNITS)
+"""What the paper states for this simulation beside :data:`PAPER`: learned plans (footnote 20),
+articulatory feedback (footnote 21), four distributed plan units."""
+
 PRIMARY_RATE = 0.3
 """The learning rate the verdict rests on (ours: the paper gives no alpha; the issue's value, named
 before these runs); the sweep beside it is an ablation."""
@@ -87,8 +101,41 @@ RULE = Rule(
 learning trials ... The first such unit clearly encodes the vertical dimension")."""
 
 
-QUICK_TRIALS = {"paper's rule, 650 trials": PAPER_TRIALS, "paper's rule, 3000 trials": 1000,
-                "Adam per pass, 3000 trials": 1200}
+
+
+def settings(quick: bool) -> dict[str, dict]:
+    """The conditions, by label: the learner's overrides (every run to its stated trial count:
+    ``patience`` = ``trials``, so none stops on a stall). The reading's is :data:`PRIMARY`; the
+    rest are ablations: the learning-rate sweep, the longer run, and the defaults (one update per
+    trial, momentum 0.9, a ten-posture identification trial), with and without per-pass updates
+    at rate 0.3 (the issue's probe). ``quick`` keeps the reading's condition, rate 1 and the
+    defaults, and runs the longer condition to 1000 trials."""
+    def run(trials: int, **overrides) -> dict:
+        return overrides | FIGURE | dict(trials=trials, patience=trials)
+
+    paper = {f"PAPER, rate {rate:g}, {PAPER_TRIALS} trials": run(PAPER_TRIALS, **PAPER, learning_rate=rate)
+             for rate in SWEEP_RATES}
+    found = paper | {
+        longer_label(quick): run(QUICK_LONGER_TRIALS if quick else LONGER_TRIALS, **PAPER, learning_rate=PRIMARY_RATE),
+        f"defaults, {PAPER_TRIALS} trials": run(PAPER_TRIALS),
+        f"defaults per pass, rate 0.3, {PAPER_TRIALS} trials": run(PAPER_TRIALS, update="pass", learning_rate=0.3),
+    }
+    if quick:
+        found = {label: found[label] for label in (PRIMARY, f"PAPER, rate 1, {PAPER_TRIALS} trials",
+                                                   longer_label(quick),
+                                                   f"defaults, {PAPER_TRIALS} trials")}
+    return found
+
+
+PRIMARY = f"PAPER, rate {PRIMARY_RATE:g}, {PAPER_TRIALS} trials"
+"""The condition the verdict rests on."""
+SWEEP = tuple(f"PAPER, rate {rate:g}, {PAPER_TRIALS} trials" for rate in SWEEP_RATES)
+"""The learning-rate sweep's conditions (the looser reading reads them all)."""
+
+
+def longer_label(quick: bool) -> str:
+    """The longer condition: the reading's, run to :data:`LONGER_TRIALS` trials."""
+    return f"PAPER, rate {PRIMARY_RATE:g}, {QUICK_LONGER_TRIALS if quick else LONGER_TRIALS} trials"
 
 
 def features(task) -> dict[str, np.ndarray]:
@@ -137,110 +184,158 @@ def chance(statistic, feature: np.ndarray, draws: int = 4000) -> tuple[float, fl
     return float(np.median(values)), float(np.percentile(values, 95))
 
 
-def reproduce(seeds: list[int], quick: bool) -> Finding:
+def _condition(task, seeds: list[int], quick: bool, params: dict) -> dict:
+    """One condition's networks, per seed: the solutions, their metrics, the distributed plan
+    activations ``tanh(w_j / 2)`` (seeds x sequences x units), which sequences the recall
+    satisfies (seeds x sequences) and the learning-error curves."""
     import torch
 
+    method, solutions, metrics = learn(task, seeds, quick, **params)
+    net = method.learned_.net
+    plans = torch.stack([net.plan(j) for j in range(len(task.sequences))], 1).numpy()
+    each = np.array([[step_errors(task, s, x).max() <= task.tolerance for s, x in zip(task.sequences, solution.x)]
+                     for solution in solutions])
+    return dict(solutions=solutions, metrics=metrics, plans=plans, each=each,
+                curves=[error_curve(task, s) for s in solutions])
+
+
+def _plan_statistics(found: dict, feats: dict[str, np.ndarray], threshold: float) -> dict[str, np.ndarray]:
+    """Per seed: the largest |correlation| of a plan unit with each feature (``corr_<name>``),
+    the share of the plans' variance along each feature's sign contrast (``share_<name>``), and
+    whether a unit encodes the vertical centre beyond ``threshold`` (``vertical_unit``)."""
+    plans = found["plans"]
+    out = {}
+    for name, feature in feats.items():
+        out[f"corr_{name}"] = np.array([best_correlation(p, feature) for p in plans])
+        contrast = np.sign(feature - feature.mean())
+        out[f"share_{name}"] = np.array([variance_share(p, contrast) for p in plans])
+    out["vertical_unit"] = out["corr_vertical"] > threshold
+    return out
+
+
+def _ablation_row(label: str, params: dict, found: dict, stats: dict, task) -> dict:
+    """One line of the ablation table: the condition's settings and what it measured (medians and
+    ranges over the seeds)."""
+    trials = [s.info["trials"] for s in found["solutions"]]
+    errors = np.array([m.max_error for m in found["metrics"]])
+    reached = np.array([trials_to_tolerance(task, s) for s in found["solutions"]])
+    return {
+        "condition": label, "update": params.get("update", "trial"), "optimizer": params.get("optimizer", "momentum"),
+        "momentum": params.get("momentum", 0.9), "learning_rate": params.get("learning_rate", 1.0),
+        "model_batch": params.get("model_batch", 10), "trials_stated": params["trials"],
+        "trials_run_min": min(trials), "trials_run_max": max(trials),
+        "seeds_at_tolerance_in_learning": int(np.isfinite(reached).sum()),
+        "seeds_all_four_in_recall": int(sum(m.satisfied for m in found["metrics"])),
+        "recall_error_median": float(np.median(errors)), "recall_error_min": float(errors.min()),
+        "recall_error_max": float(errors.max()),
+        "seeds_with_vertical_unit": int(stats["vertical_unit"].sum()),
+        **{f"variance_share_{name}_median": float(np.nanmedian(stats[f"share_{name}"]))
+           for name in ("vertical", "horizontal", "direction")},
+    }
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("four-squares")
     feats = features(task)
-    found, rows = {}, []
-    for label, params in SETTINGS.items():
-        params = params | ({"trials": QUICK_TRIALS[label]} if quick else {})
-        method, solutions, metrics = learn(task, seeds, quick, **COMMON, **params)
-        net = method.learned_.net
-        plans = torch.stack([net.plan(j) for j in range(len(task.sequences))], 1).numpy()  # (B, m, P)
-        each = np.array([[step_errors(task, s, x).max() <= task.tolerance
-                          for s, x in zip(task.sequences, solution.x)] for solution in solutions])
-        corr = {name: np.array([best_correlation(plans[b], f) for b in range(len(seeds))])
-                for name, f in feats.items()}
-        shares = {name: np.array([variance_share(plans[b], np.sign(f - f.mean())) for b in range(len(seeds))])
-                  for name, f in feats.items()}
-        found[label] = dict(solutions=solutions, metrics=metrics, plans=plans, each=each, corr=corr,
-                            shares=shares)
-        for b, seed in enumerate(seeds):
-            rows.append({
-                "setting": label, "seed": seed, "trials": solutions[b].info["trials"],
-                "trials_to_tolerance": trials_to_tolerance(task, solutions[b]), "satisfied": metrics[b].satisfied,
-                "max_error": metrics[b].max_error,
-                **{f"satisfied_{s.name}": bool(each[b, j]) for j, s in enumerate(task.sequences)},
-                **{f"plan_{s.name}_unit{u + 1}": float(plans[b, j, u])
-                   for j, s in enumerate(task.sequences) for u in range(plans.shape[2])},
-                **{f"best_corr_{name}": float(v[b]) for name, v in corr.items()},
-                **{f"variance_share_{name}": float(v[b]) for name, v in shares.items()},
-            })
     null = {name: chance(best_correlation, f) for name, f in feats.items()}
     null_share = {name: chance(variance_share, np.sign(f - f.mean())) for name, f in feats.items()}
-    paper, longer, adam = (found[label] for label in SETTINGS)
+    conditions = settings(quick)
+    found, stats, rows, table = {}, {}, [], []
+    for label, params in conditions.items():
+        found[label] = _condition(task, seeds, quick, params)
+        stats[label] = _plan_statistics(found[label], feats, null["vertical"][1])
+        table.append(_ablation_row(label, params, found[label], stats[label], task))
+        f, st = found[label], stats[label]
+        for b, seed in enumerate(seeds):
+            rows.append({
+                "setting": label, "seed": seed, "trials": f["solutions"][b].info["trials"],
+                "trials_to_tolerance": trials_to_tolerance(task, f["solutions"][b]),
+                "satisfied": f["metrics"][b].satisfied, "max_error": f["metrics"][b].max_error,
+                **{f"satisfied_{s.name}": bool(f["each"][b, j]) for j, s in enumerate(task.sequences)},
+                **{f"plan_{s.name}_unit{u + 1}": float(f["plans"][b, j, u])
+                   for j, s in enumerate(task.sequences) for u in range(PLAN_UNITS)},
+                **{f"best_corr_{name}": float(st[f"corr_{name}"][b]) for name in feats},
+                **{f"variance_share_{name}": float(st[f"share_{name}"][b]) for name in feats},
+                "vertical_unit": bool(st["vertical_unit"][b]),
+            })
+    paper, st = found[PRIMARY], stats[PRIMARY]
+    errors = np.array([m.max_error for m in paper["metrics"]])
+    numbers = {
+        "vertical_unit_share": float(st["vertical_unit"].mean()),
+        "vertical_unit_share_any_rate": max(float(stats[label]["vertical_unit"].mean())
+                                            for label in SWEEP if label in stats),
+        "median_error": float(np.median(errors)),
+        "satisfied_share": float(np.mean([m.satisfied for m in paper["metrics"]])),
+        "vertical_variance_share": float(np.nanmedian(st["share_vertical"])),
+        "vertical_variance_chance95": null_share["vertical"][1],
+        "vertical_corr_chance95": null["vertical"][1],
+    }
     measures = []
     for label, f in found.items():
-        trials = np.array([trials_to_tolerance(task, s) for s in f["solutions"]], dtype=float)
         measures += [
-            Measure.of(f"{label}: trials to tolerance, all four", trials, paper=PAPER_TRIALS),
-            Measure.of(f"{label}: sequences satisfied in recall (of 4)", f["each"].sum(axis=1)),
+            Measure.of(f"{label}: trials run", [s.info["trials"] for s in f["solutions"]]),
             Measure.of(f"{label}: largest recall error (workspace units)", [m.max_error for m in f["metrics"]]),
+            Measure.of(f"{label}: sequences satisfied in recall (of 4)", f["each"].sum(axis=1)),
         ]
-    for label, f in (("paper's rule, 650 trials", paper), ("Adam per pass, 3000 trials", adam)):
-        measures.append(Measure.of(
-            f"{label}: largest |corr| of a plan unit with the vertical centre (chance: median "
-            f"{null['vertical'][0]:.2f}, 95th percentile {null['vertical'][1]:.2f})", f["corr"]["vertical"]))
-        for name in feats:
-            measures.append(Measure.of(
-                f"{label}: share of the plans' variance along the {name} (chance: median "
-                f"{null_share[name][0]:.2f}, 95th percentile {null_share[name][1]:.2f})", f["shares"][name]))
-    share = {label: float(np.mean([m.satisfied for m in f["metrics"]])) for label, f in found.items()}
-    vertical = {label: float(np.median(f["corr"]["vertical"])) for label, f in found.items()}
-    along = {label: {name: float(np.nanmedian(v)) for name, v in f["shares"].items()} for label, f in found.items()}
-    supported = bool(share["paper's rule, 650 trials"] >= 0.5
-                     and along["paper's rule, 650 trials"]["vertical"] > null_share["vertical"][1])
+    measures += [
+        Measure.of(f"{PRIMARY}: largest |corr| of a plan unit with the vertical centre (chance: median "
+                   f"{null['vertical'][0]:.3f}, 95th percentile {null['vertical'][1]:.3f})", st["corr_vertical"]),
+        Measure.share(f"{PRIMARY}: a plan unit encodes the vertical centre (|corr| above chance's 95th "
+                      f"percentile)", st["vertical_unit"]),
+    ] + [Measure.of(f"{PRIMARY}: share of the plans' variance along the {name} (chance: median "
+                    f"{null_share[name][0]:.2f}, 95th percentile {null_share[name][1]:.2f})", st[f"share_{name}"])
+         for name in feats]
+    longer = longer_label(quick)
+    long_errors = [m.max_error for m in found[longer]["metrics"]]
+    runs = "; ".join(f"{row['condition']}: {row['trials_run_min']}-{row['trials_run_max']}" for row in table)
     verdict = (
-        f"With the paper's rule, {share[list(SETTINGS)[0]]:.0%} of seeds perform all four sequences "
-        f"after {PAPER_TRIALS} trials (median sequences satisfied "
-        f"{np.median(paper['each'].sum(1)):.0f} of 4, largest recall error "
-        f"{np.median([m.max_error for m in paper['metrics']]):.3f}), {share[list(SETTINGS)[1]]:.0%} "
-        f"after up to 3000; beyond the paper (Adam per pass) {share[list(SETTINGS)[2]]:.0%}, median "
-        f"{np.nanmedian([trials_to_tolerance(task, s) for s in adam['solutions']]):.0f} trials to tolerance. "
-        f"The plan units' largest |correlation| with the sequences' vertical centre has median "
-        f"{vertical[list(SETTINGS)[0]]:.2f} (paper's rule, 650 trials) and "
-        f"{vertical[list(SETTINGS)[2]]:.2f} (Adam), against {null['vertical'][0]:.2f} for random "
-        f"plans (95th percentile {null['vertical'][1]:.2f}), too few sequences for that to tell. "
-        f"Of the plans' variance across the sequences, the vertical, horizontal and direction "
-        f"contrasts carry medians {along[list(SETTINGS)[2]]['vertical']:.2f}, "
-        f"{along[list(SETTINGS)[2]]['horizontal']:.2f}, {along[list(SETTINGS)[2]]['direction']:.2f} "
-        f"(Adam; paper's rule at 650 trials {along[list(SETTINGS)[0]]['vertical']:.2f}, "
-        f"{along[list(SETTINGS)[0]]['horizontal']:.2f}, {along[list(SETTINGS)[0]]['direction']:.2f}; "
-        f"random plans 1/3 each, 95th percentile {null_share['vertical'][1]:.2f})."
+        f"PAPER (steepest descent, one update per pass), rate {PRIMARY_RATE:g}, {PAPER_TRIALS} trials: "
+        f"{int(st['vertical_unit'].sum())} of {len(seeds)} seeds have a distributed plan unit whose |correlation| "
+        f"with the sequences' vertical centre exceeds chance's 95th percentile ({null['vertical'][1]:.3f}); "
+        f"the plans' variance along the vertical contrast has median {numbers['vertical_variance_share']:.2f} "
+        f"(chance 95th percentile {null_share['vertical'][1]:.2f}). The largest recall error is "
+        f"{np.median(errors):.3f} (median; {errors.min():.3f}-{errors.max():.3f}), "
+        f"{int(numbers['satisfied_share'] * len(seeds))} of {len(seeds)} perform all four within tolerance; at "
+        f"{longer.split(', ')[-1]} {np.median(long_errors):.3f} ({min(long_errors):.3f}-{max(long_errors):.3f}), "
+        f"{sum(m.satisfied for m in found[longer]['metrics'])} within tolerance. Trials run: {runs}."
     )
-    headline = (f"paper's rule: {share[list(SETTINGS)[0]]:.0%} perform all four at {PAPER_TRIALS} trials; vertical "
-                f"carries {along[list(SETTINGS)[0]]['vertical']:.2f} of plan variance (chance 95th percentile "
-                f"{null_share['vertical'][1]:.2f})")
-    data = {**_figure_data(adam, "adam", seeds), **_figure_data(paper, "paper", seeds)}
-    return Finding(measures, verdict, headline, pd.DataFrame(rows), data, supported=supported)
+    headline = (f"PAPER, {PAPER_TRIALS} trials: {int(st['vertical_unit'].sum())}/{len(seeds)} seeds have a vertical "
+                f"plan unit; recall error {np.median(errors):.2f} (median)")
+    data = {**_figure_data(found[PRIMARY], stats[PRIMARY], "paper", seeds),
+            **_figure_data(found[longer], stats[longer], "longer", seeds),
+            **curves_data("curves_primary", found[PRIMARY]["curves"]),
+            **curves_data("curves_longer", found[longer]["curves"]),
+            **curves_data("curves_defaults", found[f"defaults, {PAPER_TRIALS} trials"]["curves"]),
+            "longer_label": np.array(longer), "tolerance": np.array(task.tolerance)}
+    params = {label: make("sequential-network", **p).param_dict() for label, p in conditions.items()}
+    return Finding(measures, verdict, headline, pd.DataFrame(rows), data, numbers=numbers,
+                   ablations=pd.DataFrame(table), params=params)
 
 
-DRAWN = (("adam", "Adam per pass, 3000 trials", "fig17_plans"),
-         ("paper", "paper's rule, 650 trials", "fig17_paper_rule"))
-"""The settings Figure 17 is drawn for: the figure data's prefix, the setting, the file's stem."""
+DRAWN = (("paper", "fig17_plans"), ("longer", "fig17_plans_longer"))
+"""The conditions Figure 17 is drawn for: the figure data's prefix, the file's stem."""
 
 
-def _figure_data(found: dict, prefix: str, seeds: list[int]) -> dict[str, np.ndarray]:
-    """What Figure 17 draws for one setting (keys starting ``prefix``): for the seed whose share of
-    the plans' variance along the vertical centre is the median (the verdict's reading of
-    "encodes the vertical dimension"; ``_which``, the share ``_share``), per sequence ``j`` its
-    recalled postures (``_x{j}``, steps x dof) and its distributed plan activations (``_plans``,
-    sequences x units)."""
-    shares = found["shares"]["vertical"]
-    b, which = shown_seed(shares, seeds, "the variance share along the vertical")
-    return {f"{prefix}_which": np.array(which), f"{prefix}_share": np.array(shares[b]),
-            f"{prefix}_plans": found["plans"][b],
+def _figure_data(found: dict, stats: dict, prefix: str, seeds: list[int]) -> dict[str, np.ndarray]:
+    """What Figure 17 draws for one condition (keys starting ``prefix``): for the seed whose
+    largest |correlation| of a plan unit with the vertical centre is the median (the reading of
+    "encodes the vertical dimension"; ``_which``), per sequence ``j`` its recalled postures
+    (``_x{j}``, steps x dof) and its distributed plan activations (``_plans``, sequences x units)."""
+    b, which = shown_seed(stats["corr_vertical"], seeds, "the largest |corr| of a plan unit with the vertical")
+    return {f"{prefix}_which": np.array(which), f"{prefix}_plans": found["plans"][b],
             **{f"{prefix}_x{j}": np.asarray(x) for j, x in enumerate(found["solutions"][b].x)}}
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
-    """Figure 17 per setting of :data:`DRAWN`, for its median seed (see :func:`_figure_data`):
-    per sequence its recalled postures over a bar chart of its distributed plan activations."""
+    """Figure 17 for the reading's condition and the longer run (:data:`DRAWN`), each for its
+    median seed (see :func:`_figure_data`): per sequence its recalled postures over a bar chart of
+    its distributed plan activations; and the learning-error curves (median and IQR over seeds)
+    of the reading's condition, the longer run and the defaults."""
     task = load_task("four-squares")
     m = len(task.sequences)
     paths = []
-    for prefix, label, stem in DRAWN:
+    labels = {"paper": PRIMARY, "longer": str(data["longer_label"])}
+    for prefix, stem in DRAWN:
         figure = Figure(figsize=(3.2 * m, 6.4), layout="constrained")
         axes = figure.subplots(2, m, height_ratios=[3, 1.4])
         for j, sequence in enumerate(task.sequences):
@@ -257,10 +352,17 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             ax.set_xlabel("distributed plan unit", fontsize=8)
             ax.set_ylabel("activation", fontsize=8)
             ax.grid(alpha=0.3, axis="y")
-        figure.suptitle(f"Figure 17: distributed plan activations and performance ({label}; "
-                        f"{data[f'{prefix}_which']}: {data[f'{prefix}_share']:.2f})", fontsize=10)
+        figure.suptitle(f"Figure 17: distributed plan activations and performance ({labels[prefix]}; "
+                        f"{data[f'{prefix}_which']})", fontsize=10)
         paths += save_figure(figure, figures / stem)
-    return paths
+    figure = Figure(figsize=(7, 4.5), layout="constrained")
+    ax = figure.subplots()
+    draw_error_bands(ax, {PRIMARY: data_curves(data, "curves_primary"),
+                          labels["longer"]: data_curves(data, "curves_longer"),
+                          f"defaults, {PAPER_TRIALS} trials": data_curves(data, "curves_defaults")},
+                     float(data["tolerance"]), mark=(PAPER_TRIALS, f"trial {PAPER_TRIALS}"))
+    figure.suptitle("Figs. 16-17: learning error on the four squares", fontsize=10)
+    return paths + save_figure(figure, figures / "fig16_learning_error")
 
 
 STUDY = PaperStudy(
@@ -270,13 +372,16 @@ STUDY = PaperStudy(
           "encodes the vertical dimension of the workspace. ... In general, these units developed "
           "representations that appear to be useful parameterizations of the sequences to be performed.",
     short_claim="After 650 trials learned plan units encode the sequences; one the vertical.",
-    measured="trials to tolerance for all four sequences; satisfied per sequence; the distributed plan "
-             "activations per sequence and their largest correlation with the sequences' vertical "
-             "centre, horizontal centre and direction, beside chance",
+    measured="with PAPER's per-pass steepest descent, 650 trials, no early stop: whether a distributed "
+             "plan unit encodes the sequences' vertical centre (|correlation| beside random plans), the "
+             "plans' variance along vertical, horizontal and direction, the recall error; trials run",
     reproduce=reproduce,
     draw=draw,
     ablations=(
-        "the paper's rule for up to 3000 trials",
-        "beyond the paper: Adam, one update per pass through the four sequences, step 0.1, 3000 trials",
+        "PAPER at learning rates 0.1 and 1 beside 0.3",
+        "PAPER at rate 0.3 for 3000 trials",
+        "the defaults (one update per trial, momentum 0.9, ten-posture identification), 650 trials",
+        "the defaults with per-pass updates at rate 0.3 (the issue's probe), 650 trials",
     ),
+    rule=RULE,
 )

@@ -1,14 +1,22 @@
 """``paper-fig18``: inaccuracies in the model. After identification the forward model's weights
-are distorted by Gaussian noise whose power is a fraction of each weight tensor's mean power,
-then frozen; the network learns ``cyclic-square`` through the distorted model's Jacobian.
+are distorted by Gaussian noise whose power is a fraction of each weight tensor's mean power
+(variance ``fraction x`` its mean square, per tensor), then frozen; the network learns
+``cyclic-square`` through the distorted model's Jacobian.
 
-Measured per seed and noise power (0, 0.25, 0.5 -- the paper's -- and 1.0): trials to tolerance,
-whether the recall satisfies the task, and the smoothness of the recall, beside ``trajopt``'s
-optimum. The error of a learning trial is measured on the plant (the paper: "the error vectors
-y* - y can still be computed correctly"); the recall here feeds the state units the plant's
-endpoints (``recall_feedback="sensed"``) rather than the target units' outputs, because a
-distorted model's outputs are off by far more than the tolerance and would lead the recall away
-from what was learned (with target feedback no seed's recall satisfies the task at noise 0.25).
+The reading's conditions are the paper's :data:`~methods.sequential_network.params.PAPER`
+(steepest descent, a one-posture identification trial, the target units' outputs fed back in
+recall) with noise 0.5 of the weights' power (the paper's) against noise 0, each run to at most
+:data:`TRIALS` trials with no stop on a stall (``patience = trials``; a network stops when it
+performs the sequence, the paper's stop). A network "finds an exact solution" when a learning
+trial's largest step error is within the task's tolerance (Fig. 9's measure; the error of a trial
+is measured on the plant: "the error vectors y* - y can still be computed correctly"); its
+solution is the postures of that trial, whose smoothness ("the solution was fairly awkward") is
+compared with the noise-free seeds'. Both recalls are reported: the paper's (the target units'
+outputs fed back, ``target``) and the plant's endpoint fed back (``sensed``), and, per recall, the
+share of articulatory units within 2 % of their bounds (``|x| > 0.98`` in units of the half range:
+saturated logistic units, whose derivative nearly vanishes), for the seeds that fail and those
+that succeed. Ablations: noise 0.25 and 1, and the defaults (momentum 0.9, a ten-posture
+identification trial) at noise 0 and 0.5.
 """
 
 from __future__ import annotations
@@ -19,17 +27,23 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, shown_seed, trials_to_tolerance
+from methods.sequential_network.params import PAPER
+from studies._paper import error_curve, learn, optimum, shown_seed, trial_records, trials_to_tolerance
 from workbench.figures import save_figure
+from workbench.metrics import smoothness, step_errors
 from workbench.plotting import draw_sequence
+from workbench.registry import make
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
-POWERS = (0.0, 0.25, 0.5, 1.0)
 PAPER_POWER = 0.5
-DRAWN = (0.0, PAPER_POWER)
-"""The noise powers whose recalled postures Figure 18 draws."""
+TRIALS = 1500
+"""Most learning trials (ours: the paper gives no cap); every condition may run them all."""
+SATURATED = 0.98
+"""An articulatory unit within 2 % of its bound, in units of its half range, is saturated."""
 SAMPLES = 200  # random postures per network for the Jacobian comparison
+FEEDBACKS = ("target", "sensed")
+"""The recalls: the paper's (the target units' outputs fed back) and the plant's endpoint."""
 
 
 def _baseline(numbers) -> bool:
@@ -94,81 +108,195 @@ def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.mean(cosine > 0, axis=1), np.median(cosine, axis=1)
 
 
+def conditions(quick: bool) -> dict[str, tuple[dict, float]]:
+    """The conditions by label: the learner's overrides (beside :data:`TRIALS` and no stop on a
+    stall) and the noise power. The reading's are ``PAPER, noise 0`` and ``PAPER, noise 0.5``;
+    ``quick`` keeps those and noise 1."""
+    found = {f"PAPER, noise {power:g}": (dict(PAPER), power) for power in (0.0, 0.25, PAPER_POWER, 1.0)}
+    found |= {f"defaults, noise {power:g}": ({}, power) for power in (0.0, PAPER_POWER)}
+    if quick:
+        found = {label: found[label] for label in (CLEAN, NOISY, "PAPER, noise 1")}
+    return found
+
+
+CLEAN, NOISY = "PAPER, noise 0", f"PAPER, noise {PAPER_POWER:g}"
+"""The reading's two conditions."""
+
+
+def solution_postures(task, solution) -> np.ndarray | None:
+    """The postures (n, dof) of the first learning trial within the task's tolerance (the exact
+    solution found), None if no trial is."""
+    reached = np.flatnonzero(error_curve(task, solution) <= task.tolerance)
+    return None if not reached.size else np.asarray(trial_records(solution)[reached[0]].x[0])
+
+
+def saturation(task, x: np.ndarray) -> np.ndarray:
+    """Per network, the share of its articulatory units over the steps of ``x`` (B, n, dof) within
+    2 % of their bounds: ``|x - centre| / half > SATURATED``."""
+    lower, upper = task.plant.lower, task.plant.upper
+    scaled = np.abs(x - (lower + upper) / 2) / ((upper - lower) / 2)
+    return np.mean(scaled > SATURATED, axis=(1, 2))
+
+
+def recalls(task, method) -> dict[str, np.ndarray]:
+    """The learned networks' free-running recall of the sequence with each feedback of
+    :data:`FEEDBACKS`: per feedback (B, n, dof)."""
+    from methods.sequential_network.trial import free_run
+
+    learned = method.learned_
+    return {feedback: free_run(learned.net, learned.model, task, 0, len(task.sequences[0]), feedback)
+            for feedback in FEEDBACKS}
+
+
+def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> tuple[pd.DataFrame, np.ndarray, dict]:
+    """One condition: per seed, trials run and to tolerance, the solution's smoothness, per
+    recall whether it is within tolerance, its largest error and its saturation, the descent
+    agreement of the (distorted) model and its identification error; the target-feedback
+    recalls (B, n, dof); the learner's parameters."""
+    method, solutions, _ = learn(task, seeds, quick, **overrides, model_distortion=power,
+                                 trials=TRIALS, patience=TRIALS)
+    recalled = recalls(task, method)
+    positive, cosine = descent_agreement(task, method.learned_.model, seeds[0])
+    rows = {"seed": seeds, "trials": [s.info["trials"] for s in solutions],
+            "trials_to_tolerance": [trials_to_tolerance(task, s) for s in solutions]}
+    found = [solution_postures(task, s) for s in solutions]
+    rows["solved"] = [x is not None for x in found]
+    rows["smoothness"] = [np.nan if x is None else smoothness([x], task.sequences) for x in found]
+    for feedback, x in recalled.items():
+        error = step_errors(task, task.sequences[0], x).max(axis=1)
+        rows[f"recall_{feedback}_error"] = error
+        rows[f"recall_{feedback}_satisfied"] = error <= task.tolerance
+        rows[f"recall_{feedback}_saturation"] = saturation(task, x)
+        rows[f"recall_{feedback}_smoothness"] = [smoothness([xb], task.sequences) for xb in x]
+    rows |= {"descent_share": positive, "descent_cosine": cosine,
+             "model_rms_error": [s.info["model_rms_error"] for s in solutions]}
+    params = make("sequential-network", **overrides, model_distortion=power, trials=TRIALS,
+                  patience=TRIALS).param_dict()
+    return pd.DataFrame(rows), recalled["target"], params
+
+
+def _median(values) -> float:
+    """The median of the finite values, NaN if none."""
+    values = np.asarray(values, dtype=float)
+    return float(np.median(values[np.isfinite(values)])) if np.isfinite(values).any() else float("nan")
+
+
+def _ablation_row(label: str, overrides: dict, power: float, g: pd.DataFrame) -> dict:
+    """One line of the ablation table: the condition and what it measured over the seeds."""
+    solved = g.solved.astype(bool)
+    return {
+        "condition": label, "noise_power": power, "momentum": overrides.get("momentum", 0.9),
+        "model_batch": overrides.get("model_batch", 10), "trials_stated": TRIALS,
+        "trials_run_min": int(g.trials.min()), "trials_run_max": int(g.trials.max()),
+        "seeds_solved_in_learning": int(solved.sum()),
+        "trials_to_tolerance_median": _median(g.trials_to_tolerance),
+        "smoothness_median_solved": _median(g.smoothness),
+        **{f"seeds_recall_{f}_within_tolerance": int(g[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
+        **{f"saturation_{f}_{which}": _median(g[f"recall_{f}_saturation"][mask])
+           for f in FEEDBACKS for which, mask in (("failing", ~solved), ("solving", solved))},
+        "descent_share_median": _median(g.descent_share), "model_rms_error_median": _median(g.model_rms_error),
+    }
+
+
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     best = optimum(task, quick)
-    rows, shown = [], {}
-    for power in POWERS:
-        method, solutions, metrics = learn(task, seeds, quick, model_distortion=power, recall_feedback="sensed")
-        positive, cosine = descent_agreement(task, method.learned_.model, seeds[0])
-        for seed, solution, metric, share, cos in zip(seeds, solutions, metrics, positive, cosine):
-            rows.append({"descent_share": share, "descent_cosine": cos, "noise_power": power, "seed": seed,
-                         "trials_to_tolerance": trials_to_tolerance(task, solution),
-                         "satisfied": metric.satisfied, "max_error": metric.max_error,
-                         "smoothness": metric.smoothness, "model_rms_error": solution.info["model_rms_error"]})
-        if power in DRAWN:
-            smooth = [m.smoothness if m.satisfied else np.nan for m in metrics]
-            satisfied = sum(m.satisfied for m in metrics)
-            k, which = shown_seed(smooth, seeds, f"smoothness ({satisfied}/{len(seeds)} satisfied)")
-            shown |= {f"postures_{DRAWN.index(power)}": np.asarray(solutions[k].x[0]),
-                      f"which_{DRAWN.index(power)}": np.array(which)}
-    table = pd.DataFrame(rows)
-    by = {power: table[table.noise_power == power] for power in POWERS}
+    runs, recalled, params, shown, table = {}, {}, {}, {}, []
+    for label, (overrides, power) in conditions(quick).items():
+        runs[label], recalled[label], params[label] = _run(task, seeds, quick, overrides, power)
+        table.append(_ablation_row(label, overrides, power, runs[label]))
+    rows = pd.concat([g.assign(condition=label) for label, g in runs.items()], ignore_index=True)
+    clean, noisy = runs[CLEAN], runs[NOISY]
+    numbers = {
+        "seeds": float(len(seeds)),
+        "solved_clean": float(clean.solved.sum()), "solved_noisy": float(noisy.solved.sum()),
+        "trials_clean": _median(clean.trials_to_tolerance), "trials_noisy": _median(noisy.trials_to_tolerance),
+        "smoothness_clean": _median(clean.smoothness), "smoothness_noisy": _median(noisy.smoothness),
+        **{f"solved_recall_{f}_noisy": float(noisy[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
+    }
     measures = []
-    for power in POWERS:
-        group = by[power]
+    for label, g in runs.items():
+        solved = g.solved.astype(bool)
         measures += [
-            Measure.of(f"noise {power:g}: trials to tolerance", group.trials_to_tolerance),
-            Measure.share(f"noise {power:g}: satisfied in recall", group.satisfied),
-            Measure.of(f"noise {power:g}: smoothness", group.smoothness[group.satisfied.astype(bool)],
+            Measure.of(f"{label}: trials run", g.trials),
+            Measure.share(f"{label}: an exact solution found in learning", g.solved),
+            Measure.of(f"{label}: trials to tolerance", g.trials_to_tolerance),
+            Measure.of(f"{label}: smoothness of the solution (articulatory units^2)", g.smoothness,
                        optimum=best.metrics.smoothness),
-            Measure.of(f"noise {power:g}: share of steps J'^T e descending the true error", group.descent_share),
+            *[Measure.share(f"{label}: recall with {f} feedback within tolerance", g[f"recall_{f}_satisfied"])
+              for f in FEEDBACKS],
+            Measure.of(f"{label}: saturated units in the target-feedback recall, failing seeds",
+                       g.recall_target_saturation[~solved]),
+            Measure.of(f"{label}: saturated units in the target-feedback recall, solving seeds",
+                       g.recall_target_saturation[solved]),
+            Measure.of(f"{label}: share of steps J'^T e descending the true error", g.descent_share),
         ]
-    clean, noisy = by[0.0], by[PAPER_POWER]
-    solved = int(noisy.satisfied.sum())
-    trials = [float(np.nanmedian(g.trials_to_tolerance)) if g.trials_to_tolerance.notna().any() else np.nan
-              for g in (noisy, clean)]
-    smooth = [float(g.smoothness[g.satisfied.astype(bool)].median()) for g in (noisy, clean)]
-    slower, rougher = trials[0] > trials[1], smooth[0] > smooth[1]
-    supported = bool(solved >= 0.5 * len(seeds) and slower and rougher)
-    verdict = (f"With noise of half the weights' power {solved} of {len(seeds)} seeds find an exact solution "
-               f"(without noise: {int(clean.satisfied.sum())}); trials to tolerance {trials[0]:.0f} against "
-               f"{trials[1]:.0f} and smoothness {smooth[0]:.3f} against {smooth[1]:.3f} (medians over the seeds "
-               f"that reach them); the others stall with errors of "
-               f"{noisy.max_error[~noisy.satisfied.astype(bool)].median():.2f} (median). The distorted model's "
-               f"steps J'^T e have a positive inner product with the true J^T e for "
-               f"{noisy.descent_share.median():.0%} of random postures and errors (without noise "
-               f"{clean.descent_share.median():.0%}): the paper's condition holds only in part.")
-    headline = (f"noise {PAPER_POWER:g}: {solved}/{len(seeds)} seeds solve it, in {trials[0]:.0f} trials (clean "
-                f"{trials[1]:.0f}), smoothness {smooth[0]:.3f} (clean {smooth[1]:.3f})")
-    columns = ("noise_power", "satisfied", "trials_to_tolerance", "smoothness")
-    return Finding(measures, verdict, headline, table,
-                   shown | {column: table[column].to_numpy(dtype=float) for column in columns}, supported=supported)
+    n = len(seeds)
+    failing = noisy[~noisy.solved.astype(bool)]
+    verdict = (
+        f"PAPER with noise of half the weights' power: {int(numbers['solved_noisy'])} of {n} seeds find an exact "
+        f"solution in learning (noise 0: {int(numbers['solved_clean'])}), in {numbers['trials_noisy']:.0f} trials to "
+        f"tolerance against {numbers['trials_clean']:.0f}, smoothness {numbers['smoothness_noisy']:.3f} against "
+        f"{numbers['smoothness_clean']:.3f} (medians over the seeds that solve it); in recall "
+        f"{int(numbers['solved_recall_target_noisy'])} of {n} are within tolerance with the target units' outputs "
+        f"fed back (the paper's), {int(numbers['solved_recall_sensed_noisy'])} with the plant's endpoint. The failing "
+        f"seeds' target-feedback recalls have {_median(failing.recall_target_saturation):.0%} of their units "
+        f"saturated (median; solving seeds "
+        f"{_median(noisy.recall_target_saturation[noisy.solved.astype(bool)]):.0%}); the distorted model's steps "
+        f"J'^T e descend the true error for {noisy.descent_share.median():.0%} of random postures and errors "
+        f"(noise 0: {clean.descent_share.median():.0%}). Trials run: "
+        + "; ".join(f"{r['condition']}: {r['trials_run_min']}-{r['trials_run_max']}" for r in table) + "."
+    )
+    headline = (f"noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{n} seeds solve it, in "
+                f"{numbers['trials_noisy']:.0f} trials (clean {numbers['trials_clean']:.0f}), smoothness "
+                f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})")
+    for i, label in enumerate((CLEAN, NOISY)):
+        g = runs[label]
+        k, which = shown_seed(g.smoothness, seeds, f"smoothness ({int(g.solved.sum())}/{n} solved)")
+        shown |= {f"postures_{i}": recalled[label][k], f"which_{i}": np.array(which),
+                  f"label_{i}": np.array(label)}
+    paper_rows = rows[rows.condition.str.startswith("PAPER")]
+    columns = ("solved", "trials_to_tolerance", "smoothness", "recall_target_saturation")
+    data = shown | {"noise_power": np.array([params[c]["model_distortion"] for c in paper_rows.condition]),
+                    **{column: paper_rows[column].to_numpy(dtype=float) for column in columns}}
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=pd.DataFrame(table),
+                   params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
-    """Figure 18: the recalled postures (``postures_i``, steps x dof) with the clean and the
-    distorted model (noise power ``DRAWN[i]``; ``which_i`` names the seed, the one of median
-    smoothness); trials to tolerance and smoothness of the satisfied rows against the noise power
-    (per row of results.csv: ``noise_power``, ``satisfied``, ``trials_to_tolerance``,
-    ``smoothness``)."""
+    """Figure 18: the paper's recall (target feedback; ``postures_i``, steps x dof) with the clean
+    and the distorted model (``label_i``; ``which_i`` names the seed, the one of median smoothness
+    among the solving seeds); per noise power of the PAPER conditions, the trials to tolerance and
+    the smoothness of the solving seeds, and the saturated share of the recall's units for the
+    failing and the solving seeds (per row: ``noise_power``, ``solved``, ``trials_to_tolerance``,
+    ``smoothness``, ``recall_target_saturation``)."""
     task = load_task("cyclic-square")
-    figure = Figure(figsize=(13, 3.8), layout="constrained")
-    axes = figure.subplots(1, 4)
-    for i, (ax, power) in enumerate(zip(axes[:2], DRAWN)):
+    figure = Figure(figsize=(16, 3.8), layout="constrained")
+    axes = figure.subplots(1, 5)
+    for i, ax in enumerate(axes[:2]):
         which = str(data[f"which_{i}"])
         draw_sequence(ax, task, task.sequences[0], data[f"postures_{i}"],
-                      f"noise power {power:g}: " + which.replace(", ", ",\n", 1))
-    satisfied = data["satisfied"].astype(bool)
+                      f"{data[f'label_{i}']}, target-feedback recall: " + which.replace(", ", ",\n", 1))
+    powers = np.unique(data["noise_power"])
+    solved = data["solved"].astype(bool)
     for ax, column, label in ((axes[2], "trials_to_tolerance", "trials to tolerance"),
-                              (axes[3], "smoothness", "smoothness (satisfied seeds)")):
-        values = [data[column][(data["noise_power"] == p) & satisfied] for p in POWERS]
-        values = [v[np.isfinite(v)] for v in values]
-        ax.boxplot([v if len(v) else [np.nan] for v in values], tick_labels=[f"{p:g}" for p in POWERS])
+                              (axes[3], "smoothness", "smoothness of the solution")):
+        values = [data[column][(data["noise_power"] == p) & solved] for p in powers]
+        ax.boxplot([v if len(v) else [np.nan] for v in values], tick_labels=[f"{p:g}" for p in powers])
         ax.set_xlabel("noise power / weight power")
-        ax.set_ylabel(label)
+        ax.set_ylabel(f"{label} (solving seeds)")
         ax.grid(alpha=0.3)
-    figure.suptitle("Figure 18: learning with a distorted forward model", fontsize=10)
+    ax = axes[4]
+    for offset, mask, colour, name in ((-0.1, ~solved, "crimson", "failing"), (0.1, solved, "navy", "solving")):
+        for k, p in enumerate(powers):
+            v = data["recall_target_saturation"][(data["noise_power"] == p) & mask]
+            ax.scatter(np.full(len(v), k + offset), v, color=colour, s=14, label=name if k == 0 else None)
+    ax.set_xticks(range(len(powers)), [f"{p:g}" for p in powers])
+    ax.set_xlabel("noise power / weight power")
+    ax.set_ylabel(f"share of recalled units at |x| > {SATURATED:g}")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    figure.suptitle("Figure 18: learning with a distorted forward model (PAPER)", fontsize=10)
     return save_figure(figure, figures / "fig18_distorted_model")
 
 
@@ -180,10 +308,14 @@ STUDY = PaperStudy(
           "distortion had two effects on the solution: first, it took longer to learn the sequence than "
           "before, and second, the solution was fairly awkward",
     short_claim="With a half-power-noise model an exact solution is found, slower and awkward.",
-    measured="trials to tolerance, satisfied share and smoothness against noise power 0, 0.25, 0.5, 1.0",
+    measured="with PAPER, noise 0.5 against 0: seeds that find an exact solution in learning, their trials to "
+             "tolerance and smoothness; both recalls; saturated units of failing and solving seeds",
     reproduce=reproduce,
     draw=draw,
     ablations=(
-        "noise powers 0, 0.25 and 1.0 beside the paper's 0.5",
+        "noise powers 0.25 and 1 beside the paper's 0.5",
+        "the defaults (momentum 0.9, a ten-posture identification trial) at noise 0 and 0.5",
+        "both recalls: target units' outputs (the paper's) and the plant's endpoint fed back",
     ),
+    rule=RULE,
 )
