@@ -108,8 +108,8 @@ def settings(quick: bool) -> dict[str, dict]:
     ``patience`` = ``trials``, so none stops on a stall). The reading's is :data:`PRIMARY`; the
     rest are ablations: the learning-rate sweep, the longer run, and the defaults (one update per
     trial, momentum 0.9, a ten-posture identification trial), with and without per-pass updates
-    at rate 0.3 (the issue's probe). ``quick`` keeps the reading's condition, rate 1 and the
-    defaults, and runs the longer condition to 1000 trials."""
+    at rate 0.3 (the issue's probe). ``quick`` keeps the reading's condition and the longer one,
+    run to :data:`QUICK_LONGER_TRIALS`."""
     def run(trials: int, **overrides) -> dict:
         return overrides | FIGURE | dict(trials=trials, patience=trials)
 
@@ -121,9 +121,7 @@ def settings(quick: bool) -> dict[str, dict]:
         f"defaults per pass, rate 0.3, {PAPER_TRIALS} trials": run(PAPER_TRIALS, update="pass", learning_rate=0.3),
     }
     if quick:
-        found = {label: found[label] for label in (PRIMARY, f"PAPER, rate 1, {PAPER_TRIALS} trials",
-                                                   longer_label(quick),
-                                                   f"defaults, {PAPER_TRIALS} trials")}
+        found = {label: found[label] for label in (PRIMARY, longer_label(quick))}
     return found
 
 
@@ -295,18 +293,21 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"the plans' variance along the vertical contrast has median {numbers['vertical_variance_share']:.2f} "
         f"(chance 95th percentile {null_share['vertical'][1]:.2f}). The largest recall error is "
         f"{np.median(errors):.3f} (median; {errors.min():.3f}-{errors.max():.3f}), "
-        f"{int(numbers['satisfied_share'] * len(seeds))} of {len(seeds)} perform all four within tolerance; at "
+        f"{round(numbers['satisfied_share'] * len(seeds))} of {len(seeds)} perform all four within tolerance; at "
         f"{longer.split(', ')[-1]} {np.median(long_errors):.3f} ({min(long_errors):.3f}-{max(long_errors):.3f}), "
-        f"{sum(m.satisfied for m in found[longer]['metrics'])} within tolerance. Trials run: {runs}."
+        f"{sum(m.satisfied for m in found[longer]['metrics'])} within tolerance, and the plans code position more "
+        f"evenly (vertical {np.nanmedian(stats[longer]['share_vertical']):.2f}, horizontal "
+        f"{np.nanmedian(stats[longer]['share_horizontal']):.2f} of their variance; a vertical unit in "
+        f"{int(stats[longer]['vertical_unit'].sum())} of {len(seeds)}). Trials run: {runs}."
     )
     headline = (f"PAPER, {PAPER_TRIALS} trials: {int(st['vertical_unit'].sum())}/{len(seeds)} seeds have a vertical "
                 f"plan unit; recall error {np.median(errors):.2f} (median)")
+    curved = [label for label in conditions if label != PRIMARY]  # the primary's curve is the longer's start
     data = {**_figure_data(found[PRIMARY], stats[PRIMARY], "paper", seeds),
             **_figure_data(found[longer], stats[longer], "longer", seeds),
-            **curves_data("curves_primary", found[PRIMARY]["curves"]),
-            **curves_data("curves_longer", found[longer]["curves"]),
-            **curves_data("curves_defaults", found[f"defaults, {PAPER_TRIALS} trials"]["curves"]),
-            "longer_label": np.array(longer), "tolerance": np.array(task.tolerance)}
+            **{key: value for i, label in enumerate(curved)
+               for key, value in curves_data(f"curves_{i}", found[label]["curves"]).items()},
+            "curve_labels": np.array(curved), "longer_label": np.array(longer), "tolerance": np.array(task.tolerance)}
     params = {label: make("sequential-network", **p).param_dict() for label, p in conditions.items()}
     return Finding(measures, verdict, headline, pd.DataFrame(rows), data, numbers=numbers,
                    ablations=pd.DataFrame(table), params=params)
@@ -330,7 +331,8 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     """Figure 17 for the reading's condition and the longer run (:data:`DRAWN`), each for its
     median seed (see :func:`_figure_data`): per sequence its recalled postures over a bar chart of
     its distributed plan activations; and the learning-error curves (median and IQR over seeds)
-    of the reading's condition, the longer run and the defaults."""
+    of every condition but the reading's, whose curve is the longer run's first 650 trials
+    (``curve_labels``, ``curves_<i>``)."""
     task = load_task("four-squares")
     m = len(task.sequences)
     paths = []
@@ -352,14 +354,12 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             ax.set_xlabel("distributed plan unit", fontsize=8)
             ax.set_ylabel("activation", fontsize=8)
             ax.grid(alpha=0.3, axis="y")
-        figure.suptitle(f"Figure 17: distributed plan activations and performance ({labels[prefix]}; "
-                        f"{data[f'{prefix}_which']})", fontsize=10)
+        figure.suptitle(f"Figure 17: distributed plan activations and performance ({labels[prefix]})\n"
+                        f"{data[f'{prefix}_which']}", fontsize=10)
         paths += save_figure(figure, figures / stem)
     figure = Figure(figsize=(7, 4.5), layout="constrained")
     ax = figure.subplots()
-    draw_error_bands(ax, {PRIMARY: data_curves(data, "curves_primary"),
-                          labels["longer"]: data_curves(data, "curves_longer"),
-                          f"defaults, {PAPER_TRIALS} trials": data_curves(data, "curves_defaults")},
+    draw_error_bands(ax, {str(label): data_curves(data, f"curves_{i}") for i, label in enumerate(data["curve_labels"])},
                      float(data["tolerance"]), mark=(PAPER_TRIALS, f"trial {PAPER_TRIALS}"))
     figure.suptitle("Figs. 16-17: learning error on the four squares", fontsize=10)
     return paths + save_figure(figure, figures / "fig16_learning_error")

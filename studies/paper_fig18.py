@@ -21,6 +21,7 @@ identification trial) at noise 0 and 0.5.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -111,11 +112,11 @@ def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def conditions(quick: bool) -> dict[str, tuple[dict, float]]:
     """The conditions by label: the learner's overrides (beside :data:`TRIALS` and no stop on a
     stall) and the noise power. The reading's are ``PAPER, noise 0`` and ``PAPER, noise 0.5``;
-    ``quick`` keeps those and noise 1."""
+    ``quick`` keeps those."""
     found = {f"PAPER, noise {power:g}": (dict(PAPER), power) for power in (0.0, 0.25, PAPER_POWER, 1.0)}
     found |= {f"defaults, noise {power:g}": ({}, power) for power in (0.0, PAPER_POWER)}
     if quick:
-        found = {label: found[label] for label in (CLEAN, NOISY, "PAPER, noise 1")}
+        found = {label: found[label] for label in (CLEAN, NOISY)}
     return found
 
 
@@ -271,12 +272,12 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     failing and the solving seeds (per row: ``noise_power``, ``solved``, ``trials_to_tolerance``,
     ``smoothness``, ``recall_target_saturation``)."""
     task = load_task("cyclic-square")
-    figure = Figure(figsize=(16, 3.8), layout="constrained")
+    figure = Figure(figsize=(17, 4.2), layout="constrained")
     axes = figure.subplots(1, 5)
     for i, ax in enumerate(axes[:2]):
         which = str(data[f"which_{i}"])
         draw_sequence(ax, task, task.sequences[0], data[f"postures_{i}"],
-                      f"{data[f'label_{i}']}, target-feedback recall: " + which.replace(", ", ",\n", 1))
+                      f"{data[f'label_{i}']}, target-feedback recall\n" + textwrap.fill(which, 48))
     powers = np.unique(data["noise_power"])
     solved = data["solved"].astype(bool)
     for ax, column, label in ((axes[2], "trials_to_tolerance", "trials to tolerance"),

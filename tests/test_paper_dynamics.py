@@ -48,18 +48,29 @@ def test_fig14_15_learned_cycle_is_a_transient_not_an_attractor(folder):
     assert record["verdict_level"] == "not supported"
 
 
-def test_fig16_17_paper_rule_fails_four_squares_and_plans_code_position(folder):
+def test_fig16_17_per_pass_plans_code_the_vertical_before_the_squares_are_performed(folder):
+    from studies.paper_fig16_17 import ERROR_BOUND, PRIMARY, settings
+
     record, rows = _run("paper-fig16-17", folder / "fig16_17")
-    paper = rows[rows.setting == "paper's rule, 650 trials"]
-    adam = rows[rows.setting == "Adam per pass, 3000 trials"]
-    assert not paper.satisfied.any()
-    assert adam.max_error.median() < 0.2 * paper.max_error.median()
-    # The learned plans separate the squares by position, hardly by direction.
-    assert adam.variance_share_direction.median() < 0.2
-    assert (adam.variance_share_vertical + adam.variance_share_horizontal).median() > 0.8
+    # No condition stops before its stated trial count (patience = trials).
+    for label, params in settings(quick=True).items():
+        assert (rows[rows.setting == label].trials == params["trials"]).all(), label
+    paper = rows[rows.setting == PRIMARY]
+    longer = rows[rows.setting == "PAPER, rate 0.3, 1000 trials"]
+    # At 650 trials PAPER does not yet perform the squares: no sequence within tolerance, the largest
+    # recall error well above a quarter of a square's side; it is still falling by trial 1000.
+    assert not paper.filter(like="satisfied_").any().any()
+    assert paper.max_error.min() > ERROR_BOUND
+    assert longer.max_error.median() < paper.max_error.median()
+    # The learned plans separate the squares by their vertical position, beyond random plans, and
+    # hardly by direction.
+    assert paper.variance_share_vertical.median() > record["numbers"]["vertical_variance_chance95"]
+    assert paper.variance_share_direction.max() < 0.1
+    assert paper.vertical_unit.sum() >= 2
     plans = [c for c in rows.columns if c.startswith("plan_")]
     assert len(plans) == 16 and rows[plans].abs().max().max() <= 1.0
-    assert record["verdict_level"] == "not supported"
+    table = pd.read_csv(folder / "fig16_17" / "ablations.csv")
+    assert set(table.condition) == set(settings(quick=True))
 
 
 def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(folder):

@@ -239,12 +239,22 @@ def test_fig13_the_arm_interpolates_between_learned_positions(findings):
     assert (rows["max_segment_distance"] < 0.2).all()
 
 
-def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
-    record, rows = findings("paper-fig18")
-    by = rows.groupby("noise_power")
-    assert by["satisfied"].mean()[0.0] == 1.0
-    assert by["satisfied"].mean()[1.0] < by["satisfied"].mean()[0.0]
-    assert by["descent_share"].median()[0.5] < by["descent_share"].median()[0.0]
+def test_fig18_a_distorted_model_still_solves_slower_and_rougher(tmp_path):
+    from studies.paper_fig18 import CLEAN, NOISY, TRIALS
+
+    run_paper_study(studies.load("paper-fig18"), tmp_path, seeds=SEEDS, quick=True)
+    rows = pd.read_csv(tmp_path / "results.csv")
+    clean, noisy = rows[rows.condition == CLEAN], rows[rows.condition == NOISY]
+    assert clean.solved.all() and clean.recall_target_satisfied.all()
+    # With half the weights' power in noise some network still finds an exact solution, later and
+    # less smooth than without noise; the others run all their trials (no stop on a stall).
+    assert noisy.solved.any() and not noisy.solved.all()
+    assert noisy.trials_to_tolerance.median() > clean.trials_to_tolerance.median()
+    assert noisy.smoothness.median() > clean.smoothness.median()
+    assert (noisy.trials[~noisy.solved] == TRIALS).all()
+    # Under steepest descent the failures are not saturation: few recalled units near their bounds.
+    assert noisy.recall_target_saturation.max() < 0.5
+    assert noisy.descent_share.median() < clean.descent_share.median()
 
 
 def _finding(seeds, quick):
