@@ -122,6 +122,8 @@ def conditions(quick: bool) -> dict[str, tuple[dict, float]]:
 
 CLEAN, NOISY = "PAPER, noise 0", f"PAPER, noise {PAPER_POWER:g}"
 """The reading's two conditions."""
+DEFAULTS_NOISY = f"defaults, noise {PAPER_POWER:g}"
+"""The defaults' ablation at the paper's noise, where the failures saturate."""
 
 
 def solution_postures(task, solution) -> np.ndarray | None:
@@ -199,6 +201,20 @@ def _ablation_row(label: str, overrides: dict, power: float, g: pd.DataFrame) ->
     }
 
 
+def _defaults_sentence(runs: dict[str, pd.DataFrame], n: int) -> str:
+    """The defaults' ablation at noise 0.5 in words (empty when it was not run): how many seeds
+    solve it, in how many trials against the defaults without noise, and how saturated the
+    failing seeds' recalls are."""
+    if DEFAULTS_NOISY not in runs:
+        return ""
+    g, clean = runs[DEFAULTS_NOISY], runs["defaults, noise 0"]
+    failing = g[~g.solved.astype(bool)]
+    return (f" With the defaults (momentum 0.9, a ten-posture identification trial) {int(g.solved.sum())} of {n} "
+            f"solve it at noise {PAPER_POWER:g} ({_median(g.trials_to_tolerance):.0f} trials against "
+            f"{_median(clean.trials_to_tolerance):.0f} without noise), and the failing seeds' recalls have "
+            f"{_median(failing.recall_target_saturation):.0%} of their units saturated (median).")
+
+
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     best = optimum(task, quick)
@@ -245,7 +261,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"saturated (median; solving seeds "
         f"{_median(noisy.recall_target_saturation[noisy.solved.astype(bool)]):.0%}); the distorted model's steps "
         f"J'^T e descend the true error for {noisy.descent_share.median():.0%} of random postures and errors "
-        f"(noise 0: {clean.descent_share.median():.0%}). Trials run: "
+        f"(noise 0: {clean.descent_share.median():.0%}).{_defaults_sentence(runs, n)} Trials run: "
         + "; ".join(f"{r['condition']}: {r['trials_run_min']}-{r['trials_run_max']}" for r in table) + "."
     )
     headline = (f"noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{n} seeds solve it, in "
@@ -260,6 +276,9 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     columns = ("solved", "trials_to_tolerance", "smoothness", "recall_target_saturation")
     data = shown | {"noise_power": np.array([params[c]["model_distortion"] for c in paper_rows.condition]),
                     **{column: paper_rows[column].to_numpy(dtype=float) for column in columns}}
+    if DEFAULTS_NOISY in runs:
+        data |= {f"defaults_{column}": runs[DEFAULTS_NOISY][column].to_numpy(dtype=float)
+                 for column in ("solved", "recall_target_saturation")}
     return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=pd.DataFrame(table),
                    params=params)
 
@@ -270,7 +289,8 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     among the solving seeds); per noise power of the PAPER conditions, the trials to tolerance and
     the smoothness of the solving seeds, and the saturated share of the recall's units for the
     failing and the solving seeds (per row: ``noise_power``, ``solved``, ``trials_to_tolerance``,
-    ``smoothness``, ``recall_target_saturation``)."""
+    ``smoothness``, ``recall_target_saturation``), beside the defaults' at noise 0.5 where run
+    (``defaults_solved``, ``defaults_recall_target_saturation``)."""
     task = load_task("cyclic-square")
     figure = Figure(figsize=(17, 4.2), layout="constrained")
     axes = figure.subplots(1, 5)
@@ -288,11 +308,18 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         ax.set_ylabel(f"{label} (solving seeds)")
         ax.grid(alpha=0.3)
     ax = axes[4]
-    for offset, mask, colour, name in ((-0.1, ~solved, "crimson", "failing"), (0.1, solved, "navy", "solving")):
-        for k, p in enumerate(powers):
-            v = data["recall_target_saturation"][(data["noise_power"] == p) & mask]
+    columns = [(data["noise_power"] == p, data["recall_target_saturation"], solved) for p in powers]
+    ticks = [f"{p:g}" for p in powers]
+    if "defaults_solved" in data:  # the defaults' ablation at the paper's noise
+        defaults_solved = data["defaults_solved"].astype(bool)
+        columns.append((np.ones(len(defaults_solved), dtype=bool), data["defaults_recall_target_saturation"],
+                        defaults_solved))
+        ticks.append(f"{PAPER_POWER:g}\ndefaults")
+    for k, (rows, values, ok) in enumerate(columns):
+        for offset, mask, colour, name in ((-0.1, ~ok, "crimson", "failing"), (0.1, ok, "navy", "solving")):
+            v = values[rows & mask]
             ax.scatter(np.full(len(v), k + offset), v, color=colour, s=14, label=name if k == 0 else None)
-    ax.set_xticks(range(len(powers)), [f"{p:g}" for p in powers])
+    ax.set_xticks(range(len(ticks)), ticks)
     ax.set_xlabel("noise power / weight power")
     ax.set_ylabel(f"share of recalled units at |x| > {SATURATED:g}")
     ax.legend(fontsize=7)
