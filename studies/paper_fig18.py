@@ -75,7 +75,7 @@ RULE = Rule(
         "in the reading: supported; at least one seed reaches tolerance in learning: partly "
         "supported; none: not supported (not testable as stated as in the reading)",
         lambda n: ("not testable as stated" if not _baseline(n) else
-                   "supported" if n["solved_recall_target_noisy"] >= 0.5 * n["seeds"] and _slower_rougher(n) else
+                   "supported" if n["solved_and_recalled_noisy"] >= 0.5 * n["seeds"] and _slower_rougher(n) else
                    "partly supported" if n["solved_noisy"] >= 1 else "not supported")),
     looser=Reading(
         "any seed at noise 0.5 reaches tolerance in learning or in a recall with either feedback, "
@@ -230,6 +230,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "trials_clean": _median(clean.trials_to_tolerance), "trials_noisy": _median(noisy.trials_to_tolerance),
         "smoothness_clean": _median(clean.smoothness), "smoothness_noisy": _median(noisy.smoothness),
         **{f"solved_recall_{f}_noisy": float(noisy[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
+        "solved_and_recalled_noisy": float((noisy.solved & noisy.recall_target_satisfied).sum()),
     }
     measures = []
     for label, g in runs.items():

@@ -257,6 +257,21 @@ def test_fig18_a_distorted_model_still_solves_slower_and_rougher(tmp_path):
     assert noisy.descent_share.median() < clean.descent_share.median()
 
 
+def test_fig18_rule_reads_possibility_not_a_majority():
+    from studies.paper_fig18 import RULE
+
+    one = {"seeds": 10, "solved_clean": 10, "solved_noisy": 1, "trials_clean": 300, "trials_noisy": 450,
+           "smoothness_clean": 0.95, "smoothness_noisy": 1.1, "solved_recall_target_noisy": 1,
+           "solved_recall_sensed_noisy": 1, "solved_and_recalled_noisy": 1}
+    assert RULE.reading.judge(one) == "supported" and RULE.stricter.judge(one) == "partly supported"
+    assert RULE.reading.judge(one | {"trials_noisy": 200}) == "partly supported"
+    assert RULE.stricter.judge(one | {"solved_noisy": 5, "solved_and_recalled_noisy": 5}) == "supported"
+    none = one | {"solved_noisy": 0, "solved_recall_target_noisy": 0, "solved_recall_sensed_noisy": 0,
+                  "solved_and_recalled_noisy": 0}
+    assert RULE.reading.judge(none) == "not supported" and RULE.looser.judge(none) == "not supported"
+    assert RULE.reading.judge(one | {"solved_clean": 0}) == "not testable as stated"
+
+
 def _finding(seeds, quick):
     return Finding([Measure.of("seed sum", [sum(seeds)])], "ok", "ok", pd.DataFrame({"seed": seeds}),
                    {"seeds": np.array(seeds)}, supported=True)
