@@ -239,12 +239,37 @@ def test_fig13_the_arm_interpolates_between_learned_positions(findings):
     assert (rows["max_segment_distance"] < 0.2).all()
 
 
-def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
-    record, rows = findings("paper-fig18")
-    by = rows.groupby("noise_power")
-    assert by["satisfied"].mean()[0.0] == 1.0
-    assert by["satisfied"].mean()[1.0] < by["satisfied"].mean()[0.0]
-    assert by["descent_share"].median()[0.5] < by["descent_share"].median()[0.0]
+def test_fig18_a_distorted_model_still_solves_slower_and_rougher(tmp_path):
+    from studies.paper_fig18 import CLEAN, NOISY, TRIALS
+
+    run_paper_study(studies.load("paper-fig18"), tmp_path, seeds=SEEDS, quick=True)
+    rows = pd.read_csv(tmp_path / "results.csv")
+    clean, noisy = rows[rows.condition == CLEAN], rows[rows.condition == NOISY]
+    assert clean.solved.all() and clean.recall_target_satisfied.all()
+    # With half the weights' power in noise some network still finds an exact solution, later and
+    # less smooth than without noise; the others run all their trials (no stop on a stall).
+    assert noisy.solved.any() and not noisy.solved.all()
+    assert noisy.trials_to_tolerance.median() > clean.trials_to_tolerance.median()
+    assert noisy.smoothness.median() > clean.smoothness.median()
+    assert (noisy.trials[~noisy.solved] == TRIALS).all()
+    # Under steepest descent the failures are not saturation: few recalled units near their bounds.
+    assert noisy.recall_target_saturation.max() < 0.5
+    assert noisy.descent_share.median() < clean.descent_share.median()
+
+
+def test_fig18_rule_reads_possibility_not_a_majority():
+    from studies.paper_fig18 import RULE
+
+    one = {"seeds": 10, "solved_clean": 10, "solved_noisy": 1, "trials_clean": 300, "trials_noisy": 450,
+           "smoothness_clean": 0.95, "smoothness_noisy": 1.1, "solved_recall_target_noisy": 1,
+           "solved_recall_sensed_noisy": 1, "solved_and_recalled_noisy": 1}
+    assert RULE.reading.judge(one) == "supported" and RULE.stricter.judge(one) == "partly supported"
+    assert RULE.reading.judge(one | {"trials_noisy": 200}) == "partly supported"
+    assert RULE.stricter.judge(one | {"solved_noisy": 5, "solved_and_recalled_noisy": 5}) == "supported"
+    none = one | {"solved_noisy": 0, "solved_recall_target_noisy": 0, "solved_recall_sensed_noisy": 0,
+                  "solved_and_recalled_noisy": 0}
+    assert RULE.reading.judge(none) == "not supported" and RULE.looser.judge(none) == "not supported"
+    assert RULE.reading.judge(one | {"solved_clean": 0}) == "not testable as stated"
 
 
 def _finding(seeds, quick):
