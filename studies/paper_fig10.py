@@ -28,12 +28,83 @@ from studies._paper import (
 )
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 AFTER = 5
-NEARLY = 3.0
-"""'Nearly found a solution': the largest step error within this many times the tolerance."""
+NEARLY, FOUND, LOOSELY = 3.0, 1.0, 10.0
+"""'Nearly found a solution': the median over seeds of the largest step error on trial
+:data:`AFTER` within this many times the task's tolerance (0.01): our reading, the stricter one
+(found, within the tolerance itself) and the looser one."""
+SHIFTS = (0.05, 0.1, 0.2)
+"""How far every button moves down (workspace units): the paper does not say; 0.2 is
+``shifted-square``."""
+TOLERANCE = load_task("shifted-square").tolerance
+PAIRED = 0.8
+"""The stricter reading of 'learning time decreases': the share of seeds learning the shifted
+sequence in fewer trials after the first than from scratch."""
+
+
+def _faster(numbers, shift: float, paired: bool = False) -> bool:
+    """At ``shift``: learning time decreases, the median trials to tolerance after the first
+    sequence below the one from scratch (with ``paired``: fewer trials in :data:`PAIRED` of the seeds)."""
+    if paired:
+        return numbers[f"share faster after the first, shift {shift:g}"] >= PAIRED
+    return (numbers[f"median trials to tolerance after the first, shift {shift:g}"]
+            < numbers[f"median trials to tolerance from scratch, shift {shift:g}"])
+
+
+def _holds(numbers, shift: float, nearly: float, paired: bool = False) -> bool:
+    """At ``shift``: learning time decreases (:func:`_faster`) and the median error on trial 5
+    after the first sequence is within ``nearly`` times the tolerance."""
+    error = numbers[f"median error on trial {AFTER} after the first, shift {shift:g}"]
+    return _faster(numbers, shift, paired) and error <= nearly * TOLERANCE
+
+
+def _reading(numbers) -> str:
+    """Supported if both hold at every shift; partly if both hold at one, or learning time
+    decreases at every shift; not supported otherwise."""
+    if all(_holds(numbers, s, NEARLY) for s in SHIFTS):
+        return "supported"
+    both, faster = any(_holds(numbers, s, NEARLY) for s in SHIFTS), all(_faster(numbers, s) for s in SHIFTS)
+    return "partly supported" if both or faster else "not supported"
+
+
+def _stricter(numbers) -> str:
+    """Found (within the tolerance) and faster in most seeds at every shift; partly if our reading supports it."""
+    if all(_holds(numbers, s, FOUND, paired=True) for s in SHIFTS):
+        return "supported"
+    return "partly supported" if _reading(numbers) == "supported" else "not supported"
+
+
+def _looser(numbers) -> str:
+    """Both at some shift with 'nearly' as 10 x the tolerance; partly if learning time decreases at some shift."""
+    if any(_holds(numbers, s, LOOSELY) for s in SHIFTS):
+        return "supported"
+    return "partly supported" if any(_faster(numbers, s) for s in SHIFTS) else "not supported"
+
+
+RULE = Rule(
+    reading=Reading(
+        "At each shift of the buttons (0.05, 0.1 and 0.2 down: the paper gives no amount), after the network has "
+        "learned cyclic-square: learning time decreases (median trials to tolerance below a fresh network's of the "
+        "same seed) and after 5 trials the system has nearly found a solution (median over seeds of the largest "
+        "step error on trial 5 within 3 x the tolerance, 0.03). Supported if both hold at every shift; partly "
+        "supported if both hold at one shift, or learning time decreases at every shift; not supported otherwise. "
+        "On the paper's setting (PAPER: steepest descent, momentum 0).",
+        _reading),
+    stricter=Reading(
+        "at every shift the system has found a solution on trial 5 (median error within the tolerance, 0.01) and "
+        "at least 0.8 of the seeds learn in fewer trials than from scratch; partly supported if our reading supports",
+        _stricter),
+    looser=Reading(
+        "at some shift learning time decreases and the median error on trial 5 is within 10 x the tolerance (0.1); "
+        "partly supported if learning time decreases at some shift",
+        _looser),
+)
+"""Written from the paper's words before the runs of issue 16: "learning time for the second
+sequence should decrease ... After only 5 learning trials on the second sequence, the system has
+nearly found a solution"."""
 
 
 def error_after(task, solution, trial: int) -> float:

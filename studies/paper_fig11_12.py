@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from studies._paper import learn, optimum, shown_seed, with_sequences
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 from workbench.task import Task
 
@@ -27,6 +27,62 @@ SHARED = np.array([0.3, 0.0])
 DIFFERENT = 0.1
 """Articulatory distance (units of the [-1, 1] articulatory bounds) beyond which two postures
 count as different: a tenth of the largest step the learned lines take is about this size."""
+
+
+MAJORITY, SOME, MARGIN = 0.5, 0.2, 0.3
+"""Shares of the seeds: a typical network (half), some networks, and the margin by which the
+share with smoothness must exceed the share without it (kappa = 0) for the smoothness constraint
+to be the cause."""
+
+
+def _coarticulation(numbers) -> str:
+    """The reading: supported if at least :data:`MAJORITY` of the seeds coarticulate and that share
+    exceeds the one at kappa = 0 by :data:`MARGIN`; partly if at least :data:`SOME` do; not
+    supported otherwise."""
+    coarticulating = numbers["share coarticulating"]
+    if coarticulating >= MAJORITY and coarticulating - numbers["share coarticulating, kappa = 0"] >= MARGIN:
+        return "supported"
+    return "partly supported" if coarticulating >= SOME else "not supported"
+
+
+def _literal(numbers) -> str:
+    """The stricter reading: nearly every seed coarticulates and without smoothness the postures
+    at the shared button are the same."""
+    if numbers["share coarticulating"] >= 0.8 and numbers["median distance, kappa = 0"] <= DIFFERENT:
+        return "supported"
+    return "partly supported" if numbers["share coarticulating"] >= MAJORITY else "not supported"
+
+
+def _different(numbers) -> str:
+    """The looser reading: the postures differ, whatever the cause."""
+    different = numbers["share different"]
+    return "supported" if different >= MAJORITY else "partly supported" if different >= SOME else "not supported"
+
+
+RULE = Rule(
+    reading=Reading(
+        "A seed coarticulates if its network satisfies both lines (learning runs to the stop condition or 6000 "
+        "trials), its postures at the shared button are more than 0.1 apart, and each line's own posture fits its "
+        "neighbours better than the other line's: swapping it in raises the line's smoothness cost over the two "
+        "steps adjacent to the shared button, for both lines. Supported if at least half of the seeds coarticulate "
+        "and that share is at least 0.3 above the share with kappa = 0 (lambda_gain = 0, no smoothness term): "
+        "the smoothness constraint makes the difference; partly supported if at least 0.2 of the seeds coarticulate "
+        "or half do without the margin over kappa = 0; not supported otherwise. On the paper's setting (PAPER: "
+        "steepest descent, per-pass updates).",
+        _coarticulation),
+    stricter=Reading(
+        "'Because of' as a counterfactual: at least 0.8 of the seeds coarticulate and with kappa = 0 the postures "
+        "at the shared button are the same (median distance over the seeds satisfying both at most 0.1); partly "
+        "supported if at least half coarticulate",
+        _literal),
+    looser=Reading(
+        "The solutions are different, whatever the cause: at least half of the seeds satisfy both lines with "
+        "postures more than 0.1 apart at the shared button (0.2 of them: partly supported)",
+        _different),
+)
+"""Written from the paper's words before the runs of issue 16: "because of the smoothness
+constraint, the inverse kinematic solutions found by the network are different in the two
+figures"."""
 
 
 def lines_task() -> Task:
