@@ -23,6 +23,7 @@ from workbench.provenance import describe
 from workbench.reproduction import (
     HEADLINE_WORDS,
     SHORT_CLAIM_WORDS,
+    VERDICTS,
     Finding,
     Measure,
     PaperStudy,
@@ -34,6 +35,7 @@ from workbench.reproduction import (
     words,
     write_paper_summaries,
 )
+from workbench.standard_tasks import load_task
 
 SEEDS = 3
 
@@ -84,7 +86,7 @@ def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
     for line in table:
         cells = line.strip("|").split(" | ")
         assert len(cells) == 5 and max(len(c) for c in cells) <= 200, line
-        assert cells[4].strip("* ") in ("supported", "not supported")
+        assert cells[4].strip("* ") in VERDICTS
     for record in records:
         assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
         assert record["verdict"] in text and record["claim"] in text
@@ -194,42 +196,126 @@ def test_fig9_cyclic_square_is_learned_in_the_papers_number_of_trials(findings):
     assert smoothness["optimum"] < rows["smoothness"].min()  # trajopt's optimum is smoother
 
 
-def test_fig10_previous_learning_generalises(findings):
-    record, rows = findings("paper-fig10")
-    assert (rows["error_after_5_warm"] < rows["error_after_5_scratch"]).all()
+@pytest.fixture(scope="module")
+def fig10(tmp_path_factory):
+    """paper-fig10 alone at reduced size: its record, per-seed rows, ablation table and folder."""
+    folder = tmp_path_factory.mktemp("fig10")
+    record = run_paper_study(studies.load("paper-fig10"), folder, SEEDS, quick=True)
+    return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
 
 
-def test_fig11_12_verdict_follows_the_numbers(findings, suite):
-    record, rows = findings("paper-fig11-12")
-    both = rows[rows["satisfied"]]["shared_distance"]
-    assert (record["verdict_level"] == "supported") == bool(len(both) >= 0.8 * SEEDS and both.median() > 0.1)
-    # separate networks per line reach the shared button with different postures
-    assert rows["separate_networks_distance"].median() > 0.1
-    # the figure draws the seed of median distance among the satisfied (among all if none is)
-    title = next(t for t in suite[2] if t.startswith("Figures 11-12"))
-    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), nearest the median", title)
-    pool = both if len(both) else rows["shared_distance"]
-    median = pool.sort_values(kind="stable").iloc[(len(pool) - 1) // 2]
-    assert float(shown[1]) == pytest.approx(median, abs=5e-4)
-    assert rows.shared_distance[rows.seed == int(shown[2])].item() == pytest.approx(median)
+def test_fig10_the_shift_of_0_2_is_shifted_square():
+    from studies.paper_fig10 import shifted_task
+
+    task, stored = shifted_task(0.2), load_task("shifted-square")
+    assert [s.name for s in task.sequences] == [s.name for s in stored.sequences] and task.sequences[0].cyclic
+    assert np.allclose([step.target for step in task.sequences[0].steps],
+                       [step.target for step in stored.sequences[0].steps])
+    assert task.tolerance == stored.tolerance and task.plant.name == stored.plant.name
 
 
-def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(tmp_path, monkeypatch):
-    """At full size 5 of 10 seeds satisfy both lines; their distances' median is not the first
-    satisfied seed's, which the figure used to draw."""
-    drawn = []
-    original = Figure.suptitle
-    monkeypatch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
-    run_paper_study(studies.load("paper-fig11-12"), tmp_path)
-    rows = pd.read_csv(tmp_path / "results.csv")
-    both = rows[rows["satisfied"]].sort_values("shared_distance", kind="stable")
-    median = both.iloc[(len(both) - 1) // 2]
-    assert len(both) >= 3 and median.seed != both.seed.min()
-    shown = re.search(r"postures ([0-9.]+) apart \(learner; seed (\d+), nearest the median of the distance over "
-                      r"the seeds satisfying both", drawn[0])
-    assert int(shown[2]) == median.seed and float(shown[1]) == pytest.approx(median.shared_distance, abs=5e-4)
-    with np.load(tmp_path / "figure_data.npz") as data:
+def test_fig10_previous_learning_generalises_at_every_shift(fig10):
+    from studies.paper_fig10 import NUMBERS, RULE, SHIFTS, rule_numbers
+
+    record, rows, _, _ = fig10
+    paper = rows[rows.momentum == 0.0]
+    for shift in SHIFTS:
+        warm = paper[(paper["shift"] == shift) & (paper.start == "after cyclic-square")].set_index("seed")
+        cold = paper[(paper["shift"] == shift) & (paper.start == "from scratch")].set_index("seed")
+        assert (warm.error_trial_5 < 0.5 * cold.error_trial_5).all(), shift
+        assert warm.trials_to_tolerance.notna().sum() >= cold.trials_to_tolerance.notna().sum()
+    numbers = rule_numbers(rows)
+    assert all(numbers[NUMBERS["warm"].format(s)] < numbers[NUMBERS["scratch"].format(s)] for s in SHIFTS)
+    # the further the shift, the further from a solution on trial 5
+    errors = [numbers[NUMBERS["error"].format(s)] for s in SHIFTS]
+    assert errors == sorted(errors) and errors[-1] > 1.2 * errors[0]
+    assert record["numbers"] == pytest.approx(numbers)
+    assert record["verdict_level"] == RULE.reading.judge(numbers)
+
+
+def test_fig10_momentum_overshoots_where_steepest_descent_falls(fig10):
+    _, _, table, _ = fig10
+    warm = table[(table["shift"] == 0.2) & (table.start == "after cyclic-square")].set_index("momentum")
+    curve = warm[[f"error, trial {t}" for t in range(1, 6)]]
+    steepest, momentum = curve.loc[0.0].to_numpy(), curve.loc[0.9].to_numpy()
+    assert (np.diff(steepest) < 0).all()
+    assert momentum[2:].max() > 1.5 * momentum[1]  # falls on trial 2, then rises again
+    assert momentum[-1] > 2 * steepest[-1]
+
+
+def test_fig10_tables_and_draws_the_first_20_trials(fig10):
+    from studies.paper_fig10 import CURVE, SHIFTS, momenta
+
+    _, rows, table, folder = fig10
+    assert len(rows) == len(momenta(True)) * len(SHIFTS) * 2 * SEEDS
+    assert rows[[f"error_trial_{t}" for t in range(1, CURVE + 1)]].notna().all().all()
+    assert len(table) == len(momenta(True)) * len(SHIFTS) * 2
+    with np.load(folder / "figure_data.npz") as data:
+        assert data["curves"].shape == (len(momenta(True)), len(SHIFTS), 2, SEEDS, CURVE)
+        assert len(data["postures"]) == len(SHIFTS)
+
+
+@pytest.fixture(scope="module")
+def fig11_12(tmp_path_factory):
+    """paper-fig11-12 alone at reduced size: its record, per-seed rows, ablation table and folder."""
+    folder = tmp_path_factory.mktemp("fig11_12")
+    record = run_paper_study(studies.load("paper-fig11-12"), folder, SEEDS, quick=True)
+    return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
+
+
+def test_fig11_12_swap_raise_is_the_change_of_smoothness_next_to_the_shared_button():
+    from studies.paper_fig11_12 import lines_task, shared_steps, swap_raises
+
+    task = lines_task()
+    rng = np.random.default_rng(0)
+    xs = [rng.uniform(-0.5, 0.5, (len(s), task.plant.dof)) for s in task.sequences]
+    (i, j), raises = shared_steps(task), swap_raises(task, xs)
+    for k, (step, other) in enumerate(((i, xs[1][j]), (j, xs[0][i]))):
+        own, before, after = xs[k][step], xs[k][step - 1], xs[k][step + 1]
+        d = other - own  # the swapped posture moves by d: the rise is |d|^2 + d . (2 x_i - x_{i-1} - x_{i+1})
+        assert raises[k] == pytest.approx(d @ d + d @ (2 * own - before - after))
+    xs[1][j] = xs[0][i]  # the same posture in both lines: no rise
+    assert swap_raises(task, xs) == pytest.approx((0.0, 0.0))
+
+
+def test_fig11_12_every_condition_and_seed_is_measured_and_judged(fig11_12):
+    from studies.paper_fig11_12 import CONDITIONS, DIFFERENT, RULE, rule_numbers
+
+    record, rows, table, folder = fig11_12
+    assert list(rows.condition.unique()) == list(CONDITIONS) and len(rows) == len(CONDITIONS) * SEEDS
+    fits = (rows.swap_raise_a > 0) & (rows.swap_raise_b > 0)
+    coarticulates = rows.satisfied & (rows.shared_distance > DIFFERENT) & fits
+    assert (rows.coarticulates == coarticulates).all()
+    for _, line in table.iterrows():  # every seed's distance is in the table
+        distances = rows[rows.condition == line.condition].shared_distance
+        assert line["distance per seed ((unsatisfied))"].count(" ") == SEEDS - 1
+        assert [float(d.strip("()")) for d in line["distance per seed ((unsatisfied))"].split()] == \
+            pytest.approx(distances.to_list(), abs=5e-4)
+    assert record["numbers"] == pytest.approx(rule_numbers(rows, "paper"), nan_ok=True)
+    assert record["verdict_level"] == RULE.reading.judge(rule_numbers(rows, "paper"))
+    with np.load(folder / "figure_data.npz") as data:
+        assert data["distances"].shape == (len(CONDITIONS), SEEDS)
+        assert np.allclose(data["distances"].ravel(), rows.shared_distance)
+
+
+def test_fig11_12_smoothness_term_smooths_and_steepest_descent_learns_slower(fig11_12):
+    _, rows, _, _ = fig11_12
+    by = {name: group.set_index("seed") for name, group in rows.groupby("condition")}
+    for setting in ("paper", "defaults"):
+        assert (by[setting].smoothness < by[f"{setting}, kappa = 0"].smoothness).all(), setting
+    # the paper's steepest descent is far from the lines when momentum 0.9 is near them
+    assert (by["paper"].max_error > 3 * by["defaults"].max_error).all()
+
+
+def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(fig11_12):
+    """The seed of median distance over the paper's setting's satisfied seeds (all seeds if none is)."""
+    _, rows, _, folder = fig11_12
+    paper = rows[rows.condition == "paper"]
+    pool = paper[paper.satisfied] if paper.satisfied.any() else paper
+    median = pool.sort_values("shared_distance", kind="stable").iloc[(len(pool) - 1) // 2]
+    with np.load(folder / "figure_data.npz") as data:
         assert float(data["distance"]) == median.shared_distance
+        assert re.match(rf"seed {median.seed}, nearest the median", str(data["which"]))
 
 
 def test_fig13_the_arm_interpolates_between_learned_positions(findings):
