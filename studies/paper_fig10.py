@@ -223,18 +223,24 @@ def rule_numbers(rows: pd.DataFrame, momentum: float = 0.0) -> dict[str, float]:
     return numbers
 
 
+TABLED = (1, 2, 3, 4, 5, 10, 20)
+"""The trials whose median error the ablation table gives (the rows give all 20)."""
+
+
 def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per (momentum, shift, start): the median error on trials 1-5, 10 and 20, the median
-    trials to tolerance (inf: most seeds never reached it), how many seeds reached it, and the
-    share faster than from scratch."""
+    """One row per (momentum, shift): the median error after cyclic-square on the trials
+    :data:`TABLED` and from scratch on trial 5, the median trials to tolerance of both (inf: most
+    seeds never reached it), how many seeds reached it, and the share faster after cyclic-square."""
     table = []
-    for (momentum, shift, start), group in rows.groupby(["momentum", "shift", "start"], sort=False):
-        numbers = rule_numbers(rows, momentum)
-        row = {"momentum": momentum, "shift": shift, "start": start}
-        row |= {f"error, trial {t}": float(group[f"error_trial_{t}"].median()) for t in (1, 2, 3, 4, 5, 10, 20)}
-        row |= {"trials to tolerance (median)": float(np.median(_reached(group.trials_to_tolerance))),
-                "reached tolerance": int(group.trials_to_tolerance.notna().sum()),
-                "share faster than from scratch": number(numbers, "faster", shift) if start == STARTS[0] else np.nan}
+    for (momentum, shift), group in rows.groupby(["momentum", "shift"], sort=False):
+        warm, cold = group[group.start == STARTS[0]], group[group.start == STARTS[1]]
+        row = {"momentum": momentum, "shift": shift}
+        row |= {f"error, trial {t}": float(warm[f"error_trial_{t}"].median()) for t in TABLED}
+        row |= {f"from scratch: error, trial {AFTER}": float(cold[f"error_trial_{AFTER}"].median())}
+        for name, runs in (("", warm), ("from scratch: ", cold)):
+            row |= {f"{name}trials to tolerance": float(np.median(_reached(runs.trials_to_tolerance))),
+                    f"{name}seeds reaching it": int(runs.trials_to_tolerance.notna().sum())}
+        row["share faster"] = number(rule_numbers(rows, momentum), "faster", shift)
         table.append(row)
     return pd.DataFrame(table)
 
@@ -261,16 +267,16 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     errors = ", ".join(f"{number(numbers, 'error', s):.3f}" for s in SHIFTS)
     trials = ", ".join(f"{number(numbers, 'warm', s):.0f} against {number(numbers, 'scratch', s):.0f}" for s in SHIFTS)
     table = ablation_table(rows)
-    warm_table = table[(table.start == STARTS[0]) & (table["shift"] == max(SHIFTS))].set_index("momentum")
-    by_momentum = ", ".join(f"{warm_table.loc[m, f'error, trial {AFTER}']:.3f} at momentum {m:g}"
-                            for m in momenta(quick))
+    furthest = table[table["shift"] == max(SHIFTS)].set_index("momentum")
+    by_momentum = ", ".join(f"{furthest.loc[m, f'error, trial {AFTER}']:.3f} at momentum {m:g}" for m in momenta(quick))
+    readings = "; ".join(f"momentum {m:g}: {RULE.reading.judge(rule_numbers(rows, m))}" for m in momenta(quick)[1:])
     verdict = (f"On the paper's setting (steepest descent), after cyclic-square, the median error on trial {AFTER} "
                f"of the square shifted down by {', '.join(f'{s:g}' for s in SHIFTS)} is {errors} ('nearly': within "
                f"{NEARLY * TOLERANCE:g}); trials to tolerance {trials} from scratch (medians). At shift "
-               f"{max(SHIFTS):g} the error on trial {AFTER} is {by_momentum}.")
+               f"{max(SHIFTS):g} the error on trial {AFTER} is {by_momentum} (the reading's verdict with {readings}).")
     faster = sum(_faster(numbers, s) for s in SHIFTS)
-    headline = (f"trial-{AFTER} error {errors} at shifts {', '.join(f'{s:g}' for s in SHIFTS)} ('nearly': "
-                f"{NEARLY * TOLERANCE:g}); faster than from scratch at {faster} of {len(SHIFTS)}")
+    headline = (f"trial-{AFTER} error {errors} at shifts {', '.join(f'{s:g}' for s in SHIFTS)} ('nearly' "
+                f"{NEARLY * TOLERANCE:g}); faster than scratch at {faster}/{len(SHIFTS)}")
     params = {"learner, paper's setting": learner(quick, **overrides(0.0, quick)).param_dict(),
               "on the shifted squares": TO_TOLERANCE, "momentum ablations": {"momentum": list(momenta(quick)[1:])}}
     return Finding(measures, verdict, headline, rows, figure_data(rows, warm[0.0], seeds, momenta(quick)),

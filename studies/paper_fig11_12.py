@@ -147,7 +147,10 @@ def swap_raises(task: Task, xs: list[np.ndarray]) -> tuple[float, float]:
     """Per line, how much its smoothness ``1/2 sum_i |x_i - x_{i-1}|^2`` (articulatory units
     squared) rises when its posture at the shared button is replaced by the other line's: only the
     two steps adjacent to the shared button change. Positive: its own posture fits its
-    neighbours better than the other line's does."""
+    neighbours better than the other line's does. With ``d`` the move from its own posture
+    ``x_i`` to the other's, the rise is ``|d|^2 + d . (2 x_i - x_{i-1} - x_{i+1})``: positive for
+    almost any ``d`` much longer than the line's bend at the button, so between postures far
+    apart the test says little that the distance does not; the comparison with kappa = 0 does."""
     steps = shared_steps(task)
     raises = []
     for k, (sequence, step) in enumerate(zip(task.sequences, steps)):

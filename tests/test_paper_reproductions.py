@@ -235,7 +235,7 @@ def test_fig10_previous_learning_generalises_at_every_shift(fig10):
 
 def test_fig10_momentum_overshoots_where_steepest_descent_falls(fig10):
     _, _, table, _ = fig10
-    warm = table[(table["shift"] == 0.2) & (table.start == "after cyclic-square")].set_index("momentum")
+    warm = table[table["shift"] == 0.2].set_index("momentum")
     curve = warm[[f"error, trial {t}" for t in range(1, 6)]]
     steepest, momentum = curve.loc[0.0].to_numpy(), curve.loc[0.9].to_numpy()
     assert (np.diff(steepest) < 0).all()
@@ -246,10 +246,11 @@ def test_fig10_momentum_overshoots_where_steepest_descent_falls(fig10):
 def test_fig10_tables_and_draws_the_first_20_trials(fig10):
     from studies.paper_fig10 import CURVE, SHIFTS, momenta
 
-    _, rows, table, folder = fig10
+    record, rows, table, folder = fig10
+    assert 0 < words(record["headline"]) < HEADLINE_WORDS
     assert len(rows) == len(momenta(True)) * len(SHIFTS) * 2 * SEEDS
     assert rows[[f"error_trial_{t}" for t in range(1, CURVE + 1)]].notna().all().all()
-    assert len(table) == len(momenta(True)) * len(SHIFTS) * 2
+    assert len(table) == len(momenta(True)) * len(SHIFTS)
     with np.load(folder / "figure_data.npz") as data:
         assert data["curves"].shape == (len(momenta(True)), len(SHIFTS), 2, SEEDS, CURVE)
         assert len(data["postures"]) == len(SHIFTS)
@@ -282,6 +283,7 @@ def test_fig11_12_every_condition_and_seed_is_measured_and_judged(fig11_12):
     from studies.paper_fig11_12 import CONDITIONS, DIFFERENT, RULE, rule_numbers
 
     record, rows, table, folder = fig11_12
+    assert 0 < words(record["headline"]) < HEADLINE_WORDS
     assert list(rows.condition.unique()) == list(CONDITIONS) and len(rows) == len(CONDITIONS) * SEEDS
     fits = (rows.swap_raise_a > 0) & (rows.swap_raise_b > 0)
     coarticulates = rows.satisfied & (rows.shared_distance > DIFFERENT) & fits
