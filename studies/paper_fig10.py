@@ -173,13 +173,14 @@ def learning_measures(task: Task, solution) -> tuple[np.ndarray, float]:
 
 
 def condition_rows(task: Task, shift: float, momentum: float, start: str, seeds: list[int],
-                   solutions) -> pd.DataFrame:
-    """One row per seed: the condition, the trials to tolerance (NaN: not within the trials run),
-    the trials run and the errors on trials 1 .. :data:`CURVE`."""
+                   solutions, first_trials) -> pd.DataFrame:
+    """One row per seed: the condition, the trials the network spent on cyclic-square before
+    (``first_trials``, NaN from scratch), the trials to tolerance (NaN: not within the trials
+    run), the trials run and the errors on trials 1 .. :data:`CURVE`."""
     measured = [learning_measures(task, s) for s in solutions]
     errors = np.array([curve for curve, _ in measured])
     rows = pd.DataFrame({
-        "shift": shift, "momentum": momentum, "start": start, "seed": seeds,
+        "shift": shift, "momentum": momentum, "start": start, "seed": seeds, "trials_on_cyclic_square": first_trials,
         "trials_to_tolerance": [first for _, first in measured],
         "trials_run": [s.info["trials"] for s in solutions],
     })
@@ -191,15 +192,15 @@ def run_momentum(momentum: float, seeds: list[int], quick: bool) -> tuple[pd.Dat
     (from a copy of it) up to :data:`TO_TOLERANCE`; fresh networks learn each shifted square
     likewise. The rows of both, and per shift the solutions after cyclic-square."""
     method = learner(quick, **overrides(momentum, quick), warm_start=True)
-    method.solve_many(load_task("cyclic-square"), seeds)
+    first_trials = [s.info["trials"] for s in method.solve_many(load_task("cyclic-square"), seeds)]
     method.params = replace(method.params, **TO_TOLERANCE)
     frames, warm = [], {}
     for shift in SHIFTS:
         task = shifted_task(shift)
         warm[shift] = copy.deepcopy(method).solve_many(task, seeds)
         cold = learner(quick, **overrides(momentum, quick), **TO_TOLERANCE).solve_many(task, seeds)
-        frames += [condition_rows(task, shift, momentum, STARTS[0], seeds, warm[shift]),
-                   condition_rows(task, shift, momentum, STARTS[1], seeds, cold)]
+        frames += [condition_rows(task, shift, momentum, STARTS[0], seeds, warm[shift], first_trials),
+                   condition_rows(task, shift, momentum, STARTS[1], seeds, cold, np.nan)]
     return pd.concat(frames, ignore_index=True), warm
 
 
@@ -228,13 +229,15 @@ TABLED = (1, 2, 3, 4, 5, 10, 20)
 
 
 def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per (momentum, shift): the median error after cyclic-square on the trials
-    :data:`TABLED` and from scratch on trial 5, the median trials to tolerance of both (inf: most
-    seeds never reached it), how many seeds reached it, and the share faster after cyclic-square."""
+    """One row per (momentum, shift): the median trials spent on cyclic-square first, the median
+    error after it on the trials :data:`TABLED` and from scratch on trial 5, the median trials to
+    tolerance of both (inf: most seeds never reached it), how many seeds reached it, and the share
+    faster after cyclic-square."""
     table = []
     for (momentum, shift), group in rows.groupby(["momentum", "shift"], sort=False):
         warm, cold = group[group.start == STARTS[0]], group[group.start == STARTS[1]]
-        row = {"momentum": momentum, "shift": shift}
+        row = {"momentum": momentum, "shift": shift,
+               "trials on cyclic-square (median)": float(warm.trials_on_cyclic_square.median())}
         row |= {f"error, trial {t}": float(warm[f"error_trial_{t}"].median()) for t in TABLED}
         row |= {f"from scratch: error, trial {AFTER}": float(cold[f"error_trial_{AFTER}"].median())}
         for name, runs in (("", warm), ("from scratch: ", cold)):
