@@ -1,9 +1,12 @@
 """``paper-fig9``: learning the cyclic sequence of Figure 8, postures during learning as Figure 9.
 
-Manipulator I learns ``cyclic-square`` (four buttons, counterclockwise) with the paper's rule.
-Measured per seed: the learning trial at which every step's error first lies within the task's
-tolerance (the paper: trial 77), whether the recall (the network running freely on its plan)
-satisfies the task, and the smoothness of the recalled trajectory beside ``trajopt``'s optimum.
+Manipulator I learns ``cyclic-square`` (four buttons, counterclockwise) with the paper's rule:
+:data:`~methods.sequential_network.params.PAPER` (steepest descent, eq. 4), with our learning
+rate ``alpha = 1`` (the paper gives none). Measured per seed: the learning trial at which every
+step's error first lies within the task's tolerance (the paper: trial 77), whether the recall
+(the network running freely on its plan) satisfies the task, and the smoothness of the recalled
+trajectory beside ``trajopt``'s optimum. Beside it (the ablations): steepest descent at
+``alpha = 3`` and ``10``, and the learner's defaults (momentum 0.9, ours).
 """
 
 from __future__ import annotations
@@ -27,10 +30,62 @@ from studies._paper import (
 )
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from methods.sequential_network.params import PAPER
+from workbench.registry import make
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_TRIAL = 77
+SATISFIED = 0.8
+"""The share of seeds whose recall must satisfy the task."""
+
+SETTINGS: dict[str, dict] = {
+    "paper's rule, alpha 1": dict(PAPER),
+    "paper's rule, alpha 3": dict(PAPER, learning_rate=3.0),
+    "paper's rule, alpha 10": dict(PAPER, learning_rate=10.0),
+    "defaults (momentum 0.9)": {},
+}
+"""The settings run, by name: the first is the reading's (the paper's rule with our alpha = 1),
+the others its ablations (alpha is not the paper's; momentum is not the paper's)."""
+READING = next(iter(SETTINGS))
+
+
+def _by_77(numbers, median: float, q3: float, share: float = SATISFIED, prefix: str = "") -> bool:
+    """Whether the setting ``prefix`` (the reading's if empty) solves the sequence by trial 77:
+    median trials to tolerance within ``median`` x 77, 75th percentile within ``q3`` x 77, and
+    at least ``share`` of the seeds satisfied in recall."""
+    return (numbers[prefix + "median trials"] <= median * PAPER_TRIAL and numbers[prefix + "q3 trials"] <= q3 * PAPER_TRIAL
+            and numbers[prefix + "share satisfied"] >= share)
+
+
+def _reading(numbers) -> str:
+    if _by_77(numbers, 1.0, 1.5):
+        return "supported"
+    return "partly supported" if _by_77(numbers, 2.0, np.inf) else "not supported"
+
+
+def _stricter(numbers) -> str:
+    return "supported" if _by_77(numbers, 1.0, 1.0, share=1.0) and numbers["max trials"] <= 1.5 * PAPER_TRIAL \
+        else "not supported"
+
+
+def _looser(numbers) -> str:
+    """The reading's verdict on the best of the settings run (any unstated alpha, or momentum)."""
+    verdicts = [_reading({k[len(f"{name}: "):]: v for k, v in numbers.items() if k.startswith(f"{name}: ")})
+                for name in SETTINGS]
+    return min(verdicts, key=("supported", "partly supported", "not supported").index)
+
+
+RULE = Rule(
+    reading=Reading(
+        "under the paper's rule (steepest descent) at alpha = 1: supported if the median trials to tolerance "
+        f"over seeds is <= 77 and the 75th percentile <= 1.5 x 77 = 115.5, with >= {SATISFIED:.0%} of seeds "
+        "satisfied in recall; partly supported if the median is <= 2 x 77 = 154 with as many satisfied; "
+        "otherwise not supported", _reading),
+    stricter=Reading("every seed satisfied, median <= 77 and every seed's trials to tolerance <= 115.5", _stricter),
+    looser=Reading("the reading applied to the best of the settings run (steepest descent at alpha = 1, 3 or 10, "
+                   "or the defaults' momentum 0.9): the paper's alpha is not stated", _looser),
+)
 
 
 def panel_trials(solved_at: int) -> list[int]:
