@@ -139,3 +139,14 @@ def draw_error_bands(ax, curves: dict[str, list[np.ndarray]], tolerance: float, 
     ax.set_ylabel("largest step error (workspace units)")
     ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)
+
+
+def setting_params(reading: dict, ablations: dict[str, dict] | None = None) -> dict[str, dict]:
+    """A finding's ``params``: the learner's full parameters for the reading's overrides
+    (``learner``) and, per ablation, the parameters in which its setting differs from them."""
+    full = make("sequential-network", **reading).param_dict()
+    params = {"learner": full}
+    for name, overrides in (ablations or {}).items():
+        other = make("sequential-network", **overrides).param_dict()
+        params[f"ablation {name}"] = {k: v for k, v in other.items() if v != full[k]}
+    return params

@@ -23,7 +23,9 @@ from studies._paper import (
     draw_error_bands,
     error_curve,
     learn,
+    learner,
     optimum,
+    setting_params,
     shown_seed,
     trial_postures,
     trials_to_tolerance,
@@ -31,7 +33,6 @@ from studies._paper import (
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from methods.sequential_network.params import PAPER
-from workbench.registry import make
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
@@ -50,12 +51,12 @@ the others its ablations (alpha is not the paper's; momentum is not the paper's)
 READING = next(iter(SETTINGS))
 
 
-def _by_77(numbers, median: float, q3: float, share: float = SATISFIED, prefix: str = "") -> bool:
-    """Whether the setting ``prefix`` (the reading's if empty) solves the sequence by trial 77:
-    median trials to tolerance within ``median`` x 77, 75th percentile within ``q3`` x 77, and
-    at least ``share`` of the seeds satisfied in recall."""
-    return (numbers[prefix + "median trials"] <= median * PAPER_TRIAL and numbers[prefix + "q3 trials"] <= q3 * PAPER_TRIAL
-            and numbers[prefix + "share satisfied"] >= share)
+def _by_77(numbers, median: float, q3: float, share: float = SATISFIED) -> bool:
+    """Whether a setting solves the sequence by trial 77: median trials to tolerance within
+    ``median`` x 77, 75th percentile within ``q3`` x 77, and at least ``share`` of the seeds
+    satisfied in recall."""
+    return (numbers["median trials"] <= median * PAPER_TRIAL and numbers["q3 trials"] <= q3 * PAPER_TRIAL
+            and numbers["share satisfied"] >= share)
 
 
 def _reading(numbers) -> str:
@@ -93,31 +94,76 @@ def panel_trials(solved_at: int) -> list[int]:
     return sorted({1, max(1, solved_at // 4), max(1, solved_at // 2), solved_at})
 
 
-def reproduce(seeds: list[int], quick: bool) -> Finding:
-    task = load_task("cyclic-square")
-    _, solutions, metrics = learn(task, seeds, quick)
-    best = optimum(task, quick)
+def _run(task, seeds: list[int], quick: bool, overrides: dict) -> tuple[list, np.ndarray, pd.DataFrame]:
+    """Learn ``task`` with ``overrides``, one network per seed: the solutions, the trials to
+    tolerance and the per-seed table."""
+    _, solutions, metrics = learn(task, seeds, quick, **overrides)
     trials = np.array([trials_to_tolerance(task, s) for s in solutions], dtype=float)
     rows = pd.DataFrame({
         "seed": seeds, "trials_to_tolerance": trials,
         "satisfied": [m.satisfied for m in metrics], "max_error": [m.max_error for m in metrics],
         "smoothness": [m.smoothness for m in metrics], "trials": [s.info["trials"] for s in solutions],
     })
+    return solutions, trials, rows
+
+
+def _never(value: float, trials: np.ndarray) -> float:
+    """``value``, a percentile of ``trials``, or inf where it lies beyond every finite one."""
+    finite = trials[np.isfinite(trials)]
+    return float(value) if finite.size and value <= finite.max() else np.inf
+
+
+def _numbers(rows: pd.DataFrame) -> dict[str, float]:
+    """What the rule reads of one setting: the median, 75th percentile and largest trials to
+    tolerance over seeds (a seed that never reaches tolerance counts as infinitely many) and
+    the share satisfied in recall."""
+    trials = rows.trials_to_tolerance.fillna(np.inf).to_numpy()
+    never = np.finfo(float).max  # np.percentile would subtract inf from inf
+    median, q3 = np.percentile(np.minimum(trials, never), [50, 75])
+    return {"median trials": _never(median, trials), "q3 trials": _never(q3, trials),
+            "max trials": float(trials.max()), "share satisfied": float(rows.satisfied.mean())}
+
+
+def _trials_text(median: float) -> str:
+    """A median trial count in words: ``never`` where most seeds do not reach tolerance."""
+    return f"{median:.0f}" if np.isfinite(median) else "never (most seeds do not reach tolerance)"
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
+    task = load_task("cyclic-square")
+    best = optimum(task, quick)
+    runs = {name: _run(task, seeds, quick, overrides) for name, overrides in SETTINGS.items()}
+    solutions, trials, rows = runs[READING]
+    numbers = _numbers(rows) | {f"{name}: {key}": value for name, (_, _, r) in runs.items()
+                                for key, value in _numbers(r).items()}
+    ablations = pd.DataFrame([{"setting": name, "alpha": learner(quick, **SETTINGS[name]).params.learning_rate,
+                               "momentum": learner(quick, **SETTINGS[name]).params.momentum,
+                               "median_trials_to_tolerance": numbers[f"{name}: median trials"],
+                               "q3_trials_to_tolerance": numbers[f"{name}: q3 trials"],
+                               "seeds_reaching_tolerance": int(np.isfinite(t).sum()),
+                               "share_satisfied": float(r.satisfied.mean()),
+                               "median_smoothness": float(r.smoothness.median()),
+                               "verdict_of_the_reading": _reading(_numbers(r))}
+                              for name, (_, t, r) in runs.items()])
     measures = [
         Measure.of("trials to tolerance", trials, paper=PAPER_TRIAL),
-        Measure.share("satisfied in recall", [m.satisfied for m in metrics]),
-        Measure.of("smoothness of the recall (articulatory units^2)", [m.smoothness for m in metrics],
+        Measure.share("satisfied in recall", rows.satisfied),
+        Measure.of("smoothness of the recall (articulatory units^2)", rows.smoothness,
                    optimum=best.metrics.smoothness),
     ]
-    median = float(np.nanmedian(trials)) if np.isfinite(trials).any() else np.nan
-    share = float(np.mean([m.satisfied for m in metrics]))
-    supported = bool(np.isfinite(median) and median <= 2 * PAPER_TRIAL and share >= 0.8)
-    verdict = (f"Median {median:.0f} trials to tolerance (paper: by trial {PAPER_TRIAL}); "
-               f"{share:.0%} of seeds satisfied in recall; smoothness {np.median(rows.smoothness):.3f} "
-               f"against trajopt's optimum {best.metrics.smoothness:.3f}.")
-    headline = (f"{median:.0f} trials to tolerance (median; paper {PAPER_TRIAL}); {share:.0%} satisfied; "
-                f"smoothness {np.median(rows.smoothness):.3f}, trajopt {best.metrics.smoothness:.3f}")
-    return Finding(measures, verdict, headline, rows, _figure_data(task, solutions, trials, seeds), supported=supported)
+    median, q3, share = numbers["median trials"], numbers["q3 trials"], numbers["share satisfied"]
+    alpha3, alpha10, defaults = (_trials_text(numbers[f"{name}: median trials"]) for name in list(SETTINGS)[1:])
+    verdict = (f"Under the paper's rule (steepest descent, alpha 1): median {median:.0f} trials to tolerance, 75th "
+               f"percentile {q3:.0f} (paper: by trial {PAPER_TRIAL}); {share:.0%} of seeds satisfied in recall; "
+               f"smoothness {rows.smoothness.median():.3f} against trajopt's optimum {best.metrics.smoothness:.3f}. "
+               f"Steepest descent at alpha 3 and 10: medians {alpha3} and {alpha10}; the defaults' momentum 0.9 "
+               f"(ours): {defaults}.")
+    headline = (f"paper's rule: {median:.0f} trials to tolerance (median; paper {PAPER_TRIAL}), {share:.0%} satisfied; "
+                f"momentum 0.9: {defaults}")
+    params = setting_params(SETTINGS[READING], {name: o for name, o in SETTINGS.items() if name != READING})
+    data = _figure_data(task, solutions, trials, seeds) | curves_data(
+        "defaults_curves", [error_curve(task, s) for s in runs["defaults (momentum 0.9)"][0]])
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def _figure_data(task, solutions, trials, seeds: list[int]) -> dict[str, np.ndarray]:
@@ -135,7 +181,8 @@ def _figure_data(task, solutions, trials, seeds: list[int]) -> dict[str, np.ndar
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
-    """Figure 9: one seed's postures on chosen learning trials; and the error against trial."""
+    """Figure 9: one seed's postures on chosen learning trials (the paper's rule); and the error
+    against trial, the paper's rule (``curves``) beside the defaults (``defaults_curves``)."""
     task = load_task("cyclic-square")
     chosen = data["trials"]
     figure = Figure(figsize=(3.3 * len(chosen), 3.6), layout="constrained")
@@ -146,7 +193,8 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     paths = save_figure(figure, figures / "fig9_postures")
     figure = Figure(figsize=(5.5, 3.6), layout="constrained")
     ax = figure.subplots()
-    draw_error_bands(ax, {"cyclic-square": data_curves(data, "curves")}, task.tolerance,
+    draw_error_bands(ax, {"paper's rule (steepest descent, alpha 1)": data_curves(data, "curves"),
+                          "defaults (momentum 0.9, ours)": data_curves(data, "defaults_curves")}, task.tolerance,
                      mark=(PAPER_TRIAL, f"paper: solved by trial {PAPER_TRIAL}"))
     ax.set_title("cyclic-square: error during learning", fontsize=9)
     return paths + save_figure(figure, figures / "fig9_error")
@@ -158,7 +206,10 @@ STUDY = PaperStudy(
     claim="As can be seen in the last panel, by trial 77 the system has found a solution for the "
           "sequential imitation problem.",
     short_claim="By trial 77 the network has solved the cyclic sequence.",
-    measured="trials to tolerance, recall satisfied, smoothness beside trajopt; postures at chosen trials",
+    measured="trials to tolerance under the paper's rule, recall satisfied, smoothness beside trajopt; postures at "
+             "chosen trials; other learning rates and momentum beside it",
     reproduce=reproduce,
     draw=draw,
+    ablations=tuple(name for name in SETTINGS if name != READING),
+    rule=RULE,
 )
