@@ -59,7 +59,7 @@ def _judge(numbers, between: float, share: float, every_seed: bool = False) -> s
     kept = numbers["median largest distance to the learned positions / side"] <= between
     if interpolated >= share and kept:
         return "supported"
-    return "partly supported" if interpolated >= share or interpolated >= 0.5 else "not supported"
+    return "partly supported" if interpolated >= 0.5 else "not supported"
 
 
 RULE = Rule(
@@ -79,3 +79,149 @@ RULE = Rule(
 )
 THRESHOLDS = (0.1, BETWEEN, 0.5)
 """The fractions of the segment's length the three readings count as between."""
+
+
+def segment_offsets(points: np.ndarray, learned: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For in-between endpoint ``k`` of ``points`` (16, 2; not a multiple of :data:`SPLIT`): its
+    distance to the segment from learned position ``k // SPLIT`` to the next (cyclic), its
+    projection's fraction along it, and the segment's length."""
+    distances, fractions, lengths = [], [], []
+    for k, point in enumerate(points):
+        if k % SPLIT == 0:
+            continue
+        a, b = learned[k // SPLIT], learned[(k // SPLIT + 1) % len(learned)]
+        t = float(np.dot(point - a, b - a) / np.dot(b - a, b - a))
+        distances.append(float(np.linalg.norm(point - (a + np.clip(t, 0, 1) * (b - a)))))
+        fractions.append(t)
+        lengths.append(float(np.linalg.norm(b - a)))
+    return np.array(distances), np.array(fractions), np.array(lengths)
+
+
+def _variant(method, task, variant: str) -> np.ndarray:
+    """The learned networks' 16 outputs (B, 16, dof) with the phase cut to a quarter, and the
+    modulus to its fourth root too for ``phase / 4, r^(1/4)``."""
+    dynamics = method.learned_.net.dynamics
+    phase, radius = math.atan2(dynamics.xi, dynamics.mu), math.hypot(dynamics.mu, dynamics.xi)
+    return method.recall(task, n_steps=SPLIT * len(task.sequences[0]), phase=phase / SPLIT,
+                         radius=radius ** (1 / SPLIT) if "r^" in variant else None)[0]
+
+
+def _rows(task, seeds, metrics, learned_x, xs, side: float) -> pd.DataFrame:
+    """Per seed: whether the ordinary recall is satisfied, the largest distance of every fourth
+    output to its learned position (and over ``side``), and per threshold of
+    :data:`THRESHOLDS` the share of in-between endpoints between their learned positions."""
+    rows = []
+    for seed, metric, x_learned, x in zip(seeds, metrics, learned_x, xs):
+        learned, points = task.plant.fk(x_learned), task.plant.fk(x)
+        kept = float(np.linalg.norm(points[::SPLIT] - learned, axis=1).max())
+        distance, fraction, length = segment_offsets(points, learned)
+        on = (fraction >= 0) & (fraction <= 1)
+        rows.append({"seed": seed, "learned_satisfied": metric.satisfied, "largest_distance_to_learned": kept,
+                     "largest_distance_to_learned_over_side": kept / side,
+                     "max_segment_distance": distance.max(), "mean_segment_distance": distance.mean(),
+                     **{f"share_between_{f:g}": float(np.mean(on & (distance <= f * length))) for f in THRESHOLDS}})
+    return pd.DataFrame(rows)
+
+
+def _numbers(rows: pd.DataFrame) -> dict[str, float]:
+    """What the rule reads of one variant's table."""
+    return {"median largest distance to the learned positions / side":
+            float(rows.largest_distance_to_learned_over_side.median()),
+            **{f"median share between at {f:g}": float(rows[f"share_between_{f:g}"].median()) for f in THRESHOLDS},
+            **{f"least share between at {f:g}": float(rows[f"share_between_{f:g}"].min()) for f in THRESHOLDS}}
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
+    task = load_task("cyclic-square")
+    buttons = np.array([step.target for step in task.sequences[0].steps])
+    side = float(np.linalg.norm(buttons[1] - buttons[0]))
+    tables, outputs = {}, {}
+    for learner_name, overrides in LEARNERS.items():
+        method, _, metrics = learn(task, seeds, quick, **overrides)
+        learned_x = method.recall(task)[0]
+        for variant in VARIANTS:
+            xs = _variant(method, task, variant)
+            tables[learner_name, variant] = _rows(task, seeds, metrics, learned_x, xs, side)
+            outputs[learner_name, variant] = (learned_x, xs)
+    reading = (next(iter(LEARNERS)), VARIANTS[0])
+    rows = tables[reading]
+    numbers = _numbers(rows)
+    ablations = pd.DataFrame([{"networks": learner_name, "reparameterisation": variant,
+                               "seeds_satisfied_before": int(t.learned_satisfied.sum()),
+                               "median_largest_distance_to_learned": float(t.largest_distance_to_learned.median()),
+                               "median_max_segment_distance": float(t.max_segment_distance.median()),
+                               **{f"median_share_between_{f:g}": float(t[f"share_between_{f:g}"].median())
+                                  for f in THRESHOLDS},
+                               "verdict_of_the_reading": _judge(_numbers(t), BETWEEN, SHARE)}
+                              for (learner_name, variant), t in tables.items()])
+    measures = [
+        Measure.share("ordinary recall satisfied (the learned positions)", rows.learned_satisfied),
+        Measure.of("largest distance of every 4th output to its learned position", rows.largest_distance_to_learned),
+        Measure.of("largest distance of an in-between endpoint to its segment", rows.max_segment_distance),
+        Measure.of("mean distance of the in-between endpoints to their segments", rows.mean_segment_distance),
+        Measure.of(f"share of in-between endpoints between their learned positions ({BETWEEN} x the segment)",
+                   rows[f"share_between_{BETWEEN:g}"]),
+    ]
+    share, kept = numbers[f"median share between at {BETWEEN:g}"], float(rows.largest_distance_to_learned.median())
+    radius = ablations.set_index(["networks", "reparameterisation"]).loc[(reading[0], VARIANTS[1])]
+    verdict = (f"With the phase cut to a quarter and r unchanged, {share:.0%} of the in-between endpoints lie "
+               f"between their two learned positions (median over seeds; within {BETWEEN} x the segment, "
+               f"{BETWEEN * side:g} for the side {side:g}), at most {rows.max_segment_distance.median():.3f} from "
+               f"the segment; every fourth output lies within {kept:.3f} of its learned position. With r^(1/4) "
+               f"too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
+               f"{radius.median_largest_distance_to_learned:.3f}.")
+    headline = (f"phase / 4: {share:.0%} of in-between endpoints between learned positions, which are kept within "
+                f"{kept:.3f}; with r^(1/4) {radius[f'median_share_between_{BETWEEN:g}']:.0%}")
+    k, which = shown_seed(rows.max_segment_distance, seeds, "the largest distance to a segment")
+    data = {"which": np.array(which),
+            **{f"{name}_{kind}": np.asarray(outputs[reading[0], variant][i][k])
+               for name, variant in zip(("phase", "radius"), VARIANTS) for i, kind in enumerate(("learned", "postures"))}}
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
+                   params=setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]}))
+
+
+def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
+    """Figure 13 for the seed ``which`` names, one row per reparameterisation (``phase_*``: the
+    phase alone; ``radius_*``: with r^(1/4)): the arm at every output (``*_postures``, 16 x
+    dof) and its endpoint path against the learned positions (``*_learned``, the ordinary
+    recall's 4 postures) and the straight segments joining them."""
+    task, which = load_task("cyclic-square"), data["which"]
+    buttons = np.array([step.target for step in task.sequences[0].steps])
+    figure = Figure(figsize=(9, 8.4), layout="constrained")
+    for (left, right), name, variant in zip(figure.subplots(2, 2), ("phase", "radius"), VARIANTS):
+        x, learned = data[f"{name}_postures"], task.plant.fk(data[f"{name}_learned"])
+        draw_sequence(left, task, task.sequences[0], x, f"16 outputs, {variant}")
+        points = task.plant.fk(x)
+        loop = np.vstack([learned, learned[:1]])
+        right.plot(loop[:, 0], loop[:, 1], ":", color="0.5", label="segments joining the learned positions")
+        path = np.vstack([points, points[:1]])
+        right.plot(path[:, 0], path[:, 1], "-", color="tab:blue", label="endpoint path")
+        between = np.delete(points, slice(None, None, SPLIT), 0)
+        right.plot(between[:, 0], between[:, 1], "o", color="tab:blue", ms=4, label="in-between outputs")
+        right.plot(points[::SPLIT, 0], points[::SPLIT, 1], "s", color="navy", ms=6, label="every 4th output")
+        right.plot(learned[:, 0], learned[:, 1], "D", mfc="none", mec="darkorange", ms=8, label="learned positions")
+        right.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=12, mew=1.5, label="buttons")
+        right.set_aspect("equal")
+        right.grid(alpha=0.3)
+        right.legend(fontsize=6)
+        right.set_xlabel("x (workspace units)", fontsize=8)
+        right.set_ylabel("y (workspace units)", fontsize=8)
+        right.set_title(f"{variant}: endpoint path against the learned positions", fontsize=9)
+    figure.suptitle(f"Figure 13: performance when the state trajectory is reparameterised ({which})", fontsize=10)
+    return save_figure(figure, figures / "fig13_interpolation")
+
+
+STUDY = PaperStudy(
+    name="paper-fig13",
+    figure="Fig. 13",
+    claim="the weights mu and xi were modulated so as to change the phase angle by one-fourth. Also, the "
+          "state units were updated four times more frequently than the remainder of the network ... the "
+          "manipulator automatically interpolates between the learned positions.",
+    short_claim="A quarter phase step makes the arm interpolate between learned positions.",
+    measured="with a quarter of the phase over 16 outputs, r unchanged: the in-between endpoints' distance to the "
+             "segments joining the learned positions, and the learned positions kept",
+    reproduce=reproduce,
+    draw=draw,
+    ablations=("the modulus r^(1/4) as well as the phase / 4", "both on networks learned at the defaults"),
+    rule=RULE,
+)
