@@ -1,11 +1,15 @@
-"""``paper-fig7``: many inverse kinematic solutions for one target.
+"""``paper-fig7``: many inverse kinematic solutions for one target, found by one network.
 
 The paper's Figure 7 shows postures "found by the network for the same target point embedded in
-different sequences". Here: the postures at the button (0.3, 0) that networks found when they
-learned ``line-a`` (where it is the third of five buttons along y = 0) and ``line-b`` (the third
-along x = 0.3), one network per line and seed. Measured: how many of those postures are distinct
-(greedily grouped within :data:`~studies.paper_fig11_12.DIFFERENT` articulatory units), the
-largest articulatory distance between two of them, and the largest endpoint error at the button.
+different sequences". Here one network per seed learns, under the paper's rule
+(:data:`~methods.sequential_network.params.PAPER`), the :data:`CONTEXTS`: four sequences of five
+buttons 0.1 apart along lines through the target (0.3, 0) at 0, 45, 90 and 135 degrees (the
+first and third are ``line-a`` and ``line-b``), the target the third button of each. Measured
+per network: in how many contexts its recall reaches the target (within the task's tolerance),
+and how many distinct postures it takes there across those contexts (greedily grouped: a
+posture more than :data:`DIFFERENT` articulatory units from every one kept is a new one).
+Beside it (ablation): the previous measure, the postures of 20 separate networks (``line-a``
+and ``line-b`` learned alone at the defaults, one network per line and seed) pooled.
 """
 
 from __future__ import annotations
@@ -16,16 +20,62 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn
-from studies.paper_fig11_12 import DIFFERENT, SHARED
+from methods.sequential_network.params import PAPER
+from studies._paper import learn, setting_params, shown_seed
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
+from workbench.task import Task
+from workbench.taskfile import task_from_dict
 
-MIDDLE = 2  # the shared button is the third step of both lines
-CONTEXTS = ("line-a", "line-b")
-PER_CONTEXT = 4  # postures drawn per context
+TARGET = np.array([0.3, 0.0])
+ANGLES = (0, 45, 90, 135)
+"""Degrees: the directions of the four lines through the target."""
+MIDDLE = 2  # the target is the third button of every context
+DIFFERENT = 0.1
+"""Articulatory units (Euclidean, six units in [-1, 1]): postures further apart count as distinct."""
+TRIALS = 3000
+"""Learning trials (ours: the paper gives none; four sequences under steepest descent learn slowly),
+with no early stop on stalling before them."""
+SEPARATE = ("line-a", "line-b")
+"""The previous protocol's contexts, one network each."""
+
+
+def _reading(numbers) -> str:
+    if numbers["share of networks reaching the target in every context"] >= 0.8 \
+            and numbers["median distinct postures among reached contexts"] >= 3:
+        return "supported"
+    return "partly supported" if numbers["median distinct postures among reached contexts"] >= 2 else "not supported"
+
+
+def _stricter(numbers) -> str:
+    every = numbers["share of networks reaching the target in every context"] == 1.0
+    return "supported" if every and numbers["median distinct postures at 0.2 among reached contexts"] >= 4 \
+        else "not supported"
+
+
+def _looser(numbers) -> str:
+    distinct = numbers["median distinct postures among contexts within 5 tolerances"]
+    if distinct >= 2:
+        return "supported"
+    return "partly supported" if numbers["most distinct postures among contexts within 5 tolerances"] >= 2 \
+        else "not supported"
+
+
+RULE = Rule(
+    reading=Reading(
+        "one network per seed learning the four contexts under the paper's rule: supported if >= 80% of the "
+        "networks reach the target (recall within the task's tolerance, 0.01) in all four contexts and the "
+        f"median network takes >= 3 distinct postures there (more than {DIFFERENT} articulatory units apart) "
+        "among the contexts it reaches; partly supported if the median network takes >= 2; otherwise not "
+        "supported (one posture per network, or the target not reached)", _reading),
+    stricter=Reading("every network reaches the target in all four contexts, with four postures more than 0.2 "
+                     "apart (the median network)", _stricter),
+    looser=Reading("counting the contexts where the recall is within 5 tolerances (0.05) of the target: "
+                   "supported if the median network takes >= 2 distinct postures there; partly supported if "
+                   "some network does", _looser),
+)
 
 
 def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
