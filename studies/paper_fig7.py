@@ -78,6 +78,16 @@ RULE = Rule(
 )
 
 
+def contexts() -> Task:
+    """The four contexts as one task: five buttons 0.1 apart along each line of :data:`ANGLES`
+    through :data:`TARGET`, the target the third."""
+    def line(degrees: float) -> list[list[float]]:
+        direction = np.array([np.cos(np.radians(degrees)), np.sin(np.radians(degrees))])
+        return [[float(v) for v in TARGET + (k - MIDDLE) * 0.1 * direction] for k in range(5)]
+    return task_from_dict({"name": "fig7-contexts", "plant": "manipulator-1",
+                           "sequences": [{"name": f"line {a} deg", "targets": line(a)} for a in ANGLES]})
+
+
 def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
     """Indices of postures that are each more than ``radius`` from every earlier kept one."""
     kept: list[int] = []
@@ -87,58 +97,95 @@ def distinct(postures: np.ndarray, radius: float = DIFFERENT) -> list[int]:
     return kept
 
 
-def reproduce(seeds: list[int], quick: bool) -> Finding:
-    rows, postures = [], []
-    for name in CONTEXTS:
+def _network_row(task: Task, seed: int, x: np.ndarray) -> dict:
+    """One network's postures at the target across the contexts (``x``: contexts x dof) and what
+    the rule counts of them."""
+    error = np.linalg.norm(task.plant.fk(x) - TARGET, axis=1)
+    reached, near = error <= task.tolerance, error <= 5 * task.tolerance
+    pairs = [np.linalg.norm(a - b) for i, a in enumerate(x) for b in x[:i]]
+    return {"seed": seed, "contexts_reached": int(reached.sum()), "largest_error_at_target": float(error.max()),
+            "distinct_reached": len(distinct(x[reached])), "distinct_reached_0.2": len(distinct(x[reached], 0.2)),
+            "distinct_within_5_tolerances": len(distinct(x[near])), "distinct_all": len(distinct(x)),
+            "largest_distance": float(max(pairs)), "smallest_distance": float(min(pairs)),
+            **{f"error_{a}deg": float(e) for a, e in zip(ANGLES, error)}}
+
+
+def _separate(seeds: list[int], quick: bool) -> dict:
+    """The previous protocol: ``line-a`` and ``line-b`` learned by separate networks at the
+    defaults, one per line and seed; distinct postures at the target among those satisfied,
+    pooled over the networks."""
+    found = []
+    for name in SEPARATE:
         task = load_task(name)
         _, solutions, metrics = learn(task, seeds, quick)
-        for seed, solution, metric in zip(seeds, solutions, metrics):
-            x = np.asarray(solution.x[0])[MIDDLE]
-            error = float(np.linalg.norm(task.plant.fk(x) - SHARED))
-            rows.append({"context": name, "seed": seed, "satisfied": metric.satisfied, "error_at_button": error,
-                         **{f"x{u + 1}": v for u, v in enumerate(x)}})
-            if metric.satisfied:
-                postures.append((name, seed, x))
-    table = pd.DataFrame(rows)
-    found = np.array([p[2] for p in postures]).reshape(-1, 6)
-    kept = distinct(found)
-    spread = max((np.linalg.norm(a - b) for a in found for b in found), default=np.nan)
+        found += [np.asarray(s.x[0])[MIDDLE] for s, m in zip(solutions, metrics) if m.satisfied]
+    found = np.array(found).reshape(-1, 6)
+    return {"protocol": f"separate networks ({' and '.join(SEPARATE)} alone, defaults)",
+            "networks": 2 * len(seeds), "postures_reaching_target": len(found),
+            "distinct_pooled": len(distinct(found)), "distinct_pooled_0.2": len(distinct(found, 0.2))}
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
+    task = contexts()
+    overrides = dict(PAPER) if quick else dict(PAPER, trials=TRIALS, patience=TRIALS)  # quick: the tests' size
+    _, solutions, _ = learn(task, seeds, quick, **overrides)
+    postures = [np.array([np.asarray(s.x[j])[MIDDLE] for j in range(len(ANGLES))]) for s in solutions]
+    rows = pd.DataFrame([_network_row(task, seed, x) for seed, x in zip(seeds, postures)])
+    numbers = {
+        "share of networks reaching the target in every context": float((rows.contexts_reached == len(ANGLES)).mean()),
+        "median distinct postures among reached contexts": float(rows.distinct_reached.median()),
+        "median distinct postures at 0.2 among reached contexts": float(rows["distinct_reached_0.2"].median()),
+        "median distinct postures among contexts within 5 tolerances": float(rows.distinct_within_5_tolerances.median()),
+        "most distinct postures among contexts within 5 tolerances": float(rows.distinct_within_5_tolerances.max()),
+    }
+    separate = _separate(seeds, quick)
+    reached = np.array([p for x in postures for p, e in zip(x, np.linalg.norm(task.plant.fk(x) - TARGET, axis=1))
+                        if e <= task.tolerance]).reshape(-1, 6)
+    ablations = pd.DataFrame([
+        {"protocol": "one network per seed, four contexts, paper's rule (the reading's)", "networks": len(seeds),
+         # postures at the target within tolerance, distinct ones pooled over all networks
+         "postures_reaching_target": int(rows.contexts_reached.sum()),
+         "distinct_pooled": len(distinct(reached)), "distinct_pooled_0.2": len(distinct(reached, 0.2)),
+         "median_distinct_per_network": numbers["median distinct postures among reached contexts"]},
+        separate | {"median_distinct_per_network": np.nan},
+    ])
     measures = [
-        Measure.share("sequence satisfied (both contexts, all seeds)", table["satisfied"]),
-        Measure.of("distinct postures at (0.3, 0) among the satisfied", [len(kept)]),
-        Measure.of("largest articulatory distance between two of them", [spread]),
-        Measure.of("endpoint error at the button (workspace units)", table["error_at_button"]),
+        Measure.of("contexts (of 4) in which the recall reaches the target", rows.contexts_reached),
+        Measure.of(f"distinct postures (> {DIFFERENT} apart) among the reached contexts", rows.distinct_reached),
+        Measure.of("distinct postures among the contexts within 5 tolerances", rows.distinct_within_5_tolerances),
+        Measure.of("largest articulatory distance between two contexts' postures", rows.largest_distance),
+        Measure.of("largest endpoint error at the target (workspace units)", rows.largest_error_at_target),
     ]
-    supported = len(kept) >= 4
-    verdict = (f"{len(found)} satisfied networks reach (0.3, 0) with {len(kept)} postures more than {DIFFERENT} "
-               f"apart (largest distance {spread:.2f} articulatory units).")
-    headline = f"{len(kept)} distinct postures among {len(found)} satisfied networks, up to {spread:.2f} apart"
-    shown = [postures[k] for k in kept]
-    data = {"contexts": np.array([p[0] for p in shown], dtype=str),
-            "seeds": np.array([p[1] for p in shown], dtype=int),
-            "postures": np.array([p[2] for p in shown]).reshape(-1, 6)}
-    return Finding(measures, verdict, headline, table, data, supported=supported)
+    median = numbers["median distinct postures among reached contexts"]
+    verdict = (f"One network per seed learning the four lines: {int((rows.contexts_reached == 4).sum())} of "
+               f"{len(seeds)} reach (0.3, 0) in all four (median {rows.contexts_reached.median():.0f} contexts "
+               f"reached; largest error at the target {rows.largest_error_at_target.median():.3f}); among the reached "
+               f"contexts the median network takes {median:.0f} distinct postures (more than {DIFFERENT} apart); its "
+               f"four contexts' postures are at most {rows.largest_distance.median():.2f} apart (median). Separate "
+               f"networks (the previous protocol): {separate["distinct_pooled"]} distinct among "
+               f"{separate['postures_reaching_target']} satisfied networks.")
+    headline = (f"one network: {median:.0f} distinct postures (median) over the reached contexts of four; "
+                f"{2 * len(seeds)} separate networks: {separate["distinct_pooled"]}")
+    k, which = shown_seed(rows.largest_distance, seeds, "the largest distance between two contexts' postures")
+    data = {"which": np.array(which), "postures": postures[k],
+            "errors": rows.loc[k, [f"error_{a}deg" for a in ANGLES]].to_numpy(dtype=float)}
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
+                   params=setting_params(overrides, {"separate networks": {}}))
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
-    """Figure 7: the distinct postures (``postures``, one row of 6 articulatory units each, with
-    the ``contexts`` and ``seeds`` that found them) for the one target, one panel each, the first
-    :data:`PER_CONTEXT` of each context."""
-    tasks = {name: load_task(name) for name in CONTEXTS}
-    picks = [k for name in CONTEXTS for k in np.flatnonzero(data["contexts"] == name)[:PER_CONTEXT]]
-    shown = [(data["contexts"][k], data["seeds"][k], data["postures"][k]) for k in picks]
-    columns = min(4, max(1, len(shown)))
-    rows = int(np.ceil(len(shown) / columns)) or 1
-    figure = Figure(figsize=(3.0 * columns, 3.0 * rows + 0.4), layout="constrained")
-    axes = figure.subplots(rows, columns, squeeze=False).ravel()
-    for ax, (name, seed, x) in zip(axes, shown):
-        task = tasks[str(name)]
-        draw_sequence(ax, task, task.sequences[0], x[None, :], f"in {name}, seed {seed}")
-        ax.plot(*SHARED, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
-    for ax in axes[len(shown):]:
-        ax.set_visible(False)
-    figure.suptitle(f"Figure 7: various inverse kinematic solutions for the target (0.3, 0): {len(shown)} of the "
-                    f"{len(data['contexts'])} distinct postures, the first {PER_CONTEXT} per context", fontsize=10)
+    """Figure 7 for the network ``which`` names: its posture at the target in each context
+    (``postures``, contexts x 6 articulatory units; ``errors``, its endpoint's distance to the
+    target), one panel per context, then all overlaid."""
+    task = contexts()
+    figure = Figure(figsize=(3.0 * (len(ANGLES) + 1), 3.4), layout="constrained")
+    axes = figure.subplots(1, len(ANGLES) + 1, squeeze=False).ravel()
+    for ax, sequence, x, error in zip(axes, task.sequences, data["postures"], data["errors"]):
+        draw_sequence(ax, task, sequence, x[None, :], f"{sequence.name}: error {error:.3f}")
+        ax.plot(*TARGET, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
+    draw_sequence(axes[-1], task, task.sequences[0], data["postures"], "all four overlaid")
+    figure.suptitle(f"Figure 7: one network's inverse kinematic solutions for (0.3, 0) in four sequences "
+                    f"({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig7_postures")
 
 
@@ -148,7 +195,9 @@ STUDY = PaperStudy(
     claim="there are a wide variety of postures corresponding to each Cartesian position ... they are "
           "in fact solutions found by the network for the same target point embedded in different sequences",
     short_claim="The network finds many postures for one target in different sequences.",
-    measured="distinct postures the learner found for one target in different contexts",
+    measured="distinct postures one network takes at one target in four sequences through it",
     reproduce=reproduce,
     draw=draw,
+    ablations=("the previous protocol: 20 separate networks (line-a and line-b alone, defaults), pooled",),
+    rule=RULE,
 )
