@@ -162,10 +162,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                f"reached; largest error at the target {rows.largest_error_at_target.median():.3f}); among the reached "
                f"contexts the median network takes {median:.0f} distinct postures (more than {DIFFERENT} apart); its "
                f"four contexts' postures are at most {rows.largest_distance.median():.2f} apart (median). Separate "
-               f"networks (the previous protocol): {separate["distinct_pooled"]} distinct among "
+               f"networks (the previous protocol): {separate['distinct_pooled']} distinct among "
                f"{separate['postures_reaching_target']} satisfied networks.")
     headline = (f"one network: {median:.0f} distinct postures (median) over the reached contexts of four; "
-                f"{2 * len(seeds)} separate networks: {separate["distinct_pooled"]}")
+                f"{2 * len(seeds)} separate networks: {separate['distinct_pooled']}")
     k, which = shown_seed(rows.largest_distance, seeds, "the largest distance between two contexts' postures")
     data = {"which": np.array(which), "postures": postures[k],
             "errors": rows.loc[k, [f"error_{a}deg" for a in ANGLES]].to_numpy(dtype=float)}
