@@ -2,7 +2,8 @@
 
 Three output units, two steps: ``x1 + x2 = 1.6`` then ``x2 + x3 = 0.4``, each ``x`` in
 ``[0, 1]^3`` (task ``toy-linear``). Among the infinitely many pairs that meet the constraints the
-paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``. Measured per seed: the largest
+paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``. The learner runs under the
+paper's rule (:data:`~methods.sequential_network.params.PAPER`). Measured per seed: the largest
 component-wise distance of the learner's recall to that pair, and of ``trajopt``'s optimum.
 """
 
@@ -14,12 +15,40 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum
+from methods.sequential_network.params import PAPER
+from studies._paper import learn, optimum, setting_params
 from workbench.figures import save_figure
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_ANSWER = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
+TOLERANCE = 0.01
+"""The task's tolerance (``toy-linear``), the reading's distance to the pair."""
+
+
+def _judge(numbers, optimum: float, learner: float, share: float, statistic: str = "share") -> str:
+    """``supported`` if trajopt's optimum lies within ``optimum`` of the paper's pair and the
+    learner's recall within ``learner`` of it (``share``: in at least that share of the seeds,
+    each satisfied; ``median``: in the median seed); ``partly supported`` if one of the two holds."""
+    best = numbers["trajopt's distance"] <= optimum
+    if statistic == "share":
+        found = numbers[f"share satisfied within {learner:g}"] >= share
+    else:
+        found = numbers["median distance"] <= learner
+    return "supported" if best and found else "partly supported" if best or found else "not supported"
+
+
+RULE = Rule(
+    reading=Reading(
+        "supported if trajopt's optimum lies within 1e-3 of the paper's pair (largest component) and >= 80% of "
+        f"the learner's seeds (the paper's rule) satisfy the task with a recall within its tolerance ({TOLERANCE}) "
+        "of the pair; partly supported if one of the two holds; otherwise not supported",
+        lambda n: _judge(n, 1e-3, TOLERANCE, 0.8)),
+    stricter=Reading("trajopt within 1e-6 and every seed satisfied within 0.1 x the tolerance (0.001)",
+                     lambda n: _judge(n, 1e-6, 0.1 * TOLERANCE, 1.0)),
+    looser=Reading("trajopt within 0.01 and the median seed within 5 x the tolerance (0.05)",
+                   lambda n: _judge(n, 1e-2, 5 * TOLERANCE, 0.5, statistic="median")),
+)
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
