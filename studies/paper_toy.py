@@ -5,6 +5,7 @@ Three output units, two steps: ``x1 + x2 = 1.6`` then ``x2 + x3 = 0.4``, each ``
 paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``. The learner runs under the
 paper's rule (:data:`~methods.sequential_network.params.PAPER`). Measured per seed: the largest
 component-wise distance of the learner's recall to that pair, and of ``trajopt``'s optimum.
+Beside it (ablation): the learner at its defaults (momentum 0.9, ours).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ RULE = Rule(
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("toy-linear")
-    _, solutions, metrics = learn(task, seeds, quick)
+    _, solutions, metrics = learn(task, seeds, quick, **PAPER)
     best = optimum(task, quick)
     learned = np.array([s.x[0] for s in solutions])  # (seeds, 2, 3)
     distance = np.abs(learned - PAPER_ANSWER).max(axis=(1, 2))
@@ -69,15 +70,27 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         Measure.of("smoothness (1/2 |x_2 - x_1|^2)", [m.smoothness for m in metrics],
                    optimum=best.metrics.smoothness, paper=0.02),
     ]
-    supported = bool(np.median(distance) <= task.tolerance and trajopt_distance <= 1e-6
-                     and all(m.satisfied for m in metrics))
-    verdict = (f"The learner's recall lies within {np.median(distance):.4f} (median; worst "
-               f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, all satisfied; "
-               f"trajopt's optimum within {trajopt_distance:.1e}.")
-    headline = (f"recall {np.median(distance):.4f} from the paper's pair (median, "
-                f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); trajopt {trajopt_distance:.1e}")
+    _, default_solutions, default_metrics = learn(task, seeds, quick)
+    default_distance = np.abs(np.array([s.x[0] for s in default_solutions]) - PAPER_ANSWER).max(axis=(1, 2))
+    ablations = pd.DataFrame([
+        {"learner": name, "median_distance_to_paper": float(np.median(d)), "worst_distance": float(d.max()),
+         "seeds_satisfied": int(sum(m.satisfied for m in ms)),
+         "median_smoothness": float(np.median([m.smoothness for m in ms]))}
+        for name, d, ms in (("paper's rule (the reading's)", distance, metrics),
+                            ("defaults (momentum 0.9)", default_distance, default_metrics))])
+    satisfied = np.array([m.satisfied for m in metrics])
+    numbers = {"trajopt's distance": trajopt_distance, "median distance": float(np.median(distance)),
+               **{f"share satisfied within {d:g}": float(np.mean(satisfied & (distance <= d)))
+                  for d in (TOLERANCE, 0.1 * TOLERANCE)}}
+    verdict = (f"The learner's recall (the paper's rule) lies within {np.median(distance):.4f} (median; worst "
+               f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, {int(satisfied.sum())} satisfied; "
+               f"trajopt's optimum within {trajopt_distance:.1e}. At the defaults (momentum 0.9, ours) the recall "
+               f"lies within {np.median(default_distance):.4f} (median).")
+    headline = (f"paper's rule: recall {np.median(distance):.4f} from the pair (median, "
+                f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 {np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}")
     return Finding(measures, verdict, headline, rows,
-                   {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}, supported=supported)
+                   {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}, numbers=numbers,
+                   ablations=ablations, params=setting_params(PAPER, {"defaults": {}}))
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -110,4 +123,6 @@ STUDY = PaperStudy(
     measured="distance of the learner's and trajopt's solutions to the paper's pair",
     reproduce=reproduce,
     draw=draw,
+    ablations=("the learner at its defaults (momentum 0.9)",),
+    rule=RULE,
 )
