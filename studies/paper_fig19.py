@@ -1,7 +1,7 @@
 """``paper-fig19``: Manipulator II, each button pressed by the nearer endpoint (Fig. 19).
 
-One network per seed learns ``two-arm`` (four buttons, two on each side, cyclic) with the
-paper's rule; at every step the button is assigned to the endpoint nearest to it
+One network per seed learns ``two-arm`` (four buttons, two on each side, cyclic) under the
+paper's rule (:data:`~methods.sequential_network.params.PAPER`); at every step the button is assigned to the endpoint nearest to it
 (:class:`~workbench.constraints.ButtonConstraint`), the other endpoint is free (don't-care).
 
 Measured per seed, on the recall:
@@ -26,10 +26,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, optimum, shown_seed, trial_postures, trials_to_tolerance
+from methods.sequential_network.params import PAPER
+from studies._paper import learn, optimum, setting_params, shown_seed, trial_postures, trials_to_tolerance
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 NEAR = 0.1
@@ -37,6 +38,34 @@ NEAR = 0.1
 perseveres (a third of the 0.3 between an arm's two buttons)."""
 
 RANDOM_POSTURES = 2000
+
+
+def _judge(numbers, share: float, chance: str, every_seed: bool = False) -> str:
+    """``supported`` if at least ``share`` of the seeds find the obvious assignment and satisfy the
+    task in recall, and the free endpoint's mean distance to its previous or next button lies
+    below ``chance`` (in the median seed; with ``every_seed``, in at least ``share`` of the seeds,
+    each also below the neutral posture's); ``partly supported`` if one of the two holds."""
+    assigned = min(numbers["share obvious"], numbers["share satisfied"]) >= share
+    if every_seed:
+        coarticulates = numbers["share of seeds below chance and the neutral posture"] >= share
+    else:
+        coarticulates = numbers["median free-endpoint distance"] < numbers[chance]
+    return "supported" if assigned and coarticulates else \
+        "partly supported" if assigned or coarticulates else "not supported"
+
+
+RULE = Rule(
+    reading=Reading(
+        "supported if >= 80% of the seeds (the paper's rule) find the obvious assignment and >= 80% satisfy the "
+        "task in recall, and the free endpoint's mean distance to the button it pressed last or presses next "
+        "(median over seeds) lies below the 5th percentile of that distance at random postures (chance); partly "
+        "supported if only one of the two holds; otherwise not supported",
+        lambda n: _judge(n, 0.8, "random 5th percentile")),
+    stricter=Reading("every seed obvious and satisfied, and every seed's free-endpoint distance below both the "
+                     "random 5th percentile and the neutral posture's", lambda n: _judge(n, 1.0, "", every_seed=True)),
+    looser=Reading(">= 50% obvious and satisfied, and the median free-endpoint distance below the median at random "
+                   "postures", lambda n: _judge(n, 0.5, "random median")),
+)
 
 
 def random_reference(task, expected: list[int]) -> np.ndarray:
@@ -86,7 +115,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("two-arm")
     steps = task.sequences[0].steps
     expected = obvious(task)
-    _, solutions, metrics = learn(task, seeds, quick)
+    _, solutions, metrics = learn(task, seeds, quick, **PAPER)
     best = optimum(task, quick)
     y_best = task.plant.fk(best.solution.x[0])
     best_assignment = [s.assigned(r) for s, r in zip(steps, y_best)]
@@ -132,7 +161,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     share_obvious, share_sat = float(rows.obvious.mean()), float(rows.satisfied.mean())
     nearest = float(rows.free_nearest_mean.median())
     coarticulates = nearest < random_low
-    supported = bool(share_obvious >= 0.8 and share_sat >= 0.8 and coarticulates)
+    numbers = {"share obvious": share_obvious, "share satisfied": share_sat, "median free-endpoint distance": nearest,
+               "random 5th percentile": random_low, "random median": random_median, "neutral posture": reference,
+               "share of seeds below chance and the neutral posture":
+                   float(np.mean(rows.free_nearest_mean < min(random_low, reference)))}
     verdict = (
         f"{int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the endpoint on its "
         f"side (trajopt's assignment {''.join(map(str, best_assignment))}, the obvious "
@@ -150,7 +182,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     y, assignment, _ = found[k]
     data = {"which": np.array(which), "postures": np.asarray(solutions[k].x[0]), "endpoints": y,
             "assignment": np.array(assignment), "nearest": np.array(rows.free_nearest_mean[k])}
-    return Finding(measures, verdict, headline, rows, data, supported=supported)
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, params=setting_params(PAPER))
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -200,4 +232,5 @@ STUDY = PaperStudy(
              "distance to its previous or next button against the neutral posture's and trajopt's",
     reproduce=reproduce,
     draw=draw,
+    rule=RULE,
 )
