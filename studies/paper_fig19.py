@@ -166,7 +166,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                "share of seeds below chance and the neutral posture":
                    float(np.mean(rows.free_nearest_mean < min(random_low, reference)))}
     verdict = (
-        f"{int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the endpoint on its "
+        f"Under the paper's rule, {int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the endpoint on its "
         f"side (trajopt's assignment {''.join(map(str, best_assignment))}, the obvious "
         f"{''.join(map(str, expected))}); {share_sat:.0%} satisfied in recall. The free endpoint stays "
         f"a median {nearest:.3f} from the button it pressed last or presses next (within {NEAR} at "
