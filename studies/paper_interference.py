@@ -12,6 +12,10 @@ coarticulation rather than interference.)
   (``warm_start``); A is then recalled again on its plan (``method.recall``) and evaluated:
   forgetting.
 
+Both under the paper's rule (:data:`~methods.sequential_network.params.PAPER`: steepest descent,
+the interspersed weights changed after each pass through both sequences); the defaults (momentum
+0.9, per-trial updates, ours) beside it (ablation).
+
 Measured per seed: trials to tolerance (interspersed: until both are within tolerance; blocked:
 A's trials plus B's, counted only if both recalls are satisfied at the end, else NaN), the trials
 spent, and each sequence's recall error at the end of each scheme.
@@ -26,6 +30,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from methods.sequential_network.params import PAPER
 from studies._paper import (
     curves_data,
     data_curves,
@@ -33,14 +38,50 @@ from studies._paper import (
     error_curve,
     learn,
     learner,
+    setting_params,
     trials_to_tolerance,
     with_sequences,
 )
 from workbench.figures import save_figure
 from workbench.method import Solution
 from workbench.metrics import evaluate
-from workbench.reproduction import Finding, Measure, PaperStudy
+from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
+
+SETTINGS: dict[str, dict] = {"paper's rule": dict(PAPER), "defaults": {}}
+"""The learners run, by their overrides: the first is the reading's."""
+
+
+def _reading(numbers) -> str:
+    mixed, blocked = numbers["interspersed: share keeping both"], numbers["blocked: share keeping both"]
+    if mixed >= 0.8 and mixed - blocked >= 0.5:
+        return "supported"
+    return "partly supported" if mixed > blocked else "not supported"
+
+
+def _stricter(numbers) -> str:
+    every = numbers["interspersed: share keeping both"] == 1.0 and numbers["blocked: share keeping both"] == 0.0
+    forgets = numbers["blocked: median error of A after B"] >= 10 * numbers["tolerance"]
+    return "supported" if every and forgets else "not supported"
+
+
+def _looser(numbers) -> str:
+    mixed, blocked = numbers["interspersed: share keeping both"], numbers["blocked: share keeping both"]
+    fewer = numbers["interspersed: median trials"] < numbers["blocked: median trials A + B"]
+    return "supported" if mixed > blocked or (mixed == blocked and fewer) else "not supported"
+
+
+RULE = Rule(
+    reading=Reading(
+        "under the paper's rule: supported if after interspersed learning >= 80% of the seeds perform both "
+        "sequences (both satisfied in recall) and after blocked learning (A, then B) the share performing both "
+        "is at least 50 percentage points lower; partly supported if it is lower by less; not supported if "
+        "blocked keeps both as often as interspersed", _reading),
+    stricter=Reading("every seed keeps both after interspersed learning, none after blocked, and A's recall error "
+                     "after B is >= 10 x the tolerance (median)", _stricter),
+    looser=Reading("interspersed keeps both in more seeds than blocked, or as many in fewer trials (median)",
+                   _looser),
+)
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
