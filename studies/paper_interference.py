@@ -84,15 +84,15 @@ RULE = Rule(
 )
 
 
-def reproduce(seeds: list[int], quick: bool) -> Finding:
-    a, b = load_task("cyclic-square"), load_task("shifted-square")
-    both = with_sequences(a, "cyclic-square+shifted-square", b)
+def _schemes(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
+    """Both presentation schemes with one learner (``overrides``): the per-seed table and the
+    error curves (``interspersed``, ``blocked``) with the end of each blocked run (``ends``)."""
     # Interspersed.
-    _, mixed, mixed_metrics = learn(both, seeds, quick)
+    _, mixed, mixed_metrics = learn(both, seeds, quick, **overrides)
     mixed_errors = [[float(np.max(evaluate(t, Solution(x=[s.x[j]])).max_error)) for j, t in enumerate((a, b))]
                     for s in mixed]
     # Blocked: A, then B on the same networks.
-    method = learner(quick, warm_start=True)
+    method = learner(quick, **overrides, warm_start=True)
     _, first, first_metrics = learn(a, seeds, quick, method=method)
     _, second, second_metrics = learn(b, seeds, quick, method=method)
     recalled = method.recall(a)[0]
@@ -116,7 +116,34 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             "blocked_error_a_after_b": forgotten[k].max_error, "blocked_error_b": second_metrics[k].max_error,
             "blocked_satisfied": blocked_both,
         })
-    rows = pd.DataFrame(rows)
+    curves = {**curves_data("interspersed", [error_curve(both, s) for s in mixed]),
+              **curves_data("blocked", [np.concatenate([error_curve(a, f), error_curve(b, s)])
+                                        for f, s in zip(first, second)]),
+              "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)])}
+    return pd.DataFrame(rows), curves
+
+
+def _numbers(rows: pd.DataFrame, tolerance: float) -> dict[str, float]:
+    """What the rule reads of one learner's table."""
+    mixed = rows.interspersed_trials_to_tolerance
+    return {"interspersed: share keeping both": float(rows.interspersed_satisfied.mean()),
+            "blocked: share keeping both": float(rows.blocked_satisfied.mean()),
+            "blocked: median error of A after B": float(rows.blocked_error_a_after_b.median()),
+            "interspersed: median trials": float(np.nanmedian(mixed)) if mixed.notna().any() else np.inf,
+            "blocked: median trials A + B": float(np.nanmedian(rows.blocked_trials_a + rows.blocked_trials_b))
+            if (rows.blocked_trials_a + rows.blocked_trials_b).notna().any() else np.inf,
+            "tolerance": tolerance}
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
+    a, b = load_task("cyclic-square"), load_task("shifted-square")
+    both = with_sequences(a, "cyclic-square+shifted-square", b)
+    runs = {name: _schemes(a, b, both, seeds, quick, overrides) for name, overrides in SETTINGS.items()}
+    rows, curves = runs["paper's rule"]
+    numbers = _numbers(rows, a.tolerance)
+    ablations = pd.DataFrame([{"learner": name, **_numbers(r, a.tolerance), "verdict_of_the_reading":
+                               _reading(_numbers(r, a.tolerance))} for name, (r, _) in runs.items()]
+                             ).drop(columns="tolerance")
     tol = a.tolerance
     measures = [
         Measure.of("interspersed: trials until both are within tolerance", rows.interspersed_trials_to_tolerance),
@@ -137,23 +164,27 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     mixed_trials = float(np.nanmedian(rows.interspersed_trials_to_tolerance)) \
         if rows.interspersed_trials_to_tolerance.notna().any() else np.nan
     sum_trials = float(np.nanmedian(rows.blocked_trials_a + rows.blocked_trials_b))
-    supported = bool(mixed_sat >= 0.8 and (blocked_sat < mixed_sat or mixed_trials < sum_trials))
+    default = runs["defaults"][0]
+    cap = learner(quick, **SETTINGS["paper's rule"]).params.trials
+    capped = int((rows.interspersed_trials >= cap).sum())
+    mixed_text = f"{mixed_trials:.0f}" if np.isfinite(mixed_trials) else "no"
     verdict = (
-        f"Interspersed: {mixed_sat:.0%} of seeds perform both sequences, median {mixed_trials:.0f} trials "
-        f"until both are within tolerance. Blocked: A then B take a median {sum_trials:.0f} trials "
+        f"Under the paper's rule, interspersed: {mixed_sat:.0%} of seeds perform both sequences, median "
+        f"{mixed_text} trials until both are within tolerance ({capped} of {len(seeds)} seeds ran to the "
+        f"{cap}-trial cap, ours). Blocked: A then B take a median {sum_trials:.0f} trials "
         f"(A {np.nanmedian(rows.blocked_trials_a):.0f}, then B {np.nanmedian(rows.blocked_trials_b):.0f}), "
         f"but learning B moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
         f"{after:.3f} (tolerance {tol}): {blocked_sat:.0%} of seeds perform both at the end. "
         + ("Interspersing costs more trials than the two blocks together, but only it keeps both."
-           if mixed_trials > sum_trials else "")
+           if mixed_trials > sum_trials and blocked_sat < mixed_sat else "")
+        + f" At the defaults (momentum 0.9, ours): interspersed {default.interspersed_satisfied.mean():.0%}, "
+          f"blocked {default.blocked_satisfied.mean():.0%} keep both."
     )
-    headline = (f"interspersed: {mixed_sat:.0%} keep both, {mixed_trials:.0f} trials; blocked: {blocked_sat:.0%}, "
+    headline = (f"paper's rule: interspersed {mixed_sat:.0%} keep both, {mixed_text} trials; blocked: {blocked_sat:.0%}, "
                 f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B")
-    blocked = [np.concatenate([error_curve(a, f), error_curve(b, s)]) for f, s in zip(first, second)]
-    data = {**curves_data("interspersed", [error_curve(both, s) for s in mixed]), **curves_data("blocked", blocked),
-            "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)]),
-            "forgotten": rows.blocked_error_a_after_b.to_numpy()}
-    return Finding(measures, verdict, headline, rows, data, supported=supported)
+    data = {**curves, "forgotten": rows.blocked_error_a_after_b.to_numpy()}
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
+                   params=setting_params(SETTINGS["paper's rule"], {"defaults": SETTINGS["defaults"]}))
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -183,4 +214,6 @@ STUDY = PaperStudy(
              "recall error at the end (forgetting of the first block)",
     reproduce=reproduce,
     draw=draw,
+    ablations=("both schemes with the learner's defaults (momentum 0.9, per-trial updates)",),
+    rule=RULE,
 )
