@@ -180,7 +180,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         + f" At the defaults (momentum 0.9, ours): interspersed {default.interspersed_satisfied.mean():.0%}, "
           f"blocked {default.blocked_satisfied.mean():.0%} keep both."
     )
-    headline = (f"paper's rule: interspersed {mixed_sat:.0%} keep both, {mixed_text} trials; blocked: {blocked_sat:.0%}, "
+    headline = (f"paper's rule: interspersed {mixed_sat:.0%} keep both, {mixed_text} trials; "
+                f"blocked: {blocked_sat:.0%}, "
                 f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B")
     data = {**curves, "forgotten": rows.blocked_error_a_after_b.to_numpy()}
     return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,

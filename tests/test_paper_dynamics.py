@@ -65,15 +65,20 @@ def test_fig16_17_paper_rule_fails_four_squares_and_plans_code_position(folder):
 def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(folder):
     record, rows = _run("paper-fig19", folder / "fig19")
     assert rows.obvious.all() and rows.satisfied.all()
-    # Random postures put it a median 0.36 (5th percentile 0.22) from those buttons.
+    # Random postures put it a median 0.36 (5th percentile 0.22) from those buttons, the neutral
+    # posture 0.16.
     assert (rows.free_nearest_mean < 0.15).all()
-    assert record["verdict_level"] == "supported"
+    assert not (folder / "fig19" / "ablations.csv").exists()
 
 
-def test_interference_blocked_forgets_interspersed_keeps_both(folder):
+def test_interference_blocked_forgets_interspersed_keeps_both_only_with_momentum(folder):
     record, rows = _run("paper-interference", folder / "interference")
-    assert rows.interspersed_satisfied.all()
-    assert (rows.blocked_error_a_before_b <= 0.01).all()
+    # learning B moves A's recall error tenfold and beyond ten tolerances
+    assert (rows.blocked_error_a_after_b > 10 * rows.blocked_error_a_before_b).all()
     assert (rows.blocked_error_a_after_b > 10 * 0.01).all()
     assert not rows.blocked_satisfied.any()
-    assert record["verdict_level"] == "supported"
+    # under the paper's rule interspersed learning has not reached both within the trials run
+    assert not rows.interspersed_satisfied.any()
+    table = pd.read_csv(folder / "interference" / "ablations.csv").set_index("learner")
+    assert table.loc["defaults", "interspersed: share keeping both"] == 1.0
+    assert table.loc["defaults", "blocked: share keeping both"] == 0.0

@@ -172,24 +172,35 @@ def test_measure_quartiles_and_text():
     assert Measure.of("none", [np.nan]).text() == "none of 1 seeds"
 
 
-def test_toy_learner_and_trajopt_find_the_papers_pair(findings):
+def _ablations(suite, name: str) -> pd.DataFrame:
+    return pd.read_csv(suite[0] / name / "ablations.csv")
+
+
+def test_toy_trajopt_finds_the_papers_pair_the_learner_nearer_with_momentum(findings, suite):
     record, rows = findings("paper-toy")
-    assert record["verdict_level"] == "supported"
-    assert (rows["distance_to_paper"] < 0.01).all() and rows["satisfied"].all()
-    assert record["measures"][0]["optimum"] < 1e-6
+    assert record["measures"][0]["optimum"] < 1e-6 and rows["satisfied"].all()
+    # Steepest descent stops at tolerance with lambda (proportional to the error) faded: the recall
+    # is satisfied but 0.05 from the smoothest pair; with momentum 0.9 it gets within 0.002.
+    paper, defaults = _ablations(suite, "paper-toy").median_distance_to_paper
+    assert defaults < 0.01 < paper
 
 
-def test_fig7_one_target_many_postures(findings):
+def test_fig7_one_network_reuses_postures_across_contexts_separate_networks_do_not(findings, suite):
     record, rows = findings("paper-fig7")
-    postures = rows[rows["satisfied"]][[f"x{u}" for u in range(1, 7)]].to_numpy()
-    assert len(postures) >= 4 and (rows["error_at_button"][rows["satisfied"]] <= 0.01).all()
-    assert max(np.linalg.norm(a - b) for a in postures for b in postures) > 0.3
+    # within one network some two contexts take the target with nearly the same posture
+    assert (rows["smallest_distance"] < 0.1).all()
+    assert (rows["distinct_reached"] <= rows["contexts_reached"]).all() and rows["contexts_reached"].max() < 4
+    one, separate = _ablations(suite, "paper-fig7").itertuples()
+    assert separate.distinct_pooled == separate.postures_reaching_target == separate.networks
+    assert record["numbers"]["median distinct postures among reached contexts"] == rows["distinct_reached"].median()
 
 
-def test_fig9_cyclic_square_is_learned_in_the_papers_number_of_trials(findings):
+def test_fig9_the_papers_steepest_descent_is_slower_than_77_trials_momentum_is_not(findings, suite):
     record, rows = findings("paper-fig9")
-    assert rows["satisfied"].all()
-    assert rows["trials_to_tolerance"].median() <= 2 * 77
+    table = _ablations(suite, "paper-fig9").set_index("setting")
+    assert table.loc["defaults (momentum 0.9)", "median_trials_to_tolerance"] <= 77
+    assert not table.loc["paper's rule, alpha 1", "median_trials_to_tolerance"] <= 2 * 77  # > 154, or never (NaN)
+    assert table.loc["paper's rule, alpha 10", "seeds_reaching_tolerance"] == 0  # steepest descent diverges
     smoothness = next(m for m in record["measures"] if m["name"].startswith("smoothness"))
     assert smoothness["optimum"] < rows["smoothness"].min()  # trajopt's optimum is smoother
 
@@ -232,11 +243,15 @@ def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(tmp_path
         assert float(data["distance"]) == median.shared_distance
 
 
-def test_fig13_the_arm_interpolates_between_learned_positions(findings):
+def test_fig13_the_phase_alone_shrinks_the_cycle_the_radius_keeps_it(findings, suite):
     record, rows = findings("paper-fig13")
-    assert record["verdict_level"] == "supported"
-    assert (rows["share_between"] >= 0.9).all() and (rows["error_at_learned"] < 0.05).all()
-    assert (rows["max_segment_distance"] < 0.2).all()
+    # r unchanged: four quarter steps decay as r^4 where one learned step decayed as r, so every
+    # fourth output drifts from its learned position by more than a quarter of the side (0.1)
+    assert (rows["largest_distance_to_learned"] > 0.1).all()
+    assert (rows["share_between_0.5"] == 1.0).all()  # yet every in-between endpoint is on its own stretch
+    table = _ablations(suite, "paper-fig13").set_index(["networks", "reparameterisation"])
+    radius = table.loc[("paper's rule", "phase / 4, r^(1/4)")]
+    assert radius.median_largest_distance_to_learned < 0.05 and radius["median_share_between_0.25"] >= 0.9
 
 
 def test_fig18_distortion_biases_the_jacobian_and_hinders_learning(findings):
