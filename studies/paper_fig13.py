@@ -175,7 +175,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     k, which = shown_seed(rows.max_segment_distance, seeds, "the largest distance to a segment")
     data = {"which": np.array(which),
             **{f"{name}_{kind}": np.asarray(outputs[reading[0], variant][i][k])
-               for name, variant in zip(("phase", "radius"), VARIANTS) for i, kind in enumerate(("learned", "postures"))}}
+               for name, variant in zip(("phase", "radius"), VARIANTS)
+               for i, kind in enumerate(("learned", "postures"))}}
     return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
                    params=setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]}))
 
@@ -207,7 +208,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         right.set_xlabel("x (workspace units)", fontsize=8)
         right.set_ylabel("y (workspace units)", fontsize=8)
         right.set_title(f"{variant}: endpoint path against the learned positions", fontsize=9)
-    figure.suptitle(f"Figure 13: performance when the state trajectory is reparameterised ({which})", fontsize=10)
+    figure.suptitle(f"Figure 13: performance when the state trajectory is reparameterised\n({which})", fontsize=10)
     return save_figure(figure, figures / "fig13_interpolation")
 
 

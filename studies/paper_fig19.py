@@ -1,8 +1,9 @@
 """``paper-fig19``: Manipulator II, each button pressed by the nearer endpoint (Fig. 19).
 
 One network per seed learns ``two-arm`` (four buttons, two on each side, cyclic) under the
-paper's rule (:data:`~methods.sequential_network.params.PAPER`); at every step the button is assigned to the endpoint nearest to it
-(:class:`~workbench.constraints.ButtonConstraint`), the other endpoint is free (don't-care).
+paper's rule (:data:`~methods.sequential_network.params.PAPER`); at every step the button is
+assigned to the endpoint nearest to it (:class:`~workbench.constraints.ButtonConstraint`), the
+other endpoint is free (don't-care).
 
 Measured per seed, on the recall:
 
@@ -166,7 +167,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                "share of seeds below chance and the neutral posture":
                    float(np.mean(rows.free_nearest_mean < min(random_low, reference)))}
     verdict = (
-        f"Under the paper's rule, {int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the endpoint on its "
+        f"Under the paper's rule, {int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the "
+        f"endpoint on its "
         f"side (trajopt's assignment {''.join(map(str, best_assignment))}, the obvious "
         f"{''.join(map(str, expected))}); {share_sat:.0%} satisfied in recall. The free endpoint stays "
         f"a median {nearest:.3f} from the button it pressed last or presses next (within {NEAR} at "

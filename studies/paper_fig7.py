@@ -135,7 +135,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "share of networks reaching the target in every context": float((rows.contexts_reached == len(ANGLES)).mean()),
         "median distinct postures among reached contexts": float(rows.distinct_reached.median()),
         "median distinct postures at 0.2 among reached contexts": float(rows["distinct_reached_0.2"].median()),
-        "median distinct postures among contexts within 5 tolerances": float(rows.distinct_within_5_tolerances.median()),
+        "median distinct postures among contexts within 5 tolerances":
+            float(rows.distinct_within_5_tolerances.median()),
         "most distinct postures among contexts within 5 tolerances": float(rows.distinct_within_5_tolerances.max()),
     }
     separate = _separate(seeds, quick)

@@ -87,7 +87,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                f"trajopt's optimum within {trajopt_distance:.1e}. At the defaults (momentum 0.9, ours) the recall "
                f"lies within {np.median(default_distance):.4f} (median).")
     headline = (f"paper's rule: recall {np.median(distance):.4f} from the pair (median, "
-                f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 {np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}")
+                f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 "
+                f"{np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}")
     return Finding(measures, verdict, headline, rows,
                    {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}, numbers=numbers,
                    ablations=ablations, params=setting_params(PAPER, {"defaults": {}}))
