@@ -128,9 +128,10 @@ def _separate(seeds: list[int], quick: bool) -> dict:
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = contexts()
     overrides = dict(PAPER) if quick else dict(PAPER, trials=TRIALS, patience=TRIALS)  # quick: the tests' size
-    _, solutions, _ = learn(task, seeds, quick, **overrides)
+    _, solutions, metrics = learn(task, seeds, quick, **overrides)
     postures = [np.array([np.asarray(s.x[j])[MIDDLE] for j in range(len(ANGLES))]) for s in solutions]
-    rows = pd.DataFrame([_network_row(task, seed, x) for seed, x in zip(seeds, postures)])
+    rows = pd.DataFrame([_network_row(task, seed, x) | {"sequences_error": m.max_error, "satisfied": m.satisfied}
+                         for seed, x, m in zip(seeds, postures, metrics)])
     numbers = {
         "share of networks reaching the target in every context": float((rows.contexts_reached == len(ANGLES)).mean()),
         "median distinct postures among reached contexts": float(rows.distinct_reached.median()),
@@ -156,11 +157,14 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         Measure.of("distinct postures among the contexts within 5 tolerances", rows.distinct_within_5_tolerances),
         Measure.of("largest articulatory distance between two contexts' postures", rows.largest_distance),
         Measure.of("largest endpoint error at the target (workspace units)", rows.largest_error_at_target),
+        Measure.of("largest step error over the four sequences (recall)", rows.sequences_error),
     ]
     median = numbers["median distinct postures among reached contexts"]
     verdict = (f"One network per seed learning the four lines: {int((rows.contexts_reached == 4).sum())} of "
                f"{len(seeds)} reach (0.3, 0) in all four (median {rows.contexts_reached.median():.0f} contexts "
-               f"reached; largest error at the target {rows.largest_error_at_target.median():.3f}); among the reached "
+               f"reached; largest error at the target {rows.largest_error_at_target.median():.3f}; "
+               f"{int(rows.satisfied.sum())} perform all four sequences, largest step error "
+               f"{rows.sequences_error.median():.3f}); among the reached "
                f"contexts the median network takes {median:.0f} distinct postures (more than {DIFFERENT} apart); its "
                f"four contexts' postures are at most {rows.largest_distance.median():.2f} apart (median). Separate "
                f"networks (the previous protocol): {separate['distinct_pooled']} distinct among "
