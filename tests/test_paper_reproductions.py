@@ -23,6 +23,7 @@ from workbench.provenance import describe
 from workbench.reproduction import (
     HEADLINE_WORDS,
     SHORT_CLAIM_WORDS,
+    VERDICTS,
     Finding,
     Measure,
     PaperStudy,
@@ -84,7 +85,7 @@ def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
     for line in table:
         cells = line.strip("|").split(" | ")
         assert len(cells) == 5 and max(len(c) for c in cells) <= 200, line
-        assert cells[4].strip("* ") in ("supported", "not supported")
+        assert cells[4].strip("* ") in VERDICTS
     for record in records:
         assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
         assert record["verdict"] in text and record["claim"] in text
