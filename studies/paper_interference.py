@@ -48,8 +48,22 @@ from workbench.metrics import evaluate
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
-SETTINGS: dict[str, dict] = {"paper's rule": dict(PAPER), "defaults": {}}
-"""The learners run, by their overrides: the first is the reading's."""
+SETTINGS: dict[str, dict] = {"paper's rule": dict(PAPER), "paper's rule, twice the trials": dict(PAPER),
+                             "defaults": {}}
+"""The learners run, by their overrides: the first is the reading's; the second may learn for
+twice its trials (:func:`_overrides`)."""
+
+
+READING, TWICE = "paper's rule", "paper's rule, twice the trials"
+
+
+def _overrides(name: str, quick: bool) -> dict:
+    """The overrides of setting ``name``, with twice the reading's trials for the one named so."""
+    overrides = SETTINGS[name]
+    if name == TWICE:
+        trials = learner(quick, **SETTINGS[READING]).params.trials
+        overrides = dict(overrides, trials=2 * trials)
+    return overrides
 
 
 def _reading(numbers) -> str:
@@ -84,14 +98,24 @@ RULE = Rule(
 )
 
 
-def _schemes(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
-    """Both presentation schemes with one learner (``overrides``): the per-seed table and the
-    error curves (``interspersed``, ``blocked``) with the end of each blocked run (``ends``)."""
-    # Interspersed.
-    _, mixed, mixed_metrics = learn(both, seeds, quick, **overrides)
-    mixed_errors = [[float(np.max(evaluate(t, Solution(x=[s.x[j]])).max_error)) for j, t in enumerate((a, b))]
-                    for s in mixed]
-    # Blocked: A, then B on the same networks.
+def _interspersed(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
+    """Interspersed learning of A and B on one network per seed (``overrides``): per seed the
+    trials and each sequence's recall error, and the error curves (``interspersed``)."""
+    _, mixed, metrics = learn(both, seeds, quick, **overrides)
+    errors = [[float(np.max(evaluate(t, Solution(x=[s.x[j]])).max_error)) for j, t in enumerate((a, b))]
+              for s in mixed]
+    rows = pd.DataFrame({
+        "seed": seeds, "interspersed_trials_to_tolerance": [trials_to_tolerance(both, s) for s in mixed],
+        "interspersed_trials": [s.info["trials"] for s in mixed],
+        "interspersed_satisfied": [m.satisfied for m in metrics],
+        "interspersed_error_a": [e[0] for e in errors], "interspersed_error_b": [e[1] for e in errors]})
+    return rows, curves_data("interspersed", [error_curve(both, s) for s in mixed])
+
+
+def _blocked(a, b, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
+    """Blocked learning, A then B on the same networks (``overrides``), A recalled again at the
+    end: per seed the trials and recall errors, and the error curves (``blocked``) with the end
+    of each run (``ends``)."""
     method = learner(quick, **overrides, warm_start=True)
     _, first, first_metrics = learn(a, seeds, quick, method=method)
     _, second, second_metrics = learn(b, seeds, quick, method=method)
@@ -101,32 +125,35 @@ def _schemes(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tupl
     for k, seed in enumerate(seeds):
         blocked_both = bool(forgotten[k].satisfied and second_metrics[k].satisfied)
         trials_a, trials_b = trials_to_tolerance(a, first[k]), trials_to_tolerance(b, second[k])
-        blocked_trials = trials_a + trials_b
         rows.append({
-            "seed": seed,
-            "interspersed_trials_to_tolerance": trials_to_tolerance(both, mixed[k]),
-            "interspersed_trials": mixed[k].info["trials"],
-            "interspersed_satisfied": mixed_metrics[k].satisfied,
-            "interspersed_error_a": mixed_errors[k][0], "interspersed_error_b": mixed_errors[k][1],
             "blocked_trials_a": trials_a,
             "blocked_trials_b": trials_b,
-            "blocked_trials_to_tolerance": blocked_trials if blocked_both else np.nan,
+            "blocked_trials_to_tolerance": trials_a + trials_b if blocked_both else np.nan,
             "blocked_trials": first[k].info["trials"] + second[k].info["trials"],
             "blocked_error_a_before_b": first_metrics[k].max_error,
             "blocked_error_a_after_b": forgotten[k].max_error, "blocked_error_b": second_metrics[k].max_error,
             "blocked_satisfied": blocked_both,
         })
-    curves = {**curves_data("interspersed", [error_curve(both, s) for s in mixed]),
-              **curves_data("blocked", [np.concatenate([error_curve(a, f), error_curve(b, s)])
+    curves = {**curves_data("blocked", [np.concatenate([error_curve(a, f), error_curve(b, s)])
                                         for f, s in zip(first, second)]),
               "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)])}
     return pd.DataFrame(rows), curves
+
+
+def _schemes(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
+    """Both presentation schemes with one learner (``overrides``): the per-seed table and the
+    error curves."""
+    mixed, mixed_curves = _interspersed(a, b, both, seeds, quick, overrides)
+    blocked, blocked_curves = _blocked(a, b, seeds, quick, overrides)
+    return pd.concat([mixed, blocked], axis=1), mixed_curves | blocked_curves
 
 
 def _numbers(rows: pd.DataFrame, tolerance: float) -> dict[str, float]:
     """What the rule reads of one learner's table."""
     mixed = rows.interspersed_trials_to_tolerance
     return {"interspersed: share keeping both": float(rows.interspersed_satisfied.mean()),
+            "interspersed: median error of the worse sequence":
+                float(np.maximum(rows.interspersed_error_a, rows.interspersed_error_b).median()),
             "blocked: share keeping both": float(rows.blocked_satisfied.mean()),
             "blocked: median error of A after B": float(rows.blocked_error_a_after_b.median()),
             "interspersed: median trials": float(np.nanmedian(mixed)) if mixed.notna().any() else np.inf,
@@ -138,11 +165,18 @@ def _numbers(rows: pd.DataFrame, tolerance: float) -> dict[str, float]:
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     a, b = load_task("cyclic-square"), load_task("shifted-square")
     both = with_sequences(a, "cyclic-square+shifted-square", b)
-    runs = {name: _schemes(a, b, both, seeds, quick, overrides) for name, overrides in SETTINGS.items()}
-    rows, curves = runs["paper's rule"]
+    runs = {}
+    for name in SETTINGS:  # the reading's first: twice the trials reuse its blocked runs
+        if name == TWICE:  # blocked learning stops at tolerance: the interspersed scheme only
+            twice = _interspersed(a, b, both, seeds, quick, _overrides(name, quick))[0]
+            runs[name] = (pd.concat([twice, runs[READING][0].filter(like="blocked_")], axis=1), {})
+        else:
+            runs[name] = _schemes(a, b, both, seeds, quick, _overrides(name, quick))
+    rows, curves = runs[READING]
     numbers = _numbers(rows, a.tolerance)
-    ablations = pd.DataFrame([{"learner": name, **_numbers(r, a.tolerance), "verdict_of_the_reading":
-                               _reading(_numbers(r, a.tolerance))} for name, (r, _) in runs.items()]
+    ablations = pd.DataFrame([{"learner": name + (" (interspersed; blocked as the reading's)" if name == TWICE else ""),
+                               **_numbers(r, a.tolerance), "verdict_of_the_reading": _reading(_numbers(r, a.tolerance))}
+                              for name, (r, _) in runs.items()]
                              ).drop(columns="tolerance")
     tol = a.tolerance
     measures = [
@@ -165,7 +199,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         if rows.interspersed_trials_to_tolerance.notna().any() else np.nan
     sum_trials = float(np.nanmedian(rows.blocked_trials_a + rows.blocked_trials_b))
     default = runs["defaults"][0]
-    cap = learner(quick, **SETTINGS["paper's rule"]).params.trials
+    cap = learner(quick, **SETTINGS[READING]).params.trials
     capped = int((rows.interspersed_trials >= cap).sum())
     mixed_text = f"{mixed_trials:.0f}" if np.isfinite(mixed_trials) else "no"
     verdict = (
@@ -174,9 +208,12 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{cap}-trial cap, ours). Blocked: A then B take a median {sum_trials:.0f} trials "
         f"(A {np.nanmedian(rows.blocked_trials_a):.0f}, then B {np.nanmedian(rows.blocked_trials_b):.0f}), "
         f"but learning B moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
-        f"{after:.3f} (tolerance {tol}): {blocked_sat:.0%} of seeds perform both at the end. "
-        + ("Interspersing costs more trials than the two blocks together, but only it keeps both."
+        f"{after:.3f} (tolerance {tol}): {blocked_sat:.0%} of seeds perform both at the end; interspersed, the "
+        f"worse sequence's recall error is {numbers['interspersed: median error of the worse sequence']:.3f}."
+        + (" Interspersing costs more trials than the two blocks together, but only it keeps both."
            if mixed_trials > sum_trials and blocked_sat < mixed_sat else "")
+        + f" With twice the trials: interspersed {twice.interspersed_satisfied.mean():.0%} keep both (worse "
+          f"sequence's error {np.maximum(twice.interspersed_error_a, twice.interspersed_error_b).median():.3f})."
         + f" At the defaults (momentum 0.9, ours): interspersed {default.interspersed_satisfied.mean():.0%}, "
           f"blocked {default.blocked_satisfied.mean():.0%} keep both."
     )
@@ -185,7 +222,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                 f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B")
     data = {**curves, "forgotten": rows.blocked_error_a_after_b.to_numpy()}
     return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
-                   params=setting_params(SETTINGS["paper's rule"], {"defaults": SETTINGS["defaults"]}))
+                   params=setting_params(SETTINGS[READING],
+                                         {name: _overrides(name, quick) for name in list(SETTINGS)[1:]}))
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -215,6 +253,7 @@ STUDY = PaperStudy(
              "recall error at the end (forgetting of the first block)",
     reproduce=reproduce,
     draw=draw,
-    ablations=("both schemes with the learner's defaults (momentum 0.9, per-trial updates)",),
+    ablations=("the paper's rule with twice the trials", "both schemes with the learner's defaults (momentum 0.9, "
+                                                          "per-trial updates)"),
     rule=RULE,
 )
