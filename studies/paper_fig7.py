@@ -8,8 +8,9 @@ first and third are ``line-a`` and ``line-b``), the target the third button of e
 per network: in how many contexts its recall reaches the target (within the task's tolerance),
 and how many distinct postures it takes there across those contexts (greedily grouped: a
 posture more than :data:`DIFFERENT` articulatory units from every one kept is a new one).
-Beside it (ablation): the previous measure, the postures of 20 separate networks (``line-a``
-and ``line-b`` learned alone at the defaults, one network per line and seed) pooled.
+Beside it (ablations): the same at the learner's defaults (momentum 0.9, ours), and the previous
+measure, the postures of 20 separate networks (``line-a`` and ``line-b`` learned alone at the
+defaults, one network per line and seed) pooled.
 """
 
 from __future__ import annotations
@@ -125,13 +126,34 @@ def _separate(seeds: list[int], quick: bool) -> dict:
             "distinct_pooled": len(distinct(found)), "distinct_pooled_0.2": len(distinct(found, 0.2))}
 
 
-def reproduce(seeds: list[int], quick: bool) -> Finding:
-    task = contexts()
-    overrides = dict(PAPER) if quick else dict(PAPER, trials=TRIALS, patience=TRIALS)  # quick: the tests' size
+def _one_network(task: Task, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, list]:
+    """One network per seed learning the four contexts with ``overrides``: per network the
+    table of :func:`_network_row` with its recall's largest step error, and its postures at the
+    target (contexts x dof)."""
     _, solutions, metrics = learn(task, seeds, quick, **overrides)
     postures = [np.array([np.asarray(s.x[j])[MIDDLE] for j in range(len(ANGLES))]) for s in solutions]
     rows = pd.DataFrame([_network_row(task, seed, x) | {"sequences_error": m.max_error, "satisfied": m.satisfied}
                          for seed, x, m in zip(seeds, postures, metrics)])
+    return rows, postures
+
+
+def _pooled(task: Task, rows: pd.DataFrame, postures: list, protocol: str) -> dict:
+    """The ablation row of a one-network protocol: postures reaching the target, the distinct
+    ones pooled over the networks, and the median per network."""
+    reached = np.array([p for x in postures for p, e in zip(x, np.linalg.norm(task.plant.fk(x) - TARGET, axis=1))
+                        if e <= task.tolerance]).reshape(-1, 6)
+    return {"protocol": protocol, "networks": len(rows), "postures_reaching_target": len(reached),
+            "distinct_pooled": len(distinct(reached)), "distinct_pooled_0.2": len(distinct(reached, 0.2)),
+            "median_distinct_per_network": float(rows.distinct_reached.median()),
+            "networks_performing_all_four": int(rows.satisfied.sum())}
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
+    task = contexts()
+    length = {} if quick else {"trials": TRIALS, "patience": TRIALS}  # quick: the tests' size
+    overrides = dict(PAPER) | length
+    rows, postures = _one_network(task, seeds, quick, overrides)
+    default_rows, default_postures = _one_network(task, seeds, quick, length)
     numbers = {
         "share of networks reaching the target in every context": float((rows.contexts_reached == len(ANGLES)).mean()),
         "median distinct postures among reached contexts": float(rows.distinct_reached.median()),
@@ -141,15 +163,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "most distinct postures among contexts within 5 tolerances": float(rows.distinct_within_5_tolerances.max()),
     }
     separate = _separate(seeds, quick)
-    reached = np.array([p for x in postures for p, e in zip(x, np.linalg.norm(task.plant.fk(x) - TARGET, axis=1))
-                        if e <= task.tolerance]).reshape(-1, 6)
     ablations = pd.DataFrame([
-        {"protocol": "one network per seed, four contexts, paper's rule (the reading's)", "networks": len(seeds),
-         # postures at the target within tolerance, distinct ones pooled over all networks
-         "postures_reaching_target": int(rows.contexts_reached.sum()),
-         "distinct_pooled": len(distinct(reached)), "distinct_pooled_0.2": len(distinct(reached, 0.2)),
-         "median_distinct_per_network": numbers["median distinct postures among reached contexts"]},
-        separate | {"median_distinct_per_network": np.nan},
+        _pooled(task, rows, postures, "one network per seed, four contexts, paper's rule (the reading's)"),
+        _pooled(task, default_rows, default_postures, "one network per seed, four contexts, defaults (momentum 0.9)"),
+        separate | {"median_distinct_per_network": np.nan, "networks_performing_all_four": np.nan},
     ])
     measures = [
         Measure.of("contexts (of 4) in which the recall reaches the target", rows.contexts_reached),
@@ -168,14 +185,17 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                f"contexts the median network takes {median:.0f} distinct postures (more than {DIFFERENT} apart); its "
                f"four contexts' postures are at most {rows.largest_distance.median():.2f} apart (median). Separate "
                f"networks (the previous protocol): {separate['distinct_pooled']} distinct among "
-               f"{separate['postures_reaching_target']} satisfied networks.")
+               f"{separate['postures_reaching_target']} satisfied networks. At the defaults (momentum 0.9, ours) one "
+               f"network reaches the target in a median {default_rows.contexts_reached.median():.0f} contexts with "
+               f"{default_rows.distinct_reached.median():.0f} distinct postures; "
+               f"{int(default_rows.satisfied.sum())} perform all four sequences.")
     headline = (f"one network: {median:.0f} distinct postures (median) over the reached contexts of four; "
                 f"{2 * len(seeds)} separate networks: {separate['distinct_pooled']}")
     k, which = shown_seed(rows.largest_distance, seeds, "the largest distance between two contexts' postures")
     data = {"which": np.array(which), "postures": postures[k],
             "errors": rows.loc[k, [f"error_{a}deg" for a in ANGLES]].to_numpy(dtype=float)}
     return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
-                   params=setting_params(overrides, {"separate networks": {}}))
+                   params=setting_params(overrides, {"defaults": length, "separate networks": {}}))
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -203,6 +223,7 @@ STUDY = PaperStudy(
     measured="distinct postures one network takes at one target in four sequences through it",
     reproduce=reproduce,
     draw=draw,
-    ablations=("the previous protocol: 20 separate networks (line-a and line-b alone, defaults), pooled",),
+    ablations=("one network per seed at the defaults (momentum 0.9)",
+               "the previous protocol: 20 separate networks (line-a and line-b alone, defaults), pooled"),
     rule=RULE,
 )

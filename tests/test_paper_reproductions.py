@@ -191,8 +191,9 @@ def test_fig7_one_network_reuses_postures_across_contexts_separate_networks_do_n
     # within one network some two contexts take the target with nearly the same posture
     assert (rows["smallest_distance"] < 0.1).all()
     assert (rows["distinct_reached"] <= rows["contexts_reached"]).all() and rows["contexts_reached"].max() < 4
-    one, separate = _ablations(suite, "paper-fig7").itertuples()
+    one, defaults, separate = _ablations(suite, "paper-fig7").itertuples()
     assert separate.distinct_pooled == separate.postures_reaching_target == separate.networks
+    assert defaults.median_distinct_per_network <= 2 and one.networks_performing_all_four == 0
     assert record["numbers"]["median distinct postures among reached contexts"] == rows["distinct_reached"].median()
 
 
