@@ -170,8 +170,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                f"the segment; every fourth output lies within {kept:.3f} of its learned position. With r^(1/4) "
                f"too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
                f"{radius.median_largest_distance_to_learned:.3f}.")
-    headline = (f"phase / 4: {share:.0%} of in-between endpoints between learned positions, which are kept within "
-                f"{kept:.3f}; with r^(1/4) {radius[f'median_share_between_{BETWEEN:g}']:.0%}")
+    headline = (f"phase / 4: {share:.0%} of in-between endpoints between learned positions, every 4th output "
+                f"{kept:.3f} off; with r^(1/4) {radius[f'median_share_between_{BETWEEN:g}']:.0%}")
     k, which = shown_seed(rows.max_segment_distance, seeds, "the largest distance to a segment")
     data = {"which": np.array(which),
             **{f"{name}_{kind}": np.asarray(outputs[reading[0], variant][i][k])

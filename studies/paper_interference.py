@@ -201,10 +201,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     default = runs["defaults"][0]
     cap = learner(quick, **SETTINGS[READING]).params.trials
     capped = int((rows.interspersed_trials >= cap).sum())
-    mixed_text = f"{mixed_trials:.0f}" if np.isfinite(mixed_trials) else "no"
+    mixed_text = f"{mixed_trials:.0f} trials" if np.isfinite(mixed_trials) else "never"
     verdict = (
-        f"Under the paper's rule, interspersed: {mixed_sat:.0%} of seeds perform both sequences, median "
-        f"{mixed_text} trials until both are within tolerance ({capped} of {len(seeds)} seeds ran to the "
+        f"Under the paper's rule, interspersed: {mixed_sat:.0%} of seeds perform both sequences, "
+        f"{'median ' + mixed_text if np.isfinite(mixed_trials) else 'never'} until both are within tolerance ({capped} of {len(seeds)} seeds ran to the "
         f"{cap}-trial cap, ours). Blocked: A then B take a median {sum_trials:.0f} trials "
         f"(A {np.nanmedian(rows.blocked_trials_a):.0f}, then B {np.nanmedian(rows.blocked_trials_b):.0f}), "
         f"but learning B moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
@@ -217,7 +217,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         + f" At the defaults (momentum 0.9, ours): interspersed {default.interspersed_satisfied.mean():.0%}, "
           f"blocked {default.blocked_satisfied.mean():.0%} keep both."
     )
-    headline = (f"paper's rule: interspersed {mixed_sat:.0%} keep both, {mixed_text} trials; "
+    headline = (f"paper's rule: interspersed {mixed_sat:.0%} keep both, {mixed_text} within tolerance; "
                 f"blocked: {blocked_sat:.0%}, "
                 f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B")
     data = {**curves, "forgotten": rows.blocked_error_a_after_b.to_numpy()}
