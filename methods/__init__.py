@@ -5,12 +5,14 @@ that listing methods stays fast. The peers (:mod:`methods.peers`) are registered
 optional extra ``peers`` is installed.
 """
 
-from methods import pseudoinverse  # noqa: F401
-from methods import trajopt  # noqa: F401
-from methods import jacobian_transpose  # noqa: F401
-from methods import direct_inverse  # noqa: F401
-from methods import sequential_network  # noqa: F401
-from methods import peers
+from methods import (
+    direct_inverse,  # noqa: F401
+    jacobian_transpose,  # noqa: F401
+    peers,
+    pseudoinverse,  # noqa: F401
+    sequential_network,  # noqa: F401
+    trajopt,  # noqa: F401
+)
 
 if peers.registered("pink"):
     from methods.peers import pink_ik  # noqa: F401

@@ -7,6 +7,7 @@ the optimum of the same task where the study has one.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -92,7 +93,9 @@ def median_band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.nd
     value after it ends."""
     longest = max(len(c) for c in curves)
     padded = np.array([np.concatenate([c, np.full(longest - len(c), c[-1])]) for c in curves])
-    q1, median, q3 = np.nanpercentile(padded, [25, 50, 75], axis=0)
+    with warnings.catch_warnings():  # a trial no curve has a value for is a gap (NaN) in the band, as meant
+        warnings.filterwarnings("ignore", "All-NaN slice encountered", RuntimeWarning)
+        q1, median, q3 = np.nanpercentile(padded, [25, 50, 75], axis=0)
     return median, q1, q3
 
 

@@ -20,7 +20,13 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from methods.sequential_network.params import PAPER
-from studies._paper import error_curve, learner, shown_seed, trial_postures, trial_records
+from studies._paper import (
+    error_curve,
+    learner,
+    shown_seed,
+    trial_postures,
+    trial_records,
+)
 from workbench.constraints import TargetConstraint
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence

@@ -74,7 +74,7 @@ RULE = Rule(
         lambda n: _judge(n, BETWEEN, SHARE)),
     stricter=Reading(f"as the reading with 0.1 x the length (0.04) in place of {BETWEEN} x, and >= {SHARE:.0%} "
                      "in every seed", lambda n: _judge(n, 0.1, SHARE, every_seed=True)),
-    looser=Reading(f"as the reading with 0.5 x the length (0.2: nearer its own segment than the square's centre) "
+    looser=Reading("as the reading with 0.5 x the length (0.2: nearer its own segment than the square's centre) "
                    "and >= 75% between", lambda n: _judge(n, 0.5, 0.75)),
 )
 THRESHOLDS = (0.1, BETWEEN, 0.5)

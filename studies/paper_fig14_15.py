@@ -305,7 +305,6 @@ def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
 def _verdict(found: dict[str, dict]) -> str:
     """The verdict's sentences: the verdict protocol's shares per feedback and reference, why
     two plans fail, and the other protocols' own cycles."""
-    base = found[VERDICT_PROTOCOL]
 
     def med(key: str, protocol: str = VERDICT_PROTOCOL) -> float:
         return float(np.median(found[protocol][key]))

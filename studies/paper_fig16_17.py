@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from methods.sequential_network.params import PAPER
 from studies._paper import (
     curves_data,
     data_curves,
@@ -42,7 +43,6 @@ from studies._paper import (
 from workbench.figures import save_figure
 from workbench.metrics import step_errors
 from workbench.plotting import draw_sequence
-from methods.sequential_network.params import PAPER
 from workbench.registry import make
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task

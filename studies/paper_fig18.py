@@ -29,7 +29,14 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from methods.sequential_network.params import PAPER
-from studies._paper import error_curve, learn, optimum, shown_seed, trial_records, trials_to_tolerance
+from studies._paper import (
+    error_curve,
+    learn,
+    optimum,
+    shown_seed,
+    trial_records,
+    trials_to_tolerance,
+)
 from workbench.figures import save_figure
 from workbench.metrics import smoothness, step_errors
 from workbench.plotting import draw_sequence

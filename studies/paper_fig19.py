@@ -28,7 +28,14 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from methods.sequential_network.params import PAPER
-from studies._paper import learn, optimum, setting_params, shown_seed, trial_postures, trials_to_tolerance
+from studies._paper import (
+    learn,
+    optimum,
+    setting_params,
+    shown_seed,
+    trial_postures,
+    trials_to_tolerance,
+)
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule

@@ -7,7 +7,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from workbench import HistoryRecord, Method, Solution, load_task, register, run, standard_task_names
+from workbench import (
+    HistoryRecord,
+    Method,
+    Solution,
+    load_task,
+    register,
+    run,
+    standard_task_names,
+)
 from workbench.history import Recording, recording
 from workbench.metrics import evaluate_history, judge, sequence_smoothness, step_errors
 

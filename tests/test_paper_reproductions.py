@@ -85,8 +85,9 @@ def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
     assert len(table) == len(records)
     for line in table:
         cells = line.strip("|").split(" | ")
-        assert len(cells) == 5 and max(len(c) for c in cells) <= 200, line
+        assert len(cells) == 6 and max(len(c) for c in cells) <= 200, line
         assert cells[4].strip("* ") in VERDICTS
+        assert all(verdict in VERDICTS for verdict in cells[5].strip().split(" / "))
     for record in records:
         assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
         assert record["verdict"] in text and record["claim"] in text
@@ -127,15 +128,17 @@ def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path):
         assert len(out.stdout.splitlines()) == lines
     assert out.stdout == f"paper-fig11-12: 2 figure files in {folder / 'paper-fig11-12' / 'figures'}\n"
     assert _summaries(folder) == written
-    assert _pngs(folder) == figures and len(figures) == 13
+    assert _pngs(folder) == figures
+    assert len(figures) == sum(name.endswith(".png") for record in suite[1] for name in record["figures"]) >= 11
 
 
 def test_plot_on_a_study_without_figure_data_says_how_to_draw_it(suite, tmp_path, capsys):
     shutil.copytree(suite[0] / "paper-toy", tmp_path / "paper-toy")
     (tmp_path / "paper-toy" / "figure_data.npz").unlink()
     assert main(["plot", str(tmp_path)]) == 0
-    assert capsys.readouterr().out == (f"paper-toy: no figure data; its figures are drawn by its run: workbench run "
-                                       f"paper-toy --fresh --out {tmp_path}\n")
+    assert capsys.readouterr().out == (f"paper-toy: no figure data this version can draw (a failed run, or another "
+                                       f"version's); redraw by running it again: workbench run paper-toy --fresh "
+                                       f"--out {tmp_path}\n")
 
 
 def test_a_summary_names_the_machine_the_study_ran_on(suite, tmp_path):
@@ -376,9 +379,16 @@ def test_fig18_rule_reads_possibility_not_a_majority():
     assert RULE.reading.judge(one | {"solved_clean": 0}) == "not testable as stated"
 
 
+def _median_rule(at_most: float) -> Reading:
+    return Reading(f"median <= {at_most}", lambda n: "supported" if n["median"] <= at_most else "not supported")
+
+
+RULE = Rule(_median_rule(2.0), stricter=_median_rule(1.0), looser=_median_rule(4.0))
+
+
 def _finding(seeds, quick):
     return Finding([Measure.of("seed sum", [sum(seeds)])], "ok", "ok", pd.DataFrame({"seed": seeds}),
-                   {"seeds": np.array(seeds)}, supported=True)
+                   {"seeds": np.array(seeds)}, numbers={"median": 1.0})
 
 
 def _broken(seeds, quick):
@@ -395,20 +405,13 @@ def _draw_seeds(data, figures):
 def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
     calls = []
     study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure",
-                       lambda s, q: calls.append(len(s)) or _finding(s, q), _draw_seeds, seeds=2)
+                       lambda s, q: calls.append(len(s)) or _finding(s, q), _draw_seeds, RULE, seeds=2)
     first = run_paper_study(study, tmp_path)
     again = run_paper_study(study, tmp_path)
     assert calls == [2] and again["skipped"] and first["measures"] == again["measures"]
     run_paper_study(study, tmp_path, seeds=3)
     assert calls == [2, 3]
     assert json.loads((tmp_path / "finding.json").read_text())["seeds"] == 3
-
-
-def _median_rule(at_most: float) -> Reading:
-    return Reading(f"median <= {at_most}", lambda n: "supported" if n["median"] <= at_most else "not supported")
-
-
-RULE = Rule(_median_rule(2.0), stricter=_median_rule(1.0), looser=_median_rule(4.0))
 
 
 def test_a_rule_written_before_the_run_gives_the_verdict_and_its_sensitivity(tmp_path):
@@ -433,8 +436,8 @@ def test_a_rule_written_before_the_run_gives_the_verdict_and_its_sensitivity(tmp
 
 
 def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):
-    good = PaperStudy("good", "Fig. 1", "claim one", "one", "m", _finding, _draw_seeds, seeds=2)
-    bad = PaperStudy("bad", "Fig. 2", "claim two", "two", "m", _broken, _draw_seeds, seeds=2)
+    good = PaperStudy("good", "Fig. 1", "claim one", "one", "m", _finding, _draw_seeds, RULE, seeds=2)
+    bad = PaperStudy("bad", "Fig. 2", "claim two", "two", "m", _broken, _draw_seeds, RULE, seeds=2)
     records = run_suite([bad, good], tmp_path, quiet=True)
     assert [r["status"] for r in records] == ["failed", "done"]
     assert "the simulation broke" in records[0]["verdict"]

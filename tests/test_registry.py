@@ -10,7 +10,12 @@ import textwrap
 import pytest
 
 from workbench import available, make, registry
-from workbench.errors import ParameterError, PluginError, UnknownNameError, WorkbenchError
+from workbench.errors import (
+    ParameterError,
+    PluginError,
+    UnknownNameError,
+    WorkbenchError,
+)
 from workbench.study import Study
 from workbench.study_runner import select_methods
 

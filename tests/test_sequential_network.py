@@ -346,7 +346,11 @@ def test_divergence_gives_failed_solutions_that_say_why():
 def test_every_parameter_has_a_source_and_paper_holds_only_the_papers():
     from dataclasses import fields
 
-    from methods.sequential_network.params import PAPER, SOURCES, SequentialNetworkParams
+    from methods.sequential_network.params import (
+        PAPER,
+        SOURCES,
+        SequentialNetworkParams,
+    )
 
     names = {f.name for f in fields(SequentialNetworkParams)}
     assert set(SOURCES) == names

@@ -20,7 +20,14 @@ from methods.sequential_network.trial import Objective, teacher_forced, terms
 from workbench import load_task
 from workbench.constraints import TargetConstraint
 from workbench.functions import Components, SquaredDistance
-from workbench.task import ArticulatoryConstraint, Criterion, GainSchedule, Sequence, Smoothness, Task
+from workbench.task import (
+    ArticulatoryConstraint,
+    Criterion,
+    GainSchedule,
+    Sequence,
+    Smoothness,
+    Task,
+)
 
 LAMBDA = 0.37  # any smoothness weight: the identity holds for each
 

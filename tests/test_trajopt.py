@@ -13,8 +13,14 @@ from workbench.constraints import TargetConstraint
 from workbench.functions import Components, SquaredDistance
 from workbench.metrics import temporal_cost
 from workbench.plants import LinearPlant
-from workbench.task import ArticulatoryConstraint, Criterion, GainSchedule, Sequence, Smoothness, Task
-
+from workbench.task import (
+    ArticulatoryConstraint,
+    Criterion,
+    GainSchedule,
+    Sequence,
+    Smoothness,
+    Task,
+)
 from workbench.testing import solved
 
 

@@ -24,7 +24,6 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 
-
 DESCRIPTION = """\
 Redundant-manipulator tasks solved by several methods behind one interface (M. I. Jordan's 1988
 sequential network beside classical solvers), measured the same way: solve a task with a method,
@@ -415,8 +414,8 @@ def _rebuild_paper(folder, command: str) -> int:
         return 0
     for name, study, paths in redraw_paper_figures(folder):
         if paths is None:
-            print(f"{name}: no figure data; its figures are drawn by its run: "
-                  f"workbench run {name} --fresh --out {study.parent}")
+            print(f"{name}: no figure data this version can draw (a failed run, or another version's); "
+                  f"redraw by running it again: workbench run {name} --fresh --out {study.parent}")
         else:
             print(f"{name}: {len(paths)} figure files in {study / 'figures'}")
     return 0

@@ -27,7 +27,13 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from workbench.history import ANSWERS
-from workbench.plotting import draw_sequence, draw_units, legend_handles, sequence_points, square_limits
+from workbench.plotting import (
+    draw_sequence,
+    draw_units,
+    legend_handles,
+    sequence_points,
+    square_limits,
+)
 from workbench.results_io import read_table, trajectories
 from workbench.standard_tasks import load_task
 from workbench.standings import best_known, smoothness_ratios

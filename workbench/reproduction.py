@@ -143,8 +143,6 @@ class Finding:
             settings and what it measured; written as ``ablations.csv`` and tabled in the summary.
         params: The parameter sets the study ran with, by name (e.g. the learner's full
             parameters, ``{"learner": {...}}``).
-        supported: For a study without a :class:`Rule` yet: whether the measurement supports
-            the claim.
     """
 
     measures: list[Measure]
@@ -155,7 +153,6 @@ class Finding:
     numbers: dict[str, float] = field(default_factory=dict)
     ablations: pd.DataFrame | None = None
     params: dict[str, Any] = field(default_factory=dict)
-    supported: bool | None = None
 
 
 Reproduce = Callable[[list[int], bool], Finding]
@@ -197,17 +194,14 @@ class PaperStudy:
     measured: str
     reproduce: Reproduce
     draw: Draw
+    rule: Rule
     seeds: int = 10
     ablations: tuple[str, ...] = ()
-    rule: Rule | None = None
 
     def judge(self, finding: Finding) -> dict[str, Any]:
         """The record's verdict fields: ``verdict_level`` under the study's reading, the
         ``rule`` in words and the ``sensitivity`` (the verdicts under the stricter and looser
-        readings); without a rule, from the finding's ``supported``."""
-        if self.rule is None:
-            return {"verdict_level": "supported" if finding.supported else "not supported", "rule": {},
-                    "sensitivity": {}}
+        readings)."""
         return {"verdict_level": self.rule.reading.judge(finding.numbers), "rule": self.rule.texts(),
                 "sensitivity": {"stricter": self.rule.stricter.judge(finding.numbers),
                                 "looser": self.rule.looser.judge(finding.numbers)}}
@@ -297,6 +291,8 @@ def _markdown_table(rows: list[dict]) -> list[str]:
     """``rows`` (dicts with the same keys) as a Markdown table, numbers as :func:`_number` writes them."""
     columns = list(rows[0])
     def text(value: Any) -> str:
+        if value is None:
+            return "–"
         return _number(value) if isinstance(value, float) else _cell(value)
     return [f"| {' | '.join(_cell(c) for c in columns)} |", f"|{'---|' * len(columns)}",
             *(f"| {' | '.join(text(row[c]) for c in columns)} |" for row in rows)]
@@ -369,7 +365,7 @@ def write_paper_summaries(folder: str | Path) -> list[Path]:
 def redraw_paper_figures(folder: str | Path) -> list[tuple[str, Path, list[Path] | None]]:
     """Per paper-study folder of ``folder`` (:func:`paper_folders`): the study's name, the folder
     and its figures redrawn from its ``figure_data.npz`` alone (the paths written), or None where
-    the run left none to draw (a failed run, or one by an older workbench that did not store it)."""
+    the run left none this version can draw (a failed run, or one by another version of the study)."""
     import studies
 
     drawn = []
@@ -377,7 +373,10 @@ def redraw_paper_figures(folder: str | Path) -> list[tuple[str, Path, list[Path]
         record = json.loads((study / FINDING).read_text(encoding="utf-8"))
         usable = record.get("format") == FORMAT and record.get("status") == "done" and (study / FIGURE_DATA).exists()
         name = record.get("study", study.name)
-        drawn.append((name, study, draw_paper_figures(studies.load(name), study) if usable else None))
+        try:
+            drawn.append((name, study, draw_paper_figures(studies.load(name), study) if usable else None))
+        except KeyError:  # figure data written by another version of the study, without an array it draws
+            drawn.append((name, study, None))
     return drawn
 
 
@@ -474,6 +473,12 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
     return records
 
 
+def _sensitivity(record: dict) -> str:
+    """``stricter / looser``: the verdicts of a record's other two readings (``–`` if it has none)."""
+    sensitivity = record.get("sensitivity") or {}
+    return f"{sensitivity['stricter']} / {sensitivity['looser']}" if sensitivity else "–"
+
+
 def _one_machine(records: list[dict]) -> str:
     """The provenance sentence of ``records`` said once, where they ran on one machine with the
     same packages and commit (their dates spanning first to last); ``""`` where they did not."""
@@ -491,16 +496,17 @@ def suite_markdown(records: list[dict]) -> str:
     lines = [
         "# The paper's simulations: claims and measurements",
         "",
-        "One line per simulation: the paper's claim in short, what we measured, the verdict. Below, per "
-        "simulation, the claim quoted in full and the measures: the median over seeds with the "
-        "inter-quartile range in brackets.",
+        "One line per simulation: the paper's claim in short, what we measured, the verdict under the "
+        "study's reading of the claim (a rule written before the run) and under a stricter and a looser "
+        "reading. Below, per simulation, the claim quoted in full, the measures (the median over seeds "
+        "with the inter-quartile range in brackets), the rules, the ablations and the parameters.",
         "",
-        "| study | figure | claim | measured | verdict |",
-        "|---|---|---|---|---|",
+        "| study | figure | claim | measured | verdict | stricter / looser reading |",
+        "|---|---|---|---|---|---|",
     ]
     for r in records:
         lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {_cell(r['short_claim'])} | "
-                     f"{_cell(r['headline'])} | **{verdict_word(r)}** |")
+                     f"{_cell(r['headline'])} | **{verdict_word(r)}** | {_sensitivity(r)} |")
     machine = _one_machine(records)
     if machine:
         lines += ["", machine]

@@ -34,7 +34,12 @@ import numpy as np
 
 from workbench.constraints import ButtonConstraint, StepConstraint, TargetConstraint
 from workbench.errors import TaskFileError, WorkbenchError
-from workbench.functions import ArticulatoryFunction, Components, LinearMap, SquaredDistance
+from workbench.functions import (
+    ArticulatoryFunction,
+    Components,
+    LinearMap,
+    SquaredDistance,
+)
 from workbench.plants import Plant, load_plant
 from workbench.task import (
     DEFAULT_TOLERANCE,

@@ -22,7 +22,6 @@ that is not a Pinocchio model gives a ``failed`` Solution that names the reason
 from __future__ import annotations
 
 import importlib.util
-
 from typing import TYPE_CHECKING
 
 import numpy as np

@@ -34,12 +34,26 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from methods.sequential_network.forward_model import ForwardModel, Identification, identify
-from methods.sequential_network.network import OutputMap, SequentialNet, StateDynamics, views
+from methods.sequential_network.forward_model import (
+    ForwardModel,
+    Identification,
+    identify,
+)
+from methods.sequential_network.network import (
+    OutputMap,
+    SequentialNet,
+    StateDynamics,
+    views,
+)
 from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.trial import (
-    ForcedStates, Objective, free_run, start_state, teacher_forced, terms,
+    ForcedStates,
+    Objective,
+    free_run,
+    start_state,
+    teacher_forced,
+    terms,
 )
 from workbench.history import HistoryRecord, Recording, recording
 from workbench.method import Solution
