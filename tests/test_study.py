@@ -202,3 +202,20 @@ def test_cells_of_a_batched_method_go_together_and_others_alone():
     assert [len(item) for item in learner] == [2, 2, 1, 1]  # 3 seeds per task, at most 2 a batch
     assert all(len({(c.task, c.param_hash) for c in item}) == 1 for item in learner)
     assert all(len(item) == 1 for item in items if item[0].method == "pseudoinverse")
+
+
+def test_a_second_run_on_a_folder_being_written_is_refused_in_one_line(tmp_path):
+    """Two runs appending to and then replacing the same tables would lose each other's rows."""
+    from workbench.results_io import FolderBusyError, ResultStore
+
+    holder = ResultStore(tmp_path)
+    with pytest.raises(FolderBusyError, match="being written by another run"):
+        ResultStore(tmp_path)
+    out = subprocess.run([sys.executable, "-m", "workbench", "run", "compare", "--out", str(tmp_path), "--tasks",
+                          "line-a", "--methods", "pseudoinverse", "--seeds", "1", "--workers", "1", "--quiet"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "being written by another run" in out.stderr
+    holder.close()
+    done = run_study(SMALL, tmp_path, quiet=True, outputs=False, tasks=["toy-linear"])
+    assert done.computed == 4
+    ResultStore(tmp_path).close()  # the run let the folder go

@@ -19,6 +19,7 @@ the tables and replaces them atomically.
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import json
 import os
@@ -28,6 +29,7 @@ from typing import Any
 
 import pandas as pd
 
+from workbench.errors import WorkbenchError
 from workbench.provenance import RUNS
 from workbench.runner import RESULT_COLUMNS
 
@@ -90,12 +92,30 @@ def _read(path: Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
         return [row for row in reader if None not in row.values() and None not in row]
 
 
+LOCK = ".lock"
+"""The file a run holds an exclusive lock on while it writes a folder (``fcntl.flock``: the
+operating system releases it when the process ends, however it ends)."""
+
+
+class FolderBusyError(WorkbenchError):
+    """Another run is writing the study folder."""
+
+
 class ResultStore:
-    """The CSV tables of one study folder, opened for resuming (or afresh)."""
+    """The CSV tables of one study folder, opened for resuming (or afresh), held by one run at a
+    time: a second run on the same folder is refused, so that neither loses the other's rows.
+    :meth:`close` (or :meth:`finish`) lets it go."""
 
     def __init__(self, folder: Path, fresh: bool = False) -> None:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
+        self._lock = open(self.folder / LOCK, "a+", encoding="utf-8")  # held until close()
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.close()
+            raise FolderBusyError(f"{self.folder} is being written by another run: wait for it to end, "
+                                  "or give this one another --out") from None
         if fresh:
             for name in (*FILES, RUNS):
                 (self.folder / name).unlink(missing_ok=True)
@@ -139,14 +159,22 @@ class ResultStore:
         finally:
             os.close(descriptor)
 
+    def close(self) -> None:
+        """Let another run have the folder."""
+        if not self._lock.closed:
+            fcntl.flock(self._lock, fcntl.LOCK_UN)
+            self._lock.close()
+
     def finish(self) -> None:
-        """Sort every table by its key (and iteration or step) and replace it atomically."""
+        """Sort every table by its key (and iteration or step) and replace it atomically, then
+        :meth:`close`."""
         orders = {"results.csv": list(KEY), "histories.csv": [*KEY, "iteration"],
                   "trajectories.csv": [*KEY, "sequence", "step"]}
         for name, columns in FILES.items():
             frame = read_table(self.folder, name)
             frame = frame.sort_values(orders[name], kind="stable")
             _replace(self.path(name), frame.to_csv(index=False, columns=list(columns), lineterminator="\n"))
+        self.close()
 
 
 def read_table(folder: Path, name: str) -> pd.DataFrame:

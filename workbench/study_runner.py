@@ -108,17 +108,20 @@ def run_study(
     grid = cells(study, select_methods(study, methods), select_tasks(study, tasks), seeds or study.seeds,
                  record_every)
     store = ResultStore(Path(folder), fresh=fresh)
-    todo = [cell for cell in grid if cell.key not in store.done]
-    limit = time_limit or study.time_limit
-    plugins = loaded_plugins()
-    executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
-    if todo:
-        append_run(store.folder, len(todo))
-    with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress:
-        for output in executor.run(batches(todo)):
-            store.append(output)
-            progress.advance(failed=output.row["status"] == "failed")
-    store.finish()
+    try:
+        todo = [cell for cell in grid if cell.key not in store.done]
+        limit = time_limit or study.time_limit
+        plugins = loaded_plugins()
+        executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
+        if todo:
+            append_run(store.folder, len(todo))
+        with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress:
+            for output in executor.run(batches(todo)):
+                store.append(output)
+                progress.advance(failed=output.row["status"] == "failed")
+        store.finish()
+    finally:
+        store.close()
     if outputs:
         from workbench.figures import draw_figures
         from workbench.report import write_summary
