@@ -297,14 +297,9 @@ def stamp() -> list[str]:
     import numba
     import pinocchio
 
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                           capture_output=True, text=True).stdout.strip()
-    cpu = platform.processor() or platform.machine()
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
+    from workbench.provenance import environment
+
+    machine = environment()  # the commit (marked when the tree has uncommitted changes) and the CPU
     versions = [f"python {platform.python_version()}", f"numpy {np.__version__}", f"torch {torch.__version__}",
                 f"pinocchio {pinocchio.__version__}", f"casadi {casadi.__version__}", f"numba {numba.__version__}"]
     for module in ("pink", "roboticstoolbox"):
@@ -313,8 +308,8 @@ def stamp() -> list[str]:
         except ImportError:
             versions.append(f"{module} not installed")
     load = " ".join(open("/proc/loadavg").read().split()[:3]) if Path("/proc/loadavg").exists() else "?"
-    return [f"Measured {datetime.datetime.now().isoformat(timespec='minutes')} at commit {commit}"
-            f"{' (with uncommitted changes)' if dirty else ''}, on {cpu}, {platform.os.cpu_count()} cores "
+    return [f"Measured {datetime.datetime.now().isoformat(timespec='minutes')} at commit {machine['commit']}, "
+            f"on {machine['cpu']} "
             f"(load average before the run: {load}; the machine is shared, so compare ratios, not seconds).",
             "", "Versions: " + ", ".join(versions) + ".", ""]
 

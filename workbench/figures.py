@@ -36,7 +36,7 @@ from workbench.plotting import (
 )
 from workbench.results_io import read_table, trajectories
 from workbench.standard_tasks import load_task
-from workbench.standings import best_known, smoothness_ratios
+from workbench.standings import best_known, satisfied, smoothness_ratios
 from workbench.study import FIGURES
 from workbench.task import Task
 
@@ -70,8 +70,9 @@ def best_rows(results: pd.DataFrame) -> pd.DataFrame:
     """Per (task, label), the row to draw: of the satisfied rows the smoothest, and where none is
     satisfied the one with the least max error (ties to the lowest seed)."""
     usable = results[results["status"] != "failed"].copy()
-    usable["rank_satisfied"] = ~usable["satisfied"].astype(bool)
-    usable["rank"] = np.where(usable["satisfied"].astype(bool), usable["smoothness"], usable["max_error"])
+    good = satisfied(usable)
+    usable["rank_satisfied"] = ~good
+    usable["rank"] = np.where(good, usable["smoothness"], usable["max_error"])
     usable = usable.sort_values(["rank_satisfied", "rank", "seed"], kind="stable")
     return usable.groupby(["task", "label"], sort=False).head(1)
 
@@ -92,13 +93,22 @@ def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
     return paths
 
 
-def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
-    """Per method its axes, one per sequence: a row per method when there are several sequences,
-    else the methods wrapped three to a row."""
+def _posture_shape(methods: int, sequences: int) -> tuple[int, int]:
+    """(rows, columns) of a task's posture grid: a row per method when there are several
+    sequences (a column each), else the methods wrapped three to a row."""
     if sequences > 1:
-        return [list(line) for line in figure.subplots(methods, sequences, squeeze=False, sharex=True, sharey=True)]
+        return methods, sequences
     columns = min(methods, 3)
-    axes = figure.subplots(-(-methods // columns), columns, squeeze=False, sharex=True, sharey=True).ravel()
+    return -(-methods // columns), columns
+
+
+def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
+    """Per method its axes, one per sequence, laid out as :func:`_posture_shape` says."""
+    lines, columns = _posture_shape(methods, sequences)
+    axes = figure.subplots(lines, columns, squeeze=False, sharex=True, sharey=True)
+    if sequences > 1:
+        return [list(line) for line in axes]
+    axes = axes.ravel()
     for ax in axes[methods:]:
         ax.set_visible(False)
     return [[ax] for ax in axes[:methods]]
@@ -108,7 +118,7 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
     """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits."""
     linked = hasattr(task.plant, "link_points")
     sequences = len(task.sequences)
-    columns, lines = (sequences, len(drawn)) if sequences > 1 else (min(len(drawn), 3), -(-len(drawn) // 3))
+    lines, columns = _posture_shape(len(drawn), sequences)
     size = 2.7 if columns > 2 else 3.3
     figure = Figure(figsize=(max(size * columns, 6.0), size * lines + 1.1), layout="constrained")
     figure.get_layout_engine().set(h_pad=0.1)  # room between a panel and the two-line title below it
@@ -231,6 +241,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     max error of every row that ran, the same way, zeros drawn at :data:`ERROR_FLOOR`."""
     usable = results[results["status"] != "failed"].copy()
     usable["ratio"] = smoothness_ratios(usable, best_known(results))
+    shares = satisfied(results).groupby([results["label"], results["task"]]).mean()
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
     figure = Figure(figsize=(min(16.0, max(7.0, 3.0 + 1.3 * len(tasks))), 9.0),  # 7: room for the legend
@@ -242,10 +253,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     for k, label in enumerate(labels):
         offset = positions - 0.4 + width * (k + 0.5)
         colour = f"C{k % 10}"
-        everything = results[results["label"] == label]
         rows = usable[usable["label"] == label]
-        share = np.array([everything.loc[everything["task"] == t, "satisfied"].astype(bool).mean()
-                          if (everything["task"] == t).any() else np.nan for t in tasks])
+        share = shares.loc[label].reindex(tasks).to_numpy(dtype=float)  # NaN where the label has no row
         share_ax.bar(offset, share, width, color=colour, label=label)
         for x in offset[share == 0]:  # no bar is not no data: say 0
             share_ax.text(x, 0.02, "0", color=colour, ha="center", va="bottom", fontsize=7, fontweight="bold")

@@ -71,7 +71,6 @@ def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str,
     plant = task.plant
     shades = np.linspace(0.35, 1.0, len(x))
     buttons = _buttons(sequence, len(getattr(plant, "coords", "xy")))
-    drawn = sequence_points(task, sequence, x)
     for step, (shade, posture) in enumerate(zip(shades, x), 1):
         colour = (0.1, 0.2, 0.6, shade)
         lines = plant.link_points(posture)
@@ -84,7 +83,7 @@ def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str,
                 _number_step(ax, step, line, colour)
     if len(buttons):
         ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=11, mew=1.5)
-    xlim, ylim = limits or square_limits(drawn)
+    xlim, ylim = limits or square_limits(sequence_points(task, sequence, x))
     ax.set_aspect("equal")
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)

@@ -23,6 +23,7 @@ from workbench.standings import (
     best_known,
     common_tasks,
     leaderboard,
+    satisfied,
     smoothness_ratios,
 )
 
@@ -106,10 +107,10 @@ LEADERBOARD_TEXT = (
 
 
 def _satisfied_cell(group: pd.DataFrame) -> str:
-    satisfied = int((group["satisfied"].astype(bool) & (group["status"] != "failed")).sum())
+    count = int(satisfied(group).sum())
     failed = int((group["status"] == "failed").sum())
     known = group["known_failure"]
-    return (f"{satisfied}/{len(group)}" + (f" ({failed} failed)" if failed else "")
+    return (f"{count}/{len(group)}" + (f" ({failed} failed)" if failed else "")
             + (" (known failure)" if (known != "").any() else ""))
 
 
@@ -139,8 +140,7 @@ def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
     ]
     for label, group in rows.groupby("label", sort=False):
         ran = group[group["status"] != "failed"]
-        good = ran[ran["satisfied"].astype(bool)]
-        bad = ran[~ran["satisfied"].astype(bool)]
+        good, bad = ran[satisfied(ran)], ran[~satisfied(ran)]
         iterations = _format(bootstrap_median(group["iterations_to_tol"]), "g")
         lines.append(
             f"| {label} | {_satisfied_cell(group)} "

@@ -48,7 +48,8 @@ def shifted_geometric_mean(values, shift: float) -> float:
     return float(np.exp(np.mean(np.log(values + shift))) - shift)
 
 
-def _satisfied(results: pd.DataFrame) -> pd.Series:
+def satisfied(results: pd.DataFrame) -> pd.Series:
+    """Per row, whether it counts as satisfied: the workbench's verdict, and the row ran."""
     return results["satisfied"].astype(bool) & (results["status"] != "failed")
 
 
@@ -70,10 +71,10 @@ def best_known(results: pd.DataFrame, references: dict[str, float | None] | None
     tasks = list(dict.fromkeys(results["task"]))
     if references is None:
         references = {task: reference_smoothness(task) for task in tasks}
-    satisfied = results[_satisfied(results)]
+    good = results[satisfied(results)]
     out = []
     for task in tasks:
-        rows = satisfied[satisfied["task"] == task].sort_values(["smoothness", "seed"], kind="stable")
+        rows = good[good["task"] == task].sort_values(["smoothness", "seed"], kind="stable")
         best, source = float("nan"), ""
         if len(rows):
             first = rows.iloc[0]
@@ -90,15 +91,15 @@ def smoothness_ratios(results: pd.DataFrame, best: pd.DataFrame | None = None) -
     best = best_known(results) if best is None else best
     reference = results["task"].map(best["smoothness"]).to_numpy(dtype=float)
     ratio = (results["smoothness"].to_numpy(dtype=float) + SMOOTHNESS_FLOOR) / (reference + SMOOTHNESS_FLOOR)
-    return pd.Series(np.where(_satisfied(results), ratio, np.nan), index=results.index, name="smoothness_ratio")
+    return pd.Series(np.where(satisfied(results), ratio, np.nan), index=results.index, name="smoothness_ratio")
 
 
 def common_tasks(results: pd.DataFrame) -> list[str]:
     """The tasks on which every method label has at least one satisfied row."""
-    satisfied = results[_satisfied(results)]
+    good = results[satisfied(results)]
     labels = set(results["label"])
     return [task for task in dict.fromkeys(results["task"])
-            if set(satisfied.loc[satisfied["task"] == task, "label"]) == labels]
+            if set(good.loc[good["task"] == task, "label"]) == labels]
 
 
 LEADERBOARD_COLUMNS = ("label", "rows", "satisfied", "share_satisfied", "smoothness_ratio", "common_ratio",
@@ -119,17 +120,17 @@ def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.D
     common = results["task"].isin(common_tasks(results))
     out = []
     for label, rows in results.groupby("label", sort=False):
-        satisfied = ratios[rows.index].notna()
+        counted = ratios[rows.index].notna()
         ran = rows[rows["status"] != "failed"]
         declared = rows.loc[rows["known_failure"] != "", "task"]
         out.append({
-            "label": label, "rows": len(rows), "satisfied": int(satisfied.sum()),
-            "share_satisfied": float(satisfied.mean()),
+            "label": label, "rows": len(rows), "satisfied": int(counted.sum()),
+            "share_satisfied": float(counted.mean()),
             "smoothness_ratio": shifted_geometric_mean(ratios[rows.index], RATIO_SHIFT),
             "common_ratio": shifted_geometric_mean(ratios[rows.index][common[rows.index]], RATIO_SHIFT),
-            "common_rows": int((satisfied & common[rows.index]).sum()),
+            "common_rows": int((counted & common[rows.index]).sum()),
             "wall_s": shifted_geometric_mean(ran["wall_s"], TIME_SHIFT), "batched": bool((rows["shared_by"] > 1).any()),
-            "seconds_to_tol": shifted_geometric_mean(rows.loc[satisfied, "seconds_to_tol"], TIME_SHIFT),
+            "seconds_to_tol": shifted_geometric_mean(rows.loc[counted, "seconds_to_tol"], TIME_SHIFT),
             "failed": int((rows["status"] == "failed").sum()), "known_failures": declared.nunique(),
         })
     board = pd.DataFrame(out, columns=list(LEADERBOARD_COLUMNS))
