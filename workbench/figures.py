@@ -26,6 +26,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from workbench.files import save_figure_file
 from workbench.history import ANSWERS
 from workbench.plotting import (
     draw_sequence,
@@ -61,7 +62,7 @@ def save_figure(figure: Figure, stem: Path) -> list[Path]:
     with matplotlib.rc_context({"svg.hashsalt": "workbench"}):  # the same figure, the same bytes
         for suffix in FORMATS:
             path = stem.with_suffix(suffix)
-            figure.savefig(path, dpi=120, metadata={"Date": None} if suffix in (".svg", ".pdf") else None)
+            save_figure_file(figure, path, dpi=120, metadata={"Date": None} if suffix in (".svg", ".pdf") else None)
             paths.append(path)
     return paths
 

@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from workbench.constraints import ButtonConstraint
+from workbench.files import save_figure_file
 from workbench.task import Sequence, Task
 
 
@@ -144,5 +145,5 @@ def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     for target in (path, *(path.with_suffix(suffix) for suffix in also)):
-        figure.savefig(target, dpi=120)
+        save_figure_file(figure, target, dpi=120)
     return path

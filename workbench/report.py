@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from workbench.files import write_text
 from workbench.provenance import runs_paragraph
 from workbench.results_io import read_table
 from workbench.standings import (
@@ -206,6 +207,4 @@ def summary_markdown(results: pd.DataFrame, provenance: str = "",
 def write_summary(folder: str | Path) -> Path:
     """Write ``summary.md`` in ``folder`` from its ``results.csv`` and ``runs.jsonl``."""
     folder = Path(folder)
-    path = folder / "summary.md"
-    path.write_text(summary_markdown(read_table(folder, "results.csv"), runs_paragraph(folder)), encoding="utf-8")
-    return path
+    return write_text(folder / "summary.md", summary_markdown(read_table(folder, "results.csv"), runs_paragraph(folder)))

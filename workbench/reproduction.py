@@ -24,7 +24,6 @@ run as by ``workbench report``, so a rebuilt page is the run's, byte for byte.
 from __future__ import annotations
 
 import json
-import os
 import time
 import traceback
 from collections.abc import Callable, Mapping
@@ -36,6 +35,8 @@ import numpy as np
 import pandas as pd
 
 from workbench.errors import WorkbenchError
+from workbench.files import atomic_path
+from workbench.files import write_text as _write
 from workbench.provenance import describe, environment
 
 FINDING = "finding.json"
@@ -228,16 +229,6 @@ def _number(value: float) -> str:
     return f"{value:.4g}"
 
 
-def _write(path: Path, text: str) -> None:
-    """Replace ``path`` by ``text`` atomically (a temporary file, then a rename)."""
-    temporary = path.with_name(path.name + ".tmp")
-    with open(temporary, "w", encoding="utf-8") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
-
-
 def measures_frame(measures: list[Measure]) -> pd.DataFrame:
     """The long table of measures: one line per (quantity, seed index)."""
     return pd.DataFrame(
@@ -421,12 +412,8 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
 
 def _write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """Replace ``path`` by an ``.npz`` of ``arrays`` atomically."""
-    temporary = path.with_name(path.name + ".tmp")
-    with open(temporary, "wb") as handle:
+    with atomic_path(path) as temporary, open(temporary, "wb") as handle:
         np.savez(handle, **arrays)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
 
 
 def draw_paper_figures(study: PaperStudy, folder: str | Path) -> list[Path]:

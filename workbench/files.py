@@ -1,0 +1,75 @@
+"""Writing a file so that no reader ever sees half of it, whatever happens to the process.
+
+Every file the workbench writes for a reader (the CSV exports, ``summary.md``, figures, a paper
+study's ``finding.json`` and ``figure_data.npz``) is written through :func:`atomic_path`: into a
+temporary file beside the target, flushed to disk, then renamed over the target. A rename within a
+folder is atomic, so the target is the old file or the new one, never a truncated mix; a process
+killed in the middle leaves only a hidden temporary file (``.NAME.XXXX.tmp``), which
+:func:`remove_stale_temporaries` clears.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+TEMPORARY_SUFFIX = ".tmp"
+
+
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path to write ``path``'s new content to; on leaving the block without an
+    exception it is flushed to disk and renamed to ``path``, otherwise removed.
+
+    The temporary name ends in ``.tmp``, so a writer that infers the format from the suffix
+    (matplotlib's ``savefig``) must be told it (``format="png"``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    descriptor, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX)
+    os.close(descriptor)
+    temporary = Path(name)
+    try:
+        yield temporary
+        with open(temporary, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.chmod(temporary, 0o644)  # mkstemp makes it private; the target is an ordinary file
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Replace ``path`` by ``text`` (UTF-8, newlines as given) atomically; the path."""
+    with atomic_path(path) as temporary:
+        with open(temporary, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+    return Path(path)
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Replace ``path`` by ``data`` atomically; the path."""
+    with atomic_path(path) as temporary:
+        temporary.write_bytes(data)
+    return Path(path)
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Remove the temporary files a killed writer left in ``folder`` (not in its subfolders); the
+    paths removed. Call it only while no other process writes the folder."""
+    stale = sorted(Path(folder).glob(f".*{TEMPORARY_SUFFIX}"))
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
+
+
+def save_figure_file(figure, path: str | Path, **options) -> Path:
+    """``figure.savefig`` to ``path`` atomically, in the format its suffix names (``.png``,
+    ``.svg``, ``.pdf``); ``options`` go to ``savefig``."""
+    path = Path(path)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format=path.suffix.lstrip("."), **options)
+    return path
