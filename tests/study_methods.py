@@ -35,6 +35,22 @@ class Center(Method):
         return Solution(x=xs, history=[clock.record(1, [np.zeros_like(x) for x in xs]), clock.record(2, xs)])
 
 
+@dataclass(frozen=True)
+class SlowParams:
+    """Attributes:
+    delay: Seconds to sleep before answering.
+    """
+
+    delay: float = 2.0
+
+
+@register("test-slow")
+class Slow(Center):
+    """test-center, two seconds a row by default: a run slow enough to interrupt from the CLI."""
+
+    Params = SlowParams
+
+
 @register("test-raiser")
 class Raiser(Method):
     """Always raises."""

@@ -2,21 +2,17 @@
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
-import textwrap
 import time
 
-import numpy as np
 import pandas as pd
 import pytest
 
 from workbench.figures import draw_figures
 from workbench.registry import load_plugin
 from workbench.report import write_summary
-from workbench.results_io import read_table
+from workbench.results_io import TABLES, read_table
 from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS
 from workbench.study import MethodSpec, Study
 from workbench.study_runner import run_study
@@ -41,7 +37,7 @@ def test_a_study_end_to_end(tmp_path):
     done = run_study(SMALL, tmp_path, quiet=True)
     assert (done.total, done.computed, done.failed) == (8, 8, 0)
     results = read_table(tmp_path, "results.csv")
-    assert tuple(results.columns) == RESULT_COLUMNS
+    assert tuple(results.columns) == TABLES["results"][0] == (*RESULT_COLUMNS, "history_rows", "trajectory_rows")
     assert set(results["label"]) == {"pseudoinverse", "trajopt-2"}
     assert results["satisfied"].all()
     assert not results.duplicated(["task", "method", "param_hash", "seed"]).any()
@@ -89,51 +85,6 @@ def test_failures_and_hangs_become_the_same_rows_beside_three_cpu_bound_processe
             hog.wait()
 
 
-RUNNER = textwrap.dedent("""
-    import sys
-    sys.path.insert(0, {tests!r})
-    from workbench.registry import load_plugin
-    from workbench.study_runner import run_study
-    load_plugin("study_methods")
-
-    from study_methods import SLOW
-    if __name__ == "__main__":  # worker processes are spawned: they import this file too
-        run_study(SLOW, sys.argv[1], quiet=True, outputs=False)
-""")
-
-
-def _rows(folder) -> int:
-    path = folder / "results.csv"
-    return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
-
-
-def test_a_killed_run_resumes_to_the_same_rows(tmp_path):
-    from study_methods import SLOW
-
-    script = tmp_path / "runner.py"
-    script.write_text(RUNNER.format(tests=os.path.dirname(__file__)))
-    reference, resumed = tmp_path / "reference", tmp_path / "resumed"
-    run_study(SLOW, reference, quiet=True, outputs=False)
-    kills = 0
-    thresholds = sorted(np.random.default_rng(7).choice(np.arange(1, 11), size=3, replace=False))
-    for threshold in thresholds:  # SIGKILL the runner and its workers at random points
-        process = subprocess.Popen([sys.executable, str(script), str(resumed)], start_new_session=True)
-        deadline = time.monotonic() + 120
-        while _rows(resumed) < threshold and process.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            kills += 1
-        process.wait()
-        read_table(resumed, "results.csv")  # parses after every kill
-    assert kills == 3 and 0 < _rows(resumed) < 12
-    run_study(SLOW, resumed, quiet=True, outputs=False)
-    pd.testing.assert_frame_equal(comparable(resumed), comparable(reference))
-    for name in ("histories.csv", "trajectories.csv"):  # the histories but their seconds
-        pd.testing.assert_frame_equal(read_table(resumed, name).drop(columns="seconds", errors="ignore"),
-                                      read_table(reference, name).drop(columns="seconds", errors="ignore"))
-
-
 def test_one_worker_two_workers_and_dask_give_the_same_result_columns(tmp_path):
     pytest.importorskip("distributed", reason="the dask extra is not installed")
     run_study(SMALL, tmp_path / "one", quiet=True, outputs=False)
@@ -152,7 +103,8 @@ def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
                              text=True, timeout=120)
         assert out.returncode == 0, out.stderr
         printed[command] = out.stdout
-    assert printed["report"] == f"wrote {tmp_path / 'summary.md'}\n"
+    assert printed["report"] == (f"wrote {tmp_path / 'summary.md'}\n"
+                                 f"wrote the CSV exports of {tmp_path / 'results.sqlite'}\n")
     assert printed["plot"].endswith(f"figure files in {tmp_path / 'figures'}\n")
     assert "## line-a" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "figures" / "postures" / "line-a.png").stat().st_size > 10_000
@@ -202,20 +154,3 @@ def test_cells_of_a_batched_method_go_together_and_others_alone():
     assert [len(item) for item in learner] == [2, 2, 1, 1]  # 3 seeds per task, at most 2 a batch
     assert all(len({(c.task, c.param_hash) for c in item}) == 1 for item in learner)
     assert all(len(item) == 1 for item in items if item[0].method == "pseudoinverse")
-
-
-def test_a_second_run_on_a_folder_being_written_is_refused_in_one_line(tmp_path):
-    """Two runs appending to and then replacing the same tables would lose each other's rows."""
-    from workbench.results_io import FolderBusyError, ResultStore
-
-    holder = ResultStore(tmp_path)
-    with pytest.raises(FolderBusyError, match="being written by another run"):
-        ResultStore(tmp_path)
-    out = subprocess.run([sys.executable, "-m", "workbench", "run", "compare", "--out", str(tmp_path), "--tasks",
-                          "line-a", "--methods", "pseudoinverse", "--seeds", "1", "--workers", "1", "--quiet"],
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "being written by another run" in out.stderr
-    holder.close()
-    done = run_study(SMALL, tmp_path, quiet=True, outputs=False, tasks=["toy-linear"])
-    assert done.computed == 4
-    ResultStore(tmp_path).close()  # the run let the folder go

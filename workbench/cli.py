@@ -140,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
     run.add_argument("--time-limit", type=float, metavar="SECONDS", help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
+    run.add_argument("--wait", action="store_true",
+                     help="if another run is writing DIR, wait for it to end instead of refusing")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--record-every", type=int, metavar="K",
                      help="keep every K-th intermediate history record (default: the study's, 1)")
@@ -325,7 +327,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"--quick applies to paper studies; {study.name!r} is a grid study")
     done = run_study(study, folder, seeds=args.seeds, methods=args.methods, tasks=args.tasks,
                      workers=args.workers, dask=args.dask, fresh=args.fresh, quiet=args.quiet,
-                     time_limit=args.time_limit, record_every=args.record_every)
+                     time_limit=args.time_limit, record_every=args.record_every, wait=args.wait)
     print(f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
           f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
           f"see {done.folder / 'summary.md'} and {done.folder / 'figures'}")
@@ -339,7 +341,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     import studies
     from workbench.reproduction import PaperSuite, run_suite, verdict_word
 
-    for option in ("methods", "tasks", "dask", "time_limit", "record_every"):
+    for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait"):
         if getattr(args, option) is not None:
             raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
     if isinstance(study, PaperSuite):
@@ -383,19 +385,23 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from workbench.reproduction import paper_folders
+    from workbench.results_io import DATABASE
 
     folder = Path(args.folder)
     if not folder.is_dir():
         raise WorkbenchError(f"{folder} does not exist or is not a folder")
     if paper_folders(folder):
         return _rebuild_paper(folder, args.command)
-    if not (folder / "results.csv").exists():
-        raise WorkbenchError(f"{folder} has no results.csv (a grid study) nor finding.json (a paper study, in it "
-                             f"or its subfolders): run a study into it first")
+    if not any((folder / name).exists() for name in (DATABASE, "results.csv")):
+        raise WorkbenchError(f"{folder} has no {DATABASE} nor results.csv (a grid study) nor finding.json (a paper "
+                             f"study, in it or its subfolders): run a study into it first")
     if args.command == "report":
         from workbench.report import write_summary
+        from workbench.results_io import export_folder
 
         print(f"wrote {write_summary(folder)}")
+        if export_folder(folder):
+            print(f"wrote the CSV exports of {folder / DATABASE}")
     else:
         from workbench.figures import draw_figures
 
@@ -439,6 +445,9 @@ def main(argv: list[str] | None = None) -> int:
     except (WorkbenchError, robots.RobotError) as error:
         print(f"workbench: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as interrupt:  # Ctrl-C: one line, and the workers are already ended
+        print(f"workbench: {interrupt.args[0] if interrupt.args else 'interrupted'}", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # the reader closed the pipe (workbench list | head): end quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 0

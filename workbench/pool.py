@@ -21,6 +21,9 @@ from __future__ import annotations
 import importlib
 import json
 import multiprocessing
+import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -155,10 +158,28 @@ def _start_up(plugins: tuple[str, ...]) -> None:
 def _worker(connection: Connection, plugins: tuple[str, ...]) -> None:
     """A worker process. It starts up (:func:`_start_up`), then answers each work item received on
     ``connection`` with two messages: :data:`STARTED` when the method is set up and starts solving,
-    then the item's list of outputs; it returns when it receives ``None``."""
+    then the item's list of outputs; it returns when it receives ``None``.
+
+    Ctrl-C is the parent's to handle (it reaches every process of the terminal's group): a worker
+    ignores it and is ended by the parent. A worker whose parent has died ends itself
+    (:func:`_end_with_parent`)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _end_with_parent(os.getppid())
     _start_up(plugins)
     while (item := connection.recv()) is not None:
         connection.send(compute(item, plugins, lambda: connection.send(STARTED)))
+
+
+def _end_with_parent(parent: int, every: float = 1.0) -> None:
+    """Exit this process (status 1) within ``every`` seconds of the process ``parent`` ending, even
+    in the middle of a solve: a watch thread, since a killed parent cannot end its workers."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
 
 
 @dataclass
@@ -202,6 +223,12 @@ class LocalPool:
         self.plugins = plugins
         self.startup_limit = float(startup_limit)
         self._context = multiprocessing.get_context("spawn")
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        """Nothing to release: :meth:`run` ends its workers when it ends."""
 
     def _start(self) -> tuple[BaseProcess, Connection]:
         parent, child = self._context.Pipe()
@@ -281,6 +308,12 @@ class DaskPool:
         self.workers = max(1, int(workers))
         self.time_limit = float(time_limit)
         self.plugins = plugins
+
+    def __enter__(self) -> DaskPool:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        pass
 
     def run(self, items: Iterable[tuple[Cell, ...]]) -> Iterator[CellOutput]:
         try:

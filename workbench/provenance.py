@@ -3,7 +3,7 @@
 A summary is rebuilt from a study folder's files alone, so the machine, the package versions and
 the commit it names must be those of the run that computed the rows, not of the ``workbench
 report`` that rebuilds it: :func:`environment` is read at run time and stored in the folder
-(``runs.jsonl`` for a grid study, one line per run that computed rows; ``finding.json`` for a
+(a grid study's store, one record per run that computed rows, exported as ``runs.jsonl``; ``finding.json`` for a
 paper study), and :func:`describe` turns such a record into the summary's sentence. The same
 files give the same summary, byte for byte.
 """
@@ -11,7 +11,6 @@ files give the same summary, byte for byte.
 from __future__ import annotations
 
 import datetime as dt
-import json
 import os
 import platform
 import subprocess
@@ -20,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 PACKAGES = ("edof-workbench", "numpy", "pandas", "torch", "casadi", "pin", "matplotlib")
-RUNS = "runs.jsonl"
 
 
 def _cpu() -> str:
@@ -64,38 +62,11 @@ def describe(record: dict[str, Any]) -> str:
             f"Python {record.get('python', '?')}; {versions}; commit {record.get('commit', 'unknown')}.")
 
 
-def append_run(folder: str | Path, rows: int) -> None:
-    """Record that a run computed ``rows`` rows into ``folder`` (one JSON line of ``runs.jsonl``,
-    written with one ``write`` and flushed to disk)."""
-    line = json.dumps({**environment(), "rows": rows}, sort_keys=True) + "\n"
-    descriptor = os.open(Path(folder) / RUNS, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-    try:
-        os.write(descriptor, line.encode("utf-8"))
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
-
-
-def read_runs(folder: str | Path) -> list[dict[str, Any]]:
-    """The complete lines of ``folder``'s ``runs.jsonl`` (none if it has none; a line cut short by
-    a kill is left out)."""
-    path = Path(folder) / RUNS
-    if not path.exists():
-        return []
-    runs = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            runs.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return runs
-
-
-def runs_paragraph(folder: str | Path) -> str:
-    """The summary's provenance: each run that computed rows, or a note that none was recorded."""
-    runs = read_runs(folder)
+def runs_paragraph(runs: list[dict[str, Any]]) -> str:
+    """The summary's provenance: each run that computed rows (:func:`environment` and ``rows``),
+    or a note that none was recorded."""
     if not runs:
-        return "No run recorded its machine in this folder (runs.jsonl is missing)."
+        return "No run recorded its machine in this folder."
     if len(runs) == 1:
         return describe(runs[0])
     return " ".join(f"Run {k} ({run.get('rows', '?')} rows): {describe(run)}" for k, run in enumerate(runs, 1))

@@ -16,7 +16,7 @@ import pandas as pd
 
 from workbench.files import write_text
 from workbench.provenance import runs_paragraph
-from workbench.results_io import read_table
+from workbench.results_io import read_runs, read_table
 from workbench.standings import (
     RATIO_SHIFT,
     SMOOTHNESS_FLOOR,
@@ -205,6 +205,7 @@ def summary_markdown(results: pd.DataFrame, provenance: str = "",
 
 
 def write_summary(folder: str | Path) -> Path:
-    """Write ``summary.md`` in ``folder`` from its ``results.csv`` and ``runs.jsonl``."""
+    """Write ``summary.md`` in ``folder`` from its store's results and runs."""
     folder = Path(folder)
-    return write_text(folder / "summary.md", summary_markdown(read_table(folder, "results.csv"), runs_paragraph(folder)))
+    text = summary_markdown(read_table(folder, "results.csv"), runs_paragraph(read_runs(folder)))
+    return write_text(folder / "summary.md", text)

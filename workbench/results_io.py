@@ -1,46 +1,81 @@
-"""A study's CSV files, written so that nothing computed is lost and no half row survives.
+"""A study folder's rows: kept in SQLite, exported as CSV, written by one run at a time.
 
-A study folder holds three long tables, appended one row (cell) at a time:
+A study folder holds three long tables:
 
-- ``results.csv``: one line per cell, the result columns (:data:`workbench.runner.RESULT_COLUMNS`);
-- ``histories.csv``: the histories as the workbench evaluated them
-  (:class:`workbench.metrics.EvaluatedHistory`), one line per (cell, record), in the method's
+- ``results``: one row per cell, the result columns (:data:`workbench.runner.RESULT_COLUMNS`),
+  then how many history and trajectory rows the cell has (:data:`CELL_COLUMNS`);
+- ``histories``: the histories as the workbench evaluated them
+  (:class:`workbench.metrics.EvaluatedHistory`), one row per (cell, record), in the method's
   ``unit``;
-- ``trajectories.csv``: the returned postures, one line per (cell, sequence, step), ``x`` as a
-  JSON list, so that figures can be rebuilt from the CSVs alone.
+- ``trajectories``: the returned postures, one row per (cell, sequence, step), ``x`` as a JSON
+  list, so that figures can be rebuilt from the tables alone;
 
-A cell's history and trajectory lines are written before its result line, each block with one
-``write`` on a file opened for appending, then flushed to disk. When a run is killed, the next
-one cuts any partial last line, keeps the history and trajectory lines only of cells whose result
-line exists (the others are recomputed), and skips those cells. :meth:`ResultStore.finish` sorts
-the tables and replaces them atomically.
+and ``runs``, the machine and software of each run that computed rows
+(:func:`workbench.provenance.environment`).
+
+**The store** is ``results.sqlite`` (SQLite from the standard library, in WAL mode, each commit
+synced to disk). A cell's rows go in one transaction, so a cell is in the store whole or not at
+all, whenever the process is killed; the key (study, task, method, parameter hash, seed) is the
+results table's primary key, so no cell can be there twice. Readers (``workbench report`` and
+``plot``, even while a run writes) see only committed cells.
+
+**One run at a time** writes a folder: :class:`ResultStore` holds an exclusive lock on
+``.lock`` (``fcntl.flock``, which the operating system releases however the process ends); a
+second run is refused in one line, or waits for the folder with ``wait``.
+
+**The CSV files** ``results.csv``, ``histories.csv``, ``trajectories.csv`` and ``runs.jsonl``
+are exports of the store (:mod:`workbench.csv_tables`: one line per row, each with a checksum),
+written atomically when a run ends, is interrupted, or ``workbench report`` runs. They are what
+a user reads, commits or copies. A folder that has the CSVs but no store (copied without it, or
+written by an earlier version), or whose store is damaged, is rebuilt from them: only whole,
+verified lines of complete cells are taken; every other line is moved to ``NAME.quarantine``
+beside the file, with one warning line naming it, and its cell is computed again.
 """
 
 from __future__ import annotations
 
-import csv
+import contextlib
 import fcntl
 import io
 import json
 import os
+import sqlite3
+import sys
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from workbench.csv_tables import BadLine, TableError, csv_text, parse_table, render
 from workbench.errors import WorkbenchError
-from workbench.provenance import RUNS
+from workbench.files import remove_stale_temporaries, write_text
 from workbench.runner import RESULT_COLUMNS
 
 KEY = ("study", "task", "method", "param_hash", "seed")
-HISTORY_COLUMNS = (*KEY, "iteration", "unit", "kind", "start", "seconds", "error", "smoothness", "objective",
-                   "best_objective")
+CELL_COLUMNS = ("history_rows", "trajectory_rows")
+"""How many rows of ``histories`` and ``trajectories`` a cell has: a cell rebuilt from CSV files
+counts only when all of them are there."""
+HISTORY_COLUMNS = (*KEY, "record", "iteration", "unit", "kind", "start", "seconds", "error", "smoothness",
+                   "objective", "best_objective")
 TRAJECTORY_COLUMNS = (*KEY, "sequence", "step", "x")
+TABLES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "results": ((*RESULT_COLUMNS, *CELL_COLUMNS), KEY),
+    "histories": (HISTORY_COLUMNS, (*KEY, "record")),
+    "trajectories": (TRAJECTORY_COLUMNS, (*KEY, "sequence", "step")),
+}
+"""Per table, its columns and its primary key."""
+INTEGER_COLUMNS = ("seed", "record", "sequence", "step")
+"""Columns stored as SQLite integers (they order the rows); every other field is stored as the
+text its CSV export shows (:func:`workbench.csv_tables.render`)."""
 TEXT_COLUMNS = ("message", "known_failure")
 """Result columns that are free text: an empty cell reads as ``""``, not NaN."""
-FILES = {"results.csv": RESULT_COLUMNS, "histories.csv": HISTORY_COLUMNS,
-         "trajectories.csv": TRAJECTORY_COLUMNS}
+DATABASE = "results.sqlite"
+LOCK = ".lock"
+RUNS = "runs.jsonl"
+FORMAT = 1
+"""The store's layout version (``PRAGMA user_version``)."""
 
 
 @dataclass
@@ -52,143 +87,403 @@ class CellOutput:
     trajectory: list[dict[str, Any]] = field(default_factory=list)
 
 
+class FolderBusyError(WorkbenchError):
+    """Another run is writing the study folder."""
+
+
+class StoreError(WorkbenchError):
+    """A study folder cannot be opened: not writable, or its files cannot be read."""
+
+
+def _warn(message: str) -> None:
+    print(f"workbench: warning: {message}", file=sys.stderr, flush=True)
+
+
 def _key(values: dict[str, Any]) -> tuple:
     return (str(values["study"]), str(values["task"]), str(values["method"]), str(values["param_hash"]),
             int(values["seed"]))
 
 
-def _csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...], header: bool) -> str:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n", extrasaction="ignore")
-    if header:
-        writer.writeheader()
-    writer.writerows(rows)
-    return buffer.getvalue()
+def _sql_value(column: str, value: Any) -> Any:
+    return int(value) if column in INTEGER_COLUMNS else render(value)
 
 
-def _cut_partial_line(path: Path) -> None:
-    """Remove a trailing line without its newline (a write interrupted by a kill)."""
-    data = path.read_bytes()
-    if data and not data.endswith(b"\n"):
-        path.write_bytes(data[: data.rfind(b"\n") + 1])
+def _order(table: str) -> str:
+    return ", ".join(f'"{c}"' for c in TABLES[table][1])
 
 
-def _replace(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (a temporary file, then a rename)."""
-    temporary = path.with_suffix(path.suffix + ".tmp")
-    with open(temporary, "w", encoding="utf-8", newline="") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
+def _schema(connection: sqlite3.Connection) -> None:
+    for table, (columns, key) in TABLES.items():
+        declared = ", ".join(f'"{c}" INTEGER NOT NULL' if c in INTEGER_COLUMNS else
+                             f'"{c}" TEXT NOT NULL' if c in key else f'"{c}"' for c in columns)
+        connection.execute(f'CREATE TABLE IF NOT EXISTS {table} ({declared}, PRIMARY KEY ({_order(table)}))')
+    connection.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, record TEXT NOT NULL)")
+    connection.execute(f"PRAGMA user_version = {FORMAT}")
 
 
-def _read(path: Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
-    """Complete rows of a table (rows with a wrong field count are dropped)."""
-    with open(path, encoding="utf-8", newline="") as handle:
-        reader = csv.DictReader(handle)
-        if tuple(reader.fieldnames or ()) != columns:
-            raise OSError(f"{path} does not have the expected columns; remove it or use --fresh")
-        return [row for row in reader if None not in row.values() and None not in row]
+def _connect(path: Path, read_only: bool = False) -> sqlite3.Connection:
+    """A connection in autocommit mode (transactions are explicit), WAL journal, synced commits."""
+    if read_only:
+        connection = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, isolation_level=None,
+                                     timeout=60)
+    else:
+        connection = sqlite3.connect(path, isolation_level=None, timeout=60)
+        connection.execute("PRAGMA journal_mode = WAL")
+        connection.execute("PRAGMA synchronous = FULL")
+    return connection
 
 
-LOCK = ".lock"
-"""The file a run holds an exclusive lock on while it writes a folder (``fcntl.flock``: the
-operating system releases it when the process ends, however it ends)."""
+def _check(connection: sqlite3.Connection) -> str:
+    """Why the store cannot be used (damaged, another layout), or ``""``."""
+    try:
+        verdict = connection.execute("PRAGMA quick_check").fetchone()[0]
+        version = connection.execute("PRAGMA user_version").fetchone()[0]
+        tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    except sqlite3.DatabaseError as error:
+        return str(error)
+    if verdict != "ok":
+        return f"integrity check: {verdict}"
+    if version != FORMAT or not {*TABLES, "runs"} <= tables:
+        return f"layout {version} with tables {sorted(tables)}, expected layout {FORMAT}"
+    return ""
 
 
-class FolderBusyError(WorkbenchError):
-    """Another run is writing the study folder."""
+def _database_files(folder: Path) -> list[Path]:
+    return [folder / (DATABASE + suffix) for suffix in ("", "-wal", "-shm")]
 
 
 class ResultStore:
-    """The CSV tables of one study folder, opened for resuming (or afresh), held by one run at a
-    time: a second run on the same folder is refused, so that neither loses the other's rows.
-    :meth:`close` (or :meth:`finish`) lets it go."""
+    """The store of one study folder, opened for resuming (or afresh), held by one run at a time.
 
-    def __init__(self, folder: Path, fresh: bool = False) -> None:
+    Args:
+        folder: The study folder (created if missing).
+        fresh: Discard the folder's rows and exports first.
+        wait: When another run holds the folder, wait for it instead of raising
+            :class:`FolderBusyError`.
+    """
+
+    def __init__(self, folder: Path, fresh: bool = False, wait: bool = False) -> None:
         self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        self._lock = open(self.folder / LOCK, "a+", encoding="utf-8")  # held until close()
+        self._lock = _acquire(self.folder, wait)
         try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self._lock.close()
-            raise FolderBusyError(f"{self.folder} is being written by another run: wait for it to end, "
-                                  "or give this one another --out") from None
-        if fresh:
-            for name in (*FILES, RUNS):
-                (self.folder / name).unlink(missing_ok=True)
-        self.done: set[tuple] = set()
-        self._recover()
+            if fresh:
+                for path in (*_database_files(self.folder), *(self.folder / f"{t}.csv" for t in TABLES),
+                             self.folder / RUNS):
+                    path.unlink(missing_ok=True)
+            remove_stale_temporaries(self.folder)
+            self.connection = _open(self.folder)
+            self.done: set[tuple] = {tuple(row) for row in
+                                     self.connection.execute(f"SELECT {_order('results')} FROM results")}
+        except BaseException:
+            self.close()
+            raise
 
     def path(self, name: str) -> Path:
         return self.folder / name
 
-    def _recover(self) -> None:
-        """Cut partial lines, load the finished keys, drop the lines of unfinished cells."""
-        tables = {}
-        for name, columns in FILES.items():
-            path = self.path(name)
-            if path.exists() and path.stat().st_size:
-                _cut_partial_line(path)
-                tables[name] = _read(path, columns)
-            else:
-                tables[name] = []
-                _replace(path, _csv_text([], columns, header=True))
-        self.done = {_key(row) for row in tables["results.csv"]}
-        for name in ("histories.csv", "trajectories.csv"):
-            kept = [row for row in tables[name] if _key(row) in self.done]
-            if len(kept) != len(tables[name]):
-                _replace(self.path(name), _csv_text(kept, FILES[name], header=True))
-
     def append(self, output: CellOutput) -> None:
-        """Add one cell: history and trajectory lines first, the result line last."""
-        for name, rows in (("histories.csv", output.history), ("trajectories.csv", output.trajectory),
-                           ("results.csv", [output.row])):
-            if rows:
-                self._append_text(self.path(name), _csv_text(rows, FILES[name], header=False))
+        """Add one cell (its result, history and trajectory rows) in one transaction."""
+        row = {**output.row, "history_rows": len(output.history), "trajectory_rows": len(output.trajectory)}
+        history = [{**record, "record": index} for index, record in enumerate(output.history)]
+        with self._transaction():
+            for table, rows in (("histories", history), ("trajectories", output.trajectory), ("results", [row])):
+                columns = TABLES[table][0]
+                self.connection.executemany(
+                    f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
+                    [[_sql_value(c, r.get(c)) for c in columns] for r in rows])
         self.done.add(_key(output.row))
 
-    @staticmethod
-    def _append_text(path: Path, text: str) -> None:
-        descriptor = os.open(path, os.O_WRONLY | os.O_APPEND)
+    def add_run(self, record: dict[str, Any]) -> None:
+        """Record a run's machine and software (:func:`workbench.provenance.environment`)."""
+        with self._transaction():
+            self.connection.execute("INSERT INTO runs (record) VALUES (?)", (json.dumps(record, sort_keys=True),))
+
+    @contextlib.contextmanager
+    def _transaction(self):
+        self.connection.execute("BEGIN IMMEDIATE")
         try:
-            os.write(descriptor, text.encode("utf-8"))
-            os.fsync(descriptor)
-        finally:
-            os.close(descriptor)
+            yield
+        except BaseException:
+            self.connection.execute("ROLLBACK")
+            raise
+        self.connection.execute("COMMIT")
+
+    def export(self) -> None:
+        """Write the CSV files and ``runs.jsonl`` from the store, each atomically."""
+        export(self.connection, self.folder)
 
     def close(self) -> None:
-        """Let another run have the folder."""
+        """Close the store and let another run have the folder."""
+        connection = getattr(self, "connection", None)
+        if connection is not None:
+            with contextlib.suppress(sqlite3.Error):  # at rest one file; a reader still open keeps WAL
+                connection.execute("PRAGMA journal_mode = DELETE")
+            connection.close()
+            self.connection = None
         if not self._lock.closed:
             fcntl.flock(self._lock, fcntl.LOCK_UN)
             self._lock.close()
 
     def finish(self) -> None:
-        """Sort every table by its key (and iteration or step) and replace it atomically, then
-        :meth:`close`."""
-        orders = {"results.csv": list(KEY), "histories.csv": [*KEY, "iteration"],
-                  "trajectories.csv": [*KEY, "sequence", "step"]}
-        for name, columns in FILES.items():
-            frame = read_table(self.folder, name)
-            frame = frame.sort_values(orders[name], kind="stable")
-            _replace(self.path(name), frame.to_csv(index=False, columns=list(columns), lineterminator="\n"))
+        """:meth:`export`, then :meth:`close`."""
+        self.export()
         self.close()
 
 
-def read_table(folder: Path, name: str) -> pd.DataFrame:
-    """One of the tables as a DataFrame, with keys typed (``param_hash`` as text) and the
-    :data:`TEXT_COLUMNS` as text."""
-    path = Path(folder) / name
+def _acquire(folder: Path, wait: bool):
+    """Create ``folder`` if needed and take its lock; a one-line error if it cannot be written."""
+    if folder.exists() and not folder.is_dir():
+        raise StoreError(f"{folder} is a file, not a folder: give --out a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        lock = open(folder / LOCK, "a+", encoding="utf-8")  # held until close()
+    except OSError as error:
+        raise StoreError(f"cannot write to {folder}: {error.strerror or error}") from None
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+    except BlockingIOError:
+        lock.close()
+        raise FolderBusyError(f"{folder} is being written by another run: wait for it to end (or rerun with --wait), "
+                              "or give this one another --out") from None
+    return lock
+
+
+def _open(folder: Path) -> sqlite3.Connection:
+    """The folder's store, made if missing (from the CSV exports, if there are any) and remade
+    from them if it is damaged; call with the folder's lock held."""
+    path = folder / DATABASE
+    if path.exists():
+        try:
+            connection = _connect(path)
+        except sqlite3.DatabaseError as error:
+            connection, reason = None, str(error)
+        else:
+            reason = _check(connection)
+        if not reason:
+            return connection
+        if connection is not None:
+            connection.close()
+        aside = _set_aside(folder)
+        _warn(f"{path} is damaged ({reason}); it is moved to {aside.name}, and the store is rebuilt from the CSV files")
+    connection = _connect(path)
+    _schema(connection)
+    if (folder / "results.csv").exists():
+        _rebuild(connection, folder)
+    return connection
+
+
+def _set_aside(folder: Path) -> Path:
+    """Rename a damaged store (and its journal files) to ``results.sqlite.damaged[-N]``."""
+    number, aside = 1, folder / f"{DATABASE}.damaged"
+    while aside.exists():
+        number += 1
+        aside = folder / f"{DATABASE}.damaged-{number}"
+    for path, suffix in zip(_database_files(folder), ("", "-wal", "-shm")):
+        if path.exists():
+            os.replace(path, aside.with_name(aside.name + suffix))
+    return aside
+
+
+def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
+    """Fill an empty store from the folder's CSV files: whole, verified rows of complete cells,
+    each once; every other line quarantined with one warning per file."""
+    parsed = {table: _parse(folder, table) for table in TABLES}
+    tables = {table: _unique(table, parsed[table], folder) for table in TABLES}
+    counts = {table: Counter(_row_key(table, row) for row in tables[table]) for table in ("histories", "trajectories")}
+    columns = TABLES["results"][0]
+    history_at, trajectory_at = columns.index("history_rows"), columns.index("trajectory_rows")
+    complete = set()
+    for row in tables["results"]:
+        key = _row_key("results", row)
+        expected = (row[history_at], row[trajectory_at])
+        found = (counts["histories"][key], counts["trajectories"][key])
+        if all(e == "" for e in expected):  # an earlier version's file has no counts: the cell as it is
+            row[history_at], row[trajectory_at] = (str(n) for n in found)
+        if (row[history_at], row[trajectory_at]) == tuple(str(n) for n in found):
+            complete.add(key)
+    dropped = len(tables["results"]) - len(complete)
+    if dropped:
+        _warn(f"{dropped} cells in {folder / 'results.csv'} miss some of their history or trajectory lines; "
+              "they are computed again")
+    with contextlib.closing(connection.cursor()) as cursor:
+        cursor.execute("BEGIN IMMEDIATE")
+        for table, rows in tables.items():
+            columns = TABLES[table][0]
+            cursor.executemany(f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
+                               [[_sql_value(c, v) for c, v in zip(columns, row)] for row in rows
+                                if _row_key(table, row) in complete])
+        for record in _read_runs_file(folder):
+            cursor.execute("INSERT INTO runs (record) VALUES (?)", (json.dumps(record, sort_keys=True),))
+        cursor.execute("COMMIT")
+
+
+def _parse(folder: Path, table: str) -> list[list[str]]:
+    """The verified rows of ``table``'s CSV file (none if it is missing); bad lines quarantined."""
+    path = folder / f"{table}.csv"
     if not path.exists():
-        raise FileNotFoundError(f"{path} does not exist: run the study first")
-    frame = pd.read_csv(path, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)},
-                        keep_default_na=True)
+        return []
+    columns = TABLES[table][0]
+    legacy = [c for c in columns if c not in ("record", *CELL_COLUMNS)]
+    data = path.read_bytes()
+    try:
+        result = parse_table(data, columns, str(path))
+    except TableError:
+        result = parse_table(data, legacy, str(path))  # an earlier version's columns, without checksums
+        result.rows = [_widen(row, legacy, columns) for row in result.rows]
+    if not result.checked:
+        _warn(f"{path} was written by an earlier version without checksums: its lines are checked by field count only")
+    _quarantine(path, result.bad)
+    if table == "histories":  # an earlier version's histories have no record numbers: number them
+        numbers: Counter = Counter()
+        record_at = columns.index("record")
+        for row in result.rows:
+            if row[record_at] == "":
+                key = _row_key(table, row)
+                row[record_at], numbers[key] = str(numbers[key]), numbers[key] + 1
+    return result.rows
+
+
+def _row_key(table: str, row: list[str]) -> tuple[str, ...]:
+    """The cell key of a row of ``table`` (fields as text)."""
+    columns = TABLES[table][0]
+    return tuple(row[columns.index(c)] for c in KEY)
+
+
+def _widen(row: list[str], legacy: list[str], columns: tuple[str, ...]) -> list[str]:
+    values = dict(zip(legacy, row))
+    return [values.get(c, "") for c in columns]
+
+
+def _unique(table: str, rows: list[list[str]], folder: Path) -> list[list[str]]:
+    """``rows`` with each key once (the first); the others quarantined."""
+    columns, key = TABLES[table]
+    positions = [columns.index(c) for c in key]
+    seen: set[tuple] = set()
+    unique, doubled = [], []
+    for row in rows:
+        value = tuple(row[p] for p in positions)
+        if value in seen:
+            doubled.append(BadLine(0, "a second line with the same key", csv_text(columns, [row]).split("\n", 1)[1].encode()))
+        else:
+            seen.add(value)
+            unique.append(row)
+    _quarantine(folder / f"{table}.csv", doubled)
+    return unique
+
+
+def _quarantine(path: Path, bad: list[BadLine]) -> None:
+    """Append ``bad`` lines to ``PATH.quarantine`` and warn once, naming it."""
+    if not bad:
+        return
+    side = path.with_name(path.name + ".quarantine")
+    with open(side, "ab") as handle:
+        for line in bad:
+            handle.write(line.raw.rstrip(b"\n") + b"\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+    where = ", ".join(f"line {b.number}: {b.reason}" if b.number else b.reason for b in bad[:3])
+    more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
+    _warn(f"{len(bad)} lines of {path} are not whole rows ({where}{more}); they are moved to {side.name} "
+          "and their cells computed again")
+
+
+def _read_runs_file(folder: Path) -> list[dict[str, Any]]:
+    """The complete lines of ``runs.jsonl`` (a line cut short is left out)."""
+    path = folder / RUNS
+    if not path.exists():
+        return []
+    runs = []
+    for line in path.read_bytes().decode("utf-8", "replace").splitlines():
+        with contextlib.suppress(json.JSONDecodeError):
+            record = json.loads(line)
+            if isinstance(record, dict):
+                runs.append(record)
+    return runs
+
+
+def export(connection: sqlite3.Connection, folder: Path) -> None:
+    """Write the tables as CSV files and the runs as ``runs.jsonl``, each atomically, from one
+    snapshot of the store."""
+    connection.execute("BEGIN")
+    try:
+        texts = {f"{table}.csv": _table_text(connection, table) for table in TABLES}
+        runs = "".join(record + "\n" for (record,) in connection.execute("SELECT record FROM runs ORDER BY id"))
+    finally:
+        connection.execute("COMMIT")
+    for name, text in texts.items():
+        write_text(folder / name, text)
+    write_text(folder / RUNS, runs)
+
+
+def _table_text(connection: sqlite3.Connection, table: str) -> str:
+    columns = TABLES[table][0]
+    rows = connection.execute(f"SELECT {', '.join(f'{chr(34)}{c}{chr(34)}' for c in columns)} FROM {table} "
+                              f"ORDER BY {_order(table)}")
+    return csv_text(columns, ([render(v) for v in row] for row in rows))
+
+
+@contextlib.contextmanager
+def reading(folder: str | Path):
+    """A read-only connection to ``folder``'s store, for one consistent snapshot. A folder with
+    CSV files but no store (or a damaged one) has its store rebuilt first, if no run holds it."""
+    folder = Path(folder)
+    path = folder / DATABASE
+    if not path.exists() or _check_read_only(path):
+        if not (folder / "results.csv").exists() and not path.exists():
+            raise StoreError(f"{folder} has no results (no {DATABASE} nor results.csv): run the study first")
+        ResultStore(folder).close()  # rebuilds it under the lock
+    connection = _connect(path, read_only=True)
+    try:
+        connection.execute("BEGIN")
+        yield connection
+        connection.execute("COMMIT")
+    finally:
+        connection.close()
+
+
+def _check_read_only(path: Path) -> str:
+    connection = _connect(path, read_only=True)
+    try:
+        return _check(connection)
+    finally:
+        connection.close()
+
+
+def read_table(folder: str | Path, name: str) -> pd.DataFrame:
+    """One of the tables (``results.csv``, ``histories.csv``, ``trajectories.csv``) as a
+    DataFrame of its committed rows, typed as pandas reads its CSV export: keys typed
+    (``param_hash`` as text), the :data:`TEXT_COLUMNS` as text."""
+    table = name.removesuffix(".csv")
+    if table not in TABLES:
+        raise KeyError(f"no table {name!r}; the tables are {', '.join(f'{t}.csv' for t in TABLES)}")
+    with reading(folder) as connection:
+        text = _table_text(connection, table)
+    frame = pd.read_csv(io.StringIO(text), dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)},
+                        keep_default_na=True).drop(columns="crc32")
     for column in TEXT_COLUMNS:
         if column in frame:
             frame[column] = frame[column].fillna("")
     return frame
+
+
+def read_runs(folder: str | Path) -> list[dict[str, Any]]:
+    """The runs recorded in ``folder``'s store, oldest first."""
+    with reading(folder) as connection:
+        return [json.loads(record) for (record,) in connection.execute("SELECT record FROM runs ORDER BY id")]
+
+
+def export_folder(folder: str | Path) -> bool:
+    """Write ``folder``'s CSV exports from its store, unless a run holds the folder (it exports
+    them itself when it ends); whether they were written."""
+    try:
+        store = ResultStore(Path(folder))
+    except FolderBusyError:
+        return False
+    try:
+        store.export()
+    finally:
+        store.close()
+    return True
 
 
 def trajectories(frame: pd.DataFrame) -> list:

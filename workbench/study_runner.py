@@ -10,6 +10,8 @@ CSV files alone (:mod:`workbench.report`, :mod:`workbench.figures`), as ``workbe
 
 from __future__ import annotations
 
+import contextlib
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,11 +19,22 @@ from pathlib import Path
 from workbench.errors import UnknownNameError, WorkbenchError
 from workbench.pool import DaskPool, LocalPool, batches
 from workbench.progress import Progress
-from workbench.provenance import append_run
+from workbench.provenance import environment
 from workbench.registry import available, get, loaded_plugins
 from workbench.results_io import ResultStore
 from workbench.standard_tasks import load_task
 from workbench.study import MethodSpec, Study, cells
+
+MAX_ROWS = 1_000_000
+"""The most rows one run's grid may have (its cells are held in memory)."""
+MAX_WORKERS = 1024
+MAX_TIME_LIMIT = 1e6
+"""The largest per-row time limit, in seconds (about 11 days)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C after storing and exporting the rows it had; the message says how
+    many and that a rerun resumes."""
 
 
 @dataclass(frozen=True)
@@ -84,6 +97,7 @@ def run_study(
     time_limit: float | None = None,
     outputs: bool = True,
     record_every: int | None = None,
+    wait: bool = False,
 ) -> StudyRun:
     """Run (or resume) ``study`` into ``folder``; then write the summary and figures.
 
@@ -98,30 +112,37 @@ def run_study(
         time_limit: Seconds per cell (the study's own limit by default).
         outputs: Write ``summary.md`` and ``figures/`` after the rows.
         record_every: Keep every k-th intermediate history record (the study's own by default).
+        wait: If another run is writing ``folder``, wait for it to end instead of refusing.
+
+    Raises:
+        Interrupted: On Ctrl-C, once the rows computed so far are stored and exported.
     """
-    if seeds is not None and seeds < 1:
-        raise WorkbenchError(f"--seeds must be >= 1, got {seeds}")
-    if workers < 1:
-        raise WorkbenchError(f"--workers must be >= 1, got {workers}")
-    if record_every is not None and record_every < 1:
-        raise WorkbenchError(f"--record-every must be >= 1, got {record_every}")
-    grid = cells(study, select_methods(study, methods), select_tasks(study, tasks), seeds or study.seeds,
-                 record_every)
-    store = ResultStore(Path(folder), fresh=fresh)
-    try:
-        todo = [cell for cell in grid if cell.key not in store.done]
-        limit = time_limit or study.time_limit
-        plugins = loaded_plugins()
-        executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
-        if todo:
-            append_run(store.folder, len(todo))
-        with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress:
-            for output in executor.run(batches(todo)):
-                store.append(output)
-                progress.advance(failed=output.row["status"] == "failed")
-        store.finish()
-    finally:
-        store.close()
+    limit = study.time_limit if time_limit is None else time_limit
+    method_specs, task_names = select_methods(study, methods), select_tasks(study, tasks)
+    _check_arguments(seeds, workers, limit, record_every, len(method_specs) * len(task_names) * (seeds or study.seeds))
+    grid = cells(study, method_specs, task_names, seeds or study.seeds, record_every)
+    plugins = loaded_plugins()
+    executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
+    with executor:  # a Dask scheduler that cannot be reached is an error before anything is written
+        store = ResultStore(Path(folder), fresh=fresh, wait=wait)
+        try:
+            todo = [cell for cell in grid if cell.key not in store.done]
+            if todo:
+                store.add_run({**environment(), "rows": len(todo)})
+            with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress, \
+                    contextlib.closing(executor.run(batches(todo))) as finished:
+                try:
+                    for output in finished:
+                        store.append(output)
+                        progress.advance(failed=output.row["status"] == "failed")
+                except KeyboardInterrupt:
+                    store.export()
+                    kept = sum(cell.key in store.done for cell in grid)
+                    raise Interrupted(f"interrupted; {kept} of {len(grid)} rows kept in {store.folder}; "
+                                      "rerun to resume") from None
+            store.export()
+        finally:
+            store.close()
     if outputs:
         from workbench.figures import draw_figures
         from workbench.report import write_summary
@@ -131,3 +152,20 @@ def run_study(
         write_summary(store.folder)
         draw_figures(store.folder, study.figures)
     return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), progress.failed)
+
+
+def _check_arguments(seeds: int | None, workers: int, time_limit: float, record_every: int | None,
+                     rows: int) -> None:
+    """One-line errors for numbers a run cannot use, before anything is written."""
+    if seeds is not None and seeds < 1:
+        raise WorkbenchError(f"--seeds must be >= 1, got {seeds}")
+    if rows > MAX_ROWS:
+        raise WorkbenchError(f"the grid has {rows} rows (tasks x methods x seeds); one study folder holds at most "
+                             f"{MAX_ROWS}: use fewer --seeds, --tasks or --methods")
+    if not 1 <= workers <= MAX_WORKERS:
+        raise WorkbenchError(f"--workers must be between 1 and {MAX_WORKERS}, got {workers}")
+    if not (math.isfinite(time_limit) and 0 < time_limit <= MAX_TIME_LIMIT):
+        raise WorkbenchError(f"--time-limit must be a number of seconds above 0 and at most {MAX_TIME_LIMIT:g}, "
+                             f"got {time_limit}")
+    if record_every is not None and record_every < 1:
+        raise WorkbenchError(f"--record-every must be >= 1, got {record_every}")

@@ -1,0 +1,357 @@
+"""The results store: rows whole or not at all, corrupt CSV lines quarantined, no row lost or
+doubled by kills, concurrent runs or Ctrl-C."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from workbench.csv_tables import CHECKSUM, parse_table
+from workbench.errors import WorkbenchError
+from workbench.registry import load_plugin
+from workbench.results_io import (
+    DATABASE,
+    KEY,
+    TABLES,
+    FolderBusyError,
+    ResultStore,
+    read_table,
+)
+from workbench.runner import TIME_COLUMNS
+from workbench.study_runner import run_study
+
+load_plugin("study_methods")
+TESTS = os.path.dirname(__file__)
+NAMES = tuple(f"{table}.csv" for table in TABLES)
+
+
+def stored_rows(folder: Path) -> int:
+    """How many cells the folder's store has committed (0 while it has none)."""
+    try:
+        connection = sqlite3.connect(f"{(folder / DATABASE).resolve().as_uri()}?mode=ro", uri=True, timeout=5)
+        try:
+            return connection.execute("SELECT count(*) FROM results").fetchone()[0]
+        finally:
+            connection.close()
+    except sqlite3.Error:
+        return 0
+
+
+def comparable(folder: Path) -> dict[str, pd.DataFrame]:
+    """Each table without the measured times (which differ from run to run)."""
+    drop = [*TIME_COLUMNS, "seconds"]
+    return {name: read_table(folder, name).drop(columns=drop, errors="ignore").reset_index(drop=True)
+            for name in NAMES}
+
+
+def assert_same_rows(folder: Path, reference: Path) -> None:
+    for name, frame in comparable(folder).items():
+        pd.testing.assert_frame_equal(frame, comparable(reference)[name], obj=name)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    """A finished SLOW study (12 rows: two tasks, a test method and the pseudoinverse, 3 seeds)."""
+    from study_methods import SLOW
+
+    folder = tmp_path_factory.mktemp("reference")
+    run_study(SLOW, folder, quiet=True, outputs=False)
+    return folder
+
+
+def cells_of(folder: Path) -> set[tuple]:
+    """The keys of the cells in ``folder``'s store."""
+    store = ResultStore(folder)
+    store.close()
+    return store.done
+
+
+def csv_copy(reference: Path, target: Path) -> Path:
+    """The reference's CSV exports alone (no store): what a user copies or commits."""
+    target.mkdir()
+    for name in (*NAMES, "runs.jsonl"):
+        shutil.copy(reference / name, target / name)
+    return target
+
+
+# --- the CSV corruption corpus: every case recovers with a warning or refuses in one line --------
+
+def _lines(data: bytes) -> list[bytes]:
+    return data.split(b"\n")
+
+
+def _middle(data: bytes, change) -> bytes:
+    lines = _lines(data)
+    index = len(lines) // 2
+    lines[index] = change(lines[index])
+    return b"\n".join(lines)
+
+
+CORRUPTIONS = {
+    # name: (how the file's bytes change, lines whose cells are lost: None = whatever the file loses)
+    "a truncated last line": lambda d: d[:-7],
+    "a missing final newline": lambda d: d[:-1],
+    "a middle line cut short": lambda d: _middle(d, lambda line: line[: len(line) // 2]),
+    "a digit changed": lambda d: _middle(d, lambda line: line.replace(b"1", b"2", 1) if b"1" in line else line + b"2"),
+    "a garbage line": lambda d: _middle(d, lambda line: line + b"\n#%&!garbage,,,\x00\x01"),
+    "a duplicated line": lambda d: _middle(d, lambda line: line + b"\n" + line),
+    "an extra field": lambda d: _middle(d, lambda line: line.replace(b",", b",extra,", 1)),
+    "a quote opening a field": lambda d: _middle(d, lambda line: line.replace(b",", b',"', 1)),
+    "a quote inside a field": lambda d: _middle(d, lambda line: line[:5] + b'"' + line[5:]),
+    "invalid UTF-8": lambda d: _middle(d, lambda line: line[:3] + b"\xff\xfe" + line[3:]),
+    "an empty middle line": lambda d: _middle(d, lambda line: line + b"\n"),
+    "CRLF line ends": lambda d: d.replace(b"\n", b"\r\n"),
+    "header only": lambda d: _lines(d)[0] + b"\n",
+    "empty": lambda d: b"",
+    "lines swapped": lambda d: b"\n".join([_lines(d)[0], *reversed(_lines(d)[1:-1]), b""]),
+}
+"""Damage done to one CSV file of a folder that has no store, before a run rebuilds it."""
+
+REFUSED = {
+    "garbage": lambda d: b"\x89PNG not a table at all\n\x00\x01\x02",
+    "another header": lambda d: d.replace(b"study,", b"studie,", 1),
+}
+"""Damage after which the file is not a table the workbench wrote: refused in one line."""
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("corruption", sorted(CORRUPTIONS))
+def test_a_damaged_csv_is_rebuilt_from_its_whole_rows_and_the_rest_quarantined(reference, tmp_path, capsys,
+                                                                                name, corruption):
+    folder = csv_copy(reference, tmp_path / "copy")
+    original = (folder / name).read_bytes()
+    (folder / name).write_bytes(CORRUPTIONS[corruption](original))
+    store = ResultStore(folder)
+    kept = set(store.done)
+    store.finish()
+    warnings = capsys.readouterr().err.splitlines()
+    assert all(line.startswith("workbench: warning: ") for line in warnings)
+    all_cells = cells_of(reference)
+    assert kept <= all_cells
+    lost = all_cells - kept
+    quarantine = folder / f"{name}.quarantine"
+    if lost and corruption not in ("empty", "header only"):
+        assert quarantine.exists() or any("miss some of their" in w for w in warnings), warnings
+        assert any(name in w for w in warnings)
+    if corruption in ("a missing final newline", "CRLF line ends", "lines swapped"):
+        assert kept == all_cells and not quarantine.exists()  # nothing of a whole row is lost
+    elif corruption == "a duplicated line":
+        assert kept == all_cells and len(quarantine.read_bytes().splitlines()) == 1
+    elif corruption not in ("empty", "header only"):
+        assert len(lost) <= 2  # only the cells of the damaged lines (a stray quote may touch two)
+    for table, frame in comparable(folder).items():  # the kept cells' rows, exactly as computed
+        expected = comparable(reference)[table]
+        keys = expected[list(KEY)].apply(tuple, axis=1).map(lambda k: (k[0], k[1], k[2], k[3], int(k[4])))
+        expected = expected[keys.isin(kept)].reset_index(drop=True)
+        pd.testing.assert_frame_equal(frame, expected, obj=table, check_dtype=not expected.empty)
+    assert _parse_back(folder)  # the exports were rewritten whole
+
+
+def _parse_back(folder: Path) -> bool:
+    return all(not parse_table((folder / n).read_bytes(), TABLES[n[:-4]][0], n).bad for n in NAMES)
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("damage", sorted(REFUSED))
+def test_a_csv_that_is_not_a_workbench_table_is_refused_in_one_line(reference, tmp_path, name, damage):
+    folder = csv_copy(reference, tmp_path / "copy")
+    (folder / name).write_bytes(REFUSED[damage]((folder / name).read_bytes()))
+    with pytest.raises(WorkbenchError, match="not the header of a workbench table") as error:
+        ResultStore(folder)
+    assert "\n" not in str(error.value) and name in str(error.value)
+    ResultStore(folder, fresh=True).close()  # and --fresh starts afresh
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage", "empty", "another database"])
+def test_a_damaged_store_is_set_aside_and_rebuilt_from_the_exports(reference, tmp_path, capsys, damage):
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    path = folder / DATABASE
+    data = path.read_bytes()
+    if damage == "another database":
+        path.unlink()
+        sqlite3.connect(path).execute("CREATE TABLE other (x)").connection.close()
+    else:
+        path.write_bytes({"truncated": data[: len(data) // 3], "garbage": os.urandom(4096), "empty": b""}[damage])
+    store = ResultStore(folder)
+    assert len(store.done) == 12
+    store.close()
+    warning = capsys.readouterr().err
+    assert warning.count("\n") == 1 and "is damaged" in warning and f"{DATABASE}.damaged" in warning
+    assert (folder / f"{DATABASE}.damaged").exists()
+    assert_same_rows(folder, reference)
+
+
+def test_damaged_exports_beside_a_sound_store_are_rewritten_from_it(reference, tmp_path):
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    for name in NAMES:
+        (folder / name).write_bytes(b"garbage\n")
+    store = ResultStore(folder)  # the store is the truth: the exports are not read
+    assert len(store.done) == 12
+    store.finish()
+    assert _parse_back(folder)
+    assert_same_rows(folder, reference)
+
+
+def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(reference, tmp_path, capsys):
+    folder = csv_copy(reference, tmp_path / "copy")
+    for name in NAMES:  # the layout before the store: no checksum, no record numbers, no row counts
+        frame = pd.read_csv(folder / name, dtype=str, keep_default_na=False)
+        frame = frame.drop(columns=[CHECKSUM, "record", "history_rows", "trajectory_rows"], errors="ignore")
+        frame.to_csv(folder / name, index=False, lineterminator="\n")
+    store = ResultStore(folder)
+    assert len(store.done) == 12
+    store.finish()
+    assert "without checksums" in capsys.readouterr().err
+    assert_same_rows(folder, reference)
+
+
+def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, tmp_path):
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    holder = ResultStore(folder)  # a run holds the folder
+    try:
+        assert len(read_table(folder, "results.csv")) == 12
+    finally:
+        holder.close()
+
+
+# --- kills, concurrent runs, Ctrl-C -------------------------------------------------------------
+
+RUNNER = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from workbench.registry import load_plugin
+    from workbench.study_runner import run_study
+    load_plugin("study_methods")
+
+    from study_methods import SLOW
+    if __name__ == "__main__":  # worker processes are spawned: they import this file too
+        run_study(SLOW, sys.argv[1], quiet=True, outputs=False)
+""")
+
+
+def _wait_for_rows(folder: Path, process: subprocess.Popen, rows: int, seconds: float = 180) -> None:
+    deadline = time.monotonic() + seconds
+    while stored_rows(folder) < rows and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
+def test_a_killed_run_resumes_to_the_same_rows(reference, tmp_path):
+    script = tmp_path / "runner.py"
+    script.write_text(RUNNER.format(tests=TESTS))
+    resumed = tmp_path / "resumed"
+    kills = 0
+    thresholds = sorted(np.random.default_rng(7).choice(np.arange(1, 11), size=3, replace=False))
+    for threshold in thresholds:  # SIGKILL the runner and its workers at random points
+        process = subprocess.Popen([sys.executable, str(script), str(resumed)], start_new_session=True)
+        _wait_for_rows(resumed, process, threshold)
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            kills += 1
+        process.wait()
+        assert len(read_table(resumed, "results.csv")) == stored_rows(resumed)  # whole rows only
+    assert kills == 3 and 0 < stored_rows(resumed) < 12
+    run_study(__import__("study_methods").SLOW, resumed, quiet=True, outputs=False)
+    assert_same_rows(resumed, reference)
+
+
+def _cli(*words: str) -> list[str]:
+    return [sys.executable, "-m", "workbench", "--load", os.path.join(TESTS, "study_methods.py"), *words]
+
+
+def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp_path):
+    """Three overlapping grids started together with --wait run one after the other; without
+    --wait a run on a busy folder is refused in one line."""
+    folder = tmp_path / "shared"
+    grids = [("line-a", "1"), ("line-a,cyclic-square", "3"), ("cyclic-square", "2")]
+    processes = [subprocess.Popen(_cli("run", "compare", "--out", str(folder), "--tasks", tasks, "--methods",
+                                       "pseudoinverse", "--seeds", seeds, "--workers", "1", "--quiet", "--wait"),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for tasks, seeds in grids]
+    _wait_for_rows(folder, processes[0], 1)
+    refused = subprocess.run(_cli("run", "compare", "--out", str(folder), "--tasks", "line-a", "--methods",
+                                  "pseudoinverse", "--seeds", "1", "--workers", "1", "--quiet"),
+                             capture_output=True, text=True, timeout=300)
+    outputs = [process.communicate(timeout=600) for process in processes]
+    assert [p.returncode for p in processes] == [0, 0, 0], outputs
+    results = read_table(folder, "results.csv")
+    assert len(results) == 6 and not results.duplicated(list(KEY)).any()  # line-a x 3 + cyclic-square x 3
+    assert sorted(results["seed"][results["task"] == "line-a"]) == [0, 1, 2]
+    assert len(read_table(folder, "histories.csv")) == results["history_rows"].sum()
+    assert len(read_table(folder, "trajectories.csv")) == results["trajectory_rows"].sum()
+    if refused.returncode != 0:  # unless the three had finished already
+        assert refused.returncode == 2 and refused.stderr.count("\n") == 1
+        assert "being written by another run" in refused.stderr and "--wait" in refused.stderr
+
+
+def test_a_second_store_on_a_busy_folder_is_refused_and_a_waiting_one_gets_it(tmp_path):
+    holder = ResultStore(tmp_path)
+    with pytest.raises(FolderBusyError, match="being written by another run"):
+        ResultStore(tmp_path)
+    holder.close()
+    ResultStore(tmp_path, wait=True).close()
+
+
+def _group_processes(group: int) -> list[int]:
+    """The live processes of process group ``group`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == group and fields[0] != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(reference, tmp_path):
+    folder = tmp_path / "interrupted"
+    grid = ("run", "compare", "--out", str(folder), "--tasks", "line-a,cyclic-square", "--methods",
+            "test-slow,pseudoinverse", "--seeds", "3", "--workers", "2", "--quiet")
+    process = subprocess.Popen(_cli(*grid), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    _wait_for_rows(folder, process, 3)
+    os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    last = err.strip().splitlines()[-1]
+    assert "Traceback" not in err and last.startswith("workbench: interrupted; ") and "rerun to resume" in last
+    kept = int(last.split("interrupted; ")[1].split(" of ")[0])
+    assert kept == stored_rows(folder) >= 3 and len(pd.read_csv(folder / "results.csv")) == kept
+    deadline = time.monotonic() + 30
+    while _group_processes(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _group_processes(process.pid)  # no worker left behind
+    resumed = subprocess.run(_cli(*grid), capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0 and f"({12 - kept} computed, {kept} already there, 0 failed)" in resumed.stdout
+    results = read_table(folder, "results.csv")
+    assert len(results) == 12 and not results.duplicated(list(KEY)).any()
+
+
+def test_workers_end_when_their_parent_is_killed(tmp_path):
+    script = tmp_path / "runner.py"
+    script.write_text(RUNNER.format(tests=TESTS))
+    process = subprocess.Popen([sys.executable, str(script), str(tmp_path / "orphans")], start_new_session=True)
+    _wait_for_rows(tmp_path / "orphans", process, 1)
+    assert len(_group_processes(process.pid)) >= 2  # the runner and its worker
+    os.kill(process.pid, signal.SIGKILL)  # the parent alone: its workers are orphaned
+    process.wait()
+    deadline = time.monotonic() + 30
+    while _group_processes(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _group_processes(process.pid)
