@@ -150,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     for command in (describe, solve, run, check):  # --load after the command too, as in 'workbench check M --load FILE'
         command.add_argument("--load", dest="load_after", metavar="MODULE_OR_FILE", action="append", default=[],
                              help="import a module or .py file first (as the global --load)")
-    for name, text in (("report", "rebuild summary.md of a study folder from its files"),
+    for name, text in (("report", "rebuild summary.md of a study folder, and its CSV exports, from its files"),
                        ("plot", "rebuild the figures of a study folder from its files")):
         _command(commands, name, text).add_argument("folder", metavar="DIR",
                                                     help="a study folder that 'workbench run' wrote")
