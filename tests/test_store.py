@@ -142,8 +142,16 @@ def test_a_damaged_csv_is_rebuilt_from_its_whole_rows_and_the_rest_quarantined(r
     lost = all_cells - kept
     quarantine = folder / f"{name}.quarantine"
     if lost and corruption not in ("empty", "header only"):
-        assert quarantine.exists() or any("miss some of their" in w for w in warnings), warnings
-        assert any(name in w for w in warnings)
+        assert any(name in w and "quarantine" in w for w in warnings), warnings
+    damaged = set(_lines(CORRUPTIONS[corruption](original)))
+    for other in NAMES:  # every whole line is in the new export or in a quarantine file: none is lost
+        now = set(_lines((folder / other).read_bytes()))
+        aside = folder / f"{other}.quarantine"
+        now |= set(_lines(aside.read_bytes())) if aside.exists() else set()
+        whole = set(_lines((reference / other).read_bytes()))
+        if other == name:
+            whole &= damaged
+        assert whole <= now, (other, len(whole - now))
     if corruption in ("a missing final newline", "CRLF line ends", "lines swapped"):
         assert kept == all_cells and not quarantine.exists()  # nothing of a whole row is lost
     elif corruption == "a duplicated line":
@@ -355,3 +363,52 @@ def test_workers_end_when_their_parent_is_killed(tmp_path):
     while _group_processes(process.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _group_processes(process.pid)
+
+
+# --- what a run refuses before it writes anything -----------------------------------------------
+
+@pytest.mark.parametrize("words, message", [
+    (["--time-limit", "0"], "--time-limit must be a number of seconds above 0"),
+    (["--time-limit", "-5"], "--time-limit must be a number of seconds above 0"),
+    (["--time-limit", "nan"], "--time-limit must be a number of seconds above 0"),
+    (["--time-limit", "inf"], "--time-limit must be a number of seconds above 0"),
+    (["--time-limit", "1e300"], "at most 1e+06"),
+    (["--seeds", "0"], "--seeds must be >= 1"),
+    (["--seeds", "-3"], "--seeds must be >= 1"),
+    (["--seeds", "100000000"], "one study folder holds at most 1000000"),
+    (["--workers", "0"], "--workers must be between 1 and 1024"),
+    (["--workers", "100000"], "--workers must be between 1 and 1024"),
+    (["--record-every", "0"], "--record-every must be >= 1"),
+])
+def test_numbers_a_run_cannot_use_are_one_line_and_nothing_is_written(tmp_path, capsys, words, message):
+    from workbench.cli import main
+
+    out = tmp_path / "out"
+    status = main(["run", "compare", "--out", str(out), "--tasks", "line-a", "--methods", "pseudoinverse", "--quiet",
+                   *words])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and message in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("where", ["a file", "under a file"])
+def test_an_out_path_that_cannot_be_a_folder_is_one_line(tmp_path, capsys, where):
+    from workbench.cli import main
+
+    (tmp_path / "file").write_text("not a folder")
+    out = tmp_path / "file" if where == "a file" else tmp_path / "file" / "sub"
+    status = main(["run", "compare", "--out", str(out), "--tasks", "line-a", "--methods", "pseudoinverse", "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and str(out) in err and "Traceback" not in err, err
+    assert (tmp_path / "file").read_text() == "not a folder"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_out_folder_is_one_line(tmp_path, capsys):
+    from workbench.cli import main
+
+    out = tmp_path / "read-only"
+    out.mkdir(mode=0o555)
+    status = main(["run", "compare", "--out", str(out), "--tasks", "line-a", "--methods", "pseudoinverse", "--quiet"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "cannot write to" in err, err

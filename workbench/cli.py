@@ -395,6 +395,10 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     if not any((folder / name).exists() for name in (DATABASE, "results.csv")):
         raise WorkbenchError(f"{folder} has no {DATABASE} nor results.csv (a grid study) nor finding.json (a paper "
                              f"study, in it or its subfolders): run a study into it first")
+    from workbench.results_io import read_table
+
+    if read_table(folder, "results.csv").empty:
+        raise WorkbenchError(f"{folder} has no complete rows (see any warning above): 'workbench run' computes them")
     if args.command == "report":
         from workbench.report import write_summary
         from workbench.results_io import export_folder

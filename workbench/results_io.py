@@ -286,42 +286,44 @@ def _set_aside(folder: Path) -> Path:
 
 def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
     """Fill an empty store from the folder's CSV files: whole, verified rows of complete cells,
-    each once; every other line quarantined with one warning per file."""
-    parsed = {table: _parse(folder, table) for table in TABLES}
-    tables = {table: _unique(table, parsed[table], folder) for table in TABLES}
+    each once. Every other line (not whole, a second line with a key already seen, a line of a
+    cell whose other lines are missing or damaged) is quarantined, with one warning per file."""
+    tables, bad = {}, {}
+    for table in TABLES:
+        rows, bad[table] = _parse(folder, table)
+        tables[table] = _unique(table, rows, bad[table])
     counts = {table: Counter(_row_key(table, row) for row in tables[table]) for table in ("histories", "trajectories")}
     columns = TABLES["results"][0]
     history_at, trajectory_at = columns.index("history_rows"), columns.index("trajectory_rows")
     complete = set()
     for row in tables["results"]:
         key = _row_key("results", row)
-        expected = (row[history_at], row[trajectory_at])
-        found = (counts["histories"][key], counts["trajectories"][key])
-        if all(e == "" for e in expected):  # an earlier version's file has no counts: the cell as it is
-            row[history_at], row[trajectory_at] = (str(n) for n in found)
-        if (row[history_at], row[trajectory_at]) == tuple(str(n) for n in found):
+        found = (str(counts["histories"][key]), str(counts["trajectories"][key]))
+        if row[history_at] == row[trajectory_at] == "":  # an earlier version's file has no counts
+            row[history_at], row[trajectory_at] = found
+        if (row[history_at], row[trajectory_at]) == found:
             complete.add(key)
-    dropped = len(tables["results"]) - len(complete)
-    if dropped:
-        _warn(f"{dropped} cells in {folder / 'results.csv'} miss some of their history or trajectory lines; "
-              "they are computed again")
     with contextlib.closing(connection.cursor()) as cursor:
         cursor.execute("BEGIN IMMEDIATE")
         for table, rows in tables.items():
             columns = TABLES[table][0]
+            kept = [row for row in rows if _row_key(table, row) in complete]
+            bad[table] += [BadLine(0, "a line of a cell whose other lines are missing or damaged", _line(columns, row))
+                           for row in rows if _row_key(table, row) not in complete]
             cursor.executemany(f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
-                               [[_sql_value(c, v) for c, v in zip(columns, row)] for row in rows
-                                if _row_key(table, row) in complete])
+                               [[_sql_value(c, v) for c, v in zip(columns, row)] for row in kept])
         for record in _read_runs_file(folder):
             cursor.execute("INSERT INTO runs (record) VALUES (?)", (json.dumps(record, sort_keys=True),))
         cursor.execute("COMMIT")
+    for table, lines in bad.items():
+        _quarantine(folder / f"{table}.csv", lines)
 
 
-def _parse(folder: Path, table: str) -> list[list[str]]:
-    """The verified rows of ``table``'s CSV file (none if it is missing); bad lines quarantined."""
+def _parse(folder: Path, table: str) -> tuple[list[list[str]], list[BadLine]]:
+    """The verified rows of ``table``'s CSV file (none if it is missing) and its bad lines."""
     path = folder / f"{table}.csv"
     if not path.exists():
-        return []
+        return [], []
     columns = TABLES[table][0]
     legacy = [c for c in columns if c not in ("record", *CELL_COLUMNS)]
     data = path.read_bytes()
@@ -332,7 +334,6 @@ def _parse(folder: Path, table: str) -> list[list[str]]:
         result.rows = [_widen(row, legacy, columns) for row in result.rows]
     if not result.checked:
         _warn(f"{path} was written by an earlier version without checksums: its lines are checked by field count only")
-    _quarantine(path, result.bad)
     if table == "histories":  # an earlier version's histories have no record numbers: number them
         numbers: Counter = Counter()
         record_at = columns.index("record")
@@ -340,7 +341,7 @@ def _parse(folder: Path, table: str) -> list[list[str]]:
             if row[record_at] == "":
                 key = _row_key(table, row)
                 row[record_at], numbers[key] = str(numbers[key]), numbers[key] + 1
-    return result.rows
+    return result.rows, result.bad
 
 
 def _row_key(table: str, row: list[str]) -> tuple[str, ...]:
@@ -354,20 +355,24 @@ def _widen(row: list[str], legacy: list[str], columns: tuple[str, ...]) -> list[
     return [values.get(c, "") for c in columns]
 
 
-def _unique(table: str, rows: list[list[str]], folder: Path) -> list[list[str]]:
-    """``rows`` with each key once (the first); the others quarantined."""
+def _line(columns: tuple[str, ...], row: list[str]) -> bytes:
+    """A verified row as its CSV line (with its checksum), to quarantine it."""
+    return csv_text(columns, [row]).split("\n", 1)[1].encode("utf-8")
+
+
+def _unique(table: str, rows: list[list[str]], bad: list[BadLine]) -> list[list[str]]:
+    """``rows`` with each key once (the first); the others added to ``bad``."""
     columns, key = TABLES[table]
     positions = [columns.index(c) for c in key]
     seen: set[tuple] = set()
-    unique, doubled = [], []
+    unique = []
     for row in rows:
         value = tuple(row[p] for p in positions)
         if value in seen:
-            doubled.append(BadLine(0, "a second line with the same key", csv_text(columns, [row]).split("\n", 1)[1].encode()))
+            bad.append(BadLine(0, "a second line with a key already seen", _line(columns, row)))
         else:
             seen.add(value)
             unique.append(row)
-    _quarantine(folder / f"{table}.csv", doubled)
     return unique
 
 
@@ -381,10 +386,11 @@ def _quarantine(path: Path, bad: list[BadLine]) -> None:
             handle.write(line.raw.rstrip(b"\n") + b"\n")
         handle.flush()
         os.fsync(handle.fileno())
-    where = ", ".join(f"line {b.number}: {b.reason}" if b.number else b.reason for b in bad[:3])
-    more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
-    _warn(f"{len(bad)} lines of {path} are not whole rows ({where}{more}); they are moved to {side.name} "
-          "and their cells computed again")
+    reasons = Counter(f"line {b.number}: {b.reason}" if b.number else b.reason for b in bad)
+    where = "; ".join(f"{reason}" + (f" ({n} lines)" if n > 1 else "") for reason, n in list(reasons.items())[:3])
+    more = f"; and {len(reasons) - 3} more" if len(reasons) > 3 else ""
+    _warn(f"{len(bad)} lines of {path} are not taken ({where}{more}); they are moved to {side.name}, "
+          "and the next run computes their cells again")
 
 
 def _read_runs_file(folder: Path) -> list[dict[str, Any]]:
