@@ -37,8 +37,8 @@ EXAMPLES = {
   workbench solve cyclic-square pseudoinverse --set damping=0.05
   workbench check jacobian-transpose --tasks line-a,two-arm
   workbench run compare --seeds 1 --tasks toy-linear --methods pseudoinverse --out results/quick
-  workbench report results/quick                      # summary.md again, from the CSVs
-  workbench plot results/quick                        # the figures again, from the CSVs
+  workbench report results/quick                      # summary.md again, from the folder
+  workbench plot results/quick                        # the figures again, from the folder
 
 'workbench COMMAND --help' shows a command's options and more examples.""",
     "list": """\
@@ -380,8 +380,8 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_rebuild(args: argparse.Namespace) -> int:
     """``workbench report DIR`` / ``workbench plot DIR``: a study folder's summaries or figures,
-    rebuilt from its files alone (a grid study's CSVs; a paper study's or suite's finding.json
-    and figure_data.npz)."""
+    rebuilt from its files alone (a grid study's store, or its CSV exports; a paper study's or
+    suite's finding.json and figure_data.npz)."""
     from pathlib import Path
 
     from workbench.reproduction import paper_folders

@@ -1,4 +1,4 @@
-"""A study's figures, drawn from its CSV files alone (PNG and SVG, in ``figures/``).
+"""A study's figures, drawn from its folder alone (the store, :mod:`workbench.results_io`) (PNG and SVG, in ``figures/``).
 
 - ``postures/<task>``: small multiples, one row per method, one column per sequence, on shared
   axes: the best seed's postures, step by step, with the base and buttons, in the manner of the
@@ -294,7 +294,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
 
 
 def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES) -> list[Path]:
-    """Draw the figures named in ``which`` from the CSVs in ``folder``; returns the files."""
+    """Draw the figures named in ``which`` from the store in ``folder``; returns the files."""
     folder = Path(folder)
     _task.cache_clear()
     results = read_table(folder, "results.csv")

@@ -1,11 +1,13 @@
 """Running a study: the grid, resuming, parallel execution, progress, then tables and figures.
 
-``workbench run STUDY`` calls :func:`run_study`. Rows are written as each cell finishes; a rerun
-into the same folder skips the cells already there (key: study, task, method, parameter hash,
-seed) unless ``fresh``; a method that raises, hangs past the time limit or crashes its process
-becomes a ``failed`` row carrying the reason. The summary and figures are then rebuilt from the
-CSV files alone (:mod:`workbench.report`, :mod:`workbench.figures`), as ``workbench report`` and
-``workbench plot`` do.
+``workbench run STUDY`` calls :func:`run_study`. Its arguments are checked before anything is
+written. Rows are stored as each cell finishes (:class:`workbench.results_io.ResultStore`: one
+run at a time per folder, a cell whole or not at all); a rerun into the same folder skips the
+cells already there (key: study, task, method, parameter hash, seed) unless ``fresh``; a method
+that raises, hangs past the time limit or crashes its process becomes a ``failed`` row carrying
+the reason. Ctrl-C keeps what is stored (:class:`Interrupted`). The CSV exports, the summary and
+the figures are then written from the store alone (:mod:`workbench.report`,
+:mod:`workbench.figures`), as ``workbench report`` and ``workbench plot`` do.
 """
 
 from __future__ import annotations
