@@ -35,6 +35,7 @@ beside the file, with one warning line naming it, and its cell is computed again
 from __future__ import annotations
 
 import contextlib
+import csv
 import fcntl
 import io
 import json
@@ -109,7 +110,13 @@ def _sql_value(column: str, value: Any) -> Any:
 
 
 def _order(table: str) -> str:
+    """The table's key columns, quoted for SQL: its primary key and its order."""
     return ", ".join(f'"{c}"' for c in TABLES[table][1])
+
+
+def _names(table: str) -> str:
+    """The table's columns, quoted for SQL."""
+    return ", ".join(f'"{c}"' for c in TABLES[table][0])
 
 
 def _schema(connection: sqlite3.Connection) -> None:
@@ -422,10 +429,8 @@ def export(connection: sqlite3.Connection, folder: Path) -> None:
 
 
 def _table_text(connection: sqlite3.Connection, table: str) -> str:
-    columns = TABLES[table][0]
-    rows = connection.execute(f"SELECT {', '.join(f'{chr(34)}{c}{chr(34)}' for c in columns)} FROM {table} "
-                              f"ORDER BY {_order(table)}")
-    return csv_text(columns, ([render(v) for v in row] for row in rows))
+    rows = connection.execute(f"SELECT {_names(table)} FROM {table} ORDER BY {_order(table)}")
+    return csv_text(TABLES[table][0], ([render(v) for v in row] for row in rows))
 
 
 @contextlib.contextmanager
@@ -462,10 +467,14 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
     table = name.removesuffix(".csv")
     if table not in TABLES:
         raise KeyError(f"no table {name!r}; the tables are {', '.join(f'{t}.csv' for t in TABLES)}")
+    buffer = io.StringIO()  # the rows as CSV text (the export without its checksums), then typed as pandas types it
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(TABLES[table][0])
     with reading(folder) as connection:
-        text = _table_text(connection, table)
-    frame = pd.read_csv(io.StringIO(text), dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)},
-                        keep_default_na=True).drop(columns="crc32")
+        writer.writerows(connection.execute(f"SELECT {_names(table)} FROM {table} ORDER BY {_order(table)}"))
+    buffer.seek(0)
+    frame = pd.read_csv(buffer, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)},
+                        keep_default_na=True)
     for column in TEXT_COLUMNS:
         if column in frame:
             frame[column] = frame[column].fillna("")
