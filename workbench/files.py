@@ -5,14 +5,14 @@ study's ``finding.json`` and ``figure_data.npz``) is written through :func:`atom
 temporary file beside the target, flushed to disk, then renamed over the target. A rename within a
 folder is atomic, so the target is the old file or the new one, never a truncated mix; a process
 killed in the middle leaves only a hidden temporary file (``.NAME.XXXX.tmp``), which
-:func:`remove_stale_temporaries` clears.
+:func:`remove_stale_temporaries` clears (the store does, for its exports).
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -57,10 +57,10 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
     return Path(path)
 
 
-def remove_stale_temporaries(folder: str | Path) -> list[Path]:
-    """Remove the temporary files a killed writer left in ``folder`` (not in its subfolders); the
-    paths removed. Call it only while no other process writes the folder."""
-    stale = sorted(Path(folder).glob(f".*{TEMPORARY_SUFFIX}"))
+def remove_stale_temporaries(folder: str | Path, names: Iterable[str]) -> list[Path]:
+    """Remove the temporary files a killed writer of ``folder / name`` (for each of ``names``)
+    left behind; the paths removed. Call it only while no other process writes those files."""
+    stale = sorted(path for name in names for path in Path(folder).glob(f".{name}.*{TEMPORARY_SUFFIX}"))
     for path in stale:
         path.unlink(missing_ok=True)
     return stale

@@ -177,7 +177,7 @@ class ResultStore:
                 for path in (*_database_files(self.folder), *(self.folder / f"{t}.csv" for t in TABLES),
                              self.folder / RUNS):
                     path.unlink(missing_ok=True)
-            remove_stale_temporaries(self.folder)
+            remove_stale_temporaries(self.folder, [*(f"{t}.csv" for t in TABLES), RUNS])
             self.connection = _open(self.folder)
             self.done: set[tuple] = {tuple(row) for row in
                                      self.connection.execute(f"SELECT {_order('results')} FROM results")}
