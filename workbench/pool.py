@@ -14,6 +14,14 @@ makes them (they have a bound of their own, :data:`STARTUP_LIMIT`). A cell that 
 the time limit has its worker terminated and replaced, and becomes a ``failed`` row saying so; a
 worker that dies (a crash in native code) gives a ``failed`` row too, and so does one that has not
 started its work item within :data:`STARTUP_LIMIT` (a start-up that hangs).
+
+:class:`DaskPool` runs each work item as one task on a Dask cluster (``--dask local``: a
+LocalCluster of ``workers`` processes; ``--dask tcp://HOST:PORT``: a running scheduler, reached
+within :data:`CONNECT_TIMEOUT` or refused in one line). The time limit means the same there: it
+counts from when the item's method starts solving on a Dask worker, which the task tells the
+client with an event, so an item waiting in the scheduler's queue is not counted; an item past
+its limit is cancelled, so that Dask never runs it again, and its worker is restarted (which
+kills the task: Dask cannot stop one), and only that item's cells become ``failed`` rows.
 """
 
 from __future__ import annotations
@@ -267,56 +275,247 @@ class LocalPool:
                 connection.close()
 
 
-class DaskPool:
-    """A Dask distributed cluster: ``address`` (``tcp://host:port``) or ``local`` for a
-    LocalCluster of ``workers`` single-threaded processes.
+CONNECT_TIMEOUT = 10.0
+"""Seconds :class:`DaskPool` waits for a Dask scheduler to answer at the address given; one that
+has not by then is a one-line :class:`~workbench.errors.WorkbenchError`."""
 
-    Dask cannot stop one running task, so the time limit is applied to the whole grid's progress:
-    when no work item finishes for ``time_limit`` seconds times the largest item's cells, the
-    cells still running become ``failed`` rows and are cancelled.
+RESTART_TIMEOUT = 120.0
+"""Seconds :class:`DaskPool` waits for a Dask worker it restarted (to free it of a work item past
+its time limit) to shut down and come back."""
+
+_ADDRESS_FORMAT = "'local' or a Dask scheduler's address tcp://HOST:PORT (such as tcp://127.0.0.1:8786)"
+
+
+def _check_address(address: str) -> None:
+    """Refuse an address that is not ``tcp://HOST:PORT`` before any connection is tried."""
+    from workbench.errors import WorkbenchError
+
+    scheme, separator, location = address.partition("://")
+    host, colon, port = location.rpartition(":")
+    if (scheme != "tcp" or not separator or not colon or not host or not port.isdigit()
+            or not 0 < int(port) < 65536):
+        raise WorkbenchError(f"--dask expects {_ADDRESS_FORMAT}, got {address!r}")
+
+
+def _dask_task(cells: tuple[Cell, ...], plugins: tuple[str, ...], topic: str) -> list[CellOutput]:
+    """A work item on a Dask worker: :func:`compute`, telling the client on the event ``topic``
+    when the item enters its worker (``"setup"``) and when its method starts solving
+    (``"solving"``), with the task's key and the worker's address."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    key = worker.get_current_task()
+
+    def tell(stage: str) -> None:
+        worker.log_event(topic, {"stage": stage, "key": key, "worker": worker.address})
+
+    tell("setup")
+    return compute(cells, plugins, lambda: tell("solving"))
+
+
+@dataclass
+class _DaskJob:
+    """A work item submitted to Dask as ``future``; ``entered`` is when the client heard that it
+    entered a worker (``worker``), ``started`` when it heard that its method started solving
+    (monotonic seconds, ``None`` until then). A task that Dask runs again (its worker died) tells
+    both again."""
+
+    future: object
+    item: tuple[Cell, ...]
+    worker: str | None = None
+    entered: float | None = None
+    started: float | None = None
+
+    def deadline(self, time_limit: float, startup_limit: float) -> float:
+        """As :meth:`_Job.deadline`, with no bound while the item waits for a worker."""
+        if self.started is not None:
+            return self.started + time_limit * len(self.item)
+        if self.entered is not None:
+            return self.entered + startup_limit
+        return float("inf")
+
+    def failed(self, reason: str, now: float) -> list[CellOutput]:
+        """The item's cells as ``failed`` rows for ``reason``, sharing the time since it started."""
+        wall_s = 0.0 if self.started is None else (now - self.started) / len(self.item)
+        return [failed_output(cell, reason, wall_s) for cell in self.item]
+
+
+class DaskPool:
+    """A Dask distributed cluster: ``address`` (``tcp://host:port`` of a running scheduler) or
+    ``local`` for a LocalCluster of ``workers`` single-threaded processes.
+
+    A context manager: entering it checks the address and connects (within
+    :data:`CONNECT_TIMEOUT` seconds) or starts the LocalCluster, raising a one-line
+    :class:`~workbench.errors.WorkbenchError` when it cannot; leaving it closes the client and
+    the LocalCluster. :meth:`run` uses the open client (outside ``with``, it opens and closes one
+    itself).
+
+    The time limit is the one of :class:`LocalPool`, with Dask's events for its messages: each
+    work item is one Dask task (:func:`_dask_task`), which logs an event when it enters a worker
+    and another when its method is set up and starts solving, and the item's clock starts when
+    the client hears the second one. Items waiting in the scheduler's queue, a worker's imports
+    and a method's setup are not counted; an item in setup has the bound ``startup_limit`` of its
+    own, an item still waiting for a worker none. Dask cannot stop a running task, so an item past
+    its limit is cancelled (the scheduler forgets it and will not run it again) and then its
+    worker is restarted by its nanny, which kills the task; only that item's cells become
+    ``failed`` rows, with :class:`LocalPool`'s reasons, and every other item is still computed.
+    Items that the restarted worker held but had not started go back to the scheduler's queue,
+    which Dask counts as one of a task's ``distributed.scheduler.allowed-failures`` (3); on a
+    worker with several threads, the other items it was running start again elsewhere, their
+    clocks anew. A worker without a nanny cannot be restarted: it is retired instead, and leaves
+    the cluster. A task that errors on Dask (its worker died too often, its plugins do not load
+    there) gives ``failed`` rows with Dask's error.
     """
 
-    def __init__(self, address: str, workers: int, time_limit: float, plugins: tuple[str, ...] = ()) -> None:
+    def __init__(self, address: str, workers: int, time_limit: float, plugins: tuple[str, ...] = (),
+                 startup_limit: float = STARTUP_LIMIT) -> None:
         self.address = address
         self.workers = max(1, int(workers))
         self.time_limit = float(time_limit)
         self.plugins = plugins
+        self.startup_limit = float(startup_limit)
+        self._client = None
+        self._cluster = None
+
+    def __enter__(self) -> DaskPool:
+        from workbench.errors import WorkbenchError
+
+        if self.address != "local":
+            _check_address(self.address)
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise WorkbenchError("--dask needs the optional extra: pip install -e '.[dask]'") from None
+        if self.address == "local":
+            import logging
+
+            try:
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                             dashboard_address=None, silence_logs=logging.ERROR)
+                self._client = Client(self._cluster, set_as_default=False)
+            except Exception as error:
+                self._close()
+                raise WorkbenchError(f"--dask local: the Dask LocalCluster did not start: "
+                                     f"{_first_line(error)}") from None
+        else:
+            timeout = CONNECT_TIMEOUT
+            try:
+                self._client = Client(self.address, timeout=timeout, set_as_default=False)
+            except (OSError, TimeoutError):
+                raise WorkbenchError(f"--dask {self.address}: no Dask scheduler could be reached there within "
+                                     f"{timeout:g} s") from None
+            except Exception as error:
+                raise WorkbenchError(f"--dask {self.address}: cannot connect to a Dask scheduler there: "
+                                     f"{_first_line(error)}") from None
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self._close()
+
+    def _close(self) -> None:
+        client, cluster, self._client, self._cluster = self._client, self._cluster, None, None
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
 
     def run(self, items: Iterable[tuple[Cell, ...]]) -> Iterator[CellOutput]:
-        try:
-            from distributed import Client, LocalCluster, as_completed
-        except ImportError:
-            from workbench.errors import WorkbenchError
+        """Compute the work items on the cluster, yielding each cell's output as its item finishes.
+        An item's time limit is the per-cell limit times its number of cells, counted from when its
+        method started solving on a worker (see the class)."""
+        if self._client is None:
+            with self:
+                yield from self.run(items)
+            return
+        import contextlib
+        import queue
+        import uuid
 
-            raise WorkbenchError("--dask needs the optional extra: pip install -e '.[dask]'") from None
-        cluster = None
-        if self.address == "local":
-            cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-            client = Client(cluster)
-        else:
-            client = Client(self.address)
+        client = self._client
+        events: queue.Queue = queue.Queue()  # (stage, key, worker, monotonic seconds), from Dask's threads
+        topic = f"workbench-{uuid.uuid4().hex}"
+        client.subscribe_topic(topic, lambda event: events.put(
+            (event[1]["stage"], event[1]["key"], event[1]["worker"], time.monotonic())))
+        jobs: dict[str, _DaskJob] = {}
         try:
-            futures = {client.submit(compute, item, self.plugins, pure=False): item for item in items}
-            largest = max((len(item) for item in futures.values()), default=1)
-            pending = as_completed(futures, timeout=self.time_limit * largest)
-            started = time.monotonic()
-            try:
-                for future in pending:
-                    item = futures.pop(future)
-                    if future.status == "error":
-                        for cell in item:
-                            yield failed_output(cell, f"dask: {future.exception()}", time.monotonic() - started)
-                    else:
-                        yield from future.result()
-                    started = time.monotonic()
-            except TimeoutError:
-                for future, item in futures.items():
-                    future.cancel()
-                    for cell in item:
-                        yield failed_output(cell, f"no work finished within the time limit of {self.time_limit:g} s",
-                                            time.monotonic() - started)
+            for item in items:  # submitted after the subscription, so no event comes before it
+                future = client.submit(_dask_task, item, self.plugins, topic, pure=False)
+                jobs[future.key] = _DaskJob(future, item)
+                future.add_done_callback(lambda done: events.put(("done", done.key, None, time.monotonic())))
+            while jobs:
+                deadline = min(job.deadline(self.time_limit, self.startup_limit) for job in jobs.values())
+                try:
+                    stage, key, worker, when = events.get(
+                        timeout=None if deadline == float("inf") else max(0.0, deadline - time.monotonic()))
+                except queue.Empty:
+                    pass
+                else:
+                    job = jobs.get(key)
+                    if job is not None and stage == "done":
+                        del jobs[key]
+                        yield from self._outputs(job, when)
+                    elif job is not None and stage == "setup":
+                        job.worker, job.entered, job.started = worker, when, None
+                    elif job is not None and stage == "solving":
+                        job.worker, job.started = worker, when
+                now = time.monotonic()
+                expired = [job for job in jobs.values()
+                           if now >= job.deadline(self.time_limit, self.startup_limit) and not job.future.done()]
+                if expired:
+                    for job in expired:
+                        del jobs[job.future.key]
+                    self._forget([job.future for job in expired])
+                    self._free({job.worker for job in expired})
+                    for job in expired:
+                        if job.started is None:
+                            reason = f"the worker process did not start within {self.startup_limit:g} s"
+                        else:
+                            reason = f"stopped at the time limit of {self.time_limit:g} s per row"
+                        yield from job.failed(reason, now)
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            with contextlib.suppress(Exception):  # a client that lost its scheduler has nothing to clean
+                if jobs:  # the caller stopped early: nothing more is wanted
+                    client.cancel([job.future for job in jobs.values()])
+                client.unsubscribe_topic(topic)
+
+    def _outputs(self, job: _DaskJob, now: float) -> list[CellOutput]:
+        """The rows of a finished task: its outputs, or ``failed`` rows with Dask's error."""
+        future = job.future
+        if future.status == "finished":
+            return future.result()
+        if future.status == "error":
+            error = future.exception()
+            return job.failed(f"dask: {type(error).__name__}: {_first_line(error)}", now)
+        return job.failed(f"dask: the task was {future.status}", now)  # cancelled by the scheduler
+
+    def _forget(self, futures: list) -> None:
+        """Cancel these tasks and wait until the scheduler has forgotten them (at most
+        :data:`CONNECT_TIMEOUT` seconds), so that restarting their workers does not make it run
+        them again: a cancel is a message on the client's stream, which the restart's own
+        connection to the scheduler could overtake."""
+        keys = [future.key for future in futures]
+
+        def known(dask_scheduler) -> bool:  # run on the scheduler; nested, so it is sent by value
+            return any(key in dask_scheduler.tasks for key in keys)
+
+        self._client.cancel(futures)
+        give_up = time.monotonic() + CONNECT_TIMEOUT
+        while self._client.run_on_scheduler(known) and time.monotonic() < give_up:
+            time.sleep(0.02)
+
+    def _free(self, workers: set[str | None]) -> None:
+        """Restart these workers (their nannies kill the processes and start new ones), or retire
+        those that have no nanny."""
+        addresses = sorted(worker for worker in workers if worker)
+        if not addresses:
+            return
+        try:
+            self._client.restart_workers(addresses, timeout=RESTART_TIMEOUT, raise_for_error=False)
+        except ValueError:  # "Restarting workers requires a nanny"
+            self._client.retire_workers(addresses, close_workers=True)
+
+
+def _first_line(error: BaseException) -> str:
+    """An exception's message up to its first line break (the CLI prints errors on one line)."""
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__

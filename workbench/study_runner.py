@@ -11,6 +11,7 @@ CSV files alone (:mod:`workbench.report`, :mod:`workbench.figures`), as ``workbe
 from __future__ import annotations
 
 import sys
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,21 +108,22 @@ def run_study(
         raise WorkbenchError(f"--record-every must be >= 1, got {record_every}")
     grid = cells(study, select_methods(study, methods), select_tasks(study, tasks), seeds or study.seeds,
                  record_every)
-    store = ResultStore(Path(folder), fresh=fresh)
-    try:
-        todo = [cell for cell in grid if cell.key not in store.done]
-        limit = time_limit or study.time_limit
-        plugins = loaded_plugins()
-        executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
-        if todo:
-            append_run(store.folder, len(todo))
-        with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress:
-            for output in executor.run(batches(todo)):
-                store.append(output)
-                progress.advance(failed=output.row["status"] == "failed")
-        store.finish()
-    finally:
-        store.close()
+    limit = time_limit or study.time_limit
+    plugins = loaded_plugins()
+    executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
+    with executor if dask else nullcontext():  # a Dask address that does not answer writes nothing
+        store = ResultStore(Path(folder), fresh=fresh)
+        try:
+            todo = [cell for cell in grid if cell.key not in store.done]
+            if todo:
+                append_run(store.folder, len(todo))
+            with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress:
+                for output in executor.run(batches(todo)):
+                    store.append(output)
+                    progress.advance(failed=output.row["status"] == "failed")
+            store.finish()
+        finally:
+            store.close()
     if outputs:
         from workbench.figures import draw_figures
         from workbench.report import write_summary
