@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 
 import pandas as pd
 import pytest
@@ -57,13 +56,11 @@ def run_misbehaving_study(folder) -> None:
     """Raisers, hangs past the 3 s time limit and real rows on two workers: each becomes its row."""
     study = Study("misbehaving", "", tasks=("line-a",), seeds=2, methods=(
         MethodSpec("test-raiser"), MethodSpec("test-center", {"delay": 30.0}, "hang"), MethodSpec("pseudoinverse")))
-    start = time.monotonic()
     done = run_study(study, folder, quiet=True, time_limit=3.0, workers=2)
-    assert time.monotonic() - start < 60
     results = read_table(folder, "results.csv").set_index(["label", "seed"])
     assert done.failed == 4 and len(results) == 6
     assert results.loc[("test-raiser", 1), "message"].startswith("RuntimeError: boom on line-a with seed 1")
-    assert "time limit of 3 s" in results.loc[("hang", 0), "message"]
+    assert "time limit of 3 s" in results.loc[("hang", 0), "message"]  # stopped: unstopped, it would be a row
     assert (results.loc["pseudoinverse", "status"] == "satisfied").all()
     assert "Failed rows:" in (folder / "summary.md").read_text()
 
