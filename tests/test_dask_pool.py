@@ -26,7 +26,7 @@ from workbench.study_runner import run_study  # noqa: E402
 load_plugin("study_methods")
 
 HANGING = Study("hanging", "one cell hangs, submitted before the quick ones", tasks=("line-a",), seeds=1, methods=(
-    MethodSpec("test-center", {"delay": 120.0}, "hang"), MethodSpec("test-center"),
+    MethodSpec("test-center", {"delay": 600.0}, "hang"), MethodSpec("test-center"),
     MethodSpec("test-center", {"delay": 0.2}, "pause"), MethodSpec("test-center", {"delay": 0.1}, "pause-2")))
 """With one worker, the hanging cell runs first and the three others wait behind it."""
 
@@ -60,7 +60,7 @@ def test_a_hanging_cell_on_dask_gives_the_rows_of_the_local_pool(tmp_path):
     start = time.monotonic()
     dask = run_study(HANGING, tmp_path / "dask", quiet=True, outputs=False, time_limit=3.0, workers=1,
                      dask="local")
-    assert time.monotonic() - start < 90  # the hang sleeps 120 s: its worker was freed
+    assert time.monotonic() - start < 400  # the hang sleeps 600 s: its worker was freed (a bound for a loaded machine)
     assert (local.failed, dask.failed) == (1, 1)
     pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "local"))
     results = comparable(tmp_path / "dask").set_index("label")
@@ -100,7 +100,7 @@ def test_a_setup_that_hangs_on_dask_gives_failed_rows_at_the_start_up_limit(tmp_
     start = time.monotonic()
     with DaskPool(scheduler, 1, 2.0, ("study_methods", str(plugin)), startup_limit=3.0) as dask:
         rows = [output.row for output in dask.run(quick_items())]
-    assert time.monotonic() - start < 60
+    assert time.monotonic() - start < 300  # the setup sleeps 600 s: it was stopped
     assert [(row["status"], row["message"]) for row in rows] == [
         ("failed", "the worker process did not start within 3 s")]
 
