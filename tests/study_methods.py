@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -41,6 +42,51 @@ class Raiser(Method):
 
     def solve(self, task, seed):
         raise RuntimeError(f"boom on {task.name} with seed {seed}")
+
+
+@register("test-not-a-solution")
+class NotASolution(Method):
+    """Returns a dict instead of a Solution: a breach of the method contract."""
+
+    def solve(self, task, seed):
+        return {"x": [np.zeros((len(s), task.plant.dof)) for s in task.sequences]}
+
+
+@register("test-wrong-shape")
+class WrongShape(Method):
+    """Returns one posture per sequence of the wrong width: a breach of the method contract."""
+
+    def solve(self, task, seed):
+        return Solution(x=[np.zeros((len(s), task.plant.dof + 1)) for s in task.sequences])
+
+
+@register("test-out-of-bounds")
+class OutOfBounds(Method):
+    """Returns postures 50 units above the bounds (where the arms' asin-coded units cannot even be
+    evaluated): a breach of the method contract."""
+
+    def solve(self, task, seed):
+        return Solution(x=[np.full((len(s), task.plant.dof), 50.0) for s in task.sequences])
+
+
+@register("test-no-x")
+class NoX(Method):
+    """Returns a Solution whose x is None: a breach of the method contract."""
+
+    def solve(self, task, seed):
+        return Solution(x=None)
+
+
+@register("test-chatty")
+class Chatty(Method):
+    """Prints to standard output from Python and straight to file descriptor 1 (as a C solver
+    does), then returns the centre of the bounds."""
+
+    def solve(self, task, seed):
+        print("chatty: print() to sys.stdout")
+        os.write(1, b"chatty: write to file descriptor 1\n")
+        xs = [np.zeros((len(s), task.plant.dof)) for s in task.sequences]
+        return Solution(x=xs, history=[recording().record(1, xs)])
 
 
 SLOW = Study("slow", "a grid slow enough to be killed part-way", tasks=("line-a", "cyclic-square"), seeds=3,

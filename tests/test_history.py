@@ -109,7 +109,7 @@ def test_only_answers_count_for_iterations_to_tol_and_only_finished_starts_for_t
     """A learner's teacher-forced trial within tolerance is not its answer; an iterate within
     tolerance that its start then leaves is not a finished trajectory."""
     task = load_task("toy-linear")
-    close = (OPTIMUM[0] + [[0.004, 0.0, 0.0], [0.0, 0.0, 0.0]],)
+    close = (OPTIMUM[0] - [[0.004, 0.0, 0.0], [0.0, 0.0, 0.0]],)  # within the bounds, as a solution must be
     far = (np.zeros((2, 3)),)
     history = [HistoryRecord(1, close, 0.1, "trial"), HistoryRecord(2, far, 0.2, "recall"),
                HistoryRecord(3, close, 0.3, "recall")]

@@ -65,6 +65,18 @@ CORPUS: dict[str, tuple[str | bytes, str]] = {
     "criterion-function": (HEAD + SEQ + '[[criteria]]\nfunction = "happiness"\n', "criteria[0].function must be"),
     "deep-tables": (HEAD + SEQ + "[a.b.c.d.e.f.g.h.i.j.k]\nx = 1\n", "task has unknown key 'a'"),
     "deep-arrays": (HEAD + "x = " + "[" * 3000 + "]" * 3000 + "\n" + SEQ, "nests arrays or tables too deeply"),
+    "weight-overflow": (HEAD + "[smoothness]\nweight = 1e400\n" + SEQ,
+                        "smoothness.weight must be finite, got inf (a number beyond 1.8e308 reads as inf)"),
+    "weight-objective-overflow": (HEAD + "[smoothness]\nweight = 1e308\n" + SEQ,
+                                  "smoothness.weight is too large: a trajectory within the plant's bounds would "
+                                  "make the objective overflow to infinity"),
+    "weight-vector-overflow": (HEAD + "[smoothness]\nweight = [1e308, 1, 1, 1, 1, 1]\n" + SEQ,
+                               "smoothness.weight is too large"),
+    "weight-matrix-overflow": (HEAD + "[smoothness]\nweight = [[1e308, 1e308, 0, 0, 0, 0], "
+                               "[1e308, 1e308, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], "
+                               "[0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1]]\n" + SEQ, "smoothness.weight is too large"),
+    "posture-weight-overflow": (HEAD + "[smoothness]\nposture = [0, 0, 0, 0, 0, 0]\nposture_weight = 1e308\n" + SEQ,
+                                "smoothness.posture_weight is too large"),
     "huge-sequence": (HEAD + "[[sequences]]\ntargets = [" + "[0.3, 0.1], " * 100_001 + "]\n",
                       "has 100001 entries; at most 100000 are allowed"),
 }

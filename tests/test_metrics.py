@@ -63,12 +63,12 @@ def test_canonical_posture_term_and_joint_domain():
     assert evaluate(arm, Solution(x=x)).smoothness_joint == pytest.approx(expected)
 
 
-def test_out_of_bounds_posture_is_not_satisfied():
+def test_out_of_bounds_posture_is_the_methods_breach():
     x = [np.array([[1.1, 0.5, 0.0], [1.1, 0.4, 0.0]])]  # x1 = 1.1 > upper bound 1, meets c
     metrics = evaluate(load_task("toy-linear"), Solution(x=x))
-    assert metrics.max_error == pytest.approx(0.0, abs=1e-12)
-    assert metrics.status == "not_satisfied"
-    assert "leaves the articulatory bounds" in metrics.message
+    assert metrics.status == "failed"
+    assert metrics.message == ("the method broke its contract: solution, sequence 'toy', step 0: unit 0 is 1.1, "
+                               "outside its bounds [0, 1]")
 
 
 @pytest.mark.parametrize(

@@ -13,11 +13,14 @@ with status 2.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import os
 import re
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager, redirect_stdout
 from typing import Any
 
 import numpy as np
@@ -66,6 +69,16 @@ EXAMPLES = {
 }
 """Per command ("" for ``workbench`` itself), the examples its ``--help`` ends with; the tests run
 every one that is quick and parse the others."""
+
+MAX_PAPER_SEEDS = 1000
+"""The most seeds ``workbench run`` takes for a paper study: a seed of one takes seconds to
+minutes, so a thousand is hours, and more is a typo (a grid study's ``--seeds`` is checked by
+:func:`workbench.study_runner.run_study`)."""
+
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EROFS, errno.EPERM})
+"""The :class:`OSError` numbers that are the machine's answer to writing a file (a full disk or
+quota, no permission, a read-only file system), not a bug: :func:`main` says them in one line,
+naming the file, with status 2. Any other :class:`OSError` is a bug and keeps its traceback."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -166,7 +179,14 @@ def _version() -> str:
 
 
 def _names(text: str) -> list[str]:
-    return [name.strip() for name in text.split(",") if name.strip()]
+    """``--methods`` / ``--tasks``: comma-separated names, none of them empty (an empty selection
+    would select everything)."""
+    names = [name.strip() for name in text.split(",")]
+    if not any(names):
+        raise argparse.ArgumentTypeError(f"expects comma-separated names (A,B), got {text!r}")
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"has an empty name in {text!r}; give comma-separated names (A,B)")
+    return names
 
 
 def _first_line(text: str) -> str:
@@ -268,34 +288,80 @@ def _parse_overrides(pairs: list[str]) -> dict[str, str]:
 
 
 def _jsonable(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
+    """``value`` as strict JSON takes it: NaN and infinities as ``None`` (null), NumPy scalars and
+    arrays as Python numbers and lists, inside dicts, lists and tuples too."""
+    if isinstance(value, dict):
+        return {str(key): _jsonable(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(item) for item in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
     if isinstance(value, (np.floating, np.integer, np.bool_)):
         return _jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 
+@contextmanager
+def _solver_output_to_stderr() -> Iterator[None]:
+    """Send whatever is printed to standard output inside the block to standard error, so that
+    stdout holds the result alone (``--json`` parses): at the file-descriptor level, for a solver
+    that prints from C (IPOPT writes to descriptor 1), and at Python's (``print``). C's buffers
+    are flushed before descriptor 1 is restored, so nothing they held reaches stdout later."""
+    if sys.stdout is None:  # stdout closed (workbench solve >&-): nothing to keep clean
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        with redirect_stdout(sys.stderr):
+            yield
+    finally:
+        if sys.stderr is not None:
+            sys.stderr.flush()
+        _flush_c_streams()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _flush_c_streams() -> None:
+    """``fflush(NULL)``: write out every C stdio buffer (where a C library's ``printf`` waits)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to ask (not a POSIX system)
+        pass
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
+    """``workbench solve``: every argument checked (task, method and parameters, seed, record
+    interval, plot path) before anything is computed; the solve's own output kept off stdout."""
     from workbench.plotting import plot_postures
     from workbench.registry import make
-    from workbench.runner import run
+    from workbench.runner import check_seed, run
     from workbench.standard_tasks import load_task
 
     task = load_task(args.task)
     method = make(args.method, **_parse_overrides(args.overrides))
+    check_seed(args.seed, "--seed")
     if args.record_every < 1:
         raise WorkbenchError(f"--record-every must be >= 1, got {args.record_every}")
-    result = run(method, task, args.seed, record_every=args.record_every)
+    if args.plot:
+        _check_plot_path(args.plot)
+    with _solver_output_to_stderr():
+        result = run(method, task, args.seed, record_every=args.record_every)
     row = result.row()
     if args.json:
-        payload = {key: _jsonable(value) for key, value in row.items()}
+        payload = dict(row)
         payload["params"] = result.params
         xs = result.solution.x if result.solution is not None and row["status"] != "failed" else []
         payload["x"] = [np.asarray(x).tolist() for x in xs]
         payload["y"] = [task.plant.fk(np.asarray(x)).tolist() for x in xs]
-        payload["history"] = [{key: _jsonable(value) for key, value in record.items()}
-                              for record in (result.history.rows() if result.history is not None else [])]
-        print(json.dumps(payload))
+        payload["history"] = result.history.rows() if result.history is not None else []
+        print(json.dumps(_jsonable(payload), allow_nan=False))
     else:
         width = max(len(key) for key in row)
         for key, value in row.items():
@@ -307,6 +373,16 @@ def cmd_solve(args: argparse.Namespace) -> int:
             title = f"{task.name} / {method.name} (seed {args.seed})\n{row['status']}, max error {row['max_error']:.2g}"
             plot_postures(task, result.solution.x, args.plot, title)
     return 0
+
+
+def _check_plot_path(path: str) -> None:
+    """``--plot FILE``: a :class:`WorkbenchError` unless a figure can be saved there
+    (:func:`workbench.plotting.figure_path_problem`)."""
+    from workbench.plotting import figure_path_problem
+
+    problem = figure_path_problem(path)
+    if problem:
+        raise WorkbenchError(f"--plot {path}: {problem}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -342,6 +418,9 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     for option in ("methods", "tasks", "dask", "time_limit", "record_every"):
         if getattr(args, option) is not None:
             raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
+    if args.seeds is not None and not 1 <= args.seeds <= MAX_PAPER_SEEDS:
+        raise WorkbenchError(f"--seeds must be from 1 to {MAX_PAPER_SEEDS} for paper study {study.name!r}, "
+                             f"got {args.seeds}")
     if isinstance(study, PaperSuite):
         records = run_suite([studies.load(n) for n in study.studies], folder, args.seeds, args.quick, args.fresh,
                             args.quiet)
@@ -392,14 +471,19 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     if not (folder / "results.csv").exists():
         raise WorkbenchError(f"{folder} has no results.csv (a grid study) nor finding.json (a paper study, in it "
                              f"or its subfolders): run a study into it first")
-    if args.command == "report":
-        from workbench.report import write_summary
+    try:
+        if args.command == "report":
+            from workbench.report import write_summary
 
-        print(f"wrote {write_summary(folder)}")
-    else:
-        from workbench.figures import draw_figures
+            print(f"wrote {write_summary(folder)}")
+        else:
+            from workbench.figures import draw_figures
 
-        print(f"{len(draw_figures(folder))} figure files in {folder / 'figures'}")
+            print(f"{len(draw_figures(folder))} figure files in {folder / 'figures'}")
+    except FileNotFoundError as error:  # a table the study wrote is gone (deleted, or copied without it)
+        missing = f"{error.filename} does not exist" if error.filename else str(error)
+        doing = "write the summary of" if args.command == "report" else "draw the figures of"
+        raise WorkbenchError(f"cannot {doing} {folder}: {missing}") from None
     return 0
 
 
@@ -442,3 +526,19 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader closed the pipe (workbench list | head): end quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 0
+    except OSError as error:
+        if error.errno not in WRITE_ERRNOS:
+            raise
+        print(f"workbench: error: {_write_error(error)}", file=sys.stderr)
+        return 2
+
+
+def _write_error(error: OSError) -> str:
+    """A full disk, a read-only file system or a refused permission, in one line naming the file:
+    ``cannot write results/x/summary.md: No space left on device``."""
+    problem = error.strerror or os.strerror(error.errno)
+    names = [str(name) for name in (error.filename, error.filename2) if name is not None]
+    where = " -> ".join(names) if names else "a file"
+    if error.errno in (errno.EACCES, errno.EPERM):
+        return f"{where}: {problem} (no permission to write or read it)"
+    return f"cannot write {where}: {problem}"

@@ -25,21 +25,43 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     exception it is flushed to disk and renamed to ``path``, otherwise removed.
 
     The temporary name ends in ``.tmp``, so a writer that infers the format from the suffix
-    (matplotlib's ``savefig``) must be told it (``format="png"``)."""
+    (matplotlib's ``savefig``) must be told it (``format="png"``). An :class:`OSError` while
+    writing (a full disk, a read-only folder) names ``path``, not the temporary file
+    (:func:`_naming_target`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    descriptor, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX)
+    with _naming_target(path):
+        descriptor, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX)
     os.close(descriptor)
     temporary = Path(name)
     try:
-        yield temporary
-        with open(temporary, "rb+") as handle:
-            os.fsync(handle.fileno())
-        os.chmod(temporary, 0o644)  # mkstemp makes it private; the target is an ordinary file
-        os.replace(temporary, path)
+        with _naming_target(path):
+            yield temporary
+            with open(temporary, "rb+") as handle:
+                os.fsync(handle.fileno())
+            os.chmod(temporary, 0o644)  # mkstemp makes it private; the target is an ordinary file
+            os.replace(temporary, path)
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def _naming_target(path: Path) -> Iterator[None]:
+    """Re-raise an :class:`OSError` that names no file, or the temporary file of ``path``
+    (``.NAME.XXXX.tmp``), as the same error naming ``path``: what the user asked to write."""
+    try:
+        yield
+    except OSError as error:
+        if error.errno is None or not (error.filename is None or _is_temporary(error.filename, path)):
+            raise
+        raise OSError(error.errno, error.strerror or os.strerror(error.errno), str(path)) from error
+
+
+def _is_temporary(name: object, path: Path) -> bool:
+    """Whether file ``name`` is one of :func:`atomic_path`'s temporary files for ``path``."""
+    base = Path(str(name)).name
+    return base.startswith(f".{path.name}.") and base.endswith(TEMPORARY_SUFFIX)
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -57,6 +79,23 @@ def write_bytes(path: str | Path, data: bytes) -> Path:
     return Path(path)
 
 
+def target_problem(path: str | Path) -> str:
+    """Why no file can be written at ``path``, or ``""``, said of the path (a caller puts it
+    first): it is a folder, its folder does not exist (or is not a folder), or that folder cannot
+    be written (read-only, no permission)."""
+    path = Path(path)
+    if path.is_dir():
+        return "is a folder, not a file name"
+    folder = path.parent
+    if not folder.exists():
+        return f"its folder {str(folder)!r} does not exist"
+    if not folder.is_dir():
+        return f"{str(folder)!r} is not a folder"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"its folder {str(folder)!r} cannot be written (read-only, or no permission)"
+    return ""
+
+
 def remove_stale_temporaries(folder: str | Path) -> list[Path]:
     """Remove the temporary files a killed writer left in ``folder`` (not in its subfolders); the
     paths removed. Call it only while no other process writes the folder."""
@@ -71,5 +110,5 @@ def save_figure_file(figure, path: str | Path, **options) -> Path:
     ``.svg``, ``.pdf``); ``options`` go to ``savefig``."""
     path = Path(path)
     with atomic_path(path) as temporary:
-        figure.savefig(temporary, format=path.suffix.lstrip("."), **options)
+        figure.savefig(temporary, format=path.suffix.lstrip(".").lower(), **options)
     return path

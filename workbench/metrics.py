@@ -155,21 +155,65 @@ class EvaluatedHistory:
                  "best_objective": float(self.best_objective[r])} for r in range(len(self))]
 
 
+BREACH = "the method broke its contract"
+"""How a failed row's message starts when the method returned something the workbench cannot take
+(not a :class:`~workbench.method.Solution`, wrong shapes, postures out of bounds): the method's
+fault, not the task's nor the user's."""
+
+
+def _check_solution(solution: Solution) -> str:
+    """Why the fields of ``solution`` are not of the types a :class:`Solution` promises, or ``""``
+    (a failed solution's ``x`` is not looked at)."""
+    if solution.status not in ("ok", "failed"):
+        return f"solution.status is {solution.status!r}, not 'ok' or 'failed'"
+    if not isinstance(solution.message, str):
+        return f"solution.message is a {type(solution.message).__name__}, not a string"
+    if not isinstance(solution.history, (list, tuple)):
+        return f"solution.history is a {type(solution.history).__name__}, not a list of HistoryRecords"
+    if solution.status == "ok" and not isinstance(solution.x, (list, tuple)):
+        return f"solution.x is a {type(solution.x).__name__}, not a list of one (n_steps, dof) array per sequence"
+    return ""
+
+
 def _check_trajectory(task: Task, xs: tuple | list, where: str, record: bool = False) -> str:
-    """Why trajectory ``xs`` (per sequence ``(n_steps, dof)``) does not fit ``task``, or ``""``.
-    A ``record``'s sequence may be ``None`` (unchanged) or non-finite (evaluated as NaN: a
-    diverging iterate)."""
+    """Why trajectory ``xs`` (per sequence ``(n_steps, dof)``) does not fit ``task``, or ``""``:
+    its count, each array's shape and numbers, and (for the solution) every posture within the
+    plant's bounds, by :data:`BOUNDS_SLACK`. A ``record``'s sequence may be ``None`` (unchanged)
+    or hold non-finite numbers (evaluated as NaN: a diverging iterate), and its postures are
+    evaluated wherever the plant can (a record the plant refuses fails the row,
+    :func:`workbench.runner.run`)."""
     if len(xs) != len(task.sequences):
         return f"{where} has {len(xs)} sequences, task has {len(task.sequences)}"
     for x, sequence in zip(xs, task.sequences):
         if x is None and record:
             continue
-        shape = (len(sequence), task.plant.dof)
-        if np.shape(x) != shape:
-            return f"{where}, sequence {sequence.name!r}: x has shape {np.shape(x)}, expected {shape}"
-        if not record and not np.all(np.isfinite(x)):
-            return f"{where}, sequence {sequence.name!r}: x contains NaN or inf"
+        name, shape = f"{where}, sequence {sequence.name!r}", (len(sequence), task.plant.dof)
+        try:
+            array = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            return f"{name}: x is not an array of numbers"
+        if array.shape != shape:
+            return f"{name}: x has shape {array.shape}, expected {shape}"
+        if not record and not np.all(np.isfinite(array)):
+            return f"{name}: x contains NaN or inf"
+        problem = "" if record else _outside_bounds(task, array)
+        if problem:
+            return f"{name}, {problem}"
     return ""
+
+
+def _outside_bounds(task: Task, x: np.ndarray) -> str:
+    """Where the first posture of ``x`` (n, dof) that leaves the plant's bounds by more than
+    :data:`BOUNDS_SLACK` does (``step 2: unit 0 is 1.5, outside its bounds [-1, 1]``), or ``""``.
+    Non-finite numbers are not compared."""
+    lower, upper = task.plant.lower, task.plant.upper
+    with np.errstate(invalid="ignore"):
+        outside = np.isfinite(x) & ((x < lower - BOUNDS_SLACK) | (x > upper + BOUNDS_SLACK))
+    if not outside.any():
+        return ""
+    step, unit = np.argwhere(outside)[0]
+    return (f"step {step}: unit {unit} is {x[step, unit]:.6g}, outside its bounds "
+            f"[{lower[unit]:.6g}, {upper[unit]:.6g}]")
 
 
 def _check_history(task: Task, solution: Solution) -> str:
@@ -248,13 +292,17 @@ def judge(task: Task, solution: Solution, share: int = 1) -> tuple[Metrics, Eval
     """Judge ``solution`` on ``task``: the row's metrics and the evaluated history (its seconds
     shared by ``share`` seeds of one batch, :func:`evaluate_history`).
 
-    The status is ``failed`` if the method said so or returned no usable trajectory or
-    history, ``satisfied`` if every step's error is within ``task.tolerance`` and every posture
-    within the articulatory bounds, and ``not_satisfied`` otherwise. ``iterations`` is the last
+    The status is ``failed`` if the method said so, or if what it returned breaks its contract
+    (:data:`BREACH`: fields of the wrong type, a trajectory or history record of the wrong shape,
+    a posture outside the articulatory bounds), ``satisfied`` if every step's error is within
+    ``task.tolerance``, and ``not_satisfied`` otherwise. ``iterations`` is the last
     record's iteration; ``iterations_to_tol`` and ``seconds_to_tol`` are those of the first of
     the method's answers (:data:`workbench.history.ANSWERS`: not a learner's teacher-forced
     trials) whose evaluated error is within the tolerance (NaN if none is).
     """
+    problem = _check_solution(solution)
+    if problem:
+        return failed_metrics(f"{BREACH}: {problem}"), None
     problem = _check_history(task, solution)
     history = evaluate_history(task, solution.history, share) if not problem else None
     iterations = solution.history[-1].iteration if solution.history and not problem else 0
@@ -262,17 +310,12 @@ def judge(task: Task, solution: Solution, share: int = 1) -> tuple[Metrics, Eval
         return failed_metrics(solution.message or "the method reported failure", iterations), history
     problem = problem or _check_trajectory(task, solution.x, "solution")
     if problem:
-        return failed_metrics(problem, iterations), None
+        return failed_metrics(f"{BREACH}: {problem}", iterations), None
     xs = [np.asarray(x, dtype=float) for x in solution.x]
     worst, smooth, cost, steps = _per_sequence(task, [xs])
     errors = np.concatenate([each[0] for each in steps])
-    stacked = np.vstack(xs)
-    outside = np.maximum(task.plant.lower - stacked, stacked - task.plant.upper).max()
-    messages = [solution.message] if solution.message else []
-    if outside > BOUNDS_SLACK:
-        messages.append(f"a posture leaves the articulatory bounds by {outside:.3g}")
     max_error = float(worst.max())
-    satisfied = max_error <= task.tolerance and outside <= BOUNDS_SLACK
+    satisfied = max_error <= task.tolerance
     answers = np.array([kind in ANSWERS for kind in history.kind], dtype=bool)
     reached = np.flatnonzero(answers & (history.error <= task.tolerance))
     first = reached[0] if reached.size else None
@@ -287,7 +330,7 @@ def judge(task: Task, solution: Solution, share: int = 1) -> tuple[Metrics, Eval
         iterations=iterations,
         iterations_to_tol=float(history.iteration[first]) if first is not None else float("nan"),
         seconds_to_tol=float(history.seconds[first]) if first is not None else float("nan"),
-        message="; ".join(messages),
+        message=solution.message,
     ), history
 
 

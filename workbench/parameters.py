@@ -12,6 +12,10 @@ docstring may have several such sections, each under a heading of its own)::
 :func:`parameters` reads both; ``workbench describe METHOD`` prints them. Types and defaults are
 written as ``--set KEY=VALUE`` takes them (:func:`workbench.registry.make_params`): a choice as
 ``center | random``, ``none`` and ``true``/``false`` in lower case, lists and dicts as JSON.
+
+:func:`number_problem` is the one range check every parameter value passes, whatever its method:
+a float is finite (``nan``, ``inf`` and overflows such as ``1e400`` are refused), an integer lies
+within :data:`MAX_INTEGER`, and so does every number inside a list or dict value.
 """
 
 from __future__ import annotations
@@ -19,11 +23,19 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import json
+import math
+import numbers
 import re
 import types
 import typing
 from dataclasses import dataclass
 from typing import Any
+
+MAX_INTEGER = 10**9
+"""The largest magnitude of an integer parameter. Every integer parameter counts something
+(iterations, trials, units, samples, starts): a count beyond a billion is a typo or an overflow,
+not a setting, and the methods' compiled loops and arrays take 64-bit sizes (the pseudoinverse
+allocates one posture per iteration)."""
 
 SECTION = re.compile(r"^(\s*)(Attributes|Args|Parameters):\s*$")
 ENTRY = re.compile(r"^(\s*)(\w+)(?:\s*\([^)]*\))?:\s*(.*)$")
@@ -123,3 +135,34 @@ def _default(field: dataclasses.Field) -> Any:
     if field.default_factory is not dataclasses.MISSING:
         return field.default_factory()
     return field.default
+
+
+def number_problem(value: Any, where: str, text: str | None = None) -> str:
+    """Why ``value`` of parameter ``where`` is not a usable number, or ``""``: a float must be
+    finite and an integer within +-:data:`MAX_INTEGER`; the numbers inside a list, tuple or dict
+    are checked one by one (``where[2]``, ``where['key']``). Other values (strings, ``None``,
+    booleans) pass: their types are the method's to check. ``text``, the value as the user wrote
+    it, is what the message quotes for a number (``1e400`` rather than ``inf``)."""
+    if isinstance(value, bool):
+        return ""
+    if isinstance(value, numbers.Integral):
+        if abs(int(value)) > MAX_INTEGER:
+            return (f"{where} must be an integer from {-MAX_INTEGER} to {MAX_INTEGER}, "
+                    f"got {text if text is not None else _shown(value)}")
+        return ""
+    if isinstance(value, numbers.Real):
+        if math.isfinite(value):
+            return ""
+        return f"{where} must be a finite number, got {text if text is not None else repr(value)}"
+    if isinstance(value, (list, tuple)):
+        items = ((f"{where}[{i}]", item) for i, item in enumerate(value))
+    elif isinstance(value, dict):
+        items = ((f"{where}[{key!r}]", item) for key, item in value.items())
+    else:
+        return ""
+    return next((problem for problem in (number_problem(item, name) for name, item in items) if problem), "")
+
+
+def _shown(value: numbers.Integral) -> str:
+    """An integer as a message shows it: in full, or as ``1e+30`` when it is longer than 15 digits."""
+    return str(value) if abs(int(value)) < 10**15 else f"{float(value):.3g}"

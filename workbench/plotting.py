@@ -16,8 +16,28 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from workbench.constraints import ButtonConstraint
-from workbench.files import save_figure_file
+from workbench.files import save_figure_file, target_problem
 from workbench.task import Sequence, Task
+
+FIGURE_FORMATS = (".png", ".svg", ".pdf")
+"""The formats a figure of ``workbench solve --plot`` can be saved in, by the file's extension:
+the three the workbench draws and tests (matplotlib knows more, but some need extras, such as
+LaTeX for ``.pgf``)."""
+
+
+def figure_path_problem(path: str | Path) -> str:
+    """Why a figure cannot be saved at ``path``, or ``""``, said of the path (a caller puts it
+    first): a folder, an extension missing or not one of :data:`FIGURE_FORMATS` (any case), or a
+    folder that is missing or cannot be written (:func:`workbench.files.target_problem`)."""
+    path = Path(path)
+    supported = ", ".join(FIGURE_FORMATS)
+    if path.is_dir():
+        return f"is a folder; give a file name ending in {supported}"
+    if not path.suffix:
+        return f"has no extension; give a file name ending in {supported}"
+    if path.suffix.lower() not in FIGURE_FORMATS:
+        return f"unsupported format {path.suffix!r}; supported: {supported}"
+    return target_problem(path)
 
 
 def _buttons(sequence: Sequence, dims: int) -> np.ndarray:

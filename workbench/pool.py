@@ -80,14 +80,16 @@ def batches(cells: list[Cell], size: int = 16) -> list[tuple[Cell, ...]]:
 
 def compute(cells: tuple[Cell, ...], plugins: tuple[str, ...] = (),
             solving: Callable[[], None] | None = None) -> list[CellOutput]:
-    """Solve one work item (one cell, or cells batched over seeds) and return their rows; a
-    method's exception becomes failed rows.
+    """Solve one work item (one cell, or cells batched over seeds) and return their rows; it
+    never raises: a method's exception or breach of its contract becomes failed rows saying so
+    (:func:`workbench.runner.run`), and so does any other error while computing them, so that a
+    worker process never dies of one.
 
     ``plugins`` are loaded first (:func:`workbench.registry.load_plugin`), so that methods a user
     registered with ``--load`` exist in worker processes too. ``solving`` is called once the
     method is set up, right before it solves (:func:`workbench.runner.run_many`)."""
     from workbench.registry import load_plugin, loaded_plugins, make
-    from workbench.runner import run, run_many
+    from workbench.runner import describe_exception, run, run_many
     from workbench.standard_tasks import load_task
 
     for plugin in plugins:
@@ -100,13 +102,18 @@ def compute(cells: tuple[Cell, ...], plugins: tuple[str, ...] = (),
         method = make(first.method, **first.param_dict)
     except Exception as error:  # cannot happen for a validated grid, but never lose the worker
         return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]
-    if len(cells) == 1:
-        results = [run(method, task, first.seed, first.study, first.label, first.record_every, solving)]
-    else:
-        results = run_many(method, task, [cell.seed for cell in cells], first.study, first.label,
-                           first.record_every, solving=solving)
+    try:
+        if len(cells) == 1:
+            results = [run(method, task, first.seed, first.study, first.label, first.record_every, solving)]
+        else:
+            results = run_many(method, task, [cell.seed for cell in cells], first.study, first.label,
+                               first.record_every, solving=solving)
+        outputs = [_output(cell, result) for cell, result in zip(cells, results)]
+    except Exception as error:  # the runner turns a method's faults into rows; anything else still is one
+        return [failed_output(cell, f"the workbench could not compute the row: {describe_exception(error)}", 0.0)
+                for cell in cells]
     _limit_threads()  # a method may have imported torch just now
-    return [_output(cell, result) for cell, result in zip(cells, results)]
+    return outputs
 
 
 def _output(cell: Cell, result) -> CellOutput:

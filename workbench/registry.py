@@ -29,6 +29,7 @@ from typing import Any
 from workbench.errors import ParameterError, PluginError, WorkbenchError, unknown_name
 from workbench.history import UNITS
 from workbench.method import KnownFailure, Method
+from workbench.parameters import number_problem
 
 ENTRY_POINT_GROUP = "workbench.methods"
 
@@ -121,7 +122,10 @@ def make(name: str, **overrides: Any) -> Method:
 
 
 def make_params(cls: type[Method], overrides: dict[str, Any]) -> Any:
-    """``cls.Params`` with ``overrides`` applied and validated."""
+    """``cls.Params`` with ``overrides`` applied and validated: each value parsed to its declared
+    type (from a string), then held to the range every parameter keeps
+    (:func:`workbench.parameters.number_problem`), then to the method's own checks (its
+    ``Params``' ``__post_init__``)."""
     fields = {f.name: f for f in dataclasses.fields(cls.Params)}
     hints = typing.get_type_hints(cls.Params)
     values = {}
@@ -130,6 +134,9 @@ def make_params(cls: type[Method], overrides: dict[str, Any]) -> Any:
             known = ", ".join(fields) or "none"
             raise ParameterError(f"method {cls.name!r} has no parameter {key!r}; parameters: {known}")
         values[key] = _coerce(cls.name, key, value, hints[key]) if isinstance(value, str) else value
+        problem = number_problem(values[key], key, value if isinstance(value, str) else None)
+        if problem:
+            raise ParameterError(f"{cls.name}: {problem}")
     try:
         return cls.Params(**values)
     except (TypeError, ValueError) as error:

@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 import time
 import traceback
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from workbench.errors import WorkbenchError
 from workbench.history import recording_of_solve
 from workbench.method import Method, Solution
-from workbench.metrics import EvaluatedHistory, Metrics, failed_metrics, judge
+from workbench.metrics import BREACH, EvaluatedHistory, Metrics, failed_metrics, judge
 from workbench.task import Task
 
 #: Result columns in their fixed order (DESIGN.md, "Result rows").
@@ -32,6 +34,19 @@ RESULT_COLUMNS: tuple[str, ...] = (
 TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "seconds_to_tol", "shared_by")
 """The result columns that are measured times, and how many rows share them (a seed learned in a
 batch or alone): all others are the same for the same seed, wherever and however it ran."""
+
+
+MAX_SEED = 2**32 - 1
+"""The largest seed: a seed is an integer from 0 to 2^32 - 1 (what every random generator the
+methods use takes: NumPy's, Torch's, and 32-bit seeding alike)."""
+
+
+def check_seed(seed: object, name: str = "seed") -> int:
+    """``seed`` if it is an integer from 0 to :data:`MAX_SEED`; otherwise :class:`WorkbenchError`
+    naming it as ``name`` (``--seed`` on the command line)."""
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed <= MAX_SEED:
+        raise WorkbenchError(f"{name} must be an integer from 0 to {MAX_SEED}, got {seed!r}")
+    return int(seed)
 
 
 def param_hash(params: dict[str, Any]) -> str:
@@ -90,7 +105,7 @@ def declared_failure(method: Method, task_name: str) -> str:
     return "" if failure is None else f"{failure.status}: {failure.reason}"
 
 
-def _failure(error: Exception) -> str:
+def describe_exception(error: Exception) -> str:
     """An exception as a row's message: its type, text and where it was raised."""
     last = traceback.extract_tb(error.__traceback__)[-1]
     return f"{type(error).__name__}: {error} at {last.filename.rsplit('/', 1)[-1]}:{last.lineno}"
@@ -102,7 +117,7 @@ def _setup(method: Method, task: Task) -> tuple[float, str]:
     try:
         method.setup(task)
     except Exception as error:  # a failing method becomes a failed row, never a crash
-        return time.perf_counter() - start, _failure(error)
+        return time.perf_counter() - start, describe_exception(error)
     return time.perf_counter() - start, ""
 
 
@@ -115,7 +130,8 @@ def run(method: Method, task: Task, seed: int, study: str = "", label: str = "",
     (:mod:`workbench.history`, keeping the intermediate records whose iteration is a multiple of
     ``record_every``). ``study`` and ``label`` (the method's name in tables, e.g. with its
     parameter set) only mark the row; ``solving`` is called between setup and solve (a worker
-    starts the row's time limit then)."""
+    starts the row's time limit then). A seed outside 0 .. :data:`MAX_SEED` is a
+    :class:`~workbench.errors.WorkbenchError` (:func:`check_seed`), before anything runs."""
     return _solved(method, task, [seed], study, label, record_every, solving, batch=False)[0]
 
 
@@ -134,12 +150,14 @@ def run_many(method: Method, task: Task, seeds: list[int], study: str = "", labe
 def _solved(method: Method, task: Task, seeds: list[int], study: str, label: str, record_every: int,
             solving: Callable[[], None] | None, batch: bool) -> list[Result]:
     """Set up, then solve ``seeds`` (with ``solve_many`` if ``batch``, else the one seed with
-    ``solve``) on one clock, and judge each solution."""
+    ``solve``) on one clock, and judge each solution (:func:`_judged`)."""
     def result(seed: int, metrics: Metrics, wall: float, solution: Solution | None = None,
                history: EvaluatedHistory | None = None) -> Result:
         return Result(task.name, method.name, method.param_dict(), seed, metrics, wall, solution, study, label,
                       setup_s / len(seeds), history, method.unit, len(seeds), declared_failure(method, task.name))
 
+    for seed in seeds:
+        check_seed(seed)
     setup_s, problem = _setup(method, task)
     if problem:
         return [result(seed, failed_metrics(f"setup: {problem}"), 0.0) for seed in seeds]
@@ -150,17 +168,36 @@ def _solved(method: Method, task: Task, seeds: list[int], study: str, label: str
             solutions = method.solve_many(task, seeds) if batch else [method.solve(task, seeds[0])]
         except Exception as error:  # a failing method becomes failed rows, never a crash
             wall = clock.seconds() / len(seeds)
-            return [result(seed, failed_metrics(_failure(error)), wall) for seed in seeds]
+            return [result(seed, failed_metrics(describe_exception(error)), wall) for seed in seeds]
         wall = clock.seconds() / len(seeds)
     if not isinstance(solutions, list) or len(solutions) != len(seeds):
-        message = f"solve_many returned {type(solutions).__name__}, not a list of {len(seeds)} Solutions"
+        message = (f"{BREACH}: solve_many returned {_kind(solutions)}, not a list of {len(seeds)} "
+                   f"Solutions")
         return [result(seed, failed_metrics(message), wall) for seed in seeds]
     results = []
     for seed, solution in zip(seeds, solutions):
-        if not isinstance(solution, Solution):
-            results.append(result(seed, failed_metrics(f"solve returned {type(solution).__name__}, "
-                                                       "not a Solution"), wall))
-            continue
-        metrics, history = judge(task, solution, share=len(seeds))
-        results.append(result(seed, metrics, wall, solution, history))
+        metrics, history = _judged(task, solution, len(seeds))
+        results.append(result(seed, metrics, wall, solution if isinstance(solution, Solution) else None, history))
     return results
+
+
+def _kind(value: object) -> str:
+    """What a method returned, for a message: ``a str``, ``a list of 3``, ``None``."""
+    if value is None:
+        return "None"
+    if isinstance(value, (list, tuple)):
+        return f"a {type(value).__name__} of {len(value)}"
+    return f"a {type(value).__name__}"
+
+
+def _judged(task: Task, solution: object, share: int) -> tuple[Metrics, EvaluatedHistory | None]:
+    """The metrics and evaluated history of what ``solve`` returned (:func:`judge`). Something
+    that is not a :class:`Solution`, or a solution the workbench cannot evaluate (the judge
+    raises), is a failed row saying so: the method's breach, never an exception (which would be
+    taken for the user's error, or kill a study's worker)."""
+    if not isinstance(solution, Solution):
+        return failed_metrics(f"{BREACH}: solve returned {_kind(solution)}, not a Solution"), None
+    try:
+        return judge(task, solution, share=share)
+    except Exception as error:  # what the method returned defeats the checks: still its row
+        return failed_metrics(f"{BREACH}: its solution cannot be evaluated ({describe_exception(error)})"), None

@@ -134,7 +134,12 @@ class Smoothness:
             raise TaskError(f"smoothness.weight must be a number, {dof} entries or {dof}x{dof}")
         if weight.ndim > 2:
             raise TaskError("smoothness.weight must be a number, a vector or a matrix")
-        if np.any(np.linalg.eigvalsh(self.matrix(dof) + self.matrix(dof).T) < -1e-12):
+        matrix = self.matrix(dof)
+        if not np.all(np.isfinite(matrix)):
+            raise TaskError("smoothness.weight must be finite")
+        symmetric = 0.5 * matrix + 0.5 * matrix.T  # halves first: no overflow
+        scale = max(1.0, float(np.abs(symmetric).max()))  # eigenvalues of 1e308 entries overflow; the signs do not
+        if np.any(np.linalg.eigvalsh(symmetric / scale) < -0.5e-12 / scale):  # as eigvalsh(M + M.T) < -1e-12
             raise TaskError("smoothness.weight must be positive semi-definite")
         if self.mask is not None:
             mask = float_array(self.mask, "smoothness.mask", (dof,))
@@ -238,11 +243,39 @@ class Task:
             criterion.function.check(self.plant.dof, f"criteria[{n}]")
             if criterion.function.dim != 1:
                 raise TaskError(f"criteria[{n}] must be a scalar function of x")
+        self._check_objective_finite()
         if self.gain is not None:
             Gamma = float_array(self.gain, "gain", (k, k))
             if not np.allclose(Gamma, Gamma.T) or np.any(np.linalg.eigvalsh(Gamma) <= 0):
                 raise TaskError("gain (Gamma) must be symmetric positive definite")
             object.__setattr__(self, "gain", Gamma)
+
+    def _check_objective_finite(self) -> None:
+        """Raise :class:`TaskError` naming the weight if the temporal constraint's weights are
+        so large that a trajectory within the plant's bounds can make the objective overflow.
+
+        The bound: every step moving every unit across its whole range in the smoothness domain
+        under ``|Lambda G|``, and each posture as far from ``posture`` as the bounds allow. A unit
+        without bounds counts a range of 1 (no finite weight bounds its term); the criteria,
+        whose gains are checked on their own, are not counted."""
+        spec, plant = self.smoothness, self.plant
+        steps = sum(len(s) for s in self.sequences)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lower, upper = np.asarray(plant.lower, dtype=float), np.asarray(plant.upper, dtype=float)
+            ends = (lower, upper) if spec.domain != "joint" else (plant.to_joint(lower), plant.to_joint(upper))
+            span = np.abs(ends[1] - ends[0])
+            span = np.where(np.isfinite(span), span, 1.0)
+            moving = steps * (0.5 * span @ np.abs(spec.matrix(plant.dof)) @ span)
+            resting = 0.0
+            if spec.posture_weight > 0:
+                far = np.maximum(np.abs(lower - spec.posture), np.abs(upper - spec.posture))
+                resting = steps * spec.posture_weight * np.sum(np.where(np.isfinite(far), far, 1.0) ** 2)
+            total = moving + resting
+        for name, term in (("smoothness.weight", moving), ("smoothness.posture_weight", resting),
+                           ("smoothness.weight", total)):
+            if not np.isfinite(term):
+                raise TaskError(f"{name} is too large: a trajectory within the plant's bounds would make the "
+                                f"objective overflow to infinity; scale it down")
 
     @property
     def Gamma(self) -> np.ndarray:

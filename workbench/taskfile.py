@@ -279,7 +279,8 @@ def _number(value: Any, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise TaskFileError(f"{field} must be a number, got {value!r}")
     if not np.isfinite(value):
-        raise TaskFileError(f"{field} must be finite, got {value!r}")
+        overflow = " (a number beyond 1.8e308 reads as inf)" if np.isinf(value) else ""
+        raise TaskFileError(f"{field} must be finite, got {value!r}{overflow}")
     return float(value)
 
 

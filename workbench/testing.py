@@ -28,11 +28,12 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import WorkbenchError
-from workbench.method import Method
+from workbench.method import Method, Solution
 from workbench.metrics import BOUNDS_SLACK, judge
 from workbench.registry import get, make
 from workbench.runner import TIME_COLUMNS, Result, run
 from workbench.standard_tasks import load_task, standard_task_names
+from workbench.task import Task
 
 Check = Callable[[str, str], None]
 
@@ -95,13 +96,29 @@ def check_within_bounds(method_name: str, task_name: str) -> None:
     """Every returned posture lies within the plant's articulatory bounds."""
     task = load_task(task_name)
     result = solved(method_name, task_name)
-    if result.solution is None or result.metrics.status == "failed":
-        return  # a failed row has no postures; check_meets_constraints judges it
-    for j, x in enumerate(result.solution.x):
-        below = np.argwhere(np.asarray(x) < task.plant.lower - BOUNDS_SLACK)
-        above = np.argwhere(np.asarray(x) > task.plant.upper + BOUNDS_SLACK)
+    postures = _postures(task, result.solution)
+    if postures is None:
+        return  # the method failed, or returned no postures of the task: check_meets_constraints judges it
+    for j, x in enumerate(postures):  # a row failed for a posture out of bounds still has them
+        below = np.argwhere(x < task.plant.lower - BOUNDS_SLACK)
+        above = np.argwhere(x > task.plant.upper + BOUNDS_SLACK)
         assert not below.size, f"{method_name} on {task_name}: sequence {j}, step and unit {below[0]} below its bound"
         assert not above.size, f"{method_name} on {task_name}: sequence {j}, step and unit {above[0]} above its bound"
+
+
+def _postures(task: Task, solution: Solution | None) -> list[np.ndarray] | None:
+    """The postures of a solution the method did not call failed, per sequence ``(n, dof)``, or
+    ``None`` where there are none of the task's shapes."""
+    if not isinstance(solution, Solution) or solution.status == "failed":
+        return None
+    if not isinstance(solution.x, (list, tuple)) or len(solution.x) != len(task.sequences):
+        return None
+    try:
+        postures = [np.asarray(x, dtype=float) for x in solution.x]
+    except (TypeError, ValueError):
+        return None
+    shapes = [(len(sequence), task.plant.dof) for sequence in task.sequences]
+    return postures if [x.shape for x in postures] == shapes else None
 
 
 def check_deterministic(method_name: str, task_name: str) -> None:
