@@ -24,6 +24,7 @@ from workbench.results_io import (
     DATABASE,
     KEY,
     TABLES,
+    CellOutput,
     FolderBusyError,
     ResultStore,
     read_table,
@@ -412,3 +413,31 @@ def test_a_read_only_out_folder_is_one_line(tmp_path, capsys):
     status = main(["run", "compare", "--out", str(out), "--tasks", "line-a", "--methods", "pseudoinverse", "--quiet"])
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and "cannot write to" in err, err
+
+
+def _cell(seed: int) -> CellOutput:
+    return CellOutput({**dict.fromkeys(TABLES["results"][0], ""), "study": "s", "task": "t", "method": "m",
+                       "param_hash": "h", "seed": seed})
+
+
+def test_a_full_disk_while_storing_is_one_line_and_keeps_the_rows_before(tmp_path, monkeypatch):
+    """SQLite reports a full disk as an OperationalError; the store says it in one line."""
+    store = ResultStore(tmp_path)
+    store.append(_cell(0))
+    real = store.connection
+
+    class FullDisk:
+        def execute(self, sql, *args):
+            if sql == "COMMIT":
+                raise sqlite3.OperationalError("database or disk is full")
+            return real.execute(sql, *args)
+
+        def executemany(self, sql, rows):
+            return real.executemany(sql, rows)
+
+    monkeypatch.setattr(store, "connection", FullDisk())
+    with pytest.raises(WorkbenchError, match=r"cannot write the store .*results.sqlite: database or disk is full"):
+        store.append(_cell(1))
+    monkeypatch.setattr(store, "connection", real)
+    store.close()
+    assert cells_of(tmp_path) == {("s", "t", "m", "h", 0)}

@@ -523,7 +523,8 @@ def main(argv: list[str] | None = None) -> int:
         commands = {"list": lambda _: cmd_list(), "run": cmd_run, "plot": cmd_rebuild, "report": cmd_rebuild,
                     "check": cmd_check, "solve": cmd_solve, "describe": cmd_describe}
         status = commands[args.command](args)
-        sys.stdout.flush()  # a closed pipe shows here, inside the handler below, not at exit
+        if sys.stdout is not None:  # None when stdout was closed (workbench list >&-)
+            sys.stdout.flush()  # a closed pipe shows here, inside the handler below, not at exit
         return status
     except (WorkbenchError, robots.RobotError) as error:
         print(f"workbench: error: {error}", file=sys.stderr)

@@ -178,7 +178,8 @@ class ResultStore:
                              self.folder / RUNS):
                     path.unlink(missing_ok=True)
             remove_stale_temporaries(self.folder, [*(f"{t}.csv" for t in TABLES), RUNS])
-            self.connection = _open(self.folder)
+            with _sqlite_errors(self.folder):
+                self.connection = _open(self.folder)
             self.done: set[tuple] = {tuple(row) for row in
                                      self.connection.execute(f"SELECT {_order('results')} FROM results")}
         except BaseException:
@@ -207,17 +208,19 @@ class ResultStore:
 
     @contextlib.contextmanager
     def _transaction(self):
-        self.connection.execute("BEGIN IMMEDIATE")
-        try:
-            yield
-        except BaseException:
-            self.connection.execute("ROLLBACK")
-            raise
-        self.connection.execute("COMMIT")
+        with _sqlite_errors(self.folder):
+            self.connection.execute("BEGIN IMMEDIATE")
+            try:
+                yield
+            except BaseException:
+                self.connection.execute("ROLLBACK")
+                raise
+            self.connection.execute("COMMIT")
 
     def export(self) -> None:
         """Write the CSV files and ``runs.jsonl`` from the store, each atomically."""
-        export(self.connection, self.folder)
+        with _sqlite_errors(self.folder):
+            export(self.connection, self.folder)
 
     def close(self) -> None:
         """Close the store and let another run have the folder."""
@@ -235,6 +238,16 @@ class ResultStore:
         """:meth:`export`, then :meth:`close`."""
         self.export()
         self.close()
+
+
+@contextlib.contextmanager
+def _sqlite_errors(folder: Path):
+    """SQLite's operational errors (a full disk, a file it cannot open) as one-line
+    :class:`StoreError`; what was committed before stays."""
+    try:
+        yield
+    except sqlite3.OperationalError as error:
+        raise StoreError(f"cannot write the store {folder / DATABASE}: {error}") from None
 
 
 def _acquire(folder: Path, wait: bool):
