@@ -4,9 +4,10 @@
 ``tests/study_methods.py``: a quick one, a slow one and one that always raises, on four tasks,
 ten seeds) into a folder, and again and again: starts the run, kills it (SIGKILL, or SIGINT as
 Ctrl-C would, to the run and its workers) at a random moment of its start-up, rows or export,
-and between runs damages a random file of the folder (the store truncated, overwritten or
-removed; a CSV export cut, garbled, doubled or emptied; stale temporary files; the lock file
-removed). Once ``--kills`` runs have been stopped part-way, a last run finishes the study, and its
+and between runs damages a random file of the folder (the store or its journal truncated,
+garbled or removed; a CSV export cut, garbled, doubled or emptied; stale temporary files; the lock
+file removed). A study that finishes has its store removed and its results export cut, so that
+the next run has rows to compute again. Once ``--kills`` runs have been stopped part-way, a last run finishes the study, and its
 rows are compared with those of an uninterrupted run: every table but its measured times must
 be equal, with no row lost or doubled. It prints one line per kill and a summary, and exits 1
 if the rows differ.
@@ -64,9 +65,14 @@ def stored_rows(folder: Path) -> int:
         return 0
 
 
+FILES = ("results.sqlite", "results.sqlite-wal", "results.csv", "histories.csv", "trajectories.csv", "runs.jsonl",
+         ".lock")
+"""The files a damage picks from: the store, its journal, the exports, the runs, the lock."""
+
+
 def damage(folder: Path, rng: np.random.Generator) -> str:
-    """Damage one file of ``folder`` at random; what was done."""
-    files = sorted(p for p in folder.iterdir() if p.is_file() and not p.name.endswith(".quarantine"))
+    """Damage one of the folder's :data:`FILES` at random; what was done."""
+    files = [folder / name for name in FILES if (folder / name).exists()]
     if not files:
         return "nothing to damage"
     path = files[rng.integers(len(files))]
@@ -86,9 +92,19 @@ def damage(folder: Path, rng: np.random.Generator) -> str:
     elif kind == "remove":
         path.unlink()
     else:
-        kind = "stale temporary"
+        kind = "stale temporary beside"
         (folder / f".{path.name}.x1y2z3.tmp").write_bytes(data[: len(data) // 2])
     return f"{kind} {path.name}"
+
+
+def undo(folder: Path, rng: np.random.Generator) -> str:
+    """Give a finished study work again: its store removed and its results export cut after a
+    random line, as if both were lost; what was done."""
+    (folder / "results.sqlite").unlink(missing_ok=True)
+    lines = (folder / "results.csv").read_bytes().split(b"\n")
+    keep = int(rng.integers(1, len(lines) - 1))
+    (folder / "results.csv").write_bytes(b"\n".join(lines[:keep]) + b"\n")
+    return f"store removed, results.csv cut to {keep - 1} rows"
 
 
 def comparable(folder: Path) -> dict[str, pd.DataFrame]:
@@ -112,34 +128,37 @@ def main() -> int:
     reference, folder = work / "reference", work / "soaked"
     start = time.perf_counter()
     subprocess.run([sys.executable, str(script), str(reference)], check=True)
-    kills = damages = finished = 0
-    while kills < args.kills:
+    kills, damages, finished = {"start-up": 0, "rows": 0, "export": 0}, 0, 0
+    while sum(kills.values()) < args.kills:
+        if stored_rows(folder) == ROWS:
+            print(f"  finished; {undo(folder, rng)}", flush=True)
         errors = work / "stderr.txt"
         with open(errors, "w") as stderr:
             process = subprocess.Popen([sys.executable, str(script), str(folder)], start_new_session=True,
                                        stdout=subprocess.DEVNULL, stderr=stderr)
         began, before = time.monotonic(), stored_rows(folder)
-        if rng.random() < 0.3:  # in the start-up (imports, workers, opening the store)
+        if rng.random() < 0.25:  # in the start-up (imports, workers, opening or rebuilding the store)
             target, deadline = ROWS + 1, began + rng.uniform(0.05, 3.0)
-        else:  # among the rows: once a random number more are stored, and a few ms more
-            target, deadline = before + rng.integers(1, 25), began + 120
+        else:  # among the rows, or in the export once they are all there: a random number more rows
+            target, deadline = before + rng.integers(1, 30), began + 120
         while process.poll() is None and stored_rows(folder) < target and time.monotonic() < deadline:
             time.sleep(0.002)
         time.sleep(rng.uniform(0, 0.02))
-        at = time.monotonic() - began
+        at, now = time.monotonic() - began, stored_rows(folder)
         how = "SIGINT" if rng.random() < 0.2 else "SIGKILL"
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGINT if how == "SIGINT" else signal.SIGKILL)
-            kills += 1
             process.wait()
-            print(f"kill {kills}: {how} after {at:.2f} s, {stored_rows(folder)} rows stored", flush=True)
+            phase = "start-up" if now == before else "export" if now == ROWS else "rows"
+            kills[phase] += 1
+            print(f"kill {sum(kills.values())} ({phase}): {how} after {at:.2f} s, {now} rows stored", flush=True)
         else:
             finished += 1
             refused = [w for w in errors.read_text().split() if w.startswith(str(folder)) and w.endswith(".csv:")]
             if process.returncode and refused:  # "X.csv: ... not a workbench table: move the file away"
                 Path(refused[0].rstrip(":")).unlink()  # as the one-line error tells the user to
                 print(f"  refused in one line; moved away {Path(refused[0]).name}", flush=True)
-        if rng.random() < 0.5 or stored_rows(folder) == ROWS:  # a finished study gets damaged, to go on
+        if rng.random() < 0.5:
             damages += 1
             print(f"  damage: {damage(folder, rng)}", flush=True)
     done = subprocess.run([sys.executable, str(script), str(folder)], capture_output=True, text=True)
@@ -147,7 +166,8 @@ def main() -> int:
     same = all(soaked[n].reset_index(drop=True).equals(expected[n].reset_index(drop=True)) for n in TABLES)
     results = soaked["results.csv"]
     doubled = int(results.duplicated(["study", "task", "method", "param_hash", "seed"]).sum())
-    print(f"{kills} kills, {damages} damages, {finished} runs that finished before their kill; last run "
+    print(f"{sum(kills.values())} kills ({kills['start-up']} in the start-up, {kills['rows']} among the rows, "
+          f"{kills['export']} after the last row), {damages} damages, {finished} runs that finished before their kill; last run "
           f"exit {done.returncode}; {len(results)} rows of {ROWS}, {doubled} doubled; tables equal to the "
           f"uninterrupted run's: {same}; {time.perf_counter() - start:.0f} s")
     if args.keep:
