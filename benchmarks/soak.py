@@ -101,6 +101,8 @@ def undo(folder: Path, rng: np.random.Generator) -> str:
     """Give a finished study work again: its store removed and its results export cut after a
     random line, as if both were lost; what was done."""
     (folder / "results.sqlite").unlink(missing_ok=True)
+    if not (folder / "results.csv").exists():
+        return "store removed (results.csv was already gone)"
     lines = (folder / "results.csv").read_bytes().split(b"\n")
     keep = int(rng.integers(1, len(lines) - 1))
     (folder / "results.csv").write_bytes(b"\n".join(lines[:keep]) + b"\n")

@@ -441,3 +441,116 @@ def test_a_full_disk_while_storing_is_one_line_and_keeps_the_rows_before(tmp_pat
     monkeypatch.setattr(store, "connection", real)
     store.close()
     assert cells_of(tmp_path) == {("s", "t", "m", "h", 0)}
+
+
+# --- what a review found: rebuilds cut short, exports changed by hand, outputs under the lock -------
+
+def test_a_rebuild_cut_short_leaves_no_store_so_the_csvs_are_read_again(reference, tmp_path, monkeypatch):
+    import workbench.results_io as results_io
+
+    folder = csv_copy(reference, tmp_path / "copy")
+
+    def interrupted(connection, folder):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as patch:
+        patch.setattr(results_io, "_rebuild", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            ResultStore(folder)
+    assert not (folder / DATABASE).exists() and not list(folder.glob(".*.tmp"))
+    assert len(cells_of(folder)) == 12
+
+
+@pytest.mark.parametrize("damage", sorted(REFUSED))
+def test_a_refused_csv_once_put_right_is_read(reference, tmp_path, damage):
+    folder = csv_copy(reference, tmp_path / "copy")
+    original = (folder / "results.csv").read_bytes()
+    (folder / "results.csv").write_bytes(REFUSED[damage](original))
+    with pytest.raises(WorkbenchError):
+        ResultStore(folder)
+    (folder / "results.csv").write_bytes(original)
+    assert len(cells_of(folder)) == 12
+
+
+def test_an_export_changed_beside_the_store_is_moved_aside_not_overwritten(reference, tmp_path, capsys):
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    edited = (folder / "results.csv").read_bytes().replace(b",satisfied,True,", b",failed,False,", 1)
+    (folder / "results.csv").write_bytes(edited)
+    ResultStore(folder).finish()
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not what the store last exported" in err and "results.csv.changed" in err
+    assert (folder / "results.csv.changed").read_bytes() == edited
+    assert (folder / "results.csv").read_bytes() == (reference / "results.csv").read_bytes()
+    ResultStore(folder).finish()  # its own export is not moved again
+    assert capsys.readouterr().err == "" and not (folder / "results.csv.changed-2").exists()
+
+
+def test_a_message_of_many_lines_and_a_lone_surrogate_survive_a_rebuild(tmp_path):
+    store = ResultStore(tmp_path / "messages")
+    long = _cell(0)
+    long.row["message"] = "\n".join(f'line {i} with a "quote"' for i in range(200))
+    odd = _cell(1)
+    odd.row["message"] = "a file name \udcff that is not UTF-8"
+    store.append(long)
+    store.append(odd)
+    store.finish()
+    (tmp_path / "messages" / DATABASE).unlink()
+    messages = read_table(tmp_path / "messages", "results.csv")["message"].tolist()
+    assert messages == [long.row["message"], "a file name \\udcff that is not UTF-8"]
+    assert not list((tmp_path / "messages").glob("*.quarantine"))
+
+
+def test_an_earlier_versions_doubled_history_line_is_quarantined(reference, tmp_path, capsys):
+    folder = csv_copy(reference, tmp_path / "copy")
+    for name in NAMES:
+        frame = pd.read_csv(folder / name, dtype=str, keep_default_na=False)
+        frame = frame.drop(columns=[CHECKSUM, "record", "history_rows", "trajectory_rows"], errors="ignore")
+        frame.to_csv(folder / name, index=False, lineterminator="\n")
+    lines = (folder / "histories.csv").read_bytes().split(b"\n")
+    (folder / "histories.csv").write_bytes(b"\n".join([*lines[:3], lines[2], *lines[3:]]))
+    assert len(cells_of(folder)) == 12
+    assert "second line with a key already seen" in capsys.readouterr().err
+    assert len(read_table(folder, "histories.csv")) == len(read_table(reference, "histories.csv"))
+
+
+def test_a_run_writes_its_summary_and_figures_while_it_holds_the_folder(tmp_path, monkeypatch):
+    from study_methods import SLOW
+
+    import workbench.figures as figures
+
+    held = []
+
+    def draw(folder, which=None):
+        with pytest.raises(FolderBusyError):
+            ResultStore(folder)
+        held.append(folder)
+        return []
+
+    monkeypatch.setattr(figures, "draw_figures", draw)
+    run_study(SLOW, tmp_path, quiet=True, tasks=["line-a"], seeds=1)
+    assert held == [tmp_path]
+
+
+def test_fresh_discards_the_earlier_rows_and_all_they_left(reference, tmp_path, capsys):
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    for name in ("results.csv.quarantine", "histories.csv.changed", "results.sqlite.damaged", "summary.md"):
+        (folder / name).write_text("earlier")
+    (folder / "figures").mkdir()
+    (folder / "figures" / "old.png").write_text("earlier")
+    from study_methods import SLOW
+
+    run_study(SLOW, folder, quiet=True, outputs=False, tasks=["line-a"], seeds=1, fresh=True)
+    assert sorted(p.name for p in folder.iterdir()) == sorted([".lock", *NAMES, DATABASE, "runs.jsonl"])
+
+
+def test_a_waiting_run_says_it_waits(tmp_path, capsys):
+    import fcntl
+    import threading
+
+    held = open(tmp_path / ".lock", "a+")  # what a run holds
+    fcntl.flock(held, fcntl.LOCK_EX)
+    threading.Timer(1.0, held.close).start()  # closing the file lets the lock go
+    ResultStore(tmp_path, wait=True).close()
+    assert capsys.readouterr().err == f"workbench: waiting for the run that is writing {tmp_path} to end ...\n"

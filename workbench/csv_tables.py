@@ -28,17 +28,14 @@ from workbench.errors import WorkbenchError
 CHECKSUM = "crc32"
 """The last column of every exported table."""
 
-MAX_LINES_PER_ROW = 64
-"""The most physical lines one row may span (a quoted field with newlines: an error message)."""
-
-
 class TableError(WorkbenchError):
     """A CSV file is not a table the workbench wrote."""
 
 
 def render(value: Any) -> str:
     """A field's text: ``""`` for none, ``True``/``False``, a float's shortest round-trip form
-    (``nan``, ``inf`` included), an integer's digits, any other value's ``str``."""
+    (``nan``, ``inf`` included), an integer's digits, any other value's ``str`` (what is not
+    UTF-8 in it, a lone surrogate from a file name, escaped: ``\\udcff``)."""
     if value is None:
         return ""
     if isinstance(value, (bool, np.bool_)):
@@ -47,7 +44,7 @@ def render(value: Any) -> str:
         return "nan" if math.isnan(value) else repr(float(value))
     if isinstance(value, (int, np.integer)):
         return str(int(value))
-    return str(value)
+    return str(value).encode("utf-8", "backslashreplace").decode("utf-8")  # a lone surrogate as \\udcff
 
 
 def checksum(fields: Sequence[str]) -> str:
@@ -92,7 +89,8 @@ def parse_table(data: bytes, columns: Sequence[str], name: str) -> ParsedTable:
     A row is verified when it parses as CSV, has one field per column and its checksum matches.
     Every other line is returned as a :class:`BadLine`: a line cut short, a garbled one, an extra
     field, a stray quote, invalid UTF-8. A stray quote cannot swallow the lines after it: a row
-    spans several lines only when those lines together verify. The last line may lack its newline
+    spans several lines (a message with newlines) only when those lines together verify; else
+    only its first line is bad, and reading goes on at the next. The last line may lack its newline
     (it is kept when it verifies). An empty file is an empty table; a file whose first line is not
     the header of ``name`` raises :class:`TableError`."""
     if not data:
@@ -134,23 +132,25 @@ def _fields(line: bytes) -> list[str] | None:
 
 def _row_at(lines: list[bytes], start: int, width: int, checked: bool) -> tuple[int, list[str] | None, str]:
     """The row that begins at line ``start``: the lines it spans, its fields (``None`` if it does
-    not verify) and the reason it does not."""
-    for span in range(1, min(MAX_LINES_PER_ROW, len(lines) - start) + 1):
-        chunk = b"\n".join(lines[start:start + span])
-        try:
-            text = chunk.decode("utf-8")
-        except UnicodeDecodeError:
-            return 1, None, "invalid UTF-8"
-        try:
-            rows = list(csv.reader(io.StringIO(text), strict=True))
-        except csv.Error as error:
-            if "unexpected end of data" in str(error):
-                continue  # a quoted field still open: perhaps the row goes on on the next line
-            return 1, None, f"not CSV ({error})"
-        if len(rows) != 1:
-            return 1, None, "not one CSV row"
-        return span, *_verify(rows[0], width, checked)
-    return 1, None, "a quoted field that does not end"
+    not verify) and the reason it does not. A row goes on past a line while a quoted field is
+    open there (an odd number of quote characters so far: CSV doubles a quote inside a field)."""
+    end, quotes = start, lines[start].count(b'"')
+    while quotes % 2 and end + 1 < len(lines):
+        end += 1
+        quotes += lines[end].count(b'"')
+    if quotes % 2:
+        return 1, None, "a quoted field that does not end"
+    try:
+        text = b"\n".join(lines[start:end + 1]).decode("utf-8")
+    except UnicodeDecodeError:
+        return 1, None, "invalid UTF-8"
+    try:
+        rows = list(csv.reader(io.StringIO(text), strict=True))
+    except csv.Error as error:
+        return 1, None, f"not CSV ({error})"
+    if len(rows) != 1:
+        return 1, None, "not one CSV row"
+    return end + 1 - start, *_verify(rows[0], width, checked)
 
 
 def _verify(fields: list[str], width: int, checked: bool) -> tuple[list[str] | None, str]:

@@ -28,7 +28,7 @@ are exports of the store (:mod:`workbench.csv_tables`: one line per row, each wi
 written atomically when a run ends, is interrupted, or ``workbench report`` runs. They are what
 a user reads, commits or copies. A folder that has the CSVs but no store (copied without it, or
 written by an earlier version), or whose store is damaged, is rebuilt from them: only whole,
-verified lines of complete cells are taken; every other line is moved to ``NAME.quarantine``
+verified lines of complete cells are taken; every other line is moved to ``NAME.csv.quarantine``
 beside the file, with one warning line naming it, and its cell is computed again.
 """
 
@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import fcntl
+import hashlib
 import io
 import json
 import os
@@ -51,7 +52,7 @@ import pandas as pd
 
 from workbench.csv_tables import BadLine, TableError, csv_text, parse_table, render
 from workbench.errors import WorkbenchError
-from workbench.files import remove_stale_temporaries, write_text
+from workbench.files import TEMPORARY_SUFFIX, atomic_path, remove_stale_temporaries, write_bytes
 from workbench.runner import RESULT_COLUMNS
 
 KEY = ("study", "task", "method", "param_hash", "seed")
@@ -75,7 +76,7 @@ TEXT_COLUMNS = ("message", "known_failure")
 DATABASE = "results.sqlite"
 LOCK = ".lock"
 RUNS = "runs.jsonl"
-FORMAT = 1
+FORMAT = 2
 """The store's layout version (``PRAGMA user_version``)."""
 
 
@@ -125,6 +126,7 @@ def _schema(connection: sqlite3.Connection) -> None:
                              f'"{c}" TEXT NOT NULL' if c in key else f'"{c}"' for c in columns)
         connection.execute(f'CREATE TABLE IF NOT EXISTS {table} ({declared}, PRIMARY KEY ({_order(table)}))')
     connection.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, record TEXT NOT NULL)")
+    connection.execute("CREATE TABLE IF NOT EXISTS exports (name TEXT PRIMARY KEY, sha256 TEXT NOT NULL)")
     connection.execute(f"PRAGMA user_version = {FORMAT}")
 
 
@@ -150,9 +152,17 @@ def _check(connection: sqlite3.Connection) -> str:
         return str(error)
     if verdict != "ok":
         return f"integrity check: {verdict}"
-    if version != FORMAT or not {*TABLES, "runs"} <= tables:
+    if version != FORMAT or not {*TABLES, "runs", "exports"} <= tables:
         return f"layout {version} with tables {sorted(tables)}, expected layout {FORMAT}"
     return ""
+
+
+def _earlier_files(folder: Path) -> list[Path]:
+    """What ``fresh`` discards: the store, its exports, and what earlier rebuilds and exports set
+    aside (quarantined lines, a damaged store, changed exports)."""
+    names = [DATABASE, *(f"{t}.csv" for t in TABLES), RUNS]
+    aside = [p for name in names for p in folder.glob(f"{name}.*") if p.suffix != TEMPORARY_SUFFIX]
+    return [*_database_files(folder), *(folder / name for name in names), *aside]
 
 
 def _database_files(folder: Path) -> list[Path]:
@@ -174,10 +184,9 @@ class ResultStore:
         self._lock = _acquire(self.folder, wait)
         try:
             if fresh:
-                for path in (*_database_files(self.folder), *(self.folder / f"{t}.csv" for t in TABLES),
-                             self.folder / RUNS):
+                for path in _earlier_files(self.folder):
                     path.unlink(missing_ok=True)
-            remove_stale_temporaries(self.folder, [*(f"{t}.csv" for t in TABLES), RUNS])
+            remove_stale_temporaries(self.folder, [*(f"{t}.csv" for t in TABLES), RUNS, DATABASE])
             with _sqlite_errors(self.folder):
                 self.connection = _open(self.folder)
             self.done: set[tuple] = {tuple(row) for row in
@@ -260,8 +269,12 @@ def _acquire(folder: Path, wait: bool):
     except OSError as error:
         raise StoreError(f"cannot write to {folder}: {error.strerror or error}") from None
     try:
-        fcntl.flock(lock, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
+        if wait:
+            print(f"workbench: waiting for the run that is writing {folder} to end ...", file=sys.stderr, flush=True)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            return lock
         lock.close()
         raise FolderBusyError(f"{folder} is being written by another run: wait for it to end (or rerun with --wait), "
                               "or give this one another --out") from None
@@ -284,20 +297,23 @@ def _open(folder: Path) -> sqlite3.Connection:
         if connection is not None:
             connection.close()
         aside = _set_aside(folder)
+        reason = " ".join(reason.split())  # SQLite's integrity report may hold newlines
         _warn(f"{path} is damaged ({reason}); it is moved to {aside.name}, and the store is rebuilt from the CSV files")
-    connection = _connect(path)
-    _schema(connection)
-    if (folder / "results.csv").exists():
-        _rebuild(connection, folder)
-    return connection
+    with atomic_path(path) as temporary:  # made whole, then renamed: a rebuild cut short leaves no store
+        connection = sqlite3.connect(temporary, isolation_level=None)
+        try:
+            connection.execute("PRAGMA journal_mode = MEMORY")  # no side files beside the temporary one
+            _schema(connection)
+            if (folder / "results.csv").exists():
+                _rebuild(connection, folder)
+        finally:
+            connection.close()
+    return _connect(path)
 
 
 def _set_aside(folder: Path) -> Path:
     """Rename a damaged store (and its journal files) to ``results.sqlite.damaged[-N]``."""
-    number, aside = 1, folder / f"{DATABASE}.damaged"
-    while aside.exists():
-        number += 1
-        aside = folder / f"{DATABASE}.damaged-{number}"
+    aside = _free_name(folder, f"{DATABASE}.damaged")
     for path, suffix in zip(_database_files(folder), ("", "-wal", "-shm")):
         if path.exists():
             os.replace(path, aside.with_name(aside.name + suffix))
@@ -334,6 +350,9 @@ def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
                                [[_sql_value(c, v) for c, v in zip(columns, row)] for row in kept])
         for record in _read_runs_file(folder):
             cursor.execute("INSERT INTO runs (record) VALUES (?)", (json.dumps(record, sort_keys=True),))
+        for name in (*(f"{table}.csv" for table in TABLES), RUNS):  # read: their next export replaces them
+            if (folder / name).is_file():
+                cursor.execute("INSERT INTO exports VALUES (?, ?)", (name, _sha256((folder / name).read_bytes())))
         cursor.execute("COMMIT")
     for table, lines in bad.items():
         _quarantine(folder / f"{table}.csv", lines)
@@ -354,14 +373,29 @@ def _parse(folder: Path, table: str) -> tuple[list[list[str]], list[BadLine]]:
         result.rows = [_widen(row, legacy, columns) for row in result.rows]
     if not result.checked:
         _warn(f"{path} was written by an earlier version without checksums: its lines are checked by field count only")
-    if table == "histories":  # an earlier version's histories have no record numbers: number them
-        numbers: Counter = Counter()
-        record_at = columns.index("record")
-        for row in result.rows:
-            if row[record_at] == "":
-                key = _row_key(table, row)
-                row[record_at], numbers[key] = str(numbers[key]), numbers[key] + 1
+    if table == "histories" and not result.checked:  # an earlier version's histories have no record numbers
+        result.rows = _numbered(result.rows, result.bad)
     return result.rows, result.bad
+
+
+def _numbered(rows: list[list[str]], bad: list[BadLine]) -> list[list[str]]:
+    """An earlier version's history rows numbered within their cell in file order; a line equal
+    to one before it in the same cell (a doubled line: real records differ at least in their
+    seconds) goes to ``bad``."""
+    columns = TABLES["histories"][0]
+    record_at = columns.index("record")
+    numbers: Counter = Counter()
+    seen: set[tuple] = set()
+    kept = []
+    for row in rows:
+        if tuple(row) in seen:
+            bad.append(BadLine(0, "a second line with a key already seen", _line(columns, row)))
+            continue
+        seen.add(tuple(row))
+        key = _row_key("histories", row)
+        row[record_at], numbers[key] = str(numbers[key]), numbers[key] + 1
+        kept.append(row)
+    return kept
 
 
 def _row_key(table: str, row: list[str]) -> tuple[str, ...]:
@@ -409,8 +443,8 @@ def _quarantine(path: Path, bad: list[BadLine]) -> None:
     reasons = Counter(f"line {b.number}: {b.reason}" if b.number else b.reason for b in bad)
     where = "; ".join(f"{reason}" + (f" ({n} lines)" if n > 1 else "") for reason, n in list(reasons.items())[:3])
     more = f"; and {len(reasons) - 3} more" if len(reasons) > 3 else ""
-    _warn(f"{len(bad)} lines of {path} are not taken ({where}{more}); they are moved to {side.name}, "
-          "and the next run computes their cells again")
+    _warn(f"{len(bad)} lines of {path} are not taken ({where}{more}); they are moved to {side.name}, and a cell "
+          "left without all its lines is computed again by the next run")
 
 
 def _read_runs_file(folder: Path) -> list[dict[str, Any]]:
@@ -418,27 +452,55 @@ def _read_runs_file(folder: Path) -> list[dict[str, Any]]:
     path = folder / RUNS
     if not path.exists():
         return []
-    runs = []
+    runs, left_out = [], 0
     for line in path.read_bytes().decode("utf-8", "replace").splitlines():
-        with contextlib.suppress(json.JSONDecodeError):
+        try:
             record = json.loads(line)
-            if isinstance(record, dict):
-                runs.append(record)
+        except json.JSONDecodeError:
+            record = None
+        if isinstance(record, dict):
+            runs.append(record)
+        else:
+            left_out += 1
+    if left_out:
+        _warn(f"{left_out} lines of {path} are not a run's record (cut short, or edited); the summary leaves them out")
     return runs
 
 
 def export(connection: sqlite3.Connection, folder: Path) -> None:
     """Write the tables as CSV files and the runs as ``runs.jsonl``, each atomically, from one
-    snapshot of the store."""
+    snapshot of the store. A file that is not what the store last exported (edited by hand, or
+    copied in from elsewhere) is first moved aside, with a warning: the store is the truth, and
+    nothing in the folder is overwritten unseen."""
     connection.execute("BEGIN")
     try:
         texts = {f"{table}.csv": _table_text(connection, table) for table in TABLES}
-        runs = "".join(record + "\n" for (record,) in connection.execute("SELECT record FROM runs ORDER BY id"))
+        texts[RUNS] = "".join(record + "\n" for (record,) in connection.execute("SELECT record FROM runs ORDER BY id"))
+        exported = dict(connection.execute("SELECT name, sha256 FROM exports"))
     finally:
         connection.execute("COMMIT")
     for name, text in texts.items():
-        write_text(folder / name, text)
-    write_text(folder / RUNS, runs)
+        path, data = folder / name, text.encode("utf-8")
+        if path.exists() and _sha256(path.read_bytes()) not in (exported.get(name), _sha256(data)):
+            aside = _free_name(folder, f"{name}.changed")
+            os.replace(path, aside)
+            _warn(f"{path} is not what the store last exported (edited, or copied in from elsewhere); it is moved to "
+                  f"{aside.name} and written again from {DATABASE} (to take rows from it instead, remove {DATABASE})")
+        write_bytes(path, data)
+        connection.execute("INSERT OR REPLACE INTO exports VALUES (?, ?)", (name, _sha256(data)))
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _free_name(folder: Path, name: str) -> Path:
+    """``folder / name``, or ``name-2``, ``name-3`` ... whichever does not exist yet."""
+    number, path = 1, folder / name
+    while path.exists():
+        number += 1
+        path = folder / f"{name}-{number}"
+    return path
 
 
 def _table_text(connection: sqlite3.Connection, table: str) -> str:
@@ -455,7 +517,7 @@ def reading(folder: str | Path):
     if not path.exists() or _check_read_only(path):
         if not (folder / "results.csv").exists() and not path.exists():
             raise StoreError(f"{folder} has no results (no {DATABASE} nor results.csv): run the study first")
-        ResultStore(folder).close()  # rebuilds it under the lock
+        ResultStore(folder, wait=True).close()  # rebuilds it under the lock (or waits for one in progress)
     connection = _connect(path, read_only=True)
     try:
         connection.execute("BEGIN")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -130,6 +131,7 @@ def run_study(
         try:
             todo = [cell for cell in grid if cell.key not in store.done]
             if todo:
+                _remove_outputs(store.folder)  # they describe other rows than the folder will hold
                 store.add_run({**environment(), "rows": len(todo)})
             with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress, \
                     contextlib.closing(executor.run(batches(todo))) as finished:
@@ -143,17 +145,28 @@ def run_study(
                     raise Interrupted(f"interrupted; {kept} of {len(grid)} rows kept in {store.folder}; "
                                       "rerun to resume") from None
             store.export()
+            if outputs:  # with the folder still held, so that no other run changes it meanwhile
+                _write_outputs(study, store.folder, quiet)
         finally:
             store.close()
-    if outputs:
-        from workbench.figures import draw_figures
-        from workbench.report import write_summary
-
-        if not quiet:
-            print(f"{study.name}: writing summary.md and figures/ ...", file=sys.stderr, flush=True)
-        write_summary(store.folder)
-        draw_figures(store.folder, study.figures)
     return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), progress.failed)
+
+
+def _remove_outputs(folder: Path) -> None:
+    """Remove ``summary.md`` and ``figures/`` of earlier rows."""
+    (folder / "summary.md").unlink(missing_ok=True)
+    shutil.rmtree(folder / "figures", ignore_errors=True)
+
+
+def _write_outputs(study: Study, folder: Path, quiet: bool) -> None:
+    """``summary.md`` and ``figures/`` from the store."""
+    from workbench.figures import draw_figures
+    from workbench.report import write_summary
+
+    if not quiet:
+        print(f"{study.name}: writing summary.md and figures/ ...", file=sys.stderr, flush=True)
+    write_summary(folder)
+    draw_figures(folder, study.figures)
 
 
 def _check_arguments(seeds: int | None, workers: int, time_limit: float, record_every: int | None,
