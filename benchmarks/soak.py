@@ -21,7 +21,6 @@ import argparse
 import os
 import shutil
 import signal
-import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -31,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from workbench.results_io import read_table, stored_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = ROOT / "tests"
@@ -51,18 +52,6 @@ RUNNER = textwrap.dedent("""
 """)
 ROWS = 4 * 10 * 3
 TABLES = ("results.csv", "histories.csv", "trajectories.csv")
-
-
-def stored_rows(folder: Path) -> int:
-    try:
-        connection = sqlite3.connect(f"{(folder / 'results.sqlite').resolve().as_uri()}?mode=ro", uri=True,
-                                     timeout=1)
-        try:
-            return connection.execute("SELECT count(*) FROM results").fetchone()[0]
-        finally:
-            connection.close()
-    except sqlite3.Error:
-        return 0
 
 
 FILES = ("results.sqlite", "results.sqlite-wal", "results.csv", "histories.csv", "trajectories.csv", "runs.jsonl",
@@ -110,8 +99,6 @@ def undo(folder: Path, rng: np.random.Generator) -> str:
 
 
 def comparable(folder: Path) -> dict[str, pd.DataFrame]:
-    from workbench.results_io import read_table
-
     return {name: read_table(folder, name).drop(columns=["wall_s", "setup_s", "seconds_to_tol", "shared_by",
                                                            "seconds"], errors="ignore")
             for name in TABLES}

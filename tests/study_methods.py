@@ -37,9 +37,9 @@ class Center(Method):
 
 
 @dataclass(frozen=True)
-class SlowParams:
+class SlowParams(DelayParams):
     """Attributes:
-    delay: Seconds to sleep before answering.
+    delay: Seconds to sleep before answering (2 by default).
     """
 
     delay: float = 2.0

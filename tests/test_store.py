@@ -28,6 +28,7 @@ from workbench.results_io import (
     FolderBusyError,
     ResultStore,
     read_table,
+    stored_rows,
 )
 from workbench.runner import TIME_COLUMNS
 from workbench.study_runner import run_study
@@ -35,18 +36,6 @@ from workbench.study_runner import run_study
 load_plugin("study_methods")
 TESTS = os.path.dirname(__file__)
 NAMES = tuple(f"{table}.csv" for table in TABLES)
-
-
-def stored_rows(folder: Path) -> int:
-    """How many cells the folder's store has committed (0 while it has none)."""
-    try:
-        connection = sqlite3.connect(f"{(folder / DATABASE).resolve().as_uri()}?mode=ro", uri=True, timeout=5)
-        try:
-            return connection.execute("SELECT count(*) FROM results").fetchone()[0]
-        finally:
-            connection.close()
-    except sqlite3.Error:
-        return 0
 
 
 def comparable(folder: Path) -> dict[str, pd.DataFrame]:

@@ -197,6 +197,14 @@ def _end_with_parent(parent: int, every: float = 1.0) -> None:
     threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
 
 
+def stop_reason(started: float | None, time_limit: float, startup_limit: float) -> str:
+    """Why a work item was stopped, the same on every executor: it had not started solving
+    within ``startup_limit`` seconds (``started`` is ``None``), or it ran past ``time_limit``."""
+    if started is None:
+        return f"the worker process did not start within {startup_limit:g} s"
+    return f"stopped at the time limit of {time_limit:g} s per row"
+
+
 @dataclass
 class _Job:
     """A work item sent to the worker ``process`` at ``sent`` (monotonic seconds); ``started`` is
@@ -292,11 +300,7 @@ class LocalPool:
                         job.process.join(timeout=5)
                         connection.close()
                         del busy[connection]
-                        if job.started is None:
-                            reason = f"the worker process did not start within {self.startup_limit:g} s"
-                        else:
-                            reason = f"stopped at the time limit of {self.time_limit:g} s per row"
-                        yield from job.failed(reason, now)
+                        yield from job.failed(stop_reason(job.started, self.time_limit, self.startup_limit), now)
         finally:
             for process, connection in idle + [(job.process, connection) for connection, job in busy.items()]:
                 try:
@@ -501,11 +505,7 @@ class DaskPool:
                     self._forget([job.future for job in expired])
                     self._free({job.worker for job in expired})
                     for job in expired:
-                        if job.started is None:
-                            reason = f"the worker process did not start within {self.startup_limit:g} s"
-                        else:
-                            reason = f"stopped at the time limit of {self.time_limit:g} s per row"
-                        yield from job.failed(reason, now)
+                        yield from job.failed(stop_reason(job.started, self.time_limit, self.startup_limit), now)
         finally:
             with contextlib.suppress(Exception):  # a client that lost its scheduler has nothing to clean
                 if jobs:  # the caller stopped early: nothing more is wanted

@@ -556,6 +556,21 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
     return frame
 
 
+def stored_rows(folder: str | Path) -> int:
+    """How many cells ``folder``'s store has committed, read without waiting for anything (0 when
+    it has no store yet, or one that cannot be read): to watch a run from outside."""
+    try:
+        connection = _connect(Path(folder) / DATABASE, read_only=True)
+    except sqlite3.Error:
+        return 0
+    try:
+        return connection.execute("SELECT count(*) FROM results").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+    finally:
+        connection.close()
+
+
 def read_runs(folder: str | Path) -> list[dict[str, Any]]:
     """The runs recorded in ``folder``'s store, oldest first."""
     with reading(folder) as connection:
