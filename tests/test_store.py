@@ -317,12 +317,18 @@ def _group_processes(group: int) -> list[int]:
     return found
 
 
+def _default_sigint() -> None:
+    """Ctrl-C's default action in the child: a shell starts background jobs (CI's, perhaps this
+    suite) with SIGINT ignored, and a child inherits that, so a Ctrl-C would never reach it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(reference, tmp_path):
     folder = tmp_path / "interrupted"
     grid = ("run", "compare", "--out", str(folder), "--tasks", "line-a,cyclic-square", "--methods",
             "test-slow,pseudoinverse", "--seeds", "3", "--workers", "2", "--quiet")
     process = subprocess.Popen(_cli(*grid), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True)
+                               text=True, preexec_fn=_default_sigint)
     _wait_for_rows(folder, process, 3)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
     out, err = process.communicate(timeout=120)
