@@ -1,6 +1,6 @@
 """A complete small method: damped-least-squares IK, added through the method interface.
 
-This file is the "Add a method" guide's example (README). It is not part of the package: load
+This file is the example of the "Add a method" guide (docs/adding-a-method.md). It is not part of the package: load
 it with ``workbench --load examples/damped_least_squares.py solve cyclic-square
 damped-least-squares``, or ship it in your own package under the entry-point group
 ``workbench.methods``. The test suite runs it through ``workbench solve`` and the conformance
@@ -40,7 +40,7 @@ class DampedLeastSquaresParams:
 
 @register("damped-least-squares")
 class DampedLeastSquares(Method):
-    """Damped-least-squares IK per step, warm-started: the README's example method."""
+    """Damped-least-squares IK per step, warm-started: the guide's example method."""
 
     Params = DampedLeastSquaresParams
 

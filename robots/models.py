@@ -1,4 +1,4 @@
-"""The paper's plants, built in code as Pinocchio models (geometry fixed by DESIGN.md).
+"""The paper's plants, built in code as Pinocchio models (geometry: docs/tasks.md, "Plants").
 
 All three live in the world's x-y plane (revolute joints about z) and measure coords "xy". Their
 articulatory units are the paper's: base translations t = 0.5 * (x1, x2) in workspace units and

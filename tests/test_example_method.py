@@ -1,4 +1,4 @@
-"""The README's "Add a method" example, run as the guide says, so that the guide cannot rot."""
+"""The "Add a method" example (docs/adding-a-method.md), run as the guide says, so that the guide cannot rot."""
 
 from __future__ import annotations
 

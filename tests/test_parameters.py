@@ -74,7 +74,7 @@ print(json.dumps({name: [vars(p) for p in parameters(get(name).Params)] for name
 
 
 def test_every_registered_method_documents_every_parameter():
-    # a fresh process: the registered methods (in-tree, entry points) and the README's example,
+    # a fresh process: the registered methods (in-tree, entry points) and the guide's example,
     # without the test methods other test modules register
     out = subprocess.run([sys.executable, "-c", SCRIPT, str(ROOT / "examples" / "damped_least_squares.py")],
                          capture_output=True, text=True, timeout=120)

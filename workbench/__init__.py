@@ -4,7 +4,7 @@ Public entry points::
 
     from workbench import load_task, make, run
     result = run(make("pseudoinverse"), load_task("cyclic-square"), seed=0)
-    result.row()  # the result columns of DESIGN.md
+    result.row()  # the result columns (docs/methods.md, "Result columns")
 """
 
 from workbench.errors import WorkbenchError

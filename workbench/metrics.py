@@ -1,6 +1,6 @@
 """Metrics: computed by the workbench from a Solution and its Task, one way for every method.
 
-The result columns of DESIGN.md:
+The result columns (docs/methods.md, "Result columns"):
 
 - ``max_error``, ``rms_error``: each step's configurational error is the Euclidean norm of its
   masked error vector ``H (y* - c(x))`` (for a button, the distance to the nearer endpoint),

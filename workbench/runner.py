@@ -22,7 +22,7 @@ from workbench.method import Method, Solution
 from workbench.metrics import BREACH, EvaluatedHistory, Metrics, failed_metrics, judge
 from workbench.task import Task
 
-#: Result columns in their fixed order (DESIGN.md, "Result rows").
+#: Result columns in their fixed order (docs/methods.md, "Result columns").
 RESULT_COLUMNS: tuple[str, ...] = (
     "study", "task", "method", "label", "param_hash", "seed",
     "status", "satisfied", "max_error", "rms_error", "smoothness", "smoothness_joint",

@@ -1,4 +1,4 @@
-"""The standard tasks of DESIGN.md, shipped as task files and registered by name.
+"""The standard tasks (docs/tasks.md, "Standard tasks"), shipped as task files and registered by name.
 
 They are the same records a user writes (``workbench/tasks/*.toml``), so the task-file reader is
 exercised by every standard task.

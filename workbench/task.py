@@ -1,7 +1,7 @@
 """Tasks: sets of sequences of configurational constraints, with a temporal constraint.
 
-A :class:`Task` is the one description every method reads (DESIGN.md, "The problem every method
-solves"): a plant ``y = c(x)``; sequences of steps, each with a configurational constraint on
+A :class:`Task` is the one description every method reads (docs/design.md, "The task
+model"): a plant ``y = c(x)``; sequences of steps, each with a configurational constraint on
 ``y``; optional constraints on ``x`` itself and optimality criteria, in force at every step; the
 gain matrix ``Gamma``; the temporal constraint (:class:`Smoothness`); and the tolerance that
 decides whether a solution is *satisfied*.

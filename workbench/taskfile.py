@@ -1,4 +1,4 @@
-"""Task files: a task described in TOML (DESIGN.md, "Task files"), refused field by field.
+"""Task files: a task described in TOML (docs/tasks.md, "Task files"), refused field by field.
 
 Example::
 
@@ -15,7 +15,8 @@ Example::
     targets = [[0.5, 0.0], [0.2, 0.2], [0.2, -0.2]]   # "*" is a don't-care
     # kinds = [["eq", "ge"], ...]; ranges: kinds "range" with `lower` and `upper` rows
 
-Beyond DESIGN.md: ``buttons`` with ``assign = "closest"`` or a fixed list of endpoint indices
+Beyond the original design (docs/design.md, "Departures from the original design, and why"):
+``buttons`` with ``assign = "closest"`` or a fixed list of endpoint indices
 (the teacher's assignment); ``[[constraints]]`` on ``x`` itself (``function = "articulatory"``
 with 0-based ``components``, or ``function = "linear"`` with ``matrix``; then ``targets``,
 ``kinds``, ``lower``, ``upper`` as for a step); ``[[criteria]]`` (``function = "norm"``,
