@@ -55,17 +55,31 @@ def measure(method_name: str, task: Task, repeats: int) -> dict:
     evaluation = time.perf_counter() - start
     full, last = statistics.median(times[EVERYTHING]), statistics.median(times[ONLY_THE_LAST])
     records = len(solution.history)
-    return {"records": records, "bytes": record_bytes(solution), "full": full, "last": last,
-            "per_record_us": 1e6 * (full - last) / max(1, records - 1), "evaluation": evaluation}
+    return {
+        "records": records,
+        "bytes": record_bytes(solution),
+        "full": full,
+        "last": last,
+        "per_record_us": 1e6 * (full - last) / max(1, records - 1),
+        "evaluation": evaluation,
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--methods", nargs="+", default=["pseudoinverse", "jacobian-transpose", "trajopt",
-                                                          "sequential-network", "direct-inverse"])
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=["pseudoinverse", "jacobian-transpose", "trajopt", "sequential-network", "direct-inverse"],
+    )
     parser.add_argument("--tasks", nargs="+", default=["cyclic-square", "four-squares"])
-    parser.add_argument("--circle", nargs="*", type=int, default=[256],
-                        help="also trajopt on circles of these many steps (benchmarks.trajopt)")
+    parser.add_argument(
+        "--circle",
+        nargs="*",
+        type=int,
+        default=[256],
+        help="also trajopt on circles of these many steps (benchmarks.trajopt)",
+    )
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     cases = [(m, load_task(t)) for t in args.tasks for m in args.methods]
@@ -73,13 +87,17 @@ def main() -> None:
         from benchmarks.trajopt import circle_task  # needs SciPy (the bench extra)
 
         cases += [("trajopt", circle_task(n)) for n in args.circle]
-    print("| method | task | records | record bytes | solve, every record (s) | solve, last only (s) "
-          "| ratio | per record (us) | evaluation (s) |")
+    print(
+        "| method | task | records | record bytes | solve, every record (s) | solve, last only (s) "
+        "| ratio | per record (us) | evaluation (s) |"
+    )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for method_name, task in cases:
         m = measure(method_name, task, args.repeats)
-        print(f"| {method_name} | {task.name} | {m['records']} | {m['bytes']:,} | {m['full']:.4g} | {m['last']:.4g} "
-              f"| {m['full'] / m['last']:.3f} | {m['per_record_us']:.3g} | {m['evaluation']:.3g} |")
+        print(
+            f"| {method_name} | {task.name} | {m['records']} | {m['bytes']:,} | {m['full']:.4g} | {m['last']:.4g} "
+            f"| {m['full'] / m['last']:.3f} | {m['per_record_us']:.3g} | {m['evaluation']:.3g} |"
+        )
     print(f"\nnumpy {np.__version__}; medians of {args.repeats} alternating runs each")
 
 

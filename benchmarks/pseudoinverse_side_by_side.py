@@ -46,10 +46,16 @@ def worker(what: str) -> dict:
         x = np.array([x[0][0] if x else np.full(robot.dof, np.nan) for x in xs])
         error = np.linalg.norm(robot.fk(np.nan_to_num(x)) - targets, axis=1)
         outside = ~np.all(np.abs(x) <= 1.0, axis=1)
-        return {"wall": wall, "cpu": cpu, "success": float(np.mean((error <= SUCCESS) & ~outside)),
-                "outside": float(np.mean(outside)), "x": x.tolist()}
+        return {
+            "wall": wall,
+            "cpu": cpu,
+            "success": float(np.mean((error <= SUCCESS) & ~outside)),
+            "outside": float(np.mean(outside)),
+            "x": x.tolist(),
+        }
     if kind == "ik_LM":
         from methods.peers.rtb_ik import chains
+
         chain = chains(robot)[0]
         mask = np.array([1.0, 1, 0, 0, 0, 0])
         goals = [np.eye(4) for _ in targets]
@@ -66,16 +72,23 @@ def worker(what: str) -> dict:
         return {"wall": wall, "cpu": cpu, "success": float(ok.mean()), "outside": float(outside.mean())}
     if kind == "batch":
         from methods.pseudoinverse import solve_batch
+
         T = targets if arg == "1000" else robot.fk(rng.uniform(-1, 1, (int(arg), robot.dof)))
         solve_batch(robot, T[:10])
         start, cpu = time.perf_counter(), time.process_time()
         found = solve_batch(robot, T)
         wall, cpu = (time.perf_counter() - start) / len(T), (time.process_time() - cpu) / len(T)
-        return {"wall": wall, "cpu": cpu, "success": float(np.mean(found.error <= SUCCESS)),
-                "outside": float(np.mean(~np.all(np.abs(found.x) <= 1, 1))), "x": found.x[:1000].tolist()}
+        return {
+            "wall": wall,
+            "cpu": cpu,
+            "success": float(np.mean(found.error <= SUCCESS)),
+            "outside": float(np.mean(~np.all(np.abs(found.x) <= 1, 1))),
+            "x": found.x[:1000].tolist(),
+        }
     if kind == "circle":
         sys.path.insert(0, str(Path(os.environ["PYTHONPATH"]) / "benchmarks"))
         import trajopt as trajopt_bench
+
         task = trajopt_bench.circle_task(int(arg))
         make("pseudoinverse").solve(trajopt_bench.circle_task(4), 0)  # imports and loads outside the timing
         times = []
@@ -89,8 +102,9 @@ def worker(what: str) -> dict:
 
 def measure(root: Path, what: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(root))
-    done = subprocess.run([sys.executable, __file__, "--worker", what], env=env, cwd="/tmp",
-                          capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, __file__, "--worker", what], env=env, cwd="/tmp", capture_output=True, text=True, check=True
+    )
     return json.loads(done.stdout.splitlines()[-1])
 
 
@@ -117,33 +131,53 @@ def main() -> None:
     ref = best["old", "solve:pseudoinverse"]["wall"]
     print("| solver | time per solve (us) | ratio to old pseudoinverse | success | outside bounds |")
     print("|---|---:|---:|---:|---:|")
-    for side, what, label in (("old", "solve:pseudoinverse", "pseudoinverse, old"),
-                              ("new", "solve:pseudoinverse", "pseudoinverse, new"),
-                              ("new", "solve:pink", "pink"), ("new", "ik_LM", "ik_LM alone (raw call)")):
+    for side, what, label in (
+        ("old", "solve:pseudoinverse", "pseudoinverse, old"),
+        ("new", "solve:pseudoinverse", "pseudoinverse, new"),
+        ("new", "solve:pink", "pink"),
+        ("new", "ik_LM", "ik_LM alone (raw call)"),
+    ):
         r = best[side, what]
         print(f"| {label} | {1e6 * r['wall']:.1f} | {r['wall'] / ref:.3f} | {r['success']:.3f} | {r['outside']:.3f} |")
     new = best["new", "solve:pseudoinverse"]["wall"]
-    print(f"\nnew pseudoinverse / pink: {new / best['new', 'solve:pink']['wall']:.3f}; "
-          f"/ ik_LM: {new / best['new', 'ik_LM']['wall']:.2f}")
+    print(
+        f"\nnew pseudoinverse / pink: {new / best['new', 'solve:pink']['wall']:.3f}; "
+        f"/ ik_LM: {new / best['new', 'ik_LM']['wall']:.2f}"
+    )
     same = np.abs(np.array(best["old", "solve:pseudoinverse"]["x"]) - np.array(best["new", "solve:pseudoinverse"]["x"]))
     print(f"largest posture difference old - new over the 1000 targets: {np.nanmax(same):.2g}\n")
-    print("| targets | old wall per target (us) | new wall per target (us) | new CPU per target (us) | new / old | success | outside bounds |")
+    print(
+        "| targets | old wall per target (us) | new wall per target (us) | new CPU per target (us) | new / old "
+        "| success | outside bounds |"
+    )
     print("|---:|---:|---:|---:|---:|---:|---:|")
     for n in ("1000", "100000"):
         o, w = best["old", f"batch:{n}"], best["new", f"batch:{n}"]
         diff = np.abs(np.array(o["x"]) - np.array(w["x"])).max()
-        print(f"| {n} | {1e6 * o['wall']:.2f} | {1e6 * w['wall']:.2f} | {1e6 * w['cpu']:.2f} | {w['wall'] / o['wall']:.3f} "
-              f"| {w['success']:.3f} | {w['outside']:.3f} | (postures differ by {diff:.2g})")
-    print("\n| pseudoinverse (s) | " + " | ".join(f"n={n}" for n in SIZES) + " | exponent (n >= 64) | ratio n=max / n=4 |")
+        print(
+            f"| {n} | {1e6 * o['wall']:.2f} | {1e6 * w['wall']:.2f} | {1e6 * w['cpu']:.2f} "
+            f"| {w['wall'] / o['wall']:.3f} "
+            f"| {w['success']:.3f} | {w['outside']:.3f} | (postures differ by {diff:.2g})"
+        )
+    print(
+        "\n| pseudoinverse (s) | " + " | ".join(f"n={n}" for n in SIZES) + " | exponent (n >= 64) | ratio n=max / n=4 |"
+    )
     print("|---|" + "---:|" * (len(SIZES) + 2))
     for side in ("old", "new"):
         seconds = [best[side, f"circle:{n}"]["wall"] for n in SIZES]
         k = float(np.polyfit(np.log(SIZES[2:]), np.log(seconds[2:]), 1)[0])
-        print(f"| {side} | " + " | ".join(f"{s:.4g}" for s in seconds) + f" | {k:.2f} | {seconds[-1] / seconds[0]:.0f} |")
-    print("| new / old | " + " | ".join(f"{best['new', f'circle:{n}']['wall'] / best['old', f'circle:{n}']['wall']:.3f}"
-                                          for n in SIZES) + " | | |")
-    diffs = [np.abs(np.array(best["old", f"circle:{n}"]["x"]) - np.array(best["new", f"circle:{n}"]["x"])).max()
-             for n in SIZES]
+        print(
+            f"| {side} | " + " | ".join(f"{s:.4g}" for s in seconds) + f" | {k:.2f} | {seconds[-1] / seconds[0]:.0f} |"
+        )
+    print(
+        "| new / old | "
+        + " | ".join(f"{best['new', f'circle:{n}']['wall'] / best['old', f'circle:{n}']['wall']:.3f}" for n in SIZES)
+        + " | | |"
+    )
+    diffs = [
+        np.abs(np.array(best["old", f"circle:{n}"]["x"]) - np.array(best["new", f"circle:{n}"]["x"])).max()
+        for n in SIZES
+    ]
     print("largest posture difference old - new per circle: " + ", ".join(f"{d:.2g}" for d in diffs))
 
 

@@ -38,8 +38,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks")]
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-
 import trajopt as trajopt_bench  # noqa: E402  (benchmarks/trajopt.py)
+
 from methods.pseudoinverse import solve_batch  # noqa: E402
 from methods.sequential_network import SequentialNetwork, SequentialNetworkParams, learner  # noqa: E402
 from workbench import available, load_task, make  # noqa: E402
@@ -72,6 +72,7 @@ def best_of(fn: Callable[[], object], repeats: int) -> float:
 
 # ------------------------------------------------------------------------------------- peers
 
+
 def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> None:
     robot = load_task("cyclic-square").plant
     rng = np.random.default_rng(0)
@@ -91,6 +92,7 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
         rows.append((name, wall, np.mean((error <= SUCCESS) & ~outside), np.mean(outside)))
     if "rtb-lm" in available():
         from methods.peers.rtb_ik import chains
+
         chain = chains(robot)[0]
         mask = np.array([1.0, 1, 0, 0, 0, 0])
         goals = [np.eye(4) for _ in targets]
@@ -115,24 +117,38 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
         batch.append((label, wall, cpu, np.mean(found.error <= SUCCESS), np.mean(~np.all(np.abs(found.x) <= 1, 1))))
     reference = rows[0][1]
     walls = {name: wall for name, wall, _, _ in rows}
-    figures.update(pseudoinverse=reference, pseudoinverse_outside=rows[0][3], pink=walls.get("pink", np.nan),
-                   ik_lm=walls.get("ik_LM alone (raw call, its own restarts)", np.nan),
-                   **{f"batch_{label}": wall for label, wall, *_ in batch})
-    out += [f"## 1. Peers: {n_targets} random reachable targets of Manipulator I (seed 0), each from the centre posture\n",
-            "| solver | time per solve (us) | ratio to pseudoinverse | success | outside bounds |",
-            "|---|---:|---:|---:|---:|"]
+    figures.update(
+        pseudoinverse=reference,
+        pseudoinverse_outside=rows[0][3],
+        pink=walls.get("pink", np.nan),
+        ik_lm=walls.get("ik_LM alone (raw call, its own restarts)", np.nan),
+        **{f"batch_{label}": wall for label, wall, *_ in batch},
+    )
+    out += [
+        f"## 1. Peers: {n_targets} random reachable targets of Manipulator I (seed 0), each from the centre posture\n",
+        "| solver | time per solve (us) | ratio to pseudoinverse | success | outside bounds |",
+        "|---|---:|---:|---:|---:|",
+    ]
     for name, wall, ok, outside in rows:
         out.append(f"| {name} | {1e6 * wall:.1f} | {wall / reference:.3f} | {ok:.3f} | {outside:.3f} |")
-    out += ["", "`pseudoinverse.solve_batch` (the same compiled Newton iterations, target after target, in one "
-            "thread per core by default; CPU time counts every thread):", "",
-            "| targets | wall per target (us) | CPU per target (us) | ratio to per-target pseudoinverse | success | outside bounds |",
-            "|---:|---:|---:|---:|---:|---:|"]
+    out += [
+        "",
+        "`pseudoinverse.solve_batch` (the same compiled Newton iterations, target after target, in one "
+        "thread per core by default; CPU time counts every thread):",
+        "",
+        "| targets | wall per target (us) | CPU per target (us) | ratio to per-target pseudoinverse | success "
+        "| outside bounds |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
     for label, wall, cpu, ok, outside in batch:
-        out.append(f"| {label} | {1e6 * wall:.2f} | {1e6 * cpu:.2f} | {wall / reference:.4f} | {ok:.3f} | {outside:.3f} |")
+        out.append(
+            f"| {label} | {1e6 * wall:.2f} | {1e6 * cpu:.2f} | {wall / reference:.4f} | {ok:.3f} | {outside:.3f} |"
+        )
     out.append("")
 
 
 # ------------------------------------------------------------------------------------ learner
+
 
 def learner_trial_time(batch: int, trials: int, task_name: str = "cyclic-square") -> float:
     """Seconds per learning trial for ``batch`` networks (``trials`` trials, no early stop)."""
@@ -149,9 +165,11 @@ def learner_trial_time(batch: int, trials: int, task_name: str = "cyclic-square"
 def learner_section(quick: bool, out: list[str], figures: dict[str, float]) -> None:
     trials = 100 if quick else 200
     default_threads = torch.get_num_threads()
-    out += ["## 2. sequential-network: learning trials of cyclic-square\n",
-            "| intra-op threads | networks | us per trial | us per trial per network | ratio to one network |",
-            "|---:|---:|---:|---:|---:|"]
+    out += [
+        "## 2. sequential-network: learning trials of cyclic-square\n",
+        "| intra-op threads | networks | us per trial | us per trial per network | ratio to one network |",
+        "|---:|---:|---:|---:|---:|",
+    ]
     for threads in sorted({1, default_threads}):
         torch.set_num_threads(threads)
         single = learner_trial_time(1, trials)
@@ -164,6 +182,7 @@ def learner_section(quick: bool, out: list[str], figures: dict[str, float]) -> N
 
 
 # ------------------------------------------------------------------------------------- growth
+
 
 def circle_steps(n: int) -> Task:
     return trajopt_bench.circle_task(n)
@@ -188,17 +207,28 @@ def growth_section(quick: bool, out: list[str], figures: dict[str, float]) -> No
         task = circle_steps(n)
         learn.append(learner_trial_time_task(task, 50))
     torch.set_num_threads(default_threads)
-    out += ["## 3. Growth with the number of steps (a circle of n buttons, Manipulator I)\n",
-            "| method | " + " | ".join(f"n={n}" for n in sizes) + " | exponent (n >= 64) | ratio n=max / n=4 |",
-            "|---|" + "---:|" * (len(sizes) + 2)]
+    out += [
+        "## 3. Growth with the number of steps (a circle of n buttons, Manipulator I)\n",
+        "| method | " + " | ".join(f"n={n}" for n in sizes) + " | exponent (n >= 64) | ratio n=max / n=4 |",
+        "|---|" + "---:|" * (len(sizes) + 2),
+    ]
     for name, seconds in rows.items():
         big = [i for i, n in enumerate(sizes) if n >= 64]
         k = fit(np.array(sizes)[big], np.array(seconds)[big])
-        out.append(f"| {name} (s) | " + " | ".join(f"{s:.4g}" for s in seconds) + f" | {k:.2f} | {seconds[-1] / seconds[0]:.0f} |")
-    out += ["", "| method | " + " | ".join(f"n={n}" for n in learn_sizes) + " | exponent | ratio n=64 / n=4 |",
-            "|---|" + "---:|" * (len(learn_sizes) + 2),
-            "| sequential-network, s per trial (1 thread) | " + " | ".join(f"{s:.4g}" for s in learn)
-            + f" | {fit(np.array(learn_sizes), np.array(learn)):.2f} | {learn[-1] / learn[0]:.1f} |", ""]
+        out.append(
+            f"| {name} (s) | "
+            + " | ".join(f"{s:.4g}" for s in seconds)
+            + f" | {k:.2f} | {seconds[-1] / seconds[0]:.0f} |"
+        )
+    out += [
+        "",
+        "| method | " + " | ".join(f"n={n}" for n in learn_sizes) + " | exponent | ratio n=64 / n=4 |",
+        "|---|" + "---:|" * (len(learn_sizes) + 2),
+        "| sequential-network, s per trial (1 thread) | "
+        + " | ".join(f"{s:.4g}" for s in learn)
+        + f" | {fit(np.array(learn_sizes), np.array(learn)):.2f} | {learn[-1] / learn[0]:.1f} |",
+        "",
+    ]
     seeds = [1, 2, 4, 8] if quick else [1, 2, 4, 8, 16]
     task = load_task("cyclic-square")
     per_seed = {"pseudoinverse": [], "trajopt": [], "sequential-network (solve_many)": []}
@@ -206,12 +236,19 @@ def growth_section(quick: bool, out: list[str], figures: dict[str, float]) -> No
         per_seed["pseudoinverse"].append(best_of(lambda: [make("pseudoinverse").solve(task, k) for k in range(s)], 1))
         per_seed["trajopt"].append(best_of(lambda: [make("trajopt").solve(task, k) for k in range(s)], 1))
         per_seed["sequential-network (solve_many)"].append(
-            best_of(lambda: SequentialNetwork().solve_many(task, list(range(s))), 1))
-    out += ["## Growth with the number of seeds (cyclic-square)\n",
-            "| method | " + " | ".join(f"{s} seeds" for s in seeds) + " | exponent |",
-            "|---|" + "---:|" * (len(seeds) + 1)]
+            best_of(lambda: SequentialNetwork().solve_many(task, list(range(s))), 1)
+        )
+    out += [
+        "## Growth with the number of seeds (cyclic-square)\n",
+        "| method | " + " | ".join(f"{s} seeds" for s in seeds) + " | exponent |",
+        "|---|" + "---:|" * (len(seeds) + 1),
+    ]
     for name, seconds in per_seed.items():
-        out.append(f"| {name} (s) | " + " | ".join(f"{v:.3g}" for v in seconds) + f" | {fit(np.array(seeds), np.array(seconds)):.2f} |")
+        out.append(
+            f"| {name} (s) | "
+            + " | ".join(f"{v:.3g}" for v in seconds)
+            + f" | {fit(np.array(seeds), np.array(seconds)):.2f} |"
+        )
     out.append("")
 
 
@@ -228,6 +265,7 @@ def learner_trial_time_task(task: Task, trials: int) -> float:
 
 # ------------------------------------------------------------------------------------ compare
 
+
 def compare_section(out: list[str], figures: dict[str, float]) -> None:
     command = [sys.executable, "-m", "workbench", "run", "compare", "--fresh", "--quiet", "--out", "/tmp/bench-compare"]
     start = time.perf_counter()
@@ -235,11 +273,16 @@ def compare_section(out: list[str], figures: dict[str, float]) -> None:
     wall = time.perf_counter() - start
     figures["compare"] = wall if done.returncode == 0 else np.nan
     last = (done.stdout.strip().splitlines() or [done.stderr.strip()])[-1]
-    out += ["## 4. The compare study\n", f"`{' '.join(command[1:])}`: {wall:.0f} s "
-            f"({wall / 180:.2f} of the 3-minute target), exit status {done.returncode}: {last}", ""]
+    out += [
+        "## 4. The compare study\n",
+        f"`{' '.join(command[1:])}`: {wall:.0f} s "
+        f"({wall / 180:.2f} of the 3-minute target), exit status {done.returncode}: {last}",
+        "",
+    ]
 
 
 # ----------------------------------------------------------------------------------- profiles
+
 
 def profiles_section(out: list[str]) -> None:
     try:
@@ -269,21 +312,36 @@ def profiles_section(out: list[str]) -> None:
 
 # ------------------------------------------------------------------------------------ targets
 
+
 def targets_section(figures: dict[str, float], out: list[str]) -> None:
     """Issue #8's targets against this run's figures (a target whose figure was not measured in
     this run, e.g. with ``--no-compare`` or without the peers, says so)."""
     f = figures.get
     rows = [
-        ("pseudoinverse per target <= 0.1 x pink with limits", f("pseudoinverse", np.nan) / f("pink", np.nan), 0.1, "x pink"),
+        (
+            "pseudoinverse per target <= 0.1 x pink with limits",
+            f("pseudoinverse", np.nan) / f("pink", np.nan),
+            0.1,
+            "x pink",
+        ),
         ("pseudoinverse per target <= 2 x ik_LM", f("pseudoinverse", np.nan) / f("ik_lm", np.nan), 2.0, "x ik_LM"),
         ("no pseudoinverse solution outside the bounds", f("pseudoinverse_outside", np.nan), 0.0, "share outside"),
         ("solve_batch < 3 us per target (100 000 targets)", 1e6 * f("batch_100000", np.nan), 3.0, "us"),
         ("sequential-network < 150 us per trial, one network (1 thread)", 1e6 * f("learner_1_1", np.nan), 150.0, "us"),
-        ("sequential-network < 5 us per network, 1000 batched (1 thread)", 1e6 * f("learner_1_1000", np.nan), 5.0, "us"),
+        (
+            "sequential-network < 5 us per network, 1000 batched (1 thread)",
+            1e6 * f("learner_1_1000", np.nan),
+            5.0,
+            "us",
+        ),
         ("trajopt: n = 256 solve after the build < 20 ms", 1e3 * f("trajopt_256", np.nan), 20.0, "ms"),
         ("compare study < 3 minutes", f("compare", np.nan), 180.0, "s"),
     ]
-    out += ["## 6. Targets of issue #8, from the figures of this run\n", "| target | measured | met |", "|---|---:|---|"]
+    out += [
+        "## 6. Targets of issue #8, from the figures of this run\n",
+        "| target | measured | met |",
+        "|---|---:|---|",
+    ]
     for name, value, limit, unit in rows:
         met = "not measured" if not np.isfinite(value) else ("yes" if value <= limit else "no")
         out.append(f"| {name} | {value:.3g} {unit} | {met} |")
@@ -291,6 +349,7 @@ def targets_section(figures: dict[str, float], out: list[str]) -> None:
 
 
 # ---------------------------------------------------------------------------------------- main
+
 
 def stamp() -> list[str]:
     import casadi
@@ -300,18 +359,28 @@ def stamp() -> list[str]:
     from workbench.provenance import environment
 
     machine = environment()  # the commit (marked when the tree has uncommitted changes) and the CPU
-    versions = [f"python {platform.python_version()}", f"numpy {np.__version__}", f"torch {torch.__version__}",
-                f"pinocchio {pinocchio.__version__}", f"casadi {casadi.__version__}", f"numba {numba.__version__}"]
+    versions = [
+        f"python {platform.python_version()}",
+        f"numpy {np.__version__}",
+        f"torch {torch.__version__}",
+        f"pinocchio {pinocchio.__version__}",
+        f"casadi {casadi.__version__}",
+        f"numba {numba.__version__}",
+    ]
     for module in ("pink", "roboticstoolbox"):
         try:
             versions.append(f"{module} {__import__(module).__version__}")
         except ImportError:
             versions.append(f"{module} not installed")
     load = " ".join(open("/proc/loadavg").read().split()[:3]) if Path("/proc/loadavg").exists() else "?"
-    return [f"Measured {datetime.datetime.now().isoformat(timespec='minutes')} at commit {machine['commit']}, "
-            f"on {machine['cpu']} "
-            f"(load average before the run: {load}; the machine is shared, so compare ratios, not seconds).",
-            "", "Versions: " + ", ".join(versions) + ".", ""]
+    return [
+        f"Measured {datetime.datetime.now().isoformat(timespec='minutes')} at commit {machine['commit']}, "
+        f"on {machine['cpu']} "
+        f"(load average before the run: {load}; the machine is shared, so compare ratios, not seconds).",
+        "",
+        "Versions: " + ", ".join(versions) + ".",
+        "",
+    ]
 
 
 def main() -> None:
@@ -321,11 +390,15 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "RESULTS.md")
     args = parser.parse_args()
     import warnings
+
     warnings.filterwarnings("ignore")
     out = ["# Benchmark results", "", "Written by `python benchmarks/run_all.py`.", ""] + stamp()
     figures: dict[str, float] = {}
-    sections = [lambda: peers_section(200 if args.quick else 1000, out, figures),
-                lambda: learner_section(args.quick, out, figures), lambda: growth_section(args.quick, out, figures)]
+    sections = [
+        lambda: peers_section(200 if args.quick else 1000, out, figures),
+        lambda: learner_section(args.quick, out, figures),
+        lambda: growth_section(args.quick, out, figures),
+    ]
     if not args.no_compare:
         sections.append(lambda: compare_section(out, figures))
     sections += [lambda: profiles_section(out), lambda: targets_section(figures, out)]

@@ -55,32 +55,37 @@ def timing_table(batch: int, trials: int, repeats: int) -> None:
     single, single_id = time_trials(1, trials, repeats)
     many, many_id = time_trials(batch, trials, repeats)
     print(f"## Learning trials on {TASK}: {trials} trials, median of {repeats}\n")
-    print("| networks | s per trial | ms per trial per network | speed-up per network | "
-          "identification s per network |")
+    print("| networks | s per trial | ms per trial per network | speed-up per network | identification s per network |")
     print("|---:|---:|---:|---:|---:|")
     print(f"| 1 | {single:.5f} | {1e3 * single:.3f} | 1.0 | {single_id:.3f} |")
-    print(f"| {batch} | {many:.5f} | {1e3 * many / batch:.3f} | {single * batch / many:.1f} | "
-          f"{many_id / batch:.3f} |")
+    print(f"| {batch} | {many:.5f} | {1e3 * many / batch:.3f} | {single * batch / many:.1f} | {many_id / batch:.3f} |")
     print()
 
 
 def variants_table(seeds: int, optimum: float) -> None:
     task = load_task(TASK)
     print(f"## {TASK} over {seeds} seeds (batched); optimum {optimum:.4f}\n")
-    print("| variant | satisfied | median trials to tolerance | median smoothness | ratio to optimum "
-          "| worst ratio | median trials | s per network |")
+    print(
+        "| variant | satisfied | median trials to tolerance | median smoothness | ratio to optimum "
+        "| worst ratio | median trials | s per network |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
-    for name, overrides in (("paper (defaults)", {}), ("refined (REFINED)", REFINED),
-                            ("refined, model Jacobian", dict(REFINED, refine_jacobian="model"))):
+    for name, overrides in (
+        ("paper (defaults)", {}),
+        ("refined (REFINED)", REFINED),
+        ("refined, model Jacobian", dict(REFINED, refine_jacobian="model")),
+    ):
         method = SequentialNetwork(dataclasses.replace(SequentialNetworkParams(), **overrides))
         start = time.perf_counter()
         rows = [evaluate(task, s) for s in method.solve_many(task, list(range(seeds)))]
         wall = time.perf_counter() - start
         smooth = [r.smoothness for r in rows]
-        print(f"| {name} | {sum(r.satisfied for r in rows)}/{seeds} | "
-              f"{np.nanmedian([r.iterations_to_tol for r in rows]):.0f} | {np.median(smooth):.4f} | "
-              f"{np.median(smooth) / optimum:.3f} | {max(smooth) / optimum:.3f} | "
-              f"{np.median([r.iterations for r in rows]):.0f} | {wall / seeds:.2f} |")
+        print(
+            f"| {name} | {sum(r.satisfied for r in rows)}/{seeds} | "
+            f"{np.nanmedian([r.iterations_to_tol for r in rows]):.0f} | {np.median(smooth):.4f} | "
+            f"{np.median(smooth) / optimum:.3f} | {max(smooth) / optimum:.3f} | "
+            f"{np.median([r.iterations for r in rows]):.0f} | {wall / seeds:.2f} |"
+        )
     print()
 
 
@@ -91,11 +96,17 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--variants", action="store_true", help="also compare the paper and refined variants")
     parser.add_argument("--seeds", type=int, default=20, help="seeds of the variants table")
-    parser.add_argument("--optimum", type=float, default=0.5388059130027716,
-                        help="reference smoothness of cyclic-square (trajopt's best)")
+    parser.add_argument(
+        "--optimum",
+        type=float,
+        default=0.5388059130027716,
+        help="reference smoothness of cyclic-square (trajopt's best)",
+    )
     args = parser.parse_args()
-    print(f"Python {platform.python_version()}, torch {torch.__version__}, "
-          f"{torch.get_num_threads()} threads, {platform.processor() or platform.machine()}\n")
+    print(
+        f"Python {platform.python_version()}, torch {torch.__version__}, "
+        f"{torch.get_num_threads()} threads, {platform.processor() or platform.machine()}\n"
+    )
     timing_table(args.batch, args.trials, args.repeats)
     if args.variants:
         variants_table(args.seeds, args.optimum)

@@ -7,10 +7,10 @@ Ctrl-C would, to the run and its workers) at a random moment of its start-up, ro
 and between runs damages a random file of the folder (the store or its journal truncated,
 garbled or removed; a CSV export cut, garbled, doubled or emptied; stale temporary files; the lock
 file removed). A study that finishes has its store removed and its results export cut, so that
-the next run has rows to compute again. Once ``--kills`` runs have been stopped part-way, a last run finishes the study, and its
-rows are compared with those of an uninterrupted run: every table but its measured times must
-be equal, with no row lost or doubled. It prints one line per kill and a summary, and exits 1
-if the rows differ.
+the next run has rows to compute again. Once ``--kills`` runs have been stopped part-way, a last
+run finishes the study, and its rows are compared with those of an uninterrupted run: every table
+but its measured times must be equal, with no row lost or doubled. It prints one line per kill and
+a summary, and exits 1 if the rows differ.
 
 This is a reliability check, not a speed benchmark; it takes about a second or two a kill.
 """
@@ -54,8 +54,15 @@ ROWS = 4 * 10 * 3
 TABLES = ("results.csv", "histories.csv", "trajectories.csv")
 
 
-FILES = ("results.sqlite", "results.sqlite-wal", "results.csv", "histories.csv", "trajectories.csv", "runs.jsonl",
-         ".lock")
+FILES = (
+    "results.sqlite",
+    "results.sqlite-wal",
+    "results.csv",
+    "histories.csv",
+    "trajectories.csv",
+    "runs.jsonl",
+    ".lock",
+)
 """The files a damage picks from: the store, its journal, the exports, the runs, the lock."""
 
 
@@ -71,11 +78,11 @@ def damage(folder: Path, rng: np.random.Generator) -> str:
         path.write_bytes(data[: rng.integers(len(data))])
     elif kind == "garble" and data:
         at = rng.integers(len(data))
-        path.write_bytes(data[:at] + bytes(rng.integers(0, 256, 16, dtype=np.uint8)) + data[at + 16:])
+        path.write_bytes(data[:at] + bytes(rng.integers(0, 256, 16, dtype=np.uint8)) + data[at + 16 :])
     elif kind == "double a line" and data.count(b"\n") > 2:
         lines = data.split(b"\n")
         at = rng.integers(1, len(lines) - 1)
-        path.write_bytes(b"\n".join(lines[:at + 1] + lines[at:]))
+        path.write_bytes(b"\n".join(lines[: at + 1] + lines[at:]))
     elif kind == "empty":
         path.write_bytes(b"")
     elif kind == "remove":
@@ -99,9 +106,12 @@ def undo(folder: Path, rng: np.random.Generator) -> str:
 
 
 def comparable(folder: Path) -> dict[str, pd.DataFrame]:
-    return {name: read_table(folder, name).drop(columns=["wall_s", "setup_s", "seconds_to_tol", "shared_by",
-                                                           "seconds"], errors="ignore")
-            for name in TABLES}
+    return {
+        name: read_table(folder, name).drop(
+            columns=["wall_s", "setup_s", "seconds_to_tol", "shared_by", "seconds"], errors="ignore"
+        )
+        for name in TABLES
+    }
 
 
 def main() -> int:
@@ -123,8 +133,12 @@ def main() -> int:
             print(f"  finished; {undo(folder, rng)}", flush=True)
         errors = work / "stderr.txt"
         with open(errors, "w") as stderr:
-            process = subprocess.Popen([sys.executable, str(script), str(folder)], start_new_session=True,
-                                       stdout=subprocess.DEVNULL, stderr=stderr)
+            process = subprocess.Popen(
+                [sys.executable, str(script), str(folder)],
+                start_new_session=True,
+                stdout=subprocess.DEVNULL,
+                stderr=stderr,
+            )
         began, before = time.monotonic(), stored_rows(folder)
         if rng.random() < 0.25:  # in the start-up (imports, workers, opening or rebuilding the store)
             target, deadline = ROWS + 1, began + rng.uniform(0.05, 3.0)
@@ -155,10 +169,13 @@ def main() -> int:
     same = all(soaked[n].reset_index(drop=True).equals(expected[n].reset_index(drop=True)) for n in TABLES)
     results = soaked["results.csv"]
     doubled = int(results.duplicated(["study", "task", "method", "param_hash", "seed"]).sum())
-    print(f"{sum(kills.values())} kills ({kills['start-up']} in the start-up, {kills['rows']} among the rows, "
-          f"{kills['export']} after the last row), {damages} damages, {finished} runs that finished before their kill; last run "
-          f"exit {done.returncode}; {len(results)} rows of {ROWS}, {doubled} doubled; tables equal to the "
-          f"uninterrupted run's: {same}; {time.perf_counter() - start:.0f} s")
+    print(
+        f"{sum(kills.values())} kills ({kills['start-up']} in the start-up, {kills['rows']} among the rows, "
+        f"{kills['export']} after the last row), {damages} damages, {finished} runs that finished before their "
+        "kill; last run "
+        f"exit {done.returncode}; {len(results)} rows of {ROWS}, {doubled} doubled; tables equal to the "
+        f"uninterrupted run's: {same}; {time.perf_counter() - start:.0f} s"
+    )
     if args.keep:
         print(f"folders in {work}")
     else:

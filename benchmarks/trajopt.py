@@ -67,8 +67,14 @@ def ipopt_solve(task: Task, repeats: int, mu_strategy: str) -> dict:
         result = built.solver(x0=initial_guess(task), lbx=built.lbz, ubx=built.ubz, lbg=lbg, ubg=ubg)
         times.append(time.perf_counter() - begin)
     stats = built.solver.stats()
-    return {"build": build, "solve": statistics.median(times), "iterations": stats["iter_count"],
-            "status": stats["return_status"], "objective": float(result["f"]), "built": built}
+    return {
+        "build": build,
+        "solve": statistics.median(times),
+        "iterations": stats["iter_count"],
+        "status": stats["return_status"],
+        "objective": float(result["f"]),
+        "built": built,
+    }
 
 
 def corner_solves(task: Task, built, corners: int) -> dict:
@@ -86,8 +92,12 @@ def corner_solves(task: Task, built, corners: int) -> dict:
         iterations.append(stats["iter_count"])
         objectives.append(float(result["f"]))
         statuses.add(stats["return_status"])
-    return {"solve": statistics.median(times), "iterations": statistics.median(iterations),
-            "objective": min(objectives), "status": ", ".join(sorted(statuses))}
+    return {
+        "solve": statistics.median(times),
+        "iterations": statistics.median(iterations),
+        "objective": min(objectives),
+        "status": ", ".join(sorted(statuses)),
+    }
 
 
 def slsqp_solve(task: Task, built) -> dict:
@@ -110,10 +120,21 @@ def slsqp_solve(task: Task, built) -> dict:
 
     constraints = [{"type": "eq", "fun": lambda v: rows(v)[eq] - lbg[eq], "jac": lambda v: rows_jac(v)[eq]}]
     begin = time.perf_counter()
-    result = minimize(objective, initial_guess(task), jac=True, method="SLSQP", constraints=constraints,
-                      bounds=list(zip(built.lbz, built.ubz)), options={"maxiter": 2000, "ftol": 1e-12})
-    return {"solve": time.perf_counter() - begin, "objective": float(result.fun), "iterations": result.nit,
-            "success": bool(result.success)}
+    result = minimize(
+        objective,
+        initial_guess(task),
+        jac=True,
+        method="SLSQP",
+        constraints=constraints,
+        bounds=list(zip(built.lbz, built.ubz)),
+        options={"maxiter": 2000, "ftol": 1e-12},
+    )
+    return {
+        "solve": time.perf_counter() - begin,
+        "objective": float(result.fun),
+        "iterations": result.nit,
+        "success": bool(result.success),
+    }
 
 
 def main() -> None:
@@ -123,24 +144,32 @@ def main() -> None:
     parser.add_argument("--corners", type=int, default=3)
     parser.add_argument("--mu-strategy", default=TrajoptParams().mu_strategy, choices=["adaptive", "monotone"])
     args = parser.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-          f"casadi {ca.__version__}, scipy {scipy.__version__}, numpy {np.__version__}; "
-          f"IPOPT mu_strategy {args.mu_strategy}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}, "
+        f"casadi {ca.__version__}, scipy {scipy.__version__}, numpy {np.__version__}; "
+        f"IPOPT mu_strategy {args.mu_strategy}"
+    )
     print()
-    print("| n | variables | build (s) | IPOPT solve (ms) | IPOPT iterations | status | objective | "
-          "SLSQP solve (ms) | SLSQP / IPOPT time | objective difference | "
-          "corner starts: solve (ms) | iterations | best objective | status |")
+    print(
+        "| n | variables | build (s) | IPOPT solve (ms) | IPOPT iterations | status | objective | "
+        "SLSQP solve (ms) | SLSQP / IPOPT time | objective difference | "
+        "corner starts: solve (ms) | iterations | best objective | status |"
+    )
     print("|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|")
     rows = []
     for n in args.sizes:
         task = circle_task(n)
         ip = ipopt_solve(task, args.repeats, args.mu_strategy)
-        line = (f"| {n} | {n * task.plant.dof} | {ip['build']:.3f} | {1e3 * ip['solve']:.1f} | {ip['iterations']} "
-                f"| {ip['status']} | {ip['objective']:.6f} |")
+        line = (
+            f"| {n} | {n * task.plant.dof} | {ip['build']:.3f} | {1e3 * ip['solve']:.1f} | {ip['iterations']} "
+            f"| {ip['status']} | {ip['objective']:.6f} |"
+        )
         if n <= 64:
             sq = slsqp_solve(task, ip["built"])
-            line += (f" {1e3 * sq['solve']:.1f} | {sq['solve'] / ip['solve']:.0f}x | "
-                     f"{sq['objective'] - ip['objective']:.2e} |")
+            line += (
+                f" {1e3 * sq['solve']:.1f} | {sq['solve'] / ip['solve']:.0f}x | "
+                f"{sq['objective'] - ip['objective']:.2e} |"
+            )
         else:
             line += " | | |"
         if args.corners > 0:

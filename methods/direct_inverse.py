@@ -140,8 +140,9 @@ def queries(task: Task) -> list[list[list[tuple[Pattern, np.ndarray]]]]:
     a target vector, one per endpoint for a button. Raises :class:`Inexpressible`."""
     if task.constraints:
         raise Inexpressible("direct inverse modelling cannot take the task's hard constraints on x")
-    return [[_step_queries(sequence.name, i, step) for i, step in enumerate(sequence.steps)]
-            for sequence in task.sequences]
+    return [
+        [_step_queries(sequence.name, i, step) for i, step in enumerate(sequence.steps)] for sequence in task.sequences
+    ]
 
 
 def _step_queries(sequence: str, i: int, step: StepConstraint) -> list[tuple[Pattern, np.ndarray]]:
@@ -202,8 +203,14 @@ class InverseNetwork:
         generator: Draws the initial weights (uniform, Glorot's scale; zero biases).
     """
 
-    def __init__(self, inputs: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                 hidden: tuple[int, ...], generator: torch.Generator) -> None:
+    def __init__(
+        self,
+        inputs: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        hidden: tuple[int, ...],
+        generator: torch.Generator,
+    ) -> None:
         import torch
 
         scale = inputs.std(axis=0)
@@ -215,8 +222,10 @@ class InverseNetwork:
         pieces, self.shapes = [], []
         for n_in, n_out in zip(sizes[:-1], sizes[1:]):
             bound = np.sqrt(6.0 / (n_in + n_out))
-            pieces += [(torch.rand(n_out * n_in, generator=generator, dtype=torch.float64) * 2 - 1) * bound,
-                       torch.zeros(n_out, dtype=torch.float64)]
+            pieces += [
+                (torch.rand(n_out * n_in, generator=generator, dtype=torch.float64) * 2 - 1) * bound,
+                torch.zeros(n_out, dtype=torch.float64),
+            ]
             self.shapes.append((n_out, n_in))
         self.weights = torch.cat(pieces).requires_grad_()  # one flat tensor: cheap for L-BFGS
         self.snapshots: list[torch.Tensor] = []  # the weights after each training epoch
@@ -233,9 +242,9 @@ class InverseNetwork:
         """``(W, b)`` per layer, as views into the flat ``weights``."""
         layers, start = [], 0
         for n_out, n_in in self.shapes:
-            W = weights[start:start + n_out * n_in].view(n_out, n_in)
+            W = weights[start : start + n_out * n_in].view(n_out, n_in)
             start += n_out * n_in
-            layers.append((W, weights[start:start + n_out]))
+            layers.append((W, weights[start : start + n_out]))
             start += n_out
         return layers
 
@@ -268,9 +277,15 @@ class _Trainer:
     on each part (the training loss stands in for the held-out one when nothing is held out).
     """
 
-    def __init__(self, network: InverseNetwork, X: torch.Tensor, inputs: torch.Tensor,
-                 params: DirectInverseParams, generator: torch.Generator,
-                 curves: dict[str, list[float]]) -> None:
+    def __init__(
+        self,
+        network: InverseNetwork,
+        X: torch.Tensor,
+        inputs: torch.Tensor,
+        params: DirectInverseParams,
+        generator: torch.Generator,
+        curves: dict[str, list[float]],
+    ) -> None:
         import torch
 
         n_train = int(len(X) * (1 - params.validation))
@@ -278,9 +293,13 @@ class _Trainer:
         self.X, self.inputs = X[:n_train], inputs[:n_train]
         self.X_held, self.inputs_held = X[n_train:], inputs[n_train:]
         if params.optimizer == "lbfgs":
-            self.optimizer = torch.optim.LBFGS(network.parameters(), lr=params.learning_rate or 1.0,
-                                               max_iter=LBFGS_ITERATIONS, history_size=LBFGS_HISTORY,
-                                               line_search_fn="strong_wolfe")
+            self.optimizer = torch.optim.LBFGS(
+                network.parameters(),
+                lr=params.learning_rate or 1.0,
+                max_iter=LBFGS_ITERATIONS,
+                history_size=LBFGS_HISTORY,
+                line_search_fn="strong_wolfe",
+            )
         else:
             self.optimizer = torch.optim.Adam(network.parameters(), lr=params.learning_rate or 1e-2)
 
@@ -303,7 +322,7 @@ class _Trainer:
         else:
             order = torch.randperm(len(self.X), generator=self.generator)
             for start in range(0, len(order), self.params.batch_size):
-                rows = order[start:start + self.params.batch_size]
+                rows = order[start : start + self.params.batch_size]
                 self.optimizer.zero_grad()
                 self._loss(self.inputs[rows], self.X[rows]).backward()
                 self.optimizer.step()
@@ -323,7 +342,7 @@ class _Trainer:
             return True
         if len(held_out) <= p.patience:
             return False
-        before, best = min(held_out[:-p.patience]), min(held_out)
+        before, best = min(held_out[: -p.patience]), min(held_out)
         return before - best <= p.rtol * before
 
 
@@ -337,9 +356,17 @@ class DirectInverse(Method):
         name: KnownFailure(
             f"excess degrees of freedom: the network answers the mean of the postures that reach each target, "
             f"which misses it (footnote 2); measured max error {error} at seed 0",
-            max_error=(0.5 * error, 1.5 * error))
-        for name, error in [("cyclic-square", 0.145), ("cyclic-square-cw", 0.145), ("shifted-square", 0.167),
-                            ("line-a", 0.172), ("line-b", 0.172), ("four-squares", 0.166), ("two-arm", 0.111)]
+            max_error=(0.5 * error, 1.5 * error),
+        )
+        for name, error in [
+            ("cyclic-square", 0.145),
+            ("cyclic-square-cw", 0.145),
+            ("shifted-square", 0.167),
+            ("line-a", 0.172),
+            ("line-b", 0.172),
+            ("four-squares", 0.166),
+            ("two-arm", 0.111),
+        ]
     }
 
     def setup(self, task: Task) -> None:
@@ -350,8 +377,11 @@ class DirectInverse(Method):
         clock = recording()
         plant = task.plant
         if not (np.all(np.isfinite(plant.lower)) and np.all(np.isfinite(plant.upper))):
-            return Solution(x=[], status="failed",
-                            message="direct inverse modelling draws x uniformly within the bounds; they must be finite")
+            return Solution(
+                x=[],
+                status="failed",
+                message="direct inverse modelling draws x uniformly within the bounds; they must be finite",
+            )
         try:
             plan = queries(task)
         except Inexpressible as reason:
@@ -364,8 +394,14 @@ class DirectInverse(Method):
         patterns = list(dict.fromkeys(pattern for steps in plan for step in steps for pattern, _ in step))
         stamps = self._train(task, seed, patterns, clock)
         history = self._history(task, patterns, stamps, clock)
-        info = {str(list(p)): {"epochs": len(self.losses_[p]["train"]), "loss": self.losses_[p]["train"][-1],
-                               "held_out_loss": self.losses_[p]["held_out"][-1]} for p in patterns}
+        info = {
+            str(list(p)): {
+                "epochs": len(self.losses_[p]["train"]),
+                "loss": self.losses_[p]["train"][-1],
+                "held_out_loss": self.losses_[p]["held_out"][-1],
+            }
+            for p in patterns
+        }
         return Solution(x=list(history[-1].x), history=history, info=info)
 
     def _train(self, task: Task, seed: int, patterns: list[Pattern], clock: Recording) -> dict[Pattern, list[float]]:
@@ -383,8 +419,14 @@ class DirectInverse(Method):
             inputs = Y[:, list(pattern)]
             self.networks_[pattern] = InverseNetwork(inputs, plant.lower, plant.upper, self.params.hidden, generator)
             self.losses_[pattern] = {"train": [], "held_out": []}
-            trainers[pattern] = _Trainer(self.networks_[pattern], torch.as_tensor(X), torch.as_tensor(inputs),
-                                         self.params, generator, self.losses_[pattern])
+            trainers[pattern] = _Trainer(
+                self.networks_[pattern],
+                torch.as_tensor(X),
+                torch.as_tensor(inputs),
+                self.params,
+                generator,
+                self.losses_[pattern],
+            )
         stamps: dict[Pattern, list[float]] = {pattern: [] for pattern in trainers}
         with _one_thread():
             for _ in range(self.params.epochs):
@@ -398,8 +440,9 @@ class DirectInverse(Method):
                     stamps[pattern].append(now)
         return stamps
 
-    def _history(self, task: Task, patterns: list[Pattern], stamps: dict[Pattern, list[float]],
-                 clock: Recording) -> list[HistoryRecord]:
+    def _history(
+        self, task: Task, patterns: list[Pattern], stamps: dict[Pattern, list[float]], clock: Recording
+    ) -> list[HistoryRecord]:
         """Per epoch (kept as ``clock`` wants, and the last), the networks' answers then, at the
         time the last of them was trained (0 for networks trained before this solve)."""
         epochs = max(len(self.networks_[p].snapshots) for p in patterns)

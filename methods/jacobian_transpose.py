@@ -146,8 +146,9 @@ class JacobianTranspose(Method):
         return path or [x]
 
     @staticmethod
-    def _line_search(task: Task, rows: StepRows, x: np.ndarray, d: np.ndarray, energy: float,
-                     alpha: float, iteration: int) -> tuple[np.ndarray, float] | None:
+    def _line_search(
+        task: Task, rows: StepRows, x: np.ndarray, d: np.ndarray, energy: float, alpha: float, iteration: int
+    ) -> tuple[np.ndarray, float] | None:
         """The clipped ``x + alpha d`` with the largest ``alpha / 2^j`` that gives Armijo's
         sufficient decrease of ``E`` (criteria at iteration ``iteration``'s gains), with that
         ``alpha``; ``None`` if none does."""

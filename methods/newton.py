@@ -72,8 +72,18 @@ def orthogonal_rows(J: np.ndarray, free: np.ndarray, rows: np.ndarray, Ut: np.nd
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def free_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, free: np.ndarray,
-              damping: float, rows: np.ndarray, Ut: np.ndarray, gains: np.ndarray, out: np.ndarray) -> None:
+def free_step(
+    J: np.ndarray,
+    e: np.ndarray,
+    pull: np.ndarray,
+    use_pull: bool,
+    free: np.ndarray,
+    damping: float,
+    rows: np.ndarray,
+    Ut: np.ndarray,
+    gains: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """``J_F^+ e + (I - J_F^+ J_F) pull_F`` into ``out`` (n,), ``J_F`` the columns of the
     ``free`` units (a clamped unit's column and pull taken as 0, so its step is 0), ``pull``
     ignored unless ``use_pull``; ``J_F^+`` the Moore-Penrose pseudoinverse or, with
@@ -116,9 +126,21 @@ def free_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, fr
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def clamped_step(J: np.ndarray, e: np.ndarray, pull: np.ndarray, use_pull: bool, x: np.ndarray,
-                 lower: np.ndarray, upper: np.ndarray, damping: float, free: np.ndarray, rows: np.ndarray,
-                 Ut: np.ndarray, gains: np.ndarray, dx: np.ndarray) -> None:
+def clamped_step(
+    J: np.ndarray,
+    e: np.ndarray,
+    pull: np.ndarray,
+    use_pull: bool,
+    x: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    damping: float,
+    free: np.ndarray,
+    rows: np.ndarray,
+    Ut: np.ndarray,
+    gains: np.ndarray,
+    dx: np.ndarray,
+) -> None:
     """The step (:func:`free_step`) with every unit that would leave its bounds clamped out of
     ``J`` and the step recomputed, then ``x + step`` clipped to the bounds: ``dx`` (n,) is the
     clipped point minus ``x``. ``free`` (n,), ``rows`` (m, n), ``Ut`` (m, m) and ``gains`` (m,) are
@@ -177,16 +199,42 @@ def workspace(k: Kinematics, m: int) -> Workspace:
     """A :class:`Workspace` for the kinematics ``k`` and ``m`` target components."""
     dof = k.scale.shape[0]
     poses, units = scratch(k)
-    return Workspace(np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof), np.empty(dof, dtype=np.bool_),
-                     np.empty((m, dof)), np.empty((m, m)), np.empty(m),
-                     np.empty(m), np.empty((m, dof)), np.empty(m), np.empty(m), np.empty((m, dof)), np.empty(m),
-                     poses, units)
+    return Workspace(
+        np.empty(dof),
+        np.empty(dof),
+        np.empty(dof),
+        np.empty(dof),
+        np.empty(dof, dtype=np.bool_),
+        np.empty((m, dof)),
+        np.empty((m, m)),
+        np.empty(m),
+        np.empty(m),
+        np.empty((m, dof)),
+        np.empty(m),
+        np.empty(m),
+        np.empty((m, dof)),
+        np.empty(m),
+        poses,
+        units,
+    )
 
 
 @numba.njit(cache=True, error_model="numpy")
-def iterate(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-            max_iterations: int, tolerance: float, damping: float, nullspace_gain: float,
-            stall_iterations: int, w: Workspace, path: np.ndarray, errors: np.ndarray) -> tuple[int, float]:
+def iterate(
+    k: Kinematics,
+    target: np.ndarray,
+    start: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_iterations: int,
+    tolerance: float,
+    damping: float,
+    nullspace_gain: float,
+    stall_iterations: int,
+    w: Workspace,
+    path: np.ndarray,
+    errors: np.ndarray,
+) -> tuple[int, float]:
     """Newton iterations from ``start`` (dof,) towards ``y = target`` (target_dim,), in the work
     arrays ``w``.
 
@@ -234,19 +282,51 @@ def iterate(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndar
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_step(k: Kinematics, target: np.ndarray, start: np.ndarray, lower: np.ndarray,
-               upper: np.ndarray, max_iterations: int, tolerance: float, damping: float,
-               nullspace_gain: float, stall_iterations: int, path: np.ndarray,
-               errors: np.ndarray) -> tuple[int, float]:
+def solve_step(
+    k: Kinematics,
+    target: np.ndarray,
+    start: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_iterations: int,
+    tolerance: float,
+    damping: float,
+    nullspace_gain: float,
+    stall_iterations: int,
+    path: np.ndarray,
+    errors: np.ndarray,
+) -> tuple[int, float]:
     """:func:`iterate` in a workspace of its own."""
-    return iterate(k, target, start, lower, upper, max_iterations, tolerance, damping, nullspace_gain,
-                   stall_iterations, workspace(k, target.shape[0]), path, errors)
+    return iterate(
+        k,
+        target,
+        start,
+        lower,
+        upper,
+        max_iterations,
+        tolerance,
+        damping,
+        nullspace_gain,
+        stall_iterations,
+        workspace(k, target.shape[0]),
+        path,
+        errors,
+    )
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True)
-def solve_many(k: Kinematics, targets: np.ndarray, starts: np.ndarray, lower: np.ndarray,
-               upper: np.ndarray, max_iterations: int, tolerance: float, damping: float,
-               nullspace_gain: float, stall_iterations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def solve_many(
+    k: Kinematics,
+    targets: np.ndarray,
+    starts: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_iterations: int,
+    tolerance: float,
+    damping: float,
+    nullspace_gain: float,
+    stall_iterations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`iterate` for each row of ``targets`` (N, target_dim) from its row of ``starts``
     (N, dof), in one workspace: the final postures (N, dof), errors (N,) and iteration counts (N,)."""
     N, dof = starts.shape
@@ -255,8 +335,21 @@ def solve_many(k: Kinematics, targets: np.ndarray, starts: np.ndarray, lower: np
     iterations = np.zeros(N, dtype=np.int64)
     w, path, path_errors = workspace(k, targets.shape[1]), np.empty((max_iterations, dof)), np.empty(max_iterations)
     for i in range(N):
-        count, errors[i] = iterate(k, targets[i], starts[i], lower, upper, max_iterations, tolerance,
-                                   damping, nullspace_gain, stall_iterations, w, path, path_errors)
+        count, errors[i] = iterate(
+            k,
+            targets[i],
+            starts[i],
+            lower,
+            upper,
+            max_iterations,
+            tolerance,
+            damping,
+            nullspace_gain,
+            stall_iterations,
+            w,
+            path,
+            path_errors,
+        )
         if count:
             x[i] = path[count - 1]
         iterations[i] = count

@@ -80,6 +80,7 @@ only where its eigenvalues' ratio exceeds this (``J``'s condition number below 1
 squaring the condition loses at most six digits of a step that the next Newton iteration
 corrects; other Jacobians take ``numpy.linalg.pinv`` (or, damped, a linear solve)."""
 
+
 def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
     """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``.
 
@@ -129,9 +130,20 @@ class Pseudoinverse(Method):
             return self._iterate(task, rows, x_prev) or [x_prev.copy()]
         p = self.params
         path, errors = np.empty((p.max_iterations, x_prev.shape[0])), np.empty(p.max_iterations)
-        count, _ = newton.solve_step(task.plant.compiled, rows.target, x_prev, task.plant.lower, task.plant.upper,
-                                     p.max_iterations, p.tolerance, p.damping, p.nullspace_gain, p.max_iterations,
-                                     path, errors)
+        count, _ = newton.solve_step(
+            task.plant.compiled,
+            rows.target,
+            x_prev,
+            task.plant.lower,
+            task.plant.upper,
+            p.max_iterations,
+            p.tolerance,
+            p.damping,
+            p.nullspace_gain,
+            p.max_iterations,
+            path,
+            errors,
+        )
         return path[:count] if count else x_prev[None]
 
     def _iterate(self, task: Task, rows: StepRows, x_prev: np.ndarray) -> list[np.ndarray]:
@@ -145,8 +157,7 @@ class Pseudoinverse(Method):
             now = rows.residual(x)
             if now.error <= p.tolerance:
                 break
-            dx = self._clamped_step(now.jacobian, now.weighted, self._pull(task, x_prev, x, iteration), x,
-                                    lower, upper)
+            dx = self._clamped_step(now.jacobian, now.weighted, self._pull(task, x_prev, x, iteration), x, lower, upper)
             x_next = self._line_search(rows, x, dx, now.error, lower, upper)
             if (x_next == x).all():
                 break  # no step reduces the error: a local minimum or a clamped, unreachable target
@@ -164,8 +175,9 @@ class Pseudoinverse(Method):
             pull = pull - criterion.gain(iteration) * criterion.function.jacobian(x).T @ k
         return pull
 
-    def _clamped_step(self, J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, x: np.ndarray,
-                      lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    def _clamped_step(
+        self, J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, x: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> np.ndarray:
         """The Newton step with units that would leave their bounds clamped out of ``J``
         (``pull`` ``None``: no null-space term)."""
         free = np.ones(x.shape[0], dtype=bool)
@@ -194,8 +206,15 @@ class Pseudoinverse(Method):
         return np.minimum(np.maximum(target, lower), upper) - x  # np.clip, faster
 
     @staticmethod
-    def _line_search(rows: StepRows, x: np.ndarray, dx: np.ndarray, error: float, lower: np.ndarray,
-                     upper: np.ndarray, halvings: int = newton.LINE_SEARCH_HALVINGS) -> np.ndarray:
+    def _line_search(
+        rows: StepRows,
+        x: np.ndarray,
+        dx: np.ndarray,
+        error: float,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        halvings: int = newton.LINE_SEARCH_HALVINGS,
+    ) -> np.ndarray:
         """``x + t dx`` with the largest ``t = 2^-j`` that does not increase the step error."""
         t = 1.0
         for _ in range(halvings):
@@ -230,8 +249,13 @@ ROWS_PER_THREAD = 5000
 """:func:`solve_batch` gives each thread at least this many rows (fewer rows: fewer threads)."""
 
 
-def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
-                params: PseudoinverseParams | None = None, threads: int | None = None) -> BatchSolution:
+def solve_batch(
+    robot: Robot,
+    targets: np.ndarray,
+    x0: np.ndarray | None = None,
+    params: PseudoinverseParams | None = None,
+    threads: int | None = None,
+) -> BatchSolution:
     """The per-step Newton iterations of :class:`Pseudoinverse` for N equality targets at once.
 
     Each target ``y*`` (a row of ``targets``, (N, target_dim), every component ``eq``, identity
@@ -262,8 +286,18 @@ def solve_batch(robot: Robot, targets: np.ndarray, x0: np.ndarray | None = None,
         ends = np.linspace(0, len(targets), max(1, threads) + 1).astype(int)
 
         def block(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            return newton.solve_many(robot.compiled, targets[a:b], start[a:b], lower, upper, p.max_iterations,
-                                     p.tolerance, p.damping, p.nullspace_gain, STALL_ITERATIONS)
+            return newton.solve_many(
+                robot.compiled,
+                targets[a:b],
+                start[a:b],
+                lower,
+                upper,
+                p.max_iterations,
+                p.tolerance,
+                p.damping,
+                p.nullspace_gain,
+                STALL_ITERATIONS,
+            )
 
         with ThreadPoolExecutor(len(ends) - 1) as pool:
             blocks = list(pool.map(block, ends[:-1], ends[1:]))

@@ -176,8 +176,14 @@ class IterateLog:
         start: Which solve of the ``solve`` this is (start and button assignment), from 0.
     """
 
-    def __init__(self, records: list[HistoryRecord], clock: Recording,
-                 trajectories: Callable[[np.ndarray], list[np.ndarray]], first: int, start: int) -> None:
+    def __init__(
+        self,
+        records: list[HistoryRecord],
+        clock: Recording,
+        trajectories: Callable[[np.ndarray], list[np.ndarray]],
+        first: int,
+        start: int,
+    ) -> None:
         self.records, self.clock, self.trajectories = records, clock, trajectories
         self.first, self.start = first, start
         self.iterations = -1  # the first report is the initial point, iteration 0
@@ -202,8 +208,10 @@ class IterateLog:
         seen = self.kept + ([self.held] if self.held else [])
         if seen:
             blocks = self.trajectories(np.stack([z for _, z, _ in seen]))
-            self.records.extend(HistoryRecord(iteration, tuple(block[r] for block in blocks), seconds, "iterate",
-                                              self.start) for r, (iteration, _, seconds) in enumerate(seen))
+            self.records.extend(
+                HistoryRecord(iteration, tuple(block[r] for block in blocks), seconds, "iterate", self.start)
+                for r, (iteration, _, seconds) in enumerate(seen)
+            )
         self.kept, self.held = [], None
         return max(self.iterations, 0)
 
@@ -303,13 +311,13 @@ class Problem:
         objective = 0
         first = 0
         for count, sequence in zip(counts, task.sequences):
-            block = D[:, first:first + count]
+            block = D[:, first : first + count]
             steps = block[:, 1:] - block[:, :-1]  # (dof, count - 1): d_i - d_{i-1}
             if sequence.cyclic and count > 1:
                 steps = ca.horzcat(steps, block[:, 0] - block[:, -1])
             objective += 0.5 * ca.sum1(ca.sum2(steps * ca.mtimes(W, steps)))
             if spec.posture_weight > 0:
-                offsets = X[:, first:first + count] - ca.repmat(ca.DM(spec.posture), 1, count)
+                offsets = X[:, first : first + count] - ca.repmat(ca.DM(spec.posture), 1, count)
                 objective += spec.posture_weight * ca.sumsqr(offsets)
             for i in range(first, first + count):
                 for criterion in task.criteria:
@@ -325,12 +333,19 @@ class Problem:
         self.nlp = nlp  # the symbolic problem, for benchmarks against other solvers
         self.objective = ca.Function("objective", [nlp["x"]], [objective])
         n_z, n_g = nlp["x"].numel(), nlp["g"].numel()
-        self.callback = _iteration_callback()({  # the solver's sparsity_out, which the solver checks
-            "x": ca.Sparsity.dense(n_z, 1), "f": ca.Sparsity.scalar(), "g": ca.Sparsity.dense(n_g, 1),
-            "lam_x": ca.Sparsity.dense(n_z, 1), "lam_g": ca.Sparsity.dense(n_g, 1), "lam_p": ca.Sparsity(0, 0),
-        })
-        self.solver = ca.nlpsol("trajopt", solver, nlp,
-                                {**QUIET.get(solver, {}), **options, "iteration_callback": self.callback})
+        self.callback = _iteration_callback()(
+            {  # the solver's sparsity_out, which the solver checks
+                "x": ca.Sparsity.dense(n_z, 1),
+                "f": ca.Sparsity.scalar(),
+                "g": ca.Sparsity.dense(n_g, 1),
+                "lam_x": ca.Sparsity.dense(n_z, 1),
+                "lam_g": ca.Sparsity.dense(n_g, 1),
+                "lam_p": ca.Sparsity(0, 0),
+            }
+        )
+        self.solver = ca.nlpsol(
+            "trajopt", solver, nlp, {**QUIET.get(solver, {}), **options, "iteration_callback": self.callback}
+        )
         self.x_of_z = x_of_z.map(total)
         self._x_buffer, self._x_eval = self.x_of_z.buffer()  # x_of_z on numpy memory (trajectories)
         self.to_z = plant.to_joint if _in_joint_space(plant) else (lambda x: np.asarray(x))
@@ -361,7 +376,7 @@ class Problem:
         np.clip(x, self.lower[:, None], self.upper[:, None], out=x)
         steps = x.transpose(0, 2, 1)  # (R, N, dof)
         ends = np.cumsum(self.counts)
-        return [steps[:, end - count:end] for count, end in zip(self.counts, ends)]
+        return [steps[:, end - count : end] for count, end in zip(self.counts, ends)]
 
     def solve(self, log: IterateLog, x0: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> dict[str, Any]:
         """One solver call from ``x0`` (articulatory, ``(N, dof)``) with row bounds ``lbg, ubg``,
@@ -385,12 +400,21 @@ def _signature(task: Task, solver: str, options: dict[str, Any]) -> str:
     fk = plant.casadi_joint_fk() if _in_joint_space(plant) else plant.casadi_fk()
     spec = task.smoothness
     parts: list[Any] = [
-        type(plant).__name__, plant.dof, plant.target_dim, plant.lower, plant.upper, fk.serialize(),
+        type(plant).__name__,
+        plant.dof,
+        plant.target_dim,
+        plant.lower,
+        plant.upper,
+        fk.serialize(),
         [(len(s), s.cyclic) for s in task.sequences],
-        spec.matrix(plant.dof), spec.domain, spec.posture, spec.posture_weight,
+        spec.matrix(plant.dof),
+        spec.domain,
+        spec.posture,
+        spec.posture_weight,
         [(type(h.function).__name__, vars(h.function)) for h in task.constraints],
         [(type(c.function).__name__, vars(c.function), c.target, c.gain.initial) for c in task.criteria],
-        solver, sorted(options.items()),
+        solver,
+        sorted(options.items()),
     ]
     return hashlib.sha256(repr(parts).encode()).hexdigest()
 
@@ -437,20 +461,26 @@ def _box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _random_trajectory(rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray, counts: list[int],
-                       start: str = "corner") -> np.ndarray:
+def _random_trajectory(
+    rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray, counts: list[int], start: str = "corner"
+) -> np.ndarray:
     """Postures for sequences of ``counts`` steps from ``rng``: for each sequence one corner of
     the box at every step (``corner``), or every step uniform over the box (``uniform``)."""
     lo, hi = _box(lower, upper)
     if start == "corner":
-        return np.vstack([np.repeat(np.where(rng.random(lo.shape[0]) < 0.5, lo, hi)[None, :], count, axis=0)
-                          for count in counts])
+        return np.vstack(
+            [np.repeat(np.where(rng.random(lo.shape[0]) < 0.5, lo, hi)[None, :], count, axis=0) for count in counts]
+        )
     return rng.uniform(lo, hi, (sum(counts), lower.shape[0]))
 
 
 def _button_steps(task: Task) -> list[tuple[int, int]]:
-    return [(j, i) for j, s in enumerate(task.sequences) for i, step in enumerate(s.steps)
-            if isinstance(step, ButtonConstraint)]
+    return [
+        (j, i)
+        for j, s in enumerate(task.sequences)
+        for i, step in enumerate(s.steps)
+        if isinstance(step, ButtonConstraint)
+    ]
 
 
 @register("trajopt")
@@ -489,8 +519,7 @@ class Trajopt(Method):
         rng = np.random.default_rng(seed)
         plant = task.plant
         counts = [len(s) for s in task.sequences]
-        starts = [_random_trajectory(rng, plant.lower, plant.upper, counts, p.start)
-                  for _ in range(p.starts)]
+        starts = [_random_trajectory(rng, plant.lower, plant.upper, counts, p.start) for _ in range(p.starts)]
         if initial is not None:
             starts.append(np.clip(np.vstack([np.asarray(x, dtype=float) for x in initial]), plant.lower, plant.upper))
         buttons = _button_steps(task)
@@ -508,32 +537,39 @@ class Trajopt(Method):
                     result = built.solve(log, x0, lbg, ubg)
                 except RuntimeError as error:  # the solver crashed (e.g. a NaN in an evaluation)
                     log.close()
-                    return Solution(x=[], history=history, status="failed",
-                                    message=f"{p.solver}: {_first_line(error)}")
+                    return Solution(x=[], history=history, status="failed", message=f"{p.solver}: {_first_line(error)}")
                 solve_s += time.perf_counter() - begin
                 iterations += log.close()
                 g = np.asarray(result["g"]).ravel()
                 violation = float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0))
                 runs.append((violation, float(result["f"]), result, built.solver.stats()))
         feasible = [k for k, r in enumerate(runs) if r[0] <= p.feasibility_tolerance]
-        chosen = (min(feasible, key=lambda k: runs[k][1]) if feasible
-                  else min(range(len(runs)), key=lambda k: runs[k][0]))
+        chosen = (
+            min(feasible, key=lambda k: runs[k][1]) if feasible else min(range(len(runs)), key=lambda k: runs[k][0])
+        )
         violation, _, best, stats = runs[chosen]
         xs = [block[0] for block in built.trajectories(best["x"])]
         history.append(clock.record(iterations, xs, "result", chosen))
-        message = "" if feasible else (
-            f"{p.solver}: {stats.get('return_status', 'unknown')}; no start met the constraints "
-            f"(least violation {violation:.3g})"
+        message = (
+            ""
+            if feasible
+            else (
+                f"{p.solver}: {stats.get('return_status', 'unknown')}; no start met the constraints "
+                f"(least violation {violation:.3g})"
+            )
         )
         return Solution(
             x=xs,
             history=history,
             message=message,
             info={
-                "build_s": built.build_s, "solve_s": solve_s, "solves": len(runs),
+                "build_s": built.build_s,
+                "solve_s": solve_s,
+                "solves": len(runs),
                 "feasible_solves": len(feasible),
                 "objective": float(built.objective(built.to_z(np.vstack(xs)).ravel())),  # the NLP's f at x
-                "return_status": stats.get("return_status", ""), "solver_iterations": stats.get("iter_count"),
+                "return_status": stats.get("return_status", ""),
+                "solver_iterations": stats.get("iter_count"),
                 "iterations_per_solve": [r[3].get("iter_count") for r in runs],
             },
         )
@@ -549,4 +585,3 @@ class Trajopt(Method):
         offsets = np.cumsum([0] + [len(s) for s in task.sequences])
         y0 = task.plant.fk(x0)
         return [{(j, i): task.sequences[j].steps[i].assigned(y0[offsets[j] + i]) for j, i in buttons}]
-

@@ -91,16 +91,13 @@ class Articulation:
         return cls(("asin",) * dof, (1.0,) * dof, (0.0,) * dof)
 
     @classmethod
-    def linear_from_limits(
-        cls, lower_q: Sequence[float], upper_q: Sequence[float]
-    ) -> Articulation:
+    def linear_from_limits(cls, lower_q: Sequence[float], upper_q: Sequence[float]) -> Articulation:
         """Linear units mapping x in [-1, 1] onto the joint interval [lower_q, upper_q]."""
         lower = np.atleast_1d(np.asarray(lower_q, dtype=float))
         upper = np.atleast_1d(np.asarray(upper_q, dtype=float))
         if lower.shape != upper.shape or not np.all(lower < upper):
             raise RobotError(
-                f"joint limits need lower < upper, unit by unit; got lower {lower.tolist()} "
-                f"and upper {upper.tolist()}."
+                f"joint limits need lower < upper, unit by unit; got lower {lower.tolist()} and upper {upper.tolist()}."
             )
         return cls.linear(0.5 * (upper - lower), 0.5 * (upper + lower))
 
@@ -122,9 +119,7 @@ class Articulation:
 
     # ------------------------------------------------------------------------------------ NumPy
 
-    def joint_limits(
-        self, lower_x: np.ndarray, upper_x: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def joint_limits(self, lower_x: np.ndarray, upper_x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint interval (lower_q, upper_q) onto which the box [lower_x, upper_x] maps.
 
         Each map is monotonic, so the interval's ends are the images of the box's ends, swapped
@@ -146,8 +141,7 @@ class Articulation:
             if outside.any():
                 first = tuple(np.argwhere(outside)[0])
                 raise RobotError(
-                    f"articulatory unit {first[-1]} is asin-coded, so it must lie in [-1, 1]; "
-                    f"got {x[first]:.12g}."
+                    f"articulatory unit {first[-1]} is asin-coded, so it must lie in [-1, 1]; got {x[first]:.12g}."
                 )
         f = np.where(self._asin_mask, np.arcsin(np.minimum(np.maximum(x, -1.0), 1.0)), x)  # = np.clip, faster
         return self._offset + self._scale * f

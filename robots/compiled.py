@@ -79,9 +79,14 @@ def kinematics(model: Planar, articulation: Articulation) -> Kinematics:
         endpoint_translation=np.array([e.translation for e in endpoints], dtype=float).reshape(-1, 3),
         coords=np.array(model.program.coords, dtype=np.int64),
         asin=np.array([kind == "asin" for kind in articulation.kinds], dtype=bool),
-        sine_coded=np.array([i in turning and kind == "asin" and abs(scale) == 1.0 and offset == 0.0
-                             for i, (kind, scale, offset)
-                             in enumerate(zip(articulation.kinds, articulation.scale, articulation.offset))]),
+        sine_coded=np.array(
+            [
+                i in turning and kind == "asin" and abs(scale) == 1.0 and offset == 0.0
+                for i, (kind, scale, offset) in enumerate(
+                    zip(articulation.kinds, articulation.scale, articulation.offset)
+                )
+            ]
+        ),
         scale=np.array(articulation.scale, dtype=float),
         offset=np.array(articulation.offset, dtype=float),
     )
@@ -95,8 +100,9 @@ def scratch(k: Kinematics) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def fk_jacobian(k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, poses: np.ndarray,
-                units: np.ndarray) -> None:
+def fk_jacobian(
+    k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, poses: np.ndarray, units: np.ndarray
+) -> None:
     """``y = c(x)`` into ``y`` (target_dim,) and ``dy/dx`` into ``J`` (target_dim, dof) at the
     posture ``x`` (dof,), articulatory units within [-1, 1]; ``poses`` and ``units`` are work
     arrays (:func:`scratch`).
@@ -109,8 +115,23 @@ def fk_jacobian(k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, pose
     (linear units) or ``scale / sqrt(1 - x^2)`` (asin units, x clipped to
     :data:`robots.articulation.DERIVATIVE_CLIP`).
     """
-    (parent, translation, turn_cos, turn_sin, revolute, sign, axis, q_index, endpoint_parent,
-     endpoint_translation, coords, asin, sine_coded, scale, offset) = k
+    (
+        parent,
+        translation,
+        turn_cos,
+        turn_sin,
+        revolute,
+        sign,
+        axis,
+        q_index,
+        endpoint_parent,
+        endpoint_translation,
+        coords,
+        asin,
+        sine_coded,
+        scale,
+        offset,
+    ) = k
     q, dq = units[0], units[1]
     for i in range(x.shape[0]):
         if asin[i]:
@@ -174,4 +195,3 @@ def fk_jacobian(k: Kinematics, x: np.ndarray, y: np.ndarray, J: np.ndarray, pose
                 axis = coords[r]
                 J[e * width + r, qi] = (dx if axis == 0 else (dy if axis == 1 else dz)) * dq[qi]
             j = parent[j]
-

@@ -128,10 +128,7 @@ def compile_model(model: pin.Model, frame_ids: Sequence[int], coords: Sequence[i
             )
         )
         step_of[joint_id] = len(joints) - 1
-    endpoints = tuple(
-        Endpoint(step_of[frame.parentJoint], np.array(frame.placement.translation))
-        for frame in frames
-    )
+    endpoints = tuple(Endpoint(step_of[frame.parentJoint], np.array(frame.placement.translation)) for frame in frames)
     return Program(tuple(joints), endpoints, tuple(coords))
 
 

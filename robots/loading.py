@@ -26,9 +26,7 @@ def load(name: str) -> Robot:
     try:
         builder = BUILDERS[name]
     except KeyError:
-        raise RobotError(
-            f"there is no robot {name!r}; the robots are: {', '.join(available())}."
-        ) from None
+        raise RobotError(f"there is no robot {name!r}; the robots are: {', '.join(available())}.") from None
     return builder()
 
 

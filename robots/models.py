@@ -49,9 +49,7 @@ def manipulator_2() -> Robot:
     base = _base(model)
     _arm(model, base, "arm_a", [0.2, 0.2], pin.SE3.Identity(), "tip_a")
     _arm(model, base, "arm_b", [0.2, 0.2], HALF_TURN, "tip_b")
-    return Robot(
-        model, ("tip_a", "tip_b"), "xy", Articulation.concatenate(BASE, Articulation.asin(4))
-    )
+    return Robot(model, ("tip_a", "tip_b"), "xy", Articulation.concatenate(BASE, Articulation.asin(4)))
 
 
 def planar_2link() -> Robot:
@@ -64,9 +62,7 @@ def planar_2link() -> Robot:
     """
     model = _model("planar-2link")
     _arm(model, 0, "joint", [0.5, 0.4], pin.SE3.Identity(), "tip")
-    articulation = Articulation.concatenate(
-        Articulation.asin(1), Articulation.linear([np.pi / 4], np.pi / 4)
-    )
+    articulation = Articulation.concatenate(Articulation.asin(1), Articulation.linear([np.pi / 4], np.pi / 4))
     return Robot(model, ("tip",), "xy", articulation)
 
 

@@ -67,8 +67,7 @@ class Robot:
         check_joints(model)
         if articulation.dof != model.nq:
             raise RobotError(
-                f"the articulation has {articulation.dof} units but the model has {model.nq} "
-                "joint coordinates."
+                f"the articulation has {articulation.dof} units but the model has {model.nq} joint coordinates."
             )
         distinct = isinstance(coords, str) and len(set(coords)) == len(coords) > 0
         if not distinct or not set(coords) <= set(AXES):
@@ -85,9 +84,7 @@ class Robot:
         self.frames: tuple[str, ...] = frames
         self.coords: str = coords
         self.articulation: Articulation = articulation
-        self.model.lowerPositionLimit, self.model.upperPositionLimit = articulation.joint_limits(
-            self.lower, self.upper
-        )
+        self.model.lowerPositionLimit, self.model.upperPositionLimit = articulation.joint_limits(self.lower, self.upper)
         self._data = self.model.createData()
         self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
         self._axes = [AXES.index(c) for c in coords]
@@ -103,9 +100,7 @@ class Robot:
         self._casadi_joint_fk: casadi.Function | None = None
 
     def __repr__(self) -> str:
-        return (
-            f"Robot({self.name!r}, dof={self.dof}, frames={self.frames}, coords={self.coords!r})"
-        )
+        return f"Robot({self.name!r}, dof={self.dof}, frames={self.frames}, coords={self.coords!r})"
 
     # ------------------------------------------------------------------------------- dimensions
 

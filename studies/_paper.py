@@ -30,8 +30,9 @@ def learner(quick: bool, **params) -> Method:
     return make("sequential-network", **params)
 
 
-def learn(task: Task, seeds: list[int], quick: bool, method: Method | None = None,
-          **params) -> tuple[Method, list[Solution], list[Metrics]]:
+def learn(
+    task: Task, seeds: list[int], quick: bool, method: Method | None = None, **params
+) -> tuple[Method, list[Solution], list[Metrics]]:
     """Learn ``task`` with one network per seed (on ``method`` if given, e.g. to warm-start);
     returns the method (holding the learned networks), the solutions and their metrics."""
     method = method or learner(quick, **params)
@@ -123,8 +124,13 @@ def trial_postures(solution: Solution, sequence: int = 0) -> dict[int, np.ndarra
     return {r.iteration: r.x[sequence] for r in trial_records(solution) if r.x[sequence] is not None}
 
 
-def draw_error_bands(ax, curves: dict[str, list[np.ndarray]], tolerance: float, xlabel: str = "learning trial",
-                     mark: tuple[int, str] | None = None) -> None:
+def draw_error_bands(
+    ax,
+    curves: dict[str, list[np.ndarray]],
+    tolerance: float,
+    xlabel: str = "learning trial",
+    mark: tuple[int, str] | None = None,
+) -> None:
     """Per label, the median over seeds of learning-error curves with their inter-quartile band
     (:func:`median_band`), on log axes, with the task's tolerance and an optional marked trial
     ``(trial, label)``."""

@@ -105,15 +105,18 @@ RULE = Rule(
         "step error on trial 5 within 3 x the tolerance, 0.03). Supported if both hold at every shift; partly "
         "supported if both hold at one shift, or learning time decreases at every shift; not supported otherwise. "
         "On the paper's setting (PAPER: steepest descent, momentum 0).",
-        _reading),
+        _reading,
+    ),
     stricter=Reading(
         "at every shift the system has found a solution on trial 5 (median error within the tolerance, 0.01) and "
         "at least 0.8 of the seeds learn in fewer trials than from scratch; partly supported if our reading supports",
-        _stricter),
+        _stricter,
+    ),
     looser=Reading(
         "at some shift learning time decreases and the median error on trial 5 is within 10 x the tolerance (0.1); "
         "partly supported if learning time decreases at some shift",
-        _looser),
+        _looser,
+    ),
 )
 """Written from the paper's words before the runs of issue 16: "learning time for the second
 sequence should decrease ... After only 5 learning trials on the second sequence, the system has
@@ -133,8 +136,12 @@ def shifted_task(shift: float) -> Task:
     first = load_task("cyclic-square")
     (sequence,) = first.sequences
     steps = tuple(TargetConstraint.build(step.target - np.array([0.0, shift])) for step in sequence.steps)
-    return replace(first, name=f"cyclic-square down {shift:g}", description=f"cyclic-square moved by (0, -{shift:g})",
-                   sequences=(Sequence("ccw-shifted", steps, sequence.cyclic),))
+    return replace(
+        first,
+        name=f"cyclic-square down {shift:g}",
+        description=f"cyclic-square moved by (0, -{shift:g})",
+        sequences=(Sequence("ccw-shifted", steps, sequence.cyclic),),
+    )
 
 
 QUICK = {"trials": 300, "patience": 300}
@@ -178,18 +185,25 @@ def learning_measures(task: Task, solution) -> tuple[np.ndarray, float]:
     return np.array([curve[min(t, len(curve)) - 1] for t in range(1, CURVE + 1)]), first
 
 
-def condition_rows(task: Task, shift: float, momentum: float, start: str, seeds: list[int],
-                   solutions, first_trials) -> pd.DataFrame:
+def condition_rows(
+    task: Task, shift: float, momentum: float, start: str, seeds: list[int], solutions, first_trials
+) -> pd.DataFrame:
     """One row per seed: the condition, the trials the network spent on cyclic-square before
     (``first_trials``, NaN from scratch), the trials to tolerance (NaN: not within the trials
     run), the trials run and the errors on trials 1 .. :data:`CURVE`."""
     measured = [learning_measures(task, s) for s in solutions]
     errors = np.array([curve for curve, _ in measured])
-    rows = pd.DataFrame({
-        "shift": shift, "momentum": momentum, "start": start, "seed": seeds, "trials_on_cyclic_square": first_trials,
-        "trials_to_tolerance": [first for _, first in measured],
-        "trials_run": [s.info["trials"] for s in solutions],
-    })
+    rows = pd.DataFrame(
+        {
+            "shift": shift,
+            "momentum": momentum,
+            "start": start,
+            "seed": seeds,
+            "trials_on_cyclic_square": first_trials,
+            "trials_to_tolerance": [first for _, first in measured],
+            "trials_run": [s.info["trials"] for s in solutions],
+        }
+    )
     return pd.concat([rows, pd.DataFrame(errors, columns=[f"error_trial_{t}" for t in range(1, CURVE + 1)])], axis=1)
 
 
@@ -205,8 +219,10 @@ def run_momentum(momentum: float, seeds: list[int], quick: bool) -> tuple[pd.Dat
         task = shifted_task(shift)
         warm[shift] = copy.deepcopy(method).solve_many(task, seeds)
         cold = learner(quick, **overrides(momentum, quick), **TO_TOLERANCE).solve_many(task, seeds)
-        frames += [condition_rows(task, shift, momentum, STARTS[0], seeds, warm[shift], first_trials),
-                   condition_rows(task, shift, momentum, STARTS[1], seeds, cold, np.nan)]
+        frames += [
+            condition_rows(task, shift, momentum, STARTS[0], seeds, warm[shift], first_trials),
+            condition_rows(task, shift, momentum, STARTS[1], seeds, cold, np.nan),
+        ]
     return pd.concat(frames, ignore_index=True), warm
 
 
@@ -224,8 +240,12 @@ def rule_numbers(rows: pd.DataFrame, momentum: float = 0.0) -> dict[str, float]:
         here = rows[(rows["shift"] == shift) & (rows.momentum == momentum)]
         warm, cold = here[here.start == STARTS[0]], here[here.start == STARTS[1]]
         warm_t, cold_t = _reached(warm.trials_to_tolerance), _reached(cold.trials_to_tolerance)
-        measured = {"error": warm[f"error_trial_{AFTER}"].median(), "warm": np.median(warm_t),
-                    "scratch": np.median(cold_t), "faster": np.mean(warm_t < cold_t)}
+        measured = {
+            "error": warm[f"error_trial_{AFTER}"].median(),
+            "warm": np.median(warm_t),
+            "scratch": np.median(cold_t),
+            "faster": np.mean(warm_t < cold_t),
+        }
         numbers |= {NUMBERS[name].format(shift): float(value) for name, value in measured.items()}
     return numbers
 
@@ -242,13 +262,18 @@ def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
     table = []
     for (momentum, shift), group in rows.groupby(["momentum", "shift"], sort=False):
         warm, cold = group[group.start == STARTS[0]], group[group.start == STARTS[1]]
-        row = {"momentum": momentum, "shift": shift,
-               "trials on cyclic-square (median)": float(warm.trials_on_cyclic_square.median())}
+        row = {
+            "momentum": momentum,
+            "shift": shift,
+            "trials on cyclic-square (median)": float(warm.trials_on_cyclic_square.median()),
+        }
         row |= {f"error, trial {t}": float(warm[f"error_trial_{t}"].median()) for t in TABLED}
         row |= {f"from scratch: error, trial {AFTER}": float(cold[f"error_trial_{AFTER}"].median())}
         for name, runs in (("", warm), ("from scratch: ", cold)):
-            row |= {f"{name}trials to tolerance": float(np.median(_reached(runs.trials_to_tolerance))),
-                    f"{name}seeds reaching it": int(runs.trials_to_tolerance.notna().sum())}
+            row |= {
+                f"{name}trials to tolerance": float(np.median(_reached(runs.trials_to_tolerance))),
+                f"{name}seeds reaching it": int(runs.trials_to_tolerance.notna().sum()),
+            }
         row["share faster"] = number(rule_numbers(rows, momentum), "faster", shift)
         table.append(row)
     return pd.DataFrame(table)
@@ -267,8 +292,9 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         here = paper[paper["shift"] == shift]
         warm_rows, cold_rows = here[here.start == STARTS[0]], here[here.start == STARTS[1]]
         measures += [
-            Measure.of(f"error on trial {AFTER}, shift {shift:g}, after cyclic-square",
-                       warm_rows[f"error_trial_{AFTER}"]),
+            Measure.of(
+                f"error on trial {AFTER}, shift {shift:g}, after cyclic-square", warm_rows[f"error_trial_{AFTER}"]
+            ),
             Measure.of(f"error on trial {AFTER}, shift {shift:g}, from scratch", cold_rows[f"error_trial_{AFTER}"]),
             Measure.of(f"trials to tolerance, shift {shift:g}, after cyclic-square", warm_rows.trials_to_tolerance),
             Measure.of(f"trials to tolerance, shift {shift:g}, from scratch", cold_rows.trials_to_tolerance),
@@ -279,17 +305,32 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     furthest = table[table["shift"] == max(SHIFTS)].set_index("momentum")
     by_momentum = ", ".join(f"{furthest.loc[m, f'error, trial {AFTER}']:.3f} at momentum {m:g}" for m in momenta(quick))
     readings = "; ".join(f"momentum {m:g}: {RULE.reading.judge(rule_numbers(rows, m))}" for m in momenta(quick)[1:])
-    verdict = (f"On the paper's setting (steepest descent), after cyclic-square, the median error on trial {AFTER} "
-               f"of the square shifted down by {', '.join(f'{s:g}' for s in SHIFTS)} is {errors} ('nearly': within "
-               f"{NEARLY * TOLERANCE:g}); trials to tolerance {trials} from scratch (medians). At shift "
-               f"{max(SHIFTS):g} the error on trial {AFTER} is {by_momentum} (the reading's verdict with {readings}).")
+    verdict = (
+        f"On the paper's setting (steepest descent), after cyclic-square, the median error on trial {AFTER} "
+        f"of the square shifted down by {', '.join(f'{s:g}' for s in SHIFTS)} is {errors} ('nearly': within "
+        f"{NEARLY * TOLERANCE:g}); trials to tolerance {trials} from scratch (medians). At shift "
+        f"{max(SHIFTS):g} the error on trial {AFTER} is {by_momentum} (the reading's verdict with {readings})."
+    )
     faster = sum(_faster(numbers, s) for s in SHIFTS)
-    headline = (f"trial-{AFTER} error {errors} at shifts {', '.join(f'{s:g}' for s in SHIFTS)} ('nearly' "
-                f"{NEARLY * TOLERANCE:g}); faster than scratch at {faster}/{len(SHIFTS)}")
-    params = {"learner, paper's setting": learner(quick, **overrides(0.0, quick)).param_dict(),
-              "on the shifted squares": TO_TOLERANCE, "momentum ablations": {"momentum": list(momenta(quick)[1:])}}
-    return Finding(measures, verdict, headline, rows, figure_data(rows, warm[0.0], seeds, momenta(quick)),
-                   numbers=numbers, ablations=table, params=params)
+    headline = (
+        f"trial-{AFTER} error {errors} at shifts {', '.join(f'{s:g}' for s in SHIFTS)} ('nearly' "
+        f"{NEARLY * TOLERANCE:g}); faster than scratch at {faster}/{len(SHIFTS)}"
+    )
+    params = {
+        "learner, paper's setting": learner(quick, **overrides(0.0, quick)).param_dict(),
+        "on the shifted squares": TO_TOLERANCE,
+        "momentum ablations": {"momentum": list(momenta(quick)[1:])},
+    }
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        figure_data(rows, warm[0.0], seeds, momenta(quick)),
+        numbers=numbers,
+        ablations=table,
+        params=params,
+    )
 
 
 def figure_data(rows: pd.DataFrame, warm: dict, seeds: list[int], run: tuple[float, ...]) -> dict[str, np.ndarray]:
@@ -308,11 +349,28 @@ def figure_data(rows: pd.DataFrame, warm: dict, seeds: list[int], run: tuple[flo
         which.append(words)
         error.append(error_after(task, warm[shift][k], trial[-1]))
     columns = [f"error_trial_{t}" for t in range(1, CURVE + 1)]
-    curves = np.array([[[rows[(rows.momentum == m) & (rows["shift"] == s) & (rows.start == start)][columns].to_numpy()
-                         for start in STARTS] for s in SHIFTS] for m in run])
-    return {"shifts": np.array(SHIFTS), "momenta": np.array(run), "starts": np.array(STARTS),
-            "postures": np.array(postures), "which": np.array(which), "trial": np.array(trial),
-            "error": np.array(error), "curves": curves}
+    curves = np.array(
+        [
+            [
+                [
+                    rows[(rows.momentum == m) & (rows["shift"] == s) & (rows.start == start)][columns].to_numpy()
+                    for start in STARTS
+                ]
+                for s in SHIFTS
+            ]
+            for m in run
+        ]
+    )
+    return {
+        "shifts": np.array(SHIFTS),
+        "momenta": np.array(run),
+        "starts": np.array(STARTS),
+        "postures": np.array(postures),
+        "which": np.array(which),
+        "trial": np.array(trial),
+        "error": np.array(error),
+        "curves": curves,
+    }
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -324,15 +382,25 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     axes = figure.subplots(2, len(shifts))
     for c, shift in enumerate(shifts):
         task = shifted_task(shift)
-        draw_sequence(axes[0, c], task, task.sequences[0], data["postures"][c],
-                      f"shift {shift:g}, trial {data['trial'][c]}: error {data['error'][c]:.3f}")
+        draw_sequence(
+            axes[0, c],
+            task,
+            task.sequences[0],
+            data["postures"][c],
+            f"shift {shift:g}, trial {data['trial'][c]}: error {data['error'][c]:.3f}",
+        )
         axes[0, c].text(0.02, 0.02, str(data["which"][c]), transform=axes[0, c].transAxes, fontsize=6, wrap=True)
         ax = axes[1, c]
         trials = np.arange(1, data["curves"].shape[-1] + 1)
         for m, momentum in enumerate(data["momenta"]):
             for start, style in zip(range(len(data["starts"])), ("-", "--")):
-                ax.plot(trials, np.median(data["curves"][m, c, start], axis=0), style, color=f"C{m}",
-                        label=f"momentum {momentum:g}, {data['starts'][start]}")
+                ax.plot(
+                    trials,
+                    np.median(data["curves"][m, c, start], axis=0),
+                    style,
+                    color=f"C{m}",
+                    label=f"momentum {momentum:g}, {data['starts'][start]}",
+                )
         ax.axhline(NEARLY * TOLERANCE, color="crimson", ls=":", label=f"'nearly': {NEARLY:g} x tolerance")
         ax.axhline(TOLERANCE, color="k", ls=":", label="tolerance")
         ax.axvline(AFTER, color="grey", lw=0.8)
@@ -343,8 +411,11 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         ax.grid(alpha=0.3)
     handles, labels = axes[1, 0].get_legend_handles_labels()
     figure.legend(handles, labels, fontsize=7, loc="outside lower center", ncol=4)
-    figure.suptitle("Figure 10: learning a shifted sequence after cyclic-square (top: paper's setting, the seed of "
-                    "median error on trial 5)", fontsize=10)
+    figure.suptitle(
+        "Figure 10: learning a shifted sequence after cyclic-square (top: paper's setting, the seed of "
+        "median error on trial 5)",
+        fontsize=10,
+    )
     return save_figure(figure, figures / "fig10_shifted")
 
 
@@ -352,11 +423,11 @@ STUDY = PaperStudy(
     name="paper-fig10",
     figure="Fig. 10",
     claim="It was expected that the previous learning should generalize, so that learning time for the "
-          "second sequence should decrease ... After only 5 learning trials on the second sequence, the "
-          "system has nearly found a solution.",
+    "second sequence should decrease ... After only 5 learning trials on the second sequence, the "
+    "system has nearly found a solution.",
     short_claim="Earlier learning generalises: after 5 trials a shifted sequence is nearly solved.",
     measured="error on trials 1-20 and trials to tolerance on the square shifted down by 0.05, 0.1 and 0.2, after "
-             "cyclic-square and from scratch, with momentum 0 (the paper's steepest descent), 0.5 and 0.9",
+    "cyclic-square and from scratch, with momentum 0 (the paper's steepest descent), 0.5 and 0.9",
     reproduce=reproduce,
     draw=draw,
     ablations=(

@@ -77,16 +77,19 @@ RULE = Rule(
         "the smoothness constraint makes the difference; partly supported if at least 0.2 of the seeds coarticulate "
         "or half do without the margin over kappa = 0; not supported otherwise. On the paper's setting (PAPER: "
         "steepest descent, per-pass updates).",
-        _coarticulation),
+        _coarticulation,
+    ),
     stricter=Reading(
         "'Because of' as a counterfactual: at least 0.8 of the seeds coarticulate and with kappa = 0 the postures "
         "at the shared button are the same (median distance over the seeds satisfying both at most 0.1); partly "
         "supported if at least half coarticulate",
-        _literal),
+        _literal,
+    ),
     looser=Reading(
         "The solutions are different, whatever the cause: at least half of the seeds satisfy both lines with "
         "postures more than 0.1 apart at the shared button (0.2 of them: partly supported)",
-        _different),
+        _different,
+    ),
 )
 """Written from the paper's words before the runs of issue 16: "because of the smoothness
 constraint, the inverse kinematic solutions found by the network are different in the two
@@ -166,13 +169,19 @@ def condition_rows(task: Task, name: str, seeds: list[int], solutions, metrics) 
     button, the two swap raises and whether the seed coarticulates (satisfied, more than
     :data:`DIFFERENT` apart, both raises positive)."""
     raises = np.array([swap_raises(task, s.x) for s in solutions]).reshape(len(seeds), 2)
-    rows = pd.DataFrame({
-        "condition": name, "seed": seeds, "satisfied": [m.satisfied for m in metrics],
-        "trials_run": [s.info["trials"] for s in solutions],
-        "shared_distance": [shared_distance(task, s.x) for s in solutions],
-        "swap_raise_a": raises[:, 0], "swap_raise_b": raises[:, 1],
-        "max_error": [m.max_error for m in metrics], "smoothness": [m.smoothness for m in metrics],
-    })
+    rows = pd.DataFrame(
+        {
+            "condition": name,
+            "seed": seeds,
+            "satisfied": [m.satisfied for m in metrics],
+            "trials_run": [s.info["trials"] for s in solutions],
+            "shared_distance": [shared_distance(task, s.x) for s in solutions],
+            "swap_raise_a": raises[:, 0],
+            "swap_raise_b": raises[:, 1],
+            "max_error": [m.max_error for m in metrics],
+            "smoothness": [m.smoothness for m in metrics],
+        }
+    )
     rows["different"] = rows.satisfied & (rows.shared_distance > DIFFERENT)
     rows["coarticulates"] = rows.different & (rows.swap_raise_a > 0) & (rows.swap_raise_b > 0)
     return rows
@@ -182,10 +191,12 @@ def rule_numbers(rows: pd.DataFrame, setting: str) -> dict[str, float]:
     """What :data:`RULE` reads, for ``setting`` (its condition with smoothness and its kappa = 0)."""
     smooth, flat = rows[rows.condition == setting], rows[rows.condition == f"{setting}, kappa = 0"]
     flat_distance = flat.shared_distance[flat.satisfied]
-    return {"share coarticulating": float(smooth.coarticulates.mean()),
-            "share coarticulating, kappa = 0": float(flat.coarticulates.mean()),
-            "share different": float(smooth.different.mean()),
-            "median distance, kappa = 0": float(np.median(flat_distance)) if len(flat_distance) else np.nan}
+    return {
+        "share coarticulating": float(smooth.coarticulates.mean()),
+        "share coarticulating, kappa = 0": float(flat.coarticulates.mean()),
+        "share different": float(smooth.different.mean()),
+        "median distance, kappa = 0": float(np.median(flat_distance)) if len(flat_distance) else np.nan,
+    }
 
 
 def _distances_text(group: pd.DataFrame) -> str:
@@ -201,17 +212,25 @@ def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
     for name, group in rows.groupby("condition", sort=False):
         setting, kappa = CONDITIONS[name]
         satisfied = group[group.satisfied]
-        table.append({
-            "condition": name, "setting": setting, "kappa": kappa_of(name),
-            "trials run (median)": float(group.trials_run.median()), "satisfied": int(group.satisfied.sum()),
-            "different (> 0.1)": int(group.different.sum()), "coarticulating": int(group.coarticulates.sum()),
-            "median distance, satisfied": float(satisfied.shared_distance.median()) if len(satisfied) else np.nan,
-            "distance per seed ((unsatisfied))": _distances_text(group),
-            "median smaller swap raise, satisfied": float(np.minimum(satisfied.swap_raise_a,
-                                                                     satisfied.swap_raise_b).median())
-            if len(satisfied) else np.nan,
-            "verdict by the reading": RULE.reading.judge(rule_numbers(rows, setting)) if kappa is None else "",
-        })
+        table.append(
+            {
+                "condition": name,
+                "setting": setting,
+                "kappa": kappa_of(name),
+                "trials run (median)": float(group.trials_run.median()),
+                "satisfied": int(group.satisfied.sum()),
+                "different (> 0.1)": int(group.different.sum()),
+                "coarticulating": int(group.coarticulates.sum()),
+                "median distance, satisfied": float(satisfied.shared_distance.median()) if len(satisfied) else np.nan,
+                "distance per seed ((unsatisfied))": _distances_text(group),
+                "median smaller swap raise, satisfied": float(
+                    np.minimum(satisfied.swap_raise_a, satisfied.swap_raise_b).median()
+                )
+                if len(satisfied)
+                else np.nan,
+                "verdict by the reading": RULE.reading.judge(rule_numbers(rows, setting)) if kappa is None else "",
+            }
+        )
     return pd.DataFrame(table)
 
 
@@ -232,32 +251,53 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     measures = [
         Measure.share("both lines satisfied (paper's setting)", paper.satisfied),
         Measure.of("trials run (paper's setting)", paper.trials_run),
-        Measure.of("articulatory distance between the postures at (0.3, 0), seeds satisfying both",
-                   paper.shared_distance.where(paper.satisfied), optimum=trajopt_distance),
-        Measure.of("smaller swap raise of the two lines (articulatory units squared), seeds satisfying both",
-                   np.minimum(paper.swap_raise_a, paper.swap_raise_b).where(paper.satisfied)),
+        Measure.of(
+            "articulatory distance between the postures at (0.3, 0), seeds satisfying both",
+            paper.shared_distance.where(paper.satisfied),
+            optimum=trajopt_distance,
+        ),
+        Measure.of(
+            "smaller swap raise of the two lines (articulatory units squared), seeds satisfying both",
+            np.minimum(paper.swap_raise_a, paper.swap_raise_b).where(paper.satisfied),
+        ),
         Measure.share("coarticulating (satisfied, > 0.1 apart, own postures fit better)", paper.coarticulates),
         Measure.share("coarticulating with kappa = 0", rows[rows.condition == "paper, kappa = 0"].coarticulates),
         Measure.of("smoothness of the recall", paper.smoothness, optimum=best.metrics.smoothness),
     ]
     table = ablations.set_index("condition")
-    verdict = (f"On the paper's setting {int(paper.satisfied.sum())} of {len(seeds)} seeds satisfy both lines in "
-               f"{paper.trials_run.median():.0f} trials (median), {int(paper.coarticulates.sum())} coarticulate "
-               f"(postures more than {DIFFERENT} apart, each fitting its own line better), "
-               f"{table.loc['paper, kappa = 0', 'coarticulating']} with kappa = 0. On the defaults "
-               f"{table.loc['defaults', 'satisfied']} satisfy, {table.loc['defaults', 'coarticulating']} coarticulate "
-               f"and {table.loc['defaults, kappa = 0', 'coarticulating']} with kappa = 0, whose postures are "
-               f"{table.loc['defaults, kappa = 0', 'median distance, satisfied']:.3f} apart against "
-               f"{table.loc['defaults', 'median distance, satisfied']:.3f} (medians over the satisfied; the "
-               f"reading's verdict there: {table.loc['defaults', 'verdict by the reading']}). Trajopt's "
-               f"optimum: {trajopt_distance:.3f} apart.")
-    headline = (f"{int(paper.coarticulates.sum())}/{len(seeds)} coarticulate, {int(paper.satisfied.sum())} satisfied "
-                f"(paper's setting); defaults {table.loc['defaults', 'coarticulating']}, kappa = 0 "
-                f"{table.loc['defaults, kappa = 0', 'coarticulating']}")
-    params = {"paper": SETTINGS["paper"], "defaults": {}, "kappa = 0": {"lambda_gain": 0.0},
-              "learner, paper's setting": learner(quick, **condition_overrides("paper", quick)).param_dict()}
-    return Finding(measures, verdict, headline, rows, figure_data(task, seeds, rows, runs["paper"], best),
-                   numbers=numbers, ablations=ablations, params=params)
+    verdict = (
+        f"On the paper's setting {int(paper.satisfied.sum())} of {len(seeds)} seeds satisfy both lines in "
+        f"{paper.trials_run.median():.0f} trials (median), {int(paper.coarticulates.sum())} coarticulate "
+        f"(postures more than {DIFFERENT} apart, each fitting its own line better), "
+        f"{table.loc['paper, kappa = 0', 'coarticulating']} with kappa = 0. On the defaults "
+        f"{table.loc['defaults', 'satisfied']} satisfy, {table.loc['defaults', 'coarticulating']} coarticulate "
+        f"and {table.loc['defaults, kappa = 0', 'coarticulating']} with kappa = 0, whose postures are "
+        f"{table.loc['defaults, kappa = 0', 'median distance, satisfied']:.3f} apart against "
+        f"{table.loc['defaults', 'median distance, satisfied']:.3f} (medians over the satisfied; the "
+        f"reading's verdict there: {table.loc['defaults', 'verdict by the reading']}). Trajopt's "
+        f"optimum: {trajopt_distance:.3f} apart."
+    )
+    headline = (
+        f"{int(paper.coarticulates.sum())}/{len(seeds)} coarticulate, {int(paper.satisfied.sum())} satisfied "
+        f"(paper's setting); defaults {table.loc['defaults', 'coarticulating']}, kappa = 0 "
+        f"{table.loc['defaults, kappa = 0', 'coarticulating']}"
+    )
+    params = {
+        "paper": SETTINGS["paper"],
+        "defaults": {},
+        "kappa = 0": {"lambda_gain": 0.0},
+        "learner, paper's setting": learner(quick, **condition_overrides("paper", quick)).param_dict(),
+    }
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        figure_data(task, seeds, rows, runs["paper"], best),
+        numbers=numbers,
+        ablations=ablations,
+        params=params,
+    )
 
 
 def figure_data(task: Task, seeds: list[int], rows: pd.DataFrame, solutions, best) -> dict[str, np.ndarray]:
@@ -267,22 +307,33 @@ def figure_data(task: Task, seeds: list[int], rows: pd.DataFrame, solutions, bes
     (conditions x seeds, in the order of ``conditions``)."""
     paper = rows[rows.condition == "paper"]
     if paper.satisfied.any():
-        shown, which = shown_seed(paper.shared_distance.where(paper.satisfied), seeds,
-                                  "the distance over the seeds satisfying both")
+        shown, which = shown_seed(
+            paper.shared_distance.where(paper.satisfied), seeds, "the distance over the seeds satisfying both"
+        )
     else:
         shown, which = shown_seed(paper.shared_distance, seeds, "the distance over all seeds (none satisfies both)")
-    grid = {column: np.stack([rows[rows.condition == name][column].to_numpy() for name in CONDITIONS])
-            for column in ("shared_distance", "satisfied", "coarticulates")}
-    smaller = np.stack([np.minimum(*(rows[rows.condition == name][c].to_numpy() for c in ("swap_raise_a",
-                                                                                      "swap_raise_b")))
-                        for name in CONDITIONS])
-    return {"which": np.array(which), "distance": np.array(paper.shared_distance.iloc[shown]),
-            "trajopt_distance": np.array(shared_distance(task, best.solution.x)),
-            "conditions": np.array(list(CONDITIONS)), "distances": grid["shared_distance"],
-            "satisfied": grid["satisfied"].astype(bool), "coarticulates": grid["coarticulates"].astype(bool),
-            "smaller_swap_raise": smaller,
-            **{f"learner_{k}": np.asarray(x) for k, x in enumerate(solutions[shown].x)},
-            **{f"trajopt_{k}": np.asarray(x) for k, x in enumerate(best.solution.x)}}
+    grid = {
+        column: np.stack([rows[rows.condition == name][column].to_numpy() for name in CONDITIONS])
+        for column in ("shared_distance", "satisfied", "coarticulates")
+    }
+    smaller = np.stack(
+        [
+            np.minimum(*(rows[rows.condition == name][c].to_numpy() for c in ("swap_raise_a", "swap_raise_b")))
+            for name in CONDITIONS
+        ]
+    )
+    return {
+        "which": np.array(which),
+        "distance": np.array(paper.shared_distance.iloc[shown]),
+        "trajopt_distance": np.array(shared_distance(task, best.solution.x)),
+        "conditions": np.array(list(CONDITIONS)),
+        "distances": grid["shared_distance"],
+        "satisfied": grid["satisfied"].astype(bool),
+        "coarticulates": grid["coarticulates"].astype(bool),
+        "smaller_swap_raise": smaller,
+        **{f"learner_{k}": np.asarray(x) for k, x in enumerate(solutions[shown].x)},
+        **{f"trajopt_{k}": np.asarray(x) for k, x in enumerate(best.solution.x)},
+    }
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -301,17 +352,22 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         for ax, x in ((axes[k], learned), (axes[2 + k], best)):
             for line in task.plant.link_points(x[steps]):
                 ax.plot(line[:, 0], line[:, 1], "-", color="crimson", lw=2.4, alpha=0.8)
-    top.suptitle(f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {data['distance']:.3f} "
-                 f"apart by the learner, {data['trajopt_distance']:.3f} by trajopt\nlearner: {data['which']}",
-                 fontsize=10)
+    top.suptitle(
+        f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {data['distance']:.3f} "
+        f"apart by the learner, {data['trajopt_distance']:.3f} by trajopt\nlearner: {data['which']}",
+        fontsize=10,
+    )
     left, right = bottom.subplots(1, 2)
     _draw_per_seed(left, data, data["distances"], "distance |x_a - x_b| at the shared button", log=True)
     left.axhline(DIFFERENT, color="k", ls=":", label=f"different: > {DIFFERENT}")
     left.legend(fontsize=7, loc="lower right")
     _draw_per_seed(right, data, data["smaller_swap_raise"], "smaller swap raise of the two lines (units²)")
     right.axhline(0, color="k", ls=":")
-    bottom.suptitle("Every seed per condition: filled, both lines satisfied; ringed, coarticulating (satisfied, "
-                    "> 0.1 apart, each line's own posture fits its neighbours better)", fontsize=9)
+    bottom.suptitle(
+        "Every seed per condition: filled, both lines satisfied; ringed, coarticulating (satisfied, "
+        "> 0.1 apart, each line's own posture fits its neighbours better)",
+        fontsize=9,
+    )
     return save_figure(figure, figures / "fig11_12_lines")
 
 
@@ -337,12 +393,12 @@ STUDY = PaperStudy(
     name="paper-fig11-12",
     figure="Figs. 11-12",
     claim="the button at the medial position is at the same position in Cartesian space. However, "
-          "because of the smoothness constraint, the inverse kinematic solutions found by the network "
-          "are different in the two figures. This is an example of coarticulation",
+    "because of the smoothness constraint, the inverse kinematic solutions found by the network "
+    "are different in the two figures. This is an example of coarticulation",
     short_claim="One button in two contexts: smoothness gives different postures, coarticulation.",
     measured="per seed, to the stop condition or 6000 trials: both lines satisfied, the articulatory distance "
-             "between the two postures at the shared button, and the swap test (does each line's posture there fit "
-             "its own neighbours better than the other line's?); with and without the smoothness term",
+    "between the two postures at the shared button, and the swap test (does each line's posture there fit "
+    "its own neighbours better than the other line's?); with and without the smoothness term",
     reproduce=reproduce,
     draw=draw,
     ablations=(

@@ -71,11 +71,17 @@ RULE = Rule(
         "side of its learned position (median over seeds of the largest distance); partly supported if the "
         "in-between endpoints are between but the learned positions are not kept, or if >= 50% are between; "
         "otherwise not supported",
-        lambda n: _judge(n, BETWEEN, SHARE)),
-    stricter=Reading(f"as the reading with 0.1 x the length (0.04) in place of {BETWEEN} x, and >= {SHARE:.0%} "
-                     "in every seed", lambda n: _judge(n, 0.1, SHARE, every_seed=True)),
-    looser=Reading("as the reading with 0.5 x the length (0.2: nearer its own segment than the square's centre) "
-                   "and >= 75% between", lambda n: _judge(n, 0.5, 0.75)),
+        lambda n: _judge(n, BETWEEN, SHARE),
+    ),
+    stricter=Reading(
+        f"as the reading with 0.1 x the length (0.04) in place of {BETWEEN} x, and >= {SHARE:.0%} in every seed",
+        lambda n: _judge(n, 0.1, SHARE, every_seed=True),
+    ),
+    looser=Reading(
+        "as the reading with 0.5 x the length (0.2: nearer its own segment than the square's centre) "
+        "and >= 75% between",
+        lambda n: _judge(n, 0.5, 0.75),
+    ),
 )
 THRESHOLDS = (0.1, BETWEEN, 0.5)
 """The fractions of the segment's length the three readings count as between."""
@@ -102,8 +108,12 @@ def _variant(method, task, variant: str) -> np.ndarray:
     modulus to its fourth root too for ``phase / 4, r^(1/4)``."""
     dynamics = method.learned_.net.dynamics
     phase, radius = math.atan2(dynamics.xi, dynamics.mu), math.hypot(dynamics.mu, dynamics.xi)
-    return method.recall(task, n_steps=SPLIT * len(task.sequences[0]), phase=phase / SPLIT,
-                         radius=radius ** (1 / SPLIT) if "r^" in variant else None)[0]
+    return method.recall(
+        task,
+        n_steps=SPLIT * len(task.sequences[0]),
+        phase=phase / SPLIT,
+        radius=radius ** (1 / SPLIT) if "r^" in variant else None,
+    )[0]
 
 
 def _rows(task, seeds, metrics, learned_x, xs, side: float) -> pd.DataFrame:
@@ -116,19 +126,29 @@ def _rows(task, seeds, metrics, learned_x, xs, side: float) -> pd.DataFrame:
         kept = float(np.linalg.norm(points[::SPLIT] - learned, axis=1).max())
         distance, fraction, length = segment_offsets(points, learned)
         on = (fraction >= 0) & (fraction <= 1)
-        rows.append({"seed": seed, "learned_satisfied": metric.satisfied, "largest_distance_to_learned": kept,
-                     "largest_distance_to_learned_over_side": kept / side,
-                     "max_segment_distance": distance.max(), "mean_segment_distance": distance.mean(),
-                     **{f"share_between_{f:g}": float(np.mean(on & (distance <= f * length))) for f in THRESHOLDS}})
+        rows.append(
+            {
+                "seed": seed,
+                "learned_satisfied": metric.satisfied,
+                "largest_distance_to_learned": kept,
+                "largest_distance_to_learned_over_side": kept / side,
+                "max_segment_distance": distance.max(),
+                "mean_segment_distance": distance.mean(),
+                **{f"share_between_{f:g}": float(np.mean(on & (distance <= f * length))) for f in THRESHOLDS},
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def _numbers(rows: pd.DataFrame) -> dict[str, float]:
     """What the rule reads of one variant's table."""
-    return {"median largest distance to the learned positions / side":
-            float(rows.largest_distance_to_learned_over_side.median()),
-            **{f"median share between at {f:g}": float(rows[f"share_between_{f:g}"].median()) for f in THRESHOLDS},
-            **{f"least share between at {f:g}": float(rows[f"share_between_{f:g}"].min()) for f in THRESHOLDS}}
+    return {
+        "median largest distance to the learned positions / side": float(
+            rows.largest_distance_to_learned_over_side.median()
+        ),
+        **{f"median share between at {f:g}": float(rows[f"share_between_{f:g}"].median()) for f in THRESHOLDS},
+        **{f"least share between at {f:g}": float(rows[f"share_between_{f:g}"].min()) for f in THRESHOLDS},
+    }
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
@@ -146,39 +166,63 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     reading = (next(iter(LEARNERS)), VARIANTS[0])
     rows = tables[reading]
     numbers = _numbers(rows)
-    ablations = pd.DataFrame([{"networks": learner_name, "reparameterisation": variant,
-                               "seeds_satisfied_before": int(t.learned_satisfied.sum()),
-                               "median_largest_distance_to_learned": float(t.largest_distance_to_learned.median()),
-                               "median_max_segment_distance": float(t.max_segment_distance.median()),
-                               **{f"median_share_between_{f:g}": float(t[f"share_between_{f:g}"].median())
-                                  for f in THRESHOLDS},
-                               "verdict_of_the_reading": _judge(_numbers(t), BETWEEN, SHARE)}
-                              for (learner_name, variant), t in tables.items()])
+    ablations = pd.DataFrame(
+        [
+            {
+                "networks": learner_name,
+                "reparameterisation": variant,
+                "seeds_satisfied_before": int(t.learned_satisfied.sum()),
+                "median_largest_distance_to_learned": float(t.largest_distance_to_learned.median()),
+                "median_max_segment_distance": float(t.max_segment_distance.median()),
+                **{f"median_share_between_{f:g}": float(t[f"share_between_{f:g}"].median()) for f in THRESHOLDS},
+                "verdict_of_the_reading": _judge(_numbers(t), BETWEEN, SHARE),
+            }
+            for (learner_name, variant), t in tables.items()
+        ]
+    )
     measures = [
         Measure.share("ordinary recall satisfied (the learned positions)", rows.learned_satisfied),
         Measure.of("largest distance of every 4th output to its learned position", rows.largest_distance_to_learned),
         Measure.of("largest distance of an in-between endpoint to its segment", rows.max_segment_distance),
         Measure.of("mean distance of the in-between endpoints to their segments", rows.mean_segment_distance),
-        Measure.of(f"share of in-between endpoints between their learned positions ({BETWEEN} x the segment)",
-                   rows[f"share_between_{BETWEEN:g}"]),
+        Measure.of(
+            f"share of in-between endpoints between their learned positions ({BETWEEN} x the segment)",
+            rows[f"share_between_{BETWEEN:g}"],
+        ),
     ]
     share, kept = numbers[f"median share between at {BETWEEN:g}"], float(rows.largest_distance_to_learned.median())
     radius = ablations.set_index(["networks", "reparameterisation"]).loc[(reading[0], VARIANTS[1])]
-    verdict = (f"With the phase cut to a quarter and r unchanged, {share:.0%} of the in-between endpoints lie "
-               f"between their two learned positions (median over seeds; within {BETWEEN} x the segment, "
-               f"{BETWEEN * side:g} for the side {side:g}), at most {rows.max_segment_distance.median():.3f} from "
-               f"the segment; every fourth output lies within {kept:.3f} of its learned position. With r^(1/4) "
-               f"too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
-               f"{radius.median_largest_distance_to_learned:.3f}.")
-    headline = (f"phase / 4: {share:.0%} of in-between endpoints between learned positions, every 4th output "
-                f"{kept:.3f} off; with r^(1/4) {radius[f'median_share_between_{BETWEEN:g}']:.0%}")
+    verdict = (
+        f"With the phase cut to a quarter and r unchanged, {share:.0%} of the in-between endpoints lie "
+        f"between their two learned positions (median over seeds; within {BETWEEN} x the segment, "
+        f"{BETWEEN * side:g} for the side {side:g}), at most {rows.max_segment_distance.median():.3f} from "
+        f"the segment; every fourth output lies within {kept:.3f} of its learned position. With r^(1/4) "
+        f"too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
+        f"{radius.median_largest_distance_to_learned:.3f}."
+    )
+    headline = (
+        f"phase / 4: {share:.0%} of in-between endpoints between learned positions, every 4th output "
+        f"{kept:.3f} off; with r^(1/4) {radius[f'median_share_between_{BETWEEN:g}']:.0%}"
+    )
     k, which = shown_seed(rows.max_segment_distance, seeds, "the largest distance to a segment")
-    data = {"which": np.array(which),
-            **{f"{name}_{kind}": np.asarray(outputs[reading[0], variant][i][k])
-               for name, variant in zip(("phase", "radius"), VARIANTS)
-               for i, kind in enumerate(("learned", "postures"))}}
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations,
-                   params=setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]}))
+    data = {
+        "which": np.array(which),
+        **{
+            f"{name}_{kind}": np.asarray(outputs[reading[0], variant][i][k])
+            for name, variant in zip(("phase", "radius"), VARIANTS)
+            for i, kind in enumerate(("learned", "postures"))
+        },
+    }
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        ablations=ablations,
+        params=setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]}),
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -216,11 +260,11 @@ STUDY = PaperStudy(
     name="paper-fig13",
     figure="Fig. 13",
     claim="the weights mu and xi were modulated so as to change the phase angle by one-fourth. Also, the "
-          "state units were updated four times more frequently than the remainder of the network ... the "
-          "manipulator automatically interpolates between the learned positions.",
+    "state units were updated four times more frequently than the remainder of the network ... the "
+    "manipulator automatically interpolates between the learned positions.",
     short_claim="A quarter phase step makes the arm interpolate between learned positions.",
     measured="with a quarter of the phase over 16 outputs, r unchanged: the in-between endpoints' distance to the "
-             "segments joining the learned positions, and the learned positions kept",
+    "segments joining the learned positions, and the learned positions kept",
     reproduce=reproduce,
     draw=draw,
     ablations=("the modulus r^(1/4) as well as the phase / 4", "both on networks learned at the defaults"),

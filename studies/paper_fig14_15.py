@@ -82,8 +82,11 @@ def _holds(numbers: Mapping[str, float], feedback: str, reference: str, share: f
     cycle captures at least ``share`` of random starts; with two plans the present plan's cycle
     captures at least ``share`` and the absent plan's at most ``other``."""
     key = f"{feedback}_{reference}"
-    return (numbers[f"capture_one_plan_{key}"] >= share and numbers[f"capture_present_plan_{key}"] >= share
-            and numbers[f"capture_absent_plan_{key}"] <= other)
+    return (
+        numbers[f"capture_one_plan_{key}"] >= share
+        and numbers[f"capture_present_plan_{key}"] >= share
+        and numbers[f"capture_absent_plan_{key}"] <= other
+    )
 
 
 def _level(numbers: Mapping[str, float], conditions: list[tuple[str, str]]) -> str:
@@ -105,10 +108,12 @@ def _paper_reading(numbers: Mapping[str, float]) -> str:
     return level
 
 
-_CLAIM = (f"a random start is drawn in to a cycle when its cycle {CYCLES} lies within {CAPTURE} of it (every "
-          f"endpoint, best phase); supported when, with one plan, the learned cycle captures >= {SHARE:.0%} of "
-          f"random starts and, with two plans, the present plan's cycle >= {SHARE:.0%} and the absent plan's "
-          f"<= {OTHER:.0%} (medians over seeds; partly: {PART_SHARE:.0%} and {PART_OTHER:.0%})")
+_CLAIM = (
+    f"a random start is drawn in to a cycle when its cycle {CYCLES} lies within {CAPTURE} of it (every "
+    f"endpoint, best phase); supported when, with one plan, the learned cycle captures >= {SHARE:.0%} of "
+    f"random starts and, with two plans, the present plan's cycle >= {SHARE:.0%} and the absent plan's "
+    f"<= {OTHER:.0%} (medians over seeds; partly: {PART_SHARE:.0%} and {PART_OTHER:.0%})"
+)
 
 RULE = Rule(
     reading=Reading(
@@ -189,8 +194,9 @@ def _buttons(task: Task) -> np.ndarray:
 def _captured(last: np.ndarray, reference: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
     """Per network, the share of starts whose last cycle ``last`` (K, B, n, 2) is within
     :data:`CAPTURE` of its ``reference`` (B, n, 2); 0 where ``valid`` (B,) is false."""
-    hit = np.array([[cycle_match(last[k, b], reference[b]) <= CAPTURE for b in range(last.shape[1])]
-                    for k in range(len(last))])
+    hit = np.array(
+        [[cycle_match(last[k, b], reference[b]) <= CAPTURE for b in range(last.shape[1])] for k in range(len(last))]
+    )
     share = hit.mean(axis=0)
     return share if valid is None else np.where(valid, share, 0.0)
 
@@ -229,8 +235,9 @@ def _measure(protocol: str, seeds: list[int], quick: bool, starts: np.ndarray) -
             found[f"capture_one_plan_{key}"] = _captured(runs[0][:, :, -n:], *refs[reference])
             cycles, valid = refs2[reference]
             present = [_captured(runs2[j][:, :, -n:], cycles[j], None if valid is None else valid[j]) for j in range(2)]
-            absent = [_captured(runs2[j][:, :, -n:], cycles[1 - j], None if valid is None else valid[1 - j])
-                      for j in range(2)]
+            absent = [
+                _captured(runs2[j][:, :, -n:], cycles[1 - j], None if valid is None else valid[1 - j]) for j in range(2)
+            ]
             found[f"capture_present_plan_{key}"] = np.mean(present, axis=0)
             found[f"capture_absent_plan_{key}"] = np.mean(absent, axis=0)
         found[f"own_{feedback}"], found[f"runs_{feedback}"] = own[0], runs[0]
@@ -246,12 +253,17 @@ def _by_cycle(runs: np.ndarray, buttons: np.ndarray) -> np.ndarray:
     ``runs`` (K, B, T, 2)."""
     n = len(buttons)
     K, B = runs.shape[:2]
-    return np.array([[[cycle_match(runs[k, b, c * n:(c + 1) * n], buttons) for c in range(CYCLES)]
-                      for b in range(B)] for k in range(K)])
+    return np.array(
+        [
+            [[cycle_match(runs[k, b, c * n : (c + 1) * n], buttons) for c in range(CYCLES)] for b in range(B)]
+            for k in range(K)
+        ]
+    )
 
 
-CAPTURES = [f"capture_{which}_plan_{f}_{r}" for which in ("one", "present", "absent")
-            for f in FEEDBACKS for r in REFERENCES]
+CAPTURES = [
+    f"capture_{which}_plan_{f}_{r}" for which in ("one", "present", "absent") for f in FEEDBACKS for r in REFERENCES
+]
 """The shares the rule reads, per network."""
 
 
@@ -268,16 +280,21 @@ def _ablations(found: dict[str, dict]) -> pd.DataFrame:
         for feedback in FEEDBACKS:
             for reference in REFERENCES:
                 key = f"{feedback}_{reference}"
-                rows.append({
-                    "protocol": protocol, "feedback": feedback, "reference": reference,
-                    "satisfied (one plan, two plans)": _satisfied(f),
-                    "own cycle off the buttons (one plan)": float(np.median(f[f"own_off_one_{feedback}"])),
-                    "own cycles off the buttons (two plans: ccw, cw)":
-                        ", ".join(f"{np.median(f[f'own_off_two_{feedback}_{p}']):.3f}" for p in PLANS),
-                    "captured, one plan": float(np.median(f[f"capture_one_plan_{key}"])),
-                    "captured by the present plan's": float(np.median(f[f"capture_present_plan_{key}"])),
-                    "captured by the absent plan's": float(np.median(f[f"capture_absent_plan_{key}"])),
-                })
+                rows.append(
+                    {
+                        "protocol": protocol,
+                        "feedback": feedback,
+                        "reference": reference,
+                        "satisfied (one plan, two plans)": _satisfied(f),
+                        "own cycle off the buttons (one plan)": float(np.median(f[f"own_off_one_{feedback}"])),
+                        "own cycles off the buttons (two plans: ccw, cw)": ", ".join(
+                            f"{np.median(f[f'own_off_two_{feedback}_{p}']):.3f}" for p in PLANS
+                        ),
+                        "captured, one plan": float(np.median(f[f"capture_one_plan_{key}"])),
+                        "captured by the present plan's": float(np.median(f[f"capture_present_plan_{key}"])),
+                        "captured by the absent plan's": float(np.median(f[f"capture_absent_plan_{key}"])),
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -290,16 +307,23 @@ def _satisfied(found: dict) -> str:
 def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
     """Per protocol and seed: satisfaction, the own cycles' distance to the buttons and every
     share of :data:`CAPTURES`."""
-    return pd.concat([
-        pd.DataFrame({
-            "protocol": protocol, "seed": seeds,
-            "satisfied_one_plan": [m.satisfied for m in f["metrics"]],
-            "satisfied_two_plans": [m.satisfied for m in f["metrics2"]],
-            **{f"own_off_one_{fb}": f[f"own_off_one_{fb}"] for fb in FEEDBACKS},
-            **{f"own_off_two_{fb}_{p}": f[f"own_off_two_{fb}_{p}"] for fb in FEEDBACKS for p in PLANS},
-            **{key: f[key] for key in CAPTURES},
-        }) for protocol, f in found.items()
-    ], ignore_index=True)
+    return pd.concat(
+        [
+            pd.DataFrame(
+                {
+                    "protocol": protocol,
+                    "seed": seeds,
+                    "satisfied_one_plan": [m.satisfied for m in f["metrics"]],
+                    "satisfied_two_plans": [m.satisfied for m in f["metrics2"]],
+                    **{f"own_off_one_{fb}": f[f"own_off_one_{fb}"] for fb in FEEDBACKS},
+                    **{f"own_off_two_{fb}_{p}": f[f"own_off_two_{fb}_{p}"] for fb in FEEDBACKS for p in PLANS},
+                    **{key: f[key] for key in CAPTURES},
+                }
+            )
+            for protocol, f in found.items()
+        ],
+        ignore_index=True,
+    )
 
 
 def _verdict(found: dict[str, dict]) -> str:
@@ -339,15 +363,26 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     base = found[VERDICT_PROTOCOL]
     numbers = _numbers(base)
     measures = [Measure.of(f"{key.replace('_', ' ')} (share of random starts)", base[key]) for key in CAPTURES]
-    measures += [Measure.of(f"own cycle off the buttons, one plan, {fb} feedback (workspace units)",
-                            base[f"own_off_one_{fb}"]) for fb in FEEDBACKS]
+    measures += [
+        Measure.of(f"own cycle off the buttons, one plan, {fb} feedback (workspace units)", base[f"own_off_one_{fb}"])
+        for fb in FEEDBACKS
+    ]
     verdict = _verdict(found)
     n = numbers
-    headline = (f"periodic-orbit training: {n['capture_one_plan_target_own']:.0%} of starts drawn to the own cycle, "
-                f"{n['capture_present_plan_target_own']:.0%} to the present plan's (two plans)")
-    return Finding(measures, verdict, headline, _rows(found, seeds), _figure_data(found, seeds), numbers=numbers,
-                   ablations=_ablations(found),
-                   params={f"learner ({p})": f["params"] for p, f in found.items()})
+    headline = (
+        f"periodic-orbit training: {n['capture_one_plan_target_own']:.0%} of starts drawn to the own cycle, "
+        f"{n['capture_present_plan_target_own']:.0%} to the present plan's (two plans)"
+    )
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        _rows(found, seeds),
+        _figure_data(found, seeds),
+        numbers=numbers,
+        ablations=_ablations(found),
+        params={f"learner ({p})": f["params"] for p, f in found.items()},
+    )
 
 
 def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarray]:
@@ -362,13 +397,21 @@ def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarr
     base = found[VERDICT_PROTOCOL]
     n = base["own_target"].shape[1]
     b, which = shown_seed(base["capture_one_plan_target_own"], seeds, "the share captured by the own cycle")
-    data = {"which": np.array(which), "starts": np.array(len(base["runs_target"])),
-            "buttons": _buttons(load_task("cyclic-square"))[0], "last2": base["runs2"][:, :, b, -n:],
-            "cycles2": base["own2"][:, b], "protocols": np.array(list(found))}
+    data = {
+        "which": np.array(which),
+        "starts": np.array(len(base["runs_target"])),
+        "buttons": _buttons(load_task("cyclic-square"))[0],
+        "last2": base["runs2"][:, :, b, -n:],
+        "cycles2": base["own2"][:, b],
+        "protocols": np.array(list(found)),
+    }
     for fb in FEEDBACKS:
         start = median_seed(base[f"by_cycle_{fb}"][:, b, -1])
-        data |= {f"start_{fb}": np.array(start), f"run_{fb}": base[f"runs_{fb}"][start, b],
-                 f"cycle_{fb}": base[f"own_{fb}"][b]}
+        data |= {
+            f"start_{fb}": np.array(start),
+            f"run_{fb}": base[f"runs_{fb}"][start, b],
+            f"cycle_{fb}": base[f"own_{fb}"][b],
+        }
         data |= {f"by_cycle_{k}_{fb}": np.median(f[f"by_cycle_{fb}"], axis=0) for k, f in enumerate(found.values())}
     return data
 
@@ -382,8 +425,11 @@ def _draw_run(ax, data: dict[str, np.ndarray], feedback: str) -> None:
     ax.plot(run[:, 0], run[:, 1], "-o", ms=2, lw=0.6, color="navy", label="free run from a random state")
     ax.plot(*run[0], "s", color="navy", ms=6, label="start")
     ax.plot(*run[-1], "*", color="orange", ms=10, label=f"after {CYCLES} cycles")
-    ax.set_title(f"Fig. 15, {feedback} feedback: start {int(data[f'start_{feedback}']) + 1} of "
-                 f"{int(data['starts'])}\n(this seed's median by cycle {CYCLES})", fontsize=9)
+    ax.set_title(
+        f"Fig. 15, {feedback} feedback: start {int(data[f'start_{feedback}']) + 1} of "
+        f"{int(data['starts'])}\n(this seed's median by cycle {CYCLES})",
+        fontsize=9,
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -413,8 +459,9 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     cycles = np.arange(1, CYCLES + 1)
     for k, protocol in enumerate(data["protocols"]):
         for fb, style in zip(FEEDBACKS, ("-", "--")):
-            (line,) = ax.plot(cycles, np.median(data[f"by_cycle_{k}_{fb}"], axis=0), style,
-                              color=f"C{k}", label=f"{protocol}, {fb}")
+            (line,) = ax.plot(
+                cycles, np.median(data[f"by_cycle_{k}_{fb}"], axis=0), style, color=f"C{k}", label=f"{protocol}, {fb}"
+            )
     ax.axhline(CAPTURE, color="k", ls=":", label=f"capture ({CAPTURE})")
     ax.set_yscale("log")
     ax.set_xlabel("cycle of the free run")
@@ -430,13 +477,13 @@ STUDY = PaperStudy(
     name="paper-fig14-15",
     figure="Figs. 14-15",
     claim="the manipulator endpoint tends to be drawn in to the learned trajectory, showing that the "
-          "learned trajectory is an attractor in target space ... When the system was started in random "
-          "positions, the manipulator endpoint was drawn in to one of the two learned cycles, depending "
-          "on which plan was present on the plan units. The learned trajectories are limit cycles that "
-          "partition target space into two basins of attraction.",
+    "learned trajectory is an attractor in target space ... When the system was started in random "
+    "positions, the manipulator endpoint was drawn in to one of the two learned cycles, depending "
+    "on which plan was present on the plan units. The learned trajectories are limit cycles that "
+    "partition target space into two basins of attraction.",
     short_claim="Learned cycles are attractors; each plan's cycle captures random starts.",
     measured="share of random states whose cycle 10 is within 0.05 of the own cycle or the buttons, one plan and "
-             "two plans, target and sensed feedback, after training on the state's periodic orbit",
+    "two plans, target and sensed feedback, after training on the state's periodic orbit",
     reproduce=reproduce,
     draw=draw,
     ablations=(

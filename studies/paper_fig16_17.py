@@ -78,29 +78,37 @@ RULE = Rule(
         "(ii) the network performs the four sequences recognisably (median over seeds of the largest "
         "recall error, target feedback, below 0.05, a quarter of a square's side); partly supported "
         "if one of (i), (ii) holds; not supported if neither",
-        lambda n: ("supported" if _has_vertical_unit(n) and n["median_error"] < ERROR_BOUND else
-                   "partly supported" if _has_vertical_unit(n) or n["median_error"] < ERROR_BOUND else
-                   "not supported")),
+        lambda n: (
+            "supported"
+            if _has_vertical_unit(n) and n["median_error"] < ERROR_BOUND
+            else "partly supported"
+            if _has_vertical_unit(n) or n["median_error"] < ERROR_BOUND
+            else "not supported"
+        ),
+    ),
     stricter=Reading(
         "as the reading, but (i) in at least 8 of 10 seeds and the median share of the plans' variance "
         "along the vertical contrast above its chance 95th percentile, and (ii) all four sequences "
         "within tolerance in recall for at least half of the seeds: supported if both; partly "
         "supported if the plan part alone; not supported otherwise",
-        lambda n: ("supported" if n["vertical_unit_share"] >= 0.8
-                   and n["vertical_variance_share"] > n["vertical_variance_chance95"]
-                   and n["satisfied_share"] >= 0.5 else
-                   "partly supported" if n["vertical_unit_share"] >= 0.8
-                   and n["vertical_variance_share"] > n["vertical_variance_chance95"] else
-                   "not supported")),
+        lambda n: (
+            "supported"
+            if n["vertical_unit_share"] >= 0.8
+            and n["vertical_variance_share"] > n["vertical_variance_chance95"]
+            and n["satisfied_share"] >= 0.5
+            else "partly supported"
+            if n["vertical_unit_share"] >= 0.8 and n["vertical_variance_share"] > n["vertical_variance_chance95"]
+            else "not supported"
+        ),
+    ),
     looser=Reading(
         "the plan part alone: supported if (i) holds in at least half of the seeds at 650 trials at any "
         "learning rate of the sweep (0.1, 0.3, 1), whatever the recall error; not supported otherwise",
-        lambda n: "supported" if n["vertical_unit_share_any_rate"] >= 0.5 else "not supported"),
+        lambda n: "supported" if n["vertical_unit_share_any_rate"] >= 0.5 else "not supported",
+    ),
 )
 """How the claim is judged, written before the runs from the paper's words ("The results after 650
 learning trials ... The first such unit clearly encodes the vertical dimension")."""
-
-
 
 
 def settings(quick: bool) -> dict[str, dict]:
@@ -110,11 +118,14 @@ def settings(quick: bool) -> dict[str, dict]:
     trial, momentum 0.9, a ten-posture identification trial), with and without per-pass updates
     at rate 0.3 (the issue's probe). ``quick`` keeps the reading's condition and the longer one,
     run to :data:`QUICK_LONGER_TRIALS`."""
+
     def run(trials: int, **overrides) -> dict:
         return overrides | FIGURE | dict(trials=trials, patience=trials)
 
-    paper = {f"PAPER, rate {rate:g}, {PAPER_TRIALS} trials": run(PAPER_TRIALS, **PAPER, learning_rate=rate)
-             for rate in SWEEP_RATES}
+    paper = {
+        f"PAPER, rate {rate:g}, {PAPER_TRIALS} trials": run(PAPER_TRIALS, **PAPER, learning_rate=rate)
+        for rate in SWEEP_RATES
+    }
     found = paper | {
         longer_label(quick): run(QUICK_LONGER_TRIALS if quick else LONGER_TRIALS, **PAPER, learning_rate=PRIMARY_RATE),
         f"defaults, {PAPER_TRIALS} trials": run(PAPER_TRIALS),
@@ -191,10 +202,15 @@ def _condition(task, seeds: list[int], quick: bool, params: dict) -> dict:
     method, solutions, metrics = learn(task, seeds, quick, **params)
     net = method.learned_.net
     plans = torch.stack([net.plan(j) for j in range(len(task.sequences))], 1).numpy()
-    each = np.array([[step_errors(task, s, x).max() <= task.tolerance for s, x in zip(task.sequences, solution.x)]
-                     for solution in solutions])
-    return dict(solutions=solutions, metrics=metrics, plans=plans, each=each,
-                curves=[error_curve(task, s) for s in solutions])
+    each = np.array(
+        [
+            [step_errors(task, s, x).max() <= task.tolerance for s, x in zip(task.sequences, solution.x)]
+            for solution in solutions
+        ]
+    )
+    return dict(
+        solutions=solutions, metrics=metrics, plans=plans, each=each, curves=[error_curve(task, s) for s in solutions]
+    )
 
 
 def _plan_statistics(found: dict, feats: dict[str, np.ndarray], threshold: float) -> dict[str, np.ndarray]:
@@ -218,17 +234,25 @@ def _ablation_row(label: str, params: dict, found: dict, stats: dict, task) -> d
     errors = np.array([m.max_error for m in found["metrics"]])
     reached = np.array([trials_to_tolerance(task, s) for s in found["solutions"]])
     return {
-        "condition": label, "update": params.get("update", "trial"), "optimizer": params.get("optimizer", "momentum"),
-        "momentum": params.get("momentum", 0.9), "learning_rate": params.get("learning_rate", 1.0),
-        "model_batch": params.get("model_batch", 10), "trials_stated": params["trials"],
-        "trials_run_min": min(trials), "trials_run_max": max(trials),
+        "condition": label,
+        "update": params.get("update", "trial"),
+        "optimizer": params.get("optimizer", "momentum"),
+        "momentum": params.get("momentum", 0.9),
+        "learning_rate": params.get("learning_rate", 1.0),
+        "model_batch": params.get("model_batch", 10),
+        "trials_stated": params["trials"],
+        "trials_run_min": min(trials),
+        "trials_run_max": max(trials),
         "seeds_at_tolerance_in_learning": int(np.isfinite(reached).sum()),
         "seeds_all_four_in_recall": int(sum(m.satisfied for m in found["metrics"])),
-        "recall_error_median": float(np.median(errors)), "recall_error_min": float(errors.min()),
+        "recall_error_median": float(np.median(errors)),
+        "recall_error_min": float(errors.min()),
         "recall_error_max": float(errors.max()),
         "seeds_with_vertical_unit": int(stats["vertical_unit"].sum()),
-        **{f"variance_share_{name}_median": float(np.nanmedian(stats[f"share_{name}"]))
-           for name in ("vertical", "horizontal", "direction")},
+        **{
+            f"variance_share_{name}_median": float(np.nanmedian(stats[f"share_{name}"]))
+            for name in ("vertical", "horizontal", "direction")
+        },
     }
 
 
@@ -245,23 +269,32 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         table.append(_ablation_row(label, params, found[label], stats[label], task))
         f, st = found[label], stats[label]
         for b, seed in enumerate(seeds):
-            rows.append({
-                "setting": label, "seed": seed, "trials": f["solutions"][b].info["trials"],
-                "trials_to_tolerance": trials_to_tolerance(task, f["solutions"][b]),
-                "satisfied": f["metrics"][b].satisfied, "max_error": f["metrics"][b].max_error,
-                **{f"satisfied_{s.name}": bool(f["each"][b, j]) for j, s in enumerate(task.sequences)},
-                **{f"plan_{s.name}_unit{u + 1}": float(f["plans"][b, j, u])
-                   for j, s in enumerate(task.sequences) for u in range(PLAN_UNITS)},
-                **{f"best_corr_{name}": float(st[f"corr_{name}"][b]) for name in feats},
-                **{f"variance_share_{name}": float(st[f"share_{name}"][b]) for name in feats},
-                "vertical_unit": bool(st["vertical_unit"][b]),
-            })
+            rows.append(
+                {
+                    "setting": label,
+                    "seed": seed,
+                    "trials": f["solutions"][b].info["trials"],
+                    "trials_to_tolerance": trials_to_tolerance(task, f["solutions"][b]),
+                    "satisfied": f["metrics"][b].satisfied,
+                    "max_error": f["metrics"][b].max_error,
+                    **{f"satisfied_{s.name}": bool(f["each"][b, j]) for j, s in enumerate(task.sequences)},
+                    **{
+                        f"plan_{s.name}_unit{u + 1}": float(f["plans"][b, j, u])
+                        for j, s in enumerate(task.sequences)
+                        for u in range(PLAN_UNITS)
+                    },
+                    **{f"best_corr_{name}": float(st[f"corr_{name}"][b]) for name in feats},
+                    **{f"variance_share_{name}": float(st[f"share_{name}"][b]) for name in feats},
+                    "vertical_unit": bool(st["vertical_unit"][b]),
+                }
+            )
     paper, st = found[PRIMARY], stats[PRIMARY]
     errors = np.array([m.max_error for m in paper["metrics"]])
     numbers = {
         "vertical_unit_share": float(st["vertical_unit"].mean()),
-        "vertical_unit_share_any_rate": max(float(stats[label]["vertical_unit"].mean())
-                                            for label in SWEEP if label in stats),
+        "vertical_unit_share_any_rate": max(
+            float(stats[label]["vertical_unit"].mean()) for label in SWEEP if label in stats
+        ),
         "median_error": float(np.median(errors)),
         "satisfied_share": float(np.mean([m.satisfied for m in paper["metrics"]])),
         "vertical_variance_share": float(np.nanmedian(st["share_vertical"])),
@@ -276,13 +309,23 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             Measure.of(f"{label}: sequences satisfied in recall (of 4)", f["each"].sum(axis=1)),
         ]
     measures += [
-        Measure.of(f"{PRIMARY}: largest |corr| of a plan unit with the vertical centre (chance: median "
-                   f"{null['vertical'][0]:.3f}, 95th percentile {null['vertical'][1]:.3f})", st["corr_vertical"]),
-        Measure.share(f"{PRIMARY}: a plan unit encodes the vertical centre (|corr| above chance's 95th "
-                      f"percentile)", st["vertical_unit"]),
-    ] + [Measure.of(f"{PRIMARY}: share of the plans' variance along the {name} (chance: median "
-                    f"{null_share[name][0]:.2f}, 95th percentile {null_share[name][1]:.2f})", st[f"share_{name}"])
-         for name in feats]
+        Measure.of(
+            f"{PRIMARY}: largest |corr| of a plan unit with the vertical centre (chance: median "
+            f"{null['vertical'][0]:.3f}, 95th percentile {null['vertical'][1]:.3f})",
+            st["corr_vertical"],
+        ),
+        Measure.share(
+            f"{PRIMARY}: a plan unit encodes the vertical centre (|corr| above chance's 95th percentile)",
+            st["vertical_unit"],
+        ),
+    ] + [
+        Measure.of(
+            f"{PRIMARY}: share of the plans' variance along the {name} (chance: median "
+            f"{null_share[name][0]:.2f}, 95th percentile {null_share[name][1]:.2f})",
+            st[f"share_{name}"],
+        )
+        for name in feats
+    ]
     longer = longer_label(quick)
     long_errors = [m.max_error for m in found[longer]["metrics"]]
     runs = "; ".join(f"{row['condition']}: {row['trials_run_min']}-{row['trials_run_max']}" for row in table)
@@ -300,17 +343,34 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{np.nanmedian(stats[longer]['share_horizontal']):.2f} of their variance; a vertical unit in "
         f"{int(stats[longer]['vertical_unit'].sum())} of {len(seeds)}). Trials run: {runs}."
     )
-    headline = (f"PAPER, {PAPER_TRIALS} trials: {int(st['vertical_unit'].sum())}/{len(seeds)} seeds have a vertical "
-                f"plan unit; recall error {np.median(errors):.2f} (median)")
+    headline = (
+        f"PAPER, {PAPER_TRIALS} trials: {int(st['vertical_unit'].sum())}/{len(seeds)} seeds have a vertical "
+        f"plan unit; recall error {np.median(errors):.2f} (median)"
+    )
     curved = [label for label in conditions if label != PRIMARY]  # the primary's curve is the longer's start
-    data = {**_figure_data(found[PRIMARY], stats[PRIMARY], "paper", seeds),
-            **_figure_data(found[longer], stats[longer], "longer", seeds),
-            **{key: value for i, label in enumerate(curved)
-               for key, value in curves_data(f"curves_{i}", found[label]["curves"]).items()},
-            "curve_labels": np.array(curved), "longer_label": np.array(longer), "tolerance": np.array(task.tolerance)}
+    data = {
+        **_figure_data(found[PRIMARY], stats[PRIMARY], "paper", seeds),
+        **_figure_data(found[longer], stats[longer], "longer", seeds),
+        **{
+            key: value
+            for i, label in enumerate(curved)
+            for key, value in curves_data(f"curves_{i}", found[label]["curves"]).items()
+        },
+        "curve_labels": np.array(curved),
+        "longer_label": np.array(longer),
+        "tolerance": np.array(task.tolerance),
+    }
     params = {label: make("sequential-network", **p).param_dict() for label, p in conditions.items()}
-    return Finding(measures, verdict, headline, pd.DataFrame(rows), data, numbers=numbers,
-                   ablations=pd.DataFrame(table), params=params)
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        pd.DataFrame(rows),
+        data,
+        numbers=numbers,
+        ablations=pd.DataFrame(table),
+        params=params,
+    )
 
 
 DRAWN = (("paper", "fig17_plans"), ("longer", "fig17_plans_longer"))
@@ -323,8 +383,11 @@ def _figure_data(found: dict, stats: dict, prefix: str, seeds: list[int]) -> dic
     "encodes the vertical dimension"; ``_which``), per sequence ``j`` its recalled postures
     (``_x{j}``, steps x dof) and its distributed plan activations (``_plans``, sequences x units)."""
     b, which = shown_seed(stats["corr_vertical"], seeds, "the largest |corr| of a plan unit with the vertical")
-    return {f"{prefix}_which": np.array(which), f"{prefix}_plans": found["plans"][b],
-            **{f"{prefix}_x{j}": np.asarray(x) for j, x in enumerate(found["solutions"][b].x)}}
+    return {
+        f"{prefix}_which": np.array(which),
+        f"{prefix}_plans": found["plans"][b],
+        **{f"{prefix}_x{j}": np.asarray(x) for j, x in enumerate(found["solutions"][b].x)},
+    }
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -346,21 +409,30 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             draw_sequence(axes[0, j], task, sequence, x, f"{sequence.name}\nrecall error {error:.3f}")
             ax = axes[1, j]
             activation = data[f"{prefix}_plans"][j]
-            ax.bar(np.arange(1, len(activation) + 1), activation,
-                   color=["navy" if a >= 0 else "crimson" for a in activation])
+            ax.bar(
+                np.arange(1, len(activation) + 1),
+                activation,
+                color=["navy" if a >= 0 else "crimson" for a in activation],
+            )
             ax.set_ylim(-1.05, 1.05)
             ax.axhline(0, color="k", lw=0.6)
             ax.set_xticks(np.arange(1, len(activation) + 1))
             ax.set_xlabel("distributed plan unit", fontsize=8)
             ax.set_ylabel("activation", fontsize=8)
             ax.grid(alpha=0.3, axis="y")
-        figure.suptitle(f"Figure 17: distributed plan activations and performance ({labels[prefix]})\n"
-                        f"{data[f'{prefix}_which']}", fontsize=10)
+        figure.suptitle(
+            f"Figure 17: distributed plan activations and performance ({labels[prefix]})\n{data[f'{prefix}_which']}",
+            fontsize=10,
+        )
         paths += save_figure(figure, figures / stem)
     figure = Figure(figsize=(7, 4.5), layout="constrained")
     ax = figure.subplots()
-    draw_error_bands(ax, {str(label): data_curves(data, f"curves_{i}") for i, label in enumerate(data["curve_labels"])},
-                     float(data["tolerance"]), mark=(PAPER_TRIALS, f"trial {PAPER_TRIALS}"))
+    draw_error_bands(
+        ax,
+        {str(label): data_curves(data, f"curves_{i}") for i, label in enumerate(data["curve_labels"])},
+        float(data["tolerance"]),
+        mark=(PAPER_TRIALS, f"trial {PAPER_TRIALS}"),
+    )
     figure.suptitle("Figs. 16-17: learning error on the four squares", fontsize=10)
     return paths + save_figure(figure, figures / "fig16_learning_error")
 
@@ -369,12 +441,12 @@ STUDY = PaperStudy(
     name="paper-fig16-17",
     figure="Figs. 16-17",
     claim="The results after 650 learning trials are shown in Figure 17. ... The first such unit clearly "
-          "encodes the vertical dimension of the workspace. ... In general, these units developed "
-          "representations that appear to be useful parameterizations of the sequences to be performed.",
+    "encodes the vertical dimension of the workspace. ... In general, these units developed "
+    "representations that appear to be useful parameterizations of the sequences to be performed.",
     short_claim="After 650 trials learned plan units encode the sequences; one the vertical.",
     measured="with PAPER's per-pass steepest descent, 650 trials, no early stop: whether a distributed "
-             "plan unit encodes the sequences' vertical centre (|correlation| beside random plans), the "
-             "plans' variance along vertical, horizontal and direction, the recall error; trials run",
+    "plan unit encodes the sequences' vertical centre (|correlation| beside random plans), the "
+    "plans' variance along vertical, horizontal and direction, the recall error; trials run",
     reproduce=reproduce,
     draw=draw,
     ablations=(

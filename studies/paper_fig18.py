@@ -60,8 +60,9 @@ def _baseline(numbers) -> bool:
 
 
 def _slower_rougher(numbers) -> bool:
-    return (numbers["trials_noisy"] > numbers["trials_clean"]
-            and numbers["smoothness_noisy"] > numbers["smoothness_clean"])
+    return (
+        numbers["trials_noisy"] > numbers["trials_clean"] and numbers["smoothness_noisy"] > numbers["smoothness_clean"]
+    )
 
 
 RULE = Rule(
@@ -74,21 +75,40 @@ RULE = Rule(
         "their solution (the postures of that first trial within tolerance) has a larger smoothness "
         "cost (median); partly supported if a seed solves it but not both slower and rougher; not "
         "supported if none; not testable as stated if no noise-free seed reaches tolerance",
-        lambda n: ("not testable as stated" if not _baseline(n) else "not supported" if n["solved_noisy"] < 1
-                   else "supported" if _slower_rougher(n) else "partly supported")),
+        lambda n: (
+            "not testable as stated"
+            if not _baseline(n)
+            else "not supported"
+            if n["solved_noisy"] < 1
+            else "supported"
+            if _slower_rougher(n)
+            else "partly supported"
+        ),
+    ),
     stricter=Reading(
         "at least half of the seeds at noise 0.5 reach tolerance in learning and perform it within "
         "tolerance in the paper's recall (the target units' outputs fed back), slower and rougher as "
         "in the reading: supported; at least one seed reaches tolerance in learning: partly "
         "supported; none: not supported (not testable as stated as in the reading)",
-        lambda n: ("not testable as stated" if not _baseline(n) else
-                   "supported" if n["solved_and_recalled_noisy"] >= 0.5 * n["seeds"] and _slower_rougher(n) else
-                   "partly supported" if n["solved_noisy"] >= 1 else "not supported")),
+        lambda n: (
+            "not testable as stated"
+            if not _baseline(n)
+            else "supported"
+            if n["solved_and_recalled_noisy"] >= 0.5 * n["seeds"] and _slower_rougher(n)
+            else "partly supported"
+            if n["solved_noisy"] >= 1
+            else "not supported"
+        ),
+    ),
     looser=Reading(
         "any seed at noise 0.5 reaches tolerance in learning or in a recall with either feedback, "
         "whatever its speed and smoothness: supported; none: not supported",
-        lambda n: ("supported" if max(n["solved_noisy"], n["solved_recall_target_noisy"],
-                                      n["solved_recall_sensed_noisy"]) >= 1 else "not supported")),
+        lambda n: (
+            "supported"
+            if max(n["solved_noisy"], n["solved_recall_target_noisy"], n["solved_recall_sensed_noisy"]) >= 1
+            else "not supported"
+        ),
+    ),
 )
 """How the claim is judged, written before the runs from the paper's words ("it was still possible
 for the system to find an exact solution ... it took longer to learn ... the solution was fairly
@@ -154,8 +174,10 @@ def recalls(task, method) -> dict[str, np.ndarray]:
     from methods.sequential_network.trial import free_run
 
     learned = method.learned_
-    return {feedback: free_run(learned.net, learned.model, task, 0, len(task.sequences[0]), feedback)
-            for feedback in FEEDBACKS}
+    return {
+        feedback: free_run(learned.net, learned.model, task, 0, len(task.sequences[0]), feedback)
+        for feedback in FEEDBACKS
+    }
 
 
 def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> tuple[pd.DataFrame, np.ndarray, dict]:
@@ -163,12 +185,16 @@ def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> 
     recall whether it is within tolerance, its largest error and its saturation, the descent
     agreement of the (distorted) model and its identification error; the target-feedback
     recalls (B, n, dof); the learner's parameters."""
-    method, solutions, _ = learn(task, seeds, quick, **overrides, model_distortion=power,
-                                 trials=TRIALS, patience=TRIALS)
+    method, solutions, _ = learn(
+        task, seeds, quick, **overrides, model_distortion=power, trials=TRIALS, patience=TRIALS
+    )
     recalled = recalls(task, method)
     positive, cosine = descent_agreement(task, method.learned_.model, seeds[0])
-    rows = {"seed": seeds, "trials": [s.info["trials"] for s in solutions],
-            "trials_to_tolerance": [trials_to_tolerance(task, s) for s in solutions]}
+    rows = {
+        "seed": seeds,
+        "trials": [s.info["trials"] for s in solutions],
+        "trials_to_tolerance": [trials_to_tolerance(task, s) for s in solutions],
+    }
     found = [solution_postures(task, s) for s in solutions]
     rows["solved"] = [x is not None for x in found]
     rows["smoothness"] = [np.nan if x is None else smoothness([x], task.sequences) for x in found]
@@ -178,10 +204,14 @@ def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> 
         rows[f"recall_{feedback}_satisfied"] = error <= task.tolerance
         rows[f"recall_{feedback}_saturation"] = saturation(task, x)
         rows[f"recall_{feedback}_smoothness"] = [smoothness([xb], task.sequences) for xb in x]
-    rows |= {"descent_share": positive, "descent_cosine": cosine,
-             "model_rms_error": [s.info["model_rms_error"] for s in solutions]}
-    params = make("sequential-network", **overrides, model_distortion=power, trials=TRIALS,
-                  patience=TRIALS).param_dict()
+    rows |= {
+        "descent_share": positive,
+        "descent_cosine": cosine,
+        "model_rms_error": [s.info["model_rms_error"] for s in solutions],
+    }
+    params = make(
+        "sequential-network", **overrides, model_distortion=power, trials=TRIALS, patience=TRIALS
+    ).param_dict()
     return pd.DataFrame(rows), recalled["target"], params
 
 
@@ -195,16 +225,24 @@ def _ablation_row(label: str, overrides: dict, power: float, g: pd.DataFrame) ->
     """One line of the ablation table: the condition and what it measured over the seeds."""
     solved = g.solved.astype(bool)
     return {
-        "condition": label, "noise_power": power, "momentum": overrides.get("momentum", 0.9),
-        "model_batch": overrides.get("model_batch", 10), "trials_stated": TRIALS,
-        "trials_run_min": int(g.trials.min()), "trials_run_max": int(g.trials.max()),
+        "condition": label,
+        "noise_power": power,
+        "momentum": overrides.get("momentum", 0.9),
+        "model_batch": overrides.get("model_batch", 10),
+        "trials_stated": TRIALS,
+        "trials_run_min": int(g.trials.min()),
+        "trials_run_max": int(g.trials.max()),
         "seeds_solved_in_learning": int(solved.sum()),
         "trials_to_tolerance_median": _median(g.trials_to_tolerance),
         "smoothness_median_solved": _median(g.smoothness),
         **{f"seeds_recall_{f}_within_tolerance": int(g[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
-        **{f"saturation_{f}_{which}": _median(g[f"recall_{f}_saturation"][mask])
-           for f in FEEDBACKS for which, mask in (("failing", ~solved), ("solving", solved))},
-        "descent_share_median": _median(g.descent_share), "model_rms_error_median": _median(g.model_rms_error),
+        **{
+            f"saturation_{f}_{which}": _median(g[f"recall_{f}_saturation"][mask])
+            for f in FEEDBACKS
+            for which, mask in (("failing", ~solved), ("solving", solved))
+        },
+        "descent_share_median": _median(g.descent_share),
+        "model_rms_error_median": _median(g.model_rms_error),
     }
 
 
@@ -216,10 +254,12 @@ def _defaults_sentence(runs: dict[str, pd.DataFrame], n: int) -> str:
         return ""
     g, clean = runs[DEFAULTS_NOISY], runs["defaults, noise 0"]
     failing = g[~g.solved.astype(bool)]
-    return (f" With the defaults (momentum 0.9, a ten-posture identification trial) {int(g.solved.sum())} of {n} "
-            f"solve it at noise {PAPER_POWER:g} ({_median(g.trials_to_tolerance):.0f} trials against "
-            f"{_median(clean.trials_to_tolerance):.0f} without noise), and the failing seeds' recalls have "
-            f"{_median(failing.recall_target_saturation):.0%} of their units saturated (median).")
+    return (
+        f" With the defaults (momentum 0.9, a ten-posture identification trial) {int(g.solved.sum())} of {n} "
+        f"solve it at noise {PAPER_POWER:g} ({_median(g.trials_to_tolerance):.0f} trials against "
+        f"{_median(clean.trials_to_tolerance):.0f} without noise), and the failing seeds' recalls have "
+        f"{_median(failing.recall_target_saturation):.0%} of their units saturated (median)."
+    )
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
@@ -233,9 +273,12 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     clean, noisy = runs[CLEAN], runs[NOISY]
     numbers = {
         "seeds": float(len(seeds)),
-        "solved_clean": float(clean.solved.sum()), "solved_noisy": float(noisy.solved.sum()),
-        "trials_clean": _median(clean.trials_to_tolerance), "trials_noisy": _median(noisy.trials_to_tolerance),
-        "smoothness_clean": _median(clean.smoothness), "smoothness_noisy": _median(noisy.smoothness),
+        "solved_clean": float(clean.solved.sum()),
+        "solved_noisy": float(noisy.solved.sum()),
+        "trials_clean": _median(clean.trials_to_tolerance),
+        "trials_noisy": _median(noisy.trials_to_tolerance),
+        "smoothness_clean": _median(clean.smoothness),
+        "smoothness_noisy": _median(noisy.smoothness),
         **{f"solved_recall_{f}_noisy": float(noisy[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
         "solved_and_recalled_noisy": float((noisy.solved & noisy.recall_target_satisfied).sum()),
     }
@@ -246,14 +289,23 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             Measure.of(f"{label}: trials run", g.trials),
             Measure.share(f"{label}: an exact solution found in learning", g.solved),
             Measure.of(f"{label}: trials to tolerance", g.trials_to_tolerance),
-            Measure.of(f"{label}: smoothness of the solution (articulatory units^2)", g.smoothness,
-                       optimum=best.metrics.smoothness),
-            *[Measure.share(f"{label}: recall with {f} feedback within tolerance", g[f"recall_{f}_satisfied"])
-              for f in FEEDBACKS],
-            Measure.of(f"{label}: saturated units in the target-feedback recall, failing seeds",
-                       g.recall_target_saturation[~solved]),
-            Measure.of(f"{label}: saturated units in the target-feedback recall, solving seeds",
-                       g.recall_target_saturation[solved]),
+            Measure.of(
+                f"{label}: smoothness of the solution (articulatory units^2)",
+                g.smoothness,
+                optimum=best.metrics.smoothness,
+            ),
+            *[
+                Measure.share(f"{label}: recall with {f} feedback within tolerance", g[f"recall_{f}_satisfied"])
+                for f in FEEDBACKS
+            ],
+            Measure.of(
+                f"{label}: saturated units in the target-feedback recall, failing seeds",
+                g.recall_target_saturation[~solved],
+            ),
+            Measure.of(
+                f"{label}: saturated units in the target-feedback recall, solving seeds",
+                g.recall_target_saturation[solved],
+            ),
             Measure.of(f"{label}: share of steps J'^T e descending the true error", g.descent_share),
         ]
     n = len(seeds)
@@ -270,25 +322,32 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{_median(noisy.recall_target_saturation[noisy.solved.astype(bool)]):.0%}); the distorted model's steps "
         f"J'^T e descend the true error for {noisy.descent_share.median():.0%} of random postures and errors "
         f"(noise 0: {clean.descent_share.median():.0%}).{_defaults_sentence(runs, n)} Trials run: "
-        + "; ".join(f"{r['condition']}: {r['trials_run_min']}-{r['trials_run_max']}" for r in table) + "."
+        + "; ".join(f"{r['condition']}: {r['trials_run_min']}-{r['trials_run_max']}" for r in table)
+        + "."
     )
-    headline = (f"noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{n} seeds solve it, in "
-                f"{numbers['trials_noisy']:.0f} trials (clean {numbers['trials_clean']:.0f}), smoothness "
-                f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})")
+    headline = (
+        f"noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{n} seeds solve it, in "
+        f"{numbers['trials_noisy']:.0f} trials (clean {numbers['trials_clean']:.0f}), smoothness "
+        f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})"
+    )
     for i, label in enumerate((CLEAN, NOISY)):
         g = runs[label]
         k, which = shown_seed(g.smoothness, seeds, f"smoothness ({int(g.solved.sum())}/{n} solved)")
-        shown |= {f"postures_{i}": recalled[label][k], f"which_{i}": np.array(which),
-                  f"label_{i}": np.array(label)}
+        shown |= {f"postures_{i}": recalled[label][k], f"which_{i}": np.array(which), f"label_{i}": np.array(label)}
     paper_rows = rows[rows.condition.str.startswith("PAPER")]
     columns = ("solved", "trials_to_tolerance", "smoothness", "recall_target_saturation")
-    data = shown | {"noise_power": np.array([params[c]["model_distortion"] for c in paper_rows.condition]),
-                    **{column: paper_rows[column].to_numpy(dtype=float) for column in columns}}
+    data = shown | {
+        "noise_power": np.array([params[c]["model_distortion"] for c in paper_rows.condition]),
+        **{column: paper_rows[column].to_numpy(dtype=float) for column in columns},
+    }
     if DEFAULTS_NOISY in runs:
-        data |= {f"defaults_{column}": runs[DEFAULTS_NOISY][column].to_numpy(dtype=float)
-                 for column in ("solved", "recall_target_saturation")}
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=pd.DataFrame(table),
-                   params=params)
+        data |= {
+            f"defaults_{column}": runs[DEFAULTS_NOISY][column].to_numpy(dtype=float)
+            for column in ("solved", "recall_target_saturation")
+        }
+    return Finding(
+        measures, verdict, headline, rows, data, numbers=numbers, ablations=pd.DataFrame(table), params=params
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -304,12 +363,19 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     axes = figure.subplots(1, 5)
     for i, ax in enumerate(axes[:2]):
         which = str(data[f"which_{i}"])
-        draw_sequence(ax, task, task.sequences[0], data[f"postures_{i}"],
-                      f"{data[f'label_{i}']}, target-feedback recall\n" + textwrap.fill(which, 48))
+        draw_sequence(
+            ax,
+            task,
+            task.sequences[0],
+            data[f"postures_{i}"],
+            f"{data[f'label_{i}']}, target-feedback recall\n" + textwrap.fill(which, 48),
+        )
     powers = np.unique(data["noise_power"])
     solved = data["solved"].astype(bool)
-    for ax, column, label in ((axes[2], "trials_to_tolerance", "trials to tolerance"),
-                              (axes[3], "smoothness", "smoothness of the solution")):
+    for ax, column, label in (
+        (axes[2], "trials_to_tolerance", "trials to tolerance"),
+        (axes[3], "smoothness", "smoothness of the solution"),
+    ):
         values = [data[column][(data["noise_power"] == p) & solved] for p in powers]
         ax.boxplot([v if len(v) else [np.nan] for v in values], tick_labels=[f"{p:g}" for p in powers])
         ax.set_xlabel("noise power / weight power")
@@ -320,8 +386,9 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ticks = [f"{p:g}" for p in powers]
     if "defaults_solved" in data:  # the defaults' ablation at the paper's noise
         defaults_solved = data["defaults_solved"].astype(bool)
-        columns.append((np.ones(len(defaults_solved), dtype=bool), data["defaults_recall_target_saturation"],
-                        defaults_solved))
+        columns.append(
+            (np.ones(len(defaults_solved), dtype=bool), data["defaults_recall_target_saturation"], defaults_solved)
+        )
         ticks.append(f"{PAPER_POWER:g}\ndefaults")
     for k, (rows, values, ok) in enumerate(columns):
         for offset, mask, colour, name in ((-0.1, ~ok, "crimson", "failing"), (0.1, ok, "navy", "solving")):
@@ -340,12 +407,12 @@ STUDY = PaperStudy(
     name="paper-fig18",
     figure="Fig. 18",
     claim="The power in the noise was one-half the power in the original weights ... it was still possible "
-          "for the system to find an exact solution to the problem, even with an distorted model. The "
-          "distortion had two effects on the solution: first, it took longer to learn the sequence than "
-          "before, and second, the solution was fairly awkward",
+    "for the system to find an exact solution to the problem, even with an distorted model. The "
+    "distortion had two effects on the solution: first, it took longer to learn the sequence than "
+    "before, and second, the solution was fairly awkward",
     short_claim="With a half-power-noise model an exact solution is found, slower and awkward.",
     measured="with PAPER, noise 0.5 against 0: seeds that find an exact solution in learning, their trials to "
-             "tolerance and smoothness; both recalls; saturated units of failing and solving seeds",
+    "tolerance and smoothness; both recalls; saturated units of failing and solving seeds",
     reproduce=reproduce,
     draw=draw,
     ablations=(

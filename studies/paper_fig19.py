@@ -58,8 +58,13 @@ def _judge(numbers, share: float, chance: str, every_seed: bool = False) -> str:
         coarticulates = numbers["share of seeds below chance and the neutral posture"] >= share
     else:
         coarticulates = numbers["median free-endpoint distance"] < numbers[chance]
-    return "supported" if assigned and coarticulates else \
-        "partly supported" if assigned or coarticulates else "not supported"
+    return (
+        "supported"
+        if assigned and coarticulates
+        else "partly supported"
+        if assigned or coarticulates
+        else "not supported"
+    )
 
 
 RULE = Rule(
@@ -68,11 +73,17 @@ RULE = Rule(
         "task in recall, and the free endpoint's mean distance to the button it pressed last or presses next "
         "(median over seeds) lies below the 5th percentile of that distance at random postures (chance); partly "
         "supported if only one of the two holds; otherwise not supported",
-        lambda n: _judge(n, 0.8, "random 5th percentile")),
-    stricter=Reading("every seed obvious and satisfied, and every seed's free-endpoint distance below both the "
-                     "random 5th percentile and the neutral posture's", lambda n: _judge(n, 1.0, "", every_seed=True)),
-    looser=Reading(">= 50% obvious and satisfied, and the median free-endpoint distance below the median at random "
-                   "postures", lambda n: _judge(n, 0.5, "random median")),
+        lambda n: _judge(n, 0.8, "random 5th percentile"),
+    ),
+    stricter=Reading(
+        "every seed obvious and satisfied, and every seed's free-endpoint distance below both the "
+        "random 5th percentile and the neutral posture's",
+        lambda n: _judge(n, 1.0, "", every_seed=True),
+    ),
+    looser=Reading(
+        ">= 50% obvious and satisfied, and the median free-endpoint distance below the median at random postures",
+        lambda n: _judge(n, 0.5, "random median"),
+    ),
 )
 
 
@@ -115,8 +126,12 @@ def coarticulation(task, y: np.ndarray, assignment: list[int]) -> dict[str, np.n
         previous.append(float(np.linalg.norm(point - steps[before].button)))
         following.append(float(np.linalg.norm(point - steps[after].button)))
     previous, following = np.array(previous), np.array(following)
-    return {"previous": previous, "next": following, "nearest": np.minimum(previous, following),
-            "anticipates": following < previous}
+    return {
+        "previous": previous,
+        "next": following,
+        "nearest": np.minimum(previous, following),
+        "anticipates": following < previous,
+    }
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
@@ -137,42 +152,67 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         y = task.plant.fk(solution.x[0])
         assignment = [s.assigned(r) for s, r in zip(steps, y)]
         co = coarticulation(task, y, assignment)
-        changed = [trial for trial, x in trial_postures(solution).items()
-                   if [s.assigned(r) for s, r in zip(steps, task.plant.fk(x))] != expected]
+        changed = [
+            trial
+            for trial, x in trial_postures(solution).items()
+            if [s.assigned(r) for s, r in zip(steps, task.plant.fk(x))] != expected
+        ]
         found.append((y, assignment, co))
-        rows.append({
-            "seed": seed, "satisfied": m.satisfied, "max_error": m.max_error,
-            "trials_to_tolerance": trials_to_tolerance(task, solution), "assignment": "".join(map(str, assignment)),
-            "obvious": assignment == expected, "last_trial_other_assignment": max(changed, default=0),
-            "trials_other_assignment": len(changed),
-            "free_nearest_mean": float(np.nanmean(co["nearest"])),
-            "free_near_share": float(np.mean(co["nearest"] <= NEAR)),
-            "anticipation_share": float(np.mean(co["anticipates"])),
-            **{f"free_step{i + 1}_previous": co["previous"][i] for i in range(len(steps))},
-            **{f"free_step{i + 1}_next": co["next"][i] for i in range(len(steps))},
-        })
+        rows.append(
+            {
+                "seed": seed,
+                "satisfied": m.satisfied,
+                "max_error": m.max_error,
+                "trials_to_tolerance": trials_to_tolerance(task, solution),
+                "assignment": "".join(map(str, assignment)),
+                "obvious": assignment == expected,
+                "last_trial_other_assignment": max(changed, default=0),
+                "trials_other_assignment": len(changed),
+                "free_nearest_mean": float(np.nanmean(co["nearest"])),
+                "free_near_share": float(np.mean(co["nearest"] <= NEAR)),
+                "anticipation_share": float(np.mean(co["anticipates"])),
+                **{f"free_step{i + 1}_previous": co["previous"][i] for i in range(len(steps))},
+                **{f"free_step{i + 1}_next": co["next"][i] for i in range(len(steps))},
+            }
+        )
     rows = pd.DataFrame(rows)
     measures = [
         Measure.share("assignment is the obvious one (each button by the endpoint on its side)", rows.obvious),
         Measure.share("satisfied in recall", rows.satisfied),
         Measure.of("trials to tolerance", rows.trials_to_tolerance),
         Measure.of("last learning trial with another assignment", rows.last_trial_other_assignment),
-        Measure.of(f"free endpoint's distance to its previous or next button, mean over steps "
-                   f"(random postures: median {random_median:.3f}, 5th percentile {random_low:.3f}; "
-                   f"neutral posture: {reference:.3f})", rows.free_nearest_mean,
-                   optimum=float(np.mean(best_co["nearest"]))),
-        Measure.of(f"share of free steps within {NEAR} of the previous or next button", rows.free_near_share,
-                   optimum=float(np.mean(best_co["nearest"] <= NEAR))),
-        Measure.of("share of free steps nearer the next button than the previous (anticipation)",
-                   rows.anticipation_share, optimum=float(np.mean(best_co["anticipates"]))),
+        Measure.of(
+            f"free endpoint's distance to its previous or next button, mean over steps "
+            f"(random postures: median {random_median:.3f}, 5th percentile {random_low:.3f}; "
+            f"neutral posture: {reference:.3f})",
+            rows.free_nearest_mean,
+            optimum=float(np.mean(best_co["nearest"])),
+        ),
+        Measure.of(
+            f"share of free steps within {NEAR} of the previous or next button",
+            rows.free_near_share,
+            optimum=float(np.mean(best_co["nearest"] <= NEAR)),
+        ),
+        Measure.of(
+            "share of free steps nearer the next button than the previous (anticipation)",
+            rows.anticipation_share,
+            optimum=float(np.mean(best_co["anticipates"])),
+        ),
     ]
     share_obvious, share_sat = float(rows.obvious.mean()), float(rows.satisfied.mean())
     nearest = float(rows.free_nearest_mean.median())
     coarticulates = nearest < random_low
-    numbers = {"share obvious": share_obvious, "share satisfied": share_sat, "median free-endpoint distance": nearest,
-               "random 5th percentile": random_low, "random median": random_median, "neutral posture": reference,
-               "share of seeds below chance and the neutral posture":
-                   float(np.mean(rows.free_nearest_mean < min(random_low, reference)))}
+    numbers = {
+        "share obvious": share_obvious,
+        "share satisfied": share_sat,
+        "median free-endpoint distance": nearest,
+        "random 5th percentile": random_low,
+        "random median": random_median,
+        "neutral posture": reference,
+        "share of seeds below chance and the neutral posture": float(
+            np.mean(rows.free_nearest_mean < min(random_low, reference))
+        ),
+    }
     verdict = (
         f"Under the paper's rule, {int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the "
         f"endpoint on its "
@@ -186,11 +226,18 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         + ("it anticipates or perseveres." if coarticulates else "no nearer than chance.")
     )
     k, which = shown_seed(rows.free_nearest_mean, seeds, "the free endpoint's distance")
-    headline = (f"{int(rows.obvious.sum())}/{len(seeds)} obvious assignments, {share_sat:.0%} satisfied; free "
-                f"endpoint {nearest:.3f} from its buttons (chance 5th percentile {random_low:.3f})")
+    headline = (
+        f"{int(rows.obvious.sum())}/{len(seeds)} obvious assignments, {share_sat:.0%} satisfied; free "
+        f"endpoint {nearest:.3f} from its buttons (chance 5th percentile {random_low:.3f})"
+    )
     y, assignment, _ = found[k]
-    data = {"which": np.array(which), "postures": np.asarray(solutions[k].x[0]), "endpoints": y,
-            "assignment": np.array(assignment), "nearest": np.array(rows.free_nearest_mean[k])}
+    data = {
+        "which": np.array(which),
+        "postures": np.asarray(solutions[k].x[0]),
+        "endpoints": y,
+        "assignment": np.array(assignment),
+        "nearest": np.array(rows.free_nearest_mean[k]),
+    }
     return Finding(measures, verdict, headline, rows, data, numbers=numbers, params=setting_params(PAPER))
 
 
@@ -224,8 +271,10 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     right.legend(fontsize=7)
     right.set_xlabel("x (workspace units)", fontsize=8)
     right.set_ylabel("y (workspace units)", fontsize=8)
-    right.set_title(f"endpoint paths; free endpoint within {data['nearest']:.3f}\n"
-                    "of its previous or next button on average", fontsize=9)
+    right.set_title(
+        f"endpoint paths; free endpoint within {data['nearest']:.3f}\nof its previous or next button on average",
+        fontsize=9,
+    )
     figure.suptitle(f"Figure 19: learning a sequence with the second manipulator ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig19_two_arm")
 
@@ -234,11 +283,11 @@ STUDY = PaperStudy(
     name="paper-fig19",
     figure="Fig. 19",
     claim="The system was able to find the obvious endpoint-to-button assignments for this task. "
-          "Furthermore, the system coarticulates: as the assigned endpoint touches a button, the other "
-          "endpoint tends to anticipate or persevere other actions in the sequence.",
+    "Furthermore, the system coarticulates: as the assigned endpoint touches a button, the other "
+    "endpoint tends to anticipate or persevere other actions in the sequence.",
     short_claim="Obvious endpoint-to-button assignments are found; the free endpoint anticipates or perseveres.",
     measured="assignments over the sequence against the obvious one; satisfied; the free endpoint's "
-             "distance to its previous or next button against the neutral posture's and trajopt's",
+    "distance to its previous or next button against the neutral posture's and trajopt's",
     reproduce=reproduce,
     draw=draw,
     rule=RULE,

@@ -44,11 +44,16 @@ RULE = Rule(
         "supported if trajopt's optimum lies within 1e-3 of the paper's pair (largest component) and >= 80% of "
         f"the learner's seeds (the paper's rule) satisfy the task with a recall within its tolerance ({TOLERANCE}) "
         "of the pair; partly supported if one of the two holds; otherwise not supported",
-        lambda n: _judge(n, 1e-3, TOLERANCE, 0.8)),
-    stricter=Reading("trajopt within 1e-6 and every seed satisfied within 0.1 x the tolerance (0.001)",
-                     lambda n: _judge(n, 1e-6, 0.1 * TOLERANCE, 1.0)),
-    looser=Reading("trajopt within 0.01 and the median seed within 5 x the tolerance (0.05)",
-                   lambda n: _judge(n, 1e-2, 5 * TOLERANCE, 0.5, statistic="median")),
+        lambda n: _judge(n, 1e-3, TOLERANCE, 0.8),
+    ),
+    stricter=Reading(
+        "trajopt within 1e-6 and every seed satisfied within 0.1 x the tolerance (0.001)",
+        lambda n: _judge(n, 1e-6, 0.1 * TOLERANCE, 1.0),
+    ),
+    looser=Reading(
+        "trajopt within 0.01 and the median seed within 5 x the tolerance (0.05)",
+        lambda n: _judge(n, 1e-2, 5 * TOLERANCE, 0.5, statistic="median"),
+    ),
 )
 
 
@@ -59,39 +64,73 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     learned = np.array([s.x[0] for s in solutions])  # (seeds, 2, 3)
     distance = np.abs(learned - PAPER_ANSWER).max(axis=(1, 2))
     trajopt_distance = float(np.abs(best.solution.x[0] - PAPER_ANSWER).max())
-    rows = pd.DataFrame({
-        "seed": seeds, "distance_to_paper": distance, "satisfied": [m.satisfied for m in metrics],
-        "max_error": [m.max_error for m in metrics], "smoothness": [m.smoothness for m in metrics],
-        **{f"x{i + 1}_{j + 1}": learned[:, i, j] for i in range(2) for j in range(3)},
-    })
+    rows = pd.DataFrame(
+        {
+            "seed": seeds,
+            "distance_to_paper": distance,
+            "satisfied": [m.satisfied for m in metrics],
+            "max_error": [m.max_error for m in metrics],
+            "smoothness": [m.smoothness for m in metrics],
+            **{f"x{i + 1}_{j + 1}": learned[:, i, j] for i in range(2) for j in range(3)},
+        }
+    )
     measures = [
         Measure.of("largest distance to [1, 0.6, 0], [1, 0.4, 0]", distance, optimum=trajopt_distance, paper=0.0),
         Measure.share("satisfied", [m.satisfied for m in metrics]),
-        Measure.of("smoothness (1/2 |x_2 - x_1|^2)", [m.smoothness for m in metrics],
-                   optimum=best.metrics.smoothness, paper=0.02),
+        Measure.of(
+            "smoothness (1/2 |x_2 - x_1|^2)",
+            [m.smoothness for m in metrics],
+            optimum=best.metrics.smoothness,
+            paper=0.02,
+        ),
     ]
     _, default_solutions, default_metrics = learn(task, seeds, quick)
     default_distance = np.abs(np.array([s.x[0] for s in default_solutions]) - PAPER_ANSWER).max(axis=(1, 2))
-    ablations = pd.DataFrame([
-        {"learner": name, "median_distance_to_paper": float(np.median(d)), "worst_distance": float(d.max()),
-         "seeds_satisfied": int(sum(m.satisfied for m in ms)),
-         "median_smoothness": float(np.median([m.smoothness for m in ms]))}
-        for name, d, ms in (("paper's rule (the reading's)", distance, metrics),
-                            ("defaults (momentum 0.9)", default_distance, default_metrics))])
+    ablations = pd.DataFrame(
+        [
+            {
+                "learner": name,
+                "median_distance_to_paper": float(np.median(d)),
+                "worst_distance": float(d.max()),
+                "seeds_satisfied": int(sum(m.satisfied for m in ms)),
+                "median_smoothness": float(np.median([m.smoothness for m in ms])),
+            }
+            for name, d, ms in (
+                ("paper's rule (the reading's)", distance, metrics),
+                ("defaults (momentum 0.9)", default_distance, default_metrics),
+            )
+        ]
+    )
     satisfied = np.array([m.satisfied for m in metrics])
-    numbers = {"trajopt's distance": trajopt_distance, "median distance": float(np.median(distance)),
-               **{f"share satisfied within {d:g}": float(np.mean(satisfied & (distance <= d)))
-                  for d in (TOLERANCE, 0.1 * TOLERANCE)}}
-    verdict = (f"The learner's recall (the paper's rule) lies within {np.median(distance):.4f} (median; worst "
-               f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, {int(satisfied.sum())} satisfied; "
-               f"trajopt's optimum within {trajopt_distance:.1e}. At the defaults (momentum 0.9, ours) the recall "
-               f"lies within {np.median(default_distance):.4f} (median).")
-    headline = (f"paper's rule: recall {np.median(distance):.4f} from the pair (median, "
-                f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 "
-                f"{np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}")
-    return Finding(measures, verdict, headline, rows,
-                   {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}, numbers=numbers,
-                   ablations=ablations, params=setting_params(PAPER, {"defaults": {}}))
+    numbers = {
+        "trajopt's distance": trajopt_distance,
+        "median distance": float(np.median(distance)),
+        **{
+            f"share satisfied within {d:g}": float(np.mean(satisfied & (distance <= d)))
+            for d in (TOLERANCE, 0.1 * TOLERANCE)
+        },
+    }
+    verdict = (
+        f"The learner's recall (the paper's rule) lies within {np.median(distance):.4f} (median; worst "
+        f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, {int(satisfied.sum())} satisfied; "
+        f"trajopt's optimum within {trajopt_distance:.1e}. At the defaults (momentum 0.9, ours) the recall "
+        f"lies within {np.median(default_distance):.4f} (median)."
+    )
+    headline = (
+        f"paper's rule: recall {np.median(distance):.4f} from the pair (median, "
+        f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 "
+        f"{np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}"
+    )
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        {"learned": learned, "trajopt": np.asarray(best.solution.x[0])},
+        numbers=numbers,
+        ablations=ablations,
+        params=setting_params(PAPER, {"defaults": {}}),
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -104,8 +143,14 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         ax.bar(units - 0.25, PAPER_ANSWER[step], 0.25, color="0.75", label="the paper's answer")
         ax.bar(units, trajopt_x[step], 0.25, color="tab:orange", label="trajopt")
         spread = np.percentile(learned[:, step], [25, 50, 75], axis=0)
-        ax.bar(units + 0.25, spread[1], 0.25, yerr=[spread[1] - spread[0], spread[2] - spread[1]],
-               color="tab:blue", label=f"learner (median, IQR of {len(learned)} seeds)")
+        ax.bar(
+            units + 0.25,
+            spread[1],
+            0.25,
+            yerr=[spread[1] - spread[0], spread[2] - spread[1]],
+            color="tab:blue",
+            label=f"learner (median, IQR of {len(learned)} seeds)",
+        )
         ax.set_xticks(units, [f"x{u}" for u in units])
         ax.set_title(f"step {step + 1}: " + ("x1 + x2 = 1.6" if step == 0 else "x2 + x3 = 0.4"), fontsize=9)
         ax.set_ylim(0, 1.15)
@@ -119,7 +164,7 @@ STUDY = PaperStudy(
     name="paper-toy",
     figure="A smoothness constraint",
     claim="Of the infinite number of solution sequences, the following solution is 'best,' if it is "
-          "desired to perform the sequence smoothly and quickly: [1.0, 0.6, 0.0], [1.0, 0.4, 0.0].",
+    "desired to perform the sequence smoothly and quickly: [1.0, 0.6, 0.0], [1.0, 0.4, 0.0].",
     short_claim="The smoothest of the infinitely many solutions is [1, 0.6, 0], [1, 0.4, 0].",
     measured="distance of the learner's and trajopt's solutions to the paper's pair",
     reproduce=reproduce,

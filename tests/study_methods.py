@@ -31,8 +31,10 @@ class Center(Method):
         clock = recording()
         time.sleep(self.params.delay)
         rng = np.random.default_rng(seed)
-        xs = [np.clip(rng.uniform(-0.01, 0.01, (len(s), task.plant.dof)), task.plant.lower, task.plant.upper)
-              for s in task.sequences]
+        xs = [
+            np.clip(rng.uniform(-0.01, 0.01, (len(s), task.plant.dof)), task.plant.lower, task.plant.upper)
+            for s in task.sequences
+        ]
         return Solution(x=xs, history=[clock.record(1, [np.zeros_like(x) for x in xs]), clock.record(2, xs)])
 
 
@@ -105,5 +107,10 @@ class Chatty(Method):
         return Solution(x=xs, history=[recording().record(1, xs)])
 
 
-SLOW = Study("slow", "a grid slow enough to be killed part-way", tasks=("line-a", "cyclic-square"), seeds=3,
-             methods=(MethodSpec("test-center", {"delay": 0.1}), MethodSpec("pseudoinverse")))
+SLOW = Study(
+    "slow",
+    "a grid slow enough to be killed part-way",
+    tasks=("line-a", "cyclic-square"),
+    seeds=3,
+    methods=(MethodSpec("test-center", {"delay": 0.1}), MethodSpec("pseudoinverse")),
+)

@@ -18,8 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def workbench(*args: str, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "workbench", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "workbench", *args], capture_output=True, text=True, cwd=cwd, timeout=120
+    )
 
 
 def test_list_shows_methods_tasks_and_studies():
@@ -57,8 +58,18 @@ def test_solve_prints_the_row_and_takes_parameters_and_task_files(tmp_path):
 
 
 def test_solve_takes_set_before_the_positional_arguments(tmp_path):
-    out = workbench("solve", "--set", "damping=0.01", "start=random", "--seed", "4", "line-a", "pseudoinverse",
-                    "--set", "nullspace_gain=0.5")
+    out = workbench(
+        "solve",
+        "--set",
+        "damping=0.01",
+        "start=random",
+        "--seed",
+        "4",
+        "line-a",
+        "pseudoinverse",
+        "--set",
+        "nullspace_gain=0.5",
+    )
     assert out.returncode == 0, out.stderr
     row = dict(line.split(maxsplit=1) for line in out.stdout.splitlines() if len(line.split()) > 1)
     assert row["task"] == "line-a" and row["method"] == "pseudoinverse"
@@ -66,13 +77,16 @@ def test_solve_takes_set_before_the_positional_arguments(tmp_path):
     assert '"nullspace_gain": 0.5' in row["params"]
 
 
-@pytest.mark.parametrize("words", [
-    "solve --set damping=0.05 start=random cyclic-square pseudoinverse",
-    "solve cyclic-square pseudoinverse --set damping=0.05 start=random --json",
-    "solve --set damping=0.05 cyclic-square pseudoinverse --set start=random",
-    "solve --set=damping=0.05 start=random --json cyclic-square pseudoinverse",
-    "solve cyclic-square --set damping=0.05 --set start=random pseudoinverse",
-])
+@pytest.mark.parametrize(
+    "words",
+    [
+        "solve --set damping=0.05 start=random cyclic-square pseudoinverse",
+        "solve cyclic-square pseudoinverse --set damping=0.05 start=random --json",
+        "solve --set damping=0.05 cyclic-square pseudoinverse --set start=random",
+        "solve --set=damping=0.05 start=random --json cyclic-square pseudoinverse",
+        "solve cyclic-square --set damping=0.05 --set start=random pseudoinverse",
+    ],
+)
 def test_set_takes_one_or_more_pairs_in_any_place(words):
     args = build_parser().parse_args(words.split())
     assert (args.task, args.method) == ("cyclic-square", "pseudoinverse")
@@ -90,8 +104,11 @@ def test_describe_shows_unit_batching_known_failures_and_every_parameter():
     assert lines[failure + 1].startswith("      excess degrees of freedom: the network answers the mean")
     samples = lines.index("  samples (int, default 2000)")
     assert lines[samples + 1] == "      Training pairs (c(x), x), >= 2."
-    for line in ("  hidden (JSON tuple[int, ...], default [32, 32, 32])", "  optimizer (lbfgs | adam, default lbfgs)",
-                 "  learning_rate (float | none, default none)"):
+    for line in (
+        "  hidden (JSON tuple[int, ...], default [32, 32, 32])",
+        "  optimizer (lbfgs | adam, default lbfgs)",
+        "  learning_rate (float | none, default none)",
+    ):
         assert line in lines
     learner = workbench("describe", "sequential-network").stdout
     assert "batched:  yes" in learner and "\nRecall:\n  recall_feedback (target | sensed, default target)\n" in learner
@@ -99,8 +116,10 @@ def test_describe_shows_unit_batching_known_failures_and_every_parameter():
 
 
 def test_describe_loads_a_method_file_as_check_does():
-    for args in (("describe", "damped-least-squares", "--load", "examples/damped_least_squares.py"),
-                 ("--load", "examples/damped_least_squares.py", "describe", "damped-least-squares")):
+    for args in (
+        ("describe", "damped-least-squares", "--load", "examples/damped_least_squares.py"),
+        ("--load", "examples/damped_least_squares.py", "describe", "damped-least-squares"),
+    ):
         out = workbench(*args, cwd=ROOT)
         assert out.returncode == 0, out.stderr
         assert "  damping (float, default 0.05)\n      The damping factor, > 0" in out.stdout
@@ -171,11 +190,13 @@ def test_a_malformed_task_file_is_one_line(tmp_path):
 
 
 def test_version_and_a_closed_pipe_end_quietly():
-    version = subprocess.run([sys.executable, "-m", "workbench", "--version"], capture_output=True, text=True,
-                             timeout=60)
+    version = subprocess.run(
+        [sys.executable, "-m", "workbench", "--version"], capture_output=True, text=True, timeout=60
+    )
     assert version.returncode == 0 and version.stdout.startswith("workbench ")
     reader = subprocess.Popen([sys.executable, "-c", "pass"], stdin=subprocess.PIPE)  # reads nothing
     reader.wait(timeout=60)  # the pipe's read end is closed now: every write to it fails
-    listing = subprocess.run([sys.executable, "-m", "workbench", "list"], stdout=reader.stdin,
-                             stderr=subprocess.PIPE, text=True, timeout=60)
+    listing = subprocess.run(
+        [sys.executable, "-m", "workbench", "list"], stdout=reader.stdin, stderr=subprocess.PIPE, text=True, timeout=60
+    )
     assert listing.returncode == 0 and listing.stderr == "", listing.stderr

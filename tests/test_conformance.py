@@ -73,9 +73,11 @@ class StaleHistory(_Centre):
 class Known(_Centre):
     """Declares line-a a known failure with a range its error (about 0.36) falls in."""
 
-    known_failures = {"line-a": KnownFailure("stands still", max_error=(0.3, 0.4)),
-                      "line-b": KnownFailure("stands still", max_error=(0.0, 0.1)),
-                      "toy-linear": KnownFailure("stands still", status="failed")}
+    known_failures = {
+        "line-a": KnownFailure("stands still", max_error=(0.3, 0.4)),
+        "line-b": KnownFailure("stands still", max_error=(0.0, 0.1)),
+        "toy-linear": KnownFailure("stands still", status="failed"),
+    }
 
 
 def test_the_checks_catch_what_they_are_written_for():

@@ -32,11 +32,11 @@ def test_free_component_has_zero_H_and_no_error():
 @pytest.mark.parametrize(
     "kind, y, H, residual",
     [
-        ("le", 0.3, 0, 0.0),   # met: x_j <= 0.4 -> no error
+        ("le", 0.3, 0, 0.0),  # met: x_j <= 0.4 -> no error
         ("le", 0.5, 1, -0.1),  # violated: error 0.4 - x_j as if 0.4 were the target
         ("ge", 0.5, 0, 0.0),
         ("ge", 0.3, 1, 0.1),
-        ("le", 0.4, 0, 0.0),   # on the boundary: met
+        ("le", 0.4, 0, 0.0),  # on the boundary: met
     ],
 )
 def test_inequalities_follow_the_paper(kind, y, H, residual):

@@ -25,9 +25,18 @@ from workbench.study_runner import run_study  # noqa: E402
 
 load_plugin("study_methods")
 
-HANGING = Study("hanging", "one cell hangs, submitted before the quick ones", tasks=("line-a",), seeds=1, methods=(
-    MethodSpec("test-center", {"delay": 600.0}, "hang"), MethodSpec("test-center"),
-    MethodSpec("test-center", {"delay": 0.2}, "pause"), MethodSpec("test-center", {"delay": 0.1}, "pause-2")))
+HANGING = Study(
+    "hanging",
+    "one cell hangs, submitted before the quick ones",
+    tasks=("line-a",),
+    seeds=1,
+    methods=(
+        MethodSpec("test-center", {"delay": 600.0}, "hang"),
+        MethodSpec("test-center"),
+        MethodSpec("test-center", {"delay": 0.2}, "pause"),
+        MethodSpec("test-center", {"delay": 0.1}, "pause-2"),
+    ),
+)
 """With one worker, the hanging cell runs first and the three others wait behind it."""
 
 QUICK = Study("quick", "", tasks=("line-a",), seeds=1, methods=(MethodSpec("test-center"),))
@@ -58,8 +67,7 @@ def test_a_hanging_cell_on_dask_gives_the_rows_of_the_local_pool(tmp_path):
     behind it on the one worker are computed, not failed."""
     local = run_study(HANGING, tmp_path / "local", quiet=True, outputs=False, time_limit=3.0, workers=1)
     start = time.monotonic()
-    dask = run_study(HANGING, tmp_path / "dask", quiet=True, outputs=False, time_limit=3.0, workers=1,
-                     dask="local")
+    dask = run_study(HANGING, tmp_path / "dask", quiet=True, outputs=False, time_limit=3.0, workers=1, dask="local")
     assert time.monotonic() - start < 400  # the hang sleeps 600 s: its worker was freed (a bound for a loaded machine)
     assert (local.failed, dask.failed) == (1, 1)
     pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "local"))
@@ -69,17 +77,38 @@ def test_a_hanging_cell_on_dask_gives_the_rows_of_the_local_pool(tmp_path):
     assert (results.drop(index="hang")["status"] != "failed").all()
 
 
-@pytest.mark.parametrize("address, message", [
-    ("tcp://127.0.0.1:1", "--dask tcp://127.0.0.1:1: no Dask scheduler could be reached there within 2 s"),
-    ("garbage", "--dask expects 'local' or a Dask scheduler's address tcp://HOST:PORT"),
-])
-def test_a_scheduler_that_cannot_be_reached_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch,
-                                                                           address, message):
+@pytest.mark.parametrize(
+    "address, message",
+    [
+        ("tcp://127.0.0.1:1", "--dask tcp://127.0.0.1:1: no Dask scheduler could be reached there within 2 s"),
+        ("garbage", "--dask expects 'local' or a Dask scheduler's address tcp://HOST:PORT"),
+    ],
+)
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_writes_nothing(
+    tmp_path, capsys, monkeypatch, address, message
+):
     monkeypatch.setattr(pool, "CONNECT_TIMEOUT", 2.0)
     folder = tmp_path / "x"
     start = time.monotonic()
-    status = main(["run", "compare", "--out", str(folder), "--tasks", "line-a", "--methods", "pseudoinverse",
-                   "--seeds", "1", "--workers", "1", "--quiet", "--dask", address])
+    status = main(
+        [
+            "run",
+            "compare",
+            "--out",
+            str(folder),
+            "--tasks",
+            "line-a",
+            "--methods",
+            "pseudoinverse",
+            "--seeds",
+            "1",
+            "--workers",
+            "1",
+            "--quiet",
+            "--dask",
+            address,
+        ]
+    )
     assert time.monotonic() - start < 30
     error = capsys.readouterr().err
     assert status == 2 and error.count("\n") == 1 and message in error, error
@@ -87,8 +116,14 @@ def test_a_scheduler_that_cannot_be_reached_is_one_line_and_writes_nothing(tmp_p
 
 
 def test_an_address_is_checked_before_connecting():
-    for address in ("tcp://127.0.0.1", "tcp://:8786", "127.0.0.1:8786", "tcp://host:port", "tcp://host:0",
-                    "udp://127.0.0.1:8786"):
+    for address in (
+        "tcp://127.0.0.1",
+        "tcp://:8786",
+        "127.0.0.1:8786",
+        "tcp://host:port",
+        "tcp://host:0",
+        "udp://127.0.0.1:8786",
+    ):
         with pytest.raises(WorkbenchError, match="expects 'local' or"):
             DaskPool(address, 1, 1.0).__enter__()
 
@@ -102,7 +137,8 @@ def test_a_setup_that_hangs_on_dask_gives_failed_rows_at_the_start_up_limit(tmp_
         rows = [output.row for output in dask.run(quick_items())]
     assert time.monotonic() - start < 300  # the setup sleeps 600 s: it was stopped
     assert [(row["status"], row["message"]) for row in rows] == [
-        ("failed", "the worker process did not start within 3 s")]
+        ("failed", "the worker process did not start within 3 s")
+    ]
 
 
 def test_a_task_that_errors_on_dask_is_a_failed_row_with_its_error(scheduler):

@@ -99,9 +99,15 @@ def one_step_task(**kwargs) -> Task:
     "task, words",
     [
         (one_step_task(), "cannot express the 'le' component 1 of step 0"),
-        (Task("t", load_plant("manipulator-1"), (Sequence("s", (TargetConstraint.build([0.3, 0.1]),)),),
-              constraints=(ArticulatoryConstraint(Components([2]), TargetConstraint.build([0.0], ["ge"])),)),
-         "hard constraints on x"),
+        (
+            Task(
+                "t",
+                load_plant("manipulator-1"),
+                (Sequence("s", (TargetConstraint.build([0.3, 0.1]),)),),
+                constraints=(ArticulatoryConstraint(Components([2]), TargetConstraint.build([0.0], ["ge"])),),
+            ),
+            "hard constraints on x",
+        ),
     ],
     ids=["inequality", "hard-constraint"],
 )

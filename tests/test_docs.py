@@ -35,10 +35,14 @@ def _links(page: Path) -> list[str]:
 
 
 def _repository_files() -> list[Path]:
-    return [path for path in ROOT.rglob("*")
-            if path.suffix in SOURCES and path.is_file()
-            and not SKIPPED & set(path.relative_to(ROOT).parts)
-            and not any(part.endswith(".egg-info") for part in path.relative_to(ROOT).parts)]
+    return [
+        path
+        for path in ROOT.rglob("*")
+        if path.suffix in SOURCES
+        and path.is_file()
+        and not SKIPPED & set(path.relative_to(ROOT).parts)
+        and not any(part.endswith(".egg-info") for part in path.relative_to(ROOT).parts)
+    ]
 
 
 def test_the_pages_exist():
@@ -68,11 +72,14 @@ def test_every_cited_section_exists():
             target = ROOT / page
             headings = {" ".join(h.split()) for h in _headings(target)} if target.is_file() else set()
             if " ".join(section.split()) not in headings:
-                missing.append(f"{path.relative_to(ROOT)}: {page}, \"{section}\"")
+                missing.append(f'{path.relative_to(ROOT)}: {page}, "{section}"')
     assert not missing, "\n".join(missing)
 
 
 def test_no_file_cites_a_document_outside_the_repository():
-    citing = [str(path.relative_to(ROOT)) for path in _repository_files()
-              if path != Path(__file__).resolve() and MISSING in path.read_text(encoding="utf-8", errors="replace")]
+    citing = [
+        str(path.relative_to(ROOT))
+        for path in _repository_files()
+        if path != Path(__file__).resolve() and MISSING in path.read_text(encoding="utf-8", errors="replace")
+    ]
     assert not citing, f"these files cite {MISSING}, which is not in the repository: {citing}"

@@ -18,9 +18,22 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "damped_least_squar
 
 def test_example_runs_through_workbench_solve():
     out = subprocess.run(
-        [sys.executable, "-m", "workbench", "--load", str(EXAMPLE), "solve", "cyclic-square",
-         "damped-least-squares", "--set", "damping=0.02", "--json"],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "workbench",
+            "--load",
+            str(EXAMPLE),
+            "solve",
+            "cyclic-square",
+            "damped-least-squares",
+            "--set",
+            "damping=0.02",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert out.returncode == 0, out.stderr
     payload = json.loads(out.stdout)
@@ -37,22 +50,43 @@ def test_example_passes_the_conformance_checks(check, task):
 
 def test_workbench_check_prints_the_conformance_table():
     out = subprocess.run(
-        [sys.executable, "-m", "workbench", "check", "damped-least-squares", "--load", str(EXAMPLE),
-         "--tasks", "line-a,toy-linear"],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "workbench",
+            "check",
+            "damped-least-squares",
+            "--load",
+            str(EXAMPLE),
+            "--tasks",
+            "line-a,toy-linear",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert out.returncode == 0, out.stdout + out.stderr
     lines = out.stdout.splitlines()
-    assert lines[0].split() == ["task", "meets_constraints", "within_bounds", "deterministic", "solving_again",
-                                "history"]
+    assert lines[0].split() == [
+        "task",
+        "meets_constraints",
+        "within_bounds",
+        "deterministic",
+        "solving_again",
+        "history",
+    ]
     assert lines[1].split() == ["line-a"] + ["pass"] * 5 and lines[2].split() == ["toy-linear"] + ["pass"] * 5
     assert lines[-1] == "damped-least-squares: 10 passed, 0 failed"
 
 
 def test_workbench_check_fails_a_method_that_misses_its_targets():
-    failing = subprocess.run([sys.executable, "-m", "workbench", "--load", "study_methods", "check", "test-center",
-                              "--tasks", "line-a"], capture_output=True, text=True, timeout=120,
-                             env={**os.environ, "PYTHONPATH": str(Path(__file__).parent)})
+    failing = subprocess.run(
+        [sys.executable, "-m", "workbench", "--load", "study_methods", "check", "test-center", "--tasks", "line-a"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parent)},
+    )
     assert failing.returncode == 1, failing.stdout + failing.stderr
     assert "FAIL check_meets_constraints[line-a]: test-center on line-a: not_satisfied" in failing.stdout
     assert failing.stdout.splitlines()[-1].endswith("4 passed, 1 failed")

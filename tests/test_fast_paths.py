@@ -39,7 +39,7 @@ def test_batch_kinematics_do_not_depend_on_the_batch():
     x = np.random.default_rng(1).uniform(-1, 1, (50, robot.dof))
     whole = robot.batch_fk(x)
     for n in (0, 13, 49):
-        np.testing.assert_array_equal(robot.batch_fk(x[n:n + 1])[0], whole[n])
+        np.testing.assert_array_equal(robot.batch_fk(x[n : n + 1])[0], whole[n])
 
 
 @pytest.mark.parametrize("task_name", PLANTS)
@@ -60,8 +60,11 @@ def test_compiled_kinematics_equal_pinocchio(task_name):
     np.testing.assert_allclose(J[0], robot.jacobian(x[0]), rtol=1e-9)  # dq/dx ~ 7e5 at the bound
 
 
-@pytest.mark.parametrize("params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3),
-                                    PseudoinverseParams(damping=0.01)], ids=["plain", "nullspace", "damped"])
+@pytest.mark.parametrize(
+    "params",
+    [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3), PseudoinverseParams(damping=0.01)],
+    ids=["plain", "nullspace", "damped"],
+)
 def test_solve_batch_equals_the_per_step_method(params):
     """The same compiled iterations: equal bit for bit wherever the batch's stall rule did not
     stop a row early (it does only at a clamped minimum, where the error no longer falls)."""
@@ -124,10 +127,12 @@ def test_step_rows_takes_the_equality_rows_only_where_they_apply():
     task = one_step(robot, target)
     assert isinstance(step_rows(task, task.sequences[0].steps[0]), EqualityRows)
     caps = ArticulatoryConstraint(Components([0]), TargetConstraint.build([0.2], kinds=["le"]))
-    others = [Task("one", robot, task.sequences, gain=np.diag([2.0, 1.0])),
-              Task("one", robot, task.sequences, constraints=(caps,)),
-              Task("one", robot, (Sequence("s", (TargetConstraint.build(target, kinds=["eq", "le"]),)),)),
-              load_task("two-arm")]  # buttons
+    others = [
+        Task("one", robot, task.sequences, gain=np.diag([2.0, 1.0])),
+        Task("one", robot, task.sequences, constraints=(caps,)),
+        Task("one", robot, (Sequence("s", (TargetConstraint.build(target, kinds=["eq", "le"]),)),)),
+        load_task("two-arm"),
+    ]  # buttons
     for other in others:
         assert isinstance(step_rows(other, other.sequences[0].steps[0]), GeneralRows)
 
@@ -147,8 +152,9 @@ def test_equality_rows_equal_the_general_rows(task_name):
 
 
 @pytest.mark.parametrize("task_name", ("cyclic-square", "two-arm"))
-@pytest.mark.parametrize("params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3)],
-                         ids=["plain", "nullspace"])
+@pytest.mark.parametrize(
+    "params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3)], ids=["plain", "nullspace"]
+)
 def test_compiled_single_step_equals_the_general_path(task_name, params, monkeypatch):
     """Reachable targets, targets at the edge of the workspace (units near their bounds) and
     unreachable ones beyond it, from random starts: the compiled iterations
@@ -189,20 +195,24 @@ def test_stepwise_history_equals_its_definition(task_name):
     task = load_task(task_name)
     solution = Pseudoinverse(PseudoinverseParams(start="random")).solve(task, 1)
     rng = np.random.default_rng(6)
-    paths = [[np.vstack([np.clip(row + rng.normal(0, 0.01, (rng.integers(0, 4), row.size)), -1, 1), row])
-              for row in xs] for xs in solution.x]  # per step made-up iterates, then its posture
+    paths = [
+        [np.vstack([np.clip(row + rng.normal(0, 0.01, (rng.integers(0, 4), row.size)), -1, 1), row]) for row in xs]
+        for xs in solution.x
+    ]  # per step made-up iterates, then its posture
     durations = [[float(rng.uniform(0.1, 1)) for _ in steps] for steps in paths]
     history = stepwise_history(paths, durations, Recording())
     assert [record.iteration for record in history] == list(range(1, len(history) + 1))
     for k, record in enumerate(history, start=1):
         for xs, steps in zip(record.x, paths):
             np.testing.assert_array_equal(xs, np.stack([path[min(k, len(path)) - 1] for path in steps]))
-        expected = sum(t * min(k, len(p)) / len(p) for steps, times in zip(paths, durations)
-                       for p, t in zip(steps, times))
+        expected = sum(
+            t * min(k, len(p)) / len(p) for steps, times in zip(paths, durations) for p, t in zip(steps, times)
+        )
         assert record.seconds == pytest.approx(expected, rel=1e-12)
     np.testing.assert_array_equal(np.vstack(history[-1].x), np.vstack(solution.x))
     assert [r.iteration for r in stepwise_history(paths, durations, Recording(every=2))] == [
-        k for k in range(1, len(history) + 1) if k % 2 == 0 or k == len(history)]
+        k for k in range(1, len(history) + 1) if k % 2 == 0 or k == len(history)
+    ]
 
 
 @pytest.mark.parametrize("damping", [0.0, 0.05])
@@ -217,7 +227,9 @@ def test_compiled_step_equals_numpy_pinv(m, damping):
         for _ in range(40):
             J = rng.normal(size=(m, 6))
             if condition > 1:  # the second row nearly (or exactly) a multiple of the first
-                J[1] = 0.7 * J[0] + (0.0 if np.isinf(condition) else rng.normal(size=6) * np.linalg.norm(J[0]) / condition)
+                J[1] = 0.7 * J[0] + (
+                    0.0 if np.isinf(condition) else rng.normal(size=6) * np.linalg.norm(J[0]) / condition
+                )
             free = rng.uniform(size=6) > 0.25
             e, pull = rng.normal(size=m), rng.normal(size=6)
             Jf = J * free

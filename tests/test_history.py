@@ -31,8 +31,12 @@ def test_records_are_evaluated_and_the_first_within_tolerance_is_the_row_s():
     task = load_task("toy-linear")
     near = (OPTIMUM[0] + [[0.02, 0.0, 0.0], [0.0, 0.0, 0.0]],)  # step 1 misses by 0.02
     close = (OPTIMUM[0] + [[0.004, 0.0, 0.0], [0.0, 0.0, 0.0]],)  # within the tolerance 0.01
-    history = [HistoryRecord(1, (np.zeros((2, 3)),), 0.1), HistoryRecord(2, near, 0.2),
-               HistoryRecord(3, close, 0.3), HistoryRecord(4, OPTIMUM, 0.4)]
+    history = [
+        HistoryRecord(1, (np.zeros((2, 3)),), 0.1),
+        HistoryRecord(2, near, 0.2),
+        HistoryRecord(3, close, 0.3),
+        HistoryRecord(4, OPTIMUM, 0.4),
+    ]
     metrics, evaluated = judge(task, Solution(x=list(OPTIMUM), history=history))
     np.testing.assert_allclose(evaluated.error, [toy_errors(r.x[0]) for r in history], atol=1e-15)
     assert (metrics.iterations, metrics.iterations_to_tol, metrics.seconds_to_tol) == (4, 3, 0.3)
@@ -48,10 +52,18 @@ def test_a_compact_record_stands_for_the_latest_of_its_kind():
     two = replace(task, sequences=(task.sequences[0], replace(task.sequences[0], name="again")))
     rng = np.random.default_rng(0)
     a, b, c, r = (rng.uniform(-1, 1, (5, 6)) for _ in range(4))
-    compact = [HistoryRecord(1, (a, None), kind="trial"), HistoryRecord(2, (None, b), kind="trial"),
-               HistoryRecord(2, (r, r), kind="recall"), HistoryRecord(3, (c, None), kind="trial")]
-    full = [HistoryRecord(1, (a, a), kind="trial"), HistoryRecord(2, (a, b), kind="trial"),
-            HistoryRecord(2, (r, r), kind="recall"), HistoryRecord(3, (c, b), kind="trial")]
+    compact = [
+        HistoryRecord(1, (a, None), kind="trial"),
+        HistoryRecord(2, (None, b), kind="trial"),
+        HistoryRecord(2, (r, r), kind="recall"),
+        HistoryRecord(3, (c, None), kind="trial"),
+    ]
+    full = [
+        HistoryRecord(1, (a, a), kind="trial"),
+        HistoryRecord(2, (a, b), kind="trial"),
+        HistoryRecord(2, (r, r), kind="recall"),
+        HistoryRecord(3, (c, b), kind="trial"),
+    ]
     got, expected = evaluate_history(two, compact), evaluate_history(two, full)
     assert np.isnan(got.error[0]) and np.isnan(got.smoothness[0])  # "again" not performed yet
     np.testing.assert_array_equal(got.error[1:], expected.error[1:])
@@ -70,30 +82,39 @@ def test_a_posture_s_figures_do_not_depend_on_what_it_is_stacked_with(name):
     records = [HistoryRecord(k, draw()) for k in range(1, 8)]
     metrics, evaluated = judge(task, Solution(x=list(records[-1].x), history=records))
     assert (evaluated.error[-1], evaluated.smoothness[-1], evaluated.objective[-1]) == (
-        metrics.max_error, metrics.smoothness, metrics.objective)
+        metrics.max_error,
+        metrics.smoothness,
+        metrics.objective,
+    )
     stacked = np.stack([r.x[0] for r in records])
     each = [step_errors(task, task.sequences[0], r.x[0]) for r in records]
     np.testing.assert_array_equal(step_errors(task, task.sequences[0], stacked), each)
-    np.testing.assert_array_equal(sequence_smoothness(stacked, task.sequences[0]),
-                                  [sequence_smoothness(r.x[0], task.sequences[0]) for r in records])
+    np.testing.assert_array_equal(
+        sequence_smoothness(stacked, task.sequences[0]),
+        [sequence_smoothness(r.x[0], task.sequences[0]) for r in records],
+    )
 
 
 def test_stacked_step_errors_equal_the_constraints_own_errors():
     task = load_task("two-arm")  # buttons on the nearer endpoint
     sequence = task.sequences[0]
     x = np.random.default_rng(2).uniform(-1, 1, (3, len(sequence), task.plant.dof))
-    expected = [[float(step.error(task.plant.fk(posture))) for step, posture in zip(sequence.steps, block)]
-                for block in x]
+    expected = [
+        [float(step.error(task.plant.fk(posture))) for step, posture in zip(sequence.steps, block)] for block in x
+    ]
     np.testing.assert_allclose(step_errors(task, sequence, x), expected, rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("history, words", [
-    ([0.5], "history record 0 is a float"),
-    ([HistoryRecord(1, (np.zeros((3, 3)),))], "history record 0, sequence 'toy': x has shape (3, 3)"),
-    ([HistoryRecord(1, OPTIMUM, kind="answer")], "history record 0: kind 'answer' is not one of iterate"),
-    ([HistoryRecord(1, ())], "history record 0 has 0 sequences"),
-    ([HistoryRecord(2, OPTIMUM), HistoryRecord(1, OPTIMUM)], "history record 1: iteration 1 after 2"),
-])
+@pytest.mark.parametrize(
+    "history, words",
+    [
+        ([0.5], "history record 0 is a float"),
+        ([HistoryRecord(1, (np.zeros((3, 3)),))], "history record 0, sequence 'toy': x has shape (3, 3)"),
+        ([HistoryRecord(1, OPTIMUM, kind="answer")], "history record 0: kind 'answer' is not one of iterate"),
+        ([HistoryRecord(1, ())], "history record 0 has 0 sequences"),
+        ([HistoryRecord(2, OPTIMUM), HistoryRecord(1, OPTIMUM)], "history record 1: iteration 1 after 2"),
+    ],
+)
 def test_a_malformed_history_fails_the_row_with_its_reason(history, words):
     metrics, evaluated = judge(load_task("toy-linear"), Solution(x=list(OPTIMUM), history=history))
     assert metrics.status == "failed" and words in metrics.message and evaluated is None
@@ -111,12 +132,19 @@ def test_only_answers_count_for_iterations_to_tol_and_only_finished_starts_for_t
     task = load_task("toy-linear")
     close = (OPTIMUM[0] - [[0.004, 0.0, 0.0], [0.0, 0.0, 0.0]],)  # within the bounds, as a solution must be
     far = (np.zeros((2, 3)),)
-    history = [HistoryRecord(1, close, 0.1, "trial"), HistoryRecord(2, far, 0.2, "recall"),
-               HistoryRecord(3, close, 0.3, "recall")]
+    history = [
+        HistoryRecord(1, close, 0.1, "trial"),
+        HistoryRecord(2, far, 0.2, "recall"),
+        HistoryRecord(3, close, 0.3, "recall"),
+    ]
     metrics, evaluated = judge(task, Solution(x=list(close), history=history))
     assert (metrics.iterations_to_tol, metrics.seconds_to_tol) == (3, 0.3)
-    starts = [HistoryRecord(1, OPTIMUM, start=0), HistoryRecord(2, close, start=0),
-              HistoryRecord(3, OPTIMUM, start=1), HistoryRecord(4, OPTIMUM, kind="result", start=1)]
+    starts = [
+        HistoryRecord(1, OPTIMUM, start=0),
+        HistoryRecord(2, close, start=0),
+        HistoryRecord(3, OPTIMUM, start=1),
+        HistoryRecord(4, OPTIMUM, kind="result", start=1),
+    ]
     evaluated = judge(task, Solution(x=list(OPTIMUM), history=starts))[1]
     assert np.isnan(evaluated.best_objective[0])  # start 0 goes on from its optimum to a worse end
     assert evaluated.best_objective[1] == evaluated.objective[1] > evaluated.objective[0]
@@ -138,8 +166,9 @@ class Clocked(Method):
         clock = recording()
         xs = [np.zeros((len(s), task.plant.dof)) for s in task.sequences]
         first = clock.record(1, xs)
-        return Solution(x=xs, history=[first, clock.record(2 if clock.wants(2) else 1, xs)],
-                        info={"every": clock.every})
+        return Solution(
+            x=xs, history=[first, clock.record(2 if clock.wants(2) else 1, xs)], info={"every": clock.every}
+        )
 
 
 def test_run_gives_the_method_its_clock_and_stride():

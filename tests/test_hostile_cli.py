@@ -57,8 +57,9 @@ CASES: dict[str, Case] = {
     "unknown-command": Case(("frobnicate",), "invalid choice: 'frobnicate'"),
     "load-missing-file": Case(("--load", "{tmp}/nowhere.py", "list"), "nowhere.py' does not exist"),
     "load-missing-module": Case(("--load", "no_such_module_xyz", "list"), "'no_such_module_xyz' cannot be imported"),
-    "load-broken-file": Case(("--load", "{tmp}/broken.py", "list"), "cannot be loaded: SyntaxError",
-                             files=(("broken.py", "def (:\n"),)),
+    "load-broken-file": Case(
+        ("--load", "{tmp}/broken.py", "list"), "cannot be loaded: SyntaxError", files=(("broken.py", "def (:\n"),)
+    ),
     "describe-unknown": Case(("describe", "nope"), "unknown method 'nope'"),
     "describe-nothing": Case(("describe",), "the following arguments are required: method"),
     # solve: the task and the method
@@ -74,8 +75,10 @@ CASES: dict[str, Case] = {
     "set-no-equals": Case((*SOLVE, "--set", "damping"), "--set expects KEY=VALUE, got 'damping'"),
     "set-no-key": Case((*SOLVE, "--set", "=3"), "--set expects KEY=VALUE, got '=3'"),
     "set-unknown": Case((*SOLVE, "--set", "colour=red"), "has no parameter 'colour'"),
-    "iterations-huge": Case((*SOLVE, "--set", f"max_iterations={10**30}"),
-                            f"max_iterations must be an integer from -1000000000 to 1000000000, got {10**30}"),
+    "iterations-huge": Case(
+        (*SOLVE, "--set", f"max_iterations={10**30}"),
+        f"max_iterations must be an integer from -1000000000 to 1000000000, got {10**30}",
+    ),
     "iterations-negative": Case((*SOLVE, "--set", "max_iterations=-1"), "max_iterations must be >= 1, got -1"),
     "iterations-nan": Case((*SOLVE, "--set", "max_iterations=nan"), "max_iterations must be int, got 'nan'"),
     "iterations-fraction": Case((*SOLVE, "--set", "max_iterations=2.5"), "max_iterations must be int, got '2.5'"),
@@ -88,53 +91,71 @@ CASES: dict[str, Case] = {
     "damping-word": Case((*SOLVE, "--set", "damping=lots"), "damping must be float, got 'lots'"),
     "start-unknown": Case((*SOLVE, "--set", "start=sideways"), "start must be one of center, random"),
     "tolerance-zero": Case((*SOLVE, "--set", "tolerance=0"), "tolerance must be > 0"),
-    "alpha-inf": Case(("solve", "line-a", "jacobian-transpose", "--set", "alpha=inf"),
-                      "alpha must be a finite number, got inf"),
-    "options-nan": Case(("solve", "line-a", "trajopt", "--set", 'options={"ipopt.tol": NaN}'),
-                        "options['ipopt.tol'] must be a finite number, got nan"),
+    "alpha-inf": Case(
+        ("solve", "line-a", "jacobian-transpose", "--set", "alpha=inf"), "alpha must be a finite number, got inf"
+    ),
+    "options-nan": Case(
+        ("solve", "line-a", "trajopt", "--set", 'options={"ipopt.tol": NaN}'),
+        "options['ipopt.tol'] must be a finite number, got nan",
+    ),
     "options-not-json": Case(("solve", "line-a", "trajopt", "--set", "options={oops"), "cannot parse options="),
-    "starts-huge": Case(("solve", "line-a", "trajopt", "--set", "starts=100000000000"),
-                        "starts must be an integer from -1000000000 to 1000000000, got 100000000000"),
-    "hidden-huge": Case(("solve", "line-a", "direct-inverse", "--set", "hidden=[32, 100000000000]"),
-                        "hidden[1] must be an integer from"),
-    "trials-zero": Case(("solve", "line-a", "sequential-network", "--set", "trials=0"),
-                        "trials must be an integer >= 1, got 0"),
+    "starts-huge": Case(
+        ("solve", "line-a", "trajopt", "--set", "starts=100000000000"),
+        "starts must be an integer from -1000000000 to 1000000000, got 100000000000",
+    ),
+    "hidden-huge": Case(
+        ("solve", "line-a", "direct-inverse", "--set", "hidden=[32, 100000000000]"), "hidden[1] must be an integer from"
+    ),
+    "trials-zero": Case(
+        ("solve", "line-a", "sequential-network", "--set", "trials=0"), "trials must be an integer >= 1, got 0"
+    ),
     "record-every-zero": Case((*SOLVE, "--record-every", "0"), "--record-every must be >= 1, got 0"),
     # solve: the plot's path, refused before anything is computed
-    "plot-folder": Case((*SOLVE, "--plot", "{tmp}/figures"), "is a folder; give a file name ending in .png, .svg, .pdf",
-                        files=(("figures/", ""),)),
+    "plot-folder": Case(
+        (*SOLVE, "--plot", "{tmp}/figures"),
+        "is a folder; give a file name ending in .png, .svg, .pdf",
+        files=(("figures/", ""),),
+    ),
     "plot-no-extension": Case((*SOLVE, "--plot", "{tmp}/figure"), "has no extension; give a file name ending in .png"),
     "plot-bmp": Case((*SOLVE, "--plot", "{tmp}/figure.bmp"), "unsupported format '.bmp'; supported: .png, .svg, .pdf"),
     "plot-jpeg": Case((*SOLVE, "--plot", "{tmp}/figure.jpeg"), "unsupported format '.jpeg'"),
     "plot-missing-folder": Case((*SOLVE, "--plot", "{tmp}/missing/figure.png"), "missing' does not exist"),
-    "plot-under-a-file": Case((*SOLVE, "--plot", "{tmp}/notes.txt/figure.png"), "notes.txt' is not a folder",
-                              files=(("notes.txt", "notes"),)),
-    "plot-read-only": Case((*SOLVE, "--plot", "{tmp}/figure.png"), "cannot be written (read-only, or no permission)",
-                           patch=_read_only),
+    "plot-under-a-file": Case(
+        (*SOLVE, "--plot", "{tmp}/notes.txt/figure.png"), "notes.txt' is not a folder", files=(("notes.txt", "notes"),)
+    ),
+    "plot-read-only": Case(
+        (*SOLVE, "--plot", "{tmp}/figure.png"), "cannot be written (read-only, or no permission)", patch=_read_only
+    ),
     # run: a grid study
     "run-unknown-study": Case(("run", "nope"), "unknown study 'nope'"),
     "run-methods-empty": Case(("run", "compare", "--methods", ""), "argument --methods: expects comma-separated names"),
     "run-tasks-empty": Case(("run", "compare", "--tasks", ""), "argument --tasks: expects comma-separated names"),
     "run-tasks-comma": Case(("run", "compare", "--tasks", ","), "argument --tasks: expects comma-separated names"),
-    "run-methods-gap": Case(("run", "compare", "--methods", "pseudoinverse,,trajopt"),
-                            "argument --methods: has an empty name in 'pseudoinverse,,trajopt'"),
+    "run-methods-gap": Case(
+        ("run", "compare", "--methods", "pseudoinverse,,trajopt"),
+        "argument --methods: has an empty name in 'pseudoinverse,,trajopt'",
+    ),
     "run-unknown-method": Case(("run", "compare", "--methods", "nope", "--seeds", "1"), "unknown method 'nope'"),
     "run-unknown-task": Case(("run", "compare", "--tasks", "nope", "--seeds", "1"), "has no task 'nope'"),
     "run-seeds-zero": Case(("run", "compare", "--seeds", "0"), "--seeds must be >= 1, got 0"),
     "run-seeds-word": Case(("run", "compare", "--seeds", "ten"), "argument --seeds: invalid int value: 'ten'"),
     "run-quick-grid": Case(("run", "compare", "--quick"), "--quick applies to paper studies"),
     "run-workers-word": Case(("run", "compare", "--workers", "many"), "argument --workers: invalid int value"),
-    "run-time-limit-word": Case(("run", "compare", "--time-limit", "soon"),
-                                "argument --time-limit: invalid float value"),
+    "run-time-limit-word": Case(
+        ("run", "compare", "--time-limit", "soon"), "argument --time-limit: invalid float value"
+    ),
     # run: a paper study
-    "paper-seeds-zero": Case(("run", "paper-fig9", "--seeds", "0"),
-                             "--seeds must be from 1 to 1000 for paper study 'paper-fig9', got 0"),
+    "paper-seeds-zero": Case(
+        ("run", "paper-fig9", "--seeds", "0"), "--seeds must be from 1 to 1000 for paper study 'paper-fig9', got 0"
+    ),
     "paper-seeds-negative": Case(("run", "paper-fig9", "--seeds", "-3"), "--seeds must be from 1 to 1000"),
     "paper-seeds-huge": Case(("run", "paper-fig9", "--seeds", "1001"), "--seeds must be from 1 to 1000"),
-    "paper-suite-seeds": Case(("run", "paper", "--seeds", "0"),
-                              "--seeds must be from 1 to 1000 for paper study 'paper'"),
-    "paper-methods": Case(("run", "paper-fig9", "--methods", "pseudoinverse"),
-                          "--methods does not apply to paper study"),
+    "paper-suite-seeds": Case(
+        ("run", "paper", "--seeds", "0"), "--seeds must be from 1 to 1000 for paper study 'paper'"
+    ),
+    "paper-methods": Case(
+        ("run", "paper-fig9", "--methods", "pseudoinverse"), "--methods does not apply to paper study"
+    ),
     "paper-tasks": Case(("run", "paper-fig9", "--tasks", "line-a"), "--tasks does not apply to paper study"),
     "paper-time-limit": Case(("run", "paper-fig9", "--time-limit", "5"), "--time-limit does not apply to paper study"),
     "paper-record-every": Case(("run", "paper-fig9", "--record-every", "2"), "--record-every does not apply"),
@@ -145,9 +166,12 @@ CASES: dict[str, Case] = {
     # report and plot
     "report-missing-folder": Case(("report", "{tmp}/nowhere"), "nowhere does not exist or is not a folder"),
     "plot-missing-folder-rebuild": Case(("plot", "{tmp}/nowhere"), "nowhere does not exist or is not a folder"),
-    "plot-a-file": Case(("plot", "{tmp}/notes.txt"), "notes.txt does not exist or is not a folder",
-                        files=(("notes.txt", "notes"),)),
-    "report-empty-folder": Case(("report", "{tmp}/empty"), "has no results.sqlite nor results.csv", files=(("empty/", ""),)),
+    "plot-a-file": Case(
+        ("plot", "{tmp}/notes.txt"), "notes.txt does not exist or is not a folder", files=(("notes.txt", "notes"),)
+    ),
+    "report-empty-folder": Case(
+        ("report", "{tmp}/empty"), "has no results.sqlite nor results.csv", files=(("empty/", ""),)
+    ),
 }
 
 
@@ -224,8 +248,13 @@ def test_a_breach_of_the_contract_is_the_methods_failed_row_in_solve(method, cap
 
 
 def test_a_breach_of_the_contract_is_the_same_failed_row_in_a_study(tmp_path, capsys):
-    study = Study("breaches", "methods that break the contract", tasks=("line-a",), seeds=1,
-                  methods=tuple(MethodSpec(method) for method in sorted(BREACHES)))
+    study = Study(
+        "breaches",
+        "methods that break the contract",
+        tasks=("line-a",),
+        seeds=1,
+        methods=tuple(MethodSpec(method) for method in sorted(BREACHES)),
+    )
     done = run_study(study, tmp_path, quiet=True, outputs=False, workers=1)
     assert done.total == done.failed == len(BREACHES)
     rows = read_table(tmp_path, "results.csv").set_index("method")
@@ -239,6 +268,7 @@ def test_a_breach_of_the_contract_is_the_same_failed_row_in_a_study(tmp_path, ca
 
 def _strict(text: str):
     """``text`` parsed as strict JSON: NaN and Infinity refused."""
+
     def refuse(constant):
         raise ValueError(f"not strict JSON: {constant}")
 
@@ -259,9 +289,24 @@ def test_what_a_method_prints_goes_to_stderr_not_into_the_json(capfd):
 
 
 def test_ipopts_output_stays_off_stdout_of_the_real_command():
-    out = subprocess.run([sys.executable, "-m", "workbench", "solve", "line-a", "trajopt", "--json", "--set",
-                          'options={"ipopt.print_level": 5}', "starts=1"],
-                         capture_output=True, text=True, timeout=120, cwd="/tmp")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "workbench",
+            "solve",
+            "line-a",
+            "trajopt",
+            "--json",
+            "--set",
+            'options={"ipopt.print_level": 5}',
+            "starts=1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd="/tmp",
+    )
     assert out.returncode == 0, out.stderr
     assert _strict(out.stdout)["status"] == "satisfied"
     assert "This is Ipopt" in out.stderr and "Ipopt" not in out.stdout
@@ -280,6 +325,7 @@ WRITE_ERRORS = {
 
 def _failing_replace(number: int) -> Callable[..., None]:
     """``os.replace`` as it fails on a full disk (or read-only ...): the error names the source."""
+
     def replace(source, target):
         raise OSError(number, os.strerror(number), str(source), None, str(target))
 
@@ -323,15 +369,31 @@ def test_another_os_error_is_still_a_bug(tmp_path, monkeypatch):
 def study_folder(tmp_path_factory) -> Path:
     """A small study's folder, run once for the module."""
     folder = tmp_path_factory.mktemp("quick")
-    status = main(["run", "compare", "--seeds", "1", "--tasks", "toy-linear", "--methods", "pseudoinverse",
-                   "--workers", "1", "--quiet", "--out", str(folder)])
+    status = main(
+        [
+            "run",
+            "compare",
+            "--seeds",
+            "1",
+            "--tasks",
+            "toy-linear",
+            "--methods",
+            "pseudoinverse",
+            "--workers",
+            "1",
+            "--quiet",
+            "--out",
+            str(folder),
+        ]
+    )
     assert status == 0
     return folder
 
 
 @pytest.mark.parametrize("table", ["histories.csv", "trajectories.csv"])
 def test_plot_and_report_without_one_of_the_exports_read_the_store_and_report_writes_it_again(
-        table, study_folder, tmp_path, capsys):
+    table, study_folder, tmp_path, capsys
+):
     folder = tmp_path / "study"
     shutil.copytree(study_folder, folder)
     exported = (folder / table).read_bytes()
@@ -351,5 +413,8 @@ def test_plot_without_the_store_and_one_of_its_tables_is_one_line(table, study_f
     assert main(["plot", str(folder)]) == 2
     lines = capsys.readouterr().err.splitlines()
     assert all(line.startswith("workbench: warning: ") for line in lines[:-1]) and len(lines) >= 2
-    assert lines[-1] == f"workbench: error: {folder} has no complete rows (see any warning above): 'workbench run' computes them"
+    assert (
+        lines[-1]
+        == f"workbench: error: {folder} has no complete rows (see any warning above): 'workbench run' computes them"
+    )
     assert (folder / "results.csv.quarantine").exists()

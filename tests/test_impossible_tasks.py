@@ -30,8 +30,10 @@ def impossible_tasks() -> dict[str, tuple[Task, float | None]]:
         # the tip reaches at most 0.5 (base) + 0.4 (links) = 0.9 from the origin along x
         "unreachable": (Task("unreachable", arm, (Sequence("s", targets([2.0, 0.0], [0.3, 0.0])),)), 2.0 - 0.9),
         # x1 + x2 = 1.6 while x1 <= 0.2 and x2 <= 0.2: short by 1.2 at least
-        "contradictory": (Task("contradictory", toy, (Sequence("s", targets([1.6, np.nan], [np.nan, 0.4])),),
-                               constraints=(caps,)), None),
+        "contradictory": (
+            Task("contradictory", toy, (Sequence("s", targets([1.6, np.nan], [np.nan, 0.4])),), constraints=(caps,)),
+            None,
+        ),
         # the tip on the workspace boundary: base at its bound, arm fully stretched (singular)
         "boundary": (Task("boundary", arm, (Sequence("s", targets([0.3, 0.0], [0.9, 0.0])),)), None),
         # planar-2link stretched along +y: theta_1 = pi/2 (x1 = 1, where d asin / dx is infinite)

@@ -20,8 +20,7 @@ GAMMA = np.array([[2.0, 0.5], [0.5, 1.0]])  # a full stiffness matrix, symmetric
 def one_step_task(target, kinds=None, gain=None, criteria=()) -> Task:
     """A Manipulator I task of one step."""
     step = TargetConstraint.build(target, kinds=kinds)
-    return Task("one-step", load_plant("manipulator-1"), (Sequence("s", (step,)),), gain=gain,
-                criteria=criteria)
+    return Task("one-step", load_plant("manipulator-1"), (Sequence("s", (step,)),), gain=gain, criteria=criteria)
 
 
 def energy(task: Task, x: np.ndarray) -> float:
@@ -87,8 +86,10 @@ def test_fixed_small_step_solves_toy_linear_and_a_large_one_oscillates():
     toy = load_task("toy-linear")
     assert run(make("jacobian-transpose", step_rule="fixed", alpha=0.5), toy, 0).row()["status"] == "satisfied"
     # alpha = 1 makes alpha * |c_i|^2 = 2 on each row: the literal rule bounces between the bounds
-    assert run(make("jacobian-transpose", step_rule="fixed", alpha=1.0, max_iterations=50), toy, 0
-               ).row()["status"] == "not_satisfied"
+    assert (
+        run(make("jacobian-transpose", step_rule="fixed", alpha=1.0, max_iterations=50), toy, 0).row()["status"]
+        == "not_satisfied"
+    )
 
 
 @pytest.mark.parametrize(

@@ -67,8 +67,9 @@ def test_out_of_bounds_posture_is_the_methods_breach():
     x = [np.array([[1.1, 0.5, 0.0], [1.1, 0.4, 0.0]])]  # x1 = 1.1 > upper bound 1, meets c
     metrics = evaluate(load_task("toy-linear"), Solution(x=x))
     assert metrics.status == "failed"
-    assert metrics.message == ("the method broke its contract: solution, sequence 'toy', step 0: unit 0 is 1.1, "
-                               "outside its bounds [0, 1]")
+    assert metrics.message == (
+        "the method broke its contract: solution, sequence 'toy', step 0: unit 0 is 1.1, outside its bounds [0, 1]"
+    )
 
 
 @pytest.mark.parametrize(

@@ -49,8 +49,9 @@ def suite(tmp_path_factory):
     original = Figure.suptitle
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
-        records = run_suite([studies.load(n) for n in studies.load("paper").studies], folder, SEEDS, quick=True,
-                            quiet=True)
+        records = run_suite(
+            [studies.load(n) for n in studies.load("paper").studies], folder, SEEDS, quick=True, quiet=True
+        )
     return folder, records, drawn
 
 
@@ -101,8 +102,9 @@ def test_summaries_are_rebuilt_byte_for_byte_from_the_folder(suite):
     folder = suite[0]
     written = _summaries(folder)
     assert len(written) == len(suite[1]) + 1
-    assert write_paper_summaries(folder) == [folder / name / "summary.md" for name in studies.load("paper").studies] \
-        + [folder / "summary.md"]
+    assert write_paper_summaries(folder) == [folder / name / "summary.md" for name in studies.load("paper").studies] + [
+        folder / "summary.md"
+    ]
     assert _summaries(folder) == written
     assert write_paper_summaries(folder / "paper-fig9") == [folder / "paper-fig9" / "summary.md"]
     assert _summaries(folder) == written
@@ -119,10 +121,15 @@ def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path):
     for study in folder.iterdir():
         if study.is_dir():
             shutil.rmtree(study / "figures")
-    for command, target in (("report", folder), ("plot", folder), ("report", folder / "paper-fig9"),
-                            ("plot", folder / "paper-fig11-12")):
-        out = subprocess.run([sys.executable, "-m", "workbench", command, str(target)], capture_output=True,
-                             text=True, timeout=300)
+    for command, target in (
+        ("report", folder),
+        ("plot", folder),
+        ("report", folder / "paper-fig9"),
+        ("plot", folder / "paper-fig11-12"),
+    ):
+        out = subprocess.run(
+            [sys.executable, "-m", "workbench", command, str(target)], capture_output=True, text=True, timeout=300
+        )
         assert out.returncode == 0 and not out.stderr, out.stderr
         lines = {"report": len(_summaries(target)), "plot": len(paper_folders(target))}[command]
         assert len(out.stdout.splitlines()) == lines
@@ -136,9 +143,11 @@ def test_plot_on_a_study_without_figure_data_says_how_to_draw_it(suite, tmp_path
     shutil.copytree(suite[0] / "paper-toy", tmp_path / "paper-toy")
     (tmp_path / "paper-toy" / "figure_data.npz").unlink()
     assert main(["plot", str(tmp_path)]) == 0
-    assert capsys.readouterr().out == (f"paper-toy: no figure data this version can draw (a failed run, or another "
-                                       f"version's); redraw by running it again: workbench run paper-toy --fresh "
-                                       f"--out {tmp_path}\n")
+    assert capsys.readouterr().out == (
+        f"paper-toy: no figure data this version can draw (a failed run, or another "
+        f"version's); redraw by running it again: workbench run paper-toy --fresh "
+        f"--out {tmp_path}\n"
+    )
 
 
 def test_a_summary_names_the_machine_the_study_ran_on(suite, tmp_path):
@@ -224,8 +233,9 @@ def test_fig10_the_shift_of_0_2_is_shifted_square():
 
     task, stored = shifted_task(0.2), load_task("shifted-square")
     assert [s.name for s in task.sequences] == [s.name for s in stored.sequences] and task.sequences[0].cyclic
-    assert np.allclose([step.target for step in task.sequences[0].steps],
-                       [step.target for step in stored.sequences[0].steps])
+    assert np.allclose(
+        [step.target for step in task.sequences[0].steps], [step.target for step in stored.sequences[0].steps]
+    )
     assert task.tolerance == stored.tolerance and task.plant.name == stored.plant.name
 
 
@@ -306,8 +316,9 @@ def test_fig11_12_every_condition_and_seed_is_measured_and_judged(fig11_12):
     for _, line in table.iterrows():  # every seed's distance is in the table
         distances = rows[rows.condition == line.condition].shared_distance
         assert line["distance per seed ((unsatisfied))"].count(" ") == SEEDS - 1
-        assert [float(d.strip("()")) for d in line["distance per seed ((unsatisfied))"].split()] == \
-            pytest.approx(distances.to_list(), abs=5e-4)
+        assert [float(d.strip("()")) for d in line["distance per seed ((unsatisfied))"].split()] == pytest.approx(
+            distances.to_list(), abs=5e-4
+        )
     assert record["numbers"] == pytest.approx(rule_numbers(rows, "paper"), nan_ok=True)
     assert record["verdict_level"] == RULE.reading.judge(rule_numbers(rows, "paper"))
     with np.load(folder / "figure_data.npz") as data:
@@ -367,14 +378,27 @@ def test_fig18_a_distorted_model_still_solves_slower_and_rougher(tmp_path):
 def test_fig18_rule_reads_possibility_not_a_majority():
     from studies.paper_fig18 import RULE
 
-    one = {"seeds": 10, "solved_clean": 10, "solved_noisy": 1, "trials_clean": 300, "trials_noisy": 450,
-           "smoothness_clean": 0.95, "smoothness_noisy": 1.1, "solved_recall_target_noisy": 1,
-           "solved_recall_sensed_noisy": 1, "solved_and_recalled_noisy": 1}
+    one = {
+        "seeds": 10,
+        "solved_clean": 10,
+        "solved_noisy": 1,
+        "trials_clean": 300,
+        "trials_noisy": 450,
+        "smoothness_clean": 0.95,
+        "smoothness_noisy": 1.1,
+        "solved_recall_target_noisy": 1,
+        "solved_recall_sensed_noisy": 1,
+        "solved_and_recalled_noisy": 1,
+    }
     assert RULE.reading.judge(one) == "supported" and RULE.stricter.judge(one) == "partly supported"
     assert RULE.reading.judge(one | {"trials_noisy": 200}) == "partly supported"
     assert RULE.stricter.judge(one | {"solved_noisy": 5, "solved_and_recalled_noisy": 5}) == "supported"
-    none = one | {"solved_noisy": 0, "solved_recall_target_noisy": 0, "solved_recall_sensed_noisy": 0,
-                  "solved_and_recalled_noisy": 0}
+    none = one | {
+        "solved_noisy": 0,
+        "solved_recall_target_noisy": 0,
+        "solved_recall_sensed_noisy": 0,
+        "solved_and_recalled_noisy": 0,
+    }
     assert RULE.reading.judge(none) == "not supported" and RULE.looser.judge(none) == "not supported"
     assert RULE.reading.judge(one | {"solved_clean": 0}) == "not testable as stated"
 
@@ -387,8 +411,14 @@ RULE = Rule(_median_rule(2.0), stricter=_median_rule(1.0), looser=_median_rule(4
 
 
 def _finding(seeds, quick):
-    return Finding([Measure.of("seed sum", [sum(seeds)])], "ok", "ok", pd.DataFrame({"seed": seeds}),
-                   {"seeds": np.array(seeds)}, numbers={"median": 1.0})
+    return Finding(
+        [Measure.of("seed sum", [sum(seeds)])],
+        "ok",
+        "ok",
+        pd.DataFrame({"seed": seeds}),
+        {"seeds": np.array(seeds)},
+        numbers={"median": 1.0},
+    )
 
 
 def _broken(seeds, quick):
@@ -404,8 +434,17 @@ def _draw_seeds(data, figures):
 
 def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
     calls = []
-    study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure",
-                       lambda s, q: calls.append(len(s)) or _finding(s, q), _draw_seeds, RULE, seeds=2)
+    study = PaperStudy(
+        "probe",
+        "Fig. 0",
+        "a claim",
+        "claim",
+        "a measure",
+        lambda s, q: calls.append(len(s)) or _finding(s, q),
+        _draw_seeds,
+        RULE,
+        seeds=2,
+    )
     first = run_paper_study(study, tmp_path)
     again = run_paper_study(study, tmp_path)
     assert calls == [2] and again["skipped"] and first["measures"] == again["measures"]
@@ -416,10 +455,16 @@ def test_a_done_study_is_skipped_and_other_seeds_recompute(tmp_path):
 
 def test_a_rule_written_before_the_run_gives_the_verdict_and_its_sensitivity(tmp_path):
     def measured(seeds, quick):
-        return Finding([Measure.of("d", [1.5, 1.5])], "median 1.5", "median 1.5", pd.DataFrame({"seed": seeds}),
-                       {"seeds": np.array(seeds)}, numbers={"median": 1.5},
-                       ablations=pd.DataFrame({"condition": ["paper", "ours"], "median": [1.5, 0.5]}),
-                       params={"learner": {"momentum": 0.0}})
+        return Finding(
+            [Measure.of("d", [1.5, 1.5])],
+            "median 1.5",
+            "median 1.5",
+            pd.DataFrame({"seed": seeds}),
+            {"seeds": np.array(seeds)},
+            numbers={"median": 1.5},
+            ablations=pd.DataFrame({"condition": ["paper", "ours"], "median": [1.5, 0.5]}),
+            params={"learner": {"momentum": 0.0}},
+        )
 
     study = PaperStudy("probe", "Fig. 0", "a claim", "claim", "a measure", measured, _draw_seeds, seeds=2, rule=RULE)
     record = run_paper_study(study, tmp_path)
@@ -467,5 +512,7 @@ def test_the_same_seeds_give_the_same_rows(tmp_path):
     study = studies.load("paper-fig13")
     first = run_paper_study(study, tmp_path / "a", seeds=2, quick=True)
     second = run_paper_study(study, tmp_path / "b", seeds=2, quick=True)
-    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / "results.csv"), pd.read_csv(tmp_path / "b" / "results.csv"))
+    pd.testing.assert_frame_equal(
+        pd.read_csv(tmp_path / "a" / "results.csv"), pd.read_csv(tmp_path / "b" / "results.csv")
+    )
     assert first["measures"] == second["measures"] and first["verdict"] == second["verdict"]

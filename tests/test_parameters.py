@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_attribute_sections_under_headings_with_continuation_lines():
-    docs = attribute_docs('''Parameters of a thing.
+    docs = attribute_docs("""Parameters of a thing.
 
     Architecture:
 
@@ -30,10 +30,15 @@ def test_attribute_sections_under_headings_with_continuation_lines():
     Attributes:
         rate: Learning rate.
             rate_like: still the rate's description.
-    ''')
-    assert docs == {"units": ("Architecture:", "Hidden units (4)."),
-                    "phase": ("Architecture:", "Phase angle, radians; ``None`` gives ``2 pi / n``."),
-                    "rate": ("Learning, a heading of two lines (eq. 13):", "Learning rate. rate_like: still the rate's description.")}
+    """)
+    assert docs == {
+        "units": ("Architecture:", "Hidden units (4)."),
+        "phase": ("Architecture:", "Phase angle, radians; ``None`` gives ``2 pi / n``."),
+        "rate": (
+            "Learning, a heading of two lines (eq. 13):",
+            "Learning rate. rate_like: still the rate's description.",
+        ),
+    }
     assert attribute_docs("""Attributes:
     damping: The damping factor.
     iterations: Iterations per step.
@@ -76,8 +81,12 @@ print(json.dumps({name: [vars(p) for p in parameters(get(name).Params)] for name
 def test_every_registered_method_documents_every_parameter():
     # a fresh process: the registered methods (in-tree, entry points) and the guide's example,
     # without the test methods other test modules register
-    out = subprocess.run([sys.executable, "-c", SCRIPT, str(ROOT / "examples" / "damped_least_squares.py")],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(ROOT / "examples" / "damped_least_squares.py")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     methods = json.loads(out.stdout)
     assert {"pseudoinverse", "trajopt", "sequential-network", "damped-least-squares"} <= set(methods)

@@ -35,10 +35,12 @@ def test_a_start_up_that_hangs_gives_failed_rows_at_the_start_up_limit(tmp_path)
     rows, took = run_quick_rows(tmp_path, "import time\ntime.sleep(600.0)\n", time_limit=2.0, startup_limit=3.0)
     assert took < 30
     assert [(row["status"], row["message"]) for row in rows] == [
-        ("failed", "the worker process did not start within 3 s")] * 2
+        ("failed", "the worker process did not start within 3 s")
+    ] * 2
 
 
 def test_a_worker_that_dies_gives_failed_rows_with_its_exit_code(tmp_path):
     rows, _ = run_quick_rows(tmp_path, "import os\nos._exit(3)\n", time_limit=2.0)
     assert [(row["status"], row["message"]) for row in rows] == [
-        ("failed", "the worker process died (exit code 3)")] * 2
+        ("failed", "the worker process died (exit code 3)")
+    ] * 2

@@ -61,7 +61,8 @@ def test_register_refuses_non_methods_and_duplicates():
 def test_entry_point_methods_are_found_and_loaded_lazily(tmp_path, monkeypatch):
     """A package exposing a method in group workbench.methods, installed as a real
     distribution (a .dist-info folder on sys.path, as pip leaves it)."""
-    (tmp_path / "third_party_ik.py").write_text(textwrap.dedent("""
+    (tmp_path / "third_party_ik.py").write_text(
+        textwrap.dedent("""
         from workbench import Method, Solution
         LOADED = True
         class Zero(Method):
@@ -69,7 +70,8 @@ def test_entry_point_methods_are_found_and_loaded_lazily(tmp_path, monkeypatch):
             def solve(self, task, seed):
                 import numpy as np
                 return Solution(x=[np.zeros((len(s), task.plant.dof)) for s in task.sequences])
-    """))
+    """)
+    )
     info = tmp_path / "third_party_ik-1.0.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: third-party-ik\nVersion: 1.0\n")
@@ -116,8 +118,10 @@ def install(monkeypatch: pytest.MonkeyPatch, entry_point: BrokenEntryPoint) -> N
 @pytest.mark.parametrize(
     "entry_point, reason",
     [
-        (BrokenEntryPoint(ModuleNotFoundError("No module named 'nonexistent'")),
-         "ModuleNotFoundError: No module named 'nonexistent'"),
+        (
+            BrokenEntryPoint(ModuleNotFoundError("No module named 'nonexistent'")),
+            "ModuleNotFoundError: No module named 'nonexistent'",
+        ),
         (BrokenEntryPoint(SyntaxError("invalid syntax")), "SyntaxError: invalid syntax"),
         (BrokenEntryPoint(RuntimeError("no licence\nsecond line")), "RuntimeError: no licence"),
         (BrokenEntryPoint(loaded=len), "it is not a Method subclass"),
@@ -159,8 +163,9 @@ def test_a_broken_plugin_breaks_only_itself_on_the_command_line(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(path)}
 
     def workbench(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "workbench", *args], capture_output=True, text=True,
-                              env=env, timeout=60)
+        return subprocess.run(
+            [sys.executable, "-m", "workbench", *args], capture_output=True, text=True, env=env, timeout=60
+        )
 
     reason = BROKEN + "ModuleNotFoundError: No module named 'nonexistent_module_xyz'"
     listed = workbench("list")

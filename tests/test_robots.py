@@ -67,8 +67,7 @@ def tree(tmp_path: Path) -> Robot:
     """A URDF tree with PX, RY, unaligned revolute and prismatic joints, and a -z revolute."""
     robot = robots.from_urdf(write(tmp_path, "tree.urdf", TREE_URDF), frames=("tool_a", "tool_b"))
     kinds = {joint.shortname() for joint in robot.model.joints[1:]}
-    assert {"JointModelPX", "JointModelRY", "JointModelRevoluteUnaligned",
-            "JointModelPrismaticUnaligned"} <= kinds
+    assert {"JointModelPX", "JointModelRY", "JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"} <= kinds
     return robot
 
 
@@ -99,8 +98,7 @@ def closed_form(name: str, x: np.ndarray) -> np.ndarray:
     if name == "manipulator-2":
         base = 0.5 * x[:2]
         arm_b = np.arcsin(x[4:]) + [np.pi, 0.0]
-        return np.r_[planar_chain(base, np.arcsin(x[2:4]), [0.2, 0.2]),
-                     planar_chain(base, arm_b, [0.2, 0.2])]
+        return np.r_[planar_chain(base, np.arcsin(x[2:4]), [0.2, 0.2]), planar_chain(base, arm_b, [0.2, 0.2])]
     return planar_chain(np.zeros(2), [np.arcsin(x[0]), np.pi / 4 * (x[1] + 1)], [0.5, 0.4])
 
 
@@ -214,8 +212,7 @@ def test_torch_keeps_float32() -> None:
 def test_jacobian_matches_finite_differences(robot: Robot) -> None:
     x = interior(robot, np.random.default_rng(5))
     step = 1e-6
-    columns = [(robot.fk(x + step * e) - robot.fk(x - step * e)) / (2 * step)
-               for e in np.eye(robot.dof)]
+    columns = [(robot.fk(x + step * e) - robot.fk(x - step * e)) / (2 * step) for e in np.eye(robot.dof)]
     np.testing.assert_allclose(robot.jacobian(x), np.array(columns).T, rtol=0, atol=1e-6)
 
 
@@ -242,8 +239,7 @@ def test_jacobian_finite_at_asin_bounds() -> None:
 
 def test_urdf_round_trip(robot: Robot, tmp_path: Path) -> None:
     path = robot.to_urdf(tmp_path / "robot.urdf")
-    again = robots.from_urdf(path, frames=robot.frames, coords=robot.coords,
-                             articulation=robot.articulation)
+    again = robots.from_urdf(path, frames=robot.frames, coords=robot.coords, articulation=robot.articulation)
     assert again.name == robot.name
     x = interior(robot, np.random.default_rng(7), 10)
     np.testing.assert_allclose(again.fk(x), robot.fk(x), rtol=0, atol=1e-12)
@@ -314,8 +310,7 @@ def test_unsupported_joint_is_named(tmp_path: Path) -> None:
 
 def test_non_unit_axis_is_refused() -> None:
     model = pin.Model()
-    joint = model.addJoint(0, pin.JointModelRevoluteUnaligned(np.array([1.0, 2.0, 3.0])),
-                           pin.SE3.Identity(), "skew")
+    joint = model.addJoint(0, pin.JointModelRevoluteUnaligned(np.array([1.0, 2.0, 3.0])), pin.SE3.Identity(), "skew")
     model.addFrame(pin.Frame("tip", joint, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     with pytest.raises(RobotError, match="'skew' has an axis of norm 3.74166"):
         Robot(model, ("tip",), "xyz", Articulation.asin(1))
@@ -343,9 +338,7 @@ def test_package_import_is_light() -> None:
 # ---------------------------------------------------------------------------------- articulation
 
 PAPER_ARTICULATION = robots.load("manipulator-1").articulation
-MIXED = Articulation(
-    ("linear", "asin", "linear", "asin"), (0.5, 1.0, -2.0, 0.3), (0.0, 0.0, 1.0, -0.2)
-)
+MIXED = Articulation(("linear", "asin", "linear", "asin"), (0.5, 1.0, -2.0, 0.3), (0.0, 0.0, 1.0, -0.2))
 
 
 @pytest.mark.parametrize("articulation", [PAPER_ARTICULATION, MIXED])
@@ -368,17 +361,16 @@ def test_dq_dx_matches_finite_differences(articulation: Articulation) -> None:
 @pytest.mark.parametrize("articulation", [PAPER_ARTICULATION, MIXED])
 def test_symbolic_articulations_match_numpy(articulation: Articulation) -> None:
     x = np.random.default_rng(10).uniform(-1, 1, (6, articulation.dof))
-    np.testing.assert_allclose(articulation.torch_to_joint(torch.from_numpy(x)).numpy(),
-                               articulation.to_joint(x), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        articulation.torch_to_joint(torch.from_numpy(x)).numpy(), articulation.to_joint(x), rtol=0, atol=1e-15
+    )
     symbol = ca.SX.sym("x", articulation.dof)
     function = ca.Function("q", [symbol], [articulation.casadi_to_joint(symbol)])
-    np.testing.assert_allclose(np.array(function(x[0])).ravel(), articulation.to_joint(x[0]),
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.array(function(x[0])).ravel(), articulation.to_joint(x[0]), rtol=0, atol=1e-15)
 
 
 def test_paper_articulation_and_limits() -> None:
-    assert PAPER_ARTICULATION == Articulation.concatenate(Articulation.linear([0.5, 0.5]),
-                                                          Articulation.asin(4))
+    assert PAPER_ARTICULATION == Articulation.concatenate(Articulation.linear([0.5, 0.5]), Articulation.asin(4))
     lower, upper = MIXED.joint_limits(-np.ones(4), np.ones(4))
     np.testing.assert_allclose(lower, [-0.5, -np.pi / 2, -1.0, -0.2 - 0.3 * np.pi / 2])
     np.testing.assert_allclose(upper, [0.5, np.pi / 2, 3.0, -0.2 + 0.3 * np.pi / 2])

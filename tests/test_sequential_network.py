@@ -53,8 +53,10 @@ def test_state_dynamics_oscillate_with_the_phase_and_radius():
     dynamics = StateDynamics.from_phase(2 * math.pi / 5, 0.9, 0.05, target_dim=4)
     assert dynamics.size == 4
     assert torch.equal(dynamics.initial(1), torch.tensor([[0.0, 1.0, 0.0, 1.0]], dtype=torch.float64))
-    A = torch.stack([dynamics.step(e[None], torch.zeros(1, 4), torch.zeros(1, 6))[0]
-                     for e in torch.eye(4, dtype=torch.float64)], dim=1)  # columns: images of e_k
+    A = torch.stack(
+        [dynamics.step(e[None], torch.zeros(1, 4), torch.zeros(1, 6))[0] for e in torch.eye(4, dtype=torch.float64)],
+        dim=1,
+    )  # columns: images of e_k
     eigenvalues = torch.linalg.eigvals(A)
     assert torch.allclose(eigenvalues.abs(), torch.full((4,), 0.9, dtype=torch.float64))
     assert torch.allclose(eigenvalues.angle().abs(), torch.full((4,), 2 * math.pi / 5, dtype=torch.float64))
@@ -100,17 +102,21 @@ def test_teacher_forcing_feeds_targets_and_actual_outputs():
     """Eq components feed back their external target, free components the target units'
     output, inequalities the output clipped into their interval."""
     plant = load_task("cyclic-square").plant
-    steps = (TargetConstraint.build([0.3, np.nan]), TargetConstraint.build([0.2, 9.0], kinds=["ge", "le"]),
-             TargetConstraint.build([0.3, 0.0]))
+    steps = (
+        TargetConstraint.build([0.3, np.nan]),
+        TargetConstraint.build([0.2, 9.0], kinds=["ge", "le"]),
+        TargetConstraint.build([0.3, 0.0]),
+    )
     task = Task("mixed", plant, (Sequence("s", steps),))
     params = SequentialNetworkParams(model_trials=50, radius=0.5, phase=1.0, feedback_gain=0.5)
     generators = [torch.Generator().manual_seed(0)]
     learned = learner.build(task, params, generators)
     learned.net.add_plans(generators, 1, params.init_scale, False)
     run = teacher_forced(learned.net, learned.model, task, 0, 0)
-    dynamics, states = learned.net.dynamics, run.q[0, :, params.plan_units:]
-    unforced = [dynamics.step(states[i][None], torch.zeros(1, 2, dtype=torch.float64), run.x[:, i])[0]
-                for i in range(2)]
+    dynamics, states = learned.net.dynamics, run.q[0, :, params.plan_units :]
+    unforced = [
+        dynamics.step(states[i][None], torch.zeros(1, 2, dtype=torch.float64), run.x[:, i])[0] for i in range(2)
+    ]
     fed = [(states[i + 1] - unforced[i]) / dynamics.beta for i in range(2)]  # s' = A s + beta y
     outputs = learned.model(run.x)[0]
     assert fed[0][0] == pytest.approx(0.3) and fed[0][1] == pytest.approx(float(outputs[0, 1]))
@@ -125,8 +131,11 @@ def _pass_and_gradient(task: Task, seeds: list[int], stepwise: bool = False):
     generators = [torch.Generator().manual_seed(seed) for seed in seeds]
     learned = learner.build(task, params, generators)
     learned.net.add_plans(generators, len(task.sequences), params.init_scale, False)
-    run = (stepwise_pass(learned.net, learned.model, task, 0, 0) if stepwise
-           else teacher_forced(learned.net, learned.model, task, 0, 0))
+    run = (
+        stepwise_pass(learned.net, learned.model, task, 0, 0)
+        if stepwise
+        else teacher_forced(learned.net, learned.model, task, 0, 0)
+    )
     now = terms(Objective.of(task, True), learned.model, run, 0, 0)
     return run, learned.net.gradient(run.q, run.h, run.a, now.descent(np.full(len(seeds), 0.3)), 0)
 
@@ -211,8 +220,17 @@ def test_trial_records_hold_the_sequences_performed_since_the_last_kept_one():
     [
         ("cyclic-square", dict(trials=60)),
         ("two-arm", dict(trials=40)),
-        ("four-squares", dict(trials=24, plans="learned", articulatory_feedback=True, update="pass",
-                              optimizer="adam", learning_rate=0.05)),
+        (
+            "four-squares",
+            dict(
+                trials=24,
+                plans="learned",
+                articulatory_feedback=True,
+                update="pass",
+                optimizer="adam",
+                learning_rate=0.05,
+            ),
+        ),
         ("cyclic-square", dict(REFINED, stop_error=30.0, trials=10, refine_trials=40)),
     ],
     ids=["cyclic", "buttons", "learned-plans-adam", "refinement"],
@@ -290,9 +308,16 @@ def test_warm_start_keeps_the_model_and_learns_a_second_task():
 
 def test_study_options_run():
     task = load_task("cyclic-square")
-    for overrides in (dict(jacobian="plant"), dict(model_distortion=0.5), dict(plans="learned"),
-                      dict(articulatory_feedback=True), dict(closing_step=True), dict(update="pass"),
-                      dict(optimizer="adam", learning_rate=0.03), dict(recall_feedback="sensed")):
+    for overrides in (
+        dict(jacobian="plant"),
+        dict(model_distortion=0.5),
+        dict(plans="learned"),
+        dict(articulatory_feedback=True),
+        dict(closing_step=True),
+        dict(update="pass"),
+        dict(optimizer="adam", learning_rate=0.03),
+        dict(recall_feedback="sensed"),
+    ):
         solution = make("sequential-network", **QUICK, **overrides).solve(task, 1)
         assert solution.status == "ok" and np.all(np.isfinite(solution.x[0])), overrides
 
@@ -325,8 +350,11 @@ def test_bad_parameters_name_the_parameter(overrides, words):
 def test_units_without_bounds_are_linear():
     from workbench.plants import LinearPlant
 
-    task = Task("free", LinearPlant(np.eye(2)), (Sequence("s", (TargetConstraint.build([0.5, -0.8]),
-                                                                TargetConstraint.build([0.6, -0.8]))),))
+    task = Task(
+        "free",
+        LinearPlant(np.eye(2)),
+        (Sequence("s", (TargetConstraint.build([0.5, -0.8]), TargetConstraint.build([0.6, -0.8]))),),
+    )
     method = make("sequential-network", model_trials=500, learning_rate=0.1)
     solution = method.solve(task, 0)
     assert evaluate(task, solution).satisfied
@@ -357,8 +385,16 @@ def test_every_parameter_has_a_source_and_paper_holds_only_the_papers():
     assert all(source.startswith(("paper: ", "ours")) for source in SOURCES.values())
     stated = {name for name, source in SOURCES.items() if source.startswith("paper: ")}
     # PAPER sets what the paper states, plus the zeros and defaults that switch off what it lacks
-    switched_off = {"refine_trials", "lambda_floor", "multiplier_rate", "refine_jacobian", "momentum", "update",
-                    "model_batch", "model_momentum"}
+    switched_off = {
+        "refine_trials",
+        "lambda_floor",
+        "multiplier_rate",
+        "refine_jacobian",
+        "momentum",
+        "update",
+        "model_batch",
+        "model_momentum",
+    }
     assert set(PAPER) <= stated | switched_off
     SequentialNetworkParams(**PAPER)  # a valid parameter set
 

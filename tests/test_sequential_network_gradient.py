@@ -43,11 +43,17 @@ def every_kind_task() -> Task:
         build([0.1, -0.25], kinds=["le", "eq"]),
     )
     return Task(
-        "every-kind", robots.load("manipulator-1"), (Sequence("s", steps, cyclic=True),),
+        "every-kind",
+        robots.load("manipulator-1"),
+        (Sequence("s", steps, cyclic=True),),
         gain=np.array([[2.0, 0.5], [0.5, 1.0]]),
-        smoothness=Smoothness(weight=np.array([1.0, 2.0, 0.5, 1.0, 1.5, 1.0]),
-                              mask=np.array([1, 1, 1, 0, 1, 1]), domain="joint",
-                              posture=np.full(6, 0.1), posture_weight=0.2),
+        smoothness=Smoothness(
+            weight=np.array([1.0, 2.0, 0.5, 1.0, 1.5, 1.0]),
+            mask=np.array([1, 1, 1, 0, 1, 1]),
+            domain="joint",
+            posture=np.full(6, 0.1),
+            posture_weight=0.2,
+        ),
         constraints=(ArticulatoryConstraint(Components([2, 3]), build([0.3, -0.1], kinds=["ge", "le"])),),
         criteria=(Criterion(SquaredDistance(), 0.0, GainSchedule(0.3, "linear", 10)),),
     )
@@ -95,8 +101,14 @@ def eq12(task, params, learned, run):
     H, r0 = torch.as_tensor(run.H), torch.as_tensor(run.residual)
     Gamma, spec = torch.as_tensor(task.Gamma), task.smoothness
     W = torch.as_tensor(spec.matrix(task.plant.dof))
-    hard = [(c, torch.as_tensor(c.constraint.reference(c.function.value(x0[0].numpy()))),
-             torch.as_tensor(c.constraint.H(c.function.value(x0[0].numpy())))) for c in task.constraints]
+    hard = [
+        (
+            c,
+            torch.as_tensor(c.constraint.reference(c.function.value(x0[0].numpy()))),
+            torch.as_tensor(c.constraint.H(c.function.value(x0[0].numpy()))),
+        )
+        for c in task.constraints
+    ]
 
     def J(weights: dict[str, torch.Tensor]) -> torch.Tensor:
         P = net.plan_units

@@ -22,8 +22,19 @@ from workbench.standings import (
 )
 from workbench.taskfile import task_from_dict
 
-COLUMNS = ["study", "task", "label", "seed", "status", "satisfied", "smoothness", "max_error", "seconds_to_tol",
-           "wall_s", "known_failure"]
+COLUMNS = [
+    "study",
+    "task",
+    "label",
+    "seed",
+    "status",
+    "satisfied",
+    "smoothness",
+    "max_error",
+    "seconds_to_tol",
+    "wall_s",
+    "known_failure",
+]
 
 
 def table() -> pd.DataFrame:
@@ -40,8 +51,15 @@ def table() -> pd.DataFrame:
         ("s", "t2", "c", 0, "not_satisfied", False, 1.0, 0.2, np.nan, 2.0, ""),
     ]
     return pd.DataFrame(rows, columns=COLUMNS).assign(
-        method=lambda f: f["label"], rms_error=lambda f: f["max_error"], iterations_to_tol=3.0, unit="iteration",
-        shared_by=1, setup_s=0.0, message="", param_hash="h")
+        method=lambda f: f["label"],
+        rms_error=lambda f: f["max_error"],
+        iterations_to_tol=3.0,
+        unit="iteration",
+        shared_by=1,
+        setup_s=0.0,
+        message="",
+        param_hash="h",
+    )
 
 
 NO_REFERENCES = {"t1": None, "t2": None}
@@ -129,7 +147,7 @@ def test_the_common_tasks_compare_methods_on_the_same_tasks():
 def test_the_summary_opens_with_the_leaderboard_and_keeps_unsatisfied_smoothness_apart():
     text = summary_markdown(table(), "Computed somewhere.", NO_REFERENCES)
     assert text.index("## Leaderboard") < text.index("## t1") < text.index("## t2")
-    t1 = text[text.index("## t1"):text.index("## t2")]
+    t1 = text[text.index("## t1") : text.index("## t2")]
     b_line = next(line for line in t1.splitlines() if line.startswith("| b |"))
     cells = [cell.strip() for cell in b_line.strip("|").split("|")]
     # satisfied; smoothness of the satisfied rows (one: 2.0) and its ratio; their error; the
@@ -148,8 +166,12 @@ def test_a_batch_shared_time_reads_as_the_batch():
 
 
 def test_a_task_file_may_state_its_reference_smoothness():
-    data = {"name": "tiny", "plant": "manipulator-1", "reference_smoothness": 0.42,
-            "sequences": [{"targets": [[0.5, 0.0], [0.4, 0.1]]}]}
+    data = {
+        "name": "tiny",
+        "plant": "manipulator-1",
+        "reference_smoothness": 0.42,
+        "sequences": [{"targets": [[0.5, 0.0], [0.4, 0.1]]}],
+    }
     assert task_from_dict(data).reference_smoothness == 0.42
     for bad in ("low", -1.0):
         with pytest.raises(TaskFileError, match="reference_smoothness"):
@@ -164,10 +186,11 @@ def test_the_stated_references_are_the_closed_form_optima():
     targets = np.array([step.target for step in task.sequences[0].steps])
     radius, angles = np.hypot(*targets.T), np.arctan2(targets[:, 1], targets[:, 0])
     assert np.allclose(radius, 0.75)
-    elbow = np.arccos((0.75 ** 2 - a ** 2 - b ** 2) / (2 * a * b))
+    elbow = np.arccos((0.75**2 - a**2 - b**2) / (2 * a * b))
     x1 = np.sin(angles - np.arctan2(b * np.sin(elbow), a + b * np.cos(elbow)))
     assert task.reference_smoothness == pytest.approx(0.5 * np.sum(np.diff(x1) ** 2), rel=1e-10)
-    np.testing.assert_allclose(task.plant.fk(np.column_stack([x1, np.full(5, elbow / (np.pi / 4) - 1)])), targets,
-                               atol=1e-12)  # the closed form reaches every target
+    np.testing.assert_allclose(
+        task.plant.fk(np.column_stack([x1, np.full(5, elbow / (np.pi / 4) - 1)])), targets, atol=1e-12
+    )  # the closed form reaches every target
     paper = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
     assert load_task("toy-linear").reference_smoothness == pytest.approx(0.5 * np.sum(np.diff(paper, axis=0) ** 2))

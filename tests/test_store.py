@@ -41,8 +41,7 @@ NAMES = tuple(f"{table}.csv" for table in TABLES)
 def comparable(folder: Path) -> dict[str, pd.DataFrame]:
     """Each table without the measured times (which differ from run to run)."""
     drop = [*TIME_COLUMNS, "seconds"]
-    return {name: read_table(folder, name).drop(columns=drop, errors="ignore").reset_index(drop=True)
-            for name in NAMES}
+    return {name: read_table(folder, name).drop(columns=drop, errors="ignore").reset_index(drop=True) for name in NAMES}
 
 
 def assert_same_rows(folder: Path, reference: Path) -> None:
@@ -76,6 +75,7 @@ def csv_copy(reference: Path, target: Path) -> Path:
 
 
 # --- the CSV corruption corpus: every case recovers with a warning or refuses in one line --------
+
 
 def _lines(data: bytes) -> list[bytes]:
     return data.split(b"\n")
@@ -117,8 +117,9 @@ REFUSED = {
 
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("corruption", sorted(CORRUPTIONS))
-def test_a_damaged_csv_is_rebuilt_from_its_whole_rows_and_the_rest_quarantined(reference, tmp_path, capsys,
-                                                                                name, corruption):
+def test_a_damaged_csv_is_rebuilt_from_its_whole_rows_and_the_rest_quarantined(
+    reference, tmp_path, capsys, name, corruption
+):
     folder = csv_copy(reference, tmp_path / "copy")
     original = (folder / name).read_bytes()
     (folder / name).write_bytes(CORRUPTIONS[corruption](original))
@@ -275,14 +276,51 @@ def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp
     --wait a run on a busy folder is refused in one line."""
     folder = tmp_path / "shared"
     grids = [("line-a", "1"), ("line-a,cyclic-square", "3"), ("cyclic-square", "2")]
-    processes = [subprocess.Popen(_cli("run", "compare", "--out", str(folder), "--tasks", tasks, "--methods",
-                                       "pseudoinverse", "--seeds", seeds, "--workers", "1", "--quiet", "--wait"),
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-                 for tasks, seeds in grids]
+    processes = [
+        subprocess.Popen(
+            _cli(
+                "run",
+                "compare",
+                "--out",
+                str(folder),
+                "--tasks",
+                tasks,
+                "--methods",
+                "pseudoinverse",
+                "--seeds",
+                seeds,
+                "--workers",
+                "1",
+                "--quiet",
+                "--wait",
+            ),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for tasks, seeds in grids
+    ]
     _wait_for_rows(folder, processes[0], 1)
-    refused = subprocess.run(_cli("run", "compare", "--out", str(folder), "--tasks", "line-a", "--methods",
-                                  "pseudoinverse", "--seeds", "1", "--workers", "1", "--quiet"),
-                             capture_output=True, text=True, timeout=300)
+    refused = subprocess.run(
+        _cli(
+            "run",
+            "compare",
+            "--out",
+            str(folder),
+            "--tasks",
+            "line-a",
+            "--methods",
+            "pseudoinverse",
+            "--seeds",
+            "1",
+            "--workers",
+            "1",
+            "--quiet",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     outputs = [process.communicate(timeout=600) for process in processes]
     assert [p.returncode for p in processes] == [0, 0, 0], outputs
     results = read_table(folder, "results.csv")
@@ -325,10 +363,29 @@ def _default_sigint() -> None:
 
 def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(reference, tmp_path):
     folder = tmp_path / "interrupted"
-    grid = ("run", "compare", "--out", str(folder), "--tasks", "line-a,cyclic-square", "--methods",
-            "test-slow,pseudoinverse", "--seeds", "3", "--workers", "2", "--quiet")
-    process = subprocess.Popen(_cli(*grid), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, preexec_fn=_default_sigint)
+    grid = (
+        "run",
+        "compare",
+        "--out",
+        str(folder),
+        "--tasks",
+        "line-a,cyclic-square",
+        "--methods",
+        "test-slow,pseudoinverse",
+        "--seeds",
+        "3",
+        "--workers",
+        "2",
+        "--quiet",
+    )
+    process = subprocess.Popen(
+        _cli(*grid),
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_sigint,
+    )
     _wait_for_rows(folder, process, 3)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
     out, err = process.communicate(timeout=120)
@@ -363,25 +420,30 @@ def test_workers_end_when_their_parent_is_killed(tmp_path):
 
 # --- what a run refuses before it writes anything -----------------------------------------------
 
-@pytest.mark.parametrize("words, message", [
-    (["--time-limit", "0"], "--time-limit must be a number of seconds above 0"),
-    (["--time-limit", "-5"], "--time-limit must be a number of seconds above 0"),
-    (["--time-limit", "nan"], "--time-limit must be a number of seconds above 0"),
-    (["--time-limit", "inf"], "--time-limit must be a number of seconds above 0"),
-    (["--time-limit", "1e300"], "at most 1e+06"),
-    (["--seeds", "0"], "--seeds must be >= 1"),
-    (["--seeds", "-3"], "--seeds must be >= 1"),
-    (["--seeds", "100000000"], "one study folder holds at most 1000000"),
-    (["--workers", "0"], "--workers must be between 1 and 1024"),
-    (["--workers", "100000"], "--workers must be between 1 and 1024"),
-    (["--record-every", "0"], "--record-every must be >= 1"),
-])
+
+@pytest.mark.parametrize(
+    "words, message",
+    [
+        (["--time-limit", "0"], "--time-limit must be a number of seconds above 0"),
+        (["--time-limit", "-5"], "--time-limit must be a number of seconds above 0"),
+        (["--time-limit", "nan"], "--time-limit must be a number of seconds above 0"),
+        (["--time-limit", "inf"], "--time-limit must be a number of seconds above 0"),
+        (["--time-limit", "1e300"], "at most 1e+06"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
+        (["--seeds", "-3"], "--seeds must be >= 1"),
+        (["--seeds", "100000000"], "one study folder holds at most 1000000"),
+        (["--workers", "0"], "--workers must be between 1 and 1024"),
+        (["--workers", "100000"], "--workers must be between 1 and 1024"),
+        (["--record-every", "0"], "--record-every must be >= 1"),
+    ],
+)
 def test_numbers_a_run_cannot_use_are_one_line_and_nothing_is_written(tmp_path, capsys, words, message):
     from workbench.cli import main
 
     out = tmp_path / "out"
-    status = main(["run", "compare", "--out", str(out), "--tasks", "line-a", "--methods", "pseudoinverse", "--quiet",
-                   *words])
+    status = main(
+        ["run", "compare", "--out", str(out), "--tasks", "line-a", "--methods", "pseudoinverse", "--quiet", *words]
+    )
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and message in err, err
     assert not out.exists()
@@ -411,8 +473,16 @@ def test_a_read_only_out_folder_is_one_line(tmp_path, capsys):
 
 
 def _cell(seed: int) -> CellOutput:
-    return CellOutput({**dict.fromkeys(TABLES["results"][0], ""), "study": "s", "task": "t", "method": "m",
-                       "param_hash": "h", "seed": seed})
+    return CellOutput(
+        {
+            **dict.fromkeys(TABLES["results"][0], ""),
+            "study": "s",
+            "task": "t",
+            "method": "m",
+            "param_hash": "h",
+            "seed": seed,
+        }
+    )
 
 
 def test_a_full_disk_while_storing_is_one_line_and_keeps_the_rows_before(tmp_path, monkeypatch):
@@ -439,6 +509,7 @@ def test_a_full_disk_while_storing_is_one_line_and_keeps_the_rows_before(tmp_pat
 
 
 # --- what a review found: rebuilds cut short, exports changed by hand, outputs under the lock -------
+
 
 def test_a_rebuild_cut_short_leaves_no_store_so_the_csvs_are_read_again(reference, tmp_path, monkeypatch):
     import workbench.results_io as results_io

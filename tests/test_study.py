@@ -54,8 +54,17 @@ def test_a_study_end_to_end(tmp_path):
 
 def run_misbehaving_study(folder) -> None:
     """Raisers, hangs past the 3 s time limit and real rows on two workers: each becomes its row."""
-    study = Study("misbehaving", "", tasks=("line-a",), seeds=2, methods=(
-        MethodSpec("test-raiser"), MethodSpec("test-center", {"delay": 30.0}, "hang"), MethodSpec("pseudoinverse")))
+    study = Study(
+        "misbehaving",
+        "",
+        tasks=("line-a",),
+        seeds=2,
+        methods=(
+            MethodSpec("test-raiser"),
+            MethodSpec("test-center", {"delay": 30.0}, "hang"),
+            MethodSpec("pseudoinverse"),
+        ),
+    )
     done = run_study(study, folder, quiet=True, time_limit=3.0, workers=2)
     results = read_table(folder, "results.csv").set_index(["label", "seed"])
     assert done.failed == 4 and len(results) == 6
@@ -96,17 +105,23 @@ def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
     assert not (tmp_path / "summary.md").exists()
     printed = {}
     for command in ("report", "plot"):
-        out = subprocess.run([sys.executable, "-m", "workbench", command, str(tmp_path)], capture_output=True,
-                             text=True, timeout=120)
+        out = subprocess.run(
+            [sys.executable, "-m", "workbench", command, str(tmp_path)], capture_output=True, text=True, timeout=120
+        )
         assert out.returncode == 0, out.stderr
         printed[command] = out.stdout
-    assert printed["report"] == (f"wrote {tmp_path / 'summary.md'}\n"
-                                 f"wrote the CSV exports of {tmp_path / 'results.sqlite'}\n")
+    assert printed["report"] == (
+        f"wrote {tmp_path / 'summary.md'}\nwrote the CSV exports of {tmp_path / 'results.sqlite'}\n"
+    )
     assert printed["plot"].endswith(f"figure files in {tmp_path / 'figures'}\n")
     assert "## line-a" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "figures" / "postures" / "line-a.png").stat().st_size > 10_000
-    missing = subprocess.run([sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],
-                             capture_output=True, text=True, timeout=60)
+    missing = subprocess.run(
+        [sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert missing.returncode == 2 and "nothing" in missing.stderr and "Traceback" not in missing.stderr
 
 
@@ -125,8 +140,13 @@ def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume
     """Reproducibility of every registered method (not only the fast ones) wherever it ran."""
     from workbench import available
 
-    study = Study("every", "", tasks=("line-a",), seeds=2,
-                  methods=tuple(MethodSpec(m) for m in available() if not m.startswith("test-")))
+    study = Study(
+        "every",
+        "",
+        tasks=("line-a",),
+        seeds=2,
+        methods=tuple(MethodSpec(m) for m in available() if not m.startswith("test-")),
+    )
     run_study(study, tmp_path / "one", quiet=True, outputs=False, workers=1)
     run_study(study, tmp_path / "two", quiet=True, outputs=False, workers=2)
     partial = tmp_path / "resumed"
@@ -142,8 +162,13 @@ def test_cells_of_a_batched_method_go_together_and_others_alone():
     from workbench.pool import batches
     from workbench.study import cells
 
-    study = Study("b", "", tasks=("line-a", "line-b"), seeds=3,
-                  methods=(MethodSpec("pseudoinverse"), MethodSpec("sequential-network")))
+    study = Study(
+        "b",
+        "",
+        tasks=("line-a", "line-b"),
+        seeds=3,
+        methods=(MethodSpec("pseudoinverse"), MethodSpec("sequential-network")),
+    )
     grid = cells(study, list(study.methods), list(study.tasks), 3)
     items = batches(grid, size=2)
     assert sorted(c.key for item in items for c in item) == sorted(c.key for c in grid)  # each once

@@ -37,8 +37,10 @@ PLANT = LinearPlant(np.eye(2), -1, 1)
         (dict(smoothness=Smoothness(weight=np.ones(3))), "smoothness.weight"),
         (dict(smoothness=Smoothness(mask=np.array([1, 0.5]))), "mask entries must be 0 or 1"),
         (dict(smoothness=Smoothness(domain="target")), "smoothness.domain"),
-        (dict(constraints=(ArticulatoryConstraint(Components([4]), TargetConstraint.build([0.0])),)),
-         r"constraints\[0\]: unit index 4 out of range"),
+        (
+            dict(constraints=(ArticulatoryConstraint(Components([4]), TargetConstraint.build([0.0])),)),
+            r"constraints\[0\]: unit index 4 out of range",
+        ),
         (dict(criteria=(Criterion(LinearMap(np.eye(2))),)), r"criteria\[0\] must be a scalar"),
         (dict(plant="manipulator-1"), "plant must be a plant object"),
     ],
@@ -63,8 +65,7 @@ def test_plants_validate_their_inputs():
 
 def test_every_plant_kind_satisfies_the_protocol_and_backends_agree():
     arm = robots.load("manipulator-1")
-    function = FunctionPlant(arm.fk, arm.jacobian, 6, 2, -1, 1, torch_fk=arm.torch_fk,
-                             casadi_fk=arm.casadi_fk())
+    function = FunctionPlant(arm.fk, arm.jacobian, 6, 2, -1, 1, torch_fk=arm.torch_fk, casadi_fk=arm.casadi_fk())
     for plant in (arm, PLANT, function):
         assert isinstance(plant, Plant)
     x = np.random.default_rng(0).uniform(-0.9, 0.9, (5, 6))
@@ -130,9 +131,11 @@ def test_step_residual_rows_and_jacobian_against_finite_differences():
     assert step_error(task, step, x) == pytest.approx(rows.error)
     # residual = y* - c(x) on the assigned endpoint's rows, so d residual / dx = -J on those rows
     h = 1e-6
-    fd = np.column_stack([
-        (step.residual(task.plant.fk(x + h * e)) - step.residual(task.plant.fk(x - h * e))) / (2 * h)
-        for e in np.eye(6)
-    ])
+    fd = np.column_stack(
+        [
+            (step.residual(task.plant.fk(x + h * e)) - step.residual(task.plant.fk(x - h * e))) / (2 * h)
+            for e in np.eye(6)
+        ]
+    )
     active = step.H(task.plant.fk(x)) > 0
     np.testing.assert_allclose(-fd[active], rows.jacobian, atol=1e-7)

@@ -41,17 +41,19 @@ def test_standard_task_shape(name):
 
 def test_standard_geometry_matches_design():
     square = load_task("cyclic-square").sequences[0]
-    np.testing.assert_allclose([s.target for s in square.steps],
-                               [[0.5, -0.2], [0.5, 0.2], [0.1, 0.2], [0.1, -0.2]])
+    np.testing.assert_allclose([s.target for s in square.steps], [[0.5, -0.2], [0.5, 0.2], [0.1, 0.2], [0.1, -0.2]])
     shifted = load_task("shifted-square").sequences[0]
-    np.testing.assert_allclose([s.target for s in shifted.steps],
-                               np.array([s.target for s in square.steps]) + [0, -0.2])
+    np.testing.assert_allclose(
+        [s.target for s in shifted.steps], np.array([s.target for s in square.steps]) + [0, -0.2]
+    )
     cw = load_task("cyclic-square-cw").sequences[0]
     assert {tuple(s.target) for s in cw.steps} == {tuple(s.target) for s in square.steps}
+
     # the signed area of a counterclockwise polygon is positive, of a clockwise one negative
     def area(seq):
         p = np.array([s.target for s in seq.steps])
         return 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
+
     assert area(square) > 0 > area(cw)
     squares = load_task("four-squares").sequences
     centres = {s.name: np.mean([st.target for st in s.steps], axis=0) for s in squares}
@@ -90,7 +92,10 @@ HEADER = 'name = "t"\nplant = "manipulator-1"\n'
 
 
 def test_kinds_ranges_constraints_and_criteria(tmp_path):
-    path = write(tmp_path, HEADER + """
+    path = write(
+        tmp_path,
+        HEADER
+        + """
 gain = [2.0, 1.0]
 [smoothness]
 weight = [1, 1, 2, 2, 2, 2]
@@ -114,7 +119,8 @@ function = "norm"
 gain = 0.5
 schedule = "exponential"
 horizon = 20
-""")
+""",
+    )
     task = load_task_file(path)
     steps = task.sequences[0].steps
     assert steps[0].kinds == ("eq", "ge") and steps[1].kinds == ("le", "free")
@@ -128,8 +134,10 @@ horizon = 20
 
 
 def test_fixed_button_assignment(tmp_path):
-    path = write(tmp_path, 'name = "t"\nplant = "manipulator-2"\n[[sequences]]\n'
-                 'buttons = [[0.3, 0.1], [-0.3, 0.1]]\nassign = [0, 1]\n')
+    path = write(
+        tmp_path,
+        'name = "t"\nplant = "manipulator-2"\n[[sequences]]\nbuttons = [[0.3, 0.1], [-0.3, 0.1]]\nassign = [0, 1]\n',
+    )
     first, second = load_task_file(path).sequences[0].steps
     assert first.kinds == ("eq", "eq", "free", "free")
     assert second.kinds == ("free", "free", "eq", "eq")
@@ -139,8 +147,11 @@ def test_linear_plant_table_and_urdf_relative_path(tmp_path):
     import robots
 
     robots.load("planar-2link").to_urdf(tmp_path / "arm.urdf")
-    path = write(tmp_path, 'name = "u"\nplant = { urdf = "arm.urdf", frames = ["tip"], coords = "xy" }\n'
-                 '[[sequences]]\ntargets = [[0.5, 0.2]]\n')
+    path = write(
+        tmp_path,
+        'name = "u"\nplant = { urdf = "arm.urdf", frames = ["tip"], coords = "xy" }\n'
+        "[[sequences]]\ntargets = [[0.5, 0.2]]\n",
+    )
     task = load_task_file(path)
     assert task.plant.target_dim == 2 and task.plant.dof == 2
 
@@ -156,15 +167,27 @@ BAD = [
     (HEADER + "[[sequences]]\ntargets = []", "sequences.0..targets is empty"),
     (HEADER + "sequences = []", "sequences is empty"),
     (HEADER + '[[sequences]]\ntargets = [[0.1, 0.2]]\nkinds = [["eq", "between"]]', "unknown kind 'between'"),
-    (HEADER + '[[sequences]]\ntargets = [[0.1, "*"]]\nkinds = [["eq", "range"]]\nlower = [["*", 0.5]]\nupper = [["*", 0.1]]', "inverted range"),
+    (
+        HEADER
+        + '[[sequences]]\ntargets = [[0.1, "*"]]\nkinds = [["eq", "range"]]\n'
+        + 'lower = [["*", 0.5]]\nupper = [["*", 0.1]]',
+        "inverted range",
+    ),
     ('name = "t"\nplant = "manipulator-9"\n[[sequences]]\ntargets = [[0.1, 0.2]]', "unknown plant 'manipulator-9'"),
-    ('name = "t"\nplant = { urdf = "missing.urdf", frames = ["tip"] }\n[[sequences]]\ntargets = [[0.1, 0.2]]', "missing.urdf"),
+    (
+        'name = "t"\nplant = { urdf = "missing.urdf", frames = ["tip"] }\n[[sequences]]\ntargets = [[0.1, 0.2]]',
+        "missing.urdf",
+    ),
     (HEADER + "colour = 3\n[[sequences]]\ntargets = [[0.1, 0.2]]", "unknown key 'colour'"),
     (HEADER + "tolerance = -1\n[[sequences]]\ntargets = [[0.1, 0.2]]", "tolerance must be a positive number"),
     (HEADER + "[[sequences]]\nbuttons = [[0.1, 0.2]]", "needs a plant with two or more endpoints"),
     (HEADER + "[smoothness]\nweight = [1, 2]\n[[sequences]]\ntargets = [[0.1, 0.2]]", "smoothness.weight"),
-    (HEADER + "[[sequences]]\ntargets = [[0.1, 0.2]]\n[[constraints]]\nfunction = \"articulatory\"\ncomponents = [9]\ntargets = [0.0]",
-     r"constraints\[0\]: unit index 9 out of range"),
+    (
+        HEADER
+        + '[[sequences]]\ntargets = [[0.1, 0.2]]\n[[constraints]]\nfunction = "articulatory"\n'
+        + "components = [9]\ntargets = [0.0]",
+        r"constraints\[0\]: unit index 9 out of range",
+    ),
 ]
 
 

@@ -37,8 +37,12 @@ def test_equality_constrained_quadratic_matches_its_kkt_solution():
     C = rng.normal(size=(2, 4))
     b = rng.normal(size=(3, 2))
     gamma = 0.1
-    task = Task("kkt", LinearPlant(C), (Sequence("s", tuple(TargetConstraint.build(t) for t in b)),),
-                smoothness=Smoothness(posture=np.zeros(4), posture_weight=gamma))
+    task = Task(
+        "kkt",
+        LinearPlant(C),
+        (Sequence("s", tuple(TargetConstraint.build(t) for t in b)),),
+        smoothness=Smoothness(posture=np.zeros(4), posture_weight=gamma),
+    )
     n, d, k = 3, 4, 2
     D = np.zeros((n - 1, n))
     D[np.arange(n - 1), np.arange(n - 1)], D[np.arange(n - 1), np.arange(1, n)] = -1, 1
@@ -53,12 +57,16 @@ def test_equality_constrained_quadratic_matches_its_kkt_solution():
 def weighted_square() -> Task:
     """cyclic-square with every term of the temporal constraint switched on."""
     base = load_task("cyclic-square")
-    smooth = Smoothness(weight=np.array([2.0, 1.0, 0.5, 0.5, 1.5, 1.0]), mask=np.array([1, 1, 1, 0, 1, 1]),
-                        domain="joint", posture=np.full(6, 0.1), posture_weight=0.05)
+    smooth = Smoothness(
+        weight=np.array([2.0, 1.0, 0.5, 0.5, 1.5, 1.0]),
+        mask=np.array([1, 1, 1, 0, 1, 1]),
+        domain="joint",
+        posture=np.full(6, 0.1),
+        posture_weight=0.05,
+    )
     criterion = Criterion(SquaredDistance(np.zeros(6)), 0.0, GainSchedule(0.02, "linear", 10))
     limit = ArticulatoryConstraint(Components([2]), TargetConstraint.build([-0.5], kinds=["ge"]))
-    return Task("weighted", base.plant, base.sequences, smoothness=smooth, criteria=(criterion,),
-                constraints=(limit,))
+    return Task("weighted", base.plant, base.sequences, smoothness=smooth, criteria=(criterion,), constraints=(limit,))
 
 
 @pytest.mark.parametrize("name", ["cyclic-square", "two-arm", "toy-linear", "weighted"])
@@ -90,8 +98,10 @@ def test_more_starts_never_do_worse():
 
 def test_inequalities_and_ranges_bind_only_when_needed():
     base = load_task("line-a")
-    loose = [TargetConstraint.build([0.3, np.nan], kinds=["ge", "free"]),
-             TargetConstraint.build([np.nan, np.nan], kinds=["range", "range"], lower=[0.1, -0.1], upper=[0.2, 0.1])]
+    loose = [
+        TargetConstraint.build([0.3, np.nan], kinds=["ge", "free"]),
+        TargetConstraint.build([np.nan, np.nan], kinds=["range", "range"], lower=[0.1, -0.1], upper=[0.2, 0.1]),
+    ]
     task = Task("ineq", base.plant, (Sequence("s", tuple(loose)),))
     result = run(make("trajopt", starts=3), task, seed=0)
     assert result.metrics.status == "satisfied"
@@ -134,8 +144,10 @@ def test_an_unreachable_target_is_an_honest_not_satisfied():
     assert result.metrics.max_error > 0.5
 
 
-@pytest.mark.parametrize("params, words", [(dict(solver="no-such-solver"), "no-such-solver"),
-                                           (dict(options={"ipopt.no_such_option": 1}), "ipopt")])
+@pytest.mark.parametrize(
+    "params, words",
+    [(dict(solver="no-such-solver"), "no-such-solver"), (dict(options={"ipopt.no_such_option": 1}), "ipopt")],
+)
 def test_solver_errors_become_failed_rows(params, words):
     result = run(make("trajopt", **params), load_task("line-a"), seed=0)
     assert result.metrics.status == "failed" and words in result.metrics.message
@@ -145,8 +157,14 @@ def test_other_casadi_solvers_are_selectable():
     """CasADi's SQP method with its active-set QP solver, on the convex toy problem: it lands on the
     exact vertex of the paper's answer (IPOPT, an interior-point method, only approaches it)."""
     quiet_qp = {"print_iter": False, "print_header": False, "print_info": False}
-    options = {"qpsol": "qrqp", "qpsol_options": quiet_qp, "print_time": False, "print_iteration": False,
-               "print_header": False, "print_status": False}
+    options = {
+        "qpsol": "qrqp",
+        "qpsol_options": quiet_qp,
+        "print_time": False,
+        "print_iteration": False,
+        "print_header": False,
+        "print_status": False,
+    }
     result = run(make("trajopt", solver="sqpmethod", starts=2, options=options), load_task("toy-linear"), seed=0)
     assert result.metrics.status == "satisfied", result.metrics
     np.testing.assert_allclose(result.solution.x[0], [[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]], atol=1e-9)
@@ -224,7 +242,7 @@ def test_the_best_feasible_objective_so_far_never_increases():
     result = run(make("trajopt", starts=4), load_task("four-squares"), seed=0)
     best = result.history.best_objective
     found = ~np.isnan(best)
-    assert found.any() and np.all(found[np.argmax(found):])  # once found, a best stays
+    assert found.any() and np.all(found[np.argmax(found) :])  # once found, a best stays
     assert np.all(np.diff(best[found]) <= 0)
     assert best[-1] == pytest.approx(result.metrics.objective)
 
@@ -298,8 +316,9 @@ def test_setup_builds_the_nlp_that_solve_then_finds_in_the_cache(monkeypatch):
     monkeypatch.setattr(trajopt.Problem, "__init__", counted)
     monkeypatch.setattr(trajopt.Trajopt, "solve", solve_after_setup)
     base = load_task("cyclic-square")
-    shapes = [Task(f"setup-{n}", base.plant, (Sequence("s", base.sequences[0].steps[:n], cyclic=True),))
-              for n in (3, 2)]  # shapes no other test builds
+    shapes = [
+        Task(f"setup-{n}", base.plant, (Sequence("s", base.sequences[0].steps[:n], cyclic=True),)) for n in (3, 2)
+    ]  # shapes no other test builds
     method = make("trajopt", starts=1)
     method.setup(shapes[0])
     assert builds == ["setup-3"]

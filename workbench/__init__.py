@@ -17,7 +17,22 @@ from workbench.standard_tasks import load_task, standard_task_names
 from workbench.task import Sequence, Smoothness, Task
 
 __all__ = [
-    "RESULT_COLUMNS", "HistoryRecord", "KnownFailure", "Method", "Result", "Sequence", "Smoothness",
-    "Solution", "Task", "WorkbenchError", "available", "evaluate", "load_task", "make", "recording", "register",
-    "run", "standard_task_names",
+    "RESULT_COLUMNS",
+    "HistoryRecord",
+    "KnownFailure",
+    "Method",
+    "Result",
+    "Sequence",
+    "Smoothness",
+    "Solution",
+    "Task",
+    "WorkbenchError",
+    "available",
+    "evaluate",
+    "load_task",
+    "make",
+    "recording",
+    "register",
+    "run",
+    "standard_task_names",
 ]

@@ -33,9 +33,7 @@ def float_array(
     except (TypeError, ValueError):
         raise error(f"{field} must be numeric (and rectangular), got {value!r}") from None
     if shape is not None:
-        ok = array.ndim == len(shape) and all(
-            want is None or want == got for want, got in zip(shape, array.shape)
-        )
+        ok = array.ndim == len(shape) and all(want is None or want == got for want, got in zip(shape, array.shape))
         if not ok:
             want_text = str(tuple("N" if s is None else s for s in shape)).replace("'", "")
             raise error(f"{field} must have shape {want_text}, got {array.shape}")

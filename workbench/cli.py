@@ -111,62 +111,108 @@ def _one_pair_per_set(words: list[str]) -> list[str]:
 
 def _command(commands, name: str, text: str) -> argparse.ArgumentParser:
     """A subcommand whose ``--help`` ends with its :data:`EXAMPLES`."""
-    return commands.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".",
-                               epilog="examples:\n" + EXAMPLES[name],
-                               formatter_class=argparse.RawDescriptionHelpFormatter)
+    return commands.add_parser(
+        name,
+        help=text,
+        description=text[0].upper() + text[1:] + ".",
+        epilog="examples:\n" + EXAMPLES[name],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="workbench", description=DESCRIPTION, epilog="examples:\n" + EXAMPLES[""],
-                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(
+        prog="workbench",
+        description=DESCRIPTION,
+        epilog="examples:\n" + EXAMPLES[""],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    parser.add_argument("--load", metavar="MODULE_OR_FILE", action="append", default=[],
-                        help="import a module or .py file first, so that the methods it registers exist")
+    parser.add_argument(
+        "--load",
+        metavar="MODULE_OR_FILE",
+        action="append",
+        default=[],
+        help="import a module or .py file first, so that the methods it registers exist",
+    )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _command(commands, "list", "methods, tasks and studies, one line each")
-    describe = _command(commands, "describe", "a method's parameters (type, default, meaning), unit and known "
-                                              "failures")
+    describe = _command(commands, "describe", "a method's parameters (type, default, meaning), unit and known failures")
     describe.add_argument("method", help="a registered method name (with --load FILE for your own)")
     solve = _command(commands, "solve", "solve one task with one method and print the result row")
     solve.add_argument("task", help="a standard task name or a task file (.toml)")
     solve.add_argument("method", help="a registered method name")
     solve.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
-    solve.add_argument("--set", dest="overrides", metavar="KEY=VALUE", action="append", default=[],
-                       help="a method parameter (see 'workbench describe METHOD'); repeat it, or give several "
-                            "after one --set: --set damping=0.05 start=random")
+    solve.add_argument(
+        "--set",
+        dest="overrides",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="a method parameter (see 'workbench describe METHOD'); repeat it, or give several "
+        "after one --set: --set damping=0.05 start=random",
+    )
     solve.add_argument("--json", action="store_true", help="print one JSON object with x and y")
     solve.add_argument("--plot", metavar="FILE", help="draw the postures to FILE (.png, .svg, .pdf)")
-    solve.add_argument("--record-every", type=int, default=1, metavar="K",
-                       help="keep every K-th intermediate history record (default 1)")
+    solve.add_argument(
+        "--record-every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="keep every K-th intermediate history record (default 1)",
+    )
     check = _command(commands, "check", "run the conformance checks on a method and print a pass/fail table")
     check.add_argument("method", help="a registered method name (with --load FILE for your own)")
-    check.add_argument("--tasks", type=_names, metavar="A,B",
-                       help="comma-separated task names or files (default: every standard task)")
+    check.add_argument(
+        "--tasks", type=_names, metavar="A,B", help="comma-separated task names or files (default: every standard task)"
+    )
     run = _command(commands, "run", "run (or resume) a study: CSV tables, summary.md and figures")
     run.add_argument("study", help="a study name (see 'workbench list')")
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/STUDY)")
     run.add_argument("--seeds", type=int, metavar="N", help="number of seeds (default: the study's)")
     run.add_argument("--methods", type=_names, metavar="A,B", help="comma-separated method names or labels")
     run.add_argument("--tasks", type=_names, metavar="A,B", help="comma-separated task names")
-    run.add_argument("--workers", type=int, default=os.cpu_count() or 1, metavar="N",
-                     help="local worker processes (default: one per CPU core)")
+    run.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="local worker processes (default: one per CPU core)",
+    )
     run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
     run.add_argument("--time-limit", type=float, metavar="SECONDS", help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
-    run.add_argument("--wait", action="store_true",
-                     help="if another run is writing DIR, wait for it to end instead of refusing")
+    run.add_argument(
+        "--wait", action="store_true", help="if another run is writing DIR, wait for it to end instead of refusing"
+    )
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    run.add_argument("--record-every", type=int, metavar="K",
-                     help="keep every K-th intermediate history record (default: the study's, 1)")
-    run.add_argument("--quick", action="store_true",
-                     help="paper studies only: reduced size (fewer trials and starts), as the tests run them")
+    run.add_argument(
+        "--record-every",
+        type=int,
+        metavar="K",
+        help="keep every K-th intermediate history record (default: the study's, 1)",
+    )
+    run.add_argument(
+        "--quick",
+        action="store_true",
+        help="paper studies only: reduced size (fewer trials and starts), as the tests run them",
+    )
     for command in (describe, solve, run, check):  # --load after the command too, as in 'workbench check M --load FILE'
-        command.add_argument("--load", dest="load_after", metavar="MODULE_OR_FILE", action="append", default=[],
-                             help="import a module or .py file first (as the global --load)")
-    for name, text in (("report", "rebuild summary.md of a study folder, and its CSV exports, from its files"),
-                       ("plot", "rebuild the figures of a study folder from its files")):
-        _command(commands, name, text).add_argument("folder", metavar="DIR",
-                                                    help="a study folder that 'workbench run' wrote")
+        command.add_argument(
+            "--load",
+            dest="load_after",
+            metavar="MODULE_OR_FILE",
+            action="append",
+            default=[],
+            help="import a module or .py file first (as the global --load)",
+        )
+    for name, text in (
+        ("report", "rebuild summary.md of a study folder, and its CSV exports, from its files"),
+        ("plot", "rebuild the figures of a study folder from its files"),
+    ):
+        _command(commands, name, text).add_argument(
+            "folder", metavar="DIR", help="a study folder that 'workbench run' wrote"
+        )
     return parser
 
 
@@ -401,12 +447,25 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_paper(study, folder, args, start)
     if args.quick:
         raise WorkbenchError(f"--quick applies to paper studies; {study.name!r} is a grid study")
-    done = run_study(study, folder, seeds=args.seeds, methods=args.methods, tasks=args.tasks,
-                     workers=args.workers, dask=args.dask, fresh=args.fresh, quiet=args.quiet,
-                     time_limit=args.time_limit, record_every=args.record_every, wait=args.wait)
-    print(f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
-          f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
-          f"see {done.folder / 'summary.md'} and {done.folder / 'figures'}")
+    done = run_study(
+        study,
+        folder,
+        seeds=args.seeds,
+        methods=args.methods,
+        tasks=args.tasks,
+        workers=args.workers,
+        dask=args.dask,
+        fresh=args.fresh,
+        quiet=args.quiet,
+        time_limit=args.time_limit,
+        record_every=args.record_every,
+        wait=args.wait,
+    )
+    print(
+        f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
+        f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
+        f"see {done.folder / 'summary.md'} and {done.folder / 'figures'}"
+    )
     return 0
 
 
@@ -421,19 +480,24 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
         if getattr(args, option) not in (None, False):
             raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
     if args.seeds is not None and not 1 <= args.seeds <= MAX_PAPER_SEEDS:
-        raise WorkbenchError(f"--seeds must be from 1 to {MAX_PAPER_SEEDS} for paper study {study.name!r}, "
-                             f"got {args.seeds}")
+        raise WorkbenchError(
+            f"--seeds must be from 1 to {MAX_PAPER_SEEDS} for paper study {study.name!r}, got {args.seeds}"
+        )
     if isinstance(study, PaperSuite):
-        records = run_suite([studies.load(n) for n in study.studies], folder, args.seeds, args.quick, args.fresh,
-                            args.quiet)
+        records = run_suite(
+            [studies.load(n) for n in study.studies], folder, args.seeds, args.quick, args.fresh, args.quiet
+        )
         summary = f"{folder}/summary.md"
     else:
         records = run_suite([study], folder, args.seeds, args.quick, args.fresh, args.quiet)
         summary = f"{folder}/{study.name}/summary.md"
     for record in records:
-        print(f"{record['study']:<20} {verdict_word(record).upper() if record['status'] == 'failed' else verdict_word(record):<14} "
-              f"{record['verdict']}")
-    print(f"{study.name}: {len(records)} {'study' if len(records) == 1 else 'studies'} in {folder} in {time.perf_counter() - start:.1f} s; see {summary}")
+        word = verdict_word(record)
+        print(f"{record['study']:<20} {word.upper() if record['status'] == 'failed' else word:<14} {record['verdict']}")
+    print(
+        f"{study.name}: {len(records)} {'study' if len(records) == 1 else 'studies'} in {folder} "
+        f"in {time.perf_counter() - start:.1f} s; see {summary}"
+    )
     return 1 if any(r["status"] == "failed" for r in records) else 0
 
 
@@ -472,8 +536,10 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     if paper_folders(folder):
         return _rebuild_paper(folder, args.command)
     if not any((folder / name).exists() for name in (DATABASE, "results.csv")):
-        raise WorkbenchError(f"{folder} has no {DATABASE} nor results.csv (a grid study) nor finding.json (a paper "
-                             f"study, in it or its subfolders): run a study into it first")
+        raise WorkbenchError(
+            f"{folder} has no {DATABASE} nor results.csv (a grid study) nor finding.json (a paper "
+            f"study, in it or its subfolders): run a study into it first"
+        )
     from workbench.results_io import read_table
 
     if read_table(folder, "results.csv").empty:
@@ -503,8 +569,10 @@ def _rebuild_paper(folder, command: str) -> int:
         return 0
     for name, study, paths in redraw_paper_figures(folder):
         if paths is None:
-            print(f"{name}: no figure data this version can draw (a failed run, or another version's); "
-                  f"redraw by running it again: workbench run {name} --fresh --out {study.parent}")
+            print(
+                f"{name}: no figure data this version can draw (a failed run, or another version's); "
+                f"redraw by running it again: workbench run {name} --fresh --out {study.parent}"
+            )
         else:
             print(f"{name}: {len(paths)} figure files in {study / 'figures'}")
     return 0
@@ -520,8 +588,15 @@ def main(argv: list[str] | None = None) -> int:
 
         for plugin in args.load + getattr(args, "load_after", []):
             load_plugin(plugin)
-        commands = {"list": lambda _: cmd_list(), "run": cmd_run, "plot": cmd_rebuild, "report": cmd_rebuild,
-                    "check": cmd_check, "solve": cmd_solve, "describe": cmd_describe}
+        commands = {
+            "list": lambda _: cmd_list(),
+            "run": cmd_run,
+            "plot": cmd_rebuild,
+            "report": cmd_rebuild,
+            "check": cmd_check,
+            "solve": cmd_solve,
+            "describe": cmd_describe,
+        }
         status = commands[args.command](args)
         if sys.stdout is not None:  # None when stdout was closed (workbench list >&-)
             sys.stdout.flush()  # a closed pipe shows here, inside the handler below, not at exit

@@ -25,7 +25,7 @@ at every evaluation the button is assigned to the nearest endpoint, whose compon
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import Literal
 
 import numpy as np
 
@@ -169,9 +169,7 @@ class ButtonConstraint:
         choices = []
         for group in self.endpoints:
             if len(group) != self.button.shape[0]:
-                raise TaskError(
-                    f"button has {self.button.shape[0]} coordinates but an endpoint has {len(group)}"
-                )
+                raise TaskError(f"button has {self.button.shape[0]} coordinates but an endpoint has {len(group)}")
             target = np.full(self.dim, np.nan)
             target[list(group)] = self.button
             choices.append(TargetConstraint.build(target))
@@ -202,4 +200,4 @@ class ButtonConstraint:
         return float(self.resolve(y).error(y))
 
 
-StepConstraint = Union[TargetConstraint, ButtonConstraint]
+StepConstraint = TargetConstraint | ButtonConstraint

@@ -28,6 +28,7 @@ from workbench.errors import WorkbenchError
 CHECKSUM = "crc32"
 """The last column of every exported table."""
 
+
 class TableError(WorkbenchError):
     """A CSV file is not a table the workbench wrote."""
 
@@ -104,14 +105,19 @@ def parse_table(data: bytes, columns: Sequence[str], name: str) -> ParsedTable:
     elif header == list(columns):
         table = ParsedTable(checked=False)
     else:
-        raise TableError(f"{name}: its first line is not the header of a workbench table: move the file away "
-                         f"(or rerun with --fresh to start the folder afresh)")
+        raise TableError(
+            f"{name}: its first line is not the header of a workbench table: move the file away "
+            f"(or rerun with --fresh to start the folder afresh)"
+        )
     unterminated = not data.endswith(b"\n")
     number = 1
     while number < len(lines):
         span, row, reason = _row_at(lines, number, len(columns), table.checked)
         if row is not None and not table.checked and unterminated and number + span == len(lines):
-            row, reason = None, "the last line has no newline (possibly cut short; an earlier version's file has no checksum to tell)"
+            row, reason = (
+                None,
+                "the last line has no newline (possibly cut short; an earlier version's file has no checksum to tell)",
+            )
         if row is None:
             table.bad.append(BadLine(number + 1, reason, lines[number]))
             number += 1
@@ -141,7 +147,7 @@ def _row_at(lines: list[bytes], start: int, width: int, checked: bool) -> tuple[
     if quotes % 2:
         return 1, None, "a quoted field that does not end"
     try:
-        text = b"\n".join(lines[start:end + 1]).decode("utf-8")
+        text = b"\n".join(lines[start : end + 1]).decode("utf-8")
     except UnicodeDecodeError:
         return 1, None, "invalid UTF-8"
     try:

@@ -1,4 +1,5 @@
-"""A study's figures, drawn from its folder alone (the store, :mod:`workbench.results_io`) (PNG and SVG, in ``figures/``).
+"""A study's figures (PNG and SVG, in ``figures/``), drawn from its folder alone (the store,
+:mod:`workbench.results_io`).
 
 - ``postures/<task>``: small multiples, one row per method, one column per sequence, on shared
   axes: the best seed's postures, step by step, with the base and buttons, in the manner of the
@@ -87,8 +88,11 @@ def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
     for task_name, chosen in best_rows(results).groupby("task", sort=False):
         chosen = chosen.sort_values("label", key=lambda labels: labels.map(order), kind="stable")
         task = _task(task_name)
-        drawn = [(row, trajectories(cells[row.task, row.method, row.param_hash, row.seed]))
-                 for row in chosen.itertuples() if (row.task, row.method, row.param_hash, row.seed) in cells]
+        drawn = [
+            (row, trajectories(cells[row.task, row.method, row.param_hash, row.seed]))
+            for row in chosen.itertuples()
+            if (row.task, row.method, row.param_hash, row.seed) in cells
+        ]
         if drawn:
             paths += save_figure(_posture_grid(task, drawn), folder / "figures" / "postures" / _slug(task_name))
     return paths
@@ -125,16 +129,23 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
     figure.get_layout_engine().set(h_pad=0.1)  # room between a panel and the two-line title below it
     panels = _posture_panels(figure, len(drawn), sequences)
     if linked:
-        points = np.vstack([sequence_points(task, sequence, np.asarray(x))
-                            for _, xs in drawn for sequence, x in zip(task.sequences, xs)])
+        points = np.vstack(
+            [
+                sequence_points(task, sequence, np.asarray(x))
+                for _, xs in drawn
+                for sequence, x in zip(task.sequences, xs)
+            ]
+        )
         limits = square_limits(points)
     for (row, xs), axes in zip(drawn, panels):
         verdict = "satisfied" if row.satisfied else "NOT satisfied"
         for k, (ax, sequence, x) in enumerate(zip(axes, task.sequences, xs)):
             title = sequence.name if sequences > 1 else ""
             if k == 0:
-                title = (f"{row.label}, seed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, smoothness "
-                         f"{row.smoothness:.3g}" + (f"\n{title}" if title else ""))
+                title = (
+                    f"{row.label}, seed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, smoothness "
+                    f"{row.smoothness:.3g}" + (f"\n{title}" if title else "")
+                )
             if linked:
                 draw_sequence(ax, task, sequence, np.asarray(x), title, limits=limits)
             else:
@@ -143,8 +154,11 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
             ax.label_outer()
     if linked:
         figure.legend(handles=legend_handles(), loc="outside lower center", ncols=2, fontsize=7)
-    figure.suptitle(f"{task.name}: each method's best seed\n(satisfied: the smoothest; otherwise the least max "
-                    f"error; red: not satisfied), on shared axes", fontsize=9)
+    figure.suptitle(
+        f"{task.name}: each method's best seed\n(satisfied: the smoothest; otherwise the least max "
+        f"error; red: not satisfied), on shared axes",
+        fontsize=9,
+    )
     return figure
 
 
@@ -153,6 +167,7 @@ def _curves(histories: pd.DataFrame, by: str, best_so_far: bool = False) -> pd.D
     each seed carried forward after it stopped; ``best_so_far``: each seed's running least error
     over its iterates (a multi-start method's starts in turn: how soon any of them came within
     tolerance), ending at its ``result`` record, the answer it returns."""
+
     def table(records: pd.DataFrame) -> pd.DataFrame:
         return records.pivot_table(index=by, columns="seed", values="error", aggfunc="last").sort_index()
 
@@ -183,19 +198,22 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
         by_unit, by_time = figure.subplots(1, 2, sharey=True)
         units = set()
         for k, ((method, param_hash), group) in enumerate(
-                histories[histories["task"] == task].groupby(["method", "param_hash"], sort=False)):
+            histories[histories["task"] == task].groupby(["method", "param_hash"], sort=False)
+        ):
             label, unit = labels.get((method, param_hash), method), str(group["unit"].iloc[0])
             units.add(unit)
             colour = f"C{k % 10}"
             several = group["start"].nunique() > 1  # a multi-start method: its starts' iterates in turn
             name = f"{label} ({unit}s{', best so far over its starts in turn' if several else ''})"
             for ax, by in ((by_unit, "iteration"), (by_time, "seconds")):
-                _draw_band(ax, _curves(_curve_records(group), by, best_so_far=several), colour,
-                           name if ax is by_unit else None)
+                _draw_band(
+                    ax, _curves(_curve_records(group), by, best_so_far=several), colour, name if ax is by_unit else None
+                )
             learning = group[group["kind"] == "trial"]
             if len(learning):  # a learner: its teacher-forced trials, dashed
-                _draw_band(by_unit, _curves(learning, "iteration"), colour, f"{label}: teacher-forced trials",
-                           dashed=True)
+                _draw_band(
+                    by_unit, _curves(learning, "iteration"), colour, f"{label}: teacher-forced trials", dashed=True
+                )
         tolerance = _task(task).tolerance
         for ax in (by_unit, by_time):
             ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}" if ax is by_unit else None)
@@ -204,11 +222,12 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
             ax.grid(alpha=0.3, which="both")
         by_unit.set_xlabel(f"the method's own unit: {', '.join(sorted(units))} (log)")
         by_time.set_xlabel("seconds since solve began (log)")
-        by_unit.set_ylabel("max configurational error (workspace units)\nas the workbench evaluates it "
-                           f"(log; below {ERROR_FLOOR:g},\n0 included: drawn at {ERROR_FLOOR:g})")
+        by_unit.set_ylabel(
+            "max configurational error (workspace units)\nas the workbench evaluates it "
+            f"(log; below {ERROR_FLOOR:g},\n0 included: drawn at {ERROR_FLOOR:g})"
+        )
         figure.legend(loc="outside lower center", ncols=3, fontsize=7)
-        figure.suptitle(f"{task}: convergence, median and inter-quartile range over seeds; lower is better",
-                        fontsize=9)
+        figure.suptitle(f"{task}: convergence, median and inter-quartile range over seeds; lower is better", fontsize=9)
         paths += save_figure(figure, folder / "figures" / "convergence" / _slug(task))
     return paths
 
@@ -220,9 +239,16 @@ def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str | None, dashed:
     if curves.empty:
         return
     q25, q50, q75 = (curves.quantile(q, axis=1) for q in (0.25, 0.5, 0.75))
-    ax.plot(curves.index, q50, lw=1.0 if dashed else 1.6, ls="--" if dashed else "-", color=colour,
-            marker="o" if len(curves) <= 3 else None, ms=4,
-            label=None if label is None else f"{label} ({curves.shape[1]} seeds)")
+    ax.plot(
+        curves.index,
+        q50,
+        lw=1.0 if dashed else 1.6,
+        ls="--" if dashed else "-",
+        color=colour,
+        marker="o" if len(curves) <= 3 else None,
+        ms=4,
+        label=None if label is None else f"{label} ({curves.shape[1]} seeds)",
+    )
     if not dashed:
         ax.fill_between(curves.index, q25, q75, color=colour, alpha=0.2, lw=0)
 
@@ -245,8 +271,10 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     shares = satisfied(results).groupby([results["label"], results["task"]]).mean()
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
-    figure = Figure(figsize=(min(16.0, max(7.0, 3.0 + 1.3 * len(tasks))), 9.0),  # 7: room for the legend
-                    layout="constrained")
+    figure = Figure(
+        figsize=(min(16.0, max(7.0, 3.0 + 1.3 * len(tasks))), 9.0),  # 7: room for the legend
+        layout="constrained",
+    )
     share_ax, ratio_ax, error_ax = figure.subplots(3, 1, sharex=True, height_ratios=[1.0, 1.6, 1.6])
     width = 0.8 / max(1, len(labels))
     positions = np.arange(len(tasks))
@@ -263,8 +291,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
             values = rows[column] if column == "ratio" else rows[column].clip(lower=ERROR_FLOOR)
             stats = np.array([_quartiles(values[rows["task"] == t]) for t in tasks])  # (tasks, 3)
             q25, q50, q75 = stats.T
-            ax.errorbar(offset, q50, yerr=[q50 - q25, q75 - q50], fmt="o", color=colour, ms=4.5, capsize=2,
-                        lw=0.9)
+            ax.errorbar(offset, q50, yerr=[q50 - q25, q75 - q50], fmt="o", color=colour, ms=4.5, capsize=2, lw=0.9)
         none_satisfied += [(x, colour) for x, ok in zip(offset, share) if ok == 0]
     share_ax.set_ylim(0, 1.05)
     share_ax.set_ylabel("share of seeds satisfied\n(higher is better)")
@@ -279,8 +306,10 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     ratio_ax.set_ylabel("smoothness ÷ best known,\nsatisfied rows (log; lower is better)")
     error_ax.set_yscale("log")
     error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
-    error_ax.set_ylabel(f"max error, all rows (workspace units;\nlog; lower is better;\nbelow {ERROR_FLOOR:g}, 0 included: "
-                        f"drawn at {ERROR_FLOOR:g})")
+    error_ax.set_ylabel(
+        f"max error, all rows (workspace units;\nlog; lower is better;\nbelow {ERROR_FLOOR:g}, 0 included: "
+        f"drawn at {ERROR_FLOOR:g})"
+    )
     for i, task in enumerate(tasks):
         error_ax.hlines(_task(task).tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
     error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)
@@ -288,8 +317,11 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         ax.grid(alpha=0.3, axis="y", which="both")
         for i in positions[1:]:
             ax.axvline(i - 0.5, color="0.85", lw=0.6)
-    figure.suptitle("Median over seeds with inter-quartile whiskers. Ratio 1: the smoothest satisfying trajectory "
-                    "known for the task; x: no satisfied seed (no ratio). Dotted: each task's tolerance.", fontsize=9)
+    figure.suptitle(
+        "Median over seeds with inter-quartile whiskers. Ratio 1: the smoothest satisfying trajectory "
+        "known for the task; x: no satisfied seed (no ratio). Dotted: each task's tolerance.",
+        fontsize=9,
+    )
     return save_figure(figure, folder / "figures" / "comparison")
 
 

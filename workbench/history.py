@@ -90,8 +90,9 @@ class Recording:
         """Whether an intermediate record at ``iteration`` is kept: a multiple of ``every``."""
         return iteration % self.every == 0
 
-    def record(self, iteration: int, x: Sequence[np.ndarray | None], kind: str = "iterate",
-               start: int = 0) -> HistoryRecord:
+    def record(
+        self, iteration: int, x: Sequence[np.ndarray | None], kind: str = "iterate", start: int = 0
+    ) -> HistoryRecord:
         """A record of trajectory ``x`` (per sequence, copied) stamped with the time now, seconds
         since the solve began."""
         copied = tuple(None if xj is None else np.array(xj, dtype=float) for xj in x)

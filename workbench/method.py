@@ -76,8 +76,9 @@ class KnownFailure:
                 raise ValueError("a not_satisfied known failure needs max_error=(lo, hi), the range of its error")
             lo, hi = self.max_error
             if not 0 <= lo <= hi < float("inf"):
-                raise ValueError(f"a known failure's max_error must be a finite range 0 <= lo <= hi, "
-                                 f"got {self.max_error}")
+                raise ValueError(
+                    f"a known failure's max_error must be a finite range 0 <= lo <= hi, got {self.max_error}"
+                )
 
 
 class Method(abc.ABC):

@@ -149,10 +149,19 @@ class EvaluatedHistory:
 
     def rows(self) -> list[dict[str, object]]:
         """One dict per record with the columns of ``histories.csv`` but the key and unit."""
-        return [{"iteration": int(self.iteration[r]), "kind": self.kind[r], "start": int(self.start[r]),
-                 "seconds": float(self.seconds[r]), "error": float(self.error[r]),
-                 "smoothness": float(self.smoothness[r]), "objective": float(self.objective[r]),
-                 "best_objective": float(self.best_objective[r])} for r in range(len(self))]
+        return [
+            {
+                "iteration": int(self.iteration[r]),
+                "kind": self.kind[r],
+                "start": int(self.start[r]),
+                "seconds": float(self.seconds[r]),
+                "error": float(self.error[r]),
+                "smoothness": float(self.smoothness[r]),
+                "objective": float(self.objective[r]),
+                "best_objective": float(self.best_objective[r]),
+            }
+            for r in range(len(self))
+        ]
 
 
 BREACH = "the method broke its contract"
@@ -212,8 +221,7 @@ def _outside_bounds(task: Task, x: np.ndarray) -> str:
     if not outside.any():
         return ""
     step, unit = np.argwhere(outside)[0]
-    return (f"step {step}: unit {unit} is {x[step, unit]:.6g}, outside its bounds "
-            f"[{lower[unit]:.6g}, {upper[unit]:.6g}]")
+    return f"step {step}: unit {unit} is {x[step, unit]:.6g}, outside its bounds [{lower[unit]:.6g}, {upper[unit]:.6g}]"
 
 
 def _check_history(task: Task, solution: Solution) -> str:
@@ -269,15 +277,20 @@ def evaluate_history(task: Task, history: list[HistoryRecord], share: int = 1) -
                     error[row, j], smooth[row, j], cost[row, j] = error[before, j], smooth[before, j], cost[before, j]
     worst, total_smooth, total_cost = error.max(axis=1), smooth.sum(axis=1), cost.sum(axis=1)
     starts = [record.start for record in history]
-    ends = np.array([kind == "result" or r + 1 == len(history) or starts[r + 1] != starts[r]
-                     for r, kind in enumerate(kinds)], dtype=bool)
+    ends = np.array(
+        [kind == "result" or r + 1 == len(history) or starts[r + 1] != starts[r] for r, kind in enumerate(kinds)],
+        dtype=bool,
+    )
     feasible_cost = np.where(ends & (worst <= task.tolerance), total_cost, np.inf)
     best = np.minimum.accumulate(feasible_cost) if len(history) else feasible_cost
     return EvaluatedHistory(
-        iteration=np.array([record.iteration for record in history], dtype=int), kind=kinds,
+        iteration=np.array([record.iteration for record in history], dtype=int),
+        kind=kinds,
         start=np.array([record.start for record in history], dtype=int),
         seconds=np.array([record.seconds for record in history], dtype=float) / share,
-        error=worst, smoothness=total_smooth, objective=total_cost,
+        error=worst,
+        smoothness=total_smooth,
+        objective=total_cost,
         best_objective=np.where(np.isfinite(best), best, np.nan),
     )
 

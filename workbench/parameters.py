@@ -64,8 +64,10 @@ def parameters(params_class: type) -> list[Parameter]:
     """The fields of a ``Params`` dataclass with their types, defaults and docstring entries."""
     hints = typing.get_type_hints(params_class)
     docs = attribute_docs(params_class.__doc__ or "")
-    return [Parameter(f.name, type_name(hints[f.name]), value_text(_default(f)), *docs.get(f.name, ("", "")))
-            for f in dataclasses.fields(params_class)]
+    return [
+        Parameter(f.name, type_name(hints[f.name]), value_text(_default(f)), *docs.get(f.name, ("", "")))
+        for f in dataclasses.fields(params_class)
+    ]
 
 
 def attribute_docs(docstring: str) -> dict[str, tuple[str, str]]:
@@ -147,8 +149,10 @@ def number_problem(value: Any, where: str, text: str | None = None) -> str:
         return ""
     if isinstance(value, numbers.Integral):
         if abs(int(value)) > MAX_INTEGER:
-            return (f"{where} must be an integer from {-MAX_INTEGER} to {MAX_INTEGER}, "
-                    f"got {text if text is not None else _shown(value)}")
+            return (
+                f"{where} must be an integer from {-MAX_INTEGER} to {MAX_INTEGER}, "
+                f"got {text if text is not None else _shown(value)}"
+            )
         return ""
     if isinstance(value, numbers.Real):
         if math.isfinite(value):

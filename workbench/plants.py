@@ -207,8 +207,9 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
         raise PlantError(f"plant must be a name or a table, got {spec!r}")
     if "linear" in spec:
         _only_keys(spec, {"linear", "lower", "upper", "name"})
-        return LinearPlant(spec["linear"], spec.get("lower", -np.inf), spec.get("upper", np.inf),
-                           name=str(spec.get("name", "linear")))
+        return LinearPlant(
+            spec["linear"], spec.get("lower", -np.inf), spec.get("upper", np.inf), name=str(spec.get("name", "linear"))
+        )
     if "urdf" in spec:
         _only_keys(spec, {"urdf", "frames", "coords", "name"})
         path = Path(str(spec["urdf"]))
@@ -218,8 +219,7 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
         if not isinstance(frames, list) or not frames or not all(isinstance(f, str) for f in frames):
             raise PlantError("plant.frames must be a non-empty list of frame names")
         try:
-            return robots.from_urdf(path, frames=frames, coords=str(spec.get("coords", "xyz")),
-                                    name=spec.get("name"))
+            return robots.from_urdf(path, frames=frames, coords=str(spec.get("coords", "xyz")), name=spec.get("name"))
         except robots.RobotError as error:
             raise PlantError(f"plant.urdf: {error}") from None
     raise PlantError("plant table must have a 'linear' or a 'urdf' key")

@@ -3,8 +3,8 @@
 Each panel overlays a sequence's postures, step by step, from light to dark (each endpoint
 numbered with its step just beyond the hand, clear of the button it touches), the base as a square
 and the buttons (the ``eq`` targets) as circles, with a key to all three. Plants without links
-(linear or function plants) are drawn as each articulatory unit's value over the steps. Figures use :class:`matplotlib.figure.Figure`
-directly, so no GUI backend is ever needed.
+(linear or function plants) are drawn as each articulatory unit's value over the steps. Figures
+use :class:`matplotlib.figure.Figure` directly, so no GUI backend is ever needed.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def _buttons(sequence: Sequence, dims: int) -> np.ndarray:
             continue
         target = step.target
         for start in range(0, len(target) - 1, dims):
-            pair = target[start:start + 2]
+            pair = target[start : start + 2]
             if np.all(np.isfinite(pair)):
                 points.append(pair)
     return np.array(points).reshape(-1, 2)
@@ -80,12 +80,21 @@ def _number_step(ax, step: int, line: np.ndarray, colour) -> None:
     reach = point - line[-2, :2] if len(line) > 1 else np.array([0.0, 1.0])
     norm = float(np.hypot(*reach))
     direction = reach / norm if norm > 1e-9 else np.array([0.0, 1.0])
-    ax.annotate(str(step), point, textcoords="offset points", xytext=STEP_LABEL_OFFSET * direction, fontsize=6,
-                color=colour, ha="center", va="center")
+    ax.annotate(
+        str(step),
+        point,
+        textcoords="offset points",
+        xytext=STEP_LABEL_OFFSET * direction,
+        fontsize=6,
+        color=colour,
+        ha="center",
+        va="center",
+    )
 
 
-def draw_sequence(ax, task: Task, sequence: Sequence, x: np.ndarray, title: str,
-                  limits: tuple | None = None, numbers: bool = True) -> None:
+def draw_sequence(
+    ax, task: Task, sequence: Sequence, x: np.ndarray, title: str, limits: tuple | None = None, numbers: bool = True
+) -> None:
     """Overlay ``x`` (n, dof), the postures of ``sequence``'s steps, on ``ax``, light (first step)
     to dark (last), with the base (square), the buttons (circles) and, if ``numbers``, each step's
     number beside its endpoints. ``limits`` (x and y ranges) default to the drawing's own."""
@@ -121,8 +130,9 @@ def legend_handles() -> list[Line2D]:
         Line2D([], [], ls="none", marker="s", color=(0.2, 0.2, 0.2), ms=6, label="base"),
         Line2D([], [], ls="none", marker="o", mfc="none", mec="crimson", ms=11, mew=1.5, label="button (target)"),
         Line2D([], [], marker="o", color=(0.1, 0.2, 0.6, 0.35), lw=1.6, ms=2.5, label="first step's posture"),
-        Line2D([], [], marker="o", color=(0.1, 0.2, 0.6, 1.0), lw=1.6, ms=2.5,
-               label="last step's posture (numbers: steps)"),
+        Line2D(
+            [], [], marker="o", color=(0.1, 0.2, 0.6, 1.0), lw=1.6, ms=2.5, label="last step's posture (numbers: steps)"
+        ),
     ]
 
 
@@ -139,8 +149,9 @@ def draw_units(ax, x: np.ndarray, title: str) -> None:
     ax.set_title(title, fontsize=9)
 
 
-def plot_postures(task: Task, xs: list[np.ndarray], path: str | Path, title: str = "",
-                  also: tuple[str, ...] = ()) -> Path:
+def plot_postures(
+    task: Task, xs: list[np.ndarray], path: str | Path, title: str = "", also: tuple[str, ...] = ()
+) -> Path:
     """Draw every sequence of ``xs`` (per sequence ``(n, dof)``) on ``task`` and save to ``path``
     (the format follows the suffix: ``.png``, ``.svg``, ``.pdf``), and to the same path with
     each suffix in ``also`` (the figure is drawn once)."""

@@ -83,14 +83,15 @@ def batches(cells: list[Cell], size: int = 16) -> list[tuple[Cell, ...]]:
             items.append((cell,))
     for group in groups.values():
         index, members = group[0], group[1:]
-        chunks = [tuple(members[i:i + size]) for i in range(0, len(members), size)]
+        chunks = [tuple(members[i : i + size]) for i in range(0, len(members), size)]
         items[index] = chunks[0]
         items.extend(chunks[1:])
     return items
 
 
-def compute(cells: tuple[Cell, ...], plugins: tuple[str, ...] = (),
-            solving: Callable[[], None] | None = None) -> list[CellOutput]:
+def compute(
+    cells: tuple[Cell, ...], plugins: tuple[str, ...] = (), solving: Callable[[], None] | None = None
+) -> list[CellOutput]:
     """Solve one work item (one cell, or cells batched over seeds) and return their rows; it
     never raises: a method's exception or breach of its contract becomes failed rows saying so
     (:func:`workbench.runner.run`), and so does any other error while computing them, so that a
@@ -117,12 +118,21 @@ def compute(cells: tuple[Cell, ...], plugins: tuple[str, ...] = (),
         if len(cells) == 1:
             results = [run(method, task, first.seed, first.study, first.label, first.record_every, solving)]
         else:
-            results = run_many(method, task, [cell.seed for cell in cells], first.study, first.label,
-                               first.record_every, solving=solving)
+            results = run_many(
+                method,
+                task,
+                [cell.seed for cell in cells],
+                first.study,
+                first.label,
+                first.record_every,
+                solving=solving,
+            )
         outputs = [_output(cell, result) for cell, result in zip(cells, results)]
     except Exception as error:  # the runner turns a method's faults into rows; anything else still is one
-        return [failed_output(cell, f"the workbench could not compute the row: {describe_exception(error)}", 0.0)
-                for cell in cells]
+        return [
+            failed_output(cell, f"the workbench could not compute the row: {describe_exception(error)}", 0.0)
+            for cell in cells
+        ]
     _limit_threads()  # a method may have imported torch just now
     return outputs
 
@@ -140,8 +150,11 @@ def _output(cell: Cell, result) -> CellOutput:
         history = [{**key, "unit": result.unit, **record} for record in result.history.rows()]
     if solution is not None:
         if row["status"] != "failed":
-            trajectory = [{**key, "sequence": j, "step": i, "x": json.dumps(np.asarray(x).tolist())}
-                          for j, xs in enumerate(solution.x) for i, x in enumerate(xs)]
+            trajectory = [
+                {**key, "sequence": j, "step": i, "x": json.dumps(np.asarray(x).tolist())}
+                for j, xs in enumerate(solution.x)
+                for i, x in enumerate(xs)
+            ]
     return CellOutput(row, history, trajectory)
 
 
@@ -152,8 +165,19 @@ def failed_output(cell: Cell, message: str, wall_s: float) -> CellOutput:
     from workbench.runner import Result, declared_failure
 
     method = make(cell.method, **cell.param_dict)
-    result = Result(cell.task, cell.method, method.param_dict(), cell.seed, failed_metrics(message), wall_s,
-                    None, cell.study, cell.label, unit=method.unit, known_failure=declared_failure(method, cell.task))
+    result = Result(
+        cell.task,
+        cell.method,
+        method.param_dict(),
+        cell.seed,
+        failed_metrics(message),
+        wall_s,
+        None,
+        cell.study,
+        cell.label,
+        unit=method.unit,
+        known_failure=declared_failure(method, cell.task),
+    )
     return CellOutput(result.row())
 
 
@@ -239,8 +263,9 @@ class LocalPool:
     item's cells become ``failed`` rows.
     """
 
-    def __init__(self, workers: int, time_limit: float, plugins: tuple[str, ...] = (),
-                 startup_limit: float = STARTUP_LIMIT) -> None:
+    def __init__(
+        self, workers: int, time_limit: float, plugins: tuple[str, ...] = (), startup_limit: float = STARTUP_LIMIT
+    ) -> None:
         self.workers = max(1, int(workers))
         self.time_limit = float(time_limit)
         self.plugins = plugins
@@ -284,8 +309,9 @@ class LocalPool:
                         del busy[connection]
                         job.process.join(timeout=5)
                         connection.close()
-                        yield from job.failed(f"the worker process died (exit code {job.process.exitcode})",
-                                              time.monotonic())
+                        yield from job.failed(
+                            f"the worker process died (exit code {job.process.exitcode})", time.monotonic()
+                        )
                         continue
                     if message == STARTED:
                         job.started = time.monotonic()
@@ -330,8 +356,7 @@ def _check_address(address: str) -> None:
 
     scheme, separator, location = address.partition("://")
     host, colon, port = location.rpartition(":")
-    if (scheme != "tcp" or not separator or not colon or not host or not port.isdigit()
-            or not 0 < int(port) < 65536):
+    if scheme != "tcp" or not separator or not colon or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise WorkbenchError(f"--dask expects {_ADDRESS_FORMAT}, got {address!r}")
 
 
@@ -405,8 +430,14 @@ class DaskPool:
     there) gives ``failed`` rows with Dask's error.
     """
 
-    def __init__(self, address: str, workers: int, time_limit: float, plugins: tuple[str, ...] = (),
-                 startup_limit: float = STARTUP_LIMIT) -> None:
+    def __init__(
+        self,
+        address: str,
+        workers: int,
+        time_limit: float,
+        plugins: tuple[str, ...] = (),
+        startup_limit: float = STARTUP_LIMIT,
+    ) -> None:
         self.address = address
         self.workers = max(1, int(workers))
         self.time_limit = float(time_limit)
@@ -428,23 +459,31 @@ class DaskPool:
             import logging
 
             try:
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=logging.ERROR)
+                self._cluster = LocalCluster(
+                    n_workers=self.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
                 self._client = Client(self._cluster, set_as_default=False)
             except Exception as error:
                 self._close()
-                raise WorkbenchError(f"--dask local: the Dask LocalCluster did not start: "
-                                     f"{_first_line(error)}") from None
+                raise WorkbenchError(
+                    f"--dask local: the Dask LocalCluster did not start: {_first_line(error)}"
+                ) from None
         else:
             timeout = CONNECT_TIMEOUT
             try:
                 self._client = Client(self.address, timeout=timeout, set_as_default=False)
             except (OSError, TimeoutError):
-                raise WorkbenchError(f"--dask {self.address}: no Dask scheduler could be reached there within "
-                                     f"{timeout:g} s") from None
+                raise WorkbenchError(
+                    f"--dask {self.address}: no Dask scheduler could be reached there within {timeout:g} s"
+                ) from None
             except Exception as error:
-                raise WorkbenchError(f"--dask {self.address}: cannot connect to a Dask scheduler there: "
-                                     f"{_first_line(error)}") from None
+                raise WorkbenchError(
+                    f"--dask {self.address}: cannot connect to a Dask scheduler there: {_first_line(error)}"
+                ) from None
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -472,8 +511,9 @@ class DaskPool:
         client = self._client
         events: queue.Queue = queue.Queue()  # (stage, key, worker, monotonic seconds), from Dask's threads
         topic = f"workbench-{uuid.uuid4().hex}"
-        client.subscribe_topic(topic, lambda event: events.put(
-            (event[1]["stage"], event[1]["key"], event[1]["worker"], time.monotonic())))
+        client.subscribe_topic(
+            topic, lambda event: events.put((event[1]["stage"], event[1]["key"], event[1]["worker"], time.monotonic()))
+        )
         jobs: dict[str, _DaskJob] = {}
         try:
             for item in items:  # submitted after the subscription, so no event comes before it
@@ -484,7 +524,8 @@ class DaskPool:
                 deadline = min(job.deadline(self.time_limit, self.startup_limit) for job in jobs.values())
                 try:
                     stage, key, worker, when = events.get(
-                        timeout=None if deadline == float("inf") else max(0.0, deadline - time.monotonic()))
+                        timeout=None if deadline == float("inf") else max(0.0, deadline - time.monotonic())
+                    )
                 except queue.Empty:
                     pass
                 else:
@@ -497,8 +538,11 @@ class DaskPool:
                     elif job is not None and stage == "solving":
                         job.worker, job.started = worker, when
                 now = time.monotonic()
-                expired = [job for job in jobs.values()
-                           if now >= job.deadline(self.time_limit, self.startup_limit) and not job.future.done()]
+                expired = [
+                    job
+                    for job in jobs.values()
+                    if now >= job.deadline(self.time_limit, self.startup_limit) and not job.future.done()
+                ]
                 if expired:
                     for job in expired:
                         del jobs[job.future.key]

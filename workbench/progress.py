@@ -53,8 +53,17 @@ class Progress:
     :meth:`running` to name the item under way. ``quiet`` shows nothing; ``stream`` (stderr by
     default) and ``clock`` are there for tests."""
 
-    def __init__(self, total: int, desc: str, unit: str, *, done: int = 0, quiet: bool = False,
-                 stream: TextIO | None = None, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        total: int,
+        desc: str,
+        unit: str,
+        *,
+        done: int = 0,
+        quiet: bool = False,
+        stream: TextIO | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.total, self.desc, self.unit = total, desc, unit
         self.done, self.failed, self.current = done, 0, ""
         self._stream = sys.stderr if stream is None else stream
@@ -62,8 +71,20 @@ class Progress:
         self._start = self._printed = clock()
         self._first: tuple[float, int] | None = None
         terminal = not quiet and self._stream.isatty()
-        self._bar = tqdm(total=total, initial=done, desc=desc, unit=unit, file=self._stream, bar_format=BAR,
-                         dynamic_ncols=True, postfix=self._status(self._start)) if terminal else None
+        self._bar = (
+            tqdm(
+                total=total,
+                initial=done,
+                desc=desc,
+                unit=unit,
+                file=self._stream,
+                bar_format=BAR,
+                dynamic_ncols=True,
+                postfix=self._status(self._start),
+            )
+            if terminal
+            else None
+        )
         self._lines = not quiet and not terminal
         if self._lines and done < total:  # else close writes the one line
             self._write(self._start)
@@ -109,15 +130,23 @@ class Progress:
     def _line(self, now: float, final: bool = False) -> str:
         """The plain line: ``compare: 120/450 rows, 0 failed, 35 s elapsed, ETA 1:40``; the
         ``final`` one without the ETA."""
-        return ", ".join([f"{self.desc}: {self.done}/{self.total} {self.unit}", f"{self.failed} failed",
-                          f"{duration(now - self._start)} elapsed", *([] if final else self._outlook(now))])
+        return ", ".join(
+            [
+                f"{self.desc}: {self.done}/{self.total} {self.unit}",
+                f"{self.failed} failed",
+                f"{duration(now - self._start)} elapsed",
+                *([] if final else self._outlook(now)),
+            ]
+        )
 
     def _outlook(self, now: float) -> list[str]:
         """The ETA and, if named, the item under way; nothing once every item is done."""
         if self.done >= self.total:
             return []
         left = eta(self._first, now, self.done, self.total)
-        return ["ETA ?" if left is None else f"ETA {duration(left)}"] + ([f"now {self.current}"] if self.current else [])
+        return ["ETA ?" if left is None else f"ETA {duration(left)}"] + (
+            [f"now {self.current}"] if self.current else []
+        )
 
     def _tick(self, now: float) -> None:
         """Write a plain line if :data:`EVERY` seconds have passed since the last one (and items

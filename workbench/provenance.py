@@ -34,10 +34,19 @@ def _cpu() -> str:
 def _commit() -> str:
     root = Path(__file__).resolve().parents[1]
     try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown (not a git checkout)"
     return commit + (" (with uncommitted changes)" if dirty else "")
@@ -51,15 +60,22 @@ def environment() -> dict[str, Any]:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
             continue
-    return {"date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "cpu": _cpu(),
-            "python": platform.python_version(), "packages": versions, "commit": _commit()}
+    return {
+        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "cpu": _cpu(),
+        "python": platform.python_version(),
+        "packages": versions,
+        "commit": _commit(),
+    }
 
 
 def describe(record: dict[str, Any]) -> str:
     """One sentence naming ``record``'s date, CPU, Python, package versions and commit."""
     versions = ", ".join(f"{name} {version}" for name, version in record.get("packages", {}).items())
-    return (f"Computed {record.get('date', 'at an unrecorded date')} on {record.get('cpu', 'an unrecorded CPU')}, "
-            f"Python {record.get('python', '?')}; {versions}; commit {record.get('commit', 'unknown')}.")
+    return (
+        f"Computed {record.get('date', 'at an unrecorded date')} on {record.get('cpu', 'an unrecorded CPU')}, "
+        f"Python {record.get('python', '?')}; {versions}; commit {record.get('commit', 'unknown')}."
+    )
 
 
 def runs_paragraph(runs: list[dict[str, Any]]) -> str:

@@ -71,16 +71,23 @@ def _g(value: float, digits: int = 3) -> str:
 def leaderboard_table(results: pd.DataFrame, best: pd.DataFrame) -> str:
     """The leaderboard (:func:`workbench.standings.leaderboard`) as Markdown, best first."""
     common = common_tasks(results)
-    lines = ["| method | satisfied | smoothness × best (satisfied rows) "
-             f"| × best on the {len(common)} common tasks | wall time (s) | seconds to tol | failed "
-             "| known failures |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| method | satisfied | smoothness × best (satisfied rows) "
+        f"| × best on the {len(common)} common tasks | wall time (s) | seconds to tol | failed "
+        "| known failures |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for r in leaderboard(results, best).itertuples():
         wall = _g(r.wall_s) + (" (batch share)" if r.batched else "")
-        lines.append(f"| {r.label} | {r.satisfied}/{r.rows} ({100 * r.share_satisfied:.0f}%) "
-                     f"| {_g(r.smoothness_ratio)} ({r.satisfied}) | {_g(r.common_ratio)} ({r.common_rows}) "
-                     f"| {wall} | {_g(r.seconds_to_tol)} | {r.failed} | {r.known_failures} |")
-    return "\n".join(lines) + f"\n\nCommon tasks (every method satisfies at least one seed): {', '.join(common) or 'none'}."
+        lines.append(
+            f"| {r.label} | {r.satisfied}/{r.rows} ({100 * r.share_satisfied:.0f}%) "
+            f"| {_g(r.smoothness_ratio)} ({r.satisfied}) | {_g(r.common_ratio)} ({r.common_rows}) "
+            f"| {wall} | {_g(r.seconds_to_tol)} | {r.failed} | {r.known_failures} |"
+        )
+    return (
+        "\n".join(lines)
+        + f"\n\nCommon tasks (every method satisfies at least one seed): {', '.join(common) or 'none'}."
+    )
 
 
 LEADERBOARD_TEXT = (
@@ -111,8 +118,11 @@ def _satisfied_cell(group: pd.DataFrame) -> str:
     count = int(satisfied(group).sum())
     failed = int((group["status"] == "failed").sum())
     known = group["known_failure"]
-    return (f"{count}/{len(group)}" + (f" ({failed} failed)" if failed else "")
-            + (" (known failure)" if (known != "").any() else ""))
+    return (
+        f"{count}/{len(group)}"
+        + (f" ({failed} failed)" if failed else "")
+        + (" (known failure)" if (known != "").any() else "")
+    )
 
 
 def _wall_cell(group: pd.DataFrame) -> str:
@@ -121,7 +131,8 @@ def _wall_cell(group: pd.DataFrame) -> str:
     shared = int(group["shared_by"].max())
     if shared > 1:
         batch = group["wall_s"] * group["shared_by"]
-        return f"{_g(float(batch.median()), 4)} per batch of {shared} seeds ({_g(float(group['wall_s'].median()), 4)} each)"
+        each = _g(float(group["wall_s"].median()), 4)
+        return f"{_g(float(batch.median()), 4)} per batch of {shared} seeds ({each} each)"
     return _format(bootstrap_median(group["wall_s"]), "g")
 
 
@@ -134,9 +145,11 @@ def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
     """The Markdown table of one task's rows: one line per method label."""
     ratios = smoothness_ratios(rows, best)
     lines = [
-        ("| method | satisfied | smoothness (satisfied rows) | × best | max error (satisfied rows) "
-         "| max error (unsatisfied rows) | smoothness (unsatisfied rows) | iterations to tol | seconds to tol "
-         "| wall time (s) |"),
+        (
+            "| method | satisfied | smoothness (satisfied rows) | × best | max error (satisfied rows) "
+            "| max error (unsatisfied rows) | smoothness (unsatisfied rows) | iterations to tol | seconds to tol "
+            "| wall time (s) |"
+        ),
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for label, group in rows.groupby("label", sort=False):
@@ -176,8 +189,11 @@ TASK_TEXT = (
 
 def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str]:
     reference = best.loc[task]
-    known = (f"{_g(float(reference['smoothness']), 4)} ({reference['source']})" if reference["source"]
-             else "none (no reference is stated and no row is satisfied)")
+    known = (
+        f"{_g(float(reference['smoothness']), 4)} ({reference['source']})"
+        if reference["source"]
+        else "none (no reference is stated and no row is satisfied)"
+    )
     parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.", "", task_table(rows, best)]
     declared = rows[rows["known_failure"] != ""].drop_duplicates("label")
     if len(declared):
@@ -190,14 +206,28 @@ def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str
     return parts
 
 
-def summary_markdown(results: pd.DataFrame, provenance: str = "",
-                     references: dict[str, float | None] | None = None) -> str:
+def summary_markdown(
+    results: pd.DataFrame, provenance: str = "", references: dict[str, float | None] | None = None
+) -> str:
     """The whole summary page for a results table; ``references`` as for
     :func:`workbench.standings.best_known`."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
     best = best_known(results, references)
-    parts = [f"# Study summary: {studies}", "", provenance, "", "## Leaderboard", "",
-             leaderboard_table(results, best), "", LEADERBOARD_TEXT, "", "## Per task", "", TASK_TEXT]
+    parts = [
+        f"# Study summary: {studies}",
+        "",
+        provenance,
+        "",
+        "## Leaderboard",
+        "",
+        leaderboard_table(results, best),
+        "",
+        LEADERBOARD_TEXT,
+        "",
+        "## Per task",
+        "",
+        TASK_TEXT,
+    ]
     for task, rows in results.groupby("task", sort=False):
         parts += _task_section(task, rows, best)
     parts += ["", "## One-time setup", "", setup_table(results)]

@@ -65,8 +65,12 @@ class Measure:
 
     @classmethod
     def of(cls, name: str, values, optimum: float | None = None, paper: float | None = None) -> Measure:
-        return cls(name, tuple(float(v) for v in np.asarray(values, dtype=float).ravel()),
-                   None if optimum is None else float(optimum), paper)
+        return cls(
+            name,
+            tuple(float(v) for v in np.asarray(values, dtype=float).ravel()),
+            None if optimum is None else float(optimum),
+            paper,
+        )
 
     @classmethod
     def share(cls, name: str, flags) -> Measure:
@@ -203,9 +207,14 @@ class PaperStudy:
         """The record's verdict fields: ``verdict_level`` under the study's reading, the
         ``rule`` in words and the ``sensitivity`` (the verdicts under the stricter and looser
         readings)."""
-        return {"verdict_level": self.rule.reading.judge(finding.numbers), "rule": self.rule.texts(),
-                "sensitivity": {"stricter": self.rule.stricter.judge(finding.numbers),
-                                "looser": self.rule.looser.judge(finding.numbers)}}
+        return {
+            "verdict_level": self.rule.reading.judge(finding.numbers),
+            "rule": self.rule.texts(),
+            "sensitivity": {
+                "stricter": self.rule.stricter.judge(finding.numbers),
+                "looser": self.rule.looser.judge(finding.numbers),
+            },
+        }
 
     @property
     def description(self) -> str:
@@ -250,7 +259,7 @@ def _cell(text: str) -> str:
 def _section(record: dict, links: str = "") -> list[str]:
     """A study's claim in full, what is measured, the measures, the verdict, the ablations and
     the figures (linked below ``links``), from its ``finding.json`` record."""
-    lines = [f"**The paper:** \"{record['claim']}\"", "", f"**Measured:** {record['measured']}.", ""]
+    lines = [f'**The paper:** "{record["claim"]}"', "", f"**Measured:** {record['measured']}.", ""]
     if record["measures"]:
         lines += ["| quantity | median [inter-quartile range] over seeds | paper | trajopt |", "|---|---|---:|---:|"]
         for m in record["measures"]:
@@ -264,15 +273,21 @@ def _section(record: dict, links: str = "") -> list[str]:
     lines.append(f"**Verdict:** {verdict_word(record)}. {record['verdict']}")
     if record.get("sensitivity"):
         sensitivity = record["sensitivity"]
-        lines += ["", f"**Sensitivity:** under a stricter reading ({rule['stricter']}): "
-                      f"{sensitivity['stricter']}; under a looser reading ({rule['looser']}): {sensitivity['looser']}."]
+        lines += [
+            "",
+            f"**Sensitivity:** under a stricter reading ({rule['stricter']}): "
+            f"{sensitivity['stricter']}; under a looser reading ({rule['looser']}): {sensitivity['looser']}.",
+        ]
     if record.get("ablations"):
         lines += ["", "**Beside the paper's setting:** " + "; ".join(record["ablations"]) + "."]
     if record.get("ablation_table"):
         lines += ["", *_markdown_table(record["ablation_table"])]
     if record.get("params"):
-        lines += ["", "**Ran with:** " + "; ".join(f"{name}: `{json.dumps(values, sort_keys=True)}`"
-                                                    for name, values in record["params"].items())]
+        lines += [
+            "",
+            "**Ran with:** "
+            + "; ".join(f"{name}: `{json.dumps(values, sort_keys=True)}`" for name, values in record["params"].items()),
+        ]
     if record.get("figures"):
         lines += ["", "Figures: " + ", ".join(f"[{name}]({links}figures/{name})" for name in record["figures"])]
     return lines
@@ -281,12 +296,17 @@ def _section(record: dict, links: str = "") -> list[str]:
 def _markdown_table(rows: list[dict]) -> list[str]:
     """``rows`` (dicts with the same keys) as a Markdown table, numbers as :func:`_number` writes them."""
     columns = list(rows[0])
+
     def text(value: Any) -> str:
         if value is None:
             return "–"
         return _number(value) if isinstance(value, float) else _cell(value)
-    return [f"| {' | '.join(_cell(c) for c in columns)} |", f"|{'---|' * len(columns)}",
-            *(f"| {' | '.join(text(row[c]) for c in columns)} |" for row in rows)]
+
+    return [
+        f"| {' | '.join(_cell(c) for c in columns)} |",
+        f"|{'---|' * len(columns)}",
+        *(f"| {' | '.join(text(row[c]) for c in columns)} |" for row in rows),
+    ]
 
 
 def _run_line(record: dict) -> str:
@@ -294,8 +314,7 @@ def _run_line(record: dict) -> str:
     if record["status"] == "failed":
         return "The run failed."
     count = record["seeds"]
-    return (f"Seeds 0-{count - 1} ({count}){', reduced size' if record['quick'] else ''}; "
-            f"{record['seconds']:.1f} s.")
+    return f"Seeds 0-{count - 1} ({count}){', reduced size' if record['quick'] else ''}; {record['seconds']:.1f} s."
 
 
 def summary_markdown(record: dict) -> str:
@@ -309,8 +328,10 @@ def _read_record(folder: Path) -> dict:
     """``folder``'s ``finding.json``; a :class:`WorkbenchError` if it has another :data:`FORMAT`."""
     record = json.loads((folder / FINDING).read_text(encoding="utf-8"))
     if record.get("format") != FORMAT:
-        raise WorkbenchError(f"{folder / FINDING} was written by an older workbench; run the study again: "
-                             f"workbench run {record.get('study', folder.name)} --fresh --out {folder.parent}")
+        raise WorkbenchError(
+            f"{folder / FINDING} was written by an older workbench; run the study again: "
+            f"workbench run {record.get('study', folder.name)} --fresh --out {folder.parent}"
+        )
     return record
 
 
@@ -371,8 +392,9 @@ def redraw_paper_figures(folder: str | Path) -> list[tuple[str, Path, list[Path]
     return drawn
 
 
-def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False,
-                    fresh: bool = False) -> dict:
+def run_paper_study(
+    study: PaperStudy, folder: str | Path, seeds: int | None = None, quick: bool = False, fresh: bool = False
+) -> dict:
     """Run ``study`` into ``folder`` unless its finding for these seeds and size is there already.
 
     Returns the study's line of the suite table (``finding.json``'s content)."""
@@ -396,15 +418,27 @@ def run_paper_study(study: PaperStudy, folder: str | Path, seeds: int | None = N
     table = [] if finding.ablations is None else json.loads(finding.ablations.to_json(orient="records"))
     if finding.ablations is not None:
         _write(folder / "ablations.csv", finding.ablations.to_csv(index=False))
-    record = _study_record(study) | study.judge(finding) | {
-        "environment": environment(), "seeds": count, "quick": quick, "seconds": round(seconds, 2), "status": "done",
-        "verdict": finding.verdict, "headline": finding.headline, "numbers": finding.numbers,
-        "ablation_table": table, "params": finding.params,
-        "measures": [{"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum,
-                      "paper": m.paper}
-                     for m in finding.measures],
-        "figures": [p.name for p in figures],
-    }
+    record = (
+        _study_record(study)
+        | study.judge(finding)
+        | {
+            "environment": environment(),
+            "seeds": count,
+            "quick": quick,
+            "seconds": round(seconds, 2),
+            "status": "done",
+            "verdict": finding.verdict,
+            "headline": finding.headline,
+            "numbers": finding.numbers,
+            "ablation_table": table,
+            "params": finding.params,
+            "measures": [
+                {"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum, "paper": m.paper}
+                for m in finding.measures
+            ],
+            "figures": [p.name for p in figures],
+        }
+    )
     _write(done, json.dumps(record, indent=1))
     write_paper_summaries(folder)
     return record
@@ -428,12 +462,25 @@ def draw_paper_figures(study: PaperStudy, folder: str | Path) -> list[Path]:
 
 def _study_record(study: PaperStudy) -> dict:
     """The part of a ``finding.json`` record that is the study's own words."""
-    return {"format": FORMAT, "study": study.name, "figure": study.figure, "claim": study.claim,
-            "short_claim": study.short_claim, "measured": study.measured, "ablations": list(study.ablations)}
+    return {
+        "format": FORMAT,
+        "study": study.name,
+        "figure": study.figure,
+        "claim": study.claim,
+        "short_claim": study.short_claim,
+        "measured": study.measured,
+        "ablations": list(study.ablations),
+    }
 
 
-def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None = None, quick: bool = False,
-              fresh: bool = False, quiet: bool = False) -> list[dict]:
+def run_suite(
+    studies: list[PaperStudy],
+    folder: str | Path,
+    seeds: int | None = None,
+    quick: bool = False,
+    fresh: bool = False,
+    quiet: bool = False,
+) -> list[dict]:
     """Run every study into ``folder/<name>``; a study that raises becomes a failed record (the
     others run on). Writes ``folder/summary.md``, the table of claims and measurements."""
     from workbench.progress import Progress
@@ -447,12 +494,19 @@ def run_suite(studies: list[PaperStudy], folder: str | Path, seeds: int | None =
                 records.append(run_paper_study(study, folder / study.name, seeds, quick, fresh))
             except Exception as error:  # one failing reproduction must not lose the others
                 last = traceback.extract_tb(error.__traceback__)[-1]
-                records.append(_study_record(study) | {
-                    "environment": environment(), "status": "failed", "verdict_level": "failed",
-                    "headline": f"the run raised {type(error).__name__}",
-                    "verdict": f"failed: {type(error).__name__}: {error} at "
-                               f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
-                    "measures": [], "figures": []})
+                records.append(
+                    _study_record(study)
+                    | {
+                        "environment": environment(),
+                        "status": "failed",
+                        "verdict_level": "failed",
+                        "headline": f"the run raised {type(error).__name__}",
+                        "verdict": f"failed: {type(error).__name__}: {error} at "
+                        f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
+                        "measures": [],
+                        "figures": [],
+                    }
+                )
                 (folder / study.name).mkdir(parents=True, exist_ok=True)
                 _write(folder / study.name / FINDING, json.dumps(records[-1], indent=1))
             progress.advance(failed=records[-1]["status"] == "failed")
@@ -492,8 +546,10 @@ def suite_markdown(records: list[dict]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for r in records:
-        lines.append(f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {_cell(r['short_claim'])} | "
-                     f"{_cell(r['headline'])} | **{verdict_word(r)}** | {_sensitivity(r)} |")
+        lines.append(
+            f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {_cell(r['short_claim'])} | "
+            f"{_cell(r['headline'])} | **{verdict_word(r)}** | {_sensitivity(r)} |"
+        )
     machine = _one_machine(records)
     if machine:
         lines += ["", machine]

@@ -58,8 +58,7 @@ def step_residual(task: Task, step: StepConstraint, x: np.ndarray) -> StepResidu
         weights.append(r_hard[active])
         jacobians.append(hard.function.jacobian(x)[active])
     residual = np.concatenate(residuals)
-    return StepResidual(residual, np.concatenate(weights), np.vstack(jacobians),
-                        float(np.linalg.norm(residual)))
+    return StepResidual(residual, np.concatenate(weights), np.vstack(jacobians), float(np.linalg.norm(residual)))
 
 
 def step_error(task: Task, step: StepConstraint, x: np.ndarray) -> float:
@@ -130,7 +129,11 @@ def step_rows(task: Task, step: StepConstraint) -> StepRows:
     """:class:`EqualityRows` where they apply (a :class:`robots.Robot` plant, a target
     constraint of ``eq`` components only, no hard constraints, identity ``Gamma``), else
     :class:`GeneralRows`."""
-    common = (isinstance(task.plant, Robot) and isinstance(step, TargetConstraint)
-              and all(kind == "eq" for kind in step.kinds) and not task.constraints
-              and (task.gain is None or np.array_equal(task.gain, np.eye(task.plant.target_dim))))
+    common = (
+        isinstance(task.plant, Robot)
+        and isinstance(step, TargetConstraint)
+        and all(kind == "eq" for kind in step.kinds)
+        and not task.constraints
+        and (task.gain is None or np.array_equal(task.gain, np.eye(task.plant.target_dim)))
+    )
     return EqualityRows(task.plant, step.lower) if common else GeneralRows(task, step)

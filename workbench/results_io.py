@@ -59,8 +59,19 @@ KEY = ("study", "task", "method", "param_hash", "seed")
 CELL_COLUMNS = ("history_rows", "trajectory_rows")
 """How many rows of ``histories`` and ``trajectories`` a cell has: a cell rebuilt from CSV files
 counts only when all of them are there."""
-HISTORY_COLUMNS = (*KEY, "record", "iteration", "unit", "kind", "start", "seconds", "error", "smoothness",
-                   "objective", "best_objective")
+HISTORY_COLUMNS = (
+    *KEY,
+    "record",
+    "iteration",
+    "unit",
+    "kind",
+    "start",
+    "seconds",
+    "error",
+    "smoothness",
+    "objective",
+    "best_objective",
+)
 TRAJECTORY_COLUMNS = (*KEY, "sequence", "step", "x")
 TABLES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "results": ((*RESULT_COLUMNS, *CELL_COLUMNS), KEY),
@@ -102,8 +113,13 @@ def _warn(message: str) -> None:
 
 
 def _key(values: dict[str, Any]) -> tuple:
-    return (str(values["study"]), str(values["task"]), str(values["method"]), str(values["param_hash"]),
-            int(values["seed"]))
+    return (
+        str(values["study"]),
+        str(values["task"]),
+        str(values["method"]),
+        str(values["param_hash"]),
+        int(values["seed"]),
+    )
 
 
 def _sql_value(column: str, value: Any) -> Any:
@@ -122,9 +138,11 @@ def _names(table: str) -> str:
 
 def _schema(connection: sqlite3.Connection) -> None:
     for table, (columns, key) in TABLES.items():
-        declared = ", ".join(f'"{c}" INTEGER NOT NULL' if c in INTEGER_COLUMNS else
-                             f'"{c}" TEXT NOT NULL' if c in key else f'"{c}"' for c in columns)
-        connection.execute(f'CREATE TABLE IF NOT EXISTS {table} ({declared}, PRIMARY KEY ({_order(table)}))')
+        declared = ", ".join(
+            f'"{c}" INTEGER NOT NULL' if c in INTEGER_COLUMNS else f'"{c}" TEXT NOT NULL' if c in key else f'"{c}"'
+            for c in columns
+        )
+        connection.execute(f"CREATE TABLE IF NOT EXISTS {table} ({declared}, PRIMARY KEY ({_order(table)}))")
     connection.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, record TEXT NOT NULL)")
     connection.execute("CREATE TABLE IF NOT EXISTS exports (name TEXT PRIMARY KEY, sha256 TEXT NOT NULL)")
     connection.execute(f"PRAGMA user_version = {FORMAT}")
@@ -133,8 +151,7 @@ def _schema(connection: sqlite3.Connection) -> None:
 def _connect(path: Path, read_only: bool = False) -> sqlite3.Connection:
     """A connection in autocommit mode (transactions are explicit), WAL journal, synced commits."""
     if read_only:
-        connection = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, isolation_level=None,
-                                     timeout=60)
+        connection = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, isolation_level=None, timeout=60)
     else:
         connection = sqlite3.connect(path, isolation_level=None, timeout=60)
         connection.execute("PRAGMA journal_mode = WAL")
@@ -189,8 +206,9 @@ class ResultStore:
             remove_stale_temporaries(self.folder, [*(f"{t}.csv" for t in TABLES), RUNS, DATABASE])
             with _sqlite_errors(self.folder):
                 self.connection = _open(self.folder)
-            self.done: set[tuple] = {tuple(row) for row in
-                                     self.connection.execute(f"SELECT {_order('results')} FROM results")}
+            self.done: set[tuple] = {
+                tuple(row) for row in self.connection.execute(f"SELECT {_order('results')} FROM results")
+            }
         except BaseException:
             self.close()
             raise
@@ -207,7 +225,8 @@ class ResultStore:
                 columns = TABLES[table][0]
                 self.connection.executemany(
                     f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
-                    [[_sql_value(c, r.get(c)) for c in columns] for r in rows])
+                    [[_sql_value(c, r.get(c)) for c in columns] for r in rows],
+                )
         self.done.add(_key(output.row))
 
     def add_run(self, record: dict[str, Any]) -> None:
@@ -276,8 +295,10 @@ def _acquire(folder: Path, wait: bool):
             fcntl.flock(lock, fcntl.LOCK_EX)
             return lock
         lock.close()
-        raise FolderBusyError(f"{folder} is being written by another run: wait for it to end (or rerun with --wait), "
-                              "or give this one another --out") from None
+        raise FolderBusyError(
+            f"{folder} is being written by another run: wait for it to end (or rerun with --wait), "
+            "or give this one another --out"
+        ) from None
     return lock
 
 
@@ -344,10 +365,15 @@ def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
         for table, rows in tables.items():
             columns = TABLES[table][0]
             kept = [row for row in rows if _row_key(table, row) in complete]
-            bad[table] += [BadLine(0, "a line of a cell whose other lines are missing or damaged", _line(columns, row))
-                           for row in rows if _row_key(table, row) not in complete]
-            cursor.executemany(f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
-                               [[_sql_value(c, v) for c, v in zip(columns, row)] for row in kept])
+            bad[table] += [
+                BadLine(0, "a line of a cell whose other lines are missing or damaged", _line(columns, row))
+                for row in rows
+                if _row_key(table, row) not in complete
+            ]
+            cursor.executemany(
+                f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
+                [[_sql_value(c, v) for c, v in zip(columns, row)] for row in kept],
+            )
         for record in _read_runs_file(folder):
             cursor.execute("INSERT INTO runs (record) VALUES (?)", (json.dumps(record, sort_keys=True),))
         for name in (*(f"{table}.csv" for table in TABLES), RUNS):  # read: their next export replaces them
@@ -443,8 +469,10 @@ def _quarantine(path: Path, bad: list[BadLine]) -> None:
     reasons = Counter(f"line {b.number}: {b.reason}" if b.number else b.reason for b in bad)
     where = "; ".join(f"{reason}" + (f" ({n} lines)" if n > 1 else "") for reason, n in list(reasons.items())[:3])
     more = f"; and {len(reasons) - 3} more" if len(reasons) > 3 else ""
-    _warn(f"{len(bad)} lines of {path} are not taken ({where}{more}); they are moved to {side.name}, and a cell "
-          "left without all its lines is computed again by the next run")
+    _warn(
+        f"{len(bad)} lines of {path} are not taken ({where}{more}); they are moved to {side.name}, and a cell "
+        "left without all its lines is computed again by the next run"
+    )
 
 
 def _read_runs_file(folder: Path) -> list[dict[str, Any]]:
@@ -484,8 +512,10 @@ def export(connection: sqlite3.Connection, folder: Path) -> None:
         if path.exists() and _sha256(path.read_bytes()) not in (exported.get(name), _sha256(data)):
             aside = _free_name(folder, f"{name}.changed")
             os.replace(path, aside)
-            _warn(f"{path} is not what the store last exported (edited, or copied in from elsewhere); it is moved to "
-                  f"{aside.name} and written again from {DATABASE} (to take rows from it instead, remove {DATABASE})")
+            _warn(
+                f"{path} is not what the store last exported (edited, or copied in from elsewhere); it is moved to "
+                f"{aside.name} and written again from {DATABASE} (to take rows from it instead, remove {DATABASE})"
+            )
         write_bytes(path, data)
         connection.execute("INSERT OR REPLACE INTO exports VALUES (?, ?)", (name, _sha256(data)))
 
@@ -548,8 +578,9 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
     with reading(folder) as connection:
         writer.writerows(connection.execute(f"SELECT {_names(table)} FROM {table} ORDER BY {_order(table)}"))
     buffer.seek(0)
-    frame = pd.read_csv(buffer, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)},
-                        keep_default_na=True)
+    frame = pd.read_csv(
+        buffer, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)}, keep_default_na=True
+    )
     for column in TEXT_COLUMNS:
         if column in frame:
             frame[column] = frame[column].fillna("")

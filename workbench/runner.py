@@ -24,10 +24,29 @@ from workbench.task import Task
 
 #: Result columns in their fixed order (docs/methods.md, "Result columns").
 RESULT_COLUMNS: tuple[str, ...] = (
-    "study", "task", "method", "label", "param_hash", "seed",
-    "status", "satisfied", "max_error", "rms_error", "smoothness", "smoothness_joint",
-    "objective", "iterations", "unit", "iterations_to_tol", "seconds_to_tol", "wall_s", "setup_s", "shared_by",
-    "known_failure", "message", "params",
+    "study",
+    "task",
+    "method",
+    "label",
+    "param_hash",
+    "seed",
+    "status",
+    "satisfied",
+    "max_error",
+    "rms_error",
+    "smoothness",
+    "smoothness_joint",
+    "objective",
+    "iterations",
+    "unit",
+    "iterations_to_tol",
+    "seconds_to_tol",
+    "wall_s",
+    "setup_s",
+    "shared_by",
+    "known_failure",
+    "message",
+    "params",
 )
 
 
@@ -91,9 +110,17 @@ class Result:
         """The result row, with the columns of :data:`RESULT_COLUMNS` in order."""
         values = asdict(self.metrics)
         values.update(
-            study=self.study, task=self.task, method=self.method, label=self.label or self.method,
-            seed=self.seed, param_hash=param_hash(self.params), wall_s=self.wall_s, setup_s=self.setup_s,
-            unit=self.unit, shared_by=self.shared_by, known_failure=self.known_failure,
+            study=self.study,
+            task=self.task,
+            method=self.method,
+            label=self.label or self.method,
+            seed=self.seed,
+            param_hash=param_hash(self.params),
+            wall_s=self.wall_s,
+            setup_s=self.setup_s,
+            unit=self.unit,
+            shared_by=self.shared_by,
+            known_failure=self.known_failure,
             params=json.dumps(self.params, sort_keys=True, default=str),
         )
         return {column: values[column] for column in RESULT_COLUMNS}
@@ -121,8 +148,15 @@ def _setup(method: Method, task: Task) -> tuple[float, str]:
     return time.perf_counter() - start, ""
 
 
-def run(method: Method, task: Task, seed: int, study: str = "", label: str = "",
-        record_every: int = 1, solving: Callable[[], None] | None = None) -> Result:
+def run(
+    method: Method,
+    task: Task,
+    seed: int,
+    study: str = "",
+    label: str = "",
+    record_every: int = 1,
+    solving: Callable[[], None] | None = None,
+) -> Result:
     """Solve ``task`` with ``method`` and ``seed``; never raises for a method's own failure.
 
     The method's :meth:`~workbench.method.Method.setup` runs first, timed apart (``setup_s``);
@@ -135,26 +169,63 @@ def run(method: Method, task: Task, seed: int, study: str = "", label: str = "",
     return _solved(method, task, [seed], study, label, record_every, solving, batch=False)[0]
 
 
-def run_many(method: Method, task: Task, seeds: list[int], study: str = "", label: str = "",
-             record_every: int = 1, solving: Callable[[], None] | None = None) -> list[Result]:
+def run_many(
+    method: Method,
+    task: Task,
+    seeds: list[int],
+    study: str = "",
+    label: str = "",
+    record_every: int = 1,
+    solving: Callable[[], None] | None = None,
+) -> list[Result]:
     """:func:`run` for several seeds: for a ``batched`` method through its
     :meth:`~workbench.method.Method.solve_many`, one computation giving each seed the numbers of
     its own ``solve``, whose rows share the batch's time (``wall_s``, ``setup_s``, the history's
     seconds) equally, and an exception fails every row; for any other method seed by seed."""
     if not method.batched:
-        return [run(method, task, seed, study, label, record_every, solving if k == 0 else None)
-                for k, seed in enumerate(seeds)]
+        return [
+            run(method, task, seed, study, label, record_every, solving if k == 0 else None)
+            for k, seed in enumerate(seeds)
+        ]
     return _solved(method, task, list(seeds), study, label, record_every, solving, batch=True)
 
 
-def _solved(method: Method, task: Task, seeds: list[int], study: str, label: str, record_every: int,
-            solving: Callable[[], None] | None, batch: bool) -> list[Result]:
+def _solved(
+    method: Method,
+    task: Task,
+    seeds: list[int],
+    study: str,
+    label: str,
+    record_every: int,
+    solving: Callable[[], None] | None,
+    batch: bool,
+) -> list[Result]:
     """Set up, then solve ``seeds`` (with ``solve_many`` if ``batch``, else the one seed with
     ``solve``) on one clock, and judge each solution (:func:`_judged`)."""
-    def result(seed: int, metrics: Metrics, wall: float, solution: Solution | None = None,
-               history: EvaluatedHistory | None = None) -> Result:
-        return Result(task.name, method.name, method.param_dict(), seed, metrics, wall, solution, study, label,
-                      setup_s / len(seeds), history, method.unit, len(seeds), declared_failure(method, task.name))
+
+    def result(
+        seed: int,
+        metrics: Metrics,
+        wall: float,
+        solution: Solution | None = None,
+        history: EvaluatedHistory | None = None,
+    ) -> Result:
+        return Result(
+            task.name,
+            method.name,
+            method.param_dict(),
+            seed,
+            metrics,
+            wall,
+            solution,
+            study,
+            label,
+            setup_s / len(seeds),
+            history,
+            method.unit,
+            len(seeds),
+            declared_failure(method, task.name),
+        )
 
     for seed in seeds:
         check_seed(seed)
@@ -171,8 +242,7 @@ def _solved(method: Method, task: Task, seeds: list[int], study: str, label: str
             return [result(seed, failed_metrics(describe_exception(error)), wall) for seed in seeds]
         wall = clock.seconds() / len(seeds)
     if not isinstance(solutions, list) or len(solutions) != len(seeds):
-        message = (f"{BREACH}: solve_many returned {_kind(solutions)}, not a list of {len(seeds)} "
-                   f"Solutions")
+        message = f"{BREACH}: solve_many returned {_kind(solutions)}, not a list of {len(seeds)} Solutions"
         return [result(seed, failed_metrics(message), wall) for seed in seeds]
     results = []
     for seed, solution in zip(seeds, solutions):

@@ -98,12 +98,23 @@ def common_tasks(results: pd.DataFrame) -> list[str]:
     """The tasks on which every method label has at least one satisfied row."""
     good = results[satisfied(results)]
     labels = set(results["label"])
-    return [task for task in dict.fromkeys(results["task"])
-            if set(good.loc[good["task"] == task, "label"]) == labels]
+    return [task for task in dict.fromkeys(results["task"]) if set(good.loc[good["task"] == task, "label"]) == labels]
 
 
-LEADERBOARD_COLUMNS = ("label", "rows", "satisfied", "share_satisfied", "smoothness_ratio", "common_ratio",
-                       "common_rows", "wall_s", "batched", "seconds_to_tol", "failed", "known_failures")
+LEADERBOARD_COLUMNS = (
+    "label",
+    "rows",
+    "satisfied",
+    "share_satisfied",
+    "smoothness_ratio",
+    "common_ratio",
+    "common_rows",
+    "wall_s",
+    "batched",
+    "seconds_to_tol",
+    "failed",
+    "known_failures",
+)
 
 
 def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -123,16 +134,22 @@ def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.D
         counted = ratios[rows.index].notna()
         ran = rows[rows["status"] != "failed"]
         declared = rows.loc[rows["known_failure"] != "", "task"]
-        out.append({
-            "label": label, "rows": len(rows), "satisfied": int(counted.sum()),
-            "share_satisfied": float(counted.mean()),
-            "smoothness_ratio": shifted_geometric_mean(ratios[rows.index], RATIO_SHIFT),
-            "common_ratio": shifted_geometric_mean(ratios[rows.index][common[rows.index]], RATIO_SHIFT),
-            "common_rows": int((counted & common[rows.index]).sum()),
-            "wall_s": shifted_geometric_mean(ran["wall_s"], TIME_SHIFT), "batched": bool((rows["shared_by"] > 1).any()),
-            "seconds_to_tol": shifted_geometric_mean(rows.loc[counted, "seconds_to_tol"], TIME_SHIFT),
-            "failed": int((rows["status"] == "failed").sum()), "known_failures": declared.nunique(),
-        })
+        out.append(
+            {
+                "label": label,
+                "rows": len(rows),
+                "satisfied": int(counted.sum()),
+                "share_satisfied": float(counted.mean()),
+                "smoothness_ratio": shifted_geometric_mean(ratios[rows.index], RATIO_SHIFT),
+                "common_ratio": shifted_geometric_mean(ratios[rows.index][common[rows.index]], RATIO_SHIFT),
+                "common_rows": int((counted & common[rows.index]).sum()),
+                "wall_s": shifted_geometric_mean(ran["wall_s"], TIME_SHIFT),
+                "batched": bool((rows["shared_by"] > 1).any()),
+                "seconds_to_tol": shifted_geometric_mean(rows.loc[counted, "seconds_to_tol"], TIME_SHIFT),
+                "failed": int((rows["status"] == "failed").sum()),
+                "known_failures": declared.nunique(),
+            }
+        )
     board = pd.DataFrame(out, columns=list(LEADERBOARD_COLUMNS))
     board["_ratio"] = board["smoothness_ratio"].fillna(np.inf)
     board = board.sort_values(["share_satisfied", "_ratio", "wall_s"], ascending=[False, True, True], kind="stable")

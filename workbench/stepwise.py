@@ -54,12 +54,14 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
             x = path[-1]
         paths.append(steps)
         durations.append(seconds)
-    return Solution(x=[np.stack([path[-1] for path in steps]) for steps in paths],
-                    history=stepwise_history(paths, durations, clock))
+    return Solution(
+        x=[np.stack([path[-1] for path in steps]) for steps in paths], history=stepwise_history(paths, durations, clock)
+    )
 
 
-def stepwise_history(paths: list[list[np.ndarray]], durations: list[list[float]],
-                     clock: Recording) -> list[HistoryRecord]:
+def stepwise_history(
+    paths: list[list[np.ndarray]], durations: list[list[float]], clock: Recording
+) -> list[HistoryRecord]:
     """Record ``k`` (kept as ``clock`` wants, and the last): every step's posture after ``k``
     of its iterations, with the seconds those iterations took. Each record's postures are
     gathered at once from every step's path, and its seconds are one product."""

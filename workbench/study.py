@@ -100,12 +100,23 @@ class Cell:
         return (self.study, self.task, self.method, self.param_hash, self.seed)
 
 
-def cells(study: Study, methods: list[MethodSpec], tasks: list[str], seeds: int,
-          record_every: int | None = None) -> list[Cell]:
+def cells(
+    study: Study, methods: list[MethodSpec], tasks: list[str], seeds: int, record_every: int | None = None
+) -> list[Cell]:
     """The grid, in a fixed order: task, then method, then seed."""
     hashes = {spec.name: param_hash(make(spec.method, **spec.params).param_dict()) for spec in methods}
     return [
-        Cell(study.name, task, spec.method, tuple(sorted(spec.params.items())), spec.name, seed,
-             hashes[spec.name], record_every or study.record_every)
-        for task in tasks for spec in methods for seed in range(seeds)
+        Cell(
+            study.name,
+            task,
+            spec.method,
+            tuple(sorted(spec.params.items())),
+            spec.name,
+            seed,
+            hashes[spec.name],
+            record_every or study.record_every,
+        )
+        for task in tasks
+        for spec in methods
+        for seed in range(seeds)
     ]

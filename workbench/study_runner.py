@@ -133,8 +133,10 @@ def run_study(
             if todo:
                 _remove_outputs(store.folder)  # they describe other rows than the folder will hold
                 store.add_run({**environment(), "rows": len(todo)})
-            with Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress, \
-                    contextlib.closing(executor.run(batches(todo))) as finished:
+            with (
+                Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress,
+                contextlib.closing(executor.run(batches(todo))) as finished,
+            ):
                 try:
                     for output in finished:
                         store.append(output)
@@ -142,8 +144,9 @@ def run_study(
                 except KeyboardInterrupt:
                     store.export()
                     kept = sum(cell.key in store.done for cell in grid)
-                    raise Interrupted(f"interrupted; {kept} of {len(grid)} rows kept in {store.folder}; "
-                                      "rerun to resume") from None
+                    raise Interrupted(
+                        f"interrupted; {kept} of {len(grid)} rows kept in {store.folder}; rerun to resume"
+                    ) from None
             store.export()
             if outputs:  # with the folder still held, so that no other run changes it meanwhile
                 _write_outputs(study, store.folder, quiet)
@@ -169,18 +172,20 @@ def _write_outputs(study: Study, folder: Path, quiet: bool) -> None:
     draw_figures(folder, study.figures)
 
 
-def _check_arguments(seeds: int | None, workers: int, time_limit: float, record_every: int | None,
-                     rows: int) -> None:
+def _check_arguments(seeds: int | None, workers: int, time_limit: float, record_every: int | None, rows: int) -> None:
     """One-line errors for numbers a run cannot use, before anything is written."""
     if seeds is not None and seeds < 1:
         raise WorkbenchError(f"--seeds must be >= 1, got {seeds}")
     if rows > MAX_ROWS:
-        raise WorkbenchError(f"the grid has {rows} rows (tasks x methods x seeds); one study folder holds at most "
-                             f"{MAX_ROWS}: use fewer --seeds, --tasks or --methods")
+        raise WorkbenchError(
+            f"the grid has {rows} rows (tasks x methods x seeds); one study folder holds at most "
+            f"{MAX_ROWS}: use fewer --seeds, --tasks or --methods"
+        )
     if not 1 <= workers <= MAX_WORKERS:
         raise WorkbenchError(f"--workers must be between 1 and {MAX_WORKERS}, got {workers}")
     if not (math.isfinite(time_limit) and 0 < time_limit <= MAX_TIME_LIMIT):
-        raise WorkbenchError(f"--time-limit must be a number of seconds above 0 and at most {MAX_TIME_LIMIT:g}, "
-                             f"got {time_limit}")
+        raise WorkbenchError(
+            f"--time-limit must be a number of seconds above 0 and at most {MAX_TIME_LIMIT:g}, got {time_limit}"
+        )
     if record_every is not None and record_every < 1:
         raise WorkbenchError(f"--record-every must be >= 1, got {record_every}")

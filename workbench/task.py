@@ -39,9 +39,7 @@ class ArticulatoryConstraint:
 
     def __post_init__(self) -> None:
         if self.constraint.dim != self.function.dim:
-            raise TaskError(
-                f"constraint has {self.constraint.dim} components for a function of {self.function.dim}"
-            )
+            raise TaskError(f"constraint has {self.constraint.dim} components for a function of {self.function.dim}")
 
 
 @dataclass(frozen=True)
@@ -216,8 +214,9 @@ class Task:
             raise TaskError("sequences is empty: a task needs at least one sequence")
         if not np.isfinite(self.tolerance) or self.tolerance <= 0:
             raise TaskError(f"tolerance must be a positive number, got {self.tolerance}")
-        if self.reference_smoothness is not None and not (np.isfinite(self.reference_smoothness)
-                                                          and self.reference_smoothness >= 0):
+        if self.reference_smoothness is not None and not (
+            np.isfinite(self.reference_smoothness) and self.reference_smoothness >= 0
+        ):
             raise TaskError(f"reference_smoothness must be a finite number >= 0, got {self.reference_smoothness}")
         k = self.plant.target_dim
         names = [s.name for s in self.sequences]
@@ -233,9 +232,7 @@ class Task:
                         f"plant {self.plant.name!r} has {k} target components"
                     )
                 if isinstance(step, ButtonConstraint) and len(self.plant.endpoints) < 2:
-                    raise TaskError(
-                        f"sequences[{j}]: assign = 'closest' needs a plant with two or more endpoints"
-                    )
+                    raise TaskError(f"sequences[{j}]: assign = 'closest' needs a plant with two or more endpoints")
         self.smoothness.check(self.plant.dof)
         for n, constraint in enumerate(self.constraints):
             constraint.function.check(self.plant.dof, f"constraints[{n}]")
@@ -271,11 +268,16 @@ class Task:
                 far = np.maximum(np.abs(lower - spec.posture), np.abs(upper - spec.posture))
                 resting = steps * spec.posture_weight * np.sum(np.where(np.isfinite(far), far, 1.0) ** 2)
             total = moving + resting
-        for name, term in (("smoothness.weight", moving), ("smoothness.posture_weight", resting),
-                           ("smoothness.weight", total)):
+        for name, term in (
+            ("smoothness.weight", moving),
+            ("smoothness.posture_weight", resting),
+            ("smoothness.weight", total),
+        ):
             if not np.isfinite(term):
-                raise TaskError(f"{name} is too large: a trajectory within the plant's bounds would make the "
-                                f"objective overflow to infinity; scale it down")
+                raise TaskError(
+                    f"{name} is too large: a trajectory within the plant's bounds would make the "
+                    f"objective overflow to infinity; scale it down"
+                )
 
     @property
     def Gamma(self) -> np.ndarray:

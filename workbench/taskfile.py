@@ -21,8 +21,9 @@ Beyond the original design (docs/design.md, "Departures from the original design
 with 0-based ``components``, or ``function = "linear"`` with ``matrix``; then ``targets``,
 ``kinds``, ``lower``, ``upper`` as for a step); ``[[criteria]]`` (``function = "norm"``,
 optional ``center``, ``target``, ``gain``, ``schedule``, ``horizon``); ``gain`` (``Gamma``: a
-list for its diagonal or a matrix); per-sequence ``cyclic``; ``reference_smoothness``, the smoothness of the smoothest satisfying
-trajectory known for the task (reports measure every method's smoothness as a ratio to it).
+list for its diagonal or a matrix); per-sequence ``cyclic``; ``reference_smoothness``, the
+smoothness of the smoothest satisfying trajectory known for the task (reports measure every
+method's smoothness as a ratio to it).
 """
 
 from __future__ import annotations
@@ -55,8 +56,19 @@ from workbench.task import (
 MAX_STEPS = 100_000  # per sequence: larger files are refused rather than exhausting memory
 MAX_SEQUENCES = 10_000
 
-TOP_KEYS = {"name", "description", "plant", "cyclic", "tolerance", "gain", "smoothness",
-            "sequences", "constraints", "criteria", "reference_smoothness"}
+TOP_KEYS = {
+    "name",
+    "description",
+    "plant",
+    "cyclic",
+    "tolerance",
+    "gain",
+    "smoothness",
+    "sequences",
+    "constraints",
+    "criteria",
+    "reference_smoothness",
+}
 SEQUENCE_KEYS = {"name", "targets", "buttons", "kinds", "lower", "upper", "assign", "cyclic"}
 SMOOTHNESS_KEYS = {"weight", "mask", "domain", "posture", "posture_weight"}
 CONSTRAINT_KEYS = {"function", "components", "matrix", "targets", "kinds", "lower", "upper"}
@@ -112,8 +124,9 @@ def _build(data: dict[str, Any], base_dir: Path | None) -> Task:
         constraints=tuple(_constraint(c, n) for n, c in enumerate(_list(data.get("constraints", []), "constraints"))),
         criteria=tuple(_criterion(c, n) for n, c in enumerate(_list(data.get("criteria", []), "criteria"))),
         description=_string(data.get("description", ""), "description"),
-        reference_smoothness=(_number(data["reference_smoothness"], "reference_smoothness")
-                              if "reference_smoothness" in data else None),
+        reference_smoothness=(
+            _number(data["reference_smoothness"], "reference_smoothness") if "reference_smoothness" in data else None
+        ),
     )
 
 
@@ -134,8 +147,10 @@ def _sequence(data: Any, n: int, plant: Plant, cyclic: bool) -> Sequence:
     upper = _rows(table["upper"], f"{where}.upper", plant.target_dim, count) if "upper" in table else None
     steps: list[StepConstraint] = [
         TargetConstraint.build(
-            targets[i], None if kinds is None else kinds[i],
-            None if lower is None else lower[i], None if upper is None else upper[i],
+            targets[i],
+            None if kinds is None else kinds[i],
+            None if lower is None else lower[i],
+            None if upper is None else upper[i],
             field=f"{where}.targets[{i}]",
         )
         for i in range(count)
@@ -175,7 +190,9 @@ def _smoothness(data: Any) -> Smoothness:
     _keys(table, SMOOTHNESS_KEYS, "smoothness")
     weight = table.get("weight", 1.0)
     return Smoothness(
-        weight=_number(weight, "smoothness.weight") if not isinstance(weight, list) else _matrix_or_vector(weight, "smoothness.weight"),
+        weight=_number(weight, "smoothness.weight")
+        if not isinstance(weight, list)
+        else _matrix_or_vector(weight, "smoothness.weight"),
         mask=_vector(table["mask"], "smoothness.mask") if "mask" in table else None,
         domain=_string(table.get("domain", "articulatory"), "smoothness.domain"),
         posture=_vector(table["posture"], "smoothness.posture") if "posture" in table else None,
@@ -189,8 +206,9 @@ def _gain(value: Any, k: int) -> np.ndarray:
 
 
 def _function(table: dict, where: str, default: str | None = None) -> tuple[str, ArticulatoryFunction]:
-    kind = _string(_required(table, "function", where) if default is None else table.get("function", default),
-                   f"{where}.function")
+    kind = _string(
+        _required(table, "function", where) if default is None else table.get("function", default), f"{where}.function"
+    )
     if kind == "articulatory":
         components = _list(_required(table, "components", where), f"{where}.components")
         if not all(isinstance(c, int) and not isinstance(c, bool) for c in components):
@@ -215,8 +233,9 @@ def _constraint(data: Any, n: int) -> ArticulatoryConstraint:
     kinds = _kind_rows([table["kinds"]], f"{where}.kinds", 1, function.dim) if "kinds" in table else None
     lower = _rows([table["lower"]], f"{where}.lower", function.dim)[0] if "lower" in table else None
     upper = _rows([table["upper"]], f"{where}.upper", function.dim)[0] if "upper" in table else None
-    constraint = TargetConstraint.build(targets, None if kinds is None else kinds[0], lower, upper,
-                                        field=f"{where}.targets")
+    constraint = TargetConstraint.build(
+        targets, None if kinds is None else kinds[0], lower, upper, field=f"{where}.targets"
+    )
     return ArticulatoryConstraint(function, constraint)
 
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -43,7 +43,7 @@ def solved(method_name: str, task_name: str, seed: int = 0) -> Result:
     return _solved(method_name, task_name, seed)[1]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _solved(method_name: str, task_name: str, seed: int) -> tuple[Method, Result]:
     """:func:`solved`, with the instance that ran it."""
     method = make(method_name)
@@ -64,9 +64,11 @@ def _same_rows(first: Result, second: Result, what: str) -> None:
             np.testing.assert_array_equal(xa, xb, err_msg=f"{first.method} on {first.task}: x differs {what}")
     if first.history is not None and second.history is not None:
         for figure in ("iteration", "error", "smoothness"):
-            np.testing.assert_array_equal(getattr(first.history, figure), getattr(second.history, figure),
-                                          err_msg=f"{first.method} on {first.task}: the history's {figure} "
-                                                  f"differs {what}")
+            np.testing.assert_array_equal(
+                getattr(first.history, figure),
+                getattr(second.history, figure),
+                err_msg=f"{first.method} on {first.task}: the history's {figure} differs {what}",
+            )
 
 
 def check_meets_constraints(method_name: str, task_name: str) -> None:
@@ -78,18 +80,22 @@ def check_meets_constraints(method_name: str, task_name: str) -> None:
     if failure is None:
         why = f" ({row['message']})" if row["message"] else ""
         assert row["status"] == "satisfied", (
-            f"{method_name} on {task_name}: {row['status']}, max_error {row['max_error']:.3g}{why}")
+            f"{method_name} on {task_name}: {row['status']}, max_error {row['max_error']:.3g}{why}"
+        )
         return
     assert row["status"] != "satisfied", (
         f"{method_name} on {task_name} is declared a known failure ({failure.reason}) but satisfied it "
-        f"(max_error {row['max_error']:.3g}): remove the declaration")
+        f"(max_error {row['max_error']:.3g}): remove the declaration"
+    )
     assert row["status"] == failure.status, (
-        f"{method_name} on {task_name}: declared {failure.status}, got {row['status']} ({row['message']})")
+        f"{method_name} on {task_name}: declared {failure.status}, got {row['status']} ({row['message']})"
+    )
     if failure.status == "not_satisfied":
         lo, hi = failure.max_error
         assert lo <= row["max_error"] <= hi, (
             f"{method_name} on {task_name}: max_error {row['max_error']:.4g} outside the declared known "
-            f"failure's range [{lo:.4g}, {hi:.4g}]")
+            f"failure's range [{lo:.4g}, {hi:.4g}]"
+        )
 
 
 def check_within_bounds(method_name: str, task_name: str) -> None:
@@ -150,16 +156,21 @@ def check_history(method_name: str, task_name: str) -> None:
     last = solution.history[-1]
     for j, x in enumerate(solution.x):
         assert last.x[j] is not None, f"{method_name} on {task_name}: the last record leaves sequence {j} out"
-        np.testing.assert_array_equal(last.x[j], x, err_msg=f"{method_name} on {task_name}: the last "
-                                      f"record's sequence {j} is not the returned trajectory")
+        np.testing.assert_array_equal(
+            last.x[j],
+            x,
+            err_msg=f"{method_name} on {task_name}: the last record's sequence {j} is not the returned trajectory",
+        )
     assert history.error[-1] == row["max_error"], (
-        f"{method_name} on {task_name}: last record's error {history.error[-1]} != max_error {row['max_error']}")
+        f"{method_name} on {task_name}: last record's error {history.error[-1]} != max_error {row['max_error']}"
+    )
     assert np.all(np.diff(history.iteration) >= 0), f"{method_name} on {task_name}: iterations go back"
     seconds = history.seconds
     assert np.all(np.isfinite(seconds)), f"{method_name} on {task_name}: a record has no seconds"
     assert np.all(np.diff(seconds) >= 0) and 0 <= seconds[0] and seconds[-1] <= result.wall_s, (
         f"{method_name} on {task_name}: seconds {seconds[0]:.3g} .. {seconds[-1]:.3g} do not run forward "
-        f"within the solve")
+        f"within the solve"
+    )
 
 
 def check_solve_many(method_name: str, task_name: str) -> None:
@@ -169,13 +180,29 @@ def check_solve_many(method_name: str, task_name: str) -> None:
     method, task = make(method_name), load_task(task_name)
     solution = method.solve_many(task, [1, 0])[1]
     metrics, history = judge(task, solution)
-    batched = Result(alone.task, alone.method, alone.params, 0, metrics, alone.wall_s, solution, history=history,
-                     unit=alone.unit, known_failure=alone.known_failure)
+    batched = Result(
+        alone.task,
+        alone.method,
+        alone.params,
+        0,
+        metrics,
+        alone.wall_s,
+        solution,
+        history=history,
+        unit=alone.unit,
+        known_failure=alone.known_failure,
+    )
     _same_rows(alone, batched, "between solve and solve_many")
 
 
-CHECKS: tuple[Check, ...] = (check_meets_constraints, check_within_bounds, check_deterministic,
-                             check_solving_again, check_history, check_solve_many)
+CHECKS: tuple[Check, ...] = (
+    check_meets_constraints,
+    check_within_bounds,
+    check_deterministic,
+    check_solving_again,
+    check_history,
+    check_solve_many,
+)
 """Every check, run for every method on every task."""
 
 
@@ -194,8 +221,9 @@ class CheckResult:
     detail: str = ""
 
 
-def check_method(method_name: str, tasks: Iterable[str] | None = None,
-                 checks: Iterable[Check] = CHECKS) -> list[CheckResult]:
+def check_method(
+    method_name: str, tasks: Iterable[str] | None = None, checks: Iterable[Check] = CHECKS
+) -> list[CheckResult]:
     """Run ``checks`` for ``method_name`` on ``tasks`` (every standard task by default);
     a failing check's result carries its message, a crashing one its exception."""
     get(method_name)  # an unknown name fails here, in one line
@@ -227,7 +255,11 @@ def parametrize_with_checks(methods: Iterable[str], tasks: Iterable[str] | None 
     test ``(check, method, task)`` that calls ``check(method, task)``."""
     import pytest
 
-    cases = [(check, method, task) for method in methods for task in (tasks or standard_task_names())
-             for check in CHECKS if applicable(check, method)]
-    return pytest.mark.parametrize("check, method, task", cases,
-                                   ids=[f"{c.__name__}[{m}-{t}]" for c, m, t in cases])
+    cases = [
+        (check, method, task)
+        for method in methods
+        for task in (tasks or standard_task_names())
+        for check in CHECKS
+        if applicable(check, method)
+    ]
+    return pytest.mark.parametrize("check, method, task", cases, ids=[f"{c.__name__}[{m}-{t}]" for c, m, t in cases])

@@ -73,8 +73,10 @@ def frame_targets(robot: Robot, step: StepConstraint, y: np.ndarray) -> dict[int
         if kinds == {"free"}:
             continue
         if kinds != {"eq"}:
-            raise Unsupported(f"frame {robot.frames[k]!r} has components {sorted(kinds)}; a peer takes "
-                              "a position target (every component eq) or none (every one free)")
+            raise Unsupported(
+                f"frame {robot.frames[k]!r} has components {sorted(kinds)}; a peer takes "
+                "a position target (every component eq) or none (every one free)"
+            )
         targets[k] = constraint.lower[list(rows)]
     return targets
 

@@ -72,8 +72,9 @@ class PinkIK(Method):
 
     Params = PinkParams
     known_failures = {
-        "toy-linear": KnownFailure("pink solves Pinocchio models; toy-linear's plant is the linear map y = C x",
-                                   status="failed"),
+        "toy-linear": KnownFailure(
+            "pink solves Pinocchio models; toy-linear's plant is the linear map y = C x", status="failed"
+        ),
     }
 
     def setup(self, task: Task) -> None:
@@ -93,8 +94,9 @@ class PinkIK(Method):
             return Solution(x=[], status="failed", message=str(error))
         if self.params.solver not in qpsolvers.available_solvers:
             known = ", ".join(qpsolvers.available_solvers) or "none"
-            return Solution(x=[], status="failed",
-                            message=f"QP solver {self.params.solver!r} is not installed; available: {known}")
+            return Solution(
+                x=[], status="failed", message=f"QP solver {self.params.solver!r} is not installed; available: {known}"
+            )
         model = robot.model
         data = model.createData()
         limits = [ConfigurationLimit(model, self.params.limit_gain)] if self.params.limits else []
@@ -129,8 +131,7 @@ class PinkIK(Method):
             if not tasks or step_error(task, step, x) <= p.tolerance:
                 break
             try:
-                velocity = pink.solve_ik(configuration, tasks, p.dt, solver=p.solver,
-                                         damping=p.damping, limits=limits)
+                velocity = pink.solve_ik(configuration, tasks, p.dt, solver=p.solver, damping=p.damping, limits=limits)
             except PinkError as error:
                 raise Unsupported(f"pink failed: {error}") from None
             configuration.integrate_inplace(velocity, p.dt)

@@ -127,8 +127,9 @@ class RtbLM(Method):
 
     Params = RtbLMParams
     known_failures = {
-        "toy-linear": KnownFailure("rtb-lm solves Pinocchio models; toy-linear's plant is the linear map y = C x",
-                                   status="failed"),
+        "toy-linear": KnownFailure(
+            "rtb-lm solves Pinocchio models; toy-linear's plant is the linear map y = C x", status="failed"
+        ),
     }
 
     def setup(self, task: Task) -> None:
@@ -145,21 +146,22 @@ class RtbLM(Method):
             robot = check_task(task, "rtb-lm")
             robot_chains = chains(robot)
             rng = np.random.default_rng(seed)
-            return solve_stepwise(task, seed, self.params.start,
-                                  lambda task, step, x: self._solve_step(robot, robot_chains, step, x, rng))
+            return solve_stepwise(
+                task, seed, self.params.start, lambda task, step, x: self._solve_step(robot, robot_chains, step, x, rng)
+            )
         except Unsupported as error:
             return Solution(x=[], status="failed", message=str(error))
 
-    def _solve_step(self, robot: Robot, robot_chains: tuple[Chain, ...], step, x_prev: np.ndarray,
-                    rng: np.random.Generator) -> list[np.ndarray]:
+    def _solve_step(
+        self, robot: Robot, robot_chains: tuple[Chain, ...], step, x_prev: np.ndarray, rng: np.random.Generator
+    ) -> list[np.ndarray]:
         """``ik_LM`` searches for the step's constrained frame, the first from ``x_prev``."""
         targets = frame_targets(robot, step, robot.fk(x_prev))
         if not targets:
             return [x_prev]
         if len(targets) > 1:
-            raise Unsupported("rtb-lm solves one frame per call; this step constrains "
-                              f"{len(targets)} frames")
-        (k, target), = targets.items()
+            raise Unsupported(f"rtb-lm solves one frame per call; this step constrains {len(targets)} frames")
+        ((k, target),) = targets.items()
         chain, p = robot_chains[k], self.params
         q = robot.to_joint(x_prev)
         indices = list(chain.indices)
@@ -171,9 +173,17 @@ class RtbLM(Method):
         lower, upper = robot.model.lowerPositionLimit[indices], robot.model.upperPositionLimit[indices]
         start = q[indices]
         for _ in range(p.searches):
-            found = chain.ets.ik_LM(goal, q0=start, ilimit=p.iterations, slimit=1,
-                                    tol=0.5 * p.tolerance**2, mask=mask, joint_limits=p.joint_limits,
-                                    k=p.k, method=p.method)
+            found = chain.ets.ik_LM(
+                goal,
+                q0=start,
+                ilimit=p.iterations,
+                slimit=1,
+                tol=0.5 * p.tolerance**2,
+                mask=mask,
+                joint_limits=p.joint_limits,
+                k=p.k,
+                method=p.method,
+            )
             if found.success:
                 break
             start = rng.uniform(lower, upper)

@@ -107,8 +107,12 @@ class ForwardModel:
         error = torch.addcmul(self.lo[:, None], self._width, z) - y  # y' - y
         delta = error * ((self.hi - self.lo) / x.shape[1])[:, None] * z * torch.rsub(z, 1)
         delta_h = torch.bmm(delta, self.V_y) * g * torch.rsub(g, 1)
-        grads = {"V_h": torch.bmm(delta_h.transpose(1, 2), x), "c_h": delta_h.sum(1),
-                 "V_y": torch.bmm(delta.transpose(1, 2), g), "c_y": delta.sum(1)}
+        grads = {
+            "V_h": torch.bmm(delta_h.transpose(1, 2), x),
+            "c_h": delta_h.sum(1),
+            "V_y": torch.bmm(delta.transpose(1, 2), g),
+            "c_y": delta.sum(1),
+        }
         return grads, error.pow(2).sum(-1).mean(-1)
 
     def distorted(self, fraction: float, generators: list[torch.Generator]) -> ForwardModel:
@@ -120,8 +124,7 @@ class ForwardModel:
         for name in MODEL_WEIGHTS:
             weights = getattr(self, name)
             power = weights.pow(2).flatten(1).mean(1)  # (B,)
-            noise = torch.stack([torch.randn(weights.shape[1:], generator=g, dtype=weights.dtype)
-                                 for g in generators])
+            noise = torch.stack([torch.randn(weights.shape[1:], generator=g, dtype=weights.dtype) for g in generators])
             scale = torch.sqrt(fraction * power).reshape(-1, *[1] * (weights.ndim - 1))
             noisy[name] = weights + scale * noise
         return replace(self, **noisy)
@@ -198,11 +201,11 @@ def identify(
         for name, v in velocity.items():
             v.mul_(momentum).sub_(grads[name], alpha=rate)
             getattr(model, name).add_(v)
-    blocks = squared[:, : trials - trials % 100].reshape(len(generators), -1, 100) if trials >= 100 \
-        else squared[:, None]
+    blocks = (
+        squared[:, : trials - trials % 100].reshape(len(generators), -1, 100) if trials >= 100 else squared[:, None]
+    )
     return Identification(
         model=model,
         rms_error=squared[:, -RMS_WINDOW:].mean(1).sqrt().numpy(),
         curve=blocks.mean(-1).sqrt().numpy(),
     )
-

@@ -102,22 +102,41 @@ def build(task: Task, params: SequentialNetworkParams, generators: list[torch.Ge
     """Fresh networks for ``task``: the forward model by system identification (then distorted
     if asked), then the sequential networks' weights, per generator in that order."""
     plant = task.plant
-    found = identify(plant, generators, params.model_hidden_units, params.model_trials,
-                     params.model_batch, params.model_rate, params.model_momentum, params.init_scale)
+    found = identify(
+        plant,
+        generators,
+        params.model_hidden_units,
+        params.model_trials,
+        params.model_batch,
+        params.model_rate,
+        params.model_momentum,
+        params.init_scale,
+    )
     model = found.model.distorted(params.model_distortion, generators)
     phase = default_phase(task) if params.phase is None else params.phase
     dynamics = StateDynamics.from_phase(
-        phase, params.radius, params.feedback_gain, plant.target_dim,
-        plant.dof if params.articulatory_feedback else 0, params.articulatory_decay,
+        phase,
+        params.radius,
+        params.feedback_gain,
+        plant.target_dim,
+        plant.dof if params.articulatory_feedback else 0,
+        params.articulatory_decay,
     )
-    net = SequentialNet.initialise(generators, params.plan_units, params.hidden_units, plant.dof,
-                                   dynamics, OutputMap.for_bounds(plant.lower, plant.upper),
-                                   params.init_scale)
+    net = SequentialNet.initialise(
+        generators,
+        params.plan_units,
+        params.hidden_units,
+        plant.dof,
+        dynamics,
+        OutputMap.for_bounds(plant.lower, plant.upper),
+        params.init_scale,
+    )
     return Learned(net, model, found, [], plant.dof, plant.target_dim)
 
 
-def learn(task: Task, params: SequentialNetworkParams, seeds: list[int],
-          previous: Learned | None = None) -> tuple[Learned, list[Solution]]:
+def learn(
+    task: Task, params: SequentialNetworkParams, seeds: list[int], previous: Learned | None = None
+) -> tuple[Learned, list[Solution]]:
     """Learn ``task`` with one network per seed, batched; return the learned state and, per
     seed, the :class:`Solution` whose ``x`` is the network's recall.
 
@@ -139,13 +158,17 @@ def learn(task: Task, params: SequentialNetworkParams, seeds: list[int],
     solutions = []
     for b in range(len(seeds)):
         extra = {key: value[b] for key, value in info.items()}
-        extra.update(model_rms_error=float(learned.identification.rms_error[b]),
-                     model_curve=learned.identification.curve[b].tolist())
+        extra.update(
+            model_rms_error=float(learned.identification.rms_error[b]),
+            model_curve=learned.identification.curve[b].tolist(),
+        )
         solution = Solution(x=[x[b] for x in recall], history=records.records[b], info=extra)
         if extra["diverged_at"]:
             solution.status = "failed"
-            solution.message = (f"learning diverged after trial {extra['diverged_at']} (the weights "
-                                "became non-finite); try a lower learning_rate")
+            solution.message = (
+                f"learning diverged after trial {extra['diverged_at']} (the weights "
+                "became non-finite); try a lower learning_rate"
+            )
         solutions.append(solution)
     return learned, solutions
 
@@ -202,13 +225,28 @@ def _recall(learned: Learned, task: Task, plans: list[int], params: SequentialNe
     net = learned.net
     B = net.weights["hidden.weight"].shape[0]
     starts = [start_state(s, net.dynamics, params.start_state) for s in task.sequences]
-    return [free_run(net, learned.model, task, plans[j], len(s), params.recall_feedback,
-                     None if starts[j] is None else starts[j].expand(B, -1))
-            for j, s in enumerate(task.sequences)]
+    return [
+        free_run(
+            net,
+            learned.model,
+            task,
+            plans[j],
+            len(s),
+            params.recall_feedback,
+            None if starts[j] is None else starts[j].expand(B, -1),
+        )
+        for j, s in enumerate(task.sequences)
+    ]
 
 
-def _advance(phase: np.ndarray, met: np.ndarray, stalled: np.ndarray, over: bool,
-             refined: np.ndarray, params: SequentialNetworkParams) -> np.ndarray:
+def _advance(
+    phase: np.ndarray,
+    met: np.ndarray,
+    stalled: np.ndarray,
+    over: bool,
+    refined: np.ndarray,
+    params: SequentialNetworkParams,
+) -> np.ndarray:
     """Move each network to its next phase after an update boundary; returns the networks that
     have just entered the refinement phase."""
     refining = (phase == REFINE) & (refined >= params.refine_trials)
@@ -229,8 +267,9 @@ def _plant_rows(phase: np.ndarray, params: SequentialNetworkParams) -> np.ndarra
     return phase != LEARN if params.refine_jacobian == "plant" else None
 
 
-def _train(task: Task, params: SequentialNetworkParams, learned: Learned, plans: list[int],
-           records: TrialRecords) -> dict[str, list]:
+def _train(
+    task: Task, params: SequentialNetworkParams, learned: Learned, plans: list[int], records: TrialRecords
+) -> dict[str, list]:
     """The learning trials, in place on ``learned.net``, recorded in ``records`` (with a recall
     every ``recall_every`` trials); per network its info.
 
@@ -242,8 +281,9 @@ def _train(task: Task, params: SequentialNetworkParams, learned: Learned, plans:
     net, model = learned.net, learned.model
     B, m = net.weights["hidden.weight"].shape[0], len(task.sequences)
     objective = Objective.of(task, params.closing_step)
-    forced = [ForcedStates.of(s.steps, net.dynamics, start_state(s, net.dynamics, params.start_state))
-              for s in task.sequences]
+    forced = [
+        ForcedStates.of(s.steps, net.dynamics, start_state(s, net.dynamics, params.start_state)) for s in task.sequences
+    ]
     weights = net.pack()  # (B, total), every entry of net.weights a view of it
     grads = torch.empty_like(weights)  # the update's gradient, in the same layout
     step = grads if params.update == "trial" else torch.empty_like(weights)  # a trial's

@@ -104,8 +104,12 @@ class SequentialNetwork(Method):
             old_phase = float(np.arctan2(dynamics.xi, dynamics.mu))
             old_radius = float(np.hypot(dynamics.mu, dynamics.xi))
             dynamics = StateDynamics.from_phase(
-                old_phase if phase is None else phase, old_radius if radius is None else radius,
-                dynamics.beta, dynamics.target_dim, dynamics.articulatory, dynamics.decay,
+                old_phase if phase is None else phase,
+                old_radius if radius is None else radius,
+                dynamics.beta,
+                dynamics.target_dim,
+                dynamics.articulatory,
+                dynamics.decay,
             )
         B = learned.net.weights["hidden.weight"].shape[0]
 
@@ -114,8 +118,16 @@ class SequentialNetwork(Method):
             return None if s is None else torch.as_tensor(np.broadcast_to(s, (B, dynamics.size)).copy())
 
         return [
-            free_run(learned.net, learned.model, task, learned.plan_index(s.name),
-                     n_steps or len(s), feedback or self.params.recall_feedback, start(s), dynamics)
+            free_run(
+                learned.net,
+                learned.model,
+                task,
+                learned.plan_index(s.name),
+                n_steps or len(s),
+                feedback or self.params.recall_feedback,
+                start(s),
+                dynamics,
+            )
             for s in task.sequences
         ]
 

@@ -56,11 +56,11 @@ class StateDynamics:
     decay: float = 0.5
 
     @classmethod
-    def from_phase(cls, phase: float, radius: float, beta: float, target_dim: int,
-                   articulatory: int = 0, decay: float = 0.5) -> StateDynamics:
+    def from_phase(
+        cls, phase: float, radius: float, beta: float, target_dim: int, articulatory: int = 0, decay: float = 0.5
+    ) -> StateDynamics:
         """Dynamics with eigenvalues ``radius * exp(+-i phase)``: ``mu = r cos``, ``xi = r sin``."""
-        return cls(radius * math.cos(phase), radius * math.sin(phase), beta, target_dim,
-                   articulatory, decay)
+        return cls(radius * math.cos(phase), radius * math.sin(phase), beta, target_dim, articulatory, decay)
 
     @property
     def pairs(self) -> int:
@@ -88,7 +88,7 @@ class StateDynamics:
     def initial(self, batch: int) -> torch.Tensor:
         """The start state ``<0, 1>`` per oscillator pair (filters at 0): ``(batch, size)``."""
         s = torch.zeros(batch, self.size, dtype=torch.float64)
-        s[:, 1:2 * self.pairs:2] = 1.0
+        s[:, 1 : 2 * self.pairs : 2] = 1.0
         return s
 
     def periodic(self, targets: torch.Tensor) -> torch.Tensor:
@@ -104,11 +104,12 @@ class StateDynamics:
             s = self.step(s, y.expand(len(starts), -1), None)
         offset = s[0]  # sum_i A^(n-i) beta y*_i
         power = (s[1:] - offset).T  # A^n, column k from the start e_k
-        I = torch.eye(S, dtype=torch.float64)
-        if torch.linalg.matrix_rank(I - power, tol=1e-9) < S:
-            raise ValueError("the state units have no unique periodic orbit (radius 1?): start_state='periodic' "
-                             "needs radius < 1")
-        return torch.linalg.solve(I - power, offset)[None]
+        identity = torch.eye(S, dtype=torch.float64)
+        if torch.linalg.matrix_rank(identity - power, tol=1e-9) < S:
+            raise ValueError(
+                "the state units have no unique periodic orbit (radius 1?): start_state='periodic' needs radius < 1"
+            )
+        return torch.linalg.solve(identity - power, offset)[None]
 
     def step(self, s: torch.Tensor, targets: torch.Tensor, x: torch.Tensor | None) -> torch.Tensor:
         """The next state from state ``s`` (B, S), fed-back target values (B, K) and
@@ -123,7 +124,7 @@ class StateDynamics:
             fed = torch.zeros_like(s)
             fed[:, : self.target_dim] = targets
             if self.articulatory:
-                fed[:, 2 * self.pairs:] = x
+                fed[:, 2 * self.pairs :] = x
         return torch.addcmul(auto * s, cross, s[:, partner]).add_(fed, alpha=self.beta)
 
 
@@ -176,7 +177,7 @@ def views(flat: torch.Tensor, like: Weights) -> Weights:
     out, start = {}, 0
     for name, w in like.items():
         size = math.prod(w.shape[1:])
-        out[name] = flat[:, start:start + size].view(w.shape)
+        out[name] = flat[:, start : start + size].view(w.shape)
         start += size
     return out
 
@@ -205,8 +206,16 @@ class SequentialNet:
     output: OutputMap
 
     @classmethod
-    def initialise(cls, generators: list[torch.Generator], plan_units: int, hidden: int,
-                   dof: int, dynamics: StateDynamics, output: OutputMap, scale: float) -> SequentialNet:
+    def initialise(
+        cls,
+        generators: list[torch.Generator],
+        plan_units: int,
+        hidden: int,
+        dof: int,
+        dynamics: StateDynamics,
+        output: OutputMap,
+        scale: float,
+    ) -> SequentialNet:
         """Fresh networks: weights uniform in ``[-scale, scale]``, biases 0, per generator."""
         inputs = plan_units + dynamics.size
         weights = {
@@ -235,8 +244,7 @@ class SequentialNet:
         """Whether plans are learned distributed codes of local plan units."""
         return "plan.weight" in self.weights
 
-    def add_plans(self, generators: list[torch.Generator], count: int, scale: float,
-                  learned: bool) -> None:
+    def add_plans(self, generators: list[torch.Generator], count: int, scale: float, learned: bool) -> None:
         """Append ``count`` plan vectors (random, uniform in [-1, 1]^P) or local plan units
         (learned, their weights uniform in ``[-scale / 10, scale / 10]``), per generator."""
         P = self.plan_units
@@ -278,8 +286,15 @@ class SequentialNet:
         h, a, x = self.forward(drive, s[:, None])
         return h[:, 0], a[:, 0], x[:, 0]
 
-    def gradient(self, q: torch.Tensor, h: torch.Tensor, a: torch.Tensor, descent: torch.Tensor,
-                 plan_index: int, out: Weights | None = None) -> Weights:
+    def gradient(
+        self,
+        q: torch.Tensor,
+        h: torch.Tensor,
+        a: torch.Tensor,
+        descent: torch.Tensor,
+        plan_index: int,
+        out: Weights | None = None,
+    ) -> Weights:
         """``grad_w J = -sum_i (dx_i/dw)^T dx_i`` for articulatory error vectors ``dx_i`` (B, N, dof)
         (``-dJ/dx_i``), backpropagated through the network at the stored activations of each
         step (the paper's restored activations, footnote 17), with the inputs ``q_i`` held fixed.

@@ -159,8 +159,16 @@ class SequentialNetworkParams:
     recall_every: int = 25
 
     def __post_init__(self) -> None:
-        for name in ("plan_units", "hidden_units", "model_hidden_units", "model_trials",
-                     "model_batch", "trials", "patience", "recall_every"):
+        for name in (
+            "plan_units",
+            "hidden_units",
+            "model_hidden_units",
+            "model_trials",
+            "model_batch",
+            "trials",
+            "patience",
+            "recall_every",
+        ):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
         if not isinstance(self.refine_trials, int) or self.refine_trials < 0:
@@ -185,7 +193,11 @@ class SequentialNetworkParams:
 
 
 REFINED: dict[str, object] = dict(
-    refine_trials=1000, lambda_floor=0.1, multiplier_rate=0.02, refine_jacobian="plant", closing_step=True,
+    refine_trials=1000,
+    lambda_floor=0.1,
+    multiplier_rate=0.02,
+    refine_jacobian="plant",
+    closing_step=True,
 )
 """The refinement beyond the paper as parameter overrides, ``make("sequential-network",
 **REFINED)``: learn by the paper's rule to the stop condition (with the closing step in the
@@ -196,11 +208,24 @@ rule: 0.958, 1.82 times)."""
 
 
 PAPER: dict[str, object] = dict(
-    plan_units=6, hidden_units=4, model_hidden_units=4, plans="random",
-    optimizer="momentum", momentum=0.0, update="pass",
-    model_trials=2000, model_batch=1, model_momentum=0.0,
-    jacobian="model", recall_feedback="target", articulatory_feedback=False,
-    closing_step=False, refine_trials=0, lambda_floor=0.0, multiplier_rate=0.0, refine_jacobian="model",
+    plan_units=6,
+    hidden_units=4,
+    model_hidden_units=4,
+    plans="random",
+    optimizer="momentum",
+    momentum=0.0,
+    update="pass",
+    model_trials=2000,
+    model_batch=1,
+    model_momentum=0.0,
+    jacobian="model",
+    recall_feedback="target",
+    articulatory_feedback=False,
+    closing_step=False,
+    refine_trials=0,
+    lambda_floor=0.0,
+    multiplier_rate=0.0,
+    refine_jacobian="model",
 )
 """What the paper states, as parameter overrides (``make("sequential-network", **PAPER)``);
 every other parameter is unstated and keeps the value :data:`SOURCES` calls ours. The defaults
@@ -210,15 +235,16 @@ SOURCES: dict[str, str] = {
     "plan_units": "paper: 'The networks have six plan units' (Simulations)",
     "hidden_units": "paper: 'four hidden units in both the model subnetwork and the sequential subnetwork'",
     "model_hidden_units": "paper: as hidden_units",
-    "plans": "paper: 'plan vectors were simply particular random vectors, one for each sequence' (learned: Figs. 16-17)",
+    "plans": "paper: 'plan vectors were simply particular random vectors, one for each sequence' "
+    "(learned: Figs. 16-17)",
     "optimizer": "paper: 'the steepest descent learning rule shown in Equation 4 is assumed'",
     "momentum": "ours (default 0.9): the paper states steepest descent (PAPER: 0); with 0.9 cyclic-square's "
-                "trials to tolerance fall to the paper's order (77)",
+    "trials to tolerance fall to the paper's order (77)",
     "update": "ours (default trial): the paper updates after 'an entire pass through the set of sequences' "
-              "(PAPER: pass); for one sequence the two are the same",
+    "(PAPER: pass); for one sequence the two are the same",
     "model_trials": "paper: 'After approximately 2000 trials for each network'",
     "model_batch": "ours (default 10): the paper's trial is one posture (PAPER: 1); 10 gives a model good "
-                   "enough for the defaults' feedback gain",
+    "enough for the defaults' feedback gain",
     "model_momentum": "ours (default 0.9): the paper states steepest descent throughout (PAPER: 0)",
     "model_rate": "ours: the paper gives no learning rate",
     "jacobian": "paper: the error is propagated through the model's Jacobian transpose (eq. 8)",
@@ -234,8 +260,8 @@ SOURCES: dict[str, str] = {
     "radius": "ours: the paper gives no modulus of mu +- i xi",
     "feedback_gain": "ours: the paper gives no beta",
     "start_state": "ours (default unit, the paper's '<0, 1>'): periodic starts each cyclic trial on the state's "
-                   "periodic orbit, so that decaying oscillators learn the cycle they run on in recall "
-                   "rather than a transient (issue 16; the attractor study, Figs. 14-15)",
+    "periodic orbit, so that decaying oscillators learn the cycle they run on in recall "
+    "rather than a transient (issue 16; the attractor study, Figs. 14-15)",
     "init_scale": "ours: the paper gives no initial weight range ('small random values' for learned plans)",
     "model_distortion": "paper: 0 except 'Inaccuracies in the model' (0.5 of the weights' power)",
     "trials": "ours: the paper reports trials to solution (77), not a cap",
@@ -255,8 +281,9 @@ def _choice(name: str, value: str, choices: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
 
 
-def _within(name: str, value: float, low: float, high: float, closed_low: bool = False,
-            closed_high: bool = False) -> None:
+def _within(
+    name: str, value: float, low: float, high: float, closed_low: bool = False, closed_high: bool = False
+) -> None:
     """Raise ValueError unless ``value`` is a finite number in the interval from ``low`` to
     ``high`` (each end open or closed)."""
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)

@@ -73,8 +73,12 @@ class Objective:
     def of(cls, task: Task, closing_step: bool) -> Objective:
         """The objective of ``task``; ``closing_step`` adds cyclic sequences' closing steps."""
         M = task.smoothness.matrix(task.plant.dof)
-        return cls(task, _matrix(task.Gamma), _matrix(0.5 * (M + M.T)),
-                   tuple(closing_step and s.cyclic for s in task.sequences))
+        return cls(
+            task,
+            _matrix(task.Gamma),
+            _matrix(0.5 * (M + M.T)),
+            tuple(closing_step and s.cyclic for s in task.sequences),
+        )
 
 
 def _matrix(M: np.ndarray) -> torch.Tensor | None:
@@ -178,8 +182,9 @@ class ForcedStates:
     targets: np.ndarray
 
     @classmethod
-    def of(cls, steps: tuple[StepConstraint, ...], dynamics: StateDynamics,
-           start: torch.Tensor | None = None) -> ForcedStates | None:
+    def of(
+        cls, steps: tuple[StepConstraint, ...], dynamics: StateDynamics, start: torch.Tensor | None = None
+    ) -> ForcedStates | None:
         """The states of the sequence of ``steps`` under ``dynamics`` from ``start`` (1, S;
         default ``<0, 1>``), or ``None`` when a fed-back value depends on the outputs (a button,
         whose endpoint is chosen at ``y_i``; a don't-care, inequality or range, which feed back
@@ -198,8 +203,7 @@ class ForcedStates:
 def known_targets(steps: tuple[StepConstraint, ...], dynamics: StateDynamics) -> bool:
     """Whether the state units receive values known before the trial: every step's constraint
     fixes every target component (``eq``) and there is no articulatory feedback."""
-    fixed = all(isinstance(step, TargetConstraint) and all(kind == "eq" for kind in step.kinds)
-                for step in steps)
+    fixed = all(isinstance(step, TargetConstraint) and all(kind == "eq" for kind in step.kinds) for step in steps)
     return fixed and not dynamics.articulatory
 
 
@@ -213,13 +217,16 @@ def start_state(sequence: Sequence, dynamics: StateDynamics, how: str) -> torch.
     if how == "unit" or not sequence.cyclic:
         return None
     if not known_targets(sequence.steps, dynamics):
-        raise ValueError(f"start_state='periodic' needs fixed targets (eq) and no articulatory feedback; "
-                         f"sequence {sequence.name!r} has not")
+        raise ValueError(
+            f"start_state='periodic' needs fixed targets (eq) and no articulatory feedback; "
+            f"sequence {sequence.name!r} has not"
+        )
     return dynamics.periodic(torch.as_tensor(np.stack([step.lower for step in sequence.steps])))
 
 
-def teacher_forced(net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int,
-                   forced: ForcedStates | None = None) -> Pass:
+def teacher_forced(
+    net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int, forced: ForcedStates | None = None
+) -> Pass:
     """Run sequence ``j`` of ``task`` on plan ``plan_index`` with teacher forcing.
 
     When the fed-back values are known before the trial (:class:`ForcedStates`; ``forced``, or
@@ -246,8 +253,7 @@ def forced_pass(net: SequentialNet, task: Task, plan_index: int, forced: ForcedS
     return _pass(p, s, h, a, x, forced.targets - y, None)
 
 
-def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int,
-                  plan_index: int) -> Pass:
+def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int) -> Pass:
     """The teacher-forced pass step by step: the constraint in force and the fed-back values of
     step ``i`` are found at its outputs, and drive the state ``s_{i+1}``."""
     steps: tuple[StepConstraint, ...] = task.sequences[j].steps
@@ -271,12 +277,26 @@ def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int,
         hs.append(h)
         as_.append(a)
         xs.append(x)
-    return _pass(p, torch.stack(states, 1), torch.stack(hs, 1), torch.stack(as_, 1), torch.stack(xs, 1),
-                 np.stack(residuals, 1), np.stack(masks, 1))
+    return _pass(
+        p,
+        torch.stack(states, 1),
+        torch.stack(hs, 1),
+        torch.stack(as_, 1),
+        torch.stack(xs, 1),
+        np.stack(residuals, 1),
+        np.stack(masks, 1),
+    )
 
 
-def _pass(p: torch.Tensor, s: torch.Tensor, h: torch.Tensor, a: torch.Tensor, x: torch.Tensor,
-          residual: np.ndarray, mask: np.ndarray | None) -> Pass:
+def _pass(
+    p: torch.Tensor,
+    s: torch.Tensor,
+    h: torch.Tensor,
+    a: torch.Tensor,
+    x: torch.Tensor,
+    residual: np.ndarray,
+    mask: np.ndarray | None,
+) -> Pass:
     """The :class:`Pass` of plan ``p`` (B, P) at states ``s`` (B, n, S): the inputs
     ``q_i = <p | s_i>`` and the rest as given."""
     q = torch.cat([p[:, None].expand(-1, s.shape[1], -1), s], dim=-1)
@@ -340,8 +360,15 @@ def temporal(objective: Objective, j: int, x: torch.Tensor) -> tuple[torch.Tenso
     return value, grad
 
 
-def terms(objective: Objective, model: ForwardModel, run: Pass, j: int, trial: int,
-          shift: np.ndarray | None = None, plant_rows: np.ndarray | None = None) -> Terms:
+def terms(
+    objective: Objective,
+    model: ForwardModel,
+    run: Pass,
+    j: int,
+    trial: int,
+    shift: np.ndarray | None = None,
+    plant_rows: np.ndarray | None = None,
+) -> Terms:
     """Eq. (13)'s pieces at the articulatory units for pass ``run`` of sequence ``j``, with the
     criteria's gains at ``trial``.
 
@@ -355,8 +382,11 @@ def terms(objective: Objective, model: ForwardModel, run: Pass, j: int, trial: i
     residual = torch.from_numpy(run.residual)
     H = None if run.mask is None else torch.from_numpy(run.mask)
     weighted = _in_force(H, _times(residual, objective.Gamma))  # H Gamma H (y* - c(x))
-    sent = weighted if shift is None else _in_force(
-        H, _times(residual + _in_force(H, torch.from_numpy(shift)), objective.Gamma))
+    sent = (
+        weighted
+        if shift is None
+        else _in_force(H, _times(residual + _in_force(H, torch.from_numpy(shift)), objective.Gamma))
+    )
     descent = model.vjp(run.x, sent)
     if plant_rows is not None and plant_rows.any():
         rows = np.flatnonzero(plant_rows)
@@ -377,9 +407,16 @@ def _in_force(H: torch.Tensor | None, v: torch.Tensor) -> torch.Tensor:
     return v if H is None else H * v
 
 
-def free_run(net: SequentialNet, model: ForwardModel, task: Task, plan_index: int, n_steps: int,
-             feedback: str, state: torch.Tensor | None = None,
-             dynamics: StateDynamics | None = None) -> np.ndarray:
+def free_run(
+    net: SequentialNet,
+    model: ForwardModel,
+    task: Task,
+    plan_index: int,
+    n_steps: int,
+    feedback: str,
+    state: torch.Tensor | None = None,
+    dynamics: StateDynamics | None = None,
+) -> np.ndarray:
     """Recall: the network runs by itself for ``n_steps`` from ``state`` (default ``<0, 1>``),
     feeding back its target units' outputs (``feedback="target"``) or the plant's endpoint
     (``"sensed"``); optional ``dynamics`` replace the state units' fixed weights. Returns the
