@@ -271,6 +271,12 @@ def _cli(*words: str) -> list[str]:
     return [sys.executable, "-m", "workbench", "--load", os.path.join(TESTS, "study_methods.py"), *words]
 
 
+def _pseudoinverse_grid(folder: Path, tasks: str, seeds: str) -> list[str]:
+    """``workbench run compare`` of the pseudoinverse on ``tasks`` into ``folder``, one worker."""
+    options = f"--tasks {tasks} --methods pseudoinverse --seeds {seeds} --workers 1 --quiet"
+    return ["run", "compare", "--out", str(folder), *options.split()]
+
+
 def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp_path):
     """Three overlapping grids started together with --wait run one after the other; without
     --wait a run on a busy folder is refused in one line."""
@@ -278,22 +284,7 @@ def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp
     grids = [("line-a", "1"), ("line-a,cyclic-square", "3"), ("cyclic-square", "2")]
     processes = [
         subprocess.Popen(
-            _cli(
-                "run",
-                "compare",
-                "--out",
-                str(folder),
-                "--tasks",
-                tasks,
-                "--methods",
-                "pseudoinverse",
-                "--seeds",
-                seeds,
-                "--workers",
-                "1",
-                "--quiet",
-                "--wait",
-            ),
+            _cli(*_pseudoinverse_grid(folder, tasks, seeds), "--wait"),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -302,24 +293,7 @@ def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp
     ]
     _wait_for_rows(folder, processes[0], 1)
     refused = subprocess.run(
-        _cli(
-            "run",
-            "compare",
-            "--out",
-            str(folder),
-            "--tasks",
-            "line-a",
-            "--methods",
-            "pseudoinverse",
-            "--seeds",
-            "1",
-            "--workers",
-            "1",
-            "--quiet",
-        ),
-        capture_output=True,
-        text=True,
-        timeout=300,
+        _cli(*_pseudoinverse_grid(folder, "line-a", "1")), capture_output=True, text=True, timeout=300
     )
     outputs = [process.communicate(timeout=600) for process in processes]
     assert [p.returncode for p in processes] == [0, 0, 0], outputs
