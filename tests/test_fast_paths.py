@@ -151,6 +151,19 @@ def test_equality_rows_equal_the_general_rows(task_name):
         assert EqualityRows(robot, step.lower).error(x) == pytest.approx(GeneralRows(task, step).error(x), rel=1e-15)
 
 
+def test_equality_rows_evaluate_a_posture_changed_in_place_afresh():
+    """The cached residual is that of the posture's values: a caller that changes its array in
+    place after :meth:`EqualityRows.error` gets the new posture's residual, not the old one."""
+    robot = load_task("cyclic-square").plant
+    target = robot.fk(np.full(robot.dof, 0.2))
+    rows = EqualityRows(robot, target)
+    x = np.zeros(robot.dof)
+    rows.error(x)
+    x[:] = 0.2  # in place: the same array object, another posture
+    np.testing.assert_array_equal(rows.residual(x).residual, EqualityRows(robot, target).residual(x.copy()).residual)
+    assert rows.residual(x).error == pytest.approx(0.0, abs=1e-12)
+
+
 @pytest.mark.parametrize("task_name", ("cyclic-square", "two-arm"))
 @pytest.mark.parametrize(
     "params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3)], ids=["plain", "nullspace"]

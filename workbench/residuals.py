@@ -102,8 +102,10 @@ class EqualityRows:
     bit, errors included (a norm in :meth:`residual`, the square root of a sum of squares in
     :meth:`error`, as :func:`step_residual` and :func:`step_error` compute them).
 
-    :meth:`error` evaluates the Jacobian too and keeps it, so that :meth:`residual` at the same
-    array (the line search's accepted point, by identity, not modified since) costs nothing.
+    :meth:`error` evaluates the Jacobian too and keeps it, with a copy of ``x``, so that
+    :meth:`residual` at the same posture (the line search's accepted point) costs nothing. The
+    posture is compared by value, not by identity: an array changed in place since is evaluated
+    afresh.
     """
 
     def __init__(self, robot: Robot, target: np.ndarray) -> None:
@@ -114,14 +116,14 @@ class EqualityRows:
         self._now: StepResidual | None = None
 
     def residual(self, x: np.ndarray) -> StepResidual:
-        if x is not self._at:
+        if self._at is None or not np.array_equal(x, self._at):
             self.error(x)
         return self._now
 
     def error(self, x: np.ndarray) -> float:
         y, J = self._robot.fk_jacobian(x, check=False)
         r = self.target - y
-        self._at, self._now = x, StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm(r)
+        self._at, self._now = np.array(x, dtype=float), StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm(r)
         return math.sqrt((r * r).sum())
 
 
