@@ -51,6 +51,17 @@ def with_sequences(task: Task, name: str, *others: Task) -> Task:
     return replace(task, name=name, sequences=sequences)
 
 
+def metric_columns(metrics: list) -> dict[str, list]:
+    """Per seed, the row's verdict and measures as the workbench judged them
+    (:class:`workbench.metrics.Metrics`): ``satisfied``, ``max_error`` (workspace units) and
+    ``smoothness`` (articulatory units squared), columns of a per-seed table."""
+    return {
+        "satisfied": [m.satisfied for m in metrics],
+        "max_error": [m.max_error for m in metrics],
+        "smoothness": [m.smoothness for m in metrics],
+    }
+
+
 def median_seed(values) -> int | None:
     """Index of the seed to draw: the one whose value is the median of the finite ``values``
     (one per seed, NaN where a seed has none); for an even count the lower-middle one, ties to the

@@ -25,6 +25,7 @@ from studies._paper import (
     error_curve,
     learn,
     learner,
+    metric_columns,
     optimum,
     setting_params,
     shown_seed,
@@ -116,9 +117,7 @@ def _run(task, seeds: list[int], quick: bool, overrides: dict) -> tuple[list, np
         {
             "seed": seeds,
             "trials_to_tolerance": trials,
-            "satisfied": [m.satisfied for m in metrics],
-            "max_error": [m.max_error for m in metrics],
-            "smoothness": [m.smoothness for m in metrics],
+            **metric_columns(metrics),
             "trials": [s.info["trials"] for s in solutions],
         }
     )

@@ -17,7 +17,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from methods.sequential_network.params import PAPER
-from studies._paper import learn, optimum, setting_params
+from studies._paper import learn, metric_columns, optimum, setting_params
 from workbench.figures import save_figure
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
@@ -68,9 +68,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         {
             "seed": seeds,
             "distance_to_paper": distance,
-            "satisfied": [m.satisfied for m in metrics],
-            "max_error": [m.max_error for m in metrics],
-            "smoothness": [m.smoothness for m in metrics],
+            **metric_columns(metrics),
             **{f"x{i + 1}_{j + 1}": learned[:, i, j] for i in range(2) for j in range(3)},
         }
     )

@@ -220,12 +220,17 @@ def test_fig9_the_papers_steepest_descent_is_slower_than_77_trials_momentum_is_n
     assert smoothness["optimum"] < rows["smoothness"].min()  # trajopt's optimum is smoother
 
 
+def reduced(tmp_path_factory, name: str):
+    """Paper study ``name`` alone at reduced size: its record, per-seed rows, ablation table and
+    folder."""
+    folder = tmp_path_factory.mktemp(name)
+    record = run_paper_study(studies.load(name), folder, SEEDS, quick=True)
+    return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
+
+
 @pytest.fixture(scope="module")
 def fig10(tmp_path_factory):
-    """paper-fig10 alone at reduced size: its record, per-seed rows, ablation table and folder."""
-    folder = tmp_path_factory.mktemp("fig10")
-    record = run_paper_study(studies.load("paper-fig10"), folder, SEEDS, quick=True)
-    return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
+    return reduced(tmp_path_factory, "paper-fig10")
 
 
 def test_fig10_the_shift_of_0_2_is_shifted_square():
@@ -283,10 +288,7 @@ def test_fig10_tables_and_draws_the_first_20_trials(fig10):
 
 @pytest.fixture(scope="module")
 def fig11_12(tmp_path_factory):
-    """paper-fig11-12 alone at reduced size: its record, per-seed rows, ablation table and folder."""
-    folder = tmp_path_factory.mktemp("fig11_12")
-    record = run_paper_study(studies.load("paper-fig11-12"), folder, SEEDS, quick=True)
-    return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
+    return reduced(tmp_path_factory, "paper-fig11-12")
 
 
 def test_fig11_12_swap_raise_is_the_change_of_smoothness_next_to_the_shared_button():

@@ -220,10 +220,17 @@ def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(ref
 def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, tmp_path):
     folder = tmp_path / "copy"
     shutil.copytree(reference, folder)
-    holder = ResultStore(folder)  # a run holds the folder
+    holder = ResultStore(folder)  # a run holds the folder, with a cell written but not committed
+    holder.connection.execute("BEGIN IMMEDIATE")
     try:
+        columns = TABLES["results"][0]
+        values = ["x"] * len(columns)
+        values[columns.index("seed")] = 99
+        holder.connection.execute(f"INSERT INTO results VALUES ({', '.join('?' * len(columns))})", values)
+        assert holder.connection.execute("SELECT count(*) FROM results").fetchone()[0] == 13  # the writer sees it
         assert len(read_table(folder, "results.csv")) == 12
     finally:
+        holder.connection.execute("ROLLBACK")
         holder.close()
 
 

@@ -213,9 +213,6 @@ class ResultStore:
             self.close()
             raise
 
-    def path(self, name: str) -> Path:
-        return self.folder / name
-
     def append(self, output: CellOutput) -> None:
         """Add one cell (its result, history and trajectory rows) in one transaction."""
         row = {**output.row, "history_rows": len(output.history), "trajectory_rows": len(output.trajectory)}
@@ -263,9 +260,11 @@ class ResultStore:
             self._lock.close()
 
     def finish(self) -> None:
-        """:meth:`export`, then :meth:`close`."""
-        self.export()
-        self.close()
+        """:meth:`export`, then :meth:`close` (also when the export fails)."""
+        try:
+            self.export()
+        finally:
+            self.close()
 
 
 @contextlib.contextmanager
@@ -541,7 +540,8 @@ def _table_text(connection: sqlite3.Connection, table: str) -> str:
 @contextlib.contextmanager
 def reading(folder: str | Path):
     """A read-only connection to ``folder``'s store, for one consistent snapshot. A folder with
-    CSV files but no store (or a damaged one) has its store rebuilt first, if no run holds it."""
+    CSV files but no store (or a damaged one) has its store rebuilt first, under the folder's lock
+    (waiting for a rebuild in progress)."""
     folder = Path(folder)
     path = folder / DATABASE
     if not path.exists() or _check_read_only(path):
@@ -615,10 +615,7 @@ def export_folder(folder: str | Path) -> bool:
         store = ResultStore(Path(folder))
     except FolderBusyError:
         return False
-    try:
-        store.export()
-    finally:
-        store.close()
+    store.finish()
     return True
 
 
