@@ -17,9 +17,10 @@ feedbacks are run: the target units' outputs ``c'(x)`` (the paper's) and the pla
 ``c(x)`` (sensed).
 
 The protocol (:data:`PROTOCOLS`). The state units are decaying oscillators (``r < 1``). Started
-at ``<0, 1>`` every trial, the teacher-forced state is a transient that never repeats (with
-``r = 0.9``, ``beta = 0.05`` it returns to about ``(0, 0.65)`` after one cycle, while its
-periodic orbit has norm 0.005-0.1): the network learns states that recall never revisits. The
+at ``<0, 1>`` every trial, the teacher-forced state is a transient that never repeats (after one
+cycle of ``n`` steps its unforced part is still ``r^n <0, 1>``, 0.66 for ``r = 0.9``, ``n = 4``,
+while the periodic orbit the targets drive scales with ``beta`` and, at ``beta = 0.05``, is an
+order of magnitude smaller): the network learns states that recall never revisits. The
 study's protocol starts every trial on the state's periodic orbit (``start_state =
 "periodic"``), so that the trained states are the ones the learned cycle runs through; the old
 protocol (``<0, 1>``) and the old parameters are ablation rows.
@@ -142,8 +143,8 @@ PROTOCOLS: dict[str, dict[str, object]] = {
 }
 """Learner overrides per protocol. ``periodic`` (the verdict's): every trial started on the
 state's periodic orbit, with ours for two values the paper does not give, ``r = 0.8`` and
-``beta = 0.5`` (the issue's setting; with ``beta = 0.05`` the orbit's norm is 0.005-0.1, swamped
-by the plan), the learner's defaults otherwise (momentum 0.9: with the paper's steepest descent
+``beta = 0.5`` (the issue's setting; with ``beta = 0.05`` the orbit is swamped by the
+plan's drive), the learner's defaults otherwise (momentum 0.9: with the paper's steepest descent
 the network does not learn ``cyclic-square`` within its trials, see the next row). Beside it: the
 same on the paper's parameter set
 (:data:`~methods.sequential_network.params.PAPER`); the paper's ``<0, 1>`` start with the same

@@ -13,17 +13,11 @@ import pytest
 import torch
 
 from methods.sequential_network import SequentialNetworkParams, learner
+from methods.sequential_network.eq13 import Objective, terms
 from methods.sequential_network.forward_model import identify
 from methods.sequential_network.network import StateDynamics, views
 from methods.sequential_network.params import REFINED
-from methods.sequential_network.trial import (
-    ForcedStates,
-    Objective,
-    start_state,
-    stepwise_pass,
-    teacher_forced,
-    terms,
-)
+from methods.sequential_network.trial import ForcedStates, start_state, stepwise_pass, teacher_forced
 from workbench import evaluate, load_task, make, run
 from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError, WorkbenchError
@@ -137,7 +131,7 @@ def _pass_and_gradient(task: Task, seeds: list[int], stepwise: bool = False):
         else teacher_forced(learned.net, learned.model, task, 0, 0)
     )
     now = terms(Objective.of(task, True), learned.model, run, 0, 0)
-    return run, learned.net.gradient(run.q, run.h, run.a, now.descent(np.full(len(seeds), 0.3)), 0)
+    return run, learned.net.gradient(run.q, run.h, run.a, now.articulatory_errors(np.full(len(seeds), 0.3)), 0)
 
 
 def test_forced_states_only_where_every_fed_back_value_is_a_target():
@@ -190,7 +184,7 @@ def test_packed_weights_are_views_and_the_gradient_fills_a_given_buffer():
         assert torch.equal(w, before[name]), name
         assert w.untyped_storage().data_ptr() == flat.untyped_storage().data_ptr(), name  # a view
     run = teacher_forced(learned.net, learned.model, task, 1, 1)
-    descent = terms(Objective.of(task, False), learned.model, run, 1, 0).descent(np.full(2, 0.3))
+    descent = terms(Objective.of(task, False), learned.model, run, 1, 0).articulatory_errors(np.full(2, 0.3))
     buffer = torch.full_like(flat, np.nan)
     written = learned.net.gradient(run.q, run.h, run.a, descent, 1, out=views(buffer, learned.net.weights))
     fresh = learned.net.gradient(run.q, run.h, run.a, descent, 1)

@@ -15,8 +15,9 @@ import torch
 
 import robots
 from methods.sequential_network import learner
+from methods.sequential_network.eq13 import Objective, terms
 from methods.sequential_network.params import SequentialNetworkParams
-from methods.sequential_network.trial import Objective, teacher_forced, terms
+from methods.sequential_network.trial import teacher_forced
 from workbench import load_task
 from workbench.constraints import TargetConstraint
 from workbench.functions import Components, SquaredDistance
@@ -85,7 +86,7 @@ def setup(case: str, seed: int = 3):
 def explicit_gradient(task, params, learned, run) -> dict[str, torch.Tensor]:
     objective = Objective.of(task, params.closing_step)
     now = terms(objective, learned.model, run, 0, trial=2, plant_rows=np.array([params.jacobian == "plant"]))
-    return learned.net.gradient(run.q, run.h, run.a, now.descent(np.array([LAMBDA])), 0)
+    return learned.net.gradient(run.q, run.h, run.a, now.articulatory_errors(np.array([LAMBDA])), 0)
 
 
 def eq12(task, params, learned, run):

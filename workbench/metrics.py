@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench import temporal
 from workbench.constraints import TargetConstraint
 from workbench.history import ANSWERS, KINDS, HistoryRecord
 from workbench.method import Solution
@@ -29,20 +30,11 @@ from workbench.task import Sequence, Task
 BOUNDS_SLACK = 1e-9  # articulatory units a posture may leave its bounds by (round-off)
 
 
-def differences(x: np.ndarray, cyclic: bool) -> np.ndarray:
-    """Successive differences ``x_i - x_{i-1}`` of ``x`` (n, d), with ``x_1 - x_n`` if cyclic;
-    of each (n, d) block for stacked ``x`` (..., n, d)."""
-    steps = np.diff(x, axis=-2)
-    if cyclic and x.shape[-2] > 1:
-        steps = np.concatenate([steps, x[..., :1, :] - x[..., -1:, :]], axis=-2)
-    return steps
-
-
 def sequence_smoothness(x: np.ndarray, sequence: Sequence) -> np.ndarray:
     """``1/2 sum_i |x_i - x_{i-1}|^2`` of one sequence performed as ``x`` (n, dof), or of each
     of stacked performances (..., n, dof): shape ``x.shape[:-2]``. Identity weighting, the
     closing step if the sequence is cyclic; articulatory units squared."""
-    return 0.5 * np.sum(differences(x, sequence.cyclic) ** 2, axis=(-2, -1))
+    return temporal.smoothness(x, sequence.cyclic)
 
 
 def smoothness(xs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
@@ -53,13 +45,7 @@ def smoothness(xs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
 def sequence_cost(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
     """One sequence's term of :func:`temporal_cost`, for ``x`` (n, dof) or stacked
     (..., n, dof): shape ``x.shape[:-2]``."""
-    spec = task.smoothness
-    W = spec.matrix(task.plant.dof)
-    d = task.plant.to_joint(x.reshape(-1, x.shape[-1])).reshape(x.shape) if spec.domain == "joint" else x
-    steps = differences(d, sequence.cyclic)
-    total = 0.5 * np.einsum("...ni,ij,...nj->...", steps, W, steps)
-    if spec.posture_weight > 0:
-        total = total + spec.posture_weight * np.sum((x - spec.posture) ** 2, axis=(-2, -1))
+    total = temporal.temporal_value(task, x, sequence.cyclic)
     for criterion in task.criteria:
         costs = [criterion.cost(block) for block in x.reshape(-1, *x.shape[-2:])]
         total = total + criterion.gain.initial * np.reshape(costs, x.shape[:-2])

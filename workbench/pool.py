@@ -111,7 +111,7 @@ def compute(
     first = cells[0]
     try:
         task = load_task(first.task)
-        method = make(first.method, **first.param_dict)
+        method = make(first.method, **first.overrides)
     except Exception as error:  # cannot happen for a validated grid, but never lose the worker
         return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]
     try:
@@ -164,7 +164,7 @@ def failed_output(cell: Cell, message: str, wall_s: float) -> CellOutput:
     from workbench.registry import make
     from workbench.runner import Result, declared_failure
 
-    method = make(cell.method, **cell.param_dict)
+    method = make(cell.method, **cell.overrides)
     result = Result(
         cell.task,
         cell.method,

@@ -91,7 +91,9 @@ class Cell:
     record_every: int = 1  # history stride (not part of the row's identity)
 
     @property
-    def param_dict(self) -> dict[str, Any]:
+    def overrides(self) -> dict[str, Any]:
+        """The parameter overrides as keyword arguments of ``make`` (not the full parameters:
+        those are ``Method.param_dict()``)."""
         return dict(self.params)
 
     @property

@@ -7,22 +7,11 @@ from its own ``torch.Generator`` seeded by its seed, in the same order whatever 
 every batched operation treats each network alike (no reduction or kernel path mixes them), so
 network ``b`` of a batched run reproduces the single run with seed ``seeds[b]`` bit for bit.
 
-Phases of a network:
-
-- *learn*: ``lambda = kappa E``, the paper's rule: proportional to the trial's total
-  configurational error ``E``, so that it vanishes as the constraints are met. It ends when
-  every sequence's latest learning error is within ``stop_error * tolerance`` (the weights that
-  performed those trials are kept), when ``trials`` are spent, or when the largest error has not
-  fallen by :data:`PROGRESS` for ``patience`` trials.
-- *refine* (beyond the paper, ``refine_trials > 0``): the paper's rule lets ``lambda`` vanish
-  before the trajectory is smooth. For ``refine_trials`` trials ``lambda`` is held at
-  ``max(kappa E, lambda_floor)`` and the constraints are kept met by multipliers (the method of
-  multipliers, an integral action): the error is sent back from shifted targets
-  ``y* + mu_i``, with ``mu_i <- mu_i + multiplier_rate H_i (y*_i - c(x_i))`` after every trial,
-  so that at rest ``c(x_i) = y*_i`` and ``mu_i`` balances the smoothness gradient; optionally
-  through the plant's Jacobian (``refine_jacobian``), whose stationary points are the true
-  constrained optima (the model's 25-35 % Jacobian error moves them).
-- *settle*: the paper's rule again, without multipliers, until the stop condition holds.
+The trial loop (:func:`_train`) reads as the paper's procedure: per trial, a teacher-forced pass
+(:mod:`~methods.sequential_network.trial`), eq. (13)'s terms
+(:mod:`~methods.sequential_network.eq13`), ``lambda = kappa E``, backpropagation into the
+weights; each network's phase, progress and multipliers live in
+:class:`~methods.sequential_network.training.Training`.
 """
 
 from __future__ import annotations
@@ -34,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from methods.sequential_network.eq13 import Objective, terms
 from methods.sequential_network.forward_model import (
     ForwardModel,
     Identification,
@@ -47,24 +37,11 @@ from methods.sequential_network.network import (
 )
 from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
-from methods.sequential_network.trial import (
-    ForcedStates,
-    Objective,
-    free_run,
-    start_state,
-    teacher_forced,
-    terms,
-)
+from methods.sequential_network.training import Training
+from methods.sequential_network.trial import ForcedStates, free_run, start_state, teacher_forced
 from workbench.history import HistoryRecord, Recording, recording
 from workbench.method import Solution
 from workbench.task import Task
-
-PROGRESS = 0.01
-"""Relative improvement of the best learning error that counts as progress for ``patience``."""
-
-LEARN, REFINE, SETTLE, DONE = range(4)
-"""Phases of a network: learning by the paper's rule, refining, settling after refinement,
-done."""
 
 
 @dataclass
@@ -239,44 +216,15 @@ def _recall(learned: Learned, task: Task, plans: list[int], params: SequentialNe
     ]
 
 
-def _advance(
-    phase: np.ndarray,
-    met: np.ndarray,
-    stalled: np.ndarray,
-    over: bool,
-    refined: np.ndarray,
-    params: SequentialNetworkParams,
-) -> np.ndarray:
-    """Move each network to its next phase after an update boundary; returns the networks that
-    have just entered the refinement phase."""
-    refining = (phase == REFINE) & (refined >= params.refine_trials)
-    done = met & (phase == SETTLE) | (phase == LEARN) & (over | stalled)
-    start = (phase == LEARN) & met & (params.refine_trials > 0)
-    done |= (phase == LEARN) & met & (params.refine_trials == 0)
-    phase[refining] = SETTLE
-    phase[done & ~start] = DONE
-    phase[start] = REFINE
-    return start
-
-
-def _plant_rows(phase: np.ndarray, params: SequentialNetworkParams) -> np.ndarray | None:
-    """The networks (B,) that send the error back through the plant's Jacobian in their
-    current phase, or ``None`` when none can."""
-    if params.jacobian == "plant":
-        return np.ones(len(phase), dtype=bool)
-    return phase != LEARN if params.refine_jacobian == "plant" else None
-
-
 def _train(
     task: Task, params: SequentialNetworkParams, learned: Learned, plans: list[int], records: TrialRecords
 ) -> dict[str, list]:
     """The learning trials, in place on ``learned.net``, recorded in ``records`` (with a recall
-    every ``recall_every`` trials); per network its info.
+    every ``recall_every`` trials); per network its info (:meth:`Training.info`).
 
     The states of a sequence whose fed-back values are all known (:class:`ForcedStates`) are
-    computed once here, and its trials are taken over all steps at once; the other sequences'
-    trials run step by step (:func:`~methods.sequential_network.trial.teacher_forced`). The
-    per-network bookkeeping of a trial is a few whole-array operations, whatever ``B`` is.
+    computed once here. The per-network bookkeeping of a trial is a few whole-array operations,
+    whatever ``B`` is.
     """
     net, model = learned.net, learned.model
     B, m = net.weights["hidden.weight"].shape[0], len(task.sequences)
@@ -289,67 +237,37 @@ def _train(
     step = grads if params.update == "trial" else torch.empty_like(weights)  # a trial's
     step_views = views(step, net.weights)
     optimizer = make_optimizer(params.optimizer, weights, params.learning_rate, params.momentum)
-    lams = np.empty((params.trials + params.refine_trials, B))  # each trial's lambda
-    phase = np.full(B, LEARN)
-    active = np.ones(B, dtype=bool)  # phase != DONE
-    plant_rows = _plant_rows(phase, params)
-    refined = np.zeros(B, dtype=int)  # refinement trials done
-    refine_start = np.full(B, -1)
-    errors = np.full((B, m), np.nan)  # the learning error of the latest trial of each sequence
-    shifts = [np.zeros((B, len(s), task.plant.target_dim)) for s in task.sequences]  # mu_i
-    done_after = np.zeros(B, dtype=int)  # trials each network performed
-    diverged = np.zeros(B, dtype=int)  # trial after which the weights became non-finite (0: never)
-    best = np.full(B, np.inf)  # best largest learning error so far
-    last_progress = np.zeros(B, dtype=int)  # trial of its last improvement by PROGRESS
+    lengths = [len(s) for s in task.sequences]
+    state = Training.start(B, lengths, task.plant.target_dim, params.trials + params.refine_trials)
     stop_error = params.stop_error * task.tolerance
-    for t in range(len(lams)):
+    for t in range(len(state.lambdas)):
         j = t % m
         if t and t % params.recall_every == 0:  # after t trials
-            records.recall(t, _recall(learned, task, plans, params), active)
+            records.recall(t, _recall(learned, task, plans, params), state.active)
         run = teacher_forced(net, model, task, j, plans[j], forced[j])
-        shift = None
-        if params.refine_trials and (refining := phase == REFINE).any():
-            shift = np.where(refining[:, None, None], shifts[j], 0.0)
-            refined += refining
-            shifts[j] += params.multiplier_rate * refining[:, None, None] * run.residual
-        now = terms(objective, model, run, j, t, shift, plant_rows)
-        lam = np.multiply(params.lambda_gain, now.configurational, out=lams[t])
-        if shift is not None:
-            np.copyto(lam, np.maximum(lam, params.lambda_floor), where=refining)
-        net.gradient(run.q, run.h, run.a, now.descent(lam), plans[j], out=step_views)
+        shift = state.multipliers(j, run.residual, params)
+        now = terms(objective, model, run, j, t, shift, state.plant_rows(params))
+        lam = state.smoothness_weight(t, now.E, params)
+        net.gradient(run.q, run.h, run.a, now.articulatory_errors(lam), plans[j], out=step_views)
         if step is not grads:  # the sum of a pass's gradients (eq. 3)
             if j == 0:
                 grads.copy_(step)
             else:
                 grads.add_(step)
-        errors[:, j] = now.errors.max(1)
-        records.trial(t + 1, j, run.x.numpy(), active)
-        done_after[active] = t + 1
+        state.errors[:, j] = now.errors.max(1)
+        records.trial(t + 1, j, run.x.numpy(), state.active)
+        state.trials[state.active] = t + 1
         if params.update == "pass" and (t + 1) % m:
             continue
-        error = errors.max(1)
-        improved = error < (1 - PROGRESS) * best  # NaN compares False
-        best[improved], last_progress[improved] = error[improved], t
-        met, stalled = active & (error <= stop_error), active & (t - last_progress >= params.patience)
-        over = t + 1 >= params.trials
-        if over or (met | stalled).any() or params.refine_trials and (phase == REFINE).any():
-            refine_start[_advance(phase, met, stalled, over, refined, params)] = t + 1  # else: no change
-            active, plant_rows = phase != DONE, _plant_rows(phase, params)
-        optimizer.step(weights, grads, active)  # done: keep these weights
+        state.advance(t, stop_error, params)
+        optimizer.step(weights, grads, state.active)  # done: keep these weights
         broken = _non_finite(weights)
         if broken.any():  # diverged: stop those networks, and zero them so the batch runs on
-            diverged[broken & active] = t + 1
-            phase[broken] = DONE
-            active, plant_rows = phase != DONE, _plant_rows(phase, params)
+            state.stop_diverged(broken, t)
             weights[torch.from_numpy(broken)] = 0.0
-        if not active.any():
+        if not state.active.any():
             break
-    return {
-        "trials": done_after.tolist(),
-        "refine_start": [int(r) if r >= 0 else None for r in refine_start],
-        "final_lambda": lams[done_after - 1, np.arange(B)].tolist(),  # every network ran trial 1
-        "diverged_at": [int(d) or None for d in diverged],
-    }
+    return state.info()
 
 
 def _non_finite(weights: torch.Tensor) -> np.ndarray:

@@ -31,9 +31,9 @@ class SequentialNetworkParams:
         feedback_gain: ``beta``, the fixed gain of the recurrent connections from the target
             units (and from the articulatory units, with ``articulatory_feedback``) to the
             state units. Small, because in recall the state receives the model's outputs,
-            ``y*`` plus the model's error (about 0.08 RMS), where learning fed it ``y*``: over
-            20 ``cyclic-square`` seeds the worst recall error was 0.008 with 0.1, 0.004 with
-            0.05 (tolerance 0.01).
+            ``y*`` plus the model's error, where learning fed it ``y*``; the smaller ``beta``,
+            the less that error moves the recalled state (0.05 was chosen on ``cyclic-square``
+            against 0.1 for the worst recall error over 20 seeds).
         articulatory_feedback: Add one state unit per articulatory unit, a first-order linear
             filter ``s <- articulatory_decay * s + beta * x`` (footnote 21).
         articulatory_decay: The auto-connection of those filter units, in [0, 1).
@@ -77,7 +77,7 @@ class SequentialNetworkParams:
         lambda_gain: ``kappa`` in the paper's rule ``lambda = kappa * E``: ``lambda``
             proportional to the trial's total configurational error
             ``E = 1/2 sum_i |H_i (y*_i - c(x_i))|^2_Gamma`` (plus the hard constraints on ``x``),
-            workspace units squared. 3 was the best of 0.3, 1 and 3 for trials to tolerance on
+            workspace units squared. 3 was chosen among 0.3, 1 and 3 for trials to tolerance on
             ``cyclic-square`` over 20 seeds. ``lambda`` also weighs the canonical-posture term
             ``gamma sum |x_i - x0|^2``, part of the task's temporal constraint, so that it fades
             with ``lambda`` ("large initial values of lambda and gamma").
@@ -116,8 +116,8 @@ class SequentialNetworkParams:
             the teacher-forced trials (and once after the last trial, the recall the solution
             returns), so that the convergence curve ends at the row's value, and the row's
             ``iterations_to_tol`` (which counts recalls, the learner's answers) is known to within
-            this many trials. At 25 the recalls add 2-3 % to the solve time of ``cyclic-square``
-            and ``four-squares`` (medians of 5 side by side; at 10, 4 % and 20 %).
+            this many trials. Each recall costs about a trial, so 25 keeps their share of the
+            solve time small.
     """
 
     plan_units: int = 6
@@ -202,9 +202,9 @@ REFINED: dict[str, object] = dict(
 """The refinement beyond the paper as parameter overrides, ``make("sequential-network",
 **REFINED)``: learn by the paper's rule to the stop condition (with the closing step in the
 gradient), then 1000 trials with ``lambda >= 0.1``, multipliers of gain 0.02 and the plant's
-Jacobian, then settle. On ``cyclic-square`` over 20 seeds: 20 satisfied, median trials to
-tolerance 69, median smoothness 0.555, 1.06 times ``trajopt``'s best-known optimum 0.5260 (the paper's
-rule: 0.958, 1.82 times)."""
+Jacobian, then settle. ``python benchmarks/sequential_network.py --variants`` measures it beside
+the paper's rule on ``cyclic-square`` (seeds satisfied, trials to tolerance, smoothness against
+``trajopt``'s best-known optimum); benchmarks/README.md holds the last measurement."""
 
 
 PAPER: dict[str, object] = dict(
