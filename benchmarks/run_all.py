@@ -39,9 +39,10 @@ sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks")]
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import trajopt as trajopt_bench  # noqa: E402  (benchmarks/trajopt.py)
+from sequential_network import seconds_per_trial  # noqa: E402  (benchmarks/sequential_network.py)
 
 from methods.pseudoinverse import solve_batch  # noqa: E402
-from methods.sequential_network import SequentialNetwork, SequentialNetworkParams, learner  # noqa: E402
+from methods.sequential_network import SequentialNetwork  # noqa: E402
 from workbench import available, load_task, make  # noqa: E402
 from workbench.constraints import TargetConstraint  # noqa: E402
 from workbench.task import Sequence, Task  # noqa: E402
@@ -152,14 +153,7 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
 
 def learner_trial_time(batch: int, trials: int, task_name: str = "cyclic-square") -> float:
     """Seconds per learning trial for ``batch`` networks (``trials`` trials, no early stop)."""
-    task = load_task(task_name)
-    params = SequentialNetworkParams(trials=trials, stop_error=1e-12, patience=10 * trials)
-    generators = [torch.Generator().manual_seed(seed) for seed in range(batch)]
-    learned = learner.build(task, params, generators)
-    learned.net.add_plans(generators, len(task.sequences), params.init_scale, False)
-    start = time.perf_counter()
-    histories, _ = learner._train(task, params, learned, list(range(len(task.sequences))))
-    return (time.perf_counter() - start) / len(histories[0])
+    return seconds_per_trial(load_task(task_name), batch, trials)[0]
 
 
 def learner_section(quick: bool, out: list[str], figures: dict[str, float]) -> None:
@@ -205,7 +199,7 @@ def growth_section(quick: bool, out: list[str], figures: dict[str, float]) -> No
     learn = []
     for n in learn_sizes:
         task = circle_steps(n)
-        learn.append(learner_trial_time_task(task, 50))
+        learn.append(seconds_per_trial(task, 1, 50)[0])
     torch.set_num_threads(default_threads)
     out += [
         "## 3. Growth with the number of steps (a circle of n buttons, Manipulator I)\n",
@@ -250,17 +244,6 @@ def growth_section(quick: bool, out: list[str], figures: dict[str, float]) -> No
             + f" | {fit(np.array(seeds), np.array(seconds)):.2f} |"
         )
     out.append("")
-
-
-def learner_trial_time_task(task: Task, trials: int) -> float:
-    """Seconds per learning trial of one network on ``task``."""
-    params = SequentialNetworkParams(trials=trials, stop_error=1e-12, patience=10 * trials)
-    generators = [torch.Generator().manual_seed(0)]
-    learned = learner.build(task, params, generators)
-    learned.net.add_plans(generators, 1, params.init_scale, False)
-    start = time.perf_counter()
-    histories, _ = learner._train(task, params, learned, [0])
-    return (time.perf_counter() - start) / len(histories[0])
 
 
 # ------------------------------------------------------------------------------------ compare

@@ -9,8 +9,8 @@ batching does not reduce.
 
 Variants (``--variants``): ``cyclic-square`` over ``--seeds`` seeds with the paper's parameters
 and with :data:`~methods.sequential_network.params.REFINED`: seeds satisfied in recall, median
-trials to tolerance, median smoothness and its ratio to the reference optimum (``--optimum``,
-``trajopt``'s best on the task). Prints Markdown tables.
+trials to tolerance, median smoothness and its ratio to the reference optimum, ``trajopt``'s best
+over the same seeds, measured in the same run (or ``--optimum``). Prints Markdown tables.
 
     python benchmarks/sequential_network.py [--batch 64] [--trials 200] [--variants] [--seeds 20]
 """
@@ -28,27 +28,35 @@ import torch
 
 from methods.sequential_network import SequentialNetwork, SequentialNetworkParams, learner
 from methods.sequential_network.params import REFINED
-from workbench import evaluate, load_task
+from workbench import evaluate, load_task, make
+from workbench.history import Recording
+from workbench.task import Task
 
 TASK = "cyclic-square"
 
 
-def time_trials(batch: int, trials: int, repeats: int) -> tuple[float, float]:
-    """Seconds per learning trial for ``batch`` networks (median of ``repeats``), and seconds of
-    their system identification."""
-    task = load_task(TASK)
+def seconds_per_trial(task: Task, batch: int, trials: int) -> tuple[float, float]:
+    """Seconds per learning trial of ``batch`` networks on ``task`` (``trials`` trials, no early
+    stop, every sequence interspersed), and seconds of their system identification."""
     params = SequentialNetworkParams(trials=trials, stop_error=1e-12, patience=10 * trials)
-    per_trial, identification = [], 0.0
-    for _ in range(repeats):
-        generators = [torch.Generator().manual_seed(seed) for seed in range(batch)]
-        start = time.perf_counter()
-        learned = learner.build(task, params, generators)
-        identification = time.perf_counter() - start
-        learned.net.add_plans(generators, 1, params.init_scale, False)
-        start = time.perf_counter()
-        histories, _ = learner._train(task, params, learned, [0])
-        per_trial.append((time.perf_counter() - start) / len(histories[0]))
-    return statistics.median(per_trial), identification
+    generators = [torch.Generator().manual_seed(seed) for seed in range(batch)]
+    start = time.perf_counter()
+    learned = learner.build(task, params, generators)
+    identification = time.perf_counter() - start
+    m = len(task.sequences)
+    learned.net.add_plans(generators, m, params.init_scale, False)
+    records = learner.TrialRecords(batch, m, Recording())
+    start = time.perf_counter()
+    info = learner.train(task, params, learned, list(range(m)), records)
+    return (time.perf_counter() - start) / info["trials"][0], identification
+
+
+def time_trials(batch: int, trials: int, repeats: int) -> tuple[float, float]:
+    """:func:`seconds_per_trial` on :data:`TASK`, the median of ``repeats`` (and the last
+    identification's seconds)."""
+    task = load_task(TASK)
+    runs = [seconds_per_trial(task, batch, trials) for _ in range(repeats)]
+    return statistics.median(seconds for seconds, _ in runs), runs[-1][1]
 
 
 def timing_table(batch: int, trials: int, repeats: int) -> None:
@@ -62,8 +70,16 @@ def timing_table(batch: int, trials: int, repeats: int) -> None:
     print()
 
 
-def variants_table(seeds: int, optimum: float) -> None:
+def trajopt_optimum(task: Task, seeds: int) -> float:
+    """The smallest smoothness of ``trajopt``'s satisfied solutions of ``task`` over ``seeds``
+    seeds (its starts), as the compare study's best-known smoothness."""
+    method = make("trajopt")
+    return min(m.smoothness for m in (evaluate(task, method.solve(task, seed)) for seed in range(seeds)) if m.satisfied)
+
+
+def variants_table(seeds: int, optimum: float | None) -> None:
     task = load_task(TASK)
+    optimum = trajopt_optimum(task, seeds) if optimum is None else optimum
     print(f"## {TASK} over {seeds} seeds (batched); optimum {optimum:.4f}\n")
     print(
         "| variant | satisfied | median trials to tolerance | median smoothness | ratio to optimum "
@@ -97,10 +113,7 @@ def main() -> None:
     parser.add_argument("--variants", action="store_true", help="also compare the paper and refined variants")
     parser.add_argument("--seeds", type=int, default=20, help="seeds of the variants table")
     parser.add_argument(
-        "--optimum",
-        type=float,
-        default=0.5388059130027716,
-        help="reference smoothness of cyclic-square (trajopt's best)",
+        "--optimum", type=float, help="reference smoothness of cyclic-square (default: trajopt's best over the seeds)"
     )
     args = parser.parse_args()
     print(

@@ -321,16 +321,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "on the shifted squares": TO_TOLERANCE,
         "momentum ablations": {"momentum": list(momenta(quick)[1:])},
     }
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        rows,
-        figure_data(rows, warm[0.0], seeds, momenta(quick)),
-        numbers=numbers,
-        ablations=table,
-        params=params,
-    )
+    data = figure_data(rows, warm[0.0], seeds, momenta(quick))
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=table, params=params)
 
 
 def figure_data(rows: pd.DataFrame, warm: dict, seeds: list[int], run: tuple[float, ...]) -> dict[str, np.ndarray]:

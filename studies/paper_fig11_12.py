@@ -288,16 +288,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "kappa = 0": {"lambda_gain": 0.0},
         "learner, paper's setting": learner(quick, **condition_overrides("paper", quick)).param_dict(),
     }
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        rows,
-        figure_data(task, seeds, rows, runs["paper"], best),
-        numbers=numbers,
-        ablations=ablations,
-        params=params,
-    )
+    data = figure_data(task, seeds, rows, runs["paper"], best)
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def figure_data(task: Task, seeds: list[int], rows: pd.DataFrame, solutions, best) -> dict[str, np.ndarray]:

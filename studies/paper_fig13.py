@@ -213,16 +213,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             for i, kind in enumerate(("learned", "postures"))
         },
     }
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        rows,
-        data,
-        numbers=numbers,
-        ablations=ablations,
-        params=setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]}),
-    )
+    params = setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]})
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

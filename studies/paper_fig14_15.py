@@ -374,16 +374,9 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"periodic-orbit training: {n['capture_one_plan_target_own']:.0%} of starts drawn to the own cycle, "
         f"{n['capture_present_plan_target_own']:.0%} to the present plan's (two plans)"
     )
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        _rows(found, seeds),
-        _figure_data(found, seeds),
-        numbers=numbers,
-        ablations=_ablations(found),
-        params={f"learner ({p})": f["params"] for p, f in found.items()},
-    )
+    rows, data, ablations = _rows(found, seeds), _figure_data(found, seeds), _ablations(found)
+    params = {f"learner ({p})": f["params"] for p, f in found.items()}
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarray]:

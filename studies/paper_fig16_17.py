@@ -361,16 +361,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "tolerance": np.array(task.tolerance),
     }
     params = {label: make("sequential-network", **p).param_dict() for label, p in conditions.items()}
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        pd.DataFrame(rows),
-        data,
-        numbers=numbers,
-        ablations=pd.DataFrame(table),
-        params=params,
-    )
+    rows, ablations = pd.DataFrame(rows), pd.DataFrame(table)
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 DRAWN = (("paper", "fig17_plans"), ("longer", "fig17_plans_longer"))

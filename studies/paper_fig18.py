@@ -345,9 +345,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             f"defaults_{column}": runs[DEFAULTS_NOISY][column].to_numpy(dtype=float)
             for column in ("solved", "recall_target_saturation")
         }
-    return Finding(
-        measures, verdict, headline, rows, data, numbers=numbers, ablations=pd.DataFrame(table), params=params
-    )
+    ablations = pd.DataFrame(table)
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

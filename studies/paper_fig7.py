@@ -255,16 +255,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "postures": postures[k],
         "errors": rows.loc[k, [f"error_{a}deg" for a in ANGLES]].to_numpy(dtype=float),
     }
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        rows,
-        data,
-        numbers=numbers,
-        ablations=ablations,
-        params=setting_params(overrides, {"defaults": length, "separate networks": {}}),
-    )
+    params = setting_params(overrides, {"defaults": length, "separate networks": {}})
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -257,16 +257,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B"
     )
     data = {**curves, "forgotten": rows.blocked_error_a_after_b.to_numpy()}
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        rows,
-        data,
-        numbers=numbers,
-        ablations=ablations,
-        params=setting_params(SETTINGS[READING], {name: _overrides(name, quick) for name in list(SETTINGS)[1:]}),
-    )
+    params = setting_params(SETTINGS[READING], {name: _overrides(name, quick) for name in list(SETTINGS)[1:]})
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

@@ -119,16 +119,9 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 "
         f"{np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}"
     )
-    return Finding(
-        measures,
-        verdict,
-        headline,
-        rows,
-        {"learned": learned, "trajopt": np.asarray(best.solution.x[0])},
-        numbers=numbers,
-        ablations=ablations,
-        params=setting_params(PAPER, {"defaults": {}}),
-    )
+    data = {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}
+    params = setting_params(PAPER, {"defaults": {}})
+    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:

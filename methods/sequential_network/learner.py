@@ -7,7 +7,7 @@ from its own ``torch.Generator`` seeded by its seed, in the same order whatever 
 every batched operation treats each network alike (no reduction or kernel path mixes them), so
 network ``b`` of a batched run reproduces the single run with seed ``seeds[b]`` bit for bit.
 
-The trial loop (:func:`_train`) reads as the paper's procedure: per trial, a teacher-forced pass
+The trial loop (:func:`train`) reads as the paper's procedure: per trial, a teacher-forced pass
 (:mod:`~methods.sequential_network.trial`), eq. (13)'s terms
 (:mod:`~methods.sequential_network.eq13`), ``lambda = kappa E``, backpropagation into the
 weights; each network's phase, progress and multipliers live in
@@ -129,7 +129,7 @@ def learn(
         learned.plan_names.extend(new)
     plans = [learned.plan_index(s.name) for s in task.sequences]
     records = TrialRecords(len(seeds), len(task.sequences), clock)
-    info = _train(task, params, learned, plans, records)
+    info = train(task, params, learned, plans, records)
     recall = _recall(learned, task, plans, params)
     records.recall_all(info["trials"], recall)
     solutions = []
@@ -216,7 +216,7 @@ def _recall(learned: Learned, task: Task, plans: list[int], params: SequentialNe
     ]
 
 
-def _train(
+def train(
     task: Task, params: SequentialNetworkParams, learned: Learned, plans: list[int], records: TrialRecords
 ) -> dict[str, list]:
     """The learning trials, in place on ``learned.net``, recorded in ``records`` (with a recall
