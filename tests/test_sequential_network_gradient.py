@@ -33,13 +33,15 @@ from workbench.task import (
 LAMBDA = 0.37  # any smoothness weight: the identity holds for each
 
 
-def every_kind_task() -> Task:
+def every_kind_task(second_step: str = "ge") -> Task:
     """Manipulator I with eq, le, ge, range and free components, a full Gamma, weighted and masked
-    smoothness in the joint domain with a posture term, a hard constraint and a criterion."""
+    smoothness in the joint domain with a posture term, a hard constraint and a criterion. The
+    second step's first component is of kind ``second_step``: ``eq`` makes it a step with one
+    row in force and one free, where ``H Gamma H`` and ``Gamma H`` differ."""
     build = TargetConstraint.build
     steps = (
         build([0.5, -0.2]),
-        build([0.45, np.nan], kinds=["ge", "free"]),
+        build([0.45, np.nan], kinds=[second_step, "free"]),
         build([np.nan, 0.0], kinds=["range", "le"], lower=[0.1, np.nan], upper=[0.15, np.nan]),
         build([0.1, -0.25], kinds=["le", "eq"]),
     )
@@ -64,6 +66,7 @@ CASES = {
     "cyclic-square": (lambda: load_task("cyclic-square"), {}),
     "closing-step": (lambda: load_task("cyclic-square"), dict(closing_step=True)),
     "every-kind": (every_kind_task, dict(closing_step=True)),
+    "mixed-rows": (lambda: every_kind_task("eq"), dict(closing_step=True)),
     "two-arm-buttons": (lambda: load_task("two-arm"), {}),
     "toy-linear": (lambda: load_task("toy-linear"), {}),
     "learned-plans": (lambda: load_task("four-squares"), dict(plans="learned", articulatory_feedback=True)),

@@ -4,19 +4,19 @@ the learner's eq. (13).
 For a sequence performed as ``x_1 .. x_n`` (articulatory units) the task's temporal constraint
 (:class:`~workbench.task.Smoothness`) is::
 
-    T = 1/2 sum_i (d_i - d_{i-1})^T Lambda G (d_i - d_{i-1})  +  gamma sum_i |x_i - x0|^2
+    I = 1/2 sum_i (d_i - d_{i-1})^T Lambda G (d_i - d_{i-1})  +  gamma sum_i |x_i - x0|^2
 
 with ``d`` the smoothness domain (``d = x``, or joint coordinates ``q(x)``), the sum over
 ``i = 2..n`` and, where the caller asks for it, the closing step ``d_1 - d_n`` of a cyclic
 sequence. Every function takes one performance ``(n, dof)`` or stacked ones ``(..., n, dof)``.
 
 - :func:`differences` is the one place where steps ``x_i - x_{i-1}`` are formed: the metrics'
-  smoothness, the task's ``T`` and the learner's descent all take it.
+  smoothness, the task's ``I`` and the learner's descent all take it.
 - :func:`smoothness` is the comparison metric: identity weighting, closing step for cyclic
   sequences, whatever the task's own ``Lambda``.
-- :func:`temporal_value` is ``T`` (the metrics' ``objective``, trajopt's objective, checked
-  against it in the tests) and :func:`temporal_descent` is ``-dT/dx_i``, the smoothness bracket of
-  eq. (13) (see :mod:`methods.sequential_network.eq13`).
+- :func:`temporal_value` is ``I`` (the metrics' ``objective`` takes it; ``trajopt`` writes the same
+  sum in CasADi and is tested against it) and :func:`temporal_descent` is ``-dI/dx_i``, the
+  smoothness bracket of eq. (13) (see :mod:`methods.sequential_network.eq13`).
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def domain(task: Task, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 def temporal_value(task: Task, x: np.ndarray, cyclic: bool) -> np.ndarray:
-    """``T`` of ``x`` (..., n, dof): shape ``x.shape[:-2]``, with ``Lambda G`` as the task gives
+    """``I`` of ``x`` (..., n, dof): shape ``x.shape[:-2]``, with ``Lambda G`` as the task gives
     it and the closing step if ``cyclic``."""
     spec = task.smoothness
     steps = differences(domain(task, x)[0], cyclic)
@@ -69,7 +69,7 @@ def temporal_value(task: Task, x: np.ndarray, cyclic: bool) -> np.ndarray:
 
 
 def temporal_descent(task: Task, x: np.ndarray, cyclic: bool) -> np.ndarray:
-    """``-dT/dx_i`` at ``x`` (..., n, dof), the same shape: per step ``i``
+    """``-dI/dx_i`` at ``x`` (..., n, dof), the same shape: per step ``i``
     ``Lambda G (d_{i+1} - d_i) - Lambda G (d_i - d_{i-1})`` (the terms that do not exist dropped,
     or wrapped round with the closing step if ``cyclic``), times ``dd/dx`` in the joint domain,
     minus the posture term's ``2 gamma (x_i - x0)``. ``Lambda G`` enters by its symmetric part."""

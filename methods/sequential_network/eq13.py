@@ -12,13 +12,21 @@ Eq. (13) read at the articulatory units (:func:`eq13`)::
 
 ``dy_i/dx_i`` is the frozen forward model's Jacobian (eq. 13 runs the error through the model,
 "Nonlinear constraints"); the first bracket term comes from the paper's last sum (the step
-``x_{i+1} - x_i`` seen from ``x_i`` as its ``x_{i-1}``), the second from the middle one. As this
-text of the paper prints the middle sum, its smoothness term carries the sign of the error term,
-``+ lambda Lambda G (x_i - x_{i-1})`` inside ``-(dx_i/dw) (...)``; differentiating eq. (12) gives
-the opposite sign, which is what is computed here (the tests check it against Torch's autograd of
-eq. 12 and finite differences).
+``x_{i+1} - x_i`` seen from ``x_i`` as its ``x_{i-1}``), the second from the middle one. At the
+ends a term whose step does not exist is dropped: ``x_1`` has only ``Lambda G (x_2 - x_1)``,
+``x_n`` only ``-Lambda G (x_n - x_{n-1})`` (unless the closing step joins them). As this text of
+the paper prints the middle sum, its smoothness term carries the sign of the error term,
+``+ lambda Lambda G (x_i - x_{i-1})`` inside ``-(dx_i/dw) (...)``, and so does the sentence after
+it; differentiating eq. (12) gives the opposite sign, as eq. (11) has it for the smoothness term
+alone (``x_{i-1} - x_i`` at step ``i``), and that is what is computed here (the tests check it
+against Torch's autograd of eq. 12 and finite differences).
 
-Extensions beyond the paper, each a named term (all off in the paper's setting):
+The departures and extensions, each a named term (all off in the paper's setting but the first,
+which is the paper's own for a diagonal ``Gamma``):
+
+- :meth:`Objective.weighted`: the error weighted as ``H_i Gamma H_i (y*_i - c(x_i))``, equal to
+  eq. (13)'s ``Gamma H_i (y*_i - c(x_i))`` for a diagonal ``Gamma``; with a full one a
+  don't-care receives no error through ``Gamma``'s off-diagonal terms;
 
 - :func:`shifted_error`: the refinement's multipliers ``mu_i`` move the targets the error is sent
   back from, ``H_i (y*_i + mu_i - c(x_i))``;
@@ -26,8 +34,11 @@ Extensions beyond the paper, each a named term (all off in the paper's setting):
   ``dc/dx`` instead of the model's;
 - :func:`hard_constraint_descent`, :func:`criteria_descent`: constraints on ``x`` and optimality
   criteria add their own descents to the configurational term;
-- in the temporal term (:func:`workbench.temporal.temporal_descent`): the closing step
-  ``x_1 - x_n`` of a cyclic sequence, the joint domain ``d(x)`` and the canonical-posture term.
+- in the temporal term (:func:`workbench.temporal.temporal_descent`): the joint domain ``d(x)``
+  and the canonical-posture term ``gamma sum_i |x_i - x0|^2`` are the paper's proposals ("Other
+  temporal constraints"); ours are the closing step ``x_1 - x_n`` of a cyclic sequence, the
+  posture term weighted by ``lambda`` as well (``lambda gamma``, so that it fades with
+  ``lambda``), and one ``G`` for every step where the paper has ``G_i``.
 """
 
 from __future__ import annotations
@@ -45,7 +56,7 @@ from workbench.temporal import temporal_descent
 
 def eq13(configurational: torch.Tensor, lam: np.ndarray, temporal: torch.Tensor) -> torch.Tensor:
     """Eq. (13): ``delta x_i = configurational_i + lambda temporal_i`` (B, n, dof), per network
-    ``lambda`` (B,); ``configurational`` is ``(dy/dx)^T Gamma H (y* - c(x))`` and ``temporal``
+    ``lambda`` (B,); ``configurational`` is ``(dy/dx)^T H Gamma H (y* - c(x))`` and ``temporal``
     the bracket ``Lambda G (x_{i+1} - x_i) - Lambda G (x_i - x_{i-1})``, both descents."""
     return configurational + torch.from_numpy(lam[:, None, None]) * temporal
 
@@ -77,8 +88,9 @@ class Objective:
 
     def weighted(self, error: torch.Tensor, H: torch.Tensor | None) -> torch.Tensor:
         """``H Gamma e`` for errors ``e`` (B, n, K) and the diagonal ``H`` (``None``: all rows in
-        force): the weighted error, which for the masked ``e = H (y* - c)`` is the gradient of
-        ``1/2 |H (y* - c)|^2_Gamma`` (a full ``Gamma`` sends no error to a don't-care)."""
+        force): the weighted error, which for the masked ``e = H (y* - c)`` is the descent of
+        ``1/2 |H (y* - c)|^2_Gamma`` with respect to ``c`` (a full ``Gamma`` sends no error to a
+        don't-care)."""
         product = error if self.Gamma is None else error @ self.Gamma
         return product if H is None else H * product
 
@@ -89,13 +101,14 @@ class Terms:
     ``lambda = kappa E`` needs the trial's ``E`` first).
 
     Attributes:
-        configurational: ``(dy/dx)^T Gamma H (y* - c(x))`` (B, n, dof), with the extensions'
+        configurational: ``(dy/dx)^T H Gamma H (y* - c(x))`` (B, n, dof), with the extensions'
             configurational terms added.
-        temporal: The smoothness bracket of eq. (13) (B, n, dof), ``-dT/dx`` (with the
+        temporal: The smoothness bracket of eq. (13) (B, n, dof), ``-dI/dx`` (with the
             extensions' temporal terms).
         E: ``E = 1/2 sum_i (|Gamma^(1/2) H (y* - c)|^2 + |r_hard,i|^2)`` (B,), the trial's
             configurational error.
-        errors: Each step's error ``sqrt(|H (y* - c)|^2 + |r_hard,i|^2)`` (B, n), workspace units.
+        errors: Each step's error ``sqrt(|H (y* - c)|^2 + |r_hard,i|^2)`` (B, n), in workspace
+            units (and the hard constraints' own units), as :func:`workbench.metrics.step_errors`.
     """
 
     configurational: torch.Tensor

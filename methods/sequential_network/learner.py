@@ -245,7 +245,7 @@ def train(
         if t and t % params.recall_every == 0:  # after t trials
             records.recall(t, _recall(learned, task, plans, params), state.active)
         run = teacher_forced(net, model, task, j, plans[j], forced[j])
-        shift = state.multipliers(j, run.residual, params)
+        shift = state.step_multipliers(j, run.residual, params)
         now = terms(objective, model, run, j, t, shift, state.plant_rows(params))
         lam = state.smoothness_weight(t, now.E, params)
         net.gradient(run.q, run.h, run.a, now.articulatory_errors(lam), plans[j], out=step_views)

@@ -295,8 +295,8 @@ class SequentialNet:
         plan_index: int,
         out: Weights | None = None,
     ) -> Weights:
-        """``grad_w J = -sum_i (dx_i/dw)^T dx_i`` for articulatory error vectors ``dx_i`` (B, N, dof)
-        (``-dJ/dx_i``), backpropagated through the network at the stored activations of each
+        """``grad_w J = -sum_i (dx_i/dw)^T delta x_i`` for articulatory error vectors ``delta x_i``
+        (B, N, dof), eq. (13)'s ``-dJ/dx_i``, backpropagated through the network at the stored activations of each
         step (the paper's restored activations, footnote 17), with the inputs ``q_i`` held fixed.
 
         Written into ``out`` (tensors shaped as :attr:`weights`, new ones if not given), and

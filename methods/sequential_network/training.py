@@ -7,6 +7,9 @@ Phases of a network (:class:`Phase`), moved at the end of every update (:meth:`T
     LEARN  --trials spent, or stalled--> DONE
     REFINE --refine_trials done-->       SETTLE
     SETTLE --stop condition met-->       DONE
+    any    --weights not finite-->       DONE  (:meth:`Training.stop_diverged`)
+
+The loop itself ends after ``trials + refine_trials`` trials, whatever phase a network is in.
 
 - *learn*: ``lambda = kappa E``, the paper's rule: proportional to the trial's total
   configurational error ``E``, so that it vanishes as the constraints are met. It ends when
@@ -20,8 +23,9 @@ Phases of a network (:class:`Phase`), moved at the end of every update (:meth:`T
   ``y* + mu_i``, with ``mu_i <- mu_i + multiplier_rate H_i (y*_i - c(x_i))`` after every trial,
   so that at rest ``c(x_i) = y*_i`` and ``mu_i`` balances the smoothness gradient; optionally
   through the plant's Jacobian (``refine_jacobian``), whose stationary points are the true
-  constrained optima (the model's 25-35 % Jacobian error moves them).
-- *settle*: the paper's rule again, without multipliers, until the stop condition holds.
+  constrained optima (the model's Jacobian error moves them).
+- *settle*: the paper's rule again, without multipliers (still through the plant's Jacobian if
+  ``refine_jacobian = "plant"``), until the stop condition holds.
 """
 
 from __future__ import annotations
@@ -104,7 +108,7 @@ class Training:
             return np.ones(len(self.phase), dtype=bool)
         return self.phase != Phase.LEARN if params.refine_jacobian == "plant" else None
 
-    def multipliers(self, j: int, residual: np.ndarray, params: SequentialNetworkParams) -> np.ndarray | None:
+    def step_multipliers(self, j: int, residual: np.ndarray, params: SequentialNetworkParams) -> np.ndarray | None:
         """The refining networks' multipliers ``mu_i`` for this trial of sequence ``j`` (B, n, K;
         0 for the others), or ``None`` when none is refining; then each refining network's
         ``mu_i <- mu_i + multiplier_rate H_i (y*_i - c(x_i))`` from this trial's ``residual``
