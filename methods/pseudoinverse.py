@@ -14,8 +14,9 @@ task's optimality criteria at their scheduled gains. Bounds are kept by clamping
 would push past its bound is fixed there and the step is recomputed without it. A backtracking
 line search halves the step until the error does not grow.
 
-In the common case (a planar robot, every component ``eq``, identity ``Gamma``, no hard
-constraints or criteria) the iterations run compiled by Numba (:mod:`methods.newton`).
+In the common case (a plant that declares compiled kinematics, as the paper's planar arms do,
+every component ``eq``, identity ``Gamma``, no hard constraints or criteria) the iterations run
+compiled by Numba (:mod:`methods.newton`).
 
 The per-step problem has no memory of the steps after it, so the trajectory is smooth only as far
 as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest one.
@@ -33,6 +34,7 @@ import numpy as np
 from methods import newton
 from workbench.constraints import StepConstraint, TargetConstraint
 from workbench.method import Method, Solution
+from workbench.plants import capabilities
 from workbench.registry import register
 from workbench.residuals import EqualityRows, StepRows, step_rows
 from workbench.stepwise import solve_stepwise, start_posture
@@ -122,16 +124,17 @@ class Pseudoinverse(Method):
         (``[x_prev]`` if there are none).
 
         In the common case (:func:`workbench.residuals.step_rows` gives equality rows, the task
-        has no optimality criteria, and the robot is planar) the iterations run compiled
-        (:func:`methods.newton.solve_step`); otherwise :meth:`_iterate` runs them here.
+        has no optimality criteria, and the plant declares compiled kinematics) the iterations
+        run compiled (:func:`methods.newton.solve_step`); otherwise :meth:`_iterate` runs them here.
         """
         rows = step_rows(task, step)
-        if not (isinstance(rows, EqualityRows) and not task.criteria and task.plant.compiled is not None):
+        compiled = capabilities(task.plant).compiled
+        if not (isinstance(rows, EqualityRows) and not task.criteria and compiled is not None):
             return self._iterate(task, rows, x_prev) or [x_prev.copy()]
         p = self.params
         path, errors = np.empty((p.max_iterations, x_prev.shape[0])), np.empty(p.max_iterations)
         count, _ = newton.solve_step(
-            task.plant.compiled,
+            compiled,
             rows.target,
             x_prev,
             task.plant.lower,
@@ -261,8 +264,8 @@ def solve_batch(
     Each target ``y*`` (a row of ``targets``, (N, target_dim), every component ``eq``, identity
     ``Gamma``) is solved from its row of ``x0`` (N, dof; default the centre of the bounds) as
     :meth:`Pseudoinverse._solve_step` solves one step: the same clamped pseudoinverse (or damped)
-    step, null-space pull to the start, bounds and backtracking line search. A planar robot's rows
-    run in one compiled loop (:func:`methods.newton.solve_many`), each as the single method's
+    step, null-space pull to the start, bounds and backtracking line search. The rows of a robot
+    with compiled kinematics run in one compiled loop (:func:`methods.newton.solve_many`), each as the single method's
     compiled iterations, and a row also stops after :data:`STALL_ITERATIONS` iterations without a
     decrease of its error; other robots' rows are solved one by one by the method.
     ``params.start`` is not used (``x0`` is the start).
@@ -280,14 +283,15 @@ def solve_batch(
     if start.shape != (len(targets), robot.dof):
         raise ValueError(f"x0 must have shape ({len(targets)}, {robot.dof}), got {start.shape}")
     start = np.clip(start, lower, upper)
-    if robot.compiled is not None:
+    compiled = capabilities(robot).compiled
+    if compiled is not None:
         if threads is None:
             threads = min(len(os.sched_getaffinity(0)), len(targets) // ROWS_PER_THREAD)
         ends = np.linspace(0, len(targets), max(1, threads) + 1).astype(int)
 
         def block(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             return newton.solve_many(
-                robot.compiled,
+                compiled,
                 targets[a:b],
                 start[a:b],
                 lower,

@@ -14,7 +14,8 @@ one row per component: ``eq`` as ``lo = hi = y*``, ``le``/``ge``/``range`` as on
 two-sided bounds, ``free`` as ``(-inf, inf)`` (IPOPT drops it). Because the targets live only in
 those bounds, one built NLP serves every target, seed and start of the same task shape.
 
-Decision variables. For a Pinocchio robot they are the joint coordinates ``q`` of every step, with
+Decision variables. For a plant that declares an articulation (a Pinocchio robot; see
+:class:`workbench.plants.Capabilities`) they are the joint coordinates ``q`` of every step, with
 the articulatory map written symbolically (``x = sin(q)`` for the revolute units,
 ``x = q / 0.5`` for the base): forward kinematics in ``q`` is smooth everywhere, whereas in ``x``
 its derivative ``1 / sqrt(1 - x^2)`` is unbounded at the bounds and ``asin`` is undefined a
@@ -83,6 +84,7 @@ import numpy as np
 from workbench.constraints import ButtonConstraint
 from workbench.history import HistoryRecord, Recording, recording
 from workbench.method import Method, Solution
+from workbench.plants import Plant, capabilities
 from workbench.registry import register
 from workbench.task import Task
 
@@ -150,10 +152,10 @@ class TrajoptParams:
             raise ValueError(f"options must be a dict, got {self.options!r}")
 
 
-def _in_joint_space(plant) -> bool:
-    """Whether the NLP's variables are joint coordinates: for plants with an articulation map
-    and a joint-space CasADi function (Pinocchio robots); otherwise they are ``x`` itself."""
-    return hasattr(plant, "casadi_joint_fk") and hasattr(plant, "articulation")
+def _in_joint_space(plant: Plant) -> bool:
+    """Whether the NLP's variables are joint coordinates: for plants that declare an articulation
+    (with its joint-space CasADi function, as Pinocchio robots do); otherwise they are ``x``."""
+    return capabilities(plant).articulation is not None
 
 
 class IterateLog:
@@ -291,9 +293,10 @@ class Problem:
         # -- decision variables: one column per step (joint coordinates for robots) ------------
         z = ca.SX.sym("z", dof)
         if _in_joint_space(plant):
-            x_of_z = ca.Function("x", [z], [plant.articulation.casadi_to_articulatory(z)])
-            y_of_z = plant.casadi_joint_fk()
-            lower, upper = plant.articulation.joint_limits(plant.lower, plant.upper)
+            declared = capabilities(plant)
+            x_of_z = ca.Function("x", [z], [declared.articulation.casadi_to_articulatory(z)])
+            y_of_z = declared.casadi_joint_fk()
+            lower, upper = declared.articulation.joint_limits(plant.lower, plant.upper)
             d_of_z = ca.Function("d", [z], [z if task.smoothness.domain == "joint" else x_of_z(z)])
         else:
             x_of_z = ca.Function("x", [z], [z])
@@ -397,7 +400,7 @@ _problems: OrderedDict[str, Problem] = OrderedDict()
 def _signature(task: Task, solver: str, options: dict[str, Any]) -> str:
     """A key for the NLP's shape: everything that changes it except the targets (bounds)."""
     plant = task.plant
-    fk = plant.casadi_joint_fk() if _in_joint_space(plant) else plant.casadi_fk()
+    fk = capabilities(plant).casadi_joint_fk() if _in_joint_space(plant) else plant.casadi_fk()
     spec = task.smoothness
     parts: list[Any] = [
         type(plant).__name__,

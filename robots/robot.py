@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property, partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -28,6 +29,8 @@ from robots.kinematics import (
 if TYPE_CHECKING:
     import casadi
     import torch
+
+    from workbench.plants import Capabilities
 
 AXES = "xyz"
 """The world axes a target component can measure."""
@@ -93,14 +96,36 @@ class Robot:
         self._axes_index = slice(self._axes[0], self._axes[-1] + 1) if contiguous else self._axes
         self._program = compile_model(self.model, self._frame_ids, self._axes)
         self._planar = planar(self._program)
-        self.compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
-        """The closed form's arrays for compiled solvers (:mod:`robots.compiled`), ``None`` unless
-        the model is planar."""
+        self._compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
         self._casadi_fk: casadi.Function | None = None
         self._casadi_joint_fk: casadi.Function | None = None
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, dof={self.dof}, frames={self.frames}, coords={self.coords!r})"
+
+    @cached_property
+    def capabilities(self) -> Capabilities:
+        """What the robot offers beyond the plant protocol (:class:`workbench.plants.Capabilities`):
+        :meth:`batch_fk`, :meth:`fk_jacobian` unchecked, :attr:`articulation` with
+        :meth:`casadi_joint_fk`, :meth:`link_points`, itself as the Pinocchio plant, and, for a
+        planar model only (every rotation about z, as the paper's arms), the compiled closed
+        form of :mod:`robots.compiled`.
+
+        Pinocchio is the general path of every kinematics here; the closed forms of a planar
+        model are its fast paths, chosen here and in :meth:`batch_fk` alone, and held to it by
+        ``tests/test_fast_paths.py`` (to 1e-12; the compiled Jacobian at the bounds to 1e-9).
+        """
+        from workbench.plants import Capabilities
+
+        return Capabilities(
+            batch_fk=self.batch_fk,
+            fk_jacobian=partial(self.fk_jacobian, check=False),
+            compiled=self._compiled,
+            articulation=self.articulation,
+            casadi_joint_fk=self.casadi_joint_fk,
+            link_points=self.link_points,
+            pinocchio=self,
+        )
 
     # ------------------------------------------------------------------------------- dimensions
 
@@ -169,8 +194,8 @@ class Robot:
         return self._pinocchio(self.articulation.to_joint(x, check), self.articulation.dq_dx(x, check))
 
     def batch_fk(self, x: np.ndarray) -> np.ndarray:
-        """:meth:`fk` vectorised over a batch, for learners and batched solvers: (N, dof) ->
-        (N, target_dim), or (dof,) -> (target_dim,).
+        """:meth:`fk` vectorised over a batch, for the learner (the capability ``batch_fk``):
+        (N, dof) -> (N, target_dim), or (dof,) -> (target_dim,).
 
         For a planar model (every rotation about z, as the paper's arms) it evaluates the compiled
         model in closed form with elementwise NumPy operations (:func:`robots.kinematics.planar`),

@@ -25,6 +25,7 @@ from studies._paper import learner, optimum, shown_seed, with_sequences
 from workbench.figures import save_figure
 from workbench.method import Solution
 from workbench.metrics import Metrics, evaluate, sequence_smoothness
+from workbench.plants import capabilities
 from workbench.plotting import draw_sequence
 from workbench.registry import make
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
@@ -350,7 +351,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         draw_sequence(axes[k], task, sequence, learned, f"learner (paper's setting), {sequence.name}")
         draw_sequence(axes[2 + k], task, sequence, best, f"trajopt, {sequence.name}")
         for ax, x in ((axes[k], learned), (axes[2 + k], best)):
-            for line in task.plant.link_points(x[steps]):
+            for line in capabilities(task.plant).link_points(x[steps]):
                 ax.plot(line[:, 0], line[:, 1], "-", color="crimson", lw=2.4, alpha=0.8)
     top.suptitle(
         f"Figures 11-12: the shared button (0.3, 0), in red, reached with postures {data['distance']:.3f} "

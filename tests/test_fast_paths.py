@@ -4,6 +4,8 @@ method's equality rows to the general rows, and the per-step history to its defi
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,7 @@ from workbench import load_task
 from workbench.constraints import TargetConstraint
 from workbench.functions import Components
 from workbench.history import Recording
+from workbench.plants import FunctionPlant, capabilities
 from workbench.residuals import EqualityRows, GeneralRows, step_rows
 from workbench.stepwise import stepwise_history
 from workbench.task import ArticulatoryConstraint, Sequence, Task
@@ -52,9 +55,10 @@ def test_compiled_kinematics_equal_pinocchio(task_name):
     x[:100] = np.sign(x[:100]) * rng.uniform(0.999, 1.0, (100, robot.dof))
     x[0] = 1.0
     y, J = np.empty((len(x), robot.target_dim)), np.empty((len(x), robot.target_dim, robot.dof))
-    poses, units = scratch(robot.compiled)
+    compiled = capabilities(robot).compiled
+    poses, units = scratch(compiled)
     for n in range(len(x)):
-        fk_jacobian(robot.compiled, x[n], y[n], J[n], poses, units)
+        fk_jacobian(compiled, x[n], y[n], J[n], poses, units)
     np.testing.assert_allclose(y, robot.fk(x), rtol=0, atol=1e-14)
     np.testing.assert_allclose(J[1:], robot.jacobian(x[1:]), rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(J[0], robot.jacobian(x[0]), rtol=1e-9)  # dq/dx ~ 7e5 at the bound
@@ -92,7 +96,7 @@ def test_solve_batch_without_compiled_kinematics_solves_each_target_by_the_metho
     robot = load_task("cyclic-square").plant
     targets = robot.fk(np.random.default_rng(8).uniform(-1, 1, (20, robot.dof)))
     compiled = solve_batch(robot, targets)
-    monkeypatch.setattr(robot, "compiled", None)
+    monkeypatch.setattr(robot, "capabilities", replace(robot.capabilities, compiled=None))
     python = solve_batch(robot, targets)
     solved = (compiled.error <= 1e-9) & (python.error <= 1e-9)
     assert solved.sum() >= 18
@@ -131,8 +135,9 @@ def test_step_rows_takes_the_equality_rows_only_where_they_apply():
         Task("one", robot, task.sequences, gain=np.diag([2.0, 1.0])),
         Task("one", robot, task.sequences, constraints=(caps,)),
         Task("one", robot, (Sequence("s", (TargetConstraint.build(target, kinds=["eq", "le"]),)),)),
-        load_task("two-arm"),
-    ]  # buttons
+        load_task("two-arm"),  # buttons
+        one_step(FunctionPlant(robot.fk, robot.jacobian, robot.dof, robot.target_dim, -1, 1), target),  # no fk_jacobian
+    ]
     for other in others:
         assert isinstance(step_rows(other, other.sequences[0].steps[0]), GeneralRows)
 
@@ -144,11 +149,13 @@ def test_equality_rows_equal_the_general_rows(task_name):
     for x in rng.uniform(-1, 1, (20, robot.dof)):
         task = one_step(robot, robot.fk(rng.uniform(-1, 1, robot.dof)))
         step = task.sequences[0].steps[0]
-        fast, general = EqualityRows(robot, step.lower).residual(x), GeneralRows(task, step).residual(x)
+        fast, general = step_rows(task, step), GeneralRows(task, step)
+        assert isinstance(fast, EqualityRows)
+        now, expected = fast.residual(x), general.residual(x)
         for field in ("residual", "weighted", "jacobian"):
-            np.testing.assert_array_equal(getattr(fast, field), getattr(general, field))
-        assert fast.error == pytest.approx(general.error, rel=1e-15)
-        assert EqualityRows(robot, step.lower).error(x) == pytest.approx(GeneralRows(task, step).error(x), rel=1e-15)
+            np.testing.assert_array_equal(getattr(now, field), getattr(expected, field))
+        assert now.error == expected.error
+        assert step_rows(task, step).error(x) == general.error(x)
 
 
 def test_equality_rows_evaluate_a_posture_changed_in_place_afresh():
@@ -156,11 +163,14 @@ def test_equality_rows_evaluate_a_posture_changed_in_place_afresh():
     place after :meth:`EqualityRows.error` gets the new posture's residual, not the old one."""
     robot = load_task("cyclic-square").plant
     target = robot.fk(np.full(robot.dof, 0.2))
-    rows = EqualityRows(robot, target)
+    fk_jacobian = capabilities(robot).fk_jacobian
+    rows = EqualityRows(fk_jacobian, target)
     x = np.zeros(robot.dof)
     rows.error(x)
     x[:] = 0.2  # in place: the same array object, another posture
-    np.testing.assert_array_equal(rows.residual(x).residual, EqualityRows(robot, target).residual(x.copy()).residual)
+    np.testing.assert_array_equal(
+        rows.residual(x).residual, EqualityRows(fk_jacobian, target).residual(x.copy()).residual
+    )
     assert rows.residual(x).error == pytest.approx(0.0, abs=1e-12)
 
 

@@ -14,6 +14,7 @@ import torch
 
 import robots
 from robots import Articulation, Robot, RobotError
+from workbench.plants import capabilities, check_capabilities
 
 ARM = robots.load("planar-2link")
 PAPER_ROBOTS = ["manipulator-1", "manipulator-2", "planar-2link"]
@@ -154,6 +155,14 @@ def test_link_points_trace_the_arm() -> None:
 
 
 # ------------------------------------------------------------------------------------- backends
+
+
+def test_every_robot_declares_every_capability_and_holds_to_it(robot: Robot) -> None:
+    """The closed forms (``compiled``) only for a planar model; each capability held to the
+    protocol (:func:`workbench.plants.check_capabilities`)."""
+    declared = capabilities(robot)
+    assert declared.pinocchio is robot and (declared.compiled is None) == (robot.name == "urdf-tree")
+    check_capabilities(robot)
 
 
 def test_casadi_matches_pinocchio(robot: Robot) -> None:

@@ -32,6 +32,7 @@ from workbench.history import ANSWERS
 from workbench.plotting import (
     draw_sequence,
     draw_units,
+    drawable,
     legend_handles,
     sequence_points,
     square_limits,
@@ -121,7 +122,7 @@ def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
 
 def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
     """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits."""
-    linked = hasattr(task.plant, "link_points")
+    linked = drawable(task.plant)
     sequences = len(task.sequences)
     lines, columns = _posture_shape(len(drawn), sequences)
     size = 2.7 if columns > 2 else 3.3

@@ -1,14 +1,31 @@
 """Plants: the maps ``y = c(x)`` from articulatory space to target space that every method reads.
 
-A plant is anything with the attributes of :class:`Plant`. The paper's manipulators are
-:class:`robots.Robot` objects (Pinocchio models); :class:`LinearPlant` is the paper's linear
-constraint ``y = C x`` (Figure 1); :class:`FunctionPlant` wraps any differentiable function with
-its Jacobian. :func:`load_plant` turns a task file's ``plant`` entry into one of these.
+What a method may ask of a plant comes in two parts, both defined here and nowhere else:
+
+- :class:`Plant`, the protocol every plant implements: its dimensions, bounds and endpoints,
+  ``fk``, ``jacobian``, ``to_joint``, ``casadi_fk`` and ``torch_fk``. A method may use these on
+  any plant.
+- :class:`Capabilities`, what a plant may offer besides: a vectorised ``batch_fk``, ``y`` and
+  its Jacobian in one pass (``fk_jacobian``), compiled kinematics for Numba loops
+  (``compiled``), a joint-space map (``articulation`` with ``casadi_joint_fk``), polylines for
+  drawing (``link_points``), and the Pinocchio model behind it (``pinocchio``). A plant declares
+  them in an attribute ``capabilities``; a caller asks for them only through
+  :func:`capabilities` (never ``isinstance`` on a plant class or ``hasattr`` on a name), and
+  works without them: a method takes its general path, or returns a ``failed`` Solution that
+  says which capability it needs. :func:`check_capabilities` holds each declared capability to
+  the protocol it stands in for.
+
+The paper's manipulators are :class:`robots.Robot` objects (Pinocchio models), which declare
+every capability; :class:`LinearPlant` is the paper's linear constraint ``y = C x`` (Figure 1);
+:class:`FunctionPlant` wraps any differentiable function with its Jacobian. Neither declares any
+capability, and neither does a user's class that implements only the protocol. :func:`load_plant`
+turns a task file's ``plant`` entry into one of these.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -20,6 +37,9 @@ from workbench.errors import PlantError, unknown_name
 if TYPE_CHECKING:
     import casadi
     import torch
+
+    from robots import Articulation, Robot
+    from robots.compiled import Kinematics
 
 
 @runtime_checkable
@@ -57,6 +77,130 @@ class Plant(Protocol):
 
     def torch_fk(self, x: torch.Tensor) -> torch.Tensor:
         """A batched differentiable ``x (..., dof) -> y (..., target_dim)``."""
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a plant offers beyond :class:`Plant`; a field is ``None`` unless the plant declares it.
+
+    Each capability is an equal, faster or richer form of something the protocol already gives,
+    and :func:`check_capabilities` holds it to that (at random postures within the bounds).
+
+    Attributes:
+        batch_fk: ``fk`` over a batch, ``(N, dof) -> (N, target_dim)`` (and ``(dof,) ->
+            (target_dim,)``), vectorised where ``fk`` loops: equal to ``fk`` to
+            :data:`CHECK_TOLERANCE` and each row the same bits whatever batch it is in (the
+            learner's seeds share batches). The learner's plant calls use it.
+        fk_jacobian: ``x (dof,) -> (y, dy/dx)`` in one pass, equal bit for bit to ``fk(x)`` and
+            ``jacobian(x)``; ``x`` is a solver's iterate (finite, within the bounds), so the plant
+            need not check it. The per-step methods' equality rows use it
+            (:class:`workbench.residuals.EqualityRows`).
+        compiled: The plant's planar kinematics as the arrays of
+            :class:`robots.compiled.Kinematics`, whose Numba ``fk_jacobian`` equals ``fk`` and
+            ``jacobian`` to :data:`CHECK_TOLERANCE`: the pseudoinverse's compiled Newton loop
+            (:mod:`methods.newton`) runs on it.
+        articulation: The map from ``x`` to joint coordinates ``q`` (:class:`robots.Articulation`,
+            its ``to_joint`` equal to the plant's), declared with ``casadi_joint_fk``: ``trajopt``
+            then optimises ``q``, and a joint-domain smoothness uses its ``dq/dx``.
+        casadi_joint_fk: ``() -> casadi.Function``, ``q -> y``: ``fk`` in joint coordinates.
+        link_points: ``x (dof,) -> [polyline (k, len(endpoint)) per endpoint]``, the links to
+            draw, in the target's components, each polyline ending at its endpoint's ``y``
+            (at least two components). Figures draw postures with it, units over steps without.
+        pinocchio: The plant as a :class:`robots.Robot` (its Pinocchio ``model``, ``frames``,
+            ``coords``, joint limits), with the plant's ``fk``, bounds and ``to_joint``: the peer
+            methods (``pink``, ``rtb-lm``) build their solvers on the model.
+    """
+
+    batch_fk: Callable[[np.ndarray], np.ndarray] | None = None
+    fk_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+    compiled: Kinematics | None = None
+    articulation: Articulation | None = None
+    casadi_joint_fk: Callable[[], casadi.Function] | None = None
+    link_points: Callable[[np.ndarray], list[np.ndarray]] | None = None
+    pinocchio: Robot | None = None
+
+    def __post_init__(self) -> None:
+        if (self.articulation is None) != (self.casadi_joint_fk is None):
+            raise PlantError("a plant declares articulation and casadi_joint_fk together, or neither")
+
+
+NO_CAPABILITIES = Capabilities()
+"""What a plant without a ``capabilities`` attribute offers: the protocol alone."""
+
+
+def capabilities(plant: Plant) -> Capabilities:
+    """The capabilities ``plant`` declares (its attribute ``capabilities``), or
+    :data:`NO_CAPABILITIES`: the one way to ask what a plant offers beyond :class:`Plant`."""
+    declared = getattr(plant, "capabilities", NO_CAPABILITIES)
+    if not isinstance(declared, Capabilities):
+        kind = type(declared).__name__
+        raise PlantError(f"plant {plant.name!r}: capabilities must be a workbench.plants.Capabilities, not a {kind}")
+    return declared
+
+
+CHECK_TOLERANCE = 1e-9
+"""How far (relative, and absolute in workspace units) :func:`check_capabilities` lets a declared
+capability's values stand from the protocol's: rounding, never a different map."""
+
+
+def check_capabilities(plant: Plant, count: int = 16, seed: int = 0) -> None:
+    """:class:`PlantError` naming the first capability ``plant`` declares that disagrees with
+    the protocol, at ``count`` postures drawn from ``seed`` within the bounds (an unbounded side
+    2 from the other, or at -1 and 1). Declaring a capability on a plant of your own? Call this
+    in your tests, as the workbench's do for its plants."""
+    declared = capabilities(plant)
+    lower, upper = plant.lower, plant.upper
+    low = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper - 2.0, -1.0))
+    high = np.where(np.isfinite(upper), upper, low + 2.0)
+    x = np.random.default_rng(seed).uniform(low, high, (count, plant.dof))
+    y, J = np.asarray(plant.fk(x)), np.asarray(plant.jacobian(x))
+
+    def agree(what: str, got: Any, expected: np.ndarray) -> None:
+        got = np.asarray(got, dtype=float)
+        if got.shape != expected.shape:
+            raise PlantError(f"plant {plant.name!r}: {what} has shape {got.shape}, not the protocol's {expected.shape}")
+        if not np.allclose(got, expected, rtol=CHECK_TOLERANCE, atol=CHECK_TOLERANCE):
+            off = np.max(np.abs(got - expected))
+            raise PlantError(f"plant {plant.name!r}: {what} differs from the protocol's by up to {off:.3g}")
+
+    if declared.batch_fk is not None:
+        batch = declared.batch_fk(x)
+        agree("batch_fk", batch, y)
+        if not np.array_equal(np.stack([declared.batch_fk(row[None])[0] for row in x]), batch):
+            raise PlantError(f"plant {plant.name!r}: batch_fk gives a row other bits alone than in its batch")
+    if declared.fk_jacobian is not None:
+        for row, y_n, J_n in zip(x, y, J):
+            got_y, got_J = declared.fk_jacobian(row)
+            if not (np.array_equal(got_y, y_n) and np.array_equal(got_J, J_n)):
+                raise PlantError(f"plant {plant.name!r}: fk_jacobian is not fk and jacobian bit for bit at x = {row}")
+    if declared.compiled is not None:
+        from robots.compiled import fk_jacobian, scratch
+
+        compiled_y, compiled_J, work = np.empty_like(y), np.empty_like(J), scratch(declared.compiled)
+        for n, row in enumerate(x):
+            fk_jacobian(declared.compiled, row, compiled_y[n], compiled_J[n], *work)
+        agree("compiled's fk", compiled_y, y)
+        agree("compiled's jacobian", compiled_J, J)
+    if declared.articulation is not None:
+        q = declared.articulation.to_joint(x)
+        agree("articulation.to_joint", q, plant.to_joint(x))
+        joint_fk = declared.casadi_joint_fk()
+        agree("casadi_joint_fk", np.stack([np.asarray(joint_fk(q_n)).ravel() for q_n in q]), y)
+    if declared.link_points is not None:
+        for row, y_n in zip(x, y):
+            lines = declared.link_points(row)
+            if len(lines) != len(plant.endpoints) or min(len(rows) for rows in plant.endpoints) < 2:
+                raise PlantError(
+                    f"plant {plant.name!r}: link_points gives {len(lines)} polylines for "
+                    f"{len(plant.endpoints)} endpoints (each of two or more components)"
+                )
+            for line, rows in zip(lines, plant.endpoints):
+                agree("link_points' last point", np.asarray(line)[-1], y_n[list(rows)])
+    if declared.pinocchio is not None:
+        robot = declared.pinocchio
+        agree("pinocchio's bounds", np.stack([robot.lower, robot.upper]), np.stack([lower, upper]))
+        agree("pinocchio's fk", robot.fk(x), y)
+        agree("pinocchio's to_joint", robot.to_joint(x), plant.to_joint(x))
 
 
 def _bounds(value: Any, dof: int, field: str) -> np.ndarray:

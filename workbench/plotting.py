@@ -2,8 +2,9 @@
 
 Each panel overlays a sequence's postures, step by step, from light to dark (each endpoint
 numbered with its step just beyond the hand, clear of the button it touches), the base as a square
-and the buttons (the ``eq`` targets) as circles, with a key to all three. Plants without links
-(linear or function plants) are drawn as each articulatory unit's value over the steps. Figures
+and the buttons (the ``eq`` targets) as circles, with a key to all three: the links of a plant
+that declares ``link_points`` (:class:`workbench.plants.Capabilities`). Other plants (linear or
+function plants) are drawn as each articulatory unit's value over the steps. Figures
 use :class:`matplotlib.figure.Figure` directly, so no GUI backend is ever needed.
 """
 
@@ -17,6 +18,7 @@ from matplotlib.lines import Line2D
 
 from workbench.constraints import ButtonConstraint
 from workbench.files import save_figure_file, target_problem
+from workbench.plants import Plant, capabilities
 from workbench.task import Sequence, Task
 
 FIGURE_FORMATS = (".png", ".svg", ".pdf")
@@ -62,10 +64,17 @@ def square_limits(points: np.ndarray, margin: float = 0.08, least: float = 0.6) 
     return (centre[0] - half, centre[0] + half), (centre[1] - half, centre[1] + half)
 
 
+def drawable(plant: Plant) -> bool:
+    """Whether postures of ``plant`` are drawn as its links (it declares ``link_points``), not
+    as each unit's value over the steps."""
+    return capabilities(plant).link_points is not None
+
+
 def sequence_points(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
     """Every 2-D point a drawing of ``x`` (n, dof) on ``sequence`` shows: joints and buttons."""
-    points = [line[:, :2] for posture in x for line in task.plant.link_points(posture)]
-    points.append(_buttons(sequence, len(getattr(task.plant, "coords", "xy"))))
+    link_points = capabilities(task.plant).link_points
+    points = [line[:, :2] for posture in x for line in link_points(posture)]
+    points.append(_buttons(sequence, len(task.plant.endpoints[0])))
     return np.vstack(points)
 
 
@@ -98,12 +107,12 @@ def draw_sequence(
     """Overlay ``x`` (n, dof), the postures of ``sequence``'s steps, on ``ax``, light (first step)
     to dark (last), with the base (square), the buttons (circles) and, if ``numbers``, each step's
     number beside its endpoints. ``limits`` (x and y ranges) default to the drawing's own."""
-    plant = task.plant
+    link_points = capabilities(task.plant).link_points
     shades = np.linspace(0.35, 1.0, len(x))
-    buttons = _buttons(sequence, len(getattr(plant, "coords", "xy")))
+    buttons = _buttons(sequence, len(task.plant.endpoints[0]))
     for step, (shade, posture) in enumerate(zip(shades, x), 1):
         colour = (0.1, 0.2, 0.6, shade)
-        lines = plant.link_points(posture)
+        lines = link_points(posture)
         for line in lines:
             ax.plot(line[:, 0], line[:, 1], "-o", color=colour, lw=1.6, ms=2.5)
         base = lines[0][0]
@@ -155,7 +164,7 @@ def plot_postures(
     """Draw every sequence of ``xs`` (per sequence ``(n, dof)``) on ``task`` and save to ``path``
     (the format follows the suffix: ``.png``, ``.svg``, ``.pdf``), and to the same path with
     each suffix in ``also`` (the figure is drawn once)."""
-    drawable = hasattr(task.plant, "link_points")
+    linked = drawable(task.plant)
     count = len(xs)
     columns = min(count, 4)
     rows = int(np.ceil(count / columns))
@@ -163,7 +172,7 @@ def plot_postures(
     axes = figure.subplots(rows, columns, squeeze=False).ravel()
     for ax, x, sequence in zip(axes, xs, task.sequences):
         label = f"{sequence.name} ({len(sequence)} steps)"
-        if drawable:
+        if linked:
             draw_sequence(ax, task, sequence, np.asarray(x), label)
         else:
             draw_units(ax, np.asarray(x), label)
@@ -171,7 +180,7 @@ def plot_postures(
         ax.set_visible(False)
     if title:
         figure.suptitle(title, fontsize=10)
-    if drawable:
+    if linked:
         figure.legend(handles=legend_handles(), loc="outside lower center", ncols=4, fontsize=7)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -15,13 +15,14 @@ which equals the paper's literal ``J^T Gamma H (y* - c(x))`` whenever ``Gamma`` 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from robots import Robot
 from workbench.constraints import StepConstraint, TargetConstraint
+from workbench.plants import capabilities
 from workbench.task import Task
 
 
@@ -95,10 +96,10 @@ class GeneralRows:
 
 
 class EqualityRows:
-    """:class:`StepRows` of a step whose components are all ``eq``, on a robot, with no hard
-    constraints and identity ``Gamma`` (see :func:`step_rows`): every row is in force, so the
-    residual is ``y* - c(x)``, from :meth:`robots.Robot.fk_jacobian` without input checks
-    (a solver's iterates are finite and within the bounds). Equal to :class:`GeneralRows` bit for
+    """:class:`StepRows` of a step whose components are all ``eq``, with no hard constraints and
+    identity ``Gamma``, on a plant that declares ``fk_jacobian`` (see :func:`step_rows`): every row
+    is in force, so the residual is ``y* - c(x)``, from one ``fk_jacobian`` pass (unchecked: a
+    solver's iterates are finite and within the bounds). Equal to :class:`GeneralRows` bit for
     bit, errors included (a norm in :meth:`residual`, the square root of a sum of squares in
     :meth:`error`, as :func:`step_residual` and :func:`step_error` compute them).
 
@@ -106,10 +107,14 @@ class EqualityRows:
     :meth:`residual` at the same posture (the line search's accepted point) costs nothing. The
     posture is compared by value, not by identity: an array changed in place since is evaluated
     afresh.
+
+    Args:
+        fk_jacobian: The plant's ``x -> (y, dy/dx)`` (:class:`workbench.plants.Capabilities`).
+        target: The step's target ``y*`` (target_dim,).
     """
 
-    def __init__(self, robot: Robot, target: np.ndarray) -> None:
-        self._robot = robot
+    def __init__(self, fk_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], target: np.ndarray) -> None:
+        self._fk_jacobian = fk_jacobian
         self.target = target
         """The step's target ``y*`` (target_dim,)."""
         self._at: np.ndarray | None = None
@@ -121,21 +126,26 @@ class EqualityRows:
         return self._now
 
     def error(self, x: np.ndarray) -> float:
-        y, J = self._robot.fk_jacobian(x, check=False)
+        y, J = self._fk_jacobian(x)
         r = self.target - y
         self._at, self._now = np.array(x, dtype=float), StepResidual(r, r, J, math.sqrt(r @ r))  # = np.linalg.norm(r)
         return math.sqrt((r * r).sum())
 
 
 def step_rows(task: Task, step: StepConstraint) -> StepRows:
-    """:class:`EqualityRows` where they apply (a :class:`robots.Robot` plant, a target
+    """The rows of ``step``: the one place that picks the fast path.
+
+    :class:`EqualityRows` where they apply (a plant that declares ``fk_jacobian``, a target
     constraint of ``eq`` components only, no hard constraints, identity ``Gamma``), else
-    :class:`GeneralRows`."""
+    :class:`GeneralRows`. The two are equal bit for bit where both apply
+    (``tests/test_fast_paths.py`` holds them so on the paper's one- and two-armed manipulators).
+    """
+    fk_jacobian = capabilities(task.plant).fk_jacobian
     common = (
-        isinstance(task.plant, Robot)
+        fk_jacobian is not None
         and isinstance(step, TargetConstraint)
         and all(kind == "eq" for kind in step.kinds)
         and not task.constraints
         and (task.gain is None or np.array_equal(task.gain, np.eye(task.plant.target_dim)))
     )
-    return EqualityRows(task.plant, step.lower) if common else GeneralRows(task, step)
+    return EqualityRows(fk_jacobian, step.lower) if common else GeneralRows(task, step)

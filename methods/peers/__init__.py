@@ -3,8 +3,9 @@
 ``pink`` (:mod:`.pink_ik`, the ``pin-pink`` package: differential IK as a QP with Pinocchio's
 configuration limits) and ``rtb-lm`` (:mod:`.rtb_ik`, the Robotics Toolbox's ``ik_LM``
 Levenberg-Marquardt solver on an ETS built from the same geometry). Each solves every step of a
-sequence for a Pinocchio plant (:class:`robots.Robot`), warm-started from the previous step like
-``pseudoinverse`` (:func:`workbench.stepwise.solve_stepwise`).
+sequence for a plant that declares its Pinocchio model (the capability ``pinocchio`` of
+:class:`workbench.plants.Capabilities`, a :class:`robots.Robot`), warm-started from the previous
+step like ``pseudoinverse`` (:func:`workbench.stepwise.solve_stepwise`).
 
 A peer is registered only when its library imports (``pip install -e ".[peers]"``): a method
 that could only fail would fill every study that asks for all methods (``compare``) with failed
@@ -15,7 +16,7 @@ never imports them.
 Both peers read what a joint-space IK solver can express: per endpoint frame either every
 component ``eq`` (a position target) or every component ``free`` (no task); a task with
 inequalities, a don't-care on one axis of a frame, hard constraints on ``x``, criteria, or a plant
-that is not a Pinocchio model gives a ``failed`` Solution that names the reason
+without a Pinocchio model gives a ``failed`` Solution that names the reason
 (:class:`Unsupported`).
 """
 
@@ -27,6 +28,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from workbench.constraints import StepConstraint
+from workbench.method import KnownFailure
+from workbench.plants import capabilities
 from workbench.task import Task
 
 if TYPE_CHECKING:
@@ -51,15 +54,22 @@ def registered(name: str) -> bool:
     return not absent
 
 
-def check_task(task: Task, method: str) -> Robot:
-    """The task's plant if ``method`` can solve the task, else :class:`Unsupported`."""
-    from robots import Robot
+def pinocchio_only(method: str) -> dict[str, KnownFailure]:
+    """A peer's known failures on the standard tasks: ``toy-linear``, whose plant has no
+    Pinocchio model."""
+    reason = f"{method} solves Pinocchio models; toy-linear's plant is the linear map y = C x"
+    return {"toy-linear": KnownFailure(reason, status="failed")}
 
-    if not isinstance(task.plant, Robot):
-        raise Unsupported(f"{method} solves Pinocchio plants only; {task.plant.name!r} is not one")
+
+def check_task(task: Task, method: str) -> Robot:
+    """The task's plant as a Pinocchio model if ``method`` can solve the task, else
+    :class:`Unsupported`."""
+    robot = capabilities(task.plant).pinocchio
+    if robot is None:
+        raise Unsupported(f"{method} solves Pinocchio plants only; {task.plant.name!r} declares no Pinocchio model")
     if task.constraints or task.criteria:
         raise Unsupported(f"{method} has no hard constraints on x or optimality criteria")
-    return task.plant
+    return robot
 
 
 def frame_targets(robot: Robot, step: StepConstraint, y: np.ndarray) -> dict[int, np.ndarray]:

@@ -19,8 +19,8 @@ from typing import Literal
 
 import numpy as np
 
-from methods.peers import Unsupported, check_task, frame_targets, position
-from workbench.method import KnownFailure, Method, Solution
+from methods.peers import Unsupported, check_task, frame_targets, pinocchio_only, position
+from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.residuals import step_error
 from workbench.stepwise import solve_stepwise
@@ -71,11 +71,7 @@ class PinkIK(Method):
     """pink's QP-based differential IK per step, with the model's configuration limits."""
 
     Params = PinkParams
-    known_failures = {
-        "toy-linear": KnownFailure(
-            "pink solves Pinocchio models; toy-linear's plant is the linear map y = C x", status="failed"
-        ),
-    }
+    known_failures = pinocchio_only("pink")
 
     def setup(self, task: Task) -> None:
         """Import pink and its QP solvers (a process's first import takes about a second)."""

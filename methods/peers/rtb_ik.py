@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from methods.peers import Unsupported, check_task, frame_targets, position
-from workbench.method import KnownFailure, Method, Solution
+from methods.peers import Unsupported, check_task, frame_targets, pinocchio_only, position
+from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.stepwise import solve_stepwise
 from workbench.task import Task
@@ -126,11 +126,7 @@ class RtbLM(Method):
     """The Robotics Toolbox's ``ik_LM`` per step, on ETS chains of the Robot's model."""
 
     Params = RtbLMParams
-    known_failures = {
-        "toy-linear": KnownFailure(
-            "rtb-lm solves Pinocchio models; toy-linear's plant is the linear map y = C x", status="failed"
-        ),
-    }
+    known_failures = pinocchio_only("rtb-lm")
 
     def setup(self, task: Task) -> None:
         """Import the Robotics Toolbox and build (and cache) the ETS chains of the task's robot."""
