@@ -6,7 +6,7 @@ Each figure is taken in a fresh process with ``PYTHONPATH`` set to one checkout 
 one), old and new alternating, and the shortest of ``--rounds`` kept, so that the two see the same
 machine load; pink and the raw ``ik_LM`` call are timed in the same run as the references. The
 targets and tasks are those of ``run_all.py``: 1000 random reachable targets of Manipulator I
-(seed 0), ``solve_batch`` on them and on 100 000, and circles of 4..4096 buttons.
+(seed 0) and circles of 4..4096 buttons.
 """
 
 from __future__ import annotations
@@ -70,21 +70,6 @@ def worker(what: str) -> dict:
         tips = np.array([chain.ets.fkine(qq).t[:2] for qq in q])
         ok = (np.linalg.norm(tips - targets, axis=1) <= SUCCESS) & ~outside
         return {"wall": wall, "cpu": cpu, "success": float(ok.mean()), "outside": float(outside.mean())}
-    if kind == "batch":
-        from methods.pseudoinverse import solve_batch
-
-        T = targets if arg == "1000" else robot.fk(rng.uniform(-1, 1, (int(arg), robot.dof)))
-        solve_batch(robot, T[:10])
-        start, cpu = time.perf_counter(), time.process_time()
-        found = solve_batch(robot, T)
-        wall, cpu = (time.perf_counter() - start) / len(T), (time.process_time() - cpu) / len(T)
-        return {
-            "wall": wall,
-            "cpu": cpu,
-            "success": float(np.mean(found.error <= SUCCESS)),
-            "outside": float(np.mean(~np.all(np.abs(found.x) <= 1, 1))),
-            "x": found.x[:1000].tolist(),
-        }
     if kind == "circle":
         sys.path.insert(0, str(Path(os.environ["PYTHONPATH"]) / "benchmarks"))
         import trajopt as trajopt_bench
@@ -119,7 +104,7 @@ def main() -> None:
         return
     import numpy as np
 
-    whats = ["solve:pseudoinverse", "batch:1000", "batch:100000"] + [f"circle:{n}" for n in SIZES]
+    whats = ["solve:pseudoinverse"] + [f"circle:{n}" for n in SIZES]
     best: dict = {}
     for _ in range(args.rounds):
         for what in whats + ["solve:pink", "ik_LM"]:
@@ -146,19 +131,6 @@ def main() -> None:
     )
     same = np.abs(np.array(best["old", "solve:pseudoinverse"]["x"]) - np.array(best["new", "solve:pseudoinverse"]["x"]))
     print(f"largest posture difference old - new over the 1000 targets: {np.nanmax(same):.2g}\n")
-    print(
-        "| targets | old wall per target (us) | new wall per target (us) | new CPU per target (us) | new / old "
-        "| success | outside bounds |"
-    )
-    print("|---:|---:|---:|---:|---:|---:|---:|")
-    for n in ("1000", "100000"):
-        o, w = best["old", f"batch:{n}"], best["new", f"batch:{n}"]
-        diff = np.abs(np.array(o["x"]) - np.array(w["x"])).max()
-        print(
-            f"| {n} | {1e6 * o['wall']:.2f} | {1e6 * w['wall']:.2f} | {1e6 * w['cpu']:.2f} "
-            f"| {w['wall'] / o['wall']:.3f} "
-            f"| {w['success']:.3f} | {w['outside']:.3f} | (postures differ by {diff:.2g})"
-        )
     print(
         "\n| pseudoinverse (s) | " + " | ".join(f"n={n}" for n in SIZES) + " | exponent (n >= 64) | ratio n=max / n=4 |"
     )

@@ -7,9 +7,7 @@ Sections (each figure beside a reference measured in the same run, since the mac
 1. Peers: the same 1000 random reachable targets of Manipulator I (seeded), each a one-step task
    solved from the centre posture by ``pseudoinverse``, ``pink`` (with its configuration limits)
    and ``rtb-lm`` (``ik_LM``) through the method interface, and by the raw ``ik_LM`` call; time
-   per solve, success (error <= 1e-6), share of postures outside the joint bounds; and
-   :func:`methods.pseudoinverse.solve_batch` on the same targets and on 100 000 (one thread per
-   core, and one thread).
+   per solve, success (error <= 1e-6), share of postures outside the joint bounds.
 2. The learner: learning trials of ``cyclic-square`` per network, one network and 64 / 1000
    batched (Torch with one intra-op thread, and with its default).
 3. Growth: time against the number of steps (trajopt and pseudoinverse: circles of 4..4096
@@ -40,7 +38,6 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import trajopt as trajopt_bench  # noqa: E402  (benchmarks/trajopt.py)
 
-from methods.pseudoinverse import solve_batch  # noqa: E402
 from methods.sequential_network import SequentialNetwork, SequentialNetworkParams, learner  # noqa: E402
 from workbench import available, load_task, make  # noqa: E402
 from workbench.constraints import TargetConstraint  # noqa: E402
@@ -107,14 +104,6 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
         tips = np.array([chain.ets.fkine(qq).t[:2] for qq in q])
         ok = (np.linalg.norm(tips - targets, axis=1) <= SUCCESS) & ~outside
         rows.append(("ik_LM alone (raw call, its own restarts)", wall, ok.mean(), outside.mean()))
-    batch = []
-    solve_batch(robot, targets[:2])  # loads the compiled loop outside the timing
-    many = robot.fk(rng.uniform(-1, 1, (100_000, robot.dof)))
-    for label, T, threads in ((f"{n_targets}", targets, None), ("100000", many, None), ("100000, one thread", many, 1)):
-        start, cpu = time.perf_counter(), time.process_time()
-        found = solve_batch(robot, T, threads=threads)
-        wall, cpu = (time.perf_counter() - start) / len(T), (time.process_time() - cpu) / len(T)
-        batch.append((label, wall, cpu, np.mean(found.error <= SUCCESS), np.mean(~np.all(np.abs(found.x) <= 1, 1))))
     reference = rows[0][1]
     walls = {name: wall for name, wall, _, _ in rows}
     figures.update(
@@ -122,7 +111,6 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
         pseudoinverse_outside=rows[0][3],
         pink=walls.get("pink", np.nan),
         ik_lm=walls.get("ik_LM alone (raw call, its own restarts)", np.nan),
-        **{f"batch_{label}": wall for label, wall, *_ in batch},
     )
     out += [
         f"## 1. Peers: {n_targets} random reachable targets of Manipulator I (seed 0), each from the centre posture\n",
@@ -131,19 +119,6 @@ def peers_section(n_targets: int, out: list[str], figures: dict[str, float]) -> 
     ]
     for name, wall, ok, outside in rows:
         out.append(f"| {name} | {1e6 * wall:.1f} | {wall / reference:.3f} | {ok:.3f} | {outside:.3f} |")
-    out += [
-        "",
-        "`pseudoinverse.solve_batch` (the same compiled Newton iterations, target after target, in one "
-        "thread per core by default; CPU time counts every thread):",
-        "",
-        "| targets | wall per target (us) | CPU per target (us) | ratio to per-target pseudoinverse | success "
-        "| outside bounds |",
-        "|---:|---:|---:|---:|---:|---:|",
-    ]
-    for label, wall, cpu, ok, outside in batch:
-        out.append(
-            f"| {label} | {1e6 * wall:.2f} | {1e6 * cpu:.2f} | {wall / reference:.4f} | {ok:.3f} | {outside:.3f} |"
-        )
     out.append("")
 
 
@@ -291,11 +266,8 @@ def profiles_section(out: list[str]) -> None:
         out += ["## 5. Profiles\n", "pyinstrument is not installed (`pip install -e '.[bench]'`).", ""]
         return
     task = load_task("cyclic-square")
-    robot = task.plant
-    targets = robot.fk(np.random.default_rng(0).uniform(-1, 1, (20000, robot.dof)))
     paths = {
         "pseudoinverse, per-step solve (circle of 256)": lambda: make("pseudoinverse").solve(circle_steps(256), 0),
-        "pseudoinverse.solve_batch, 20000 targets": lambda: solve_batch(robot, targets),
         "trajopt, circle of 1024 (build + solve)": lambda: make("trajopt").solve(circle_steps(1024), 0),
         "sequential-network, cyclic-square, one network": lambda: SequentialNetwork().solve(task, 0),
     }
@@ -326,7 +298,6 @@ def targets_section(figures: dict[str, float], out: list[str]) -> None:
         ),
         ("pseudoinverse per target <= 2 x ik_LM", f("pseudoinverse", np.nan) / f("ik_lm", np.nan), 2.0, "x ik_LM"),
         ("no pseudoinverse solution outside the bounds", f("pseudoinverse_outside", np.nan), 0.0, "share outside"),
-        ("solve_batch < 3 us per target (100 000 targets)", 1e6 * f("batch_100000", np.nan), 3.0, "us"),
         ("sequential-network < 150 us per trial, one network (1 thread)", 1e6 * f("learner_1_1", np.nan), 150.0, "us"),
         (
             "sequential-network < 5 us per network, 1000 batched (1 thread)",

@@ -1,10 +1,10 @@
 """The pseudoinverse's Newton iterations for one step, compiled by Numba.
 
-:class:`methods.pseudoinverse.Pseudoinverse` in its common case (a planar robot, a step whose
-components are all ``eq``, identity ``Gamma``, no hard constraints and no optimality criteria)
-and :func:`methods.pseudoinverse.solve_batch` run :func:`solve_step`: the iterations of
-``Pseudoinverse._iterate`` (the clamped pseudoinverse or damped step with the null-space pull to
-the step's start, the bounds, the backtracking line search) on the compiled kinematics of
+:class:`methods.pseudoinverse.Pseudoinverse` in its common case (a plant with compiled planar
+kinematics, a step whose components are all ``eq``, identity ``Gamma``, no hard constraints and
+no optimality criteria) runs :func:`solve_step`: the iterations of ``Pseudoinverse._iterate``
+(the clamped pseudoinverse or damped step with the null-space pull to the step's start, the
+bounds, the backtracking line search) on the compiled kinematics of
 :func:`robots.compiled.fk_jacobian`, with no Python and no allocation in the loop; the
 pseudoinverse comes from a singular value decomposition by one-sided Jacobi rotations
 (:func:`orthogonal_rows`), so no LAPACK call is compiled. Tests hold it to the Python iterations
@@ -13,8 +13,6 @@ step to ``numpy.linalg.pinv``.
 """
 
 from __future__ import annotations
-
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -170,117 +168,6 @@ def residual(target: np.ndarray, y: np.ndarray, r: np.ndarray) -> float:
     return np.sqrt(total)
 
 
-class Workspace(NamedTuple):
-    """The work arrays of :func:`iterate` (dof units, m target components): the posture, the
-    line search's candidate, the step, the pull, the free units, the work arrays of
-    :func:`free_step`, and at the posture and at the
-    candidate ``y``, ``J`` and the residual, with the kinematics' own (:func:`robots.compiled.scratch`)."""
-
-    x: np.ndarray
-    candidate: np.ndarray
-    dx: np.ndarray
-    pull: np.ndarray
-    free: np.ndarray
-    rows: np.ndarray
-    Ut: np.ndarray
-    gains: np.ndarray
-    y: np.ndarray
-    J: np.ndarray
-    r: np.ndarray
-    y_try: np.ndarray
-    J_try: np.ndarray
-    r_try: np.ndarray
-    poses: np.ndarray
-    units: np.ndarray
-
-
-@numba.njit(cache=True, error_model="numpy")
-def workspace(k: Kinematics, m: int) -> Workspace:
-    """A :class:`Workspace` for the kinematics ``k`` and ``m`` target components."""
-    dof = k.scale.shape[0]
-    poses, units = scratch(k)
-    return Workspace(
-        np.empty(dof),
-        np.empty(dof),
-        np.empty(dof),
-        np.empty(dof),
-        np.empty(dof, dtype=np.bool_),
-        np.empty((m, dof)),
-        np.empty((m, m)),
-        np.empty(m),
-        np.empty(m),
-        np.empty((m, dof)),
-        np.empty(m),
-        np.empty(m),
-        np.empty((m, dof)),
-        np.empty(m),
-        poses,
-        units,
-    )
-
-
-@numba.njit(cache=True, error_model="numpy")
-def iterate(
-    k: Kinematics,
-    target: np.ndarray,
-    start: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    max_iterations: int,
-    tolerance: float,
-    damping: float,
-    nullspace_gain: float,
-    stall_iterations: int,
-    w: Workspace,
-    path: np.ndarray,
-    errors: np.ndarray,
-) -> tuple[int, float]:
-    """Newton iterations from ``start`` (dof,) towards ``y = target`` (target_dim,), in the work
-    arrays ``w``.
-
-    The posture after each iteration goes to ``path`` (max_iterations, dof) and its error
-    ``|y* - c(x)|`` to ``errors`` (max_iterations,); returns how many there are and the error at
-    the last (at ``start`` if there are none). The loop
-    stops when the error is within ``tolerance``, when no step of the line search reduces it
-    (the posture would not move), or after ``stall_iterations`` iterations in a row that moved it
-    without reducing the error.
-    """
-    dof = start.shape[0]
-    x, candidate = w.x, w.candidate
-    x[:] = start
-    fk_jacobian(k, x, w.y, w.J, w.poses, w.units)
-    error = residual(target, w.y, w.r)
-    count, stalled = 0, 0
-    use_pull = nullspace_gain != 0.0
-    for _ in range(max_iterations):
-        if error <= tolerance or stalled >= stall_iterations:
-            break
-        if use_pull:
-            for i in range(dof):
-                w.pull[i] = nullspace_gain * (start[i] - x[i])
-        clamped_step(w.J, w.r, w.pull, use_pull, x, lower, upper, damping, w.free, w.rows, w.Ut, w.gains, w.dx)
-        t, accepted = 1.0, False
-        for _ in range(LINE_SEARCH_HALVINGS):
-            for i in range(dof):
-                candidate[i] = min(max(x[i] + t * w.dx[i], lower[i]), upper[i])
-            fk_jacobian(k, candidate, w.y_try, w.J_try, w.poses, w.units)
-            error_try = residual(target, w.y_try, w.r_try)
-            if error_try <= error:
-                accepted = True
-                break
-            t *= 0.5
-        moved = False
-        for i in range(dof):
-            moved |= candidate[i] != x[i]
-        if not accepted or not moved:
-            break  # no step reduces the error: a local minimum or a clamped, unreachable target
-        stalled = 0 if error_try < error else stalled + 1
-        x[:], w.r[:], w.J[:, :], error = candidate, w.r_try, w.J_try, error_try
-        path[count], errors[count] = x, error
-        count += 1
-    return count, error
-
-
 @numba.njit(cache=True, error_model="numpy")
 def solve_step(
     k: Kinematics,
@@ -292,65 +179,47 @@ def solve_step(
     tolerance: float,
     damping: float,
     nullspace_gain: float,
-    stall_iterations: int,
     path: np.ndarray,
-    errors: np.ndarray,
-) -> tuple[int, float]:
-    """:func:`iterate` in a workspace of its own."""
-    return iterate(
-        k,
-        target,
-        start,
-        lower,
-        upper,
-        max_iterations,
-        tolerance,
-        damping,
-        nullspace_gain,
-        stall_iterations,
-        workspace(k, target.shape[0]),
-        path,
-        errors,
-    )
-
-
-@numba.njit(cache=True, error_model="numpy", nogil=True)
-def solve_many(
-    k: Kinematics,
-    targets: np.ndarray,
-    starts: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    max_iterations: int,
-    tolerance: float,
-    damping: float,
-    nullspace_gain: float,
-    stall_iterations: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`iterate` for each row of ``targets`` (N, target_dim) from its row of ``starts``
-    (N, dof), in one workspace: the final postures (N, dof), errors (N,) and iteration counts (N,)."""
-    N, dof = starts.shape
-    x = starts.copy()
-    errors = np.empty(N)
-    iterations = np.zeros(N, dtype=np.int64)
-    w, path, path_errors = workspace(k, targets.shape[1]), np.empty((max_iterations, dof)), np.empty(max_iterations)
-    for i in range(N):
-        count, errors[i] = iterate(
-            k,
-            targets[i],
-            starts[i],
-            lower,
-            upper,
-            max_iterations,
-            tolerance,
-            damping,
-            nullspace_gain,
-            stall_iterations,
-            w,
-            path,
-            path_errors,
-        )
-        if count:
-            x[i] = path[count - 1]
-        iterations[i] = count
-    return x, errors, iterations
+) -> int:
+    """Newton iterations from ``start`` (dof,) towards ``y = target`` (target_dim,), articulatory
+    units within ``lower`` and ``upper``; the posture after each iteration goes to ``path``
+    (max_iterations, dof), and the count is returned. The loop stops when the error
+    ``|y* - c(x)|`` is within ``tolerance`` or when no step of the line search reduces it (the
+    posture would not move).
+    """
+    dof, m = start.shape[0], target.shape[0]
+    x, candidate, dx, pull = start.copy(), np.empty(dof), np.empty(dof), np.empty(dof)
+    free, rows, Ut, gains = np.empty(dof, dtype=np.bool_), np.empty((m, dof)), np.empty((m, m)), np.empty(m)
+    y, J, r = np.empty(m), np.empty((m, dof)), np.empty(m)  # at x
+    y_try, J_try, r_try = np.empty(m), np.empty((m, dof)), np.empty(m)  # at the candidate
+    poses, units = scratch(k)
+    fk_jacobian(k, x, y, J, poses, units)
+    error = residual(target, y, r)
+    count = 0
+    use_pull = nullspace_gain != 0.0
+    for _ in range(max_iterations):
+        if error <= tolerance:
+            break
+        if use_pull:
+            for i in range(dof):
+                pull[i] = nullspace_gain * (start[i] - x[i])
+        clamped_step(J, r, pull, use_pull, x, lower, upper, damping, free, rows, Ut, gains, dx)
+        t, accepted = 1.0, False
+        for _ in range(LINE_SEARCH_HALVINGS):
+            for i in range(dof):
+                candidate[i] = min(max(x[i] + t * dx[i], lower[i]), upper[i])
+            fk_jacobian(k, candidate, y_try, J_try, poses, units)
+            error_try = residual(target, y_try, r_try)
+            if error_try <= error:
+                accepted = True
+                break
+            t *= 0.5
+        moved = False
+        for i in range(dof):
+            moved |= candidate[i] != x[i]
+        if not accepted or not moved:
+            break  # no step reduces the error: a local minimum or a clamped, unreachable target
+        x[:], r[:], J[:, :], error = candidate, r_try, J_try, error_try
+        path[count] = x
+        count += 1
+    return count

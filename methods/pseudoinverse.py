@@ -14,9 +14,13 @@ task's optimality criteria at their scheduled gains. Bounds are kept by clamping
 would push past its bound is fixed there and the step is recomputed without it. A backtracking
 line search halves the step until the error does not grow.
 
-In the common case (a plant that declares compiled kinematics, as the paper's planar arms do,
-every component ``eq``, identity ``Gamma``, no hard constraints or criteria) the iterations run
-compiled by Numba (:mod:`methods.newton`).
+Two paths compute the same iterations, and :meth:`Pseudoinverse._solve_step` alone picks one:
+in the common case (a plant that declares compiled kinematics, as the paper's planar arms do,
+every component ``eq``, identity ``Gamma``, no hard constraints or criteria) they run compiled by
+Numba (:func:`methods.newton.solve_step`); otherwise :meth:`Pseudoinverse._iterate` runs them in
+Python on the rows of :func:`workbench.residuals.step_rows`. They differ by the kinematics'
+rounding only (1e-15): ``tests/test_fast_paths.py`` holds them to the same iterations, every
+iterate within 1e-9, on reachable, edge and unreachable targets.
 
 The per-step problem has no memory of the steps after it, so the trajectory is smooth only as far
 as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest one.
@@ -24,24 +28,19 @@ as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest 
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal, NamedTuple
+from typing import Literal
 
 import numpy as np
 
 from methods import newton
-from workbench.constraints import StepConstraint, TargetConstraint
+from workbench.constraints import StepConstraint
 from workbench.method import Method, Solution
 from workbench.plants import capabilities
 from workbench.registry import register
 from workbench.residuals import EqualityRows, StepRows, step_rows
 from workbench.stepwise import solve_stepwise, start_posture
-from workbench.task import Sequence, Task
-
-if TYPE_CHECKING:
-    from robots import Robot
+from workbench.task import Task
 
 
 @dataclass(frozen=True)
@@ -121,19 +120,16 @@ class Pseudoinverse(Method):
 
     def _solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray] | np.ndarray:
         """Newton iterations for one step from ``x_prev``: the postures after each iteration
-        (``[x_prev]`` if there are none).
-
-        In the common case (:func:`workbench.residuals.step_rows` gives equality rows, the task
-        has no optimality criteria, and the plant declares compiled kinematics) the iterations
-        run compiled (:func:`methods.newton.solve_step`); otherwise :meth:`_iterate` runs them here.
-        """
+        (``[x_prev]`` if there are none), compiled where the step's rows are
+        :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria and the
+        plant declares compiled kinematics, else in Python (:meth:`_iterate`)."""
         rows = step_rows(task, step)
         compiled = capabilities(task.plant).compiled
         if not (isinstance(rows, EqualityRows) and not task.criteria and compiled is not None):
             return self._iterate(task, rows, x_prev) or [x_prev.copy()]
         p = self.params
-        path, errors = np.empty((p.max_iterations, x_prev.shape[0])), np.empty(p.max_iterations)
-        count, _ = newton.solve_step(
+        path = np.empty((p.max_iterations, x_prev.shape[0]))
+        count = newton.solve_step(
             compiled,
             rows.target,
             x_prev,
@@ -143,9 +139,7 @@ class Pseudoinverse(Method):
             p.tolerance,
             p.damping,
             p.nullspace_gain,
-            p.max_iterations,
             path,
-            errors,
         )
         return path[:count] if count else x_prev[None]
 
@@ -226,92 +220,3 @@ class Pseudoinverse(Method):
                 return candidate
             t *= 0.5
         return x
-
-
-class BatchSolution(NamedTuple):
-    """What :func:`solve_batch` returns.
-
-    Attributes:
-        x: The postures (N, dof), within the bounds.
-        error: Each target's remaining error ``|y* - c(x)|`` (N,), workspace units.
-        iterations: Newton iterations each target took (N,).
-    """
-
-    x: np.ndarray
-    error: np.ndarray
-    iterations: np.ndarray
-
-
-STALL_ITERATIONS = 3
-""":func:`solve_batch` stops a row whose error has not decreased over this many iterations: at a
-clamped local minimum a row can keep moving by rounding (1e-16) with the same error, where it
-would otherwise spend every remaining iteration."""
-
-
-ROWS_PER_THREAD = 5000
-""":func:`solve_batch` gives each thread at least this many rows (fewer rows: fewer threads)."""
-
-
-def solve_batch(
-    robot: Robot,
-    targets: np.ndarray,
-    x0: np.ndarray | None = None,
-    params: PseudoinverseParams | None = None,
-    threads: int | None = None,
-) -> BatchSolution:
-    """The per-step Newton iterations of :class:`Pseudoinverse` for N equality targets at once.
-
-    Each target ``y*`` (a row of ``targets``, (N, target_dim), every component ``eq``, identity
-    ``Gamma``) is solved from its row of ``x0`` (N, dof; default the centre of the bounds) as
-    :meth:`Pseudoinverse._solve_step` solves one step: the same clamped pseudoinverse (or damped)
-    step, null-space pull to the start, bounds and backtracking line search. The rows of a robot
-    with compiled kinematics run in one compiled loop (:func:`methods.newton.solve_many`), each as the single method's
-    compiled iterations, and a row also stops after :data:`STALL_ITERATIONS` iterations without a
-    decrease of its error; other robots' rows are solved one by one by the method.
-    ``params.start`` is not used (``x0`` is the start).
-
-    The compiled loop releases the GIL: ``threads`` (default: the cores this process may use, at
-    least :data:`ROWS_PER_THREAD` rows each) solve consecutive blocks of rows at once. A row's
-    result does not depend on its block, so the solution is the same for every ``threads``.
-    """
-    p = params or PseudoinverseParams()
-    targets = np.asarray(targets, dtype=float)
-    if targets.ndim != 2 or targets.shape[1] != robot.target_dim or not np.all(np.isfinite(targets)):
-        raise ValueError(f"targets must be a finite (N, {robot.target_dim}) array, got shape {targets.shape}")
-    lower, upper = robot.lower, robot.upper
-    start = np.zeros((len(targets), robot.dof)) if x0 is None else np.array(x0, dtype=float)
-    if start.shape != (len(targets), robot.dof):
-        raise ValueError(f"x0 must have shape ({len(targets)}, {robot.dof}), got {start.shape}")
-    start = np.clip(start, lower, upper)
-    compiled = capabilities(robot).compiled
-    if compiled is not None:
-        if threads is None:
-            threads = min(len(os.sched_getaffinity(0)), len(targets) // ROWS_PER_THREAD)
-        ends = np.linspace(0, len(targets), max(1, threads) + 1).astype(int)
-
-        def block(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            return newton.solve_many(
-                compiled,
-                targets[a:b],
-                start[a:b],
-                lower,
-                upper,
-                p.max_iterations,
-                p.tolerance,
-                p.damping,
-                p.nullspace_gain,
-                STALL_ITERATIONS,
-            )
-
-        with ThreadPoolExecutor(len(ends) - 1) as pool:
-            blocks = list(pool.map(block, ends[:-1], ends[1:]))
-        return BatchSolution(*(np.concatenate(parts) for parts in zip(*blocks)))
-    method = Pseudoinverse(p)
-    x, error, iterations = start.copy(), np.empty(len(targets)), np.zeros(len(targets), dtype=int)
-    for n, target in enumerate(targets):
-        step = TargetConstraint.build(target)
-        task = Task("target", robot, (Sequence("s", (step,)),))
-        path = method._iterate(task, step_rows(task, step), start[n])
-        x[n], iterations[n] = path[-1] if path else start[n], len(path)
-        error[n] = np.linalg.norm(target - robot.fk(x[n]))
-    return BatchSolution(x, error, iterations)

@@ -1,21 +1,15 @@
-"""The fast paths held to the implementations they stand in for: the robots' closed-form
-batched kinematics to Pinocchio, the batched pseudoinverse to the per-step method, the per-step
-method's equality rows to the general rows, and the per-step history to its definition."""
+"""The fast paths held to the general paths they stand in for: the robots' closed-form kinematics
+(batched NumPy, compiled Numba) to Pinocchio, the per-step methods' equality rows to the general
+rows, the pseudoinverse's compiled iterations to its Python ones, and the per-step history to its
+definition. (Every declared capability is also held to the plant protocol in ``test_plants.py``.)"""
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from methods.newton import free_step
-from methods.pseudoinverse import (
-    BatchSolution,
-    Pseudoinverse,
-    PseudoinverseParams,
-    solve_batch,
-)
+from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams
 from robots.compiled import fk_jacobian, scratch
 from workbench import load_task
 from workbench.constraints import TargetConstraint
@@ -37,14 +31,6 @@ def test_batch_kinematics_equal_pinocchio(task_name):
     np.testing.assert_allclose(robot.batch_fk(x[7]), robot.fk(x[7]), rtol=0, atol=1e-12)
 
 
-def test_batch_kinematics_do_not_depend_on_the_batch():
-    robot = load_task("two-arm").plant
-    x = np.random.default_rng(1).uniform(-1, 1, (50, robot.dof))
-    whole = robot.batch_fk(x)
-    for n in (0, 13, 49):
-        np.testing.assert_array_equal(robot.batch_fk(x[n : n + 1])[0], whole[n])
-
-
 @pytest.mark.parametrize("task_name", PLANTS)
 def test_compiled_kinematics_equal_pinocchio(task_name):
     """:func:`robots.compiled.fk_jacobian` against Pinocchio, at random postures and within 1e-3
@@ -62,63 +48,6 @@ def test_compiled_kinematics_equal_pinocchio(task_name):
     np.testing.assert_allclose(y, robot.fk(x), rtol=0, atol=1e-14)
     np.testing.assert_allclose(J[1:], robot.jacobian(x[1:]), rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(J[0], robot.jacobian(x[0]), rtol=1e-9)  # dq/dx ~ 7e5 at the bound
-
-
-@pytest.mark.parametrize(
-    "params",
-    [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3), PseudoinverseParams(damping=0.01)],
-    ids=["plain", "nullspace", "damped"],
-)
-def test_solve_batch_equals_the_per_step_method(params):
-    """The same compiled iterations: equal bit for bit wherever the batch's stall rule did not
-    stop a row early (it does only at a clamped minimum, where the error no longer falls)."""
-    robot = load_task("cyclic-square").plant
-    rng = np.random.default_rng(2)
-    targets = robot.fk(rng.uniform(-1, 1, (60, robot.dof)))
-    batch = solve_batch(robot, targets, params=params)
-    method = Pseudoinverse(params)
-    stalled = 0
-    for target, x, error, iterations in zip(targets, batch.x, batch.error, batch.iterations):
-        task = Task("one", robot, (Sequence("s", (TargetConstraint.build(target),)),))
-        single = method._solve_step(task, task.sequences[0].steps[0], np.zeros(robot.dof))
-        if len(single) == iterations or error <= params.tolerance:
-            np.testing.assert_array_equal(x, single[-1])
-        else:
-            stalled += 1
-            np.testing.assert_array_equal(x, single[iterations - 1])
-        assert error == pytest.approx(np.linalg.norm(target - robot.fk(x)), abs=1e-14)
-    assert stalled <= 3 and np.all(np.abs(batch.x) <= 1.0)
-
-
-def test_solve_batch_without_compiled_kinematics_solves_each_target_by_the_method(monkeypatch):
-    """A robot without the closed form (not planar) is solved target by target in Python: the
-    same postures, to the rounding that parts the two kinematics, on the targets it solves."""
-    robot = load_task("cyclic-square").plant
-    targets = robot.fk(np.random.default_rng(8).uniform(-1, 1, (20, robot.dof)))
-    compiled = solve_batch(robot, targets)
-    monkeypatch.setattr(robot, "capabilities", replace(robot.capabilities, compiled=None))
-    python = solve_batch(robot, targets)
-    solved = (compiled.error <= 1e-9) & (python.error <= 1e-9)
-    assert solved.sum() >= 18
-    np.testing.assert_allclose(python.x[solved], compiled.x[solved], rtol=0, atol=1e-9)
-    np.testing.assert_array_equal(python.iterations[solved], compiled.iterations[solved])
-
-
-def test_solve_batch_from_given_starts_and_damped():
-    robot = load_task("two-arm").plant
-    rng = np.random.default_rng(3)
-    targets = robot.fk(rng.uniform(-1, 1, (20, robot.dof)))
-    x0 = rng.uniform(-1, 1, (20, robot.dof))
-    found = solve_batch(robot, targets, x0, PseudoinverseParams(damping=0.01, max_iterations=300))
-    assert np.median(found.error) < 1e-9 and np.all(np.abs(found.x) <= 1.0)
-
-
-def test_solve_batch_refuses_bad_input():
-    robot = load_task("cyclic-square").plant
-    with pytest.raises(ValueError, match="targets must be a finite"):
-        solve_batch(robot, np.zeros((3, 4)))
-    with pytest.raises(ValueError, match="x0 must have shape"):
-        solve_batch(robot, np.zeros((3, 2)), np.zeros((2, 6)))
 
 
 def one_step(robot, target) -> Task:
@@ -269,14 +198,3 @@ def test_compiled_step_equals_numpy_pinv(m, damping):
                 assert np.all(out[~free] == 0.0)
                 checked += 1
     assert checked == 400
-
-
-def test_solve_batch_is_the_same_on_any_number_of_threads():
-    robot = load_task("two-arm").plant
-    rng = np.random.default_rng(10)
-    targets = robot.fk(rng.uniform(-1, 1, (301, robot.dof)))
-    one = solve_batch(robot, targets, threads=1)
-    for threads in (2, 3):
-        other = solve_batch(robot, targets, threads=threads)
-        for field in BatchSolution._fields:
-            np.testing.assert_array_equal(getattr(other, field), getattr(one, field))
