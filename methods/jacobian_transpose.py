@@ -46,6 +46,7 @@ import numpy as np
 
 from workbench.constraints import StepConstraint
 from workbench.method import Method, Solution
+from workbench.parameters import check_stepwise
 from workbench.registry import register
 from workbench.residuals import StepRows, step_rows
 from workbench.stepwise import solve_stepwise
@@ -80,12 +81,7 @@ class JacobianTransposeParams:
             raise ValueError(f"alpha must be a finite number > 0, got {self.alpha}")
         if self.step_rule not in ("armijo", "fixed"):
             raise ValueError(f"step_rule must be 'armijo' or 'fixed', got {self.step_rule!r}")
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        if not self.tolerance > 0:
-            raise ValueError(f"tolerance must be > 0, got {self.tolerance}")
-        if self.start not in ("center", "random"):
-            raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
+        check_stepwise(self)
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,7 @@ import numpy as np
 from methods import newton
 from workbench.constraints import StepConstraint
 from workbench.method import Method, Solution
+from workbench.parameters import check_stepwise
 from workbench.plants import capabilities
 from workbench.registry import register
 from workbench.residuals import EqualityRows, StepRows, step_rows
@@ -63,16 +64,11 @@ class PseudoinverseParams:
     start: Literal["center", "random"] = "center"
 
     def __post_init__(self) -> None:
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        if not self.tolerance > 0:
-            raise ValueError(f"tolerance must be > 0, got {self.tolerance}")
+        check_stepwise(self)
         if not self.damping >= 0:
             raise ValueError(f"damping must be >= 0, got {self.damping}")
         if not 0 <= self.nullspace_gain <= 1:
             raise ValueError(f"nullspace_gain must be in [0, 1], got {self.nullspace_gain}")
-        if self.start not in ("center", "random"):
-            raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
 
 
 WELL_CONDITIONED = 1e-6

@@ -16,6 +16,7 @@ written as ``--set KEY=VALUE`` takes them (:func:`workbench.registry.make_params
 :func:`number_problem` is the one range check every parameter value passes, whatever its method:
 a float is finite (``nan``, ``inf`` and overflows such as ``1e400`` are refused), an integer lies
 within :data:`MAX_INTEGER`, and so does every number inside a list or dict value.
+:func:`check_stepwise` checks the parameters the per-step methods share.
 """
 
 from __future__ import annotations
@@ -165,6 +166,19 @@ def number_problem(value: Any, where: str, text: str | None = None) -> str:
     else:
         return ""
     return next((problem for problem in (number_problem(item, name) for name, item in items) if problem), "")
+
+
+def check_stepwise(params: Any) -> None:
+    """``ValueError`` unless the parameters that the per-step methods share (``pseudoinverse``,
+    ``jacobian-transpose``, ``pink``) are in range: ``max_iterations`` >= 1, ``tolerance`` > 0
+    (workspace units), ``start`` ``center`` or ``random``. A method's ``__post_init__`` calls it
+    before checking its own."""
+    if params.max_iterations < 1:
+        raise ValueError(f"max_iterations must be >= 1, got {params.max_iterations}")
+    if not params.tolerance > 0:
+        raise ValueError(f"tolerance must be > 0, got {params.tolerance}")
+    if params.start not in ("center", "random"):
+        raise ValueError(f"start must be 'center' or 'random', got {params.start!r}")
 
 
 def _shown(value: numbers.Integral) -> str:

@@ -21,6 +21,7 @@ import numpy as np
 
 from methods.peers import Unsupported, check_task, frame_targets, pinocchio_only, position
 from workbench.method import Method, Solution
+from workbench.parameters import check_stepwise
 from workbench.registry import register
 from workbench.residuals import step_error
 from workbench.stepwise import solve_stepwise
@@ -52,18 +53,13 @@ class PinkParams:
     start: Literal["center", "random"] = "center"
 
     def __post_init__(self) -> None:
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        if not self.tolerance > 0:
-            raise ValueError(f"tolerance must be > 0, got {self.tolerance}")
+        check_stepwise(self)
         if not self.dt > 0:
             raise ValueError(f"dt must be > 0, got {self.dt}")
         if not self.damping >= 0:
             raise ValueError(f"damping must be >= 0, got {self.damping}")
         if not 0 < self.limit_gain <= 1:
             raise ValueError(f"limit_gain must be in (0, 1], got {self.limit_gain}")
-        if self.start not in ("center", "random"):
-            raise ValueError(f"start must be 'center' or 'random', got {self.start!r}")
 
 
 @register("pink")
