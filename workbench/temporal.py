@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from workbench.plants import capabilities
+
 if TYPE_CHECKING:
     from workbench.task import Task
 
@@ -53,7 +55,7 @@ def domain(task: Task, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         return x, None
     flat = x.reshape(-1, x.shape[-1])
     d = task.plant.to_joint(flat).reshape(x.shape)
-    articulation = getattr(task.plant, "articulation", None)
+    articulation = capabilities(task.plant).articulation
     return d, None if articulation is None else articulation.dq_dx(flat).reshape(x.shape)
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from methods.sequential_network.functional import logistic_layer
-from workbench.plants import Plant
+from workbench.plants import Plant, capabilities
 
 TARGET_MARGIN = 0.1
 """Fraction of the identification data's range added on each side to place the target units'
@@ -147,10 +147,10 @@ class Identification:
 
 
 def plant_fk(plant: Plant) -> Callable[[np.ndarray], np.ndarray]:
-    """The plant's ``y = c(x)`` for a batch (N, dof): a Robot's closed-form vectorised
+    """The plant's ``y = c(x)`` for a batch (N, dof): its declared vectorised
     ``batch_fk`` (equal to its Pinocchio ``fk`` to 1e-15, each row independent of the batch),
     or the plant's ``fk``."""
-    return getattr(plant, "batch_fk", plant.fk)
+    return capabilities(plant).batch_fk or plant.fk
 
 
 def sample_articulatory(plant: Plant, generator: torch.Generator, n: int) -> torch.Tensor:
