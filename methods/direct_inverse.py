@@ -66,7 +66,7 @@ import numpy as np
 
 from workbench.constraints import ButtonConstraint, StepConstraint
 from workbench.history import HistoryRecord, Recording, recording
-from workbench.method import KnownFailure, Method, Solution
+from workbench.method import KnownFailure, Method, Solution, replayed
 from workbench.registry import register
 from workbench.task import Task
 
@@ -372,6 +372,10 @@ class DirectInverse(Method):
     def setup(self, task: Task) -> None:
         """Import Torch (a process's first import takes seconds)."""
         import torch  # noqa: F401
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """A feedforward map of the targets, asked again: every performance is the first (:func:`replayed`)."""
+        return replayed(task, solutions)
 
     def solve(self, task: Task, seed: int) -> Solution:
         clock = recording()

@@ -40,7 +40,7 @@ from workbench.parameters import check_stepwise
 from workbench.plants import capabilities
 from workbench.registry import register
 from workbench.residuals import EqualityRows, StepRows, step_rows
-from workbench.stepwise import solve_stepwise, start_posture
+from workbench.stepwise import repeat_stepwise, solve_stepwise, start_posture
 from workbench.task import Task
 
 
@@ -113,6 +113,10 @@ class Pseudoinverse(Method):
 
     def solve(self, task: Task, seed: int) -> Solution:
         return solve_stepwise(task, seed, self.params.start, self._solve_step)
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`)."""
+        return [repeat_stepwise(task, solution, cycles, self._solve_step) for solution in solutions]
 
     def _solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray] | np.ndarray:
         """Newton iterations for one step from ``x_prev``: the postures after each iteration

@@ -83,7 +83,7 @@ import numpy as np
 
 from workbench.constraints import ButtonConstraint
 from workbench.history import HistoryRecord, Recording, recording
-from workbench.method import Method, Solution
+from workbench.method import Method, Solution, replayed
 from workbench.plants import Plant, capabilities
 from workbench.registry import register
 from workbench.task import Task
@@ -509,6 +509,10 @@ class Trajopt(Method):
             problem(task, self.params.solver, self._options())
         except RuntimeError:
             return
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """A plan, replayed: every performance is the first (:func:`replayed`)."""
+        return replayed(task, solutions)
 
     def solve(self, task: Task, seed: int, initial: list[np.ndarray] | None = None) -> Solution:
         """Solve ``task`` from ``starts`` random trajectories (and ``initial``, if given); the

@@ -3,6 +3,7 @@ doubled by kills, concurrent runs or Ctrl-C."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -17,11 +18,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.csv_tables import CHECKSUM, parse_table
+from workbench.csv_tables import CHECKSUM, csv_text, parse_table
 from workbench.errors import WorkbenchError
 from workbench.registry import load_plugin
 from workbench.results_io import (
+    ADDED_IN_3,
     DATABASE,
+    FORMAT,
     KEY,
     TABLES,
     CellOutput,
@@ -204,17 +207,61 @@ def test_damaged_exports_beside_a_sound_store_are_rewritten_from_it(reference, t
     assert_same_rows(folder, reference)
 
 
-def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(reference, tmp_path, capsys):
-    folder = csv_copy(reference, tmp_path / "copy")
-    for name in NAMES:  # the layout before the store: no checksum, no record numbers, no row counts
+def before_the_store(folder: Path) -> Path:
+    """``folder``'s CSV files rewritten in the layout before the store: no checksums, record
+    numbers, row counts or continuity columns."""
+    for name in NAMES:
         frame = pd.read_csv(folder / name, dtype=str, keep_default_na=False)
-        frame = frame.drop(columns=[CHECKSUM, "record", "history_rows", "trajectory_rows"], errors="ignore")
-        frame.to_csv(folder / name, index=False, lineterminator="\n")
+        dropped = [CHECKSUM, "record", "history_rows", "trajectory_rows", *ADDED_IN_3]
+        frame.drop(columns=dropped, errors="ignore").to_csv(folder / name, index=False, lineterminator="\n")
+    return folder
+
+
+def assert_same_rows_but_continuity(folder: Path, reference: Path) -> None:
+    """The rows of ``folder`` are those of ``reference``, with the continuity columns (added in
+    layout 3) NaN: what a folder of an earlier version holds after it is read."""
+    results = read_table(folder, "results.csv")
+    assert results[list(ADDED_IN_3)].isna().all().all()
+    expected = read_table(reference, "results.csv").drop(columns=list(ADDED_IN_3))
+    pd.testing.assert_frame_equal(results.drop(columns=list(ADDED_IN_3)), expected)
+    for name in ("histories.csv", "trajectories.csv"):
+        pd.testing.assert_frame_equal(comparable(folder)[name], comparable(reference)[name], obj=name)
+
+
+def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(reference, tmp_path, capsys):
+    folder = before_the_store(csv_copy(reference, tmp_path / "copy"))
     store = ResultStore(folder)
     assert len(store.done) == 12
     store.finish()
     assert "without checksums" in capsys.readouterr().err
-    assert_same_rows(folder, reference)
+    assert_same_rows_but_continuity(folder, reference)
+
+
+def test_a_layout_2_folder_is_read_with_the_continuity_columns_nan(reference, tmp_path, capsys):
+    """A store of layout 2 is upgraded in place; layout 2's checked CSVs (no store) are read."""
+    upgraded = tmp_path / "store"
+    shutil.copytree(reference, upgraded)
+    with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
+        columns = TABLES["results"][0]
+        kept = ", ".join(f'"{c}"' for c in columns if c not in ADDED_IN_3)
+        connection.executescript(
+            f"CREATE TABLE old AS SELECT {kept} FROM results; DROP TABLE results; ALTER TABLE old RENAME TO results;"
+            "PRAGMA user_version = 2;"
+        )
+    ResultStore(upgraded).finish()
+    assert "earlier version" in capsys.readouterr().err
+    assert_same_rows_but_continuity(upgraded, reference)
+    with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
+        assert connection.execute("PRAGMA user_version").fetchone()[0] == FORMAT
+
+    rebuilt = csv_copy(reference, tmp_path / "csv")
+    frame = pd.read_csv(rebuilt / "results.csv", dtype=str, keep_default_na=False)
+    frame = frame.drop(columns=[*ADDED_IN_3, CHECKSUM])
+    fields = frame.columns.tolist()
+    rows = frame.to_numpy().tolist()
+    (rebuilt / "results.csv").write_text(csv_text(fields, rows))  # layout 2, checksums and all
+    ResultStore(rebuilt).finish()
+    assert_same_rows_but_continuity(rebuilt, reference)
 
 
 def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, tmp_path):
@@ -549,11 +596,7 @@ def test_a_message_of_many_lines_and_a_lone_surrogate_survive_a_rebuild(tmp_path
 
 
 def test_an_earlier_versions_doubled_history_line_is_quarantined(reference, tmp_path, capsys):
-    folder = csv_copy(reference, tmp_path / "copy")
-    for name in NAMES:
-        frame = pd.read_csv(folder / name, dtype=str, keep_default_na=False)
-        frame = frame.drop(columns=[CHECKSUM, "record", "history_rows", "trajectory_rows"], errors="ignore")
-        frame.to_csv(folder / name, index=False, lineterminator="\n")
+    folder = before_the_store(csv_copy(reference, tmp_path / "copy"))
     lines = (folder / "histories.csv").read_bytes().split(b"\n")
     (folder / "histories.csv").write_bytes(b"\n".join([*lines[:3], lines[2], *lines[3:]]))
     assert len(cells_of(folder)) == 12

@@ -120,6 +120,19 @@ class Method(abc.ABC):
         computation (and set ``batched = True``) when solving seeds together is cheaper."""
         return [self.solve(task, seed) for seed in seeds]
 
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]] | None:
+        """How the method performs each cyclic sequence again and again, for the workbench's
+        ``drift``: per solution of the last :meth:`solve` or :meth:`solve_many` on ``task`` (in
+        order), per sequence, the postures (n_steps, dof) of its ``cycles``-th performance, each
+        performance continuing from where the one before ended (``None`` for a sequence that is
+        not cyclic). Called after the solve, off its clock.
+
+        The default, ``None``, says the method cannot repeat (``drift`` is NaN). A per-step
+        method repeats its step loop (:func:`workbench.stepwise.repeat_stepwise`), a recurrent
+        network runs on, and a method whose answer does not depend on what it did before (a
+        plan, a feedforward map) gives its solution back (:func:`replayed`)."""
+        return None
+
     def param_dict(self) -> dict[str, Any]:
         """The parameters as a plain dict (for result rows)."""
         return dataclasses.asdict(self.params)
@@ -127,3 +140,9 @@ class Method(abc.ABC):
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.param_dict().items())
         return f"{type(self).__name__}({args})"
+
+
+def replayed(task: Task, solutions: list[Solution]) -> list[list[np.ndarray | None]]:
+    """:meth:`Method.repeat` of a method whose every performance of a sequence is its first (a
+    plan replayed, a feedforward map of the targets): each cyclic sequence's postures as solved."""
+    return [[x if s.cyclic else None for x, s in zip(solution.x, task.sequences)] for solution in solutions]

@@ -10,6 +10,13 @@ The result columns (docs/methods.md, "Result columns"):
   the closing step included for cyclic sequences, summed over sequences, whatever the task's own
   ``Lambda``, so that methods and tasks compare. ``smoothness_joint``: the same in joint
   coordinates ``q``.
+- Continuity: ``max_step``, the largest articulatory step ``|x_i - x_{i-1}|`` (articulatory
+  units); ``path_length_joint``, ``sum_i |q_i - q_{i-1}|`` in joint coordinates (radians, and
+  workspace units for prismatic joints); both with the closing step of cyclic sequences.
+  ``drift``, for tasks with a cyclic sequence: the largest articulatory distance between a step's
+  posture in the first performance and in the :data:`REPEATS`-th, each performance continuing
+  from where the one before ended (the non-repeatability of per-step control); NaN where the
+  method cannot repeat (:meth:`workbench.method.Method.repeat`).
 - ``objective``: the task's own temporal constraint (``Lambda``, ``G``, domain, closing step,
   canonical-posture term) plus its optimality criteria at their initial gains: what eq. (12)
   asks to minimise among the trajectories that meet the constraints.
@@ -29,6 +36,10 @@ from workbench.task import Sequence, Task
 
 BOUNDS_SLACK = 1e-9  # articulatory units a posture may leave its bounds by (round-off)
 
+REPEATS = 10
+"""The performance of a cyclic sequence that ``drift`` compares with the first: the 10th, each
+continuing from where the one before ended (:meth:`workbench.method.Method.repeat`)."""
+
 
 def sequence_smoothness(x: np.ndarray, sequence: Sequence) -> np.ndarray:
     """``1/2 sum_i |x_i - x_{i-1}|^2`` of one sequence performed as ``x`` (n, dof), or of each
@@ -40,6 +51,29 @@ def sequence_smoothness(x: np.ndarray, sequence: Sequence) -> np.ndarray:
 def smoothness(xs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
     """``1/2 sum |x_i - x_{i-1}|^2`` over all sequences (identity weighting, closing steps)."""
     return float(sum(sequence_smoothness(np.asarray(x, dtype=float), s) for x, s in zip(xs, sequences)))
+
+
+def max_step(xs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
+    """The largest articulatory step ``max_i |x_i - x_{i-1}|`` over every sequence (the closing
+    step of a cyclic one included), articulatory units; 0 for sequences of one step."""
+    return float(max((temporal.step_lengths(x, s.cyclic).max(initial=0.0) for x, s in zip(xs, sequences)), default=0.0))
+
+
+def path_length(qs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
+    """``sum_i |q_i - q_{i-1}|`` over every sequence (closing steps of cyclic ones included) for
+    the trajectories ``qs``: the joint-space path length for joint coordinates (radians, and
+    workspace units for prismatic joints, in one Euclidean norm per step)."""
+    return float(sum(temporal.step_lengths(q, s.cyclic).sum() for q, s in zip(qs, sequences)))
+
+
+def drift(task: Task, xs: list[np.ndarray], repeated: list[np.ndarray | None] | None) -> float:
+    """How far a cyclic sequence's :data:`REPEATS`-th performance lies from its first:
+    ``max_i |x_i^(k) - x_i^(1)|`` over the steps of every cyclic sequence, articulatory units; NaN
+    when the task has no cyclic sequence or the method gave no repetition (``repeated`` None)."""
+    cyclic = [j for j, s in enumerate(task.sequences) if s.cyclic]
+    if not cyclic or repeated is None:
+        return float("nan")
+    return float(max(np.linalg.norm(np.asarray(repeated[j], dtype=float) - xs[j], axis=-1).max() for j in cyclic))
 
 
 def sequence_cost(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
@@ -97,6 +131,9 @@ class Metrics:
     rms_error: float
     smoothness: float
     smoothness_joint: float
+    max_step: float
+    path_length_joint: float
+    drift: float
     objective: float
     iterations: int
     iterations_to_tol: float
@@ -284,12 +321,15 @@ def evaluate_history(task: Task, history: list[HistoryRecord], share: int = 1) -
 def failed_metrics(message: str, iterations: int = 0) -> Metrics:
     """The metrics of a solution that is not there (the method failed or raised)."""
     nan = float("nan")
-    return Metrics("failed", False, nan, nan, nan, nan, nan, iterations, nan, nan, message)
+    return Metrics("failed", False, nan, nan, nan, nan, nan, nan, nan, nan, iterations, nan, nan, message)
 
 
-def judge(task: Task, solution: Solution, share: int = 1) -> tuple[Metrics, EvaluatedHistory | None]:
+def judge(
+    task: Task, solution: Solution, share: int = 1, repeated: list[np.ndarray | None] | None = None
+) -> tuple[Metrics, EvaluatedHistory | None]:
     """Judge ``solution`` on ``task``: the row's metrics and the evaluated history (its seconds
-    shared by ``share`` seeds of one batch, :func:`evaluate_history`).
+    shared by ``share`` seeds of one batch, :func:`evaluate_history`). ``repeated`` is the method's
+    :data:`REPEATS`-th performance of each cyclic sequence (:meth:`Method.repeat`), for ``drift``.
 
     The status is ``failed`` if the method said so, or if what it returned breaks its contract
     (:data:`BREACH`: fields of the wrong type, a trajectory or history record of the wrong shape,
@@ -311,6 +351,7 @@ def judge(task: Task, solution: Solution, share: int = 1) -> tuple[Metrics, Eval
     if problem:
         return failed_metrics(f"{BREACH}: {problem}", iterations), None
     xs = [np.asarray(x, dtype=float) for x in solution.x]
+    joint = [task.plant.to_joint(x) for x in xs]
     worst, smooth, cost, steps = _per_sequence(task, [xs])
     errors = np.concatenate([each[0] for each in steps])
     max_error = float(worst.max())
@@ -324,7 +365,10 @@ def judge(task: Task, solution: Solution, share: int = 1) -> tuple[Metrics, Eval
         max_error=max_error,
         rms_error=float(np.sqrt(np.mean(errors**2))),
         smoothness=float(smooth.sum(axis=1)[0]),
-        smoothness_joint=smoothness([task.plant.to_joint(x) for x in xs], task.sequences),
+        smoothness_joint=smoothness(joint, task.sequences),
+        max_step=max_step(xs, task.sequences),
+        path_length_joint=path_length(joint, task.sequences),
+        drift=drift(task, xs, repeated),
         objective=float(cost.sum(axis=1)[0]),
         iterations=iterations,
         iterations_to_tol=float(history.iteration[first]) if first is not None else float("nan"),

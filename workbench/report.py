@@ -170,6 +170,20 @@ def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def continuity_table(rows: pd.DataFrame) -> str:
+    """The Markdown table of one task's continuity columns: per method label, the medians (with
+    their bootstrap intervals) over the rows that ran."""
+    lines = [
+        "| method | largest step | joint path length | drift after 10 cycles |",
+        "|---|---:|---:|---:|",
+    ]
+    for label, group in rows.groupby("label", sort=False):
+        ran = group[group["status"] != "failed"]
+        cells = [_format(bootstrap_median(ran[column]), "g") for column in ("max_step", "path_length_joint", "drift")]
+        lines.append(f"| {label} | {' | '.join(cells)} |")
+    return "\n".join(lines)
+
+
 TASK_TEXT = (
     "Per task and method: how many rows (seeds) are satisfied, of how many; then the median over seeds "
     "with a 95% bootstrap interval of the median in brackets (none where it is too narrow to print) of "
@@ -183,7 +197,13 @@ TASK_TEXT = (
     "each method's one-time setup of a process (imports, compilation, cached symbolic builds), given in "
     "the last table; a batched method's seeds (the learner's, learned together) share one batch's time, "
     "given as the batch's seconds. A method that declares a known failure on a task is marked so, with "
-    "its reason below the table."
+    "its reason below the table. A second table gives the continuity of the trajectories (the rows that "
+    "ran, satisfied or not): the largest articulatory step between consecutive postures, the joint-space "
+    "path length (radians, and workspace units for prismatic joints), both with the closing step of cyclic "
+    "sequences, and for cyclic tasks the drift: the largest articulatory distance between a posture of "
+    "the first performance and of the 10th, each performance continuing from the last (the "
+    "non-repeatability of per-step control); a plan (trajopt) and a feedforward map (direct-inverse) are "
+    "replayed unchanged, so 0; – where the method cannot repeat or the task has no cyclic sequence."
 )
 
 
@@ -195,6 +215,7 @@ def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str
         else "none (no reference is stated and no row is satisfied)"
     )
     parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.", "", task_table(rows, best)]
+    parts += ["", continuity_table(rows)]
     declared = rows[rows["known_failure"] != ""].drop_duplicates("label")
     if len(declared):
         parts += ["", "Known failures (declared by the method):", ""]

@@ -87,8 +87,12 @@ TEXT_COLUMNS = ("message", "known_failure")
 DATABASE = "results.sqlite"
 LOCK = ".lock"
 RUNS = "runs.jsonl"
-FORMAT = 2
+FORMAT = 3
 """The store's layout version (``PRAGMA user_version``)."""
+ADDED_IN_3 = ("max_step", "path_length_joint", "drift")
+"""Result columns added in layout 3 (the continuity metrics). A layout-2 store is upgraded in place
+(:func:`_upgrade`) and a layout-2 ``results.csv`` read (:func:`_parse`) with them NaN: its rows were
+measured before they existed, and ``--fresh`` measures them."""
 
 
 @dataclass
@@ -311,7 +315,7 @@ def _open(folder: Path) -> sqlite3.Connection:
         except sqlite3.DatabaseError as error:
             connection, reason = None, str(error)
         else:
-            reason = _check(connection)
+            reason = _upgrade(connection) or _check(connection)
         if not reason:
             return connection
         if connection is not None:
@@ -329,6 +333,31 @@ def _open(folder: Path) -> sqlite3.Connection:
         finally:
             connection.close()
     return _connect(path)
+
+
+def _upgrade(connection: sqlite3.Connection) -> str:
+    """Bring a layout-2 store to :data:`FORMAT` in one transaction: the results table remade with
+    the columns of :data:`ADDED_IN_3`, NaN for every row it holds. ``""`` when done or not needed;
+    why it failed otherwise (the store is then rebuilt from its exports, as a damaged one)."""
+    try:
+        if connection.execute("PRAGMA user_version").fetchone()[0] != 2:
+            return ""
+        columns = TABLES["results"][0]
+        kept = ", ".join(f"'{render(float('nan'))}'" if c in ADDED_IN_3 else f'"{c}"' for c in columns)
+        connection.execute("BEGIN IMMEDIATE")
+        try:
+            connection.execute("ALTER TABLE results RENAME TO results_layout_2")
+            _schema(connection)
+            connection.execute(f"INSERT INTO results SELECT {kept} FROM results_layout_2")
+            connection.execute("DROP TABLE results_layout_2")
+        except BaseException:
+            connection.execute("ROLLBACK")
+            raise
+        connection.execute("COMMIT")
+    except sqlite3.DatabaseError as error:
+        return f"upgrading layout 2: {error}"
+    _warn("the store was written by an earlier version: its rows gain the continuity columns as NaN (--fresh measures)")
+    return ""
 
 
 def _set_aside(folder: Path) -> Path:
@@ -389,13 +418,18 @@ def _parse(folder: Path, table: str) -> tuple[list[list[str]], list[BadLine]]:
     if not path.exists():
         return [], []
     columns = TABLES[table][0]
-    legacy = [c for c in columns if c not in ("record", *CELL_COLUMNS)]
+    layout_2 = [c for c in columns if c not in ADDED_IN_3]
+    legacy = [c for c in layout_2 if c not in ("record", *CELL_COLUMNS)]
     data = path.read_bytes()
-    try:
-        result = parse_table(data, columns, str(path))
-    except TableError:
-        result = parse_table(data, legacy, str(path))  # an earlier version's columns, without checksums
-        result.rows = [_widen(row, legacy, columns) for row in result.rows]
+    for earlier in (columns, layout_2, legacy):  # this layout's columns, layout 2's, then without checksums
+        try:
+            result = parse_table(data, earlier, str(path))
+        except TableError:
+            if earlier is legacy:
+                raise
+            continue
+        result.rows = [_widen(row, earlier, columns) for row in result.rows]
+        break
     if not result.checked:
         _warn(f"{path} was written by an earlier version without checksums: its lines are checked by field count only")
     if table == "histories" and not result.checked:  # an earlier version's histories have no record numbers
@@ -429,9 +463,11 @@ def _row_key(table: str, row: list[str]) -> tuple[str, ...]:
     return tuple(row[columns.index(c)] for c in KEY)
 
 
-def _widen(row: list[str], legacy: list[str], columns: tuple[str, ...]) -> list[str]:
-    values = dict(zip(legacy, row))
-    return [values.get(c, "") for c in columns]
+def _widen(row: list[str], earlier: list[str], columns: tuple[str, ...]) -> list[str]:
+    """A row of an earlier layout's ``earlier`` columns in ``columns``: the missing fields empty,
+    or NaN for the continuity columns."""
+    values = dict(zip(earlier, row))
+    return [values.get(c, render(float("nan")) if c in ADDED_IN_3 else "") for c in columns]
 
 
 def _line(columns: tuple[str, ...], row: list[str]) -> bytes:

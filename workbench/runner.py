@@ -13,13 +13,15 @@ import numbers
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
+
+import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.history import recording_of_solve
 from workbench.method import Method, Solution
-from workbench.metrics import BREACH, EvaluatedHistory, Metrics, failed_metrics, judge
+from workbench.metrics import BREACH, REPEATS, EvaluatedHistory, Metrics, failed_metrics, judge
 from workbench.task import Task
 
 #: Result columns in their fixed order (docs/methods.md, "Result columns").
@@ -36,6 +38,9 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "rms_error",
     "smoothness",
     "smoothness_joint",
+    "max_step",
+    "path_length_joint",
+    "drift",
     "objective",
     "iterations",
     "unit",
@@ -244,11 +249,41 @@ def _solved(
     if not isinstance(solutions, list) or len(solutions) != len(seeds):
         message = f"{BREACH}: solve_many returned {_kind(solutions)}, not a list of {len(seeds)} Solutions"
         return [result(seed, failed_metrics(message), wall) for seed in seeds]
+    repeated, note = _repeated(method, task, solutions)
     results = []
-    for seed, solution in zip(seeds, solutions):
-        metrics, history = _judged(task, solution, len(seeds))
+    for seed, solution, again in zip(seeds, solutions, repeated):
+        metrics, history = _judged(task, solution, len(seeds), again)
+        if note:
+            metrics = replace(metrics, message="; ".join(filter(None, (metrics.message, note))))
         results.append(result(seed, metrics, wall, solution if isinstance(solution, Solution) else None, history))
     return results
+
+
+def _repeated(method: Method, task: Task, solutions: list) -> tuple[list, str]:
+    """Per solution, the method's :data:`~workbench.metrics.REPEATS`-th performance of each
+    cyclic sequence (:meth:`Method.repeat`, after the solve, off its clock), or ``None``; and a
+    note for the rows' messages when the repetition raised or came back malformed (``drift`` is
+    then NaN; the row stands)."""
+    nothing = [None] * len(solutions)
+    if not any(s.cyclic for s in task.sequences) or not all(isinstance(s, Solution) for s in solutions):
+        return nothing, ""
+    try:
+        repeated = method.repeat(task, solutions, REPEATS)
+    except Exception as error:  # the row stands; only its drift is missing
+        return nothing, f"repeating the cycles failed ({describe_exception(error)})"
+    if repeated is None:
+        return nothing, ""
+    expected = [(len(s), task.plant.dof) if s.cyclic else None for s in task.sequences]
+
+    def fits(per: object) -> bool:
+        if not isinstance(per, (list, tuple)) or len(per) != len(expected):
+            return False
+        shapes = [None if x is None else np.shape(x) for x in per]
+        return shapes == expected and all(x is None or np.all(np.isfinite(x)) for x in per)
+
+    if not (isinstance(repeated, (list, tuple)) and len(repeated) == len(solutions) and all(map(fits, repeated))):
+        return nothing, f"{BREACH}: repeat returned {_kind(repeated)}, not the cycles' postures; drift not measured"
+    return list(repeated), ""
 
 
 def _kind(value: object) -> str:
@@ -260,7 +295,9 @@ def _kind(value: object) -> str:
     return f"a {type(value).__name__}"
 
 
-def _judged(task: Task, solution: object, share: int) -> tuple[Metrics, EvaluatedHistory | None]:
+def _judged(
+    task: Task, solution: object, share: int, repeated: list | None = None
+) -> tuple[Metrics, EvaluatedHistory | None]:
     """The metrics and evaluated history of what ``solve`` returned (:func:`judge`). Something
     that is not a :class:`Solution`, or a solution the workbench cannot evaluate (the judge
     raises), is a failed row saying so: the method's breach, never an exception (which would be
@@ -268,6 +305,6 @@ def _judged(task: Task, solution: object, share: int) -> tuple[Metrics, Evaluate
     if not isinstance(solution, Solution):
         return failed_metrics(f"{BREACH}: solve returned {_kind(solution)}, not a Solution"), None
     try:
-        return judge(task, solution, share=share)
+        return judge(task, solution, share=share, repeated=repeated)
     except Exception as error:  # what the method returned defeats the checks: still its row
         return failed_metrics(f"{BREACH}: its solution cannot be evaluated ({describe_exception(error)})"), None

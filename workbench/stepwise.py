@@ -59,6 +59,27 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
     )
 
 
+def repeat_stepwise(task: Task, solution: Solution, cycles: int, solve_step: StepSolver) -> list[np.ndarray | None]:
+    """:meth:`~workbench.method.Method.repeat` of a per-step method: each cyclic sequence solved
+    again, step by step, warm-started from the last posture of the performance before, until its
+    ``cycles``-th performance (the first is ``solution.x``), which is returned (``None`` for the
+    sequences that are not cyclic)."""
+    out: list[np.ndarray | None] = []
+    for x, sequence in zip(solution.x, task.sequences):
+        if not sequence.cyclic:
+            out.append(None)
+            continue
+        performance = np.asarray(x, dtype=float)
+        for _ in range(cycles - 1):
+            posture, postures = performance[-1], []
+            for step in sequence.steps:
+                posture = np.asarray(solve_step(task, step, posture), dtype=float).reshape(-1, len(posture))[-1]
+                postures.append(posture)
+            performance = np.stack(postures)
+        out.append(performance)
+    return out
+
+
 def stepwise_history(
     paths: list[list[np.ndarray]], durations: list[list[float]], clock: Recording
 ) -> list[HistoryRecord]:

@@ -40,6 +40,12 @@ def differences(x: np.ndarray, cyclic: bool) -> np.ndarray:
     return steps
 
 
+def step_lengths(x: np.ndarray, cyclic: bool) -> np.ndarray:
+    """``|x_i - x_{i-1}|`` of every step of ``x`` (..., n, d), as :func:`differences` orders them:
+    (..., n - 1), or (..., n) with the closing step."""
+    return np.linalg.norm(differences(x, cyclic), axis=-1)
+
+
 def smoothness(x: np.ndarray, cyclic: bool) -> np.ndarray:
     """``1/2 sum_i |x_i - x_{i-1}|^2`` of ``x`` (..., n, dof): shape ``x.shape[:-2]``. Identity
     weighting, the closing step if ``cyclic``; articulatory units squared."""

@@ -12,6 +12,7 @@ Torch is imported by the functions that need it, so that registering the method 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -66,6 +67,19 @@ class SequentialNetwork(Method):
         self.learned_, solutions = learn(task, self.params, list(seeds), previous)
         self.seeds_ = list(seeds)
         return solutions
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """The learned networks running on: each cyclic sequence recalled for ``cycles`` periods
+        from the recall's start state (the first period is the solution's ``x``), its last period
+        per network."""
+        last = []
+        for sequence in task.sequences:
+            if sequence.cyclic:
+                (run,) = self.recall(replace(task, sequences=(sequence,)), n_steps=cycles * len(sequence))
+                last.append(run[:, -len(sequence) :])
+            else:
+                last.append(None)
+        return [[None if x is None else x[b] for x in last] for b in range(len(solutions))]
 
     def recall(
         self,

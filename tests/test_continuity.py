@@ -1,0 +1,96 @@
+"""The continuity columns (``max_step``, ``path_length_joint``, ``drift``) against hand
+computations, and each method's repetition of a cycle against an independent one."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from workbench import Solution, load_task, make, run
+from workbench.constraints import TargetConstraint
+from workbench.method import Method
+from workbench.metrics import REPEATS, judge
+from workbench.plants import LinearPlant
+from workbench.stepwise import solve_stepwise
+from workbench.task import Sequence, Task
+
+X = np.array([[0.0, 0.0], [0.3, 0.4], [0.3, 1.4]])  # steps of length 0.5 and 1; closing step sqrt(0.09 + 1.96)
+
+
+def _task(cyclic: bool) -> Task:
+    steps = tuple(TargetConstraint.build(row) for row in X)
+    return Task("t", LinearPlant(np.eye(2), lower=-2.0, upper=2.0), (Sequence("s", steps, cyclic=cyclic),))
+
+
+def test_max_step_and_path_length_by_hand():
+    closing = np.sqrt(0.3**2 + 1.4**2)
+    for cyclic, longest, length in ((False, 1.0, 1.5), (True, closing, 1.5 + closing)):
+        metrics, _ = judge(_task(cyclic), Solution(x=[X]))
+        assert metrics.max_step == pytest.approx(longest, rel=1e-15)
+        assert metrics.path_length_joint == pytest.approx(length, rel=1e-15)  # q = x for a linear plant
+
+
+def test_drift_is_the_largest_distance_between_the_first_and_the_repeated_cycle():
+    later = X + np.array([[0.0, 0.1], [0.3, 0.4], [0.0, 0.0]])  # step 2 moved by 0.5
+    assert judge(_task(True), Solution(x=[X]), repeated=[later])[0].drift == pytest.approx(0.5, rel=1e-15)
+    assert judge(_task(True), Solution(x=[X]), repeated=[X])[0].drift == 0.0
+    assert np.isnan(judge(_task(True), Solution(x=[X]))[0].drift)  # the method did not repeat
+    assert np.isnan(judge(_task(False), Solution(x=[X]), repeated=[None])[0].drift)  # nothing cyclic
+
+
+@pytest.mark.parametrize("method", ["pseudoinverse", "jacobian-transpose"])
+def test_a_per_step_method_repeats_as_if_the_sequence_were_performed_on(method):
+    """Its REPEATS-th cycle is the last cycle of the unrolled sequence (REPEATS copies, not
+    cyclic) solved by the same per-step frame: warm-started cycle after cycle."""
+    task = load_task("cyclic-square")
+    solver = make(method)
+    solution = solver.solve(task, 0)
+    (repeated,) = solver.repeat(task, [solution], REPEATS)
+    sequence = task.sequences[0]
+    unrolled = Sequence("unrolled", sequence.steps * REPEATS, cyclic=False)
+    whole = solve_stepwise(dataclasses.replace(task, sequences=(unrolled,)), 0, "center", solver._solve_step)
+    np.testing.assert_array_equal(repeated[0], whole.x[0][-len(sequence) :])
+    np.testing.assert_array_equal(solution.x[0], whole.x[0][: len(sequence)])
+
+
+def test_the_learner_repeats_by_running_on_and_trajopt_by_replaying():
+    task = load_task("cyclic-square")
+    learner = make("sequential-network", model_trials=200, trials=50)
+    solutions = learner.solve_many(task, [0, 1])
+    repeated = learner.repeat(task, solutions, 3)
+    (run_on,) = learner.recall(task, n_steps=3 * len(task.sequences[0]))
+    for b, solution in enumerate(solutions):
+        np.testing.assert_array_equal(run_on[b, :4], solution.x[0])  # the recall is the first period
+        np.testing.assert_array_equal(repeated[b][0], run_on[b, 8:])
+    planner = make("trajopt")
+    plan = planner.solve(task, 0)
+    assert planner.repeat(task, [plan], REPEATS)[0][0] is plan.x[0]
+
+
+class BadRepeat(Method):
+    """Solves a linear task exactly, and repeats it wrongly in one of two ways."""
+
+    name = "bad-repeat"
+
+    def __init__(self, how: str) -> None:
+        super().__init__()
+        self.how = how
+
+    def solve(self, task: Task, seed: int) -> Solution:
+        return Solution(x=[X.copy()])
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int):
+        if self.how == "raise":
+            raise RuntimeError("no")
+        return [[X[:2]] for _ in solutions]
+
+
+@pytest.mark.parametrize(
+    "how, words", [("raise", "repeating the cycles failed (RuntimeError: no"), ("shape", "not the cycles' postures")]
+)
+def test_a_repetition_that_fails_leaves_the_row_and_says_so(how, words):
+    result = run(BadRepeat(how), _task(True), 0)
+    assert result.metrics.status == "satisfied" and np.isnan(result.metrics.drift)
+    assert words in result.metrics.message
