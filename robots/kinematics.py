@@ -74,7 +74,9 @@ def joint_motion(model: pin.Model, joint_id: int) -> tuple[Motion, np.ndarray]:
     """The motion kind and unit axis of joint ``joint_id``; RobotError if it is not supported.
 
     Supported are Pinocchio's one-coordinate revolute and prismatic joints, axis-aligned
-    (JointModelRX/RY/RZ, PX/PY/PZ) or not (RevoluteUnaligned, PrismaticUnaligned).
+    (JointModelRX/RY/RZ, PX/PY/PZ) or not (RevoluteUnaligned, PrismaticUnaligned). A continuous
+    joint (RUBX/RUBY/RUBZ, RevoluteUnboundedUnaligned: two coordinates, cos and sin, for one unit)
+    is refused with the advice to give it limits.
     """
     joint = model.joints[joint_id]
     kind = joint.shortname().removeprefix("JointModel")
@@ -87,6 +89,11 @@ def joint_motion(model: pin.Model, joint_id: int) -> tuple[Motion, np.ndarray]:
         return ("revolute" if kind.startswith("Revolute") else "prismatic"), axis
     if len(kind) == 2 and kind[0] in "RP" and kind[1] in _UNIT_AXES:
         return ("revolute" if kind[0] == "R" else "prismatic"), np.array(_UNIT_AXES[kind[1]])
+    if kind.startswith(("RUB", "RevoluteUnbounded")):
+        raise RobotError(
+            f"joint {name!r} is continuous (unbounded), which Pinocchio gives two coordinates (cos, sin) where "
+            'a unit needs one; make it revolute with limits, e.g. lower="-3.141592653589793" upper="3.141592653589793".'
+        )
     raise RobotError(
         f"joint {name!r} has type {joint.shortname()}; only revolute and prismatic joints with "
         "one coordinate are supported."

@@ -1,4 +1,5 @@
-"""Finding robots: the registered plants by name, or a user's URDF."""
+"""Finding robots: the registered plants by name (the paper's, built in code, and real arms shipped as
+URDF files), or a user's URDF."""
 
 from __future__ import annotations
 
@@ -15,19 +16,29 @@ from robots.models import BUILDERS
 from robots.robot import Robot
 from robots.urdf import read_urdf
 
+DESCRIPTIONS = Path(__file__).parent / "descriptions"
+"""The folder of the shipped URDF files, ``<name>.urdf`` (kinematics only; each file's header
+gives its source and licence)."""
+
+DESCRIBED = {"panda": "panda_link8", "ur5": "tool0"}
+"""The real arms shipped in :data:`DESCRIPTIONS`, by name, with their endpoint frame: the Franka
+Panda's flange and the UR5's tool0. Their targets are the frame's origin, "xyz" in metres in the
+URDF's root link (panda_link0, base_link); their units map [-1, 1] linearly onto the URDF's joint
+limits."""
+
 
 def available() -> list[str]:
     """Names of the registered robots, sorted."""
-    return sorted(BUILDERS)
+    return sorted([*BUILDERS, *DESCRIBED])
 
 
 def load(name: str) -> Robot:
     """A fresh instance of the registered robot ``name`` (see :func:`available`)."""
-    try:
-        builder = BUILDERS[name]
-    except KeyError:
-        raise RobotError(f"there is no robot {name!r}; the robots are: {', '.join(available())}.") from None
-    return builder()
+    if name in BUILDERS:
+        return BUILDERS[name]()
+    if name in DESCRIBED:
+        return from_urdf(DESCRIPTIONS / f"{name}.urdf", DESCRIBED[name], "xyz", name=name)
+    raise RobotError(f"there is no robot {name!r}; the robots are: {', '.join(available())}.")
 
 
 def from_urdf(

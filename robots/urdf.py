@@ -17,14 +17,37 @@ ROOT_LINK = "base_link"
 
 
 def read_urdf(path: str | Path) -> pin.Model:
-    """The Pinocchio model of the URDF file ``path``; RobotError if it is missing or invalid."""
+    """The Pinocchio model of the URDF file ``path``; RobotError if it is missing or invalid, or
+    if a joint has a ``<mimic>`` element (see :func:`_refuse_mimic`)."""
     path = Path(path)
     if not path.is_file():
         raise RobotError(f"there is no URDF file at {path}.")
     try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        raise RobotError(f"the URDF {path} is not well-formed XML: {error}.") from None
+    _refuse_mimic(root, path)
+    try:
         return pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as error:
         raise RobotError(f"Pinocchio could not read the URDF {path}: {error}") from None
+
+
+def _refuse_mimic(robot: ET.Element, path: Path) -> None:
+    """RobotError for the first joint of the URDF element ``robot`` that mimics another.
+
+    A mimic joint follows another joint (``q = multiplier * q_other + offset``), so it is not a
+    unit of its own; Pinocchio reads it as an independent joint unless asked otherwise, and the
+    workbench's one-unit-per-coordinate articulation cannot express the coupling, so it is refused
+    rather than silently freed.
+    """
+    for joint in robot.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            raise RobotError(
+                f"joint {joint.get('name')!r} in {path} mimics joint {mimic.get('joint')!r}, which the workbench "
+                "does not support; make it fixed, or remove its <mimic> element to make it a unit of its own."
+            )
 
 
 def write_urdf(path: str | Path, model: pin.Model, frames: Sequence[str], name: str) -> Path:

@@ -14,11 +14,13 @@ import torch
 
 import robots
 from robots import Articulation, Robot, RobotError
-from workbench.plants import capabilities, check_capabilities
+from workbench.plants import capabilities, check_capabilities, load_plant
+from workbench.taskfile import task_from_dict
 
 ARM = robots.load("planar-2link")
 PAPER_ROBOTS = ["manipulator-1", "manipulator-2", "planar-2link"]
-ALL_ROBOTS = [*PAPER_ROBOTS, "urdf-tree"]
+REAL_ROBOTS = ["panda", "ur5"]
+ALL_ROBOTS = [*PAPER_ROBOTS, *REAL_ROBOTS, "urdf-tree"]
 
 TREE_URDF = """<?xml version="1.0"?>
 <robot name="urdf-tree">
@@ -122,6 +124,8 @@ def test_fk_matches_closed_form(name: str) -> None:
         ("manipulator-2", [0, 0, 0, 0, 1, 0], [0.4, 0.0, 0.0, -0.4]),
         ("planar-2link", [0, -1], [0.9, 0.0]),
         ("planar-2link", [0, 1], [0.5, 0.4]),
+        # The UR5 stretched: x = -(a2 + a3), y = d4 + d6, z = d1 - d5 (UR's DH, base_link's axes).
+        ("ur5", np.zeros(6), [0.81725, 0.19145, -0.005491]),
     ],
 )
 def test_known_postures(name: str, x: list[float], y: list[float]) -> None:
@@ -136,7 +140,7 @@ def test_dimensions_and_bounds() -> None:
     np.testing.assert_array_equal(two_arm.lower, -np.ones(6))
     np.testing.assert_array_equal(two_arm.upper, np.ones(6))
     np.testing.assert_allclose(two_arm.model.upperPositionLimit, [0.5, 0.5] + [np.pi / 2] * 4)
-    assert sorted(robots.available()) == PAPER_ROBOTS
+    assert robots.available() == sorted(PAPER_ROBOTS + REAL_ROBOTS)
 
 
 def test_link_points_trace_the_arm() -> None:
@@ -154,6 +158,79 @@ def test_link_points_trace_the_arm() -> None:
     assert a.shape == b.shape == (3, 2)
 
 
+# -------------------------------------------------------------------------------- the real arms
+
+
+def transform(rotation_x: float = 0.0, rotation_z: float = 0.0, along: tuple[float, float, float] = (0, 0, 0)):
+    """The homogeneous (4, 4) of a turn about x, then one about z, then a translation (metres)."""
+    cx, sx, cz, sz = np.cos(rotation_x), np.sin(rotation_x), np.cos(rotation_z), np.sin(rotation_z)
+    turn_x = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    turn_z = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = turn_x @ turn_z, turn_x @ turn_z @ np.asarray(along, dtype=float)
+    return T
+
+
+def panda_flange(q: np.ndarray) -> np.ndarray:
+    """Franka's table of Craig's modified DH parameters, row by row Rx(alpha) Tx(a) Rz(theta)
+    Tz(d), the flange a last row at d = 0.107: panda_link8's pose in panda_link0."""
+    a = [0, 0, 0, 0.0825, -0.0825, 0, 0.088, 0]
+    d = [0.333, 0, 0.316, 0, 0.384, 0, 0, 0.107]
+    alpha = np.array([0, -1, 1, 1, -1, 1, 1, 0]) * np.pi / 2
+    T = np.eye(4)
+    for a_k, d_k, alpha_k, theta_k in zip(a, d, alpha, [*q, 0.0]):
+        T = T @ transform(alpha_k, 0, (a_k, 0, 0)) @ transform(0, theta_k, (0, 0, d_k))
+    return T
+
+
+def ur5_tool0(q: np.ndarray) -> np.ndarray:
+    """Universal Robots' standard DH parameters of the UR5, joint by joint Rz(theta) Tz(d) Tx(a)
+    Rx(alpha), in base_link (UR's base frame turned by pi about z): tool0's pose."""
+    d = [0.089159, 0, 0, 0.10915, 0.09465, 0.0823]
+    a = [0, -0.425, -0.39225, 0, 0, 0]
+    alpha = np.array([1, 0, 0, 1, -1, 0]) * np.pi / 2
+    T = transform(0, np.pi)
+    for d_k, a_k, alpha_k, theta_k in zip(d, a, alpha, q):
+        T = T @ transform(0, theta_k, (a_k, 0, d_k)) @ transform(alpha_k)
+    return T
+
+
+PUBLISHED = {  # the endpoint's pose by the DH table, the first joint's origin, the joint limits (rad)
+    "panda": (
+        panda_flange,
+        [0, 0, 0.333],
+        [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],
+        [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+    ),
+    "ur5": (ur5_tool0, [0, 0, 0.089159], [-2 * np.pi] * 6, [2 * np.pi] * 6),
+}
+
+
+@pytest.mark.parametrize("name", REAL_ROBOTS)
+def test_real_arms_match_their_published_dh_tables(name: str) -> None:
+    """The endpoint frame's whole pose (its origin is y) at zero and random joint angles, the
+    units spanning the published limits, and the drawing from the first joint to the endpoint."""
+    pose, base, q_min, q_max = PUBLISHED[name]
+    robot = robots.load(name)
+    q = np.vstack([np.zeros(robot.dof), np.random.default_rng(14).uniform(q_min, q_max, (5, robot.dof))])
+    frame = robot.model.getFrameId(robot.frames[0])
+    data = robot.model.createData()
+    for q_n, y_n in zip(q, robot.joint_fk(q)):
+        expected = pose(q_n)
+        pin.framesForwardKinematics(robot.model, data, q_n)
+        np.testing.assert_allclose(data.oMf[frame].homogeneous, expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(y_n, expected[:3, 3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(robot.to_joint(np.stack([-np.ones(robot.dof), np.ones(robot.dof)])), [q_min, q_max])
+    np.testing.assert_allclose(robot.link_points(np.zeros(robot.dof))[0][0], base, atol=1e-15)
+
+
+def test_real_arms_load_by_name_as_a_task_file_does() -> None:
+    task = task_from_dict({"name": "t", "plant": "panda", "sequences": [{"targets": [[0.5, 0.0, 0.4]]}]})
+    assert isinstance(task.plant, Robot) and task.plant.name == "panda"
+    ur5 = load_plant("ur5")
+    assert (ur5.dof, ur5.target_dim, ur5.frames, ur5.coords) == (6, 3, ("tool0",), "xyz")
+
+
 # ------------------------------------------------------------------------------------- backends
 
 
@@ -161,7 +238,7 @@ def test_every_robot_declares_every_capability_and_holds_to_it(robot: Robot) -> 
     """The closed forms (``compiled``) only for a planar model; each capability held to the
     protocol (:func:`workbench.plants.check_capabilities`)."""
     declared = capabilities(robot)
-    assert declared.pinocchio is robot and (declared.compiled is None) == (robot.name == "urdf-tree")
+    assert declared.pinocchio is robot and (declared.compiled is None) == (robot.name not in PAPER_ROBOTS)
     check_capabilities(robot)
 
 
@@ -283,7 +360,7 @@ def test_to_urdf_refuses_a_branch_order_urdf_would_change(tmp_path: Path) -> Non
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: robots.load("arm-3"), "'arm-3'.*manipulator-1, manipulator-2, planar-2link"),
+        (lambda: robots.load("arm-3"), "'arm-3'.*manipulator-1, manipulator-2, panda, planar-2link, ur5"),
         (lambda: robots.from_urdf("/no/such/arm.urdf", frames=("tip",)), "/no/such/arm.urdf"),
         (lambda: ARM.fk([0.0, 0.0, 0.0]), r"shape \(2,\).*\(3,\)"),
         (lambda: ARM.fk([[[0.0, 0.0]]]), r"shape \(2,\)"),
@@ -311,9 +388,17 @@ def test_unknown_frame_lists_frames(tmp_path: Path) -> None:
         robots.from_urdf(write(tmp_path, "tree.urdf", TREE_URDF), frames=("tool_a", "hand"))
 
 
-def test_unsupported_joint_is_named(tmp_path: Path) -> None:
+@pytest.mark.parametrize("axis", ["0 0 1", "0 0 -1"])  # Pinocchio's RUBZ and RevoluteUnboundedUnaligned
+def test_a_continuous_joint_is_refused_with_what_to_do(tmp_path: Path, axis: str) -> None:
     text = TREE_URDF.replace('name="b_turn" type="revolute"', 'name="b_turn" type="continuous"')
-    with pytest.raises(RobotError, match="'b_turn' has type JointModelRevoluteUnbounded"):
+    text = text.replace('<axis xyz="0 0 -1"/>', f'<axis xyz="{axis}"/>')
+    with pytest.raises(RobotError, match="'b_turn' is continuous.*make it revolute with limits"):
+        robots.from_urdf(write(tmp_path, "tree.urdf", text), frames=("tool_b",))
+
+
+def test_a_mimic_joint_is_refused_not_freed(tmp_path: Path) -> None:
+    text = TREE_URDF.replace('<axis xyz="0 0 -1"/>', '<axis xyz="0 0 -1"/> <mimic joint="b_skew" multiplier="2"/>')
+    with pytest.raises(RobotError, match="'b_turn' in .* mimics joint 'b_skew'.*make it fixed, or remove"):
         robots.from_urdf(write(tmp_path, "tree.urdf", text), frames=("tool_b",))
 
 
@@ -337,6 +422,8 @@ def test_unusable_limits_ask_for_an_articulation(tmp_path: Path) -> None:
 def test_invalid_urdf_is_a_robot_error(tmp_path: Path) -> None:
     with pytest.raises(RobotError, match="could not read"):
         robots.from_urdf(write(tmp_path, "bad.urdf", "<robot name='x'><joint/></robot>"), ("x",))
+    with pytest.raises(RobotError, match="not well-formed XML"):
+        robots.from_urdf(write(tmp_path, "cut.urdf", TREE_URDF[:200]), ("x",))
 
 
 def test_package_import_is_light() -> None:
