@@ -332,7 +332,9 @@ class Problem:
         rows = [ca.vec(Y)]
         for hard in task.constraints:
             rows.append(ca.vec(ca.horzcat(*[hard.function.casadi(X[:, i]) for i in range(total)])))
-        nlp = {"x": ca.vec(Z), "f": objective, "g": ca.vertcat(*rows)}
+        # a task of single steps and no criteria has an objective with no terms: a structural
+        # zero, which nlpsol refuses ("Expected a dense 'f'"); densified it is the number 0
+        nlp = {"x": ca.vec(Z), "f": ca.densify(ca.SX(objective)), "g": ca.vertcat(*rows)}
         self.nlp = nlp  # the symbolic problem, for benchmarks against other solvers
         self.objective = ca.Function("objective", [nlp["x"]], [objective])
         n_z, n_g = nlp["x"].numel(), nlp["g"].numel()

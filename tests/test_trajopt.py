@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import methods.trajopt as trajopt
+import robots
 from methods.trajopt import IterateLog, _random_trajectory, problem
 from workbench import available, load_task, make, run
 from workbench.constraints import TargetConstraint
@@ -335,3 +336,12 @@ def test_setup_leaves_a_refused_solver_for_solve_to_report():
     method.setup(task)  # does not raise
     solution = method.solve(task, 0)
     assert solution.status == "failed" and solution.message.startswith("no-such-solver: ")
+
+
+def test_a_task_of_one_step_has_an_objective_of_no_terms_and_is_solved():
+    """One step per sequence and no criteria: nothing to minimise, only the constraint to meet
+    (the objective was a structural zero, which IPOPT's interface refused)."""
+    task = Task("one", robots.load("panda"), (Sequence("s", (TargetConstraint.build([0.5, 0.1, 0.4]),)),))
+    result = run(make("trajopt"), task, 0)
+    assert result.metrics.status == "satisfied", result.metrics.message
+    assert result.metrics.objective == 0.0
