@@ -54,20 +54,29 @@ class JointStep:
 
 @dataclass(frozen=True, eq=False)
 class Endpoint:
-    """An endpoint frame's origin: ``translation`` (3,) in the frame of step ``parent`` (-1 for the
-    world), in workspace units."""
+    """An endpoint frame: its origin ``translation`` (3,) (workspace units) and its axes
+    ``rotation`` (3, 3) in the frame of step ``parent`` (-1 for the world)."""
 
     parent: int
     translation: np.ndarray
+    rotation: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
 class Program:
-    """Forward kinematics y = stack over endpoints of (frame origin)[coords], as data."""
+    """Forward kinematics y = stack over endpoints of the components ``coords`` of each frame, as
+    data: code ``w`` in 0..2 is the world component ``w`` of the frame's origin, code
+    ``3 + 3 a + w`` the world component ``w`` of the frame's axis ``a`` (0: X, 1: Y, 2: Z), the
+    column ``a`` of its rotation (:func:`robots.robot.component_codes`)."""
 
     joints: tuple[JointStep, ...]
     endpoints: tuple[Endpoint, ...]
     coords: tuple[int, ...]
+
+    @property
+    def positions_only(self) -> bool:
+        """Whether every component is an origin coordinate (no frame axis)."""
+        return all(code < 3 for code in self.coords)
 
 
 def joint_motion(model: pin.Model, joint_id: int) -> tuple[Motion, np.ndarray]:
@@ -135,7 +144,10 @@ def compile_model(model: pin.Model, frame_ids: Sequence[int], coords: Sequence[i
             )
         )
         step_of[joint_id] = len(joints) - 1
-    endpoints = tuple(Endpoint(step_of[frame.parentJoint], np.array(frame.placement.translation)) for frame in frames)
+    endpoints = tuple(
+        Endpoint(step_of[frame.parentJoint], np.array(frame.placement.translation), np.array(frame.placement.rotation))
+        for frame in frames
+    )
     return Program(tuple(joints), endpoints, tuple(coords))
 
 
@@ -164,6 +176,9 @@ class Ops(Protocol):
     def select(self, v: Any, indices: tuple[int, ...]) -> Any:
         """The components ``indices`` of the vector v."""
 
+    def column(self, rotation: Any, index: int) -> Any:
+        """Column ``index`` (3,) of the rotation (3, 3): one of the frame's axes in the world."""
+
     def concat(self, parts: list[Any]) -> Any:
         """The vectors ``parts`` stacked end to end."""
 
@@ -188,12 +203,21 @@ def evaluate(program: Program, q: Any, ops: Ops) -> Any:
         else:
             position = position + ops.apply(rotation, ops.times(qi, step.axis))
         poses.append((rotation, position))
-    origins = []
+    outputs = []
     for endpoint in program.endpoints:
         rotation, position = poses[endpoint.parent] if endpoint.parent >= 0 else world
         origin = position + ops.apply(rotation, ops.constant(endpoint.translation))
-        origins.append(ops.select(origin, program.coords))
-    return ops.concat(origins)
+        if program.positions_only:
+            outputs.append(ops.select(origin, program.coords))
+            continue
+        frame = ops.compose(rotation, ops.constant(endpoint.rotation))
+        for code in program.coords:
+            if code < 3:
+                outputs.append(ops.select(origin, (code,)))
+            else:
+                axis, component = divmod(code - 3, 3)
+                outputs.append(ops.select(ops.column(frame, axis), (component,)))
+    return ops.concat(outputs)
 
 
 def _cross_matrix(axis: np.ndarray) -> np.ndarray:
@@ -234,6 +258,9 @@ class CasadiOps:
     def select(self, v: Any, indices: tuple[int, ...]) -> Any:
         return v[list(indices)]
 
+    def column(self, rotation: Any, index: int) -> Any:
+        return rotation[:, index]
+
     def concat(self, parts: list[Any]) -> Any:
         return self._ca.vertcat(*parts)
 
@@ -273,6 +300,9 @@ class TorchOps:
     def select(self, v: Any, indices: tuple[int, ...]) -> Any:
         return v[..., list(indices)]
 
+    def column(self, rotation: Any, index: int) -> Any:
+        return rotation[..., :, index]
+
     def concat(self, parts: list[Any]) -> Any:
         # An endpoint fixed to the world is a constant (3,); broadcast it to the batch.
         return self._torch.cat(self._torch.broadcast_tensors(*parts), dim=-1)
@@ -300,7 +330,10 @@ class Planar:
 
 
 def planar(program: Program, tolerance: float = 1e-12) -> Planar | None:
-    """The closed form of ``program`` if every rotation in it is about z, else ``None``."""
+    """The closed form of ``program`` if every rotation in it is about z and it measures origins
+    only (no frame axis), else ``None``."""
+    if not program.positions_only:
+        return None
     z = np.array([0.0, 0.0, 1.0])
     turns, signs = [], []
     for step in program.joints:

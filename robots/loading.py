@@ -32,12 +32,15 @@ def available() -> list[str]:
     return sorted([*BUILDERS, *DESCRIBED])
 
 
-def load(name: str) -> Robot:
-    """A fresh instance of the registered robot ``name`` (see :func:`available`)."""
+def load(name: str, coords: str | Sequence[str] | None = None) -> Robot:
+    """A fresh instance of the registered robot ``name`` (see :func:`available`), measuring its
+    endpoint frames' components ``coords`` (:data:`robots.robot.COMPONENTS`, e.g. ``"x y z Zz"``)
+    instead of its own (``"xy"`` for the paper's arms, ``"xyz"`` for the real ones)."""
     if name in BUILDERS:
-        return BUILDERS[name]()
+        robot = BUILDERS[name]()
+        return robot if coords is None else Robot(robot.model, robot.frames, coords, robot.articulation, robot.name)
     if name in DESCRIBED:
-        return from_urdf(DESCRIPTIONS / f"{name}.urdf", DESCRIBED[name], "xyz", name=name)
+        return from_urdf(DESCRIPTIONS / f"{name}.urdf", DESCRIBED[name], coords or "xyz", name=name)
     raise RobotError(f"there is no robot {name!r}; the robots are: {', '.join(available())}.")
 
 
@@ -53,7 +56,8 @@ def from_urdf(
     Args:
         path: A URDF file with revolute and prismatic joints only (fixed joints are merged).
         frames: Endpoint frame name(s) (links or joints of the file), in target order.
-        coords: World axes measured per frame, e.g. "xyz" or "xy".
+        coords: The components measured per frame (:data:`robots.robot.COMPONENTS`): world axes of
+            its origin ("xyz", "xy"), and world components of its own axes ("x y z Zz").
         articulation: The map from articulatory units to joint coordinates, in Pinocchio's joint
             order; by default each unit maps [-1, 1] linearly onto its joint's URDF limits.
         name: The robot's name; by default the URDF's robot name.

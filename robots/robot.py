@@ -35,6 +35,30 @@ if TYPE_CHECKING:
 AXES = "xyz"
 """The world axes a target component can measure."""
 
+FRAME_AXES = "XYZ"
+"""A frame's own axes, whose world components a target component can measure."""
+
+COMPONENTS = (*AXES, *(f"{a}{w}" for a in FRAME_AXES for w in AXES))
+"""The components of an endpoint frame a target can measure: ``x``, ``y``, ``z``, its origin in
+the world (workspace units); ``Xx`` .. ``Zz``, the world ``x``, ``y`` or ``z`` component of its
+own ``X``, ``Y`` or ``Z`` axis (a unit vector: ``Zz = -1`` is a tool pointing straight down)."""
+
+
+def component_codes(coords: str | Sequence[str]) -> tuple[int, ...]:
+    """The components ``coords`` as :class:`~robots.kinematics.Program` codes: ``"xyz"`` (letters
+    of :data:`AXES`, the origin), or names of :data:`COMPONENTS` as a sequence or a string
+    separated by spaces or commas (``"x y z Zz"``); RobotError unless they are distinct and known."""
+    if isinstance(coords, str):
+        names = tuple(coords) if coords and set(coords) <= set(AXES) else tuple(coords.replace(",", " ").split())
+    else:
+        names = tuple(coords) if all(isinstance(c, str) for c in coords) else ()
+    if not names or len(set(names)) != len(names) or not set(names) <= set(COMPONENTS):
+        raise RobotError(
+            f"coords must be distinct components of x, y, z (the frame's origin) and Xx .. Zz (the world "
+            f"x, y or z of the frame's X, Y or Z axis), e.g. 'xyz' or 'x y z Zz'; got {coords!r}."
+        )
+    return tuple(AXES.index(c) if c in AXES else 3 + 3 * FRAME_AXES.index(c[0]) + AXES.index(c[1]) for c in names)
+
 
 class Robot:
     """A plant y = c(x) from articulatory units x to endpoint positions y.
@@ -72,9 +96,7 @@ class Robot:
             raise RobotError(
                 f"the articulation has {articulation.dof} units but the model has {model.nq} joint coordinates."
             )
-        distinct = isinstance(coords, str) and len(set(coords)) == len(coords) > 0
-        if not distinct or not set(coords) <= set(AXES):
-            raise RobotError(f"coords must be distinct letters from {AXES!r}; got {coords!r}.")
+        codes = component_codes(coords)
         frames = (frames,) if isinstance(frames, str) else tuple(frames)
         if not frames or len(set(frames)) != len(frames):
             raise RobotError(f"frames must be one or more distinct frame names; got {frames}.")
@@ -85,16 +107,19 @@ class Robot:
         self.name: str = name or model.name
         self.model: pin.Model = pin.Model(model)
         self.frames: tuple[str, ...] = frames
-        self.coords: str = coords
+        self.components: tuple[str, ...] = tuple(COMPONENTS[code] for code in codes)
+        """The components measured per frame (:data:`COMPONENTS`), in target order."""
+        self.coords: str = "".join(self.components) if max(codes) < 3 else " ".join(self.components)
         self.articulation: Articulation = articulation
         self.model.lowerPositionLimit, self.model.upperPositionLimit = articulation.joint_limits(self.lower, self.upper)
         self._data = self.model.createData()
         self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
-        self._axes = [AXES.index(c) for c in coords]
+        self._axes = list(codes)
         self._rows = [slice(rows[0], rows[-1] + 1) for rows in self.endpoints]
         contiguous = self._axes == list(range(self._axes[0], self._axes[0] + len(self._axes)))
         self._axes_index = slice(self._axes[0], self._axes[-1] + 1) if contiguous else self._axes
         self._program = compile_model(self.model, self._frame_ids, self._axes)
+
         self._planar = planar(self._program)
         self._compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
         self._casadi_fk: casadi.Function | None = None
@@ -107,9 +132,10 @@ class Robot:
     def capabilities(self) -> Capabilities:
         """What the robot offers beyond the plant protocol (:class:`workbench.plants.Capabilities`):
         :meth:`batch_fk`, :meth:`fk_jacobian` unchecked, :attr:`articulation` with
-        :meth:`casadi_joint_fk`, :meth:`link_points`, itself as the Pinocchio plant, and, for a
-        planar model only (every rotation about z, as the paper's arms), the compiled closed
-        form of :mod:`robots.compiled`.
+        :meth:`casadi_joint_fk`, :meth:`link_points` (when the targets are origin coordinates only:
+        a polyline ends at its target, which a frame axis is not), itself as the Pinocchio plant,
+        and, for a planar model measuring origins only (every rotation about z, as the paper's
+        arms), the compiled closed form of :mod:`robots.compiled`.
 
         Pinocchio is the general path of every kinematics here; the closed forms of a planar
         model are its fast paths, chosen here and in :meth:`batch_fk` alone, and held to it by
@@ -123,7 +149,7 @@ class Robot:
             compiled=self._compiled,
             articulation=self.articulation,
             casadi_joint_fk=self.casadi_joint_fk,
-            link_points=self.link_points,
+            link_points=self.link_points if self._program.positions_only else None,
             pinocchio=self,
         )
 
@@ -136,13 +162,13 @@ class Robot:
 
     @property
     def target_dim(self) -> int:
-        """Dimension of target space, len(frames) * len(coords)."""
-        return len(self.frames) * len(self.coords)
+        """Dimension of target space, len(frames) * len(components)."""
+        return len(self.frames) * len(self.components)
 
     @property
     def endpoints(self) -> tuple[tuple[int, ...], ...]:
         """Per endpoint frame, the indices of its components in y, e.g. ((0, 1), (2, 3))."""
-        n = len(self.coords)
+        n = len(self.components)
         return tuple(tuple(range(k * n, (k + 1) * n)) for k in range(len(self.frames)))
 
     @property
@@ -216,7 +242,8 @@ class Robot:
         return self.articulation.to_articulatory(q)
 
     def link_points(self, x: np.ndarray) -> list[np.ndarray]:
-        """For drawing posture x (dof,): per endpoint frame, the polyline (k, len(coords)).
+        """For drawing posture x (dof,): per endpoint frame, the polyline (k, d) in the measured
+        origin axes (x and y when none is measured).
 
         The polyline is the arm as the paper draws it: it starts at the origin of the first
         revolute joint on the path to the frame (the arm's base, wherever the prismatic joints
@@ -238,7 +265,7 @@ class Robot:
             start = chain.index(revolute[0]) if revolute else 0
             points = [self._data.oMi[j].translation for j in chain[start:]]
             points.append(pin.updateFramePlacement(self.model, self._data, fid).translation)
-            points = np.array(points)[:, self._axes]
+            points = np.array(points)[:, [code for code in self._axes if code < 3] or [0, 1]]
             keep = np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12]
             polylines.append(points[keep])
         return polylines
@@ -303,11 +330,29 @@ class Robot:
         if dq_dx is None:
             pin.forwardKinematics(self.model, self._data, q)
             for fid, rows in zip(self._frame_ids, self._rows):
-                y[rows] = pin.updateFramePlacement(self.model, self._data, fid).translation[self._axes_index]
+                y[rows] = self._measured(pin.updateFramePlacement(self.model, self._data, fid))
             return y, None
         J = np.empty((self.target_dim, self.dof))
         for fid, rows in zip(self._frame_ids, self._rows):
             frame_jacobian = pin.computeFrameJacobian(self.model, self._data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-            J[rows] = frame_jacobian[self._axes_index] * dq_dx
-            y[rows] = pin.updateFramePlacement(self.model, self._data, fid).translation[self._axes_index]
+            placement = pin.updateFramePlacement(self.model, self._data, fid)
+            J[rows] = self._measured_jacobian(frame_jacobian, placement.rotation) * dq_dx
+            y[rows] = self._measured(placement)
         return y, J
+
+    def _measured(self, placement: pin.SE3) -> np.ndarray:
+        """The measured components of a frame at ``placement`` (its world pose): origin
+        coordinates, and for a frame axis ``a`` the world components of the rotation's column ``a``."""
+        if self._program.positions_only:
+            return placement.translation[self._axes_index]
+        return np.concatenate([placement.translation, placement.rotation.T.ravel()])[self._axes]
+
+    def _measured_jacobian(self, frame_jacobian: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """d(components)/dq from the frame's Jacobian (6, nv) in LOCAL_WORLD_ALIGNED (linear rows,
+        then angular ``omega``) and its world ``rotation``: an axis ``a = R e_k`` moves as
+        ``da/dq_j = omega_j x a``."""
+        if self._program.positions_only:
+            return frame_jacobian[self._axes_index]
+        angular = frame_jacobian[3:]
+        axes = [np.cross(angular.T, rotation[:, k]).T for k in range(3)]  # (3, nv) each
+        return np.vstack([frame_jacobian[:3], *axes])[self._axes]

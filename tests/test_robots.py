@@ -14,13 +14,16 @@ import torch
 
 import robots
 from robots import Articulation, Robot, RobotError
+from workbench.errors import WorkbenchError
 from workbench.plants import capabilities, check_capabilities, load_plant
 from workbench.taskfile import task_from_dict
 
 ARM = robots.load("planar-2link")
 PAPER_ROBOTS = ["manipulator-1", "manipulator-2", "planar-2link"]
 REAL_ROBOTS = ["panda", "ur5"]
-ALL_ROBOTS = [*PAPER_ROBOTS, *REAL_ROBOTS, "urdf-tree"]
+ORIENTED_ROBOTS = ["panda-tool", "manipulator-1-axes", "urdf-tree-axes"]
+"""Robots that measure frame axes as well as origins (``Zz``: the world z of the frame's z axis)."""
+ALL_ROBOTS = [*PAPER_ROBOTS, *REAL_ROBOTS, "urdf-tree", *ORIENTED_ROBOTS]
 
 TREE_URDF = """<?xml version="1.0"?>
 <robot name="urdf-tree">
@@ -78,6 +81,14 @@ def tree(tmp_path: Path) -> Robot:
 def robot(request: pytest.FixtureRequest) -> Robot:
     if request.param == "urdf-tree":
         return request.getfixturevalue("tree")
+    if request.param == "urdf-tree-axes":
+        tree = request.getfixturevalue("tree")
+        return Robot(tree.model, tree.frames, "Zz x Yx Xy", tree.articulation, "urdf-tree-axes")
+    if request.param == "panda-tool":
+        return robots.load("panda", coords="x y z Zz Xx Yy")
+    if request.param == "manipulator-1-axes":  # planar, but with axes: the general paths, not the closed form
+        arm = robots.load("manipulator-1")
+        return Robot(arm.model, arm.frames, "x y Xx Xy Zz", arm.articulation, "manipulator-1-axes")
     return robots.load(request.param)
 
 
@@ -224,11 +235,43 @@ def test_real_arms_match_their_published_dh_tables(name: str) -> None:
     np.testing.assert_allclose(robot.link_points(np.zeros(robot.dof))[0][0], base, atol=1e-15)
 
 
+@pytest.mark.parametrize("name", REAL_ROBOTS)
+def test_frame_axis_components_are_the_columns_of_the_published_pose(name: str) -> None:
+    """``Xx .. Zz`` are the world components of the endpoint frame's axes: the columns of the
+    rotation of the DH chain's pose; ``Zz = -1`` is the tool pointing straight down."""
+    pose, _, q_min, q_max = PUBLISHED[name]
+    robot = robots.load(name, coords="Zz Xx x Yz Zx")
+    assert robot.components == ("Zz", "Xx", "x", "Yz", "Zx") and robot.target_dim == 5
+    q = np.random.default_rng(15).uniform(q_min, q_max, (5, robot.dof))
+    for q_n, y_n in zip(q, robot.joint_fk(q)):
+        R, origin = pose(q_n)[:3, :3], pose(q_n)[:3, 3]
+        np.testing.assert_allclose(y_n, [R[2, 2], R[0, 0], origin[0], R[2, 1], R[0, 2]], rtol=0, atol=1e-12)
+    assert capabilities(robot).link_points is None  # a polyline cannot end at an axis
+
+
+def test_coords_name_known_distinct_components() -> None:
+    arm = robots.load("manipulator-1")
+    for coords in ("x y Zq", "x x", "", "xY", ["x", 3]):
+        with pytest.raises(RobotError, match="coords must be distinct components"):
+            Robot(arm.model, arm.frames, coords, arm.articulation)
+    assert Robot(arm.model, arm.frames, ["y", "Zz"], arm.articulation).coords == "y Zz"
+
+
 def test_real_arms_load_by_name_as_a_task_file_does() -> None:
     task = task_from_dict({"name": "t", "plant": "panda", "sequences": [{"targets": [[0.5, 0.0, 0.4]]}]})
     assert isinstance(task.plant, Robot) and task.plant.name == "panda"
     ur5 = load_plant("ur5")
     assert (ur5.dof, ur5.target_dim, ur5.frames, ur5.coords) == (6, 3, ("tool0",), "xyz")
+    tool = load_plant({"robot": "panda", "coords": ["x", "y", "z", "Zz"]})
+    assert (tool.name, tool.target_dim, tool.components) == ("panda", 4, ("x", "y", "z", "Zz"))
+    for spec, words in (
+        ({"robot": "panda", "coords": "x Zw"}, "plant.coords: coords must be distinct components"),
+        ({"robot": "panda", "coords": 3}, "plant.coords must be a string or a list"),
+        ({"robot": "pand"}, "pand"),
+        ({"robot": "panda", "frames": ["x"]}, "frames"),
+    ):
+        with pytest.raises(WorkbenchError, match=words):
+            load_plant(spec)
 
 
 # ------------------------------------------------------------------------------------- backends

@@ -335,7 +335,9 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
 
     Args:
         spec: A registered robot name (``"manipulator-1"``), a table
-            ``{urdf = "arm.urdf", frames = ["tool0"], coords = "xyz"}`` or
+            ``{urdf = "arm.urdf", frames = ["tool0"], coords = "xyz"}``, a registered robot with
+            other components ``{robot = "panda", coords = "x y z Zz"}`` (see
+            :data:`robots.robot.COMPONENTS`), or
             ``{linear = [[1, 1, 0], [0, 1, 1]], lower = 0.0, upper = 1.0}``, or a plant object.
         base_dir: Folder that relative URDF paths are taken from (the task file's folder).
     """
@@ -354,6 +356,15 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
         return LinearPlant(
             spec["linear"], spec.get("lower", -np.inf), spec.get("upper", np.inf), name=str(spec.get("name", "linear"))
         )
+    if "robot" in spec:
+        _only_keys(spec, {"robot", "coords"})
+        name = spec["robot"]
+        if not isinstance(name, str) or name not in robots.available():
+            raise unknown_name("plant", name, robots.available())
+        try:
+            return robots.load(name, coords=_coords(spec.get("coords")))
+        except robots.RobotError as error:
+            raise PlantError(f"plant.coords: {error}") from None
     if "urdf" in spec:
         _only_keys(spec, {"urdf", "frames", "coords", "name"})
         path = Path(str(spec["urdf"]))
@@ -363,10 +374,19 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
         if not isinstance(frames, list) or not frames or not all(isinstance(f, str) for f in frames):
             raise PlantError("plant.frames must be a non-empty list of frame names")
         try:
-            return robots.from_urdf(path, frames=frames, coords=str(spec.get("coords", "xyz")), name=spec.get("name"))
+            coords = _coords(spec.get("coords")) or "xyz"
+            return robots.from_urdf(path, frames=frames, coords=coords, name=spec.get("name"))
         except robots.RobotError as error:
             raise PlantError(f"plant.urdf: {error}") from None
-    raise PlantError("plant table must have a 'linear' or a 'urdf' key")
+    raise PlantError("plant table must have a 'linear', 'robot' or 'urdf' key")
+
+
+def _coords(value: Any) -> str | list[str] | None:
+    """A task file's ``coords``: ``"xyz"``, ``"x y z Zz"`` or a list of component names; the
+    robot checks the names."""
+    if value is None or isinstance(value, str) or (isinstance(value, list) and all(isinstance(c, str) for c in value)):
+        return value
+    raise PlantError(f"plant.coords must be a string or a list of component names, got {value!r}")
 
 
 def _only_keys(spec: dict, allowed: set[str]) -> None:

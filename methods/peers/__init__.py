@@ -69,6 +69,10 @@ def check_task(task: Task, method: str) -> Robot:
         raise Unsupported(f"{method} solves Pinocchio plants only; {task.plant.name!r} declares no Pinocchio model")
     if task.constraints or task.criteria:
         raise Unsupported(f"{method} has no hard constraints on x or optimality criteria")
+    axes = [c for c in robot.components if c not in "xyz"]
+    if axes:
+        measured = " ".join(axes)
+        raise Unsupported(f"{method} takes position targets here; {task.plant.name!r} measures frame axes ({measured})")
     return robot
 
 
@@ -95,5 +99,5 @@ def position(robot: Robot, frame: int, current: np.ndarray, target: np.ndarray) 
     """A 3-D position target for ``frame``: ``target`` on the measured axes ``robot.coords``, the
     frame's ``current`` world position (3,) on the others (fixed for the planar arms)."""
     out = np.array(current, dtype=float)
-    out[["xyz".index(c) for c in robot.coords]] = target
+    out[["xyz".index(c) for c in robot.components]] = target
     return out

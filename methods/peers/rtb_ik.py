@@ -165,7 +165,7 @@ class RtbLM(Method):
         goal = np.eye(4)
         goal[:3, 3] = position(robot, k, current, target)
         mask = np.zeros(6)
-        mask[["xyz".index(c) for c in robot.coords]] = 1.0
+        mask[["xyz".index(c) for c in robot.components]] = 1.0
         lower, upper = robot.model.lowerPositionLimit[indices], robot.model.upperPositionLimit[indices]
         start = q[indices]
         for _ in range(p.searches):
