@@ -29,9 +29,9 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.method import Method, Solution
-from workbench.metrics import BOUNDS_SLACK, judge
+from workbench.metrics import BOUNDS_SLACK
 from workbench.registry import get, make
-from workbench.runner import TIME_COLUMNS, Result, run
+from workbench.runner import TIME_COLUMNS, Result, run, run_many
 from workbench.standard_tasks import load_task, standard_task_names
 from workbench.task import Task
 
@@ -177,21 +177,7 @@ def check_solve_many(method_name: str, task_name: str) -> None:
     """For a ``batched`` method: a seed solved in a batch with another (seeds 1 and 0, in that
     order) gets the numbers of its own ``solve``."""
     alone = solved(method_name, task_name)
-    method, task = make(method_name), load_task(task_name)
-    solution = method.solve_many(task, [1, 0])[1]
-    metrics, history = judge(task, solution)
-    batched = Result(
-        alone.task,
-        alone.method,
-        alone.params,
-        0,
-        metrics,
-        alone.wall_s,
-        solution,
-        history=history,
-        unit=alone.unit,
-        known_failure=alone.known_failure,
-    )
+    batched = run_many(make(method_name), load_task(task_name), [1, 0])[1]
     _same_rows(alone, batched, "between solve and solve_many")
 
 
