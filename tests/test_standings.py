@@ -59,6 +59,9 @@ def table() -> pd.DataFrame:
         setup_s=0.0,
         message="",
         param_hash="h",
+        max_step=lambda f: f["smoothness"] / 2,
+        path_length_joint=lambda f: f["smoothness"],
+        drift=np.nan,
     )
 
 
@@ -157,6 +160,13 @@ def test_the_summary_opens_with_the_leaderboard_and_keeps_unsatisfied_smoothness
     assert cells[5] == "3.00e-01" and cells[6] == "0.5"
     assert "Best-known smoothness S*: 1 (a, seed 0)." in t1
     assert "- b: not_satisfied: too few units" in t1
+    continuity = next(line for line in t1.splitlines()[t1.splitlines().index(b_line) + 1 :] if line.startswith("| b |"))
+    assert [cell.strip() for cell in continuity.strip("|").split("|")] == [
+        "b",
+        "0.625 [0.25, 1]",
+        "1.25 [0.5, 2]",
+        "–",
+    ]  # both rows ran
 
 
 def test_a_batch_shared_time_reads_as_the_batch():
