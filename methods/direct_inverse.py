@@ -366,6 +366,9 @@ class DirectInverse(Method):
             ("line-b", 0.172),
             ("four-squares", 0.166),
             ("two-arm", 0.111),
+            ("panda-circle", 0.321),  # the robot tasks (metres): the mean posture misses by far more
+            ("panda-pick-place", 0.577),
+            ("ur5-square", 1.18),
         ]
     }
 

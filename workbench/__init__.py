@@ -13,7 +13,7 @@ from workbench.method import KnownFailure, Method, Solution
 from workbench.metrics import evaluate
 from workbench.registry import available, make, register
 from workbench.runner import RESULT_COLUMNS, Result, run
-from workbench.standard_tasks import load_task, standard_task_names
+from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
 from workbench.task import Sequence, Smoothness, Task
 
 __all__ = [
@@ -33,6 +33,7 @@ __all__ = [
     "make",
     "recording",
     "register",
+    "robot_task_names",
     "run",
     "standard_task_names",
 ]

@@ -244,13 +244,16 @@ def _first_line(text: str) -> str:
 def cmd_list() -> int:
     import studies
     from workbench import registry
-    from workbench.standard_tasks import load_task, standard_task_names
+    from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
 
     print("methods:")
     for name in registry.available():
         print(f"  {name:<22} {_first_line(registry.get(name).__doc__)}")
     print("tasks:")
     for name in standard_task_names():
+        print(f"  {name:<22} {load_task(name).description}")
+    print("robot tasks:")
+    for name in robot_task_names():
         print(f"  {name:<22} {load_task(name).description}")
     print("studies:")
     for name in studies.available():

@@ -272,10 +272,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     shares = satisfied(results).groupby([results["label"], results["task"]]).mean()
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
-    figure = Figure(
-        figsize=(min(16.0, max(7.0, 3.0 + 1.3 * len(tasks))), 9.0),  # 7: room for the legend
-        layout="constrained",
-    )
+    inches = min(16.0, max(7.0, 3.0 + 1.3 * len(tasks)))  # 7: room for the legend
+    figure = Figure(figsize=(inches, 9.0), layout="constrained")
     share_ax, ratio_ax, error_ax = figure.subplots(3, 1, sharex=True, height_ratios=[1.0, 1.6, 1.6])
     width = 0.8 / max(1, len(labels))
     positions = np.arange(len(tasks))
@@ -296,7 +294,9 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         none_satisfied += [(x, colour) for x, ok in zip(offset, share) if ok == 0]
     share_ax.set_ylim(0, 1.05)
     share_ax.set_ylabel("share of seeds satisfied\n(higher is better)")
-    share_ax.legend(fontsize=8, ncols=min(5, len(labels)), loc="lower left", bbox_to_anchor=(0, 1.02))
+    # about 2 inches a label, so that a narrow figure (few tasks) wraps its legend rather than cut it
+    columns = min(5, len(labels), int(inches // 2.0))
+    share_ax.legend(fontsize=8, ncols=columns, loc="lower left", bbox_to_anchor=(0, 1.02))
     ratio_ax.set_yscale("log")
     ratio_ax.axhline(1.0, color="k", lw=0.8)
     low, high = ratio_ax.get_ylim()
@@ -319,7 +319,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         for i in positions[1:]:
             ax.axvline(i - 0.5, color="0.85", lw=0.6)
     figure.suptitle(
-        "Median over seeds with inter-quartile whiskers. Ratio 1: the smoothest satisfying trajectory "
+        "Median over seeds with inter-quartile whiskers. Ratio 1: the smoothest satisfying trajectory\n"
         "known for the task; x: no satisfied seed (no ratio). Dotted: each task's tolerance.",
         fontsize=9,
     )

@@ -54,6 +54,9 @@ class Study:
         figures: Which of :data:`FIGURES` to draw.
         time_limit: Seconds one row may take before it is stopped and recorded as ``failed``.
         record_every: Keep every k-th intermediate history record (:mod:`workbench.history`).
+        overrides: For a study that lists no methods (so runs every registered one): parameter
+            overrides by method name, each such method labelled by its name alone
+            (:meth:`spec`).
     """
 
     name: str
@@ -64,8 +67,13 @@ class Study:
     figures: tuple[str, ...] = FIGURES
     time_limit: float = 300.0
     record_every: int = 1
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if self.overrides and self.methods:
+            raise WorkbenchError(
+                f"study {self.name!r}: overrides are for a study that lists no methods; give them in its MethodSpecs"
+            )
         if not self.tasks:
             raise WorkbenchError(f"study {self.name!r} has no tasks")
         if self.seeds < 1:
@@ -75,6 +83,13 @@ class Study:
         unknown = set(self.figures) - set(FIGURES)
         if unknown:
             raise WorkbenchError(f"study {self.name!r}: unknown figures {sorted(unknown)}; known: {FIGURES}")
+
+    def spec(self, method: str) -> MethodSpec:
+        """The spec of a registered method in a study that lists none: its defaults, or its
+        :attr:`overrides` labelled by its name."""
+        if method not in self.overrides:
+            return MethodSpec(method)
+        return MethodSpec(method, dict(self.overrides[method]), label=method)
 
 
 @dataclass(frozen=True)

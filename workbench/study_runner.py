@@ -59,10 +59,10 @@ def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
     each loaded here, so that an unknown name or a broken plugin is a one-line error."""
     if not study.methods:
         if not names:
-            return [MethodSpec(name) for name in available()]
+            return [study.spec(name) for name in available()]
         for name in names:
             get(name)
-        return [MethodSpec(name) for name in sorted(set(names))]
+        return [study.spec(name) for name in sorted(set(names))]
     specs = list(study.methods)
     if not names:
         return specs

@@ -1,0 +1,77 @@
+"""The robot tasks (docs/tasks.md, "The robot tasks"): they load by name, ship with the package, stay
+out of the standard tasks, and a per-step method satisfies each; the study that runs them."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import studies
+from workbench import make, run
+from workbench.errors import WorkbenchError
+from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
+from workbench.study import MethodSpec, Study
+from workbench.study_runner import select_methods
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOT = {
+    # name: (plant, steps, rows in force per step (the constrained components), tolerance in metres)
+    "panda-circle": ("panda", 16, [3] * 16, 0.01),
+    "panda-pick-place": ("panda", 4, [3, 2, 3, 2], 0.002),
+    "ur5-square": ("ur5", 4, [3] * 4, 0.01),
+}
+
+
+def test_the_robot_tasks_are_registered_apart_from_the_standard_ones():
+    assert robot_task_names() == sorted(ROBOT)
+    assert standard_task_names() == [
+        "cyclic-square",
+        "cyclic-square-cw",
+        "four-squares",
+        "line-a",
+        "line-b",
+        "planar-2link-arc",
+        "shifted-square",
+        "toy-linear",
+        "two-arm",
+    ]
+
+
+def test_the_package_data_ships_the_robot_tasks():
+    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["workbench"]
+    shipped = {p.name for g in globs for p in (ROOT / "workbench").glob(g)}
+    assert {f"{name}.toml" for name in ROBOT} <= shipped
+
+
+@pytest.mark.parametrize("name", sorted(ROBOT))
+def test_a_robot_task_loads_with_its_redundancy_stated(name):
+    task = load_task(name)
+    plant, steps, rows, tolerance = ROBOT[name]
+    assert (task.plant.name, task.plant.target_dim) == (plant, 3)
+    (sequence,) = task.sequences
+    assert (len(sequence), sequence.cyclic, task.tolerance) == (steps, True, tolerance)
+    assert [sum(kind != "free" for kind in step.kinds) for step in sequence.steps] == rows
+    redundancies = sorted({task.plant.dof - r for r in rows})
+    assert all(f"{r}" in task.description for r in redundancies) and "redundancy" in task.description
+
+
+@pytest.mark.parametrize("name", sorted(ROBOT))
+def test_pseudoinverse_from_the_centre_satisfies_each_robot_task(name):
+    row = run(make("pseudoinverse"), load_task(name), seed=0).metrics
+    assert row.status == "satisfied", (row.max_error, row.message)
+
+
+def test_compare_robots_runs_every_method_with_its_overrides():
+    study = studies.load("compare-robots")
+    assert study.tasks == tuple(sorted(ROBOT))
+    specs = {spec.method: spec for spec in select_methods(study, None)}
+    assert specs["jacobian-transpose"] == MethodSpec("jacobian-transpose", {"alpha": 0.1}, "jacobian-transpose")
+    assert specs["pseudoinverse"] == MethodSpec("pseudoinverse")
+    assert specs["sequential-network"].params["model_hidden_units"] == 64
+
+
+def test_a_study_with_methods_and_overrides_is_refused():
+    with pytest.raises(WorkbenchError, match="overrides are for a study that lists no methods"):
+        Study("s", "d", ("cyclic-square",), methods=(MethodSpec("trajopt"),), overrides={"trajopt": {"starts": 2}})
