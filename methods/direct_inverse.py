@@ -366,10 +366,15 @@ class DirectInverse(Method):
             ("line-b", 0.172),
             ("four-squares", 0.166),
             ("two-arm", 0.111),
-            ("panda-circle", 0.321),  # the robot tasks (metres): the mean posture misses by far more
-            ("panda-pick-place", 0.577),
+            ("panda-pick-place", 0.577),  # the robot tasks (metres): the mean posture misses by far more
             ("ur5-square", 1.18),
         ]
+    } | {
+        "panda-circle": KnownFailure(
+            "the tool's tilt is an inequality (Zz <= -cos 10 deg), and a network's input is a target value, "
+            "not a set: direct inverse modelling cannot be asked for it",
+            status="failed",
+        )
     }
 
     def setup(self, task: Task) -> None:

@@ -88,9 +88,19 @@ class BadRepeat(Method):
 
 
 @pytest.mark.parametrize(
-    "how, words", [("raise", "repeating the cycles failed (RuntimeError: no"), ("shape", "not the cycles' postures")]
+    "how, words",
+    [("raise", "repeating the cycles failed (RuntimeError: no"), ("shape", "do not fit the cyclic sequences")],
 )
 def test_a_repetition_that_fails_leaves_the_row_and_says_so(how, words):
     result = run(BadRepeat(how), _task(True), 0)
     assert result.metrics.status == "satisfied" and np.isnan(result.metrics.drift)
     assert words in result.metrics.message
+
+
+def test_a_failed_solution_is_not_repeated_nor_blamed():
+    """direct-inverse cannot take the tool-down circle's inequality: a failed row, whose message is
+    the method's reason alone (its empty solution has nothing to repeat)."""
+    result = run(make("direct-inverse"), load_task("panda-circle"), 0)
+    assert result.metrics.status == "failed" and np.isnan(result.metrics.drift)
+    assert "cannot express the 'le' component" in result.metrics.message
+    assert "contract" not in result.metrics.message

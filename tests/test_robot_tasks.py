@@ -17,10 +17,11 @@ from workbench.study_runner import select_methods
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = {
-    # name: (plant, steps, rows in force per step (the constrained components), tolerance in metres)
-    "panda-circle": ("panda", 16, [3] * 16, 0.01),
-    "panda-pick-place": ("panda", 4, [3, 2, 3, 2], 0.002),
-    "ur5-square": ("ur5", 4, [3] * 4, 0.01),
+    # name: (plant, its components, steps, rows constrained per step, tolerance (metres, and unit-vector
+    # components for an axis))
+    "panda-circle": ("panda", ("x", "y", "z", "Zz"), 16, [4] * 16, 0.01),
+    "panda-pick-place": ("panda", ("x", "y", "z"), 4, [3, 2, 3, 2], 0.002),
+    "ur5-square": ("ur5", ("x", "y", "z"), 4, [3] * 4, 0.01),
 }
 
 
@@ -48,12 +49,12 @@ def test_the_package_data_ships_the_robot_tasks():
 @pytest.mark.parametrize("name", sorted(ROBOT))
 def test_a_robot_task_loads_with_its_redundancy_stated(name):
     task = load_task(name)
-    plant, steps, rows, tolerance = ROBOT[name]
-    assert (task.plant.name, task.plant.target_dim) == (plant, 3)
+    plant, components, steps, rows, tolerance = ROBOT[name]
+    assert (task.plant.name, task.plant.components) == (plant, components)
     (sequence,) = task.sequences
     assert (len(sequence), sequence.cyclic, task.tolerance) == (steps, True, tolerance)
     assert [sum(kind != "free" for kind in step.kinds) for step in sequence.steps] == rows
-    redundancies = sorted({task.plant.dof - r for r in rows})
+    redundancies = sorted({task.plant.dof - min(r, 3) for r in rows})  # an inequality binds or not
     assert all(f"{r}" in task.description for r in redundancies) and "redundancy" in task.description
 
 

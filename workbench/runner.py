@@ -249,9 +249,9 @@ def _solved(
     if not isinstance(solutions, list) or len(solutions) != len(seeds):
         message = f"{BREACH}: solve_many returned {_kind(solutions)}, not a list of {len(seeds)} Solutions"
         return [result(seed, failed_metrics(message), wall) for seed in seeds]
-    repeated, note = _repeated(method, task, solutions)
+    repeated, notes = _repeated(method, task, solutions)
     results = []
-    for seed, solution, again in zip(seeds, solutions, repeated):
+    for seed, solution, again, note in zip(seeds, solutions, repeated, notes):
         metrics, history = _judged(task, solution, len(seeds), again)
         if note:
             metrics = replace(metrics, message="; ".join(filter(None, (metrics.message, note))))
@@ -259,20 +259,25 @@ def _solved(
     return results
 
 
-def _repeated(method: Method, task: Task, solutions: list) -> tuple[list, str]:
+def _repeated(method: Method, task: Task, solutions: list) -> tuple[list, list[str]]:
     """Per solution, the method's :data:`~workbench.metrics.REPEATS`-th performance of each
-    cyclic sequence (:meth:`Method.repeat`, after the solve, off its clock), or ``None``; and a
-    note for the rows' messages when the repetition raised or came back malformed (``drift`` is
-    then NaN; the row stands)."""
-    nothing = [None] * len(solutions)
+    cyclic sequence (:meth:`Method.repeat`, after the solve, off its clock), or ``None``; and per
+    solution a note for its row's message when the repetition raised or came back malformed
+    (``drift`` is then NaN; the row stands). A failed solution has no performance to repeat: its
+    entry is ignored."""
+    nothing, quiet = [None] * len(solutions), [""] * len(solutions)
     if not any(s.cyclic for s in task.sequences) or not all(isinstance(s, Solution) for s in solutions):
-        return nothing, ""
+        return nothing, quiet
+    ran = [s.status == "ok" for s in solutions]
+    if not any(ran):
+        return nothing, quiet
     try:
         repeated = method.repeat(task, solutions, REPEATS)
-    except Exception as error:  # the row stands; only its drift is missing
-        return nothing, f"repeating the cycles failed ({describe_exception(error)})"
+    except Exception as error:  # the rows stand; only their drift is missing
+        note = f"repeating the cycles failed ({describe_exception(error)})"
+        return nothing, [note if ok else "" for ok in ran]
     if repeated is None:
-        return nothing, ""
+        return nothing, quiet
     expected = [(len(s), task.plant.dof) if s.cyclic else None for s in task.sequences]
 
     def fits(per: object) -> bool:
@@ -281,9 +286,12 @@ def _repeated(method: Method, task: Task, solutions: list) -> tuple[list, str]:
         shapes = [None if x is None else np.shape(x) for x in per]
         return shapes == expected and all(x is None or np.all(np.isfinite(x)) for x in per)
 
-    if not (isinstance(repeated, (list, tuple)) and len(repeated) == len(solutions) and all(map(fits, repeated))):
-        return nothing, f"{BREACH}: repeat returned {_kind(repeated)}, not the cycles' postures; drift not measured"
-    return list(repeated), ""
+    if not (isinstance(repeated, (list, tuple)) and len(repeated) == len(solutions)):
+        note = f"{BREACH}: repeat returned {_kind(repeated)}, not one entry per solution; drift not measured"
+        return nothing, [note if ok else "" for ok in ran]
+    bad = f"{BREACH}: repeat returned postures that do not fit the cyclic sequences; drift not measured"
+    kept = [per if ok and fits(per) else None for per, ok in zip(repeated, ran)]
+    return kept, [bad if ok and not fits(per) else "" for per, ok in zip(repeated, ran)]
 
 
 def _kind(value: object) -> str:
