@@ -55,6 +55,18 @@ def test_a_per_step_method_repeats_as_if_the_sequence_were_performed_on(method):
     np.testing.assert_array_equal(solution.x[0], whole.x[0][: len(sequence)])
 
 
+def test_a_peer_repeats_its_step_loop_too():
+    """pink's 10th cycle is the last of the unrolled sequence solved by its own step solver."""
+    pytest.importorskip("pink")
+    task, solver = load_task("cyclic-square"), make("pink")
+    solution = solver.solve(task, 0)
+    (repeated,) = solver.repeat(task, [solution], REPEATS)
+    sequence = task.sequences[0]
+    unrolled = Sequence("unrolled", sequence.steps * REPEATS, cyclic=False)
+    whole = solve_stepwise(dataclasses.replace(task, sequences=(unrolled,)), 0, "center", solver._step_solver(task))
+    np.testing.assert_array_equal(repeated[0], whole.x[0][-len(sequence) :])
+
+
 def test_the_learner_repeats_by_running_on_and_trajopt_by_replaying():
     task = load_task("cyclic-square")
     learner = make("sequential-network", model_trials=200, trials=50)

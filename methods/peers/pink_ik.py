@@ -24,7 +24,7 @@ from workbench.method import Method, Solution
 from workbench.parameters import check_stepwise
 from workbench.registry import register
 from workbench.residuals import step_error
-from workbench.stepwise import solve_stepwise
+from workbench.stepwise import repeat_stepwise, solve_stepwise
 from workbench.task import Task
 
 
@@ -76,30 +76,34 @@ class PinkIK(Method):
         import qpsolvers  # noqa: F401
 
     def solve(self, task: Task, seed: int) -> Solution:
+        try:
+            return solve_stepwise(task, seed, self.params.start, self._step_solver(task))
+        except Unsupported as error:
+            return Solution(x=[], status="failed", message=str(error))
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`)."""
+        solve_step = self._step_solver(task)
+        return [repeat_stepwise(task, solution, cycles, solve_step) for solution in solutions]
+
+    def _step_solver(self, task: Task):
+        """The per-step solver of ``task`` (pink's configuration limits on the Robot's model), or
+        :class:`Unsupported` when pink cannot take the task or its QP solver is missing."""
         import pinocchio as pin
         import qpsolvers
         from pink.limits import ConfigurationLimit
 
-        try:
-            robot = check_task(task, "pink")
-        except Unsupported as error:
-            return Solution(x=[], status="failed", message=str(error))
+        robot = check_task(task, "pink")
         if self.params.solver not in qpsolvers.available_solvers:
             known = ", ".join(qpsolvers.available_solvers) or "none"
-            return Solution(
-                x=[], status="failed", message=f"QP solver {self.params.solver!r} is not installed; available: {known}"
-            )
-        model = robot.model
-        data = model.createData()
-        limits = [ConfigurationLimit(model, self.params.limit_gain)] if self.params.limits else []
+            raise Unsupported(f"QP solver {self.params.solver!r} is not installed; available: {known}")
+        data = robot.model.createData()
+        limits = [ConfigurationLimit(robot.model, self.params.limit_gain)] if self.params.limits else []
 
         def solve_step(task: Task, step, x_prev: np.ndarray) -> list[np.ndarray]:
             return self._solve_step(task, step, x_prev, robot, data, limits, pin)
 
-        try:
-            return solve_stepwise(task, seed, self.params.start, solve_step)
-        except Unsupported as error:
-            return Solution(x=[], status="failed", message=str(error))
+        return solve_step
 
     def _solve_step(self, task: Task, step, x_prev: np.ndarray, robot, data, limits, pin) -> list[np.ndarray]:
         """pink iterations for one step from ``x_prev``; the postures after each iteration."""

@@ -24,7 +24,7 @@ import numpy as np
 from methods.peers import Unsupported, check_task, frame_targets, pinocchio_only, position
 from workbench.method import Method, Solution
 from workbench.registry import register
-from workbench.stepwise import solve_stepwise
+from workbench.stepwise import repeat_stepwise, solve_stepwise
 from workbench.task import Task
 
 if TYPE_CHECKING:
@@ -139,14 +139,27 @@ class RtbLM(Method):
 
     def solve(self, task: Task, seed: int) -> Solution:
         try:
-            robot = check_task(task, "rtb-lm")
-            robot_chains = chains(robot)
-            rng = np.random.default_rng(seed)
-            return solve_stepwise(
-                task, seed, self.params.start, lambda task, step, x: self._solve_step(robot, robot_chains, step, x, rng)
-            )
+            solution = solve_stepwise(task, seed, self.params.start, self._step_solver(task, seed))
         except Unsupported as error:
             return Solution(x=[], status="failed", message=str(error))
+        solution.info["seed"] = seed  # the repetition's restarts draw from it again
+        return solution
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`), its
+        random restarts drawn from a generator seeded as the solve's was."""
+        return [
+            repeat_stepwise(task, solution, cycles, self._step_solver(task, solution.info["seed"]))
+            for solution in solutions
+        ]
+
+    def _step_solver(self, task: Task, seed: int):
+        """The per-step solver of ``task`` on the Robot's ETS chains, its restarts drawn from
+        ``seed``; :class:`Unsupported` when ``rtb-lm`` cannot take the task."""
+        robot = check_task(task, "rtb-lm")
+        robot_chains = chains(robot)
+        rng = np.random.default_rng(seed)
+        return lambda task, step, x: self._solve_step(robot, robot_chains, step, x, rng)
 
     def _solve_step(
         self, robot: Robot, robot_chains: tuple[Chain, ...], step, x_prev: np.ndarray, rng: np.random.Generator
