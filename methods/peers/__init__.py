@@ -54,11 +54,19 @@ def registered(name: str) -> bool:
     return not absent
 
 
-def pinocchio_only(method: str) -> dict[str, KnownFailure]:
-    """A peer's known failures on the standard tasks: ``toy-linear``, whose plant has no
-    Pinocchio model."""
+def peer_known_failures(method: str) -> dict[str, KnownFailure]:
+    """A peer's known failures: on the standard tasks ``toy-linear``, whose plant has no Pinocchio
+    model; on the robot tasks those whose targets are not whole positions (measured: both peers
+    satisfy ``ur5-square`` on 10 of 10 seeds, drift 0.22 (pink) and 0.074 (rtb-lm))."""
     reason = f"{method} solves Pinocchio models; toy-linear's plant is the linear map y = C x"
-    return {"toy-linear": KnownFailure(reason, status="failed")}
+    return {
+        "toy-linear": KnownFailure(reason, status="failed"),
+        # the robot tasks it cannot be asked for (it takes whole position targets per frame)
+        "panda-circle": KnownFailure(f"{method} takes position targets; the tool's tilt is a frame axis", "failed"),
+        "panda-pick-place": KnownFailure(
+            f"{method} takes a whole position target per frame; the carry leaves the height a don't-care", "failed"
+        ),
+    }
 
 
 def check_task(task: Task, method: str) -> Robot:

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from methods.peers import Unsupported, check_task, frame_targets, pinocchio_only, position
+from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position
 from workbench.method import Method, Solution
 from workbench.parameters import check_stepwise
 from workbench.registry import register
@@ -67,7 +67,7 @@ class PinkIK(Method):
     """pink's QP-based differential IK per step, with the model's configuration limits."""
 
     Params = PinkParams
-    known_failures = pinocchio_only("pink")
+    known_failures = peer_known_failures("pink")
 
     def setup(self, task: Task) -> None:
         """Import pink and its QP solvers (a process's first import takes about a second)."""

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from methods.peers import Unsupported, check_task, frame_targets, pinocchio_only, position
+from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position
 from workbench.method import Method, Solution
 from workbench.registry import register
 from workbench.stepwise import repeat_stepwise, solve_stepwise
@@ -126,7 +126,7 @@ class RtbLM(Method):
     """The Robotics Toolbox's ``ik_LM`` per step, on ETS chains of the Robot's model."""
 
     Params = RtbLMParams
-    known_failures = pinocchio_only("rtb-lm")
+    known_failures = peer_known_failures("rtb-lm")
 
     def setup(self, task: Task) -> None:
         """Import the Robotics Toolbox and build (and cache) the ETS chains of the task's robot."""
