@@ -61,12 +61,13 @@ def component_codes(coords: str | Sequence[str]) -> tuple[int, ...]:
 
 
 class Robot:
-    """A plant y = c(x) from articulatory units x to endpoint positions y.
+    """A plant y = c(x) from articulatory units x to what its endpoint frames measure, y.
 
     x (dof,) are the paper's articulatory units, each in [-1, 1]; the articulation maps them to the
     model's joint coordinates q (workspace units for prismatic joints, radians for revolute ones);
-    y (target_dim,) stacks, frame by frame, the ``coords`` components of each endpoint frame's
-    origin in the world frame (workspace units).
+    y (target_dim,) stacks, frame by frame, the ``components`` of each endpoint frame
+    (:data:`COMPONENTS`): its origin's world coordinates (workspace units) and the world components
+    of its own axes (unit vectors).
 
     NumPy values and Jacobians come straight from Pinocchio; :meth:`casadi_fk` and :meth:`torch_fk`
     are generated from the same model by :mod:`robots.kinematics`. The robot keeps its own copy of
@@ -78,7 +79,8 @@ class Robot:
         name: The robot's name.
         model: The Pinocchio model.
         frames: Names of the endpoint frames, in target order.
-        coords: The world axes measured per frame, e.g. "xy" for the planar arms.
+        components: The components measured per frame, e.g. ("x", "y") for the planar arms
+            (``coords`` writes them as one string, "xy" or "x y z Zz").
         articulation: The map x -> q.
     """
 
@@ -109,7 +111,6 @@ class Robot:
         self.frames: tuple[str, ...] = frames
         self.components: tuple[str, ...] = tuple(COMPONENTS[code] for code in codes)
         """The components measured per frame (:data:`COMPONENTS`), in target order."""
-        self.coords: str = "".join(self.components) if max(codes) < 3 else " ".join(self.components)
         self.articulation: Articulation = articulation
         self.model.lowerPositionLimit, self.model.upperPositionLimit = articulation.joint_limits(self.lower, self.upper)
         self._data = self.model.createData()
@@ -124,6 +125,12 @@ class Robot:
         self._compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
         self._casadi_fk: casadi.Function | None = None
         self._casadi_joint_fk: casadi.Function | None = None
+
+    @property
+    def coords(self) -> str:
+        """:attr:`components` as ``coords`` is written: ``"xyz"`` for origin coordinates only,
+        else the names separated by spaces (``"x y z Zz"``)."""
+        return "".join(self.components) if set(self.components) <= set(AXES) else " ".join(self.components)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, dof={self.dof}, frames={self.frames}, coords={self.coords!r})"

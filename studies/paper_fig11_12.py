@@ -24,13 +24,14 @@ from methods.sequential_network.params import PAPER
 from studies._paper import learner, optimum, shown_seed, with_sequences
 from workbench.figures import save_figure
 from workbench.method import Solution
-from workbench.metrics import Metrics, evaluate, sequence_smoothness
+from workbench.metrics import Metrics, evaluate
 from workbench.plants import capabilities
 from workbench.plotting import draw_sequence
 from workbench.registry import make
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 from workbench.task import Task
+from workbench.temporal import smoothness
 
 SHARED = np.array([0.3, 0.0])
 DIFFERENT = 0.1
@@ -161,7 +162,7 @@ def swap_raises(task: Task, xs: list[np.ndarray]) -> tuple[float, float]:
         own = np.asarray(xs[k], dtype=float)
         swapped = own.copy()
         swapped[step] = np.asarray(xs[1 - k])[steps[1 - k]]
-        raises.append(float(sequence_smoothness(swapped, sequence) - sequence_smoothness(own, sequence)))
+        raises.append(float(smoothness(swapped, sequence.cyclic) - smoothness(own, sequence.cyclic)))
     return raises[0], raises[1]
 
 

@@ -17,7 +17,8 @@ from workbench import (
     standard_task_names,
 )
 from workbench.history import Recording, recording
-from workbench.metrics import evaluate_history, judge, sequence_smoothness, step_errors
+from workbench.metrics import evaluate_history, judge, step_errors
+from workbench.temporal import smoothness
 
 OPTIMUM = (np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]]),)  # toy-linear's best trajectory
 
@@ -90,8 +91,8 @@ def test_a_posture_s_figures_do_not_depend_on_what_it_is_stacked_with(name):
     each = [step_errors(task, task.sequences[0], r.x[0]) for r in records]
     np.testing.assert_array_equal(step_errors(task, task.sequences[0], stacked), each)
     np.testing.assert_array_equal(
-        sequence_smoothness(stacked, task.sequences[0]),
-        [sequence_smoothness(r.x[0], task.sequences[0]) for r in records],
+        smoothness(stacked, task.sequences[0].cyclic),
+        [smoothness(r.x[0], task.sequences[0].cyclic) for r in records],
     )
 
 

@@ -41,16 +41,10 @@ REPEATS = 10
 continuing from where the one before ended (:meth:`workbench.method.Method.repeat`)."""
 
 
-def sequence_smoothness(x: np.ndarray, sequence: Sequence) -> np.ndarray:
-    """``1/2 sum_i |x_i - x_{i-1}|^2`` of one sequence performed as ``x`` (n, dof), or of each
-    of stacked performances (..., n, dof): shape ``x.shape[:-2]``. Identity weighting, the
-    closing step if the sequence is cyclic; articulatory units squared."""
-    return temporal.smoothness(x, sequence.cyclic)
-
-
 def smoothness(xs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
-    """``1/2 sum |x_i - x_{i-1}|^2`` over all sequences (identity weighting, closing steps)."""
-    return float(sum(sequence_smoothness(np.asarray(x, dtype=float), s) for x, s in zip(xs, sequences)))
+    """``1/2 sum |x_i - x_{i-1}|^2`` over all sequences (identity weighting, closing steps):
+    :func:`workbench.temporal.smoothness` of each, summed."""
+    return float(sum(temporal.smoothness(np.asarray(x, dtype=float), s.cyclic) for x, s in zip(xs, sequences)))
 
 
 def max_step(xs: list[np.ndarray], sequences: tuple[Sequence, ...]) -> float:
@@ -280,7 +274,7 @@ def _per_sequence(task: Task, trajectories: list) -> tuple[np.ndarray, np.ndarra
             X = np.stack([np.asarray(trajectories[r][j], dtype=float) for r in given])  # (G, n, dof)
             steps[j][given] = step_errors(task, sequence, X)
             error[given, j] = steps[j][given].max(axis=-1)
-            smooth[given, j] = sequence_smoothness(X, sequence)
+            smooth[given, j] = temporal.smoothness(X, sequence.cyclic)
             cost[given, j] = sequence_cost(task, sequence, X)
     return error, smooth, cost, steps
 

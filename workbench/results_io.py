@@ -418,18 +418,19 @@ def _parse(folder: Path, table: str) -> tuple[list[list[str]], list[BadLine]]:
     if not path.exists():
         return [], []
     columns = TABLES[table][0]
-    layout_2 = [c for c in columns if c not in ADDED_IN_3]
-    legacy = [c for c in layout_2 if c not in ("record", *CELL_COLUMNS)]
+    layout_2 = tuple(c for c in columns if c not in ADDED_IN_3)
+    legacy = tuple(c for c in layout_2 if c not in ("record", *CELL_COLUMNS))  # before the store: no checksums
+    *tried, last = dict.fromkeys((columns, layout_2, legacy))  # the distinct layouts, newest first
     data = path.read_bytes()
-    for earlier in (columns, layout_2, legacy):  # this layout's columns, layout 2's, then without checksums
+    for earlier in tried:
         try:
             result = parse_table(data, earlier, str(path))
+            break
         except TableError:
-            if earlier is legacy:
-                raise
             continue
-        result.rows = [_widen(row, earlier, columns) for row in result.rows]
-        break
+    else:
+        earlier, result = last, parse_table(data, last, str(path))  # refused in one line if not a table
+    result.rows = [_widen(row, earlier, columns) for row in result.rows]
     if not result.checked:
         _warn(f"{path} was written by an earlier version without checksums: its lines are checked by field count only")
     if table == "histories" and not result.checked:  # an earlier version's histories have no record numbers
@@ -463,7 +464,7 @@ def _row_key(table: str, row: list[str]) -> tuple[str, ...]:
     return tuple(row[columns.index(c)] for c in KEY)
 
 
-def _widen(row: list[str], earlier: list[str], columns: tuple[str, ...]) -> list[str]:
+def _widen(row: list[str], earlier: tuple[str, ...], columns: tuple[str, ...]) -> list[str]:
     """A row of an earlier layout's ``earlier`` columns in ``columns``: the missing fields empty,
     or NaN for the continuity columns."""
     values = dict(zip(earlier, row))

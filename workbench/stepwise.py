@@ -48,7 +48,7 @@ def solve_stepwise(task: Task, seed: int, start: str, solve_step: StepSolver) ->
         steps, seconds = [], []
         for step in sequence.steps:
             begin = clock.seconds()
-            path = np.asarray(solve_step(task, step, x), dtype=float).reshape(-1, x.shape[0])
+            path = _path(solve_step, task, step, x)
             seconds.append(clock.seconds() - begin)
             steps.append(path)
             x = path[-1]
@@ -73,11 +73,16 @@ def repeat_stepwise(task: Task, solution: Solution, cycles: int, solve_step: Ste
         for _ in range(cycles - 1):
             posture, postures = performance[-1], []
             for step in sequence.steps:
-                posture = np.asarray(solve_step(task, step, posture), dtype=float).reshape(-1, len(posture))[-1]
+                posture = _path(solve_step, task, step, posture)[-1]
                 postures.append(posture)
             performance = np.stack(postures)
         out.append(performance)
     return out
+
+
+def _path(solve_step: StepSolver, task: Task, step: StepConstraint, x: np.ndarray) -> np.ndarray:
+    """The postures (k, dof) one step's solve passes through from ``x``, as an array."""
+    return np.asarray(solve_step(task, step, x), dtype=float).reshape(-1, x.shape[0])
 
 
 def stepwise_history(

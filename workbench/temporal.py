@@ -52,24 +52,27 @@ def smoothness(x: np.ndarray, cyclic: bool) -> np.ndarray:
     return 0.5 * np.sum(differences(x, cyclic) ** 2, axis=(-2, -1))
 
 
-def domain(task: Task, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """The smoothness domain ``d(x)`` at ``x`` (..., n, dof) and its elementwise derivative
-    ``dd/dx`` (an articulation map acts unit by unit): ``x`` and ``None`` (the identity) for the
-    articulatory domain; joint coordinates and the articulation's ``dq/dx`` for the joint domain
-    (``None`` for a plant without an articulation, whose joint coordinates are ``x``)."""
+def domain(task: Task, x: np.ndarray) -> np.ndarray:
+    """The smoothness domain ``d(x)`` at ``x`` (..., n, dof): ``x`` itself in the articulatory
+    domain, joint coordinates in the joint domain."""
     if task.smoothness.domain != "joint":
-        return x, None
-    flat = x.reshape(-1, x.shape[-1])
-    d = task.plant.to_joint(flat).reshape(x.shape)
-    articulation = capabilities(task.plant).articulation
-    return d, None if articulation is None else articulation.dq_dx(flat).reshape(x.shape)
+        return x
+    return task.plant.to_joint(x.reshape(-1, x.shape[-1])).reshape(x.shape)
+
+
+def domain_slope(task: Task, x: np.ndarray) -> np.ndarray | None:
+    """The elementwise derivative ``dd/dx`` of :func:`domain` at ``x`` (an articulation map acts
+    unit by unit), or ``None`` for the identity: the articulatory domain, or a plant without an
+    articulation (whose joint coordinates are ``x``)."""
+    articulation = capabilities(task.plant).articulation if task.smoothness.domain == "joint" else None
+    return None if articulation is None else articulation.dq_dx(x.reshape(-1, x.shape[-1])).reshape(x.shape)
 
 
 def temporal_value(task: Task, x: np.ndarray, cyclic: bool) -> np.ndarray:
     """``I`` of ``x`` (..., n, dof): shape ``x.shape[:-2]``, with ``Lambda G`` as the task gives
     it and the closing step if ``cyclic``."""
     spec = task.smoothness
-    steps = differences(domain(task, x)[0], cyclic)
+    steps = differences(domain(task, x), cyclic)
     total = 0.5 * np.einsum("...ni,ij,...nj->...", steps, spec.matrix(task.plant.dof), steps)
     if spec.posture_weight > 0:
         total = total + spec.posture_weight * np.sum((x - spec.posture) ** 2, axis=(-2, -1))
@@ -82,7 +85,7 @@ def temporal_descent(task: Task, x: np.ndarray, cyclic: bool) -> np.ndarray:
     or wrapped round with the closing step if ``cyclic``), times ``dd/dx`` in the joint domain,
     minus the posture term's ``2 gamma (x_i - x0)``. ``Lambda G`` enters by its symmetric part."""
     spec = task.smoothness
-    d, slope = domain(task, x)
+    d, slope = domain(task, x), domain_slope(task, x)
     M = spec.matrix(task.plant.dof)
     symmetric = 0.5 * (M + M.T)
     steps = differences(d, cyclic)
