@@ -46,20 +46,31 @@ reduction orders round differently, and training amplifies that).
 History: one record per epoch (``unit = "epoch"``), the postures the networks would answer
 for the task's steps after that epoch (a network that converged earlier answers with its last
 weights); each network keeps its weights after every epoch (``snapshots``, about 19 KB an epoch
-at the default sizes), so the history can be rebuilt for any task. Learned state:
-``networks_`` (pattern -> network), ``losses_`` (pattern -> training and held-out loss per
-epoch), the samples ``samples_`` and ``setup_`` (seed and bounds). A later ``solve`` with the
-same seed on a plant with the same bounds that gives the same ``c`` on the first stored samples
-reuses the networks and trains only the patterns it lacks: its answers and its history are those
-a fresh instance gives (a reused network's epochs are stamped at 0 s: they were there when the
-solve began). :meth:`DirectInverse.answer` runs the trained networks on any task of the plant.
+at the default sizes), so the history can be rebuilt for any task.
+
+One model per plant and seed. What the method learns depends on the plant, the seed and the
+parameters, not on the targets, so an instance keeps what it trained (a :class:`TrainedModel`
+per seed and plant, the last :data:`MODELS_KEPT` of them) and a later ``solve`` with the same
+seed on a plant with the same bounds that gives the same ``c`` on the first stored samples
+reuses the networks and trains only the patterns it lacks (the method is ``reusable``: a
+study's worker keeps one instance per parameter set, so the six tasks of Manipulator I train
+one model per seed, not six). Its answers and its history are those a fresh instance gives, and
+so are its times: each network keeps the seconds its epochs took when it was trained, and a
+solve that reuses it charges them to its clock (:meth:`workbench.history.Recording.charge`) and
+stamps the reused epochs as that training did, so a row's ``wall_s`` and ``seconds_to_tol`` are
+what it costs from nothing, whichever row of a study trained the model. Learned state:
+``networks_`` (pattern -> network) and ``losses_`` (pattern -> training and held-out loss per
+epoch) of the last solve's model, and its samples ``samples_``. :meth:`DirectInverse.answer`
+runs the trained networks on any task of the plant.
 """
 
 from __future__ import annotations
 
+import time
+from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -78,6 +89,7 @@ Pattern = tuple[int, ...]  # the constrained target components a network takes a
 LBFGS_ITERATIONS = 10  # quasi-Newton iterations per L-BFGS epoch
 LBFGS_HISTORY = 20  # curvature pairs L-BFGS keeps
 PROBES = 8  # stored samples on which a later plant must give the same c(x) for reuse
+MODELS_KEPT = 16  # trained models (seed x plant) an instance keeps for later solves, the last used
 
 
 @dataclass(frozen=True)
@@ -346,6 +358,38 @@ class _Trainer:
         return before - best <= p.rtol * before
 
 
+@dataclass
+class TrainedModel:
+    """What direct inverse modelling learns from one seed on one plant, grown pattern by pattern.
+
+    Attributes:
+        samples: The training pairs ``(X, Y)``: postures ``(N, dof)`` and ``Y = c(X)``.
+        networks: Pattern -> its trained network.
+        losses: Pattern -> ``{"train": [...], "held_out": [...]}``, per epoch.
+        epoch_seconds: Pattern -> the seconds each of its epochs took when it was trained (on
+            the clock of the solve that trained it), charged to any later solve that reuses it.
+    """
+
+    samples: tuple[np.ndarray, np.ndarray]
+    networks: dict[Pattern, InverseNetwork] = field(default_factory=dict)
+    losses: dict[Pattern, dict[str, list[float]]] = field(default_factory=dict)
+    epoch_seconds: dict[Pattern, list[float]] = field(default_factory=dict)
+
+
+def lockstep_stamps(epoch_seconds: dict[Pattern, list[float]]) -> dict[Pattern, list[float]]:
+    """Per pattern, the seconds at the end of each of its epochs when the networks train in
+    lockstep (epoch ``e`` of every network that has not converged, then epoch ``e + 1``), from
+    the seconds each epoch of each network took."""
+    stamps: dict[Pattern, list[float]] = {pattern: [] for pattern in epoch_seconds}
+    now = 0.0
+    for epoch in range(max((len(t) for t in epoch_seconds.values()), default=0)):
+        active = [pattern for pattern, times in epoch_seconds.items() if epoch < len(times)]
+        now += sum(epoch_seconds[pattern][epoch] for pattern in active)
+        for pattern in active:
+            stamps[pattern].append(now)
+    return stamps
+
+
 @register("direct-inverse")
 class DirectInverse(Method):
     """A network trained on pairs (c(x), x) from uniform random x, asked for each target (footnote 2)."""
@@ -377,6 +421,12 @@ class DirectInverse(Method):
         )
     }
 
+    reusable = True
+
+    def __init__(self, params: DirectInverseParams | None = None) -> None:
+        super().__init__(params)
+        self._models: OrderedDict[tuple, TrainedModel] = OrderedDict()
+
     def setup(self, task: Task) -> None:
         """Import Torch (a process's first import takes seconds)."""
         import torch  # noqa: F401
@@ -398,13 +448,14 @@ class DirectInverse(Method):
             plan = queries(task)
         except Inexpressible as reason:
             return Solution(x=[], status="failed", message=str(reason))
-        if not self._reusable(task, seed):
-            X = uniform_samples(self.params.samples, plant.lower, plant.upper, seed)
-            self.samples_ = (X, np.asarray(plant.fk(X), dtype=float))
-            self.setup_ = (seed, plant.lower.tobytes(), plant.upper.tobytes())
-            self.networks_, self.losses_ = {}, {}
+        model = self._model(task, seed)
+        self.samples_, self.networks_, self.losses_ = model.samples, model.networks, model.losses
         patterns = list(dict.fromkeys(pattern for steps in plan for step in steps for pattern, _ in step))
-        stamps = self._train(task, seed, patterns, clock)
+        reused = lockstep_stamps({p: model.epoch_seconds[p] for p in patterns if p in model.networks})
+        start = clock.seconds()
+        clock.charge(max((times[-1] for times in reused.values()), default=0.0))
+        stamps = {pattern: [start + t for t in times] for pattern, times in reused.items()}
+        stamps |= self._train(task, seed, model, patterns, clock)
         history = self._history(task, patterns, stamps, clock)
         info = {
             str(list(p)): {
@@ -416,28 +467,47 @@ class DirectInverse(Method):
         }
         return Solution(x=list(history[-1].x), history=history, info=info)
 
-    def _train(self, task: Task, seed: int, patterns: list[Pattern], clock: Recording) -> dict[Pattern, list[float]]:
-        """Train a network for each of ``patterns`` not trained yet, in lockstep, each until it
-        converges; per pattern trained now, the seconds (on ``clock``) at the end of each epoch."""
+    def _model(self, task: Task, seed: int) -> TrainedModel:
+        """The model of ``seed`` on ``task``'s plant: kept from an earlier solve (with the same
+        seed and bounds, and the same ``c`` on the first :data:`PROBES` samples), or a new one
+        with its samples drawn and no networks yet."""
+        plant = task.plant
+        X = uniform_samples(self.params.samples, plant.lower, plant.upper, seed)
+        probes = np.asarray(plant.fk(X[:PROBES]), dtype=float)
+        key = (seed, plant.lower.tobytes(), plant.upper.tobytes(), probes.shape, probes.tobytes())
+        if key not in self._models:
+            self._models[key] = TrainedModel((X, np.asarray(plant.fk(X), dtype=float)))
+            if len(self._models) > MODELS_KEPT:
+                self._models.popitem(last=False)
+        self._models.move_to_end(key)
+        return self._models[key]
+
+    def _train(
+        self, task: Task, seed: int, model: TrainedModel, patterns: list[Pattern], clock: Recording
+    ) -> dict[Pattern, list[float]]:
+        """Train a network into ``model`` for each of ``patterns`` it lacks, in lockstep, each
+        until it converges; per pattern trained now, the seconds (on ``clock``) at the end of
+        each epoch. Each epoch's own seconds go into ``model.epoch_seconds``."""
         import torch
 
-        X, Y = self.samples_
+        X, Y = model.samples
         plant = task.plant
         trainers = {}
         for pattern in patterns:
-            if pattern in self.networks_:
+            if pattern in model.networks:
                 continue
             generator = _generator(seed, pattern)
             inputs = Y[:, list(pattern)]
-            self.networks_[pattern] = InverseNetwork(inputs, plant.lower, plant.upper, self.params.hidden, generator)
-            self.losses_[pattern] = {"train": [], "held_out": []}
+            model.networks[pattern] = InverseNetwork(inputs, plant.lower, plant.upper, self.params.hidden, generator)
+            model.losses[pattern] = {"train": [], "held_out": []}
+            model.epoch_seconds[pattern] = []
             trainers[pattern] = _Trainer(
-                self.networks_[pattern],
+                model.networks[pattern],
                 torch.as_tensor(X),
                 torch.as_tensor(inputs),
                 self.params,
                 generator,
-                self.losses_[pattern],
+                model.losses[pattern],
             )
         stamps: dict[Pattern, list[float]] = {pattern: [] for pattern in trainers}
         with _one_thread():
@@ -446,7 +516,9 @@ class DirectInverse(Method):
                 if not active:
                     break
                 for pattern in active:
+                    began = time.perf_counter()
                     trainers[pattern].epoch()
+                    model.epoch_seconds[pattern].append(time.perf_counter() - began)
                 now = clock.seconds()
                 for pattern in active:
                     stamps[pattern].append(now)
@@ -456,7 +528,8 @@ class DirectInverse(Method):
         self, task: Task, patterns: list[Pattern], stamps: dict[Pattern, list[float]], clock: Recording
     ) -> list[HistoryRecord]:
         """Per epoch (kept as ``clock`` wants, and the last), the networks' answers then, at the
-        time the last of them was trained (0 for networks trained before this solve)."""
+        time the last of them was trained (for networks trained before this solve, as that
+        training stamped it, charged to this solve's clock)."""
         epochs = max(len(self.networks_[p].snapshots) for p in patterns)
         history = []
         for epoch in range(1, epochs + 1):
@@ -479,12 +552,3 @@ class DirectInverse(Method):
                 postures.append(candidates[int(np.argmin(errors))])
             xs.append(np.stack(postures))
         return xs
-
-    def _reusable(self, task: Task, seed: int) -> bool:
-        """Whether the stored samples and networks were made with ``seed`` and these bounds, for
-        a plant that gives the same ``c(x)`` on the first stored samples."""
-        plant = task.plant
-        if getattr(self, "setup_", None) != (seed, plant.lower.tobytes(), plant.upper.tobytes()):
-            return False
-        X, Y = self.samples_
-        return Y.shape[1] == plant.target_dim and np.array_equal(plant.fk(X[:PROBES]), Y[:PROBES])

@@ -86,6 +86,16 @@ class Recording:
         """Seconds since the solve began."""
         return time.perf_counter() - self.began
 
+    def charge(self, seconds: float) -> None:
+        """Count on this solve's clock ``seconds`` measured earlier, by a run of the same
+        computation that this solve reuses instead of doing again (a model trained for an earlier
+        row: :class:`methods.direct_inverse.DirectInverse`). The solve's seconds, and the stamps of
+        the records after this, then read as if it had done that work itself, so that a row's
+        times do not depend on which row of a study came first."""
+        if not seconds >= 0:
+            raise ValueError(f"a charge is a measured time >= 0 s, got {seconds}")
+        self.began -= seconds
+
     def wants(self, iteration: int) -> bool:
         """Whether an intermediate record at ``iteration`` is kept: a multiple of ``every``."""
         return iteration % self.every == 0

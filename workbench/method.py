@@ -93,6 +93,12 @@ class Method(abc.ABC):
             to satisfy; the conformance checks assert that they fail as declared.
         batched: Whether :meth:`solve_many` computes its seeds as one batch (a study then
             sends them together, and their rows share the batch's time).
+        reusable: Whether one instance may solve every row of a study that has its parameters
+            (a study's worker then keeps it from row to row): its results must not depend on what
+            it solved before, and what it keeps to reuse (a model trained on the plant) must be
+            charged to the clock of every solve that reuses it
+            (:meth:`workbench.history.Recording.charge`), so that its rows are those of fresh
+            instances, times included. :func:`workbench.testing.check_reuse` checks it.
     """
 
     name: ClassVar[str] = ""
@@ -100,6 +106,7 @@ class Method(abc.ABC):
     unit: ClassVar[str] = "iteration"
     known_failures: ClassVar[Mapping[str, KnownFailure]] = {}
     batched: ClassVar[bool] = False
+    reusable: ClassVar[bool] = False
 
     def __init__(self, params: Any = None) -> None:
         self.params = self.Params() if params is None else params

@@ -100,7 +100,7 @@ def compute(
     ``plugins`` are loaded first (:func:`workbench.registry.load_plugin`), so that methods a user
     registered with ``--load`` exist in worker processes too. ``solving`` is called once the
     method is set up, right before it solves (:func:`workbench.runner.run_many`)."""
-    from workbench.registry import load_plugin, loaded_plugins, make
+    from workbench.registry import load_plugin, loaded_plugins
     from workbench.runner import describe_exception, run, run_many
     from workbench.standard_tasks import load_task
 
@@ -111,7 +111,7 @@ def compute(
     first = cells[0]
     try:
         task = load_task(first.task)
-        method = make(first.method, **first.overrides)
+        method = _instance(first)
     except Exception as error:  # cannot happen for a validated grid, but never lose the worker
         return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]
     try:
@@ -135,6 +135,24 @@ def compute(
         ]
     _limit_threads()  # a method may have imported torch just now
     return outputs
+
+
+_KEPT: dict[tuple[str, str], object] = {}
+"""This process's instances of ``reusable`` methods, by method and parameters (JSON)."""
+
+
+def _instance(cell: Cell):
+    """The method instance that computes ``cell``: a new one, or for a ``reusable`` method the
+    one this process keeps for the cell's parameters (so that what it learned of the plant for
+    one row serves the next; :attr:`workbench.method.Method.reusable`)."""
+    from workbench.registry import get, make
+
+    if not get(cell.method).reusable:
+        return make(cell.method, **cell.overrides)
+    key = (cell.method, json.dumps(cell.overrides, sort_keys=True, default=str))
+    if key not in _KEPT:
+        _KEPT[key] = make(cell.method, **cell.overrides)
+    return _KEPT[key]
 
 
 def _output(cell: Cell, result) -> CellOutput:

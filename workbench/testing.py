@@ -144,6 +144,23 @@ def check_solving_again(method_name: str, task_name: str) -> None:
     assert method.param_dict() == params, f"{method_name}: solving changed its parameters"
 
 
+def check_reuse(method_name: str, task_name: str) -> None:
+    """For a ``reusable`` method: an instance that has solved another task first (``cyclic-square``,
+    or ``line-a`` for it; on the same plant as most standard tasks, on another for the rest) gives
+    a fresh instance's rows, and its history's seconds run within the solve's time, what it
+    reused charged to them."""
+    other = "line-a" if task_name == "cyclic-square" else "cyclic-square"
+    method, _ = _solved(method_name, other, 0)
+    again = run(method, load_task(task_name), seed=0)
+    _same_rows(solved(method_name, task_name), again, f"after the instance solved {other}")
+    if again.history is not None and len(again.history):
+        seconds = again.history.seconds
+        assert np.all(np.diff(seconds) >= 0) and seconds[-1] <= again.wall_s, (
+            f"{method_name} on {task_name}: after {other}, the history's seconds do not run within the solve's "
+            f"{again.wall_s:.3g} s"
+        )
+
+
 def check_history(method_name: str, task_name: str) -> None:
     """The history is consistent with the solution: its last record holds the returned
     trajectory (so the workbench's last evaluated error is the row's ``max_error``), and its
@@ -186,6 +203,7 @@ CHECKS: tuple[Check, ...] = (
     check_within_bounds,
     check_deterministic,
     check_solving_again,
+    check_reuse,
     check_history,
     check_solve_many,
 )
@@ -193,8 +211,13 @@ CHECKS: tuple[Check, ...] = (
 
 
 def applicable(check: Check, method_name: str) -> bool:
-    """Whether ``check`` applies to the method (:func:`check_solve_many` to ``batched`` ones)."""
-    return check is not check_solve_many or get(method_name).batched
+    """Whether ``check`` applies to the method (:func:`check_solve_many` to ``batched`` ones,
+    :func:`check_reuse` to ``reusable`` ones)."""
+    if check is check_solve_many:
+        return get(method_name).batched
+    if check is check_reuse:
+        return get(method_name).reusable
+    return True
 
 
 @dataclass(frozen=True)
