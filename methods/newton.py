@@ -14,6 +14,12 @@ step to ``numpy.linalg.pinv``.
 
 from __future__ import annotations
 
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
 import numba
 import numpy as np
 
@@ -223,3 +229,42 @@ def solve_step(
         path[count] = x
         count += 1
     return count
+
+
+COMPILE_LOCK = Path(tempfile.gettempdir()) / "edof-workbench-numba.lock"
+"""The file whose lock one process of the machine holds while it compiles :func:`solve_step`."""
+
+
+@contextmanager
+def _one_process_at_a_time() -> Iterator[None]:
+    """Hold the machine's compilation lock (an advisory ``fcntl`` lock on :data:`COMPILE_LOCK`)
+    for the block; other processes that want it wait. Where ``fcntl`` is missing (Windows), or
+    the lock file cannot be opened, processes compile side by side, as without it."""
+    try:
+        import fcntl
+
+        handle = os.open(COMPILE_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
+    except (ImportError, OSError):
+        yield
+        return
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(handle)  # releases the lock
+
+
+def compile_kernels() -> None:
+    """Compile :func:`solve_step` for the compiled kinematics of every planar plant (they share
+    one signature), or load it from Numba's cache (``cache=True``: beside this file, once per
+    machine), one process at a time: the first to come compiles (about 10 s on a quiet core, a
+    few times that on a loaded machine) and writes the cache, and the others wait, then load it
+    (under a second). A study's parent calls it as its workers start (:meth:`Method.warm_up`), so
+    that on a new machine its workers find the kernels compiled instead of each compiling them
+    at once."""
+    from robots import load
+
+    k = load("manipulator-1").capabilities.compiled
+    dof, m = k.scale.shape[0], 2
+    with _one_process_at_a_time():
+        solve_step(k, np.zeros(m), np.zeros(dof), -np.ones(dof), np.ones(dof), 1, 0.0, 0.0, 0.0, np.empty((1, dof)))

@@ -104,11 +104,18 @@ class Pseudoinverse(Method):
 
     Params = PseudoinverseParams
 
+    @classmethod
+    def warm_up(cls) -> None:
+        """Compile the Newton loop, or load it from Numba's cache, one process of the machine at
+        a time (:func:`methods.newton.compile_kernels`)."""
+        newton.compile_kernels()
+
     def setup(self, task: Task) -> None:
-        """Solve the task's first step once from the centre, result unused: this loads the
-        compiled Newton loop (:mod:`methods.newton`) where the task takes it (from the cache, or
-        compiled on a machine's first run, about 20 s) and runs each path once, so that a
-        process's first row is timed like its tenth."""
+        """Load the compiled Newton loop (:meth:`warm_up`: from the cache, or compiled on a
+        machine's first run, about 10 s), then solve the task's first step once from the centre,
+        result unused, to run each path once, so that a process's first row is timed like its
+        tenth."""
+        self.warm_up()
         self._solve_step(task, task.sequences[0].steps[0], start_posture(task, "center", None))
 
     def solve(self, task: Task, seed: int) -> Solution:

@@ -111,6 +111,16 @@ class Method(abc.ABC):
     def __init__(self, params: Any = None) -> None:
         self.params = self.Params() if params is None else params
 
+    @classmethod
+    def warm_up(cls) -> None:
+        """Compile, or load from the machine's cache, what every process of the method needs
+        whatever the task (Numba kernels): a study's parent calls it in the background as its
+        workers start, so that on a new machine one process compiles while the workers go on with
+        other rows, instead of each compiling at once. :meth:`setup` must still do what it needs
+        (in a process of its own it is all there is); a method that compiles holds a lock across
+        processes while it does, so that the others wait for the cache instead of compiling
+        too. The default does nothing."""
+
     def setup(self, task: Task) -> None:
         """Pay the one-time costs of a process for ``task``'s kind (imports, compilation,
         symbolic builds that are cached across rows) before the clock of :meth:`solve` starts.

@@ -16,6 +16,8 @@ import contextlib
 import math
 import shutil
 import sys
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -134,6 +136,7 @@ def run_study(
                 _remove_outputs(store.folder)  # they describe other rows than the folder will hold
                 store.add_run({**environment(), "rows": len(todo)})
             with (
+                _warming_up({cell.method for cell in todo} if not dask else set()),
                 Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress,
                 contextlib.closing(executor.run(batches(todo))) as finished,
             ):
@@ -153,6 +156,26 @@ def run_study(
         finally:
             store.close()
     return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), progress.failed)
+
+
+@contextlib.contextmanager
+def _warming_up(methods: set[str]) -> Iterator[None]:
+    """Run each method's :meth:`~workbench.method.Method.warm_up` in a thread of this process
+    while the block runs (the local workers start and compute meanwhile), and wait for it at the
+    end (not when the block raises: Ctrl-C does not wait for a compilation). A warm-up that fails
+    is ignored: each worker's setup does what it needs anyway, and fails its rows saying why."""
+
+    def warm() -> None:
+        for name in sorted(methods):
+            try:
+                get(name).warm_up()
+            except Exception:  # the worker's setup will meet it again, and fail that row saying so
+                pass
+
+    thread = threading.Thread(target=warm, name="warm-up", daemon=True)
+    thread.start()
+    yield
+    thread.join()
 
 
 def _remove_outputs(folder: Path) -> None:
