@@ -261,7 +261,9 @@ def compile_kernels() -> None:
     few times that on a loaded machine) and writes the cache, and the others wait, then load it
     (under a second). A study's parent calls it as its workers start (:meth:`Method.warm_up`), so
     that on a new machine its workers find the kernels compiled instead of each compiling them
-    at once."""
+    at once. Once this process has the kernel, it returns at once."""
+    if solve_step.signatures:
+        return
     from robots import load
 
     k = load("manipulator-1").capabilities.compiled

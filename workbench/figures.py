@@ -233,13 +233,32 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
     return paths
 
 
+def row_quantiles(values: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
+    """Per row of ``values`` (rows, columns), its quantiles ``qs`` over the row's non-NaN entries
+    (NaN for a row with none), ``(len(qs), rows)``: ``numpy.nanquantile``'s linear interpolation,
+    computed for all rows at once (NumPy and pandas take a row with NaN one at a time, which for
+    the tens of thousands of rows of a study's convergence curves is most of drawing them)."""
+    ordered = np.sort(values, axis=1)  # NaN sort last
+    counts = np.sum(~np.isnan(values), axis=1)
+    out = np.full((len(qs), len(values)), np.nan)
+    rows = np.flatnonzero(counts)
+    for k, q in enumerate(qs):
+        position = q * (counts[rows] - 1)
+        below = np.floor(position).astype(int)
+        above = np.minimum(below + 1, counts[rows] - 1)
+        a, b, t = ordered[rows, below], ordered[rows, above], position - below
+        difference = b - a
+        out[k, rows] = np.where(t >= 0.5, b - difference * (1 - t), a + difference * t)  # NumPy's _lerp
+    return out
+
+
 def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str | None, dashed: bool = False) -> None:
     """The median over seeds of ``curves`` with its inter-quartile band (``dashed``: a learner's
     trials, no band); markers where there are three records or fewer, so that a method that
     answers at once still shows."""
     if curves.empty:
         return
-    q25, q50, q75 = (curves.quantile(q, axis=1) for q in (0.25, 0.5, 0.75))
+    q25, q50, q75 = row_quantiles(curves.to_numpy(dtype=float), (0.25, 0.5, 0.75))
     ax.plot(
         curves.index,
         q50,
