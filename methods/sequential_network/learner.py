@@ -170,14 +170,15 @@ class TrialRecords:
     def trial(self, t: int, j: int, x: np.ndarray, active: np.ndarray) -> None:
         """Trial ``t`` (from 1) performed sequence ``j`` as ``x`` (B, n, dof) by the networks
         ``active`` (B,)."""
-        keep = self._clock.wants(t)
-        seconds = self._clock.seconds() if keep else 0.0
-        for b in np.flatnonzero(active):
-            pending = self._unkept[b]
-            pending[j] = x[b].copy()
-            if keep:
-                self.records[b].append(HistoryRecord(t, tuple(pending), seconds, "trial"))
-                self._unkept[b] = [None] * len(pending)
+        networks = np.flatnonzero(active)
+        performed = x[networks]  # one copy of the batch; each network's record holds a view of it
+        for b, row in zip(networks.tolist(), performed):
+            self._unkept[b][j] = row
+        if self._clock.wants(t):
+            seconds, m = self._clock.seconds(), len(self._unkept[0])
+            for b in networks.tolist():
+                self.records[b].append(HistoryRecord(t, tuple(self._unkept[b]), seconds, "trial"))
+                self._unkept[b] = [None] * m
 
     def recall(self, t: int, recalled: list[np.ndarray], networks: np.ndarray) -> None:
         """The networks ``networks`` (B,) recalled each sequence as ``recalled[j]``

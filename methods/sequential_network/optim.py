@@ -24,11 +24,11 @@ class Momentum:
 
     def step(self, weights: torch.Tensor, grads: torch.Tensor, active: np.ndarray) -> None:
         """Update ``weights`` (B, total) in place for the networks where ``active`` (B,) is true."""
-        velocity = self.velocity * self.momentum - grads * self.rate
-        if active.all():
-            self.velocity = velocity
-            weights.add_(velocity)
+        if active.all():  # in place: the same products and difference, without new tensors
+            self.velocity.mul_(self.momentum).sub_(grads * self.rate)
+            weights.add_(self.velocity)
             return
+        velocity = self.velocity * self.momentum - grads * self.rate
         mask = torch.from_numpy(active)[:, None]
         self.velocity = torch.where(mask, velocity, self.velocity)
         weights.copy_(torch.where(mask, weights + velocity, weights))
