@@ -1,6 +1,7 @@
 """Benchmark of trajopt: a circle of n buttons for Manipulator I, n = 4 ... 4096.
 
-For each n: the NLP's build time; one IPOPT solve after the build from the zero posture at every
+For each n: the NLP's build time (wall clock and this process's CPU time, which other jobs on a
+loaded machine disturb less); one IPOPT solve after the build from the zero posture at every
 step (median of ``--repeats``), its iterations and objective; for n <= 64 the same NLP (same
 objective, rows, bounds and exact first derivatives from CasADi) through
 ``scipy.optimize.minimize(method="SLSQP")`` from the same initial guess, with the time ratio and
@@ -57,9 +58,9 @@ def ipopt_options(mu_strategy: str) -> dict:
 
 
 def ipopt_solve(task: Task, repeats: int, mu_strategy: str) -> dict:
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     built = problem(task, "ipopt", ipopt_options(mu_strategy))
-    build = time.perf_counter() - start
+    build, build_cpu = time.perf_counter() - start, time.process_time() - cpu
     lbg, ubg = _row_bounds(task, {})
     times, result = [], None
     for _ in range(repeats):
@@ -69,6 +70,7 @@ def ipopt_solve(task: Task, repeats: int, mu_strategy: str) -> dict:
     stats = built.solver.stats()
     return {
         "build": build,
+        "build_cpu": build_cpu,
         "solve": statistics.median(times),
         "iterations": stats["iter_count"],
         "status": stats["return_status"],
@@ -151,18 +153,18 @@ def main() -> None:
     )
     print()
     print(
-        "| n | variables | build (s) | IPOPT solve (ms) | IPOPT iterations | status | objective | "
+        "| n | variables | build (s) | build CPU (s) | IPOPT solve (ms) | IPOPT iterations | status | objective | "
         "SLSQP solve (ms) | SLSQP / IPOPT time | objective difference | "
         "corner starts: solve (ms) | iterations | best objective | status |"
     )
-    print("|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|")
     rows = []
     for n in args.sizes:
         task = circle_task(n)
         ip = ipopt_solve(task, args.repeats, args.mu_strategy)
         line = (
-            f"| {n} | {n * task.plant.dof} | {ip['build']:.3f} | {1e3 * ip['solve']:.1f} | {ip['iterations']} "
-            f"| {ip['status']} | {ip['objective']:.6f} |"
+            f"| {n} | {n * task.plant.dof} | {ip['build']:.3f} | {ip['build_cpu']:.3f} | {1e3 * ip['solve']:.1f} "
+            f"| {ip['iterations']} | {ip['status']} | {ip['objective']:.6f} |"
         )
         if n <= 64:
             sq = slsqp_solve(task, ip["built"])

@@ -65,7 +65,12 @@ is 196 KB (390 records, 77 MB, at ``record_every = 1``; 16, 3 MB, at 50).
 
 Setup. :meth:`Trajopt.setup` imports CasADi and builds the NLP of the task's shape into the cache
 with the options :meth:`Trajopt.solve` uses, so that the build counts in ``setup_s``, not
-``wall_s``.
+``wall_s``. The build is linear in the number of steps with a small constant: for IPOPT the
+Jacobian of the rows and the Hessian of the Lagrangian are derived once for one step and one
+transition and mapped over the steps (:func:`_constraint_jacobian`, :func:`_lagrangian_hessian`),
+where CasADi's derivatives of the whole NLP swept its whole expression graph once per colour:
+0.10 s of CPU at n = 256 and 1.6 s at n = 4096 against 0.24 and 4.5 s before
+(``benchmarks/README.md``).
 """
 
 from __future__ import annotations
@@ -270,6 +275,172 @@ def _iteration_callback() -> type:
     return IterationCallback
 
 
+def _transitions(task: Task) -> tuple[np.ndarray, np.ndarray]:
+    """The steps ``i - 1`` and ``i`` that each term ``d_i - d_{i-1}`` of the smoothness sum joins,
+    as two index arrays into the steps of every sequence in order; a cyclic sequence's closing
+    term joins its last step to its first."""
+    before, after, first = [], [], 0
+    for sequence in task.sequences:
+        count = len(sequence)
+        before.append(np.arange(first, first + count - 1))
+        after.append(np.arange(first + 1, first + count))
+        if sequence.cyclic and count > 1:
+            before.append(np.array([first + count - 1]))
+            after.append(np.array([first]))
+        first += count
+    return np.concatenate(before), np.concatenate(after)
+
+
+def _scattered(shape: tuple[int, int], rows: np.ndarray, cols: np.ndarray, values: Any) -> Any:
+    """The sparse SX matrix of ``shape`` whose entry ``(r, c)`` is the sum of the ``values[k]``
+    with ``rows[k] = r`` and ``cols[k] = c`` (in the order of ``k``), and structurally zero where
+    there are none."""
+    import casadi as ca
+
+    n_rows, n_cols = shape
+    entries, entry = np.unique(cols * n_rows + rows, return_inverse=True)  # column-major, as CasADi's
+    adds = ca.DM.triplet(entry.tolist(), np.arange(rows.size).tolist(), ca.DM.ones(rows.size), entries.size, rows.size)
+    sparsity = ca.Sparsity.triplet(n_rows, n_cols, (entries % n_rows).tolist(), (entries // n_rows).tolist())
+    return ca.SX(sparsity, ca.mtimes(adds, values))
+
+
+def _blocks(
+    block: Any,
+    steps: np.ndarray,
+    rows_of: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    cols_of: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the entries of a block go in the whole matrix, for the blocks of ``steps.size``
+    steps (or transitions) mapped side by side: the rows and columns of every nonzero of the
+    mapped result ``(m, n * steps.size)``, in its order. ``rows_of(r, steps)`` and
+    ``cols_of(c, steps)`` place the block's row ``r`` and column ``c`` of each step."""
+    r, c = (np.array(v, dtype=int) for v in block.sparsity().get_triplet())
+    return rows_of(r[None, :], steps[:, None]).ravel(), cols_of(c[None, :], steps[:, None]).ravel()
+
+
+def _constraint_jacobian(Z: Any, y_of_z: Any, hard_of_z: list[Any]) -> Any:
+    """IPOPT's ``jac_g``: the rows ``g`` and their Jacobian in ``z = vec(Z)``, assembled from one
+    step's Jacobian.
+
+    Every row is one step's: ``c(x_i)`` (rows ``n_y i ...``) or a hard constraint's ``k(x_i)``
+    (rows ``offset + n_k i ...``), so the Jacobian is ``N`` blocks, the Jacobian of one step's
+    rows in its ``z_i``, derived once and mapped over the steps. CasADi derives the same block
+    when it differentiates the whole of ``g`` (one sweep of the whole expression graph per
+    colour of the Jacobian's columns), and the entries are the same to the bit. The rows ``g``
+    are computed again beside their Jacobian, ``vec(c(x_i))`` and then each hard constraint's
+    ``vec(k(x_i))`` as in the NLP, so that the two share their subexpressions.
+
+    Args:
+        Z: The decision variables, ``(dof, N)``.
+        y_of_z: One step's ``c(x)`` in its ``z``.
+        hard_of_z: One step's ``k(x)`` in its ``z``, per hard constraint.
+    """
+    import casadi as ca
+
+    dof, total = Z.shape
+    z = ca.SX.sym("z", dof)
+    groups = [y_of_z] + hard_of_z
+    sizes = np.array([f.size1_out(0) for f in groups])
+    rows_of_z = ca.vertcat(*[f(z) for f in groups])
+    block = ca.jacobian(rows_of_z, z)
+    group = np.repeat(np.arange(sizes.size), sizes)  # of each row of the block
+    first = np.concatenate([[0], np.cumsum(sizes * total)])[group]  # the group's first row in g
+    within = np.arange(sizes.sum()) - np.concatenate([[0], np.cumsum(sizes)])[group]  # row in the group
+    rows, cols = _blocks(
+        block,
+        np.arange(total),
+        lambda r, i: first[r] + sizes[group[r]] * i + within[r],
+        lambda c, i: dof * i + c,
+    )
+    step_rows, values = ca.Function("jac_step", [z], [rows_of_z, block]).map(total)(Z)
+    ends = np.cumsum(np.concatenate([[0], sizes]))
+    g = ca.vertcat(*[ca.vec(step_rows[int(a) : int(b), :]) for a, b in zip(ends, ends[1:])])
+    jacobian = _scattered((g.numel(), dof * total), rows, cols, values.nz[:])
+    return ca.Function("nlp_jac_g", [ca.vec(Z), ca.SX.sym("p", 0, 1)], [g, jacobian], ["x", "p"], ["g", "jac_g_x"])
+
+
+def _lagrangian_hessian(
+    task: Task, Z: Any, x_of_z: Any, d_of_z: Any, y_of_z: Any, criteria: Any, hard_of_z: list[Any]
+) -> Any:
+    """IPOPT's ``hess_lag``: the upper triangle of the Hessian of the Lagrangian
+    ``sigma f(z) + lambda^T g(z)`` in ``z = vec(Z)``, assembled from blocks of one step and of
+    one transition.
+
+    Every term of the NLP touches one step or two neighbouring ones: ``f`` is a sum of per-step
+    terms ``p(x_i) = gamma |x_i - x0|^2 + sum 1/2 g0 (k(x_i) - k*)^2`` and transition terms
+    ``s(d_{i-1}, d_i) = 1/2 (d_i - d_{i-1})^T Lambda G (d_i - d_{i-1})``, and every row of ``g``
+    is one step's ``c(x_i)`` or ``k(x_i)``. So the Hessian is the sum of ``N`` blocks
+    ``dof x dof``, the Hessians of ``sigma p(x_i) + lambda_i^T c(x_i) + mu_i^T k(x_i)``
+    (``lambda_i``, ``mu_i`` step i's multipliers), and of one block ``2 dof x 2 dof`` per
+    transition, the Hessian of ``sigma s``. Each block is derived once, for one step and one
+    transition, and mapped over the steps and transitions; their entries are summed into the
+    upper triangle. CasADi's own Hessian of the whole Lagrangian (forward over reverse, one sweep
+    of the whole expression graph per colour of a star colouring) was two thirds of the build.
+    This one has its sparsity and its values up to the order of floating-point operations:
+    within a few units in the last place (``tests/test_trajopt.py`` compares them).
+
+    Args:
+        task: The task (its sequences, smoothness and criteria).
+        Z: The decision variables, ``(dof, N)``.
+        x_of_z, d_of_z, y_of_z: One step's articulatory vector ``x``, smoothness domain ``d``
+            and plant output ``c(x)`` in its ``z``.
+        criteria: One step's criterion terms ``1/2 g0 (k(x) - k*)^2`` in its ``x``, a column.
+        hard_of_z: One step's ``k(x)`` in its ``z``, per hard constraint.
+    """
+    import casadi as ca
+
+    dof, total = Z.shape
+    spec = task.smoothness
+    sizes = [f.size1_out(0) for f in [y_of_z] + hard_of_z]
+
+    # -- one step's block: the Hessian of sigma p(x) + lambda^T c(x) + mu^T k(x) in z --------
+    z, sigma = ca.SX.sym("z", dof), ca.SX.sym("sigma")
+    multipliers = [ca.SX.sym(f"lambda{k}", size) for k, size in enumerate(sizes)]
+    x = x_of_z(z)
+    p = ca.sum1(criteria(x))
+    if spec.posture_weight > 0:
+        p += spec.posture_weight * ca.sumsqr(x - ca.DM(spec.posture))
+    rows = sum((ca.dot(m, f(z)) for m, f in zip(multipliers, [y_of_z] + hard_of_z)), ca.SX(0))
+    step = ca.hessian(sigma * p + rows, z)[0]
+
+    # -- one transition's block: the Hessian of sigma s(d(z_a), d(z_b)) in (z_a, z_b) --------
+    za, zb = ca.SX.sym("za", dof), ca.SX.sym("zb", dof)
+    change = d_of_z(zb) - d_of_z(za)
+    transition = ca.hessian(
+        sigma * 0.5 * ca.dot(change, ca.mtimes(ca.DM(spec.matrix(dof)), change)), ca.vertcat(za, zb)
+    )[0]
+
+    # -- every step's and transition's block, at its multipliers; summed into the triangle ---
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", total * sum(sizes))
+    ends = np.cumsum([0] + [size * total for size in sizes])
+    per_step = [ca.reshape(lam_g[int(a) : int(b)], size, total) for a, b, size in zip(ends, ends[1:], sizes)]
+    steps = ca.Function("hess_step", [z, sigma, *multipliers], [step]).map(total)(Z, lam_f, *per_step)
+    rows, cols = _blocks(step, np.arange(total), lambda r, i: dof * i + r, lambda c, i: dof * i + c)
+    values = [steps.nz[:]]
+    before, after = _transitions(task)
+    if before.size:
+        ends_of = np.stack([before, after], axis=1)  # (E, 2): the steps of z_a and z_b
+        pairs = ca.Function("hess_transition", [za, zb, sigma], [transition]).map(before.size)
+        values.append(pairs(Z[:, before.tolist()], Z[:, after.tolist()], lam_f).nz[:])
+        t_rows, t_cols = _blocks(
+            transition,
+            np.arange(before.size),
+            lambda r, e: dof * ends_of[e, r // dof] + r % dof,
+            lambda c, e: dof * ends_of[e, c // dof] + c % dof,
+        )
+        rows, cols = np.concatenate([rows, t_rows]), np.concatenate([cols, t_cols])
+    upper = rows <= cols
+    values = ca.vertcat(*values)[np.flatnonzero(upper).tolist()]
+    hessian = _scattered((dof * total, dof * total), rows[upper], cols[upper], values)
+    return ca.Function(
+        "nlp_hess_l",
+        [ca.vec(Z), ca.SX.sym("p", 0, 1), lam_f, lam_g],
+        [hessian],
+        ["x", "p", "lam_f", "lam_g"],
+        ["triu_hess_gamma_x_x"],
+    )
+
+
 class Problem:
     """The NLP of one task shape, built once: decision variables, objective, constraint rows.
 
@@ -308,6 +479,16 @@ class Problem:
         D = d_of_z.map(total)(Z)
         Y = y_of_z.map(total)(Z)  # (target_dim, N)
 
+        # -- one step's terms: the criteria's 1/2 g0 (k(x) - k*)^2 and the hard constraints' k(x) -
+        xs = ca.SX.sym("x", dof)
+        criteria = ca.Function(
+            "criteria",
+            [xs],
+            [ca.vertcat(*[c.gain.initial * 0.5 * ca.sumsqr(c.function.casadi(xs) - c.target) for c in task.criteria])],
+        )
+        hard = [ca.Function("k", [xs], [h.function.casadi(xs)]) for h in task.constraints]
+        hard_of_z = [ca.Function("k", [z], [k(x_of_z(z))]) for k in hard]
+
         # -- objective: the task's temporal constraint and criteria (metrics.temporal_cost) -----
         W = ca.DM(task.smoothness.matrix(dof))
         spec = task.smoothness
@@ -322,22 +503,26 @@ class Problem:
             if spec.posture_weight > 0:
                 offsets = X[:, first : first + count] - ca.repmat(ca.DM(spec.posture), 1, count)
                 objective += spec.posture_weight * ca.sumsqr(offsets)
-            for i in range(first, first + count):
-                for criterion in task.criteria:
-                    k = criterion.function.casadi(X[:, i])
-                    objective += criterion.gain.initial * 0.5 * ca.sumsqr(k - criterion.target)
+            if task.criteria:  # added step by step, criterion by criterion
+                objective = ca.sum1(ca.vertcat(objective, ca.vec(criteria.map(count)(X[:, first : first + count]))))
             first += count
 
         # -- constraint rows: c(x_i) per step, then the hard constraints' k(x_i) ---------------
-        rows = [ca.vec(Y)]
-        for hard in task.constraints:
-            rows.append(ca.vec(ca.horzcat(*[hard.function.casadi(X[:, i]) for i in range(total)])))
+        rows = [ca.vec(Y)] + [ca.vec(k.map(total)(X)) for k in hard]
         # a task of single steps and no criteria has an objective with no terms: a structural
         # zero, which nlpsol refuses ("Expected a dense 'f'"); densified it is the number 0
         nlp = {"x": ca.vec(Z), "f": ca.densify(ca.SX(objective)), "g": ca.vertcat(*rows)}
         self.nlp = nlp  # the symbolic problem, for benchmarks against other solvers
         self.objective = ca.Function("objective", [nlp["x"]], [objective])
         n_z, n_g = nlp["x"].numel(), nlp["g"].numel()
+        if solver == "ipopt":
+            # IPOPT's derivatives from one step's and one transition's, rather than CasADi's of
+            # the whole NLP; and no "nlp_grad" (the Lagrangian's gradient, which nlpsol uses only
+            # for multipliers it computes itself: lam_p, none here, and calc_* options off)
+            derived = {"jac_g": _constraint_jacobian(Z, y_of_z, hard_of_z), "no_nlp_grad": True}
+            if options.get("ipopt.hessian_approximation", "exact") == "exact":
+                derived["hess_lag"] = _lagrangian_hessian(task, Z, x_of_z, d_of_z, y_of_z, criteria, hard_of_z)
+            options = {**derived, **options}
         self.callback = _iteration_callback()(
             {  # the solver's sparsity_out, which the solver checks
                 "x": ca.Sparsity.dense(n_z, 1),

@@ -345,3 +345,43 @@ def test_a_task_of_one_step_has_an_objective_of_no_terms_and_is_solved():
     result = run(make("trajopt"), task, 0)
     assert result.metrics.status == "satisfied", result.metrics.message
     assert result.metrics.objective == 0.0
+
+
+def two_sequences_with_a_posture() -> Task:
+    """A linear plant, two sequences (one cyclic, one not, one of a single step) and the posture
+    term: every kind of block the derivatives are assembled from."""
+    plant = LinearPlant(np.array([[1.0, 0.5, 0.0], [0.0, 1.0, -0.5]]))
+    targets = [TargetConstraint.build(t) for t in ([0.1, 0.2], [0.3, 0.1], [0.2, -0.1])]
+    return Task(
+        "two-sequences",
+        plant,
+        (Sequence("a", tuple(targets), cyclic=True), Sequence("b", tuple(targets[:2])), Sequence("c", (targets[0],))),
+        smoothness=Smoothness(weight=np.array([1.0, 2.0, 0.5]), posture=np.full(3, 0.2), posture_weight=0.1),
+    )
+
+
+@pytest.mark.parametrize("name", ["weighted", "two-arm", "panda-circle", "two-sequences"])
+def test_the_derivatives_from_one_steps_are_casadis_of_the_whole_nlp(name):
+    """IPOPT's Jacobian of the rows and Hessian of the Lagrangian, assembled from one step's and one
+    transition's blocks (``_constraint_jacobian``, ``_lagrangian_hessian``), against CasADi's
+    derivatives of the whole NLP: the same sparsity, the Jacobian to the bit, the Hessian to
+    round-off (its sums are taken in another order)."""
+    tasks = {"weighted": weighted_square, "two-sequences": two_sequences_with_a_posture}
+    task = tasks[name]() if name in tasks else load_task(name)
+    built = problem(task, "ipopt", make("trajopt")._options())
+    z, f, g = built.nlp["x"], built.nlp["f"], built.nlp["g"]
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    jacobian = ca.Function("jacobian", [z], [g, ca.jacobian(g, z)])
+    hessian = ca.Function("hessian", [z, lam_f, lam_g], [ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), z)[0])])
+    jac_g, hess_lag = built.solver.get_function("nlp_jac_g"), built.solver.get_function("nlp_hess_l")
+    assert jac_g.sparsity_out(1) == jacobian.sparsity_out(1)
+    assert hess_lag.sparsity_out(0) == hessian.sparsity_out(0)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        zv, sigma, lam = rng.uniform(-1.5, 1.5, z.numel()), rng.uniform(0.5, 2), rng.normal(size=g.numel())
+        for ours, theirs in zip(jac_g(zv, []), jacobian(zv)):
+            np.testing.assert_array_equal(ours.full(), theirs.full())
+        expected = hessian(zv, sigma, lam).full()
+        np.testing.assert_allclose(
+            hess_lag(zv, [], sigma, lam).full(), expected, rtol=0, atol=1e-14 * np.abs(expected).max()
+        )
