@@ -69,7 +69,7 @@ with the options :meth:`Trajopt.solve` uses, so that the build counts in ``setup
 Jacobian of the rows and the Hessian of the Lagrangian are derived once for one step and one
 transition and mapped over the steps (:func:`_constraint_jacobian`, :func:`_lagrangian_hessian`),
 where CasADi's derivatives of the whole NLP swept its whole expression graph once per colour:
-0.10 s of CPU at n = 256 and 1.6 s at n = 4096 against 0.24 and 4.5 s before
+0.11 s of CPU at n = 256 and 1.7 s at n = 4096 against 0.26 and 4.5 s before
 (``benchmarks/README.md``).
 """
 
