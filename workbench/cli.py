@@ -488,7 +488,13 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
         )
     if isinstance(study, PaperSuite):
         records = run_suite(
-            [studies.load(n) for n in study.studies], folder, args.seeds, args.quick, args.fresh, args.quiet
+            [studies.load(n) for n in study.studies],
+            folder,
+            args.seeds,
+            args.quick,
+            args.fresh,
+            args.quiet,
+            workers=args.workers,
         )
         summary = f"{folder}/summary.md"
     else:

@@ -24,9 +24,11 @@ run as by ``workbench report``, so a rebuilt page is the run's, byte for byte.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import time
 import traceback
 from collections.abc import Callable, Mapping
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -480,38 +482,74 @@ def run_suite(
     quick: bool = False,
     fresh: bool = False,
     quiet: bool = False,
+    workers: int = 1,
 ) -> list[dict]:
     """Run every study into ``folder/<name>``; a study that raises becomes a failed record (the
-    others run on). Writes ``folder/summary.md``, the table of claims and measurements."""
+    others run on). Writes ``folder/summary.md``, the table of claims and measurements.
+
+    With ``workers > 1`` the studies run side by side in that many spawned processes, each with
+    one Torch thread (as a grid study's workers), and their records come back in the order of
+    ``studies``; a study's numbers do not depend on the process it ran in."""
     from workbench.progress import Progress
 
     folder = Path(folder)
-    records = []
+    workers = max(1, min(int(workers), len(studies)))
+    records: list[dict | None] = [None] * len(studies)
     with Progress(len(studies), "paper", "studies", quiet=quiet) as progress:
-        for study in studies:
-            progress.running(study.name)
-            try:
-                records.append(run_paper_study(study, folder / study.name, seeds, quick, fresh))
-            except Exception as error:  # one failing reproduction must not lose the others
-                last = traceback.extract_tb(error.__traceback__)[-1]
-                records.append(
-                    _study_record(study)
-                    | {
-                        "environment": environment(),
-                        "status": "failed",
-                        "verdict_level": "failed",
-                        "headline": f"the run raised {type(error).__name__}",
-                        "verdict": f"failed: {type(error).__name__}: {error} at "
-                        f"{last.filename.rsplit('/', 1)[-1]}:{last.lineno}",
-                        "measures": [],
-                        "figures": [],
-                    }
-                )
-                (folder / study.name).mkdir(parents=True, exist_ok=True)
-                _write(folder / study.name / FINDING, json.dumps(records[-1], indent=1))
-            progress.advance(failed=records[-1]["status"] == "failed")
+        if workers == 1:
+            for k, study in enumerate(studies):
+                progress.running(study.name)
+                records[k] = _reproduced(study, folder, seeds, quick, fresh)
+                progress.advance(failed=records[k]["status"] == "failed")
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(workers, mp_context=context, initializer=_one_torch_thread) as pool:
+                futures = {
+                    pool.submit(_reproduced, study, folder, seeds, quick, fresh): k for k, study in enumerate(studies)
+                }
+                for future in as_completed(futures):
+                    k = futures[future]
+                    try:
+                        records[k] = future.result()
+                    except Exception as error:  # the process itself died: still the study's record
+                        records[k] = _failed_record(studies[k], folder, error)
+                    progress.advance(failed=records[k]["status"] == "failed")
     write_paper_summaries(folder)
     return records
+
+
+def _one_torch_thread() -> None:
+    """A suite worker's start: Torch on one thread, so that two workers do not share each core."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _reproduced(study: PaperStudy, folder: Path, seeds: int | None, quick: bool, fresh: bool) -> dict:
+    """:func:`run_paper_study` into ``folder/<name>``; a study that raises becomes its failed
+    record, written to its folder."""
+    try:
+        return run_paper_study(study, folder / study.name, seeds, quick, fresh)
+    except Exception as error:  # one failing reproduction must not lose the others
+        return _failed_record(study, folder, error)
+
+
+def _failed_record(study: PaperStudy, folder: Path, error: Exception) -> dict:
+    """The record of a study whose run raised ``error``, written as its ``finding.json``."""
+    frames = traceback.extract_tb(error.__traceback__)
+    where = f" at {frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno}" if frames else ""
+    record = _study_record(study) | {
+        "environment": environment(),
+        "status": "failed",
+        "verdict_level": "failed",
+        "headline": f"the run raised {type(error).__name__}",
+        "verdict": f"failed: {type(error).__name__}: {error}{where}",
+        "measures": [],
+        "figures": [],
+    }
+    (folder / study.name).mkdir(parents=True, exist_ok=True)
+    _write(folder / study.name / FINDING, json.dumps(record, indent=1))
+    return record
 
 
 def _sensitivity(record: dict) -> str:

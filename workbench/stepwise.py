@@ -89,19 +89,17 @@ def stepwise_history(
     paths: list[list[np.ndarray]], durations: list[list[float]], clock: Recording
 ) -> list[HistoryRecord]:
     """Record ``k`` (kept as ``clock`` wants, and the last): every step's posture after ``k``
-    of its iterations, with the seconds those iterations took. Each record's postures are
-    gathered at once from every step's path, and its seconds are one product."""
+    of its iterations, with the seconds those iterations took. The records' postures are
+    gathered at once from every step's path, per sequence, and their seconds are one product."""
     lengths = [np.array([len(path) for path in steps]) for steps in paths]  # per sequence (n,)
-    visited = [np.concatenate(steps) for steps in paths]  # per sequence, every posture (sum of lengths, dof)
-    firsts = [np.cumsum(n) - n for n in lengths]  # where each step's path begins in ``visited``
-    per_iteration = np.concatenate([np.asarray(t) / n for t, n in zip(durations, lengths)])  # (steps,)
     every_length = np.concatenate(lengths)
     longest = int(every_length.max())
-    records = []
-    for k in range(1, longest + 1):
-        if not (clock.wants(k) or k == longest):
-            continue
-        xs = tuple(x[first + np.minimum(k, n) - 1] for x, first, n in zip(visited, firsts, lengths))
-        seconds = float(np.minimum(k, every_length) @ per_iteration)
-        records.append(HistoryRecord(k, xs, seconds))
-    return records
+    kept = np.array([k for k in range(1, longest + 1) if clock.wants(k) or k == longest])  # (K,)
+    gathered = []  # per sequence (K, n, dof): step i's posture after min(k, n_i) of its iterations
+    for steps, n in zip(paths, lengths):
+        visited = np.concatenate(steps)  # every posture of the sequence (sum of lengths, dof)
+        firsts = np.cumsum(n) - n  # where each step's path begins in ``visited``
+        gathered.append(visited[firsts + np.minimum(kept[:, None], n) - 1])
+    per_iteration = np.concatenate([np.asarray(t) / n for t, n in zip(durations, lengths)])  # (steps,)
+    seconds = np.minimum(kept[:, None], every_length) @ per_iteration  # (K,)
+    return [HistoryRecord(int(k), tuple(x[r] for x in gathered), float(seconds[r])) for r, k in enumerate(kept)]
