@@ -489,11 +489,15 @@ def run_suite(
 
     With ``workers > 1`` the studies run side by side in that many spawned processes, each with
     one Torch thread (as a grid study's workers), and their records come back in the order of
-    ``studies``; a study's numbers do not depend on the process it ran in."""
+    ``studies``; a study's numbers do not depend on the process it ran in. A process loads its
+    study by name (:func:`studies.load`: a study's functions need not be picklable), so every
+    study must be a registered one; others run in this process, one after another."""
     from workbench.progress import Progress
 
     folder = Path(folder)
     workers = max(1, min(int(workers), len(studies)))
+    if workers > 1 and not all(_registered(study) for study in studies):
+        workers = 1
     records: list[dict | None] = [None] * len(studies)
     with Progress(len(studies), "paper", "studies", quiet=quiet) as progress:
         if workers == 1:
@@ -505,7 +509,8 @@ def run_suite(
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(workers, mp_context=context, initializer=_one_torch_thread) as pool:
                 futures = {
-                    pool.submit(_reproduced, study, folder, seeds, quick, fresh): k for k, study in enumerate(studies)
+                    pool.submit(_reproduced_by_name, study.name, folder, seeds, quick, fresh): k
+                    for k, study in enumerate(studies)
                 }
                 for future in as_completed(futures):
                     k = futures[future]
@@ -523,6 +528,23 @@ def _one_torch_thread() -> None:
     import torch
 
     torch.set_num_threads(1)
+
+
+def _registered(study: PaperStudy) -> bool:
+    """Whether ``study`` is the registered study of its name (so another process can load it)."""
+    import studies
+
+    try:
+        return studies.load(study.name) is study
+    except Exception:  # an unknown name: not loadable elsewhere
+        return False
+
+
+def _reproduced_by_name(name: str, folder: Path, seeds: int | None, quick: bool, fresh: bool) -> dict:
+    """:func:`_reproduced` of the registered study ``name`` (in a suite worker)."""
+    import studies
+
+    return _reproduced(studies.load(name), folder, seeds, quick, fresh)
 
 
 def _reproduced(study: PaperStudy, folder: Path, seeds: int | None, quick: bool, fresh: bool) -> dict:
