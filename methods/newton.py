@@ -262,7 +262,8 @@ def compile_kernels() -> None:
     (under a second). A study's parent calls it as its workers start (:meth:`Method.warm_up`), so
     that on a new machine its workers find the kernels compiled instead of each compiling them
     at once. Once this process has the kernel, it returns at once."""
-    if solve_step.signatures:
+    global _compiled
+    if _compiled:
         return
     from robots import load
 
@@ -270,3 +271,7 @@ def compile_kernels() -> None:
     dof, m = k.scale.shape[0], 2
     with _one_process_at_a_time():
         solve_step(k, np.zeros(m), np.zeros(dof), -np.ones(dof), np.ones(dof), 1, 0.0, 0.0, 0.0, np.empty((1, dof)))
+    _compiled = True
+
+
+_compiled = False  # whether this process has compiled or loaded solve_step (compile_kernels)

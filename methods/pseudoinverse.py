@@ -34,6 +34,7 @@ from typing import Literal
 import numpy as np
 
 from methods import newton
+from robots.compiled import Kinematics
 from workbench.constraints import StepConstraint
 from workbench.method import Method, Solution
 from workbench.parameters import check_stepwise
@@ -98,6 +99,10 @@ def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
     return Jt @ np.linalg.solve(J @ Jt + damping**2 * eye, np.broadcast_to(eye, J.shape[:-1] + (J.shape[-2],)))
 
 
+_WARM_PATHS: set[bool] = set()
+"""The paths (compiled or not) this process has run once (:meth:`Pseudoinverse.setup`)."""
+
+
 @register("pseudoinverse")
 class Pseudoinverse(Method):
     """Per-step Newton IK on the masked constraint rows with the Jacobian pseudoinverse."""
@@ -112,11 +117,15 @@ class Pseudoinverse(Method):
 
     def setup(self, task: Task) -> None:
         """Load the compiled Newton loop (:meth:`warm_up`: from the cache, or compiled on a
-        machine's first run, about 10 s), then solve the task's first step once from the centre,
-        result unused, to run each path once, so that a process's first row is timed like its
-        tenth."""
+        machine's first run, about 10 s), then, the first time this process takes the task's
+        path (compiled or Python), solve its first step once from the centre, result unused, so
+        that a process's first row is timed like its tenth."""
         self.warm_up()
-        self._solve_step(task, task.sequences[0].steps[0], start_posture(task, "center", None))
+        step = task.sequences[0].steps[0]
+        path = self._compiled(task, step_rows(task, step)) is not None
+        if path not in _WARM_PATHS:
+            self._solve_step(task, step, start_posture(task, "center", None))
+            _WARM_PATHS.add(path)
 
     def solve(self, task: Task, seed: int) -> Solution:
         return solve_stepwise(task, seed, self.params.start, self._solve_step)
@@ -131,8 +140,8 @@ class Pseudoinverse(Method):
         :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria and the
         plant declares compiled kinematics, else in Python (:meth:`_iterate`)."""
         rows = step_rows(task, step)
-        compiled = capabilities(task.plant).compiled
-        if not (isinstance(rows, EqualityRows) and not task.criteria and compiled is not None):
+        compiled = self._compiled(task, rows)
+        if compiled is None:
             return self._iterate(task, rows, x_prev) or [x_prev.copy()]
         p = self.params
         path = np.empty((p.max_iterations, x_prev.shape[0]))
@@ -149,6 +158,14 @@ class Pseudoinverse(Method):
             path,
         )
         return path[:count] if count else x_prev[None]
+
+    @staticmethod
+    def _compiled(task: Task, rows: StepRows) -> Kinematics | None:
+        """The plant's compiled kinematics where the step takes the compiled loop (its rows are
+        :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria, the plant
+        declares compiled kinematics), else ``None``: the one place that picks the path."""
+        compiled = capabilities(task.plant).compiled
+        return compiled if isinstance(rows, EqualityRows) and not task.criteria else None
 
     def _iterate(self, task: Task, rows: StepRows, x_prev: np.ndarray) -> list[np.ndarray]:
         """The postures after each Newton iteration from ``x_prev`` on the step's ``rows`` (none
