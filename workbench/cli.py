@@ -563,7 +563,7 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     else:
         from workbench.figures import draw_figures
 
-        print(f"{len(draw_figures(folder))} figure files in {folder / 'figures'}")
+        print(f"{len(draw_figures(folder, workers=os.cpu_count() or 1))} figure files in {folder / 'figures'}")
     return 0
 
 

@@ -18,7 +18,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import re
+from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from pathlib import Path
 
@@ -345,13 +347,22 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     return save_figure(figure, folder / "figures" / "comparison")
 
 
-def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES) -> list[Path]:
-    """Draw the figures named in ``which`` from the store in ``folder``; returns the files."""
+def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES, workers: int = 1) -> list[Path]:
+    """Draw the figures named in ``which`` from the store in ``folder``; returns the files. With
+    ``workers > 1``, each kind of figure (postures, convergence, comparison) is drawn in a
+    spawned process of its own, at most ``workers`` at a time (the same files, drawn from the
+    same tables: a study's figures otherwise take one core while the others idle)."""
     folder = Path(folder)
+    workers = max(1, min(int(workers), len(which)))
+    if workers == 1:
+        return [path for name in which for path in _draw(folder, name)]
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return [path for paths in pool.map(_draw, [folder] * len(which), which) for path in paths]
+
+
+def _draw(folder: Path, name: str) -> list[Path]:
+    """The figures of kind ``name`` (a key of :data:`FIGURES`) from the store in ``folder``."""
     _task.cache_clear()
-    results = read_table(folder, "results.csv")
     drawers = {"postures": draw_postures, "convergence": draw_convergence, "comparison": draw_comparison}
-    paths = []
-    for name in which:
-        paths += drawers[name](folder, results)
-    return paths
+    return drawers[name](folder, read_table(folder, "results.csv"))

@@ -152,7 +152,7 @@ def run_study(
                     ) from None
             store.export()
             if outputs:  # with the folder still held, so that no other run changes it meanwhile
-                _write_outputs(study, store.folder, quiet)
+                _write_outputs(study, store.folder, quiet, workers)
         finally:
             store.close()
     return StudyRun(store.folder, len(grid), len(todo), len(grid) - len(todo), progress.failed)
@@ -184,15 +184,16 @@ def _remove_outputs(folder: Path) -> None:
     shutil.rmtree(folder / "figures", ignore_errors=True)
 
 
-def _write_outputs(study: Study, folder: Path, quiet: bool) -> None:
-    """``summary.md`` and ``figures/`` from the store."""
+def _write_outputs(study: Study, folder: Path, quiet: bool, workers: int) -> None:
+    """``summary.md`` and ``figures/`` from the store (the figures in up to ``workers``
+    processes)."""
     from workbench.figures import draw_figures
     from workbench.report import write_summary
 
     if not quiet:
         print(f"{study.name}: writing summary.md and figures/ ...", file=sys.stderr, flush=True)
     write_summary(folder)
-    draw_figures(folder, study.figures)
+    draw_figures(folder, study.figures, workers)
 
 
 def _check_arguments(seeds: int | None, workers: int, time_limit: float, record_every: int | None, rows: int) -> None:
