@@ -347,14 +347,20 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     return save_figure(figure, folder / "figures" / "comparison")
 
 
+PARALLEL_ROWS = 200
+"""The rows from which :func:`draw_figures` draws in several processes: a spawned process takes
+a few seconds to import what it draws with, more than a small study's figures take."""
+
+
 def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES, workers: int = 1) -> list[Path]:
     """Draw the figures named in ``which`` from the store in ``folder``; returns the files. With
     ``workers > 1``, each kind of figure (postures, convergence, comparison) is drawn in a
     spawned process of its own, at most ``workers`` at a time (the same files, drawn from the
-    same tables: a study's figures otherwise take one core while the others idle)."""
+    same tables: a study's figures otherwise take one core while the others idle), for a study
+    of :data:`PARALLEL_ROWS` rows or more."""
     folder = Path(folder)
     workers = max(1, min(int(workers), len(which)))
-    if workers == 1:
+    if workers == 1 or len(read_table(folder, "results.csv")) < PARALLEL_ROWS:
         return [path for name in which for path in _draw(folder, name)]
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
