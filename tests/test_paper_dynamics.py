@@ -7,36 +7,31 @@ paper-fig14-15, paper-fig16-17, paper-fig19, paper-interference.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pandas as pd
-import pytest
+from shared import PAPER_SEEDS
 
-from studies import load
-from workbench.reproduction import run_paper_study
-
-SEEDS = 3
+SEEDS = PAPER_SEEDS
 
 
-def _run(name: str, folder) -> tuple[dict, pd.DataFrame]:
-    record = run_paper_study(load(name), folder, seeds=SEEDS, quick=True)
+def _run(paper_run, name: str) -> tuple[dict, pd.DataFrame, Path]:
+    """Study ``name`` at reduced size (run once per test run, :class:`shared.PaperRun`): its
+    record, rows and folder, with the files it must have written."""
+    record, folder = paper_run.study(name)
     for written in ("results.csv", "measures.csv", "finding.json", "summary.md"):
         assert (folder / written).stat().st_size > 0, written
     assert json.loads((folder / "finding.json").read_text())["seeds"] == SEEDS
     figures = list((folder / "figures").iterdir())
     assert {p.suffix for p in figures} >= {".png", ".svg"}
     assert "**Verdict:**" in (folder / "summary.md").read_text()
-    return record, pd.read_csv(folder / "results.csv")
+    return record, pd.read_csv(folder / "results.csv"), folder
 
 
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("paper_dynamics")
-
-
-def test_fig14_15_periodic_orbit_training_makes_the_cycle_an_attractor_of_one_plan(folder):
+def test_fig14_15_periodic_orbit_training_makes_the_cycle_an_attractor_of_one_plan(paper_run):
     from studies.paper_fig14_15 import BEFORE, CAPTURE, PERFORMS
 
-    _, rows = _run("paper-fig14-15", folder / "fig14_15")
+    _, rows, _ = _run(paper_run, "paper-fig14-15")
     periodic, before = rows[rows.protocol == "periodic"], rows[rows.protocol == BEFORE]
     # Trained on the state's periodic orbit, with the sensed endpoint fed back the network's own
     # cycle is on the buttons and draws most random starts onto them by cycle 10.
@@ -58,10 +53,10 @@ def test_fig14_15_periodic_orbit_training_makes_the_cycle_an_attractor_of_one_pl
     assert (before[[c for c in rows if c.startswith("capture_")]] == 0).all().all()
 
 
-def test_fig16_17_per_pass_plans_code_the_vertical_before_the_squares_are_performed(folder):
+def test_fig16_17_per_pass_plans_code_the_vertical_before_the_squares_are_performed(paper_run):
     from studies.paper_fig16_17 import ERROR_BOUND, PRIMARY, settings
 
-    record, rows = _run("paper-fig16-17", folder / "fig16_17")
+    record, rows, folder = _run(paper_run, "paper-fig16-17")
     # No condition stops before its stated trial count (patience = trials).
     for label, params in settings(quick=True).items():
         assert (rows[rows.setting == label].trials == params["trials"]).all(), label
@@ -79,27 +74,27 @@ def test_fig16_17_per_pass_plans_code_the_vertical_before_the_squares_are_perfor
     assert paper.vertical_unit.sum() >= 2
     plans = [c for c in rows.columns if c.startswith("plan_")]
     assert len(plans) == 16 and rows[plans].abs().max().max() <= 1.0
-    table = pd.read_csv(folder / "fig16_17" / "ablations.csv")
+    table = pd.read_csv(folder / "ablations.csv")
     assert set(table.condition) == set(settings(quick=True))
 
 
-def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(folder):
-    record, rows = _run("paper-fig19", folder / "fig19")
+def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(paper_run):
+    record, rows, folder = _run(paper_run, "paper-fig19")
     assert rows.obvious.all() and rows.satisfied.all()
     # Random postures put it a median 0.36 (5th percentile 0.22) from those buttons, the neutral
     # posture 0.16.
     assert (rows.free_nearest_mean < 0.15).all()
-    assert not (folder / "fig19" / "ablations.csv").exists()
+    assert not (folder / "ablations.csv").exists()
 
 
-def test_interference_blocked_forgets_interspersed_keeps_both_only_with_momentum(folder):
-    record, rows = _run("paper-interference", folder / "interference")
+def test_interference_blocked_forgets_interspersed_keeps_both_only_with_momentum(paper_run):
+    record, rows, folder = _run(paper_run, "paper-interference")
     # learning B moves A's recall error tenfold and beyond ten tolerances
     assert (rows.blocked_error_a_after_b > 10 * rows.blocked_error_a_before_b).all()
     assert (rows.blocked_error_a_after_b > 10 * 0.01).all()
     assert not rows.blocked_satisfied.any()
     # under the paper's rule interspersed learning has not reached both within the trials run
     assert not rows.interspersed_satisfied.any()
-    table = pd.read_csv(folder / "interference" / "ablations.csv").set_index("learner")
+    table = pd.read_csv(folder / "ablations.csv").set_index("learner")
     assert table.loc["defaults", "interspersed: share keeping both"] == 1.0
     assert table.loc["defaults", "blocked: share keeping both"] == 0.0

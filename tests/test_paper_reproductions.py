@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.figure import Figure
+from shared import PAPER_SEEDS
 
 import studies
 from studies._paper import median_seed, shown_seed
@@ -37,34 +38,26 @@ from workbench.reproduction import (
 )
 from workbench.standard_tasks import load_task
 
-SEEDS = 3
+SEEDS = PAPER_SEEDS
 
 
-@pytest.fixture(scope="module")
-def suite(tmp_path_factory):
-    """The paper suite at reduced size in one folder, run once: the folder, its records and the
-    figure titles (``suptitle``) drawn, in order."""
-    folder = tmp_path_factory.mktemp("paper")
-    drawn = []
-    original = Figure.suptitle
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(Figure, "suptitle", lambda self, text, **kw: drawn.append(text) or original(self, text, **kw))
-        records = run_suite(
-            [studies.load(n) for n in studies.load("paper").studies], folder, SEEDS, quick=True, quiet=True
-        )
-    return folder, records, drawn
+@pytest.fixture(scope="session")
+def suite(paper_run):
+    """The paper suite at reduced size in one folder (``run_suite``), its studies run once per
+    test run: the folder and its records."""
+    return paper_run.folder, paper_run.suite()
 
 
 @pytest.fixture
 def findings(suite):
     """A study's finding.json record and results table from the suite's run."""
-    folder, records, _ = suite
+    folder, records = suite
     by_name = {r["study"]: r for r in records}
     return lambda name: (by_name[name], pd.read_csv(folder / name / "results.csv"))
 
 
 def test_every_study_runs_and_writes_its_folder(suite):
-    folder, records, _ = suite
+    folder, records = suite
     assert [r["status"] for r in records] == ["done"] * len(studies.load("paper").studies)
     for record in records:
         study = folder / record["study"]
@@ -80,7 +73,7 @@ def test_short_claims_and_headlines_are_short(suite):
 
 
 def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
-    folder, records, _ = suite
+    folder, records = suite
     text = (folder / "summary.md").read_text()
     table = [line for line in text.splitlines() if line.startswith("| [paper-")]
     assert len(table) == len(records)
@@ -114,7 +107,9 @@ def _pngs(folder) -> dict:
     return {path.relative_to(folder): path.read_bytes() for path in sorted(folder.rglob("*.png"))}
 
 
-def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path):
+def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path, workbench_main):
+    """The whole folder rebuilt by the real commands (a process that ran no study), one study's
+    folder by the commands in-process."""
     shutil.copytree(suite[0], tmp_path / "paper")
     folder = tmp_path / "paper"
     written, figures = _summaries(folder), _pngs(folder)
@@ -127,9 +122,12 @@ def test_report_and_plot_rebuild_a_paper_folder_from_its_files(suite, tmp_path):
         ("report", folder / "paper-fig9"),
         ("plot", folder / "paper-fig11-12"),
     ):
-        out = subprocess.run(
-            [sys.executable, "-m", "workbench", command, str(target)], capture_output=True, text=True, timeout=300
-        )
+        if target == folder:
+            out = subprocess.run(
+                [sys.executable, "-m", "workbench", command, str(target)], capture_output=True, text=True, timeout=300
+            )
+        else:
+            out = workbench_main(command, str(target))
         assert out.returncode == 0 and not out.stderr, out.stderr
         lines = {"report": len(_summaries(target)), "plot": len(paper_folders(target))}[command]
         assert len(out.stdout.splitlines()) == lines
@@ -220,17 +218,16 @@ def test_fig9_the_papers_steepest_descent_is_slower_than_77_trials_momentum_is_n
     assert smoothness["optimum"] < rows["smoothness"].min()  # trajopt's optimum is smoother
 
 
-def reduced(tmp_path_factory, name: str):
-    """Paper study ``name`` alone at reduced size: its record, per-seed rows, ablation table and
-    folder."""
-    folder = tmp_path_factory.mktemp(name)
-    record = run_paper_study(studies.load(name), folder, SEEDS, quick=True)
+def reduced(paper_run, name: str):
+    """Paper study ``name`` at reduced size (the suite's run of it): its record, per-seed rows,
+    ablation table and folder."""
+    record, folder = paper_run.study(name)
     return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
 
 
-@pytest.fixture(scope="module")
-def fig10(tmp_path_factory):
-    return reduced(tmp_path_factory, "paper-fig10")
+@pytest.fixture(scope="session")
+def fig10(paper_run):
+    return reduced(paper_run, "paper-fig10")
 
 
 def test_fig10_the_shift_of_0_2_is_shifted_square():
@@ -286,9 +283,9 @@ def test_fig10_tables_and_draws_the_first_20_trials(fig10):
         assert len(data["postures"]) == len(SHIFTS)
 
 
-@pytest.fixture(scope="module")
-def fig11_12(tmp_path_factory):
-    return reduced(tmp_path_factory, "paper-fig11-12")
+@pytest.fixture(scope="session")
+def fig11_12(paper_run):
+    return reduced(paper_run, "paper-fig11-12")
 
 
 def test_fig11_12_swap_raise_is_the_change_of_smoothness_next_to_the_shared_button():
@@ -359,11 +356,10 @@ def test_fig13_the_phase_alone_shrinks_the_cycle_the_radius_keeps_it(findings, s
     assert radius.median_largest_distance_to_learned < 0.05 and radius["median_share_between_0.25"] >= 0.9
 
 
-def test_fig18_a_distorted_model_still_solves_slower_and_rougher(tmp_path):
+def test_fig18_a_distorted_model_still_solves_slower_and_rougher(paper_run):
     from studies.paper_fig18 import CLEAN, NOISY, TRIALS
 
-    run_paper_study(studies.load("paper-fig18"), tmp_path, seeds=SEEDS, quick=True)
-    rows = pd.read_csv(tmp_path / "results.csv")
+    rows = pd.read_csv(paper_run.study("paper-fig18")[1] / "results.csv")
     clean, noisy = rows[rows.condition == CLEAN], rows[rows.condition == NOISY]
     assert clean.solved.all() and clean.recall_target_satisfied.all()
     # With half the weights' power in noise some network still finds an exact solution, later and
@@ -510,11 +506,12 @@ def test_every_paper_study_is_in_the_suite():
     assert set(suite.studies) == names
 
 
-def test_the_same_seeds_give_the_same_rows(tmp_path):
+def test_the_same_seeds_give_the_same_rows(paper_run, tmp_path):
+    """paper-fig13 run again (here, in this process) gives the rows, measures and verdict of the
+    test run's first run of it (perhaps in another process)."""
     study = studies.load("paper-fig13")
-    first = run_paper_study(study, tmp_path / "a", seeds=2, quick=True)
-    second = run_paper_study(study, tmp_path / "b", seeds=2, quick=True)
-    pd.testing.assert_frame_equal(
-        pd.read_csv(tmp_path / "a" / "results.csv"), pd.read_csv(tmp_path / "b" / "results.csv")
-    )
-    assert first["measures"] == second["measures"] and first["verdict"] == second["verdict"]
+    first = paper_run.study(study.name)[1]
+    run_paper_study(study, tmp_path, seeds=SEEDS, quick=True)
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "results.csv"), pd.read_csv(first / "results.csv"))
+    again, before = (json.loads((folder / "finding.json").read_text()) for folder in (tmp_path, first))
+    assert again["measures"] == before["measures"] and again["verdict"] == before["verdict"]
