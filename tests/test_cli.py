@@ -1,4 +1,6 @@
-"""The command line, run as a user runs it: a subprocess of the installed ``workbench``."""
+"""The command line as a user runs it: its commands in-process (``workbench_main``: the exit
+status and what it writes to stdout and stderr), and as a subprocess of the installed
+``workbench`` where the process is the subject: the real command's exit status, a closed pipe."""
 
 from __future__ import annotations
 
@@ -17,13 +19,20 @@ from workbench.cli import EXAMPLES, build_parser
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def workbench(*args: str, cwd=None) -> subprocess.CompletedProcess:
+def real_workbench(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    """``workbench ARGS`` run as a subprocess of this interpreter."""
     return subprocess.run(
         [sys.executable, "-m", "workbench", *args], capture_output=True, text=True, cwd=cwd, timeout=120
     )
 
 
-def test_list_shows_methods_tasks_and_studies():
+@pytest.fixture
+def workbench(workbench_main):
+    """``workbench ARGS`` run in-process (conftest's ``workbench_main``)."""
+    return workbench_main
+
+
+def test_list_shows_methods_tasks_and_studies(workbench):
     out = workbench("list")
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
@@ -33,7 +42,7 @@ def test_list_shows_methods_tasks_and_studies():
         assert any(line.split() and line.split()[0] == name for line in lines), name
 
 
-def test_solve_json_reports_a_satisfied_trajectory_within_bounds(tmp_path):
+def test_solve_json_reports_a_satisfied_trajectory_within_bounds(workbench, tmp_path):
     out = workbench("solve", "cyclic-square", "pseudoinverse", "--json", "--plot", str(tmp_path / "fig.png"))
     assert out.returncode == 0, out.stderr
     payload = json.loads(out.stdout)
@@ -47,7 +56,7 @@ def test_solve_json_reports_a_satisfied_trajectory_within_bounds(tmp_path):
     assert (tmp_path / "fig.png").stat().st_size > 10_000
 
 
-def test_solve_prints_the_row_and_takes_parameters_and_task_files(tmp_path):
+def test_solve_prints_the_row_and_takes_parameters_and_task_files(workbench, tmp_path):
     path = tmp_path / "line.toml"
     path.write_text('name = "mine"\nplant = "manipulator-1"\n[[sequences]]\ntargets = [[0.3, 0.1], [0.3, "*"]]\n')
     out = workbench("solve", str(path), "pseudoinverse", "--seed", "4", "--set", "damping=0.01", "start=random")
@@ -57,7 +66,7 @@ def test_solve_prints_the_row_and_takes_parameters_and_task_files(tmp_path):
     assert '"damping": 0.01' in row["params"]
 
 
-def test_solve_takes_set_before_the_positional_arguments(tmp_path):
+def test_solve_takes_set_before_the_positional_arguments(workbench):
     out = workbench(
         "solve",
         "--set",
@@ -93,7 +102,7 @@ def test_set_takes_one_or_more_pairs_in_any_place(words):
     assert args.overrides == ["damping=0.05", "start=random"]
 
 
-def test_describe_shows_unit_batching_known_failures_and_every_parameter():
+def test_describe_shows_unit_batching_known_failures_and_every_parameter(workbench):
     out = workbench("describe", "direct-inverse")
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
@@ -115,7 +124,7 @@ def test_describe_shows_unit_batching_known_failures_and_every_parameter():
     assert "  warm_start (bool, default false)\n      Continue from the network" in learner
 
 
-def test_describe_loads_a_method_file_as_check_does():
+def test_describe_loads_a_method_file_as_check_does(workbench):
     for args in (
         ("describe", "damped-least-squares", "--load", "examples/damped_least_squares.py"),
         ("--load", "examples/damped_least_squares.py", "describe", "damped-least-squares"),
@@ -125,20 +134,20 @@ def test_describe_loads_a_method_file_as_check_does():
         assert "  damping (float, default 0.05)\n      The damping factor, > 0" in out.stdout
 
 
-def help_examples(capsys) -> dict[str, list[str]]:
+def help_examples(capture) -> dict[str, list[str]]:
     """Per command ("" for the top level), the example command lines its --help shows."""
     examples = {}
     for command in EXAMPLES:
         with pytest.raises(SystemExit) as exit:
             build_parser().parse_args([command, "--help"] if command else ["--help"])
         assert exit.value.code == 0
-        shown = capsys.readouterr().out.split("\nexamples:\n")[1]
+        shown = capture.readouterr().out.split("\nexamples:\n")[1]
         examples[command] = [line.strip() for line in shown.splitlines() if line.startswith("  workbench ")]
     return examples
 
 
-def test_every_help_shows_examples_and_each_one_works(capsys, tmp_path):
-    examples = help_examples(capsys)
+def test_every_help_shows_examples_and_each_one_works(workbench, capfd, tmp_path):
+    examples = help_examples(capfd)
     commands = set(EXAMPLES) - {""}
 
     def command(line: str) -> str:
@@ -174,14 +183,28 @@ def test_every_help_shows_examples_and_each_one_works(capsys, tmp_path):
         (("frobnicate",), "invalid choice"),
     ],
 )
-def test_user_errors_are_one_line_with_status_2(args, words):
+def test_user_errors_are_one_line_with_status_2(workbench, args, words):
     out = workbench(*args)
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and words in out.stderr, out.stderr
     assert "Traceback" not in out.stderr and out.stdout == ""
 
 
-def test_a_malformed_task_file_is_one_line(tmp_path):
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (("solve", "no-such-task", "pseudoinverse"), "unknown task 'no-such-task'"),  # the workbench's own check
+        (("frobnicate",), "invalid choice"),  # the parser's
+    ],
+)
+def test_the_real_command_exits_with_status_2_and_one_line(args, words):
+    out = real_workbench(*args)
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and words in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and out.stdout == ""
+
+
+def test_a_malformed_task_file_is_one_line(workbench, tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('name = "bad"\nplant = "manipulator-1"\n[[sequences]]\ntargets = [[0.1, "x"]]\n')
     out = workbench("solve", str(path), "pseudoinverse")

@@ -1,11 +1,9 @@
-"""The "Add a method" example (docs/adding-a-method.md), run as the guide says, so that the guide cannot rot."""
+"""The "Add a method" example (docs/adding-a-method.md), run as the guide says (the commands
+in-process), so that the guide cannot rot."""
 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,24 +14,9 @@ from workbench.testing import CHECKS
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "damped_least_squares.py"
 
 
-def test_example_runs_through_workbench_solve():
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "workbench",
-            "--load",
-            str(EXAMPLE),
-            "solve",
-            "cyclic-square",
-            "damped-least-squares",
-            "--set",
-            "damping=0.02",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
+def test_example_runs_through_workbench_solve(workbench_main):
+    out = workbench_main(
+        "--load", str(EXAMPLE), "solve", "cyclic-square", "damped-least-squares", "--set", "damping=0.02", "--json"
     )
     assert out.returncode == 0, out.stderr
     payload = json.loads(out.stdout)
@@ -43,28 +26,13 @@ def test_example_runs_through_workbench_solve():
 
 @pytest.mark.parametrize("task", standard_task_names())
 @pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
-def test_example_passes_the_conformance_checks(check, task):
+def test_example_passes_the_conformance_checks(isolated_registry, check, task):
     registry.load_plugin(str(EXAMPLE))
     check("damped-least-squares", task)
 
 
-def test_workbench_check_prints_the_conformance_table():
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "workbench",
-            "check",
-            "damped-least-squares",
-            "--load",
-            str(EXAMPLE),
-            "--tasks",
-            "line-a,toy-linear",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+def test_workbench_check_prints_the_conformance_table(workbench_main):
+    out = workbench_main("check", "damped-least-squares", "--load", str(EXAMPLE), "--tasks", "line-a,toy-linear")
     assert out.returncode == 0, out.stdout + out.stderr
     lines = out.stdout.splitlines()
     assert lines[0].split() == [
@@ -79,14 +47,8 @@ def test_workbench_check_prints_the_conformance_table():
     assert lines[-1] == "damped-least-squares: 10 passed, 0 failed"
 
 
-def test_workbench_check_fails_a_method_that_misses_its_targets():
-    failing = subprocess.run(
-        [sys.executable, "-m", "workbench", "--load", "study_methods", "check", "test-center", "--tasks", "line-a"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env={**os.environ, "PYTHONPATH": str(Path(__file__).parent)},
-    )
+def test_workbench_check_fails_a_method_that_misses_its_targets(workbench_main):
+    failing = workbench_main("--load", "study_methods", "check", "test-center", "--tasks", "line-a")
     assert failing.returncode == 1, failing.stdout + failing.stderr
     assert "FAIL check_meets_constraints[line-a]: test-center on line-a: not_satisfied" in failing.stdout
     assert failing.stdout.splitlines()[-1].endswith("4 passed, 1 failed")

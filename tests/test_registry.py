@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 import textwrap
 
@@ -151,21 +149,17 @@ def test_every_method_leaves_a_broken_entry_point_out_with_one_warning(monkeypat
     assert [spec.method for spec in select_methods(every, ["pseudoinverse"])] == ["pseudoinverse"]
 
 
-def test_a_broken_plugin_breaks_only_itself_on_the_command_line(tmp_path):
-    """A real distribution whose entry point's module imports a module that does not exist."""
+def test_a_broken_plugin_breaks_only_itself_on_the_command_line(tmp_path, monkeypatch, workbench_main):
+    """A real distribution whose entry point's module imports a module that does not exist, on the
+    path of each command (run in-process, each with the registry of a fresh process)."""
     info = tmp_path / "broken_pkg-0.0.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-pkg\nVersion: 0.0\n")
     (info / "entry_points.txt").write_text("[workbench.methods]\nbroken-ik = broken_pkg.ik:BrokenIK\n")
     (tmp_path / "broken_pkg").mkdir()
     (tmp_path / "broken_pkg" / "ik.py").write_text("import nonexistent_module_xyz\n")
-    path = [str(tmp_path), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(path)}
-
-    def workbench(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [sys.executable, "-m", "workbench", *args], capture_output=True, text=True, env=env, timeout=60
-        )
+    monkeypatch.syspath_prepend(tmp_path)
+    workbench = workbench_main
 
     reason = BROKEN + "ModuleNotFoundError: No module named 'nonexistent_module_xyz'"
     listed = workbench("list")

@@ -100,14 +100,12 @@ def test_one_worker_two_workers_and_dask_give_the_same_result_columns(tmp_path):
     pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "one"))
 
 
-def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
+def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path, workbench_main):
     run_study(SMALL, tmp_path, quiet=True, outputs=False, tasks=["line-a"])
     assert not (tmp_path / "summary.md").exists()
     printed = {}
     for command in ("report", "plot"):
-        out = subprocess.run(
-            [sys.executable, "-m", "workbench", command, str(tmp_path)], capture_output=True, text=True, timeout=120
-        )
+        out = workbench_main(command, str(tmp_path))
         assert out.returncode == 0, out.stderr
         printed[command] = out.stdout
     assert printed["report"] == (
@@ -116,12 +114,7 @@ def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path):
     assert printed["plot"].endswith(f"figure files in {tmp_path / 'figures'}\n")
     assert "## line-a" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "figures" / "postures" / "line-a.png").stat().st_size > 10_000
-    missing = subprocess.run(
-        [sys.executable, "-m", "workbench", "plot", str(tmp_path / "nothing")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    missing = workbench_main("plot", str(tmp_path / "nothing"))
     assert missing.returncode == 2 and "nothing" in missing.stderr and "Traceback" not in missing.stderr
 
 
