@@ -128,6 +128,7 @@ def test_an_address_is_checked_before_connecting():
             DaskPool(address, 1, 1.0).__enter__()
 
 
+@pytest.mark.xdist_group("dask-scheduler")  # the two tests of the module's scheduler on one worker
 def test_a_setup_that_hangs_on_dask_gives_failed_rows_at_the_start_up_limit(tmp_path, scheduler):
     """The method's setup (here, loading a plugin) has its own bound, as on local processes."""
     plugin = tmp_path / "hanging_plugin.py"
@@ -141,6 +142,7 @@ def test_a_setup_that_hangs_on_dask_gives_failed_rows_at_the_start_up_limit(tmp_
     ]
 
 
+@pytest.mark.xdist_group("dask-scheduler")
 def test_a_task_that_errors_on_dask_is_a_failed_row_with_its_error(scheduler):
     """A plugin that does not load on the worker errors the task itself (outside the method); a
     DaskPool outside ``with`` opens and closes its own client."""

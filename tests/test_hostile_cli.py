@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from shared import built_once
 
 from workbench.cli import main
 from workbench.metrics import BREACH
@@ -365,29 +366,15 @@ def test_another_os_error_is_still_a_bug(tmp_path, monkeypatch):
 # -- workbench plot and report on a study folder missing one of its tables ---------------------
 
 
-@pytest.fixture(scope="module")
-def study_folder(tmp_path_factory) -> Path:
-    """A small study's folder, run once for the module."""
-    folder = tmp_path_factory.mktemp("quick")
-    status = main(
-        [
-            "run",
-            "compare",
-            "--seeds",
-            "1",
-            "--tasks",
-            "toy-linear",
-            "--methods",
-            "pseudoinverse",
-            "--workers",
-            "1",
-            "--quiet",
-            "--out",
-            str(folder),
-        ]
-    )
-    assert status == 0
-    return folder
+@pytest.fixture(scope="session")
+def study_folder(run_folder) -> Path:
+    """A small study's folder, run once per test run (the tests copy it)."""
+
+    def run(folder: Path) -> None:
+        options = "--seeds 1 --tasks toy-linear --methods pseudoinverse --workers 1 --quiet"
+        assert main(["run", "compare", *options.split(), "--out", str(folder)]) == 0
+
+    return built_once(run_folder / "hostile-cli-study", run)
 
 
 @pytest.mark.parametrize("table", ["histories.csv", "trajectories.csv"])

@@ -52,9 +52,10 @@ def assert_same_rows(folder: Path, reference: Path) -> None:
         pd.testing.assert_frame_equal(frame, comparable(reference)[name], obj=name)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def reference(tmp_path_factory) -> Path:
-    """A finished SLOW study (12 rows: two tasks, a test method and the pseudoinverse, 3 seeds)."""
+    """A finished SLOW study (12 rows: two tasks, a test method and the pseudoinverse, 3 seeds),
+    once per process (its tests are not all run one after the other: conftest's ``FIRST``)."""
     from study_methods import SLOW
 
     folder = tmp_path_factory.mktemp("reference")
