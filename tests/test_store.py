@@ -612,7 +612,7 @@ def test_a_run_writes_its_summary_and_figures_while_it_holds_the_folder(tmp_path
 
     held = []
 
-    def draw(folder, which=None):
+    def draw(folder, which=None, workers=1):
         with pytest.raises(FolderBusyError):
             ResultStore(folder)
         held.append(folder)

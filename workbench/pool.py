@@ -52,8 +52,11 @@ of the pseudoinverse's Newton loop takes about 20 s, more on a loaded machine). 
 started solving by then is taken to hang: it is terminated and the item's cells become ``failed``
 rows."""
 
-_HEAVY_MODULES = ("numpy", "pinocchio", "casadi", "torch", "methods", "workbench.runner", "workbench.standard_tasks")
-"""What a worker imports when it starts, so that no row's time limit pays for these imports."""
+_HEAVY_MODULES = ("numpy", "pinocchio", "casadi", "methods", "workbench.runner", "workbench.standard_tasks")
+"""What a worker imports when it starts, so that no row's time limit pays for these imports.
+Torch is not among them: the methods that use it import it in their setup (timed apart, and
+before the row's time limit starts), so that a worker that runs none of them does not pay the
+1.5 s of CPU its import takes."""
 
 
 def _limit_threads() -> None:
