@@ -365,7 +365,7 @@ def rows_differing(new: Path, old: Path) -> str:
 def studies_section(old: Path | None, out: list[str], figures: dict[str, float]) -> None:
     work = Path(tempfile.mkdtemp(prefix="bench-studies-"))
     first, first_line = compare_run(ROOT, work / "compare-first", work / "numba-cache")
-    second, second_line = compare_run(ROOT, work / "compare", None)
+    second, second_line = compare_run(ROOT, work / "compare", work / "numba-cache")  # the cache the first wrote
     paper, paper_line = timed_command(
         [sys.executable, "-m", "workbench", "run", "paper", "--fresh", "--quiet", "--out", str(work / "paper")], ROOT
     )
