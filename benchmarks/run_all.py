@@ -328,10 +328,17 @@ def timed_command(command: list[str], checkout: Path, env: dict[str, str] | None
     return (wall if done.returncode == 0 else float("nan")), f"exit status {done.returncode}: {last}"
 
 
+PEERS = {"pink", "rtb-lm"}
+"""The methods the ``peers`` extra registers, left out of the timed ``compare`` (the README's main
+job, on an install without extras)."""
+
+
 def compare_run(checkout: Path, out: Path, cache: Path | None) -> tuple[float, str]:
-    """``workbench run compare --fresh`` on ``checkout`` into ``out``; with ``cache``, Numba's
-    cache there (an empty folder: a new machine)."""
+    """``workbench run compare --fresh`` on ``checkout`` into ``out``, with the methods of an
+    install without extras; with ``cache``, Numba's cache there (an empty folder: a new
+    machine)."""
     command = [sys.executable, "-m", "workbench", "run", "compare", "--fresh", "--quiet", "--out", str(out)]
+    command += ["--methods", ",".join(sorted(set(available()) - PEERS))]  # the README's install: no extras
     return timed_command(command, checkout, {"NUMBA_CACHE_DIR": str(cache)} if cache else None)
 
 
