@@ -440,7 +440,7 @@ def profiles_section(out: list[str]) -> None:
     try:
         from pyinstrument import Profiler
     except ImportError:
-        out += ["## 5. Profiles\n", "pyinstrument is not installed (`pip install -e '.[bench]'`).", ""]
+        out += ["## 6. Profiles\n", "pyinstrument is not installed (`pip install -e '.[bench]'`).", ""]
         return
     task = load_task("cyclic-square")
     paths = {
@@ -448,7 +448,7 @@ def profiles_section(out: list[str]) -> None:
         "trajopt, circle of 1024 (build + solve)": lambda: make("trajopt").solve(circle_steps(1024), 0),
         "sequential-network, cyclic-square, one network": lambda: SequentialNetwork().solve(task, 0),
     }
-    out.append("## 5. Profiles (pyinstrument, top of the call tree)\n")
+    out.append("## 6. Profiles (pyinstrument, top of the call tree)\n")
     for label, fn in paths.items():
         profiler = Profiler(interval=0.001)
         profiler.start()

@@ -177,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=os.cpu_count() or 1,
         metavar="N",
-        help="local worker processes (default: one per CPU core)",
+        help="local worker processes; for the paper suite, studies run side by side (default: one per CPU core)",
     )
     run.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler tcp://host:port, or 'local'")
     run.add_argument("--time-limit", type=float, metavar="SECONDS", help="seconds per row (default: the study's)")
