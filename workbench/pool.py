@@ -140,19 +140,21 @@ def compute(
     return outputs
 
 
-_KEPT: dict[tuple[str, str], object] = {}
-"""This process's instances of ``reusable`` methods, by method and parameters (JSON)."""
+_KEPT: dict[tuple[int, str, str], object] = {}
+"""This process's instances of ``reusable`` methods, by thread, method and parameters (JSON)."""
 
 
 def _instance(cell: Cell):
     """The method instance that computes ``cell``: a new one, or for a ``reusable`` method the
-    one this process keeps for the cell's parameters (so that what it learned of the plant for
-    one row serves the next; :attr:`workbench.method.Method.reusable`)."""
+    one this thread of the process keeps for the cell's parameters (so that what it learned of
+    the plant for one row serves the next; :attr:`workbench.method.Method.reusable`). Per thread,
+    because a Dask worker may run several work items at once, and an instance is not made to be
+    shared between them."""
     from workbench.registry import get, make
 
     if not get(cell.method).reusable:
         return make(cell.method, **cell.overrides)
-    key = (cell.method, json.dumps(cell.overrides, sort_keys=True, default=str))
+    key = (threading.get_ident(), cell.method, json.dumps(cell.overrides, sort_keys=True, default=str))
     if key not in _KEPT:
         _KEPT[key] = make(cell.method, **cell.overrides)
     return _KEPT[key]
