@@ -44,3 +44,19 @@ def test_a_worker_that_dies_gives_failed_rows_with_its_exit_code(tmp_path):
     assert [(row["status"], row["message"]) for row in rows] == [
         ("failed", "the worker process died (exit code 3)")
     ] * 2
+
+
+def test_a_free_worker_takes_the_reusable_work_it_kept_the_model_of_first():
+    from workbench.pool import _take
+    from workbench.study import Cell
+
+    def item(task, method, seed):
+        return (Cell("s", task, method, (), method, seed, "h"),)
+
+    later = [item("line-b", "direct-inverse", seed) for seed in (0, 1, 2)]
+    queue = [item("line-b", "trajopt", 0), *later][::-1]  # reversed: trajopt next, then line-b's seeds 0-2
+    kept = {("direct-inverse", (), 2)}  # this worker trained seed 2's model
+    assert _take(queue, kept) == later[2]  # taken ahead of the rest
+    assert _take(queue, kept) == item("line-b", "trajopt", 0)  # nothing else it kept: the next one
+    assert _take(queue, kept) == later[0] and ("direct-inverse", (), 0) in kept  # and now it keeps seed 0's
+    assert queue == [later[1]]

@@ -275,6 +275,36 @@ class _Job:
         return [failed_output(cell, reason, wall_s) for cell in self.item]
 
 
+AFFINITY_WINDOW = 64
+"""How far ahead in the queue :class:`LocalPool` looks for a work item its free worker has kept
+the model of (:func:`_take`)."""
+
+
+def _affinity(item: tuple[Cell, ...]) -> tuple | None:
+    """What a ``reusable`` method's work item can reuse from an earlier one in the same worker
+    (its method, parameters and seed: a model of the plant for that seed), or ``None``."""
+    from workbench.registry import get
+
+    first = item[0]
+    return (first.method, first.params, first.seed) if get(first.method).reusable else None
+
+
+def _take(queue: list[tuple[Cell, ...]], kept: set[tuple]) -> tuple[Cell, ...]:
+    """The next work item for a worker that has done the reusable work ``kept``: among the next
+    :data:`AFFINITY_WINDOW` items (``queue`` is in reverse order), the first that can reuse what
+    it kept, or else the next one. Only the order changes: a row does not depend on where it ran,
+    and a reusable method's rows not on what its instance did before."""
+    for k in range(len(queue) - 1, max(-1, len(queue) - 1 - AFFINITY_WINDOW), -1):
+        key = _affinity(queue[k])
+        if key is not None and key in kept:
+            return queue.pop(k)
+    item = queue.pop()
+    key = _affinity(item)
+    if key is not None:
+        kept.add(key)
+    return item
+
+
 class LocalPool:
     """``workers`` processes on this machine, with a time limit per cell (seconds).
 
@@ -316,11 +346,12 @@ class LocalPool:
         queue = list(items)[::-1]
         idle: list[tuple[BaseProcess, Connection]] = []
         busy: dict[Connection, _Job] = {}
+        kept: dict[BaseProcess, set[tuple]] = {}  # per worker, the reusable work it has done
         try:
             while queue or busy:
                 while queue and len(busy) < self.workers:
                     process, connection = idle.pop() if idle else self._start()
-                    item = queue.pop()
+                    item = _take(queue, kept.setdefault(process, set()))
                     connection.send(item)
                     busy[connection] = _Job(process, item, time.monotonic())
                 deadline = min(job.deadline(self.time_limit, self.startup_limit) for job in busy.values())
