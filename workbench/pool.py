@@ -313,7 +313,8 @@ class LocalPool:
     of :class:`~workbench.results_io.CellOutput` (see :func:`_worker`). An item's clock starts when
     :data:`STARTED` arrives, so a worker's start-up is not counted; until then the item waits at
     most ``startup_limit`` seconds. A worker that reaches either bound is terminated, and its
-    item's cells become ``failed`` rows.
+    item's cells become ``failed`` rows. A free worker takes the next work item, or one a little
+    further on of a ``reusable`` method whose model it has kept (:func:`_take`).
     """
 
     def __init__(
