@@ -102,7 +102,8 @@ def compute(
 
     ``plugins`` are loaded first (:func:`workbench.registry.load_plugin`), so that methods a user
     registered with ``--load`` exist in worker processes too. ``solving`` is called once the
-    method is set up, right before it solves (:func:`workbench.runner.run_many`)."""
+    method is set up, right before it solves (:func:`workbench.runner.run_many`); Torch is held to
+    one thread then, since the setup may just have imported it."""
     from workbench.registry import load_plugin, loaded_plugins
     from workbench.runner import describe_exception, run, run_many
     from workbench.standard_tasks import load_task
@@ -110,7 +111,12 @@ def compute(
     for plugin in plugins:
         if plugin not in loaded_plugins():
             load_plugin(plugin)
-    _limit_threads()
+
+    def started() -> None:  # after the method's setup, which may have imported Torch just now
+        _limit_threads()
+        if solving is not None:
+            solving()
+
     first = cells[0]
     try:
         task = load_task(first.task)
@@ -119,7 +125,7 @@ def compute(
         return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]
     try:
         if len(cells) == 1:
-            results = [run(method, task, first.seed, first.study, first.label, first.record_every, solving)]
+            results = [run(method, task, first.seed, first.study, first.label, first.record_every, started)]
         else:
             results = run_many(
                 method,
@@ -128,7 +134,7 @@ def compute(
                 first.study,
                 first.label,
                 first.record_every,
-                solving=solving,
+                solving=started,
             )
         outputs = [_output(cell, result) for cell, result in zip(cells, results)]
     except Exception as error:  # the runner turns a method's faults into rows; anything else still is one
@@ -136,7 +142,6 @@ def compute(
             failed_output(cell, f"the workbench could not compute the row: {describe_exception(error)}", 0.0)
             for cell in cells
         ]
-    _limit_threads()  # a method may have imported torch just now
     return outputs
 
 
