@@ -360,15 +360,21 @@ def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES, workers: 
     of :data:`PARALLEL_ROWS` rows or more."""
     folder = Path(folder)
     workers = max(1, min(int(workers), len(which)))
-    if workers == 1 or len(read_table(folder, "results.csv")) < PARALLEL_ROWS:
-        return [path for name in which for path in _draw(folder, name)]
+    results = read_table(folder, "results.csv")
+    if workers == 1 or len(results) < PARALLEL_ROWS:
+        _task.cache_clear()
+        return [path for name in which for path in DRAWERS[name](folder, results)]
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
         return [path for paths in pool.map(_draw, [folder] * len(which), which) for path in paths]
 
 
 def _draw(folder: Path, name: str) -> list[Path]:
-    """The figures of kind ``name`` (a key of :data:`FIGURES`) from the store in ``folder``."""
+    """The figures of kind ``name`` (a key of :data:`DRAWERS`) from the store in ``folder``, in a
+    process of its own."""
     _task.cache_clear()
-    drawers = {"postures": draw_postures, "convergence": draw_convergence, "comparison": draw_comparison}
-    return drawers[name](folder, read_table(folder, "results.csv"))
+    return DRAWERS[name](folder, read_table(folder, "results.csv"))
+
+
+DRAWERS = {"postures": draw_postures, "convergence": draw_convergence, "comparison": draw_comparison}
+"""Each kind of figure (:data:`workbench.study.FIGURES`) and the function that draws it."""
