@@ -368,9 +368,11 @@ class TrainedModel:
         losses: Pattern -> ``{"train": [...], "held_out": [...]}``, per epoch.
         epoch_seconds: Pattern -> the seconds each of its epochs took when it was trained (on
             the clock of the solve that trained it), charged to any later solve that reuses it.
+        sampling_seconds: The seconds ``c(X)`` of the samples took, charged likewise.
     """
 
     samples: tuple[np.ndarray, np.ndarray]
+    sampling_seconds: float
     networks: dict[Pattern, InverseNetwork] = field(default_factory=dict)
     losses: dict[Pattern, dict[str, list[float]]] = field(default_factory=dict)
     epoch_seconds: dict[Pattern, list[float]] = field(default_factory=dict)
@@ -448,10 +450,12 @@ class DirectInverse(Method):
             plan = queries(task)
         except Inexpressible as reason:
             return Solution(x=[], status="failed", message=str(reason))
-        model = self._model(task, seed)
+        model, kept = self._model(task, seed)
         self.samples_, self.networks_, self.losses_ = model.samples, model.networks, model.losses
         patterns = list(dict.fromkeys(pattern for steps in plan for step in steps for pattern, _ in step))
         reused = lockstep_stamps({p: model.epoch_seconds[p] for p in patterns if p in model.networks})
+        if kept:
+            clock.charge(model.sampling_seconds)
         start = clock.seconds()
         clock.charge(max((times[-1] for times in reused.values()), default=0.0))
         stamps = {pattern: [start + t for t in times] for pattern, times in reused.items()}
@@ -467,20 +471,23 @@ class DirectInverse(Method):
         }
         return Solution(x=list(history[-1].x), history=history, info=info)
 
-    def _model(self, task: Task, seed: int) -> TrainedModel:
-        """The model of ``seed`` on ``task``'s plant: kept from an earlier solve (with the same
-        seed and bounds, and the same ``c`` on the first :data:`PROBES` samples), or a new one
-        with its samples drawn and no networks yet."""
+    def _model(self, task: Task, seed: int) -> tuple[TrainedModel, bool]:
+        """The model of ``seed`` on ``task``'s plant, and whether it was kept from an earlier
+        solve (with the same seed and bounds, and the same ``c`` on the first :data:`PROBES`
+        samples) rather than made now, with its samples drawn and no networks yet."""
         plant = task.plant
         X = uniform_samples(self.params.samples, plant.lower, plant.upper, seed)
         probes = np.asarray(plant.fk(X[:PROBES]), dtype=float)
         key = (seed, plant.lower.tobytes(), plant.upper.tobytes(), probes.shape, probes.tobytes())
-        if key not in self._models:
-            self._models[key] = TrainedModel((X, np.asarray(plant.fk(X), dtype=float)))
+        kept = key in self._models
+        if not kept:
+            began = time.perf_counter()
+            Y = np.asarray(plant.fk(X), dtype=float)
+            self._models[key] = TrainedModel((X, Y), time.perf_counter() - began)
             if len(self._models) > MODELS_KEPT:
                 self._models.popitem(last=False)
         self._models.move_to_end(key)
-        return self._models[key]
+        return self._models[key], kept
 
     def _train(
         self, task: Task, seed: int, model: TrainedModel, patterns: list[Pattern], clock: Recording

@@ -66,12 +66,14 @@ def test_a_second_task_on_the_same_plant_reuses_the_networks():
     again = run(method, load_task("shifted-square"), 0)
     assert method.networks_[(0, 1)] is network
     np.testing.assert_array_equal(again.solution.x[0], method.answer(load_task("shifted-square"))[0])
-    # nothing trained now, and the same answers and history as a fresh instance's; the training
-    # it reused is charged to its clock: its epochs stamped as they were trained, all in wall_s
+    # nothing trained now, and the same answers and history as a fresh instance's; the sampling
+    # and training it reused are charged to its clock: its epochs stamped as they were trained
     fresh = run(make("direct-inverse", **SMALL), load_task("shifted-square"), 0)
-    trained = np.cumsum(method._models[next(reversed(method._models))].epoch_seconds[(0, 1)])
+    model = method._models[next(reversed(method._models))]
+    trained = np.cumsum(model.epoch_seconds[(0, 1)])
     np.testing.assert_allclose(again.history.seconds - again.history.seconds[0], trained - trained[0], atol=1e-12)
-    assert again.history.seconds[-1] >= trained[-1] and again.wall_s >= again.history.seconds[-1]
+    assert again.history.seconds[-1] >= model.sampling_seconds + trained[-1] > 0
+    assert again.wall_s >= again.history.seconds[-1]
     np.testing.assert_array_equal(again.history.error, fresh.history.error)
     np.testing.assert_array_equal(again.solution.x[0], fresh.solution.x[0])
     method.solve(load_task("cyclic-square"), 1)  # another seed: new samples, new networks
