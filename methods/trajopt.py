@@ -275,6 +275,23 @@ def _iteration_callback() -> type:
     return IterationCallback
 
 
+def _smoothness_term(W: Any, changes: Any) -> Any:
+    """``1/2 sum_i (d_i - d_{i-1})^T Lambda G (d_i - d_{i-1})`` over the columns of ``changes``
+    (``(dof, k)``: one ``d_i - d_{i-1}`` each), ``W = Lambda G``: the objective's term, and the
+    transition's block of its Hessian."""
+    import casadi as ca
+
+    return 0.5 * ca.sum1(ca.sum2(changes * ca.mtimes(W, changes)))
+
+
+def _posture_term(spec: Any, X: Any) -> Any:
+    """``gamma sum_i |x_i - x0|^2`` over the columns of ``X`` (``(dof, k)``): the objective's
+    term, and part of a step's block of its Hessian."""
+    import casadi as ca
+
+    return spec.posture_weight * ca.sumsqr(X - ca.repmat(ca.DM(spec.posture), 1, X.shape[1]))
+
+
 def _transitions(task: Task) -> tuple[np.ndarray, np.ndarray]:
     """The steps ``i - 1`` and ``i`` that each term ``d_i - d_{i-1}`` of the smoothness sum joins,
     as two index arrays into the steps of every sequence in order; a cyclic sequence's closing
@@ -399,16 +416,14 @@ def _lagrangian_hessian(
     x = x_of_z(z)
     p = ca.sum1(criteria(x))
     if spec.posture_weight > 0:
-        p += spec.posture_weight * ca.sumsqr(x - ca.DM(spec.posture))
+        p += _posture_term(spec, x)
     rows = sum((ca.dot(m, f(z)) for m, f in zip(multipliers, [y_of_z] + hard_of_z)), ca.SX(0))
     step = ca.hessian(sigma * p + rows, z)[0]
 
     # -- one transition's block: the Hessian of sigma s(d(z_a), d(z_b)) in (z_a, z_b) --------
     za, zb = ca.SX.sym("za", dof), ca.SX.sym("zb", dof)
     change = d_of_z(zb) - d_of_z(za)
-    transition = ca.hessian(
-        sigma * 0.5 * ca.dot(change, ca.mtimes(ca.DM(spec.matrix(dof)), change)), ca.vertcat(za, zb)
-    )[0]
+    transition = ca.hessian(sigma * _smoothness_term(ca.DM(spec.matrix(dof)), change), ca.vertcat(za, zb))[0]
 
     # -- every step's and transition's block, at its multipliers; summed into the triangle ---
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", total * sum(sizes))
@@ -499,10 +514,9 @@ class Problem:
             steps = block[:, 1:] - block[:, :-1]  # (dof, count - 1): d_i - d_{i-1}
             if sequence.cyclic and count > 1:
                 steps = ca.horzcat(steps, block[:, 0] - block[:, -1])
-            objective += 0.5 * ca.sum1(ca.sum2(steps * ca.mtimes(W, steps)))
+            objective += _smoothness_term(W, steps)
             if spec.posture_weight > 0:
-                offsets = X[:, first : first + count] - ca.repmat(ca.DM(spec.posture), 1, count)
-                objective += spec.posture_weight * ca.sumsqr(offsets)
+                objective += _posture_term(spec, X[:, first : first + count])
             if task.criteria:  # added step by step, criterion by criterion
                 objective = ca.sum1(ca.vertcat(objective, ca.vec(criteria.map(count)(X[:, first : first + count]))))
             first += count
