@@ -14,6 +14,7 @@ step to ``numpy.linalg.pinv``.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import tempfile
 from collections.abc import Iterator
@@ -237,14 +238,13 @@ COMPILE_LOCK = Path(tempfile.gettempdir()) / "edof-workbench-numba.lock"
 
 @contextmanager
 def _one_process_at_a_time() -> Iterator[None]:
-    """Hold the machine's compilation lock (an advisory ``fcntl`` lock on :data:`COMPILE_LOCK`)
-    for the block; other processes that want it wait. Where ``fcntl`` is missing (Windows), or
-    the lock file cannot be opened, processes compile side by side, as without it."""
+    """Hold the machine's compilation lock (an advisory ``fcntl`` lock on :data:`COMPILE_LOCK`,
+    as the results store's) for the block; other processes that want it wait. Where the lock file
+    cannot be opened (a temporary folder not writable), processes compile side by side, as
+    without it."""
     try:
-        import fcntl
-
         handle = os.open(COMPILE_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-    except (ImportError, OSError):
+    except OSError:
         yield
         return
     try:
