@@ -41,7 +41,7 @@ def seconds_per_trial(task: Task, batch: int, trials: int) -> tuple[float, float
     params = SequentialNetworkParams(trials=trials, stop_error=1e-12, patience=10 * trials)
     generators = [torch.Generator().manual_seed(seed) for seed in range(batch)]
     start = time.perf_counter()
-    learned = learner.build(task, params, generators)
+    learned = learner.build(task, params, generators, list(range(batch)))
     identification = time.perf_counter() - start
     m = len(task.sequences)
     learned.net.add_plans(generators, m, params.init_scale, False)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-
 from methods.sequential_network.params import PAPER
 from workbench import load_task, make
 from workbench.metrics import evaluate

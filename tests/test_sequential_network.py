@@ -104,7 +104,7 @@ def test_teacher_forcing_feeds_targets_and_actual_outputs():
     task = Task("mixed", plant, (Sequence("s", steps),))
     params = SequentialNetworkParams(model_trials=50, radius=0.5, phase=1.0, feedback_gain=0.5)
     generators = [torch.Generator().manual_seed(0)]
-    learned = learner.build(task, params, generators)
+    learned = learner.build(task, params, generators, [0])
     learned.net.add_plans(generators, 1, params.init_scale, False)
     run = teacher_forced(learned.net, learned.model, task, 0, 0)
     dynamics, states = learned.net.dynamics, run.q[0, :, params.plan_units :]
@@ -123,7 +123,7 @@ def _pass_and_gradient(task: Task, seeds: list[int], stepwise: bool = False):
     sequence 0 (the stepwise one if asked) and the eq. (13) gradient of that pass."""
     params = SequentialNetworkParams(model_trials=50)
     generators = [torch.Generator().manual_seed(seed) for seed in seeds]
-    learned = learner.build(task, params, generators)
+    learned = learner.build(task, params, generators, seeds)
     learned.net.add_plans(generators, len(task.sequences), params.init_scale, False)
     run = (
         stepwise_pass(learned.net, learned.model, task, 0, 0)
@@ -175,7 +175,7 @@ def test_packed_weights_are_views_and_the_gradient_fills_a_given_buffer():
     task = load_task("four-squares")
     params = SequentialNetworkParams(model_trials=50, plans="learned")
     generators = [torch.Generator().manual_seed(seed) for seed in (0, 1)]
-    learned = learner.build(task, params, generators)
+    learned = learner.build(task, params, generators, [0, 1])
     learned.net.add_plans(generators, len(task.sequences), params.init_scale, True)
     before = {name: w.clone() for name, w in learned.net.weights.items()}
     flat = learned.net.pack()

@@ -80,7 +80,7 @@ def setup(case: str, seed: int = 3):
     task = make_task()
     params = SequentialNetworkParams(model_trials=100, **overrides)
     generators = [torch.Generator().manual_seed(seed)]
-    learned = learner.build(task, params, generators)
+    learned = learner.build(task, params, generators, [seed])
     learned.net.add_plans(generators, len(task.sequences), params.init_scale, params.plans == "learned")
     run = teacher_forced(learned.net, learned.model, task, 0, 0)
     return task, params, learned, run

@@ -18,6 +18,7 @@ Every tensor carries a leading batch dimension ``B``: ``B`` independent models, 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -26,6 +27,7 @@ import numpy as np
 import torch
 
 from methods.sequential_network.functional import logistic_layer
+from methods.sequential_network.optim import Adam
 from workbench.plants import Plant, capabilities
 
 TARGET_MARGIN = 0.1
@@ -92,6 +94,28 @@ class ForwardModel:
         delta = v * self._width * z * torch.rsub(z, 1)  # torch.rsub(z, 1) = 1 - z, without Python's operator
         return torch.bmm(torch.bmm(delta, self.V_y) * g * torch.rsub(g, 1), self.V_h)
 
+    def jvp(self, x: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
+        """``(dy'/dx) delta`` at ``x`` (B, N, dof) for directions ``delta`` (B, N, dof): the
+        model's directional derivative, ``(hi - lo) z (1 - z) V_y [g (1 - g) V_h delta]``
+        (B, N, K); differentiable in the weights (derivative matching fits it)."""
+        g, z = self._forward(x)
+        inner = torch.bmm(delta, self.V_h.transpose(1, 2)) * g * torch.rsub(g, 1)
+        return torch.bmm(inner, self.V_y.transpose(1, 2)) * self._width * z * torch.rsub(z, 1)
+
+    def packed(self, flat: torch.Tensor | None = None) -> tuple[ForwardModel, torch.Tensor]:
+        """The model with its weights as views of one ``(B, total)`` tensor, in
+        :data:`MODEL_WEIGHTS` order, and that tensor: ``flat`` if given (its values replace the
+        weights, e.g. a leaf that autograd differentiates), else a new copy of the weights."""
+        if flat is None:
+            flat = torch.cat([getattr(self, name).flatten(1) for name in MODEL_WEIGHTS], dim=1)
+        parts, start = {}, 0
+        for name in MODEL_WEIGHTS:
+            shape = getattr(self, name).shape
+            size = math.prod(shape[1:])
+            parts[name] = flat[:, start : start + size].view(shape)
+            start += size
+        return replace(self, **parts), flat
+
     def jacobian(self, x: torch.Tensor) -> torch.Tensor:
         """``dy'/dx`` at ``x`` (B, N, dof): ``(B, N, K, dof)``."""
         g, z = self._forward(x)
@@ -139,11 +163,13 @@ class Identification:
         rms_error: Per network (B,), the RMS of ``|y - y'|`` over the last :data:`RMS_WINDOW`
             trials' fresh samples, workspace units.
         curve: Per network, the RMS error of each block of 100 trials (B, blocks).
+        evaluations: Plant evaluations each network's identification made (B,).
     """
 
     model: ForwardModel
     rms_error: np.ndarray
     curve: np.ndarray
+    evaluations: np.ndarray
 
 
 def plant_fk(plant: Plant) -> Callable[[np.ndarray], np.ndarray]:
@@ -153,12 +179,23 @@ def plant_fk(plant: Plant) -> Callable[[np.ndarray], np.ndarray]:
     return capabilities(plant).batch_fk or plant.fk
 
 
-def sample_articulatory(plant: Plant, generator: torch.Generator, n: int) -> torch.Tensor:
-    """``n`` articulatory vectors uniform within the plant's bounds ([-1, 1] where unbounded)."""
-    lower = np.where(np.isfinite(plant.lower), plant.lower, -1.0)
-    upper = np.where(np.isfinite(plant.upper), plant.upper, 1.0)
+def sample_articulatory(plant: Plant, generator: torch.Generator, n: int, span: float = 1.0) -> torch.Tensor:
+    """``n`` articulatory vectors uniform within the plant's bounds ([-1, 1] where unbounded), or
+    with ``span < 1`` within that fraction of the box about its centre."""
+    lower, upper = articulatory_box(plant, span)
     unit = torch.rand(n, plant.dof, generator=generator, dtype=torch.float64)
     return torch.as_tensor(lower) + torch.as_tensor(upper - lower) * unit
+
+
+def articulatory_box(plant: Plant, span: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The box identification samples (dof,) each: the plant's bounds ([-1, 1] where unbounded),
+    shrunk about their centre to ``span`` of their width."""
+    lower = np.where(np.isfinite(plant.lower), plant.lower, -1.0)
+    upper = np.where(np.isfinite(plant.upper), plant.upper, 1.0)
+    if span == 1:
+        return lower, upper
+    centre, half = (lower + upper) / 2, span * (upper - lower) / 2
+    return centre - half, centre + half
 
 
 def identify(
@@ -170,14 +207,20 @@ def identify(
     rate: float,
     momentum: float,
     init_scale: float,
+    optimizer: str = "momentum",
+    span: float = 1.0,
 ) -> Identification:
     """Learn ``B = len(generators)`` forward models of ``plant`` by eq. (9), one per generator.
 
-    Each network draws its identification data (``trials * batch`` articulatory vectors) and then
-    its initial weights, uniform in ``[-init_scale, init_scale]``, from its own generator.
+    Each network draws its identification data (``trials * batch`` articulatory vectors, within
+    ``span`` of the box: :func:`articulatory_box`) and then its initial weights, uniform in
+    ``[-init_scale, init_scale]``, from its own generator. ``optimizer``: ``momentum`` (the
+    paper's steepest descent with ``momentum = 0``) or ``adam`` (rate and ``beta_1 = momentum``,
+    :class:`~methods.sequential_network.optim.Adam`), a better-conditioned fit of the same
+    ``E_m``.
     """
     D, K, n = plant.dof, plant.target_dim, trials * batch
-    X = torch.stack([sample_articulatory(plant, g, n) for g in generators])  # (B, n, D)
+    X = torch.stack([sample_articulatory(plant, g, n, span) for g in generators])  # (B, n, D)
     Y = torch.as_tensor(plant_fk(plant)(X.reshape(-1, D).numpy())).reshape(len(generators), n, K)
 
     def uniform(g: torch.Generator, *shape: int) -> torch.Tensor:
@@ -193,14 +236,23 @@ def identify(
         lo=low - TARGET_MARGIN * width,
         hi=high + TARGET_MARGIN * width,
     )
-    velocity = {name: torch.zeros_like(getattr(model, name)) for name in MODEL_WEIGHTS}
     squared = torch.empty(len(generators), trials, dtype=torch.float64)
-    for t in range(trials):
-        part = slice(t * batch, (t + 1) * batch)
-        grads, squared[:, t] = model.gradient(X[:, part], Y[:, part])
-        for name, v in velocity.items():
-            v.mul_(momentum).sub_(grads[name], alpha=rate)
-            getattr(model, name).add_(v)
+    if optimizer == "adam":
+        model, flat = model.packed()
+        adam = Adam(flat, rate, momentum)
+        everyone = np.ones(len(generators), dtype=bool)
+        for t in range(trials):
+            part = slice(t * batch, (t + 1) * batch)
+            grads, squared[:, t] = model.gradient(X[:, part], Y[:, part])
+            adam.step(flat, torch.cat([grads[name].flatten(1) for name in MODEL_WEIGHTS], dim=1), everyone)
+    else:
+        velocity = {name: torch.zeros_like(getattr(model, name)) for name in MODEL_WEIGHTS}
+        for t in range(trials):
+            part = slice(t * batch, (t + 1) * batch)
+            grads, squared[:, t] = model.gradient(X[:, part], Y[:, part])
+            for name, v in velocity.items():
+                v.mul_(momentum).sub_(grads[name], alpha=rate)
+                getattr(model, name).add_(v)
     blocks = (
         squared[:, : trials - trials % 100].reshape(len(generators), -1, 100) if trials >= 100 else squared[:, None]
     )
@@ -208,4 +260,5 @@ def identify(
         model=model,
         rms_error=squared[:, -RMS_WINDOW:].mean(1).sqrt().numpy(),
         curve=blocks.mean(-1).sqrt().numpy(),
+        evaluations=np.full(len(generators), n),
     )

@@ -24,17 +24,15 @@ import numpy as np
 import torch
 
 from methods.sequential_network.eq13 import Objective, terms
-from methods.sequential_network.forward_model import (
-    ForwardModel,
-    Identification,
-    identify,
-)
+from methods.sequential_network.forward_model import ForwardModel
+from methods.sequential_network.model_check import CheckedIdentification, ModelFit, identify_checked, model_fit
 from methods.sequential_network.network import (
     OutputMap,
     SequentialNet,
     StateDynamics,
     views,
 )
+from methods.sequential_network.online import OnlineModel
 from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.training import Training
@@ -50,8 +48,8 @@ class Learned:
 
     Attributes:
         net: The sequential networks (weights, plan vectors, fixed state dynamics).
-        model: The frozen forward models.
-        identification: Their identification record.
+        model: The forward models (frozen, as in the paper, unless ``model_refit`` refits them).
+        identification: Their identification record, checked (:mod:`.model_check`).
         plan_names: The sequence name of each plan (index of ``net.plan``).
         dof: Articulatory units of the plant they were built for.
         target_dim: Target units of that plant.
@@ -59,7 +57,7 @@ class Learned:
 
     net: SequentialNet
     model: ForwardModel
-    identification: Identification
+    identification: CheckedIdentification
     plan_names: list[str]
     dof: int
     target_dim: int
@@ -75,20 +73,14 @@ def default_phase(task: Task) -> float:
     return 2 * math.pi / max(3, max(len(s) for s in task.sequences))
 
 
-def build(task: Task, params: SequentialNetworkParams, generators: list[torch.Generator]) -> Learned:
-    """Fresh networks for ``task``: the forward model by system identification (then distorted
-    if asked), then the sequential networks' weights, per generator in that order."""
+def build(task: Task, params: SequentialNetworkParams, generators: list[torch.Generator], seeds: list[int]) -> Learned:
+    """Fresh networks for ``task``: the forward model by system identification, checked (and
+    re-identified if asked, :func:`~.model_check.identify_checked`), then distorted if asked, then
+    the sequential networks' weights, per generator in that order (``seeds`` derive the streams
+    the check draws from)."""
     plant = task.plant
-    found = identify(
-        plant,
-        generators,
-        params.model_hidden_units,
-        params.model_trials,
-        params.model_batch,
-        params.model_rate,
-        params.model_momentum,
-        params.init_scale,
-    )
+    checked = identify_checked(plant, seeds, generators, params)
+    found = checked.identification
     model = found.model.distorted(params.model_distortion, generators)
     phase = default_phase(task) if params.phase is None else params.phase
     dynamics = StateDynamics.from_phase(
@@ -108,7 +100,7 @@ def build(task: Task, params: SequentialNetworkParams, generators: list[torch.Ge
         OutputMap.for_bounds(plant.lower, plant.upper),
         params.init_scale,
     )
-    return Learned(net, model, found, [], plant.dof, plant.target_dim)
+    return Learned(net, model, checked, [], plant.dof, plant.target_dim)
 
 
 def learn(
@@ -122,23 +114,26 @@ def learn(
     """
     clock = recording()
     generators = [torch.Generator().manual_seed(int(seed)) for seed in seeds]
-    learned = build(task, params, generators) if previous is None else copy.deepcopy(previous)
+    learned = build(task, params, generators, list(seeds)) if previous is None else copy.deepcopy(previous)
     new = [s.name for s in task.sequences if s.name not in learned.plan_names]
     if new:
         learned.net.add_plans(generators, len(new), params.init_scale, params.plans == "learned")
         learned.plan_names.extend(new)
     plans = [learned.plan_index(s.name) for s in task.sequences]
     records = TrialRecords(len(seeds), len(task.sequences), clock)
-    info = train(task, params, learned, plans, records)
+    online = None if params.model_refit == "none" else OnlineModel(learned.model, task.plant, params, list(seeds))
+    if online is not None:
+        learned.model = online.model
+    info = train(task, params, learned, plans, records, online)
     recall = _recall(learned, task, plans, params)
     records.recall_all(info["trials"], recall)
+    task_fit = model_fit(learned.model, task.plant, torch.as_tensor(np.concatenate(recall, axis=1)))
+    model_info = _model_info(learned.identification, task_fit, online, previous is None)
     solutions = []
     for b in range(len(seeds)):
         extra = {key: value[b] for key, value in info.items()}
-        extra.update(
-            model_rms_error=float(learned.identification.rms_error[b]),
-            model_curve=learned.identification.curve[b].tolist(),
-        )
+        extra.update({key: value[b] for key, value in model_info.items()})
+        extra["plant_evaluations"] += extra["model_evaluations"] + extra["probe_evaluations"]
         solution = Solution(x=[x[b] for x in recall], history=records.records[b], info=extra)
         if extra["diverged_at"]:
             solution.status = "failed"
@@ -148,6 +143,32 @@ def learn(
             )
         solutions.append(solution)
     return learned, solutions
+
+
+def _model_info(
+    checked: CheckedIdentification, task_fit: ModelFit, online: OnlineModel | None, identified: bool
+) -> dict[str, list]:
+    """Per network, the model's record for the row's ``info``: identification's training RMS
+    error and curve, its attempts and plant evaluations (0 when this solve continued from a model
+    identified before), the held-out fits on the whole box and on the identification box, the
+    fit on the task's region (the recall's postures) after learning, and the probes' plant
+    evaluations and refits (:mod:`.online`)."""
+    found, B = checked.identification, len(checked.attempts)
+    zeros = np.zeros(B, dtype=int)
+    return {
+        "model_rms_error": found.rms_error.tolist(),
+        "model_curve": found.curve.tolist(),
+        "model_attempts": checked.attempts.tolist(),
+        "model_evaluations": (found.evaluations if identified else zeros).tolist(),
+        "model_fit_box": checked.box.normalised.tolist(),
+        "model_value_rms_box": checked.box.value_rms.tolist(),
+        "model_jacobian_error_box": checked.box.jacobian_error.tolist(),
+        "model_fit_identified": checked.fit.normalised.tolist(),
+        "model_value_rms_task": task_fit.value_rms.tolist(),
+        "model_jacobian_error_task": task_fit.jacobian_error.tolist(),
+        "probe_evaluations": (zeros if online is None else online.evaluations).tolist(),
+        "model_refits": (zeros if online is None else online.refits).tolist(),
+    }
 
 
 class TrialRecords:
@@ -218,10 +239,16 @@ def _recall(learned: Learned, task: Task, plans: list[int], params: SequentialNe
 
 
 def train(
-    task: Task, params: SequentialNetworkParams, learned: Learned, plans: list[int], records: TrialRecords
+    task: Task,
+    params: SequentialNetworkParams,
+    learned: Learned,
+    plans: list[int],
+    records: TrialRecords,
+    online: OnlineModel | None = None,
 ) -> dict[str, list]:
     """The learning trials, in place on ``learned.net``, recorded in ``records`` (with a recall
-    every ``recall_every`` trials); per network its info (:meth:`Training.info`).
+    every ``recall_every`` trials); per network its info (:meth:`Training.info`). With ``online``
+    each trial's postures feed it and it refits the model every ``refit_every`` trials.
 
     The states of a sequence whose fed-back values are all known (:class:`ForcedStates`) are
     computed once here. The per-network bookkeeping of a trial is a few whole-array operations,
@@ -258,6 +285,11 @@ def train(
         state.errors[:, j] = now.errors.max(1)
         records.trial(t + 1, j, run.x.numpy(), state.active)
         state.trials[state.active] = t + 1
+        state.evaluations += state.active * lengths[j]
+        if online is not None:
+            online.observe(run.x, run.y, state.active)
+            if (t + 1) % params.refit_every == 0:
+                online.refit(state.active)
         if params.update == "pass" and (t + 1) % m:
             continue
         state.advance(t, stop_error, params)

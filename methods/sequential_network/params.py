@@ -62,6 +62,50 @@ class SequentialNetworkParams:
         jacobian: ``model``: the error is sent back through the frozen model's Jacobian
             transpose (the paper); ``plant``: the plant's true Jacobian instead, in every phase
             (a study option: eq. 8 with known kinematics).
+        model_optimizer: ``momentum`` (the paper's steepest descent with ``model_momentum = 0``)
+            or ``adam`` (Kingma and Ba 2015; step ``model_rate``, ``beta_1 = model_momentum``): the
+            same ``E_m``, better conditioned when the target units span very different ranges.
+        model_span: Identification draws its postures uniform in this fraction of the
+            articulatory box about its centre (1: the whole box, the paper's "uniform
+            distribution"); below 1, motor babbling about the rest posture, for arms whose whole
+            joint box no small model fits (the UR5's joints turn through 4 pi).
+
+    Checked identification (beyond the paper; :mod:`~methods.sequential_network.model_check`):
+    every network's model is measured against the plant on a held-out sample drawn from a stream
+    of its own (so the rows do not change), on the whole box and on the task's region (the
+    recall's postures), and recorded in the row's ``info``; these figures are never a training
+    signal.
+
+    Attributes:
+        model_retries: Re-identify a network's model, from a fresh stream derived from its
+            seed, while its held-out normalised value error (RMS of ``|c'(x) - c(x)|`` over the
+            RMS spread of ``c(x)`` about its mean, on the sampled box) exceeds
+            ``model_fit_limit``, at most this many times (0: never, the paper).
+        model_fit_limit: The largest normalised value error identification accepts (a fraction;
+            a model that predicts the mean scores 1), fixed in advance, never relative to other
+            seeds.
+
+    Learning the model on the learner's own experience (beyond the paper: Jordan and Rumelhart
+    1992, "Forward models: supervised learning with a distal teacher", who train the forward
+    model on the postures the controller produces; derivative matching after Czarnecki et al.
+    2017, "Sobolev training for neural networks"; :mod:`~methods.sequential_network.online`):
+
+    Attributes:
+        model_refit: ``none`` (the paper: the model stays frozen); ``values``: after each
+            trial, its executed postures and the plant's outputs for them, and ``probes`` noisy
+            probes of each, join a replay buffer the model is fitted to (eq. 9 on the
+            buffer); ``derivatives``: the model's directional derivatives ``J'(x) u`` are
+            fitted to the plant's finite differences ``(c(x + delta) - c(x)) / |delta|``,
+            ``u = delta / |delta|``, at the executed postures (the error it sends back is
+            ``J'^T e``, so it is the Jacobian that must be right); ``both``: the sum of the two
+            losses.
+        refit_every: Trials between refits (``k``).
+        refit_steps: Adam steps on the whole buffer per refit.
+        refit_rate: Their step size (``beta_1 = 0.9``).
+        replay_size: Postures (and probe pairs) each network's buffer keeps, the newest.
+        probes: Probes per executed posture, each ``x + delta`` with ``delta`` Gaussian of
+            ``probe_scale`` per unit (clipped to the bounds), one plant evaluation each.
+        probe_scale: Their standard deviation, articulatory units.
 
     Learning trials ("Combining configurational and temporal constraints", eq. 13):
 
@@ -138,6 +182,17 @@ class SequentialNetworkParams:
     model_momentum: float = 0.9
     model_distortion: float = 0.0
     jacobian: Literal["model", "plant"] = "model"
+    model_optimizer: Literal["momentum", "adam"] = "momentum"
+    model_span: float = 1.0
+    model_retries: int = 0
+    model_fit_limit: float = 0.5
+    model_refit: Literal["none", "values", "derivatives", "both"] = "none"
+    refit_every: int = 1
+    refit_steps: int = 5
+    refit_rate: float = 1e-3
+    replay_size: int = 512
+    probes: int = 2
+    probe_scale: float = 0.05
 
     trials: int = 1500
     update: Literal["trial", "pass"] = "trial"
@@ -168,14 +223,23 @@ class SequentialNetworkParams:
             "trials",
             "patience",
             "recall_every",
+            "refit_every",
+            "refit_steps",
+            "replay_size",
         ):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
-        if not isinstance(self.refine_trials, int) or self.refine_trials < 0:
-            raise ValueError(f"refine_trials must be an integer >= 0, got {self.refine_trials!r}")
+        for name in ("refine_trials", "model_retries", "probes"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {getattr(self, name)!r}")
         _choice("plans", self.plans, ("random", "learned"))
         _choice("jacobian", self.jacobian, ("model", "plant"))
         _choice("refine_jacobian", self.refine_jacobian, ("model", "plant"))
+        _choice("model_optimizer", self.model_optimizer, ("momentum", "adam"))
+        _choice("model_refit", self.model_refit, ("none", "values", "derivatives", "both"))
+        if self.model_refit == "derivatives" and self.probes == 0:
+            raise ValueError("model_refit='derivatives' needs probes >= 1 (the finite differences it fits)")
+        _within("model_span", self.model_span, 0.0, 1.0, closed_high=True)
         _choice("update", self.update, ("trial", "pass"))
         _choice("optimizer", self.optimizer, ("momentum", "adam"))
         _choice("recall_feedback", self.recall_feedback, ("target", "sensed"))
@@ -186,9 +250,17 @@ class SequentialNetworkParams:
         _within("articulatory_decay", self.articulatory_decay, 0.0, 1.0, closed_low=True)
         _within("momentum", self.momentum, 0.0, 1.0, closed_low=True)
         _within("model_momentum", self.model_momentum, 0.0, 1.0, closed_low=True)
-        for name in ("init_scale", "model_rate", "learning_rate", "stop_error"):
+        for name in ("init_scale", "model_rate", "learning_rate", "stop_error", "model_fit_limit", "refit_rate"):
             _within(name, getattr(self, name), 0.0, math.inf)
-        for name in ("feedback_gain", "model_distortion", "lambda_gain", "lambda_floor", "multiplier_rate"):
+        nonnegative = (
+            "feedback_gain",
+            "probe_scale",
+            "model_distortion",
+            "lambda_gain",
+            "lambda_floor",
+            "multiplier_rate",
+        )
+        for name in nonnegative:
             _within(name, getattr(self, name), 0.0, math.inf, closed_low=True)
 
 
@@ -219,6 +291,10 @@ PAPER: dict[str, object] = dict(
     model_batch=1,
     model_momentum=0.0,
     jacobian="model",
+    model_optimizer="momentum",
+    model_span=1.0,
+    model_retries=0,
+    model_refit="none",
     recall_feedback="target",
     articulatory_feedback=False,
     closing_step=False,
@@ -248,6 +324,20 @@ SOURCES: dict[str, str] = {
     "model_momentum": "ours (default 0.9): the paper states steepest descent throughout (PAPER: 0)",
     "model_rate": "ours: the paper gives no learning rate",
     "jacobian": "paper: the error is propagated through the model's Jacobian transpose (eq. 8)",
+    "model_optimizer": "paper: 'the steepest descent learning rule' throughout (adam: ours, a better-conditioned fit)",
+    "model_span": "paper: 'random activation patterns x for the articulatory units (chosen from a uniform "
+    "distribution)' over the whole box (below 1: ours, babbling about the rest posture)",
+    "model_retries": "paper: the model is learned once ('the average discrepancy was judged to be sufficiently "
+    "small'); re-identification is ours",
+    "model_fit_limit": "ours: the paper judges the discrepancy without a number",
+    "model_refit": "paper: 'the weights in the path from the articulatory units to the target units were fixed' "
+    "(none); values and derivatives: ours, after Jordan and Rumelhart (1992) and Sobolev training",
+    "refit_every": "ours: as model_refit",
+    "refit_steps": "ours: as model_refit",
+    "refit_rate": "ours: as model_refit",
+    "replay_size": "ours: as model_refit",
+    "probes": "ours: as model_refit",
+    "probe_scale": "ours: as model_refit",
     "recall_feedback": "paper: 'the target values were fed back through the recurrent links' (target units in recall)",
     "articulatory_feedback": "paper: only Figs. 16-17 used articulatory feedback (footnote 21)",
     "articulatory_decay": "ours: footnote 21 says 'first-order linear filter' without its constant",

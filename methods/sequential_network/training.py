@@ -62,6 +62,7 @@ class Training:
         refined: Refinement trials done (B,).
         refine_start: The trial after which refinement began, -1 if it has not (B,).
         trials: Trials each network performed (B,).
+        evaluations: Plant evaluations those trials made (B,): one per step performed.
         diverged: The trial after which the weights became non-finite, 0 if never (B,).
         best: The best largest learning error so far (B,).
         last_progress: The trial (from 0) of the last improvement by :data:`PROGRESS` (B,).
@@ -74,6 +75,7 @@ class Training:
     refined: np.ndarray
     refine_start: np.ndarray
     trials: np.ndarray
+    evaluations: np.ndarray
     diverged: np.ndarray
     best: np.ndarray
     last_progress: np.ndarray
@@ -91,6 +93,7 @@ class Training:
             refined=np.zeros(B, dtype=int),
             refine_start=np.full(B, -1),
             trials=np.zeros(B, dtype=int),
+            evaluations=np.zeros(B, dtype=int),
             diverged=np.zeros(B, dtype=int),
             best=np.full(B, np.inf),
             last_progress=np.zeros(B, dtype=int),
@@ -159,9 +162,12 @@ class Training:
 
     def info(self) -> dict[str, list]:
         """Per network: trials performed, the trial refinement began after (``None``: never),
-        the last trial's ``lambda`` and the trial after which it diverged (``None``: never)."""
+        the last trial's ``lambda``, the trial after which it diverged (``None``: never), and the
+        plant evaluations of the trials (``plant_evaluations``; the learner adds identification's
+        and the probes')."""
         return {
             "trials": self.trials.tolist(),
+            "plant_evaluations": self.evaluations.tolist(),
             "refine_start": [int(r) if r >= 0 else None for r in self.refine_start],
             "final_lambda": self.lambdas[self.trials - 1, np.arange(len(self.trials))].tolist(),  # all ran trial 1
             "diverged_at": [int(d) or None for d in self.diverged],

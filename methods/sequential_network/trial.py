@@ -52,6 +52,7 @@ class Pass:
         h: Hidden activations (B, n, H).
         a: Articulatory net inputs (B, n, dof).
         x: Articulatory units (B, n, dof).
+        y: The plant's outputs ``c(x_i)`` (B, n, K), workspace units.
         residual: ``H_i (y*_i - c(x_i))`` (B, n, K), measured on the plant, workspace units.
         mask: The diagonal of ``H_i`` (B, n, K): 1 on the rows in force; ``None`` when every
             row is (``H_i = I``, which multiplies exactly, so is skipped).
@@ -61,6 +62,7 @@ class Pass:
     h: torch.Tensor
     a: torch.Tensor
     x: torch.Tensor
+    y: np.ndarray
     residual: np.ndarray
     mask: np.ndarray | None
 
@@ -177,7 +179,7 @@ def forced_pass(net: SequentialNet, task: Task, plan_index: int, forced: ForcedS
     s = forced.s.expand(B, n, S)
     h, a, x = net.forward(net.plan_drive(p), s)
     y = plant_fk(task.plant)(x.numpy().reshape(B * n, -1)).reshape(B, n, -1)
-    return _pass(p, s, h, a, x, forced.targets - y, None)
+    return _pass(p, s, h, a, x, y, forced.targets - y, None)
 
 
 def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int, plan_index: int) -> Pass:
@@ -188,7 +190,7 @@ def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int, p
     drive = net.plan_drive(p)
     s = net.dynamics.initial(p.shape[0])
     fk = plant_fk(task.plant)
-    states, hs, as_, xs, residuals, masks = [], [], [], [], [], []
+    states, hs, as_, xs, ys, residuals, masks = [], [], [], [], [], [], []
     for step in steps:
         h, a, x = net.step(drive, s)  # (B, H), (B, dof), (B, dof)
         y = fk(x.numpy())  # (B, K), the real plant
@@ -204,12 +206,14 @@ def stepwise_pass(net: SequentialNet, model: ForwardModel, task: Task, j: int, p
         hs.append(h)
         as_.append(a)
         xs.append(x)
+        ys.append(y)
     return _pass(
         p,
         torch.stack(states, 1),
         torch.stack(hs, 1),
         torch.stack(as_, 1),
         torch.stack(xs, 1),
+        np.stack(ys, 1),
         np.stack(residuals, 1),
         np.stack(masks, 1),
     )
@@ -221,13 +225,14 @@ def _pass(
     h: torch.Tensor,
     a: torch.Tensor,
     x: torch.Tensor,
+    y: np.ndarray,
     residual: np.ndarray,
     mask: np.ndarray | None,
 ) -> Pass:
     """The :class:`Pass` of plan ``p`` (B, P) at states ``s`` (B, n, S): the inputs
     ``q_i = <p | s_i>`` and the rest as given."""
     q = torch.cat([p[:, None].expand(-1, s.shape[1], -1), s], dim=-1)
-    return Pass(q, h, a, x, residual, mask)
+    return Pass(q, h, a, x, y, residual, mask)
 
 
 def free_run(
