@@ -280,13 +280,22 @@ def cmd_describe(args: argparse.Namespace) -> int:
 
 
 def _known_failure_lines(cls) -> list[str]:
-    """Per known failure, the task, status and error range, then the reason."""
-    if not cls.known_failures:
+    """Per known failure, the task, the parameter set it is declared for (its ``when``, if any),
+    status and error range, then the reason."""
+    from workbench.method import declared_failures
+    from workbench.parameters import assignments
+
+    declared = declared_failures(cls)
+    if not declared:
         return ["known failures: none"]
-    lines = ["known failures (what 'workbench check' holds it to):"]
-    for task, failure in cls.known_failures.items():
-        bounds = f" (max error {failure.max_error[0]:.3g} to {failure.max_error[1]:.3g})" if failure.max_error else ""
-        lines += [f"  {task}: {failure.status}{bounds}", _paragraph(failure.reason)]
+    lines = ["known failures (those that apply to its defaults are what 'workbench check' holds it to):"]
+    for task, failures in declared.items():
+        for failure in failures:
+            when = f" [{assignments(failure.when)}]" if failure.when else ""
+            bounds = (
+                f" (max error {failure.max_error[0]:.3g} to {failure.max_error[1]:.3g})" if failure.max_error else ""
+            )
+            lines += [f"  {task}{when}: {failure.status}{bounds}", _paragraph(failure.reason)]
     return lines
 
 

@@ -62,13 +62,19 @@ class KnownFailure:
         max_error: The range ``(lo, hi)`` the row's ``max_error`` falls in at seed 0, workspace
             units: required (finite) for ``not_satisfied``, so that a failure that grows is caught;
             unused for ``failed``.
+        when: The parameter set it is declared for: it applies to a method instance whose
+            parameters (:meth:`Method.param_dict`) include every item (equal values). Empty, the
+            default, applies to every parameter set.
     """
 
     reason: str
     status: Literal["not_satisfied", "failed"] = "not_satisfied"
     max_error: tuple[float, float] | None = None
+    when: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.when, Mapping):
+            raise ValueError(f"a known failure's when is a mapping of parameter names to values, got {self.when!r}")
         if self.status not in ("not_satisfied", "failed"):
             raise ValueError(f"a known failure's status is not_satisfied or failed, got {self.status!r}")
         if self.status == "not_satisfied":
@@ -80,6 +86,11 @@ class KnownFailure:
                     f"a known failure's max_error must be a finite range 0 <= lo <= hi, got {self.max_error}"
                 )
 
+    def applies(self, params: Mapping[str, Any]) -> bool:
+        """Whether it applies to a method with parameters ``params``: they include every item of
+        :attr:`when`."""
+        return all(key in params and params[key] == value for key, value in self.when.items())
+
 
 class Method(abc.ABC):
     """A way of solving tasks. Subclass, set ``Params``, implement :meth:`solve`, register.
@@ -89,8 +100,10 @@ class Method(abc.ABC):
         Params: A frozen dataclass of the method's parameters with defaults.
         unit: What one record of its history counts: one of :data:`workbench.history.UNITS`
             (``iteration``, ``trial``, ``epoch``, ``start``).
-        known_failures: Task name -> :class:`KnownFailure`, for tasks this method is known not
-            to satisfy; the conformance checks assert that they fail as declared.
+        known_failures: Task name -> :class:`KnownFailure`, or a tuple of them declared for
+            different parameter sets (their ``when``), for tasks this method is known not to
+            satisfy; :func:`known_failure` picks the one that applies, and the conformance checks
+            assert that the method fails as declared with its defaults.
         batched: Whether :meth:`solve_many` computes its seeds as one batch (a study then
             sends them together, and their rows share the batch's time).
         reusable: Whether one instance may solve every row of a study that has its parameters
@@ -104,7 +117,7 @@ class Method(abc.ABC):
     name: ClassVar[str] = ""
     Params: ClassVar[type] = NoParams
     unit: ClassVar[str] = "iteration"
-    known_failures: ClassVar[Mapping[str, KnownFailure]] = {}
+    known_failures: ClassVar[Mapping[str, KnownFailure | tuple[KnownFailure, ...]]] = {}
     batched: ClassVar[bool] = False
     reusable: ClassVar[bool] = False
 
@@ -157,6 +170,30 @@ class Method(abc.ABC):
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.param_dict().items())
         return f"{type(self).__name__}({args})"
+
+
+def declared_failures(method: Method | type[Method]) -> dict[str, tuple[KnownFailure, ...]]:
+    """Every task the method declares known failures on, with its declarations as a tuple (a
+    single :class:`KnownFailure` becomes a tuple of one), in the order declared."""
+    cls = method if isinstance(method, type) else type(method)
+    return {
+        task: declared if isinstance(declared, tuple) else (declared,) for task, declared in cls.known_failures.items()
+    }
+
+
+def known_failure(
+    method: Method | type[Method], task_name: str, params: Mapping[str, Any] | None = None
+) -> KnownFailure | None:
+    """The method's declared known failure on ``task_name`` that applies to the parameters
+    ``params`` (:meth:`KnownFailure.applies`), the one with the most ``when`` items if several do;
+    ``None`` where none does. ``params`` ``None`` means the instance's own parameters, or the
+    class's defaults (``Params()``) for a class. The registry refuses declarations that one
+    parameter set could match equally (:func:`workbench.registry.register`), so at most one is the
+    most specific."""
+    if params is None:
+        params = dataclasses.asdict(method.Params()) if isinstance(method, type) else method.param_dict()
+    matching = [failure for failure in declared_failures(method).get(task_name, ()) if failure.applies(params)]
+    return max(matching, key=lambda failure: len(failure.when), default=None)
 
 
 def replayed(task: Task, solutions: list[Solution]) -> list[list[np.ndarray | None]]:

@@ -29,6 +29,7 @@ import numbers
 import re
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -131,6 +132,11 @@ def value_text(value: Any) -> str:
         return json.dumps(value)
     except TypeError:
         return repr(value)
+
+
+def assignments(values: Mapping[str, Any]) -> str:
+    """Parameter values as ``--set`` takes them, in their order: ``model_refit=both, hidden=[64]``."""
+    return ", ".join(f"{key}={value_text(value)}" for key, value in values.items())
 
 
 def _default(field: dataclasses.Field) -> Any:

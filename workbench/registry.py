@@ -22,14 +22,15 @@ import json
 import sys
 import types
 import typing
+from collections.abc import Mapping
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
 from workbench.errors import ParameterError, PluginError, WorkbenchError, unknown_name
 from workbench.history import UNITS
-from workbench.method import KnownFailure, Method
-from workbench.parameters import number_problem
+from workbench.method import KnownFailure, Method, declared_failures
+from workbench.parameters import assignments, number_problem
 
 ENTRY_POINT_GROUP = "workbench.methods"
 
@@ -49,9 +50,7 @@ def register(name: str):
             raise WorkbenchError(f"method {name!r}: Params must be a dataclass")
         if cls.unit not in UNITS:
             raise WorkbenchError(f"method {name!r}: unit must be one of {', '.join(UNITS)}, got {cls.unit!r}")
-        stale = [task for task, failure in cls.known_failures.items() if not isinstance(failure, KnownFailure)]
-        if stale:
-            raise WorkbenchError(f"method {name!r}: known_failures[{stale[0]!r}] must be a workbench.KnownFailure")
+        _check_known_failures(name, cls)
         existing = _registry.get(name)
         if existing is not None and existing.__qualname__ != cls.__qualname__:
             raise WorkbenchError(f"method name {name!r} is registered twice")
@@ -60,6 +59,52 @@ def register(name: str):
         return cls
 
     return decorate
+
+
+def _check_known_failures(name: str, cls: type[Method]) -> None:
+    """Refuse, in one line, ``known_failures`` that :func:`workbench.method.known_failure` cannot
+    read unambiguously: a value that is not a :class:`KnownFailure` or a non-empty tuple of them, a
+    ``when`` key that is not a field of ``Params``, and two declarations on one task that a
+    parameter set could match equally with no more specific one matching it too (equal ``when``,
+    or ``when`` of as many items that agree where they overlap)."""
+    fields = {f.name for f in dataclasses.fields(cls.Params)}
+    for task, declarations in declared_failures(cls).items():
+        where = f"method {name!r}: known_failures[{task!r}]"
+        if not declarations or not all(isinstance(failure, KnownFailure) for failure in declarations):
+            raise WorkbenchError(f"{where} must be a workbench.KnownFailure or a tuple of them")
+        for failure in declarations:
+            unknown = [key for key in failure.when if key not in fields]
+            if unknown:
+                known = ", ".join(sorted(fields)) or "none"
+                raise WorkbenchError(f"{where}: when names {unknown[0]!r}, not a parameter; parameters: {known}")
+        for k, first in enumerate(declarations):
+            for second in declarations[k + 1 :]:
+                both = _joined(first.when, second.when)
+                if both is None or len(first.when) != len(second.when):
+                    continue  # no parameter set matches both, or the one of more items wins
+                if any(len(other.when) > len(first.when) and other.applies(both) for other in declarations):
+                    continue  # every parameter set matching both matches a more specific one
+                if first.when == second.when:
+                    raise WorkbenchError(
+                        f"{where} declares two known failures with when={_items(first.when)}; "
+                        "give each parameter set one"
+                    )
+                raise WorkbenchError(
+                    f"{where}: a parameter set with {_items(both)} matches when={_items(first.when)} and "
+                    f"when={_items(second.when)} equally; declare one for {_items(both)}"
+                )
+
+
+def _joined(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The items of both mappings, or ``None`` if they give one key different values."""
+    if any(key in second and second[key] != value for key, value in first.items()):
+        return None
+    return {**first, **second}
+
+
+def _items(when: Mapping[str, Any]) -> str:
+    """A ``when`` as its items in braces: ``{model_refit=both, hidden=64}`` (``{}`` if empty)."""
+    return "{" + assignments(when) + "}"
 
 
 def _load_in_tree() -> None:

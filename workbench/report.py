@@ -108,9 +108,9 @@ LEADERBOARD_TEXT = (
     "every row that ran (failed rows, stopped at the time limit, are left out and counted apart); a "
     "batched method's rows share one batch's time, so theirs is a share (the batch takes that times the "
     "seeds). **seconds to tol**: the same mean of the satisfied rows' seconds until their first answer "
-    "within tolerance. **known failures**: the tasks on which the method declares a known failure "
-    "(`Method.known_failures`). Sorted by share satisfied, then smoothness ratio, then wall time. Lower "
-    "is better in every column but satisfied."
+    "within tolerance. **known failures**: the tasks on which the method declares a known failure for "
+    "the label's parameters (`Method.known_failures`). Sorted by share satisfied, then smoothness ratio, "
+    "then wall time. Lower is better in every column but satisfied."
 )
 
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.history import recording_of_solve
-from workbench.method import Method, Solution
+from workbench.method import Method, Solution, known_failure
 from workbench.metrics import BREACH, REPEATS, EvaluatedHistory, Metrics, failed_metrics, judge
 from workbench.task import Task
 
@@ -88,7 +88,7 @@ class Result:
         shared_by: How many rows share ``wall_s`` and ``setup_s`` equally (the seeds of one
             batch of a ``batched`` method; 1 for a row timed alone).
         known_failure: The method's declared :class:`~workbench.method.KnownFailure` on this
-            task (``"<status>: <reason>"``), or ``""`` where it declares none.
+            task for its parameters (``"<status>: <reason>"``), or ``""`` where none applies.
         setup_s: Seconds in the method's one-time :meth:`~workbench.method.Method.setup`
             before it (near zero once a process has paid it).
         history: The solution's history as the workbench evaluated it (``None`` if there is no
@@ -132,8 +132,9 @@ class Result:
 
 
 def declared_failure(method: Method, task_name: str) -> str:
-    """The method's declared known failure on ``task_name`` as ``"<status>: <reason>"``, or ``""``."""
-    failure = type(method).known_failures.get(task_name)
+    """The method's declared known failure on ``task_name`` for its parameters
+    (:func:`~workbench.method.known_failure`) as ``"<status>: <reason>"``, or ``""``."""
+    failure = known_failure(method, task_name, method.param_dict())
     return "" if failure is None else f"{failure.status}: {failure.reason}"
 
 

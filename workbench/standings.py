@@ -125,8 +125,8 @@ def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.D
     (:data:`TIME_SHIFT`) of the wall time of the rows that ran (not failed), ``batched`` if rows
     share a batch's time; ``seconds_to_tol``, that of the satisfied rows' seconds until their
     first answer within tolerance; ``failed`` rows; ``known_failures``, the tasks on which the
-    method declares a known failure. Sorted by share satisfied (most first), then smoothness
-    ratio, then wall time."""
+    method declares a known failure for the label's parameters (the rows' ``known_failure``).
+    Sorted by share satisfied (most first), then smoothness ratio, then wall time."""
     ratios = smoothness_ratios(results, best)
     common = results["task"].isin(common_tasks(results))
     out = []

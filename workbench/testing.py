@@ -12,10 +12,11 @@ line (``workbench --load my_method.py check my-method``) or from their own tests
         check(method, task)
 
 A method that is known not to satisfy a task declares a
-:class:`~workbench.method.KnownFailure` (status and range of ``max_error``); the checks then
-hold it to that declaration both ways: a known failure that starts passing fails the check (the
-declaration is stale), and so does one that gets worse (another status, or an error outside the
-declared range).
+:class:`~workbench.method.KnownFailure` (status and range of ``max_error``); the checks, which run
+the method with its defaults, then hold it both ways to the declaration that applies to them: a
+known failure that starts passing fails the check (the declaration is stale), and so does one that
+gets worse (another status, or an error outside the declared range). A declaration for another
+parameter set (its ``when``) is not checked here.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import WorkbenchError
-from workbench.method import Method, Solution
+from workbench.method import Method, Solution, known_failure
 from workbench.metrics import BOUNDS_SLACK
 from workbench.registry import get, make
 from workbench.runner import TIME_COLUMNS, Result, run, run_many
@@ -72,11 +73,12 @@ def _same_rows(first: Result, second: Result, what: str) -> None:
 
 
 def check_meets_constraints(method_name: str, task_name: str) -> None:
-    """The solution is ``satisfied`` as the workbench measures it; for a declared known failure,
-    it has the declared status and a ``max_error`` within the declared range."""
+    """The solution is ``satisfied`` as the workbench measures it; for a declared known failure
+    that applies to the defaults (:func:`~workbench.method.known_failure`), it has the declared
+    status and a ``max_error`` within the declared range."""
     result = solved(method_name, task_name)
     row = result.row()
-    failure = get(method_name).known_failures.get(task_name)
+    failure = known_failure(get(method_name), task_name, result.params)
     if failure is None:
         why = f" ({row['message']})" if row["message"] else ""
         assert row["status"] == "satisfied", (
