@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench import Method, Solution, recording, register
+from workbench import KnownFailure, Method, Solution, recording, register
 from workbench.study import MethodSpec, Study
 
 
@@ -52,6 +52,13 @@ class Slow(Center):
     """test-center, two seconds a row by default: a run slow enough to interrupt from the CLI."""
 
     Params = SlowParams
+
+
+@register("test-declared")
+class Declared(Center):
+    """test-center, declaring a known failure on toy-linear for one delay alone."""
+
+    known_failures = {"toy-linear": KnownFailure("declared for a delay of 1 ms", "failed", when={"delay": 0.001})}
 
 
 @register("test-raiser")

@@ -13,8 +13,9 @@ from workbench.registry import load_plugin
 from workbench.report import write_summary
 from workbench.results_io import TABLES, read_table
 from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS
+from workbench.errors import UnknownNameError, WorkbenchError
 from workbench.study import MethodSpec, Study
-from workbench.study_runner import run_study
+from workbench.study_runner import run_study, select_methods
 
 load_plugin("study_methods")
 
@@ -169,3 +170,116 @@ def test_cells_of_a_batched_method_go_together_and_others_alone():
     assert [len(item) for item in learner] == [2, 2, 1, 1]  # 3 seeds per task, at most 2 a batch
     assert all(len({(c.task, c.param_hash) for c in item}) == 1 for item in learner)
     assert all(len(item) == 1 for item in items if item[0].method == "pseudoinverse")
+
+
+VARIANTS = Study(
+    "variants",
+    "every registered method, two of them twice",
+    tasks=("toy-linear",),
+    seeds=1,
+    figures=(),
+    overrides={"pseudoinverse": {"damping": 0.01}},
+    variants={
+        "pseudoinverse": (MethodSpec("pseudoinverse", {"damping": 0.1}, "pseudoinverse-0.1"),),
+        "test-declared": (MethodSpec("test-declared", {"delay": 0.001}, "declared-1ms"),),
+    },
+)
+
+
+def test_a_method_runs_beside_its_variants_in_a_study_that_lists_no_methods():
+    every = [spec.name for spec in select_methods(VARIANTS, None)]
+    assert every.index("pseudoinverse-0.1") == every.index("pseudoinverse") + 1  # its own spec, then its variants
+    assert every.index("declared-1ms") == every.index("test-declared") + 1
+    chosen = select_methods(VARIANTS, ["pseudoinverse-0.1", "trajopt"])
+    assert [spec.name for spec in chosen] == ["pseudoinverse-0.1", "trajopt"]  # a label selects just its variant
+    assert [spec.name for spec in select_methods(VARIANTS, ["pseudoinverse"])] == ["pseudoinverse", "pseudoinverse-0.1"]
+    with pytest.raises(UnknownNameError, match="unknown method 'bogus'; available: .*; variants of study 'variants': "):
+        select_methods(VARIANTS, ["bogus"])
+
+
+def test_a_variants_rows_summary_and_known_failures_are_its_labels(tmp_path):
+    """A study run of a method's own spec and a variant of it: rows, leaderboard and task table per
+    label, and each row's known_failure that of its own parameters."""
+    done = run_study(VARIANTS, tmp_path, methods=["pseudoinverse", "test-declared"], quiet=True)
+    assert (done.total, done.failed) == (4, 0)
+    rows = read_table(tmp_path, "results.csv").set_index("label")
+    assert sorted(rows.index) == ["declared-1ms", "pseudoinverse", "pseudoinverse-0.1", "test-declared"]
+    assert rows.loc["pseudoinverse", "param_hash"] != rows.loc["pseudoinverse-0.1", "param_hash"]
+    assert '"damping": 0.1' in rows.loc["pseudoinverse-0.1", "params"]
+    assert rows.loc["declared-1ms", "known_failure"] == "failed: declared for a delay of 1 ms"
+    assert rows.loc["test-declared", "known_failure"] == ""  # its default delay, 0, declares none
+    summary = (tmp_path / "summary.md").read_text()
+    for label in ("pseudoinverse", "pseudoinverse-0.1"):
+        assert f"\n| {label} | 1/1 (100%) |" in summary  # the leaderboard
+        assert f"\n| {label} | 1/1 |" in summary  # the task's table
+    assert "- declared-1ms: failed: declared for a delay of 1 ms" in summary
+
+
+def test_a_study_run_with_an_unknown_method_lists_the_variants(tmp_path, monkeypatch, workbench_main):
+    import studies
+
+    monkeypatch.setattr(studies, "load", lambda name: VARIANTS)
+    ran = workbench_main("run", "variants", "--methods", "pseudoinverse-0.2", "--out", str(tmp_path / "out"))
+    assert ran.returncode == 2 and ran.stdout == ""
+    assert ran.stderr.startswith("workbench: error: unknown method 'pseudoinverse-0.2'; available: ")
+    assert ran.stderr.endswith("; variants of study 'variants': declared-1ms, pseudoinverse-0.1\n")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "fields, words",
+    [
+        (
+            dict(variants={"trajopt": (MethodSpec("trajopt", {"starts": 2}, "x"),)}, methods=(MethodSpec("trajopt"),)),
+            "variants are for a study that lists no methods",
+        ),
+        (
+            dict(variants={"trajopt": (MethodSpec("pseudoinverse", {}, "x"),)}),
+            r"variants\['trajopt'\] must be a tuple of MethodSpecs of 'trajopt', got MethodSpec\(method='pseudoinverse'",
+        ),
+        (dict(variants={"trajopt": MethodSpec("trajopt", {}, "x")}), "must be a tuple of MethodSpecs of 'trajopt'"),
+        (
+            dict(variants={"trajopt": (MethodSpec("trajopt", {"starts": 2}, "x"), MethodSpec("trajopt", {}, "x"))}),
+            "two variants are labelled 'x'",
+        ),
+        (
+            dict(variants={"trajopt": (MethodSpec("trajopt", {"starts": 2}, "trajopt"),)}),
+            "a variant of 'trajopt' is labelled 'trajopt', a method's name",
+        ),
+        (
+            dict(
+                variants={"trajopt": (MethodSpec("trajopt", {"starts": 2}, "pseudoinverse"),)},
+                overrides={"pseudoinverse": {}},
+            ),
+            "a variant of 'trajopt' is labelled 'pseudoinverse', a method's name",
+        ),
+    ],
+    ids=[
+        "with-methods",
+        "another-method",
+        "not-a-tuple",
+        "label-twice",
+        "label-of-its-method",
+        "label-of-an-overridden",
+    ],
+)
+def test_a_study_refuses_variants_it_cannot_label(fields, words):
+    with pytest.raises(WorkbenchError, match=words):
+        Study("s", "d", ("toy-linear",), **fields)
+
+
+def test_two_specs_of_one_label_or_of_one_parameter_set_are_refused(tmp_path):
+    clash = Study(
+        "s", "d", ("toy-linear",), variants={"trajopt": (MethodSpec("trajopt", {"starts": 2}, "pseudoinverse"),)}
+    )
+    with pytest.raises(WorkbenchError, match="two of its method specs are labelled 'pseudoinverse'"):
+        select_methods(clash, None)  # a registered method's name: only the registry knows it
+    listed = Study(
+        "s", "d", ("toy-linear",), methods=(MethodSpec("trajopt", {}, "x"), MethodSpec("pseudoinverse", {}, "x"))
+    )
+    with pytest.raises(WorkbenchError, match="two of its method specs are labelled 'x'"):
+        select_methods(listed, None)
+    same = Study("s", "d", ("toy-linear",), variants={"trajopt": (MethodSpec("trajopt", {}, "trajopt-again"),)})
+    with pytest.raises(WorkbenchError, match="'trajopt' and 'trajopt-again' run 'trajopt' with the same parameters"):
+        run_study(same, tmp_path / "out", methods=["trajopt"], quiet=True)
+    assert not (tmp_path / "out").exists()

@@ -57,6 +57,9 @@ class Study:
         overrides: For a study that lists no methods (so runs every registered one): parameter
             overrides by method name, each such method labelled by its name alone
             (:meth:`spec`).
+        variants: For a study that lists no methods: by method name, more parameter sets of that
+            method to run beside its own spec, each a :class:`MethodSpec` of that method with a
+            label of its own (:meth:`specs`).
     """
 
     name: str
@@ -68,12 +71,14 @@ class Study:
     time_limit: float = 300.0
     record_every: int = 1
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    variants: dict[str, tuple[MethodSpec, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.overrides and self.methods:
             raise WorkbenchError(
                 f"study {self.name!r}: overrides are for a study that lists no methods; give them in its MethodSpecs"
             )
+        self._check_variants()
         if not self.tasks:
             raise WorkbenchError(f"study {self.name!r} has no tasks")
         if self.seeds < 1:
@@ -90,6 +95,42 @@ class Study:
         if method not in self.overrides:
             return MethodSpec(method)
         return MethodSpec(method, dict(self.overrides[method]), label=method)
+
+    def specs(self, method: str) -> tuple[MethodSpec, ...]:
+        """The specs of a registered method in a study that lists none: its own (:meth:`spec`),
+        then its :attr:`variants`."""
+        return (self.spec(method), *self.variants.get(method, ()))
+
+    def _check_variants(self) -> None:
+        """Refuse, in one line, variants in a study that lists methods, a variant that is not a
+        spec of the method it is given for, and a variant label that is a method's name or another
+        variant's label."""
+        if self.variants and self.methods:
+            raise WorkbenchError(
+                f"study {self.name!r}: variants are for a study that lists no methods; give them in its MethodSpecs"
+            )
+        names = set(self.variants) | set(self.overrides)
+        labels: set[str] = set()
+        for method, specs in self.variants.items():
+            strays = (
+                [s for s in specs if not (isinstance(s, MethodSpec) and s.method == method)]
+                if isinstance(specs, tuple)
+                else [specs]
+            )
+            if strays:
+                raise WorkbenchError(
+                    f"study {self.name!r}: variants[{method!r}] must be a tuple of MethodSpecs of {method!r}, "
+                    f"got {strays[0]!r}"
+                )
+            for spec in specs:
+                if spec.name in names:
+                    raise WorkbenchError(
+                        f"study {self.name!r}: a variant of {method!r} is labelled {spec.name!r}, a method's name; "
+                        "give it a label of its own"
+                    )
+                if spec.name in labels:
+                    raise WorkbenchError(f"study {self.name!r}: two variants are labelled {spec.name!r}")
+                labels.add(spec.name)
 
 
 @dataclass(frozen=True)
@@ -120,8 +161,16 @@ class Cell:
 def cells(
     study: Study, methods: list[MethodSpec], tasks: list[str], seeds: int, record_every: int | None = None
 ) -> list[Cell]:
-    """The grid, in a fixed order: task, then method, then seed."""
+    """The grid, in a fixed order: task, then method, then seed. Two specs (by label) of one
+    method with the same full parameters are an error: their rows would have one key."""
     hashes = {spec.name: param_hash(make(spec.method, **spec.params).param_dict()) for spec in methods}
+    seen: dict[tuple[str, str], str] = {}
+    for spec in methods:
+        other = seen.setdefault((spec.method, hashes[spec.name]), spec.name)
+        if other != spec.name:
+            raise WorkbenchError(
+                f"study {study.name!r}: {other!r} and {spec.name!r} run {spec.method!r} with the same parameters"
+            )
     return [
         Cell(
             study.name,

@@ -54,18 +54,27 @@ class StudyRun:
 
 
 def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
-    """The study's method specs, filtered by method name or label.
+    """The study's method specs, filtered by method name (every spec of that method) or label.
 
     A study that lists none has every registered method (:func:`workbench.registry.available`: a
-    plugin that cannot be loaded is left out, with a warning); with ``names``, the methods so named,
-    each loaded here, so that an unknown name or a broken plugin is a one-line error."""
-    if not study.methods:
-        if not names:
-            return [study.spec(name) for name in available()]
-        for name in names:
-            get(name)
-        return [study.spec(name) for name in sorted(set(names))]
-    specs = list(study.methods)
+    plugin that cannot be loaded is left out, with a warning), each its own spec then its variants
+    (:meth:`Study.specs`); with ``names``, the methods so named and the variants so labelled, each
+    method loaded here, so that an unknown name or a broken plugin is a one-line error. Two specs
+    of one label are an error."""
+    if study.methods:
+        specs = list(study.methods)
+    elif not names:
+        specs = [spec for name in available() for spec in study.specs(name)]
+    else:
+        variants = {spec.name: spec.method for specs in study.variants.values() for spec in specs}
+        methods = sorted({variants.get(name, name) for name in names})
+        for method in methods:
+            _load(study, method, variants)
+        specs = [spec for method in methods for spec in study.specs(method)]
+    labels = [spec.name for spec in specs]
+    twice = next((label for label in labels if labels.count(label) > 1), None)
+    if twice is not None:
+        raise WorkbenchError(f"study {study.name!r}: two of its method specs are labelled {twice!r}")
     if not names:
         return specs
     known = {spec.method for spec in specs} | {spec.name for spec in specs}
@@ -73,6 +82,17 @@ def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
     if unknown:
         raise UnknownNameError(f"study {study.name!r} has no method {unknown[0]!r}; it has: {', '.join(sorted(known))}")
     return [spec for spec in specs if spec.method in names or spec.name in names]
+
+
+def _load(study: Study, name: str, variants: dict[str, str]) -> None:
+    """Load method ``name`` for a study that lists no methods; an unknown name is an error that
+    lists the study's variants (by label) beside the registered methods."""
+    try:
+        get(name)
+    except UnknownNameError as error:
+        if not variants:
+            raise
+        raise UnknownNameError(f"{error}; variants of study {study.name!r}: {', '.join(sorted(variants))}") from None
 
 
 def select_tasks(study: Study, names: list[str] | None) -> list[str]:
