@@ -73,6 +73,12 @@ def test_a_result_row_carries_the_declaration_for_its_parameters(still):
     assert run(make("test-still", mode="fancy"), task, seed=0).row()["known_failure"] == "failed: fancy only"
 
 
+def test_a_when_is_a_mapping_and_leaves_the_declaration_hashable():
+    with pytest.raises(ValueError, match="when is a mapping of parameter names to values"):
+        KnownFailure("misses", "failed", when=[("gain", 1)])
+    assert len({KnownFailure("misses", "failed", when={"gain": 1}), KnownFailure("misses", "failed")}) == 2
+
+
 @pytest.mark.parametrize(
     "declared, words",
     [

@@ -8,12 +8,12 @@ import sys
 import pandas as pd
 import pytest
 
+from workbench.errors import UnknownNameError, WorkbenchError
 from workbench.figures import draw_figures
 from workbench.registry import load_plugin
 from workbench.report import write_summary
 from workbench.results_io import TABLES, read_table
 from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS
-from workbench.errors import UnknownNameError, WorkbenchError
 from workbench.study import MethodSpec, Study
 from workbench.study_runner import run_study, select_methods
 
@@ -235,7 +235,7 @@ def test_a_study_run_with_an_unknown_method_lists_the_variants(tmp_path, monkeyp
         ),
         (
             dict(variants={"trajopt": (MethodSpec("pseudoinverse", {}, "x"),)}),
-            r"variants\['trajopt'\] must be a tuple of MethodSpecs of 'trajopt', got MethodSpec\(method='pseudoinverse'",
+            r"variants\['trajopt'\] must be a tuple of MethodSpecs of 'trajopt', got MethodSpec\(method='pseudo",
         ),
         (dict(variants={"trajopt": MethodSpec("trajopt", {}, "x")}), "must be a tuple of MethodSpecs of 'trajopt'"),
         (

@@ -70,7 +70,7 @@ class KnownFailure:
     reason: str
     status: Literal["not_satisfied", "failed"] = "not_satisfied"
     max_error: tuple[float, float] | None = None
-    when: Mapping[str, Any] = field(default_factory=dict)
+    when: Mapping[str, Any] = field(default_factory=dict, hash=False)  # a dict: hashing leaves it out
 
     def __post_init__(self) -> None:
         if not isinstance(self.when, Mapping):
