@@ -18,8 +18,16 @@ The overrides, each for a reason measured on these tasks (the paper's arms keep 
   the default momentum at rate 1 saturates the network on these arms within 500 trials.
 """
 
+from methods.sequential_network.params import LEARNED_MODEL, ROBOT_BASE
 from workbench.standard_tasks import robot_task_names
-from workbench.study import Study
+from workbench.study import MethodSpec, Study
+
+LEARNER_VARIANT = MethodSpec(
+    "sequential-network", dict(ROBOT_BASE, **LEARNED_MODEL), "sequential-network[model_refit=both]"
+)
+"""The learner a second time, beside the paper's frozen model at the overrides above: the best
+variant of ``learner-models`` that uses no analytic Jacobian (methods/sequential_network/params.py,
+``ROBOT_BASE`` and ``LEARNED_MODEL``)."""
 
 STUDY = Study(
     name="compare-robots",
@@ -39,6 +47,7 @@ STUDY = Study(
             "patience": 1500,
         },
     },
+    variants={"sequential-network": (LEARNER_VARIANT,)},
     seeds=10,
-    time_limit=600.0,
+    time_limit=1800.0,
 )

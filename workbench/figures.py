@@ -41,7 +41,7 @@ from workbench.plotting import (
 )
 from workbench.results_io import read_table, trajectories
 from workbench.standard_tasks import load_task
-from workbench.standings import best_known, satisfied, smoothness_ratios
+from workbench.standings import best_known, reported, satisfied, smoothness_ratios
 from workbench.study import FIGURES
 from workbench.task import Task
 
@@ -347,6 +347,49 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     return save_figure(figure, folder / "figures" / "comparison")
 
 
+def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """One panel per task: each row that ran and reports its plant evaluations
+    (:func:`workbench.standings.reported`), its smoothness ratio to the task's best-known against
+    them, both on log axes, one colour per label; a row that is not satisfied (no ratio) is a
+    hollow mark at the panel's top edge. Nothing when no row reports plant evaluations."""
+    figures = reported(results)
+    if figures.empty or figures["plant_evaluations"].isna().all():
+        return []
+    usable = results[(results["status"] != "failed") & figures["plant_evaluations"].notna()].copy()
+    usable["ratio"] = smoothness_ratios(usable, best_known(results))
+    usable["evaluations"] = figures.loc[usable.index, "plant_evaluations"]
+    tasks = list(dict.fromkeys(usable["task"]))
+    labels = list(dict.fromkeys(usable["label"]))
+    figure = Figure(figsize=(min(16.0, 3.6 * len(tasks) + 1.0), 4.2), layout="constrained")
+    axes = np.atleast_1d(figure.subplots(1, len(tasks), squeeze=False)[0])
+    for ax, task in zip(axes, tasks):
+        rows = usable[usable["task"] == task]
+        top = max(2.0, float(rows["ratio"].max()) * 1.3 if rows["ratio"].notna().any() else 2.0)
+        for k, label in enumerate(labels):
+            mine = rows[rows["label"] == label]
+            good = mine[mine["ratio"].notna()]
+            colour = f"C{k % 10}"
+            ax.plot(good["evaluations"], good["ratio"], "o", color=colour, ms=4.5, alpha=0.8, label=label)
+            missed = mine[mine["ratio"].isna()]
+            at_top = np.full(len(missed), top)
+            ax.plot(missed["evaluations"], at_top, "o", mfc="none", color=colour, ms=6, clip_on=False)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylim(top=top * 1.05)
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_title(task, fontsize=9)
+        ax.set_xlabel("plant evaluations (log)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("smoothness ÷ best known (log; lower is better)")
+    axes[0].legend(fontsize=7, loc="lower left")
+    figure.suptitle(
+        "Each row that reports its plant evaluations. Hollow marks at the top: not satisfied (no ratio). "
+        "Ratio 1: the smoothest satisfying trajectory known.",
+        fontsize=9,
+    )
+    return save_figure(figure, folder / "figures" / "evaluations")
+
+
 PARALLEL_ROWS = 200
 """The rows from which :func:`draw_figures` draws in several processes: a spawned process takes
 a few seconds to import what it draws with, more than a small study's figures take."""
@@ -376,5 +419,10 @@ def _draw(folder: Path, name: str) -> list[Path]:
     return DRAWERS[name](folder, read_table(folder, "results.csv"))
 
 
-DRAWERS = {"postures": draw_postures, "convergence": draw_convergence, "comparison": draw_comparison}
+DRAWERS = {
+    "postures": draw_postures,
+    "convergence": draw_convergence,
+    "comparison": draw_comparison,
+    "evaluations": draw_evaluations,
+}
 """Each kind of figure (:data:`workbench.study.FIGURES`) and the function that draws it."""

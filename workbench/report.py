@@ -19,11 +19,13 @@ from workbench.provenance import runs_paragraph
 from workbench.results_io import read_runs, read_table
 from workbench.standings import (
     RATIO_SHIFT,
+    REPORTED,
     SMOOTHNESS_FLOOR,
     TIME_SHIFT,
     best_known,
     common_tasks,
     leaderboard,
+    reported,
     satisfied,
     smoothness_ratios,
 )
@@ -207,6 +209,47 @@ TASK_TEXT = (
 )
 
 
+def reported_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
+    """The Markdown table of what one task's methods report in ``info``
+    (:data:`workbench.standings.REPORTED`), beside the seeds satisfied, the median smoothness ratio
+    of the satisfied rows and the median iterations and wall time: one line per label that reports
+    any, medians over its rows that ran; ``""`` when none does."""
+    figures = reported(rows)
+    if figures.empty:
+        return ""
+    ratios = smoothness_ratios(rows, best)
+    keys = list(REPORTED)
+    lines = [
+        "| method | satisfied | × best (median) | iterations | wall time (s) | "
+        + " | ".join(REPORTED[key] for key in keys)
+        + " | re-identified |",
+        "|---|---:|---:|---:|---:|" + "---:|" * len(keys) + "---:|",
+    ]
+    for label, group in rows.groupby("label", sort=False):
+        ran = group[group["status"] != "failed"]
+        values = figures.loc[ran.index]
+        if values[keys].isna().all().all():
+            continue
+        good = ran[satisfied(ran)]
+        cells = [_g(float(values[key].median())) for key in keys]
+        lines.append(
+            f"| {label} | {_satisfied_cell(group)} | {_g(float(ratios[good.index].median()) if len(good) else np.nan)} "
+            f"| {_g(float(ran['iterations'].median()))} | {_g(float(ran['wall_s'].median()))} | "
+            + " | ".join(cells)
+            + f" | {int(values['reidentified'].sum())} of {len(values)} |"
+        )
+    return "\n".join(lines)
+
+
+REPORTED_TEXT = (
+    "What the methods report of themselves (their rows' `info`), medians over the rows that ran: plant "
+    "evaluations, every call of `c(x)` the method made (a learner's identification, trials and probes); its "
+    "learned model's value RMS error (workspace units) and relative Jacobian error `|J' - J|_F / |J|_F` on a "
+    "held-out sample of the joint box and, after learning, at its answer's postures (the task); and in how many "
+    "rows the model failed its check and was identified again."
+)
+
+
 def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str]:
     reference = best.loc[task]
     known = (
@@ -216,6 +259,9 @@ def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str
     )
     parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.", "", task_table(rows, best)]
     parts += ["", continuity_table(rows)]
+    table = reported_table(rows, best)
+    if table:
+        parts += ["", REPORTED_TEXT, "", table]
     declared = rows[rows["known_failure"] != ""].drop_duplicates("label")
     if len(declared):
         parts += ["", "Known failures (declared by the method):", ""]

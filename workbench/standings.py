@@ -21,6 +21,8 @@ and the comparison figure (:mod:`workbench.figures`):
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 
@@ -154,3 +156,36 @@ def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.D
     board["_ratio"] = board["smoothness_ratio"].fillna(np.inf)
     board = board.sort_values(["share_satisfied", "_ratio", "wall_s"], ascending=[False, True, True], kind="stable")
     return board.drop(columns="_ratio").reset_index(drop=True)
+
+
+REPORTED: dict[str, str] = {
+    "plant_evaluations": "plant evaluations",
+    "model_value_rms_box": "model value RMS, joint box",
+    "model_jacobian_error_box": "model Jacobian error, joint box",
+    "model_jacobian_error_task": "model Jacobian error, task",
+}
+"""Figures a method may report in its rows' ``info`` that the summary tabulates (median over a
+label's seeds on a task), with their headings: what a learned method paid in plant evaluations,
+and how far its learned model is from the plant (relative Frobenius errors of the Jacobian, value
+RMS in workspace units; docs/methods.md)."""
+
+
+def reported(results: pd.DataFrame) -> pd.DataFrame:
+    """Per row (the index of ``results``), the :data:`REPORTED` figures of its ``info`` JSON (NaN
+    where a row has none), and ``reidentified``, whether its model was identified more than once;
+    an empty frame when no row reports any (or the table has no ``info`` column)."""
+    if "info" not in results:
+        return pd.DataFrame(index=results.index)
+    infos = [json.loads(text) if isinstance(text, str) and text else {} for text in results["info"]]
+    if not any(key in info for info in infos for key in REPORTED):
+        return pd.DataFrame(index=results.index)
+    table = pd.DataFrame(
+        {key: [_number(info.get(key)) for info in infos] for key in REPORTED}, index=results.index, dtype=float
+    )
+    table["reidentified"] = [_number(info.get("model_attempts")) > 1 for info in infos]
+    return table
+
+
+def _number(value: object) -> float:
+    """A reported value as a float, NaN if missing or not a number."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else float("nan")

@@ -14,7 +14,7 @@ from workbench.errors import WorkbenchError
 from workbench.registry import make
 from workbench.runner import param_hash
 
-FIGURES = ("postures", "convergence", "comparison")
+FIGURES = ("postures", "convergence", "comparison", "evaluations")
 
 
 @dataclass(frozen=True)
@@ -25,11 +25,19 @@ class MethodSpec:
         method: Registered method name.
         params: Parameter overrides (the method's defaults otherwise).
         label: Name in tables and figures; by default the method name, with the overrides.
+        tasks: The study's tasks this spec runs on; empty: all of them. Specs of one label with
+            disjoint task sets are one column of the tables (a setting tuned per plant, say,
+            compared as one variant).
     """
 
     method: str
     params: dict[str, Any] = field(default_factory=dict)
     label: str = ""
+    tasks: tuple[str, ...] = ()
+
+    def runs_on(self, task: str) -> bool:
+        """Whether the spec runs on ``task``."""
+        return not self.tasks or task in self.tasks
 
     @property
     def name(self) -> str:
@@ -88,6 +96,12 @@ class Study:
         unknown = set(self.figures) - set(FIGURES)
         if unknown:
             raise WorkbenchError(f"study {self.name!r}: unknown figures {sorted(unknown)}; known: {FIGURES}")
+        for spec in self.methods:
+            strays = [task for task in spec.tasks if task not in self.tasks]
+            if strays:
+                raise WorkbenchError(
+                    f"study {self.name!r}: {spec.name!r} runs on {strays[0]!r}, not a task of the study"
+                )
 
     def spec(self, method: str) -> MethodSpec:
         """The spec of a registered method in a study that lists none: its defaults, or its
@@ -163,10 +177,10 @@ def cells(
 ) -> list[Cell]:
     """The grid, in a fixed order: task, then method, then seed. Two specs (by label) of one
     method with the same full parameters are an error: their rows would have one key."""
-    hashes = {spec.name: param_hash(make(spec.method, **spec.params).param_dict()) for spec in methods}
+    hashes = [param_hash(make(spec.method, **spec.params).param_dict()) for spec in methods]
     seen: dict[tuple[str, str], str] = {}
-    for spec in methods:
-        other = seen.setdefault((spec.method, hashes[spec.name]), spec.name)
+    for spec, digest in zip(methods, hashes):
+        other = seen.setdefault((spec.method, digest), spec.name)
         if other != spec.name:
             raise WorkbenchError(
                 f"study {study.name!r}: {other!r} and {spec.name!r} run {spec.method!r} with the same parameters"
@@ -179,10 +193,11 @@ def cells(
             tuple(sorted(spec.params.items())),
             spec.name,
             seed,
-            hashes[spec.name],
+            digest,
             record_every or study.record_every,
         )
         for task in tasks
-        for spec in methods
+        for spec, digest in zip(methods, hashes)
+        if spec.runs_on(task)
         for seed in range(seeds)
     ]

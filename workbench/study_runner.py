@@ -60,7 +60,7 @@ def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
     plugin that cannot be loaded is left out, with a warning), each its own spec then its variants
     (:meth:`Study.specs`); with ``names``, the methods so named and the variants so labelled, each
     method loaded here, so that an unknown name or a broken plugin is a one-line error. Two specs
-    of one label are an error."""
+    of one label are an error unless each names its tasks and no task is in two of them."""
     if study.methods:
         specs = list(study.methods)
     elif not names:
@@ -71,10 +71,7 @@ def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
         for method in methods:
             _load(study, method, variants)
         specs = [spec for method in methods for spec in study.specs(method)]
-    labels = [spec.name for spec in specs]
-    twice = next((label for label in labels if labels.count(label) > 1), None)
-    if twice is not None:
-        raise WorkbenchError(f"study {study.name!r}: two of its method specs are labelled {twice!r}")
+    _check_labels(study, specs)
     if not names:
         return specs
     known = {spec.method for spec in specs} | {spec.name for spec in specs}
@@ -82,6 +79,18 @@ def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
     if unknown:
         raise UnknownNameError(f"study {study.name!r} has no method {unknown[0]!r}; it has: {', '.join(sorted(known))}")
     return [spec for spec in specs if spec.method in names or spec.name in names]
+
+
+def _check_labels(study: Study, specs: list[MethodSpec]) -> None:
+    """One line if two specs share a label on one task (or one of them runs on every task)."""
+    for label in dict.fromkeys(spec.name for spec in specs):
+        same = [spec for spec in specs if spec.name == label]
+        tasks = [task for spec in same for task in spec.tasks]
+        if len(same) > 1 and (any(not spec.tasks for spec in same) or len(tasks) != len(set(tasks))):
+            raise WorkbenchError(
+                f"study {study.name!r}: two of its method specs are labelled {label!r} "
+                "(one label may name several specs only on disjoint task sets)"
+            )
 
 
 def _load(study: Study, name: str, variants: dict[str, str]) -> None:

@@ -1,10 +1,13 @@
 """The sequential-network learner of Jordan (1988), registered as ``sequential-network``.
 
 Modules: :mod:`.params` (the parameters), :mod:`.forward_model` (system identification, eq. 9),
-:mod:`.network` (plan, state, hidden and articulatory units), :mod:`.functional` (a logistic
-layer exact under batching), :mod:`.trial` (a learning trial, eq. 13, and recall),
-:mod:`.optim` (momentum, Adam), :mod:`.learner` (the batched training loop and its phases) and
-:mod:`.method` (the workbench method). Only :mod:`.params` and :mod:`.method` are imported
+:mod:`.model_check` (the model measured against the plant, re-identification), :mod:`.online`
+(the model learned on the learner's own experience, beyond the paper), :mod:`.network` (plan,
+state, hidden and articulatory units), :mod:`.functional` (a logistic layer exact under
+batching), :mod:`.trial` (the passes of a learning trial and of a recall), :mod:`.eq13` (the
+learning signal), :mod:`.training` (the per-network phases), :mod:`.optim` (momentum, Adam),
+:mod:`.learner` (the batched training loop) and :mod:`.method` (the workbench method).
+Only :mod:`.params` and :mod:`.method` are imported
 here; they do not import Torch.
 """
 

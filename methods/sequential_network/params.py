@@ -189,7 +189,7 @@ class SequentialNetworkParams:
     model_refit: Literal["none", "values", "derivatives", "both"] = "none"
     refit_every: int = 1
     refit_steps: int = 5
-    refit_rate: float = 1e-3
+    refit_rate: float = 0.01
     replay_size: int = 512
     probes: int = 2
     probe_scale: float = 0.05
@@ -277,6 +277,57 @@ gradient), then 1000 trials with ``lambda >= 0.1``, multipliers of gain 0.02 and
 Jacobian, then settle. ``python benchmarks/sequential_network.py --variants`` measures it beside
 the paper's rule on ``cyclic-square`` (seeds satisfied, trials to tolerance, smoothness against
 ``trajopt``'s best-known optimum); benchmarks/README.md holds the last measurement."""
+
+
+PLANAR_BASE: dict[str, object] = dict(
+    model_retries=2,
+    model_fit_limit=0.5,
+    hidden_units=8,
+    optimizer="adam",
+    learning_rate=0.03,
+    update="pass",
+    trials=3000,
+    model_hidden_units=32,
+    model_optimizer="adam",
+    model_rate=0.01,
+    model_batch=50,
+    refine_trials=1000,
+    lambda_floor=0.1,
+    multiplier_rate=0.02,
+    closing_step=True,
+)
+"""The setting beyond the paper that the ``learner-models`` study and ``compare``'s second learner
+row use on the planar arms, as overrides: identification checked (re-identified while its
+normalised error exceeds a half, twice at most), 8 hidden units, Adam at 0.03 updating after each
+pass for up to 3000 trials, a 32-unit model identified by Adam, and :data:`REFINED`'s refinement
+through the learner's own Jacobian (not the plant's). Chosen on 4 seeds of ``cyclic-square`` and
+``four-squares`` before the study ran (studies/learner_models.py)."""
+
+ROBOT_BASE: dict[str, object] = dict(
+    model_retries=2,
+    model_fit_limit=0.5,
+    hidden_units=8,
+    optimizer="adam",
+    learning_rate=0.01,
+    trials=6000,
+    patience=1500,
+    model_hidden_units=64,
+    model_trials=4000,
+    model_batch=50,
+    model_optimizer="adam",
+    model_rate=0.01,
+    model_span=0.25,
+)
+"""The same for the robot arms (``compare-robots``' second learner row): a 64-unit model
+identified by Adam over the central quarter of the joint box (the whole UR5 box, 4 pi a joint, is
+beyond a small model), 8 hidden units, Adam at 0.01 for up to 6000 trials. Chosen on 2-3 seeds of
+the three robot tasks before the study ran."""
+
+LEARNED_MODEL: dict[str, object] = dict(
+    model_refit="both", refit_every=4, refit_steps=5, refit_rate=0.01, replay_size=512, probes=2, probe_scale=0.05
+)
+"""The forward model learned on the learner's own experience (values and derivatives), added to a
+base: the best variant without the plant's Jacobian in ``learner-models`` (docs/methods.md)."""
 
 
 PAPER: dict[str, object] = dict(
