@@ -4,6 +4,8 @@ doubled by kills, concurrent runs or Ctrl-C."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import json
 import os
 import shutil
 import signal
@@ -20,8 +22,9 @@ import pytest
 
 from workbench.csv_tables import CHECKSUM, csv_text, parse_table
 from workbench.errors import WorkbenchError
-from workbench.registry import load_plugin
+from workbench.registry import load_plugin, make
 from workbench.results_io import (
+    ADDED,
     ADDED_IN_3,
     DATABASE,
     FORMAT,
@@ -33,7 +36,8 @@ from workbench.results_io import (
     read_table,
     stored_rows,
 )
-from workbench.runner import TIME_COLUMNS
+from workbench.runner import INFO_LIMIT, TIME_COLUMNS, info_json, run
+from workbench.standard_tasks import load_task
 from workbench.study_runner import run_study
 
 load_plugin("study_methods")
@@ -210,21 +214,31 @@ def test_damaged_exports_beside_a_sound_store_are_rewritten_from_it(reference, t
 
 def before_the_store(folder: Path) -> Path:
     """``folder``'s CSV files rewritten in the layout before the store: no checksums, record
-    numbers, row counts or continuity columns."""
+    numbers, row counts or columns added since layout 2."""
     for name in NAMES:
         frame = pd.read_csv(folder / name, dtype=str, keep_default_na=False)
-        dropped = [CHECKSUM, "record", "history_rows", "trajectory_rows", *ADDED_IN_3]
+        dropped = [CHECKSUM, "record", "history_rows", "trajectory_rows", *added_since(2)]
         frame.drop(columns=dropped, errors="ignore").to_csv(folder / name, index=False, lineterminator="\n")
     return folder
 
 
-def assert_same_rows_but_continuity(folder: Path, reference: Path) -> None:
-    """The rows of ``folder`` are those of ``reference``, with the continuity columns (added in
-    layout 3) NaN: what a folder of an earlier version holds after it is read."""
+def added_since(layout: int) -> list[str]:
+    """The result columns added after store layout ``layout``."""
+    return [c for version, added in ADDED.items() if version > layout for c in added.columns]
+
+
+def assert_same_rows_but_added(folder: Path, reference: Path, layout: int) -> None:
+    """The rows of ``folder`` are those of ``reference``, with the columns added after ``layout``
+    as an earlier version's rows hold them once read: the continuity columns (layout 3) NaN, the
+    info (layout 4) empty."""
     results = read_table(folder, "results.csv")
-    assert results[list(ADDED_IN_3)].isna().all().all()
-    expected = read_table(reference, "results.csv").drop(columns=list(ADDED_IN_3))
-    pd.testing.assert_frame_equal(results.drop(columns=list(ADDED_IN_3)), expected)
+    since = added_since(layout)
+    if "drift" in since:
+        assert results[list(ADDED_IN_3)].isna().all().all()
+    if "info" in since:
+        assert (results["info"] == "").all() and (read_table(reference, "results.csv")["info"] != "").all()
+    expected = read_table(reference, "results.csv").drop(columns=since)
+    pd.testing.assert_frame_equal(results.drop(columns=since), expected)
     for name in ("histories.csv", "trajectories.csv"):
         pd.testing.assert_frame_equal(comparable(folder)[name], comparable(reference)[name], obj=name)
 
@@ -235,34 +249,36 @@ def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(ref
     assert len(store.done) == 12
     store.finish()
     assert "without checksums" in capsys.readouterr().err
-    assert_same_rows_but_continuity(folder, reference)
+    assert_same_rows_but_added(folder, reference, 2)
 
 
-def test_a_layout_2_folder_is_read_with_the_continuity_columns_nan(reference, tmp_path, capsys):
-    """A store of layout 2 is upgraded in place; layout 2's checked CSVs (no store) are read."""
+@pytest.mark.parametrize("layout", [2, 3])
+def test_an_earlier_layouts_folder_is_read_with_the_columns_added_since_filled(reference, tmp_path, capsys, layout):
+    """A store of layout 2 or 3 is upgraded in place; that layout's checked CSVs (no store) are
+    read."""
+    since = added_since(layout)
     upgraded = tmp_path / "store"
     shutil.copytree(reference, upgraded)
     with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
-        columns = TABLES["results"][0]
-        kept = ", ".join(f'"{c}"' for c in columns if c not in ADDED_IN_3)
+        kept = ", ".join(f'"{c}"' for c in TABLES["results"][0] if c not in since)
         connection.executescript(
             f"CREATE TABLE old AS SELECT {kept} FROM results; DROP TABLE results; ALTER TABLE old RENAME TO results;"
-            "PRAGMA user_version = 2;"
+            f"PRAGMA user_version = {layout};"
         )
     ResultStore(upgraded).finish()
-    assert "earlier version" in capsys.readouterr().err
-    assert_same_rows_but_continuity(upgraded, reference)
+    assert f"earlier version (layout {layout})" in capsys.readouterr().err
+    assert_same_rows_but_added(upgraded, reference, layout)
     with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
         assert connection.execute("PRAGMA user_version").fetchone()[0] == FORMAT
 
     rebuilt = csv_copy(reference, tmp_path / "csv")
     frame = pd.read_csv(rebuilt / "results.csv", dtype=str, keep_default_na=False)
-    frame = frame.drop(columns=[*ADDED_IN_3, CHECKSUM])
+    frame = frame.drop(columns=[*since, CHECKSUM])
     fields = frame.columns.tolist()
     rows = frame.to_numpy().tolist()
-    (rebuilt / "results.csv").write_text(csv_text(fields, rows))  # layout 2, checksums and all
+    (rebuilt / "results.csv").write_text(csv_text(fields, rows))  # that layout, checksums and all
     ResultStore(rebuilt).finish()
-    assert_same_rows_but_continuity(rebuilt, reference)
+    assert_same_rows_but_added(rebuilt, reference, layout)
 
 
 def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, tmp_path):
@@ -594,6 +610,96 @@ def test_a_message_of_many_lines_and_a_lone_surrogate_survive_a_rebuild(tmp_path
     messages = read_table(tmp_path / "messages", "results.csv")["message"].tolist()
     assert messages == [long.row["message"], "a file name \\udcff that is not UTF-8"]
     assert not list((tmp_path / "messages").glob("*.quarantine"))
+
+
+# --- a solution's info (layout 4) -----------------------------------------------------------------
+
+INFO = {
+    "model_curve": [0.5, 0.25, 0.125, 1e-300],
+    "plant_evaluations": 1200,
+    "held_out": {"rms": 0.01, "max": 0.03, "per_output": [[0.1, 0.2], [0.3, 0.4]]},
+    "refine_start": [8, None],
+    "converged": False,
+    "note": 'a "quoted", multi-line\nnote \u00b5',
+}
+"""Info of the kinds the learner reports, JSON-native: it reads back equal."""
+
+
+def _row_with_info(info: object, seed: int = 0) -> dict:
+    """A real result row (the pseudoinverse on line-a) whose solution carries ``info``."""
+    result = run(make("pseudoinverse"), load_task("line-a"), seed=0)
+    solution = dataclasses.replace(result.solution, info=info)
+    return dataclasses.replace(result, seed=seed, solution=solution).row()
+
+
+def test_a_rows_info_round_trips_through_the_store_its_export_and_a_rebuild(tmp_path):
+    folder = tmp_path / "info"
+    store = ResultStore(folder)
+    store.append(CellOutput(_row_with_info(INFO)))
+    store.append(CellOutput(run(make("test-raiser"), load_task("line-a"), seed=1).row()))  # failed before solving
+    store.finish()
+    assert json.loads(read_table(folder, "results.csv")["info"][0]) == INFO
+    exported = pd.read_csv(folder / "results.csv", dtype=str, keep_default_na=False)["info"].tolist()
+    assert json.loads(exported[0]) == INFO and exported[1] == ""
+    (folder / DATABASE).unlink()
+    rebuilt = read_table(folder, "results.csv")["info"].tolist()  # the store rebuilt from results.csv
+    assert json.loads(rebuilt[0]) == INFO and rebuilt[1] == ""
+    assert not list(folder.glob("*.quarantine"))
+
+
+def test_info_is_sorted_compact_strict_json_whatever_a_method_put_there():
+    class Broken:
+        def __repr__(self) -> str:
+            raise RuntimeError("no repr")
+
+    loop: list = []
+    loop.append(loop)
+    info = {
+        "nan": float("nan"),
+        "inf": [float("inf"), -np.inf],
+        "array": np.array([[1.5, np.nan]]),
+        "numpy": [np.int64(3), np.float32(0.5), np.bool_(True)],
+        "tuple": (1, "a"),
+        "set": {1},
+        "object": object,
+        "broken": Broken(),
+        "loop": loop,
+        2: "a number as a key",
+    }
+    text = info_json(info)
+    assert json.loads(text) == {
+        "nan": None,
+        "inf": [None, None],
+        "array": [[1.5, None]],
+        "numpy": [3, 0.5, True],
+        "tuple": [1, "a"],
+        "set": "{1}",
+        "object": "<class 'object'>",
+        "broken": "<a Broken whose repr raised>",
+        "loop": ["[[...]]"],
+        "2": "a number as a key",
+    }
+    assert text == json.dumps(json.loads(text), sort_keys=True, separators=(",", ":"))
+    assert info_json({}) == "{}" and info_json(None) == "null"
+
+
+def test_an_info_above_64_kib_is_stored_as_its_keys():
+    fits = {"s": "x" * (INFO_LIMIT - len('{"s":""}'))}
+    assert info_json(fits) == json.dumps(fits, separators=(",", ":"))  # exactly at the cap: kept
+    assert json.loads(info_json({"samples": list(range(20000)), "trials": 3})) == {
+        "keys": ["samples", "trials"],
+        "truncated": True,
+    }
+    many = {f"{k:05d}" + "k" * 100: k for k in range(1000)}  # its keys alone are over the cap
+    kept = json.loads(info_json(many))
+    assert len(info_json(many)) <= INFO_LIMIT and kept["truncated"] and 0 < len(kept["keys"]) < len(many)
+    assert kept["keys"] == sorted(many)[: len(kept["keys"])]
+    deep: list = []
+    inner = deep
+    for _ in range(100_000):  # too deep to encode
+        inner.append([])
+        inner = inner[0]
+    assert json.loads(info_json({"deep": deep})) == {"keys": ["deep"], "truncated": True}
 
 
 def test_an_earlier_versions_doubled_history_line_is_quarantined(reference, tmp_path, capsys):

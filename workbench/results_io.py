@@ -82,17 +82,41 @@ TABLES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 INTEGER_COLUMNS = ("seed", "record", "sequence", "step")
 """Columns stored as SQLite integers (they order the rows); every other field is stored as the
 text its CSV export shows (:func:`workbench.csv_tables.render`)."""
-TEXT_COLUMNS = ("message", "known_failure")
+TEXT_COLUMNS = ("message", "known_failure", "info")
 """Result columns that are free text: an empty cell reads as ``""``, not NaN."""
 DATABASE = "results.sqlite"
 LOCK = ".lock"
 RUNS = "runs.jsonl"
-FORMAT = 3
+FORMAT = 4
 """The store's layout version (``PRAGMA user_version``)."""
 ADDED_IN_3 = ("max_step", "path_length_joint", "drift")
-"""Result columns added in layout 3 (the continuity metrics). A layout-2 store is upgraded in place
-(:func:`_upgrade`) and a layout-2 ``results.csv`` read (:func:`_parse`) with them NaN: its rows were
-measured before they existed, and ``--fresh`` measures them."""
+"""Result columns added in layout 3 (the continuity metrics): NaN in the rows of an earlier layout,
+measured before they existed (``--fresh`` measures them)."""
+ADDED_IN_4 = ("info",)
+"""Result columns added in layout 4 (the solution's ``info``): empty in the rows of an earlier
+layout, computed before it was kept (``--fresh`` computes them again)."""
+
+
+@dataclass(frozen=True)
+class Added:
+    """Result columns a layout added: what the rows of an earlier layout hold in them (the text of
+    a field) and how the upgrade's warning names them."""
+
+    columns: tuple[str, ...]
+    fill: str
+    named: str
+
+
+EARLIEST = 2
+"""The earliest layout a store is upgraded from, and its ``results.csv`` read in (with checksums;
+an earlier version's files, without them, are read too: :func:`_parse`)."""
+ADDED = {
+    3: Added(ADDED_IN_3, render(float("nan")), "the continuity columns as NaN"),
+    4: Added(ADDED_IN_4, "", "an empty info column"),
+}
+"""Per layout after :data:`EARLIEST`, the result columns it added. A store of an earlier layout is
+upgraded in place (:func:`_upgrade`) and its ``results.csv`` read (:func:`_parse`), the columns
+added since holding their :attr:`Added.fill`."""
 
 
 @dataclass
@@ -336,28 +360,50 @@ def _open(folder: Path) -> sqlite3.Connection:
 
 
 def _upgrade(connection: sqlite3.Connection) -> str:
-    """Bring a layout-2 store to :data:`FORMAT` in one transaction: the results table remade with
-    the columns of :data:`ADDED_IN_3`, NaN for every row it holds. ``""`` when done or not needed;
-    why it failed otherwise (the store is then rebuilt from its exports, as a damaged one)."""
+    """Bring a store of layout :data:`EARLIEST` to :data:`FORMAT` - 1 to :data:`FORMAT` in one
+    transaction: the results table remade with the columns added since (:data:`ADDED`), each row
+    holding their fill. ``""`` when done or not needed; why it failed otherwise (the store is then
+    rebuilt from its exports, as a damaged one)."""
     try:
-        if connection.execute("PRAGMA user_version").fetchone()[0] != 2:
-            return ""
-        columns = TABLES["results"][0]
-        kept = ", ".join(f"'{render(float('nan'))}'" if c in ADDED_IN_3 else f'"{c}"' for c in columns)
+        version = connection.execute("PRAGMA user_version").fetchone()[0]
+    except sqlite3.DatabaseError as error:
+        return str(error)
+    if version not in range(EARLIEST, FORMAT):
+        return ""
+    held = _layout_columns("results", version)
+    columns = TABLES["results"][0]
+    kept = ", ".join(f'"{c}"' if c in held else "?" for c in columns)
+    fills = [_fill(c) for c in columns if c not in held]
+    earlier = f"results_layout_{version}"
+    try:
         connection.execute("BEGIN IMMEDIATE")
         try:
-            connection.execute("ALTER TABLE results RENAME TO results_layout_2")
+            connection.execute(f"ALTER TABLE results RENAME TO {earlier}")
             _schema(connection)
-            connection.execute(f"INSERT INTO results SELECT {kept} FROM results_layout_2")
-            connection.execute("DROP TABLE results_layout_2")
+            connection.execute(f"INSERT INTO results SELECT {kept} FROM {earlier}", fills)
+            connection.execute(f"DROP TABLE {earlier}")
         except BaseException:
             connection.execute("ROLLBACK")
             raise
         connection.execute("COMMIT")
     except sqlite3.DatabaseError as error:
-        return f"upgrading layout 2: {error}"
-    _warn("the store was written by an earlier version: its rows gain the continuity columns as NaN (--fresh measures)")
+        return f"upgrading layout {version}: {error}"
+    gained = " and ".join(added.named for layout, added in ADDED.items() if layout > version)
+    _warn(f"the store was written by an earlier version (layout {version}): its rows gain {gained} (--fresh computes)")
     return ""
+
+
+def _layout_columns(table: str, layout: int) -> tuple[str, ...]:
+    """The columns ``table`` had in store layout ``layout`` (:data:`EARLIEST` to :data:`FORMAT`):
+    today's, less those added after it."""
+    later = {c for version, added in ADDED.items() if version > layout for c in added.columns}
+    return tuple(c for c in TABLES[table][0] if c not in later)
+
+
+def _fill(column: str) -> str:
+    """What a row of an earlier layout holds in ``column``, which it lacks: the fill of a layout's
+    added column (:data:`ADDED`), else ``""`` (a rebuild numbers the records and counts the rows)."""
+    return next((added.fill for added in ADDED.values() if column in added.columns), "")
 
 
 def _set_aside(folder: Path) -> Path:
@@ -418,9 +464,9 @@ def _parse(folder: Path, table: str) -> tuple[list[list[str]], list[BadLine]]:
     if not path.exists():
         return [], []
     columns = TABLES[table][0]
-    layout_2 = tuple(c for c in columns if c not in ADDED_IN_3)
-    legacy = tuple(c for c in layout_2 if c not in ("record", *CELL_COLUMNS))  # before the store: no checksums
-    *tried, last = dict.fromkeys((columns, layout_2, legacy))  # the distinct layouts, newest first
+    layouts = [_layout_columns(table, layout) for layout in range(FORMAT, EARLIEST - 1, -1)]
+    legacy = tuple(c for c in layouts[-1] if c not in ("record", *CELL_COLUMNS))  # before the store: no checksums
+    *tried, last = dict.fromkeys((*layouts, legacy))  # the distinct layouts, newest first
     data = path.read_bytes()
     for earlier in tried:
         try:
@@ -465,10 +511,10 @@ def _row_key(table: str, row: list[str]) -> tuple[str, ...]:
 
 
 def _widen(row: list[str], earlier: tuple[str, ...], columns: tuple[str, ...]) -> list[str]:
-    """A row of an earlier layout's ``earlier`` columns in ``columns``: the missing fields empty,
-    or NaN for the continuity columns."""
+    """A row of an earlier layout's ``earlier`` columns in ``columns``, each missing field holding
+    its :func:`_fill`."""
     values = dict(zip(earlier, row))
-    return [values.get(c, render(float("nan")) if c in ADDED_IN_3 else "") for c in columns]
+    return [values.get(c, _fill(c)) for c in columns]
 
 
 def _line(columns: tuple[str, ...], row: list[str]) -> bytes:

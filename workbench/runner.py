@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import numbers
 import time
 import traceback
@@ -51,13 +52,19 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "shared_by",
     "known_failure",
     "message",
+    "info",
     "params",
 )
 
 
-TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "seconds_to_tol", "shared_by")
-"""The result columns that are measured times, and how many rows share them (a seed learned in a
-batch or alone): all others are the same for the same seed, wherever and however it ran."""
+TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "seconds_to_tol", "shared_by", "info")
+"""The result columns that are measured times, how many rows share them (a seed learned in a
+batch or alone), and the method's ``info``, which may hold times of its own (``trajopt``'s
+``build_s`` and ``solve_s``): all others are the same for the same seed, wherever and however it
+ran."""
+
+INFO_LIMIT = 64 * 1024
+"""The most characters of a row's ``info`` (:func:`info_json`)."""
 
 
 MAX_SEED = 2**32 - 1
@@ -77,6 +84,68 @@ def param_hash(params: dict[str, Any]) -> str:
     """A short stable hash of a method's parameters (the key of a parameter set)."""
     text = json.dumps(params, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def info_json(info: Any) -> str:
+    """A solution's ``info`` as the text of its row's ``info`` column: JSON, keys sorted, compact.
+
+    It never fails, whatever a method put there: what JSON encodes is kept, but NaN and infinities
+    become ``null`` and keys become text; NumPy scalars and arrays become Python numbers and lists;
+    any other value (a set, an object) becomes its ``repr`` string. Above :data:`INFO_LIMIT`
+    characters (64 KiB), or nested too deeply to encode, it is ``{"keys": [...], "truncated":
+    true}`` instead: the top-level keys it had (as many as fit)."""
+    try:
+        text = _dumps(_jsonable(info))
+    except RecursionError:
+        return _truncated(info)
+    return text if len(text) <= INFO_LIMIT else _truncated(info)
+
+
+def _dumps(value: Any) -> str:
+    """JSON-native ``value`` as strict, ASCII JSON text, keys sorted, compact separators."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def _jsonable(value: Any, within: frozenset[int] = frozenset()) -> Any:
+    """``value`` as JSON-native values, by the rule of :func:`info_json`; ``within`` holds the ids
+    of the containers it is inside, so that a container holding itself becomes its ``repr``."""
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist(), within)
+    if isinstance(value, (dict, list, tuple)) and id(value) not in within:
+        inside = within | {id(value)}
+        if isinstance(value, dict):
+            return {_key(key): _jsonable(item, inside) for key, item in value.items()}
+        return [_jsonable(item, inside) for item in value]
+    return _repr(value)
+
+
+def _key(key: Any) -> str:
+    """A dict key as JSON's text: a string as it is, any other key the text of its value."""
+    return key if isinstance(key, str) else str(_jsonable(key))
+
+
+def _repr(value: Any) -> str:
+    """``repr(value)``, or what it is when its ``repr`` raises."""
+    try:
+        return repr(value)
+    except Exception:  # a method's object must not fail its row
+        return f"<a {type(value).__name__} whose repr raised>"
+
+
+def _truncated(info: Any) -> str:
+    """The ``info`` of a row whose info is too big: its top-level keys, halved until they fit."""
+    keys = sorted(_key(key) for key in info) if isinstance(info, dict) else []
+    while len(text := _dumps({"keys": keys, "truncated": True})) > INFO_LIMIT:
+        keys = keys[: len(keys) // 2]
+    return text
 
 
 @dataclass
@@ -126,6 +195,7 @@ class Result:
             unit=self.unit,
             shared_by=self.shared_by,
             known_failure=self.known_failure,
+            info="" if self.solution is None else info_json(self.solution.info),
             params=json.dumps(self.params, sort_keys=True, default=str),
         )
         return {column: values[column] for column in RESULT_COLUMNS}
