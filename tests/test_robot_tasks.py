@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 import studies
+from methods.sequential_network.params import LEARNED_MODEL, PLANAR_BASE, ROBOT_BASE
 from workbench import make, run
 from workbench.errors import WorkbenchError
 from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
@@ -67,10 +68,17 @@ def test_pseudoinverse_from_the_centre_satisfies_each_robot_task(name):
 def test_compare_robots_runs_every_method_with_its_overrides():
     study = studies.load("compare-robots")
     assert study.tasks == tuple(sorted(ROBOT))
-    specs = {spec.method: spec for spec in select_methods(study, None)}
+    specs = {spec.name: spec for spec in select_methods(study, None)}
     assert specs["jacobian-transpose"] == MethodSpec("jacobian-transpose", {"alpha": 0.1}, "jacobian-transpose")
     assert specs["pseudoinverse"] == MethodSpec("pseudoinverse")
-    assert specs["sequential-network"].params["model_hidden_units"] == 64
+    assert specs["sequential-network"].params["model_trials"] == 20000  # the paper's frozen model
+    assert specs["sequential-network[model_refit=both]"].params == dict(ROBOT_BASE, **LEARNED_MODEL)
+
+
+def test_compare_runs_the_learner_twice_its_frozen_model_and_its_model_learned_on_its_experience():
+    specs = {spec.name: spec for spec in select_methods(studies.load("compare"), None)}
+    assert specs["sequential-network"] == MethodSpec("sequential-network")
+    assert specs["sequential-network[model_refit=both]"].params == dict(PLANAR_BASE, **LEARNED_MODEL)
 
 
 def test_a_study_with_methods_and_overrides_is_refused():

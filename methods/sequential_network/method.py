@@ -27,6 +27,10 @@ if TYPE_CHECKING:
     from methods.sequential_network.learner import Learned
 
 
+ROBOT_FROZEN = {"model_hidden_units": 64, "model_trials": 20000}
+"""What sets compare-robots' frozen-model learner apart (its overrides), for its known failures."""
+
+
 @register("sequential-network")
 class SequentialNetwork(Method):
     """The paper's sequential network with a learned forward model, trained by eq. (13).
@@ -48,19 +52,23 @@ class SequentialNetwork(Method):
             "satisfies 3 of seeds 0-3 (recall errors 0.002-0.007; the fourth stalls at 0.0102); over "
             "seeds 0-9 the recall errors at the defaults range from 0.025 to 0.83",
             max_error=(0.02, 0.9),
+            when={"hidden_units": 4, "optimizer": "momentum"},
         ),
-        # The robot tasks, with compare-robots' settings (studies/compare_robots.py): a 64-unit forward
-        # model (RMS error 0.18-0.19 m over the Panda's joint box), Adam at 0.01, up to 6000 trials.
+        # The robot tasks, with compare-robots' settings for the paper's frozen model
+        # (studies/compare_robots.py): a 64-unit forward model identified over 20000 trials of the
+        # whole joint box (RMS error 0.18-0.19 m over the Panda's), Adam at 0.01, up to 6000 trials.
         "panda-circle": KnownFailure(
             "the recall misses the circle with the tool down: max error 1.64 at seed 0 (the tool's tilt, a unit "
             "vector's component, the worst), median 0.082 over seeds 0-9 (0.015 to 1.64) against the tolerance "
             "0.01, after 1505-6000 trials; position alone (no tilt) came within 1.1-3.5 cm",
             max_error=(0.01, 2.5),
+            when=ROBOT_FROZEN,
         ),
         "ur5-square": KnownFailure(
             "the postures barely move from a poor mean: max error 0.137 m at seed 0, median 0.18 m over seeds "
             "0-9 (0.11 to 1.40) against the tolerance 0.01 (one UR5 unit is 2 pi rad)",
             max_error=(0.05, 2.0),
+            when=ROBOT_FROZEN,
         ),
     }
 
