@@ -5,10 +5,12 @@ from workbench.standard_tasks import standard_task_names
 from workbench.study import MethodSpec, Study
 
 LEARNER_VARIANT = MethodSpec(
-    "sequential-network", dict(PLANAR_BASE, **LEARNED_MODEL), "sequential-network[model_refit=both]"
+    "sequential-network", dict(PLANAR_BASE, **LEARNED_MODEL), "sequential-network[planar-base+learned-model]"
 )
 """The learner a second time, beside the paper's frozen model (its defaults): the best variant of
-``learner-models`` that uses no analytic Jacobian, its model learned on its own experience."""
+``learner-models`` that uses no analytic Jacobian, its model learned on its own experience. Its
+batch of 10 seeds on ``four-squares`` takes about 50 s on a quiet core (up to 4000 trials with
+refits), so the study's row time limit is 300 s (it was 120)."""
 
 STUDY = Study(
     name="compare",
@@ -16,5 +18,5 @@ STUDY = Study(
     tasks=tuple(standard_task_names()),
     variants={"sequential-network": (LEARNER_VARIANT,)},
     seeds=10,
-    time_limit=120.0,
+    time_limit=300.0,
 )

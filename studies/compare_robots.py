@@ -23,7 +23,7 @@ from workbench.standard_tasks import robot_task_names
 from workbench.study import MethodSpec, Study
 
 LEARNER_VARIANT = MethodSpec(
-    "sequential-network", dict(ROBOT_BASE, **LEARNED_MODEL), "sequential-network[model_refit=both]"
+    "sequential-network", dict(ROBOT_BASE, **LEARNED_MODEL), "sequential-network[robot-base+learned-model]"
 )
 """The learner a second time, beside the paper's frozen model at the overrides above: the best
 variant of ``learner-models`` that uses no analytic Jacobian (methods/sequential_network/params.py,

@@ -10,8 +10,9 @@ seeds, beside ``trajopt`` (the reference optimum of the smoothness ratio):
 - ``derivatives``: its directional derivatives fitted to the probes' finite differences
   (derivative matching, "Sobolev" training), no value term;
 - ``both``: the two losses summed;
-- ``oracle``: the plant's Jacobian instead of the model's, in every phase (no model error at all:
-  what the learner reaches when its model is perfect).
+- ``oracle``: the plant's Jacobian instead of the model's, in every phase: no model error in the
+  descent (the model's values still feed the state units in recall); what the learner reaches
+  when its model's Jacobian is exact.
 
 Every variant shares its plant family's base setting (``PLANAR_BASE``, ``ROBOT_BASE`` in
 methods/sequential_network/params.py), which is not the paper's (the paper's
@@ -25,9 +26,9 @@ rows:
   pass, up to 3000 trials, a 32-unit model identified by Adam; the refinement of ``REFINED``
   (1000 trials with ``lambda >= 0.1`` and multipliers) through the learner's own Jacobian;
 - robots (``panda-circle``, ``ur5-square``, ``panda-pick-place``): 8 hidden units, Adam at 0.01
-  for up to 6000 trials (patience 1500), a 64-unit model identified by Adam over the central
-  quarter of the joint box (``model_span = 0.25``: the whole box of the UR5, 4 pi per joint, is
-  beyond a small model: its normalised error there stays at 0.85-0.9).
+  for up to 6000 trials (patience 1500), a 64-unit model identified by Adam on postures within a
+  quarter of each joint's range about its centre (``model_span = 0.25``: over the whole box of
+  the UR5, 4 pi per joint, a small model's normalised error stays at 0.85-0.9).
 
 The rows carry each network's model diagnostics and plant evaluations in ``info``; summary.md
 tabulates them per variant and the ``evaluations`` figure plots the smoothness ratio against them.

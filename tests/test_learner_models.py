@@ -114,7 +114,7 @@ def test_a_model_that_fails_its_check_is_identified_again_up_to_the_retries(limi
     solution = make("sequential-network", **params).solve(task, 0)
     assert solution.info["model_attempts"] == attempts
     assert solution.info["model_evaluations"] == attempts * 50 * 4
-    assert solution.info["model_fit_identified"] == pytest.approx(solution.info["model_fit_box"])  # span 1
+    assert solution.info["check_evaluations"] == attempts * CHECK_POSTURES
 
 
 def test_the_ring_keeps_the_newest_rows_per_network():
@@ -160,9 +160,12 @@ def test_every_plant_evaluation_is_counted():
     assert info["trials"] == 7
     assert info["model_evaluations"] == 200 and info["probe_evaluations"] == 7 * 4 * 3
     assert info["plant_evaluations"] == 200 + 7 * 4 + 7 * 4 * 3
-    assert info["model_refits"] == 7
+    assert info["model_refits"] == 6  # after trials 1-6: the 7th ends learning, its model kept
+    assert info["plant_jacobians"] == 0 and info["check_evaluations"] == 0  # no retries: a diagnostic
     frozen = make("sequential-network", **dict(params, model_refit="none")).solve(task, 0).info
     assert frozen["plant_evaluations"] == 200 + 7 * 4 and frozen["probe_evaluations"] == 0
+    oracle = make("sequential-network", **dict(params, model_refit="none", jacobian="plant")).solve(task, 0).info
+    assert oracle["plant_jacobians"] == 7 * 4
 
 
 @pytest.mark.parametrize("name", ["cyclic-square", "two-arm"])

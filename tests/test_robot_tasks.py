@@ -72,13 +72,13 @@ def test_compare_robots_runs_every_method_with_its_overrides():
     assert specs["jacobian-transpose"] == MethodSpec("jacobian-transpose", {"alpha": 0.1}, "jacobian-transpose")
     assert specs["pseudoinverse"] == MethodSpec("pseudoinverse")
     assert specs["sequential-network"].params["model_trials"] == 20000  # the paper's frozen model
-    assert specs["sequential-network[model_refit=both]"].params == dict(ROBOT_BASE, **LEARNED_MODEL)
+    assert specs["sequential-network[robot-base+learned-model]"].params == dict(ROBOT_BASE, **LEARNED_MODEL)
 
 
 def test_compare_runs_the_learner_twice_its_frozen_model_and_its_model_learned_on_its_experience():
     specs = {spec.name: spec for spec in select_methods(studies.load("compare"), None)}
     assert specs["sequential-network"] == MethodSpec("sequential-network")
-    assert specs["sequential-network[model_refit=both]"].params == dict(PLANAR_BASE, **LEARNED_MODEL)
+    assert specs["sequential-network[planar-base+learned-model]"].params == dict(PLANAR_BASE, **LEARNED_MODEL)
 
 
 def test_a_study_with_methods_and_overrides_is_refused():

@@ -162,6 +162,7 @@ REPORTED: dict[str, str] = {
     "plant_evaluations": "plant evaluations",
     "model_value_rms_box": "model value RMS, joint box",
     "model_jacobian_error_box": "model Jacobian error, joint box",
+    "model_value_rms_task": "model value RMS, task",
     "model_jacobian_error_task": "model Jacobian error, task",
 }
 """Figures a method may report in its rows' ``info`` that the summary tabulates (median over a

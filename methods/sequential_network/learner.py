@@ -25,7 +25,14 @@ import torch
 
 from methods.sequential_network.eq13 import Objective, terms
 from methods.sequential_network.forward_model import ForwardModel
-from methods.sequential_network.model_check import CheckedIdentification, ModelFit, identify_checked, model_fit
+from methods.sequential_network.model_check import (
+    CheckedIdentification,
+    ModelFit,
+    Stream,
+    held_out,
+    identify_checked,
+    model_fit,
+)
 from methods.sequential_network.network import (
     OutputMap,
     SequentialNet,
@@ -50,6 +57,8 @@ class Learned:
         net: The sequential networks (weights, plan vectors, fixed state dynamics).
         model: The forward models (frozen, as in the paper, unless ``model_refit`` refits them).
         identification: Their identification record, checked (:mod:`.model_check`).
+        box: The models' fit on the whole articulatory box as the learning trials start (after
+            any distortion), on each network's :attr:`~.model_check.Stream.DIAGNOSTIC` sample.
         plan_names: The sequence name of each plan (index of ``net.plan``).
         dof: Articulatory units of the plant they were built for.
         target_dim: Target units of that plant.
@@ -58,6 +67,7 @@ class Learned:
     net: SequentialNet
     model: ForwardModel
     identification: CheckedIdentification
+    box: ModelFit
     plan_names: list[str]
     dof: int
     target_dim: int
@@ -100,7 +110,8 @@ def build(task: Task, params: SequentialNetworkParams, generators: list[torch.Ge
         OutputMap.for_bounds(plant.lower, plant.upper),
         params.init_scale,
     )
-    return Learned(net, model, checked, [], plant.dof, plant.target_dim)
+    box = model_fit(model, plant, held_out(plant, seeds, purpose=Stream.DIAGNOSTIC))
+    return Learned(net, model, checked, box, [], plant.dof, plant.target_dim)
 
 
 def learn(
@@ -128,12 +139,14 @@ def learn(
     recall = _recall(learned, task, plans, params)
     records.recall_all(info["trials"], recall)
     task_fit = model_fit(learned.model, task.plant, torch.as_tensor(np.concatenate(recall, axis=1)))
-    model_info = _model_info(learned.identification, task_fit, online, previous is None)
+    model_info = _model_info(learned, task_fit, online, previous is None)
     solutions = []
     for b in range(len(seeds)):
         extra = {key: value[b] for key, value in info.items()}
         extra.update({key: value[b] for key, value in model_info.items()})
-        extra["plant_evaluations"] += extra["model_evaluations"] + extra["probe_evaluations"]
+        extra["plant_evaluations"] += (
+            extra["model_evaluations"] + extra["check_evaluations"] + extra["probe_evaluations"]
+        )
         solution = Solution(x=[x[b] for x in recall], history=records.records[b], info=extra)
         if extra["diverged_at"]:
             solution.status = "failed"
@@ -145,25 +158,25 @@ def learn(
     return learned, solutions
 
 
-def _model_info(
-    checked: CheckedIdentification, task_fit: ModelFit, online: OnlineModel | None, identified: bool
-) -> dict[str, list]:
+def _model_info(learned: Learned, task_fit: ModelFit, online: OnlineModel | None, identified: bool) -> dict[str, list]:
     """Per network, the model's record for the row's ``info``: identification's training RMS
-    error and curve, its attempts and plant evaluations (0 when this solve continued from a model
-    identified before), the held-out fits on the whole box and on the identification box, the
-    fit on the task's region (the recall's postures) after learning, and the probes' plant
-    evaluations and refits (:mod:`.online`)."""
-    found, B = checked.identification, len(checked.attempts)
-    zeros = np.zeros(B, dtype=int)
+    error and curve, its attempts and the plant evaluations of identification and its check (0
+    when this solve continued from a model identified before); the normalised fit the check read
+    (on the identification box); the fit on the whole box as learning began and on the task's
+    region (the recall's postures) after it; the probes' plant evaluations and the refits
+    (:mod:`.online`)."""
+    checked, box = learned.identification, learned.box
+    found, zeros = checked.identification, np.zeros(len(checked.attempts), dtype=int)
     return {
         "model_rms_error": found.rms_error.tolist(),
         "model_curve": found.curve.tolist(),
         "model_attempts": checked.attempts.tolist(),
         "model_evaluations": (found.evaluations if identified else zeros).tolist(),
-        "model_fit_box": checked.box.normalised.tolist(),
-        "model_value_rms_box": checked.box.value_rms.tolist(),
-        "model_jacobian_error_box": checked.box.jacobian_error.tolist(),
-        "model_fit_identified": checked.fit.normalised.tolist(),
+        "check_evaluations": (checked.check_evaluations if identified else zeros).tolist(),
+        "model_fit_span": checked.fit.normalised.tolist(),
+        "model_fit_box": box.normalised.tolist(),
+        "model_value_rms_box": box.value_rms.tolist(),
+        "model_jacobian_error_box": box.jacobian_error.tolist(),
         "model_value_rms_task": task_fit.value_rms.tolist(),
         "model_jacobian_error_task": task_fit.jacobian_error.tolist(),
         "probe_evaluations": (zeros if online is None else online.evaluations).tolist(),
@@ -285,12 +298,11 @@ def train(
         state.errors[:, j] = now.errors.max(1)
         records.trial(t + 1, j, run.x.numpy(), state.active)
         state.trials[state.active] = t + 1
-        state.evaluations += state.active * lengths[j]
+        state.count_evaluations(lengths[j], params)
         if online is not None:
             online.observe(run.x, run.y, state.active)
-            if (t + 1) % params.refit_every == 0:
-                online.refit(state.active)
         if params.update == "pass" and (t + 1) % m:
+            _refit(online, t, params, state.active)
             continue
         state.advance(t, stop_error, params)
         optimizer.step(weights, grads, state.active)  # done: keep these weights
@@ -298,9 +310,18 @@ def train(
         if broken.any():  # diverged: stop those networks, and zero them so the batch runs on
             state.stop_diverged(broken, t)
             weights[torch.from_numpy(broken)] = 0.0
+        _refit(online, t, params, state.active)
         if not state.active.any():
             break
     return state.info()
+
+
+def _refit(online: OnlineModel | None, t: int, params: SequentialNetworkParams, active: np.ndarray) -> None:
+    """After trial ``t`` (from 0), every ``refit_every`` trials, the model's refit for the
+    networks still learning: one that has just stopped keeps the model its last trials met the
+    stop condition with."""
+    if online is not None and (t + 1) % params.refit_every == 0:
+        online.refit(active)
 
 
 def _non_finite(weights: torch.Tensor) -> np.ndarray:

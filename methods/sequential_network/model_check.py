@@ -13,11 +13,13 @@ stream of its own (:func:`stream`), so that measuring changes no number the netw
   multiplies an error by ``J'^T`` (eq. 7), so this is the figure that decides how the learner
   descends.
 
-These are diagnostics, never a training signal. The one decision taken on them is
-:func:`identify_checked`'s: while a network's normalised value error on its identification box
-exceeds ``model_fit_limit`` (a number fixed in advance, never relative to other seeds, so that a
-seed's result does not depend on its batch), identify that network again from a fresh stream
-derived from its seed, at most ``model_retries`` times.
+These are never a training signal. The one decision taken on them is :func:`identify_checked`'s:
+while a network's normalised value error on a check sample of its identification box exceeds
+``model_fit_limit`` (a number fixed in advance, never relative to other seeds, so that a seed's
+result does not depend on its batch), identify that network again from a fresh stream derived
+from its seed, at most ``model_retries`` times, and keep its best model. What the rows report is
+measured apart, on samples from other streams (:attr:`Stream.DIAGNOSTIC`): the model the learner
+uses (after any distortion) on the whole box, and after learning at the recall's postures.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class Stream(enum.IntEnum):
     CHECK = 1
     REIDENTIFY = 2
     PROBES = 3
+    DIAGNOSTIC = 4
 
 
 def stream(seed: int, purpose: Stream, attempt: int = 0) -> torch.Generator:
@@ -97,12 +100,13 @@ def model_fit(model: ForwardModel, plant: Plant, x: torch.Tensor, jacobians: int
     )
 
 
-def held_out(plant: Plant, seeds: list[int], span: float = 1.0) -> torch.Tensor:
+def held_out(plant: Plant, seeds: list[int], span: float = 1.0, purpose: Stream = Stream.CHECK) -> torch.Tensor:
     """Each network's :data:`CHECK_POSTURES` held-out postures (B, N, dof), uniform in ``span``
-    of the box (:func:`articulatory_box`), from its :attr:`Stream.CHECK` stream; for one seed the
-    same unit draws whatever ``span`` is."""
+    of the box (:func:`articulatory_box`), from its ``purpose`` stream (:attr:`Stream.CHECK`,
+    which the re-identification rule reads, or :attr:`Stream.DIAGNOSTIC`, which only reports); for
+    one seed the same unit draws whatever ``span`` is."""
     lower, upper = (torch.as_tensor(bound) for bound in articulatory_box(plant, span))
-    draws = [stream(seed, Stream.CHECK) for seed in seeds]
+    draws = [stream(seed, purpose) for seed in seeds]
     unit = torch.stack([torch.rand(CHECK_POSTURES, plant.dof, generator=g, dtype=torch.float64) for g in draws])
     return lower + (upper - lower) * unit
 
@@ -112,25 +116,27 @@ class CheckedIdentification:
     """Identification and its check, per network.
 
     Attributes:
-        identification: The models (a re-identified network's from its last attempt).
+        identification: The models: a re-identified network's best attempt by the check.
         attempts: Identifications each network took (B,), 1 when the first passed.
-        fit: The models' fit on the identification box's held-out sample, the one the rule reads.
-        box: The models' fit on the whole articulatory box (``fit`` itself when the span is 1).
+        fit: The models' fit on the identification box's check sample, the one the rule reads.
+        check_evaluations: Plant evaluations the checks made (B,): :data:`CHECK_POSTURES` a check
+            when the rule can re-identify (``model_retries > 0``), 0 when the check decides
+            nothing and is a diagnostic only.
     """
 
     identification: Identification
     attempts: np.ndarray
     fit: ModelFit
-    box: ModelFit
+    check_evaluations: np.ndarray
 
 
 def identify_checked(
     plant: Plant, seeds: list[int], generators: list[torch.Generator], params: SequentialNetworkParams
 ) -> CheckedIdentification:
     """Identify one model per network from its ``generators`` entry (eq. 9), measure each on its
-    held-out sample, and re-identify, from :attr:`Stream.REIDENTIFY` streams, the networks whose
+    check sample, and re-identify, from :attr:`Stream.REIDENTIFY` streams, the networks whose
     normalised value error exceeds ``params.model_fit_limit``, up to ``params.model_retries``
-    times."""
+    times, keeping each network's best model by that error."""
 
     def fit_models(streams: list[torch.Generator]) -> Identification:
         return identify(
@@ -155,26 +161,34 @@ def identify_checked(
         if not len(rows):
             break
         again = fit_models([stream(seeds[b], Stream.REIDENTIFY, attempt) for b in rows])
-        found = _replace_rows(found, rows, again)
-        fit = _replace_fit(fit, rows, model_fit(again.model, plant, sample[rows]))
+        refit = model_fit(again.model, plant, sample[rows])
+        better = refit.normalised < fit.normalised[rows]
+        found = _replace_rows(found, rows, again, better)
+        fit = _replace_fit(fit, rows[better], _rows_of(refit, better))
         attempts[rows] += 1
-    box = fit if params.model_span == 1 else model_fit(found.model, plant, held_out(plant, seeds))
-    return CheckedIdentification(found, attempts, fit, box)
+    checks = attempts * CHECK_POSTURES if params.model_retries else np.zeros_like(attempts)
+    return CheckedIdentification(found, attempts, fit, checks)
 
 
-def _replace_rows(found: Identification, rows: np.ndarray, again: Identification) -> Identification:
-    """``found`` with the networks ``rows`` taken from ``again`` (their identifications, in order),
-    and the plant evaluations of both counted."""
-    index = torch.from_numpy(rows)
+def _replace_rows(found: Identification, rows: np.ndarray, again: Identification, better: np.ndarray) -> Identification:
+    """``found`` with the networks ``rows[better]`` taken from ``again`` (the identifications of
+    ``rows``, in order), and the plant evaluations of every attempt counted."""
+    index = torch.from_numpy(rows[better])
+    kept = torch.from_numpy(better)
     tensors = {}
     for name in (*MODEL_WEIGHTS, "lo", "hi"):
         tensor = getattr(found.model, name).clone()
-        tensor[index] = getattr(again.model, name)
+        tensor[index] = getattr(again.model, name)[kept]
         tensors[name] = tensor
     rms, curve, evaluations = found.rms_error.copy(), found.curve.copy(), found.evaluations.copy()
-    rms[rows], curve[rows] = again.rms_error, again.curve
+    rms[rows[better]], curve[rows[better]] = again.rms_error[better], again.curve[better]
     evaluations[rows] += again.evaluations
     return Identification(replace(found.model, **tensors), rms, curve, evaluations)
+
+
+def _rows_of(fit: ModelFit, rows: np.ndarray) -> ModelFit:
+    """The networks ``rows`` (an index or a mask) of ``fit``."""
+    return ModelFit(fit.value_rms[rows], fit.spread[rows], fit.jacobian_error[rows])
 
 
 def _replace_fit(fit: ModelFit, rows: np.ndarray, again: ModelFit) -> ModelFit:

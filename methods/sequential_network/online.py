@@ -16,12 +16,17 @@ with ``model_refit`` other than ``none``:
   the probes;
 
   ``derivatives`` (derivative matching, after Czarnecki et al. 2017, "Sobolev training for
-  neural networks"): ``E_d = 1/2 mean |J'(x) u - (c(x + delta) - c(x)) / |delta||^2`` over the
-  probe pairs, ``u = delta / |delta|``: the model's directional derivative against the plant's
-  finite difference, since the learner sends its error back through ``J'^T`` (eq. 7) and only
-  the Jacobian matters there;
+  neural networks"): ``E_d = 1/2 mean |(c'(x + delta) - c'(x)) - (c(x + delta) - c(x))|^2 /
+  |delta|^2`` over the probe pairs: the model's difference quotient along each probe against the
+  plant's, which for small ``delta`` is ``J'(x) u`` against ``J(x) u`` (``u = delta / |delta|``)
+  and is unbiased at any ``delta`` (a one-sided quotient of the plant against the model's
+  derivative would fit secants: 35% off the UR5's Jacobian at ``probe_scale`` 0.05). The learner
+  sends its error back through ``J'^T`` (eq. 7), so the Jacobian decides how it descends; the
+  model's values still feed the state units in recall (``recall_feedback = "target"``) and on
+  don't-cares;
 
-  ``both``: ``E_v + E_d``.
+  ``both``: ``E_v + E_d``, unweighted (``E_v`` in workspace units squared, ``E_d`` in workspace
+  units squared per articulatory unit squared: on these arms of the same order).
 
 Every random number comes from the network's own :attr:`~model_check.Stream.PROBES` stream,
 drawn only while it learns, and every operation treats each network alike, so a batched run
@@ -35,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from methods.sequential_network.forward_model import ForwardModel, articulatory_box, plant_fk
+from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.model_check import Stream, stream
 from methods.sequential_network.optim import Adam
 from methods.sequential_network.params import SequentialNetworkParams
@@ -98,8 +103,7 @@ class OnlineModel:
         self._plant = plant
         self._params = params
         self._generators = [stream(seed, Stream.PROBES) for seed in seeds]
-        lower, upper = articulatory_box(plant)
-        self._lower, self._upper = torch.as_tensor(lower), torch.as_tensor(upper)
+        self._lower, self._upper = torch.as_tensor(plant.lower), torch.as_tensor(plant.upper)  # may be infinite
         B, D, K = len(seeds), plant.dof, plant.target_dim
         self._values = Ring.empty(B, params.replay_size, (D, K))  # x, c(x)
         self._pairs = Ring.empty(B, params.replay_size, (D, D, K))  # x, delta, c(x + delta) - c(x)
@@ -162,6 +166,6 @@ class OnlineModel:
         if self.fits_derivatives:
             (x, delta, change), filled = self._pairs.columns, self._pairs.filled
             length = delta.pow(2).sum(-1, keepdim=True).sqrt().clamp(min=1e-12)
-            squared = (model.jvp(x, delta / length) - change / length).pow(2).sum(-1)
+            squared = ((model(x + delta) - model(x) - change) / length).pow(2).sum(-1)
             total = total + 0.5 * (squared * filled).sum(1) / filled.sum(1).clamp(min=1)
         return total

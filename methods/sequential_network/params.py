@@ -94,15 +94,17 @@ class SequentialNetworkParams:
         model_refit: ``none`` (the paper: the model stays frozen); ``values``: after each
             trial, its executed postures and the plant's outputs for them, and ``probes`` noisy
             probes of each, join a replay buffer the model is fitted to (eq. 9 on the
-            buffer); ``derivatives``: the model's directional derivatives ``J'(x) u`` are
-            fitted to the plant's finite differences ``(c(x + delta) - c(x)) / |delta|``,
-            ``u = delta / |delta|``, at the executed postures (the error it sends back is
-            ``J'^T e``, so it is the Jacobian that must be right); ``both``: the sum of the two
-            losses.
+            buffer); ``derivatives``: the model's differences along the probes,
+            ``c'(x + delta) - c'(x)``, are fitted to the plant's, per ``|delta|`` (for small
+            ``delta`` its directional derivative ``J'(x) u`` to the plant's; the error the learner
+            sends back is ``J'^T e``, so the Jacobian decides its descent); ``both``: the sum of
+            the two losses.
         refit_every: Trials between refits (``k``).
         refit_steps: Adam steps on the whole buffer per refit.
         refit_rate: Their step size (``beta_1 = 0.9``).
-        replay_size: Postures (and probe pairs) each network's buffer keeps, the newest.
+        replay_size: Postures (and probe pairs) each network's buffer keeps, the newest: a trial
+            of ``n`` steps adds ``n (1 + probes)`` postures, so 512 hold the last 42 trials of a
+            4-step sequence.
         probes: Probes per executed posture, each ``x + delta`` with ``delta`` Gaussian of
             ``probe_scale`` per unit (clipped to the bounds), one plant evaluation each.
         probe_scale: Their standard deviation, articulatory units.
@@ -237,8 +239,8 @@ class SequentialNetworkParams:
         _choice("refine_jacobian", self.refine_jacobian, ("model", "plant"))
         _choice("model_optimizer", self.model_optimizer, ("momentum", "adam"))
         _choice("model_refit", self.model_refit, ("none", "values", "derivatives", "both"))
-        if self.model_refit == "derivatives" and self.probes == 0:
-            raise ValueError("model_refit='derivatives' needs probes >= 1 (the finite differences it fits)")
+        if self.model_refit in ("derivatives", "both") and self.probes == 0:
+            raise ValueError(f"model_refit={self.model_refit!r} needs probes >= 1 (the differences it fits)")
         _within("model_span", self.model_span, 0.0, 1.0, closed_high=True)
         _choice("update", self.update, ("trial", "pass"))
         _choice("optimizer", self.optimizer, ("momentum", "adam"))
@@ -250,11 +252,19 @@ class SequentialNetworkParams:
         _within("articulatory_decay", self.articulatory_decay, 0.0, 1.0, closed_low=True)
         _within("momentum", self.momentum, 0.0, 1.0, closed_low=True)
         _within("model_momentum", self.model_momentum, 0.0, 1.0, closed_low=True)
-        for name in ("init_scale", "model_rate", "learning_rate", "stop_error", "model_fit_limit", "refit_rate"):
+        positive = (
+            "init_scale",
+            "model_rate",
+            "learning_rate",
+            "stop_error",
+            "model_fit_limit",
+            "refit_rate",
+            "probe_scale",
+        )
+        for name in positive:
             _within(name, getattr(self, name), 0.0, math.inf)
         nonnegative = (
             "feedback_gain",
-            "probe_scale",
             "model_distortion",
             "lambda_gain",
             "lambda_floor",
@@ -319,15 +329,16 @@ ROBOT_BASE: dict[str, object] = dict(
     model_span=0.25,
 )
 """The same for the robot arms (``compare-robots``' second learner row): a 64-unit model
-identified by Adam over the central quarter of the joint box (the whole UR5 box, 4 pi a joint, is
-beyond a small model), 8 hidden units, Adam at 0.01 for up to 6000 trials. Chosen on 2-3 seeds of
+identified by Adam on postures within a quarter of each joint's range about its centre (over the
+whole box, 4 pi a joint on the UR5, a small model's normalised error stays at 0.85-0.9), 8
+hidden units, Adam at 0.01 for up to 6000 trials. Chosen on 2-3 seeds of
 the three robot tasks before the study ran."""
 
 LEARNED_MODEL: dict[str, object] = dict(
     model_refit="both", refit_every=4, refit_steps=5, refit_rate=0.01, replay_size=512, probes=2, probe_scale=0.05
 )
 """The forward model learned on the learner's own experience (values and derivatives), added to a
-base: the best variant without the plant's Jacobian in ``learner-models`` (docs/methods.md)."""
+base: ``both`` in the ``learner-models`` study (docs/methods.md gives its measurements)."""
 
 
 PAPER: dict[str, object] = dict(

@@ -63,6 +63,8 @@ class Training:
         refine_start: The trial after which refinement began, -1 if it has not (B,).
         trials: Trials each network performed (B,).
         evaluations: Plant evaluations those trials made (B,): one per step performed.
+        jacobians: Plant Jacobians they took (B,): one per step sent back through the plant's
+            Jacobian (``jacobian`` or ``refine_jacobian`` = ``plant``).
         diverged: The trial after which the weights became non-finite, 0 if never (B,).
         best: The best largest learning error so far (B,).
         last_progress: The trial (from 0) of the last improvement by :data:`PROGRESS` (B,).
@@ -76,6 +78,7 @@ class Training:
     refine_start: np.ndarray
     trials: np.ndarray
     evaluations: np.ndarray
+    jacobians: np.ndarray
     diverged: np.ndarray
     best: np.ndarray
     last_progress: np.ndarray
@@ -94,6 +97,7 @@ class Training:
             refine_start=np.full(B, -1),
             trials=np.zeros(B, dtype=int),
             evaluations=np.zeros(B, dtype=int),
+            jacobians=np.zeros(B, dtype=int),
             diverged=np.zeros(B, dtype=int),
             best=np.full(B, np.inf),
             last_progress=np.zeros(B, dtype=int),
@@ -133,6 +137,15 @@ class Training:
             np.copyto(lam, np.maximum(lam, params.lambda_floor), where=self.phase == Phase.REFINE)
         return lam
 
+    def count_evaluations(self, steps: int, params: SequentialNetworkParams) -> None:
+        """A trial of ``steps`` steps performed by the networks still learning: ``steps`` plant
+        evaluations each, and as many plant Jacobians for those whose phase sends the error back
+        through the plant's (:meth:`plant_rows`)."""
+        self.evaluations += self.active * steps
+        rows = self.plant_rows(params)
+        if rows is not None:
+            self.jacobians += (self.active & rows) * steps
+
     def advance(self, t: int, stop_error: float, params: SequentialNetworkParams) -> None:
         """The end of an update after trial ``t`` (from 0): record progress and move each network
         to its next phase (the module's table), with the stop condition ``stop_error``
@@ -162,12 +175,13 @@ class Training:
 
     def info(self) -> dict[str, list]:
         """Per network: trials performed, the trial refinement began after (``None``: never),
-        the last trial's ``lambda``, the trial after which it diverged (``None``: never), and the
-        plant evaluations of the trials (``plant_evaluations``; the learner adds identification's
-        and the probes')."""
+        the last trial's ``lambda``, the trial after which it diverged (``None``: never), the
+        plant evaluations of the trials (``plant_evaluations``; the learner adds identification's,
+        the check's and the probes') and the plant Jacobians they took (``plant_jacobians``)."""
         return {
             "trials": self.trials.tolist(),
             "plant_evaluations": self.evaluations.tolist(),
+            "plant_jacobians": self.jacobians.tolist(),
             "refine_start": [int(r) if r >= 0 else None for r in self.refine_start],
             "final_lambda": self.lambdas[self.trials - 1, np.arange(len(self.trials))].tolist(),  # all ran trial 1
             "diverged_at": [int(d) or None for d in self.diverged],
