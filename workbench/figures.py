@@ -28,6 +28,7 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from workbench.files import save_figure_file
 from workbench.history import ANSWERS
@@ -349,9 +350,9 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
 
 def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
     """One panel per task: each row that ran and reports its plant evaluations
-    (:func:`workbench.standings.reported`), its smoothness ratio to the task's best-known against
-    them, both on log axes, one colour per label; a row that is not satisfied (no ratio) is a
-    hollow mark at the panel's top edge. Nothing when no row reports plant evaluations."""
+    (:func:`workbench.standings.reported`), its smoothness ratio to the task's best-known (log
+    axis) against them (thousands), one colour per label; a row that is not satisfied (no ratio)
+    is a hollow mark at the panel's top edge. Nothing when no row reports plant evaluations."""
     figures = reported(results)
     if figures.empty or figures["plant_evaluations"].isna().all():
         return []
@@ -372,16 +373,21 @@ def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
             ax.plot(good["evaluations"], good["ratio"], "o", color=colour, ms=4.5, alpha=0.8, label=label)
             missed = mine[mine["ratio"].isna()]
             at_top = np.full(len(missed), top)
-            ax.plot(missed["evaluations"], at_top, "o", mfc="none", color=colour, ms=6, clip_on=False)
-        ax.set_xscale("log")
+            ax.plot(missed["evaluations"], at_top, "o", mfc="none", color=colour, ms=6)
         ax.set_yscale("log")
-        ax.set_ylim(top=top * 1.05)
+        ax.set_ylim(0.9, top * 1.05)
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value / 1000:g}k"))
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_title(task, fontsize=9)
-        ax.set_xlabel("plant evaluations (log)")
+        ax.set_xlabel("plant evaluations per row")
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("smoothness ÷ best known (log; lower is better)")
-    axes[0].legend(fontsize=7, loc="lower left")
+    handles = {label: handle for ax in axes for handle, label in zip(*ax.get_legend_handles_labels())}
+    figure.legend(handles.values(), handles.keys(), fontsize=8, loc="outside right upper")
     figure.suptitle(
         "Each row that reports its plant evaluations. Hollow marks at the top: not satisfied (no ratio). "
         "Ratio 1: the smoothest satisfying trajectory known.",
