@@ -1,6 +1,6 @@
 """``learner-models``: the sequential-network learner's forward model, ablated (issue 27).
 
-Five variants of what the learner does with its model, on two planar and three robot tasks, 10
+Six variants of what the learner does with its model, on two planar and three robot tasks, 10
 seeds, beside ``trajopt`` (the reference optimum of the smoothness ratio):
 
 - ``frozen``: identified once, then frozen (the paper's procedure);
@@ -10,6 +10,8 @@ seeds, beside ``trajopt`` (the reference optimum of the smoothness ratio):
 - ``derivatives``: its directional derivatives fitted to the probes' finite differences
   (derivative matching, "Sobolev" training), no value term;
 - ``both``: the two losses summed;
+- ``both-dense``, on the planar arms only: ``both`` with 4 probes a posture and a refit after
+  every trial (on the robots about four times ``both``'s seconds);
 - ``oracle``: the plant's Jacobian instead of the model's, in every phase: no model error in the
   descent (the model's values still feed the state units in recall); what the learner reaches
   when its model's Jacobian is exact.
@@ -34,7 +36,7 @@ The rows carry each network's model diagnostics and plant evaluations in ``info`
 tabulates them per variant and the ``evaluations`` figure plots the smoothness ratio against them.
 """
 
-from methods.sequential_network.params import LEARNED_MODEL, PLANAR_BASE, ROBOT_BASE
+from methods.sequential_network.params import DENSE_LEARNED_MODEL, LEARNED_MODEL, PLANAR_BASE, ROBOT_BASE
 from workbench.study import MethodSpec, Study
 
 PLANAR = ("cyclic-square", "four-squares")
@@ -60,6 +62,7 @@ def _specs() -> tuple[MethodSpec, ...]:
     for label, overrides in VARIANTS.items():
         specs.append(MethodSpec("sequential-network", dict(PLANAR_BASE, **overrides), label, PLANAR))
         specs.append(MethodSpec("sequential-network", dict(ROBOT_BASE, **overrides), label, ROBOTS))
+    specs.append(MethodSpec("sequential-network", dict(PLANAR_BASE, **DENSE_LEARNED_MODEL), "both-dense", PLANAR))
     specs.append(MethodSpec("trajopt", {}, "trajopt", PLANAR))
     specs.append(MethodSpec("trajopt", {"starts": 50}, "trajopt", ROBOTS))
     return tuple(specs)

@@ -340,6 +340,11 @@ LEARNED_MODEL: dict[str, object] = dict(
 """The forward model learned on the learner's own experience (values and derivatives), added to a
 base: ``both`` in the ``learner-models`` study (docs/methods.md gives its measurements)."""
 
+DENSE_LEARNED_MODEL: dict[str, object] = dict(LEARNED_MODEL, probes=4, refit_every=1)
+""":data:`LEARNED_MODEL` with twice the probes and a refit after every trial: ``both-dense`` in
+``learner-models``, run on the planar arms only (on the robots it would cost about four times
+``both``'s seconds), where it brings ``cyclic-square`` within 1.2 of the optimum."""
+
 
 PAPER: dict[str, object] = dict(
     plan_units=6,
