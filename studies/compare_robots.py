@@ -27,7 +27,9 @@ LEARNER_VARIANT = MethodSpec(
 )
 """The learner a second time, beside the paper's frozen model at the overrides above: the best
 variant of ``learner-models`` that uses no analytic Jacobian (methods/sequential_network/params.py,
-``ROBOT_BASE`` and ``LEARNED_MODEL``)."""
+``ROBOT_BASE`` and ``LEARNED_MODEL``). Its batch of 10 seeds on ``panda-circle`` (6000 trials with
+probes and refits) took 390 s beside another run, so the study's row time limit is 1800 s (it
+was 600)."""
 
 STUDY = Study(
     name="compare-robots",

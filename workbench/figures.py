@@ -316,8 +316,10 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         none_satisfied += [(x, colour) for x, ok in zip(offset, share) if ok == 0]
     share_ax.set_ylim(0, 1.05)
     share_ax.set_ylabel("share of seeds satisfied\n(higher is better)")
-    # about 2 inches a label, so that a narrow figure (few tasks) wraps its legend rather than cut it
-    columns = min(5, len(labels), int(inches // 2.0))
+    # a column as wide as the longest label (about 0.065 inch a character at size 8, and the patch),
+    # at least 2 inches, so that a narrow figure (few tasks) wraps its legend rather than cut it
+    column = max(2.0, 0.6 + 0.065 * max(len(label) for label in labels))
+    columns = max(1, min(5, len(labels), int(inches // column)))
     share_ax.legend(fontsize=8, ncols=columns, loc="lower left", bbox_to_anchor=(0, 1.02))
     ratio_ax.set_yscale("log")
     ratio_ax.axhline(1.0, color="k", lw=0.8)
