@@ -289,18 +289,20 @@ the paper's rule on ``cyclic-square`` (seeds satisfied, trials to tolerance, smo
 ``trajopt``'s best-known optimum); benchmarks/README.md holds the last measurement."""
 
 
+CHECKED_ADAM_MODEL: dict[str, object] = dict(
+    model_retries=2, model_fit_limit=0.5, model_optimizer="adam", model_rate=0.01, model_batch=50, hidden_units=8
+)
+"""What :data:`PLANAR_BASE` and :data:`ROBOT_BASE` share: the identification checked
+(re-identified while its normalised error exceeds a half, twice at most) and fitted by Adam at
+0.01 on 50 postures a trial, and 8 hidden units."""
+
 PLANAR_BASE: dict[str, object] = dict(
-    model_retries=2,
-    model_fit_limit=0.5,
-    hidden_units=8,
+    CHECKED_ADAM_MODEL,
     optimizer="adam",
     learning_rate=0.03,
     update="pass",
     trials=3000,
     model_hidden_units=32,
-    model_optimizer="adam",
-    model_rate=0.01,
-    model_batch=50,
     refine_trials=1000,
     lambda_floor=0.1,
     multiplier_rate=0.02,
@@ -314,18 +316,13 @@ through the learner's own Jacobian (not the plant's). Chosen on 4 seeds of ``cyc
 ``four-squares`` before the study ran (studies/learner_models.py)."""
 
 ROBOT_BASE: dict[str, object] = dict(
-    model_retries=2,
-    model_fit_limit=0.5,
-    hidden_units=8,
+    CHECKED_ADAM_MODEL,
     optimizer="adam",
     learning_rate=0.01,
     trials=6000,
     patience=1500,
     model_hidden_units=64,
     model_trials=4000,
-    model_batch=50,
-    model_optimizer="adam",
-    model_rate=0.01,
     model_span=0.25,
 )
 """The same for the robot arms (``compare-robots``' second learner row): a 64-unit model
