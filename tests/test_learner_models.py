@@ -48,7 +48,7 @@ def test_the_models_directional_derivative_is_its_jacobian_times_the_direction_a
     x = 0.5 * (2 * torch.rand(2, 5, plant.dof, generator=g, dtype=torch.float64) - 1)
     delta = torch.randn(2, 5, plant.dof, generator=g, dtype=torch.float64)
     by_jacobian = (model.jacobian(x) @ delta[..., None])[..., 0]
-    _, by_autograd = torch.func.jvp(model, (x,), (delta,))
+    _, by_autograd = torch.autograd.functional.jvp(model, (x,), (delta,))
     torch.testing.assert_close(model.jvp(x, delta), by_jacobian, rtol=1e-12, atol=1e-14)
     torch.testing.assert_close(model.jvp(x, delta), by_autograd, rtol=1e-12, atol=1e-14)
 
