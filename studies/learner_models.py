@@ -11,7 +11,7 @@ seeds, beside ``trajopt`` (the reference optimum of the smoothness ratio):
   (derivative matching, "Sobolev" training), no value term;
 - ``both``: the two losses summed;
 - ``both-dense``, on the planar arms only: ``both`` with 4 probes a posture and a refit after
-  every trial (on the robots about four times ``both``'s seconds);
+  every trial (4.8-6 times ``both``'s seconds there; not run on the robots);
 - ``oracle``: the plant's Jacobian instead of the model's, in every phase: no model error in the
   descent (the model's values still feed the state units in recall); what the learner reaches
   when its model's Jacobian is exact.
@@ -21,7 +21,7 @@ methods/sequential_network/params.py), which is not the paper's (the paper's
 preset, 4 model units and the whole joint box, fails on the robots: docs/methods.md). The
 identification is checked in all of them (``model_retries = 2`` at ``model_fit_limit = 0.5``:
 a model whose held-out normalised value error exceeds a half is identified again from a fresh
-stream). Each base was chosen on 2-5 seeds of its tasks before this study was run, never on its
+stream). Each base was chosen on 2-4 seeds of its tasks before this study was run, never on its
 rows:
 
 - planar (``cyclic-square``, ``four-squares``): 8 hidden units, Adam at 0.03 updating after each
@@ -30,7 +30,7 @@ rows:
 - robots (``panda-circle``, ``ur5-square``, ``panda-pick-place``): 8 hidden units, Adam at 0.01
   for up to 6000 trials (patience 1500), a 64-unit model identified by Adam on postures within a
   quarter of each joint's range about its centre (``model_span = 0.25``: over the whole box of
-  the UR5, 4 pi per joint, a small model's normalised error stays at 0.85-0.9).
+  the UR5, 4 pi per joint, a 64-unit model's normalised error stays at 0.85-0.91, 3.4 on some seeds).
 
 The rows carry each network's model diagnostics and plant evaluations in ``info``; summary.md
 tabulates them per variant and the ``evaluations`` figure plots the smoothness ratio against them.
@@ -70,7 +70,8 @@ def _specs() -> tuple[MethodSpec, ...]:
 
 STUDY = Study(
     name="learner-models",
-    description="the learner's forward model ablated: frozen, learned on its experience, derivative-matched, oracle",
+    description="the learner's forward model ablated: frozen, refitted on values, derivatives, both, "
+    "both-dense (planar), the plant's Jacobian (oracle); beside trajopt, 10 seeds",
     tasks=PLANAR + ROBOTS,
     methods=_specs(),
     seeds=10,

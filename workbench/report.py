@@ -243,10 +243,13 @@ def reported_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
 
 REPORTED_TEXT = (
     "What the methods report of themselves (their rows' `info`), medians over the rows that ran: plant "
-    "evaluations, every call of `c(x)` the method made (a learner's identification, trials and probes); its "
-    "learned model's value RMS error (workspace units) and relative Jacobian error `|J' - J|_F / |J|_F` on a "
-    "held-out sample of the joint box and, after learning, at its answer's postures (the task); and in how many "
-    "rows the model failed its check and was identified again."
+    "evaluations, the calls of `c(x)` the method made to learn (a learner's identification, the check that "
+    "decides on re-identifying it, its trials and probes; not the diagnostic samples of the columns after it), "
+    "and plant Jacobians apart; its learned model's normalised value error (RMS error over the outputs' RMS "
+    "spread; 1 predicts the mean) on a check sample of the box it was identified on, its value RMS error "
+    "(workspace units) and relative Jacobian error `|J' - J|_F / |J|_F` on a held-out sample of the whole joint "
+    "box (which a model identified on part of it is not fitted to) and, after learning, at its answer's "
+    "postures (the task); and in how many rows the model failed its check and was identified again."
 )
 
 

@@ -160,8 +160,10 @@ def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.D
 
 REPORTED: dict[str, str] = {
     "plant_evaluations": "plant evaluations",
-    "model_value_rms_box": "model value RMS, joint box",
-    "model_jacobian_error_box": "model Jacobian error, joint box",
+    "plant_jacobians": "plant Jacobians",
+    "model_fit_span": "model normalised error, identification box",
+    "model_value_rms_box": "model value RMS, whole joint box",
+    "model_jacobian_error_box": "model Jacobian error, whole joint box",
     "model_value_rms_task": "model value RMS, task",
     "model_jacobian_error_task": "model Jacobian error, task",
 }

@@ -79,8 +79,9 @@ class SequentialNetworkParams:
     Attributes:
         model_retries: Re-identify a network's model, from a fresh stream derived from its
             seed, while its held-out normalised value error (RMS of ``|c'(x) - c(x)|`` over the
-            RMS spread of ``c(x)`` about its mean, on the sampled box) exceeds
-            ``model_fit_limit``, at most this many times (0: never, the paper).
+            RMS spread of ``c(x)`` about its mean, on a check sample of the identification box,
+            ``model_span``) exceeds ``model_fit_limit``, at most this many times, keeping its best
+            model (0: never, the paper).
         model_fit_limit: The largest normalised value error identification accepts (a fraction;
             a model that predicts the mean scores 1), fixed in advance, never relative to other
             seeds.
@@ -327,7 +328,7 @@ ROBOT_BASE: dict[str, object] = dict(
 )
 """The same for the robot arms (``compare-robots``' second learner row): a 64-unit model
 identified by Adam on postures within a quarter of each joint's range about its centre (over the
-whole box, 4 pi a joint on the UR5, a small model's normalised error stays at 0.85-0.9), 8
+whole box, 4 pi a joint on the UR5, a 64-unit model's normalised error stays at 0.85-0.91), 8
 hidden units, Adam at 0.01 for up to 6000 trials. Chosen on 2-3 seeds of
 the three robot tasks before the study ran."""
 
@@ -339,8 +340,8 @@ base: ``both`` in the ``learner-models`` study (docs/methods.md gives its measur
 
 DENSE_LEARNED_MODEL: dict[str, object] = dict(LEARNED_MODEL, probes=4, refit_every=1)
 """:data:`LEARNED_MODEL` with twice the probes and a refit after every trial: ``both-dense`` in
-``learner-models``, run on the planar arms only (on the robots it would cost about four times
-``both``'s seconds), where it brings ``cyclic-square`` within 1.2 of the optimum."""
+``learner-models``, run on the planar arms only (4.8-6 times ``both``'s seconds there), where it
+brings ``cyclic-square`` within 1.2 of the optimum."""
 
 
 PAPER: dict[str, object] = dict(
