@@ -9,6 +9,12 @@ from pathlib import Path
 import pytest
 from shared import PaperRun, Ran, isolated_plugins, main_in_process
 
+# One OpenMP thread per test process, set before any test imports Torch (nothing above does), as
+# a study's workers hold Torch to one: pytest-xdist runs a process per core, and Torch's own
+# threads beside them spin against each other (a refit test took 30 s instead of 1.3 beside two
+# CPU-bound processes). The learner's tiny operations take no parallel path, so no number changes.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 
 @pytest.fixture(scope="session")
 def run_folder(tmp_path_factory) -> Path:
