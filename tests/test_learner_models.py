@@ -65,7 +65,8 @@ def test_packed_models_are_views_of_one_tensor_with_the_same_outputs():
 def test_the_identification_box_shrinks_about_the_centre_and_span_one_is_the_papers_sample():
     plant = load_task("ur5-square").plant
     lower, upper = articulatory_box(plant, 0.25)
-    np.testing.assert_allclose(lower, -0.25) and np.testing.assert_allclose(upper, 0.25)
+    np.testing.assert_allclose(lower, -0.25)
+    np.testing.assert_allclose(upper, 0.25)
     full = sample_articulatory(plant, torch.Generator().manual_seed(0), 50)
     unit = torch.rand(50, plant.dof, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     torch.testing.assert_close(full, -1 + 2 * unit, rtol=0, atol=0)
