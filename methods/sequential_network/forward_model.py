@@ -18,7 +18,6 @@ Every tensor carries a leading batch dimension ``B``: ``B`` independent models, 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -27,6 +26,7 @@ import numpy as np
 import torch
 
 from methods.sequential_network.functional import logistic_layer
+from methods.sequential_network.network import views
 from methods.sequential_network.optim import Adam
 from workbench.plants import Plant, capabilities
 
@@ -106,15 +106,10 @@ class ForwardModel:
         """The model with its weights as views of one ``(B, total)`` tensor, in
         :data:`MODEL_WEIGHTS` order, and that tensor: ``flat`` if given (its values replace the
         weights, e.g. a leaf that autograd differentiates), else a new copy of the weights."""
+        weights = {name: getattr(self, name) for name in MODEL_WEIGHTS}
         if flat is None:
-            flat = torch.cat([getattr(self, name).flatten(1) for name in MODEL_WEIGHTS], dim=1)
-        parts, start = {}, 0
-        for name in MODEL_WEIGHTS:
-            shape = getattr(self, name).shape
-            size = math.prod(shape[1:])
-            parts[name] = flat[:, start : start + size].view(shape)
-            start += size
-        return replace(self, **parts), flat
+            flat = torch.cat([w.flatten(1) for w in weights.values()], dim=1)
+        return replace(self, **views(flat, weights)), flat
 
     def jacobian(self, x: torch.Tensor) -> torch.Tensor:
         """``dy'/dx`` at ``x`` (B, N, dof): ``(B, N, K, dof)``."""
