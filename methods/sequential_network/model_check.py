@@ -85,19 +85,25 @@ class ModelFit:
 
 def model_fit(model: ForwardModel, plant: Plant, x: torch.Tensor, jacobians: int = JACOBIAN_POSTURES) -> ModelFit:
     """The :class:`ModelFit` of ``model`` at postures ``x`` (B, N, dof), the Jacobian error at
-    the first ``jacobians`` of them."""
+    the first ``jacobians`` of them (0: values only, the Jacobian error NaN, no plant Jacobian
+    taken)."""
     B, N, D = x.shape
     y = plant_fk(plant)(x.reshape(-1, D).numpy()).reshape(B, N, -1)
     with torch.no_grad():
         predicted = model(x).numpy()
-        at = x[:, :jacobians]
-        J_model = model.jacobian(at).numpy()
-    J = np.asarray(plant.jacobian(at.reshape(-1, D).numpy())).reshape(J_model.shape)
     return ModelFit(
         value_rms=np.sqrt(np.mean(np.sum((predicted - y) ** 2, axis=-1), axis=1)),
         spread=np.sqrt(np.mean(np.sum((y - y.mean(1, keepdims=True)) ** 2, axis=-1), axis=1)),
-        jacobian_error=np.sqrt(np.sum((J_model - J) ** 2, axis=(1, 2, 3)) / np.sum(J**2, axis=(1, 2, 3))),
+        jacobian_error=_jacobian_error(model, plant, x[:, :jacobians]) if jacobians else np.full(B, np.nan),
     )
+
+
+def _jacobian_error(model: ForwardModel, plant: Plant, x: torch.Tensor) -> np.ndarray:
+    """``|J' - J|_F / |J|_F`` (B,) over the postures ``x`` (B, N, dof), sums of squares first."""
+    with torch.no_grad():
+        J_model = model.jacobian(x).numpy()
+    J = np.asarray(plant.jacobian(x.reshape(-1, x.shape[-1]).numpy())).reshape(J_model.shape)
+    return np.sqrt(np.sum((J_model - J) ** 2, axis=(1, 2, 3)) / np.sum(J**2, axis=(1, 2, 3)))
 
 
 def held_out(plant: Plant, seeds: list[int], span: float = 1.0, purpose: Stream = Stream.CHECK) -> torch.Tensor:
@@ -118,7 +124,8 @@ class CheckedIdentification:
     Attributes:
         identification: The models: a re-identified network's best attempt by the check.
         attempts: Identifications each network took (B,), 1 when the first passed.
-        fit: The models' fit on the identification box's check sample, the one the rule reads.
+        fit: The models' fit on the identification box's check sample, the one the rule reads
+            (values only: its Jacobian error is NaN).
         check_evaluations: Plant evaluations the checks made (B,): :data:`CHECK_POSTURES` a check
             when the rule can re-identify (``model_retries > 0``), 0 when the check decides
             nothing and is a diagnostic only.
@@ -154,14 +161,14 @@ def identify_checked(
 
     found = fit_models(generators)
     sample = held_out(plant, seeds, params.model_span)
-    fit = model_fit(found.model, plant, sample)
+    fit = model_fit(found.model, plant, sample, jacobians=0)  # the rule reads the values only
     attempts = np.ones(len(seeds), dtype=int)
     for attempt in range(1, params.model_retries + 1):
         rows = np.flatnonzero(fit.normalised > params.model_fit_limit)
         if not len(rows):
             break
         again = fit_models([stream(seeds[b], Stream.REIDENTIFY, attempt) for b in rows])
-        refit = model_fit(again.model, plant, sample[rows])
+        refit = model_fit(again.model, plant, sample[rows], jacobians=0)
         better = refit.normalised < fit.normalised[rows]
         found = _replace_rows(found, rows, again, better)
         fit = _replace_fit(fit, rows[better], _rows_of(refit, better))
