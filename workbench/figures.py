@@ -385,13 +385,14 @@ def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
         ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value / 1000:g}k"))
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_title(task, fontsize=9)
-        ax.set_xlabel("plant evaluations per row")
+        ax.set_xlabel("plant evaluations per row (as reported)")
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("smoothness ÷ best known (log; lower is better)")
     handles = {label: handle for ax in axes for handle, label in zip(*ax.get_legend_handles_labels())}
     figure.legend(handles.values(), handles.keys(), fontsize=8, loc="outside right upper")
     figure.suptitle(
-        "Each row that reports its plant evaluations. Hollow marks at the top: not satisfied (no ratio). "
+        "Each row whose method reports its plant evaluations in info (counted by the method, not the workbench). "
+        "Hollow marks at the top: not satisfied (no ratio). "
         "Ratio 1: the smoothest satisfying trajectory known.",
         fontsize=9,
     )
