@@ -8,6 +8,7 @@ the optimum of the same task where the study has one.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 
 import numpy as np
@@ -16,6 +17,7 @@ from workbench.history import HistoryRecord
 from workbench.method import Method, Solution
 from workbench.metrics import Metrics, evaluate, evaluate_history
 from workbench.registry import make
+from workbench.reproduction import ROLES, Variant
 from workbench.runner import Result, run
 from workbench.task import Task
 
@@ -170,3 +172,31 @@ def setting_params(reading: dict, ablations: dict[str, dict] | None = None) -> d
         other = make("sequential-network", **overrides).param_dict()
         params[f"ablation {name}"] = {k: v for k, v in other.items() if v != full[k]}
     return params
+
+
+Measured = tuple[Mapping[str, float], float, str]
+"""What a study's key measurement gives under one learning rule: the numbers its rule reads
+(on the seeds that learned), the share of seeds that learned, and the key figure in words."""
+
+
+def sensitivity(
+    measure: Callable[[dict, list[int]], Measured], at_protocol: Measured, seeds: list[int], **structural
+) -> list[Variant]:
+    """A finding's sensitivity table (:class:`~workbench.reproduction.Variant` rows): the
+    protocol's own measurement ``at_protocol`` on all ``seeds``, and ``measure(overrides, seeds)``
+    under each of :func:`studies._protocol.sensitivity_settings` on the first
+    :data:`~studies._protocol.SENSITIVITY_SEEDS` of them, ``structural`` being the study's
+    settings of the simulation (what :func:`studies._protocol.protocol` takes)."""
+    from studies._protocol import SENSITIVITY_SEEDS, protocol_label, sensitivity_settings
+
+    few = seeds[:SENSITIVITY_SEEDS]
+    measured = {
+        role: (setting, few, measure(params, few))
+        for role, (setting, params) in sensitivity_settings(**structural).items()
+    }
+    measured["alpha"] = (protocol_label(), seeds, at_protocol)
+    return [
+        Variant(role, setting, len(used), learned, figure, numbers)
+        for role in ROLES
+        for setting, used, (numbers, learned, figure) in [measured[role]]
+    ]

@@ -43,7 +43,7 @@ from workbench.provenance import describe, environment
 
 FINDING = "finding.json"
 FIGURE_DATA = "figure_data.npz"
-FORMAT = 4
+FORMAT = 5
 """The layout of ``finding.json``: a record of another layout is run again, not skipped."""
 
 
@@ -100,8 +100,90 @@ class Measure:
         return f"{_number(median)} [{_number(q1)}, {_number(q3)}]{counted}"
 
 
-VERDICTS = ("supported", "partly supported", "not supported", "not testable as stated")
-"""What a reading of a claim can conclude from a study's numbers."""
+NOT_TESTABLE = "not testable under this protocol"
+VERDICTS = ("supported", "partly supported", "not supported", "not testable as stated", NOT_TESTABLE)
+"""What a reading of a claim can conclude from a study's numbers; :data:`NOT_TESTABLE` is given
+by the workbench, not by a rule, where fewer than :data:`LEARNED_QUORUM` of the seeds learned
+what the claim presupposes."""
+
+LEARNED_QUORUM = 0.5
+"""The share of seeds that must have learned what a claim presupposes for the claim to be judged."""
+
+CLAIM_KINDS = {
+    "existential": "an existential claim (the network can do it): supported if at least one seed that learned does it",
+    "typical": "a claim of typical behaviour: judged by the median over the seeds that learned",
+}
+"""The one statistic per kind of claim, which every paper study's rule uses for its kind."""
+
+
+@dataclass(frozen=True)
+class Learned:
+    """Whether each seed's network learned what the claim presupposes, before the claim is judged.
+
+    Attributes:
+        what: What learning means here, e.g. ``"the sequence performed in recall within tolerance"``.
+        flags: Per seed, whether it learned.
+        cap: The trial cap the networks ran to, in words (e.g. ``"1500 trials"``).
+        at_twice_cap: The share that learned with twice the cap (None where not run): the cap
+            does not decide the verdict if it is close to :attr:`share`.
+    """
+
+    what: str
+    flags: tuple[bool, ...]
+    cap: str
+    at_twice_cap: float | None = None
+
+    @classmethod
+    def of(cls, what: str, flags, cap: str, at_twice_cap: float | None = None) -> Learned:
+        return cls(what, tuple(bool(f) for f in flags), cap, None if at_twice_cap is None else float(at_twice_cap))
+
+    @property
+    def share(self) -> float:
+        return sum(self.flags) / len(self.flags) if self.flags else 0.0
+
+    @property
+    def testable(self) -> bool:
+        return self.share >= LEARNED_QUORUM
+
+    def record(self) -> dict:
+        return {
+            "what": self.what,
+            "learned": int(sum(self.flags)),
+            "of": len(self.flags),
+            "share": self.share,
+            "cap": self.cap,
+            "at_twice_cap": self.at_twice_cap,
+        }
+
+
+ROLES = ("alpha / 3", "alpha", "3 alpha", "off-paper")
+"""The rows of a sensitivity table: the protocol's rate divided and multiplied by 3, the protocol,
+and the off-paper variant (momentum 0.9)."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One row of a finding's sensitivity table: the study's key figure under one learning rule.
+
+    Attributes:
+        role: One of :data:`ROLES`.
+        setting: The rule in words, e.g. ``"alpha / 3 = 1"``.
+        seeds: How many seeds it ran.
+        learned: The share of them that learned what the claim presupposes.
+        figure: The key figure, in words with its unit.
+        numbers: What the study's rule reads, measured under this setting (on its learned seeds).
+    """
+
+    role: str
+    setting: str
+    seeds: int
+    learned: float
+    figure: str
+    numbers: Mapping[str, float]
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise ValueError(f"a variant's role is one of {ROLES}, got {self.role!r}")
 
 
 @dataclass(frozen=True)
@@ -150,6 +232,11 @@ class Finding:
             settings and what it measured; written as ``ablations.csv`` and tabled in the summary.
         params: The parameter sets the study ran with, by name (e.g. the learner's full
             parameters, ``{"learner": {...}}``).
+        learned: Whether the seeds learned what the claim presupposes; below
+            :data:`LEARNED_QUORUM` the claim is :data:`NOT_TESTABLE`.
+        variants: The sensitivity table: the key figure at ``alpha / 3``, ``alpha``, ``3 alpha``
+            and off-paper, each judged by the study's reading.
+        protocol: The learning rule's calibration (``alpha``, its rule in words, the rates tried).
     """
 
     measures: list[Measure]
@@ -160,6 +247,9 @@ class Finding:
     numbers: dict[str, float] = field(default_factory=dict)
     ablations: pd.DataFrame | None = None
     params: dict[str, Any] = field(default_factory=dict)
+    learned: Learned | None = None
+    variants: list[Variant] = field(default_factory=list)
+    protocol: dict[str, Any] = field(default_factory=dict)
 
 
 Reproduce = Callable[[list[int], bool], Finding]
@@ -192,6 +282,7 @@ class PaperStudy:
         seeds: Seeds ``0 .. seeds - 1`` by default.
         ablations: The variants the study runs beside the paper's setting, one phrase each.
         rule: How it judges the claim (:class:`Rule`), stated before it measures.
+        kind: ``existential`` or ``typical`` (:data:`CLAIM_KINDS`): the statistic its rule uses.
     """
 
     name: str
@@ -204,18 +295,37 @@ class PaperStudy:
     rule: Rule
     seeds: int = 10
     ablations: tuple[str, ...] = ()
+    kind: str = "typical"
+
+    def __post_init__(self) -> None:
+        if self.kind not in CLAIM_KINDS:
+            raise ValueError(f"a paper study's kind is one of {tuple(CLAIM_KINDS)}, got {self.kind!r}")
 
     def judge(self, finding: Finding) -> dict[str, Any]:
         """The record's verdict fields: ``verdict_level`` under the study's reading, the
-        ``rule`` in words and the ``sensitivity`` (the verdicts under the stricter and looser
-        readings)."""
+        ``rule`` in words, the ``sensitivity`` (the verdicts under the stricter and looser
+        readings), and the sensitivity table's verdicts; every verdict is :data:`NOT_TESTABLE`
+        where fewer than :data:`LEARNED_QUORUM` of its seeds learned."""
+        testable = finding.learned is None or finding.learned.testable
+        verdict = self.rule.reading.judge if testable else _not_testable
         return {
-            "verdict_level": self.rule.reading.judge(finding.numbers),
+            "verdict_level": verdict(finding.numbers),
             "rule": self.rule.texts(),
             "sensitivity": {
-                "stricter": self.rule.stricter.judge(finding.numbers),
-                "looser": self.rule.looser.judge(finding.numbers),
+                "stricter": (self.rule.stricter.judge if testable else _not_testable)(finding.numbers),
+                "looser": (self.rule.looser.judge if testable else _not_testable)(finding.numbers),
             },
+            "variants": [
+                {
+                    "role": v.role,
+                    "setting": v.setting,
+                    "seeds": v.seeds,
+                    "learned": v.learned,
+                    "figure": v.figure,
+                    "verdict": self.rule.reading.judge(v.numbers) if v.learned >= LEARNED_QUORUM else NOT_TESTABLE,
+                }
+                for v in finding.variants
+            ],
         }
 
     @property
@@ -230,6 +340,23 @@ class PaperSuite:
     name: str
     description: str
     studies: tuple[str, ...]
+
+
+def _not_testable(numbers: Mapping[str, float]) -> str:
+    return NOT_TESTABLE
+
+
+def alpha_dependence(record: dict) -> str:
+    """The sentence a verdict opens with where its sensitivity table's verdicts at ``alpha / 3``,
+    ``alpha`` and ``3 alpha`` differ, ``""`` where they agree (or the table has no such rows)."""
+    rows = {v["role"]: v for v in record.get("variants", [])}
+    if not all(role in rows for role in ROLES[:3]):
+        return ""
+    verdicts = [rows[role]["verdict"] for role in ROLES[:3]]
+    if len(set(verdicts)) == 1:
+        return ""
+    said = ", ".join(f"{rows[role]['verdict']} at {rows[role]['setting']}" for role in ROLES[:3])
+    return f"The verdict depends on the learning rate: {said}."
 
 
 def _number(value: float) -> str:
@@ -269,9 +396,15 @@ def _section(record: dict, links: str = "") -> list[str]:
             optimum = "" if m["optimum"] is None else _number(m["optimum"])
             lines.append(f"| {_cell(m['name'])} | {_cell(m['text'])} | {paper} | {optimum} |")
         lines.append("")
+    protocol = record.get("protocol") or {}
+    if protocol:
+        lines += [f"**Learning rule:** alpha = {protocol['alpha']:g}: {protocol['rule']}.", ""]
+    learned = record.get("learned")
+    if learned:
+        lines += [f"**Learned, before the claim is judged:** {_learned_text(learned)}", ""]
     rule = record.get("rule") or {}
     if rule:
-        lines += [f"**Reading (stated before the run):** {rule['reading']}", ""]
+        lines += [f"**Reading (stated before the run; {record['statistic']}):** {rule['reading']}", ""]
     lines.append(f"**Verdict:** {verdict_word(record)}. {record['verdict']}")
     if record.get("sensitivity"):
         sensitivity = record["sensitivity"]
@@ -279,6 +412,19 @@ def _section(record: dict, links: str = "") -> list[str]:
             "",
             f"**Sensitivity:** under a stricter reading ({rule['stricter']}): "
             f"{sensitivity['stricter']}; under a looser reading ({rule['looser']}): {sensitivity['looser']}.",
+        ]
+    if record.get("variants"):
+        lines += [
+            "",
+            "**Sensitivity to the learning rule** (the key figure and the reading's verdict; the rows other than "
+            "the protocol's on their own seeds):",
+            "",
+            "| setting | seeds | learned | key figure | verdict |",
+            "|---|---:|---:|---|---|",
+            *(
+                f"| {_cell(v['setting'])} | {v['seeds']} | {v['learned']:.0%} | {_cell(v['figure'])} | {v['verdict']} |"
+                for v in record["variants"]
+            ),
         ]
     if record.get("ablations"):
         lines += ["", "**Beside the paper's setting:** " + "; ".join(record["ablations"]) + "."]
@@ -293,6 +439,17 @@ def _section(record: dict, links: str = "") -> list[str]:
     if record.get("figures"):
         lines += ["", "Figures: " + ", ".join(f"[{name}]({links}figures/{name})" for name in record["figures"])]
     return lines
+
+
+def _learned_text(learned: dict) -> str:
+    """A record's ``learned`` in words: how many seeds, what, the cap, and whether it is judged."""
+    twice = "" if learned["at_twice_cap"] is None else f"; with twice the cap, {learned['at_twice_cap']:.0%}"
+    judged = (
+        "the claim is judged on them"
+        if learned["share"] >= LEARNED_QUORUM
+        else f"fewer than {LEARNED_QUORUM:.0%}: the claim is not testable under this protocol"
+    )
+    return f"{learned['learned']} of {learned['of']} seeds ({learned['what']}; cap {learned['cap']}{twice}): {judged}."
 
 
 def _markdown_table(rows: list[dict]) -> list[str]:
@@ -420,27 +577,27 @@ def run_paper_study(
     table = [] if finding.ablations is None else json.loads(finding.ablations.to_json(orient="records"))
     if finding.ablations is not None:
         _write(folder / "ablations.csv", finding.ablations.to_csv(index=False))
-    record = (
-        _study_record(study)
-        | study.judge(finding)
-        | {
-            "environment": environment(),
-            "seeds": count,
-            "quick": quick,
-            "seconds": round(seconds, 2),
-            "status": "done",
-            "verdict": finding.verdict,
-            "headline": finding.headline,
-            "numbers": finding.numbers,
-            "ablation_table": table,
-            "params": finding.params,
-            "measures": [
-                {"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum, "paper": m.paper}
-                for m in finding.measures
-            ],
-            "figures": [p.name for p in figures],
-        }
-    )
+    record = _study_record(study) | study.judge(finding)
+    opening = alpha_dependence(record)
+    record = record | {
+        "environment": environment(),
+        "seeds": count,
+        "quick": quick,
+        "seconds": round(seconds, 2),
+        "status": "done",
+        "verdict": f"{opening} {finding.verdict}" if opening else finding.verdict,
+        "protocol": finding.protocol,
+        "learned": None if finding.learned is None else finding.learned.record(),
+        "headline": finding.headline,
+        "numbers": finding.numbers,
+        "ablation_table": table,
+        "params": finding.params,
+        "measures": [
+            {"name": m.name, "text": m.text(), "median": m.quartiles()[0], "optimum": m.optimum, "paper": m.paper}
+            for m in finding.measures
+        ],
+        "figures": [p.name for p in figures],
+    }
     _write(done, json.dumps(record, indent=1))
     write_paper_summaries(folder)
     return record
@@ -472,6 +629,8 @@ def _study_record(study: PaperStudy) -> dict:
         "short_claim": study.short_claim,
         "measured": study.measured,
         "ablations": list(study.ablations),
+        "kind": study.kind,
+        "statistic": CLAIM_KINDS[study.kind],
     }
 
 
@@ -580,6 +739,22 @@ def _sensitivity(record: dict) -> str:
     return f"{sensitivity['stricter']} / {sensitivity['looser']}" if sensitivity else "–"
 
 
+def _alpha(record: dict) -> str:
+    protocol = record.get("protocol") or {}
+    return f"{protocol['alpha']:g}" if protocol else "–"
+
+
+def _learned_share(record: dict) -> str:
+    learned = record.get("learned")
+    return f"{learned['learned']}/{learned['of']}" if learned else "–"
+
+
+def _rates(record: dict) -> str:
+    """``verdict / verdict``: the reading's verdicts at ``alpha / 3`` and ``3 alpha`` (``–`` if none)."""
+    rows = {v["role"]: v["verdict"] for v in record.get("variants", [])}
+    return f"{rows['alpha / 3']} / {rows['3 alpha']}" if "alpha / 3" in rows and "3 alpha" in rows else "–"
+
+
 def _one_machine(records: list[dict]) -> str:
     """The provenance sentence of ``records`` said once, where they ran on one machine with the
     same packages and commit (their dates spanning first to last); ``""`` where they did not."""
@@ -597,18 +772,23 @@ def suite_markdown(records: list[dict]) -> str:
     lines = [
         "# The paper's simulations: claims and measurements",
         "",
-        "One line per simulation: the paper's claim in short, what we measured, the verdict under the "
-        "study's reading of the claim (a rule written before the run) and under a stricter and a looser "
-        "reading. Below, per simulation, the claim quoted in full, the measures (the median over seeds "
-        "with the inter-quartile range in brackets), the rules, the ablations and the parameters.",
+        "One line per simulation: the paper's claim in short, the learning rate every study uses (one rule, "
+        "calibrated before any claim is measured), how many seeds learned what the claim presupposes (below "
+        "half, the claim is not testable under this protocol), what we measured, the verdict under the "
+        "study's reading of the claim (a rule written before the run), under a stricter and a looser "
+        "reading, and under the protocol at a third and three times its learning rate. Below, per "
+        "simulation, the claim quoted in full, the measures (the median over seeds with the inter-quartile "
+        "range in brackets), the rules, the sensitivity table, the ablations and the parameters.",
         "",
-        "| study | figure | claim | measured | verdict | stricter / looser reading |",
-        "|---|---|---|---|---|---|",
+        "| study | figure | claim | alpha | learned | measured | verdict | stricter / looser reading | "
+        "at alpha / 3, 3 alpha |",
+        "|---|---|---|---:|---:|---|---|---|---|",
     ]
     for r in records:
         lines.append(
             f"| [{r['study']}]({r['study']}/summary.md) | {r['figure']} | {_cell(r['short_claim'])} | "
-            f"{_cell(r['headline'])} | **{verdict_word(r)}** | {_sensitivity(r)} |"
+            f"{_alpha(r)} | {_learned_share(r)} | {_cell(r['headline'])} | **{verdict_word(r)}** | "
+            f"{_sensitivity(r)} | {_rates(r)} |"
         )
     machine = _one_machine(records)
     if machine:

@@ -295,6 +295,8 @@ def train(
                 grads.copy_(step)
             else:
                 grads.add_(step)
+            if j == m - 1 and params.pass_gradient == "mean":
+                grads.div_(m)
         state.errors[:, j] = now.errors.max(1)
         records.trial(t + 1, j, run.x.numpy(), state.active)
         state.trials[state.active] = t + 1

@@ -116,7 +116,12 @@ class SequentialNetworkParams:
         trials: Most learning trials before refinement; a trial runs one sequence, sequences
             interspersed in turn (trial ``t`` runs sequence ``t mod m``).
         update: ``trial``: the weights change after every trial; ``pass``: after a pass
-            through all ``m`` sequences, with the gradients of its trials summed (eq. 3).
+            through all ``m`` sequences, with the gradients of its trials combined by
+            ``pass_gradient``.
+        pass_gradient: How a pass combines its ``m`` trials' gradients: ``mean`` (``1/m`` times
+            eq. 3's sum), so that ``alpha`` means the same step for one sequence and four, or
+            ``sum`` (eq. 3 as written, whose step grows with ``m``). The two differ only by
+            ``alpha``'s scale, which the paper does not state.
         optimizer: ``momentum`` (gradient descent with momentum; with ``momentum = 0`` the
             paper's steepest descent, eq. 4) or ``adam``.
         learning_rate: ``alpha`` of eq. (3), or Adam's step size.
@@ -199,6 +204,7 @@ class SequentialNetworkParams:
 
     trials: int = 1500
     update: Literal["trial", "pass"] = "trial"
+    pass_gradient: Literal["mean", "sum"] = "mean"
     optimizer: Literal["momentum", "adam"] = "momentum"
     learning_rate: float = 1.0
     momentum: float = 0.9
@@ -244,6 +250,7 @@ class SequentialNetworkParams:
             raise ValueError(f"model_refit={self.model_refit!r} needs probes >= 1 (the differences it fits)")
         _within("model_span", self.model_span, 0.0, 1.0, closed_high=True)
         _choice("update", self.update, ("trial", "pass"))
+        _choice("pass_gradient", self.pass_gradient, ("mean", "sum"))
         _choice("optimizer", self.optimizer, ("momentum", "adam"))
         _choice("recall_feedback", self.recall_feedback, ("target", "sensed"))
         _choice("start_state", self.start_state, ("unit", "periodic"))
@@ -352,6 +359,7 @@ PAPER: dict[str, object] = dict(
     optimizer="momentum",
     momentum=0.0,
     update="pass",
+    pass_gradient="mean",
     model_trials=2000,
     model_batch=1,
     model_momentum=0.0,
@@ -383,6 +391,8 @@ SOURCES: dict[str, str] = {
     "trials to tolerance fall to the paper's order (77)",
     "update": "ours (default trial): the paper updates after 'an entire pass through the set of sequences' "
     "(PAPER: pass); for one sequence the two are the same",
+    "pass_gradient": "ours (mean): eq. 3 sums a pass's gradients; the mean is the same rule with alpha / m, "
+    "so that one alpha serves tasks of one and of four sequences (issue 28); alpha is unstated either way",
     "model_trials": "paper: 'After approximately 2000 trials for each network'",
     "model_batch": "ours (default 10): the paper's trial is one posture (PAPER: 1); 10 gives a model good "
     "enough for the defaults' feedback gain",
