@@ -124,11 +124,13 @@ def error_curve(task: Task, solution: Solution) -> np.ndarray:
     return evaluate_history(task, trial_records(solution)).error
 
 
-def trials_to_tolerance(task: Task, solution: Solution) -> float:
-    """The first learning trial whose error (:func:`error_curve`) is within the task's tolerance,
-    NaN if none is: the paper's measure ("by trial 77 the system has found a solution", Fig. 9),
-    on the teacher-forced trials, where the row's ``iterations_to_tol`` counts the recalls."""
-    reached = np.flatnonzero(error_curve(task, solution) <= task.tolerance)
+def trials_to_tolerance(task: Task, solution: Solution, tolerance: float | None = None) -> float:
+    """The first learning trial whose error (:func:`error_curve`) is within ``tolerance``
+    (workspace units; the task's by default), NaN if none is: the paper's measure ("by trial 77
+    the system has found a solution", Fig. 9), on the teacher-forced trials, where the row's
+    ``iterations_to_tol`` counts the recalls."""
+    tolerance = task.tolerance if tolerance is None else tolerance
+    reached = np.flatnonzero(error_curve(task, solution) <= tolerance)
     return float(trial_records(solution)[reached[0]].iteration) if reached.size else float("nan")
 
 

@@ -112,6 +112,7 @@ LEARNED_QUORUM = 0.5
 CLAIM_KINDS = {
     "existential": "an existential claim (the network can do it): supported if at least one seed that learned does it",
     "typical": "a claim of typical behaviour: judged by the median over the seeds that learned",
+    "optimum": "a claim about the task's optimum: judged by trajopt's best-known solution, the networks beside it",
 }
 """The one statistic per kind of claim, which every paper study's rule uses for its kind."""
 
@@ -282,7 +283,8 @@ class PaperStudy:
         seeds: Seeds ``0 .. seeds - 1`` by default.
         ablations: The variants the study runs beside the paper's setting, one phrase each.
         rule: How it judges the claim (:class:`Rule`), stated before it measures.
-        kind: ``existential`` or ``typical`` (:data:`CLAIM_KINDS`): the statistic its rule uses.
+        kind: ``existential``, ``typical`` or ``optimum`` (:data:`CLAIM_KINDS`): the statistic
+            its rule uses.
     """
 
     name: str
