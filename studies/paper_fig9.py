@@ -1,12 +1,16 @@
 """``paper-fig9``: learning the cyclic sequence of Figure 8, postures during learning as Figure 9.
 
-Manipulator I learns ``cyclic-square`` (four buttons, counterclockwise) with the paper's rule:
-:data:`~methods.sequential_network.params.PAPER` (steepest descent, eq. 4), with our learning
-rate ``alpha = 1`` (the paper gives none). Measured per seed: the learning trial at which every
-step's error first lies within the task's tolerance (the paper: trial 77), whether the recall
-(the network running freely on its plan) satisfies the task, and the smoothness of the recalled
-trajectory beside ``trajopt``'s optimum. Beside it (the ablations): steepest descent at
-``alpha = 3`` and ``10``, and the learner's defaults (momentum 0.9, ours).
+Manipulator I learns ``cyclic-square`` (four buttons, counterclockwise) under the reproduction's
+protocol (:func:`studies._protocol.protocol`: the paper's steepest descent at the learning rate
+calibrated on ``line-a`` before any claim; the paper gives none). A network has *learned* when a
+learning trial's every step lies within the task's tolerance (0.01, ours: the paper states none)
+within :data:`CAP` trials. Measured per seed: that trial (the paper: trial 77, one run judged by
+eye), the trials to the looser tolerances of :data:`TOLERANCES` (the curve of trials against
+tolerance), whether the recall (the network running freely on its plan) satisfies the task, and
+the smoothness of the recalled trajectory beside ``trajopt``'s optimum. The claim is one of
+typical behaviour (:data:`~workbench.reproduction.CLAIM_KINDS`): judged by the median over the
+seeds that learned. Beside it, the sensitivity table (``alpha / 3``, ``3 alpha`` and momentum 0.9,
+off-paper) on the first five seeds.
 """
 
 from __future__ import annotations
@@ -17,90 +21,89 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
 from studies._paper import (
+    QUICK_TRIALS,
     curves_data,
     data_curves,
     draw_error_bands,
     error_curve,
     learn,
-    learner,
     metric_columns,
     optimum,
+    sensitivity,
     setting_params,
     shown_seed,
     trial_postures,
     trials_to_tolerance,
 )
+from studies._protocol import calibrate, protocol, sensitivity_settings
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_TRIAL = 77
-SATISFIED = 0.8
-"""The share of seeds whose recall must satisfy the task."""
-
-SETTINGS: dict[str, dict] = {
-    "paper's rule, alpha 1": dict(PAPER),
-    "paper's rule, alpha 3": dict(PAPER, learning_rate=3.0),
-    "paper's rule, alpha 10": dict(PAPER, learning_rate=10.0),
-    "defaults (momentum 0.9)": {},
-}
-"""The settings run, by name: the first is the reading's (the paper's rule with our alpha = 1),
-the others its ablations (alpha is not the paper's; momentum is not the paper's)."""
-READING = next(iter(SETTINGS))
+CAP = 1500
+"""Most learning trials (the learner's default; ours, the paper gives no cap), no stop on a stall."""
+TOLERANCES = (0.01, 0.02, 0.05)
+"""Tolerances (workspace units) of the curve of trials against tolerance: the task's (the
+reading's), twice and five times it."""
+SETTING = {"trials": CAP, "patience": CAP}
+"""The study's settings of the simulation, beside the protocol's learning rule."""
 
 
-def _by_77(numbers, median: float, q3: float, share: float = SATISFIED) -> bool:
-    """Whether a setting solves the sequence by trial 77: median trials to tolerance within
-    ``median`` x 77, 75th percentile within ``q3`` x 77, and at least ``share`` of the seeds
-    satisfied in recall."""
-    return (
-        numbers["median trials"] <= median * PAPER_TRIAL
-        and numbers["q3 trials"] <= q3 * PAPER_TRIAL
-        and numbers["share satisfied"] >= share
-    )
-
-
-def _reading(numbers) -> str:
-    if _by_77(numbers, 1.0, 1.5):
+def _judge(numbers, median: float, tolerance: float = TOLERANCES[0]) -> str:
+    """``supported`` if the median over the learned seeds of the trials to ``tolerance`` is at most
+    ``median`` x 77, ``partly supported`` if at most twice that, ``not supported`` otherwise."""
+    trials = numbers[f"median trials to {tolerance:g}"]
+    if trials <= median * PAPER_TRIAL:
         return "supported"
-    return "partly supported" if _by_77(numbers, 2.0, np.inf) else "not supported"
+    return "partly supported" if trials <= 2 * median * PAPER_TRIAL else "not supported"
 
 
 def _stricter(numbers) -> str:
-    return (
-        "supported"
-        if _by_77(numbers, 1.0, 1.0, share=1.0) and numbers["max trials"] <= 1.5 * PAPER_TRIAL
-        else "not supported"
-    )
-
-
-def _looser(numbers) -> str:
-    """The reading's verdict on the best of the settings run (any unstated alpha, or momentum)."""
-    verdicts = [
-        _reading({k[len(f"{name}: ") :]: v for k, v in numbers.items() if k.startswith(f"{name}: ")})
-        for name in SETTINGS
-    ]
-    return min(verdicts, key=("supported", "partly supported", "not supported").index)
+    return "supported" if numbers["max trials to 0.01"] <= 1.5 * PAPER_TRIAL else _judge(numbers, 1.0)
 
 
 RULE = Rule(
     reading=Reading(
-        "under the paper's rule (steepest descent) at alpha = 1: supported if the median trials to tolerance "
-        f"over seeds is <= 77 and the 75th percentile <= 1.5 x 77 = 115.5, with >= {SATISFIED:.0%} of seeds "
-        "satisfied in recall; partly supported if the median is <= 2 x 77 = 154 with as many satisfied; "
-        "otherwise not supported",
-        _reading,
+        f"on the seeds that learned (every step within the tolerance 0.01 on a learning trial, within the cap, {CAP} "
+        "trials at full size): supported if the median trials to that tolerance is <= 77, partly supported if "
+        "<= 2 x 77 = 154, otherwise not supported",
+        lambda n: _judge(n, 1.0),
     ),
-    stricter=Reading("every seed satisfied, median <= 77 and every seed's trials to tolerance <= 115.5", _stricter),
+    stricter=Reading(
+        "supported only if every learned seed reaches the tolerance 0.01 by 1.5 x 77 = 115.5 trials; otherwise "
+        "the reading's verdict",
+        _stricter,
+    ),
     looser=Reading(
-        "the reading applied to the best of the settings run (steepest descent at alpha = 1, 3 or 10, "
-        "or the defaults' momentum 0.9): the paper's alpha is not stated",
-        _looser,
+        "the reading at the tolerance 0.05 (the paper judges 'a solution' by eye, with no tolerance)",
+        lambda n: _judge(n, 1.0, 0.05),
     ),
 )
+
+
+def _median(values: np.ndarray) -> float:
+    """The median of the finite ``values``, NaN if none is."""
+    finite = values[np.isfinite(values)]
+    return float(np.median(finite)) if finite.size else float("nan")
+
+
+def _measured(task, solutions) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """What the rule reads of one setting's solutions, on the seeds that learned (NaN where none
+    did): the median trials to each of :data:`TOLERANCES` and the largest to the task's; and per
+    seed whether it learned and its trials to each tolerance (seeds x tolerances)."""
+    trials = np.array([[trials_to_tolerance(task, s, tol) for tol in TOLERANCES] for s in solutions], dtype=float)
+    learned = np.isfinite(trials[:, 0])
+    numbers = {f"median trials to {tol:g}": _median(trials[learned, k]) for k, tol in enumerate(TOLERANCES)}
+    numbers["max trials to 0.01"] = float(trials[learned, 0].max()) if learned.any() else float("nan")
+    return numbers, learned, trials
+
+
+def _figure_text(numbers: dict[str, float]) -> str:
+    median = numbers["median trials to 0.01"]
+    return f"median {median:.0f} trials to 0.01" if np.isfinite(median) else "no seed reaches 0.01"
 
 
 def panel_trials(solved_at: int) -> list[int]:
@@ -108,95 +111,94 @@ def panel_trials(solved_at: int) -> list[int]:
     return sorted({1, max(1, solved_at // 4), max(1, solved_at // 2), solved_at})
 
 
-def _run(task, seeds: list[int], quick: bool, overrides: dict) -> tuple[list, np.ndarray, pd.DataFrame]:
-    """Learn ``task`` with ``overrides``, one network per seed: the solutions, the trials to
-    tolerance and the per-seed table."""
-    _, solutions, metrics = learn(task, seeds, quick, **overrides)
-    trials = np.array([trials_to_tolerance(task, s) for s in solutions], dtype=float)
-    rows = pd.DataFrame(
-        {
-            "seed": seeds,
-            "trials_to_tolerance": trials,
-            **metric_columns(metrics),
-            "trials": [s.info["trials"] for s in solutions],
-        }
-    )
-    return solutions, trials, rows
-
-
-def _never(value: float, trials: np.ndarray) -> float:
-    """``value``, a percentile of ``trials``, or inf where it lies beyond every finite one."""
-    finite = trials[np.isfinite(trials)]
-    return float(value) if finite.size and value <= finite.max() else np.inf
-
-
-def _numbers(rows: pd.DataFrame) -> dict[str, float]:
-    """What the rule reads of one setting: the median, 75th percentile and largest trials to
-    tolerance over seeds (a seed that never reaches tolerance counts as infinitely many) and
-    the share satisfied in recall."""
-    trials = rows.trials_to_tolerance.fillna(np.inf).to_numpy()
-    never = np.finfo(float).max  # np.percentile would subtract inf from inf
-    median, q3 = np.percentile(np.minimum(trials, never), [50, 75])
-    return {
-        "median trials": _never(median, trials),
-        "q3 trials": _never(q3, trials),
-        "max trials": float(trials.max()),
-        "share satisfied": float(rows.satisfied.mean()),
-    }
-
-
-def _trials_text(median: float) -> str:
-    """A median trial count in words: ``never`` where most seeds do not reach tolerance."""
-    return f"{median:.0f}" if np.isfinite(median) else "never (most seeds do not reach tolerance)"
+def _setting(quick: bool) -> dict:
+    """The study's settings of the simulation (beside the protocol's rule): the cap, no stop on a stall."""
+    cap = QUICK_TRIALS if quick else CAP
+    return {"trials": cap, "patience": cap}
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
+    setting = _setting(quick)
     best = optimum(task, quick)
-    runs = {name: _run(task, seeds, quick, overrides) for name, overrides in SETTINGS.items()}
-    solutions, trials, rows = runs[READING]
-    numbers = _numbers(rows) | {
-        f"{name}: {key}": value for name, (_, _, r) in runs.items() for key, value in _numbers(r).items()
-    }
-    ablations = pd.DataFrame(
-        [
-            {
-                "setting": name,
-                "alpha": learner(quick, **SETTINGS[name]).params.learning_rate,
-                "momentum": learner(quick, **SETTINGS[name]).params.momentum,
-                "median_trials_to_tolerance": numbers[f"{name}: median trials"],
-                "q3_trials_to_tolerance": numbers[f"{name}: q3 trials"],
-                "seeds_reaching_tolerance": int(np.isfinite(t).sum()),
-                "share_satisfied": float(r.satisfied.mean()),
-                "median_smoothness": float(r.smoothness.median()),
-                "verdict_of_the_reading": _reading(_numbers(r)),
-            }
-            for name, (_, t, r) in runs.items()
-        ]
+    _, solutions, metrics = learn(task, seeds, quick, **protocol(**setting))
+    numbers, learned, trials = _measured(task, solutions)
+
+    curves = {}  # the error curves of each variant, by its (learning rate, momentum)
+
+    def measure(overrides: dict, few: list[int]):
+        solved = learn(task, few, quick, **overrides)[1]
+        curves[overrides["learning_rate"], overrides["momentum"]] = [error_curve(task, s) for s in solved]
+        numbers, learned, _ = _measured(task, solved)
+        return numbers, float(learned.mean()), _figure_text(numbers)
+
+    variants = sensitivity(measure, (numbers, float(learned.mean()), _figure_text(numbers)), seeds, **setting)
+    rows = pd.DataFrame(
+        {
+            "seed": seeds,
+            "learned": learned,
+            **{f"trials_to_{tol:g}": trials[:, k] for k, tol in enumerate(TOLERANCES)},
+            **metric_columns(metrics),
+            "trials": [s.info["trials"] for s in solutions],
+        }
     )
+    share = Learned.of(
+        f"every step within {task.tolerance:g} on a learning trial", learned, f"{setting['trials']} trials"
+    )
+    satisfied = rows.satisfied[learned]
     measures = [
-        Measure.of("trials to tolerance", trials, paper=PAPER_TRIAL),
-        Measure.share("satisfied in recall", rows.satisfied),
-        Measure.of("smoothness of the recall (articulatory units^2)", rows.smoothness, optimum=best.metrics.smoothness),
+        *(
+            Measure.of(
+                f"trials to tolerance {tol:g} (learned seeds)",
+                trials[learned, k],
+                paper=PAPER_TRIAL if k == 0 else None,
+            )
+            for k, tol in enumerate(TOLERANCES)
+        ),
+        Measure.share("satisfied in recall (learned seeds)", satisfied),
+        Measure.of(
+            "smoothness of the recall (articulatory units^2, learned seeds)",
+            rows.smoothness[learned],
+            optimum=best.metrics.smoothness,
+        ),
     ]
-    median, q3, share = numbers["median trials"], numbers["q3 trials"], numbers["share satisfied"]
-    alpha3, alpha10, defaults = (_trials_text(numbers[f"{name}: median trials"]) for name in list(SETTINGS)[1:])
+    alpha = calibrate().alpha
+    at = " / ".join(f"{numbers[f'median trials to {tol:g}']:.0f}" for tol in TOLERANCES)
     verdict = (
-        f"Under the paper's rule (steepest descent, alpha 1): median {median:.0f} trials to tolerance, 75th "
-        f"percentile {q3:.0f} (paper: by trial {PAPER_TRIAL}); {share:.0%} of seeds satisfied in recall; "
-        f"smoothness {rows.smoothness.median():.3f} against trajopt's optimum {best.metrics.smoothness:.3f}. "
-        f"Steepest descent at alpha 3 and 10: medians {alpha3} and {alpha10}; the defaults' momentum 0.9 "
-        f"(ours): {defaults}."
+        f"{int(learned.sum())} of {len(seeds)} seeds learned within {setting['trials']} trials (the protocol: steepest "
+        f"descent, alpha {alpha:g}). On them the median trials to the tolerance 0.01 is "
+        f"{numbers['median trials to 0.01']:.0f} (paper: by trial {PAPER_TRIAL}, one run, no tolerance stated); to "
+        f"0.01 / 0.02 / 0.05: {at}; {satisfied.mean():.0%} satisfied in recall; smoothness "
+        f"{rows.smoothness[learned].median():.3f} against trajopt's optimum {best.metrics.smoothness:.3f}."
     )
     headline = (
-        f"paper's rule: {median:.0f} trials to tolerance (median; paper {PAPER_TRIAL}), {share:.0%} satisfied; "
-        f"momentum 0.9: {defaults}"
+        f"{int(learned.sum())}/{len(seeds)} learned; median {numbers['median trials to 0.01']:.0f} trials to "
+        f"0.01, {numbers['median trials to 0.05']:.0f} to 0.05 (paper {PAPER_TRIAL})"
     )
-    params = setting_params(SETTINGS[READING], {name: o for name, o in SETTINGS.items() if name != READING})
-    data = _figure_data(task, solutions, trials, seeds) | curves_data(
-        "defaults_curves", [error_curve(task, s) for s in runs["defaults (momentum 0.9)"][0]]
+    settings = sensitivity_settings(**setting)
+    params = setting_params(protocol(**setting), {label: o for label, o in settings.values()})
+    data = _figure_data(task, solutions, trials[:, 0], seeds) | {
+        "tolerances": np.array(TOLERANCES),
+        "trials_by_tolerance": trials,
+        "protocol": np.array(f"the protocol, alpha {alpha:g}"),
+    }
+    for role, (label, o) in settings.items():
+        key = role.replace(" ", "_").replace("/", "over")
+        data |= {f"{key}_label": np.array(label)} | curves_data(
+            f"{key}_curves", curves[o["learning_rate"], o["momentum"]]
+        )
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        params=params,
+        learned=share,
+        variants=variants,
+        protocol=calibrate().record(),
     )
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def _figure_data(task, solutions, trials, seeds: list[int]) -> dict[str, np.ndarray]:
@@ -217,9 +219,14 @@ def _figure_data(task, solutions, trials, seeds: list[int]) -> dict[str, np.ndar
     }
 
 
+VARIANT_KEYS = ("alpha_over_3", "3_alpha", "off-paper")
+"""The figure data's names of the sensitivity variants' curves (``<key>_curves``, ``<key>_label``)."""
+
+
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
-    """Figure 9: one seed's postures on chosen learning trials (the paper's rule); and the error
-    against trial, the paper's rule (``curves``) beside the defaults (``defaults_curves``)."""
+    """Figure 9: one seed's postures on chosen learning trials (the protocol); the error against
+    trial under the protocol (``curves``) beside the sensitivity variants; and the trials to each
+    tolerance per seed (``trials_by_tolerance``, seeds x ``tolerances``)."""
     task = load_task("cyclic-square")
     chosen = data["trials"]
     figure = Figure(figsize=(3.3 * len(chosen), 3.6), layout="constrained")
@@ -229,19 +236,39 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         draw_sequence(ax, task, task.sequences[0], x, f"trial {trial}: max error {error:.3f}")
     figure.suptitle(f"Figure 9: epochs in the learning of the sequence ({data['which']})", fontsize=10)
     paths = save_figure(figure, figures / "fig9_postures")
-    figure = Figure(figsize=(5.5, 3.6), layout="constrained")
+    figure = Figure(figsize=(6.0, 3.8), layout="constrained")
     ax = figure.subplots()
-    draw_error_bands(
-        ax,
-        {
-            "paper's rule (steepest descent, alpha 1)": data_curves(data, "curves"),
-            "defaults (momentum 0.9, ours)": data_curves(data, "defaults_curves"),
-        },
-        task.tolerance,
-        mark=(PAPER_TRIAL, f"paper: solved by trial {PAPER_TRIAL}"),
-    )
+    bands = {str(data["protocol"]): data_curves(data, "curves")}
+    bands |= {str(data[f"{key}_label"]): data_curves(data, f"{key}_curves") for key in VARIANT_KEYS}
+    draw_error_bands(ax, bands, task.tolerance, mark=(PAPER_TRIAL, f"paper: solved by trial {PAPER_TRIAL}"))
     ax.set_title("cyclic-square: error during learning", fontsize=9)
-    return paths + save_figure(figure, figures / "fig9_error")
+    paths += save_figure(figure, figures / "fig9_error")
+    figure = Figure(figsize=(5.0, 3.6), layout="constrained")
+    ax = figure.subplots()
+    tolerances, trials = data["tolerances"], data["trials_by_tolerance"]
+    for seed_trials in trials:
+        ax.plot(tolerances, seed_trials, color="0.7", lw=0.8, marker=".")
+    medians = [np.median(t[np.isfinite(t)]) if np.isfinite(t).any() else np.nan for t in trials.T]
+    reached = [int(np.isfinite(t).sum()) for t in trials.T]
+    ax.plot(
+        tolerances,
+        medians,
+        color="tab:blue",
+        lw=2,
+        marker="o",
+        label=f"median over the seeds reaching it (of {len(trials)})",
+    )
+    for tol, median, count in zip(tolerances, medians, reached):
+        ax.annotate(f"{count}/{len(trials)}", (tol, median), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.axhline(PAPER_TRIAL, color="crimson", ls="--", label=f"paper: trial {PAPER_TRIAL} (no tolerance stated)")
+    ax.set_xscale("log")
+    ax.set_xticks(tolerances, [f"{t:g}" for t in tolerances])
+    ax.set_xlabel("tolerance on every step's error (workspace units)")
+    ax.set_ylabel("first learning trial within it")
+    ax.set_title(f"cyclic-square: trials to tolerance ({data['protocol']}; grey: one seed)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return paths + save_figure(figure, figures / "fig9_tolerance")
 
 
 STUDY = PaperStudy(
@@ -250,10 +277,10 @@ STUDY = PaperStudy(
     claim="As can be seen in the last panel, by trial 77 the system has found a solution for the "
     "sequential imitation problem.",
     short_claim="By trial 77 the network has solved the cyclic sequence.",
-    measured="trials to tolerance under the paper's rule, recall satisfied, smoothness beside trajopt; postures at "
-    "chosen trials; other learning rates and momentum beside it",
+    measured="under the protocol, the seeds that learned and their trials to the tolerance 0.01 (and 0.02, 0.05), "
+    "recall satisfied, smoothness beside trajopt; postures at chosen trials; the sensitivity to the learning rule",
     reproduce=reproduce,
     draw=draw,
-    ablations=tuple(name for name in SETTINGS if name != READING),
     rule=RULE,
+    kind="typical",
 )

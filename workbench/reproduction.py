@@ -350,15 +350,18 @@ def _not_testable(numbers: Mapping[str, float]) -> str:
 
 def alpha_dependence(record: dict) -> str:
     """The sentence a verdict opens with where its sensitivity table's verdicts at ``alpha / 3``,
-    ``alpha`` and ``3 alpha`` differ, ``""`` where they agree (or the table has no such rows)."""
+    ``alpha`` and ``3 alpha`` differ among the rates at which the networks learned; ``""`` where
+    they agree (or the table has no such rows). Rates at which too few learned are named apart."""
     rows = {v["role"]: v for v in record.get("variants", [])}
     if not all(role in rows for role in ROLES[:3]):
         return ""
-    verdicts = [rows[role]["verdict"] for role in ROLES[:3]]
-    if len(set(verdicts)) == 1:
+    judged = [rows[role] for role in ROLES[:3] if rows[role]["verdict"] != NOT_TESTABLE]
+    untested = [rows[role]["setting"] for role in ROLES[:3] if rows[role]["verdict"] == NOT_TESTABLE]
+    unlearned = f" (at {' and '.join(untested)} too few seeds learned to judge)" if untested else ""
+    if len({row["verdict"] for row in judged}) <= 1:
         return ""
-    said = ", ".join(f"{rows[role]['verdict']} at {rows[role]['setting']}" for role in ROLES[:3])
-    return f"The verdict depends on the learning rate: {said}."
+    said = ", ".join(f"{row['verdict']} at {row['setting']}" for row in judged)
+    return f"The verdict depends on the learning rate: {said}{unlearned}."
 
 
 def _number(value: float) -> str:
@@ -412,7 +415,7 @@ def _section(record: dict, links: str = "") -> list[str]:
         sensitivity = record["sensitivity"]
         lines += [
             "",
-            f"**Sensitivity:** under a stricter reading ({rule['stricter']}): "
+            f"**Other readings:** under a stricter reading ({rule['stricter']}): "
             f"{sensitivity['stricter']}; under a looser reading ({rule['looser']}): {sensitivity['looser']}.",
         ]
     if record.get("variants"):
