@@ -2,10 +2,12 @@
 
 Three output units, two steps: ``x1 + x2 = 1.6`` then ``x2 + x3 = 0.4``, each ``x`` in
 ``[0, 1]^3`` (task ``toy-linear``). Among the infinitely many pairs that meet the constraints the
-paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``. The learner runs under the
-paper's rule (:data:`~methods.sequential_network.params.PAPER`). Measured per seed: the largest
-component-wise distance of the learner's recall to that pair, and of ``trajopt``'s optimum.
-Beside it (ablation): the learner at its defaults (momentum 0.9, ours).
+paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``, and runs no network: the claim is
+about the task's optimum (:data:`~workbench.reproduction.CLAIM_KINDS`), judged by ``trajopt``'s
+best-known solution. The network's answer is reported beside it, not required: the learner
+under the reproduction's protocol (:func:`studies._protocol.protocol`, steepest descent at the
+calibrated learning rate), per seed the largest component-wise distance of its recall to the
+pair, and the sensitivity table (``alpha / 3``, ``3 alpha``, momentum 0.9 off-paper; five seeds).
 """
 
 from __future__ import annotations
@@ -16,54 +18,63 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
-from studies._paper import learn, metric_columns, optimum, setting_params
+from studies._paper import learn, metric_columns, optimum, sensitivity, setting_params
+from studies._protocol import calibrate, protocol, sensitivity_settings
 from workbench.figures import save_figure
 from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_ANSWER = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
 TOLERANCE = 0.01
-"""The task's tolerance (``toy-linear``), the reading's distance to the pair."""
+"""The task's tolerance (``toy-linear``)."""
 
 
-def _judge(numbers, optimum: float, learner: float, share: float, statistic: str = "share") -> str:
-    """``supported`` if trajopt's optimum lies within ``optimum`` of the paper's pair and the
-    learner's recall within ``learner`` of it (``share``: in at least that share of the seeds,
-    each satisfied; ``median``: in the median seed); ``partly supported`` if one of the two holds."""
-    best = numbers["trajopt's distance"] <= optimum
-    if statistic == "share":
-        found = numbers[f"share satisfied within {learner:g}"] >= share
-    else:
-        found = numbers["median distance"] <= learner
-    return "supported" if best and found else "partly supported" if best or found else "not supported"
+def _judge(numbers, within: float) -> str:
+    """``supported`` if trajopt's optimum lies within ``within`` of the paper's pair (largest
+    component), ``not supported`` otherwise."""
+    return "supported" if numbers["trajopt's distance"] <= within else "not supported"
 
 
 RULE = Rule(
     reading=Reading(
-        "supported if trajopt's optimum lies within 1e-3 of the paper's pair (largest component) and >= 80% of "
-        f"the learner's seeds (the paper's rule) satisfy the task with a recall within its tolerance ({TOLERANCE}) "
-        "of the pair; partly supported if one of the two holds; otherwise not supported",
-        lambda n: _judge(n, 1e-3, TOLERANCE, 0.8),
+        "supported if trajopt's optimum (best of 20 starts) lies within 1e-3 of the paper's pair (largest "
+        "component), otherwise not supported; the network's answer is reported beside it, not required",
+        lambda n: _judge(n, 1e-3),
     ),
-    stricter=Reading(
-        "trajopt within 1e-6 and every seed satisfied within 0.1 x the tolerance (0.001)",
-        lambda n: _judge(n, 1e-6, 0.1 * TOLERANCE, 1.0),
-    ),
-    looser=Reading(
-        "trajopt within 0.01 and the median seed within 5 x the tolerance (0.05)",
-        lambda n: _judge(n, 1e-2, 5 * TOLERANCE, 0.5, statistic="median"),
-    ),
+    stricter=Reading("trajopt within 1e-6", lambda n: _judge(n, 1e-6)),
+    looser=Reading(f"trajopt within the task's tolerance ({TOLERANCE})", lambda n: _judge(n, TOLERANCE)),
 )
+
+
+def _distances(solutions) -> tuple[np.ndarray, np.ndarray]:
+    """The recalls (seeds, steps, units) and their largest distance to the paper's pair per seed."""
+    learned = np.array([s.x[0] for s in solutions])
+    return learned, np.abs(learned - PAPER_ANSWER).max(axis=(1, 2))
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("toy-linear")
-    _, solutions, metrics = learn(task, seeds, quick, **PAPER)
     best = optimum(task, quick)
-    learned = np.array([s.x[0] for s in solutions])  # (seeds, 2, 3)
-    distance = np.abs(learned - PAPER_ANSWER).max(axis=(1, 2))
     trajopt_distance = float(np.abs(best.solution.x[0] - PAPER_ANSWER).max())
+    _, solutions, metrics = learn(task, seeds, quick, **protocol())
+    learned, distance = _distances(solutions)
+    satisfied = np.array([m.satisfied for m in metrics])
+    numbers = {"trajopt's distance": trajopt_distance, "median network distance": float(np.median(distance))}
+
+    def figure(distance: np.ndarray, satisfied: np.ndarray) -> str:
+        share = f"{int(satisfied.sum())}/{len(satisfied)} satisfied"
+        return f"network {np.median(distance):.4f} from the pair (median), {share}"
+
+    def measure(overrides: dict, few: list[int]):
+        _, solved, measured = learn(task, few, quick, **overrides)
+        d = _distances(solved)[1]
+        return (
+            numbers | {"median network distance": float(np.median(d))},
+            1.0,
+            figure(d, np.array([m.satisfied for m in measured])),
+        )
+
+    variants = sensitivity(measure, (numbers, 1.0, figure(distance, satisfied)), seeds)
     rows = pd.DataFrame(
         {
             "seed": seeds,
@@ -74,7 +85,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
     measures = [
         Measure.of("largest distance to [1, 0.6, 0], [1, 0.4, 0]", distance, optimum=trajopt_distance, paper=0.0),
-        Measure.share("satisfied", [m.satisfied for m in metrics]),
+        Measure.share("satisfied", satisfied),
         Measure.of(
             "smoothness (1/2 |x_2 - x_1|^2)",
             [m.smoothness for m in metrics],
@@ -82,46 +93,29 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             paper=0.02,
         ),
     ]
-    _, default_solutions, default_metrics = learn(task, seeds, quick)
-    default_distance = np.abs(np.array([s.x[0] for s in default_solutions]) - PAPER_ANSWER).max(axis=(1, 2))
-    ablations = pd.DataFrame(
-        [
-            {
-                "learner": name,
-                "median_distance_to_paper": float(np.median(d)),
-                "worst_distance": float(d.max()),
-                "seeds_satisfied": int(sum(m.satisfied for m in ms)),
-                "median_smoothness": float(np.median([m.smoothness for m in ms])),
-            }
-            for name, d, ms in (
-                ("paper's rule (the reading's)", distance, metrics),
-                ("defaults (momentum 0.9)", default_distance, default_metrics),
-            )
-        ]
-    )
-    satisfied = np.array([m.satisfied for m in metrics])
-    numbers = {
-        "trajopt's distance": trajopt_distance,
-        "median distance": float(np.median(distance)),
-        **{
-            f"share satisfied within {d:g}": float(np.mean(satisfied & (distance <= d)))
-            for d in (TOLERANCE, 0.1 * TOLERANCE)
-        },
-    }
     verdict = (
-        f"The learner's recall (the paper's rule) lies within {np.median(distance):.4f} (median; worst "
-        f"{distance.max():.4f}) of the paper's pair on {len(seeds)} seeds, {int(satisfied.sum())} satisfied; "
-        f"trajopt's optimum within {trajopt_distance:.1e}. At the defaults (momentum 0.9, ours) the recall "
-        f"lies within {np.median(default_distance):.4f} (median)."
+        f"trajopt's optimum lies within {trajopt_distance:.1e} of the paper's pair (smoothness "
+        f"{best.metrics.smoothness:.4f}; the paper's pair: 0.02). Beside it (not required), the network under the "
+        f"protocol (alpha {calibrate().alpha:g}): its recall lies within {np.median(distance):.4f} of the pair "
+        f"(median; worst {distance.max():.4f}) on {len(seeds)} seeds, {int(satisfied.sum())} satisfied."
     )
     headline = (
-        f"paper's rule: recall {np.median(distance):.4f} from the pair (median, "
-        f"{sum(m.satisfied for m in metrics)}/{len(seeds)} satisfied); momentum 0.9 "
-        f"{np.median(default_distance):.4f}; trajopt {trajopt_distance:.1e}"
+        f"trajopt {trajopt_distance:.1e} from the pair; the network (beside it) {np.median(distance):.4f} "
+        f"(median, {int(satisfied.sum())}/{len(seeds)} satisfied)"
     )
     data = {"learned": learned, "trajopt": np.asarray(best.solution.x[0])}
-    params = setting_params(PAPER, {"defaults": {}})
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
+    params = setting_params(protocol(), {label: o for label, o in sensitivity_settings().values()})
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        params=params,
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -140,7 +134,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             0.25,
             yerr=[spread[1] - spread[0], spread[2] - spread[1]],
             color="tab:blue",
-            label=f"learner (median, IQR of {len(learned)} seeds)",
+            label=f"network, the protocol (median, IQR of {len(learned)} seeds)",
         )
         ax.set_xticks(units, [f"x{u}" for u in units])
         ax.set_title(f"step {step + 1}: " + ("x1 + x2 = 1.6" if step == 0 else "x2 + x3 = 0.4"), fontsize=9)
@@ -157,9 +151,9 @@ STUDY = PaperStudy(
     claim="Of the infinite number of solution sequences, the following solution is 'best,' if it is "
     "desired to perform the sequence smoothly and quickly: [1.0, 0.6, 0.0], [1.0, 0.4, 0.0].",
     short_claim="The smoothest of the infinitely many solutions is [1, 0.6, 0], [1, 0.4, 0].",
-    measured="distance of the learner's and trajopt's solutions to the paper's pair",
+    measured="distance of trajopt's optimum to the paper's pair; the network's answer beside it",
     reproduce=reproduce,
     draw=draw,
-    ablations=("the learner at its defaults (momentum 0.9)",),
     rule=RULE,
+    kind="optimum",
 )
