@@ -1,5 +1,10 @@
 """The sequential-network learner's rows as recorded before issue 27, and the script that records them.
 
+Re-recorded once for issue 28, whose protocol changed the paper's rows: a pass through several
+sequences takes the mean of their gradients (``pass_gradient = "mean"``, in ``PAPER``), and the
+reproduction runs PAPER at the calibrated learning rate :data:`PROTOCOL_ALPHA` (it was 1, the
+learner's default). The ``paper-*`` cases changed; the others were left as recorded before.
+
 ``python tests/learner_baseline.py`` (re)writes ``tests/data/learner_baseline.json``: for each
 case (a task, a parameter set, seeds) every seed's recalled postures (JSON floats, which
 round-trip exactly), ``max_error``, ``smoothness`` and trials. ``test_learner_baseline``
@@ -20,9 +25,11 @@ FILE = Path(__file__).parent / "data" / "learner_baseline.json"
 ROBOT = dict(
     model_hidden_units=16, model_trials=500, model_batch=20, model_rate=1.0, optimizer="adam", learning_rate=0.01
 )
+PROTOCOL_ALPHA = 3.0
+"""The reproduction's calibrated learning rate (``studies._protocol.calibrate``) when recorded."""
 CASES: dict[str, tuple[str, dict, int]] = {
-    "paper-cyclic-square": ("cyclic-square", dict(PAPER, trials=300), 3),
-    "paper-four-squares": ("four-squares", dict(PAPER, trials=200), 2),
+    "paper-cyclic-square": ("cyclic-square", dict(PAPER, learning_rate=PROTOCOL_ALPHA, trials=300), 3),
+    "paper-four-squares": ("four-squares", dict(PAPER, learning_rate=PROTOCOL_ALPHA, trials=200), 2),
     "defaults-two-arm": ("two-arm", dict(trials=200), 2),
     "defaults-line-a": ("line-a", dict(trials=150), 2),
     "robot-pick-place": ("panda-pick-place", dict(ROBOT, trials=100), 2),

@@ -1,6 +1,6 @@
-"""The learner's rows as recorded before issue 27 (``tests/learner_baseline.py``): the paper's
-preset, the defaults and compare-robots-like settings give the same recall, errors and trials,
-whatever options were added beyond the paper since."""
+"""The learner's rows as recorded before issue 27 (``tests/learner_baseline.py``; the paper's rows
+re-recorded once for issue 28's protocol): the paper's preset, the defaults and compare-robots-like
+settings give the same recall, errors and trials, whatever options were added beyond the paper since."""
 
 import json
 
