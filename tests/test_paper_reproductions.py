@@ -188,13 +188,22 @@ def _ablations(suite, name: str) -> pd.DataFrame:
     return pd.read_csv(suite[0] / name / "ablations.csv")
 
 
-def test_toy_trajopt_finds_the_papers_pair_the_learner_nearer_with_momentum(findings, suite):
+def _variants(record: dict) -> dict[str, dict]:
+    """A record's sensitivity table by role (``alpha / 3``, ``alpha``, ``3 alpha``, ``off-paper``)."""
+    return {v["role"]: v for v in record["variants"]}
+
+
+def test_toy_is_judged_by_trajopt_the_network_beside_it_nearer_with_momentum(findings):
     record, rows = findings("paper-toy")
-    assert record["measures"][0]["optimum"] < 1e-6 and rows["satisfied"].all()
+    assert record["measures"][0]["optimum"] < 1e-6 and record["verdict_level"] == "supported"
+    assert record["kind"] == "optimum" and record["learned"] is None
+    variants = _variants(record)
+    assert {v["verdict"] for v in variants.values()} == {"supported"}  # the optimum's verdict: no alpha in it
     # Steepest descent stops at tolerance with lambda (proportional to the error) faded: the recall
-    # is satisfied but 0.05 from the smoothest pair; with momentum 0.9 it gets within 0.002.
-    paper, defaults = _ablations(suite, "paper-toy").median_distance_to_paper
-    assert defaults < 0.01 < paper
+    # is satisfied but about 0.05 from the smoothest pair; momentum 0.9 (off-paper) comes nearer.
+    assert rows["satisfied"].all() and rows["distance_to_paper"].min() > 0.01
+    near = float(variants["off-paper"]["figure"].split()[1])
+    assert near < rows["distance_to_paper"].median()
 
 
 def test_fig7_one_network_reuses_postures_across_contexts_separate_networks_do_not(findings, suite):
@@ -208,14 +217,22 @@ def test_fig7_one_network_reuses_postures_across_contexts_separate_networks_do_n
     assert record["numbers"]["median distinct postures among reached contexts"] == rows["distinct_reached"].median()
 
 
-def test_fig9_the_papers_steepest_descent_is_slower_than_77_trials_momentum_is_not(findings, suite):
+def test_fig9_trials_to_tolerance_on_the_learned_seeds_against_tolerance(findings):
     record, rows = findings("paper-fig9")
-    table = _ablations(suite, "paper-fig9").set_index("setting")
-    assert table.loc["defaults (momentum 0.9)", "median_trials_to_tolerance"] <= 77
-    assert not table.loc["paper's rule, alpha 1", "median_trials_to_tolerance"] <= 2 * 77  # > 154, or never (NaN)
-    assert table.loc["paper's rule, alpha 10", "seeds_reaching_tolerance"] == 0  # steepest descent diverges
+    learned = rows[rows.learned]
+    assert record["learned"]["learned"] == len(learned) >= 2
+    # a looser tolerance is reached no later; every learned seed reaches all three
+    assert (learned.trials_to_0_05 <= learned.trials_to_0_02).all() and (
+        learned.trials_to_0_02 <= learned.trials_to_0_01
+    ).all()
+    assert record["numbers"]["median trials to 0.01"] == learned.trials_to_0_01.median()
+    assert rows[~rows.learned].trials_to_0_01.isna().all()
+    # steepest descent at the calibrated alpha is slower than the paper's 77; at 3 alpha it diverges
+    assert record["numbers"]["median trials to 0.01"] > 77 and record["verdict_level"] != "supported"
+    variants = _variants(record)
+    assert variants["3 alpha"]["learned"] == 0 and variants["3 alpha"]["verdict"] == "not testable under this protocol"
     smoothness = next(m for m in record["measures"] if m["name"].startswith("smoothness"))
-    assert smoothness["optimum"] < rows["smoothness"].min()  # trajopt's optimum is smoother
+    assert smoothness["optimum"] < learned["smoothness"].min()  # trajopt's optimum is smoother
 
 
 def reduced(paper_run, name: str):
