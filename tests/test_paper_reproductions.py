@@ -17,6 +17,7 @@ from shared import PAPER_SEEDS
 
 import studies
 from studies._paper import median_seed, shown_seed
+from studies._protocol import calibrate
 from workbench.cli import main
 from workbench.errors import WorkbenchError
 from workbench.figures import save_figure
@@ -79,9 +80,11 @@ def test_the_suite_summary_is_a_short_table_then_a_section_per_study(suite):
     assert len(table) == len(records)
     for line in table:
         cells = line.strip("|").split(" | ")
-        assert len(cells) == 6 and max(len(c) for c in cells) <= 200, line
-        assert cells[4].strip("* ") in VERDICTS
-        assert all(verdict in VERDICTS for verdict in cells[5].strip().split(" / "))
+        assert len(cells) == 9 and max(len(c) for c in cells) <= 200, line
+        assert cells[3] == f"{calibrate().alpha:g}" and re.fullmatch(r"\d+/\d+|–", cells[4]), line
+        assert cells[6].strip("* ") in VERDICTS
+        for other in cells[7:]:
+            assert all(verdict in VERDICTS for verdict in other.strip().split(" / ")), line
     for record in records:
         assert text.count(f"\n## {record['study']}: {record['figure']}\n") == 1
         assert record["verdict"] in text and record["claim"] in text
