@@ -430,7 +430,8 @@ SOURCES: dict[str, str] = {
     "init_scale": "ours: the paper gives no initial weight range ('small random values' for learned plans)",
     "model_distortion": "paper: 0 except 'Inaccuracies in the model' (0.5 of the weights' power)",
     "trials": "ours: the paper reports trials to solution (77), not a cap",
-    "learning_rate": "ours: the paper gives no alpha",
+    "learning_rate": "ours: the paper gives no alpha; the reproduction calibrates one on line-a for every paper "
+    "study (studies/_protocol.py)",
     "lambda_gain": "ours: the paper makes lambda proportional to the error without its constant",
     "stop_error": "ours: the paper stops when the sequence is performed, without a threshold",
     "patience": "ours: the paper does not stop a run that stalls",
