@@ -237,10 +237,11 @@ def learn(task: Task, seed: int, proto: Prototype, trials: int = TRIALS) -> floa
 
 
 def summary(trials: np.ndarray) -> str:
-    """``median [q1, q3] (reached/seeds)``; unreached seeds count as infinitely slow."""
-    t = np.where(np.isfinite(trials), trials, np.inf)
-    q1, med, q3 = np.percentile(t, [25, 50, 75], method="lower")
-    f = lambda v: "inf" if not np.isfinite(v) else f"{v:.0f}"  # noqa: E731
+    """``median [q1, q3]  share reached``, quartiles interpolated as numpy's default; a seed that
+    never reached tolerance ranks as the slowest (counted as ``TRIALS + 1``, shown ``>1500``)."""
+    t = np.where(np.isfinite(trials), trials, TRIALS + 1)
+    q1, med, q3 = np.percentile(t, [25, 50, 75])
+    f = lambda v: f">{TRIALS}" if v > TRIALS else f"{v:.0f}"  # noqa: E731
     return f"{f(med):>5} [{f(q1)}, {f(q3)}]  {np.isfinite(trials).mean():4.0%}"
 
 
