@@ -195,10 +195,11 @@ def _rows(shift: float, start: str, seeds, learned, first_trials, solutions, tas
 
 def run(overrides: dict, seeds: list[int]) -> tuple[pd.DataFrame, dict, list[bool]]:
     """Under ``overrides``: one network per seed learns ``cyclic-square`` (whether each performs it
-    in recall: learned), then each shift (from a copy of it) up to :data:`TO_TOLERANCE`; fresh
-    networks learn the shift :data:`SHIFT` likewise. The rows, the solutions after cyclic-square
-    per shift and the learned flags. If fewer than half learned, the shifted squares are not run
-    (no rows): the claim is not testable."""
+        in recall: learned), then each shift (from a copy of it) up to :data:`TO_TOLERANCE`; fresh
+        networks learn the shift :data:`SHIFT` likewise. The other shifts (sensitivity) run the first
+    :data:`CURVE` trials only. The rows, the solutions after cyclic-square
+        per shift and the learned flags. If fewer than half learned, the shifted squares are not run
+        (no rows): the claim is not testable."""
     first_task = load_task("cyclic-square")
     method = learner(False, **overrides, warm_start=True)
     first = method.solve_many(first_task, seeds)
@@ -210,7 +211,10 @@ def run(overrides: dict, seeds: list[int]) -> tuple[pd.DataFrame, dict, list[boo
     frames, warm = [], {}
     for shift in SHIFTS:
         task = shifted_task(shift)
-        warm[shift] = copy.deepcopy(method).solve_many(task, seeds)
+        other = copy.deepcopy(method)
+        if shift != SHIFT:  # sensitivity: the first CURVE trials only
+            other.params = replace(other.params, trials=CURVE)
+        warm[shift] = other.solve_many(task, seeds)
         frames.append(_rows(shift, STARTS[0], seeds, learned, trials, warm[shift], task))
     task = shifted_task(SHIFT)
     cold = learner(False, **overrides, **TO_TOLERANCE).solve_many(task, seeds)
@@ -279,7 +283,8 @@ TABLED = (1, 2, 3, 4, 5, 10, 20)
 def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
     """One row per shift (the protocol, learned seeds): whether it is the judged shift, the median
     error after cyclic-square on the trials :data:`TABLED`, the median trials to tolerance after it
-    (and from scratch, at :data:`SHIFT` only), and whether 'nearly found' holds at that shift."""
+    (within the first :data:`CURVE` trials at the other shifts; and from scratch, at :data:`SHIFT`
+    only), and whether 'nearly found' holds at that shift."""
     table = []
     learned = rows[rows.learned_cyclic_square]
     for shift in SHIFTS:
@@ -287,7 +292,7 @@ def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
         cold = learned[(learned["shift"] == shift) & (learned.start == STARTS[1])]
         row = {"shift": shift, "role": "judged" if shift == SHIFT else "sensitivity (not in the verdict)"}
         row |= {f"error, trial {t}": float(warm[f"error_trial_{t}"].median()) for t in TABLED}
-        row["trials to tolerance"] = float(np.median(_reached(warm.trials_to_tolerance)))
+        row["trials to tolerance (within the trials run)"] = float(np.median(_reached(warm.trials_to_tolerance)))
         row["from scratch: trials to tolerance"] = (
             float(np.median(_reached(cold.trials_to_tolerance))) if len(cold) else float("nan")
         )
@@ -349,7 +354,11 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                 role = "" if shift == SHIFT else " (sensitivity)"
                 measures += [
                     Measure.of(f"error on trial {AFTER}, shift {shift:g}, {start}{role}", here[f"error_trial_{AFTER}"]),
-                    Measure.of(f"trials to tolerance, shift {shift:g}, {start}{role}", here.trials_to_tolerance),
+                    Measure.of(
+                        f"trials to tolerance, shift {shift:g}, {start}{role or ''}"
+                        + ("" if shift == SHIFT else f" (within {CURVE} trials)"),
+                        here.trials_to_tolerance,
+                    ),
                 ]
         table = ablation_table(rows)
         errors = trial5_errors(rows)

@@ -1,24 +1,44 @@
-"""``paper-interference``: interspersed against blocked presentation of two sequences.
+"""``paper-interference``: the paper's ADVICE on presentation, tested as forgetting under equal
+trial budgets.
 
-The two sequences are ``cyclic-square`` (A) and ``shifted-square`` (B, the same square moved
-down by 0.2): the pair of the paper's "Generalization and Interference" section, similar enough
-for learning one to generalise to the other and different enough (every button moved by 0.2,
-twenty tolerances) for it to interfere. (``line-a``/``line-b`` share a button and so test
-coarticulation rather than interference.)
+The paper reports no simulation here; it advises: "In general, the ability of the system to find
+good solutions for each of several different sequences depends on the relationships between the
+sequences. The presentation scheme is also important—trials should be interspersed, rather than
+blocked." This study tests that advice; its verdict is about the advice, not a reported result.
 
-- *Interspersed*: one network per seed learns a task holding both sequences (trial ``t`` runs
-  sequence ``t mod 2``) until both are within tolerance.
-- *Blocked*: the same networks (same seeds) learn A alone, then go on learning B alone
-  (``warm_start``); A is then recalled again on its plan (``method.recall``) and evaluated:
-  forgetting.
+The two sequences are ``cyclic-square`` (A) and ``shifted-square`` (B, the same square moved down
+by 0.2): the pair of the paper's "Generalization and Interference" section, similar enough for
+learning one to generalise to the other and different enough (every button moved by 0.2, twenty
+tolerances) for it to interfere.
 
-Both under the paper's rule (:data:`~methods.sequential_network.params.PAPER`: steepest descent,
-the interspersed weights changed after each pass through both sequences); the defaults (momentum
-0.9, per-trial updates, ours) beside it (ablation).
+**Equal trial budgets.** Each scheme may spend :data:`CAP` trials per sequence, ``2 CAP`` in all:
 
-Measured per seed: trials to tolerance (interspersed: until both are within tolerance; blocked:
-A's trials plus B's, counted only if both recalls are satisfied at the end, else NaN), the trials
-spent, and each sequence's recall error at the end of each scheme.
+- *Blocked*: one network per seed learns A alone (at most :data:`CAP` trials), then goes on learning
+  B alone (``warm_start``, at most :data:`CAP`); A is then recalled again on its plan: forgetting.
+- *Interspersed*: one network per seed learns a task holding both (trial ``t`` runs sequence
+  ``t mod 2``, one update per pass; at most ``2 CAP`` trials), recalled every
+  :data:`RECALL_EVERY` trials.
+
+Both stop early by the learner's own rule once performed (learning error within 0.2 of the
+tolerance) or stalled (``patience``): the budget is the cap, the trials spent are reported.
+
+**Protocol.** :func:`studies._protocol.protocol`: PAPER (steepest descent, one update per pass,
+the pass's gradient the MEAN over its two sequences) at the calibrated ``alpha``, not a rate
+chosen here; with the mean, an interspersed pass moves each sequence half as far as a blocked
+trial does.
+
+**Learned.** Per seed, both schemes learned both sequences at some point: blocked, A performed in
+recall within tolerance at the end of its block (before B starts) and B at the end of its own;
+interspersed, both performed in one recall (one of the recalls every :data:`RECALL_EVERY` trials,
+or the last). The advice is judged on those seeds only. At twice the cap: the same networks go on
+for another cap (interspersed) or are run again with twice the cap (the blocked blocks that ran to
+it).
+
+**Statistic.** Typical behaviour (``kind="typical"``): medians over the learned seeds of A's
+recall error at the end against its error when learned, and of the worse sequence's at the end.
+
+**Sensitivity.** :func:`~studies._paper.sensitivity`: the same measurement at ``alpha / 3``,
+``3 alpha`` and momentum 0.9 (off-paper) on the first 5 seeds.
 """
 
 from __future__ import annotations
@@ -30,241 +50,344 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
 from studies._paper import (
     curves_data,
     data_curves,
     draw_error_bands,
     error_curve,
-    learn,
     learner,
+    sensitivity,
     setting_params,
     trials_to_tolerance,
     with_sequences,
 )
+from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
 from workbench.method import Solution
-from workbench.metrics import evaluate
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.metrics import evaluate, evaluate_history
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
-SETTINGS: dict[str, dict] = {"paper's rule": dict(PAPER), "paper's rule, twice the trials": dict(PAPER), "defaults": {}}
-"""The learners run, by their overrides: the first is the reading's; the second may learn for
-twice its trials (:func:`_overrides`)."""
+CAP = 1500
+"""Trials per sequence in each scheme (the learner's default cap): A alone needs up to about 1200
+under the protocol."""
+QUICK_CAP = 300
+"""At reduced size."""
+RECALL_EVERY = 100
+"""Interspersed: a recall every this many trials, to see whether both were ever performed."""
+TOLERANCE = load_task("cyclic-square").tolerance
+FORGETS = 10.0
+"""The stricter reading: A's recall error after B at least this many tolerances."""
+
+N = {
+    "blocked_learned": "blocked: median recall error of A when learned",
+    "blocked_after": "blocked: median recall error of A after B",
+    "mixed_a": "interspersed: median recall error of A at the end",
+    "mixed_worse": "interspersed: median recall error of the worse sequence at the end",
+    "blocked_both": "blocked: share performing both at the end",
+    "mixed_both": "interspersed: share performing both at the end",
+    "tolerance": "tolerance",
+}
+"""The names of the numbers the rule reads (over the learned seeds)."""
 
 
-READING, TWICE = "paper's rule", "paper's rule, twice the trials"
+def _forgets(numbers) -> bool:
+    """Blocked learning forgets A: its median recall error after B is beyond the tolerance."""
+    return numbers[N["blocked_after"]] > numbers[N["tolerance"]]
 
 
-def _overrides(name: str, quick: bool) -> dict:
-    """The overrides of setting ``name``, with twice the reading's trials for the one named so."""
-    overrides = SETTINGS[name]
-    if name == TWICE:
-        trials = learner(quick, **SETTINGS[READING]).params.trials
-        overrides = dict(overrides, trials=2 * trials)
-    return overrides
+def _keeps(numbers) -> bool:
+    """Interspersed learning keeps both: the worse sequence's median recall error at the end within tolerance."""
+    return numbers[N["mixed_worse"]] <= numbers[N["tolerance"]]
 
 
 def _reading(numbers) -> str:
-    mixed, blocked = numbers["interspersed: share keeping both"], numbers["blocked: share keeping both"]
-    if mixed >= 0.8 and mixed - blocked >= 0.5:
+    forgets, keeps = _forgets(numbers), _keeps(numbers)
+    if forgets and keeps:
         return "supported"
-    return "partly supported" if mixed > blocked else "not supported"
+    worse = numbers[N["blocked_after"]] > numbers[N["mixed_a"]]
+    return "partly supported" if (forgets or keeps) and worse else "not supported"
 
 
 def _stricter(numbers) -> str:
-    every = numbers["interspersed: share keeping both"] == 1.0 and numbers["blocked: share keeping both"] == 0.0
-    forgets = numbers["blocked: median error of A after B"] >= 10 * numbers["tolerance"]
-    return "supported" if every and forgets else "not supported"
+    every = numbers[N["mixed_both"]] == 1.0 and numbers[N["blocked_both"]] == 0.0
+    far = numbers[N["blocked_after"]] >= FORGETS * numbers[N["tolerance"]]
+    return "supported" if every and far else "not supported"
 
 
 def _looser(numbers) -> str:
-    mixed, blocked = numbers["interspersed: share keeping both"], numbers["blocked: share keeping both"]
-    fewer = numbers["interspersed: median trials"] < numbers["blocked: median trials A + B"]
-    return "supported" if mixed > blocked or (mixed == blocked and fewer) else "not supported"
+    return "supported" if numbers[N["mixed_worse"]] < numbers[N["blocked_after"]] else "not supported"
 
 
 RULE = Rule(
     reading=Reading(
-        "under the paper's rule: supported if after interspersed learning >= 80% of the seeds perform both "
-        "sequences (both satisfied in recall) and after blocked learning (A, then B) the share performing both "
-        "is at least 50 percentage points lower; partly supported if it is lower by less; not supported if "
-        "blocked keeps both as often as interspersed",
+        "the paper's advice (no reported simulation), as forgetting under equal trial budgets (1500 trials per "
+        "sequence in each scheme), on the seeds that learned both sequences in both schemes: supported if blocked "
+        "learning (A, then B) forgets A (median recall error of A after B beyond the tolerance, 0.01) while "
+        "interspersed learning performs both at the end (median recall error of the worse sequence within the "
+        "tolerance); partly supported if one of the two holds and A ends worse blocked than interspersed (median); "
+        "not supported otherwise. Under the protocol (PAPER at the calibrated alpha).",
         _reading,
     ),
     stricter=Reading(
-        "every seed keeps both after interspersed learning, none after blocked, and A's recall error "
-        "after B is >= 10 x the tolerance (median)",
+        "every learned seed performs both at the end interspersed and none blocked, and A's median recall error "
+        "after B is >= 10 x the tolerance",
         _stricter,
     ),
-    looser=Reading("interspersed keeps both in more seeds than blocked, or as many in fewer trials (median)", _looser),
+    looser=Reading(
+        "the worse sequence's median recall error at the end is lower interspersed than A's after B blocked",
+        _looser,
+    ),
 )
 
 
-def _interspersed(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
-    """Interspersed learning of A and B on one network per seed (``overrides``): per seed the
-    trials and each sequence's recall error, and the error curves (``interspersed``)."""
-    _, mixed, metrics = learn(both, seeds, quick, **overrides)
-    errors = [[float(np.max(evaluate(t, Solution(x=[s.x[j]])).max_error)) for j, t in enumerate((a, b))] for s in mixed]
-    rows = pd.DataFrame(
-        {
-            "seed": seeds,
-            "interspersed_trials_to_tolerance": [trials_to_tolerance(both, s) for s in mixed],
-            "interspersed_trials": [s.info["trials"] for s in mixed],
-            "interspersed_satisfied": [m.satisfied for m in metrics],
-            "interspersed_error_a": [e[0] for e in errors],
-            "interspersed_error_b": [e[1] for e in errors],
-        }
-    )
-    return rows, curves_data("interspersed", [error_curve(both, s) for s in mixed])
+def _recall_error(task, x) -> float:
+    return float(evaluate(task, Solution(x=[x])).max_error)
 
 
-def _blocked(a, b, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
-    """Blocked learning, A then B on the same networks (``overrides``), A recalled again at the
-    end: per seed the trials and recall errors, and the error curves (``blocked``) with the end
-    of each run (``ends``)."""
-    method = learner(quick, **overrides, warm_start=True)
-    _, first, first_metrics = learn(a, seeds, quick, method=method)
-    _, second, second_metrics = learn(b, seeds, quick, method=method)
-    recalled = method.recall(a)[0]
-    forgotten = [evaluate(a, Solution(x=[recalled[k]])) for k in range(len(seeds))]
+def _interspersed(a, b, both, seeds: list[int], overrides: dict, cap: int, method=None):
+    """Interspersed learning of A and B (at most ``2 cap`` trials), on ``method``'s networks if
+    given (going on learning): per seed, the trials, whether both were ever performed in one recall,
+    A's recall error then, and each sequence's at the end; the method and the solutions."""
+    method = method or learner(False, **overrides, trials=2 * cap, recall_every=RECALL_EVERY, warm_start=True)
+    solutions = method.solve_many(both, seeds)
     rows = []
-    for k, seed in enumerate(seeds):
-        blocked_both = bool(forgotten[k].satisfied and second_metrics[k].satisfied)
-        trials_a, trials_b = trials_to_tolerance(a, first[k]), trials_to_tolerance(b, second[k])
+    for s in solutions:
+        recalls = [r for r in s.history if r.kind == "recall"]
+        ended = [_recall_error(t, s.x[j]) for j, t in enumerate((a, b))]
+        errors = evaluate_history(both, recalls).error if recalls else np.array([])
+        performed = np.flatnonzero(errors <= both.tolerance)
+        learned = bool(performed.size) or max(ended) <= both.tolerance
+        when = (
+            _recall_error(a, recalls[performed[0]].x[0])
+            if performed.size and recalls[performed[0]].x[0] is not None
+            else ended[0]
+            if learned
+            else np.nan
+        )
         rows.append(
             {
-                "blocked_trials_a": trials_a,
-                "blocked_trials_b": trials_b,
-                "blocked_trials_to_tolerance": trials_a + trials_b if blocked_both else np.nan,
-                "blocked_trials": first[k].info["trials"] + second[k].info["trials"],
-                "blocked_error_a_before_b": first_metrics[k].max_error,
-                "blocked_error_a_after_b": forgotten[k].max_error,
-                "blocked_error_b": second_metrics[k].max_error,
-                "blocked_satisfied": blocked_both,
+                "interspersed_trials": s.info["trials"],
+                "interspersed_trials_to_tolerance": trials_to_tolerance(both, s),
+                "interspersed_learned": learned,
+                "interspersed_error_a_when_learned": when,
+                "interspersed_error_a": ended[0],
+                "interspersed_error_b": ended[1],
             }
         )
-    curves = {
-        **curves_data(
-            "blocked", [np.concatenate([error_curve(a, f), error_curve(b, s)]) for f, s in zip(first, second)]
-        ),
-        "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)]),
+    return pd.DataFrame(rows), method, solutions
+
+
+def _blocked(a, b, seeds: list[int], overrides: dict, cap: int):
+    """Blocked learning, A then B on the same networks (each at most ``cap`` trials), A recalled
+    again at the end: per seed the trials, whether each block learned its sequence, and the recall
+    errors; the solutions of both blocks."""
+    method = learner(False, **overrides, trials=cap, warm_start=True)
+    first = method.solve_many(a, seeds)
+    second = method.solve_many(b, seeds)
+    recalled = method.recall(a)[0]
+    rows = []
+    for k in range(len(seeds)):
+        before, after = evaluate(a, first[k]), evaluate(a, Solution(x=[recalled[k]]))
+        then = evaluate(b, second[k])
+        rows.append(
+            {
+                "blocked_trials_a": first[k].info["trials"],
+                "blocked_trials_b": second[k].info["trials"],
+                "blocked_learned_a": before.satisfied,
+                "blocked_learned_b": then.satisfied,
+                "blocked_error_a_before_b": before.max_error,
+                "blocked_error_a_after_b": after.max_error,
+                "blocked_error_b": then.max_error,
+                "blocked_both_at_end": bool(after.satisfied and then.satisfied),
+            }
+        )
+    return pd.DataFrame(rows), first, second
+
+
+def tasks():
+    a, b = load_task("cyclic-square"), load_task("shifted-square")
+    return a, b, with_sequences(a, "cyclic-square+shifted-square", b)
+
+
+def run(overrides: dict, seeds: list[int], cap: int):
+    """Both schemes under ``overrides``: the per-seed table (with ``learned``), and what the
+    figure and the twice-cap runs need."""
+    a, b, both = tasks()
+    mixed, method, mixed_solutions = _interspersed(a, b, both, seeds, overrides, cap)
+    blocked, first, second = _blocked(a, b, seeds, overrides, cap)
+    rows = pd.concat([pd.DataFrame({"seed": seeds}), mixed, blocked], axis=1)
+    rows["interspersed_both_at_end"] = np.maximum(rows.interspersed_error_a, rows.interspersed_error_b) <= TOLERANCE
+    rows["learned"] = rows.interspersed_learned & rows.blocked_learned_a & rows.blocked_learned_b
+    return rows, (method, mixed_solutions, first, second)
+
+
+def rule_numbers(rows: pd.DataFrame) -> dict[str, float]:
+    """What :data:`RULE` reads: medians (shares) over the learned seeds; NaN if none learned."""
+    here = rows[rows.learned]
+    if here.empty:
+        return {name: float("nan") for name in N.values()} | {N["tolerance"]: TOLERANCE}
+    measured = {
+        "blocked_learned": here.blocked_error_a_before_b.median(),
+        "blocked_after": here.blocked_error_a_after_b.median(),
+        "mixed_a": here.interspersed_error_a.median(),
+        "mixed_worse": np.maximum(here.interspersed_error_a, here.interspersed_error_b).median(),
+        "blocked_both": here.blocked_both_at_end.mean(),
+        "mixed_both": here.interspersed_both_at_end.mean(),
+        "tolerance": TOLERANCE,
     }
-    return pd.DataFrame(rows), curves
+    return {N[name]: float(value) for name, value in measured.items()}
 
 
-def _schemes(a, b, both, seeds: list[int], quick: bool, overrides: dict) -> tuple[pd.DataFrame, dict]:
-    """Both presentation schemes with one learner (``overrides``): the per-seed table and the
-    error curves."""
-    mixed, mixed_curves = _interspersed(a, b, both, seeds, quick, overrides)
-    blocked, blocked_curves = _blocked(a, b, seeds, quick, overrides)
-    return pd.concat([mixed, blocked], axis=1), mixed_curves | blocked_curves
+def key_figure(rows: pd.DataFrame, numbers: dict) -> str:
+    """The sensitivity table's key figure: A's median recall error after B (blocked) and the worse
+    sequence's at the end (interspersed), on the learned seeds, with the shares learned per scheme."""
+    shares = (
+        f"learned interspersed {rows.interspersed_learned.mean():.0%}, blocked "
+        f"{(rows.blocked_learned_a & rows.blocked_learned_b).mean():.0%}"
+    )
+    if not rows.learned.any():
+        return f"no seed learned both in both schemes ({shares})"
+    return (
+        f"A's recall error after B {numbers[N['blocked_after']]:.3f} (blocked), worse sequence at the end "
+        f"{numbers[N['mixed_worse']]:.3f} (interspersed); {shares}"
+    )
 
 
-def _numbers(rows: pd.DataFrame, tolerance: float) -> dict[str, float]:
-    """What the rule reads of one learner's table."""
-    mixed = rows.interspersed_trials_to_tolerance
-    return {
-        "interspersed: share keeping both": float(rows.interspersed_satisfied.mean()),
-        "interspersed: median error of the worse sequence": float(
-            np.maximum(rows.interspersed_error_a, rows.interspersed_error_b).median()
-        ),
-        "blocked: share keeping both": float(rows.blocked_satisfied.mean()),
-        "blocked: median error of A after B": float(rows.blocked_error_a_after_b.median()),
-        "interspersed: median trials": float(np.nanmedian(mixed)) if mixed.notna().any() else np.inf,
-        "blocked: median trials A + B": float(np.nanmedian(rows.blocked_trials_a + rows.blocked_trials_b))
-        if (rows.blocked_trials_a + rows.blocked_trials_b).notna().any()
-        else np.inf,
-        "tolerance": tolerance,
-    }
+def measure(overrides: dict, seeds: list[int], cap: int = CAP):
+    rows, _ = run(overrides, seeds, cap)
+    numbers = rule_numbers(rows)
+    return numbers, float(rows.learned.mean()), key_figure(rows, numbers)
+
+
+def twice_cap(rows: pd.DataFrame, runs, overrides: dict, seeds: list[int], cap: int) -> pd.Series:
+    """Per seed, whether it learned both in both schemes with twice the cap: interspersed, the same
+    networks go on learning for another ``2 cap`` trials where any ran to the cap unlearned (a seed
+    learned once stays counted); blocked, the seeds whose A or B block ran to the cap unlearned are
+    run again with twice the cap (networks of different seeds are independent)."""
+    a, b, both = tasks()
+    method = runs[0]
+    mixed = rows.interspersed_learned.copy()
+    if ((rows.interspersed_trials >= 2 * cap) & ~mixed).any():
+        more, _, _ = _interspersed(a, b, both, seeds, overrides, cap, method=method)
+        mixed = mixed | more.interspersed_learned
+    blocked = rows.blocked_learned_a & rows.blocked_learned_b
+    again = [
+        k
+        for k in range(len(seeds))
+        if not blocked[k] and (rows.blocked_trials_a[k] >= cap or rows.blocked_trials_b[k] >= cap)
+    ]
+    if again:
+        longer, _, _ = _blocked(a, b, [seeds[k] for k in again], overrides, 2 * cap)
+        for k, (_, row) in zip(again, longer.iterrows()):
+            blocked[k] = bool(row.blocked_learned_a and row.blocked_learned_b)
+    return mixed & blocked
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
-    a, b = load_task("cyclic-square"), load_task("shifted-square")
-    both = with_sequences(a, "cyclic-square+shifted-square", b)
-    runs = {}
-    for name in SETTINGS:  # the reading's first: twice the trials reuse its blocked runs
-        if name == TWICE:  # blocked learning stops at tolerance: the interspersed scheme only
-            twice = _interspersed(a, b, both, seeds, quick, _overrides(name, quick))[0]
-            runs[name] = (pd.concat([twice, runs[READING][0].filter(like="blocked_")], axis=1), {})
-        else:
-            runs[name] = _schemes(a, b, both, seeds, quick, _overrides(name, quick))
-    rows, curves = runs[READING]
-    numbers = _numbers(rows, a.tolerance)
-    ablations = pd.DataFrame(
-        [
-            {
-                "learner": name + (" (interspersed; blocked as the reading's)" if name == TWICE else ""),
-                **_numbers(r, a.tolerance),
-                "verdict_of_the_reading": _reading(_numbers(r, a.tolerance)),
-            }
-            for name, (r, _) in runs.items()
-        ]
-    ).drop(columns="tolerance")
-    tol = a.tolerance
+    cap = QUICK_CAP if quick else CAP
+    structural = {"patience": 300} if quick else {}
+    overrides = protocol(**structural)
+    a, b, both = tasks()
+    rows, runs = run(overrides, seeds, cap)
+    numbers = rule_numbers(rows)
+    figure = key_figure(rows, numbers)
+    at_twice = twice_cap(rows, runs, overrides, seeds, cap)
+    variants = sensitivity(
+        lambda o, s: measure(o, s, cap), (numbers, float(rows.learned.mean()), figure), seeds, **structural
+    )
+    alpha = calibrate().alpha
+    learned = rows[rows.learned]
+    blocked_learned = rows.blocked_learned_a & rows.blocked_learned_b
     measures = [
-        Measure.of("interspersed: trials until both are within tolerance", rows.interspersed_trials_to_tolerance),
+        Measure.share("learned: both schemes learned both sequences", rows.learned),
+        Measure.share("interspersed: both performed in one recall (learned)", rows.interspersed_learned),
+        Measure.share("blocked: A performed before B, and B after (learned)", blocked_learned),
+        Measure.of("interspersed: trials spent (cap 2 x per-sequence cap)", rows.interspersed_trials),
+        Measure.of("blocked: trials spent, A + B", rows.blocked_trials_a + rows.blocked_trials_b),
+        Measure.of("learned seeds: blocked, recall error of A when learned", learned.blocked_error_a_before_b),
+        Measure.of("learned seeds: blocked, recall error of A after B (forgetting)", learned.blocked_error_a_after_b),
         Measure.of(
-            "blocked: trials until both are within tolerance (A's + B's; NaN if A is forgotten)",
-            rows.blocked_trials_to_tolerance,
+            "learned seeds: interspersed, recall error of A when both performed",
+            learned.interspersed_error_a_when_learned,
         ),
+        Measure.of("learned seeds: interspersed, recall error of A at the end", learned.interspersed_error_a),
+        Measure.of("learned seeds: interspersed, recall error of B at the end", learned.interspersed_error_b),
+        Measure.of("all seeds: blocked, recall error of A after B", rows.blocked_error_a_after_b),
         Measure.of(
-            "blocked: A's trials + B's trials to tolerance, forgetting aside",
-            rows.blocked_trials_a + rows.blocked_trials_b,
+            "all seeds: interspersed, worse recall error at the end",
+            np.maximum(rows.interspersed_error_a, rows.interspersed_error_b),
         ),
-        Measure.share("interspersed: both satisfied in recall", rows.interspersed_satisfied),
-        Measure.share("blocked: both satisfied in recall at the end", rows.blocked_satisfied),
-        Measure.of("interspersed: recall error of A (workspace units)", rows.interspersed_error_a),
-        Measure.of("interspersed: recall error of B", rows.interspersed_error_b),
-        Measure.of("blocked: recall error of A before learning B", rows.blocked_error_a_before_b),
-        Measure.of("blocked: recall error of A after learning B (forgetting)", rows.blocked_error_a_after_b),
-        Measure.of("blocked: recall error of B", rows.blocked_error_b),
     ]
-    mixed_sat, blocked_sat = float(rows.interspersed_satisfied.mean()), float(rows.blocked_satisfied.mean())
-    after = float(rows.blocked_error_a_after_b.median())
-    mixed_trials = (
-        float(np.nanmedian(rows.interspersed_trials_to_tolerance))
-        if rows.interspersed_trials_to_tolerance.notna().any()
-        else np.nan
+    count, share = int(rows.learned.sum()), float(rows.learned.mean())
+    said = (
+        f"Testing the paper's advice (no reported simulation), under equal budgets of {cap} trials per sequence "
+        f"(PAPER, alpha = {alpha:g}, the pass's gradient the mean): {count} of {len(seeds)} seeds learned both "
+        f"sequences in both schemes (interspersed, both performed in one recall: "
+        f"{rows.interspersed_learned.mean():.0%}; "
+        f"blocked, A before B and B after: {blocked_learned.mean():.0%}; with twice the cap {at_twice.mean():.0%})."
     )
-    sum_trials = float(np.nanmedian(rows.blocked_trials_a + rows.blocked_trials_b))
-    default = runs["defaults"][0]
-    cap = learner(quick, **SETTINGS[READING]).params.trials
-    capped = int((rows.interspersed_trials >= cap).sum())
-    mixed_text = f"{mixed_trials:.0f} trials" if np.isfinite(mixed_trials) else "never"
-    verdict = (
-        f"Under the paper's rule, interspersed: {mixed_sat:.0%} of seeds perform both sequences, "
-        f"{'median ' + mixed_text if np.isfinite(mixed_trials) else 'never'} until both are within tolerance "
-        f"({capped} of {len(seeds)} seeds ran to the "
-        f"{cap}-trial cap, ours). Blocked: A then B take a median {sum_trials:.0f} trials "
-        f"(A {np.nanmedian(rows.blocked_trials_a):.0f}, then B {np.nanmedian(rows.blocked_trials_b):.0f}), "
-        f"but learning B moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
-        f"{after:.3f} (tolerance {tol}): {blocked_sat:.0%} of seeds perform both at the end; interspersed, the "
-        f"worse sequence's recall error is {numbers['interspersed: median error of the worse sequence']:.3f}."
-        + (
-            " Interspersing costs more trials than the two blocks together, but only it keeps both."
-            if mixed_trials > sum_trials and blocked_sat < mixed_sat
-            else ""
+    everyone = (
+        f" Over all seeds, blocked moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
+        f"{rows.blocked_error_a_after_b.median():.3f} after B; interspersed, the worse sequence ends at "
+        f"{np.maximum(rows.interspersed_error_a, rows.interspersed_error_b).median():.3f} after a median "
+        f"{rows.interspersed_trials.median():.0f} trials (tolerance {TOLERANCE:g}; medians)."
+    )
+    if share < 0.5:
+        why = (
+            "interspersed learning does not perform both sequences within the budget"
+            if rows.interspersed_learned.mean() < 0.5
+            else "blocked learning does not learn both within the budget"
         )
-        + f" With twice the trials: interspersed {twice.interspersed_satisfied.mean():.0%} keep both (worse "
-        f"sequence's error {np.maximum(twice.interspersed_error_a, twice.interspersed_error_b).median():.3f})."
-        + f" At the defaults (momentum 0.9, ours): interspersed {default.interspersed_satisfied.mean():.0%}, "
-        f"blocked {default.blocked_satisfied.mean():.0%} keep both."
+        verdict = f"{said} Fewer than half: the advice is not testable under this protocol, because {why}.{everyone}"
+        headline = f"advice not testable: {count}/{len(seeds)} seeds learned both in both schemes (alpha {alpha:g})"
+    else:
+        verdict = (
+            said + f" On them: blocked forgets A (recall error {numbers[N['blocked_learned']]:.3f} when learned, "
+            f"{numbers[N['blocked_after']]:.3f} after B; {numbers[N['blocked_both']]:.0%} perform both at the end); "
+            f"interspersed, A ends at {numbers[N['mixed_a']]:.3f} and the worse sequence at "
+            f"{numbers[N['mixed_worse']]:.3f} ({numbers[N['mixed_both']]:.0%} perform both; tolerance {TOLERANCE:g})."
+        )
+        headline = (
+            f"advice: {count}/{len(seeds)} learned; A after B {numbers[N['blocked_after']]:.3f} blocked, worse "
+            f"{numbers[N['mixed_worse']]:.3f} interspersed"
+        )
+    method, mixed_solutions, first, second = runs
+    curves = curves_data("interspersed", [error_curve(both, s) for s in mixed_solutions]) | curves_data(
+        "blocked", [np.concatenate([error_curve(a, f), error_curve(b, s)]) for f, s in zip(first, second)]
     )
-    headline = (
-        f"paper's rule: interspersed {mixed_sat:.0%} keep both, {mixed_text} within tolerance; "
-        f"blocked: {blocked_sat:.0%}, "
-        f"A's error {rows.blocked_error_a_before_b.median():.3f} to {after:.3f} after B"
+    data = curves | {
+        "ends": np.array([f.info["trials"] + s.info["trials"] for f, s in zip(first, second)]),
+        "forgotten": rows.blocked_error_a_after_b.to_numpy(),
+        "learned": rows.learned.to_numpy(),
+    }
+    reading = protocol(**structural, trials=2 * cap, recall_every=RECALL_EVERY)
+    params = setting_params(reading, {"blocked (each block)": protocol(**structural, trials=cap)})
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        params=params,
+        learned=Learned.of(
+            "both schemes learned both sequences: blocked, A performed in recall before B starts and B after its "
+            "block; interspersed, both performed in one recall",
+            rows.learned,
+            f"{cap} trials per sequence ({2 * cap} in all) in each scheme",
+            float(at_twice.mean()),
+        ),
+        variants=variants,
+        protocol=calibrate().record(),
     )
-    data = {**curves, "forgotten": rows.blocked_error_a_after_b.to_numpy()}
-    params = setting_params(SETTINGS[READING], {name: _overrides(name, quick) for name in list(SETTINGS)[1:]})
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     """Error against trial for both schemes (median and inter-quartile band over seeds of the
     curves ``interspersed`` and ``blocked``), A's recall error after B (``forgotten``, workspace
-    units) marked at the end of each seed's blocked run (``ends``, trials)."""
+    units) marked at the end of each seed's blocked run (``ends``, trials), filled for the seeds
+    that learned (``learned``)."""
     figure = Figure(figsize=(6.5, 4.0), layout="constrained")
     ax = figure.subplots()
     interspersed = data_curves(data, "interspersed")
@@ -276,11 +399,15 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
                 "interspersed (largest error of A and B)": interspersed,
                 "blocked: A, then B (error of the block's sequence)": data_curves(data, "blocked"),
             },
-            load_task("cyclic-square").tolerance,
+            TOLERANCE,
         )
-    ax.plot(data["ends"], data["forgotten"], "x", color="crimson", ms=7, label="blocked: A recalled after B")
+    learned = data["learned"].astype(bool)
+    ax.plot(data["ends"][learned], data["forgotten"][learned], "o", color="crimson", ms=5, label="A after B (learned)")
+    ax.plot(data["ends"][~learned], data["forgotten"][~learned], "x", color="crimson", ms=6, label="A after B (not)")
     ax.legend(fontsize=7)
-    ax.set_title(f"cyclic-square (A) and shifted-square (B): median of {len(interspersed)} seeds", fontsize=9)
+    ax.set_title(
+        f"cyclic-square (A) and shifted-square (B), equal budgets: {len(interspersed)} seeds (protocol)", fontsize=9
+    )
     return save_figure(figure, figures / "interference_error")
 
 
@@ -288,14 +415,12 @@ STUDY = PaperStudy(
     name="paper-interference",
     figure="Generalization and Interference",
     claim="The presentation scheme is also important—trials should be interspersed, rather than blocked.",
-    short_claim="Trials should be interspersed rather than blocked.",
-    measured="trials to tolerance for both presentation schemes (interspersed, blocked); each sequence's "
-    "recall error at the end (forgetting of the first block)",
+    short_claim="Advice: trials should be interspersed rather than blocked.",
+    measured="the paper's advice, not a reported result: forgetting under equal trial budgets, A's recall error "
+    "after blocked learning of B against its error when learned, and whether interspersed learning performs "
+    "both at the end, on the seeds that learned both in both schemes",
     reproduce=reproduce,
     draw=draw,
-    ablations=(
-        "the paper's rule with twice the trials",
-        "both schemes with the learner's defaults (momentum 0.9, per-trial updates)",
-    ),
     rule=RULE,
+    kind="typical",
 )
