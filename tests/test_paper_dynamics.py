@@ -1,7 +1,7 @@
 """The paper's dynamics studies at reduced size (3 seeds, ``quick``): each asserts its claim as
 we measure it, and that its files are written.
 
-paper-fig14-15, paper-fig16-17, paper-fig19, paper-interference.
+paper-fig14-15, paper-fig16-17, paper-fig19 (paper-interference: test_paper_g_fig10_interference.py).
 """
 
 from __future__ import annotations
@@ -85,16 +85,3 @@ def test_fig19_obvious_assignment_and_free_endpoint_coarticulates(paper_run):
     # posture 0.16.
     assert (rows.free_nearest_mean < 0.15).all()
     assert not (folder / "ablations.csv").exists()
-
-
-def test_interference_blocked_forgets_interspersed_keeps_both_only_with_momentum(paper_run):
-    record, rows, folder = _run(paper_run, "paper-interference")
-    # learning B moves A's recall error tenfold and beyond ten tolerances
-    assert (rows.blocked_error_a_after_b > 10 * rows.blocked_error_a_before_b).all()
-    assert (rows.blocked_error_a_after_b > 10 * 0.01).all()
-    assert not rows.blocked_satisfied.any()
-    # under the paper's rule interspersed learning has not reached both within the trials run
-    assert not rows.interspersed_satisfied.any()
-    table = pd.read_csv(folder / "ablations.csv").set_index("learner")
-    assert table.loc["defaults", "interspersed: share keeping both"] == 1.0
-    assert table.loc["defaults", "blocked: share keeping both"] == 0.0

@@ -36,7 +36,6 @@ from workbench.reproduction import (
     words,
     write_paper_summaries,
 )
-from workbench.standard_tasks import load_task
 
 SEEDS = PAPER_SEEDS
 
@@ -223,64 +222,6 @@ def reduced(paper_run, name: str):
     ablation table and folder."""
     record, folder = paper_run.study(name)
     return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
-
-
-@pytest.fixture(scope="session")
-def fig10(paper_run):
-    return reduced(paper_run, "paper-fig10")
-
-
-def test_fig10_the_shift_of_0_2_is_shifted_square():
-    from studies.paper_fig10 import shifted_task
-
-    task, stored = shifted_task(0.2), load_task("shifted-square")
-    assert [s.name for s in task.sequences] == [s.name for s in stored.sequences] and task.sequences[0].cyclic
-    assert np.allclose(
-        [step.target for step in task.sequences[0].steps], [step.target for step in stored.sequences[0].steps]
-    )
-    assert task.tolerance == stored.tolerance and task.plant.name == stored.plant.name
-
-
-def test_fig10_previous_learning_generalises_at_every_shift(fig10):
-    from studies.paper_fig10 import NUMBERS, RULE, SHIFTS, rule_numbers
-
-    record, rows, _, _ = fig10
-    paper = rows[rows.momentum == 0.0]
-    for shift in SHIFTS:
-        warm = paper[(paper["shift"] == shift) & (paper.start == "after cyclic-square")].set_index("seed")
-        cold = paper[(paper["shift"] == shift) & (paper.start == "from scratch")].set_index("seed")
-        assert (warm.error_trial_5 < 0.5 * cold.error_trial_5).all(), shift
-        assert warm.trials_to_tolerance.notna().sum() >= cold.trials_to_tolerance.notna().sum()
-    numbers = rule_numbers(rows)
-    assert all(numbers[NUMBERS["warm"].format(s)] < numbers[NUMBERS["scratch"].format(s)] for s in SHIFTS)
-    # the further the shift, the further from a solution on trial 5
-    errors = [numbers[NUMBERS["error"].format(s)] for s in SHIFTS]
-    assert errors == sorted(errors) and errors[-1] > 1.2 * errors[0]
-    assert record["numbers"] == pytest.approx(numbers)
-    assert record["verdict_level"] == RULE.reading.judge(numbers)
-
-
-def test_fig10_momentum_overshoots_where_steepest_descent_falls(fig10):
-    _, _, table, _ = fig10
-    warm = table[table["shift"] == 0.2].set_index("momentum")
-    curve = warm[[f"error, trial {t}" for t in range(1, 6)]]
-    steepest, momentum = curve.loc[0.0].to_numpy(), curve.loc[0.9].to_numpy()
-    assert (np.diff(steepest) < 0).all()
-    assert momentum[2:].max() > 1.5 * momentum[1]  # falls on trial 2, then rises again
-    assert momentum[-1] > 2 * steepest[-1]
-
-
-def test_fig10_tables_and_draws_the_first_20_trials(fig10):
-    from studies.paper_fig10 import CURVE, SHIFTS, momenta
-
-    record, rows, table, folder = fig10
-    assert 0 < words(record["headline"]) < HEADLINE_WORDS
-    assert len(rows) == len(momenta(True)) * len(SHIFTS) * 2 * SEEDS
-    assert rows[[f"error_trial_{t}" for t in range(1, CURVE + 1)]].notna().all().all()
-    assert len(table) == len(momenta(True)) * len(SHIFTS)
-    with np.load(folder / "figure_data.npz") as data:
-        assert data["curves"].shape == (len(momenta(True)), len(SHIFTS), 2, SEEDS, CURVE)
-        assert len(data["postures"]) == len(SHIFTS)
 
 
 @pytest.fixture(scope="session")
