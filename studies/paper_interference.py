@@ -106,7 +106,7 @@ def _reading(numbers) -> str:
     if forgets and keeps:
         return "supported"
     worse = numbers[N["blocked_after"]] > numbers[N["mixed_a"]]
-    return "partly supported" if (forgets or keeps) and worse else "not supported"
+    return "partly supported" if forgets and worse else "not supported"
 
 
 def _stricter(numbers) -> str:
@@ -125,8 +125,9 @@ RULE = Rule(
         "sequence in each scheme), on the seeds that learned both sequences in both schemes: supported if blocked "
         "learning (A, then B) forgets A (median recall error of A after B beyond the tolerance, 0.01) while "
         "interspersed learning performs both at the end (median recall error of the worse sequence within the "
-        "tolerance); partly supported if one of the two holds and A ends worse blocked than interspersed (median); "
-        "not supported otherwise. Under the protocol (PAPER at the calibrated alpha).",
+        "tolerance); partly supported if blocked forgets A and interspersed misses the tolerance but A ends worse "
+        "blocked than interspersed (median); not supported otherwise (blocked keeps A: blocking did no harm). "
+        "Under the protocol (PAPER at the calibrated alpha).",
         _reading,
     ),
     stricter=Reading(
