@@ -1,14 +1,25 @@
 """``paper-fig11-12``: coarticulation. Two straight lines of buttons that share their middle
 button, (0.3, 0), learned by one network (the sequences of ``line-a`` and ``line-b``).
 
-Learning runs to the stop condition or :data:`TRIALS` trials (no stop on a stall), on the paper's
-setting (``PAPER``) and on the defaults, each with the smoothness term (``lambda_gain`` 3) and
-without it (kappa = 0). Measured per seed: whether both lines are satisfied, the trials run, the
-articulatory distance ``|x_a - x_b|`` between the two postures at the shared button, and the swap
-test: how much each line's smoothness cost rises when its posture at the shared button is
-replaced by the other line's (positive: its own posture fits its neighbours better); and
-``trajopt``'s optimum of the two-sequence task (its lines are independent, each at one of many
-local optima).
+Protocol: :func:`studies._protocol.protocol` (PAPER at the calibrated alpha, the reproduction's one
+learning rate, not chosen here), :data:`CAP` trials (a trial is one line; two make a pass and one
+update on the mean of their gradients) with no stop on a stall, with the smoothness term
+(``lambda_gain`` 3) and without it (kappa = 0: the "because of the smoothness constraint" of the
+claim). "Learned" is what the claim presupposes: both lines performed in recall within tolerance
+at the cap; the runs with smoothness continue to twice the cap for the share learned there (all
+seeds). Measured per seed: the articulatory distance ``|x_a - x_b|`` between the two postures at
+the shared button, and the swap test: how much each line's smoothness cost rises when its posture
+at the shared button is replaced by the other line's (positive: its own posture fits its
+neighbours better); and ``trajopt``'s optimum of the two-sequence task.
+
+The claim is judged as typical behaviour (CLAIM_KINDS: the median over the learned seeds): "because
+of the smoothness constraint, the inverse kinematic solutions found by the network are different"
+states a cause, what the smoothness term does to the solutions the network finds, not that some
+network can happen to find different ones (a network without the term can too); the paper presents
+it as the system's behaviour ("This is an example of coarticulation"). The median learned seed must
+coarticulate (at least half of the learned seeds do), by a margin over the learned seeds at
+kappa = 0. The sensitivity table (alpha / 3, 3 alpha, momentum 0.9 off-paper; the previous
+"defaults" ablation is its off-paper row) runs both kappas at the cap on the first 5 seeds.
 """
 
 from __future__ import annotations
@@ -20,15 +31,16 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
-from studies._paper import learner, optimum, shown_seed, with_sequences
+from studies._paper import optimum, sensitivity, setting_params, shown_seed, with_sequences
+from studies._protocol import calibrate, protocol
+from studies.paper_fig7 import recall_at
 from workbench.figures import save_figure
 from workbench.method import Solution
 from workbench.metrics import Metrics, evaluate
 from workbench.plants import capabilities
 from workbench.plotting import draw_sequence
 from workbench.registry import make
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 from workbench.task import Task
 from workbench.temporal import smoothness
@@ -40,62 +52,68 @@ count as different: a tenth of the largest step the learned lines take is about 
 
 
 MAJORITY, SOME, MARGIN = 0.5, 0.2, 0.3
-"""Shares of the seeds: a typical network (half), some networks, and the margin by which the
-share with smoothness must exceed the share without it (kappa = 0) for the smoothness constraint
-to be the cause."""
+"""Shares of the learned seeds: the median learned seed (half), some of them, and the margin by
+which the share with smoothness must exceed the share without it (kappa = 0) for the smoothness
+constraint to be the cause."""
+
+CO, CO_FLAT, DIFF, FLAT_DISTANCE = (
+    "share coarticulating, learned seeds",
+    "share coarticulating, learned seeds, kappa = 0",
+    "share different, learned seeds",
+    "median distance, learned seeds, kappa = 0",
+)
 
 
 def _coarticulation(numbers) -> str:
-    """The reading: supported if at least :data:`MAJORITY` of the seeds coarticulate and that share
-    exceeds the one at kappa = 0 by :data:`MARGIN`; partly if at least :data:`SOME` do; not
-    supported otherwise."""
-    coarticulating = numbers["share coarticulating"]
-    if coarticulating >= MAJORITY and coarticulating - numbers["share coarticulating, kappa = 0"] >= MARGIN:
+    """The reading: supported if at least :data:`MAJORITY` of the learned seeds coarticulate and
+    that share exceeds the one of the learned seeds at kappa = 0 by :data:`MARGIN`; partly if at
+    least :data:`SOME` do; not supported otherwise."""
+    coarticulating = numbers[CO]
+    if coarticulating >= MAJORITY and coarticulating - numbers[CO_FLAT] >= MARGIN:
         return "supported"
     return "partly supported" if coarticulating >= SOME else "not supported"
 
 
 def _literal(numbers) -> str:
-    """The stricter reading: nearly every seed coarticulates and without smoothness the postures
-    at the shared button are the same."""
-    if numbers["share coarticulating"] >= 0.8 and numbers["median distance, kappa = 0"] <= DIFFERENT:
+    """The stricter reading: nearly every learned seed coarticulates and without smoothness the
+    postures at the shared button are the same."""
+    if numbers[CO] >= 0.8 and numbers[FLAT_DISTANCE] <= DIFFERENT:
         return "supported"
-    return "partly supported" if numbers["share coarticulating"] >= MAJORITY else "not supported"
+    return "partly supported" if numbers[CO] >= MAJORITY else "not supported"
 
 
 def _different(numbers) -> str:
     """The looser reading: the postures differ, whatever the cause."""
-    different = numbers["share different"]
+    different = numbers[DIFF]
     return "supported" if different >= MAJORITY else "partly supported" if different >= SOME else "not supported"
 
 
 RULE = Rule(
     reading=Reading(
-        "A seed coarticulates if its network satisfies both lines (learning runs to the stop condition or 6000 "
-        "trials), its postures at the shared button are more than 0.1 apart, and each line's own posture fits its "
-        "neighbours better than the other line's: swapping it in raises the line's smoothness cost over the two "
-        "steps adjacent to the shared button, for both lines. Supported if at least half of the seeds coarticulate "
-        "and that share is at least 0.3 above the share with kappa = 0 (lambda_gain = 0, no smoothness term): "
-        "the smoothness constraint makes the difference; partly supported if at least 0.2 of the seeds coarticulate "
-        "or half do without the margin over kappa = 0; not supported otherwise. On the paper's setting (PAPER: "
-        "steepest descent, per-pass updates).",
+        "Typical (the median over the learned seeds), on the seeds that learned (both lines performed in recall "
+        "within tolerance at the cap, 12000 trials, under the protocol). A learned seed coarticulates if its "
+        "postures at the shared button are more than 0.1 apart and each line's own posture fits its neighbours "
+        "better than the other line's: swapping it in raises the line's smoothness cost over the two steps "
+        "adjacent to the shared button, for both lines. Supported if at least half of the learned seeds "
+        "coarticulate and that share is at least 0.3 above the share of the learned seeds with kappa = 0 "
+        "(lambda_gain = 0, no smoothness term): the smoothness constraint makes the difference; partly supported "
+        "if at least 0.2 of the learned seeds coarticulate; not supported otherwise.",
         _coarticulation,
     ),
     stricter=Reading(
-        "'Because of' as a counterfactual: at least 0.8 of the seeds coarticulate and with kappa = 0 the postures "
-        "at the shared button are the same (median distance over the seeds satisfying both at most 0.1); partly "
+        "'Because of' as a counterfactual: at least 0.8 of the learned seeds coarticulate and with kappa = 0 the "
+        "postures at the shared button are the same (median distance over the learned seeds at most 0.1); partly "
         "supported if at least half coarticulate",
         _literal,
     ),
     looser=Reading(
-        "The solutions are different, whatever the cause: at least half of the seeds satisfy both lines with "
-        "postures more than 0.1 apart at the shared button (0.2 of them: partly supported)",
+        "The solutions are different, whatever the cause: at least half of the learned seeds have postures more "
+        "than 0.1 apart at the shared button (0.2 of them: partly supported)",
         _different,
     ),
 )
-"""Written from the paper's words before the runs of issue 16: "because of the smoothness
-constraint, the inverse kinematic solutions found by the network are different in the two
-figures"."""
+"""From the paper's words: "because of the smoothness constraint, the inverse kinematic solutions
+found by the network are different in the two figures"; issue 28 judges it on the learned seeds."""
 
 
 def lines_task() -> Task:
@@ -114,32 +132,39 @@ def shared_distance(task: Task, xs: list[np.ndarray]) -> float:
     return float(np.linalg.norm(np.asarray(a)[i] - np.asarray(b)[j]))
 
 
-TRIALS = 6000
-"""Most learning trials at full size (the issue's: at 1500, 9 of 10 networks hit the cap)."""
-SETTINGS = {"paper": dict(PAPER), "defaults": {}}
-"""The learner's overrides: what the paper states (steepest descent, per-pass updates, one-posture
-identification trials; the learning rate 1 and the rest ours), and the defaults."""
-CONDITIONS = {  # name: (setting, lambda_gain; None keeps the setting's kappa, 3)
-    "paper": ("paper", None),
-    "paper, kappa = 0": ("paper", 0.0),
-    "defaults": ("defaults", None),
-    "defaults, kappa = 0": ("defaults", 0.0),
-}
-"""The conditions run: the reading's (``paper``) first, each setting with and without smoothness."""
+CAP, QUICK_CAP = 12000, 300
+"""Learning trials at which "learned" is judged (6000 passes through the two lines), no stop on a
+stall; the runs with smoothness go on to twice it. Ours: the paper gives none. At 6000 trials
+3 of 10 networks performed both lines, at 12000 5, at 18000 and 24000 4 (a network can drift out
+of tolerance while it goes on learning): 12000 is where the share stops rising (measured once,
+while writing this protocol, before the claim was judged)."""
+KAPPAS = {"protocol": None, "protocol, kappa = 0": 0.0}
+"""The conditions run (name: lambda_gain; None keeps the protocol's kappa, 3)."""
+CONDITIONS = tuple(KAPPAS)
 
 
-def condition_overrides(name: str, quick: bool) -> dict:
-    """The learner's overrides in condition ``name``: its setting, its kappa, at full size
-    :data:`TRIALS` trials without a stop on a stall, and no recall recorded but the last (the
-    study reads the final recall only; recalls every 25 trials took a third of the time)."""
-    setting, kappa = CONDITIONS[name]
-    size = {} if quick else {"trials": TRIALS, "patience": TRIALS}
-    return SETTINGS[setting] | size | {"recall_every": TRIALS} | ({} if kappa is None else {"lambda_gain": kappa})
+def cap_of(quick: bool) -> int:
+    return QUICK_CAP if quick else CAP
+
+
+def structural(quick: bool) -> dict:
+    """The study's settings of the simulation: the cap, no stop on a stall, one recall at the cap
+    (the study reads it and the final one; recalls every 25 trials took a third of the time)."""
+    cap = cap_of(quick)
+    return {"trials": cap, "patience": cap, "recall_every": cap}
+
+
+def condition_overrides(name: str, quick: bool, base: dict | None = None) -> dict:
+    """The learner's overrides in condition ``name`` on ``base`` (the protocol by default): its
+    kappa, to the cap."""
+    base = protocol(**structural(quick)) if base is None else base
+    kappa = KAPPAS[name]
+    return base | ({} if kappa is None else {"lambda_gain": kappa})
 
 
 def final_metrics(task: Task, solution: Solution) -> Metrics:
-    """The metrics of the final recall, ``solution.x``: its history cut to that last record (the
-    study reads nothing else; evaluating 6000 trials per network took a quarter of the time)."""
+    """The metrics of the final recall, ``solution.x``: its history cut to that last record
+    (evaluating every trial's record per network took a quarter of the time)."""
     return evaluate(task, replace(solution, history=solution.history[-1:]))
 
 
@@ -166,71 +191,95 @@ def swap_raises(task: Task, xs: list[np.ndarray]) -> tuple[float, float]:
     return raises[0], raises[1]
 
 
-def condition_rows(task: Task, name: str, seeds: list[int], solutions, metrics) -> pd.DataFrame:
-    """One row per seed of condition ``name``: satisfied, trials run, the distance at the shared
-    button, the two swap raises and whether the seed coarticulates (satisfied, more than
-    :data:`DIFFERENT` apart, both raises positive)."""
-    raises = np.array([swap_raises(task, s.x) for s in solutions]).reshape(len(seeds), 2)
+def condition_rows(task: Task, name: str, seeds: list[int], solutions, cap: int, twice: bool) -> pd.DataFrame:
+    """One row per seed of condition ``name`` at ``cap`` trials (:func:`recall_at`): learned (both
+    lines performed), the distance at the shared button, the two swap raises and whether the seed
+    coarticulates (learned, more than :data:`DIFFERENT` apart, both raises positive); with
+    ``twice``, whether it performs both lines at the run's end, twice the cap."""
+    at_cap = [recall_at(task, s, cap) for s in solutions]
+    raises = np.array([swap_raises(task, x) for x, _ in at_cap]).reshape(len(seeds), 2)
     rows = pd.DataFrame(
         {
             "condition": name,
             "seed": seeds,
-            "satisfied": [m.satisfied for m in metrics],
-            "trials_run": [s.info["trials"] for s in solutions],
-            "shared_distance": [shared_distance(task, s.x) for s in solutions],
+            "learned": [m.satisfied for _, m in at_cap],
+            "shared_distance": [shared_distance(task, x) for x, _ in at_cap],
             "swap_raise_a": raises[:, 0],
             "swap_raise_b": raises[:, 1],
-            "max_error": [m.max_error for m in metrics],
-            "smoothness": [m.smoothness for m in metrics],
+            "max_error": [m.max_error for _, m in at_cap],
+            "smoothness": [m.smoothness for _, m in at_cap],
+            "learned_at_twice_cap": [final_metrics(task, s).satisfied for s in solutions] if twice else np.nan,
         }
     )
-    rows["different"] = rows.satisfied & (rows.shared_distance > DIFFERENT)
+    rows["different"] = rows.learned & (rows.shared_distance > DIFFERENT)
     rows["coarticulates"] = rows.different & (rows.swap_raise_a > 0) & (rows.swap_raise_b > 0)
     return rows
 
 
-def rule_numbers(rows: pd.DataFrame, setting: str) -> dict[str, float]:
-    """What :data:`RULE` reads, for ``setting`` (its condition with smoothness and its kappa = 0)."""
-    smooth, flat = rows[rows.condition == setting], rows[rows.condition == f"{setting}, kappa = 0"]
-    flat_distance = flat.shared_distance[flat.satisfied]
+def _share(values: pd.Series) -> float:
+    return float(values.mean()) if len(values) else np.nan
+
+
+def rule_numbers(rows: pd.DataFrame) -> dict[str, float]:
+    """What :data:`RULE` reads, over the learned seeds of each condition."""
+    smooth, flat = (rows[(rows.condition == name) & rows.learned] for name in CONDITIONS)
     return {
-        "share coarticulating": float(smooth.coarticulates.mean()),
-        "share coarticulating, kappa = 0": float(flat.coarticulates.mean()),
-        "share different": float(smooth.different.mean()),
-        "median distance, kappa = 0": float(np.median(flat_distance)) if len(flat_distance) else np.nan,
+        CO: _share(smooth.coarticulates),
+        CO_FLAT: _share(flat.coarticulates),
+        DIFF: _share(smooth.different),
+        FLAT_DISTANCE: float(np.median(flat.shared_distance)) if len(flat) else np.nan,
     }
 
 
+def run_conditions(task: Task, seeds: list[int], quick: bool, base: dict, twice: bool):
+    """Both conditions on ``base`` (the protocol or a sensitivity variant's overrides) for
+    ``seeds``: the per-seed table and, per condition, the solutions; with ``twice`` the run with
+    smoothness goes on to twice the cap."""
+    cap, frames, runs = cap_of(quick), [], {}
+    for name in CONDITIONS:
+        overrides = condition_overrides(name, quick, base)
+        longer = twice and KAPPAS[name] is None
+        if longer:
+            overrides = overrides | {"trials": 2 * cap, "patience": 2 * cap}
+        runs[name] = make("sequential-network", **overrides).solve_many(task, seeds)
+        frames.append(condition_rows(task, name, seeds, runs[name], cap, longer))
+    return pd.concat(frames, ignore_index=True), runs
+
+
+def key_figure(rows: pd.DataFrame) -> str:
+    """The key figure in words: learned and coarticulating with and without smoothness."""
+    smooth, flat = (rows[rows.condition == name] for name in CONDITIONS)
+    return (
+        f"{int(smooth.coarticulates.sum())} of {int(smooth.learned.sum())} learned coarticulate "
+        f"(kappa = 0: {int(flat.coarticulates.sum())} of {int(flat.learned.sum())}) of {len(smooth)} seeds"
+    )
+
+
 def _distances_text(group: pd.DataFrame) -> str:
-    """Every seed's distance in seed order, an unsatisfied seed's in parentheses."""
-    return " ".join(f"{d:.3f}" if ok else f"({d:.3f})" for d, ok in zip(group.shared_distance, group.satisfied))
+    """Every seed's distance in seed order, an unlearned seed's in parentheses."""
+    return " ".join(f"{d:.3f}" if ok else f"({d:.3f})" for d, ok in zip(group.shared_distance, group.learned))
 
 
 def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per condition: its settings, the trials run, how many seeds satisfy both lines,
-    differ and coarticulate, the distances (median over the satisfied, and every seed's), the
-    swap raises, and the reading's verdict on that setting beside its kappa = 0."""
+    """One row per condition: its kappa, how many seeds learned both lines, differ and
+    coarticulate, the distances (median over the learned, and every seed's), the swap raises."""
     table = []
     for name, group in rows.groupby("condition", sort=False):
-        setting, kappa = CONDITIONS[name]
-        satisfied = group[group.satisfied]
+        learned = group[group.learned]
         table.append(
             {
                 "condition": name,
-                "setting": setting,
                 "kappa": kappa_of(name),
-                "trials run (median)": float(group.trials_run.median()),
-                "satisfied": int(group.satisfied.sum()),
+                "learned": int(group.learned.sum()),
                 "different (> 0.1)": int(group.different.sum()),
                 "coarticulating": int(group.coarticulates.sum()),
-                "median distance, satisfied": float(satisfied.shared_distance.median()) if len(satisfied) else np.nan,
-                "distance per seed ((unsatisfied))": _distances_text(group),
-                "median smaller swap raise, satisfied": float(
-                    np.minimum(satisfied.swap_raise_a, satisfied.swap_raise_b).median()
+                "median distance, learned": float(learned.shared_distance.median()) if len(learned) else np.nan,
+                "distance per seed ((unlearned))": _distances_text(group),
+                "median smaller swap raise, learned": float(
+                    np.minimum(learned.swap_raise_a, learned.swap_raise_b).median()
                 )
-                if len(satisfied)
+                if len(learned)
                 else np.nan,
-                "verdict by the reading": RULE.reading.judge(rule_numbers(rows, setting)) if kappa is None else "",
             }
         )
     return pd.DataFrame(table)
@@ -238,77 +287,101 @@ def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = lines_task()
-    runs, frames = {}, []
-    for name in CONDITIONS:
-        solutions = learner(quick, **condition_overrides(name, quick)).solve_many(task, seeds)
-        metrics = [final_metrics(task, s) for s in solutions]
-        runs[name] = solutions
-        frames.append(condition_rows(task, name, seeds, solutions, metrics))
-    rows = pd.concat(frames, ignore_index=True)
+    cap = cap_of(quick)
+    base = protocol(**structural(quick))
+    rows, runs = run_conditions(task, seeds, quick, base, twice=True)
     best = optimum(task, quick)
     trajopt_distance = shared_distance(task, best.solution.x)
-    paper = rows[rows.condition == "paper"].reset_index(drop=True)
-    numbers = rule_numbers(rows, "paper")
+    smooth = rows[rows.condition == "protocol"].reset_index(drop=True)
+    flat = rows[rows.condition == "protocol, kappa = 0"].reset_index(drop=True)
+    numbers = rule_numbers(rows)
+    learned = Learned.of(
+        "both lines performed in recall within tolerance (with smoothness, kappa = 3)",
+        smooth.learned,
+        f"{cap} trials",
+        at_twice_cap=float(smooth.learned_at_twice_cap.astype(float).mean()),
+    )
+
+    def measure(variant: dict, few: list[int]):
+        variant_rows, _ = run_conditions(task, few, quick, variant, twice=False)
+        share = float(variant_rows[variant_rows.condition == "protocol"].learned.mean())
+        return rule_numbers(variant_rows), share, key_figure(variant_rows)
+
+    variants = sensitivity(measure, (numbers, learned.share, key_figure(rows)), seeds, **structural(quick))
     ablations = ablation_table(rows)
     measures = [
-        Measure.share("both lines satisfied (paper's setting)", paper.satisfied),
-        Measure.of("trials run (paper's setting)", paper.trials_run),
+        Measure.share(f"both lines performed at {cap} trials (learned)", smooth.learned),
+        Measure.share(f"both lines performed at {2 * cap} trials", smooth.learned_at_twice_cap.astype(bool)),
         Measure.of(
-            "articulatory distance between the postures at (0.3, 0), seeds satisfying both",
-            paper.shared_distance.where(paper.satisfied),
+            "articulatory distance between the postures at (0.3, 0), learned seeds",
+            smooth.shared_distance.where(smooth.learned),
             optimum=trajopt_distance,
         ),
         Measure.of(
-            "smaller swap raise of the two lines (articulatory units squared), seeds satisfying both",
-            np.minimum(paper.swap_raise_a, paper.swap_raise_b).where(paper.satisfied),
+            "smaller swap raise of the two lines (articulatory units squared), learned seeds",
+            np.minimum(smooth.swap_raise_a, smooth.swap_raise_b).where(smooth.learned),
         ),
-        Measure.share("coarticulating (satisfied, > 0.1 apart, own postures fit better)", paper.coarticulates),
-        Measure.share("coarticulating with kappa = 0", rows[rows.condition == "paper, kappa = 0"].coarticulates),
-        Measure.of("smoothness of the recall", paper.smoothness, optimum=best.metrics.smoothness),
+        Measure.share(
+            "coarticulating (learned, > 0.1 apart, own postures fit better), all seeds", smooth.coarticulates
+        ),
+        Measure.share("coarticulating with kappa = 0, all seeds", flat.coarticulates),
+        Measure.of("smoothness of the recall", smooth.smoothness, optimum=best.metrics.smoothness),
     ]
-    table = ablations.set_index("condition")
+    k, n = int(smooth.learned.sum()), len(seeds)
+    judged = (
+        f"of them {int(smooth.coarticulates.sum())} coarticulate (share {numbers[CO]:.2f}: postures more than "
+        f"{DIFFERENT} apart at the shared button, each fitting its own line better; the learned seeds' distances "
+        f"{_distances_text(smooth[smooth.learned])}), against {int(flat.coarticulates.sum())} of the "
+        f"{int(flat.learned.sum())} learned with kappa = 0 (share {numbers[CO_FLAT]:.2f})"
+        if k
+        else "none can be judged"
+    )
+    testable = (
+        ""
+        if learned.testable
+        else " Fewer than half learned both lines, so the claim is not testable under this protocol."
+    )
     verdict = (
-        f"On the paper's setting {int(paper.satisfied.sum())} of {len(seeds)} seeds satisfy both lines in "
-        f"{paper.trials_run.median():.0f} trials (median), {int(paper.coarticulates.sum())} coarticulate "
-        f"(postures more than {DIFFERENT} apart, each fitting its own line better), "
-        f"{table.loc['paper, kappa = 0', 'coarticulating']} with kappa = 0. On the defaults "
-        f"{table.loc['defaults', 'satisfied']} satisfy, {table.loc['defaults', 'coarticulating']} coarticulate "
-        f"and {table.loc['defaults, kappa = 0', 'coarticulating']} with kappa = 0, whose postures are "
-        f"{table.loc['defaults, kappa = 0', 'median distance, satisfied']:.3f} apart against "
-        f"{table.loc['defaults', 'median distance, satisfied']:.3f} (medians over the satisfied; the "
-        f"reading's verdict there: {table.loc['defaults', 'verdict by the reading']}). Trajopt's "
-        f"optimum: {trajopt_distance:.3f} apart."
+        f"Learned: {k} of {n} networks perform both lines in recall at {cap} trials (the protocol, alpha = "
+        f"{calibrate().alpha:g}), {int(smooth.learned_at_twice_cap.astype(bool).sum())} at {2 * cap}; {judged}."
+        f"{testable} Trajopt's optimum: {trajopt_distance:.3f} apart."
     )
     headline = (
-        f"{int(paper.coarticulates.sum())}/{len(seeds)} coarticulate, {int(paper.satisfied.sum())} satisfied "
-        f"(paper's setting); defaults {table.loc['defaults', 'coarticulating']}, kappa = 0 "
-        f"{table.loc['defaults, kappa = 0', 'coarticulating']}"
+        f"{k}/{n} learn both lines; {int(smooth.coarticulates.sum())} of them coarticulate; kappa = 0: "
+        f"{int(flat.coarticulates.sum())} of {int(flat.learned.sum())}"
     )
-    params = {
-        "paper": SETTINGS["paper"],
-        "defaults": {},
-        "kappa = 0": {"lambda_gain": 0.0},
-        "learner, paper's setting": learner(quick, **condition_overrides("paper", quick)).param_dict(),
-    }
-    data = figure_data(task, seeds, rows, runs["paper"], best)
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
+    params = setting_params(base | {"trials": 2 * cap, "patience": 2 * cap}, {"kappa = 0": {"lambda_gain": 0.0}})
+    data = figure_data(task, seeds, rows, runs["protocol"], cap, best)
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        ablations=ablations,
+        params=params,
+        learned=learned,
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
-def figure_data(task: Task, seeds: list[int], rows: pd.DataFrame, solutions, best) -> dict[str, np.ndarray]:
-    """What Figures 11-12 draw: the postures of the seed of median distance among the paper's
-    setting's satisfied seeds (``learner_k``, all seeds if none is), trajopt's (``trajopt_k``),
-    and every condition's per-seed distances, satisfaction, coarticulation and smaller swap raise
-    (conditions x seeds, in the order of ``conditions``)."""
-    paper = rows[rows.condition == "paper"]
-    if paper.satisfied.any():
+def figure_data(task: Task, seeds: list[int], rows: pd.DataFrame, solutions, cap: int, best) -> dict[str, np.ndarray]:
+    """What Figures 11-12 draw: the postures at the cap of the seed of median distance among the
+    protocol's learned seeds (``learner_k``, all seeds if none learned), trajopt's (``trajopt_k``),
+    and every condition's per-seed distances, learned flags (``satisfied``), coarticulation and
+    smaller swap raise (conditions x seeds, in the order of ``conditions``)."""
+    paper = rows[rows.condition == "protocol"]
+    if paper.learned.any():
         shown, which = shown_seed(
-            paper.shared_distance.where(paper.satisfied), seeds, "the distance over the seeds satisfying both"
+            paper.shared_distance.where(paper.learned), seeds, "the distance over the seeds that learned both"
         )
     else:
-        shown, which = shown_seed(paper.shared_distance, seeds, "the distance over all seeds (none satisfies both)")
+        shown, which = shown_seed(paper.shared_distance, seeds, "the distance over all seeds (none learned both)")
     grid = {
         column: np.stack([rows[rows.condition == name][column].to_numpy() for name in CONDITIONS])
-        for column in ("shared_distance", "satisfied", "coarticulates")
+        for column in ("shared_distance", "learned", "coarticulates")
     }
     smaller = np.stack(
         [
@@ -322,10 +395,10 @@ def figure_data(task: Task, seeds: list[int], rows: pd.DataFrame, solutions, bes
         "trajopt_distance": np.array(shared_distance(task, best.solution.x)),
         "conditions": np.array(list(CONDITIONS)),
         "distances": grid["shared_distance"],
-        "satisfied": grid["satisfied"].astype(bool),
+        "satisfied": grid["learned"].astype(bool),
         "coarticulates": grid["coarticulates"].astype(bool),
         "smaller_swap_raise": smaller,
-        **{f"learner_{k}": np.asarray(x) for k, x in enumerate(solutions[shown].x)},
+        **{f"learner_{k}": np.asarray(x) for k, x in enumerate(recall_at(task, solutions[shown], cap)[0])},
         **{f"trajopt_{k}": np.asarray(x) for k, x in enumerate(best.solution.x)},
     }
 
@@ -341,7 +414,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     axes = top.subplots(1, 4).ravel()
     for k, (sequence, steps) in enumerate(zip(task.sequences, shared_steps(task))):
         learned, best = data[f"learner_{k}"], data[f"trajopt_{k}"]
-        draw_sequence(axes[k], task, sequence, learned, f"learner (paper's setting), {sequence.name}")
+        draw_sequence(axes[k], task, sequence, learned, f"learner (protocol), {sequence.name}")
         draw_sequence(axes[2 + k], task, sequence, best, f"trajopt, {sequence.name}")
         for ax, x in ((axes[k], learned), (axes[2 + k], best)):
             for line in capabilities(task.plant).link_points(x[steps]):
@@ -358,7 +431,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     _draw_per_seed(right, data, data["smaller_swap_raise"], "smaller swap raise of the two lines (units²)")
     right.axhline(0, color="k", ls=":")
     bottom.suptitle(
-        "Every seed per condition: filled, both lines satisfied; ringed, coarticulating (satisfied, "
+        "Every seed per condition: filled, both lines learned; ringed, coarticulating (learned, "
         "> 0.1 apart, each line's own posture fits its neighbours better)",
         fontsize=9,
     )
@@ -390,14 +463,12 @@ STUDY = PaperStudy(
     "because of the smoothness constraint, the inverse kinematic solutions found by the network "
     "are different in the two figures. This is an example of coarticulation",
     short_claim="One button in two contexts: smoothness gives different postures, coarticulation.",
-    measured="per seed, to the stop condition or 6000 trials: both lines satisfied, the articulatory distance "
+    measured="per seed, at 12000 trials under the protocol: both lines learned, the articulatory distance "
     "between the two postures at the shared button, and the swap test (does each line's posture there fit "
     "its own neighbours better than the other line's?); with and without the smoothness term",
     reproduce=reproduce,
     draw=draw,
-    ablations=(
-        "kappa = 0 (lambda_gain = 0: no smoothness term), on the paper's setting and on the defaults",
-        "the defaults (momentum 0.9, per-trial updates, ten-posture identification trials)",
-    ),
+    ablations=("kappa = 0 (lambda_gain = 0: no smoothness term), under the protocol",),
     rule=RULE,
+    kind="typical",
 )

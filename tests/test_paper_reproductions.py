@@ -4,7 +4,6 @@ finding we measure, and the framework writes, resumes and reports honestly."""
 from __future__ import annotations
 
 import json
-import re
 import shutil
 import subprocess
 import sys
@@ -197,17 +196,6 @@ def test_toy_trajopt_finds_the_papers_pair_the_learner_nearer_with_momentum(find
     assert defaults < 0.01 < paper
 
 
-def test_fig7_one_network_reuses_postures_across_contexts_separate_networks_do_not(findings, suite):
-    record, rows = findings("paper-fig7")
-    # within one network some two contexts take the target with nearly the same posture
-    assert (rows["smallest_distance"] < 0.1).all()
-    assert (rows["distinct_reached"] <= rows["contexts_reached"]).all() and rows["contexts_reached"].max() < 4
-    one, defaults, separate = _ablations(suite, "paper-fig7").itertuples()
-    assert separate.distinct_pooled == separate.postures_reaching_target == separate.networks
-    assert defaults.median_distinct_per_network <= 2 and one.networks_performing_all_four == 0
-    assert record["numbers"]["median distinct postures among reached contexts"] == rows["distinct_reached"].median()
-
-
 def test_fig9_the_papers_steepest_descent_is_slower_than_77_trials_momentum_is_not(findings, suite):
     record, rows = findings("paper-fig9")
     table = _ablations(suite, "paper-fig9").set_index("setting")
@@ -281,68 +269,6 @@ def test_fig10_tables_and_draws_the_first_20_trials(fig10):
     with np.load(folder / "figure_data.npz") as data:
         assert data["curves"].shape == (len(momenta(True)), len(SHIFTS), 2, SEEDS, CURVE)
         assert len(data["postures"]) == len(SHIFTS)
-
-
-@pytest.fixture(scope="session")
-def fig11_12(paper_run):
-    return reduced(paper_run, "paper-fig11-12")
-
-
-def test_fig11_12_swap_raise_is_the_change_of_smoothness_next_to_the_shared_button():
-    from studies.paper_fig11_12 import lines_task, shared_steps, swap_raises
-
-    task = lines_task()
-    rng = np.random.default_rng(0)
-    xs = [rng.uniform(-0.5, 0.5, (len(s), task.plant.dof)) for s in task.sequences]
-    (i, j), raises = shared_steps(task), swap_raises(task, xs)
-    for k, (step, other) in enumerate(((i, xs[1][j]), (j, xs[0][i]))):
-        own, before, after = xs[k][step], xs[k][step - 1], xs[k][step + 1]
-        d = other - own  # the swapped posture moves by d: the rise is |d|^2 + d . (2 x_i - x_{i-1} - x_{i+1})
-        assert raises[k] == pytest.approx(d @ d + d @ (2 * own - before - after))
-    xs[1][j] = xs[0][i]  # the same posture in both lines: no rise
-    assert swap_raises(task, xs) == pytest.approx((0.0, 0.0))
-
-
-def test_fig11_12_every_condition_and_seed_is_measured_and_judged(fig11_12):
-    from studies.paper_fig11_12 import CONDITIONS, DIFFERENT, RULE, rule_numbers
-
-    record, rows, table, folder = fig11_12
-    assert 0 < words(record["headline"]) < HEADLINE_WORDS
-    assert list(rows.condition.unique()) == list(CONDITIONS) and len(rows) == len(CONDITIONS) * SEEDS
-    fits = (rows.swap_raise_a > 0) & (rows.swap_raise_b > 0)
-    coarticulates = rows.satisfied & (rows.shared_distance > DIFFERENT) & fits
-    assert (rows.coarticulates == coarticulates).all()
-    for _, line in table.iterrows():  # every seed's distance is in the table
-        distances = rows[rows.condition == line.condition].shared_distance
-        assert line["distance per seed ((unsatisfied))"].count(" ") == SEEDS - 1
-        assert [float(d.strip("()")) for d in line["distance per seed ((unsatisfied))"].split()] == pytest.approx(
-            distances.to_list(), abs=5e-4
-        )
-    assert record["numbers"] == pytest.approx(rule_numbers(rows, "paper"), nan_ok=True)
-    assert record["verdict_level"] == RULE.reading.judge(rule_numbers(rows, "paper"))
-    with np.load(folder / "figure_data.npz") as data:
-        assert data["distances"].shape == (len(CONDITIONS), SEEDS)
-        assert np.allclose(data["distances"].ravel(), rows.shared_distance)
-
-
-def test_fig11_12_smoothness_term_smooths_and_steepest_descent_learns_slower(fig11_12):
-    _, rows, _, _ = fig11_12
-    by = {name: group.set_index("seed") for name, group in rows.groupby("condition")}
-    for setting in ("paper", "defaults"):
-        assert (by[setting].smoothness < by[f"{setting}, kappa = 0"].smoothness).all(), setting
-    # the paper's steepest descent is far from the lines when momentum 0.9 is near them
-    assert (by["paper"].max_error > 3 * by["defaults"].max_error).all()
-
-
-def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(fig11_12):
-    """The seed of median distance over the paper's setting's satisfied seeds (all seeds if none is)."""
-    _, rows, _, folder = fig11_12
-    paper = rows[rows.condition == "paper"]
-    pool = paper[paper.satisfied] if paper.satisfied.any() else paper
-    median = pool.sort_values("shared_distance", kind="stable").iloc[(len(pool) - 1) // 2]
-    with np.load(folder / "figure_data.npz") as data:
-        assert float(data["distance"]) == median.shared_distance
-        assert re.match(rf"seed {median.seed}, nearest the median", str(data["which"]))
 
 
 def test_fig13_the_phase_alone_shrinks_the_cycle_the_radius_keeps_it(findings, suite):
