@@ -350,7 +350,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{k}/{n} learn both lines; {int(smooth.coarticulates.sum())} of them coarticulate; kappa = 0: "
         f"{int(flat.coarticulates.sum())} of {int(flat.learned.sum())}"
     )
-    params = setting_params(base | {"trials": 2 * cap, "patience": 2 * cap}, {"kappa = 0": {"lambda_gain": 0.0}})
+    params = setting_params(
+        base | {"trials": 2 * cap, "patience": 2 * cap},
+        {"kappa = 0": condition_overrides("protocol, kappa = 0", quick, base)},
+    )
     data = figure_data(task, seeds, rows, runs["protocol"], cap, best)
     return Finding(
         measures,

@@ -69,8 +69,7 @@ def test_fig7_learned_then_judged_with_the_protocol_and_its_sensitivity(fig7):
     if len(learned):
         assert record["numbers"][MOST] == learned.distinct_all.max()
     else:
-        assert record["numbers"][MOST] is None or np.isnan(record["numbers"][MOST])
-        assert record["numbers"][POOLED] is None or np.isnan(record["numbers"][POOLED])
+        assert np.isnan(record["numbers"][MOST]) and np.isnan(record["numbers"][POOLED])
     assert (rows.distinct_reached <= rows.contexts_reached).all() and (rows.distinct_all <= 4).all()
     assert (rows["distinct_all_0.2"] <= rows.distinct_all).all()
     # a learned network performs every context, so it reaches the target in all four
@@ -152,9 +151,7 @@ def test_fig11_12_every_condition_and_seed_is_measured_and_judged(fig11_12):
         assert [float(d.strip("()")) for d in line["distance per seed ((unlearned))"].split()] == pytest.approx(
             distances.to_list(), abs=5e-4
         )
-    assert record["numbers"] == pytest.approx(
-        {k: (None if np.isnan(v) else v) for k, v in rule_numbers(rows).items()}, nan_ok=True
-    )
+    assert record["numbers"] == pytest.approx(rule_numbers(rows), nan_ok=True)
     with np.load(folder / "figure_data.npz") as data:
         assert data["distances"].shape == (len(CONDITIONS), SEEDS)
         assert np.allclose(data["distances"].ravel(), rows.shared_distance)
