@@ -80,14 +80,15 @@ def test_fig7_learned_then_judged_with_the_protocol_and_its_sensitivity(fig7):
 
 
 def test_recall_at_a_cap_is_the_recall_of_a_run_stopped_there():
-    """Continuing a run past the cap leaves its recall at the cap as a run to the cap ends."""
+    """Continuing a run past the cap leaves its recall at the cap as a run one trial longer ends
+    (a run's last trial is not applied: the network stops as the cap is spent)."""
     from studies._protocol import protocol
     from studies.paper_fig7 import runs
     from workbench.standard_tasks import load_task
 
     task = load_task("line-a")
     longer, metrics_longer, _ = runs(task, [0, 1], protocol(), 40, twice=True)
-    shorter, metrics_shorter, _ = runs(task, [0, 1], protocol(), 40, twice=False)
+    shorter, metrics_shorter, _ = runs(task, [0, 1], protocol(recall_every=41), 41, twice=False)
     for a, b in zip(longer, shorter):
         np.testing.assert_allclose(a[0], b[0], atol=1e-6)
     assert [m.max_error for m in metrics_longer] == pytest.approx([m.max_error for m in metrics_shorter], abs=1e-6)
