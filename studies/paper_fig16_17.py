@@ -3,23 +3,35 @@
 One network per seed learns ``four-squares`` with modifiable plans (``plans="learned"``: one
 local plan unit per sequence feeding four distributed plan units, logistic with asymptotes -1
 and 1, footnote 20) and feedback from the articulatory units to six extra state units (first-
-order filters, footnote 21). The reading's condition is :data:`PRIMARY`: the paper's
-:data:`~methods.sequential_network.params.PAPER` (steepest descent, the weights changed once per
-pass through the four sequences, eq. 3: "w does not change until an entire pass through the set
-of sequences has been made"; a one-posture identification trial) at learning rate 0.3 (ours) for
-the paper's 650 trials, with no stop on a stall (``patience = trials``). Beside it (ablations):
-rates 0.1 and 1, rate 0.3 for 3000 trials, and the defaults (one update per trial, momentum 0.9,
-a ten-posture identification trial), also with per-pass updates at rate 0.3 (the issue's probe).
-Every condition reports the trials it actually ran.
+order filters, footnote 21).
 
-Measured per seed: trials until all four sequences are within tolerance (NaN when never),
-whether the recall satisfies each sequence, and the distributed plan activations
-``tanh(w_j / 2)`` per sequence (``plan.weight`` of :mod:`methods.sequential_network.network`).
-Their summary: over the four sequences, the largest ``|correlation|`` of any plan unit with the
-sequences' vertical centre (the paper: unit 1 encodes the vertical dimension), horizontal
-centre and direction (counterclockwise or clockwise), beside chance: the same statistic for
-random plan vectors (uniform in [-1, 1]^4 per sequence); and the share of the plans' variance
-across the sequences along each of those contrasts.
+The protocol. Every run is :func:`studies._protocol.protocol`: the paper's
+:data:`~methods.sequential_network.params.PAPER` (steepest descent, the weights changed once per
+pass through the four sequences with the pass's gradient the mean of its sequences', a one-posture
+identification trial) at the calibrated ``alpha`` (:data:`~studies._protocol.CALIBRATION_RULE`;
+no rate chosen for this study), with :data:`FIGURE`'s settings and no stop on a stall
+(``patience = trials``).
+
+Both readings of "trial" (:data:`READINGS`). The paper's "results after 650 learning trials" may
+count one sequence's run as a trial or one pass through all four. The verdict rests on the first,
+chosen before the runs because the paper defines a learning trial as one sequence's run ("a
+learning trial involved the following procedure. First, the plan vector for the sequence being
+learned was clamped on the plan units"): 650 sequence-trials. The other reading, 650 passes
+(2600 sequence-trials), is run and reported beside it.
+
+Learned, then judged: a seed has learned when its recall performs all four sequences within the
+task's tolerance (the claim presupposes a network that performs them: "the final performance of
+the network for each sequence"); the share is reported at the cap (650) and, from the recall the
+2600-trial run records at trial 1300, at twice the cap. Fewer than half learned makes the claim
+"not testable under this protocol". The plan statistics are judged on the learned seeds only:
+per seed, the largest ``|correlation|`` of a distributed plan unit (``tanh(w_j / 2)``) with the
+sequences' vertical centre beside chance (random plan vectors, uniform in [-1, 1]^4 per
+sequence), and the share of the plans' variance along the vertical, horizontal and direction
+contrasts. The claim is existential (the paper reports the one network of Figure 17: "The first
+such unit clearly encodes the vertical dimension"), so the reading asks at least one learned seed
+(:data:`~workbench.reproduction.CLAIM_KINDS`); the stricter reading asks the median over the
+learned seeds. The sensitivity table (alpha / 3, 3 alpha, momentum 0.9 off-paper) runs the
+verdict's reading on the first five seeds.
 """
 
 from __future__ import annotations
@@ -30,121 +42,93 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
 from studies._paper import (
     curves_data,
     data_curves,
     draw_error_bands,
     error_curve,
     learn,
+    sensitivity,
+    setting_params,
     shown_seed,
     trials_to_tolerance,
 )
+from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
-from workbench.metrics import step_errors
+from workbench.metrics import evaluate_history, step_errors
 from workbench.plotting import draw_sequence
-from workbench.registry import make
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_TRIALS = 650
-LONGER_TRIALS = 3000
-QUICK_LONGER_TRIALS = 1000
-"""The longer condition at --quick size."""
+"""The paper's count: "The results after 650 learning trials"."""
+SEQUENCES = 4
+READINGS = {"sequence": PAPER_TRIALS, "pass": SEQUENCES * PAPER_TRIALS}
+"""Sequence-trials per reading of "trial": one sequence's run (650), one pass through the four
+(650 passes = 2600 sequence-trials)."""
+VERDICT_READING = "sequence"
+"""The reading the verdict rests on, chosen before the runs (the paper's definition of a trial)."""
+QUICK_PASS_TRIALS = 2 * PAPER_TRIALS
+"""The pass reading at --quick size: twice the cap, so that the share at twice the cap is still measured."""
 PLAN_UNITS = 4  # "a set of four distributed plan units"
 FIGURE = dict(plans="learned", articulatory_feedback=True, plan_units=PLAN_UNITS)
 """What the paper states for this simulation beside :data:`PAPER`: learned plans (footnote 20),
 articulatory feedback (footnote 21), four distributed plan units."""
-
-PRIMARY_RATE = 0.3
-"""The learning rate the verdict rests on (ours: the paper gives no alpha; the issue's value, named
-before these runs); the sweep beside it is an ablation."""
-SWEEP_RATES = (0.1, 0.3, 1.0)
-ERROR_BOUND = 0.05
-"""A quarter of a square's side (0.2): a recall within it traces each square recognisably."""
+LEARNED = "all four sequences performed in recall within tolerance"
 
 
-def _has_vertical_unit(numbers) -> bool:
-    return numbers["vertical_unit_share"] >= 0.5
+def label(reading: str, quick: bool = False) -> str:
+    """A reading's condition in words: its trials."""
+    if reading == "sequence":
+        return f"{PAPER_TRIALS} sequence-trials"
+    trials = QUICK_PASS_TRIALS if quick else READINGS["pass"]
+    return f"{trials // SEQUENCES} passes = {trials} sequence-trials"
+
+
+def structural(reading: str, quick: bool = False) -> dict:
+    """The study's settings of the simulation for ``reading`` (what :func:`protocol` takes)."""
+    trials = QUICK_PASS_TRIALS if quick and reading == "pass" else READINGS[reading]
+    return FIGURE | dict(trials=trials, patience=trials)
+
+
+def settings(quick: bool) -> dict[str, dict]:
+    """The conditions, by label: the learner's overrides under the protocol, per reading of "trial"."""
+    return {label(r, quick): protocol(**structural(r, quick)) for r in READINGS}
+
+
+def _some(n) -> bool:
+    return n["vertical_learned_count"] >= 1
 
 
 RULE = Rule(
     reading=Reading(
-        "PAPER (steepest descent, one update per pass through the four sequences; learned plans, four "
-        "distributed plan units, articulatory feedback; ours: learning rate 0.3), 650 trials, no early "
-        "stop: supported if (i) in at least half of the seeds some distributed plan unit encodes the "
-        "vertical dimension (its |correlation| with the sequences' vertical centre exceeds the 95th "
-        "percentile of the largest |correlation| of four random plan units, uniform in [-1, 1]) and "
-        "(ii) the network performs the four sequences recognisably (median over seeds of the largest "
-        "recall error, target feedback, below 0.05, a quarter of a square's side); partly supported "
-        "if one of (i), (ii) holds; not supported if neither",
-        lambda n: (
-            "supported"
-            if _has_vertical_unit(n) and n["median_error"] < ERROR_BOUND
-            else "partly supported"
-            if _has_vertical_unit(n) or n["median_error"] < ERROR_BOUND
-            else "not supported"
-        ),
+        f"an existential claim, judged on the seeds that learned ({LEARNED}) after {PAPER_TRIALS} sequence-trials "
+        "under the protocol (PAPER at the calibrated alpha; learned plans, four distributed plan units, articulatory "
+        "feedback; no early stop): supported if at least one of them has a distributed plan unit that encodes the "
+        "vertical dimension (its |correlation| with the sequences' vertical centre exceeds the 95th percentile of "
+        "the largest |correlation| of four random plan units, uniform in [-1, 1]); not supported if none has",
+        lambda n: "supported" if _some(n) else "not supported",
     ),
     stricter=Reading(
-        "as the reading, but (i) in at least 8 of 10 seeds and the median share of the plans' variance "
-        "along the vertical contrast above its chance 95th percentile, and (ii) all four sequences "
-        "within tolerance in recall for at least half of the seeds: supported if both; partly "
-        "supported if the plan part alone; not supported otherwise",
+        "as the reading, but typical: a vertical unit in at least half of the learned seeds and the median over them "
+        "of the plans' variance share along the vertical contrast above its chance 95th percentile; partly "
+        "supported if at least one learned seed has a vertical unit",
         lambda n: (
             "supported"
-            if n["vertical_unit_share"] >= 0.8
-            and n["vertical_variance_share"] > n["vertical_variance_chance95"]
-            and n["satisfied_share"] >= 0.5
+            if n["vertical_learned_share"] >= 0.5 and n["vertical_variance_learned"] > n["vertical_variance_chance95"]
             else "partly supported"
-            if n["vertical_unit_share"] >= 0.8 and n["vertical_variance_share"] > n["vertical_variance_chance95"]
+            if _some(n)
             else "not supported"
         ),
     ),
     looser=Reading(
-        "the plan part alone: supported if (i) holds in at least half of the seeds at 650 trials at any "
-        "learning rate of the sweep (0.1, 0.3, 1), whatever the recall error; not supported otherwise",
-        lambda n: "supported" if n["vertical_unit_share_any_rate"] >= 0.5 else "not supported",
+        f"as the reading, at either reading of 'trial' ({PAPER_TRIALS} sequence-trials or {PAPER_TRIALS} passes), "
+        "each on its own learned seeds",
+        lambda n: "supported" if _some(n) or n["pass_vertical_learned_count"] >= 1 else "not supported",
     ),
 )
 """How the claim is judged, written before the runs from the paper's words ("The results after 650
 learning trials ... The first such unit clearly encodes the vertical dimension")."""
-
-
-def settings(quick: bool) -> dict[str, dict]:
-    """The conditions, by label: the learner's overrides (every run to its stated trial count:
-    ``patience`` = ``trials``, so none stops on a stall). The reading's is :data:`PRIMARY`; the
-    rest are ablations: the learning-rate sweep, the longer run, and the defaults (one update per
-    trial, momentum 0.9, a ten-posture identification trial), with and without per-pass updates
-    at rate 0.3 (the issue's probe). ``quick`` keeps the reading's condition and the longer one,
-    run to :data:`QUICK_LONGER_TRIALS`."""
-
-    def run(trials: int, **overrides) -> dict:
-        return overrides | FIGURE | dict(trials=trials, patience=trials)
-
-    paper = {
-        f"PAPER, rate {rate:g}, {PAPER_TRIALS} trials": run(PAPER_TRIALS, **PAPER, learning_rate=rate)
-        for rate in SWEEP_RATES
-    }
-    found = paper | {
-        longer_label(quick): run(QUICK_LONGER_TRIALS if quick else LONGER_TRIALS, **PAPER, learning_rate=PRIMARY_RATE),
-        f"defaults, {PAPER_TRIALS} trials": run(PAPER_TRIALS),
-        f"defaults per pass, rate 0.3, {PAPER_TRIALS} trials": run(PAPER_TRIALS, update="pass", learning_rate=0.3),
-    }
-    if quick:
-        found = {label: found[label] for label in (PRIMARY, longer_label(quick))}
-    return found
-
-
-PRIMARY = f"PAPER, rate {PRIMARY_RATE:g}, {PAPER_TRIALS} trials"
-"""The condition the verdict rests on."""
-SWEEP = tuple(f"PAPER, rate {rate:g}, {PAPER_TRIALS} trials" for rate in SWEEP_RATES)
-"""The learning-rate sweep's conditions (the looser reading reads them all)."""
-
-
-def longer_label(quick: bool) -> str:
-    """The longer condition: the reading's, run to :data:`LONGER_TRIALS` trials."""
-    return f"PAPER, rate {PRIMARY_RATE:g}, {QUICK_LONGER_TRIALS if quick else LONGER_TRIALS} trials"
 
 
 def features(task) -> dict[str, np.ndarray]:
@@ -209,8 +193,21 @@ def _condition(task, seeds: list[int], quick: bool, params: dict) -> dict:
         ]
     )
     return dict(
-        solutions=solutions, metrics=metrics, plans=plans, each=each, curves=[error_curve(task, s) for s in solutions]
+        solutions=solutions,
+        metrics=metrics,
+        plans=plans,
+        each=each,
+        learned=np.array([m.satisfied for m in metrics]),
+        curves=[error_curve(task, s) for s in solutions],
     )
+
+
+def recalled_by(task, solution, trial: int) -> bool:
+    """Whether the last recall the run recorded by ``trial`` performs every sequence within tolerance."""
+    answers = [r for r in solution.history if r.kind in ("recall", "result")]
+    evaluated = evaluate_history(task, answers)
+    before = np.flatnonzero(evaluated.iteration <= trial)
+    return bool(before.size) and bool(evaluated.error[before[-1]] <= task.tolerance)
 
 
 def _plan_statistics(found: dict, feats: dict[str, np.ndarray], threshold: float) -> dict[str, np.ndarray]:
@@ -227,30 +224,49 @@ def _plan_statistics(found: dict, feats: dict[str, np.ndarray], threshold: float
     return out
 
 
-def _ablation_row(label: str, params: dict, found: dict, stats: dict, task) -> dict:
-    """One line of the ablation table: the condition's settings and what it measured (medians and
-    ranges over the seeds)."""
+def _judged(found: dict, stats: dict, prefix: str = "") -> dict[str, float]:
+    """The numbers the rule reads for one condition, over its learned seeds: how many have a
+    vertical unit, their share, and the median variance share along the vertical (NaN if none learned)."""
+    learned = found["learned"]
+    vertical = stats["vertical_unit"][learned]
+    share = stats["share_vertical"][learned]
+    return {
+        f"{prefix}learned_share": float(learned.mean()),
+        f"{prefix}vertical_learned_count": float(vertical.sum()),
+        f"{prefix}vertical_learned_share": float(vertical.mean()) if vertical.size else float("nan"),
+        f"{prefix}vertical_variance_learned": float(np.median(share)) if share.size else float("nan"),
+    }
+
+
+def _figure_text(found: dict, stats: dict) -> str:
+    """A condition's key figure in words."""
+    learned, errors = found["learned"], [m.max_error for m in found["metrics"]]
+    return (
+        f"{int(learned.sum())}/{len(learned)} learned; vertical plan unit in "
+        f"{int(stats['vertical_unit'][learned].sum())} of them ({int(stats['vertical_unit'].sum())} of all); "
+        f"recall error median {np.median(errors):.3f}"
+    )
+
+
+def _ablation_row(name: str, found: dict, stats: dict, task) -> dict:
+    """One line of the table of the two readings of "trial" (medians and ranges over the seeds)."""
     trials = [s.info["trials"] for s in found["solutions"]]
     errors = np.array([m.max_error for m in found["metrics"]])
     reached = np.array([trials_to_tolerance(task, s) for s in found["solutions"]])
+    learned = found["learned"]
     return {
-        "condition": label,
-        "update": params.get("update", "trial"),
-        "optimizer": params.get("optimizer", "momentum"),
-        "momentum": params.get("momentum", 0.9),
-        "learning_rate": params.get("learning_rate", 1.0),
-        "model_batch": params.get("model_batch", 10),
-        "trials_stated": params["trials"],
+        "condition": name,
         "trials_run_min": min(trials),
         "trials_run_max": max(trials),
         "seeds_at_tolerance_in_learning": int(np.isfinite(reached).sum()),
-        "seeds_all_four_in_recall": int(sum(m.satisfied for m in found["metrics"])),
+        "seeds_learned (all four in recall)": int(learned.sum()),
         "recall_error_median": float(np.median(errors)),
         "recall_error_min": float(errors.min()),
         "recall_error_max": float(errors.max()),
-        "seeds_with_vertical_unit": int(stats["vertical_unit"].sum()),
+        "seeds_with_vertical_unit (all)": int(stats["vertical_unit"].sum()),
+        "seeds_with_vertical_unit (learned)": int(stats["vertical_unit"][learned].sum()),
         **{
-            f"variance_share_{name}_median": float(np.nanmedian(stats[f"share_{name}"]))
+            f"variance_share_{name}_median (all)": float(np.nanmedian(stats[f"share_{name}"]))
             for name in ("vertical", "horizontal", "direction")
         },
     }
@@ -261,17 +277,19 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     feats = features(task)
     null = {name: chance(best_correlation, f) for name, f in feats.items()}
     null_share = {name: chance(variance_share, np.sign(f - f.mean())) for name, f in feats.items()}
+    threshold = null["vertical"][1]
     conditions = settings(quick)
+    labels = {r: label(r, quick) for r in READINGS}
     found, stats, rows, table = {}, {}, [], []
-    for label, params in conditions.items():
-        found[label] = _condition(task, seeds, quick, params)
-        stats[label] = _plan_statistics(found[label], feats, null["vertical"][1])
-        table.append(_ablation_row(label, params, found[label], stats[label], task))
-        f, st = found[label], stats[label]
+    for name, params in conditions.items():
+        found[name] = _condition(task, seeds, quick, params)
+        stats[name] = _plan_statistics(found[name], feats, threshold)
+        table.append(_ablation_row(name, found[name], stats[name], task))
+        f, st = found[name], stats[name]
         for b, seed in enumerate(seeds):
             rows.append(
                 {
-                    "setting": label,
+                    "setting": name,
                     "seed": seed,
                     "trials": f["solutions"][b].info["trials"],
                     "trials_to_tolerance": trials_to_tolerance(task, f["solutions"][b]),
@@ -288,81 +306,120 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                     "vertical_unit": bool(st["vertical_unit"][b]),
                 }
             )
-    paper, st = found[PRIMARY], stats[PRIMARY]
-    errors = np.array([m.max_error for m in paper["metrics"]])
+    primary, other = labels[VERDICT_READING], labels["pass"]
+    paper, st = found[primary], stats[primary]
+    twice = [recalled_by(task, s, 2 * PAPER_TRIALS) for s in found[other]["solutions"]]
     numbers = {
-        "vertical_unit_share": float(st["vertical_unit"].mean()),
-        "vertical_unit_share_any_rate": max(
-            float(stats[label]["vertical_unit"].mean()) for label in SWEEP if label in stats
-        ),
-        "median_error": float(np.median(errors)),
-        "satisfied_share": float(np.mean([m.satisfied for m in paper["metrics"]])),
-        "vertical_variance_share": float(np.nanmedian(st["share_vertical"])),
+        **_judged(paper, st),
+        **_judged(found[other], stats[other], "pass_"),
+        "learned_share_at_twice_cap": float(np.mean(twice)),
         "vertical_variance_chance95": null_share["vertical"][1],
-        "vertical_corr_chance95": null["vertical"][1],
+        "vertical_corr_chance95": threshold,
     }
+    learned = Learned.of(LEARNED, paper["learned"], f"{PAPER_TRIALS} trials (one sequence's run each)", np.mean(twice))
+
+    def measure(overrides: dict, few: list[int]):
+        f = _condition(task, few, quick, overrides)
+        s = _plan_statistics(f, feats, threshold)
+        return (
+            _judged(f, s) | {"vertical_variance_chance95": null_share["vertical"][1]},
+            float(f["learned"].mean()),
+            _figure_text(f, s),
+        )
+
+    variants = sensitivity(
+        measure,
+        (numbers, learned.share, _figure_text(paper, st)),
+        seeds,
+        **structural(VERDICT_READING, quick),
+    )
     measures = []
-    for label, f in found.items():
+    for name, f in found.items():
         measures += [
-            Measure.of(f"{label}: trials run", [s.info["trials"] for s in f["solutions"]]),
-            Measure.of(f"{label}: largest recall error (workspace units)", [m.max_error for m in f["metrics"]]),
-            Measure.of(f"{label}: sequences satisfied in recall (of 4)", f["each"].sum(axis=1)),
+            Measure.share(f"{name}: learned ({LEARNED})", f["learned"]),
+            Measure.of(f"{name}: largest recall error (workspace units)", [m.max_error for m in f["metrics"]]),
+            Measure.of(f"{name}: sequences satisfied in recall (of 4)", f["each"].sum(axis=1)),
+            Measure.of(
+                f"{name}: largest |corr| of a plan unit with the vertical centre, every seed (chance: median "
+                f"{null['vertical'][0]:.3f}, 95th percentile {threshold:.3f})",
+                stats[name]["corr_vertical"],
+            ),
+            Measure.share(f"{name}: a plan unit encodes the vertical centre, every seed", stats[name]["vertical_unit"]),
         ]
     measures += [
         Measure.of(
-            f"{PRIMARY}: largest |corr| of a plan unit with the vertical centre (chance: median "
-            f"{null['vertical'][0]:.3f}, 95th percentile {null['vertical'][1]:.3f})",
-            st["corr_vertical"],
-        ),
-        Measure.share(
-            f"{PRIMARY}: a plan unit encodes the vertical centre (|corr| above chance's 95th percentile)",
-            st["vertical_unit"],
-        ),
-    ] + [
-        Measure.of(
-            f"{PRIMARY}: share of the plans' variance along the {name} (chance: median "
+            f"{primary}: share of the plans' variance along the {name}, every seed (chance: median "
             f"{null_share[name][0]:.2f}, 95th percentile {null_share[name][1]:.2f})",
             st[f"share_{name}"],
         )
         for name in feats
     ]
-    longer = longer_label(quick)
-    long_errors = [m.max_error for m in found[longer]["metrics"]]
-    runs = "; ".join(f"{row['condition']}: {row['trials_run_min']}-{row['trials_run_max']}" for row in table)
+    n = len(seeds)
+
+    def said(name: str) -> str:
+        f, s = found[name], stats[name]
+        errors = np.array([m.max_error for m in f["metrics"]])
+        k = int(f["learned"].sum())
+        judged = (
+            f"a vertical plan unit in {int(s['vertical_unit'][f['learned']].sum())} of those {k}"
+            if k
+            else "none to judge"
+        )
+        return (
+            f"{name}: {k} of {n} perform all four squares within tolerance in recall ({judged}); largest recall error "
+            f"median {np.median(errors):.3f} ({errors.min():.3f}-{errors.max():.3f}); over every seed, learned or not, "
+            f"a vertical unit in {int(s['vertical_unit'].sum())} of {n}, vertical variance share median "
+            f"{np.nanmedian(s['share_vertical']):.2f} (chance 95th percentile {null_share['vertical'][1]:.2f})"
+        )
+
+    k = int(paper["learned"].sum())
+    if learned.testable:
+        opening = (
+            f"{k} of {n} networks learned the four squares in {PAPER_TRIALS} sequence-trials; on them "
+            f"{int(numbers['vertical_learned_count'])} have a distributed plan unit that encodes the vertical "
+            "dimension."
+        )
+    else:
+        opening = (
+            f"Not testable under this protocol: only {k} of {n} networks perform the four squares within tolerance "
+            f"after {PAPER_TRIALS} sequence-trials ({np.mean(twice):.0%} by trial {2 * PAPER_TRIALS}, twice the cap; "
+            f"{numbers['pass_learned_share']:.0%} after {other}), so the plan-coding claim would be judged on a "
+            "network that did not learn the sequences."
+        )
     verdict = (
-        f"PAPER (steepest descent, one update per pass), rate {PRIMARY_RATE:g}, {PAPER_TRIALS} trials: "
-        f"{int(st['vertical_unit'].sum())} of {len(seeds)} seeds have a distributed plan unit whose |correlation| "
-        f"with the sequences' vertical centre exceeds chance's 95th percentile ({null['vertical'][1]:.3f}); "
-        f"the plans' variance along the vertical contrast has median {numbers['vertical_variance_share']:.2f} "
-        f"(chance 95th percentile {null_share['vertical'][1]:.2f}). The largest recall error is "
-        f"{np.median(errors):.3f} (median; {errors.min():.3f}-{errors.max():.3f}), "
-        f"{round(numbers['satisfied_share'] * len(seeds))} of {len(seeds)} perform all four within tolerance; at "
-        f"{longer.split(', ')[-1]} {np.median(long_errors):.3f} ({min(long_errors):.3f}-{max(long_errors):.3f}), "
-        f"{sum(m.satisfied for m in found[longer]['metrics'])} within tolerance, and the plans code position more "
-        f"evenly (vertical {np.nanmedian(stats[longer]['share_vertical']):.2f}, horizontal "
-        f"{np.nanmedian(stats[longer]['share_horizontal']):.2f} of their variance; a vertical unit in "
-        f"{int(stats[longer]['vertical_unit'].sum())} of {len(seeds)}). Trials run: {runs}."
+        f"{opening} The verdict rests on {primary} (the paper's learning trial is one sequence's run); beside it the "
+        f"other reading of 'trial'. {said(primary)}. {said(other)}. Protocol: PAPER at the calibrated alpha = "
+        f"{calibrate().alpha:g}, no early stop."
     )
     headline = (
-        f"PAPER, {PAPER_TRIALS} trials: {int(st['vertical_unit'].sum())}/{len(seeds)} seeds have a vertical "
-        f"plan unit; recall error {np.median(errors):.2f} (median)"
+        f"{k}/{n} learned the squares in {PAPER_TRIALS} trials, "
+        f"{round(numbers['pass_learned_share'] * n)}/{n} in 650 passes; vertical unit in "
+        f"{int(numbers['vertical_learned_count'])} learned"
     )
-    curved = [label for label in conditions if label != PRIMARY]  # the primary's curve is the longer's start
     data = {
-        **_figure_data(found[PRIMARY], stats[PRIMARY], "paper", seeds),
-        **_figure_data(found[longer], stats[longer], "longer", seeds),
-        **{
-            key: value
-            for i, label in enumerate(curved)
-            for key, value in curves_data(f"curves_{i}", found[label]["curves"]).items()
-        },
-        "curve_labels": np.array(curved),
-        "longer_label": np.array(longer),
+        **_figure_data(found[primary], stats[primary], "paper", seeds),
+        **_figure_data(found[other], stats[other], "longer", seeds),
+        **curves_data("curves_0", found[other]["curves"]),
+        "curve_labels": np.array([other]),
+        "paper_label": np.array(primary),
+        "longer_label": np.array(other),
         "tolerance": np.array(task.tolerance),
     }
-    params = {label: make("sequential-network", **p).param_dict() for label, p in conditions.items()}
+    params = setting_params(conditions[primary], {other: conditions[other]})
     rows, ablations = pd.DataFrame(rows), pd.DataFrame(table)
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        ablations=ablations,
+        params=params,
+        learned=learned,
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
 DRAWN = (("paper", "fig17_plans"), ("longer", "fig17_plans_longer"))
@@ -391,7 +448,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     task = load_task("four-squares")
     m = len(task.sequences)
     paths = []
-    labels = {"paper": PRIMARY, "longer": str(data["longer_label"])}
+    labels = {"paper": str(data["paper_label"]), "longer": str(data["longer_label"])}
     for prefix, stem in DRAWN:
         figure = Figure(figsize=(3.2 * m, 6.4), layout="constrained")
         axes = figure.subplots(2, m, height_ratios=[3, 1.4])
@@ -432,20 +489,16 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
 STUDY = PaperStudy(
     name="paper-fig16-17",
     figure="Figs. 16-17",
-    claim="The results after 650 learning trials are shown in Figure 17. ... The first such unit clearly "
-    "encodes the vertical dimension of the workspace. ... In general, these units developed "
-    "representations that appear to be useful parameterizations of the sequences to be performed.",
+    claim="The results after 650 learning trials are shown in Figure 17. The figure shows the final performance "
+    "of the network for each sequence, and also displays the activations of the distributed plan units. The first "
+    "such unit clearly encodes the vertical dimension of the workspace.",
     short_claim="After 650 trials learned plan units encode the sequences; one the vertical.",
-    measured="with PAPER's per-pass steepest descent, 650 trials, no early stop: whether a distributed "
-    "plan unit encodes the sequences' vertical centre (|correlation| beside random plans), the "
-    "plans' variance along vertical, horizontal and direction, the recall error; trials run",
+    measured="under the protocol (PAPER at the calibrated alpha), 650 sequence-trials and 650 passes, no early stop: "
+    "whether the four squares are performed in recall within tolerance (learned), and on the learned seeds whether a "
+    "distributed plan unit encodes the sequences' vertical centre (|correlation| beside random plans)",
     reproduce=reproduce,
     draw=draw,
-    ablations=(
-        "PAPER at learning rates 0.1 and 1 beside 0.3",
-        "PAPER at rate 0.3 for 3000 trials",
-        "the defaults (one update per trial, momentum 0.9, ten-posture identification), 650 trials",
-        "the defaults with per-pass updates at rate 0.3 (the issue's probe), 650 trials",
-    ),
+    ablations=(f"the other reading of 'trial': {PAPER_TRIALS} passes through the four sequences (2600 trials)",),
     rule=RULE,
+    kind="existential",
 )
