@@ -7,8 +7,7 @@ freely for :data:`CYCLES` cycles from random states of the state units, uniform 
 last cycle is compared with two references:
 
 - ``own``: the network's own free-running cycle, its last cycle after :data:`CYCLES` cycles from
-  the state its trials start from, counted as a learned trajectory only if it performs the
-  sequence (:data:`PERFORMS`);
+  the state its trials start from;
 - ``buttons``: the taught buttons, in the plan's order.
 
 A start is *captured* by a reference when every endpoint of its last cycle lies within
@@ -16,14 +15,31 @@ A start is *captured* by a reference when every endpoint of its last cycle lies 
 feedbacks are run: the target units' outputs ``c'(x)`` (the paper's) and the plant's endpoint
 ``c(x)`` (sensed).
 
-The protocol (:data:`PROTOCOLS`). The state units are decaying oscillators (``r < 1``). Started
-at ``<0, 1>`` every trial, the teacher-forced state is a transient that never repeats (after one
-cycle of ``n`` steps its unforced part is still ``r^n <0, 1>``, 0.66 for ``r = 0.9``, ``n = 4``,
-while the periodic orbit the targets drive scales with ``beta`` and, at ``beta = 0.05``, is an
-order of magnitude smaller): the network learns states that recall never revisits. The
-study's protocol starts every trial on the state's periodic orbit (``start_state =
-"periodic"``), so that the trained states are the ones the learned cycle runs through; the old
-protocol (``<0, 1>``) and the old parameters are ablation rows.
+The protocol (:data:`READING`): :func:`studies._protocol.protocol`, the paper's PAPER preset
+(steepest descent) at the calibrated ``alpha`` (no rate chosen for this study), with the state
+units as the paper states them, chosen before measuring: started at ``<0, 1>`` every trial
+("the state units were initialized with the pattern <0, 1> ... This started the oscillatory
+behavior on these units", Simulations), and with no decay, ``r = 1``: the paper gives the
+oscillator only by its eigenvalues ``mu +- i xi`` and their phase angle ("It therefore oscillates
+with a frequency determined by the phase angle"), never a decay; the learner's default ``r = 0.9``
+is ours, and it turns the ``<0, 1>`` start into a transient that recall never revisits. ``beta``
+keeps the learner's 0.05 (the paper gives none). The decay and the start are stated sensitivity
+parameters (:data:`ABLATIONS`, on the first :data:`ABLATION_SEEDS` seeds): ``r = 0.9`` from
+``<0, 1>`` and ``r = 0.9`` from the state's periodic orbit (``r = 1`` has no periodic orbit to
+start on).
+
+Learned, then judged: a one-plan network has learned when its recall performs the sequence within
+the task's tolerance and its own free-running cycle (target feedback) performs it too (every
+endpoint within :data:`PERFORMS` of its button, best phase); a two-plan network when both
+sequences are so performed. The attraction claim is judged on the learned networks only (the
+finding's learned share is the one-plan networks'; the two-basin half is judged on the two-plan
+networks that learned, and is not testable when fewer than half did). The claim is existential
+(:data:`~workbench.reproduction.CLAIM_KINDS`): the paper shows one network ("A network with
+feedback connections from the target units to the state units can exhibit interesting nonlinear
+dynamical phenomena ... After learning the sequence shown in Figure 8, the network was
+initialized with random values"), so the reading asks at least one learned network; the stricter
+reading asks the median over them. The sensitivity table (alpha / 3, 3 alpha, momentum 0.9
+off-paper) runs the reading's setting on the first five seeds.
 """
 
 from __future__ import annotations
@@ -35,18 +51,15 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
-from studies._paper import learn, median_seed, shown_seed, with_sequences
+from studies._paper import learn, median_seed, sensitivity, setting_params, shown_seed, with_sequences
+from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 from workbench.task import Task
 
 CYCLES = 10
 """Cycles of free running from each start."""
-
-BEFORE = "<0, 1>, r 0.9, beta 0.05 (before)"
-"""The protocol the study ran before issue 16: trials from ``<0, 1>`` at the learner's defaults."""
 
 STARTS, QUICK_STARTS = 20, 6
 """Random start states per seed (full size, reduced size)."""
@@ -56,18 +69,19 @@ CAPTURE = 0.05
 is captured by it (a quarter of the half-side 0.2 of the square)."""
 
 PERFORMS = 0.2
-"""Workspace units: a network's own free-running cycle counts as a learned trajectory only if
-each of its endpoints lies within this of its button, in order up to phase: half the square's
-side, so that each endpoint is nearer its own button than the neighbouring ones. A cycle that
-has collapsed to a point captures everything and is no learned trajectory."""
+"""Workspace units: a network's own free-running cycle performs the sequence only if each of its
+endpoints lies within this of its button, in order up to phase: half the square's side, so that
+each endpoint is nearer its own button than the neighbouring ones. A cycle that has collapsed to a
+point captures everything and is no learned trajectory."""
 
 SHARE, PART_SHARE = 0.8, 0.5
-"""Share of random starts (median over seeds) that a reference cycle must capture: to support
-the claim, to support it in part."""
+"""Share of random starts a learned network's cycle must capture: to support the claim, to
+support it in part ("tends to be drawn in"; "Starting the system in a variety of other
+positions ... led to similar results")."""
 
 OTHER, PART_OTHER = 0.1, 0.25
-"""With two plans, the largest share of starts the *absent* plan's cycle may capture (median
-over seeds): "depending on which plan was present on the plan units"."""
+"""With two plans, the largest share of starts the *absent* plan's cycle may capture:
+"depending on which plan was present on the plan units"."""
 
 FEEDBACKS = ("target", "sensed")
 """Recall feedback: the target units' outputs (the paper: "feedback connections from the target
@@ -75,83 +89,80 @@ units to the state units") or the plant's endpoint."""
 
 REFERENCES = ("own", "buttons")
 """What a start must be drawn in to: the network's own free-running cycle from the trials'
-start (when it performs the sequence, :data:`PERFORMS`), or the taught buttons."""
+start, or the taught buttons."""
+
+STATE = dict(radius=1.0, start_state="unit")
+"""The state units of the reading: no decay, started at ``<0, 1>`` (the paper's words, see above)."""
+READING = "r 1 (no decay), <0, 1> start"
+ABLATIONS: dict[str, dict[str, object]] = {
+    "r 0.9 (ours, the default), <0, 1> start": dict(radius=0.9, start_state="unit"),
+    "r 0.9 (ours), periodic start": dict(radius=0.9, start_state="periodic"),
+}
+"""The decay and the start as stated sensitivity parameters, under the same protocol."""
+ABLATION_SEEDS = 5
+LEARNED_ONE = (
+    f"the sequence performed in recall within tolerance and by the own free-running cycle (every endpoint within "
+    f"{PERFORMS} of its button)"
+)
+STATISTICS = {"best": np.max, "median": np.median}
+"""The statistic over the learned networks: existential (the reading) and typical (the stricter)."""
 
 
-def _holds(numbers: Mapping[str, float], feedback: str, reference: str, share: float, other: float) -> bool:
-    """Both halves of the claim at ``feedback`` and ``reference``: with one plan the learned
-    cycle captures at least ``share`` of random starts; with two plans the present plan's cycle
-    captures at least ``share`` and the absent plan's at most ``other``."""
-    key = f"{feedback}_{reference}"
-    return (
-        numbers[f"capture_one_plan_{key}"] >= share
-        and numbers[f"capture_present_plan_{key}"] >= share
-        and numbers[f"capture_absent_plan_{key}"] <= other
-    )
+def _level_one(numbers: Mapping[str, float], stat: str, key: str) -> int:
+    """The one-plan half at ``key``: 2 if the learned networks' ``stat`` capture reaches
+    :data:`SHARE`, 1 if :data:`PART_SHARE`, else 0."""
+    value = numbers[f"one_{stat}_{key}"]
+    return 2 if value >= SHARE else 1 if value >= PART_SHARE else 0
 
 
-def _level(numbers: Mapping[str, float], conditions: list[tuple[str, str]]) -> str:
-    """``supported`` if the claim holds at :data:`SHARE` for one of ``conditions`` (feedback,
-    reference), ``partly supported`` if at :data:`PART_SHARE`, else ``not supported``."""
-    if any(_holds(numbers, f, r, SHARE, OTHER) for f, r in conditions):
-        return "supported"
-    if any(_holds(numbers, f, r, PART_SHARE, PART_OTHER) for f, r in conditions):
-        return "partly supported"
-    return "not supported"
+def _level_two(numbers: Mapping[str, float], stat: str, key: str) -> int | None:
+    """The two-plan half at ``key`` (None if fewer than half the two-plan networks learned):
+    2 if the present plan's cycle captures :data:`SHARE` and the absent plan's at most
+    :data:`OTHER`, 1 at :data:`PART_SHARE` and :data:`PART_OTHER`, else 0; ``best`` asks one
+    learned network, ``median`` the medians."""
+    if numbers["learned_two_share"] < 0.5:
+        return None
+    return int(numbers[f"two_{stat}_{key}"])
 
 
-def _paper_reading(numbers: Mapping[str, float]) -> str:
-    """The study's reading: the own cycle with the paper's recall (target feedback); partly
-    supported at best when only the sensed endpoint fed back meets it."""
-    level = _level(numbers, [("target", "own")])
-    if level == "not supported" and _level(numbers, [("sensed", "own")]) != "not supported":
-        return "partly supported"
-    return level
+def _verdict_of(numbers: Mapping[str, float], stat: str, keys: list[str]) -> str:
+    """Supported if both halves hold at the full level at one of ``keys``; partly supported if
+    either half holds at least in part (or the one-plan half alone where the two-plan half is not
+    testable); not supported otherwise."""
+    best = "not supported"
+    for key in keys:
+        one, two = _level_one(numbers, stat, key), _level_two(numbers, stat, key)
+        if one == 2 and two == 2:
+            return "supported"
+        if one >= 1 or (two or 0) >= 1:
+            best = "partly supported"
+    return best
 
 
 _CLAIM = (
-    f"a random start is drawn in to a cycle when its cycle {CYCLES} lies within {CAPTURE} of it (every "
-    f"endpoint, best phase); supported when, with one plan, the learned cycle captures >= {SHARE:.0%} of "
-    f"random starts and, with two plans, the present plan's cycle >= {SHARE:.0%} and the absent plan's "
-    f"<= {OTHER:.0%} (medians over seeds; partly: {PART_SHARE:.0%} and {PART_OTHER:.0%})"
+    f"a random start is drawn in to a cycle when its cycle {CYCLES} lies within {CAPTURE} of it (every endpoint, "
+    f"best phase); with one plan the learned cycle must capture >= {SHARE:.0%} of random starts and, with two "
+    f"plans, the present plan's cycle >= {SHARE:.0%} and the absent plan's <= {OTHER:.0%} (partly: "
+    f"{PART_SHARE:.0%} and {PART_OTHER:.0%}); supported if both halves hold, partly supported if either holds at "
+    "least in part (the two-basin half is not testable when fewer than half the two-plan networks learned); "
+    "judged on the learned networks only"
 )
 
 RULE = Rule(
     reading=Reading(
-        _CLAIM + "; the learned cycle is the network's own free-running cycle from the trials' start with the "
-        f"paper's recall (target units fed back), counted only if it performs the sequence (each endpoint within "
-        f"{PERFORMS} of its button); partly supported also when this holds, at either level, only with the "
-        "sensed endpoint fed back",
-        _paper_reading,
+        _CLAIM + "; existential: at least one learned network; the learned cycle is the network's own free-running "
+        "cycle with the paper's recall (target units fed back)",
+        lambda n: _verdict_of(n, "best", ["target_own"]),
     ),
     stricter=Reading(
-        _CLAIM + "; the learned cycle is the taught buttons themselves, with the paper's recall (target units fed "
-        "back)",
-        lambda numbers: _level(numbers, [("target", "buttons")]),
+        _CLAIM + "; typical: the median over the learned networks; own cycle, target units fed back",
+        lambda n: _verdict_of(n, "median", ["target_own"]),
     ),
     looser=Reading(
-        _CLAIM + "; the learned cycle is the network's own cycle or the taught buttons, with either feedback",
-        lambda numbers: _level(numbers, [(f, r) for f in FEEDBACKS for r in REFERENCES]),
+        _CLAIM + "; existential; the own cycle or the taught buttons, with either feedback",
+        lambda n: _verdict_of(n, "best", [f"{f}_{r}" for f in FEEDBACKS for r in REFERENCES]),
     ),
 )
-
-PROTOCOLS: dict[str, dict[str, object]] = {
-    "periodic": dict(start_state="periodic", radius=0.8, feedback_gain=0.5),
-    "periodic, PAPER": PAPER | dict(start_state="periodic", radius=0.8, feedback_gain=0.5),
-    "<0, 1>, r 0.8, beta 0.5": dict(radius=0.8, feedback_gain=0.5),
-    BEFORE: {},
-}
-"""Learner overrides per protocol. ``periodic`` (the verdict's): every trial started on the
-state's periodic orbit, with ours for two values the paper does not give, ``r = 0.8`` and
-``beta = 0.5`` (the issue's setting; with ``beta = 0.05`` the orbit is swamped by the
-plan's drive), the learner's defaults otherwise (momentum 0.9: with the paper's steepest descent
-the network does not learn ``cyclic-square`` within its trials, see the next row). Beside it: the
-same on the paper's parameter set
-(:data:`~methods.sequential_network.params.PAPER`); the paper's ``<0, 1>`` start with the same
-``r`` and ``beta`` (the start alone changed); and the study as it was (``<0, 1>``, ``r = 0.9``,
-``beta = 0.05``)."""
-
-VERDICT_PROTOCOL = "periodic"
 
 TWO = "cyclic-square+cw"
 """The two-plan task: ``cyclic-square`` and ``cyclic-square-cw`` on one network."""
@@ -192,34 +203,25 @@ def _buttons(task: Task) -> np.ndarray:
     return np.array([[step.lower for step in s.steps] for s in task.sequences])
 
 
-def _captured(last: np.ndarray, reference: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
-    """Per network, the share of starts whose last cycle ``last`` (K, B, n, 2) is within
-    :data:`CAPTURE` of its ``reference`` (B, n, 2); 0 where ``valid`` (B,) is false."""
-    hit = np.array(
-        [[cycle_match(last[k, b], reference[b]) <= CAPTURE for b in range(last.shape[1])] for k in range(len(last))]
-    )
-    share = hit.mean(axis=0)
-    return share if valid is None else np.where(valid, share, 0.0)
-
-
 def _performs(cycles: np.ndarray, buttons: np.ndarray) -> np.ndarray:
     """Per network, the largest endpoint distance (best phase) of its cycle ``cycles`` (B, n, 2)
     from ``buttons`` (n, 2)."""
     return np.array([cycle_match(c, buttons) for c in cycles])
 
 
-def _measure(protocol: str, seeds: list[int], quick: bool, starts: np.ndarray) -> dict:
-    """Learn one plan and two plans under ``protocol`` and measure capture per feedback and
-    reference: per network, shares (B,) keyed ``capture_{one,present,absent}_plan_{feedback}_{reference}``
-    and the own cycles' distance to the buttons, ``own_off_one_{feedback}`` and per plan
-    ``own_off_two_{feedback}_{ccw,cw}``; with the figures' runs."""
+def _measure(overrides: dict, seeds: list[int], quick: bool, starts: np.ndarray) -> dict:
+    """Learn one plan and two plans under ``overrides`` and measure capture per feedback and
+    reference: per network, shares (B,) keyed ``capture_{one,present,absent}_plan_{feedback}_{reference}``,
+    the own cycles' distance to the buttons, ``own_off_one_{feedback}`` and per plan
+    ``own_off_two_{feedback}_{ccw,cw}``, and which networks learned (``learned_one``, ``learned_two``);
+    with the figures' runs."""
     single = load_task("cyclic-square")
     both = with_sequences(single, TWO, load_task("cyclic-square-cw"))
     n = len(single.sequences[0])
-    overrides = PROTOCOLS[protocol]
+    starts = starts[:, : len(seeds)]
     method, _, metrics = learn(single, seeds, quick, **overrides)
     method2, _, metrics2 = learn(both, seeds, quick, **overrides)
-    found: dict = {"metrics": metrics, "metrics2": metrics2, "params": method.param_dict()}
+    found: dict = {"metrics": metrics, "metrics2": metrics2}
     buttons, buttons2 = _buttons(single), _buttons(both)
     for feedback in FEEDBACKS:
         own, own2 = _own_cycles(method, single, feedback), _own_cycles(method2, both, feedback)
@@ -229,23 +231,34 @@ def _measure(protocol: str, seeds: list[int], quick: bool, starts: np.ndarray) -
         found[f"own_off_one_{feedback}"] = off
         for j, s in enumerate(both.sequences):
             found[f"own_off_two_{feedback}_{s.name}"] = off2[j]
-        refs = {"own": (own[0], off <= PERFORMS), "buttons": (np.broadcast_to(buttons[0], own[0].shape), None)}
-        refs2 = {"own": (own2, off2 <= PERFORMS), "buttons": (np.broadcast_to(buttons2[:, None], own2.shape), None)}
+        refs = {"own": own[0], "buttons": np.broadcast_to(buttons[0], own[0].shape)}
+        refs2 = {"own": own2, "buttons": np.broadcast_to(buttons2[:, None], own2.shape)}
         for reference in REFERENCES:
             key = f"{feedback}_{reference}"
-            found[f"capture_one_plan_{key}"] = _captured(runs[0][:, :, -n:], *refs[reference])
-            cycles, valid = refs2[reference]
-            present = [_captured(runs2[j][:, :, -n:], cycles[j], None if valid is None else valid[j]) for j in range(2)]
-            absent = [
-                _captured(runs2[j][:, :, -n:], cycles[1 - j], None if valid is None else valid[1 - j]) for j in range(2)
-            ]
+            found[f"capture_one_plan_{key}"] = _captured(runs[0][:, :, -n:], refs[reference])
+            cycles = refs2[reference]
+            present = [_captured(runs2[j][:, :, -n:], cycles[j]) for j in range(2)]
+            absent = [_captured(runs2[j][:, :, -n:], cycles[1 - j]) for j in range(2)]
             found[f"capture_present_plan_{key}"] = np.mean(present, axis=0)
             found[f"capture_absent_plan_{key}"] = np.mean(absent, axis=0)
         found[f"own_{feedback}"], found[f"runs_{feedback}"] = own[0], runs[0]
         found[f"by_cycle_{feedback}"] = _by_cycle(runs[0], buttons[0])
         if feedback == "target":
             found.update(own2=own2, runs2=runs2)
+    found["learned_one"] = np.array([m.satisfied for m in metrics]) & (found["own_off_one_target"] <= PERFORMS)
+    found["learned_two"] = np.array([m.satisfied for m in metrics2]) & np.all(
+        [found[f"own_off_two_target_{p}"] <= PERFORMS for p in PLANS], axis=0
+    )
     return found
+
+
+def _captured(last: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per network, the share of starts whose last cycle ``last`` (K, B, n, 2) is within
+    :data:`CAPTURE` of its ``reference`` (B, n, 2)."""
+    hit = np.array(
+        [[cycle_match(last[k, b], reference[b]) <= CAPTURE for b in range(last.shape[1])] for k in range(len(last))]
+    )
+    return hit.mean(axis=0)
 
 
 def _by_cycle(runs: np.ndarray, buttons: np.ndarray) -> np.ndarray:
@@ -265,118 +278,206 @@ def _by_cycle(runs: np.ndarray, buttons: np.ndarray) -> np.ndarray:
 CAPTURES = [
     f"capture_{which}_plan_{f}_{r}" for which in ("one", "present", "absent") for f in FEEDBACKS for r in REFERENCES
 ]
-"""The shares the rule reads, per network."""
+"""The shares measured, per network."""
+
+
+def _two_level(present: float, absent: float) -> int:
+    """The two-plan half of one network (or of medians): 2, 1 or 0 (see :func:`_level_two`)."""
+    if present >= SHARE and absent <= OTHER:
+        return 2
+    return 1 if present >= PART_SHARE and absent <= PART_OTHER else 0
 
 
 def _numbers(found: dict) -> dict[str, float]:
-    """The rule's numbers: the median over seeds of every share in :data:`CAPTURES`."""
-    return {key: float(np.median(found[key])) for key in CAPTURES}
+    """The rule's numbers, over the learned networks only: per feedback and reference ``key``,
+    the best and the median one-plan capture (``one_best_key``, ``one_median_key``; 0 where none
+    learned), and the two-plan level of the best learned network and of the medians
+    (``two_best_key``, ``two_median_key``); the shares that learned."""
+    one, two = found["learned_one"], found["learned_two"]
+    numbers = {"learned_share": float(one.mean()), "learned_two_share": float(two.mean())}
+    for f in FEEDBACKS:
+        for r in REFERENCES:
+            key = f"{f}_{r}"
+            captured = found[f"capture_one_plan_{key}"][one]
+            present, absent = found[f"capture_present_plan_{key}"][two], found[f"capture_absent_plan_{key}"][two]
+            for stat, statistic in STATISTICS.items():
+                numbers[f"one_{stat}_{key}"] = float(statistic(captured)) if captured.size else 0.0
+            levels = [_two_level(p, a) for p, a in zip(present, absent)]
+            numbers[f"two_best_{key}"] = float(max(levels, default=0))
+            numbers[f"two_median_{key}"] = (
+                float(_two_level(np.median(present), np.median(absent))) if present.size else 0.0
+            )
+    return numbers
+
+
+def _key_figure(found: dict) -> str:
+    """The key figure in words: the learned shares and the captures by the own cycle (target feedback)."""
+    one, two = found["learned_one"], found["learned_two"]
+    captured = found["capture_one_plan_target_own"][one]
+    best = f"best {captured.max():.0%}, median {np.median(captured):.0%}" if captured.size else "none learned"
+    return (
+        f"learned {int(one.sum())}/{len(one)} (one plan), {int(two.sum())}/{len(two)} (two plans); starts captured "
+        f"by the own cycle: {best}"
+    )
 
 
 def _ablations(found: dict[str, dict]) -> pd.DataFrame:
-    """One row per protocol x feedback x reference: the medians over seeds of the three shares,
-    the own cycles' distance to the buttons and how many networks met the task's tolerance."""
+    """One row per condition x feedback: the learned shares, the own cycles' distance to the
+    buttons and the shares of starts captured by the own cycle (medians over the learned networks)."""
     rows = []
-    for protocol, f in found.items():
+    for condition, f in found.items():
+        one, two = f["learned_one"], f["learned_two"]
         for feedback in FEEDBACKS:
-            for reference in REFERENCES:
-                key = f"{feedback}_{reference}"
-                rows.append(
-                    {
-                        "protocol": protocol,
-                        "feedback": feedback,
-                        "reference": reference,
-                        "satisfied (one plan, two plans)": _satisfied(f),
-                        "own cycle off the buttons (one plan)": float(np.median(f[f"own_off_one_{feedback}"])),
-                        "own cycles off the buttons (two plans: ccw, cw)": ", ".join(
-                            f"{np.median(f[f'own_off_two_{feedback}_{p}']):.3f}" for p in PLANS
-                        ),
-                        "captured, one plan": float(np.median(f[f"capture_one_plan_{key}"])),
-                        "captured by the present plan's": float(np.median(f[f"capture_present_plan_{key}"])),
-                        "captured by the absent plan's": float(np.median(f[f"capture_absent_plan_{key}"])),
-                    }
-                )
+            key = f"{feedback}_own"
+
+            def med(name: str, learned: np.ndarray) -> float:
+                values = f[name][learned]
+                return float(np.median(values)) if values.size else float("nan")
+
+            rows.append(
+                {
+                    "condition": condition,
+                    "seeds": len(one),
+                    "feedback": feedback,
+                    "learned (one plan)": int(one.sum()),
+                    "learned (two plans)": int(two.sum()),
+                    "own cycle off the buttons (one plan, median of all)": float(
+                        np.median(f[f"own_off_one_{feedback}"])
+                    ),
+                    "captured by the own cycle, one plan (best of learned)": float(
+                        f[f"capture_one_plan_{key}"][one].max()
+                    )
+                    if one.any()
+                    else float("nan"),
+                    "captured by the own cycle, one plan (median of learned)": med(f"capture_one_plan_{key}", one),
+                    "captured by the present plan's (median of learned)": med(f"capture_present_plan_{key}", two),
+                    "captured by the absent plan's (median of learned)": med(f"capture_absent_plan_{key}", two),
+                }
+            )
     return pd.DataFrame(rows)
 
 
-def _satisfied(found: dict) -> str:
-    """How many networks met the task's tolerance in their recall, one plan and two plans."""
-    one, two = (sum(m.satisfied for m in found[key]) for key in ("metrics", "metrics2"))
-    return f"{one}, {two} of {len(found['metrics'])}"
-
-
 def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
-    """Per protocol and seed: satisfaction, the own cycles' distance to the buttons and every
-    share of :data:`CAPTURES`."""
+    """Per condition and seed: satisfaction, learned, the own cycles' distance to the buttons and
+    every share of :data:`CAPTURES`."""
     return pd.concat(
         [
             pd.DataFrame(
                 {
-                    "protocol": protocol,
-                    "seed": seeds,
+                    "protocol": condition,
+                    "seed": seeds[: len(f["metrics"])],
                     "satisfied_one_plan": [m.satisfied for m in f["metrics"]],
                     "satisfied_two_plans": [m.satisfied for m in f["metrics2"]],
+                    "learned_one_plan": f["learned_one"],
+                    "learned_two_plans": f["learned_two"],
                     **{f"own_off_one_{fb}": f[f"own_off_one_{fb}"] for fb in FEEDBACKS},
                     **{f"own_off_two_{fb}_{p}": f[f"own_off_two_{fb}_{p}"] for fb in FEEDBACKS for p in PLANS},
                     **{key: f[key] for key in CAPTURES},
                 }
             )
-            for protocol, f in found.items()
+            for condition, f in found.items()
         ],
         ignore_index=True,
     )
 
 
-def _verdict(found: dict[str, dict]) -> str:
-    """The verdict's sentences: the verdict protocol's shares per feedback and reference, why
-    two plans fail, and the other protocols' own cycles."""
+def _cap(quick: bool) -> str:
+    """The trial cap in words (the learner's, or :data:`~studies._paper.QUICK_TRIALS` at --quick size)."""
+    return "600 trials (stop on a 300-trial stall)" if quick else "1500 trials (stop on a 500-trial stall)"
 
-    def med(key: str, protocol: str = VERDICT_PROTOCOL) -> float:
-        return float(np.median(found[protocol][key]))
 
-    r, beta = PROTOCOLS[VERDICT_PROTOCOL]["radius"], PROTOCOLS[VERDICT_PROTOCOL]["feedback_gain"]
-    share = {key: f"{med(key):.0%}" for key in CAPTURES}
+def _verdict(found: dict[str, dict], numbers: Mapping[str, float], quick: bool) -> str:
+    """The verdict's sentences: what was learned, the captures on the learned networks, the ablations."""
+    base = found[READING]
+    one, two = base["learned_one"], base["learned_two"]
+    n = len(one)
+
+    def shares(key: str, learned: np.ndarray) -> str:
+        values = base[key][learned]
+        return f"best {values.max():.0%}, median {np.median(values):.0%}" if values.size else "none learned"
+
+    if one.mean() >= 0.5:
+        opening = (
+            f"{int(one.sum())} of {n} one-plan networks learned the square ({LEARNED_ONE}); with the paper's recall "
+            f"(target units fed back) their own cycle captures {shares('capture_one_plan_target_own', one)} of "
+            f"{len(base['runs_target'])} random starts of the state units by cycle {CYCLES} (sensed endpoint fed "
+            f"back: {shares('capture_one_plan_sensed_own', one)}); their own cycle lies "
+            f"{np.median(base['own_off_one_target'][one]):.3f} off the buttons (median)."
+        )
+    else:
+        opening = (
+            f"Not testable under this protocol: only {int(one.sum())} of {n} one-plan networks learned the square "
+            f"({LEARNED_ONE})."
+        )
+    if two.mean() >= 0.5:
+        second = (
+            f"{int(two.sum())} of {n} two-plan networks learned both orders; on them the present plan's cycle "
+            f"captures {shares('capture_present_plan_target_own', two)} of starts, the absent plan's "
+            f"{shares('capture_absent_plan_target_own', two)}."
+        )
+    else:
+        second = (
+            f"The two-basin half is not testable: {int(two.sum())} of {n} two-plan networks learned both orders "
+            f"(cap {_cap(quick)})."
+        )
+    others = "; ".join(f"{c}: {_key_figure(f)}" for c, f in found.items() if c != READING)
     return (
-        f"Trained on the state's periodic orbit (r {r}, beta {beta}), with the paper's recall (target units fed "
-        f"back) a median {share['capture_one_plan_target_own']} of random starts fall onto the network's own cycle "
-        f"within {CAPTURE} by cycle {CYCLES}; that cycle lies {med('own_off_one_target'):.3f} off the buttons (the "
-        f"forward model's error, fed back), so the buttons capture {share['capture_one_plan_target_buttons']}. With "
-        f"the sensed endpoint fed back the own cycle lies {med('own_off_one_sensed'):.3f} off the buttons and "
-        f"captures {share['capture_one_plan_sensed_own']} (buttons: {share['capture_one_plan_sensed_buttons']}). "
-        f"With two plans the present plan's cycle captures {share['capture_present_plan_target_own']} (target) and "
-        f"{share['capture_present_plan_sensed_own']} (sensed), the absent plan's "
-        f"{share['capture_absent_plan_target_own']} and {share['capture_absent_plan_sensed_own']}: the network learns "
-        f"the clockwise cycle (own cycle, sensed, {med('own_off_two_sensed_cw'):.3f} off the buttons) but not the "
-        f"counter-clockwise one ({med('own_off_two_sensed_ccw'):.3f}), whose periodic state orbit is "
-        f"(1 + r) / (1 - r) = {(1 + r) / (1 - r):.0f} times smaller, so the two-basin test fails on learning before "
-        f"attraction. On the paper's parameter set (steepest descent) the one-plan own cycle lies "
-        f"{med('own_off_one_sensed', 'periodic, PAPER'):.3f} off the buttons (sensed): not learned. Before (trials "
-        f"from <0, 1>, r 0.9, beta 0.05) the one-cycle transient is learned but the free run decays "
-        f"{med('own_off_one_target', BEFORE):.3f} off the buttons and no start is captured "
-        f"({med('capture_one_plan_sensed_buttons', BEFORE):.0%})."
+        f"{opening} {second} Protocol: PAPER at the calibrated alpha = {calibrate().alpha:g}, the state units "
+        f"without decay (r 1) and started at <0, 1> as the paper states. The decay and the start "
+        f"(on {ABLATION_SEEDS} seeds): {others}."
     )
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     rng = np.random.default_rng(1988)
     starts = rng.uniform(-1.0, 1.0, (QUICK_STARTS if quick else STARTS, len(seeds), 2))
-    found = {protocol: _measure(protocol, seeds, quick, starts) for protocol in PROTOCOLS}
-    base = found[VERDICT_PROTOCOL]
+    reading = protocol(**STATE)
+    found = {READING: _measure(reading, seeds, quick, starts)}
+    few = seeds[:ABLATION_SEEDS]
+    for condition, state in ABLATIONS.items():
+        found[condition] = _measure(protocol(**state), few, quick, starts)
+    base = found[READING]
     numbers = _numbers(base)
-    measures = [Measure.of(f"{key.replace('_', ' ')} (share of random starts)", base[key]) for key in CAPTURES]
+    learned = Learned.of(LEARNED_ONE + " (one plan)", base["learned_one"], _cap(quick))
+
+    def measure(overrides: dict, some: list[int]):
+        f = _measure(overrides, some, quick, starts)
+        return _numbers(f), float(f["learned_one"].mean()), _key_figure(f)
+
+    variants = sensitivity(measure, (numbers, learned.share, _key_figure(base)), seeds, **STATE)
+    measures = [
+        Measure.share("learned, one plan", base["learned_one"]),
+        Measure.share("learned, two plans (both orders)", base["learned_two"]),
+    ]
+    measures += [
+        Measure.of(f"{key.replace('_', ' ')} (share of random starts, every seed)", base[key]) for key in CAPTURES
+    ]
     measures += [
         Measure.of(f"own cycle off the buttons, one plan, {fb} feedback (workspace units)", base[f"own_off_one_{fb}"])
         for fb in FEEDBACKS
     ]
-    verdict = _verdict(found)
-    n = numbers
+    one = base["learned_one"]
+    captured = base["capture_one_plan_target_own"][one]
     headline = (
-        f"periodic-orbit training: {n['capture_one_plan_target_own']:.0%} of starts drawn to the own cycle, "
-        f"{n['capture_present_plan_target_own']:.0%} to the present plan's (two plans)"
+        f"{int(one.sum())}/{len(one)} learned; own cycle captures at best {captured.max():.0%} of random starts"
+        if captured.size
+        else f"{int(one.sum())}/{len(one)} learned the square"
     )
     rows, data, ablations = _rows(found, seeds), _figure_data(found, seeds), _ablations(found)
-    params = {f"learner ({p})": f["params"] for p, f in found.items()}
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
+    params = setting_params(reading, {c: protocol(**s) for c, s in ABLATIONS.items()})
+    return Finding(
+        measures,
+        _verdict(found, numbers, quick),
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        ablations=ablations,
+        params=params,
+        learned=learned,
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
 def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarray]:
@@ -388,7 +489,7 @@ def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarr
     every start's last cycle under each plan (``last2``, plans x K x n x 2) and each plan's own
     cycle (``cycles2``); per protocol ``k`` (``protocols``) and feedback the median over starts
     of each cycle's distance to the buttons (``by_cycle_k_fb``, seeds x cycles)."""
-    base = found[VERDICT_PROTOCOL]
+    base = found[READING]
     n = base["own_target"].shape[1]
     b, which = shown_seed(base["capture_one_plan_target_own"], seeds, "the share captured by the own cycle")
     data = {
@@ -451,10 +552,10 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         ax.set_ylabel("y (workspace units)", fontsize=8)
     ax = axes[3]
     cycles = np.arange(1, CYCLES + 1)
-    for k, protocol in enumerate(data["protocols"]):
+    for k, condition in enumerate(data["protocols"]):
         for fb, style in zip(FEEDBACKS, ("-", "--")):
             (line,) = ax.plot(
-                cycles, np.median(data[f"by_cycle_{k}_{fb}"], axis=0), style, color=f"C{k}", label=f"{protocol}, {fb}"
+                cycles, np.median(data[f"by_cycle_{k}_{fb}"], axis=0), style, color=f"C{k}", label=f"{condition}, {fb}"
             )
     ax.axhline(CAPTURE, color="k", ls=":", label=f"capture ({CAPTURE})")
     ax.set_yscale("log")
@@ -463,27 +564,25 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=5)
     ax.set_title(f"one plan: median over starts, then {data['by_cycle_0_target'].shape[0]} seeds", fontsize=9)
-    figure.suptitle(f"Figures 14-15, trained on the state's periodic orbit ({data['which']})", fontsize=10)
+    figure.suptitle(f"Figures 14-15, {READING}, PAPER at the calibrated alpha ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig14_15_attractor")
 
 
 STUDY = PaperStudy(
     name="paper-fig14-15",
     figure="Figs. 14-15",
-    claim="the manipulator endpoint tends to be drawn in to the learned trajectory, showing that the "
-    "learned trajectory is an attractor in target space ... When the system was started in random "
-    "positions, the manipulator endpoint was drawn in to one of the two learned cycles, depending "
-    "on which plan was present on the plan units. The learned trajectories are limit cycles that "
+    claim="However, due to the dynamics of the network, the manipulator endpoint tends to be drawn in to the "
+    "learned trajectory, showing that the learned trajectory is an attractor in target space. ... When the system "
+    "was started in random positions, the manipulator endpoint was drawn in to one of the two learned cycles, "
+    "depending on which plan was present on the plan units. The learned trajectories are limit cycles that "
     "partition target space into two basins of attraction.",
     short_claim="Learned cycles are attractors; each plan's cycle captures random starts.",
-    measured="share of random states whose cycle 10 is within 0.05 of the own cycle or the buttons, one plan and "
-    "two plans, target and sensed feedback, after training on the state's periodic orbit",
+    measured="under the protocol (PAPER at the calibrated alpha; state units without decay, started at <0, 1>): "
+    "which networks learned the square(s), and on them the share of random states whose cycle 10 is within 0.05 of "
+    "the own cycle or the buttons, one plan and two plans, target and sensed feedback",
     reproduce=reproduce,
     draw=draw,
-    ablations=(
-        "the paper's parameter set (steepest descent) with the same protocol",
-        "trials from <0, 1> with the same r and beta (the start alone changed)",
-        "the study as it was: trials from <0, 1>, defaults, r 0.9, beta 0.05",
-    ),
+    ablations=tuple(f"{c}, on {ABLATION_SEEDS} seeds" for c in ABLATIONS),
     rule=RULE,
+    kind="existential",
 )
