@@ -24,7 +24,7 @@ oscillator only by its eigenvalues ``mu +- i xi`` and their phase angle ("It the
 with a frequency determined by the phase angle"), never a decay; the learner's default ``r = 0.9``
 is ours, and it turns the ``<0, 1>`` start into a transient that recall never revisits. ``beta``
 keeps the learner's 0.05 (the paper gives none). The decay and the start are stated sensitivity
-parameters (:data:`ABLATIONS`, on the first :data:`ABLATION_SEEDS` seeds): ``r = 0.9`` from
+parameters (:data:`ABLATIONS`, one plan on the first :data:`ABLATION_SEEDS` seeds): ``r = 0.9`` from
 ``<0, 1>`` and ``r = 0.9`` from the state's periodic orbit (``r = 1`` has no periodic orbit to
 start on).
 
@@ -98,7 +98,9 @@ ABLATIONS: dict[str, dict[str, object]] = {
     "r 0.9 (ours, the default), <0, 1> start": dict(radius=0.9, start_state="unit"),
     "r 0.9 (ours), periodic start": dict(radius=0.9, start_state="periodic"),
 }
-"""The decay and the start as stated sensitivity parameters, under the same protocol."""
+"""The decay and the start as stated sensitivity parameters, under the same protocol, on the
+first :data:`ABLATION_SEEDS` seeds and one plan only (the two-plan half presupposes the one-plan
+network learned)."""
 ABLATION_SEEDS = 5
 LEARNED_ONE = (
     f"the sequence performed in recall within tolerance and by the own free-running cycle (every endpoint within "
@@ -209,45 +211,59 @@ def _performs(cycles: np.ndarray, buttons: np.ndarray) -> np.ndarray:
     return np.array([cycle_match(c, buttons) for c in cycles])
 
 
-def _measure(overrides: dict, seeds: list[int], quick: bool, starts: np.ndarray) -> dict:
+def _measure(overrides: dict, seeds: list[int], quick: bool, starts: np.ndarray, two: bool = True) -> dict:
     """Learn one plan and two plans under ``overrides`` and measure capture per feedback and
     reference: per network, shares (B,) keyed ``capture_{one,present,absent}_plan_{feedback}_{reference}``,
     the own cycles' distance to the buttons, ``own_off_one_{feedback}`` and per plan
     ``own_off_two_{feedback}_{ccw,cw}``, and which networks learned (``learned_one``, ``learned_two``);
-    with the figures' runs."""
+    with the figures' runs. Without ``two`` the two-plan networks are not learned (their figures
+    NaN, none learned)."""
     single = load_task("cyclic-square")
     both = with_sequences(single, TWO, load_task("cyclic-square-cw"))
-    n = len(single.sequences[0])
-    starts = starts[:, : len(seeds)]
+    n, seeded = len(single.sequences[0]), len(seeds)
+    starts = starts[:, :seeded]
     method, _, metrics = learn(single, seeds, quick, **overrides)
-    method2, _, metrics2 = learn(both, seeds, quick, **overrides)
-    found: dict = {"metrics": metrics, "metrics2": metrics2}
+    found: dict = {"metrics": metrics, "metrics2": None, "two": two}
+    if two:
+        method2, _, found["metrics2"] = learn(both, seeds, quick, **overrides)
     buttons, buttons2 = _buttons(single), _buttons(both)
+    nan = np.full(seeded, np.nan)
     for feedback in FEEDBACKS:
-        own, own2 = _own_cycles(method, single, feedback), _own_cycles(method2, both, feedback)
-        runs, runs2 = _free_runs(method, single, starts, feedback), _free_runs(method2, both, starts, feedback)
-        off = _performs(own[0], buttons[0])
-        off2 = np.array([_performs(own2[j], buttons2[j]) for j in range(2)])  # (2, B)
-        found[f"own_off_one_{feedback}"] = off
-        for j, s in enumerate(both.sequences):
-            found[f"own_off_two_{feedback}_{s.name}"] = off2[j]
+        own = _own_cycles(method, single, feedback)
+        runs = _free_runs(method, single, starts, feedback)
+        found[f"own_off_one_{feedback}"] = _performs(own[0], buttons[0])
         refs = {"own": own[0], "buttons": np.broadcast_to(buttons[0], own[0].shape)}
+        for reference in REFERENCES:
+            found[f"capture_one_plan_{feedback}_{reference}"] = _captured(runs[0][:, :, -n:], refs[reference])
+        found[f"own_{feedback}"], found[f"runs_{feedback}"] = own[0], runs[0]
+        found[f"by_cycle_{feedback}"] = _by_cycle(runs[0], buttons[0])
+        if not two:
+            for j, s in enumerate(both.sequences):
+                found[f"own_off_two_{feedback}_{s.name}"] = nan
+            for reference in REFERENCES:
+                found[f"capture_present_plan_{feedback}_{reference}"] = nan
+                found[f"capture_absent_plan_{feedback}_{reference}"] = nan
+            continue
+        own2 = _own_cycles(method2, both, feedback)
+        runs2 = _free_runs(method2, both, starts, feedback)
+        for j, s in enumerate(both.sequences):
+            found[f"own_off_two_{feedback}_{s.name}"] = _performs(own2[j], buttons2[j])
         refs2 = {"own": own2, "buttons": np.broadcast_to(buttons2[:, None], own2.shape)}
         for reference in REFERENCES:
             key = f"{feedback}_{reference}"
-            found[f"capture_one_plan_{key}"] = _captured(runs[0][:, :, -n:], refs[reference])
             cycles = refs2[reference]
             present = [_captured(runs2[j][:, :, -n:], cycles[j]) for j in range(2)]
             absent = [_captured(runs2[j][:, :, -n:], cycles[1 - j]) for j in range(2)]
             found[f"capture_present_plan_{key}"] = np.mean(present, axis=0)
             found[f"capture_absent_plan_{key}"] = np.mean(absent, axis=0)
-        found[f"own_{feedback}"], found[f"runs_{feedback}"] = own[0], runs[0]
-        found[f"by_cycle_{feedback}"] = _by_cycle(runs[0], buttons[0])
         if feedback == "target":
             found.update(own2=own2, runs2=runs2)
     found["learned_one"] = np.array([m.satisfied for m in metrics]) & (found["own_off_one_target"] <= PERFORMS)
-    found["learned_two"] = np.array([m.satisfied for m in metrics2]) & np.all(
-        [found[f"own_off_two_target_{p}"] <= PERFORMS for p in PLANS], axis=0
+    found["learned_two"] = (
+        np.array([m.satisfied for m in found["metrics2"]])
+        & np.all([found[f"own_off_two_target_{p}"] <= PERFORMS for p in PLANS], axis=0)
+        if two
+        else np.zeros(seeded, dtype=bool)
     )
     return found
 
@@ -315,10 +331,8 @@ def _key_figure(found: dict) -> str:
     one, two = found["learned_one"], found["learned_two"]
     captured = found["capture_one_plan_target_own"][one]
     best = f"best {captured.max():.0%}, median {np.median(captured):.0%}" if captured.size else "none learned"
-    return (
-        f"learned {int(one.sum())}/{len(one)} (one plan), {int(two.sum())}/{len(two)} (two plans); starts captured "
-        f"by the own cycle: {best}"
-    )
+    plans = f"{int(two.sum())}/{len(two)} (two plans)" if found["two"] else "two plans not run"
+    return f"learned {int(one.sum())}/{len(one)} (one plan), {plans}; starts captured by the own cycle: {best}"
 
 
 def _ablations(found: dict[str, dict]) -> pd.DataFrame:
@@ -340,7 +354,7 @@ def _ablations(found: dict[str, dict]) -> pd.DataFrame:
                     "seeds": len(one),
                     "feedback": feedback,
                     "learned (one plan)": int(one.sum()),
-                    "learned (two plans)": int(two.sum()),
+                    "learned (two plans)": int(two.sum()) if f["two"] else None,
                     "own cycle off the buttons (one plan, median of all)": float(
                         np.median(f[f"own_off_one_{feedback}"])
                     ),
@@ -367,7 +381,9 @@ def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
                     "protocol": condition,
                     "seed": seeds[: len(f["metrics"])],
                     "satisfied_one_plan": [m.satisfied for m in f["metrics"]],
-                    "satisfied_two_plans": [m.satisfied for m in f["metrics2"]],
+                    "satisfied_two_plans": [m.satisfied for m in f["metrics2"]]
+                    if f["two"]
+                    else [np.nan] * len(f["metrics"]),
                     "learned_one_plan": f["learned_one"],
                     "learned_two_plans": f["learned_two"],
                     **{f"own_off_one_{fb}": f[f"own_off_one_{fb}"] for fb in FEEDBACKS},
@@ -424,7 +440,7 @@ def _verdict(found: dict[str, dict], numbers: Mapping[str, float], quick: bool) 
     return (
         f"{opening} {second} Protocol: PAPER at the calibrated alpha = {calibrate().alpha:g}, the state units "
         f"without decay (r 1) and started at <0, 1> as the paper states. The decay and the start "
-        f"(on {ABLATION_SEEDS} seeds): {others}."
+        f"(on {ABLATION_SEEDS} seeds, one plan): {others}."
     )
 
 
@@ -435,7 +451,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     found = {READING: _measure(reading, seeds, quick, starts)}
     few = seeds[:ABLATION_SEEDS]
     for condition, state in ABLATIONS.items():
-        found[condition] = _measure(protocol(**state), few, quick, starts)
+        found[condition] = _measure(protocol(**state), few, quick, starts, two=False)
     base = found[READING]
     numbers = _numbers(base)
     learned = Learned.of(LEARNED_ONE + " (one plan)", base["learned_one"], _cap(quick))
