@@ -412,18 +412,22 @@ def _verdict(found: dict[str, dict], numbers: Mapping[str, float], quick: bool) 
         values = base[key][learned]
         return f"best {values.max():.0%}, median {np.median(values):.0%}" if values.size else "none learned"
 
+    by_cycle = np.median(base["by_cycle_target"][:, one].reshape(-1, CYCLES), axis=0) if one.any() else [np.nan]
     if one.mean() >= 0.5:
         opening = (
-            f"{int(one.sum())} of {n} one-plan networks learned the square ({LEARNED_ONE}); with the paper's recall "
+            f"Learned: {int(one.sum())} of {n} one-plan networks ({LEARNED_ONE}); with the paper's recall "
             f"(target units fed back) their own cycle captures {shares('capture_one_plan_target_own', one)} of "
             f"{len(base['runs_target'])} random starts of the state units by cycle {CYCLES} (sensed endpoint fed "
             f"back: {shares('capture_one_plan_sensed_own', one)}); their own cycle lies "
-            f"{np.median(base['own_off_one_target'][one]):.3f} off the buttons (median)."
+            f"{np.median(base['own_off_one_target'][one]):.3f} off the buttons (median). A free run keeps the cycle "
+            f"its random start sets (undamped state units do not forget their start): the median over starts and "
+            f"learned networks of its distance to the buttons is {by_cycle[0]:.3f} in cycle 1 and {by_cycle[-1]:.3f} "
+            f"in cycle {CYCLES}."
         )
     else:
         opening = (
-            f"Not testable under this protocol: only {int(one.sum())} of {n} one-plan networks learned the square "
-            f"({LEARNED_ONE})."
+            f"Learned: {int(one.sum())} of {n} one-plan networks ({LEARNED_ONE}): fewer than half, so the "
+            "attraction claim is not testable under this protocol (it presupposes a learned cycle)."
         )
     if two.mean() >= 0.5:
         second = (

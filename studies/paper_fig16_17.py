@@ -375,16 +375,16 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     k = int(paper["learned"].sum())
     if learned.testable:
         opening = (
-            f"{k} of {n} networks learned the four squares in {PAPER_TRIALS} sequence-trials; on them "
+            f"Learned: {k} of {n} networks perform the four squares in {PAPER_TRIALS} sequence-trials; on them "
             f"{int(numbers['vertical_learned_count'])} have a distributed plan unit that encodes the vertical "
             "dimension."
         )
     else:
         opening = (
-            f"Not testable under this protocol: only {k} of {n} networks perform the four squares within tolerance "
-            f"after {PAPER_TRIALS} sequence-trials ({np.mean(twice):.0%} by trial {2 * PAPER_TRIALS}, twice the cap; "
-            f"{numbers['pass_learned_share']:.0%} after {other}), so the plan-coding claim would be judged on a "
-            "network that did not learn the sequences."
+            f"Learned: {k} of {n} networks perform the four squares within tolerance in recall after {PAPER_TRIALS} "
+            f"sequence-trials ({np.mean(twice):.0%} by trial {2 * PAPER_TRIALS}, twice the cap; "
+            f"{numbers['pass_learned_share']:.0%} after {other}): fewer than half, so the plan-coding claim is not "
+            "testable under this protocol (it would be judged on networks that did not learn the sequences)."
         )
     verdict = (
         f"{opening} The verdict rests on {primary} (the paper's learning trial is one sequence's run); beside it the "

@@ -40,9 +40,10 @@ def _protocol_fields(record: dict) -> None:
     assert record["kind"] == "existential"
     learned = record["learned"]
     assert learned["of"] == PAPER_SEEDS
+    assert record["verdict"].split("Learned: ")[1].split(" ")[0] == str(learned["learned"])
     if learned["share"] < 0.5:
         assert record["verdict_level"] == NOT_TESTABLE
-        assert "Not testable under this protocol" in record["verdict"]
+        assert "not testable under this protocol" in record["verdict"]
     assert len(record["headline"].split()) < 20
 
 
