@@ -33,7 +33,8 @@ the task's tolerance and its own free-running cycle (target feedback) performs i
 endpoint within :data:`PERFORMS` of its button, best phase); a two-plan network when both
 sequences are so performed. The attraction claim is judged on the learned networks only (the
 finding's learned share is the one-plan networks'; the two-basin half is judged on the two-plan
-networks that learned, and is not testable when fewer than half did). The claim is existential
+networks that learned, and is not testable when fewer than half did; the share of two-plan
+networks that learn with twice the cap is measured on the first :data:`ABLATION_SEEDS` seeds). The claim is existential
 (:data:`~workbench.reproduction.CLAIM_KINDS`): the paper shows one network ("A network with
 feedback connections from the target units to the state units can exhibit interesting nonlinear
 dynamical phenomena ... After learning the sequence shown in Figure 8, the network was
@@ -268,6 +269,21 @@ def _measure(overrides: dict, seeds: list[int], quick: bool, starts: np.ndarray,
     return found
 
 
+def _two_at(overrides: dict, seeds: list[int], quick: bool, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two-plan networks under ``overrides``: per seed whether it learned (both orders
+    performed in recall within tolerance and by their own free-running cycles, target feedback),
+    and the share of random starts the present plan's own cycle captures (target feedback)."""
+    single = load_task("cyclic-square")
+    both = with_sequences(single, TWO, load_task("cyclic-square-cw"))
+    n = len(single.sequences[0])
+    method, _, metrics = learn(both, seeds, quick, **overrides)
+    own, buttons = _own_cycles(method, both, "target"), _buttons(both)
+    on = np.all([_performs(own[j], buttons[j]) <= PERFORMS for j in range(len(both.sequences))], axis=0)
+    runs = _free_runs(method, both, starts[:, : len(seeds)], "target")
+    present = np.mean([_captured(runs[j][:, :, -n:], own[j]) for j in range(2)], axis=0)
+    return np.array([m.satisfied for m in metrics]) & on, present
+
+
 def _captured(last: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Per network, the share of starts whose last cycle ``last`` (K, B, n, 2) is within
     :data:`CAPTURE` of its ``reference`` (B, n, 2)."""
@@ -397,12 +413,19 @@ def _rows(found: dict[str, dict], seeds: list[int]) -> pd.DataFrame:
     )
 
 
-def _cap(quick: bool) -> str:
-    """The trial cap in words (the learner's, or :data:`~studies._paper.QUICK_TRIALS` at --quick size)."""
-    return "600 trials (stop on a 300-trial stall)" if quick else "1500 trials (stop on a 500-trial stall)"
+CAP, QUICK_CAP = (1500, 500), (600, 300)
+"""The learner's trial cap and stall patience (full size; --quick, :data:`~studies._paper.QUICK_TRIALS`)."""
 
 
-def _verdict(found: dict[str, dict], numbers: Mapping[str, float], quick: bool) -> str:
+def _cap(quick: bool, factor: int = 1) -> str:
+    """The trial cap in words, times ``factor``."""
+    trials, patience = QUICK_CAP if quick else CAP
+    return f"{factor * trials} trials (stop on a {factor * patience}-trial stall)"
+
+
+def _verdict(
+    found: dict[str, dict], numbers: Mapping[str, float], twice: tuple[np.ndarray, np.ndarray], quick: bool
+) -> str:
     """The verdict's sentences: what was learned, the captures on the learned networks, the ablations."""
     base = found[READING]
     one, two = base["learned_one"], base["learned_two"]
@@ -429,6 +452,14 @@ def _verdict(found: dict[str, dict], numbers: Mapping[str, float], quick: bool) 
             f"Learned: {int(one.sum())} of {n} one-plan networks ({LEARNED_ONE}): fewer than half, so the "
             "attraction claim is not testable under this protocol (it presupposes a learned cycle)."
         )
+    learned2, present2 = twice
+    shares2 = (
+        f"best {present2[learned2].max():.0%}, median {np.median(present2[learned2]):.0%} of starts"
+        if learned2.any()
+        else "nothing"
+    )
+    held = learned2.any() and present2[learned2].max() >= SHARE
+    decides = ": with more trials the two-basin half could hold" if held else ": the cap does not decide the verdict"
     if two.mean() >= 0.5:
         second = (
             f"{int(two.sum())} of {n} two-plan networks learned both orders; on them the present plan's cycle "
@@ -438,7 +469,8 @@ def _verdict(found: dict[str, dict], numbers: Mapping[str, float], quick: bool) 
     else:
         second = (
             f"The two-basin half is not testable: {int(two.sum())} of {n} two-plan networks learned both orders "
-            f"(cap {_cap(quick)})."
+            f"(cap {_cap(quick)}; with twice the cap {int(learned2.sum())} of the first {len(learned2)}, on which the "
+            f"present plan's own cycle captures {shares2}{decides})."
         )
     others = "; ".join(f"{c}: {_key_figure(f)}" for c, f in found.items() if c != READING)
     return (
@@ -456,8 +488,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     few = seeds[:ABLATION_SEEDS]
     for condition, state in ABLATIONS.items():
         found[condition] = _measure(protocol(**state), few, quick, starts, two=False)
+    trials, patience = QUICK_CAP if quick else CAP
+    twice, twice_present = _two_at(protocol(**STATE, trials=2 * trials, patience=2 * patience), few, quick, starts)
     base = found[READING]
-    numbers = _numbers(base)
+    numbers = _numbers(base) | {"learned_two_share_at_twice_cap": float(twice.mean())}
     learned = Learned.of(LEARNED_ONE + " (one plan)", base["learned_one"], _cap(quick))
 
     def measure(overrides: dict, some: list[int]):
@@ -468,6 +502,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     measures = [
         Measure.share("learned, one plan", base["learned_one"]),
         Measure.share("learned, two plans (both orders)", base["learned_two"]),
+        Measure.share(f"learned, two plans, with twice the cap ({_cap(quick, 2)}; first seeds)", twice),
     ]
     measures += [
         Measure.of(f"{key.replace('_', ' ')} (share of random starts, every seed)", base[key]) for key in CAPTURES
@@ -487,7 +522,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     params = setting_params(reading, {c: protocol(**s) for c, s in ABLATIONS.items()})
     return Finding(
         measures,
-        _verdict(found, numbers, quick),
+        _verdict(found, numbers, (twice, twice_present), quick),
         headline,
         rows,
         data,
