@@ -1,20 +1,30 @@
 """``paper-fig13``: interpolation by reparameterising the state trajectory.
 
-After learning ``cyclic-square`` under the paper's rule (:data:`~methods.sequential_network.params.PAPER`),
-the state oscillator's phase angle ``atan(xi / mu)`` is cut to a quarter, as the paper does
+The protocol (:func:`studies._protocol.protocol`): one network per seed learns ``cyclic-square``
+under the paper's rule (:data:`~methods.sequential_network.params.PAPER`: steepest descent) at the
+reproduction's one calibrated learning rate ``alpha`` (:data:`studies._protocol.CALIBRATION_RULE`,
+fixed before any claim; not chosen for this study), up to the learner's 1500 trials. The paper's
+"a network first learned the cyclic sequence of Figure 8" is the presupposition: a seed *learned*
+if its ordinary recall (four outputs, the learned phase) performs the sequence within tolerance;
+the claim is judged on those seeds only (below half of them, "not testable under this protocol").
+
+Then the state oscillator's phase angle ``atan(xi / mu)`` is cut to a quarter, as the paper does
 ("modulated so as to change the phase angle by one-fourth"), its modulus ``r`` unchanged, and
 the network runs 16 outputs for the 4-button cycle (the state "updated four times more
 frequently"): the state advances a quarter of a learned step per output, so three outputs fall
 between each pair of learned positions.
 
-The learned positions are the endpoints of the network's ordinary recall (four outputs, the
-learned phase). Measured per seed: how far every fourth output of the reparameterised run lies
-from its learned position, and for every in-between output its distance to the straight segment
-joining its two learned positions and its projection's fraction along it; it lies *between*
-them if that distance is at most :data:`BETWEEN` of the segment's length and the projection falls
-on the segment. Beside it (ablations): the modulus set to ``r^(1/4)`` as well, so that four
-quarter steps compose to one learned step (``M^(1/4)``; with ``r`` unchanged the orbit decays
-four times as fast per cycle), and both variants on networks learned at the defaults.
+The learned positions are the endpoints of the network's ordinary recall. Measured per seed: how
+far every fourth output of the reparameterised run lies from its learned position, and for every
+in-between output its distance to the straight segment joining its two learned positions and its
+projection's fraction along it; it lies *between* them if that distance is at most
+:data:`BETWEEN` of the segment's length and the projection falls on the segment. The claim is one
+of typical behaviour ("the manipulator automatically interpolates", a consequence of "the
+continuity of the mappings in the network"): the statistic is the median over the learned seeds.
+Beside it (ablation): the modulus set to ``r^(1/4)`` as well, so that four quarter steps compose
+to one learned step (``M^(1/4)``; with ``r`` unchanged the orbit decays four times as fast per
+cycle). The sensitivity table (:func:`studies._paper.sensitivity`) re-learns on the first 5 seeds
+at ``alpha / 3``, ``3 alpha`` and with momentum 0.9 (off-paper) and reads the same numbers.
 """
 
 from __future__ import annotations
@@ -26,11 +36,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
-from studies._paper import learn, setting_params, shown_seed
+from studies._paper import learn, sensitivity, setting_params, shown_seed
+from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 SPLIT = 4  # outputs per learned step
@@ -41,17 +51,18 @@ square's side of 0.4) and its projection falls on the segment."""
 SHARE = 0.9
 """The share of in-between endpoints that must lie between their learned positions."""
 
-LEARNERS: dict[str, dict] = {"paper's rule": dict(PAPER), "defaults": {}}
-"""The networks reparameterised, by the overrides they learned with: the first is the reading's."""
+LEARNED = "the sequence performed in ordinary recall within tolerance (the learned positions)"
+"""What a seed must have learned before the claim is judged on it (the paper's "a network first
+learned the cyclic sequence of Figure 8")."""
 VARIANTS = ("phase / 4", "phase / 4, r^(1/4)")
 """The reparameterisations: the first is the paper's (the phase alone), the reading's."""
 
 
 def _judge(numbers, between: float, share: float, every_seed: bool = False) -> str:
     """``supported`` if the share of in-between endpoints lying within ``between`` x the segment's
-    length of it (the median over seeds, or the least with ``every_seed``) is at least ``share``
+    length of it (the median over the learned seeds, or the least with ``every_seed``) is at least ``share``
     and every fourth output lies within ``between`` x the side of its learned position (median
-    over seeds of the largest distance); ``partly supported`` if the in-between endpoints are
+    over the learned seeds of the largest distance); ``partly supported`` if the in-between endpoints are
     between but the learned positions are not kept, or if at least half are between; else
     ``not supported``."""
     tag = f"{between:g}"
@@ -64,17 +75,20 @@ def _judge(numbers, between: float, share: float, every_seed: bool = False) -> s
 
 RULE = Rule(
     reading=Reading(
-        "on the paper's reparameterisation (phase / 4, r unchanged, 16 outputs) of networks learned under the "
-        f"paper's rule: supported if in the median seed >= {SHARE:.0%} of the in-between endpoints lie between "
+        "a claim of typical behaviour ('the manipulator automatically interpolates'), judged on the seeds that "
+        "learned cyclic-square under the protocol (performed in ordinary recall): on the paper's "
+        "reparameterisation (phase / 4, r unchanged, 16 outputs), supported if in the median learned seed "
+        f">= {SHARE:.0%} of the in-between endpoints lie between "
         f"their two learned positions (distance to the segment joining them <= {BETWEEN} x its length, i.e. "
         f"0.1 for the side 0.4, projection on the segment) and every fourth output lies within {BETWEEN} x the "
-        "side of its learned position (median over seeds of the largest distance); partly supported if the "
+        "side of its learned position (median over the learned seeds of the largest distance); partly supported if the "
         "in-between endpoints are between but the learned positions are not kept, or if >= 50% are between; "
         "otherwise not supported",
         lambda n: _judge(n, BETWEEN, SHARE),
     ),
     stricter=Reading(
-        f"as the reading with 0.1 x the length (0.04) in place of {BETWEEN} x, and >= {SHARE:.0%} in every seed",
+        f"as the reading with 0.1 x the length (0.04) in place of {BETWEEN} x, and >= {SHARE:.0%} in every "
+        "learned seed (the least over them)",
         lambda n: _judge(n, 0.1, SHARE, every_seed=True),
     ),
     looser=Reading(
@@ -141,7 +155,13 @@ def _rows(task, seeds, metrics, learned_x, xs, side: float) -> pd.DataFrame:
 
 
 def _numbers(rows: pd.DataFrame) -> dict[str, float]:
-    """What the rule reads of one variant's table."""
+    """What the rule reads of one variant's table, over its learned seeds (NaN if none learned)."""
+    rows = rows[rows.learned_satisfied.astype(bool)]
+    if rows.empty:
+        return {
+            "median largest distance to the learned positions / side": float("nan"),
+            **{f"{s} share between at {f:g}": float("nan") for s in ("median", "least") for f in THRESHOLDS},
+        }
     return {
         "median largest distance to the learned positions / side": float(
             rows.largest_distance_to_learned_over_side.median()
@@ -151,70 +171,119 @@ def _numbers(rows: pd.DataFrame) -> dict[str, float]:
     }
 
 
+def _learn(task, seeds: list[int], quick: bool, overrides: dict, side: float):
+    """Learn ``task`` under ``overrides`` and reparameterise the networks: per variant of
+    :data:`VARIANTS`, the per-seed table (:func:`_rows`) and the (learned, reparameterised) postures."""
+    method, _, metrics = learn(task, seeds, quick, **overrides)
+    learned_x = method.recall(task)[0]
+    tables, outputs = {}, {}
+    for variant in VARIANTS:
+        xs = _variant(method, task, variant)
+        tables[variant] = _rows(task, seeds, metrics, learned_x, xs, side)
+        outputs[variant] = (learned_x, xs)
+    return tables, outputs
+
+
+def _figure(numbers) -> str:
+    """The key figure in words: the median learned seed's share of in-between endpoints between."""
+    share = numbers[f"median share between at {BETWEEN:g}"]
+    return "no seed learned" if np.isnan(share) else f"median {share:.0%} of in-between endpoints between"
+
+
+def _measured(tables: dict[str, pd.DataFrame]) -> tuple[dict[str, float], float, str]:
+    """The sensitivity triple of one learning rule's run: the rule's numbers on the learned seeds,
+    the share learned and the key figure."""
+    rows = tables[VARIANTS[0]]
+    numbers = _numbers(rows)
+    return numbers, float(rows.learned_satisfied.mean()), _figure(numbers)
+
+
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     buttons = np.array([step.target for step in task.sequences[0].steps])
     side = float(np.linalg.norm(buttons[1] - buttons[0]))
-    tables, outputs = {}, {}
-    for learner_name, overrides in LEARNERS.items():
-        method, _, metrics = learn(task, seeds, quick, **overrides)
-        learned_x = method.recall(task)[0]
-        for variant in VARIANTS:
-            xs = _variant(method, task, variant)
-            tables[learner_name, variant] = _rows(task, seeds, metrics, learned_x, xs, side)
-            outputs[learner_name, variant] = (learned_x, xs)
-    reading = (next(iter(LEARNERS)), VARIANTS[0])
-    rows = tables[reading]
+    tables, outputs = _learn(task, seeds, quick, protocol(), side)
+    rows = tables[VARIANTS[0]]
+    learned = rows.learned_satisfied.astype(bool)
     numbers = _numbers(rows)
+    variants = sensitivity(
+        lambda overrides, few: _measured(_learn(task, few, quick, overrides, side)[0]), _measured(tables), seeds
+    )
     ablations = pd.DataFrame(
         [
             {
-                "networks": learner_name,
+                "networks": "protocol",
                 "reparameterisation": variant,
-                "seeds_satisfied_before": int(t.learned_satisfied.sum()),
-                "median_largest_distance_to_learned": float(t.largest_distance_to_learned.median()),
-                "median_max_segment_distance": float(t.max_segment_distance.median()),
-                **{f"median_share_between_{f:g}": float(t[f"share_between_{f:g}"].median()) for f in THRESHOLDS},
+                "seeds_learned": int(learned.sum()),
+                "median_largest_distance_to_learned": float(t.largest_distance_to_learned[learned].median()),
+                "median_max_segment_distance": float(t.max_segment_distance[learned].median()),
+                **{
+                    f"median_share_between_{f:g}": float(t[f"share_between_{f:g}"][learned].median())
+                    for f in THRESHOLDS
+                },
                 "verdict_of_the_reading": _judge(_numbers(t), BETWEEN, SHARE),
             }
-            for (learner_name, variant), t in tables.items()
+            for variant, t in tables.items()
         ]
     )
+    on = rows[learned]
     measures = [
         Measure.share("ordinary recall satisfied (the learned positions)", rows.learned_satisfied),
-        Measure.of("largest distance of every 4th output to its learned position", rows.largest_distance_to_learned),
-        Measure.of("largest distance of an in-between endpoint to its segment", rows.max_segment_distance),
-        Measure.of("mean distance of the in-between endpoints to their segments", rows.mean_segment_distance),
         Measure.of(
-            f"share of in-between endpoints between their learned positions ({BETWEEN} x the segment)",
-            rows[f"share_between_{BETWEEN:g}"],
+            "largest distance of every 4th output to its learned position (learned seeds)",
+            on.largest_distance_to_learned,
+        ),
+        Measure.of(
+            "largest distance of an in-between endpoint to its segment (learned seeds)", on.max_segment_distance
+        ),
+        Measure.of(
+            "mean distance of the in-between endpoints to their segments (learned seeds)", on.mean_segment_distance
+        ),
+        Measure.of(
+            f"share of in-between endpoints between their learned positions ({BETWEEN} x the segment; learned seeds)",
+            on[f"share_between_{BETWEEN:g}"],
         ),
     ]
-    share, kept = numbers[f"median share between at {BETWEEN:g}"], float(rows.largest_distance_to_learned.median())
-    radius = ablations.set_index(["networks", "reparameterisation"]).loc[(reading[0], VARIANTS[1])]
+    n, k_learned = len(seeds), int(learned.sum())
+    share, kept = numbers[f"median share between at {BETWEEN:g}"], float(on.largest_distance_to_learned.median())
+    radius = ablations.set_index("reparameterisation").loc[VARIANTS[1]]
     verdict = (
-        f"With the phase cut to a quarter and r unchanged, {share:.0%} of the in-between endpoints lie "
-        f"between their two learned positions (median over seeds; within {BETWEEN} x the segment, "
-        f"{BETWEEN * side:g} for the side {side:g}), at most {rows.max_segment_distance.median():.3f} from "
-        f"the segment; every fourth output lies within {kept:.3f} of its learned position. With r^(1/4) "
-        f"too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
+        f"{k_learned} of {n} networks learned cyclic-square under the protocol (alpha = {calibrate().alpha:g}; "
+        f"performed in ordinary recall within tolerance). On those, with the phase cut to a quarter and r "
+        f"unchanged, {share:.0%} of the in-between endpoints lie between their two learned positions (median "
+        f"over the learned seeds; within {BETWEEN} x the segment, {BETWEEN * side:g} for the side {side:g}), at "
+        f"most {on.max_segment_distance.median():.3f} from the segment; but every fourth output lies "
+        f"{kept:.3f} from its learned position (median of the largest distance; {kept / side:.2f} x the side). "
+        f"With r^(1/4) too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
         f"{radius.median_largest_distance_to_learned:.3f}."
     )
     headline = (
-        f"phase / 4: {share:.0%} of in-between endpoints between learned positions, every 4th output "
-        f"{kept:.3f} off; with r^(1/4) {radius[f'median_share_between_{BETWEEN:g}']:.0%}"
+        f"{k_learned}/{n} learned; phase / 4: {share:.0%} of in-between endpoints between, every 4th output "
+        f"{kept:.3f} off; r^(1/4): {radius[f'median_share_between_{BETWEEN:g}']:.0%}"
     )
-    k, which = shown_seed(rows.max_segment_distance, seeds, "the largest distance to a segment")
+    pool = rows.max_segment_distance.where(learned) if learned.any() else rows.max_segment_distance
+    k, which = shown_seed(pool, seeds, "the largest distance to a segment (learned seeds)")
     data = {
         "which": np.array(which),
         **{
-            f"{name}_{kind}": np.asarray(outputs[reading[0], variant][i][k])
+            f"{name}_{kind}": np.asarray(outputs[variant][i][k])
             for name, variant in zip(("phase", "radius"), VARIANTS)
             for i, kind in enumerate(("learned", "postures"))
         },
     }
-    params = setting_params(LEARNERS["paper's rule"], {"defaults": LEARNERS["defaults"]})
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        ablations=ablations,
+        params=setting_params(protocol()),
+        learned=Learned.of(LEARNED, learned, "1500 trials" if not quick else "600 trials (quick)"),
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -251,14 +320,16 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
 STUDY = PaperStudy(
     name="paper-fig13",
     figure="Fig. 13",
-    claim="the weights mu and xi were modulated so as to change the phase angle by one-fourth. Also, the "
-    "state units were updated four times more frequently than the remainder of the network ... the "
-    "manipulator automatically interpolates between the learned positions.",
+    claim="a network first learned the cyclic sequence of Figure 8. Then the weights mu and xi were modulated "
+    "so as to change the phase angle by one-fourth. Also, the state units were updated four times more "
+    "frequently than the remainder of the network. The resulting trajectory is shown in Figure 13, where it "
+    "can be seen that the manipulator automatically interpolates between the learned positions.",
     short_claim="A quarter phase step makes the arm interpolate between learned positions.",
     measured="with a quarter of the phase over 16 outputs, r unchanged: the in-between endpoints' distance to the "
     "segments joining the learned positions, and the learned positions kept",
     reproduce=reproduce,
     draw=draw,
-    ablations=("the modulus r^(1/4) as well as the phase / 4", "both on networks learned at the defaults"),
+    ablations=("the modulus r^(1/4) as well as the phase / 4",),
+    kind="typical",
     rule=RULE,
 )
