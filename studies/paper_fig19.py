@@ -1,9 +1,23 @@
 """``paper-fig19``: Manipulator II, each button pressed by the nearer endpoint (Fig. 19).
 
-One network per seed learns ``two-arm`` (four buttons, two on each side, cyclic) under the
-paper's rule (:data:`~methods.sequential_network.params.PAPER`); at every step the button is
+The protocol (:func:`studies._protocol.protocol`): one network per seed learns ``two-arm`` (four
+buttons, two on each side, cyclic) under the paper's rule
+(:data:`~methods.sequential_network.params.PAPER`: steepest descent) at the reproduction's one
+calibrated learning rate ``alpha`` (:data:`studies._protocol.CALIBRATION_RULE`, fixed before any
+claim; not chosen for this study), up to the learner's 1500 trials; at every step the button is
 assigned to the endpoint nearest to it (:class:`~workbench.constraints.ButtonConstraint`), the
-other endpoint is free (don't-care).
+other endpoint is free (don't-care). A seed *learned* if its recall performs the sequence within
+tolerance (satisfied); the claim is judged on those seeds only (below half of them, "not testable
+under this protocol").
+
+The claim has two parts of two kinds (:data:`~workbench.reproduction.CLAIM_KINDS`). "The system
+was able to find the obvious endpoint-to-button assignments" is existential (what the system can
+do): at least one learned seed finds them. "The system coarticulates: ... the other endpoint
+tends to anticipate or persevere" is typical behaviour: the median over the learned seeds of the
+free endpoint's distance, against chance. The study's ``kind`` is ``typical``, the part the
+verdict turns on once an assignment is found. The sensitivity table
+(:func:`studies._paper.sensitivity`) re-learns on the first 5 seeds at ``alpha / 3``, ``3 alpha``
+and with momentum 0.9 (off-paper) and reads the same numbers.
 
 Measured per seed, on the recall:
 
@@ -27,18 +41,19 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
 from studies._paper import (
     learn,
     optimum,
+    sensitivity,
     setting_params,
     shown_seed,
     trial_postures,
     trials_to_tolerance,
 )
+from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 NEAR = 0.1
@@ -48,15 +63,20 @@ perseveres (a third of the 0.3 between an arm's two buttons)."""
 RANDOM_POSTURES = 2000
 
 
-def _judge(numbers, share: float, chance: str, every_seed: bool = False) -> str:
-    """``supported`` if at least ``share`` of the seeds find the obvious assignment and satisfy the
-    task in recall, and the free endpoint's mean distance to its previous or next button lies
-    below ``chance`` (in the median seed; with ``every_seed``, in at least ``share`` of the seeds,
-    each also below the neutral posture's); ``partly supported`` if one of the two holds."""
-    assigned = min(numbers["share obvious"], numbers["share satisfied"]) >= share
+LEARNED = "the sequence performed in recall within tolerance (satisfied)"
+"""What a seed must have learned before the claim is judged on it."""
+
+
+def _judge(numbers, chance: str, every_seed: bool = False) -> str:
+    """On the learned seeds: ``supported`` if at least one finds the obvious assignment (every one
+    with ``every_seed``) and the free endpoint's mean distance to its previous or next button lies
+    below ``chance`` in the median learned seed (with ``every_seed``: in every learned seed, each
+    also below the neutral posture's); ``partly supported`` if one of the two holds."""
     if every_seed:
-        coarticulates = numbers["share of seeds below chance and the neutral posture"] >= share
+        assigned = numbers["share obvious"] == 1.0
+        coarticulates = numbers["share of seeds below chance and the neutral posture"] == 1.0
     else:
+        assigned = numbers["seeds obvious"] >= 1
         coarticulates = numbers["median free-endpoint distance"] < numbers[chance]
     return (
         "supported"
@@ -69,20 +89,23 @@ def _judge(numbers, share: float, chance: str, every_seed: bool = False) -> str:
 
 RULE = Rule(
     reading=Reading(
-        "supported if >= 80% of the seeds (the paper's rule) find the obvious assignment and >= 80% satisfy the "
-        "task in recall, and the free endpoint's mean distance to the button it pressed last or presses next "
-        "(median over seeds) lies below the 5th percentile of that distance at random postures (chance); partly "
-        "supported if only one of the two holds; otherwise not supported",
-        lambda n: _judge(n, 0.8, "random 5th percentile"),
+        "on the seeds that learned (the sequence performed in recall): 'the system was able to find the obvious "
+        "assignments' is existential, so at least one learned seed presses every button with the endpoint on its "
+        "side; 'the system coarticulates ... tends to anticipate or persevere' is typical behaviour, so the median "
+        "over the learned seeds of the free endpoint's mean distance to the button it pressed last or presses next "
+        "lies below the 5th percentile of that distance at random postures (chance): supported if both hold; partly "
+        "supported if one; otherwise not supported",
+        lambda n: _judge(n, "random 5th percentile"),
     ),
     stricter=Reading(
-        "every seed obvious and satisfied, and every seed's free-endpoint distance below both the "
-        "random 5th percentile and the neutral posture's",
-        lambda n: _judge(n, 1.0, "", every_seed=True),
+        "every learned seed finds the obvious assignment, and every learned seed's free-endpoint distance lies "
+        "below both the random 5th percentile and the neutral posture's",
+        lambda n: _judge(n, "", every_seed=True),
     ),
     looser=Reading(
-        ">= 50% obvious and satisfied, and the median free-endpoint distance below the median at random postures",
-        lambda n: _judge(n, 0.5, "random median"),
+        "at least one learned seed finds the obvious assignment, and the median free-endpoint distance over the "
+        "learned seeds lies below the median at random postures",
+        lambda n: _judge(n, "random median"),
     ),
 )
 
@@ -134,19 +157,11 @@ def coarticulation(task, y: np.ndarray, assignment: list[int]) -> dict[str, np.n
     }
 
 
-def reproduce(seeds: list[int], quick: bool) -> Finding:
-    task = load_task("two-arm")
+def _learn(task, seeds: list[int], quick: bool, overrides: dict, expected: list[int]):
+    """Learn ``task`` under ``overrides``: the per-seed table, the solutions and per seed the
+    recall's endpoints, assignment and coarticulation."""
     steps = task.sequences[0].steps
-    expected = obvious(task)
-    _, solutions, metrics = learn(task, seeds, quick, **PAPER)
-    best = optimum(task, quick)
-    y_best = task.plant.fk(best.solution.x[0])
-    best_assignment = [s.assigned(r) for s, r in zip(steps, y_best)]
-    best_co = coarticulation(task, y_best, best_assignment)
-    neutral = np.tile(task.plant.fk(np.zeros(task.plant.dof)), (len(steps), 1))
-    reference = float(np.mean(coarticulation(task, neutral, expected)["nearest"]))
-    randoms = random_reference(task, expected)
-    random_median, random_low = float(np.median(randoms)), float(np.percentile(randoms, 5))
+    _, solutions, metrics = learn(task, seeds, quick, **overrides)
     rows, found = [], []
     for seed, solution, m in zip(seeds, solutions, metrics):
         y = task.plant.fk(solution.x[0])
@@ -175,61 +190,105 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                 **{f"free_step{i + 1}_next": co["next"][i] for i in range(len(steps))},
             }
         )
-    rows = pd.DataFrame(rows)
+    return pd.DataFrame(rows), solutions, found
+
+
+def _numbers(rows: pd.DataFrame, references: dict[str, float]) -> dict[str, float]:
+    """What the rule reads, over the learned (satisfied) seeds; NaN where none learned."""
+    on = rows[rows.satisfied.astype(bool)]
+    nan = float("nan")
+    return references | {
+        "seeds learned": float(len(on)),
+        "seeds obvious": float(on.obvious.sum()),
+        "share obvious": float(on.obvious.mean()) if len(on) else nan,
+        "median free-endpoint distance": float(on.free_nearest_mean.median()) if len(on) else nan,
+        "share of seeds below chance and the neutral posture": float(
+            np.mean(on.free_nearest_mean < min(references["random 5th percentile"], references["neutral posture"]))
+        )
+        if len(on)
+        else nan,
+    }
+
+
+def _measured(rows: pd.DataFrame, references: dict[str, float]) -> tuple[dict[str, float], float, str]:
+    """The sensitivity triple of one learning rule's run."""
+    numbers = _numbers(rows, references)
+    figure = (
+        "no seed learned"
+        if not numbers["seeds learned"]
+        else f"{numbers['share obvious']:.0%} obvious; free endpoint a median "
+        f"{numbers['median free-endpoint distance']:.3f} (workspace units) from its buttons"
+    )
+    return numbers, float(rows.satisfied.mean()), figure
+
+
+def reproduce(seeds: list[int], quick: bool) -> Finding:
+    task = load_task("two-arm")
+    steps = task.sequences[0].steps
+    expected = obvious(task)
+    rows, solutions, found = _learn(task, seeds, quick, protocol(), expected)
+    best = optimum(task, quick)
+    y_best = task.plant.fk(best.solution.x[0])
+    best_assignment = [s.assigned(r) for s, r in zip(steps, y_best)]
+    best_co = coarticulation(task, y_best, best_assignment)
+    neutral = np.tile(task.plant.fk(np.zeros(task.plant.dof)), (len(steps), 1))
+    reference = float(np.mean(coarticulation(task, neutral, expected)["nearest"]))
+    randoms = random_reference(task, expected)
+    random_median, random_low = float(np.median(randoms)), float(np.percentile(randoms, 5))
+    references = {"random 5th percentile": random_low, "random median": random_median, "neutral posture": reference}
+    numbers = _numbers(rows, references)
+    variants = sensitivity(
+        lambda overrides, few: _measured(_learn(task, few, quick, overrides, expected)[0], references),
+        _measured(rows, references),
+        seeds,
+    )
+    learned = rows.satisfied.astype(bool)
+    on = rows[learned]
     measures = [
-        Measure.share("assignment is the obvious one (each button by the endpoint on its side)", rows.obvious),
-        Measure.share("satisfied in recall", rows.satisfied),
+        Measure.share("satisfied in recall (learned)", rows.satisfied),
+        Measure.share(
+            "assignment is the obvious one (each button by the endpoint on its side; learned seeds)", on.obvious
+        ),
         Measure.of("trials to tolerance", rows.trials_to_tolerance),
-        Measure.of("last learning trial with another assignment", rows.last_trial_other_assignment),
+        Measure.of("last learning trial with another assignment (learned seeds)", on.last_trial_other_assignment),
         Measure.of(
-            f"free endpoint's distance to its previous or next button, mean over steps "
+            f"free endpoint's distance to its previous or next button, mean over steps, learned seeds "
             f"(random postures: median {random_median:.3f}, 5th percentile {random_low:.3f}; "
             f"neutral posture: {reference:.3f})",
-            rows.free_nearest_mean,
+            on.free_nearest_mean,
             optimum=float(np.mean(best_co["nearest"])),
         ),
         Measure.of(
-            f"share of free steps within {NEAR} of the previous or next button",
-            rows.free_near_share,
+            f"share of free steps within {NEAR} of the previous or next button (learned seeds)",
+            on.free_near_share,
             optimum=float(np.mean(best_co["nearest"] <= NEAR)),
         ),
         Measure.of(
-            "share of free steps nearer the next button than the previous (anticipation)",
-            rows.anticipation_share,
+            "share of free steps nearer the next button than the previous (anticipation; learned seeds)",
+            on.anticipation_share,
             optimum=float(np.mean(best_co["anticipates"])),
         ),
     ]
-    share_obvious, share_sat = float(rows.obvious.mean()), float(rows.satisfied.mean())
-    nearest = float(rows.free_nearest_mean.median())
+    n, k_learned, k_obvious = len(seeds), int(learned.sum()), int(on.obvious.sum())
+    nearest = numbers["median free-endpoint distance"]
     coarticulates = nearest < random_low
-    numbers = {
-        "share obvious": share_obvious,
-        "share satisfied": share_sat,
-        "median free-endpoint distance": nearest,
-        "random 5th percentile": random_low,
-        "random median": random_median,
-        "neutral posture": reference,
-        "share of seeds below chance and the neutral posture": float(
-            np.mean(rows.free_nearest_mean < min(random_low, reference))
-        ),
-    }
     verdict = (
-        f"Under the paper's rule, {int(rows.obvious.sum())} of {len(seeds)} seeds press every button with the "
-        f"endpoint on its "
-        f"side (trajopt's assignment {''.join(map(str, best_assignment))}, the obvious "
-        f"{''.join(map(str, expected))}); {share_sat:.0%} satisfied in recall. The free endpoint stays "
-        f"a median {nearest:.3f} from the button it pressed last or presses next (within {NEAR} at "
-        f"{float(rows.free_near_share.median()):.0%} of free steps; nearer the next one at "
-        f"{float(rows.anticipation_share.median()):.0%}), against a median {random_median:.3f} (5th "
-        f"percentile {random_low:.3f}) at random postures, {reference:.3f} at the neutral posture and "
-        f"{float(np.mean(best_co['nearest'])):.3f} in trajopt's optimum: "
+        f"{k_learned} of {n} networks learned two-arm under the protocol (alpha = {calibrate().alpha:g}; the sequence "
+        f"performed in recall within tolerance). Of those, {k_obvious} press every button with the endpoint on "
+        f"its side (trajopt's assignment {''.join(map(str, best_assignment))}, the obvious "
+        f"{''.join(map(str, expected))}). Their free endpoint stays a median {nearest:.3f} from the button it "
+        f"pressed last or presses next (within {NEAR} at {float(on.free_near_share.median()):.0%} of free steps; "
+        f"nearer the next one at {float(on.anticipation_share.median()):.0%}), against a median "
+        f"{random_median:.3f} (5th percentile {random_low:.3f}) at random postures, {reference:.3f} at the "
+        f"neutral posture and {float(np.mean(best_co['nearest'])):.3f} in trajopt's optimum: "
         + ("it anticipates or perseveres." if coarticulates else "no nearer than chance.")
     )
-    k, which = shown_seed(rows.free_nearest_mean, seeds, "the free endpoint's distance")
     headline = (
-        f"{int(rows.obvious.sum())}/{len(seeds)} obvious assignments, {share_sat:.0%} satisfied; free "
-        f"endpoint {nearest:.3f} from its buttons (chance 5th percentile {random_low:.3f})"
+        f"{k_learned}/{n} learned; {k_obvious}/{k_learned} obvious assignments; free endpoint {nearest:.3f} from "
+        f"its buttons (chance {random_low:.3f})"
     )
+    pool = rows.free_nearest_mean.where(learned) if learned.any() else rows.free_nearest_mean
+    k, which = shown_seed(pool, seeds, "the free endpoint's distance (learned seeds)")
     y, assignment, _ = found[k]
     data = {
         "which": np.array(which),
@@ -238,7 +297,18 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         "assignment": np.array(assignment),
         "nearest": np.array(rows.free_nearest_mean[k]),
     }
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, params=setting_params(PAPER))
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        params=setting_params(protocol()),
+        learned=Learned.of(LEARNED, learned, "1500 trials" if not quick else "600 trials (quick)"),
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
@@ -291,4 +361,5 @@ STUDY = PaperStudy(
     reproduce=reproduce,
     draw=draw,
     rule=RULE,
+    kind="typical",
 )
