@@ -3,20 +3,37 @@ are distorted by Gaussian noise whose power is a fraction of each weight tensor'
 (variance ``fraction x`` its mean square, per tensor), then frozen; the network learns
 ``cyclic-square`` through the distorted model's Jacobian.
 
-The reading's conditions are the paper's :data:`~methods.sequential_network.params.PAPER`
-(steepest descent, a one-posture identification trial, the target units' outputs fed back in
-recall) with noise 0.5 of the weights' power (the paper's) against noise 0, each run to at most
-:data:`TRIALS` trials with no stop on a stall (``patience = trials``; a network stops when it
-performs the sequence, the paper's stop). A network "finds an exact solution" when a learning
-trial's largest step error is within the task's tolerance (Fig. 9's measure; the error of a trial
-is measured on the plant: "the error vectors y* - y can still be computed correctly"); its
-solution is the postures of that trial, whose smoothness ("the solution was fairly awkward") is
-compared with the noise-free seeds'. Both recalls are reported: the paper's (the target units'
-outputs fed back, ``target``) and the plant's endpoint fed back (``sensed``), and, per recall, the
-share of articulatory units within 2 % of their bounds (``|x| > 0.98`` in units of the half range:
-saturated logistic units, whose derivative nearly vanishes), for the seeds that fail and those
-that succeed. Ablations: noise 0.25 and 1, and the defaults (momentum 0.9, a ten-posture
-identification trial) at noise 0 and 0.5.
+The protocol (:func:`studies._protocol.protocol`): the paper's rule
+(:data:`~methods.sequential_network.params.PAPER`: steepest descent, a one-posture identification
+trial, the target units' outputs fed back in recall) at the reproduction's one calibrated learning
+rate ``alpha`` (:data:`studies._protocol.CALIBRATION_RULE`, fixed before any claim; not chosen for
+this study), with noise 0.5 of the weights' power (the paper's) against noise 0, each run to at
+most :data:`TRIALS` trials with no stop on a stall (``patience = trials``; a network stops when it
+performs the sequence, the paper's stop). The same seed gives the same network and model before
+the distortion, so noise 0 and noise 0.5 are paired per seed.
+
+"It took longer to learn the sequence than before" presupposes that the network learned it before:
+a seed *learned* if its noise-free network performs the sequence in the paper's recall within
+tolerance, and the distorted model is judged on those seeds only (below half of them, "not
+testable under this protocol"). A network "finds an exact solution" when a learning trial's
+largest step error is within the task's tolerance (Fig. 9's measure; the error of a trial is
+measured on the plant: "the error vectors y* - y can still be computed correctly"); its solution
+is the postures of that trial.
+
+The claim has parts of two kinds (:data:`~workbench.reproduction.CLAIM_KINDS`): "it was still
+possible for the system to find an exact solution" is existential (at least one learned seed finds
+one at noise 0.5; the study's ``kind``); "it took longer to learn" and "the solution was fairly
+awkward" are typical behaviour (medians over the learned seeds: trials to tolerance, a seed that
+finds no solution counted as more than the cap; and the solution's smoothness against the same
+seeds' noise-free solution, over the seeds that found one).
+
+Both recalls are reported: the paper's (the target units' outputs fed back, ``target``) and the
+plant's endpoint fed back (``sensed``), and, per recall, the share of articulatory units within 2 %
+of their bounds (``|x| > 0.98`` in units of the half range: saturated logistic units, whose
+derivative nearly vanishes), for the seeds that fail and those that succeed. Ablations: noise 0.25
+and 1. The sensitivity table (:func:`studies._paper.sensitivity`) runs noise 0 and 0.5 on the first
+5 seeds at ``alpha / 3``, ``3 alpha`` and with momentum 0.9 (off-paper), in place of the
+defaults' (momentum 0.9) ablation of before.
 """
 
 from __future__ import annotations
@@ -28,35 +45,35 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from methods.sequential_network.params import PAPER
 from studies._paper import (
+    QUICK_TRIALS,
     error_curve,
     learn,
     optimum,
+    sensitivity,
+    setting_params,
     shown_seed,
     trial_records,
     trials_to_tolerance,
 )
+from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
 from workbench.metrics import smoothness, step_errors
 from workbench.plotting import draw_sequence
-from workbench.registry import make
-from workbench.reproduction import Finding, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_POWER = 0.5
 TRIALS = 1500
-"""Most learning trials (ours: the paper gives no cap); every condition may run them all."""
+"""Most learning trials (ours: the paper gives no cap); every condition may run them all
+(:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""
+LEARNED = "the noise-free network performs the sequence in the paper's recall (target feedback) within tolerance"
+"""What a seed must have learned before the distorted model is judged on it."""
 SATURATED = 0.98
 """An articulatory unit within 2 % of its bound, in units of its half range, is saturated."""
 SAMPLES = 200  # random postures per network for the Jacobian comparison
 FEEDBACKS = ("target", "sensed")
 """The recalls: the paper's (the target units' outputs fed back) and the plant's endpoint."""
-
-
-def _baseline(numbers) -> bool:
-    """Whether a noise-free seed reached tolerance: something to be slower and rougher than."""
-    return numbers["solved_clean"] >= 1
 
 
 def _slower_rougher(numbers) -> bool:
@@ -67,41 +84,34 @@ def _slower_rougher(numbers) -> bool:
 
 RULE = Rule(
     reading=Reading(
-        "the paper's 'it was still possible ... to find an exact solution': PAPER (steepest descent, a "
-        "one-posture identification trial, target feedback in recall; ours: learning rate 1, lambda "
-        "gain 3, no stop on patience) with Gaussian noise of 0.5 of each model weight tensor's power: "
-        "supported if at least 1 seed of 10 reaches the task's tolerance on a learning trial (Fig. 9's "
-        "measure) and those seeds take more trials to tolerance (median) than the noise-free seeds and "
-        "their solution (the postures of that first trial within tolerance) has a larger smoothness "
-        "cost (median); partly supported if a seed solves it but not both slower and rougher; not "
-        "supported if none; not testable as stated if no noise-free seed reaches tolerance",
+        "on the seeds whose noise-free network learned the sequence (performed in the paper's recall), with "
+        "Gaussian noise of 0.5 of each model weight tensor's power under the protocol (no stop on patience): "
+        "'it was still possible ... to find an exact solution' is existential, so at least one learned seed "
+        "reaches the task's tolerance on a learning trial (Fig. 9's measure); 'it took longer to learn' and 'the "
+        "solution was fairly awkward' are typical behaviour, so the median over the learned seeds of the trials "
+        "to tolerance (a seed that finds no solution counts as more than the cap) exceeds the noise-free median, "
+        "and the median smoothness cost of the solutions (the postures of the first trial within tolerance) "
+        "exceeds that of the same seeds' noise-free solutions: supported if all three hold; partly supported if "
+        "a solution is found but not both slower and rougher; not supported if none is",
         lambda n: (
-            "not testable as stated"
-            if not _baseline(n)
-            else "not supported"
-            if n["solved_noisy"] < 1
-            else "supported"
-            if _slower_rougher(n)
-            else "partly supported"
+            "not supported" if n["solved_noisy"] < 1 else "supported" if _slower_rougher(n) else "partly supported"
         ),
     ),
     stricter=Reading(
-        "at least half of the seeds at noise 0.5 reach tolerance in learning and perform it within "
-        "tolerance in the paper's recall (the target units' outputs fed back), slower and rougher as "
-        "in the reading: supported; at least one seed reaches tolerance in learning: partly "
-        "supported; none: not supported (not testable as stated as in the reading)",
+        "at least half of the learned seeds at noise 0.5 reach tolerance in learning and perform it within "
+        "tolerance in the paper's recall (the target units' outputs fed back), slower and rougher as in the "
+        "reading: supported; at least one learned seed reaches tolerance in learning: partly supported; none: "
+        "not supported",
         lambda n: (
-            "not testable as stated"
-            if not _baseline(n)
-            else "supported"
-            if n["solved_and_recalled_noisy"] >= 0.5 * n["seeds"] and _slower_rougher(n)
+            "supported"
+            if n["solved_and_recalled_noisy"] >= 0.5 * n["seeds_learned"] and _slower_rougher(n)
             else "partly supported"
             if n["solved_noisy"] >= 1
             else "not supported"
         ),
     ),
     looser=Reading(
-        "any seed at noise 0.5 reaches tolerance in learning or in a recall with either feedback, "
+        "any learned seed at noise 0.5 reaches tolerance in learning or in a recall with either feedback, "
         "whatever its speed and smoothness: supported; none: not supported",
         lambda n: (
             "supported"
@@ -136,21 +146,27 @@ def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.mean(cosine > 0, axis=1), np.median(cosine, axis=1)
 
 
-def conditions(quick: bool) -> dict[str, tuple[dict, float]]:
-    """The conditions by label: the learner's overrides (beside :data:`TRIALS` and no stop on a
-    stall) and the noise power. The reading's are ``PAPER, noise 0`` and ``PAPER, noise 0.5``;
-    ``quick`` keeps those."""
-    found = {f"PAPER, noise {power:g}": (dict(PAPER), power) for power in (0.0, 0.25, PAPER_POWER, 1.0)}
-    found |= {f"defaults, noise {power:g}": ({}, power) for power in (0.0, PAPER_POWER)}
-    if quick:
-        found = {label: found[label] for label in (CLEAN, NOISY)}
-    return found
+def conditions(quick: bool) -> dict[str, float]:
+    """The noise powers by label. The reading's are ``noise 0`` and ``noise 0.5``; ``quick`` keeps
+    those."""
+    found = {f"noise {power:g}": power for power in (0.0, 0.25, PAPER_POWER, 1.0)}
+    return {label: found[label] for label in (CLEAN, NOISY)} if quick else found
 
 
-CLEAN, NOISY = "PAPER, noise 0", f"PAPER, noise {PAPER_POWER:g}"
+CLEAN, NOISY = "noise 0", f"noise {PAPER_POWER:g}"
 """The reading's two conditions."""
-DEFAULTS_NOISY = f"defaults, noise {PAPER_POWER:g}"
-"""The defaults' ablation at the paper's noise, where the failures saturate."""
+
+
+def cap(quick: bool) -> int:
+    """The trial cap: :data:`TRIALS`, :data:`~studies._paper.QUICK_TRIALS` at reduced size."""
+    return QUICK_TRIALS if quick else TRIALS
+
+
+def structural(quick: bool, power: float | None = None) -> dict:
+    """The study's settings of the simulation (beside the learning rule): the cap, no stop on a
+    stall, and the noise power if given."""
+    found = {"trials": cap(quick), "patience": cap(quick)}
+    return found if power is None else found | {"model_distortion": power}
 
 
 def solution_postures(task, solution) -> np.ndarray | None:
@@ -180,14 +196,13 @@ def recalls(task, method) -> dict[str, np.ndarray]:
     }
 
 
-def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> tuple[pd.DataFrame, np.ndarray, dict]:
+def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> tuple[pd.DataFrame, np.ndarray]:
     """One condition: per seed, trials run and to tolerance, the solution's smoothness, per
     recall whether it is within tolerance, its largest error and its saturation, the descent
     agreement of the (distorted) model and its identification error; the target-feedback
-    recalls (B, n, dof); the learner's parameters."""
-    method, solutions, _ = learn(
-        task, seeds, quick, **overrides, model_distortion=power, trials=TRIALS, patience=TRIALS
-    )
+    recalls (B, n, dof). ``overrides`` are the learning rule's (the protocol's or a sensitivity
+    variant's, with :func:`structural`); ``power`` sets the noise."""
+    method, solutions, _ = learn(task, seeds, quick, **(overrides | {"model_distortion": power}))
     recalled = recalls(task, method)
     positive, cosine = descent_agreement(task, method.learned_.model, seeds[0])
     rows = {
@@ -209,10 +224,7 @@ def _run(task, seeds: list[int], quick: bool, overrides: dict, power: float) -> 
         "descent_cosine": cosine,
         "model_rms_error": [s.info["model_rms_error"] for s in solutions],
     }
-    params = make(
-        "sequential-network", **overrides, model_distortion=power, trials=TRIALS, patience=TRIALS
-    ).param_dict()
-    return pd.DataFrame(rows), recalled["target"], params
+    return pd.DataFrame(rows), recalled["target"]
 
 
 def _median(values) -> float:
@@ -221,17 +233,17 @@ def _median(values) -> float:
     return float(np.median(values[np.isfinite(values)])) if np.isfinite(values).any() else float("nan")
 
 
-def _ablation_row(label: str, overrides: dict, power: float, g: pd.DataFrame) -> dict:
-    """One line of the ablation table: the condition and what it measured over the seeds."""
+def _ablation_row(label: str, power: float, g: pd.DataFrame, learned: np.ndarray, trials: int) -> dict:
+    """One line of the ablation table: the condition and what it measured over the learned seeds."""
+    g = g[learned]
     solved = g.solved.astype(bool)
     return {
         "condition": label,
         "noise_power": power,
-        "momentum": overrides.get("momentum", 0.9),
-        "model_batch": overrides.get("model_batch", 10),
-        "trials_stated": TRIALS,
-        "trials_run_min": int(g.trials.min()),
-        "trials_run_max": int(g.trials.max()),
+        "trials_stated": trials,
+        "seeds_learned": int(len(g)),
+        "trials_run_min": int(g.trials.min()) if len(g) else 0,
+        "trials_run_max": int(g.trials.max()) if len(g) else 0,
         "seeds_solved_in_learning": int(solved.sum()),
         "trials_to_tolerance_median": _median(g.trials_to_tolerance),
         "smoothness_median_solved": _median(g.smoothness),
@@ -246,49 +258,88 @@ def _ablation_row(label: str, overrides: dict, power: float, g: pd.DataFrame) ->
     }
 
 
-def _defaults_sentence(runs: dict[str, pd.DataFrame], n: int) -> str:
-    """The defaults' ablation at noise 0.5 in words (empty when it was not run): how many seeds
-    solve it, in how many trials against the defaults without noise, and how saturated the
-    failing seeds' recalls are."""
-    if DEFAULTS_NOISY not in runs:
-        return ""
-    g, clean = runs[DEFAULTS_NOISY], runs["defaults, noise 0"]
-    failing = g[~g.solved.astype(bool)]
+def _numbers(clean: pd.DataFrame, noisy: pd.DataFrame, trials: int) -> dict[str, float]:
+    """What the rule reads, over the seeds whose noise-free network learned (``clean``'s recall
+    within tolerance): the paired noise-free and noisy figures (trials to tolerance with an unsolved
+    seed as ``trials + 1``, more than the cap; smoothness over the seeds that solve it noisy)."""
+    learned = clean.recall_target_satisfied.to_numpy(dtype=bool)
+    c, z = clean[learned], noisy[learned]
+    both = z.solved.to_numpy(dtype=bool)
+    censored = lambda v: np.where(np.isfinite(v), v, trials + 1)  # noqa: E731
+    return {
+        "seeds": float(len(clean)),
+        "seeds_learned": float(learned.sum()),
+        "solved_clean": float(c.solved.sum()),
+        "solved_noisy": float(z.solved.sum()),
+        "trials_clean": _median(censored(c.trials_to_tolerance.to_numpy(dtype=float))),
+        "trials_noisy": _median(censored(z.trials_to_tolerance.to_numpy(dtype=float))),
+        "smoothness_clean": _median(c.smoothness[both]),
+        "smoothness_noisy": _median(z.smoothness[both]),
+        **{f"solved_recall_{f}_noisy": float(z[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
+        "solved_and_recalled_noisy": float((z.solved & z.recall_target_satisfied).sum()),
+    }
+
+
+def _trials(value: float, trials: int) -> str:
+    """A median of trials to tolerance in words: ``more than`` the cap where censored."""
+    return f"more than {trials}" if value > trials else f"{value:.0f}"
+
+
+def _smoothness(numbers) -> str:
+    """The paired smoothness medians in words."""
+    if np.isnan(numbers["smoothness_noisy"]):
+        return "no distorted-model solution to compare the smoothness of"
     return (
-        f" With the defaults (momentum 0.9, a ten-posture identification trial) {int(g.solved.sum())} of {n} "
-        f"solve it at noise {PAPER_POWER:g} ({_median(g.trials_to_tolerance):.0f} trials against "
-        f"{_median(clean.trials_to_tolerance):.0f} without noise), and the failing seeds' recalls have "
-        f"{_median(failing.recall_target_saturation):.0%} of their units saturated (median)."
+        f"the solutions' smoothness is {numbers['smoothness_noisy']:.3f} against {numbers['smoothness_clean']:.3f} "
+        "for the same seeds without noise (medians over the seeds that solve it)"
     )
+
+
+def _figure(numbers, trials: int) -> str:
+    """The key figure in words."""
+    if not numbers["seeds_learned"]:
+        return "no noise-free network learned"
+    return (
+        f"{numbers['solved_noisy']:.0f} of {numbers['seeds_learned']:.0f} learned seeds solve it at noise "
+        f"{PAPER_POWER:g}; median {_trials(numbers['trials_noisy'], trials)} trials to tolerance against "
+        f"{_trials(numbers['trials_clean'], trials)} without noise"
+    )
+
+
+def _measure(task, quick: bool, overrides: dict, seeds: list[int]) -> tuple[dict[str, float], float, str]:
+    """One sensitivity row: noise 0 and noise 0.5 under ``overrides`` on ``seeds``."""
+    clean, _ = _run(task, seeds, quick, overrides, 0.0)
+    noisy, _ = _run(task, seeds, quick, overrides, PAPER_POWER)
+    numbers = _numbers(clean, noisy, cap(quick))
+    return numbers, float(clean.recall_target_satisfied.mean()), _figure(numbers, cap(quick))
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
     task = load_task("cyclic-square")
     best = optimum(task, quick)
-    runs, recalled, params, shown, table = {}, {}, {}, {}, []
-    for label, (overrides, power) in conditions(quick).items():
-        runs[label], recalled[label], params[label] = _run(task, seeds, quick, overrides, power)
-        table.append(_ablation_row(label, overrides, power, runs[label]))
-    rows = pd.concat([g.assign(condition=label) for label, g in runs.items()], ignore_index=True)
+    trials = cap(quick)
+    runs, recalled, shown = {}, {}, {}
+    for label, power in conditions(quick).items():
+        runs[label], recalled[label] = _run(task, seeds, quick, protocol(**structural(quick)), power)
     clean, noisy = runs[CLEAN], runs[NOISY]
-    numbers = {
-        "seeds": float(len(seeds)),
-        "solved_clean": float(clean.solved.sum()),
-        "solved_noisy": float(noisy.solved.sum()),
-        "trials_clean": _median(clean.trials_to_tolerance),
-        "trials_noisy": _median(noisy.trials_to_tolerance),
-        "smoothness_clean": _median(clean.smoothness),
-        "smoothness_noisy": _median(noisy.smoothness),
-        **{f"solved_recall_{f}_noisy": float(noisy[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
-        "solved_and_recalled_noisy": float((noisy.solved & noisy.recall_target_satisfied).sum()),
-    }
+    learned = clean.recall_target_satisfied.to_numpy(dtype=bool)
+    table = [_ablation_row(label, conditions(quick)[label], g, learned, trials) for label, g in runs.items()]
+    rows = pd.concat([g.assign(condition=label, learned=learned) for label, g in runs.items()], ignore_index=True)
+    numbers = _numbers(clean, noisy, trials)
+    variants = sensitivity(
+        lambda overrides, few: _measure(task, quick, overrides, few),
+        (numbers, float(learned.mean()), _figure(numbers, trials)),
+        seeds,
+        **structural(quick),
+    )
     measures = []
     for label, g in runs.items():
+        g = g[learned]
         solved = g.solved.astype(bool)
         measures += [
-            Measure.of(f"{label}: trials run", g.trials),
-            Measure.share(f"{label}: an exact solution found in learning", g.solved),
-            Measure.of(f"{label}: trials to tolerance", g.trials_to_tolerance),
+            Measure.of(f"{label}: trials run (learned seeds)", g.trials),
+            Measure.share(f"{label}: an exact solution found in learning (learned seeds)", g.solved),
+            Measure.of(f"{label}: trials to tolerance (learned seeds that solve it)", g.trials_to_tolerance),
             Measure.of(
                 f"{label}: smoothness of the solution (articulatory units^2)",
                 g.smoothness,
@@ -308,55 +359,68 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             ),
             Measure.of(f"{label}: share of steps J'^T e descending the true error", g.descent_share),
         ]
-    n = len(seeds)
-    failing = noisy[~noisy.solved.astype(bool)]
+    n, k = len(seeds), int(learned.sum())
+    z = noisy[learned]
+    failing = z[~z.solved.astype(bool)]
     verdict = (
-        f"PAPER with noise of half the weights' power: {int(numbers['solved_noisy'])} of {n} seeds find an exact "
-        f"solution in learning (noise 0: {int(numbers['solved_clean'])}), in {numbers['trials_noisy']:.0f} trials to "
-        f"tolerance against {numbers['trials_clean']:.0f}, smoothness {numbers['smoothness_noisy']:.3f} against "
-        f"{numbers['smoothness_clean']:.3f} (medians over the seeds that solve it); in recall "
-        f"{int(numbers['solved_recall_target_noisy'])} of {n} are within tolerance with the target units' outputs "
-        f"fed back (the paper's), {int(numbers['solved_recall_sensed_noisy'])} with the plant's endpoint. The failing "
-        f"seeds' target-feedback recalls have {_median(failing.recall_target_saturation):.0%} of their units "
-        f"saturated (median; solving seeds "
-        f"{_median(noisy.recall_target_saturation[noisy.solved.astype(bool)]):.0%}); the distorted model's steps "
-        f"J'^T e descend the true error for {noisy.descent_share.median():.0%} of random postures and errors "
-        f"(noise 0: {clean.descent_share.median():.0%}).{_defaults_sentence(runs, n)} Trials run: "
+        f"{k} of {n} noise-free networks learned cyclic-square under the protocol (alpha = {calibrate().alpha:g}; "
+        f"performed in the paper's recall within tolerance, cap {trials} trials). With noise of half the weights' "
+        f"power, {int(numbers['solved_noisy'])} of those {k} find an exact solution in learning; the median "
+        f"trials to tolerance over the {k} are {_trials(numbers['trials_noisy'], trials)} against "
+        f"{_trials(numbers['trials_clean'], trials)} without noise (a seed that finds none counts as more than "
+        f"{trials}); {_smoothness(numbers)}. In recall {int(numbers['solved_recall_target_noisy'])} of "
+        f"{k} are within tolerance with the target units' outputs fed back (the paper's), "
+        f"{int(numbers['solved_recall_sensed_noisy'])} with the plant's endpoint. The failing seeds' target-feedback "
+        f"recalls have {_median(failing.recall_target_saturation):.0%} of their units saturated (median; solving "
+        f"seeds {_median(z.recall_target_saturation[z.solved.astype(bool)]):.0%}); the distorted model's steps "
+        f"J'^T e descend the true error for {z.descent_share.median():.0%} of random postures and errors "
+        f"(noise 0: {clean.descent_share[learned].median():.0%}). Trials run: "
         + "; ".join(f"{r['condition']}: {r['trials_run_min']}-{r['trials_run_max']}" for r in table)
         + "."
     )
     headline = (
-        f"noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{n} seeds solve it, in "
-        f"{numbers['trials_noisy']:.0f} trials (clean {numbers['trials_clean']:.0f}), smoothness "
+        f"{k}/{n} learned; noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{k} solve it, "
+        f"{_trials(numbers['trials_noisy'], trials)} trials "
+        f"(clean {_trials(numbers['trials_clean'], trials)}), smoothness "
         f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})"
     )
     for i, label in enumerate((CLEAN, NOISY)):
         g = runs[label]
-        k, which = shown_seed(g.smoothness, seeds, f"smoothness ({int(g.solved.sum())}/{n} solved)")
-        shown |= {f"postures_{i}": recalled[label][k], f"which_{i}": np.array(which), f"label_{i}": np.array(label)}
-    paper_rows = rows[rows.condition.str.startswith("PAPER")]
+        pool = g.smoothness.where(learned) if learned.any() else g.smoothness
+        j, which = shown_seed(pool, seeds, f"smoothness ({int(g.solved[learned].sum())}/{k} learned seeds solved)")
+        shown |= {f"postures_{i}": recalled[label][j], f"which_{i}": np.array(which), f"label_{i}": np.array(label)}
+    on = rows[rows.learned]
     columns = ("solved", "trials_to_tolerance", "smoothness", "recall_target_saturation")
     data = shown | {
-        "noise_power": np.array([params[c]["model_distortion"] for c in paper_rows.condition]),
-        **{column: paper_rows[column].to_numpy(dtype=float) for column in columns},
+        "noise_power": np.array([conditions(quick)[c] for c in on.condition]),
+        **{column: on[column].to_numpy(dtype=float) for column in columns},
     }
-    if DEFAULTS_NOISY in runs:
-        data |= {
-            f"defaults_{column}": runs[DEFAULTS_NOISY][column].to_numpy(dtype=float)
-            for column in ("solved", "recall_target_saturation")
-        }
-    ablations = pd.DataFrame(table)
-    return Finding(measures, verdict, headline, rows, data, numbers=numbers, ablations=ablations, params=params)
+    params = setting_params(
+        protocol(**structural(quick, PAPER_POWER)),
+        {label: protocol(**structural(quick, power)) for label, power in conditions(quick).items() if label != NOISY},
+    )
+    return Finding(
+        measures,
+        verdict,
+        headline,
+        rows,
+        data,
+        numbers=numbers,
+        ablations=pd.DataFrame(table),
+        params=params,
+        learned=Learned.of(LEARNED, learned, f"{trials} trials"),
+        variants=variants,
+        protocol=calibrate().record(),
+    )
 
 
 def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     """Figure 18: the paper's recall (target feedback; ``postures_i``, steps x dof) with the clean
     and the distorted model (``label_i``; ``which_i`` names the seed, the one of median smoothness
-    among the solving seeds); per noise power of the PAPER conditions, the trials to tolerance and
+    among the learned seeds that solve it); per noise power, the trials to tolerance and
     the smoothness of the solving seeds, and the saturated share of the recall's units for the
-    failing and the solving seeds (per row: ``noise_power``, ``solved``, ``trials_to_tolerance``,
-    ``smoothness``, ``recall_target_saturation``), beside the defaults' at noise 0.5 where run
-    (``defaults_solved``, ``defaults_recall_target_saturation``)."""
+    failing and the solving seeds (per row of a learned seed: ``noise_power``, ``solved``,
+    ``trials_to_tolerance``, ``smoothness``, ``recall_target_saturation``)."""
     task = load_task("cyclic-square")
     figure = Figure(figsize=(17, 4.2), layout="constrained")
     axes = figure.subplots(1, 5)
@@ -383,12 +447,6 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ax = axes[4]
     columns = [(data["noise_power"] == p, data["recall_target_saturation"], solved) for p in powers]
     ticks = [f"{p:g}" for p in powers]
-    if "defaults_solved" in data:  # the defaults' ablation at the paper's noise
-        defaults_solved = data["defaults_solved"].astype(bool)
-        columns.append(
-            (np.ones(len(defaults_solved), dtype=bool), data["defaults_recall_target_saturation"], defaults_solved)
-        )
-        ticks.append(f"{PAPER_POWER:g}\ndefaults")
     for k, (rows, values, ok) in enumerate(columns):
         for offset, mask, colour, name in ((-0.1, ~ok, "crimson", "failing"), (0.1, ok, "navy", "solving")):
             v = values[rows & mask]
@@ -398,26 +456,29 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ax.set_ylabel(f"share of recalled units at |x| > {SATURATED:g}")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    figure.suptitle("Figure 18: learning with a distorted forward model (PAPER)", fontsize=10)
+    figure.suptitle(
+        "Figure 18: learning with a distorted forward model (the protocol: PAPER at the calibrated alpha)", fontsize=10
+    )
     return save_figure(figure, figures / "fig18_distorted_model")
 
 
 STUDY = PaperStudy(
     name="paper-fig18",
     figure="Fig. 18",
-    claim="The power in the noise was one-half the power in the original weights ... it was still possible "
-    "for the system to find an exact solution to the problem, even with an distorted model. The "
-    "distortion had two effects on the solution: first, it took longer to learn the sequence than "
-    "before, and second, the solution was fairly awkward",
+    claim="The power in the noise was one-half the power in the original weights. ... As can be seen, it was "
+    "still possible for the system to find an exact solution to the problem, even with an distorted model. "
+    "The distortion had two effects on the solution: first, it took longer to learn the sequence than before, "
+    "and second, the solution was fairly awkward, that is, the trajectory in articulatory space was less smooth "
+    "than before.",
     short_claim="With a half-power-noise model an exact solution is found, slower and awkward.",
-    measured="with PAPER, noise 0.5 against 0: seeds that find an exact solution in learning, their trials to "
-    "tolerance and smoothness; both recalls; saturated units of failing and solving seeds",
+    measured="under the protocol, noise 0.5 against 0 on the seeds that learned without noise: seeds that find an "
+    "exact solution in learning, their trials to tolerance and smoothness; both recalls; saturated units",
     reproduce=reproduce,
     draw=draw,
     ablations=(
         "noise powers 0.25 and 1 beside the paper's 0.5",
-        "the defaults (momentum 0.9, a ten-posture identification trial) at noise 0 and 0.5",
         "both recalls: target units' outputs (the paper's) and the plant's endpoint fed back",
     ),
     rule=RULE,
+    kind="existential",
 )
