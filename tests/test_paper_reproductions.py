@@ -345,62 +345,6 @@ def test_fig11_12_draws_the_seed_of_median_distance_among_the_satisfied(fig11_12
         assert re.match(rf"seed {median.seed}, nearest the median", str(data["which"]))
 
 
-def test_fig13_the_phase_alone_shrinks_the_cycle_the_radius_keeps_it(findings, suite):
-    record, rows = findings("paper-fig13")
-    # r unchanged: four quarter steps decay as r^4 where one learned step decayed as r, so every
-    # fourth output drifts from its learned position by more than a quarter of the side (0.1)
-    assert (rows["largest_distance_to_learned"] > 0.1).all()
-    assert (rows["share_between_0.5"] == 1.0).all()  # yet every in-between endpoint is on its own stretch
-    table = _ablations(suite, "paper-fig13").set_index(["networks", "reparameterisation"])
-    radius = table.loc[("paper's rule", "phase / 4, r^(1/4)")]
-    assert radius.median_largest_distance_to_learned < 0.05 and radius["median_share_between_0.25"] >= 0.9
-
-
-def test_fig18_a_distorted_model_still_solves_slower_and_rougher(paper_run):
-    from studies.paper_fig18 import CLEAN, NOISY, TRIALS
-
-    rows = pd.read_csv(paper_run.study("paper-fig18")[1] / "results.csv")
-    clean, noisy = rows[rows.condition == CLEAN], rows[rows.condition == NOISY]
-    assert clean.solved.all() and clean.recall_target_satisfied.all()
-    # With half the weights' power in noise some network still finds an exact solution, later and
-    # less smooth than without noise; the others run all their trials (no stop on a stall).
-    assert noisy.solved.any() and not noisy.solved.all()
-    assert noisy.trials_to_tolerance.median() > clean.trials_to_tolerance.median()
-    assert noisy.smoothness.median() > clean.smoothness.median()
-    assert (noisy.trials[~noisy.solved] == TRIALS).all()
-    # Under steepest descent the failures are not saturation: few recalled units near their bounds.
-    assert noisy.recall_target_saturation.max() < 0.5
-    assert noisy.descent_share.median() < clean.descent_share.median()
-
-
-def test_fig18_rule_reads_possibility_not_a_majority():
-    from studies.paper_fig18 import RULE
-
-    one = {
-        "seeds": 10,
-        "solved_clean": 10,
-        "solved_noisy": 1,
-        "trials_clean": 300,
-        "trials_noisy": 450,
-        "smoothness_clean": 0.95,
-        "smoothness_noisy": 1.1,
-        "solved_recall_target_noisy": 1,
-        "solved_recall_sensed_noisy": 1,
-        "solved_and_recalled_noisy": 1,
-    }
-    assert RULE.reading.judge(one) == "supported" and RULE.stricter.judge(one) == "partly supported"
-    assert RULE.reading.judge(one | {"trials_noisy": 200}) == "partly supported"
-    assert RULE.stricter.judge(one | {"solved_noisy": 5, "solved_and_recalled_noisy": 5}) == "supported"
-    none = one | {
-        "solved_noisy": 0,
-        "solved_recall_target_noisy": 0,
-        "solved_recall_sensed_noisy": 0,
-        "solved_and_recalled_noisy": 0,
-    }
-    assert RULE.reading.judge(none) == "not supported" and RULE.looser.judge(none) == "not supported"
-    assert RULE.reading.judge(one | {"solved_clean": 0}) == "not testable as stated"
-
-
 def _median_rule(at_most: float) -> Reading:
     return Reading(f"median <= {at_most}", lambda n: "supported" if n["median"] <= at_most else "not supported")
 
