@@ -60,7 +60,7 @@ from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
 from workbench.metrics import smoothness, step_errors
 from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
 PAPER_POWER = 0.5
@@ -307,11 +307,22 @@ def _figure(numbers, trials: int) -> str:
 
 
 def _measure(task, quick: bool, overrides: dict, seeds: list[int]) -> tuple[dict[str, float], float, str]:
-    """One sensitivity row: noise 0 and noise 0.5 under ``overrides`` on ``seeds``."""
+    """One sensitivity row: noise 0 and noise 0.5 under ``overrides`` on ``seeds``; where fewer
+    than half of the noise-free networks learned (the row is not testable whatever noise 0.5
+    gives), noise 0.5 is not run and its numbers are NaN."""
     clean, _ = _run(task, seeds, quick, overrides, 0.0)
+    share = float(clean.recall_target_satisfied.mean())
+    if share < LEARNED_QUORUM:
+        numbers = _numbers(clean, clean.assign(solved=False), cap(quick))
+        numbers |= {k: float("nan") for k in numbers if k.endswith("_noisy")}
+        return (
+            numbers,
+            share,
+            f"{numbers['seeds_learned']:.0f} of {len(seeds)} learned without noise; noise {PAPER_POWER:g} not run",
+        )
     noisy, _ = _run(task, seeds, quick, overrides, PAPER_POWER)
     numbers = _numbers(clean, noisy, cap(quick))
-    return numbers, float(clean.recall_target_satisfied.mean()), _figure(numbers, cap(quick))
+    return numbers, share, _figure(numbers, cap(quick))
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
