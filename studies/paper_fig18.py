@@ -30,10 +30,11 @@ seeds' noise-free solution, over the seeds that found one).
 Both recalls are reported: the paper's (the target units' outputs fed back, ``target``) and the
 plant's endpoint fed back (``sensed``), and, per recall, the share of articulatory units within 2 %
 of their bounds (``|x| > 0.98`` in units of the half range: saturated logistic units, whose
-derivative nearly vanishes), for the seeds that fail and those that succeed. Ablations: noise 0.25
-and 1. The sensitivity table (:func:`studies._paper.sensitivity`) runs noise 0 and 0.5 on the first
-5 seeds at ``alpha / 3``, ``3 alpha`` and with momentum 0.9 (off-paper), in place of the
-defaults' (momentum 0.9) ablation of before.
+derivative nearly vanishes), for the seeds that fail and those that succeed. Ablation: noise 1 (the
+noise 0.25 of before was dropped to pay for the sensitivity table's runs). The sensitivity table
+(:func:`studies._paper.sensitivity`) runs noise 0 and 0.5 on the first 5 seeds at ``alpha / 3``,
+``3 alpha`` and with momentum 0.9 (off-paper), in place of the defaults' (momentum 0.9) ablation
+of before; a row whose noise-free networks mostly did not learn skips its noise-0.5 run.
 """
 
 from __future__ import annotations
@@ -149,7 +150,7 @@ def descent_agreement(task, model, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def conditions(quick: bool) -> dict[str, float]:
     """The noise powers by label. The reading's are ``noise 0`` and ``noise 0.5``; ``quick`` keeps
     those."""
-    found = {f"noise {power:g}": power for power in (0.0, 0.25, PAPER_POWER, 1.0)}
+    found = {f"noise {power:g}": power for power in (0.0, PAPER_POWER, 1.0)}
     return {label: found[label] for label in (CLEAN, NOISY)} if quick else found
 
 
@@ -487,7 +488,7 @@ STUDY = PaperStudy(
     reproduce=reproduce,
     draw=draw,
     ablations=(
-        "noise powers 0.25 and 1 beside the paper's 0.5",
+        "noise power 1 beside the paper's 0.5",
         "both recalls: target units' outputs (the paper's) and the plant's endpoint fed back",
     ),
     rule=RULE,
