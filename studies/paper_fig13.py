@@ -36,13 +36,16 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from studies._paper import learn, sensitivity, setting_params, shown_seed
+from methods.sequential_network.params import SequentialNetworkParams
+from studies._paper import QUICK_TRIALS, learn, sensitivity, setting_params, shown_seed
 from studies._protocol import calibrate, protocol
 from workbench.figures import save_figure
 from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
+TRIALS = SequentialNetworkParams().trials
+"""The trial cap at full size: the learner's default, 1500 (:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""
 SPLIT = 4  # outputs per learned step
 BETWEEN = 0.25
 """An in-between endpoint lies between its two learned positions if its distance to the segment
@@ -280,7 +283,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         numbers=numbers,
         ablations=ablations,
         params=setting_params(protocol()),
-        learned=Learned.of(LEARNED, learned, "1500 trials" if not quick else "600 trials (quick)"),
+        learned=Learned.of(LEARNED, learned, f"{QUICK_TRIALS if quick else TRIALS} trials"),
         variants=variants,
         protocol=calibrate().record(),
     )

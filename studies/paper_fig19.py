@@ -41,7 +41,9 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from methods.sequential_network.params import SequentialNetworkParams
 from studies._paper import (
+    QUICK_TRIALS,
     learn,
     optimum,
     sensitivity,
@@ -56,6 +58,8 @@ from workbench.plotting import draw_sequence
 from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 
+TRIALS = SequentialNetworkParams().trials
+"""The trial cap at full size: the learner's default, 1500 (:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""
 NEAR = 0.1
 """Workspace units: a free endpoint this close to its previous or next button anticipates or
 perseveres (a third of the 0.3 between an arm's two buttons)."""
@@ -305,7 +309,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         data,
         numbers=numbers,
         params=setting_params(protocol()),
-        learned=Learned.of(LEARNED, learned, "1500 trials" if not quick else "600 trials (quick)"),
+        learned=Learned.of(LEARNED, learned, f"{QUICK_TRIALS if quick else TRIALS} trials"),
         variants=variants,
         protocol=calibrate().record(),
     )
