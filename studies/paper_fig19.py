@@ -35,6 +35,7 @@ Measured per seed, on the recall:
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -349,7 +350,10 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         f"endpoint paths; free endpoint within {data['nearest']:.3f}\nof its previous or next button on average",
         fontsize=9,
     )
-    figure.suptitle(f"Figure 19: learning a sequence with the second manipulator ({data['which']})", fontsize=10)
+    figure.suptitle(
+        textwrap.fill(f"Figure 19: learning a sequence with the second manipulator ({data['which']})", 110),
+        fontsize=10,
+    )
     return save_figure(figure, figures / "fig19_two_arm")
 
 
