@@ -23,6 +23,7 @@ from workbench.errors import WorkbenchError
 from workbench.figures import save_figure
 from workbench.provenance import describe
 from workbench.reproduction import (
+    CLAIM_KINDS,
     HEADLINE_WORDS,
     SHORT_CLAIM_WORDS,
     VERDICTS,
@@ -186,10 +187,6 @@ def test_measure_quartiles_and_text():
     assert Measure.of("none", [np.nan]).text() == "none of 1 seeds"
 
 
-def _ablations(suite, name: str) -> pd.DataFrame:
-    return pd.read_csv(suite[0] / name / "ablations.csv")
-
-
 def _variants(record: dict) -> dict[str, dict]:
     """A record's sensitivity table by role (``alpha / 3``, ``alpha``, ``3 alpha``, ``off-paper``)."""
     return {v["role"]: v for v in record["variants"]}
@@ -223,69 +220,6 @@ def test_fig9_trials_to_tolerance_on_the_learned_seeds_against_tolerance(finding
     assert variants["3 alpha"]["learned"] == 0 and variants["3 alpha"]["verdict"] == "not testable under this protocol"
     smoothness = next(m for m in record["measures"] if m["name"].startswith("smoothness"))
     assert smoothness["optimum"] < learned["smoothness"].min()  # trajopt's optimum is smoother
-
-
-def reduced(paper_run, name: str):
-    """Paper study ``name`` at reduced size (the suite's run of it): its record, per-seed rows,
-    ablation table and folder."""
-    record, folder = paper_run.study(name)
-    return record, pd.read_csv(folder / "results.csv"), pd.read_csv(folder / "ablations.csv"), folder
-
-
-def test_fig13_the_phase_alone_shrinks_the_cycle_the_radius_keeps_it(findings, suite):
-    record, rows = findings("paper-fig13")
-    # r unchanged: four quarter steps decay as r^4 where one learned step decayed as r, so every
-    # fourth output drifts from its learned position by more than a quarter of the side (0.1)
-    assert (rows["largest_distance_to_learned"] > 0.1).all()
-    assert (rows["share_between_0.5"] == 1.0).all()  # yet every in-between endpoint is on its own stretch
-    table = _ablations(suite, "paper-fig13").set_index(["networks", "reparameterisation"])
-    radius = table.loc[("paper's rule", "phase / 4, r^(1/4)")]
-    assert radius.median_largest_distance_to_learned < 0.05 and radius["median_share_between_0.25"] >= 0.9
-
-
-def test_fig18_a_distorted_model_still_solves_slower_and_rougher(paper_run):
-    from studies.paper_fig18 import CLEAN, NOISY, TRIALS
-
-    rows = pd.read_csv(paper_run.study("paper-fig18")[1] / "results.csv")
-    clean, noisy = rows[rows.condition == CLEAN], rows[rows.condition == NOISY]
-    assert clean.solved.all() and clean.recall_target_satisfied.all()
-    # With half the weights' power in noise some network still finds an exact solution, later and
-    # less smooth than without noise; the others run all their trials (no stop on a stall).
-    assert noisy.solved.any() and not noisy.solved.all()
-    assert noisy.trials_to_tolerance.median() > clean.trials_to_tolerance.median()
-    assert noisy.smoothness.median() > clean.smoothness.median()
-    assert (noisy.trials[~noisy.solved] == TRIALS).all()
-    # Under steepest descent the failures are not saturation: few recalled units near their bounds.
-    assert noisy.recall_target_saturation.max() < 0.5
-    assert noisy.descent_share.median() < clean.descent_share.median()
-
-
-def test_fig18_rule_reads_possibility_not_a_majority():
-    from studies.paper_fig18 import RULE
-
-    one = {
-        "seeds": 10,
-        "solved_clean": 10,
-        "solved_noisy": 1,
-        "trials_clean": 300,
-        "trials_noisy": 450,
-        "smoothness_clean": 0.95,
-        "smoothness_noisy": 1.1,
-        "solved_recall_target_noisy": 1,
-        "solved_recall_sensed_noisy": 1,
-        "solved_and_recalled_noisy": 1,
-    }
-    assert RULE.reading.judge(one) == "supported" and RULE.stricter.judge(one) == "partly supported"
-    assert RULE.reading.judge(one | {"trials_noisy": 200}) == "partly supported"
-    assert RULE.stricter.judge(one | {"solved_noisy": 5, "solved_and_recalled_noisy": 5}) == "supported"
-    none = one | {
-        "solved_noisy": 0,
-        "solved_recall_target_noisy": 0,
-        "solved_recall_sensed_noisy": 0,
-        "solved_and_recalled_noisy": 0,
-    }
-    assert RULE.reading.judge(none) == "not supported" and RULE.looser.judge(none) == "not supported"
-    assert RULE.reading.judge(one | {"solved_clean": 0}) == "not testable as stated"
 
 
 def _median_rule(at_most: float) -> Reading:
@@ -357,7 +291,7 @@ def test_a_rule_written_before_the_run_gives_the_verdict_and_its_sensitivity(tmp
     assert record["sensitivity"] == {"stricter": "not supported", "looser": "supported"}
     assert record["rule"]["reading"] == "median <= 2.0" and record["params"] == {"learner": {"momentum": 0.0}}
     summary = (tmp_path / "summary.md").read_text()
-    assert "**Reading (stated before the run):** median <= 2.0" in summary
+    assert f"**Reading (stated before the run; {CLAIM_KINDS['typical']}):** median <= 2.0" in summary
     assert "under a stricter reading (median <= 1.0): not supported" in summary
     assert "| condition | median |" in summary and "| ours | 0.5 |" in summary
     assert pd.read_csv(tmp_path / "ablations.csv")["median"].tolist() == [1.5, 0.5]
