@@ -40,7 +40,7 @@ from workbench.metrics import Metrics, evaluate
 from workbench.plants import capabilities
 from workbench.plotting import draw_sequence
 from workbench.registry import make
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
+from workbench.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.standard_tasks import load_task
 from workbench.task import Task
 from workbench.temporal import smoothness
@@ -231,10 +231,11 @@ def rule_numbers(rows: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def run_conditions(task: Task, seeds: list[int], quick: bool, base: dict, twice: bool):
+def run_conditions(task: Task, seeds: list[int], quick: bool, base: dict, twice: bool, judged_only: bool = False):
     """Both conditions on ``base`` (the protocol or a sensitivity variant's overrides) for
     ``seeds``: the per-seed table and, per condition, the solutions; with ``twice`` the run with
-    smoothness goes on to twice the cap."""
+    smoothness goes on to twice the cap. With ``judged_only`` kappa = 0 is not run where fewer
+    than half the seeds learned with smoothness (the claim is then not judged: not testable)."""
     cap, frames, runs = cap_of(quick), [], {}
     for name in CONDITIONS:
         overrides = condition_overrides(name, quick, base)
@@ -243,16 +244,21 @@ def run_conditions(task: Task, seeds: list[int], quick: bool, base: dict, twice:
             overrides = overrides | {"trials": 2 * cap, "patience": 2 * cap}
         runs[name] = make("sequential-network", **overrides).solve_many(task, seeds)
         frames.append(condition_rows(task, name, seeds, runs[name], cap, longer))
+        if judged_only and frames[0].learned.mean() < LEARNED_QUORUM:
+            break
     return pd.concat(frames, ignore_index=True), runs
 
 
 def key_figure(rows: pd.DataFrame) -> str:
     """The key figure in words: learned and coarticulating with and without smoothness."""
     smooth, flat = (rows[rows.condition == name] for name in CONDITIONS)
-    return (
-        f"{int(smooth.coarticulates.sum())} of {int(smooth.learned.sum())} learned coarticulate "
-        f"(kappa = 0: {int(flat.coarticulates.sum())} of {int(flat.learned.sum())}) of {len(smooth)} seeds"
+    without = (
+        f"kappa = 0: {int(flat.coarticulates.sum())} of {int(flat.learned.sum())}"
+        if len(flat)
+        else "kappa = 0 not run: fewer than half learned"
     )
+    learned = f"{int(smooth.coarticulates.sum())} of {int(smooth.learned.sum())} learned coarticulate"
+    return f"{learned} ({without}) of {len(smooth)} seeds"
 
 
 def _distances_text(group: pd.DataFrame) -> str:
@@ -303,7 +309,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
 
     def measure(variant: dict, few: list[int]):
-        variant_rows, _ = run_conditions(task, few, quick, variant, twice=False)
+        variant_rows, _ = run_conditions(task, few, quick, variant, twice=False, judged_only=True)
         share = float(variant_rows[variant_rows.condition == "protocol"].learned.mean())
         return rule_numbers(variant_rows), share, key_figure(variant_rows)
 
