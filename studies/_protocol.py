@@ -7,8 +7,8 @@ the largest ``alpha`` of :data:`GRID` at which a task that is itself no claim, `
 buttons on a line, one sequence learned alone), is performed in recall on at least
 :data:`REQUIRED` of :data:`CALIBRATION_SEEDS` seeds within :data:`CALIBRATION_TRIALS` trials,
 under :data:`~methods.sequential_network.params.PAPER`. A pass through several sequences takes the
-mean of their gradients (``pass_gradient = "mean"``), so that the calibrated ``alpha`` is the same
-step for one sequence and four.
+mean of their gradients (``pass_gradient = "mean"``, ours: eq. 3's sum at ``alpha / m``), so that
+the calibrated ``alpha`` is the same step for one sequence and four.
 
 :func:`protocol` gives a study's learner overrides at the calibrated rate, and refuses to change
 the rule (``learning_rate``, ``momentum``, ``optimizer``, ``update``, ``pass_gradient``): a study's
@@ -74,7 +74,12 @@ def performed(alpha: float) -> int:
     """How many of the calibration's seeds perform ``line-a`` in recall at ``alpha`` under PAPER."""
     task = load_task(CALIBRATION_TASK)
     method = make(
-        "sequential-network", **PAPER, learning_rate=alpha, trials=CALIBRATION_TRIALS, patience=CALIBRATION_TRIALS
+        "sequential-network",
+        **PAPER,
+        pass_gradient="mean",
+        learning_rate=alpha,
+        trials=CALIBRATION_TRIALS,
+        patience=CALIBRATION_TRIALS,
     )
     solutions = method.solve_many(task, list(range(CALIBRATION_SEEDS)))
     return sum(evaluate(task, s).satisfied for s in solutions)
@@ -99,7 +104,7 @@ def protocol(**overrides) -> dict:
     ruled = sorted(set(overrides) & set(RULE_KEYS))
     if ruled:
         raise ValueError(f"the protocol fixes {', '.join(ruled)}; a variant is a sensitivity_settings() entry")
-    return dict(PAPER) | {"learning_rate": calibrate().alpha} | overrides
+    return dict(PAPER) | {"pass_gradient": "mean", "learning_rate": calibrate().alpha} | overrides
 
 
 def sensitivity_settings(**overrides) -> dict[str, tuple[str, dict]]:

@@ -263,6 +263,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ax.axhline(PAPER_TRIAL, color="crimson", ls="--", label=f"paper: trial {PAPER_TRIAL} (no tolerance stated)")
     ax.set_xscale("log")
     ax.set_xticks(tolerances, [f"{t:g}" for t in tolerances])
+    ax.set_xticks([], minor=True)
     ax.set_xlabel("tolerance on every step's error (workspace units)")
     ax.set_ylabel("first learning trial within it")
     ax.set_title(f"cyclic-square: trials to tolerance ({data['protocol']}; grey: one seed)", fontsize=9)

@@ -1,7 +1,7 @@
 """The sequential-network learner's rows as recorded before issue 27, and the script that records them.
 
 Re-recorded once for issue 28, whose protocol changed the paper's rows: a pass through several
-sequences takes the mean of their gradients (``pass_gradient = "mean"``, in ``PAPER``), and the
+sequences takes the mean of their gradients (``pass_gradient = "mean"``, the default), and the
 reproduction runs PAPER at the calibrated learning rate :data:`PROTOCOL_ALPHA` (it was 1, the
 learner's default). The ``paper-*`` cases changed; the others were left as recorded before.
 

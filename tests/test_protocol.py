@@ -44,7 +44,7 @@ def test_the_protocol_refuses_a_learning_rule_of_a_study(key, alpha_2):
 
 def test_the_protocol_is_paper_at_the_calibrated_rate_and_its_variants_are_labelled(alpha_2):
     settings = protocol(trials=10)
-    assert settings == dict(PAPER) | {"learning_rate": 2.0, "trials": 10}
+    assert settings == dict(PAPER) | {"pass_gradient": "mean", "learning_rate": 2.0, "trials": 10}
     variants = sensitivity_settings(trials=10)
     assert list(variants) == [role for role in ROLES if role != "alpha"]
     rates = {role: (o["learning_rate"], o["momentum"]) for role, (_, o) in variants.items()}

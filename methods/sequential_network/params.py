@@ -359,7 +359,6 @@ PAPER: dict[str, object] = dict(
     optimizer="momentum",
     momentum=0.0,
     update="pass",
-    pass_gradient="mean",
     model_trials=2000,
     model_batch=1,
     model_momentum=0.0,
