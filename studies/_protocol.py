@@ -66,6 +66,7 @@ class Calibration:
         return {
             "alpha": self.alpha,
             "rule": CALIBRATION_RULE,
+            "task": CALIBRATION_TASK,
             "tried": [{"alpha": a, "performed": k, "of": CALIBRATION_SEEDS} for a, k in self.tried],
         }
 

@@ -106,11 +106,19 @@ def test_a_claim_where_fewer_than_half_learned_is_not_testable(tmp_path):
         "share": 0.25,
         "cap": "10 trials",
         "at_twice_cap": None,
+        "cap_decides": False,
     }
     summary = (tmp_path / "few" / "summary.md").read_text()
     assert "1 of 4 seeds (the sequence performed; cap 10 trials)" in summary and "not testable" in summary
     half = Learned.of("the sequence performed", [True, True, False, False], "10 trials", at_twice_cap=0.75)
     assert run_paper_study(_study({"x": 5.0}, half), tmp_path / "half")["verdict_level"] == "supported"
+    assert not half.cap_decides and Learned.of("x", [True, False], "10 trials", at_twice_cap=0.25).cap_decides
+    decided = Learned.of("the sequence performed", [True, False, False, False], "10 trials", at_twice_cap=0.5)
+    run_paper_study(_study({"x": 5.0}, decided), tmp_path / "decided")
+    assert (
+        "with twice the cap, 50%, so the cap decides whether the claim is testable"
+        in (tmp_path / "decided" / "summary.md").read_text()
+    )
 
 
 def _variants(*xs_and_learned) -> list[Variant]:

@@ -146,6 +146,12 @@ class Learned:
     def testable(self) -> bool:
         return self.share >= LEARNED_QUORUM
 
+    @property
+    def cap_decides(self) -> bool:
+        """Whether twice the cap puts the share on the other side of :data:`LEARNED_QUORUM`: the
+        cap, not the networks, then decides whether the claim is testable."""
+        return self.at_twice_cap is not None and (self.at_twice_cap >= LEARNED_QUORUM) != self.testable
+
     def record(self) -> dict:
         return {
             "what": self.what,
@@ -154,6 +160,7 @@ class Learned:
             "share": self.share,
             "cap": self.cap,
             "at_twice_cap": self.at_twice_cap,
+            "cap_decides": self.cap_decides,
         }
 
 
@@ -403,7 +410,12 @@ def _section(record: dict, links: str = "") -> list[str]:
         lines.append("")
     protocol = record.get("protocol") or {}
     if protocol:
-        lines += [f"**Learning rule:** alpha = {protocol['alpha']:g}: {protocol['rule']}.", ""]
+        tried = ", ".join(f"{t['alpha']:g}: {t['performed']} of {t['of']}" for t in protocol["tried"])
+        lines += [
+            f"**Learning rule:** alpha = {protocol['alpha']:g}: {protocol['rule']}. Seeds performing "
+            f"{protocol.get('task', 'the calibration task')}, by rate tried: {tried}.",
+            "",
+        ]
     learned = record.get("learned")
     if learned:
         lines += [f"**Learned, before the claim is judged:** {_learned_text(learned)}", ""]
@@ -449,6 +461,8 @@ def _section(record: dict, links: str = "") -> list[str]:
 def _learned_text(learned: dict) -> str:
     """A record's ``learned`` in words: how many seeds, what, the cap, and whether it is judged."""
     twice = "" if learned["at_twice_cap"] is None else f"; with twice the cap, {learned['at_twice_cap']:.0%}"
+    if learned.get("cap_decides"):
+        twice += ", so the cap decides whether the claim is testable"
     judged = (
         "the claim is judged on them"
         if learned["share"] >= LEARNED_QUORUM
