@@ -48,8 +48,15 @@ CAP = 1500
 TOLERANCES = (0.01, 0.02, 0.05)
 """Tolerances (workspace units) of the curve of trials against tolerance: the task's (the
 reading's), twice and five times it."""
-SETTING = {"trials": CAP, "patience": CAP}
-"""The study's settings of the simulation, beside the protocol's learning rule."""
+REIMPLEMENTATION = {
+    "the issue's NumPy prototype": "118 [107, 140]",
+    "ours, as the issue describes it (kappa 3)": "326 [271, 444]",
+    "the learner with no decay, beta 1, the closing step and kappa 0.3": "76 [56, 139]",
+}
+"""Median [IQR] trials to tolerance at alpha 3 over seeds 0-19 beside ours, as
+``benchmarks/fig9_reimplementation.py`` measured them on 2026-12-23
+(``benchmarks/fig9_reimplementation.md``: an independent eq. 13 checked against the learner piece by
+piece, and the learner with one component changed at a time); quoted, not re-run by the study."""
 
 
 def _judge(numbers, median: float, tolerance: float = TOLERANCES[0]) -> str:
@@ -169,7 +176,11 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"descent, alpha {alpha:g}). On them the median trials to the tolerance 0.01 is "
         f"{numbers['median trials to 0.01']:.0f} (paper: by trial {PAPER_TRIAL}, one run, no tolerance stated); to "
         f"0.01 / 0.02 / 0.05: {at}; {satisfied.mean():.0%} satisfied in recall; smoothness "
-        f"{rows.smoothness[learned].median():.3f} against trajopt's optimum {best.metrics.smoothness:.3f}."
+        f"{rows.smoothness[learned].median():.3f} against trajopt's optimum {best.metrics.smoothness:.3f}. "
+        "Why slower than 77, from benchmarks/fig9_reimplementation.md (20 seeds, alpha 3; quoted, not re-run): "
+        + "; ".join(f"{name}: {trials}" for name, trials in REIMPLEMENTATION.items())
+        + ". The smoothness gain kappa (ours, 3) and the state units' decay (r 0.9, ours) explain most of the "
+        "gap; they are kept, since choosing them to meet this claim would fit the protocol to its verdict."
     )
     headline = (
         f"{int(learned.sum())}/{len(seeds)} learned; median {numbers['median trials to 0.01']:.0f} trials to "
@@ -236,11 +247,12 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         draw_sequence(ax, task, task.sequences[0], x, f"trial {trial}: max error {error:.3f}")
     figure.suptitle(f"Figure 9: epochs in the learning of the sequence ({data['which']})", fontsize=10)
     paths = save_figure(figure, figures / "fig9_postures")
-    figure = Figure(figsize=(6.0, 3.8), layout="constrained")
+    figure = Figure(figsize=(8.8, 3.8), layout="constrained")
     ax = figure.subplots()
     bands = {str(data["protocol"]): data_curves(data, "curves")}
     bands |= {str(data[f"{key}_label"]): data_curves(data, f"{key}_curves") for key in VARIANT_KEYS}
     draw_error_bands(ax, bands, task.tolerance, mark=(PAPER_TRIAL, f"paper: solved by trial {PAPER_TRIAL}"))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the curves, hiding none
     ax.set_title("cyclic-square: error during learning", fontsize=9)
     paths += save_figure(figure, figures / "fig9_error")
     figure = Figure(figsize=(5.0, 3.6), layout="constrained")
