@@ -27,12 +27,13 @@ the pass's gradient the MEAN over its two sequences) at the calibrated ``alpha``
 chosen here; with the mean, an interspersed pass moves each sequence half as far as a blocked
 trial does.
 
-**Learned.** Per seed, both schemes learned both sequences at some point: blocked, A performed in
-recall within tolerance at the end of its block (before B starts) and B at the end of its own;
-interspersed, both performed in one recall (one of the recalls every :data:`RECALL_EVERY` trials,
-or the last). The advice is judged on those seeds only. At twice the cap: the same networks go on
-for another cap (interspersed) or are run again with twice the cap (the blocked blocks that ran to
-it).
+**Learned.** What the advice presupposes: the network can learn each sequence. Per seed, A
+performed in recall within tolerance at the end of its block (before B starts) and B at the end of
+its own. The advice is judged on those seeds only. Whether interspersed learning performs both (in
+one of the recalls every :data:`RECALL_EVERY` trials, or the last) is the advice's outcome, so it
+is measured, never a filter: counting as learned only the seeds that interspersing served would
+support the advice by construction. At twice the cap: the blocks that ran to the cap unlearned are
+run again with twice the cap.
 
 **Statistic.** Typical behaviour (``kind="typical"``): medians over the learned seeds of A's
 recall error at the end against its error when learned, and of the worse sequence's at the end.
@@ -122,7 +123,7 @@ def _looser(numbers) -> str:
 RULE = Rule(
     reading=Reading(
         "the paper's advice (no reported simulation), as forgetting under equal trial budgets (1500 trials per "
-        "sequence in each scheme), on the seeds that learned both sequences in both schemes: supported if blocked "
+        "sequence in each scheme), on the seeds that learned each sequence in its block: supported if blocked "
         "learning (A, then B) forgets A (median recall error of A after B beyond the tolerance, 0.01) while "
         "interspersed learning performs both at the end (median recall error of the worse sequence within the "
         "tolerance); partly supported if blocked forgets A and interspersed misses the tolerance but A ends worse "
@@ -219,7 +220,7 @@ def run(overrides: dict, seeds: list[int], cap: int):
     blocked, first, second = _blocked(a, b, seeds, overrides, cap)
     rows = pd.concat([pd.DataFrame({"seed": seeds}), mixed, blocked], axis=1)
     rows["interspersed_both_at_end"] = np.maximum(rows.interspersed_error_a, rows.interspersed_error_b) <= TOLERANCE
-    rows["learned"] = rows.interspersed_learned & rows.blocked_learned_a & rows.blocked_learned_b
+    rows["learned"] = rows.blocked_learned_a & rows.blocked_learned_b
     return rows, (method, mixed_solutions, first, second)
 
 
@@ -248,7 +249,7 @@ def key_figure(rows: pd.DataFrame, numbers: dict) -> str:
         f"{(rows.blocked_learned_a & rows.blocked_learned_b).mean():.0%}"
     )
     if not rows.learned.any():
-        return f"no seed learned both in both schemes ({shares})"
+        return f"no seed learned A and B in their blocks ({shares})"
     return (
         f"A's recall error after B {numbers[N['blocked_after']]:.3f} (blocked), worse sequence at the end "
         f"{numbers[N['mixed_worse']]:.3f} (interspersed); {shares}"
@@ -261,17 +262,11 @@ def measure(overrides: dict, seeds: list[int], cap: int = CAP):
     return numbers, float(rows.learned.mean()), key_figure(rows, numbers)
 
 
-def twice_cap(rows: pd.DataFrame, runs, overrides: dict, seeds: list[int], cap: int) -> pd.Series:
-    """Per seed, whether it learned both in both schemes with twice the cap: interspersed, the same
-    networks go on learning for another ``2 cap`` trials where any ran to the cap unlearned (a seed
-    learned once stays counted); blocked, the seeds whose A or B block ran to the cap unlearned are
-    run again with twice the cap (networks of different seeds are independent)."""
-    a, b, both = tasks()
-    method = runs[0]
-    mixed = rows.interspersed_learned.copy()
-    if ((rows.interspersed_trials >= 2 * cap) & ~mixed).any():
-        more, _, _ = _interspersed(a, b, both, seeds, overrides, cap, method=method)
-        mixed = mixed | more.interspersed_learned
+def twice_cap(rows: pd.DataFrame, overrides: dict, seeds: list[int], cap: int) -> pd.Series:
+    """Per seed, whether it learned each sequence in its block with twice the cap: the seeds whose
+    A or B block ran to the cap unlearned are run again with twice the cap (networks of different
+    seeds are independent)."""
+    a, b, _ = tasks()
     blocked = rows.blocked_learned_a & rows.blocked_learned_b
     again = [
         k
@@ -282,7 +277,7 @@ def twice_cap(rows: pd.DataFrame, runs, overrides: dict, seeds: list[int], cap: 
         longer, _, _ = _blocked(a, b, [seeds[k] for k in again], overrides, 2 * cap)
         for k, (_, row) in zip(again, longer.iterrows()):
             blocked[k] = bool(row.blocked_learned_a and row.blocked_learned_b)
-    return mixed & blocked
+    return blocked
 
 
 def reproduce(seeds: list[int], quick: bool) -> Finding:
@@ -293,17 +288,15 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     rows, runs = run(overrides, seeds, cap)
     numbers = rule_numbers(rows)
     figure = key_figure(rows, numbers)
-    at_twice = twice_cap(rows, runs, overrides, seeds, cap)
+    at_twice = twice_cap(rows, overrides, seeds, cap)
     variants = sensitivity(
         lambda o, s: measure(o, s, cap), (numbers, float(rows.learned.mean()), figure), seeds, **structural
     )
     alpha = calibrate().alpha
     learned = rows[rows.learned]
-    blocked_learned = rows.blocked_learned_a & rows.blocked_learned_b
     measures = [
-        Measure.share("learned: both schemes learned both sequences", rows.learned),
-        Measure.share("interspersed: both performed in one recall (learned)", rows.interspersed_learned),
-        Measure.share("blocked: A performed before B, and B after (learned)", blocked_learned),
+        Measure.share("learned: each sequence in its block", rows.learned),
+        Measure.share("interspersed: both performed in one recall (the outcome)", rows.interspersed_learned),
         Measure.of("interspersed: trials spent (cap 2 x per-sequence cap)", rows.interspersed_trials),
         Measure.of("blocked: trials spent, A + B", rows.blocked_trials_a + rows.blocked_trials_b),
         Measure.of("learned seeds: blocked, recall error of A when learned", learned.blocked_error_a_before_b),
@@ -323,10 +316,10 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     count, share = int(rows.learned.sum()), float(rows.learned.mean())
     said = (
         f"Testing the paper's advice (no reported simulation), under equal budgets of {cap} trials per sequence "
-        f"(PAPER, alpha = {alpha:g}, the pass's gradient the mean): {count} of {len(seeds)} seeds learned both "
-        f"sequences in both schemes (interspersed, both performed in one recall: "
-        f"{rows.interspersed_learned.mean():.0%}; "
-        f"blocked, A before B and B after: {blocked_learned.mean():.0%}; with twice the cap {at_twice.mean():.0%})."
+        f"(PAPER, alpha = {alpha:g}, the pass's gradient the mean): {count} of {len(seeds)} seeds learned each "
+        f"sequence in its block (A before B, B after; with twice the cap {at_twice.mean():.0%}), what the advice "
+        f"presupposes. Interspersed, both performed in one recall on {rows.interspersed_learned.mean():.0%} of the "
+        "seeds (the advice's outcome, not a filter)."
     )
     everyone = (
         f" Over all seeds, blocked moves A's recall error from {rows.blocked_error_a_before_b.median():.3f} to "
@@ -335,17 +328,15 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{rows.interspersed_trials.median():.0f} trials (tolerance {TOLERANCE:g}; medians)."
     )
     if share < 0.5:
-        why = (
-            "interspersed learning does not perform both sequences within the budget"
-            if rows.interspersed_learned.mean() < 0.5
-            else "blocked learning does not learn both within the budget"
+        verdict = (
+            f"{said} Fewer than half: the advice is not testable under this protocol, because the network does not "
+            f"learn each sequence within its block's budget.{everyone}"
         )
-        verdict = f"{said} Fewer than half: the advice is not testable under this protocol, because {why}.{everyone}"
-        headline = f"advice not testable: {count}/{len(seeds)} seeds learned both in both schemes (alpha {alpha:g})"
+        headline = f"advice not testable: {count}/{len(seeds)} seeds learned A and B in their blocks (alpha {alpha:g})"
     else:
         verdict = (
-            said + f" On them: blocked forgets A (recall error {numbers[N['blocked_learned']]:.3f} when learned, "
-            f"{numbers[N['blocked_after']]:.3f} after B; {numbers[N['blocked_both']]:.0%} perform both at the end); "
+            said + f" On them: blocked, A's recall error is {numbers[N['blocked_learned']]:.3f} when learned and "
+            f"{numbers[N['blocked_after']]:.3f} after B; {numbers[N['blocked_both']]:.0%} perform both at the end; "
             f"interspersed, A ends at {numbers[N['mixed_a']]:.3f} and the worse sequence at "
             f"{numbers[N['mixed_worse']]:.3f} ({numbers[N['mixed_both']]:.0%} perform both; tolerance {TOLERANCE:g})."
         )
@@ -373,8 +364,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         numbers=numbers,
         params=params,
         learned=Learned.of(
-            "both schemes learned both sequences: blocked, A performed in recall before B starts and B after its "
-            "block; interspersed, both performed in one recall",
+            "each sequence learned in its own block: A performed in recall before B starts, B after its block",
             rows.learned,
             f"{cap} trials per sequence ({2 * cap} in all) in each scheme",
             float(at_twice.mean()),
@@ -419,7 +409,7 @@ STUDY = PaperStudy(
     short_claim="Advice: trials should be interspersed rather than blocked.",
     measured="the paper's advice, not a reported result: forgetting under equal trial budgets, A's recall error "
     "after blocked learning of B against its error when learned, and whether interspersed learning performs "
-    "both at the end, on the seeds that learned both in both schemes",
+    "both at the end, on the seeds that learned each sequence in its block",
     reproduce=reproduce,
     draw=draw,
     rule=RULE,

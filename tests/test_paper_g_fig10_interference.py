@@ -117,7 +117,8 @@ def test_interference_equal_budgets_and_blocked_forgetting(interference):
     assert "advice" in record["verdict"] and "advice" in record["measured"]
     assert (rows.interspersed_trials <= 2 * QUICK_CAP).all()
     assert (rows.blocked_trials_a <= QUICK_CAP).all() and (rows.blocked_trials_b <= QUICK_CAP).all()
-    assert list(rows.learned) == list(rows.interspersed_learned & rows.blocked_learned_a & rows.blocked_learned_b)
+    # learned is what the advice presupposes (each sequence learned in its block), never its outcome
+    assert list(rows.learned) == list(rows.blocked_learned_a & rows.blocked_learned_b)
     assert record["numbers"] == pytest.approx(rule_numbers(rows), nan_ok=True)
     # learning B alone moves A's recall error tenfold and beyond ten tolerances, where A was learned
     learned_a = rows[rows.blocked_learned_a]
