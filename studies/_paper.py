@@ -1,8 +1,9 @@
 """What the paper studies share: learning with the sequential network, trajopt's optimum, figures.
 
-Every reproduction learns with ``sequential-network`` at its defaults (the paper's rule), one
-network per seed as one batched computation, unless the study says otherwise; ``trajopt`` gives
-the optimum of the same task where the study has one.
+Every reproduction learns with ``sequential-network`` under the reproduction's protocol
+(:func:`studies._protocol.protocol`: ``PAPER`` at the one calibrated learning rate), one network per
+seed as one batched computation, with the sensitivity variants of :func:`sensitivity` beside it;
+``trajopt`` gives the optimum of the same task where the study has one.
 """
 
 from __future__ import annotations
