@@ -227,6 +227,26 @@ def _reached(values) -> np.ndarray:
     return np.nan_to_num(np.asarray(values, dtype=float), nan=np.inf)
 
 
+def solved_medians(rows: pd.DataFrame) -> dict[str, str]:
+    """Where some learned seeds never reached tolerance at :data:`SHIFT`: the medians over the
+    seeds that did reach it (what the measures table gives), in words for the verdict (``words``)
+    and the headline (``short``); empty strings where every seed reached it."""
+    here = rows[(rows["shift"] == SHIFT) & rows.learned_cyclic_square]
+    words, short = [], []
+    for start in STARTS:
+        values = here[here.start == start].trials_to_tolerance.to_numpy(dtype=float)
+        reached = values[np.isfinite(values)]
+        if reached.size == values.size:
+            continue
+        median = f"{np.median(reached):.0f}" if reached.size else "none"
+        words.append(f"{median} {start} over the {reached.size} of {values.size} seeds that reached it")
+        short.append(f"{median} {start} over the {reached.size} solved")
+    return {
+        "words": (": " + ", ".join(words) + ", as in the measures table") if words else "",
+        "short": ("; " + ", ".join(short)) if short else "",
+    }
+
+
 NAN_NUMBERS = {name: float("nan") for name in NUMBERS.values()}
 
 
@@ -292,8 +312,10 @@ def ablation_table(rows: pd.DataFrame) -> pd.DataFrame:
         cold = learned[(learned["shift"] == shift) & (learned.start == STARTS[1])]
         row = {"shift": shift, "role": "judged" if shift == SHIFT else "sensitivity (not in the verdict)"}
         row |= {f"error, trial {t}": float(warm[f"error_trial_{t}"].median()) for t in TABLED}
-        row["trials to tolerance (within the trials run)"] = float(np.median(_reached(warm.trials_to_tolerance)))
-        row["from scratch: trials to tolerance"] = (
+        row["trials to tolerance (median, unsolved counted as never)"] = float(
+            np.median(_reached(warm.trials_to_tolerance))
+        )
+        row["from scratch: trials to tolerance (median, unsolved counted as never)"] = (
             float(np.median(_reached(cold.trials_to_tolerance))) if len(cold) else float("nan")
         )
         row["nearly found on trial 5 (within 0.03)"] = bool(row[f"error, trial {AFTER}"] <= NEARLY * TOLERANCE)
@@ -356,24 +378,27 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                     Measure.of(f"error on trial {AFTER}, shift {shift:g}, {start}{role}", here[f"error_trial_{AFTER}"]),
                     Measure.of(
                         f"trials to tolerance, shift {shift:g}, {start}{role or ''}"
-                        + ("" if shift == SHIFT else f" (within {CURVE} trials)"),
+                        + ("" if shift == SHIFT else f" (within {CURVE} trials)")
+                        + " (median over the seeds that reached it)",
                         here.trials_to_tolerance,
                     ),
                 ]
         table = ablation_table(rows)
         errors = trial5_errors(rows)
         others = ", ".join(f"{errors[s]:.3f} at {s:g}" for s in OTHER_SHIFTS)
+        solved = solved_medians(rows)
         verdict = (
             f"{learned_text}; judged on them, at shift {SHIFT:g} (PAPER, alpha = {alpha:g}): the median error on "
             f"trial {AFTER} is {numbers[NUMBERS['error']]:.3f} ('nearly': within {NEARLY * TOLERANCE:g}), "
             f"trials to tolerance {numbers[NUMBERS['warm']]:.0f} after cyclic-square against "
-            f"{numbers[NUMBERS['scratch']]:.0f} from scratch (medians; {numbers[NUMBERS['faster']]:.0%} of them "
+            f"{numbers[NUMBERS['scratch']]:.0f} from scratch (medians counting a seed that never reached tolerance "
+            f"as never reaching it, which the rule reads{solved['words']}; {numbers[NUMBERS['faster']]:.0%} of them "
             f"faster). Sensitivity, not judged: trial-{AFTER} error {others}."
         )
         headline = (
             f"{count}/{len(seeds)} learned; shift {SHIFT:g}: trial-{AFTER} error {numbers[NUMBERS['error']]:.3f} "
             f"('nearly' {NEARLY * TOLERANCE:g}), {numbers[NUMBERS['warm']]:.0f} vs "
-            f"{numbers[NUMBERS['scratch']]:.0f} trials"
+            f"{numbers[NUMBERS['scratch']]:.0f} trials (unsolved counted as never{solved['short']})"
         )
         data = figure_data(rows, warm, seeds)
     params = setting_params(overrides) | {"on the shifted squares": TO_TOLERANCE}

@@ -30,11 +30,10 @@ seeds' noise-free solution, over the seeds that found one).
 Both recalls are reported: the paper's (the target units' outputs fed back, ``target``) and the
 plant's endpoint fed back (``sensed``), and, per recall, the share of articulatory units within 2 %
 of their bounds (``|x| > 0.98`` in units of the half range: saturated logistic units, whose
-derivative nearly vanishes), for the seeds that fail and those that succeed. Ablation: noise 1 (the
-noise 0.25 of before was dropped to pay for the sensitivity table's runs). The sensitivity table
-(:func:`studies._paper.sensitivity`) runs noise 0 and 0.5 on the first 5 seeds at ``alpha / 3``,
-``3 alpha`` and with momentum 0.9 (off-paper), in place of the defaults' (momentum 0.9) ablation
-of before; a row whose noise-free networks mostly did not learn skips its noise-0.5 run.
+derivative nearly vanishes), for the seeds that fail and those that succeed. Ablation: noise 1.
+The sensitivity table (:func:`studies._paper.sensitivity`) runs noise 0 and 0.5 on the first 5
+seeds at ``alpha / 3``, ``3 alpha`` and with momentum 0.9 (off-paper); a row whose noise-free
+networks mostly did not learn skips its noise-0.5 run.
 """
 
 from __future__ import annotations
@@ -246,7 +245,7 @@ def _ablation_row(label: str, power: float, g: pd.DataFrame, learned: np.ndarray
         "trials_run_min": int(g.trials.min()) if len(g) else 0,
         "trials_run_max": int(g.trials.max()) if len(g) else 0,
         "seeds_solved_in_learning": int(solved.sum()),
-        "trials_to_tolerance_median": _median(g.trials_to_tolerance),
+        "trials_to_tolerance_median_solving": _median(g.trials_to_tolerance),
         "smoothness_median_solved": _median(g.smoothness),
         **{f"seeds_recall_{f}_within_tolerance": int(g[f"recall_{f}_satisfied"].sum()) for f in FEEDBACKS},
         **{
@@ -361,9 +360,15 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                 Measure.share(f"{label}: recall with {f} feedback within tolerance", g[f"recall_{f}_satisfied"])
                 for f in FEEDBACKS
             ],
-            Measure.of(
-                f"{label}: saturated units in the target-feedback recall, failing seeds",
-                g.recall_target_saturation[~solved],
+            *(
+                [
+                    Measure.of(
+                        f"{label}: saturated units in the target-feedback recall, failing seeds",
+                        g.recall_target_saturation[~solved],
+                    )
+                ]
+                if (~solved).any()
+                else []
             ),
             Measure.of(
                 f"{label}: saturated units in the target-feedback recall, solving seeds",
@@ -374,17 +379,35 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     n, k = len(seeds), int(learned.sum())
     z = noisy[learned]
     failing = z[~z.solved.astype(bool)]
+    solving = z.trials_to_tolerance.to_numpy(dtype=float)
+    solving = solving[np.isfinite(solving)]
+    over_solving = (
+        f"; over the {solving.size} that solve it, {np.median(solving):.0f}, as in the measures table"
+        if 0 < solving.size < k
+        else ""
+    )
+    both = z.solved.to_numpy(dtype=bool)
+    rougher = int((z.smoothness[both].to_numpy() > clean[learned].smoothness[both].to_numpy()).sum())
+    paired = f" ({rougher} of {int(both.sum())} paired seeds rougher)" if both.any() else ""
+    saturated = (
+        f"The failing seeds' target-feedback recalls have {_median(failing.recall_target_saturation):.0%} of "
+        f"their units saturated (median; solving seeds "
+        f"{_median(z.recall_target_saturation[z.solved.astype(bool)]):.0%})"
+        if len(failing)
+        else "No seed fails; the solving seeds' target-feedback recalls have "
+        f"{_median(z.recall_target_saturation):.0%} of their units saturated (median)"
+    )
     verdict = (
         f"{k} of {n} noise-free networks learned cyclic-square under the protocol (alpha = {calibrate().alpha:g}; "
         f"performed in the paper's recall within tolerance, cap {trials} trials). With noise of half the weights' "
         f"power, {int(numbers['solved_noisy'])} of those {k} find an exact solution in learning; the median "
         f"trials to tolerance over the {k} are {_trials(numbers['trials_noisy'], trials)} against "
         f"{_trials(numbers['trials_clean'], trials)} without noise (a seed that finds none counts as more than "
-        f"{trials}); {_smoothness(numbers)}. In recall {int(numbers['solved_recall_target_noisy'])} of "
+        f"{trials}, which the rule reads{over_solving}); {_smoothness(numbers)}{paired}. In recall "
+        f"{int(numbers['solved_recall_target_noisy'])} of "
         f"{k} are within tolerance with the target units' outputs fed back (the paper's), "
-        f"{int(numbers['solved_recall_sensed_noisy'])} with the plant's endpoint. The failing seeds' target-feedback "
-        f"recalls have {_median(failing.recall_target_saturation):.0%} of their units saturated (median; solving "
-        f"seeds {_median(z.recall_target_saturation[z.solved.astype(bool)]):.0%}); the distorted model's steps "
+        f"{int(numbers['solved_recall_sensed_noisy'])} with the plant's endpoint. {saturated}; the distorted "
+        f"model's steps "
         f"J'^T e descend the true error for {z.descent_share.median():.0%} of random postures and errors "
         f"(noise 0: {clean.descent_share[learned].median():.0%}). Trials run: "
         + "; ".join(f"{r['condition']}: {r['trials_run_min']}-{r['trials_run_max']}" for r in table)
@@ -392,8 +415,9 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
     headline = (
         f"{k}/{n} learned; noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{k} solve it, "
-        f"{_trials(numbers['trials_noisy'], trials)} trials "
-        f"(clean {_trials(numbers['trials_clean'], trials)}), smoothness "
+        f"{_trials(numbers['trials_noisy'], trials)} trials counting unsolved beyond the cap"
+        + (f", {np.median(solving):.0f} over the {solving.size} solved" if 0 < solving.size < k else "")
+        + f" (clean {_trials(numbers['trials_clean'], trials)}), smoothness "
         f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})"
     )
     for i, label in enumerate((CLEAN, NOISY)):
@@ -447,14 +471,23 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         )
     powers = np.unique(data["noise_power"])
     solved = data["solved"].astype(bool)
-    for ax, column, label in (
-        (axes[2], "trials_to_tolerance", "trials to tolerance"),
-        (axes[3], "smoothness", "smoothness of the solution"),
+    for ax, column, label, title in (
+        (axes[2], "trials_to_tolerance", "trials to tolerance", "trials to tolerance, solving seeds"),
+        (
+            axes[3],
+            "smoothness",
+            "smoothness of the solution (articulatory units$^2$)",
+            "smoothness of the solution, solving seeds",
+        ),
     ):
         values = [data[column][(data["noise_power"] == p) & solved] for p in powers]
-        ax.boxplot([v if len(v) else [np.nan] for v in values], tick_labels=[f"{p:g}" for p in powers])
+        ax.boxplot(
+            [v if len(v) else [np.nan] for v in values],
+            tick_labels=[f"{p:g}\n(n = {len(v)})" for p, v in zip(powers, values)],
+        )
         ax.set_xlabel("noise power / weight power")
         ax.set_ylabel(f"{label} (solving seeds)")
+        ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
     ax = axes[4]
     columns = [(data["noise_power"] == p, data["recall_target_saturation"], solved) for p in powers]
@@ -466,6 +499,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ax.set_xticks(range(len(ticks)), ticks)
     ax.set_xlabel("noise power / weight power")
     ax.set_ylabel(f"share of recalled units at |x| > {SATURATED:g}")
+    ax.set_title("saturated units in the target-feedback recall", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     figure.suptitle(
