@@ -19,7 +19,7 @@ learned network takes at the target. Where fewer than half learned the framework
 testable under this protocol". The sensitivity table (alpha / 3, 3 alpha, momentum 0.9 off-paper)
 runs the same measurement on the first 5 seeds. Beside it (ablation): the postures of separate
 networks (``line-a`` and ``line-b`` learned alone under the protocol at the calibration's 1500
-trials), pooled, the previous protocol of this study.
+trials), pooled.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ the learned share is judged; the runs continue to twice the cap for the share th
 gives none; at 3000, 6000 and 12000 trials no network of 10 performed all four contexts, measured
 once while writing this protocol)."""
 SEPARATE = ("line-a", "line-b")
-"""The previous protocol's contexts, one network each."""
+"""The separate-network ablation's contexts, one network each."""
 SEPARATE_TRIALS = 1500
 """Their trials: the calibration's cap for one sequence learned alone."""
 LEARNED = "the four contexts (sequences) performed in recall within tolerance"
@@ -173,7 +173,7 @@ def runs(task: Task, seeds: list[int], overrides: dict, cap: int, twice: bool) -
 
 
 def _separate(seeds: list[int], quick: bool) -> dict:
-    """The previous protocol: ``line-a`` and ``line-b`` learned by separate networks under the
+    """The separate-network ablation: ``line-a`` and ``line-b`` learned by separate networks under the
     protocol, one per line and seed (:data:`SEPARATE_TRIALS`); distinct postures at the target
     among those performing their line, pooled over the networks."""
     trials = QUICK_CAP if quick else SEPARATE_TRIALS
@@ -276,7 +276,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             f"distinct postures (> {DIFFERENT} apart) at the target, learned networks",
             rows.distinct_all.where(rows.learned),
         ),
-        Measure.of(f"distinct postures (> {DIFFERENT} apart) at the target, all networks", rows.distinct_all),
+        Measure.of(f"distinct postures (> {DIFFERENT} apart) at the target's step, all networks", rows.distinct_all),
         Measure.of("largest articulatory distance between two contexts' postures", rows.largest_distance),
         Measure.of("largest step error over the four sequences (recall)", rows.sequences_error),
     ]
@@ -300,17 +300,18 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"(the protocol, alpha = {calibrate().alpha:g}), {int(rows.learned_at_twice_cap.sum())} at {2 * cap}; "
         f"{judged}.{testable} Unlearned networks reach the target in a median {rows.contexts_reached.median():.0f} "
         f"of 4 contexts (largest step error {rows.sequences_error.median():.3f}, median) with "
-        f"{rows.distinct_all.median():.0f} distinct postures across the four (median). Separate networks (the "
-        f"previous protocol): {separate['distinct_pooled']} distinct among {separate['postures_reaching_target']} "
-        f"performing their line."
+        f"{rows.distinct_all.median():.0f} distinct postures at the target's step across the four (median). "
+        f"Separate networks, each learning one line (the separate-network ablation): "
+        f"{separate['distinct_pooled']} distinct among {separate['postures_reaching_target']} performing their line."
     )
     headline = (
-        f"{k}/{n} networks learn the four contexts in {cap} trials; separate networks: "
-        f"{separate['distinct_pooled']} distinct postures"
+        f"{k}/{n} networks learn the four contexts in {cap} trials; separate networks, each learning one line "
+        f"(an ablation): {separate['distinct_pooled']} distinct postures"
     )
     shown, which = shown_seed(rows.largest_distance, seeds, "the largest distance between two contexts' postures")
     data = {
         "which": np.array(which),
+        "learned": np.array([k, n]),
         "postures": postures[shown],
         "errors": rows.loc[shown, [f"error_{a}deg" for a in ANGLES]].to_numpy(dtype=float),
     }
@@ -344,8 +345,10 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         draw_sequence(ax, task, sequence, x[None, :], f"{sequence.name}: error {error:.3f}")
         ax.plot(*TARGET, "o", mfc="none", mec="crimson", ms=11, mew=1.5)
     draw_sequence(axes[-1], task, task.sequences[0], data["postures"], "all four overlaid")
+    k, n = (int(v) for v in data["learned"])
     figure.suptitle(
-        f"Figure 7: one network's inverse kinematic solutions for (0.3, 0) in four sequences ({data['which']})",
+        f"Figure 7: one network's inverse kinematic solutions for (0.3, 0) in four sequences ({data['which']})"
+        + (f"; not learned (0 of {n} networks learned)" if k == 0 else ""),
         fontsize=10,
     )
     return save_figure(figure, figures / "fig7_postures")
@@ -362,7 +365,9 @@ STUDY = PaperStudy(
     measured="distinct postures one network takes at one target in four sequences through it",
     reproduce=reproduce,
     draw=draw,
-    ablations=("the previous protocol: 20 separate networks (line-a and line-b alone, protocol, 1500 trials), pooled",),
+    ablations=(
+        "the separate-network ablation: 20 separate networks (line-a and line-b alone, protocol, 1500 trials), pooled",
+    ),
     rule=RULE,
     kind="existential",
 )
