@@ -21,7 +21,7 @@ units as the paper states them, chosen before measuring: started at ``<0, 1>`` e
 ("the state units were initialized with the pattern <0, 1> ... This started the oscillatory
 behavior on these units", Simulations), and with no decay, ``r = 1``: the paper gives the
 oscillator only by its eigenvalues ``mu +- i xi`` and their phase angle ("It therefore oscillates
-with a frequency determined by the phase angle"), never a decay; the learner's default ``r = 0.9``
+with a frequency determined by the phase angle"), never a decay; the learner's ``r = 0.9``
 is ours, and it turns the ``<0, 1>`` start into a transient that recall never revisits. ``beta``
 keeps the learner's 0.05 (the paper gives none). The decay and the start are stated sensitivity
 parameters (:data:`ABLATIONS`, one plan on the first :data:`ABLATION_SEEDS` seeds): ``r = 0.9`` from
@@ -96,7 +96,7 @@ STATE = dict(radius=1.0, start_state="unit")
 """The state units of the reading: no decay, started at ``<0, 1>`` (the paper's words, see above)."""
 READING = "r 1 (no decay), <0, 1> start"
 ABLATIONS: dict[str, dict[str, object]] = {
-    "r 0.9 (ours, the default), <0, 1> start": dict(radius=0.9, start_state="unit"),
+    "r 0.9 (ours; the other studies' value), <0, 1> start": dict(radius=0.9, start_state="unit"),
     "r 0.9 (ours), periodic start": dict(radius=0.9, start_state="periodic"),
 }
 """The decay and the start as stated sensitivity parameters, under the same protocol, on the
@@ -158,11 +158,11 @@ RULE = Rule(
         lambda n: _verdict_of(n, "best", ["target_own"]),
     ),
     stricter=Reading(
-        _CLAIM + "; typical: the median over the learned networks; own cycle, target units fed back",
+        "as the reading, but typical: the median over the learned networks in place of the best one",
         lambda n: _verdict_of(n, "median", ["target_own"]),
     ),
     looser=Reading(
-        _CLAIM + "; existential; the own cycle or the taught buttons, with either feedback",
+        "as the reading, but a start may be drawn in to the own cycle or the taught buttons, with either feedback",
         lambda n: _verdict_of(n, "best", [f"{f}_{r}" for f in FEEDBACKS for r in REFERENCES]),
     ),
 )
@@ -475,7 +475,9 @@ def _verdict(
     others = "; ".join(f"{c}: {_key_figure(f)}" for c, f in found.items() if c != READING)
     return (
         f"{opening} {second} Protocol: PAPER at the calibrated alpha = {calibrate().alpha:g}, the state units "
-        f"without decay (r 1) and started at <0, 1> as the paper states. The decay and the start "
+        f"without decay (r 1) and started at <0, 1> as the paper states. The paper does not state r; this study "
+        f"reads it as 1 (no decay) because the claim is about the free-running dynamics, while the other paper "
+        f"studies use r 0.9 (ours). The decay and the start "
         f"(on {ABLATION_SEEDS} seeds, one plan): {others}."
     )
 
@@ -553,6 +555,7 @@ def _figure_data(found: dict[str, dict], seeds: list[int]) -> dict[str, np.ndarr
         "buttons": _buttons(load_task("cyclic-square"))[0],
         "last2": base["runs2"][:, :, b, -n:],
         "cycles2": base["own2"][:, b],
+        "learned_two_shown": np.array(bool(base["learned_two"][b])),
         "protocols": np.array(list(found)),
     }
     for fb in FEEDBACKS:
@@ -598,7 +601,13 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         cycle2 = data["cycles2"][j]
         ax.plot(*np.vstack([cycle2, cycle2[:1]]).T, "-", color=colour, lw=1, label=f"{name}: own cycle")
     ax.plot(*data["buttons"].T, "o", mfc="none", mec="k", ms=9, label="buttons")
-    ax.set_title("two plans, target feedback:\nevery start's last cycle, per plan present", fontsize=9)
+    shown_learned = bool(data["learned_two_shown"]) if "learned_two_shown" in data else True
+    ax.set_title(
+        "two plans, target feedback"
+        + ("" if shown_learned else " (not learned)")
+        + ":\nevery start's last cycle, per plan present",
+        fontsize=9,
+    )
     for ax in axes[:3]:
         ax.set_aspect("equal")
         ax.grid(alpha=0.3)
@@ -610,15 +619,20 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     for k, condition in enumerate(data["protocols"]):
         for fb, style in zip(FEEDBACKS, ("-", "--")):
             (line,) = ax.plot(
-                cycles, np.median(data[f"by_cycle_{k}_{fb}"], axis=0), style, color=f"C{k}", label=f"{condition}, {fb}"
+                cycles,
+                np.median(data[f"by_cycle_{k}_{fb}"], axis=0),
+                style,
+                color=f"C{k}",
+                label=f"{condition}, {fb} ({data[f'by_cycle_{k}_{fb}'].shape[0]} seeds)",
             )
     ax.axhline(CAPTURE, color="k", ls=":", label=f"capture ({CAPTURE})")
     ax.set_yscale("log")
     ax.set_xlabel("cycle of the free run")
-    ax.set_ylabel("distance of the cycle to the buttons\n(largest endpoint, best phase)", fontsize=8)
+    ax.set_ylabel("distance of the cycle to the buttons (workspace units)\n(largest endpoint, best phase)", fontsize=8)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=5)
-    ax.set_title(f"one plan: median over starts, then {data['by_cycle_0_target'].shape[0]} seeds", fontsize=9)
+    counts = sorted({data[f"by_cycle_{k}_target"].shape[0] for k in range(len(data["protocols"]))}, reverse=True)
+    ax.set_title(f"one plan: median over starts, then over {' or '.join(map(str, counts))} seeds (legend)", fontsize=9)
     figure.suptitle(f"Figures 14-15, {READING}, PAPER at the calibrated alpha ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig14_15_attractor")
 
