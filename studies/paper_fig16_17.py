@@ -367,7 +367,8 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         )
         return (
             f"{name}: {k} of {n} perform all four squares within tolerance in recall ({judged}); largest recall error "
-            f"median {np.median(errors):.3f} ({errors.min():.3f}-{errors.max():.3f}); over every seed, learned or not, "
+            f"median {np.median(errors):.3f} (range {errors.min():.3f}-{errors.max():.3f}); "
+            f"over every seed, learned or not, "
             f"a vertical unit in {int(s['vertical_unit'].sum())} of {n}, vertical variance share median "
             f"{np.nanmedian(s['share_vertical']):.2f} (chance 95th percentile {null_share['vertical'][1]:.2f})"
         )
@@ -434,6 +435,7 @@ def _figure_data(found: dict, stats: dict, prefix: str, seeds: list[int]) -> dic
     b, which = shown_seed(stats["corr_vertical"], seeds, "the largest |corr| of a plan unit with the vertical")
     return {
         f"{prefix}_which": np.array(which),
+        f"{prefix}_learned": np.array([int(np.sum(found["learned"])), len(seeds)]),
         f"{prefix}_plans": found["plans"][b],
         **{f"{prefix}_x{j}": np.asarray(x) for j, x in enumerate(found["solutions"][b].x)},
     }
@@ -469,8 +471,11 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             ax.set_xlabel("distributed plan unit", fontsize=8)
             ax.set_ylabel("activation", fontsize=8)
             ax.grid(alpha=0.3, axis="y")
+        k, n = (int(v) for v in (data[f"{prefix}_learned"] if f"{prefix}_learned" in data else (1, 1)))
         figure.suptitle(
-            f"Figure 17: distributed plan activations and performance ({labels[prefix]})\n{data[f'{prefix}_which']}",
+            f"Figure 17: distributed plan activations and performance ({labels[prefix]})"
+            + (f"; not learned (0 of {n})" if k == 0 else "")
+            + f"\n{data[f'{prefix}_which']}",
             fontsize=10,
         )
         paths += save_figure(figure, figures / stem)
