@@ -18,8 +18,8 @@ states a cause, what the smoothness term does to the solutions the network finds
 network can happen to find different ones (a network without the term can too); the paper presents
 it as the system's behaviour ("This is an example of coarticulation"). The median learned seed must
 coarticulate (at least half of the learned seeds do), by a margin over the learned seeds at
-kappa = 0. The sensitivity table (alpha / 3, 3 alpha, momentum 0.9 off-paper; the previous
-"defaults" ablation is its off-paper row) runs both kappas at the cap on the first 5 seeds.
+kappa = 0. The sensitivity table (alpha / 3, 3 alpha, momentum 0.9 off-paper) runs both kappas
+at the cap on the first 5 seeds.
 """
 
 from __future__ import annotations
@@ -347,10 +347,21 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         if learned.testable
         else " Fewer than half learned both lines, so the claim is not testable under this protocol."
     )
+    on = smooth[smooth.learned]
+    plainly = ""
+    if k:
+        median_co = bool(on.coarticulates.mean() >= 0.5)
+        co = int(on.coarticulates.sum())
+        plainly = (
+            f" The median learned network {'does' if median_co else 'does not'} coarticulate (median distance "
+            f"{on.shared_distance.median():.3f} among the learned); the verdict rests on {co} "
+            f"seed{'' if co == 1 else 's'} that coarticulate{'s' if co == 1 else ''}, and kappa = 0 is compared on "
+            f"{int(flat.learned.sum())} learned seed{'' if int(flat.learned.sum()) == 1 else 's'}."
+        )
     verdict = (
         f"Learned: {k} of {n} networks perform both lines in recall at {cap} trials (the protocol, alpha = "
         f"{calibrate().alpha:g}), {int(smooth.learned_at_twice_cap.astype(bool).sum())} at {2 * cap}; {judged}."
-        f"{testable} Trajopt's optimum: {trajopt_distance:.3f} apart."
+        f"{plainly}{testable} Trajopt's optimum: {trajopt_distance:.3f} apart."
     )
     headline = (
         f"{k}/{n} learn both lines; {int(smooth.coarticulates.sum())} of them coarticulate; kappa = 0: "
@@ -437,7 +448,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     _draw_per_seed(left, data, data["distances"], "distance |x_a - x_b| at the shared button", log=True)
     left.axhline(DIFFERENT, color="k", ls=":", label=f"different: > {DIFFERENT}")
     left.legend(fontsize=7, loc="lower right")
-    _draw_per_seed(right, data, data["smaller_swap_raise"], "smaller swap raise of the two lines (units²)")
+    _draw_per_seed(right, data, data["smaller_swap_raise"], "smaller swap raise of the two lines (articulatory units²)")
     right.axhline(0, color="k", ls=":")
     bottom.suptitle(
         "Every seed per condition: filled, both lines learned; ringed, coarticulating (learned, "
@@ -461,6 +472,14 @@ def _draw_per_seed(ax, data: dict[str, np.ndarray], values: np.ndarray, label: s
         ax.set_yscale("log")
     else:
         ax.set_yscale("symlog", linthresh=1e-3)
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size:  # room beyond the extreme points, so none is clipped at the frame
+        low, high = finite.min(), finite.max()
+        if log:
+            ax.set_ylim(low / 1.6, high * 1.6)
+        else:
+            ax.set_ylim(low * 2.5 if low < 0 else -1e-3, high * 2.5 if high > 0 else 1e-3)
     ax.set_ylabel(label, fontsize=8)
     ax.grid(alpha=0.3)
 
