@@ -354,8 +354,13 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         co = int(on.coarticulates.sum())
         plainly = (
             f" The median learned network {'does' if median_co else 'does not'} coarticulate (median distance "
-            f"{on.shared_distance.median():.3f} among the learned); the verdict rests on {co} "
-            f"seed{'' if co == 1 else 's'} that coarticulate{'s' if co == 1 else ''}, and kappa = 0 is compared on "
+            f"{on.shared_distance.median():.3f} among the learned); "
+            + (
+                f"the coarticulation found rests on {co} seed{'' if co == 1 else 's'}, "
+                if 0 < co and not median_co
+                else ""
+            )
+            + "kappa = 0 is compared on "
             f"{int(flat.learned.sum())} learned seed{'' if int(flat.learned.sum()) == 1 else 's'}."
         )
     verdict = (
