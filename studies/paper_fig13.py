@@ -221,7 +221,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                 "median_largest_distance_to_learned": float(t.largest_distance_to_learned[learned].median()),
                 "median_max_segment_distance": float(t.max_segment_distance[learned].median()),
                 **{
-                    f"median_share_between_{f:g}": float(t[f"share_between_{f:g}"][learned].median())
+                    f"median_share_between_{f:g}_of_segment": float(t[f"share_between_{f:g}"][learned].median())
                     for f in THRESHOLDS
                 },
                 "verdict_of_the_reading": _judge(_numbers(t), BETWEEN, SHARE),
@@ -257,12 +257,13 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"over the learned seeds; within {BETWEEN} x the segment, {BETWEEN * side:g} for the side {side:g}), at "
         f"most {on.max_segment_distance.median():.3f} from the segment; but every fourth output lies "
         f"{kept:.3f} from its learned position (median of the largest distance; {kept / side:.2f} x the side). "
-        f"With r^(1/4) too: {radius[f'median_share_between_{BETWEEN:g}']:.0%} between, learned positions within "
+        f"With r^(1/4) too: {radius[f'median_share_between_{BETWEEN:g}_of_segment']:.0%} between (within "
+        f"{BETWEEN} x the segment), learned positions within "
         f"{radius.median_largest_distance_to_learned:.3f}."
     )
     headline = (
         f"{k_learned}/{n} learned; phase / 4: {share:.0%} of in-between endpoints between, every 4th output "
-        f"{kept:.3f} off; r^(1/4): {radius[f'median_share_between_{BETWEEN:g}']:.0%}"
+        f"{kept:.3f} off; r^(1/4): {radius[f'median_share_between_{BETWEEN:g}_of_segment']:.0%} between"
     )
     pool = rows.max_segment_distance.where(learned) if learned.any() else rows.max_segment_distance
     k, which = shown_seed(pool, seeds, "the largest distance to a segment (learned seeds)")

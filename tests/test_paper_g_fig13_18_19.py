@@ -58,7 +58,7 @@ def test_fig13_judged_on_the_learned_seeds_the_phase_alone_shrinks_the_cycle(pap
     assert (on["share_between_0.5"] == 1.0).all()  # yet every in-between endpoint is on its own stretch
     table = pd.read_csv(paper_run.study("paper-fig13")[1] / "ablations.csv").set_index("reparameterisation")
     radius = table.loc["phase / 4, r^(1/4)"]
-    assert radius.median_largest_distance_to_learned < 0.05 and radius["median_share_between_0.25"] >= 0.9
+    assert radius.median_largest_distance_to_learned < 0.05 and radius["median_share_between_0.25_of_segment"] >= 0.9
     assert "defaults" not in set(table.networks)  # the learner ablation is the sensitivity table now
 
 
