@@ -281,7 +281,14 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{k_learned} of {n} networks learned two-arm under the protocol (alpha = {calibrate().alpha:g}; the sequence "
         f"performed in recall within tolerance). Of those, {k_obvious} press every button with the endpoint on "
         f"its side (trajopt's assignment {''.join(map(str, best_assignment))}, the obvious "
-        f"{''.join(map(str, expected))}). Their free endpoint stays a median {nearest:.3f} from the button it "
+        f"{''.join(map(str, expected))})"
+        + (
+            "; the obvious assignment holds from the first learning trial on in every learned seed (last trial "
+            "with another assignment 0), so the existential half cannot fail here"
+            if k_learned and k_obvious == k_learned and float(on.last_trial_other_assignment.max()) == 0
+            else ""
+        )
+        + f". Their free endpoint stays a median {nearest:.3f} from the button it "
         f"pressed last or presses next (within {NEAR} at {float(on.free_near_share.median()):.0%} of free steps; "
         f"nearer the next one at {float(on.anticipation_share.median()):.0%}), against a median "
         f"{random_median:.3f} (5th percentile {random_low:.3f}) at random postures, {reference:.3f} at the "
@@ -290,7 +297,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
     headline = (
         f"{k_learned}/{n} learned; {k_obvious}/{k_learned} obvious assignments; free endpoint {nearest:.3f} from "
-        f"its buttons (chance {random_low:.3f})"
+        f"its buttons (random 5th percentile {random_low:.3f})"
     )
     pool = rows.free_nearest_mean.where(learned) if learned.any() else rows.free_nearest_mean
     k, which = shown_seed(pool, seeds, "the free endpoint's distance (learned seeds)")
