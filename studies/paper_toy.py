@@ -122,9 +122,11 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     """Per step, each unit's value: the paper's answer, trajopt's (``trajopt``, steps x units),
     the learner's seeds (``learned``, seeds x steps x units: median and inter-quartile range)."""
     learned, trajopt_x = data["learned"], data["trajopt"]
-    figure = Figure(figsize=(7.5, 3.4), layout="constrained")
+    figure = Figure(figsize=(7.5, 3.8), layout="constrained")
     units = np.arange(1, 4)
-    for step, ax in enumerate(figure.subplots(1, 2, sharey=True)):
+    axes = figure.subplots(1, 2, sharey=True)
+    axes[0].set_ylabel("unit activation")
+    for step, ax in enumerate(axes):
         ax.bar(units - 0.25, PAPER_ANSWER[step], 0.25, color="0.75", label="the paper's answer")
         ax.bar(units, trajopt_x[step], 0.25, color="tab:orange", label="trajopt")
         spread = np.percentile(learned[:, step], [25, 50, 75], axis=0)
@@ -140,7 +142,8 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
         ax.set_title(f"step {step + 1}: " + ("x1 + x2 = 1.6" if step == 0 else "x2 + x3 = 0.4"), fontsize=9)
         ax.set_ylim(0, 1.15)
         ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7, loc="upper right")
+    handles, labels = axes[0].get_legend_handles_labels()
+    figure.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=3)
     figure.suptitle("A smoothness constraint: the smoothest solution of the linear example", fontsize=10)
     return save_figure(figure, figures / "toy_solutions")
 
