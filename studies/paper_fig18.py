@@ -389,10 +389,11 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     both = z.solved.to_numpy(dtype=bool)
     rougher = int((z.smoothness[both].to_numpy() > clean[learned].smoothness[both].to_numpy()).sum())
     paired = f" ({rougher} of {int(both.sum())} paired seeds rougher)" if both.any() else ""
+    solving_share = _median(z.recall_target_saturation[z.solved.astype(bool)])
     saturated = (
         f"The failing seeds' target-feedback recalls have {_median(failing.recall_target_saturation):.0%} of "
-        f"their units saturated (median; solving seeds "
-        f"{_median(z.recall_target_saturation[z.solved.astype(bool)]):.0%})"
+        f"their units saturated (median"
+        + (f"; solving seeds {solving_share:.0%})" if np.isfinite(solving_share) else "; no solving seeds)")
         if len(failing)
         else "No seed fails; the solving seeds' target-feedback recalls have "
         f"{_median(z.recall_target_saturation):.0%} of their units saturated (median)"
