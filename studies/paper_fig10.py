@@ -227,6 +227,11 @@ def _reached(values) -> np.ndarray:
     return np.nan_to_num(np.asarray(values, dtype=float), nan=np.inf)
 
 
+def _count(trials: float) -> str:
+    """A median of trials to tolerance in words: ``never`` where over half never reached it."""
+    return "never" if np.isinf(trials) else f"{trials:.0f}"
+
+
 def solved_medians(rows: pd.DataFrame) -> dict[str, str]:
     """Where some learned seeds never reached tolerance at :data:`SHIFT`: the medians over the
     seeds that did reach it (what the measures table gives), in words for the verdict (``words``)
@@ -285,7 +290,7 @@ def key_figure(rows: pd.DataFrame, numbers: dict) -> str:
     at = ", ".join(f"{errors[s]:.3f} at {s:g}" for s in OTHER_SHIFTS)
     return (
         f"median trial-5 error {errors[SHIFT]:.3f} at shift {SHIFT:g} ({at}); trials to tolerance "
-        f"{numbers[NUMBERS['warm']]:.0f} vs {numbers[NUMBERS['scratch']]:.0f} from scratch"
+        f"{_count(numbers[NUMBERS['warm']])} vs {_count(numbers[NUMBERS['scratch']])} from scratch"
     )
 
 
@@ -378,8 +383,11 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
                     Measure.of(f"error on trial {AFTER}, shift {shift:g}, {start}{role}", here[f"error_trial_{AFTER}"]),
                     Measure.of(
                         f"trials to tolerance, shift {shift:g}, {start}{role or ''}"
-                        + ("" if shift == SHIFT else f" (within {CURVE} trials)")
-                        + " (median over the seeds that reached it)",
+                        + (
+                            " (median over the seeds that reached it)"
+                            if shift == SHIFT
+                            else f" (within {CURVE} trials; median over the seeds that reached it)"
+                        ),
                         here.trials_to_tolerance,
                     ),
                 ]
@@ -390,15 +398,15 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         verdict = (
             f"{learned_text}; judged on them, at shift {SHIFT:g} (PAPER, alpha = {alpha:g}): the median error on "
             f"trial {AFTER} is {numbers[NUMBERS['error']]:.3f} ('nearly': within {NEARLY * TOLERANCE:g}), "
-            f"trials to tolerance {numbers[NUMBERS['warm']]:.0f} after cyclic-square against "
-            f"{numbers[NUMBERS['scratch']]:.0f} from scratch (medians counting a seed that never reached tolerance "
+            f"trials to tolerance {_count(numbers[NUMBERS['warm']])} after cyclic-square against "
+            f"{_count(numbers[NUMBERS['scratch']])} from scratch (medians counting a seed that never reached tolerance "
             f"as never reaching it, which the rule reads{solved['words']}; {numbers[NUMBERS['faster']]:.0%} of them "
             f"faster). Sensitivity, not judged: trial-{AFTER} error {others}."
         )
         headline = (
             f"{count}/{len(seeds)} learned; shift {SHIFT:g}: trial-{AFTER} error {numbers[NUMBERS['error']]:.3f} "
-            f"('nearly' {NEARLY * TOLERANCE:g}), {numbers[NUMBERS['warm']]:.0f} vs "
-            f"{numbers[NUMBERS['scratch']]:.0f} trials (unsolved counted as never{solved['short']})"
+            f"('nearly' {NEARLY * TOLERANCE:g}), {_count(numbers[NUMBERS['warm']])} vs "
+            f"{_count(numbers[NUMBERS['scratch']])} trials (unsolved counted as never{solved['short']})"
         )
         data = figure_data(rows, warm, seeds)
     params = setting_params(overrides) | {"on the shifted squares": TO_TOLERANCE}
