@@ -347,8 +347,9 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     draw_sequence(axes[-1], task, task.sequences[0], data["postures"], "all four overlaid")
     k, n = (int(v) for v in data["learned"])
     figure.suptitle(
-        f"Figure 7: one network's inverse kinematic solutions for (0.3, 0) in four sequences ({data['which']})"
-        + (f"; not learned (0 of {n} networks learned)" if k == 0 else ""),
+        "Figure 7: one network's inverse kinematic solutions for (0.3, 0) in four sequences"
+        + (f"; not learned (0 of {n} networks learned)" if k == 0 else "")
+        + f"\n({data['which']})",
         fontsize=10,
     )
     return save_figure(figure, figures / "fig7_postures")
