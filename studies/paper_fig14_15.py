@@ -632,7 +632,9 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=5)
     counts = sorted({data[f"by_cycle_{k}_target"].shape[0] for k in range(len(data["protocols"]))}, reverse=True)
-    ax.set_title(f"one plan: median over starts, then over {' or '.join(map(str, counts))} seeds (legend)", fontsize=9)
+    ax.set_title(
+        f"one plan: median over starts,\nthen over {' or '.join(map(str, counts))} seeds (see the legend)", fontsize=9
+    )
     figure.suptitle(f"Figures 14-15, {READING}, PAPER at the calibrated alpha ({data['which']})", fontsize=10)
     return save_figure(figure, figures / "fig14_15_attractor")
 
