@@ -356,7 +356,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             f" The median learned network {'does' if median_co else 'does not'} coarticulate (median distance "
             f"{on.shared_distance.median():.3f} among the learned); "
             + (
-                f"the coarticulation found rests on {co} seed{'' if co == 1 else 's'}, "
+                f"the coarticulation found rests on {co} seed{'' if co == 1 else 's'}; "
                 if 0 < co and not median_co
                 else ""
             )

@@ -388,7 +388,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
     both = z.solved.to_numpy(dtype=bool)
     rougher = int((z.smoothness[both].to_numpy() > clean[learned].smoothness[both].to_numpy()).sum())
-    paired = f" ({rougher} of {int(both.sum())} paired seeds rougher)" if both.any() else ""
+    paired = f"; {rougher} of the {int(both.sum())} paired seeds are rougher with noise" if both.any() else ""
     solving_share = _median(z.recall_target_saturation[z.solved.astype(bool)])
     saturated = (
         f"The failing seeds' target-feedback recalls have {_median(failing.recall_target_saturation):.0%} of "
