@@ -487,7 +487,7 @@ def draw(data: dict[str, np.ndarray], figures: Path) -> list[Path]:
             tick_labels=[f"{p:g}\n(n = {len(v)})" for p, v in zip(powers, values)],
         )
         ax.set_xlabel("noise power / weight power")
-        ax.set_ylabel(f"{label} (solving seeds)")
+        ax.set_ylabel(label)
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
     ax = axes[4]
