@@ -237,18 +237,17 @@ def solved_medians(rows: pd.DataFrame) -> dict[str, str]:
     seeds that did reach it (what the measures table gives), in words for the verdict (``words``)
     and the headline (``short``); empty strings where every seed reached it."""
     here = rows[(rows["shift"] == SHIFT) & rows.learned_cyclic_square]
-    words, short = [], []
+    words, medians = [], []
     for start in STARTS:
         values = here[here.start == start].trials_to_tolerance.to_numpy(dtype=float)
         reached = values[np.isfinite(values)]
-        if reached.size == values.size:
-            continue
         median = f"{np.median(reached):.0f}" if reached.size else "none"
-        words.append(f"{median} {start} over the {reached.size} of {values.size} seeds that reached it")
-        short.append(f"{median} {start} over the {reached.size} solved")
+        medians.append(median)
+        if reached.size < values.size:
+            words.append(f"{median} {start} over the {reached.size} of {values.size} seeds that reached it")
     return {
         "words": (": " + ", ".join(words) + ", as in the measures table") if words else "",
-        "short": ("; " + ", ".join(short)) if short else "",
+        "short": f" (unsolved as never; solved {' vs '.join(medians)})" if words else "",
     }
 
 
@@ -406,7 +405,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         headline = (
             f"{count}/{len(seeds)} learned; shift {SHIFT:g}: trial-{AFTER} error {numbers[NUMBERS['error']]:.3f} "
             f"('nearly' {NEARLY * TOLERANCE:g}), {_count(numbers[NUMBERS['warm']])} vs "
-            f"{_count(numbers[NUMBERS['scratch']])} trials (unsolved counted as never{solved['short']})"
+            f"{_count(numbers[NUMBERS['scratch']])} trials{solved['short']}"
         )
         data = figure_data(rows, warm, seeds)
     params = setting_params(overrides) | {"on the shifted squares": TO_TOLERANCE}

@@ -416,9 +416,9 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     )
     headline = (
         f"{k}/{n} learned; noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{k} solve it, "
-        f"{_trials(numbers['trials_noisy'], trials)} trials counting unsolved beyond the cap"
-        + (f", {np.median(solving):.0f} over the {solving.size} solved" if 0 < solving.size < k else "")
-        + f" (clean {_trials(numbers['trials_clean'], trials)}), smoothness "
+        f"{_trials(numbers['trials_noisy'], trials)} trials ("
+        + (f"unsolved >{trials}; solved {np.median(solving):.0f}; " if 0 < solving.size < k else "")
+        + f"clean {_trials(numbers['trials_clean'], trials)}), smoothness "
         f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})"
     )
     for i, label in enumerate((CLEAN, NOISY)):
