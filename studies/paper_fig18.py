@@ -417,7 +417,11 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
     headline = (
         f"{k}/{n} learned; noise {PAPER_POWER:g}: {int(numbers['solved_noisy'])}/{k} solve it, "
         f"{_trials(numbers['trials_noisy'], trials)} trials ("
-        + (f"unsolved >{trials}; solved {np.median(solving):.0f}; " if 0 < solving.size < k else "")
+        + (
+            f"unsolved >{trials}; solved {np.median(solving):.0f}; "
+            if 0 < solving.size < k and numbers["trials_noisy"] <= trials
+            else ""
+        )
         + f"clean {_trials(numbers['trials_clean'], trials)}), smoothness "
         f"{numbers['smoothness_noisy']:.3f} (clean {numbers['smoothness_clean']:.3f})"
     )
