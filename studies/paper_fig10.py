@@ -247,7 +247,7 @@ def solved_medians(rows: pd.DataFrame) -> dict[str, str]:
             words.append(f"{median} {start} over the {reached.size} of {values.size} seeds that reached it")
     return {
         "words": (": " + ", ".join(words) + ", as in the measures table") if words else "",
-        "short": f" (unsolved as never; solved {' vs '.join(medians)})" if words else "",
+        "short": f" (solved seeds only: {' vs '.join(medians)})" if words else "",
     }
 
 
