@@ -305,7 +305,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
         f"{separate['distinct_pooled']} distinct among {separate['postures_reaching_target']} performing their line."
     )
     headline = (
-        f"{k}/{n} networks learn the four contexts in {cap} trials; separate networks, each learning one line "
+        f"{k}/{n} networks learn the four contexts in {cap} trials; separate networks, one per line "
         f"(an ablation): {separate['distinct_pooled']} distinct postures"
     )
     shown, which = shown_seed(rows.largest_distance, seeds, "the largest distance between two contexts' postures")
