@@ -15,6 +15,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,6 +24,8 @@ from workbench.errors import WorkbenchError
 from workbench.history import recording_of_solve
 from workbench.method import Method, Solution, known_failure
 from workbench.metrics import BREACH, REPEATS, EvaluatedHistory, Metrics, failed_metrics, judge
+from workbench.registry import make
+from workbench.standard_tasks import load_task
 from workbench.task import Task
 
 #: Result columns in their fixed order (docs/methods.md, "Result columns").
@@ -243,6 +246,35 @@ def run(
     starts the row's time limit then). A seed outside 0 .. :data:`MAX_SEED` is a
     :class:`~workbench.errors.WorkbenchError` (:func:`check_seed`), before anything runs."""
     return _solved(method, task, [seed], study, label, record_every, solving, batch=False)[0]
+
+
+def solve(task: Task | str | Path, method: Method | str, seed: int = 0, **params: Any) -> Result:
+    """One call: solve ``task`` with ``method`` and ``seed``, the row :func:`run` gives.
+
+    ``task`` is a :class:`~workbench.task.Task`, a standard or robot task's name, or a task file's
+    path (:func:`~workbench.standard_tasks.load_task`); ``method`` is a registered method's name,
+    built with the parameter overrides ``params`` (:func:`~workbench.registry.make`), or a
+    :class:`~workbench.method.Method` instance, which takes no overrides. The result is what
+    ``run(make(method, **params), task, seed)`` returns; like :func:`run` it never raises for a
+    method's own failure (the row says ``failed``), only for a bad task, method, parameter or
+    seed (a :class:`~workbench.errors.WorkbenchError`)."""
+    if isinstance(method, Method):
+        if params:
+            raise WorkbenchError(
+                f"solve: parameters ({', '.join(sorted(params))}) go with a method's name, "
+                f"not with a Method instance (build it with them instead)"
+            )
+        instance = method
+    elif isinstance(method, str):
+        instance = make(method, **params)
+    else:
+        raise WorkbenchError(f"solve: method must be a method's name or a Method, got {type(method).__name__}")
+    if not isinstance(task, Task):
+        if not isinstance(task, (str, Path)):
+            kind = type(task).__name__
+            raise WorkbenchError(f"solve: task must be a Task, a task's name or a task file's path, got {kind}")
+        task = load_task(task)
+    return run(instance, task, seed)
 
 
 def run_many(
