@@ -80,7 +80,8 @@ def test_every_public_name_resolves_and_nothing_else():
 
 
 def test_import_workbench_is_light():
-    code = "import sys, workbench; print(sorted(m for m in ('numpy', 'torch', 'casadi', 'pinocchio') if m in sys.modules))"
+    heavy = "('numpy', 'torch', 'casadi', 'pinocchio')"
+    code = f"import sys, workbench; print(sorted(m for m in {heavy} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"
 
