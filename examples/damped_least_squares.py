@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench import Method, Task, register
+from workbench import Method, Solution, Task, register
 from workbench.residuals import step_residual
-from workbench.stepwise import solve_stepwise
+from workbench.stepwise import repeat_stepwise, solve_stepwise
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,11 @@ class DampedLeastSquares(Method):
         # The per-step frame: warm starts through each sequence, and the history (every step's
         # posture after k iterations), which the workbench evaluates.
         return solve_stepwise(task, seed, "center", self.solve_step)
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int):
+        """Each cyclic sequence performed again and again, each performance warm-started where the
+        one before ended, through the same step loop (the workbench's ``drift`` column)."""
+        return [repeat_stepwise(task, s, cycles, self.solve_step) for s in solutions]
 
     def solve_step(self, task: Task, step, x: np.ndarray) -> list[np.ndarray]:
         """The postures after each iteration on one step, from the previous step's ``x``."""

@@ -52,3 +52,17 @@ def test_workbench_check_fails_a_method_that_misses_its_targets(workbench_main):
     assert failing.returncode == 1, failing.stdout + failing.stderr
     assert "FAIL check_meets_constraints[line-a]: test-center on line-a: not_satisfied" in failing.stdout
     assert failing.stdout.splitlines()[-1].endswith("4 passed, 1 failed")
+
+
+def test_example_fills_every_column(isolated_registry):
+    """The guide's method, with its ``repeat``, gets every numeric column, ``drift`` included; only
+    the columns that are empty for any plain run (no study, no known failure, no message) are."""
+    import math
+
+    import workbench
+
+    registry.load_plugin(str(EXAMPLE))
+    row = workbench.solve("cyclic-square", "damped-least-squares").row()
+    empty = {k for k, v in row.items() if v in ("", None) or (isinstance(v, float) and math.isnan(v))}
+    assert empty == {"study", "known_failure", "message"}
+    assert row["drift"] >= 0

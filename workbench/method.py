@@ -99,7 +99,7 @@ class Method(abc.ABC):
         name: Registry name (set by :func:`workbench.registry.register`).
         Params: A frozen dataclass of the method's parameters with defaults.
         unit: What one record of its history counts: one of :data:`workbench.history.UNITS`
-            (``iteration``, ``trial``, ``epoch``, ``start``).
+            (``iteration``, ``trial``, ``epoch``).
         known_failures: Task name -> :class:`KnownFailure`, or a tuple of them declared for
             different parameter sets (their ``when``), for tasks this method is known not to
             satisfy; :func:`known_failure` picks the one that applies, and the conformance checks
