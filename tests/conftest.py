@@ -16,6 +16,22 @@ from shared import PaperRun, Ran, isolated_plugins, main_in_process
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config: pytest.Config) -> None:
+    """Every core by default when pytest-xdist is loaded: ``-n auto --maxprocesses=4 --dist
+    loadgroup`` unless the command line gave ``-n`` (``-n 0``: this process); nothing without
+    pytest-xdist (``-p no:xdist``), whose options then do not exist. Before xdist's own hook, which
+    turns these options into workers; not in a worker (which has ``workerinput``)."""
+    if not config.pluginmanager.hasplugin("xdist") or hasattr(config, "workerinput"):
+        return
+    if config.option.numprocesses is None:
+        config.option.numprocesses = "auto"
+        if config.option.maxprocesses is None:
+            config.option.maxprocesses = 4
+        if config.option.dist == "no":
+            config.option.dist = "loadgroup"
+
+
 @pytest.fixture(scope="session")
 def run_folder(tmp_path_factory) -> Path:
     """A folder shared by every worker of this test run: the run's temporary folder under
