@@ -50,15 +50,51 @@ def register(name: str):
             raise WorkbenchError(f"method {name!r}: Params must be a dataclass")
         if cls.unit not in UNITS:
             raise WorkbenchError(f"method {name!r}: unit must be one of {', '.join(UNITS)}, got {cls.unit!r}")
+        _check_annotations(name, cls)
         _check_known_failures(name, cls)
         existing = _registry.get(name)
-        if existing is not None and existing.__qualname__ != cls.__qualname__:
-            raise WorkbenchError(f"method name {name!r} is registered twice")
+        if existing is not None and _source(existing) != _source(cls):
+            raise WorkbenchError(
+                f"method name {name!r} is registered twice: by {_source(existing)} and by {_source(cls)}"
+            )
         cls.name = name
         _registry[name] = cls
         return cls
 
     return decorate
+
+
+def _source(cls: type) -> str:
+    """Where a class is defined, as a clash names it: ``module.Qualname (file)``. Two
+    registrations from one source are the same method registered again (a module executed
+    again), not a clash."""
+    module = sys.modules.get(cls.__module__)
+    file = getattr(module, "__file__", None)
+    where = f"{cls.__module__}.{cls.__qualname__}"
+    return f"{where} ({file})" if file else where
+
+
+def _check_annotations(name: str, cls: type[Method]) -> None:
+    """Refuse, in one line naming the class and the annotation, a ``Params`` whose annotations
+    ``typing.get_type_hints`` cannot resolve (a type imported only under ``TYPE_CHECKING``, a
+    typo): the registry reads them to parse ``--set`` values and to describe the parameters."""
+    try:
+        typing.get_type_hints(cls.Params)
+    except Exception as error:  # NameError mostly; whatever evaluating a user's annotation raises
+        where = f"method {name!r} ({cls.__module__}.{cls.__qualname__})"
+        for klass in reversed(cls.Params.__mro__):
+            module = vars(sys.modules[klass.__module__]) if klass.__module__ in sys.modules else {}
+            for field, annotation in vars(klass).get("__annotations__", {}).items():
+                if not isinstance(annotation, str):
+                    continue
+                try:
+                    eval(annotation, dict(module), dict(vars(klass)))  # as get_type_hints evaluates it
+                except Exception as own:
+                    raise WorkbenchError(
+                        f"{where}: annotation '{field}: {annotation}' of {klass.__qualname__} cannot be resolved "
+                        f"({_reason(own)}); import what it names at run time, not only under TYPE_CHECKING"
+                    ) from None
+        raise WorkbenchError(f"{where}: the annotations of its Params cannot be resolved ({_reason(error)})") from None
 
 
 def _check_known_failures(name: str, cls: type[Method]) -> None:

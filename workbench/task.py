@@ -21,7 +21,7 @@ import numpy as np
 from workbench.arrays import float_array
 from workbench.constraints import ButtonConstraint, StepConstraint, TargetConstraint
 from workbench.errors import TaskError
-from workbench.functions import ArticulatoryFunction
+from workbench.functions import BUILT_IN, ArticulatoryFunction, check_function
 from workbench.plants import Plant
 
 DEFAULT_TOLERANCE = 0.01  # workspace units
@@ -236,8 +236,10 @@ class Task:
         self.smoothness.check(self.plant.dof)
         for n, constraint in enumerate(self.constraints):
             constraint.function.check(self.plant.dof, f"constraints[{n}]")
+            self._check_user_function(constraint.function, f"constraints[{n}]")
         for n, criterion in enumerate(self.criteria):
             criterion.function.check(self.plant.dof, f"criteria[{n}]")
+            self._check_user_function(criterion.function, f"criteria[{n}]")
             if criterion.function.dim != 1:
                 raise TaskError(f"criteria[{n}] must be a scalar function of x")
         self._check_objective_finite()
@@ -246,6 +248,13 @@ class Task:
             if not np.allclose(Gamma, Gamma.T) or np.any(np.linalg.eigvalsh(Gamma) <= 0):
                 raise TaskError("gain (Gamma) must be symmetric positive definite")
             object.__setattr__(self, "gain", Gamma)
+
+    def _check_user_function(self, function: ArticulatoryFunction, field: str) -> None:
+        """A function of the user's (not one of the built-ins) held to its own contract:
+        :func:`~workbench.functions.check_function` within the plant's bounds."""
+        if type(function) not in BUILT_IN:
+            name = f"{field} ({type(function).__name__})"
+            check_function(function, self.plant.dof, self.plant.lower, self.plant.upper, name=name)
 
     def _check_objective_finite(self) -> None:
         """Raise :class:`TaskError` naming the weight if the temporal constraint's weights are

@@ -17,6 +17,11 @@ the method with its defaults, then hold it both ways to the declaration that app
 known failure that starts passing fails the check (the declaration is stale), and so does one that
 gets worse (another status, or an error outside the declared range). A declaration for another
 parameter set (its ``when``) is not checked here.
+
+The constraint functions of a task have their own check, :func:`check_function` (from
+:mod:`workbench.functions`, where a :class:`~workbench.task.Task` calls it on every function of
+the user's): value, Jacobian against finite differences, batched helpers and CasADi form held to
+each other.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import WorkbenchError
+from workbench.functions import check_function as check_function  # re-exported: the functions' check
 from workbench.method import Method, Solution, known_failure
 from workbench.metrics import BOUNDS_SLACK
 from workbench.registry import get, make

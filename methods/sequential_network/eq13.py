@@ -185,9 +185,9 @@ def hard_constraint_descent(task: Task, x: torch.Tensor) -> tuple[torch.Tensor, 
     descent = np.zeros_like(flat)
     squared = np.zeros(len(flat))
     for hard in task.constraints:
-        r = hard.constraint.residual(hard.function.value(flat))  # (N, dim)
+        r = hard.constraint.residual(hard.function.values(flat))  # (N, dim)
         squared += np.sum(r**2, axis=-1)
-        descent += np.stack([hard.function.jacobian(row).T @ rn for row, rn in zip(flat, r)])
+        descent += np.stack([J.T @ rn for J, rn in zip(hard.function.jacobians(flat), r)])
     return torch.as_tensor(descent).reshape(B, n, D), squared.reshape(B, n)
 
 
@@ -198,7 +198,7 @@ def criteria_descent(task: Task, x: torch.Tensor, trial: int) -> torch.Tensor:
     flat = x.reshape(-1, D).numpy()
     descent = np.zeros_like(flat)
     for criterion in task.criteria:
-        k = criterion.function.value(flat) - criterion.target  # (N, 1)
-        slopes = np.stack([criterion.function.jacobian(row).T @ kn for row, kn in zip(flat, k)])  # J_c^T (k - k*)
+        k = criterion.function.values(flat) - criterion.target  # (N, 1)
+        slopes = np.stack([J.T @ kn for J, kn in zip(criterion.function.jacobians(flat), k)])  # J_c^T (k - k*)
         descent -= criterion.gain(trial) * slopes
     return torch.as_tensor(descent).reshape(B, n, D)
