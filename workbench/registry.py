@@ -22,6 +22,7 @@ import json
 import sys
 import types
 import typing
+import weakref
 from collections.abc import Mapping
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -38,6 +39,7 @@ _registry: dict[str, type[Method]] = {}
 _plugins: list[str] = []  # what load_plugin imported, in order, for worker processes to repeat
 _broken: dict[str, str] = {}  # entry points that cannot be loaded, by method name: the PluginError message
 _warned: set[str] = set()  # the broken entry points available() has warned about
+_sources: weakref.WeakKeyDictionary[type, str] = weakref.WeakKeyDictionary()  # where each class was when registered
 
 
 def register(name: str):
@@ -53,9 +55,10 @@ def register(name: str):
         _check_annotations(name, cls)
         _check_known_failures(name, cls)
         existing = _registry.get(name)
-        if existing is not None and _source(existing) != _source(cls):
+        _sources.setdefault(cls, _source(cls))
+        if existing is not None and _sources[existing] != _sources[cls]:
             raise WorkbenchError(
-                f"method name {name!r} is registered twice: by {_source(existing)} and by {_source(cls)}"
+                f"method name {name!r} is registered twice: by {_sources[existing]} and by {_sources[cls]}"
             )
         cls.name = name
         _registry[name] = cls
@@ -65,9 +68,10 @@ def register(name: str):
 
 
 def _source(cls: type) -> str:
-    """Where a class is defined, as a clash names it: ``module.Qualname (file)``. Two
-    registrations from one source are the same method registered again (a module executed
-    again), not a clash."""
+    """Where a class is defined, as a clash names it: ``module.Qualname (file)``, taken when it
+    is registered (a later plugin file of the same stem replaces its module). Two registrations
+    from one source are the same method registered again (a module executed again), not a
+    clash."""
     module = sys.modules.get(cls.__module__)
     file = getattr(module, "__file__", None)
     where = f"{cls.__module__}.{cls.__qualname__}"
@@ -151,6 +155,12 @@ def _entry_points() -> dict[str, Any]:
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
+def _names(entry_point: Any, cls: type) -> bool:
+    """Whether ``entry_point`` names ``cls`` by its own path (``module:Qualname``), so that it need
+    not be loaded to know it is the method already registered."""
+    return entry_point.value.replace(" ", "") == f"{cls.__module__}:{cls.__qualname__}"
+
+
 def _load_entry_point(name: str, entry_point: Any) -> type[Method]:
     """Import the class entry point ``name`` names and register it, or raise :class:`PluginError`.
     A failure is remembered, so that a broken entry point is imported once per process."""
@@ -172,7 +182,7 @@ def available() -> list[str]:
     warning line on stderr the first time."""
     _load_in_tree()
     for name, entry_point in _entry_points().items():
-        if name in _registry:
+        if name in _registry and _names(entry_point, _registry[name]):
             continue
         try:
             _load_entry_point(name, entry_point)
@@ -187,9 +197,11 @@ def get(name: str) -> type[Method]:
     """The method class registered as ``name``, loading its entry point if it has one:
     :class:`PluginError` if that cannot be loaded, :class:`UnknownNameError` if there is none."""
     _load_in_tree()
-    if name in _registry:
-        return _registry[name]
     eps = _entry_points()
+    if name in _registry:
+        if name in eps and not _names(eps[name], _registry[name]):
+            _load_entry_point(name, eps[name])  # the same class under another path, or a clash naming both
+        return _registry[name]
     if name not in eps:  # the names it lists import no plugin: a typo loads nothing
         raise unknown_name("method", name, sorted((set(_registry) | set(eps)) - set(_broken)))
     return _load_entry_point(name, eps[name])
