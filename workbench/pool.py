@@ -231,10 +231,14 @@ def _worker(connection: Connection, plugins: tuple[str, ...]) -> None:
     ignores it and is ended by the parent. A worker whose parent has died ends itself
     (:func:`_end_with_parent`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked from its start (Pool._start)
     _end_with_parent(os.getppid())
     _start_up(plugins)
-    while (item := connection.recv()) is not None:
-        connection.send(compute(item, plugins, lambda: connection.send(STARTED)))
+    try:
+        while (item := connection.recv()) is not None:
+            connection.send(compute(item, plugins, lambda: connection.send(STARTED)))
+    except (EOFError, BrokenPipeError, ConnectionResetError):  # the parent closed its end: it is ending
+        return
 
 
 def _end_with_parent(parent: int, every: float = 1.0) -> None:
@@ -340,7 +344,14 @@ class LocalPool:
     def _start(self) -> tuple[BaseProcess, Connection]:
         parent, child = self._context.Pipe()
         process = self._context.Process(target=_worker, args=(child, self.plugins), daemon=True)
-        process.start()
+        # A Ctrl-C while the child still starts up (unpickling, importing, before _worker ignores
+        # it) would end it with a traceback: it starts with SIGINT blocked (the mask survives exec)
+        # and unblocks it once ignored.
+        masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, masked)
         child.close()
         return process, parent
 
