@@ -21,7 +21,6 @@ from __future__ import annotations
 import multiprocessing
 import re
 from concurrent.futures import ProcessPoolExecutor
-from functools import lru_cache
 from pathlib import Path
 
 import matplotlib
@@ -32,19 +31,11 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 
 from workbench.files import save_figure_file
 from workbench.history import ANSWERS
-from workbench.plotting import (
-    draw_sequence,
-    draw_units,
-    drawable,
-    legend_handles,
-    sequence_points,
-    square_limits,
-)
+from workbench.plotting import draw_linked, draw_units, legend_handles, linked_points, square_limits
 from workbench.results_io import read_table, trajectories
-from workbench.standard_tasks import load_task
 from workbench.standings import best_known, reported, satisfied, smoothness_ratios
 from workbench.study import FIGURES
-from workbench.task import Task
+from workbench.task_records import TaskRecord, task_records_for
 
 FORMATS = (".png", ".svg")
 
@@ -52,7 +43,14 @@ ERROR_FLOOR = 1e-12
 """Where the figures draw a max error below it, exactly 0 included (workspace units), on their
 log axes."""
 
-_task = lru_cache(maxsize=None)(load_task)  # each task read once per draw_figures call
+
+def _records(folder: Path, results: pd.DataFrame) -> dict[str, TaskRecord]:
+    """The folder's record of each task of ``results`` (its ``tasks.json``; never a task file)."""
+    return task_records_for(folder, results["task"])
+
+
+def _references(records: dict[str, TaskRecord]) -> dict[str, float | None]:
+    return {name: record.reference_smoothness for name, record in records.items()}
 
 
 def _slug(text: str) -> str:
@@ -88,10 +86,11 @@ def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
     a column per sequence, every panel on the same axes' limits."""
     cells = dict(list(read_table(folder, "trajectories.csv").groupby(["task", "method", "param_hash", "seed"])))
     paths = []
+    records = _records(folder, results)
     order = {label: k for k, label in enumerate(dict.fromkeys(results["label"]))}
     for task_name, chosen in best_rows(results).groupby("task", sort=False):
         chosen = chosen.sort_values("label", key=lambda labels: labels.map(order), kind="stable")
-        task = _task(task_name)
+        task = records[task_name]
         drawn = [
             (row, trajectories(cells[row.task, row.method, row.param_hash, row.seed]))
             for row in chosen.itertuples()
@@ -123,9 +122,9 @@ def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
     return [[ax] for ax in axes[:methods]]
 
 
-def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
+def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
     """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits."""
-    linked = drawable(task.plant)
+    linked = task.drawable
     sequences = len(task.sequences)
     lines, columns = _posture_shape(len(drawn), sequences)
     size = 2.7 if columns > 2 else 3.3
@@ -135,7 +134,7 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
     if linked:
         points = np.vstack(
             [
-                sequence_points(task, sequence, np.asarray(x))
+                linked_points(task.link_points, sequence.buttons, np.asarray(x))
                 for _, xs in drawn
                 for sequence, x in zip(task.sequences, xs)
             ]
@@ -151,7 +150,7 @@ def _posture_grid(task: Task, drawn: list[tuple]) -> Figure:
                     f"{row.smoothness:.3g}" + (f"\n{title}" if title else "")
                 )
             if linked:
-                draw_sequence(ax, task, sequence, np.asarray(x), title, limits=limits)
+                draw_linked(ax, task.link_points, sequence.buttons, np.asarray(x), title, limits=limits)
             else:
                 draw_units(ax, np.asarray(x), title)
             ax.title.set_color("black" if row.satisfied else "firebrick")
@@ -195,6 +194,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
     """Per task two panels: the workbench's evaluated max error against each method's own unit
     (iterations, trials, epochs), and against seconds since ``solve`` began on one axis for all."""
     histories = read_table(folder, "histories.csv")
+    records = _records(folder, results)
     labels = results.drop_duplicates(["method", "param_hash"]).set_index(["method", "param_hash"])["label"]
     paths = []
     for task, rows in results.groupby("task", sort=False):
@@ -218,7 +218,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
                 _draw_band(
                     by_unit, _curves(learning, "iteration"), colour, f"{label}: teacher-forced trials", dashed=True
                 )
-        tolerance = _task(task).tolerance
+        tolerance = records[task].tolerance
         for ax in (by_unit, by_time):
             ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}" if ax is by_unit else None)
             ax.set_xscale("log")
@@ -289,8 +289,9 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     satisfied rows' smoothness as a ratio to the task's best-known (:mod:`workbench.standings`),
     median and inter-quartile whiskers on a log axis, an ``x`` above where none is satisfied; the
     max error of every row that ran, the same way, zeros drawn at :data:`ERROR_FLOOR`."""
+    records = _records(folder, results)
     usable = results[results["status"] != "failed"].copy()
-    usable["ratio"] = smoothness_ratios(usable, best_known(results))
+    usable["ratio"] = smoothness_ratios(usable, best_known(results, _references(records)))
     shares = satisfied(results).groupby([results["label"], results["task"]]).mean()
     tasks = list(dict.fromkeys(results["task"]))
     labels = list(dict.fromkeys(results["label"]))
@@ -336,7 +337,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         f"drawn at {ERROR_FLOOR:g})"
     )
     for i, task in enumerate(tasks):
-        error_ax.hlines(_task(task).tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
+        error_ax.hlines(records[task].tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
     error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)
     for ax in (share_ax, ratio_ax, error_ax):
         ax.grid(alpha=0.3, axis="y", which="both")
@@ -359,7 +360,8 @@ def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
     if figures.empty or figures["plant_evaluations"].isna().all():
         return []
     usable = results[(results["status"] != "failed") & figures["plant_evaluations"].notna()].copy()
-    usable["ratio"] = smoothness_ratios(usable, best_known(results))
+    references = _references(_records(folder, results))
+    usable["ratio"] = smoothness_ratios(usable, best_known(results, references))
     usable["evaluations"] = figures.loc[usable.index, "plant_evaluations"]
     tasks = list(dict.fromkeys(usable["task"]))
     labels = list(dict.fromkeys(usable["label"]))
@@ -414,7 +416,6 @@ def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES, workers: 
     workers = max(1, min(int(workers), len(which)))
     results = read_table(folder, "results.csv")
     if workers == 1 or len(results) < PARALLEL_ROWS:
-        _task.cache_clear()
         return [path for name in which for path in DRAWERS[name](folder, results)]
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
@@ -424,7 +425,6 @@ def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES, workers: 
 def _draw(folder: Path, name: str) -> list[Path]:
     """The figures of kind ``name`` (a key of :data:`DRAWERS`) from the store in ``folder``, in a
     process of its own."""
-    _task.cache_clear()
     return DRAWERS[name](folder, read_table(folder, "results.csv"))
 
 

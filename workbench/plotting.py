@@ -72,9 +72,14 @@ def drawable(plant: Plant) -> bool:
 
 def sequence_points(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
     """Every 2-D point a drawing of ``x`` (n, dof) on ``sequence`` shows: joints and buttons."""
-    link_points = capabilities(task.plant).link_points
+    return linked_points(capabilities(task.plant).link_points, _buttons(sequence, len(task.plant.endpoints[0])), x)
+
+
+def linked_points(link_points, buttons: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Every 2-D point a drawing of ``x`` (n, dof) shows: the joints by ``link_points`` (a
+    plant's capability) and ``buttons`` (k, 2)."""
     points = [line[:, :2] for posture in x for line in link_points(posture)]
-    points.append(_buttons(sequence, len(task.plant.endpoints[0])))
+    points.append(buttons)
     return np.vstack(points)
 
 
@@ -108,8 +113,14 @@ def draw_sequence(
     to dark (last), with the base (square), the buttons (circles) and, if ``numbers``, each step's
     number beside its endpoints. ``limits`` (x and y ranges) default to the drawing's own."""
     link_points = capabilities(task.plant).link_points
+    draw_linked(ax, link_points, _buttons(sequence, len(task.plant.endpoints[0])), x, title, limits, numbers)
+
+
+def draw_linked(
+    ax, link_points, buttons: np.ndarray, x: np.ndarray, title: str, limits: tuple | None = None, numbers: bool = True
+) -> None:
+    """:func:`draw_sequence` from a plant's ``link_points`` and a sequence's ``buttons`` (k, 2)."""
     shades = np.linspace(0.35, 1.0, len(x))
-    buttons = _buttons(sequence, len(task.plant.endpoints[0]))
     for step, (shade, posture) in enumerate(zip(shades, x), 1):
         colour = (0.1, 0.2, 0.6, shade)
         lines = link_points(posture)
@@ -122,7 +133,7 @@ def draw_sequence(
                 _number_step(ax, step, line, colour)
     if len(buttons):
         ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=11, mew=1.5)
-    xlim, ylim = limits or square_limits(sequence_points(task, sequence, x))
+    xlim, ylim = limits or square_limits(linked_points(link_points, buttons, x))
     ax.set_aspect("equal")
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)

@@ -305,7 +305,13 @@ def summary_markdown(
 
 
 def write_summary(folder: str | Path) -> Path:
-    """Write ``summary.md`` in ``folder`` from its store's results and runs."""
+    """Write ``summary.md`` in ``folder`` from its store's results and runs, and its tasks'
+    records (``tasks.json``, :mod:`workbench.task_records`; never a task file)."""
+    from workbench.task_records import task_records_for
+
     folder = Path(folder)
-    text = summary_markdown(read_table(folder, "results.csv"), runs_paragraph(read_runs(folder)))
+    results = read_table(folder, "results.csv")
+    records = task_records_for(folder, results["task"])
+    references = {name: record.reference_smoothness for name, record in records.items()}
+    text = summary_markdown(results, runs_paragraph(read_runs(folder)), references)
     return write_text(folder / "summary.md", text)

@@ -29,6 +29,7 @@ from workbench.registry import available, get, loaded_plugins
 from workbench.results_io import ResultStore
 from workbench.standard_tasks import load_task
 from workbench.study import MethodSpec, Study, cells
+from workbench.task_records import write_task_records
 
 MAX_ROWS = 1_000_000
 """The most rows one run's grid may have (its cells are held in memory)."""
@@ -160,6 +161,7 @@ def run_study(
     with executor:  # a Dask scheduler that cannot be reached is an error before anything is written
         store = ResultStore(Path(folder), fresh=fresh, wait=wait)
         try:
+            write_task_records(store.folder, task_names, fresh=fresh)  # what the reports need of each task
             todo = [cell for cell in grid if cell.key not in store.done]
             if todo:
                 _remove_outputs(store.folder)  # they describe other rows than the folder will hold
