@@ -513,12 +513,36 @@ def _read_record(folder: Path) -> dict:
     return record
 
 
-def _suite_order(names: list[str]) -> list[str]:
-    """``names`` in the order of the ``paper`` suite (``studies/paper.py``), then the others sorted."""
+SUITE = "suite.json"
+"""A suite folder's order of its studies (``{"format": 1, "order": [...]}``), written by
+:func:`run_suite`; a suite folder without one (an older workbench's) lists its studies by name."""
+
+
+def _recorded_order(folder: Path) -> list[str]:
+    """The order in ``folder``'s :data:`SUITE`, or ``[]``."""
+    try:
+        data = json.loads((folder / SUITE).read_text(encoding="utf-8"))
+        return [str(n) for n in data["order"]] if data.get("format") == 1 else []
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return []
+
+
+def _suite_order(names: list[str], folder: Path) -> list[str]:
+    """``names`` in the order ``folder``'s :data:`SUITE` records, then the others sorted."""
+    order = _recorded_order(folder)
+    return [n for n in order if n in names] + sorted(n for n in names if n not in order)
+
+
+def _write_suite_order(folder: Path, names: list[str]) -> None:
+    """Record in ``folder`` the ``paper`` suite's order (``studies/paper.py``) of ``names`` and
+    of the studies it recorded before, the others after them by name."""
     import studies
 
-    order = studies.load("paper").studies
-    return [n for n in order if n in names] + sorted(n for n in names if n not in order)
+    known = set(_recorded_order(folder)) | set(names)
+    paper = studies.load("paper").studies
+    order = [n for n in paper if n in known] + sorted(n for n in known if n not in paper)
+    folder.mkdir(parents=True, exist_ok=True)
+    _write(folder / SUITE, json.dumps({"format": 1, "order": order}, indent=1) + "\n")
 
 
 def paper_folders(folder: str | Path) -> list[Path]:
@@ -529,7 +553,8 @@ def paper_folders(folder: str | Path) -> list[Path]:
         return [folder]
     if not folder.is_dir():
         return []
-    return [folder / name for name in _suite_order([d.name for d in folder.iterdir() if (d / FINDING).exists()])]
+    names = [d.name for d in folder.iterdir() if (d / FINDING).exists()]
+    return [folder / name for name in _suite_order(names, folder)]
 
 
 def write_paper_summaries(folder: str | Path) -> list[Path]:
@@ -697,6 +722,7 @@ def run_suite(
                     except Exception as error:  # the process itself died: still the study's record
                         records[k] = _failed_record(studies[k], folder, error)
                     progress.advance(failed=records[k]["status"] == "failed")
+    _write_suite_order(folder, [study.name for study in studies])
     write_paper_summaries(folder)
     return records
 
