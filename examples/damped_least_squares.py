@@ -18,9 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench import Method, Solution, Task, register
+from workbench import StepwiseMethod, Task, register
 from workbench.residuals import step_residual
-from workbench.stepwise import repeat_stepwise, solve_stepwise
 
 
 @dataclass(frozen=True)
@@ -39,23 +38,15 @@ class DampedLeastSquaresParams:
 
 
 @register("damped-least-squares")
-class DampedLeastSquares(Method):
+class DampedLeastSquares(StepwiseMethod):
     """Damped-least-squares IK per step, warm-started: the guide's example method."""
 
     Params = DampedLeastSquaresParams
 
-    def solve(self, task: Task, seed: int):
-        # The per-step frame: warm starts through each sequence, and the history (every step's
-        # posture after k iterations), which the workbench evaluates.
-        return solve_stepwise(task, seed, "center", self.solve_step)
-
-    def repeat(self, task: Task, solutions: list[Solution], cycles: int):
-        """Each cyclic sequence performed again and again, each performance warm-started where the
-        one before ended, through the same step loop (the workbench's ``drift`` column)."""
-        return [repeat_stepwise(task, s, cycles, self.solve_step) for s in solutions]
-
     def solve_step(self, task: Task, step, x: np.ndarray) -> list[np.ndarray]:
-        """The postures after each iteration on one step, from the previous step's ``x``."""
+        """The postures after each iteration on one step, from the previous step's ``x``: the
+        base class warm-starts every step from the one before, records the history the
+        workbench evaluates, and repeats the step loop for the ``drift`` column."""
         plant, path = task.plant, []
         for _ in range(self.params.iterations):
             rows = step_residual(task, step, x)  # the rows in force at x

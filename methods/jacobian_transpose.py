@@ -45,11 +45,10 @@ from typing import Literal
 import numpy as np
 
 from workbench.constraints import StepConstraint
-from workbench.method import Method, Solution
 from workbench.parameters import check_stepwise
 from workbench.registry import register
 from workbench.residuals import StepRows, step_rows
-from workbench.stepwise import repeat_stepwise, solve_stepwise
+from workbench.stepwise import StepwiseMethod
 from workbench.task import Task
 
 ARMIJO = 1e-4  # sufficient-decrease constant c1
@@ -108,19 +107,12 @@ def descent(task: Task, rows: StepRows, x: np.ndarray, iteration: int) -> Descen
 
 
 @register("jacobian-transpose")
-class JacobianTranspose(Method):
+class JacobianTranspose(StepwiseMethod):
     """Per-step stiffness control x <- x + alpha J^T Gamma H (y* - c(x)) within the bounds (eq. 8)."""
 
     Params = JacobianTransposeParams
 
-    def solve(self, task: Task, seed: int) -> Solution:
-        return solve_stepwise(task, seed, self.params.start, self._solve_step)
-
-    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
-        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`)."""
-        return [repeat_stepwise(task, solution, cycles, self._solve_step) for solution in solutions]
-
-    def _solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray]:
+    def solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray]:
         """Jacobian-transpose iterations for one step from ``x_prev``; the postures after each."""
         p = self.params
         lower, upper = task.plant.lower, task.plant.upper

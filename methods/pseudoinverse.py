@@ -14,7 +14,7 @@ task's optimality criteria at their scheduled gains. Bounds are kept by clamping
 would push past its bound is fixed there and the step is recomputed without it. A backtracking
 line search halves the step until the error does not grow.
 
-Two paths compute the same iterations, and :meth:`Pseudoinverse._solve_step` alone picks one:
+Two paths compute the same iterations, and :meth:`Pseudoinverse.solve_step` alone picks one:
 in the common case (a plant that declares compiled kinematics, as the paper's planar arms do,
 every component ``eq``, identity ``Gamma``, no hard constraints or criteria) they run compiled by
 Numba (:func:`methods.newton.solve_step`); otherwise :meth:`Pseudoinverse._iterate` runs them in
@@ -36,12 +36,11 @@ import numpy as np
 from methods import newton
 from robots.compiled import Kinematics
 from workbench.constraints import StepConstraint
-from workbench.method import Method, Solution
 from workbench.parameters import check_stepwise
 from workbench.plants import capabilities
 from workbench.registry import register
 from workbench.residuals import EqualityRows, StepRows, step_rows
-from workbench.stepwise import repeat_stepwise, solve_stepwise, start_posture
+from workbench.stepwise import StepwiseMethod, start_posture
 from workbench.task import Task
 
 
@@ -104,7 +103,7 @@ _WARM_PATHS: set[bool] = set()
 
 
 @register("pseudoinverse")
-class Pseudoinverse(Method):
+class Pseudoinverse(StepwiseMethod):
     """Per-step Newton IK on the masked constraint rows with the Jacobian pseudoinverse."""
 
     Params = PseudoinverseParams
@@ -124,17 +123,10 @@ class Pseudoinverse(Method):
         step = task.sequences[0].steps[0]
         path = self._compiled(task, step_rows(task, step)) is not None
         if path not in _WARM_PATHS:
-            self._solve_step(task, step, start_posture(task, "center", None))
+            self.solve_step(task, step, start_posture(task, "center", None))
             _WARM_PATHS.add(path)
 
-    def solve(self, task: Task, seed: int) -> Solution:
-        return solve_stepwise(task, seed, self.params.start, self._solve_step)
-
-    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
-        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`)."""
-        return [repeat_stepwise(task, solution, cycles, self._solve_step) for solution in solutions]
-
-    def _solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray] | np.ndarray:
+    def solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray] | np.ndarray:
         """Newton iterations for one step from ``x_prev``: the postures after each iteration
         (``[x_prev]`` if there are none), compiled where the step's rows are
         :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria and the

@@ -50,7 +50,7 @@ def test_a_per_step_method_repeats_as_if_the_sequence_were_performed_on(method):
     (repeated,) = solver.repeat(task, [solution], REPEATS)
     sequence = task.sequences[0]
     unrolled = Sequence("unrolled", sequence.steps * REPEATS, cyclic=False)
-    whole = solve_stepwise(dataclasses.replace(task, sequences=(unrolled,)), 0, "center", solver._solve_step)
+    whole = solve_stepwise(dataclasses.replace(task, sequences=(unrolled,)), 0, "center", solver.solve_step)
     np.testing.assert_array_equal(repeated[0], whole.x[0][-len(sequence) :])
     np.testing.assert_array_equal(solution.x[0], whole.x[0][: len(sequence)])
 
@@ -63,7 +63,7 @@ def test_a_peer_repeats_its_step_loop_too():
     (repeated,) = solver.repeat(task, [solution], REPEATS)
     sequence = task.sequences[0]
     unrolled = Sequence("unrolled", sequence.steps * REPEATS, cyclic=False)
-    whole = solve_stepwise(dataclasses.replace(task, sequences=(unrolled,)), 0, "center", solver._step_solver(task))
+    whole = solve_stepwise(dataclasses.replace(task, sequences=(unrolled,)), 0, "center", solver.step_solver(task, 0))
     np.testing.assert_array_equal(repeated[0], whole.x[0][-len(sequence) :])
 
 

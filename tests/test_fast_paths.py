@@ -124,11 +124,11 @@ def test_compiled_single_step_equals_the_general_path(task_name, params, monkeyp
     starts = rng.uniform(-1, 1, targets.shape[:1] + (robot.dof,))
     method = Pseudoinverse(params)
     tasks = [one_step(robot, target) for target in targets]
-    fast = [method._solve_step(task, task.sequences[0].steps[0], x0) for task, x0 in zip(tasks, starts)]
+    fast = [method.solve_step(task, task.sequences[0].steps[0], x0) for task, x0 in zip(tasks, starts)]
     monkeypatch.setattr("methods.pseudoinverse.step_rows", GeneralRows)
     solved = clamped = 0
     for task, target, x0, fast_path in zip(tasks, targets, starts, fast):
-        general_path = np.stack(method._solve_step(task, task.sequences[0].steps[0], x0))
+        general_path = np.stack(method.solve_step(task, task.sequences[0].steps[0], x0))
         ok = [np.linalg.norm(target - robot.fk(path[-1])) <= params.tolerance for path in (fast_path, general_path)]
         assert ok[0] == ok[1]
         if ok[0]:

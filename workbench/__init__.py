@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from workbench.registry import available, make, register
     from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS, Result, run, solve
     from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
+    from workbench.stepwise import StepwiseMethod
     from workbench.task import ArticulatoryConstraint, Criterion, Sequence, Smoothness, Task
     from workbench.testing import CheckResult, check_method, parametrize_with_checks
 
@@ -49,6 +50,7 @@ _HOMES: dict[str, str] = {
     "Method": "workbench.method",
     "Solution": "workbench.method",
     "KnownFailure": "workbench.method",
+    "StepwiseMethod": "workbench.stepwise",
     "HistoryRecord": "workbench.history",
     "recording": "workbench.history",
     "register": "workbench.registry",
@@ -84,6 +86,7 @@ __all__ = [
     "Sequence",
     "Smoothness",
     "Solution",
+    "StepwiseMethod",
     "TargetConstraint",
     "Task",
     "WorkbenchError",

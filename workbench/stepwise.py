@@ -1,9 +1,11 @@
 """The frame of every per-step method: warm starts through each sequence, and the history.
 
 Per-step methods (``pseudoinverse``, ``jacobian-transpose``, or your own) solve one step at a
-time, each from the previous step's posture. :func:`solve_stepwise` runs that loop around a
-method's ``solve_step(task, step, x_prev) -> postures after each iteration`` (a list of
-``(dof,)`` vectors or a ``(k, dof)`` array) and records history ``k`` as every step's posture
+time, each from the previous step's posture. :class:`StepwiseMethod` is their base class: a
+subclass writes only its ``Params`` and ``solve_step(task, step, x_prev) -> postures after each
+iteration``; ``solve``, ``repeat`` (for ``drift``), the history, the start posture and the timing
+come from the base. :func:`solve_stepwise` runs that loop around a method's ``solve_step`` (a
+list of ``(dof,)`` vectors or a ``(k, dof)`` array) and records history ``k`` as every step's posture
 after ``k`` of its own iterations (a step that stopped earlier keeps its last posture), so the
 convergence curves of per-step methods compare; the workbench evaluates them like any history.
 
@@ -15,16 +17,59 @@ first ``k``; the last record's is the time of every step's solve.
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Callable
+from typing import ClassVar
 
 import numpy as np
 
 from workbench.constraints import StepConstraint
 from workbench.history import HistoryRecord, Recording, recording
-from workbench.method import Solution
+from workbench.method import Method, Solution
 from workbench.task import Task
 
 StepSolver = Callable[[Task, StepConstraint, np.ndarray], "list[np.ndarray] | np.ndarray"]
+
+
+class StepwiseMethod(Method):
+    """A method that solves one step at a time, each warm-started from the step before.
+
+    Subclass, set ``Params`` (a frozen dataclass; a ``start`` field, ``center`` or ``random``,
+    picks each sequence's first posture, the centre of the bounds without one) and write
+    :meth:`solve_step`; register. :meth:`solve` runs the step loop and records the history
+    (:func:`solve_stepwise`), and :meth:`repeat` runs it again for ``drift``
+    (:func:`repeat_stepwise`). Bounds are the method's to keep in :meth:`solve_step`; the
+    workbench rejects a posture outside them.
+
+    Class attributes:
+        failures: Exceptions that :meth:`solve` turns into a ``failed`` solution with the
+            exception's text as its message (a task the method cannot take).
+    """
+
+    failures: ClassVar[tuple[type[Exception], ...]] = ()
+
+    @abc.abstractmethod
+    def solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray] | np.ndarray:
+        """The postures after each iteration on ``step`` from the previous step's ``x_prev``
+        (``[x_prev]`` if it takes none): a list of ``(dof,)`` vectors or a ``(k, dof)`` array."""
+
+    def step_solver(self, task: Task, seed: int) -> StepSolver:
+        """The step solver of :meth:`solve` and :meth:`repeat` on ``task`` for ``seed``:
+        :meth:`solve_step`. Override to build once per solve what every step needs."""
+        return self.solve_step
+
+    def solve(self, task: Task, seed: int) -> Solution:
+        """Every step solved by :meth:`step_solver`, warm-started from the step before."""
+        try:
+            return solve_stepwise(task, seed, getattr(self.params, "start", "center"), self.step_solver(task, seed))
+        except self.failures as error:
+            return Solution(x=[], status="failed", message=str(error))
+
+    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
+        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`), with the
+        step solver of seed 0 (a solver that draws from its seed overrides this)."""
+        solve_step = self.step_solver(task, 0)
+        return [repeat_stepwise(task, solution, cycles, solve_step) for solution in solutions]
 
 
 def start_posture(task: Task, start: str, rng: np.random.Generator | None) -> np.ndarray:

@@ -20,11 +20,10 @@ from typing import Literal
 import numpy as np
 
 from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position
-from workbench.method import Method, Solution
 from workbench.parameters import check_stepwise
 from workbench.registry import register
 from workbench.residuals import step_error
-from workbench.stepwise import repeat_stepwise, solve_stepwise
+from workbench.stepwise import StepwiseMethod
 from workbench.task import Task
 
 
@@ -63,11 +62,12 @@ class PinkParams:
 
 
 @register("pink")
-class PinkIK(Method):
+class PinkIK(StepwiseMethod):
     """pink's QP-based differential IK per step, with the model's configuration limits."""
 
     Params = PinkParams
     known_failures = peer_known_failures("pink")
+    failures = (Unsupported,)
 
     def setup(self, task: Task) -> None:
         """Import pink and its QP solvers (a process's first import takes about a second)."""
@@ -75,18 +75,11 @@ class PinkIK(Method):
         import pink.tasks  # noqa: F401
         import qpsolvers  # noqa: F401
 
-    def solve(self, task: Task, seed: int) -> Solution:
-        try:
-            return solve_stepwise(task, seed, self.params.start, self._step_solver(task))
-        except Unsupported as error:
-            return Solution(x=[], status="failed", message=str(error))
+    def solve_step(self, task: Task, step, x_prev: np.ndarray) -> list[np.ndarray]:
+        """One step alone, with a step solver built for it (:meth:`step_solver`)."""
+        return self.step_solver(task, 0)(task, step, x_prev)
 
-    def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
-        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`)."""
-        solve_step = self._step_solver(task)
-        return [repeat_stepwise(task, solution, cycles, solve_step) for solution in solutions]
-
-    def _step_solver(self, task: Task):
+    def step_solver(self, task: Task, seed: int):
         """The per-step solver of ``task`` (pink's configuration limits on the Robot's model), or
         :class:`Unsupported` when pink cannot take the task or its QP solver is missing."""
         import pinocchio as pin

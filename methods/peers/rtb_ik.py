@@ -22,9 +22,9 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position
-from workbench.method import Method, Solution
+from workbench.method import Solution
 from workbench.registry import register
-from workbench.stepwise import repeat_stepwise, solve_stepwise
+from workbench.stepwise import StepwiseMethod, repeat_stepwise
 from workbench.task import Task
 
 if TYPE_CHECKING:
@@ -122,11 +122,12 @@ def chains(robot: Robot) -> tuple[Chain, ...]:
 
 
 @register("rtb-lm")
-class RtbLM(Method):
+class RtbLM(StepwiseMethod):
     """The Robotics Toolbox's ``ik_LM`` per step, on ETS chains of the Robot's model."""
 
     Params = RtbLMParams
     known_failures = peer_known_failures("rtb-lm")
+    failures = (Unsupported,)
 
     def setup(self, task: Task) -> None:
         """Import the Robotics Toolbox and build (and cache) the ETS chains of the task's robot."""
@@ -138,22 +139,24 @@ class RtbLM(Method):
             pass  # solve reports it, as a failed row
 
     def solve(self, task: Task, seed: int) -> Solution:
-        try:
-            solution = solve_stepwise(task, seed, self.params.start, self._step_solver(task, seed))
-        except Unsupported as error:
-            return Solution(x=[], status="failed", message=str(error))
-        solution.info["seed"] = seed  # the repetition's restarts draw from it again
+        solution = super().solve(task, seed)
+        if solution.status == "ok":
+            solution.info["seed"] = seed  # the repetition's restarts draw from it again
         return solution
 
     def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
         """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`), its
         random restarts drawn from a generator seeded as the solve's was."""
         return [
-            repeat_stepwise(task, solution, cycles, self._step_solver(task, solution.info["seed"]))
+            repeat_stepwise(task, solution, cycles, self.step_solver(task, solution.info["seed"]))
             for solution in solutions
         ]
 
-    def _step_solver(self, task: Task, seed: int):
+    def solve_step(self, task: Task, step, x_prev: np.ndarray) -> list[np.ndarray]:
+        """One step alone, its restarts drawn from seed 0 (:meth:`step_solver`)."""
+        return self.step_solver(task, 0)(task, step, x_prev)
+
+    def step_solver(self, task: Task, seed: int):
         """The per-step solver of ``task`` on the Robot's ETS chains, its restarts drawn from
         ``seed``; :class:`Unsupported` when ``rtb-lm`` cannot take the task."""
         robot = check_task(task, "rtb-lm")
