@@ -1,8 +1,8 @@
-"""The pseudoinverse's Newton iterations for one step, compiled by Numba.
+"""The pseudoinverse's Newton iterations for one step, compiled by Numba and in Python.
 
 :class:`methods.pseudoinverse.Pseudoinverse` in its common case (a plant with compiled planar
 kinematics, a step whose components are all ``eq``, identity ``Gamma``, no hard constraints and
-no optimality criteria) runs :func:`solve_step`: the iterations of ``Pseudoinverse._iterate``
+no optimality criteria) runs :func:`solve_step`: the iterations of :func:`iterate`, its Python path on any rows,
 (the clamped pseudoinverse or damped step with the null-space pull to the step's start, the
 bounds, the backtracking line search) on the compiled kinematics of
 :func:`robots.compiled.fk_jacobian`, with no Python and no allocation in the loop; the
@@ -20,11 +20,17 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from robots.compiled import Kinematics, fk_jacobian, scratch
+
+if TYPE_CHECKING:
+    from methods.pseudoinverse import PseudoinverseParams
+    from workbench.residuals import StepRows
+    from workbench.task import Task
 
 LINE_SEARCH_HALVINGS = 12
 """The line search tries ``t = 1, 1/2, ..., 2^-11`` before it gives up the step."""
@@ -275,3 +281,118 @@ def compile_kernels() -> None:
 
 
 _compiled = False  # whether this process has compiled or loaded solve_step (compile_kernels)
+
+
+WELL_CONDITIONED = 1e-6
+""":func:`step_inverse` writes ``J^+`` out from ``J J^T`` (two rows: the closed-form 2 x 2 inverse)
+only where its eigenvalues' ratio exceeds this (``J``'s condition number below 1000), so that
+squaring the condition loses at most six digits of a step that the next Newton iteration
+corrects; other Jacobians take ``numpy.linalg.pinv`` (or, damped, a linear solve)."""
+
+
+def step_inverse(J: np.ndarray, damping: float) -> np.ndarray:
+    """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``.
+
+    One ``J`` of two rows whose ``J J^T`` (plus ``damping^2 I``) is well conditioned
+    (:data:`WELL_CONDITIONED`) is inverted in closed form, ``J^T`` times the 2 x 2
+    inverse.
+    """
+    if J.ndim == 2 and J.shape[0] == 2:
+        (a, b), (_, d) = (J @ J.T).tolist()
+        a, d = a + damping**2, d + damping**2
+        det = a * d - b * b
+        if det > WELL_CONDITIONED * (a + d) ** 2:
+            return J.T @ np.array([[d / det, -b / det], [-b / det, a / det]])
+    if damping == 0:
+        return np.linalg.pinv(J, rcond=1e-10)
+    Jt = np.swapaxes(J, -1, -2)
+    eye = np.eye(J.shape[-2])
+    return Jt @ np.linalg.solve(J @ Jt + damping**2 * eye, np.broadcast_to(eye, J.shape[:-1] + (J.shape[-2],)))
+
+
+def iterate(task: Task, rows: StepRows, x_prev: np.ndarray, p: PseudoinverseParams) -> list[np.ndarray]:
+    """The postures after each Newton iteration from ``x_prev`` on the step's ``rows`` (none
+    if it meets the step), with the parameters ``p``: the general path of
+    :class:`methods.pseudoinverse.Pseudoinverse`."""
+    lower, upper = task.plant.lower, task.plant.upper
+    x = x_prev.copy()
+    path = []
+    for iteration in range(p.max_iterations):
+        now = rows.residual(x)
+        if now.error <= p.tolerance:
+            break
+        pull = _pull(task, p, x_prev, x, iteration)
+        dx = _clamped_step(now.jacobian, now.weighted, pull, x, lower, upper, p.damping)
+        x_next = _line_search(rows, x, dx, now.error, lower, upper)
+        if (x_next == x).all():
+            break  # no step reduces the error: a local minimum or a clamped, unreachable target
+        x = x_next
+        path.append(x)
+    return path
+
+
+def _pull(task: Task, p: PseudoinverseParams, x_prev: np.ndarray, x: np.ndarray, iteration: int) -> np.ndarray | None:
+    """The null-space pull ``z`` at ``x``, or ``None`` where it is 0 (no gain, no criteria)."""
+    if p.nullspace_gain == 0 and not task.criteria:
+        return None
+    pull = p.nullspace_gain * (x_prev - x)
+    for criterion in task.criteria:
+        k = criterion.function.value(x) - criterion.target
+        pull = pull - criterion.gain(iteration) * criterion.function.jacobian(x).T @ k
+    return pull
+
+
+def _clamped_step(
+    J: np.ndarray,
+    e: np.ndarray,
+    pull: np.ndarray | None,
+    x: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    damping: float,
+) -> np.ndarray:
+    """The Newton step with units that would leave their bounds clamped out of ``J``
+    (``pull`` ``None``: no null-space term)."""
+    free = np.ones(x.shape[0], dtype=bool)
+    clamped = False
+    for _ in range(x.shape[0] + 1):
+        Jf = J[:, free] if clamped else J
+        inverse = step_inverse(Jf, damping)  # (n_free, m)
+        step = inverse @ e
+        if pull is not None:
+            step = step + (np.eye(Jf.shape[1]) - inverse @ Jf) @ pull[free]
+        if clamped:
+            dx = np.zeros_like(x)
+            dx[free] = step
+        else:
+            dx = step
+        target = x + dx
+        leaving = (target < lower) | (target > upper)
+        if clamped:
+            leaving &= free
+        if not leaving.any():
+            break
+        free &= ~leaving
+        clamped = True
+        if not free.any():
+            break
+    return np.minimum(np.maximum(target, lower), upper) - x  # np.clip, faster
+
+
+def _line_search(
+    rows: StepRows,
+    x: np.ndarray,
+    dx: np.ndarray,
+    error: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    halvings: int = LINE_SEARCH_HALVINGS,
+) -> np.ndarray:
+    """``x + t dx`` with the largest ``t = 2^-j`` that does not increase the step error."""
+    t = 1.0
+    for _ in range(halvings):
+        candidate = np.minimum(np.maximum(x + t * dx, lower), upper)  # np.clip, faster
+        if rows.error(candidate) <= error:
+            return candidate
+        t *= 0.5
+    return x

@@ -17,7 +17,7 @@ line search halves the step until the error does not grow.
 Two paths compute the same iterations, and :meth:`Pseudoinverse.solve_step` alone picks one:
 in the common case (a plant that declares compiled kinematics, as the paper's planar arms do,
 every component ``eq``, identity ``Gamma``, no hard constraints or criteria) they run compiled by
-Numba (:func:`methods.newton.solve_step`); otherwise :meth:`Pseudoinverse._iterate` runs them in
+Numba (:func:`methods.newton.solve_step`); otherwise :func:`methods.newton.iterate` runs them in
 Python on the rows of :func:`workbench.residuals.step_rows`. They differ by the kinematics'
 rounding only (1e-15): ``tests/test_fast_paths.py`` holds them to the same iterations, every
 iterate within 1e-9, on reachable, edge and unreachable targets.
@@ -71,33 +71,6 @@ class PseudoinverseParams:
             raise ValueError(f"nullspace_gain must be in [0, 1], got {self.nullspace_gain}")
 
 
-WELL_CONDITIONED = 1e-6
-""":func:`_inverse` writes ``J^+`` out from ``J J^T`` (two rows: the closed-form 2 x 2 inverse)
-only where its eigenvalues' ratio exceeds this (``J``'s condition number below 1000), so that
-squaring the condition loses at most six digits of a step that the next Newton iteration
-corrects; other Jacobians take ``numpy.linalg.pinv`` (or, damped, a linear solve)."""
-
-
-def _inverse(J: np.ndarray, damping: float) -> np.ndarray:
-    """``J^+`` or ``J^T (J J^T + damping^2 I)^-1``; shape ``(..., n, m)`` for ``J`` ``(..., m, n)``.
-
-    One ``J`` of two rows whose ``J J^T`` (plus ``damping^2 I``) is well conditioned
-    (:data:`WELL_CONDITIONED`) is inverted in closed form, ``J^T`` times the 2 x 2
-    inverse.
-    """
-    if J.ndim == 2 and J.shape[0] == 2:
-        (a, b), (_, d) = (J @ J.T).tolist()
-        a, d = a + damping**2, d + damping**2
-        det = a * d - b * b
-        if det > WELL_CONDITIONED * (a + d) ** 2:
-            return J.T @ np.array([[d / det, -b / det], [-b / det, a / det]])
-    if damping == 0:
-        return np.linalg.pinv(J, rcond=1e-10)
-    Jt = np.swapaxes(J, -1, -2)
-    eye = np.eye(J.shape[-2])
-    return Jt @ np.linalg.solve(J @ Jt + damping**2 * eye, np.broadcast_to(eye, J.shape[:-1] + (J.shape[-2],)))
-
-
 _WARM_PATHS: set[bool] = set()
 """The paths (compiled or not) this process has run once (:meth:`Pseudoinverse.setup`)."""
 
@@ -130,12 +103,12 @@ class Pseudoinverse(StepwiseMethod):
         """Newton iterations for one step from ``x_prev``: the postures after each iteration
         (``[x_prev]`` if there are none), compiled where the step's rows are
         :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria and the
-        plant declares compiled kinematics, else in Python (:meth:`_iterate`)."""
+        plant declares compiled kinematics, else in Python (:func:`methods.newton.iterate`)."""
         rows = step_rows(task, step)
         compiled = self._compiled(task, rows)
-        if compiled is None:
-            return self._iterate(task, rows, x_prev) or [x_prev.copy()]
         p = self.params
+        if compiled is None:
+            return newton.iterate(task, rows, x_prev, p) or [x_prev.copy()]
         path = np.empty((p.max_iterations, x_prev.shape[0]))
         count = newton.solve_step(
             compiled,
@@ -158,81 +131,3 @@ class Pseudoinverse(StepwiseMethod):
         declares compiled kinematics), else ``None``: the one place that picks the path."""
         compiled = capabilities(task.plant).compiled
         return compiled if isinstance(rows, EqualityRows) and not task.criteria else None
-
-    def _iterate(self, task: Task, rows: StepRows, x_prev: np.ndarray) -> list[np.ndarray]:
-        """The postures after each Newton iteration from ``x_prev`` on the step's ``rows`` (none
-        if it meets the step)."""
-        p = self.params
-        lower, upper = task.plant.lower, task.plant.upper
-        x = x_prev.copy()
-        path = []
-        for iteration in range(p.max_iterations):
-            now = rows.residual(x)
-            if now.error <= p.tolerance:
-                break
-            dx = self._clamped_step(now.jacobian, now.weighted, self._pull(task, x_prev, x, iteration), x, lower, upper)
-            x_next = self._line_search(rows, x, dx, now.error, lower, upper)
-            if (x_next == x).all():
-                break  # no step reduces the error: a local minimum or a clamped, unreachable target
-            x = x_next
-            path.append(x)
-        return path
-
-    def _pull(self, task: Task, x_prev: np.ndarray, x: np.ndarray, iteration: int) -> np.ndarray | None:
-        """The null-space pull ``z`` at ``x``, or ``None`` where it is 0 (no gain, no criteria)."""
-        if self.params.nullspace_gain == 0 and not task.criteria:
-            return None
-        pull = self.params.nullspace_gain * (x_prev - x)
-        for criterion in task.criteria:
-            k = criterion.function.value(x) - criterion.target
-            pull = pull - criterion.gain(iteration) * criterion.function.jacobian(x).T @ k
-        return pull
-
-    def _clamped_step(
-        self, J: np.ndarray, e: np.ndarray, pull: np.ndarray | None, x: np.ndarray, lower: np.ndarray, upper: np.ndarray
-    ) -> np.ndarray:
-        """The Newton step with units that would leave their bounds clamped out of ``J``
-        (``pull`` ``None``: no null-space term)."""
-        free = np.ones(x.shape[0], dtype=bool)
-        clamped = False
-        for _ in range(x.shape[0] + 1):
-            Jf = J[:, free] if clamped else J
-            inverse = _inverse(Jf, self.params.damping)  # (n_free, m)
-            step = inverse @ e
-            if pull is not None:
-                step = step + (np.eye(Jf.shape[1]) - inverse @ Jf) @ pull[free]
-            if clamped:
-                dx = np.zeros_like(x)
-                dx[free] = step
-            else:
-                dx = step
-            target = x + dx
-            leaving = (target < lower) | (target > upper)
-            if clamped:
-                leaving &= free
-            if not leaving.any():
-                break
-            free &= ~leaving
-            clamped = True
-            if not free.any():
-                break
-        return np.minimum(np.maximum(target, lower), upper) - x  # np.clip, faster
-
-    @staticmethod
-    def _line_search(
-        rows: StepRows,
-        x: np.ndarray,
-        dx: np.ndarray,
-        error: float,
-        lower: np.ndarray,
-        upper: np.ndarray,
-        halvings: int = newton.LINE_SEARCH_HALVINGS,
-    ) -> np.ndarray:
-        """``x + t dx`` with the largest ``t = 2^-j`` that does not increase the step error."""
-        t = 1.0
-        for _ in range(halvings):
-            candidate = np.minimum(np.maximum(x + t * dx, lower), upper)  # np.clip, faster
-            if rows.error(candidate) <= error:
-                return candidate
-            t *= 0.5
-        return x
