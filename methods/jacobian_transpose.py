@@ -114,28 +114,24 @@ class JacobianTranspose(StepwiseMethod):
 
     def solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray]:
         """Jacobian-transpose iterations for one step from ``x_prev``; the postures after each."""
-        p = self.params
-        lower, upper = task.plant.lower, task.plant.upper
-        rows = step_rows(task, step)
-        x, alpha, path = x_prev.copy(), p.alpha, []
-        for iteration in range(p.max_iterations):
+        p, lower, upper = self.params, task.plant.lower, task.plant.upper
+        rows, alpha = step_rows(task, step), p.alpha
+
+        def update(x: np.ndarray, iteration: int) -> np.ndarray | None:
+            nonlocal alpha
             now = descent(task, rows, x, iteration)
-            if now.error <= p.tolerance:
-                break
             d = now.direction
-            d = np.where(((x <= lower) & (d < 0)) | ((x >= upper) & (d > 0)), 0.0, d)  # held at a bound
-            if not d.any():
-                break
+            d = np.where(((x <= lower) & (d < 0)) | ((x >= upper) & (d > 0)), 0.0, d)
+            if now.error <= p.tolerance or not d.any():  # met, or held at the bounds
+                return None
             if p.step_rule == "fixed":
-                x = np.clip(x + alpha * d, lower, upper)
-            else:
-                alpha = GROWTH * alpha if path else alpha
-                accepted = self._line_search(task, rows, x, d, now.energy, alpha, iteration)
-                if accepted is None:
-                    break  # no step decreases E: a stationary point within the bounds
-                x, alpha = accepted
-            path.append(x)
-        return path or [x]
+                return np.clip(x + alpha * d, lower, upper)
+            trial = GROWTH * alpha if iteration else alpha
+            accepted = self._line_search(task, rows, x, d, now.energy, trial, iteration)
+            x, alpha = accepted or (None, alpha)  # None: no step decreases E, a stationary point
+            return x
+
+        return self.iterate(x_prev, update)
 
     @staticmethod
     def _line_search(

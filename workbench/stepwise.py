@@ -53,6 +53,20 @@ class StepwiseMethod(Method):
         """The postures after each iteration on ``step`` from the previous step's ``x_prev``
         (``[x_prev]`` if it takes none): a list of ``(dof,)`` vectors or a ``(k, dof)`` array."""
 
+    def iterate(
+        self, x_prev: np.ndarray, update: Callable[[np.ndarray, int], np.ndarray | None], iterations: int | None = None
+    ) -> list[np.ndarray]:
+        """A :meth:`solve_step` of ``update(x, iteration) -> next posture``, or ``None`` to end
+        the step (met, or stationary): the postures after each of at most ``iterations``
+        (``Params.max_iterations`` by default) from ``x_prev``, ``[x_prev]`` if none."""
+        x, path = x_prev.copy(), []
+        for iteration in range(self.params.max_iterations if iterations is None else iterations):
+            x = update(x, iteration)
+            if x is None:
+                break
+            path.append(x)
+        return path or [x_prev.copy()]
+
     def step_solver(self, task: Task, seed: int) -> StepSolver:
         """The step solver of :meth:`solve` and :meth:`repeat` on ``task`` for ``seed``:
         :meth:`solve_step`. Override to build once per solve what every step needs."""
