@@ -39,6 +39,7 @@ from workbench.results_io import (
 from workbench.runner import INFO_LIMIT, TIME_COLUMNS, info_json, run
 from workbench.standard_tasks import load_task
 from workbench.study_runner import run_study
+from workbench.task_records import TASKS
 
 load_plugin("study_methods")
 TESTS = os.path.dirname(__file__)
@@ -739,7 +740,7 @@ def test_fresh_discards_the_earlier_rows_and_all_they_left(reference, tmp_path, 
     from study_methods import SLOW
 
     run_study(SLOW, folder, quiet=True, outputs=False, tasks=["line-a"], seeds=1, fresh=True)
-    assert sorted(p.name for p in folder.iterdir()) == sorted([".lock", *NAMES, DATABASE, "runs.jsonl"])
+    assert sorted(p.name for p in folder.iterdir()) == sorted([".lock", *NAMES, DATABASE, "runs.jsonl", TASKS])
 
 
 def test_a_waiting_run_says_it_waits(tmp_path, capsys):

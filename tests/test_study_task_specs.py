@@ -15,6 +15,7 @@ from workbench.report import reported_table
 from workbench.standings import best_known, reported
 from workbench.study import MethodSpec, Study, cells
 from workbench.study_runner import select_methods
+from workbench.task_records import write_task_records
 
 SPLIT = Study(
     name="split",
@@ -117,6 +118,7 @@ def test_the_summary_tabulates_reported_figures_for_the_labels_that_report_them(
 
 def test_the_evaluations_figure_is_drawn_only_where_rows_report_them(tmp_path):
     rows = _rows()
+    write_task_records(tmp_path, sorted(rows.task.unique()))  # what a study's run writes into its folder
     paths = draw_evaluations(tmp_path, rows)
     assert {p.name for p in paths} == {"evaluations.png", "evaluations.svg"}
     assert all(p.stat().st_size > 0 for p in paths)
