@@ -16,6 +16,7 @@ error.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import importlib.util
 import json
@@ -152,6 +153,13 @@ def _load_in_tree() -> None:
 
 
 def _entry_points() -> dict[str, Any]:
+    """The method entry points of the installed distributions, by name: read once per import
+    path (scanning every distribution's metadata costs about 15 ms, most of a cheap row's time)."""
+    return _scan(tuple(sys.path))
+
+
+@functools.lru_cache(maxsize=8)
+def _scan(path: tuple[str, ...]) -> dict[str, Any]:
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
