@@ -147,12 +147,11 @@ def _recall_error(task, x) -> float:
     return float(evaluate(task, Solution(x=[x])).max_error)
 
 
-def _interspersed(a, b, both, seeds: list[int], overrides: dict, cap: int, method=None):
-    """Interspersed learning of A and B (at most ``2 cap`` trials), on ``method``'s networks if
-    given (going on learning): per seed, the trials, whether both were ever performed in one recall,
-    A's recall error then, and each sequence's at the end; the method and the solutions."""
-    method = method or learner(False, **overrides, trials=2 * cap, recall_every=RECALL_EVERY, warm_start=True)
-    solutions = method.solve_many(both, seeds)
+def _interspersed(a, b, both, seeds: list[int], overrides: dict, cap: int):
+    """Interspersed learning of A and B (at most ``2 cap`` trials): per seed, the trials, whether
+    both were ever performed in one recall, A's recall error then, and each sequence's at the end;
+    and the solutions."""
+    solutions = learner(False, **overrides, trials=2 * cap, recall_every=RECALL_EVERY).solve_many(both, seeds)
     rows = []
     for s in solutions:
         recalls = [r for r in s.history if r.kind == "recall"]
@@ -177,7 +176,7 @@ def _interspersed(a, b, both, seeds: list[int], overrides: dict, cap: int, metho
                 "interspersed_error_b": ended[1],
             }
         )
-    return pd.DataFrame(rows), method, solutions
+    return pd.DataFrame(rows), solutions
 
 
 def _blocked(a, b, seeds: list[int], overrides: dict, cap: int):
@@ -214,14 +213,14 @@ def tasks():
 
 def run(overrides: dict, seeds: list[int], cap: int):
     """Both schemes under ``overrides``: the per-seed table (with ``learned``), and what the
-    figure and the twice-cap runs need."""
+    figure needs."""
     a, b, both = tasks()
-    mixed, method, mixed_solutions = _interspersed(a, b, both, seeds, overrides, cap)
+    mixed, mixed_solutions = _interspersed(a, b, both, seeds, overrides, cap)
     blocked, first, second = _blocked(a, b, seeds, overrides, cap)
     rows = pd.concat([pd.DataFrame({"seed": seeds}), mixed, blocked], axis=1)
     rows["interspersed_both_at_end"] = np.maximum(rows.interspersed_error_a, rows.interspersed_error_b) <= TOLERANCE
     rows["learned"] = rows.blocked_learned_a & rows.blocked_learned_b
-    return rows, (method, mixed_solutions, first, second)
+    return rows, (mixed_solutions, first, second)
 
 
 def rule_numbers(rows: pd.DataFrame) -> dict[str, float]:
@@ -344,7 +343,7 @@ def reproduce(seeds: list[int], quick: bool) -> Finding:
             f"advice: {count}/{len(seeds)} learned; A after B {numbers[N['blocked_after']]:.3f} blocked, worse "
             f"{numbers[N['mixed_worse']]:.3f} interspersed"
         )
-    method, mixed_solutions, first, second = runs
+    mixed_solutions, first, second = runs
     curves = curves_data("interspersed", [error_curve(both, s) for s in mixed_solutions]) | curves_data(
         "blocked", [np.concatenate([error_curve(a, f), error_curve(b, s)]) for f, s in zip(first, second)]
     )
