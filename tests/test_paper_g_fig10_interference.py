@@ -8,8 +8,7 @@ import pandas as pd
 import pytest
 from shared import PAPER_SEEDS
 
-from studies._protocol import calibrate
-from workbench.reproduction import HEADLINE_WORDS, NOT_TESTABLE, ROLES, words
+from workbench.reproduction import HEADLINE_WORDS, NOT_TESTABLE, words
 from workbench.standard_tasks import load_task
 
 
@@ -29,17 +28,11 @@ def interference(paper_run):
 
 
 def _follows_the_protocol(record: dict) -> None:
-    learner = record["params"]["learner"]
-    assert learner["learning_rate"] == calibrate().alpha and learner["momentum"] == 0.0
-    assert (learner["optimizer"], learner["update"], learner["pass_gradient"]) == ("momentum", "pass", "mean")
-    assert record["protocol"]["alpha"] == calibrate().alpha
-    assert [v["role"] for v in record["variants"]] == list(ROLES)
+    # the rule itself (alpha, momentum, update, the sensitivity rows) is test_protocol.py's, for every study
     assert record["learned"]["of"] == PAPER_SEEDS and record["learned"]["at_twice_cap"] is not None
     assert record["kind"] == "typical"
     assert f"{record['learned']['learned']} of {PAPER_SEEDS} seeds" in record["verdict"]
     assert 0 < words(record["headline"]) < HEADLINE_WORDS
-    if record["learned"]["share"] < 0.5:
-        assert record["verdict_level"] == NOT_TESTABLE
 
 
 def test_fig10_the_shift_of_0_2_is_shifted_square():

@@ -10,34 +10,22 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from studies._protocol import calibrate
-from workbench.reproduction import NOT_TESTABLE, ROLES
+from workbench.reproduction import ROLES
 
 OURS = ("paper-fig13", "paper-fig18", "paper-fig19")
 
 
 @pytest.mark.parametrize("name", OURS)
 def test_the_reading_runs_the_protocol_and_records_learned_and_sensitivity(paper_run, name):
-    record, folder = paper_run.study(name)
-    learner = record["params"]["learner"]
-    assert learner["learning_rate"] == calibrate().alpha == record["protocol"]["alpha"]
-    assert (learner["momentum"], learner["optimizer"], learner["update"], learner["pass_gradient"]) == (
-        0.0,
-        "momentum",
-        "pass",
-        "mean",
-    )
+    record, folder = paper_run.study(name)  # the rule itself is test_protocol.py's, for every study
     learned = record["learned"]
     assert learned["of"] == 3 and 0 <= learned["learned"] <= 3 and learned["cap"].endswith("trials")
-    assert [v["role"] for v in record["variants"]] == list(ROLES)
     off_paper = record["variants"][ROLES.index("off-paper")]
     assert "off-paper" in off_paper["setting"] and "momentum 0.9" in off_paper["setting"]
     # the verdict opens (after any learning-rate dependence) with the share that learned, the headline too
     opening = re.sub(r"^The verdict depends on the learning rate: [^.]*\. ", "", record["verdict"])
     assert opening.startswith(f"{learned['learned']} of 3 ")
     assert record["headline"].startswith(f"{learned['learned']}/3 learned")
-    if learned["share"] < 0.5:
-        assert record["verdict_level"] == NOT_TESTABLE
 
 
 def _learned_rows(paper_run, name: str, flag: str) -> tuple[dict, pd.DataFrame, pd.DataFrame]:

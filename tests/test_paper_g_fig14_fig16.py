@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 from shared import PAPER_SEEDS
 
-from workbench.reproduction import NOT_TESTABLE, ROLES
+from workbench.reproduction import NOT_TESTABLE
 
 
 def _run(paper_run, name: str) -> tuple[dict, pd.DataFrame, Path]:
@@ -24,25 +24,13 @@ def _run(paper_run, name: str) -> tuple[dict, pd.DataFrame, Path]:
 
 
 def _protocol_fields(record: dict) -> None:
-    """The reading runs under the protocol at the calibrated alpha, with the learned share and the
-    four-row sensitivity table; the verdict opens with what was learned."""
-    from studies._protocol import calibrate
-
-    learner = record["params"]["learner"]
-    assert learner["learning_rate"] == calibrate().alpha == record["protocol"]["alpha"]
-    assert (learner["momentum"], learner["optimizer"], learner["update"], learner["pass_gradient"]) == (
-        0.0,
-        "momentum",
-        "pass",
-        "mean",
-    )
-    assert [v["role"] for v in record["variants"]] == list(ROLES)
+    """The finding's kind and learned share; the verdict opens with what was learned."""
+    # the rule itself (alpha, momentum, update, the sensitivity rows) is test_protocol.py's, for every study
     assert record["kind"] == "existential"
     learned = record["learned"]
     assert learned["of"] == PAPER_SEEDS
     assert record["verdict"].split("Learned: ")[1].split(" ")[0] == str(learned["learned"])
     if learned["share"] < 0.5:
-        assert record["verdict_level"] == NOT_TESTABLE
         assert "not testable under this protocol" in record["verdict"]
     assert len(record["headline"].split()) < 20
 

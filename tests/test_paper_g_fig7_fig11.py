@@ -10,8 +10,7 @@ import pandas as pd
 import pytest
 from shared import PAPER_SEEDS
 
-from studies._protocol import calibrate
-from workbench.reproduction import CLAIM_KINDS, HEADLINE_WORDS, NOT_TESTABLE, ROLES, words
+from workbench.reproduction import CLAIM_KINDS, HEADLINE_WORDS, words
 
 SEEDS = PAPER_SEEDS
 
@@ -23,23 +22,13 @@ def reduced(paper_run, name: str):
 
 
 def _protocol_fields(record: dict, kind: str) -> None:
-    """The fields issue 28 asks of every finding, with the learner of the reading at alpha."""
-    learner = record["params"]["learner"]
-    assert learner["learning_rate"] == calibrate().alpha == record["protocol"]["alpha"]
-    assert (learner["momentum"], learner["optimizer"], learner["update"], learner["pass_gradient"]) == (
-        0.0,
-        "momentum",
-        "pass",
-        "mean",
-    )
-    assert [v["role"] for v in record["variants"]] == list(ROLES)
-    assert [v["seeds"] for v in record["variants"]] == [min(SEEDS, 5), SEEDS, min(SEEDS, 5), min(SEEDS, 5)]
+    """The fields issue 28 asks of these findings beside the rule (test_protocol.py holds every study to it)."""
     assert record["kind"] == kind and record["statistic"] == CLAIM_KINDS[kind]
     assert record["learned"]["of"] == SEEDS and record["learned"]["at_twice_cap"] is not None
     assert record["verdict"].startswith("Learned: ")
     assert 0 < words(record["headline"]) < HEADLINE_WORDS
     if record["learned"]["share"] < 0.5:
-        assert record["verdict_level"] == NOT_TESTABLE and "not testable under this protocol" in record["verdict"]
+        assert "not testable under this protocol" in record["verdict"]
 
 
 @pytest.fixture(scope="session")

@@ -12,7 +12,15 @@ import studies
 import studies._protocol as protocol_module
 from methods.sequential_network.params import PAPER
 from studies._paper import with_sequences
-from studies._protocol import REQUIRED, RULE_KEYS, Calibration, calibrate, protocol, sensitivity_settings
+from studies._protocol import (
+    REQUIRED,
+    RULE_KEYS,
+    SENSITIVITY_SEEDS,
+    Calibration,
+    calibrate,
+    protocol,
+    sensitivity_settings,
+)
 from workbench.registry import make
 from workbench.reproduction import (
     NOT_TESTABLE,
@@ -150,5 +158,9 @@ def test_every_paper_study_runs_its_protocol_at_the_calibrated_alpha(paper_run):
         learner = record["params"]["learner"]
         assert {key: learner[key] for key in RULE_KEYS} == ruled, name
         assert [v["role"] for v in record["variants"]] == list(ROLES), name
+        few = min(record["seeds"], SENSITIVITY_SEEDS)
+        assert [v["seeds"] for v in record["variants"]] == [few, record["seeds"], few, few], name
+        if record["learned"] is not None and record["learned"]["share"] < 0.5:
+            assert record["verdict_level"] == NOT_TESTABLE, name
         assert record["kind"] == studies.load(name).kind
         assert record["learned"] is not None or record["kind"] == "optimum", name
