@@ -14,6 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from studies._protocol import SENSITIVITY_SEEDS, protocol_label, sensitivity_settings
 from workbench.history import HistoryRecord
 from workbench.method import Method, Solution
 from workbench.metrics import Metrics, evaluate, evaluate_history
@@ -190,8 +191,6 @@ def sensitivity(
     under each of :func:`studies._protocol.sensitivity_settings` on the first
     :data:`~studies._protocol.SENSITIVITY_SEEDS` of them, ``structural`` being the study's
     settings of the simulation (what :func:`studies._protocol.protocol` takes)."""
-    from studies._protocol import SENSITIVITY_SEEDS, protocol_label, sensitivity_settings
-
     few = seeds[:SENSITIVITY_SEEDS]
     measured = {
         role: (setting, few, measure(params, few))

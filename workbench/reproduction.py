@@ -316,14 +316,14 @@ class PaperStudy:
         readings), and the sensitivity table's verdicts; every verdict is :data:`NOT_TESTABLE`
         where fewer than :data:`LEARNED_QUORUM` of its seeds learned."""
         testable = finding.learned is None or finding.learned.testable
-        verdict = self.rule.reading.judge if testable else _not_testable
+
+        def judged(reading: Reading) -> str:
+            return reading.judge(finding.numbers) if testable else NOT_TESTABLE
+
         return {
-            "verdict_level": verdict(finding.numbers),
+            "verdict_level": judged(self.rule.reading),
             "rule": self.rule.texts(),
-            "sensitivity": {
-                "stricter": (self.rule.stricter.judge if testable else _not_testable)(finding.numbers),
-                "looser": (self.rule.looser.judge if testable else _not_testable)(finding.numbers),
-            },
+            "sensitivity": {"stricter": judged(self.rule.stricter), "looser": judged(self.rule.looser)},
             "variants": [
                 {
                     "role": v.role,
@@ -349,10 +349,6 @@ class PaperSuite:
     name: str
     description: str
     studies: tuple[str, ...]
-
-
-def _not_testable(numbers: Mapping[str, float]) -> str:
-    return NOT_TESTABLE
 
 
 def alpha_dependence(record: dict) -> str:
