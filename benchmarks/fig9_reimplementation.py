@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.standard_tasks import load_task
-from workbench.task import Task
+from workbench.model.standard_tasks import load_task
+from workbench.model.task import Task
 
 ALPHA = 3.0
 """The calibrated learning rate every paper study uses."""
@@ -249,7 +249,7 @@ def ours(task: Task, seeds: list[int], **overrides) -> tuple[np.ndarray, dict]:
     """Trials to tolerance of the workbench's learner under PAPER at alpha 3 with ``overrides``."""
     from methods.sequential_network.params import PAPER
     from studies._paper import trials_to_tolerance
-    from workbench.registry import make
+    from workbench.interface.registry import make
 
     method = make("sequential-network", **(PAPER | {"learning_rate": ALPHA, "trials": TRIALS} | overrides))
     solutions = method.solve_many(task, seeds)

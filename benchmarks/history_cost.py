@@ -4,7 +4,7 @@ For each method on a task, side by side in one process and alternating so that l
 both alike: ``solve`` with every record kept (``record_every = 1``) against ``solve`` keeping only
 the last (a stride larger than any run), the median of ``--repeats`` each; the records' count
 and bytes (their arrays); and the time the workbench takes to evaluate them
-(:func:`workbench.metrics.judge`). Prints a Markdown table.
+(:func:`workbench.measure.metrics.judge`). Prints a Markdown table.
 
     python -m benchmarks.history_cost [--tasks cyclic-square four-squares] [--repeats 5] [--circle 256 4096]
 """
@@ -17,11 +17,11 @@ import time
 
 import numpy as np
 
-from workbench.history import recording_of_solve
-from workbench.metrics import judge
-from workbench.registry import make
-from workbench.standard_tasks import load_task
-from workbench.task import Task
+from workbench.interface.registry import make
+from workbench.measure.history import recording_of_solve
+from workbench.measure.metrics import judge
+from workbench.model.standard_tasks import load_task
+from workbench.model.task import Task
 
 EVERYTHING, ONLY_THE_LAST = 1, 10**9  # record strides
 

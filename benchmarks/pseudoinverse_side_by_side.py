@@ -29,8 +29,8 @@ def worker(what: str) -> dict:
     import numpy as np
 
     from workbench import load_task, make
-    from workbench.constraints import TargetConstraint
-    from workbench.task import Sequence, Task
+    from workbench.model.constraints import TargetConstraint
+    from workbench.model.task import Sequence, Task
 
     robot = load_task("cyclic-square").plant
     rng = np.random.default_rng(0)

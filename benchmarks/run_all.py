@@ -54,8 +54,8 @@ from sequential_network import seconds_per_trial  # noqa: E402  (benchmarks/sequ
 
 from methods.sequential_network import SequentialNetwork  # noqa: E402
 from workbench import available, load_task, make  # noqa: E402
-from workbench.constraints import TargetConstraint  # noqa: E402
-from workbench.task import Sequence, Task  # noqa: E402
+from workbench.model.constraints import TargetConstraint  # noqa: E402
+from workbench.model.task import Sequence, Task  # noqa: E402
 
 SUCCESS = 1e-6
 """A peer solve succeeds when its error is at most this, workspace units, within the bounds."""
@@ -276,8 +276,8 @@ def worker(what: str) -> dict:
     steps, wall and CPU seconds)."""
     kind, _, arg = what.partition(":")
     if kind == "harness":
-        from workbench.metrics import judge
-        from workbench.runner import run
+        from workbench.measure.metrics import judge
+        from workbench.running.runner import run
 
         robot = load_task("cyclic-square").plant
         targets = robot.fk(np.random.default_rng(0).uniform(robot.lower, robot.upper, (300, robot.dof)))
@@ -344,11 +344,11 @@ def compare_run(checkout: Path, out: Path, cache: Path | None) -> tuple[float, s
 
 def rows_differing(new: Path, old: Path) -> str:
     """Per method, how many rows of ``new``'s results.csv differ from ``old``'s in any column but
-    the timings (``workbench.runner.TIME_COLUMNS``, the row counts of the other tables and the
+    the timings (``workbench.store.columns.TIME_COLUMNS``, the row counts of the other tables and the
     checksum)."""
     import pandas as pd
 
-    from workbench.runner import TIME_COLUMNS
+    from workbench.store.columns import TIME_COLUMNS
 
     key = ["task", "method", "param_hash", "seed"]
     a = pd.read_csv(new / "results.csv", dtype=str, keep_default_na=False).sort_values(key).reset_index(drop=True)
@@ -527,7 +527,7 @@ def stamp(old: Path | None) -> list[str]:
     import numba
     import pinocchio
 
-    from workbench.provenance import environment
+    from workbench.store.provenance import environment
 
     machine = environment()  # the commit (marked when the tree has uncommitted changes) and the CPU
     versions = [

@@ -29,8 +29,8 @@ import torch
 from methods.sequential_network import SequentialNetwork, SequentialNetworkParams, learner
 from methods.sequential_network.params import REFINED
 from workbench import evaluate, load_task, make
-from workbench.history import Recording
-from workbench.task import Task
+from workbench.measure.history import Recording
+from workbench.model.task import Task
 
 TASK = "cyclic-square"
 

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from workbench.results_io import read_table, stored_rows
+from workbench.store.results_io import read_table, stored_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = ROOT / "tests"
@@ -39,16 +39,16 @@ TESTS = ROOT / "tests"
 RUNNER = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
-    from workbench.registry import load_plugin
-    from workbench.study import MethodSpec, Study
-    from workbench.study_runner import run_study
+    from workbench.interface.registry import load_plugin
+    from workbench.running.study import MethodSpec, Study
+    from workbench.running.study_runner import run_study
     load_plugin("study_methods")
 
     SOAK = Study("soak", "120 quick rows", tasks=("line-a", "line-b", "toy-linear", "cyclic-square"), seeds=10,
                  methods=(MethodSpec("test-center"), MethodSpec("test-center", {{"delay": 0.02}}, "slow-center"),
                           MethodSpec("test-raiser")))
     if __name__ == "__main__":  # worker processes are spawned: they import this file too
-        run_study(SOAK, sys.argv[1], quiet=True, outputs=False, workers=2)
+        run_study(SOAK, sys.argv[1], quiet=True, workers=2)
 """)
 ROWS = 4 * 10 * 3
 TABLES = ("results.csv", "histories.csv", "trajectories.csv")

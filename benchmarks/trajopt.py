@@ -31,9 +31,9 @@ import scipy
 from scipy.optimize import minimize
 
 from methods.trajopt import TrajoptParams, _random_trajectory, _row_bounds, problem
-from workbench.constraints import TargetConstraint
-from workbench.standard_tasks import load_task
-from workbench.task import Sequence, Task
+from workbench.model.constraints import TargetConstraint
+from workbench.model.standard_tasks import load_task
+from workbench.model.task import Sequence, Task
 
 CENTRE, RADIUS = np.array([0.3, 0.0]), 0.2  # workspace units
 

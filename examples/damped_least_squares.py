@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench import StepwiseMethod, Task, register
-from workbench.residuals import step_residual
+from workbench.measure.residuals import step_residual
 
 
 @dataclass(frozen=True)

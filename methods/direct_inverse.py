@@ -56,7 +56,7 @@ reuses the networks and trains only the patterns it lacks (the method is ``reusa
 study's worker keeps one instance per parameter set, so the six tasks of Manipulator I train
 one model per seed, not six). Its answers and its history are those a fresh instance gives, and
 so are its times: each network keeps the seconds its epochs took when it was trained, and a
-solve that reuses it charges them to its clock (:meth:`workbench.history.Recording.charge`) and
+solve that reuses it charges them to its clock (:meth:`workbench.measure.history.Recording.charge`) and
 stamps the reused epochs as that training did, so a row's ``wall_s`` and ``seconds_to_tol`` are
 what it costs from nothing, whichever row of a study trained the model. Learned state:
 ``networks_`` (pattern -> network) and ``losses_`` (pattern -> training and held-out loss per
@@ -75,11 +75,11 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from workbench.constraints import ButtonConstraint, StepConstraint
-from workbench.history import HistoryRecord, Recording, recording
-from workbench.method import KnownFailure, Method, Solution, replayed
-from workbench.registry import register
-from workbench.task import Task
+from workbench.interface.method import KnownFailure, Method, replayed
+from workbench.measure.history import HistoryRecord, Recording, recording
+from workbench.measure.solution import Solution
+from workbench.model.constraints import ButtonConstraint, StepConstraint
+from workbench.model.task import Task
 
 if TYPE_CHECKING:
     import torch
@@ -392,7 +392,6 @@ def lockstep_stamps(epoch_seconds: dict[Pattern, list[float]]) -> dict[Pattern, 
     return stamps
 
 
-@register("direct-inverse")
 class DirectInverse(Method):
     """A network trained on pairs (c(x), x) from uniform random x, asked for each target (footnote 2)."""
 

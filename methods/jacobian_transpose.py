@@ -8,7 +8,7 @@ eq. (8) moves the posture along the transposed Jacobian of the weighted error::
 ``y* - c(x)`` is in workspace units, ``Gamma`` is the task's gain (a stiffness matrix, unit-free
 here), ``J = dc/dx`` the plant's Jacobian (workspace units per articulatory unit) and ``alpha``
 a step size (articulatory units squared per workspace unit squared). The rows in force come from
-:func:`workbench.residuals.step_rows` (free components dropped, inequality rows only while
+:func:`workbench.measure.residuals.step_rows` (free components dropped, inequality rows only while
 violated, the task's hard constraints on ``x`` appended with unit gain), so ``d = J_A^T (Gamma H
 (y* - c))_A`` on the active rows ``A``: for a diagonal ``Gamma`` that is ``J^T Gamma H (y* - c)``
 exactly, and for a full one it is ``J^T H Gamma H (y* - c)``, which does not push a don't-care
@@ -44,12 +44,11 @@ from typing import Literal
 
 import numpy as np
 
-from workbench.constraints import StepConstraint
-from workbench.parameters import check_stepwise
-from workbench.registry import register
-from workbench.residuals import StepRows, step_rows
-from workbench.stepwise import StepwiseMethod
-from workbench.task import Task
+from workbench.interface.parameters import check_stepwise
+from workbench.interface.stepwise import StepwiseMethod
+from workbench.measure.residuals import StepRows, step_rows
+from workbench.model.constraints import StepConstraint
+from workbench.model.task import Task
 
 ARMIJO = 1e-4  # sufficient-decrease constant c1
 GROWTH = 2.0  # factor the trial step grows by between iterations
@@ -94,7 +93,7 @@ class Descent:
 
 def descent(task: Task, rows: StepRows, x: np.ndarray, iteration: int) -> Descent:
     """``E`` and ``d = J^T Gamma H (y* - c(x))`` (plus the criteria's pulls) at ``x``, from the
-    step's rows (:func:`workbench.residuals.step_rows`)."""
+    step's rows (:func:`workbench.measure.residuals.step_rows`)."""
     now = rows.residual(x)
     energy = 0.5 * float(now.residual @ now.weighted)
     direction = now.jacobian.T @ now.weighted
@@ -106,7 +105,6 @@ def descent(task: Task, rows: StepRows, x: np.ndarray, iteration: int) -> Descen
     return Descent(now.error, energy, direction)
 
 
-@register("jacobian-transpose")
 class JacobianTranspose(StepwiseMethod):
     """Per-step stiffness control x <- x + alpha J^T Gamma H (y* - c(x)) within the bounds (eq. 8)."""
 

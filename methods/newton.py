@@ -8,7 +8,7 @@ bounds, the backtracking line search) on the compiled kinematics of
 :func:`robots.compiled.fk_jacobian`, with no Python and no allocation in the loop; the
 pseudoinverse comes from a singular value decomposition by one-sided Jacobi rotations
 (:func:`orthogonal_rows`), so no LAPACK call is compiled. Tests hold it to the Python iterations
-on the general rows (:class:`workbench.residuals.GeneralRows`, Pinocchio's kinematics) and the
+on the general rows (:class:`workbench.measure.residuals.GeneralRows`, Pinocchio's kinematics) and the
 step to ``numpy.linalg.pinv``.
 """
 
@@ -29,8 +29,8 @@ from robots.compiled import Kinematics, fk_jacobian, scratch
 
 if TYPE_CHECKING:
     from methods.pseudoinverse import PseudoinverseParams
-    from workbench.residuals import StepRows
-    from workbench.task import Task
+    from workbench.measure.residuals import StepRows
+    from workbench.model.task import Task
 
 LINE_SEARCH_HALVINGS = 12
 """The line search tries ``t = 1, 1/2, ..., 2^-11`` before it gives up the step."""

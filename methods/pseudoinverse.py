@@ -1,7 +1,7 @@
 """Jacobian-pseudoinverse inverse kinematics, step by step: the classical per-step baseline.
 
 For each step ``i`` of a sequence, warm-started from step ``i-1``'s posture, Newton iterations on
-the rows in force (:func:`workbench.residuals.step_residual`: free components dropped,
+the rows in force (:func:`workbench.measure.residuals.step_residual`: free components dropped,
 inequality rows only while violated)::
 
     x <- x + J_A^+ Gamma H (y* - c(x)) + (I - J_A^+ J_A) z
@@ -18,7 +18,7 @@ Two paths compute the same iterations, and :meth:`Pseudoinverse.solve_step` alon
 in the common case (a plant that declares compiled kinematics, as the paper's planar arms do,
 every component ``eq``, identity ``Gamma``, no hard constraints or criteria) they run compiled by
 Numba (:func:`methods.newton.solve_step`); otherwise :func:`methods.newton.iterate` runs them in
-Python on the rows of :func:`workbench.residuals.step_rows`. They differ by the kinematics'
+Python on the rows of :func:`workbench.measure.residuals.step_rows`. They differ by the kinematics'
 rounding only (1e-15): ``tests/test_fast_paths.py`` holds them to the same iterations, every
 iterate within 1e-9, on reachable, edge and unreachable targets.
 
@@ -35,13 +35,12 @@ import numpy as np
 
 from methods import newton
 from robots.compiled import Kinematics
-from workbench.constraints import StepConstraint
-from workbench.parameters import check_stepwise
-from workbench.plants import capabilities
-from workbench.registry import register
-from workbench.residuals import EqualityRows, StepRows, step_rows
-from workbench.stepwise import StepwiseMethod, start_posture
-from workbench.task import Task
+from workbench.interface.parameters import check_stepwise
+from workbench.interface.stepwise import StepwiseMethod, start_posture
+from workbench.measure.residuals import EqualityRows, StepRows, step_rows
+from workbench.model.constraints import StepConstraint
+from workbench.model.plants import capabilities
+from workbench.model.task import Task
 
 
 @dataclass(frozen=True)
@@ -75,7 +74,6 @@ _WARM_PATHS: set[bool] = set()
 """The paths (compiled or not) this process has run once (:meth:`Pseudoinverse.setup`)."""
 
 
-@register("pseudoinverse")
 class Pseudoinverse(StepwiseMethod):
     """Per-step Newton IK on the masked constraint rows with the Jacobian pseudoinverse."""
 
@@ -102,7 +100,7 @@ class Pseudoinverse(StepwiseMethod):
     def solve_step(self, task: Task, step: StepConstraint, x_prev: np.ndarray) -> list[np.ndarray] | np.ndarray:
         """Newton iterations for one step from ``x_prev``: the postures after each iteration
         (``[x_prev]`` if there are none), compiled where the step's rows are
-        :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria and the
+        :class:`workbench.measure.residuals.EqualityRows`, the task has no optimality criteria and the
         plant declares compiled kinematics, else in Python (:func:`methods.newton.iterate`)."""
         rows = step_rows(task, step)
         compiled = self._compiled(task, rows)
@@ -127,7 +125,7 @@ class Pseudoinverse(StepwiseMethod):
     @staticmethod
     def _compiled(task: Task, rows: StepRows) -> Kinematics | None:
         """The plant's compiled kinematics where the step takes the compiled loop (its rows are
-        :class:`workbench.residuals.EqualityRows`, the task has no optimality criteria, the plant
+        :class:`workbench.measure.residuals.EqualityRows`, the task has no optimality criteria, the plant
         declares compiled kinematics), else ``None``: the one place that picks the path."""
         compiled = capabilities(task.plant).compiled
         return compiled if isinstance(rows, EqualityRows) and not task.criteria else None

@@ -8,14 +8,14 @@ The sequential imitation problem as one nonlinear program over every step of eve
                 lo   <= k(x_i) <= hi          the task's hard constraints on x
                 lower <= x_i <= upper         the articulatory bounds
 
-The objective is :func:`workbench.metrics.temporal_cost`, term by term, so the returned trajectory
+The objective is :func:`workbench.measure.metrics.temporal_cost`, term by term, so the returned trajectory
 is scored by the same functional it minimised. Each constraint kind enters through the bounds of
 one row per component: ``eq`` as ``lo = hi = y*``, ``le``/``ge``/``range`` as one-sided or
 two-sided bounds, ``free`` as ``(-inf, inf)`` (IPOPT drops it). Because the targets live only in
 those bounds, one built NLP serves every target, seed and start of the same task shape.
 
 Decision variables. For a plant that declares an articulation (a Pinocchio robot; see
-:class:`workbench.plants.Capabilities`) they are the joint coordinates ``q`` of every step, with
+:class:`workbench.model.plants.Capabilities`) they are the joint coordinates ``q`` of every step, with
 the articulatory map written symbolically (``x = sin(q)`` for the revolute units,
 ``x = q / 0.5`` for the base): forward kinematics in ``q`` is smooth everywhere, whereas in ``x``
 its derivative ``1 / sqrt(1 - x^2)`` is unbounded at the bounds and ``asin`` is undefined a
@@ -52,7 +52,7 @@ duration of each solver call. For robots the variables are joint coordinates, ma
 the iterate after a solve's ``k``-th iteration is numbered ``k`` plus the iterations of the solves
 before it, with ``start`` the index of the solve from 0 (start by start, assignments within a
 start; ``info["iterations_per_solve"]`` has their counts). With ``record_every``
-(:mod:`workbench.history`) an iterate is kept when its number is a multiple of it, and in any case
+(:mod:`workbench.measure.history`) an iterate is kept when its number is a multiple of it, and in any case
 when it is the last of its solve. The last record (``kind = "result"``, numbered with the total of
 iterations, ``start`` the solve chosen) holds the returned trajectory itself, so that its
 evaluated error is the row's ``max_error``. Records are clipped to the articulatory bounds as the
@@ -86,12 +86,12 @@ from typing import Any, Literal
 
 import numpy as np
 
-from workbench.constraints import ButtonConstraint
-from workbench.history import HistoryRecord, Recording, recording
-from workbench.method import Method, Solution, replayed
-from workbench.plants import Plant, capabilities
-from workbench.registry import register
-from workbench.task import Task
+from workbench.interface.method import Method, replayed
+from workbench.measure.history import HistoryRecord, Recording, recording
+from workbench.measure.solution import Solution
+from workbench.model.constraints import ButtonConstraint
+from workbench.model.plants import Plant, capabilities
+from workbench.model.task import Task
 
 QUIET = {"ipopt": {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}}
 """Output switches only (no tuning): solvers print nothing unless options say otherwise."""
@@ -687,7 +687,6 @@ def _button_steps(task: Task) -> list[tuple[int, int]]:
     ]
 
 
-@register("trajopt")
 class Trajopt(Method):
     """CasADi/IPOPT trajectory optimisation of eq. (12): the smoothest trajectory that meets
     every constraint."""

@@ -25,12 +25,12 @@ from robots.kinematics import (
     planar,
     planar_kinematics,
 )
+from robots.plant import Capabilities
 
 if TYPE_CHECKING:
     import casadi
     import torch
 
-    from workbench.plants import Capabilities
 
 AXES = "xyz"
 """The world axes a target component can measure."""
@@ -137,7 +137,7 @@ class Robot:
 
     @cached_property
     def capabilities(self) -> Capabilities:
-        """What the robot offers beyond the plant protocol (:class:`workbench.plants.Capabilities`):
+        """What the robot offers beyond the plant protocol (:class:`robots.plant.Capabilities`):
         :meth:`batch_fk`, :meth:`fk_jacobian` unchecked, :attr:`articulation` with
         :meth:`casadi_joint_fk`, :meth:`link_points` (when the targets are origin coordinates only:
         a polyline ends at its target, which a frame axis is not), itself as the Pinocchio plant,
@@ -148,8 +148,6 @@ class Robot:
         model are its fast paths, chosen here and in :meth:`batch_fk` alone, and held to it by
         ``tests/test_fast_paths.py`` (to 1e-12; the compiled Jacobian at the bounds to 1e-9).
         """
-        from workbench.plants import Capabilities
-
         return Capabilities(
             batch_fk=self.batch_fk,
             fk_jacobian=partial(self.fk_jacobian, check=False),

@@ -15,13 +15,14 @@ from dataclasses import replace
 import numpy as np
 
 from studies._protocol import SENSITIVITY_SEEDS, protocol_label, sensitivity_settings
-from workbench.history import HistoryRecord
-from workbench.method import Method, Solution
-from workbench.metrics import Metrics, evaluate, evaluate_history
-from workbench.registry import make
-from workbench.reproduction import ROLES, Variant
-from workbench.runner import Result, run
-from workbench.task import Task
+from workbench.interface.method import Method
+from workbench.interface.registry import make
+from workbench.measure.history import HistoryRecord
+from workbench.measure.metrics import Metrics, evaluate, evaluate_history
+from workbench.measure.solution import Solution
+from workbench.model.task import Task
+from workbench.reports.reproduction import ROLES, Variant
+from workbench.running.runner import Result, run
 
 QUICK_TRIALS = 600
 """Learning trials at reduced size (the tests); the full size uses the method's default."""
@@ -57,7 +58,7 @@ def with_sequences(task: Task, name: str, *others: Task) -> Task:
 
 def metric_columns(metrics: list) -> dict[str, list]:
     """Per seed, the row's verdict and measures as the workbench judged them
-    (:class:`workbench.metrics.Metrics`): ``satisfied``, ``max_error`` (workspace units) and
+    (:class:`workbench.measure.metrics.Metrics`): ``satisfied``, ``max_error`` (workspace units) and
     ``smoothness`` (articulatory units squared), columns of a per-seed table."""
     return {
         "satisfied": [m.satisfied for m in metrics],
@@ -186,7 +187,7 @@ Measured = tuple[Mapping[str, float], float, str]
 def sensitivity(
     measure: Callable[[dict, list[int]], Measured], at_protocol: Measured, seeds: list[int], **structural
 ) -> list[Variant]:
-    """A finding's sensitivity table (:class:`~workbench.reproduction.Variant` rows): the
+    """A finding's sensitivity table (:class:`~workbench.reports.reproduction.Variant` rows): the
     protocol's own measurement ``at_protocol`` on all ``seeds``, and ``measure(overrides, seeds)``
     under each of :func:`studies._protocol.sensitivity_settings` on the first
     :data:`~studies._protocol.SENSITIVITY_SEEDS` of them, ``structural`` being the study's

@@ -24,9 +24,9 @@ import functools
 from dataclasses import dataclass
 
 from methods.sequential_network.params import PAPER
-from workbench.metrics import evaluate
-from workbench.registry import make
-from workbench.standard_tasks import load_task
+from workbench.interface.registry import make
+from workbench.measure.metrics import evaluate
+from workbench.model.standard_tasks import load_task
 
 CALIBRATION_TASK = "line-a"
 GRID = (10.0, 5.0, 3.0, 2.0, 1.0, 0.5, 0.3)
@@ -110,7 +110,7 @@ def protocol(**overrides) -> dict:
 
 def sensitivity_settings(**overrides) -> dict[str, tuple[str, dict]]:
     """The variants of a study's protocol run, by their role in the sensitivity table
-    (:data:`~workbench.reproduction.ROLES`): the setting in words and the learner's overrides.
+    (:data:`~workbench.reports.reproduction.ROLES`): the setting in words and the learner's overrides.
     The protocol at ``alpha / 3`` and ``3 alpha``, and with momentum 0.9 (off-paper: the paper
     states steepest descent) at ``alpha (1 - 0.9)``, whose long-run step on a steady gradient is
     the protocol's."""

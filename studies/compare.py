@@ -1,8 +1,8 @@
 """``compare``: every registered method on every standard task, 10 seeds: the main job."""
 
 from methods.sequential_network.params import LEARNED_MODEL, PLANAR_BASE
-from workbench.standard_tasks import standard_task_names
-from workbench.study import MethodSpec, Study
+from workbench.model.standard_tasks import standard_task_names
+from workbench.running.study import MethodSpec, Study
 
 LEARNER_VARIANT = MethodSpec(
     "sequential-network", dict(PLANAR_BASE, **LEARNED_MODEL), "sequential-network[planar-base+learned-model]"

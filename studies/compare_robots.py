@@ -19,8 +19,8 @@ The overrides, each for a reason measured on these tasks (the paper's arms keep 
 """
 
 from methods.sequential_network.params import LEARNED_MODEL, ROBOT_BASE
-from workbench.standard_tasks import robot_task_names
-from workbench.study import MethodSpec, Study
+from workbench.model.standard_tasks import robot_task_names
+from workbench.running.study import MethodSpec, Study
 
 LEARNER_VARIANT = MethodSpec(
     "sequential-network", dict(ROBOT_BASE, **LEARNED_MODEL), "sequential-network[robot-base+learned-model]"

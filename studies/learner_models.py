@@ -37,7 +37,7 @@ tabulates them per variant and the ``evaluations`` figure plots the smoothness r
 """
 
 from methods.sequential_network.params import DENSE_LEARNED_MODEL, LEARNED_MODEL, PLANAR_BASE, ROBOT_BASE
-from workbench.study import MethodSpec, Study
+from workbench.running.study import MethodSpec, Study
 
 PLANAR = ("cyclic-square", "four-squares")
 ROBOTS = ("panda-circle", "ur5-square", "panda-pick-place")

@@ -15,7 +15,7 @@ the shifted square learning stops once every step is within :data:`TO_TOLERANCE`
 **Learned.** The claim presupposes that the first sequence was learned: per seed, ``cyclic-square``
 performed in recall within tolerance before the shifted one starts (cap: the learner's 1500
 trials; the seeds that ran to the cap are run again with twice the cap for
-:attr:`~workbench.reproduction.Learned.at_twice_cap`). The claim is judged on those seeds only.
+:attr:`~workbench.reports.reproduction.Learned.at_twice_cap`). The claim is judged on those seeds only.
 
 **Statistic.** A claim of typical behaviour (``kind="typical"``): the median over the learned
 seeds of the error on trial :data:`AFTER` and of the trials to tolerance after ``cyclic-square``
@@ -38,13 +38,13 @@ from matplotlib.figure import Figure
 
 from studies._paper import error_curve, learner, sensitivity, setting_params, shown_seed, trial_postures, trial_records
 from studies._protocol import calibrate, protocol
-from workbench.constraints import TargetConstraint
-from workbench.figures import save_figure
-from workbench.metrics import evaluate
-from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
-from workbench.standard_tasks import load_task
-from workbench.task import Sequence, Task
+from workbench.measure.metrics import evaluate
+from workbench.model.constraints import TargetConstraint
+from workbench.model.standard_tasks import load_task
+from workbench.model.task import Sequence, Task
+from workbench.reports.figures import save_figure
+from workbench.reports.plotting import draw_sequence
+from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 AFTER = 5
 NEARLY, FOUND, LOOSELY = 3.0, 1.0, 10.0

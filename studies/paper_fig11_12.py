@@ -34,16 +34,16 @@ from matplotlib.figure import Figure
 from studies._paper import optimum, sensitivity, setting_params, shown_seed, with_sequences
 from studies._protocol import calibrate, protocol
 from studies.paper_fig7 import recall_at
-from workbench.figures import save_figure
-from workbench.method import Solution
-from workbench.metrics import Metrics, evaluate
-from workbench.plants import capabilities
-from workbench.plotting import draw_sequence
-from workbench.registry import make
-from workbench.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
-from workbench.standard_tasks import load_task
-from workbench.task import Task
-from workbench.temporal import smoothness
+from workbench.interface.registry import make
+from workbench.measure.metrics import Metrics, evaluate
+from workbench.measure.solution import Solution
+from workbench.model.plants import capabilities
+from workbench.model.standard_tasks import load_task
+from workbench.model.task import Task
+from workbench.model.temporal import smoothness
+from workbench.reports.figures import save_figure
+from workbench.reports.plotting import draw_sequence
+from workbench.reports.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 SHARED = np.array([0.3, 0.0])
 DIFFERENT = 0.1

@@ -39,10 +39,10 @@ from matplotlib.figure import Figure
 from methods.sequential_network.params import SequentialNetworkParams
 from studies._paper import QUICK_TRIALS, learn, sensitivity, setting_params, shown_seed
 from studies._protocol import calibrate, protocol
-from workbench.figures import save_figure
-from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
-from workbench.standard_tasks import load_task
+from workbench.model.standard_tasks import load_task
+from workbench.reports.figures import save_figure
+from workbench.reports.plotting import draw_sequence
+from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 TRIALS = SequentialNetworkParams().trials
 """The trial cap at full size: the learner's default, 1500 (:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""

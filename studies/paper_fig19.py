@@ -5,12 +5,12 @@ buttons, two on each side, cyclic) under the paper's rule
 (:data:`~methods.sequential_network.params.PAPER`: steepest descent) at the reproduction's one
 calibrated learning rate ``alpha`` (:data:`studies._protocol.CALIBRATION_RULE`, fixed before any
 claim; not chosen for this study), up to the learner's 1500 trials; at every step the button is
-assigned to the endpoint nearest to it (:class:`~workbench.constraints.ButtonConstraint`), the
+assigned to the endpoint nearest to it (:class:`~workbench.model.constraints.ButtonConstraint`), the
 other endpoint is free (don't-care). A seed *learned* if its recall performs the sequence within
 tolerance (satisfied); the claim is judged on those seeds only (below half of them, "not testable
 under this protocol").
 
-The claim has two parts of two kinds (:data:`~workbench.reproduction.CLAIM_KINDS`). "The system
+The claim has two parts of two kinds (:data:`~workbench.reports.reproduction.CLAIM_KINDS`). "The system
 was able to find the obvious endpoint-to-button assignments" is existential (what the system can
 do): at least one learned seed finds them. "The system coarticulates: ... the other endpoint
 tends to anticipate or persevere" is typical behaviour: the median over the learned seeds of the
@@ -54,10 +54,10 @@ from studies._paper import (
     trials_to_tolerance,
 )
 from studies._protocol import calibrate, protocol
-from workbench.figures import save_figure
-from workbench.plotting import draw_sequence
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
-from workbench.standard_tasks import load_task
+from workbench.model.standard_tasks import load_task
+from workbench.reports.figures import save_figure
+from workbench.reports.plotting import draw_sequence
+from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 TRIALS = SequentialNetworkParams().trials
 """The trial cap at full size: the learner's default, 1500 (:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""

@@ -33,15 +33,15 @@ from matplotlib.figure import Figure
 
 from studies._paper import sensitivity, setting_params, shown_seed
 from studies._protocol import calibrate, protocol
-from workbench.figures import save_figure
-from workbench.method import Solution
-from workbench.metrics import Metrics, evaluate
-from workbench.plotting import draw_sequence
-from workbench.registry import make
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
-from workbench.standard_tasks import load_task
-from workbench.task import Task
-from workbench.taskfile import task_from_dict
+from workbench.interface.registry import make
+from workbench.measure.metrics import Metrics, evaluate
+from workbench.measure.solution import Solution
+from workbench.model.standard_tasks import load_task
+from workbench.model.task import Task
+from workbench.model.taskfile import task_from_dict
+from workbench.reports.figures import save_figure
+from workbench.reports.plotting import draw_sequence
+from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 TARGET = np.array([0.3, 0.0])
 ANGLES = (0, 45, 90, 135)

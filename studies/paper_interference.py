@@ -63,11 +63,11 @@ from studies._paper import (
     with_sequences,
 )
 from studies._protocol import calibrate, protocol
-from workbench.figures import save_figure
-from workbench.method import Solution
-from workbench.metrics import evaluate, evaluate_history
-from workbench.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
-from workbench.standard_tasks import load_task
+from workbench.measure.metrics import evaluate, evaluate_history
+from workbench.measure.solution import Solution
+from workbench.model.standard_tasks import load_task
+from workbench.reports.figures import save_figure
+from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 CAP = 1500
 """Trials per sequence in each scheme (the learner's default cap): A alone needs up to about 1200

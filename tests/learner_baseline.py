@@ -19,7 +19,7 @@ from pathlib import Path
 
 from methods.sequential_network.params import PAPER
 from workbench import load_task, make
-from workbench.metrics import evaluate
+from workbench.measure.metrics import evaluate
 
 FILE = Path(__file__).parent / "data" / "learner_baseline.json"
 ROBOT = dict(

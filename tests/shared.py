@@ -35,7 +35,7 @@ def locked(path: Path, block: bool = True):
 class PaperRun:
     """The paper studies at reduced size (``PAPER_SEEDS`` seeds, ``quick``) in one folder of the
     test run, each computed once, by whichever worker needs it first: the others read its files
-    (:func:`workbench.reproduction.run_paper_study` skips a study whose finding is there for these
+    (:func:`workbench.reports.reproduction.run_paper_study` skips a study whose finding is there for these
     seeds and size). The locks that make a worker wait for another's run are files in ``locks``."""
 
     folder: Path
@@ -46,28 +46,28 @@ class PaperRun:
         return self._run(name, block=True)
 
     def _run(self, name: str, block: bool) -> tuple[dict, Path] | None:
-        import studies
-        from workbench.reproduction import run_paper_study
+        from workbench.reports.reproduction import run_paper_study
+        from workbench.running.catalogue import load_study
 
         with locked(self.locks / name, block) as held:
             if not held:
                 return None
-            return run_paper_study(studies.load(name), self.folder / name, PAPER_SEEDS, quick=True), self.folder / name
+            return run_paper_study(load_study(name), self.folder / name, PAPER_SEEDS, quick=True), self.folder / name
 
     def suite(self) -> list[dict]:
         """The records of ``run_suite`` over every paper study into the folder (``workbench run
         paper --quick``), which writes the suite's ``summary.md``. The studies are computed first,
         each here unless another worker is computing it (those are waited for after the others)."""
-        import studies
-        from workbench.reproduction import run_suite
+        from workbench.reports.reproduction import run_suite
+        from workbench.running.catalogue import load_study
 
-        names = studies.load("paper").studies
+        names = load_study("paper").studies
         for name in names:
             self._run(name, block=False)
         for name in names:
             self._run(name, block=True)
         with locked(self.locks / "suite"):
-            return run_suite([studies.load(n) for n in names], self.folder, PAPER_SEEDS, quick=True, quiet=True)
+            return run_suite([load_study(n) for n in names], self.folder, PAPER_SEEDS, quick=True, quiet=True)
 
 
 @dataclass(frozen=True)
@@ -118,9 +118,9 @@ def isolated_plugins(patch):
     a ``pytest.MonkeyPatch``, restores them when undone); plugin files loaded in the block are
     forgotten after it. The in-tree methods are registered first (as every command does), so
     that they are not registered in the copy alone."""
-    from workbench import registry
+    from workbench.interface import registry
 
-    registry._load_in_tree()
+    registry.available()
     patch.setattr(registry, "_registry", dict(registry._registry))
     patch.setattr(registry, "_plugins", list(registry._plugins))
     patch.setattr(registry, "_broken", dict(registry._broken))

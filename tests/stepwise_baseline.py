@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench import load_task, make, robot_task_names, standard_task_names
-from workbench.metrics import REPEATS, judge
+from workbench.measure.metrics import REPEATS, judge
 
 FILE = Path(__file__).parent / "data" / "stepwise_baseline.json"
 SEEDS = (0, 1)

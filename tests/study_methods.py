@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench import KnownFailure, Method, Solution, recording, register
-from workbench.study import MethodSpec, Study
+from workbench.running.study import MethodSpec, Study
 
 
 @dataclass(frozen=True)

@@ -13,12 +13,13 @@ import pytest
 
 import workbench
 from workbench.errors import WorkbenchError
-from workbench.registry import make
-from workbench.runner import TIME_COLUMNS, run
-from workbench.standard_tasks import load_task
+from workbench.interface.registry import make
+from workbench.model.standard_tasks import load_task
+from workbench.running.runner import run
+from workbench.store.columns import TIME_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
-TASK_FILE = ROOT / "workbench" / "tasks" / "cyclic-square.toml"
+TASK_FILE = ROOT / "workbench" / "model" / "tasks" / "cyclic-square.toml"
 
 
 def _untimed(row: dict) -> dict:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.constraints import ButtonConstraint, TargetConstraint
 from workbench.errors import TaskError
-from workbench.task import GainSchedule
+from workbench.model.constraints import ButtonConstraint, TargetConstraint
+from workbench.model.task import GainSchedule
 
 NAN = np.nan
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from workbench import Solution, load_task, make, run
-from workbench.constraints import TargetConstraint
-from workbench.method import Method
-from workbench.metrics import REPEATS, judge
-from workbench.plants import LinearPlant
-from workbench.stepwise import solve_stepwise
-from workbench.task import Sequence, Task
+from workbench.interface.method import Method
+from workbench.interface.stepwise import solve_stepwise
+from workbench.measure.metrics import REPEATS, judge
+from workbench.model.constraints import TargetConstraint
+from workbench.model.plants import LinearPlant
+from workbench.model.task import Sequence, Task
 
 X = np.array([[0.0, 0.0], [0.3, 0.4], [0.3, 1.4]])  # steps of length 0.5 and 1; closing step sqrt(0.09 + 1.96)
 

@@ -7,12 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench import make, registry
-from workbench.constraints import TargetConstraint
+from workbench import make
 from workbench.errors import PluginError, TaskError, WorkbenchError
-from workbench.functions import ArticulatoryFunction, Components, LinearMap, SquaredDistance
-from workbench.plants import LinearPlant
-from workbench.task import ArticulatoryConstraint, Criterion, GainSchedule, Sequence, Task
+from workbench.interface import registry
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import ArticulatoryFunction, Components, LinearMap, SquaredDistance
+from workbench.model.plants import LinearPlant
+from workbench.model.task import ArticulatoryConstraint, Criterion, GainSchedule, Sequence, Task
 from workbench.testing import check_function
 
 
@@ -212,7 +213,7 @@ def test_an_entry_point_under_an_in_tree_name_is_a_clash_naming_both(monkeypatch
             raise NotImplementedError
 
     entry_point = FakeEntryPoint("pseudoinverse", Pseudoinverse, "other_pkg.ik:Pseudoinverse")
-    registry._load_in_tree()
+    registry.available()
     monkeypatch.setattr(registry, "_entry_points", lambda: {"pseudoinverse": entry_point})
     monkeypatch.setattr(registry, "_registry", dict(registry._registry))
     monkeypatch.setattr(registry, "_broken", {})

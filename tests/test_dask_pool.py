@@ -13,15 +13,15 @@ pytest.importorskip("distributed", reason="the dask extra is not installed")
 
 import pandas as pd  # noqa: E402
 
-from workbench import pool  # noqa: E402
 from workbench.cli import main  # noqa: E402
 from workbench.errors import WorkbenchError  # noqa: E402
-from workbench.pool import DaskPool, batches  # noqa: E402
-from workbench.registry import load_plugin  # noqa: E402
-from workbench.results_io import read_table  # noqa: E402
-from workbench.runner import TIME_COLUMNS  # noqa: E402
-from workbench.study import MethodSpec, Study, cells  # noqa: E402
-from workbench.study_runner import run_study  # noqa: E402
+from workbench.interface.registry import load_plugin  # noqa: E402
+from workbench.running import pool  # noqa: E402
+from workbench.running.pool import DaskPool, batches  # noqa: E402
+from workbench.running.study import MethodSpec, Study, cells  # noqa: E402
+from workbench.running.study_runner import run_study  # noqa: E402
+from workbench.store.columns import TIME_COLUMNS  # noqa: E402
+from workbench.store.results_io import read_table  # noqa: E402
 
 load_plugin("study_methods")
 
@@ -65,9 +65,9 @@ def comparable(folder) -> pd.DataFrame:
 def test_a_hanging_cell_on_dask_gives_the_rows_of_the_local_pool(tmp_path):
     """Only the hanging cell fails, at the time limit counted from its start; the cells queued
     behind it on the one worker are computed, not failed."""
-    local = run_study(HANGING, tmp_path / "local", quiet=True, outputs=False, time_limit=3.0, workers=1)
+    local = run_study(HANGING, tmp_path / "local", quiet=True, time_limit=3.0, workers=1)
     start = time.monotonic()
-    dask = run_study(HANGING, tmp_path / "dask", quiet=True, outputs=False, time_limit=3.0, workers=1, dask="local")
+    dask = run_study(HANGING, tmp_path / "dask", quiet=True, time_limit=3.0, workers=1, dask="local")
     assert time.monotonic() - start < 400  # the hang sleeps 600 s: its worker was freed (a bound for a loaded machine)
     assert (local.failed, dask.failed) == (1, 1)
     pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "local"))

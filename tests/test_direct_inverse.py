@@ -8,11 +8,11 @@ import pytest
 import torch
 
 from workbench import Sequence, Task, load_task, make, run
-from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError
-from workbench.functions import Components
-from workbench.plants import load_plant
-from workbench.task import ArticulatoryConstraint
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components
+from workbench.model.plants import load_plant
+from workbench.model.task import ArticulatoryConstraint
 from workbench.testing import solved
 
 SMALL = dict(samples=200, epochs=3, hidden=[8])  # for tests of plumbing, not of accuracy

@@ -3,7 +3,7 @@
 The whole update is checked against autograd and finite differences of eq. (12) in
 ``test_sequential_network_gradient.py``; here each term is checked on its own against an
 independent computation: the temporal descent against finite differences of the temporal value
-(:mod:`workbench.temporal`, the one home the metrics also use), eq. (13) itself against the
+(:mod:`workbench.model.temporal`, the one home the metrics also use), eq. (13) itself against the
 derivative of eq. (12) written out step by step, the weighted error and the extensions against
 hand computations or finite differences of the functional they descend.
 """
@@ -25,11 +25,11 @@ from methods.sequential_network.eq13 import (
 )
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.training import Phase, Training
-from workbench.constraints import TargetConstraint
-from workbench.functions import Components, SquaredDistance
-from workbench.plants import LinearPlant
-from workbench.task import ArticulatoryConstraint, Criterion, GainSchedule, Sequence, Smoothness, Task
-from workbench.temporal import temporal_descent, temporal_value
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components, SquaredDistance
+from workbench.model.plants import LinearPlant
+from workbench.model.task import ArticulatoryConstraint, Criterion, GainSchedule, Sequence, Smoothness, Task
+from workbench.model.temporal import temporal_descent, temporal_value
 
 
 def _task(plant, smoothness: Smoothness = Smoothness(), **extra) -> Task:

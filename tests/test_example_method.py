@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from workbench import registry, standard_task_names
+from workbench import standard_task_names
+from workbench.interface import registry
 from workbench.testing import CHECKS
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "damped_least_squares.py"

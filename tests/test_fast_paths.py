@@ -12,13 +12,13 @@ from methods.newton import free_step
 from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams
 from robots.compiled import fk_jacobian, scratch
 from workbench import load_task
-from workbench.constraints import TargetConstraint
-from workbench.functions import Components
-from workbench.history import Recording
-from workbench.plants import FunctionPlant, capabilities
-from workbench.residuals import EqualityRows, GeneralRows, step_rows
-from workbench.stepwise import stepwise_history
-from workbench.task import ArticulatoryConstraint, Sequence, Task
+from workbench.interface.stepwise import stepwise_history
+from workbench.measure.history import Recording
+from workbench.measure.residuals import EqualityRows, GeneralRows, step_rows
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components
+from workbench.model.plants import FunctionPlant, capabilities
+from workbench.model.task import ArticulatoryConstraint, Sequence, Task
 
 PLANTS = ("cyclic-square", "two-arm", "planar-2link-arc")  # tasks naming each Pinocchio plant
 

@@ -21,8 +21,8 @@ from benchmarks.fig9_reimplementation import (
     smoothness_gradient,
 )
 from methods.sequential_network.network import OutputMap, SequentialNet, StateDynamics
-from workbench.standard_tasks import load_task
-from workbench.temporal import temporal_descent
+from workbench.model.standard_tasks import load_task
+from workbench.model.temporal import temporal_descent
 
 TARGETS = np.array([[0.5, -0.2], [0.5, 0.2], [0.1, 0.2], [0.1, -0.2]])
 

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.figures import row_quantiles
+from workbench.reports.figures import row_quantiles
 
 
 @pytest.mark.parametrize("columns", [1, 2, 3, 10])

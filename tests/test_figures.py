@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from workbench.figures import best_rows
+from workbench.reports.figures import best_rows
 
 
 def test_the_best_seed_is_the_smoothest_satisfied_else_the_least_error():
@@ -29,7 +29,7 @@ def test_the_best_seed_is_the_smoothest_satisfied_else_the_least_error():
 
 
 def test_a_multi_start_curve_is_its_best_so_far_ending_at_the_answer_it_returns():
-    from workbench.figures import ERROR_FLOOR, _curves
+    from workbench.reports.figures import ERROR_FLOOR, _curves
 
     records = pd.DataFrame(
         {

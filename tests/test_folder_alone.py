@@ -4,14 +4,16 @@ gives the same summary.md and figures (its tasks.json holds what they need of ea
 from __future__ import annotations
 
 import shutil
+from functools import partial
 
 import pytest
 
-import workbench.standard_tasks
-import workbench.taskfile
-from workbench.study import MethodSpec, Study
-from workbench.study_runner import run_study
-from workbench.task_records import TASKS
+import workbench.model.standard_tasks
+import workbench.model.taskfile
+from workbench.reports.summary import write_reports
+from workbench.running.study import MethodSpec, Study
+from workbench.running.study_runner import run_study
+from workbench.store.task_records import TASKS
 
 TINY = Study(
     name="tiny",
@@ -31,16 +33,16 @@ def _no_task_files(monkeypatch) -> None:
     def refuse(*args, **kwargs):
         raise AssertionError("a report loaded a task file")
 
-    monkeypatch.setattr(workbench.taskfile, "load_task_file", refuse)
-    monkeypatch.setattr(workbench.standard_tasks, "load_task_file", refuse)
-    monkeypatch.setattr(workbench.standard_tasks, "load_task", refuse)
-    monkeypatch.setattr(workbench.standard_tasks, "_task_folder", refuse)
+    monkeypatch.setattr(workbench.model.taskfile, "load_task_file", refuse)
+    monkeypatch.setattr(workbench.model.standard_tasks, "load_task_file", refuse)
+    monkeypatch.setattr(workbench.model.standard_tasks, "load_task", refuse)
+    monkeypatch.setattr(workbench.model.standard_tasks, "_task_folder", refuse)
 
 
 @pytest.fixture(scope="module")
 def original(tmp_path_factory):
     folder = tmp_path_factory.mktemp("original") / "tiny"
-    run_study(TINY, folder, quiet=True)
+    run_study(TINY, folder, quiet=True, reports=partial(write_reports, figures=TINY.figures))
     return folder
 
 

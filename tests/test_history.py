@@ -16,9 +16,9 @@ from workbench import (
     run,
     standard_task_names,
 )
-from workbench.history import Recording, recording
-from workbench.metrics import evaluate_history, judge, step_errors
-from workbench.temporal import smoothness
+from workbench.measure.history import Recording, recording
+from workbench.measure.metrics import evaluate_history, judge, step_errors
+from workbench.model.temporal import smoothness
 
 OPTIMUM = (np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]]),)  # toy-linear's best trajectory
 

@@ -23,11 +23,11 @@ import pytest
 from shared import built_once
 
 from workbench.cli import main
-from workbench.metrics import BREACH
-from workbench.registry import load_plugin
-from workbench.results_io import read_table
-from workbench.study import MethodSpec, Study
-from workbench.study_runner import run_study
+from workbench.interface.registry import load_plugin
+from workbench.measure.metrics import BREACH
+from workbench.running.study import MethodSpec, Study
+from workbench.running.study_runner import run_study
+from workbench.store.results_io import read_table
 
 load_plugin("study_methods")
 
@@ -256,7 +256,7 @@ def test_a_breach_of_the_contract_is_the_same_failed_row_in_a_study(tmp_path, ca
         seeds=1,
         methods=tuple(MethodSpec(method) for method in sorted(BREACHES)),
     )
-    done = run_study(study, tmp_path, quiet=True, outputs=False, workers=1)
+    done = run_study(study, tmp_path, quiet=True, workers=1)
     assert done.total == done.failed == len(BREACHES)
     rows = read_table(tmp_path, "results.csv").set_index("method")
     for method, words in BREACHES.items():

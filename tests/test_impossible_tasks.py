@@ -9,10 +9,10 @@ import pytest
 
 import robots
 from workbench import available, make, run
-from workbench.constraints import TargetConstraint
-from workbench.functions import Components
-from workbench.plants import LinearPlant
-from workbench.task import ArticulatoryConstraint, Sequence, Task
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components
+from workbench.model.plants import LinearPlant
+from workbench.model.task import ArticulatoryConstraint, Sequence, Task
 
 METRIC_COLUMNS = ("max_error", "rms_error", "smoothness", "smoothness_joint", "objective")
 

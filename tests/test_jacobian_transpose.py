@@ -7,12 +7,12 @@ import pytest
 
 from methods.jacobian_transpose import descent
 from workbench import Sequence, Task, load_task, make, run
-from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError
-from workbench.functions import SquaredDistance
-from workbench.plants import load_plant
-from workbench.residuals import step_rows
-from workbench.task import Criterion, GainSchedule
+from workbench.measure.residuals import step_rows
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import SquaredDistance
+from workbench.model.plants import load_plant
+from workbench.model.task import Criterion, GainSchedule
 
 GAMMA = np.array([[2.0, 0.5], [0.5, 1.0]])  # a full stiffness matrix, symmetric positive definite
 

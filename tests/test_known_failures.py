@@ -11,7 +11,7 @@ import pytest
 
 from workbench import KnownFailure, Method, Solution, load_task, make, register, run
 from workbench.errors import WorkbenchError
-from workbench.method import known_failure
+from workbench.interface.method import known_failure
 
 
 @dataclasses.dataclass(frozen=True)

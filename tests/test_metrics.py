@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from workbench import Solution, evaluate, load_task
-from workbench.constraints import TargetConstraint
-from workbench.metrics import smoothness, temporal_cost
-from workbench.plants import LinearPlant
-from workbench.task import Sequence, Smoothness, Task
+from workbench.measure.metrics import smoothness, temporal_cost
+from workbench.model.constraints import TargetConstraint
+from workbench.model.plants import LinearPlant
+from workbench.model.task import Sequence, Smoothness, Task
 
 OPTIMUM = [np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])]  # the paper's best toy solution
 

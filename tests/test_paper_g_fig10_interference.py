@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 from shared import PAPER_SEEDS
 
-from workbench.reproduction import HEADLINE_WORDS, NOT_TESTABLE, words
-from workbench.standard_tasks import load_task
+from workbench.model.standard_tasks import load_task
+from workbench.reports.reproduction import HEADLINE_WORDS, NOT_TESTABLE, words
 
 
 def _reduced(paper_run, name: str):

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from shared import PAPER_SEEDS
 
-from workbench.reproduction import CLAIM_KINDS, HEADLINE_WORDS, words
+from workbench.reports.reproduction import CLAIM_KINDS, HEADLINE_WORDS, words
 
 SEEDS = PAPER_SEEDS
 
@@ -73,7 +73,7 @@ def test_recall_at_a_cap_is_the_recall_of_a_run_stopped_there():
     (a run's last trial is not applied: the network stops as the cap is spent)."""
     from studies._protocol import protocol
     from studies.paper_fig7 import runs
-    from workbench.standard_tasks import load_task
+    from workbench.model.standard_tasks import load_task
 
     task = load_task("line-a")
     longer, metrics_longer, _ = runs(task, [0, 1], protocol(), 40, twice=True)

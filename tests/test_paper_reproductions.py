@@ -15,14 +15,12 @@ import pytest
 from matplotlib.figure import Figure
 from shared import PAPER_SEEDS
 
-import studies
 from studies._paper import median_seed, shown_seed
 from studies._protocol import calibrate
 from workbench.cli import main
 from workbench.errors import WorkbenchError
-from workbench.figures import save_figure
-from workbench.provenance import describe
-from workbench.reproduction import (
+from workbench.reports.figures import save_figure
+from workbench.reports.reproduction import (
     CLAIM_KINDS,
     HEADLINE_WORDS,
     SHORT_CLAIM_WORDS,
@@ -38,6 +36,8 @@ from workbench.reproduction import (
     words,
     write_paper_summaries,
 )
+from workbench.running.catalogue import load_study, study_names
+from workbench.store.provenance import describe
 
 SEEDS = PAPER_SEEDS
 
@@ -59,16 +59,16 @@ def findings(suite):
 
 def test_every_study_runs_and_writes_its_folder(suite):
     folder, records = suite
-    assert [r["status"] for r in records] == ["done"] * len(studies.load("paper").studies)
+    assert [r["status"] for r in records] == ["done"] * len(load_study("paper").studies)
     for record in records:
         study = folder / record["study"]
-        assert (study / "summary.md").read_text().count(studies.load(record["study"]).claim[:40]) == 1
+        assert (study / "summary.md").read_text().count(load_study(record["study"]).claim[:40]) == 1
         assert list((study / "figures").glob("*.png")) and list((study / "figures").glob("*.svg"))
 
 
 def test_short_claims_and_headlines_are_short(suite):
-    for name in studies.load("paper").studies:
-        assert 0 < words(studies.load(name).short_claim) < SHORT_CLAIM_WORDS, name
+    for name in load_study("paper").studies:
+        assert 0 < words(load_study(name).short_claim) < SHORT_CLAIM_WORDS, name
     for record in suite[1]:
         assert 0 < words(record["headline"]) < HEADLINE_WORDS, record["headline"]
 
@@ -98,7 +98,7 @@ def test_summaries_are_rebuilt_byte_for_byte_from_the_folder(suite):
     folder = suite[0]
     written = _summaries(folder)
     assert len(written) == len(suite[1]) + 1
-    assert write_paper_summaries(folder) == [folder / name / "summary.md" for name in studies.load("paper").studies] + [
+    assert write_paper_summaries(folder) == [folder / name / "summary.md" for name in load_study("paper").studies] + [
         folder / "summary.md"
     ]
     assert _summaries(folder) == written
@@ -322,15 +322,15 @@ def test_cli_runs_one_paper_study_and_rejects_grid_options(tmp_path, capsys):
 
 
 def test_every_paper_study_is_in_the_suite():
-    suite = studies.load("paper")
-    names = {n for n in studies.available() if isinstance(studies.load(n), PaperStudy)}
+    suite = load_study("paper")
+    names = {n for n in study_names() if isinstance(load_study(n), PaperStudy)}
     assert set(suite.studies) == names
 
 
 def test_the_same_seeds_give_the_same_rows(paper_run, tmp_path):
     """paper-fig13 run again (here, in this process) gives the rows, measures and verdict of the
     test run's first run of it (perhaps in another process)."""
-    study = studies.load("paper-fig13")
+    study = load_study("paper-fig13")
     first = paper_run.study(study.name)[1]
     run_paper_study(study, tmp_path, seeds=SEEDS, quick=True)
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "results.csv"), pd.read_csv(first / "results.csv"))

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from workbench.parameters import Parameter, attribute_docs, parameters
+from workbench.interface.parameters import Parameter, attribute_docs, parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,8 +70,8 @@ def test_types_and_defaults_read_as_set_takes_them():
 
 SCRIPT = """
 import json, sys
-from workbench.parameters import parameters
-from workbench.registry import available, get, load_plugin
+from workbench.interface.parameters import parameters
+from workbench.interface.registry import available, get, load_plugin
 
 load_plugin(sys.argv[1])
 print(json.dumps({name: [vars(p) for p in parameters(get(name).Params)] for name in available()}))

@@ -4,22 +4,33 @@ express. The conformance suite runs them on every standard task when they are re
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 
 from methods import peers
 from workbench import available, load_task, make, run
-from workbench.constraints import TargetConstraint
-from workbench.task import Sequence, Task
+from workbench.errors import PluginError
+from workbench.interface.registry import unavailable
+from workbench.model.constraints import TargetConstraint
+from workbench.model.task import Sequence, Task
 
 
 def test_registered_exactly_when_installed():
-    for name in peers.REQUIREMENTS:
-        assert (name in available()) == (name not in peers.MISSING), peers.MISSING.get(name)
+    """A peer whose libraries are missing is left out quietly, its reason the extra to install."""
+    for name, modules in peers.REQUIREMENTS.items():
+        installed = all(importlib.util.find_spec(module) for module in modules)
+        assert (name in available()) == installed
+        assert (name in unavailable()) == (not installed)
+        if not installed:
+            assert unavailable()[name].endswith("pip install -e '.[peers]'")
+            with pytest.raises(PluginError, match=f"method {name!r} is not available here: {name} needs"):
+                make(name)
 
 
 def test_rtb_chains_match_robot_kinematics():
-    pytest.importorskip("roboticstoolbox", reason=peers.MISSING.get("rtb-lm", "rtb-lm is not installed"))
+    pytest.importorskip("roboticstoolbox", reason=unavailable().get("rtb-lm", "rtb-lm is not installed"))
     from methods.peers.rtb_ik import chains
 
     rng = np.random.default_rng(0)
@@ -34,7 +45,7 @@ def test_rtb_chains_match_robot_kinematics():
 
 @pytest.mark.parametrize("name, module", [("pink", "pink"), ("rtb-lm", "roboticstoolbox")])
 def test_unsupported_tasks_fail_with_a_reason(name, module):
-    pytest.importorskip(module, reason=peers.MISSING.get(name, f"{name} is not installed"))
+    pytest.importorskip(module, reason=unavailable().get(name, f"{name} is not installed"))
     plant = load_task("cyclic-square").plant
     step = TargetConstraint.build([0.3, 0.1], kinds=["eq", "ge"])
     task = Task("mixed", plant, (Sequence("s", (step,)),))
@@ -47,7 +58,7 @@ def test_unsupported_tasks_fail_with_a_reason(name, module):
 @pytest.mark.parametrize("name, module", [("pink", "pink"), ("rtb-lm", "roboticstoolbox")])
 def test_postures_stay_within_the_joint_limits(name, module):
     """Random reachable targets from the centre: every returned posture within the bounds."""
-    pytest.importorskip(module, reason=peers.MISSING.get(name, f"{name} is not installed"))
+    pytest.importorskip(module, reason=unavailable().get(name, f"{name} is not installed"))
     plant = load_task("cyclic-square").plant
     rng = np.random.default_rng(1)
     targets = plant.fk(rng.uniform(-1, 1, (10, plant.dof)))

@@ -11,20 +11,21 @@ import pytest
 
 import robots
 from robots import Articulation, Robot
+from robots.errors import RobotError
 from workbench import available, load_task, make, run
-from workbench.constraints import TargetConstraint
 from workbench.errors import PlantError
-from workbench.plants import (
+from workbench.interface.registry import get
+from workbench.model.constraints import TargetConstraint
+from workbench.model.plants import (
     NO_CAPABILITIES,
     Capabilities,
     LinearPlant,
     Plant,
     capabilities,
     check_capabilities,
+    drawable,
 )
-from workbench.plotting import drawable
-from workbench.registry import get
-from workbench.task import Sequence, Task
+from workbench.model.task import Sequence, Task
 
 IN_TREE = [name for name in available() if get(name).__module__.startswith("methods.")]
 """The registered methods of this repository (not the test doubles and plugins other tests add)."""
@@ -139,11 +140,11 @@ def test_a_declared_capability_that_is_not_the_protocol_is_caught(declared, word
 
 
 def test_capabilities_are_declared_whole():
-    with pytest.raises(PlantError, match="articulation and casadi_joint_fk together"):
+    with pytest.raises(RobotError, match="articulation and casadi_joint_fk together"):
         Capabilities(articulation=ARM.articulation)
     plant = ThreeLinkArm()
     plant.capabilities = {"batch_fk": plant.fk}
-    with pytest.raises(PlantError, match="must be a workbench.plants.Capabilities, not a dict"):
+    with pytest.raises(PlantError, match="must be a workbench.model.plants.Capabilities, not a dict"):
         capabilities(plant)
 
 

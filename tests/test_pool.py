@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import time
 
-from workbench.pool import LocalPool, batches
-from workbench.registry import load_plugin
-from workbench.study import MethodSpec, Study, cells
+from workbench.interface.registry import load_plugin
+from workbench.running.pool import LocalPool, batches
+from workbench.running.study import MethodSpec, Study, cells
 
 load_plugin("study_methods")
 
@@ -47,8 +47,8 @@ def test_a_worker_that_dies_gives_failed_rows_with_its_exit_code(tmp_path):
 
 
 def test_a_free_worker_takes_the_reusable_work_it_kept_the_model_of_first():
-    from workbench.pool import _take
-    from workbench.study import Cell
+    from workbench.running.pool import _take
+    from workbench.running.study import Cell
 
     def item(task, method, seed):
         return (Cell("s", task, method, (), method, seed, "h"),)

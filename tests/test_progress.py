@@ -6,7 +6,7 @@ import io
 
 import pytest
 
-from workbench.progress import EVERY, Progress, duration, eta
+from workbench.running.progress import EVERY, Progress, duration, eta
 
 
 class Clock:

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import robots
-from workbench.constraints import ButtonConstraint, TargetConstraint
+from workbench.model.constraints import ButtonConstraint, TargetConstraint
 
 finite = st.floats(-2.0, 2.0, allow_nan=False)
 

@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import studies
 import studies._protocol as protocol_module
 from methods.sequential_network.params import PAPER
 from studies._paper import with_sequences
@@ -21,8 +20,9 @@ from studies._protocol import (
     protocol,
     sensitivity_settings,
 )
-from workbench.registry import make
-from workbench.reproduction import (
+from workbench.interface.registry import make
+from workbench.model.standard_tasks import load_task
+from workbench.reports.reproduction import (
     NOT_TESTABLE,
     ROLES,
     Finding,
@@ -35,7 +35,7 @@ from workbench.reproduction import (
     alpha_dependence,
     run_paper_study,
 )
-from workbench.standard_tasks import load_task
+from workbench.running.catalogue import load_study
 
 
 @pytest.fixture
@@ -162,5 +162,5 @@ def test_every_paper_study_runs_its_protocol_at_the_calibrated_alpha(paper_run):
         assert [v["seeds"] for v in record["variants"]] == [few, record["seeds"], few, few], name
         if record["learned"] is not None and record["learned"]["share"] < 0.5:
             assert record["verdict_level"] == NOT_TESTABLE, name
-        assert record["kind"] == studies.load(name).kind
+        assert record["kind"] == load_study(name).kind
         assert record["learned"] is not None or record["kind"] == "optimum", name

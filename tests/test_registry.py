@@ -7,15 +7,16 @@ import textwrap
 
 import pytest
 
-from workbench import available, make, registry
+from workbench import available, make
 from workbench.errors import (
     ParameterError,
     PluginError,
     UnknownNameError,
     WorkbenchError,
 )
-from workbench.study import Study
-from workbench.study_runner import select_methods
+from workbench.interface import registry
+from workbench.running.study import Study
+from workbench.running.study_runner import select_methods
 
 
 def test_unknown_method_lists_the_available_ones():

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import pytest
 
-import studies
 from methods.sequential_network.params import LEARNED_MODEL, PLANAR_BASE, ROBOT_BASE
 from workbench import make, run
 from workbench.errors import WorkbenchError
-from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
-from workbench.study import MethodSpec, Study
-from workbench.study_runner import select_methods
+from workbench.model.standard_tasks import load_task, robot_task_names, standard_task_names
+from workbench.running.catalogue import load_study
+from workbench.running.study import MethodSpec, Study
+from workbench.running.study_runner import select_methods
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = {
@@ -42,7 +42,9 @@ def test_the_robot_tasks_are_registered_apart_from_the_standard_ones():
 
 
 def test_the_package_data_ships_the_robot_tasks():
-    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["workbench"]
+    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
+        "workbench.model"
+    ]
     shipped = {p.name for g in globs for p in (ROOT / "workbench").glob(g)}
     assert {f"{name}.toml" for name in ROBOT} <= shipped
 
@@ -66,7 +68,7 @@ def test_pseudoinverse_from_the_centre_satisfies_each_robot_task(name):
 
 
 def test_compare_robots_runs_every_method_with_its_overrides():
-    study = studies.load("compare-robots")
+    study = load_study("compare-robots")
     assert study.tasks == tuple(sorted(ROBOT))
     specs = {spec.name: spec for spec in select_methods(study, None)}
     assert specs["jacobian-transpose"] == MethodSpec("jacobian-transpose", {"alpha": 0.1}, "jacobian-transpose")
@@ -76,7 +78,7 @@ def test_compare_robots_runs_every_method_with_its_overrides():
 
 
 def test_compare_runs_the_learner_twice_its_frozen_model_and_its_model_learned_on_its_experience():
-    specs = {spec.name: spec for spec in select_methods(studies.load("compare"), None)}
+    specs = {spec.name: spec for spec in select_methods(load_study("compare"), None)}
     assert specs["sequential-network"] == MethodSpec("sequential-network")
     assert specs["sequential-network[planar-base+learned-model]"].params == dict(PLANAR_BASE, **LEARNED_MODEL)
 

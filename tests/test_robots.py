@@ -15,8 +15,8 @@ import torch
 import robots
 from robots import Articulation, Robot, RobotError
 from workbench.errors import WorkbenchError
-from workbench.plants import capabilities, check_capabilities, load_plant
-from workbench.taskfile import task_from_dict
+from workbench.model.plants import capabilities, check_capabilities, load_plant
+from workbench.model.taskfile import task_from_dict
 
 ARM = robots.load("planar-2link")
 PAPER_ROBOTS = ["manipulator-1", "manipulator-2", "planar-2link"]
@@ -279,7 +279,7 @@ def test_real_arms_load_by_name_as_a_task_file_does() -> None:
 
 def test_every_robot_declares_every_capability_and_holds_to_it(robot: Robot) -> None:
     """The closed forms (``compiled``) only for a planar model; each capability held to the
-    protocol (:func:`workbench.plants.check_capabilities`)."""
+    protocol (:func:`workbench.model.plants.check_capabilities`)."""
     declared = capabilities(robot)
     assert declared.pinocchio is robot and (declared.compiled is None) == (robot.name not in PAPER_ROBOTS)
     check_capabilities(robot)

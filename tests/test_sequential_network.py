@@ -19,25 +19,23 @@ from methods.sequential_network.network import StateDynamics, views
 from methods.sequential_network.params import REFINED
 from methods.sequential_network.trial import ForcedStates, start_state, stepwise_pass, teacher_forced
 from workbench import evaluate, load_task, make, run
-from workbench.constraints import TargetConstraint
 from workbench.errors import ParameterError, WorkbenchError
-from workbench.history import Recording
-from workbench.metrics import judge
-from workbench.task import Sequence, Task
+from workbench.measure.history import Recording
+from workbench.measure.metrics import judge
+from workbench.model.constraints import TargetConstraint
+from workbench.model.task import Sequence, Task
 
 QUICK = dict(model_trials=200, trials=60)
 """Small budgets for tests of the machinery, not of the learning."""
 
 
 def test_registering_the_method_does_not_import_torch():
-    # The package alone, without methods/__init__.py (whose other methods are not ours to judge).
+    # Through its entry point, as every command finds it (the other methods are not ours to judge).
     code = (
-        "import importlib.util, sys, types\n"
-        "package = types.ModuleType('methods')\n"
-        "package.__path__ = list(importlib.util.find_spec('methods').submodule_search_locations)\n"
-        "sys.modules['methods'] = package\n"
-        "import methods.sequential_network\n"
-        "print('sequential-network' in __import__('workbench').registry._registry, 'torch' in sys.modules)\n"
+        "import sys\n"
+        "from workbench.interface import registry\n"
+        "registry.get('sequential-network')\n"
+        "print('sequential-network' in registry._registry, 'torch' in sys.modules)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["True", "False"]
@@ -342,7 +340,7 @@ def test_bad_parameters_name_the_parameter(overrides, words):
 
 
 def test_units_without_bounds_are_linear():
-    from workbench.plants import LinearPlant
+    from workbench.model.plants import LinearPlant
 
     task = Task(
         "free",
@@ -357,7 +355,7 @@ def test_units_without_bounds_are_linear():
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_divergence_gives_failed_solutions_that_say_why():
-    from workbench.plants import LinearPlant
+    from workbench.model.plants import LinearPlant
 
     task = Task("free", LinearPlant(np.eye(2)), (Sequence("s", (TargetConstraint.build([0.5, -0.8]),)),))
     method = make("sequential-network", model_trials=100, trials=20, learning_rate=1e200)

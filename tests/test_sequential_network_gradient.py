@@ -19,9 +19,9 @@ from methods.sequential_network.eq13 import Objective, terms
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.trial import teacher_forced
 from workbench import load_task
-from workbench.constraints import TargetConstraint
-from workbench.functions import Components, SquaredDistance
-from workbench.task import (
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components, SquaredDistance
+from workbench.model.task import (
     ArticulatoryConstraint,
     Criterion,
     GainSchedule,

@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from workbench.errors import TaskFileError
-from workbench.report import summary_markdown
-from workbench.standings import (
+from workbench.model.taskfile import task_from_dict
+from workbench.reports.standings import (
     SMOOTHNESS_FLOOR,
     TIME_SHIFT,
     best_known,
@@ -20,7 +20,7 @@ from workbench.standings import (
     shifted_geometric_mean,
     smoothness_ratios,
 )
-from workbench.taskfile import task_from_dict
+from workbench.reports.summary import summary_markdown
 
 COLUMNS = [
     "study",
@@ -189,7 +189,7 @@ def test_a_task_file_may_state_its_reference_smoothness():
 
 
 def test_the_stated_references_are_the_closed_form_optima():
-    from workbench.standard_tasks import load_task
+    from workbench.model.standard_tasks import load_task
 
     a, b = 0.5, 0.4  # planar-2link's links; targets on the arc of radius 0.75 from -30 to +30 degrees
     task = load_task("planar-2link-arc")

@@ -20,10 +20,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.csv_tables import CHECKSUM, csv_text, parse_table
 from workbench.errors import WorkbenchError
-from workbench.registry import load_plugin, make
-from workbench.results_io import (
+from workbench.interface.registry import load_plugin, make
+from workbench.model.standard_tasks import load_task
+from workbench.running.runner import INFO_LIMIT, info_json, run
+from workbench.running.study_runner import run_study
+from workbench.store.columns import TIME_COLUMNS
+from workbench.store.csv_tables import CHECKSUM, csv_text, parse_table
+from workbench.store.results_io import (
     ADDED,
     ADDED_IN_3,
     DATABASE,
@@ -36,10 +40,7 @@ from workbench.results_io import (
     read_table,
     stored_rows,
 )
-from workbench.runner import INFO_LIMIT, TIME_COLUMNS, info_json, run
-from workbench.standard_tasks import load_task
-from workbench.study_runner import run_study
-from workbench.task_records import TASKS
+from workbench.store.task_records import TASKS
 
 load_plugin("study_methods")
 TESTS = os.path.dirname(__file__)
@@ -64,7 +65,7 @@ def reference(tmp_path_factory) -> Path:
     from study_methods import SLOW
 
     folder = tmp_path_factory.mktemp("reference")
-    run_study(SLOW, folder, quiet=True, outputs=False)
+    run_study(SLOW, folder, quiet=True)
     return folder
 
 
@@ -304,13 +305,13 @@ def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, 
 RUNNER = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
-    from workbench.registry import load_plugin
-    from workbench.study_runner import run_study
+    from workbench.interface.registry import load_plugin
+    from workbench.running.study_runner import run_study
     load_plugin("study_methods")
 
     from study_methods import SLOW
     if __name__ == "__main__":  # worker processes are spawned: they import this file too
-        run_study(SLOW, sys.argv[1], quiet=True, outputs=False)
+        run_study(SLOW, sys.argv[1], quiet=True)
 """)
 
 
@@ -335,7 +336,7 @@ def test_a_killed_run_resumes_to_the_same_rows(reference, tmp_path):
         process.wait()
         assert len(read_table(resumed, "results.csv")) == stored_rows(resumed)  # whole rows only
     assert kills == 3 and 0 < stored_rows(resumed) < 12
-    run_study(__import__("study_methods").SLOW, resumed, quiet=True, outputs=False)
+    run_study(__import__("study_methods").SLOW, resumed, quiet=True)
     assert_same_rows(resumed, reference)
 
 
@@ -558,7 +559,7 @@ def test_a_full_disk_while_storing_is_one_line_and_keeps_the_rows_before(tmp_pat
 
 
 def test_a_rebuild_cut_short_leaves_no_store_so_the_csvs_are_read_again(reference, tmp_path, monkeypatch):
-    import workbench.results_io as results_io
+    import workbench.store.results_io as results_io
 
     folder = csv_copy(reference, tmp_path / "copy")
 
@@ -712,21 +713,19 @@ def test_an_earlier_versions_doubled_history_line_is_quarantined(reference, tmp_
     assert len(read_table(folder, "histories.csv")) == len(read_table(reference, "histories.csv"))
 
 
-def test_a_run_writes_its_summary_and_figures_while_it_holds_the_folder(tmp_path, monkeypatch):
+def test_a_run_hands_its_folder_to_the_reports_while_it_holds_it(tmp_path):
+    """The reports (``workbench run`` passes summary.md and figures/) are written from a folder no
+    other run can change meanwhile."""
     from study_methods import SLOW
-
-    import workbench.figures as figures
 
     held = []
 
-    def draw(folder, which=None, workers=1):
+    def reports(folder):
         with pytest.raises(FolderBusyError):
             ResultStore(folder)
         held.append(folder)
-        return []
 
-    monkeypatch.setattr(figures, "draw_figures", draw)
-    run_study(SLOW, tmp_path, quiet=True, tasks=["line-a"], seeds=1)
+    run_study(SLOW, tmp_path, quiet=True, tasks=["line-a"], seeds=1, reports=reports)
     assert held == [tmp_path]
 
 
@@ -739,7 +738,7 @@ def test_fresh_discards_the_earlier_rows_and_all_they_left(reference, tmp_path, 
     (folder / "figures" / "old.png").write_text("earlier")
     from study_methods import SLOW
 
-    run_study(SLOW, folder, quiet=True, outputs=False, tasks=["line-a"], seeds=1, fresh=True)
+    run_study(SLOW, folder, quiet=True, tasks=["line-a"], seeds=1, fresh=True)
     assert sorted(p.name for p in folder.iterdir()) == sorted([".lock", *NAMES, DATABASE, "runs.jsonl", TASKS])
 
 

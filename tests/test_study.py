@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from functools import partial
 
 import pandas as pd
 import pytest
 
 from workbench.errors import UnknownNameError, WorkbenchError
-from workbench.figures import draw_figures
-from workbench.registry import load_plugin
-from workbench.report import write_summary
-from workbench.results_io import TABLES, read_table
-from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS
-from workbench.study import MethodSpec, Study
-from workbench.study_runner import run_study, select_methods
+from workbench.interface.registry import load_plugin
+from workbench.reports.figures import draw_figures
+from workbench.reports.summary import write_reports, write_summary
+from workbench.running.study import MethodSpec, Study
+from workbench.running.study_runner import run_study, select_methods
+from workbench.store.columns import RESULT_COLUMNS, TIME_COLUMNS
+from workbench.store.results_io import TABLES, read_table
 
 load_plugin("study_methods")
 
@@ -34,7 +35,7 @@ def comparable(folder) -> pd.DataFrame:
 
 
 def test_a_study_end_to_end(tmp_path):
-    done = run_study(SMALL, tmp_path, quiet=True)
+    done = run_study(SMALL, tmp_path, quiet=True, reports=partial(write_reports, figures=SMALL.figures))
     assert (done.total, done.computed, done.failed) == (8, 8, 0)
     results = read_table(tmp_path, "results.csv")
     assert tuple(results.columns) == TABLES["results"][0] == (*RESULT_COLUMNS, "history_rows", "trajectory_rows")
@@ -48,7 +49,7 @@ def test_a_study_end_to_end(tmp_path):
     assert "## line-a" in summary and "## toy-linear" in summary and "| trajopt-2 | 2/2 |" in summary
     figures = {p.relative_to(tmp_path / "figures").as_posix() for p in (tmp_path / "figures").rglob("*.*")}
     assert {"comparison.png", "comparison.svg", "convergence/line-a.png", "postures/toy-linear.svg"} <= figures
-    again = run_study(SMALL, tmp_path, quiet=True, outputs=False)
+    again = run_study(SMALL, tmp_path, quiet=True)
     assert (again.computed, again.skipped) == (0, 8)
     pd.testing.assert_frame_equal(comparable(tmp_path), results.drop(columns=list(TIME_COLUMNS)))
 
@@ -66,7 +67,7 @@ def run_misbehaving_study(folder) -> None:
             MethodSpec("pseudoinverse"),
         ),
     )
-    done = run_study(study, folder, quiet=True, time_limit=3.0, workers=2)
+    done = run_study(study, folder, quiet=True, time_limit=3.0, workers=2, reports=write_summary)
     results = read_table(folder, "results.csv").set_index(["label", "seed"])
     assert done.failed == 4 and len(results) == 6
     assert results.loc[("test-raiser", 1), "message"].startswith("RuntimeError: boom on line-a with seed 1")
@@ -94,15 +95,15 @@ def test_failures_and_hangs_become_the_same_rows_beside_three_cpu_bound_processe
 
 def test_one_worker_two_workers_and_dask_give_the_same_result_columns(tmp_path):
     pytest.importorskip("distributed", reason="the dask extra is not installed")
-    run_study(SMALL, tmp_path / "one", quiet=True, outputs=False)
-    run_study(SMALL, tmp_path / "two", quiet=True, outputs=False, workers=2)
-    run_study(SMALL, tmp_path / "dask", quiet=True, outputs=False, dask="local", workers=2)
+    run_study(SMALL, tmp_path / "one", quiet=True)
+    run_study(SMALL, tmp_path / "two", quiet=True, workers=2)
+    run_study(SMALL, tmp_path / "dask", quiet=True, dask="local", workers=2)
     pd.testing.assert_frame_equal(comparable(tmp_path / "two"), comparable(tmp_path / "one"))
     pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "one"))
 
 
 def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path, workbench_main):
-    run_study(SMALL, tmp_path, quiet=True, outputs=False, tasks=["line-a"])
+    run_study(SMALL, tmp_path, quiet=True, tasks=["line-a"])
     assert not (tmp_path / "summary.md").exists()
     printed = {}
     for command in ("report", "plot"):
@@ -122,7 +123,7 @@ def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path, workbench_main):
 def test_a_rebuilt_summary_and_figures_are_byte_identical_to_the_runs(tmp_path):
     """The summary and figures are functions of the folder's files alone: the run's machine and
     commit come from runs.jsonl, not from the process that rebuilds them."""
-    run_study(SMALL, tmp_path, quiet=True, tasks=["toy-linear"])
+    run_study(SMALL, tmp_path, quiet=True, tasks=["toy-linear"], reports=partial(write_reports, figures=SMALL.figures))
     written = {path: path.read_bytes() for path in [tmp_path / "summary.md", *(tmp_path / "figures").rglob("*.*")]}
     (tmp_path / "summary.md").unlink()
     write_summary(tmp_path)
@@ -141,11 +142,11 @@ def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume
         seeds=2,
         methods=tuple(MethodSpec(m) for m in available() if not m.startswith("test-")),
     )
-    run_study(study, tmp_path / "one", quiet=True, outputs=False, workers=1)
-    run_study(study, tmp_path / "two", quiet=True, outputs=False, workers=2)
+    run_study(study, tmp_path / "one", quiet=True, workers=1)
+    run_study(study, tmp_path / "two", quiet=True, workers=2)
     partial = tmp_path / "resumed"
-    run_study(study, partial, quiet=True, outputs=False, seeds=1)  # half the grid, then the rest
-    run_study(study, partial, quiet=True, outputs=False)
+    run_study(study, partial, quiet=True, seeds=1)  # half the grid, then the rest
+    run_study(study, partial, quiet=True)
     reference = comparable(tmp_path / "one")
     assert len(reference) == 2 * len(study.methods) and reference["status"].ne("failed").all()
     pd.testing.assert_frame_equal(comparable(tmp_path / "two"), reference)
@@ -153,8 +154,8 @@ def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume
 
 
 def test_cells_of_a_batched_method_go_together_and_others_alone():
-    from workbench.pool import batches
-    from workbench.study import cells
+    from workbench.running.pool import batches
+    from workbench.running.study import cells
 
     study = Study(
         "b",
@@ -200,7 +201,7 @@ def test_a_method_runs_beside_its_variants_in_a_study_that_lists_no_methods():
 def test_a_variants_rows_summary_and_known_failures_are_its_labels(tmp_path):
     """A study run of a method's own spec and a variant of it: rows, leaderboard and task table per
     label, and each row's known_failure that of its own parameters."""
-    done = run_study(VARIANTS, tmp_path, methods=["pseudoinverse", "test-declared"], quiet=True)
+    done = run_study(VARIANTS, tmp_path, methods=["pseudoinverse", "test-declared"], quiet=True, reports=write_summary)
     assert (done.total, done.failed) == (4, 0)
     rows = read_table(tmp_path, "results.csv").set_index("label")
     assert sorted(rows.index) == ["declared-1ms", "pseudoinverse", "pseudoinverse-0.1", "test-declared"]
@@ -216,9 +217,9 @@ def test_a_variants_rows_summary_and_known_failures_are_its_labels(tmp_path):
 
 
 def test_a_study_run_with_an_unknown_method_lists_the_variants(tmp_path, monkeypatch, workbench_main):
-    import studies
+    from workbench.running import catalogue
 
-    monkeypatch.setattr(studies, "load", lambda name: VARIANTS)
+    monkeypatch.setattr(catalogue, "load_study", lambda name: VARIANTS)
     ran = workbench_main("run", "variants", "--methods", "pseudoinverse-0.2", "--out", str(tmp_path / "out"))
     assert ran.returncode == 2 and ran.stdout == ""
     assert ran.stderr.startswith("workbench: error: unknown method 'pseudoinverse-0.2'; available: ")

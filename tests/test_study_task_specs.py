@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 
 from workbench.errors import WorkbenchError
-from workbench.figures import draw_evaluations
-from workbench.report import reported_table
-from workbench.standings import best_known, reported
-from workbench.study import MethodSpec, Study, cells
-from workbench.study_runner import select_methods
-from workbench.task_records import write_task_records
+from workbench.reports.figures import draw_evaluations
+from workbench.reports.standings import best_known, reported
+from workbench.reports.summary import reported_table
+from workbench.running.study import MethodSpec, Study, cells
+from workbench.running.study_runner import select_methods
+from workbench.store.task_records import write_task_records
 
 SPLIT = Study(
     name="split",

@@ -7,12 +7,12 @@ import pytest
 
 import robots
 from workbench import Solution, evaluate, load_task, make, run
-from workbench.constraints import TargetConstraint
 from workbench.errors import PlantError, TaskError
-from workbench.functions import Components, LinearMap, SquaredDistance
-from workbench.plants import FunctionPlant, LinearPlant, Plant
-from workbench.residuals import step_residual
-from workbench.task import ArticulatoryConstraint, Criterion, Sequence, Smoothness, Task
+from workbench.measure.residuals import step_residual
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components, LinearMap, SquaredDistance
+from workbench.model.plants import FunctionPlant, LinearPlant, Plant
+from workbench.model.task import ArticulatoryConstraint, Criterion, Sequence, Smoothness, Task
 
 
 def seq(*targets, name="s", cyclic=False):
@@ -126,7 +126,7 @@ def test_step_residual_rows_and_jacobian_against_finite_differences():
     rows = step_residual(task, step, x)
     assert rows.residual.shape == (2,) and rows.jacobian.shape == (2, 6)  # the free arm dropped
     assert rows.error == pytest.approx(step.error(task.plant.fk(x)))
-    from workbench.residuals import step_error
+    from workbench.measure.residuals import step_error
 
     assert step_error(task, step, x) == pytest.approx(rows.error)
     # residual = y* - c(x) on the assigned endpoint's rows, so d residual / dx = -J on those rows

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.constraints import ButtonConstraint
 from workbench.errors import TaskFileError, UnknownNameError
-from workbench.standard_tasks import load_task, standard_task_names
-from workbench.taskfile import load_task_file
+from workbench.model.constraints import ButtonConstraint
+from workbench.model.standard_tasks import load_task, standard_task_names
+from workbench.model.taskfile import load_task_file
 
 STANDARD = {
     # name: (plant dof, target_dim, steps per sequence, cyclic)

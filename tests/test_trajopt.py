@@ -10,11 +10,11 @@ import methods.trajopt as trajopt
 import robots
 from methods.trajopt import IterateLog, _random_trajectory, problem
 from workbench import available, load_task, make, run
-from workbench.constraints import TargetConstraint
-from workbench.functions import Components, SquaredDistance
-from workbench.metrics import temporal_cost
-from workbench.plants import LinearPlant
-from workbench.task import (
+from workbench.measure.metrics import temporal_cost
+from workbench.model.constraints import TargetConstraint
+from workbench.model.functions import Components, SquaredDistance
+from workbench.model.plants import LinearPlant
+from workbench.model.task import (
     ArticulatoryConstraint,
     Criterion,
     GainSchedule,

@@ -20,50 +20,52 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from workbench.constraints import ButtonConstraint, TargetConstraint
     from workbench.errors import WorkbenchError
-    from workbench.history import HistoryRecord, recording
-    from workbench.method import KnownFailure, Method, Solution
-    from workbench.metrics import Metrics, evaluate
-    from workbench.registry import available, make, register
-    from workbench.runner import RESULT_COLUMNS, TIME_COLUMNS, Result, run, solve
-    from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
-    from workbench.stepwise import StepwiseMethod
-    from workbench.task import ArticulatoryConstraint, Criterion, Sequence, Smoothness, Task
+    from workbench.interface.method import KnownFailure, Method
+    from workbench.interface.registry import available, make, register
+    from workbench.interface.stepwise import StepwiseMethod
+    from workbench.measure.history import HistoryRecord, recording
+    from workbench.measure.metrics import Metrics, evaluate
+    from workbench.measure.solution import Solution
+    from workbench.model.constraints import ButtonConstraint, TargetConstraint
+    from workbench.model.standard_tasks import load_task, robot_task_names, standard_task_names
+    from workbench.model.task import ArticulatoryConstraint, Criterion, Sequence, Smoothness, Task
+    from workbench.running.runner import Result, run, solve
+    from workbench.store.columns import RESULT_COLUMNS, TIME_COLUMNS
     from workbench.testing import CheckResult, check_method, parametrize_with_checks
 
 # Each public name and the module it lives in (docs/api.md lists them, one line each).
 _HOMES: dict[str, str] = {
     # tasks
-    "Task": "workbench.task",
-    "Sequence": "workbench.task",
-    "Smoothness": "workbench.task",
-    "load_task": "workbench.standard_tasks",
-    "standard_task_names": "workbench.standard_tasks",
-    "robot_task_names": "workbench.standard_tasks",
+    "Task": "workbench.model.task",
+    "Sequence": "workbench.model.task",
+    "Smoothness": "workbench.model.task",
+    "load_task": "workbench.model.standard_tasks",
+    "standard_task_names": "workbench.model.standard_tasks",
+    "robot_task_names": "workbench.model.standard_tasks",
     # the constraint kinds
-    "TargetConstraint": "workbench.constraints",
-    "ButtonConstraint": "workbench.constraints",
-    "ArticulatoryConstraint": "workbench.task",
-    "Criterion": "workbench.task",
+    "TargetConstraint": "workbench.model.constraints",
+    "ButtonConstraint": "workbench.model.constraints",
+    "ArticulatoryConstraint": "workbench.model.task",
+    "Criterion": "workbench.model.task",
     # methods: the contract and the registry
-    "Method": "workbench.method",
-    "Solution": "workbench.method",
-    "KnownFailure": "workbench.method",
-    "StepwiseMethod": "workbench.stepwise",
-    "HistoryRecord": "workbench.history",
-    "recording": "workbench.history",
-    "register": "workbench.registry",
-    "make": "workbench.registry",
-    "available": "workbench.registry",
+    "Method": "workbench.interface.method",
+    "Solution": "workbench.measure.solution",
+    "KnownFailure": "workbench.interface.method",
+    "StepwiseMethod": "workbench.interface.stepwise",
+    "HistoryRecord": "workbench.measure.history",
+    "recording": "workbench.measure.history",
+    "register": "workbench.interface.registry",
+    "make": "workbench.interface.registry",
+    "available": "workbench.interface.registry",
     # running and results
-    "solve": "workbench.runner",
-    "run": "workbench.runner",
-    "Result": "workbench.runner",
-    "RESULT_COLUMNS": "workbench.runner",
-    "TIME_COLUMNS": "workbench.runner",
-    "Metrics": "workbench.metrics",
-    "evaluate": "workbench.metrics",
+    "solve": "workbench.running.runner",
+    "run": "workbench.running.runner",
+    "Result": "workbench.running.runner",
+    "RESULT_COLUMNS": "workbench.store.columns",
+    "TIME_COLUMNS": "workbench.store.columns",
+    "Metrics": "workbench.measure.metrics",
+    "evaluate": "workbench.measure.metrics",
     "WorkbenchError": "workbench.errors",
     # conformance
     "check_method": "workbench.testing",

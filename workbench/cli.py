@@ -73,7 +73,7 @@ every one that is quick and parse the others."""
 MAX_PAPER_SEEDS = 1000
 """The most seeds ``workbench run`` takes for a paper study: a seed of one takes seconds to
 minutes, so a thousand is hours, and more is a typo (a grid study's ``--seeds`` is checked by
-:func:`workbench.study_runner.run_study`)."""
+:func:`workbench.running.study_runner.run_study`)."""
 
 WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EROFS, errno.EPERM})
 """The :class:`OSError` numbers that are the machine's answer to writing a file (a full disk or
@@ -242,9 +242,9 @@ def _first_line(text: str) -> str:
 
 
 def cmd_list() -> int:
-    import studies
-    from workbench import registry
-    from workbench.standard_tasks import load_task, robot_task_names, standard_task_names
+    from workbench.interface import registry
+    from workbench.model.standard_tasks import load_task, robot_task_names, standard_task_names
+    from workbench.running.catalogue import load_study, study_names
 
     print("methods:")
     for name in registry.available():
@@ -256,18 +256,18 @@ def cmd_list() -> int:
     for name in robot_task_names():
         print(f"  {name:<22} {load_task(name).description}")
     print("studies:")
-    for name in studies.available():
-        print(f"  {name:<22} {studies.load(name).description}")
+    for name in study_names():
+        print(f"  {name:<22} {load_study(name).description}")
     return 0
 
 
 def cmd_describe(args: argparse.Namespace) -> int:
     """A method's summary (its docstring's first paragraph), unit, batching, known failures and
-    parameters (:func:`workbench.parameters.parameters`)."""
+    parameters (:func:`workbench.interface.parameters.parameters`)."""
     import inspect
     import textwrap
 
-    from workbench.registry import get
+    from workbench.interface.registry import get
 
     cls = get(args.method)
     summary = " ".join(inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0].split())
@@ -282,8 +282,8 @@ def cmd_describe(args: argparse.Namespace) -> int:
 def _known_failure_lines(cls) -> list[str]:
     """Per known failure, the task, the parameter set it is declared for (its ``when``, if any),
     status and error range, then the reason."""
-    from workbench.method import declared_failures
-    from workbench.parameters import assignments
+    from workbench.interface.method import declared_failures
+    from workbench.interface.parameters import assignments
 
     declared = declared_failures(cls)
     if not declared:
@@ -302,7 +302,7 @@ def _known_failure_lines(cls) -> list[str]:
 def _parameter_lines(cls) -> list[str]:
     """Per parameter, its name, type and default, then its description; under the docstring's
     headings if it has any."""
-    from workbench.parameters import parameters
+    from workbench.interface.parameters import parameters
 
     declared = parameters(cls.Params)
     if not declared:
@@ -399,10 +399,10 @@ def _flush_c_streams() -> None:
 def cmd_solve(args: argparse.Namespace) -> int:
     """``workbench solve``: every argument checked (task, method and parameters, seed, record
     interval, plot path) before anything is computed; the solve's own output kept off stdout."""
-    from workbench.plotting import plot_postures
-    from workbench.registry import make
-    from workbench.runner import check_seed, run
-    from workbench.standard_tasks import load_task
+    from workbench.interface.registry import make
+    from workbench.model.standard_tasks import load_task
+    from workbench.reports.plotting import plot_postures
+    from workbench.running.runner import check_seed, run
 
     task = load_task(args.task)
     method = make(args.method, **_parse_overrides(args.overrides))
@@ -437,8 +437,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def _check_plot_path(path: str) -> None:
     """``--plot FILE``: a :class:`WorkbenchError` unless a figure can be saved there
-    (:func:`workbench.plotting.figure_path_problem`)."""
-    from workbench.plotting import figure_path_problem
+    (:func:`workbench.reports.plotting.figure_path_problem`)."""
+    from workbench.reports.plotting import figure_path_problem
 
     problem = figure_path_problem(path)
     if problem:
@@ -448,11 +448,12 @@ def _check_plot_path(path: str) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     import time
 
-    import studies
-    from workbench.study import Study
-    from workbench.study_runner import run_study
+    from workbench.reports.summary import write_reports
+    from workbench.running.catalogue import load_study
+    from workbench.running.study import Study
+    from workbench.running.study_runner import run_study
 
-    study = studies.load(args.study)
+    study = load_study(args.study)
     folder = args.out or f"results/{study.name}"
     start = time.perf_counter()
     if not isinstance(study, Study):
@@ -472,6 +473,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         time_limit=args.time_limit,
         record_every=args.record_every,
         wait=args.wait,
+        reports=lambda folder: write_reports(folder, study.figures, args.workers, args.quiet),
     )
     print(
         f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
@@ -485,8 +487,8 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     """``workbench run`` for a paper study or the ``paper`` suite."""
     import time
 
-    import studies
-    from workbench.reproduction import PaperSuite, run_suite, verdict_word
+    from workbench.reports.reproduction import PaperSuite, run_suite, verdict_word
+    from workbench.running.catalogue import load_study
 
     for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait"):
         if getattr(args, option) not in (None, False):
@@ -497,7 +499,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
         )
     if isinstance(study, PaperSuite):
         records = run_suite(
-            [studies.load(n) for n in study.studies],
+            [load_study(n) for n in study.studies],
             folder,
             args.seeds,
             args.quick,
@@ -545,8 +547,8 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     suite's finding.json and figure_data.npz)."""
     from pathlib import Path
 
-    from workbench.reproduction import paper_folders
-    from workbench.results_io import DATABASE
+    from workbench.reports.reproduction import paper_folders
+    from workbench.store.results_io import DATABASE
 
     folder = Path(args.folder)
     if not folder.is_dir():
@@ -558,19 +560,19 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
             f"{folder} has no {DATABASE} nor results.csv (a grid study) nor finding.json (a paper "
             f"study, in it or its subfolders): run a study into it first"
         )
-    from workbench.results_io import read_table
+    from workbench.store.results_io import read_table
 
     if read_table(folder, "results.csv").empty:
         raise WorkbenchError(f"{folder} has no complete rows (see any warning above): 'workbench run' computes them")
     if args.command == "report":
-        from workbench.report import write_summary
-        from workbench.results_io import export_folder
+        from workbench.reports.summary import write_summary
+        from workbench.store.results_io import export_folder
 
         print(f"wrote {write_summary(folder)}")
         if export_folder(folder):
             print(f"wrote the CSV exports of {folder / DATABASE}")
     else:
-        from workbench.figures import draw_figures
+        from workbench.reports.figures import draw_figures
 
         print(f"{len(draw_figures(folder, workers=os.cpu_count() or 1))} figure files in {folder / 'figures'}")
     return 0
@@ -579,7 +581,7 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
 def _rebuild_paper(folder, command: str) -> int:
     """``report``: every summary.md of a paper folder, one line per file; ``plot``: each study's
     figures, one line per study."""
-    from workbench.reproduction import redraw_paper_figures, write_paper_summaries
+    from workbench.reports.reproduction import redraw_paper_figures, write_paper_summaries
 
     if command == "report":
         for path in write_paper_summaries(folder):
@@ -602,7 +604,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        from workbench.registry import load_plugin
+        from workbench.interface.registry import load_plugin
 
         for plugin in args.load + getattr(args, "load_after", []):
             load_plugin(plugin)

@@ -36,6 +36,17 @@ class PluginError(WorkbenchError):
     """A method's entry point cannot be loaded; the message names the entry point and its error."""
 
 
+class MethodUnavailable(WorkbenchError):
+    """Raised by a method's module at import when the method cannot run here (an optional library
+    is missing); the registry then leaves the method out quietly. The message says what to install."""
+
+
+def one_line(error: BaseException) -> str:
+    """An exception as one line: its type and the first line of its message (for a plugin's error)."""
+    lines = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {lines[0]}" if lines else type(error).__name__
+
+
 def unknown_name(kind: str, name: str, known: list[str]) -> UnknownNameError:
     """Build the error for an unknown ``kind`` called ``name``, listing what is available."""
     listing = ", ".join(sorted(known)) or "none"

@@ -12,14 +12,14 @@ line (``workbench --load my_method.py check my-method``) or from their own tests
         check(method, task)
 
 A method that is known not to satisfy a task declares a
-:class:`~workbench.method.KnownFailure` (status and range of ``max_error``); the checks, which run
+:class:`~workbench.interface.method.KnownFailure` (status and range of ``max_error``); the checks, which run
 the method with its defaults, then hold it both ways to the declaration that applies to them: a
 known failure that starts passing fails the check (the declaration is stale), and so does one that
 gets worse (another status, or an error outside the declared range). A declaration for another
 parameter set (its ``when``) is not checked here.
 
 The constraint functions of a task have their own check, :func:`check_function` (from
-:mod:`workbench.functions`, where a :class:`~workbench.task.Task` calls it on every function of
+:mod:`workbench.model.functions`, where a :class:`~workbench.model.task.Task` calls it on every function of
 the user's): value, Jacobian against finite differences, batched helpers and CasADi form held to
 each other.
 """
@@ -34,13 +34,15 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import WorkbenchError
-from workbench.functions import check_function as check_function  # re-exported: the functions' check
-from workbench.method import Method, Solution, known_failure
-from workbench.metrics import BOUNDS_SLACK
-from workbench.registry import get, make
-from workbench.runner import TIME_COLUMNS, Result, run, run_many
-from workbench.standard_tasks import load_task, standard_task_names
-from workbench.task import Task
+from workbench.interface.method import Method, known_failure
+from workbench.interface.registry import get, make
+from workbench.measure.metrics import BOUNDS_SLACK
+from workbench.measure.solution import Solution
+from workbench.model.functions import check_function as check_function  # re-exported: the functions' check
+from workbench.model.standard_tasks import load_task, standard_task_names
+from workbench.model.task import Task
+from workbench.running.runner import Result, run, run_many
+from workbench.store.columns import TIME_COLUMNS
 
 Check = Callable[[str, str], None]
 
@@ -80,7 +82,7 @@ def _same_rows(first: Result, second: Result, what: str) -> None:
 
 def check_meets_constraints(method_name: str, task_name: str) -> None:
     """The solution is ``satisfied`` as the workbench measures it; for a declared known failure
-    that applies to the defaults (:func:`~workbench.method.known_failure`), it has the declared
+    that applies to the defaults (:func:`~workbench.interface.method.known_failure`), it has the declared
     status and a ``max_error`` within the declared range."""
     result = solved(method_name, task_name)
     row = result.row()

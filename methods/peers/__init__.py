@@ -4,14 +4,15 @@
 configuration limits) and ``rtb-lm`` (:mod:`.rtb_ik`, the Robotics Toolbox's ``ik_LM``
 Levenberg-Marquardt solver on an ETS built from the same geometry). Each solves every step of a
 sequence for a plant that declares its Pinocchio model (the capability ``pinocchio`` of
-:class:`workbench.plants.Capabilities`, a :class:`robots.Robot`), warm-started from the previous
-step like ``pseudoinverse`` (:func:`workbench.stepwise.solve_stepwise`).
+:class:`workbench.model.plants.Capabilities`, a :class:`robots.Robot`), warm-started from the previous
+step like ``pseudoinverse`` (:func:`workbench.interface.stepwise.solve_stepwise`).
 
-A peer is registered only when its library imports (``pip install -e ".[peers]"``): a method
-that could only fail would fill every study that asks for all methods (``compare``) with failed
-rows. :data:`MISSING` names the peers left out and why (the tests' skip reasons).
-:func:`registered` checks the libraries with ``importlib.util.find_spec``, so listing methods
-never imports them.
+A peer is available only where its library is installed (``pip install -e ".[peers]"``): a
+method that could only fail would fill every study that asks for all methods (``compare``) with
+failed rows. Each peer's module calls :func:`require` first, which checks the libraries with
+``importlib.util.find_spec`` (so listing methods never imports them) and raises
+:class:`~workbench.errors.MethodUnavailable` naming what is missing; the registry then leaves
+the peer out, its reason in :func:`workbench.interface.registry.unavailable`.
 
 Both peers read what a joint-space IK solver can express: per endpoint frame either every
 component ``eq`` (a position target) or every component ``free`` (no task); a task with
@@ -27,10 +28,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.constraints import StepConstraint
-from workbench.method import KnownFailure
-from workbench.plants import capabilities
-from workbench.task import Task
+from workbench.errors import MethodUnavailable
+from workbench.interface.method import KnownFailure
+from workbench.model.constraints import StepConstraint
+from workbench.model.plants import capabilities
+from workbench.model.task import Task
 
 if TYPE_CHECKING:
     from robots import Robot
@@ -38,20 +40,16 @@ if TYPE_CHECKING:
 REQUIREMENTS = {"pink": ("pink", "qpsolvers"), "rtb-lm": ("roboticstoolbox", "spatialmath")}
 """The modules each peer needs, by method name."""
 
-MISSING: dict[str, str] = {}
-"""Peers not registered because their libraries are missing, by method name: the reason."""
-
 
 class Unsupported(Exception):
     """A task the peer's IK formulation cannot express; the message says what."""
 
 
-def registered(name: str) -> bool:
-    """Whether every module peer ``name`` needs is installed (recorded in :data:`MISSING` if not)."""
+def require(name: str) -> None:
+    """:class:`MethodUnavailable` unless every module peer ``name`` needs is installed."""
     absent = [module for module in REQUIREMENTS[name] if importlib.util.find_spec(module) is None]
     if absent:
-        MISSING[name] = f"needs {', '.join(absent)}: pip install -e '.[peers]'"
-    return not absent
+        raise MethodUnavailable(f"{name} needs {', '.join(absent)}: pip install -e '.[peers]'")
 
 
 def peer_known_failures(method: str) -> dict[str, KnownFailure]:

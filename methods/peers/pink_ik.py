@@ -19,12 +19,13 @@ from typing import Literal
 
 import numpy as np
 
-from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position
-from workbench.parameters import check_stepwise
-from workbench.registry import register
-from workbench.residuals import step_error
-from workbench.stepwise import StepwiseMethod
-from workbench.task import Task
+from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position, require
+from workbench.interface.parameters import check_stepwise
+from workbench.interface.stepwise import StepwiseMethod
+from workbench.measure.residuals import step_error
+from workbench.model.task import Task
+
+require("pink")  # before anything else: without its library the method is unavailable, not broken
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,6 @@ class PinkParams:
             raise ValueError(f"limit_gain must be in (0, 1], got {self.limit_gain}")
 
 
-@register("pink")
 class PinkIK(StepwiseMethod):
     """pink's QP-based differential IK per step, with the model's configuration limits."""
 

@@ -21,14 +21,16 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position
-from workbench.method import Solution
-from workbench.registry import register
-from workbench.stepwise import StepwiseMethod, repeat_stepwise
-from workbench.task import Task
+from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position, require
+from workbench.interface.stepwise import StepwiseMethod, repeat_stepwise
+from workbench.measure.solution import Solution
+from workbench.model.task import Task
 
 if TYPE_CHECKING:
     from robots import Robot
+
+
+require("rtb-lm")  # before anything else: without its library the method is unavailable, not broken
 
 
 @dataclass(frozen=True)
@@ -121,7 +123,6 @@ def chains(robot: Robot) -> tuple[Chain, ...]:
     return tuple(out)
 
 
-@register("rtb-lm")
 class RtbLM(StepwiseMethod):
     """The Robotics Toolbox's ``ik_LM`` per step, on ETS chains of the Robot's model."""
 

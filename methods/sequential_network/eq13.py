@@ -34,7 +34,7 @@ which is the paper's own for a diagonal ``Gamma``):
   ``dc/dx`` instead of the model's;
 - :func:`hard_constraint_descent`, :func:`criteria_descent`: constraints on ``x`` and optimality
   criteria add their own descents to the configurational term;
-- in the temporal term (:func:`workbench.temporal.temporal_descent`): the joint domain ``d(x)``
+- in the temporal term (:func:`workbench.model.temporal.temporal_descent`): the joint domain ``d(x)``
   and the canonical-posture term ``gamma sum_i |x_i - x0|^2`` are the paper's proposals ("Other
   temporal constraints"); ours are the closing step ``x_1 - x_n`` of a cyclic sequence, the
   posture term weighted by ``lambda`` as well (``lambda gamma``, so that it fades with
@@ -50,8 +50,8 @@ import torch
 
 from methods.sequential_network.forward_model import ForwardModel
 from methods.sequential_network.trial import Pass
-from workbench.task import Task
-from workbench.temporal import temporal_descent
+from workbench.model.task import Task
+from workbench.model.temporal import temporal_descent
 
 
 def eq13(configurational: torch.Tensor, lam: np.ndarray, temporal: torch.Tensor) -> torch.Tensor:
@@ -108,7 +108,7 @@ class Terms:
         E: ``E = 1/2 sum_i (|Gamma^(1/2) H (y* - c)|^2 + |r_hard,i|^2)`` (B,), the trial's
             configurational error.
         errors: Each step's error ``sqrt(|H (y* - c)|^2 + |r_hard,i|^2)`` (B, n), in workspace
-            units (and the hard constraints' own units), as :func:`workbench.metrics.step_errors`.
+            units (and the hard constraints' own units), as :func:`workbench.measure.metrics.step_errors`.
     """
 
     configurational: torch.Tensor

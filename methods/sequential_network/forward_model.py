@@ -28,7 +28,7 @@ import torch
 from methods.sequential_network.functional import logistic_layer
 from methods.sequential_network.network import views
 from methods.sequential_network.optim import Adam
-from workbench.plants import Plant, capabilities
+from workbench.model.plants import Plant, capabilities
 
 TARGET_MARGIN = 0.1
 """Fraction of the identification data's range added on each side to place the target units'

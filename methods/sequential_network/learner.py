@@ -44,9 +44,9 @@ from methods.sequential_network.optim import make_optimizer
 from methods.sequential_network.params import SequentialNetworkParams
 from methods.sequential_network.training import Training
 from methods.sequential_network.trial import ForcedStates, free_run, start_state, teacher_forced
-from workbench.history import HistoryRecord, Recording, recording
-from workbench.method import Solution
-from workbench.task import Task
+from workbench.measure.history import HistoryRecord, Recording, recording
+from workbench.measure.solution import Solution
+from workbench.model.task import Task
 
 
 @dataclass

@@ -19,9 +19,9 @@ import numpy as np
 
 from methods.sequential_network.params import SequentialNetworkParams
 from workbench.errors import WorkbenchError
-from workbench.method import KnownFailure, Method, Solution
-from workbench.registry import register
-from workbench.task import Task
+from workbench.interface.method import KnownFailure, Method
+from workbench.measure.solution import Solution
+from workbench.model.task import Task
 
 if TYPE_CHECKING:
     from methods.sequential_network.learner import Learned
@@ -31,7 +31,6 @@ ROBOT_FROZEN = {"model_hidden_units": 64, "model_trials": 20000}
 """What sets compare-robots' frozen-model learner apart (its overrides), for its known failures."""
 
 
-@register("sequential-network")
 class SequentialNetwork(Method):
     """The paper's sequential network with a learned forward model, trained by eq. (13).
 

@@ -39,7 +39,7 @@ from methods.sequential_network.forward_model import (
     plant_fk,
 )
 from methods.sequential_network.params import SequentialNetworkParams
-from workbench.plants import Plant
+from workbench.model.plants import Plant
 
 CHECK_POSTURES = 256
 """Held-out postures per network for the value errors."""

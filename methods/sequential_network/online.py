@@ -44,7 +44,7 @@ from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.model_check import Stream, stream
 from methods.sequential_network.optim import Adam
 from methods.sequential_network.params import SequentialNetworkParams
-from workbench.plants import Plant
+from workbench.model.plants import Plant
 
 REFIT_MOMENTUM = 0.9
 """Adam's ``beta_1`` for the refits."""

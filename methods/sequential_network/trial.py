@@ -39,8 +39,8 @@ import torch
 
 from methods.sequential_network.forward_model import ForwardModel, plant_fk
 from methods.sequential_network.network import SequentialNet, StateDynamics
-from workbench.constraints import StepConstraint, TargetConstraint
-from workbench.task import Sequence, Task
+from workbench.model.constraints import StepConstraint, TargetConstraint
+from workbench.model.task import Sequence, Task
 
 
 @dataclass(frozen=True)

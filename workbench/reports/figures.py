@@ -1,0 +1,437 @@
+"""A study's figures (PNG and SVG, in ``figures/``), drawn from its folder alone (the store,
+:mod:`workbench.store.results_io`).
+
+- ``postures/<task>``: small multiples, one row per method, one column per sequence, on shared
+  axes: the best seed's postures, step by step, with the base and buttons, in the manner of the
+  paper's Figure 9 (best: the smoothest satisfied row; where none is satisfied, the one with the
+  least max error; an unsatisfied method's title in red).
+- ``convergence/<task>``: the workbench's evaluated max configurational error of each history
+  record, against the method's own unit (iteration, trial, epoch) and against seconds since
+  ``solve`` began; per method the median over seeds with the inter-quartile band; a seed that
+  stopped early keeps its last value; a multi-start method's is its best error so far over its
+  starts in turn. A learner's curve is its free-running recall (ending at the row's value), its
+  teacher-forced trials dashed beside it.
+- ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
+  smoothness as a ratio to the best known for the task, and the max error, medians with
+  inter-quartile whiskers on log axes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import re
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+
+from workbench.files import save_figure_file
+from workbench.measure.history import ANSWERS
+from workbench.reports.plotting import draw_linked, draw_units, legend_handles, linked_points, square_limits
+from workbench.reports.standings import best_known, reported, satisfied, smoothness_ratios
+from workbench.running.study import FIGURES
+from workbench.store.results_io import read_table, trajectories
+from workbench.store.task_records import TaskRecord, task_records_for
+
+FORMATS = (".png", ".svg")
+
+ERROR_FLOOR = 1e-12
+"""Where the figures draw a max error below it, exactly 0 included (workspace units), on their
+log axes."""
+
+
+def _records(folder: Path, results: pd.DataFrame) -> dict[str, TaskRecord]:
+    """The folder's record of each task of ``results`` (its ``tasks.json``; never a task file)."""
+    return task_records_for(folder, results["task"])
+
+
+def _references(records: dict[str, TaskRecord]) -> dict[str, float | None]:
+    return {name: record.reference_smoothness for name, record in records.items()}
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._=-]+", "_", text).strip("_")
+
+
+def save_figure(figure: Figure, stem: Path) -> list[Path]:
+    """Save ``figure`` as ``stem`` with every suffix of :data:`FORMATS`; the paths written. No
+    date and fixed SVG identifiers, so the same data give the same files, byte for byte."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    with matplotlib.rc_context({"svg.hashsalt": "workbench"}):  # the same figure, the same bytes
+        for suffix in FORMATS:
+            path = stem.with_suffix(suffix)
+            save_figure_file(figure, path, dpi=120, metadata={"Date": None} if suffix in (".svg", ".pdf") else None)
+            paths.append(path)
+    return paths
+
+
+def best_rows(results: pd.DataFrame) -> pd.DataFrame:
+    """Per (task, label), the row to draw: of the satisfied rows the smoothest, and where none is
+    satisfied the one with the least max error (ties to the lowest seed)."""
+    usable = results[results["status"] != "failed"].copy()
+    good = satisfied(usable)
+    usable["rank_satisfied"] = ~good
+    usable["rank"] = np.where(good, usable["smoothness"], usable["max_error"])
+    usable = usable.sort_values(["rank_satisfied", "rank", "seed"], kind="stable")
+    return usable.groupby(["task", "label"], sort=False).head(1)
+
+
+def draw_postures(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """Per task one figure of small multiples: a row per method (its best seed, :func:`best_rows`),
+    a column per sequence, every panel on the same axes' limits."""
+    cells = dict(list(read_table(folder, "trajectories.csv").groupby(["task", "method", "param_hash", "seed"])))
+    paths = []
+    records = _records(folder, results)
+    order = {label: k for k, label in enumerate(dict.fromkeys(results["label"]))}
+    for task_name, chosen in best_rows(results).groupby("task", sort=False):
+        chosen = chosen.sort_values("label", key=lambda labels: labels.map(order), kind="stable")
+        task = records[task_name]
+        drawn = [
+            (row, trajectories(cells[row.task, row.method, row.param_hash, row.seed]))
+            for row in chosen.itertuples()
+            if (row.task, row.method, row.param_hash, row.seed) in cells
+        ]
+        if drawn:
+            paths += save_figure(_posture_grid(task, drawn), folder / "figures" / "postures" / _slug(task_name))
+    return paths
+
+
+def _posture_shape(methods: int, sequences: int) -> tuple[int, int]:
+    """(rows, columns) of a task's posture grid: a row per method when there are several
+    sequences (a column each), else the methods wrapped three to a row."""
+    if sequences > 1:
+        return methods, sequences
+    columns = min(methods, 3)
+    return -(-methods // columns), columns
+
+
+def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
+    """Per method its axes, one per sequence, laid out as :func:`_posture_shape` says."""
+    lines, columns = _posture_shape(methods, sequences)
+    axes = figure.subplots(lines, columns, squeeze=False, sharex=True, sharey=True)
+    if sequences > 1:
+        return [list(line) for line in axes]
+    axes = axes.ravel()
+    for ax in axes[methods:]:
+        ax.set_visible(False)
+    return [[ax] for ax in axes[:methods]]
+
+
+def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
+    """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits."""
+    linked = task.drawable
+    sequences = len(task.sequences)
+    lines, columns = _posture_shape(len(drawn), sequences)
+    size = 2.7 if columns > 2 else 3.3
+    figure = Figure(figsize=(max(size * columns, 6.0), size * lines + 1.1), layout="constrained")
+    figure.get_layout_engine().set(h_pad=0.1)  # room between a panel and the two-line title below it
+    panels = _posture_panels(figure, len(drawn), sequences)
+    if linked:
+        points = np.vstack(
+            [
+                linked_points(task.link_points, sequence.buttons, np.asarray(x))
+                for _, xs in drawn
+                for sequence, x in zip(task.sequences, xs)
+            ]
+        )
+        limits = square_limits(points)
+    for (row, xs), axes in zip(drawn, panels):
+        verdict = "satisfied" if row.satisfied else "NOT satisfied"
+        for k, (ax, sequence, x) in enumerate(zip(axes, task.sequences, xs)):
+            title = sequence.name if sequences > 1 else ""
+            if k == 0:
+                title = (
+                    f"{row.label}, seed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, smoothness "
+                    f"{row.smoothness:.3g}" + (f"\n{title}" if title else "")
+                )
+            if linked:
+                draw_linked(ax, task.link_points, sequence.buttons, np.asarray(x), title, limits=limits)
+            else:
+                draw_units(ax, np.asarray(x), title)
+            ax.title.set_color("black" if row.satisfied else "firebrick")
+            ax.label_outer()
+    if linked:
+        figure.legend(handles=legend_handles(), loc="outside lower center", ncols=2, fontsize=7)
+    figure.suptitle(
+        f"{task.name}: each method's best seed\n(satisfied: the smoothest; otherwise the least max "
+        f"error; red: not satisfied), on shared axes",
+        fontsize=9,
+    )
+    return figure
+
+
+def _curves(histories: pd.DataFrame, by: str, best_so_far: bool = False) -> pd.DataFrame:
+    """``by`` (iteration or seconds) x seed table of evaluated errors, zeros at :data:`ERROR_FLOOR`,
+    each seed carried forward after it stopped; ``best_so_far``: each seed's running least error
+    over its iterates (a multi-start method's starts in turn: how soon any of them came within
+    tolerance), ending at its ``result`` record, the answer it returns."""
+
+    def table(records: pd.DataFrame) -> pd.DataFrame:
+        return records.pivot_table(index=by, columns="seed", values="error", aggfunc="last").sort_index()
+
+    if not best_so_far:
+        return table(histories).ffill().clip(lower=ERROR_FLOOR)
+    results = histories["kind"] == "result"
+    curves = table(histories[~results]).cummin()  # NaN where a seed has no record stays NaN
+    answers = table(histories[results])
+    curves = curves.combine_first(answers)  # the results' iterations join the index
+    curves.update(answers)  # each seed's answer at its result record, carried forward below
+    return curves.ffill().clip(lower=ERROR_FLOOR)
+
+
+def _curve_records(histories: pd.DataFrame) -> pd.DataFrame:
+    """The records a convergence curve draws: the method's answers (iterates, recalls, results;
+    not a learner's teacher-forced trials, which are drawn apart), so that it ends at the row."""
+    return histories[histories["kind"].isin(ANSWERS)]
+
+
+def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """Per task two panels: the workbench's evaluated max error against each method's own unit
+    (iterations, trials, epochs), and against seconds since ``solve`` began on one axis for all."""
+    histories = read_table(folder, "histories.csv")
+    records = _records(folder, results)
+    labels = results.drop_duplicates(["method", "param_hash"]).set_index(["method", "param_hash"])["label"]
+    paths = []
+    for task, rows in results.groupby("task", sort=False):
+        figure = Figure(figsize=(11.0, 5.2), layout="constrained")
+        by_unit, by_time = figure.subplots(1, 2, sharey=True)
+        units = set()
+        for k, ((method, param_hash), group) in enumerate(
+            histories[histories["task"] == task].groupby(["method", "param_hash"], sort=False)
+        ):
+            label, unit = labels.get((method, param_hash), method), str(group["unit"].iloc[0])
+            units.add(unit)
+            colour = f"C{k % 10}"
+            several = group["start"].nunique() > 1  # a multi-start method: its starts' iterates in turn
+            name = f"{label} ({unit}s{', best so far over its starts in turn' if several else ''})"
+            for ax, by in ((by_unit, "iteration"), (by_time, "seconds")):
+                _draw_band(
+                    ax, _curves(_curve_records(group), by, best_so_far=several), colour, name if ax is by_unit else None
+                )
+            learning = group[group["kind"] == "trial"]
+            if len(learning):  # a learner: its teacher-forced trials, dashed
+                _draw_band(
+                    by_unit, _curves(learning, "iteration"), colour, f"{label}: teacher-forced trials", dashed=True
+                )
+        tolerance = records[task].tolerance
+        for ax in (by_unit, by_time):
+            ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}" if ax is by_unit else None)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.grid(alpha=0.3, which="both")
+        by_unit.set_xlabel(f"the method's own unit: {', '.join(sorted(units))} (log)")
+        by_time.set_xlabel("seconds since solve began (log)")
+        by_unit.set_ylabel(
+            "max configurational error (workspace units)\nas the workbench evaluates it "
+            f"(log; below {ERROR_FLOOR:g},\n0 included: drawn at {ERROR_FLOOR:g})"
+        )
+        figure.legend(loc="outside lower center", ncols=3, fontsize=7)
+        figure.suptitle(f"{task}: convergence, median and inter-quartile range over seeds; lower is better", fontsize=9)
+        paths += save_figure(figure, folder / "figures" / "convergence" / _slug(task))
+    return paths
+
+
+def row_quantiles(values: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
+    """Per row of ``values`` (rows, columns), its quantiles ``qs`` over the row's non-NaN entries
+    (NaN for a row with none), ``(len(qs), rows)``: ``numpy.nanquantile``'s linear interpolation,
+    computed for all rows at once (NumPy and pandas take a row with NaN one at a time, which for
+    the tens of thousands of rows of a study's convergence curves is most of drawing them)."""
+    ordered = np.sort(values, axis=1)  # NaN sort last
+    counts = np.sum(~np.isnan(values), axis=1)
+    out = np.full((len(qs), len(values)), np.nan)
+    rows = np.flatnonzero(counts)
+    for k, q in enumerate(qs):
+        position = q * (counts[rows] - 1)
+        below = np.floor(position).astype(int)
+        above = np.minimum(below + 1, counts[rows] - 1)
+        a, b, t = ordered[rows, below], ordered[rows, above], position - below
+        difference = b - a
+        out[k, rows] = np.where(t >= 0.5, b - difference * (1 - t), a + difference * t)  # NumPy's _lerp
+    return out
+
+
+def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str | None, dashed: bool = False) -> None:
+    """The median over seeds of ``curves`` with its inter-quartile band (``dashed``: a learner's
+    trials, no band); markers where there are three records or fewer, so that a method that
+    answers at once still shows."""
+    if curves.empty:
+        return
+    q25, q50, q75 = row_quantiles(curves.to_numpy(dtype=float), (0.25, 0.5, 0.75))
+    ax.plot(
+        curves.index,
+        q50,
+        lw=1.0 if dashed else 1.6,
+        ls="--" if dashed else "-",
+        color=colour,
+        marker="o" if len(curves) <= 3 else None,
+        ms=4,
+        label=None if label is None else f"{label} ({curves.shape[1]} seeds)",
+    )
+    if not dashed:
+        ax.fill_between(curves.index, q25, q75, color=colour, alpha=0.2, lw=0)
+
+
+def _quartiles(values: pd.Series) -> tuple[float, float, float]:
+    values = values.dropna()
+    if values.empty:
+        return (np.nan, np.nan, np.nan)
+    q25, q50, q75 = values.quantile([0.25, 0.5, 0.75]).to_numpy()
+    return (q25, q50, q75)
+
+
+def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """Three panels, tasks along x and one mark per method: the share of seeds satisfied; the
+    satisfied rows' smoothness as a ratio to the task's best-known (:mod:`workbench.reports.standings`),
+    median and inter-quartile whiskers on a log axis, an ``x`` above where none is satisfied; the
+    max error of every row that ran, the same way, zeros drawn at :data:`ERROR_FLOOR`."""
+    records = _records(folder, results)
+    usable = results[results["status"] != "failed"].copy()
+    usable["ratio"] = smoothness_ratios(usable, best_known(results, _references(records)))
+    shares = satisfied(results).groupby([results["label"], results["task"]]).mean()
+    tasks = list(dict.fromkeys(results["task"]))
+    labels = list(dict.fromkeys(results["label"]))
+    inches = min(16.0, max(7.0, 3.0 + 1.3 * len(tasks)))  # 7: room for the legend
+    figure = Figure(figsize=(inches, 9.0), layout="constrained")
+    share_ax, ratio_ax, error_ax = figure.subplots(3, 1, sharex=True, height_ratios=[1.0, 1.6, 1.6])
+    width = 0.8 / max(1, len(labels))
+    positions = np.arange(len(tasks))
+    none_satisfied = []
+    for k, label in enumerate(labels):
+        offset = positions - 0.4 + width * (k + 0.5)
+        colour = f"C{k % 10}"
+        rows = usable[usable["label"] == label]
+        share = shares.loc[label].reindex(tasks).to_numpy(dtype=float)  # NaN where the label has no row
+        share_ax.bar(offset, share, width, color=colour, label=label)
+        for x in offset[share == 0]:  # no bar is not no data: say 0
+            share_ax.text(x, 0.02, "0", color=colour, ha="center", va="bottom", fontsize=7, fontweight="bold")
+        for ax, column in ((ratio_ax, "ratio"), (error_ax, "max_error")):
+            values = rows[column] if column == "ratio" else rows[column].clip(lower=ERROR_FLOOR)
+            stats = np.array([_quartiles(values[rows["task"] == t]) for t in tasks])  # (tasks, 3)
+            q25, q50, q75 = stats.T
+            ax.errorbar(offset, q50, yerr=[q50 - q25, q75 - q50], fmt="o", color=colour, ms=4.5, capsize=2, lw=0.9)
+        none_satisfied += [(x, colour) for x, ok in zip(offset, share) if ok == 0]
+    share_ax.set_ylim(0, 1.05)
+    share_ax.set_ylabel("share of seeds satisfied\n(higher is better)")
+    # a column as wide as the longest label (about 0.065 inch a character at size 8, and the patch),
+    # at least 2 inches, so that a narrow figure (few tasks) wraps its legend rather than cut it
+    column = max(2.0, 0.6 + 0.065 * max(len(label) for label in labels))
+    columns = max(1, min(5, len(labels), int(inches // column)))
+    share_ax.legend(fontsize=8, ncols=columns, loc="lower left", bbox_to_anchor=(0, 1.02))
+    ratio_ax.set_yscale("log")
+    ratio_ax.axhline(1.0, color="k", lw=0.8)
+    low, high = ratio_ax.get_ylim()
+    ceiling = max(high, 2.0)
+    for x, colour in none_satisfied:
+        ratio_ax.plot(x, ceiling, "x", color=colour, ms=7, mew=2, clip_on=False)
+    ratio_ax.set_ylim(min(low, 0.95), ceiling * 1.3)
+    ratio_ax.set_ylabel("smoothness ÷ best known,\nsatisfied rows (log; lower is better)")
+    error_ax.set_yscale("log")
+    error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
+    error_ax.set_ylabel(
+        f"max error, all rows (workspace units;\nlog; lower is better;\nbelow {ERROR_FLOOR:g}, 0 included: "
+        f"drawn at {ERROR_FLOOR:g})"
+    )
+    for i, task in enumerate(tasks):
+        error_ax.hlines(records[task].tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
+    error_ax.set_xticks(positions, tasks, rotation=30, ha="right", fontsize=8)
+    for ax in (share_ax, ratio_ax, error_ax):
+        ax.grid(alpha=0.3, axis="y", which="both")
+        for i in positions[1:]:
+            ax.axvline(i - 0.5, color="0.85", lw=0.6)
+    figure.suptitle(
+        "Median over seeds with inter-quartile whiskers. Ratio 1: the smoothest satisfying trajectory\n"
+        "known for the task; x: no satisfied seed (no ratio). Dotted: each task's tolerance.",
+        fontsize=9,
+    )
+    return save_figure(figure, folder / "figures" / "comparison")
+
+
+def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """One panel per task: each row that ran and reports its plant evaluations
+    (:func:`workbench.reports.standings.reported`), its smoothness ratio to the task's best-known (log
+    axis) against them (thousands), one colour per label; a row that is not satisfied (no ratio)
+    is a hollow mark at the panel's top edge. Nothing when no row reports plant evaluations."""
+    figures = reported(results)
+    if figures.empty or figures["plant_evaluations"].isna().all():
+        return []
+    usable = results[(results["status"] != "failed") & figures["plant_evaluations"].notna()].copy()
+    references = _references(_records(folder, results))
+    usable["ratio"] = smoothness_ratios(usable, best_known(results, references))
+    usable["evaluations"] = figures.loc[usable.index, "plant_evaluations"]
+    tasks = list(dict.fromkeys(usable["task"]))
+    labels = list(dict.fromkeys(usable["label"]))
+    figure = Figure(figsize=(min(16.0, 3.6 * len(tasks) + 1.0), 4.2), layout="constrained")
+    axes = np.atleast_1d(figure.subplots(1, len(tasks), squeeze=False)[0])
+    for ax, task in zip(axes, tasks):
+        rows = usable[usable["task"] == task]
+        top = max(2.0, float(rows["ratio"].max()) * 1.3 if rows["ratio"].notna().any() else 2.0)
+        for k, label in enumerate(labels):
+            mine = rows[rows["label"] == label]
+            good = mine[mine["ratio"].notna()]
+            colour = f"C{k % 10}"
+            ax.plot(good["evaluations"], good["ratio"], "o", color=colour, ms=4.5, alpha=0.8, label=label)
+            missed = mine[mine["ratio"].isna()]
+            at_top = np.full(len(missed), top)
+            ax.plot(missed["evaluations"], at_top, "o", mfc="none", color=colour, ms=6)
+        ax.set_yscale("log")
+        ax.set_ylim(0.9, top * 1.05)
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value / 1000:g}k"))
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_title(task, fontsize=9)
+        ax.set_xlabel("plant evaluations per row (as reported)")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("smoothness ÷ best known (log; lower is better)")
+    handles = {label: handle for ax in axes for handle, label in zip(*ax.get_legend_handles_labels())}
+    figure.legend(handles.values(), handles.keys(), fontsize=8, loc="outside right upper")
+    figure.suptitle(
+        "Each row whose method reports its plant evaluations in info (counted by the method, not the workbench). "
+        "Hollow marks at the top: not satisfied (no ratio). "
+        "Ratio 1: the smoothest satisfying trajectory known.",
+        fontsize=9,
+    )
+    return save_figure(figure, folder / "figures" / "evaluations")
+
+
+PARALLEL_ROWS = 200
+"""The rows from which :func:`draw_figures` draws in several processes: a spawned process takes
+a few seconds to import what it draws with, more than a small study's figures take."""
+
+
+def draw_figures(folder: str | Path, which: tuple[str, ...] = FIGURES, workers: int = 1) -> list[Path]:
+    """Draw the figures named in ``which`` from the store in ``folder``; returns the files. With
+    ``workers > 1``, each kind of figure (postures, convergence, comparison) is drawn in a
+    spawned process of its own, at most ``workers`` at a time (the same files, drawn from the
+    same tables: a study's figures otherwise take one core while the others idle), for a study
+    of :data:`PARALLEL_ROWS` rows or more."""
+    folder = Path(folder)
+    workers = max(1, min(int(workers), len(which)))
+    results = read_table(folder, "results.csv")
+    if workers == 1 or len(results) < PARALLEL_ROWS:
+        return [path for name in which for path in DRAWERS[name](folder, results)]
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return [path for paths in pool.map(_draw, [folder] * len(which), which) for path in paths]
+
+
+def _draw(folder: Path, name: str) -> list[Path]:
+    """The figures of kind ``name`` (a key of :data:`DRAWERS`) from the store in ``folder``, in a
+    process of its own."""
+    return DRAWERS[name](folder, read_table(folder, "results.csv"))
+
+
+DRAWERS = {
+    "postures": draw_postures,
+    "convergence": draw_convergence,
+    "comparison": draw_comparison,
+    "evaluations": draw_evaluations,
+}
+"""Each kind of figure (:data:`workbench.running.study.FIGURES`) and the function that draws it."""

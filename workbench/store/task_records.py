@@ -1,0 +1,167 @@
+"""What a study folder's reports need of each task, written into the folder once (``tasks.json``)
+so that ``workbench report`` and ``workbench plot`` never load a task file.
+
+Per task: its ``reference_smoothness`` (the best-known smoothness, :mod:`workbench.reports.standings`),
+its ``tolerance`` (the figures' dotted lines), and for the posture figures the plant's entry as the
+task file gave it (a registered robot, or a table; a URDF path made absolute), whether postures
+are drawn as links, the endpoints' dimension, and per sequence its name, its number of steps and
+the 2-D points its steps ask an endpoint to touch. A folder written before there was a
+``tasks.json`` gets one line saying to run its study again (:func:`read_task_records`).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+from workbench.files import write_text
+
+TASKS = "tasks.json"
+"""The file, in a study folder, of what its reports need of each task."""
+
+TASKS_FORMAT = 1
+"""The schema version of :data:`TASKS`; another one is read as missing."""
+
+
+def _task_path(name: str) -> Path:
+    """The task file a study's task name stands for (as :func:`workbench.model.standard_tasks.load_task`)."""
+    from workbench.model.standard_tasks import _robot_task_folder, _task_folder
+
+    if name.endswith(".toml") or Path(name).exists():
+        return Path(name)
+    for folder in (_task_folder(), _robot_task_folder()):
+        if (folder / f"{name}.toml").exists():
+            return folder / f"{name}.toml"
+    return Path(name)
+
+
+def _plant_entry(name: str) -> Any:
+    """The task file's ``plant`` entry, with a relative URDF path made absolute."""
+    path = _task_path(name)
+    with open(path, "rb") as handle:
+        spec = tomllib.load(handle)["plant"]
+    if isinstance(spec, dict) and "urdf" in spec:
+        spec = {**spec, "urdf": str((path.parent / str(spec["urdf"])).resolve())}
+    return spec
+
+
+def task_record(name: str) -> dict:
+    """What the reports need of the task named ``name`` (loaded from its task file)."""
+    from workbench.model.plants import drawable
+    from workbench.model.standard_tasks import load_task
+
+    task = load_task(name)
+    dims = len(task.plant.endpoints[0])
+    return {
+        "name": task.name,
+        "reference_smoothness": task.reference_smoothness,
+        "tolerance": float(task.tolerance),
+        "plant": _plant_entry(name),
+        "drawable": drawable(task.plant),
+        "endpoint_dims": dims,
+        "sequences": [
+            {"name": s.name, "steps": len(s), "buttons": s.touch_points(dims).tolist()} for s in task.sequences
+        ],
+    }
+
+
+def write_task_records(folder: str | Path, names: list[str], fresh: bool = False) -> Path:
+    """Add to ``folder``'s :data:`TASKS` a record of each task of ``names`` it lacks (all anew if
+    ``fresh``); a task already recorded keeps its first record, as its rows do."""
+    path = Path(folder) / TASKS
+    records: dict[str, dict] = {}
+    if not fresh and path.exists():
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            if data.get("format") == TASKS_FORMAT:
+                records = dict(data["tasks"])
+        except (ValueError, KeyError, TypeError, AttributeError):
+            records = {}
+    for name in names:
+        if name not in records:
+            records[name] = task_record(name)
+    return write_text(path, json.dumps({"format": TASKS_FORMAT, "tasks": records}, indent=1) + "\n")
+
+
+@dataclass(frozen=True)
+class SequenceRecord:
+    """A sequence as the figures draw it: its name, steps and buttons ``(k, 2)``."""
+
+    name: str
+    steps: int
+    buttons: np.ndarray
+
+    def __len__(self) -> int:
+        return self.steps
+
+
+@dataclass(frozen=True)
+class TaskRecord:
+    """A task as a folder's reports see it (one entry of :data:`TASKS`)."""
+
+    name: str
+    reference_smoothness: float | None
+    tolerance: float
+    plant_entry: Any
+    drawable: bool
+    endpoint_dims: int
+    sequences: tuple[SequenceRecord, ...]
+
+    @classmethod
+    def of(cls, record: dict) -> TaskRecord:
+        stated = record["reference_smoothness"]
+        return cls(
+            name=str(record["name"]),
+            reference_smoothness=None if stated is None else float(stated),
+            tolerance=float(record["tolerance"]),
+            plant_entry=record["plant"],
+            drawable=bool(record["drawable"]),
+            endpoint_dims=int(record["endpoint_dims"]),
+            sequences=tuple(
+                SequenceRecord(str(s["name"]), int(s["steps"]), np.array(s["buttons"], dtype=float).reshape(-1, 2))
+                for s in record["sequences"]
+            ),
+        )
+
+    @cached_property
+    def link_points(self):
+        """The plant's ``link_points`` (built from its recorded entry, never a task file)."""
+        from workbench.model.plants import capabilities, load_plant
+
+        return capabilities(load_plant(self.plant_entry)).link_points
+
+
+def read_task_records(folder: str | Path) -> dict[str, TaskRecord]:
+    """``folder``'s :data:`TASKS`, by task name; a :class:`WorkbenchError` (one line) if it has
+    none of this schema (a folder written by an older workbench)."""
+    folder = Path(folder)
+    path = folder / TASKS
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("format") != TASKS_FORMAT:
+            raise ValueError
+        return {name: TaskRecord.of(record) for name, record in data["tasks"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        raise WorkbenchError(
+            f"{folder} has no {TASKS} of format {TASKS_FORMAT} (written by an older workbench): run its "
+            f"study into it again to report it (workbench run STUDY --fresh --out {folder})"
+        ) from None
+
+
+def task_records_for(folder: str | Path, tasks) -> dict[str, TaskRecord]:
+    """:func:`read_task_records`, checked to hold every task of ``tasks``."""
+    records = read_task_records(folder)
+    missing = [t for t in dict.fromkeys(tasks) if t not in records]
+    if missing:
+        raise WorkbenchError(
+            f"{Path(folder) / TASKS} has no record of task {missing[0]!r} (rows from an older workbench): "
+            f"run its study into {folder} again with --fresh"
+        )
+    return records
