@@ -4,6 +4,8 @@ the registry's one-line refusals of unresolvable annotations and of name clashes
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 import pytest
 
@@ -233,3 +235,24 @@ def test_an_entry_point_naming_the_registered_class_is_no_clash(monkeypatch):
     assert registry.get("pseudoinverse") is cls
     with pytest.raises(WorkbenchError, match="registered twice"):
         registry.register("pseudoinverse")(type("Pseudoinverse", (registry.Method,), {"solve": lambda s, t, n: None}))
+
+
+def test_a_method_name_two_distributions_declare_is_a_clash_naming_both(monkeypatch, capsys):
+    class EntryPoint:  # the fields of importlib.metadata.EntryPoint the registry reads
+        def __init__(self, value: str, distribution: str) -> None:
+            self.name, self.value, self.dist = "my-ik", value, types.SimpleNamespace(name=distribution)
+
+    declared = [EntryPoint("pkg_a.ik:IK", "pkg-a"), EntryPoint("pkg_b.ik:IK", "pkg-b")]
+    monkeypatch.setattr(registry, "entry_points", lambda group: declared)
+    monkeypatch.setattr(registry, "_scan", lambda path: registry.declared(registry.ENTRY_POINT_GROUP, "method"))
+    monkeypatch.setattr(registry, "_broken", {})
+    monkeypatch.setattr(registry, "_warned", set())
+    both = (
+        "method name 'my-ik' is declared twice: by pkg_a.ik:IK (distribution pkg-a) "
+        "and by pkg_b.ik:IK (distribution pkg-b)"
+    )
+    with pytest.raises(PluginError) as raised:
+        registry.get("my-ik")
+    assert str(raised.value) == both
+    assert "my-ik" not in registry.available()
+    assert capsys.readouterr().err == f"workbench: warning: {both}; it is left out\n"

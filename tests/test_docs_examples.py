@@ -196,9 +196,9 @@ def shortened(words: list[str]) -> list[str]:
         rest = rest[2:] if rest[0] == "--load" else rest[1:]
     if rest[:1] != ["run"] or len(rest) < 2:
         return words
-    import studies
+    from workbench.running.catalogue import load_study
 
-    study, options = studies.load(rest[1]), rest[2:]
+    study, options = load_study(rest[1]), rest[2:]
     if not hasattr(study, "tasks"):  # a paper study or the paper suite: no grid
         return [*words, "--quick", "--seeds", "1"]
     extra = ["--seeds", "1", "--workers", "1"]

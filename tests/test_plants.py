@@ -144,7 +144,7 @@ def test_capabilities_are_declared_whole():
         Capabilities(articulation=ARM.articulation)
     plant = ThreeLinkArm()
     plant.capabilities = {"batch_fk": plant.fk}
-    with pytest.raises(PlantError, match="must be a workbench.model.plants.Capabilities, not a dict"):
+    with pytest.raises(PlantError, match="must be a robots.plant.Capabilities, not a dict"):
         capabilities(plant)
 
 

@@ -42,10 +42,8 @@ def test_the_robot_tasks_are_registered_apart_from_the_standard_ones():
 
 
 def test_the_package_data_ships_the_robot_tasks():
-    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
-        "workbench.model"
-    ]
-    shipped = {p.name for g in globs for p in (ROOT / "workbench").glob(g)}
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    shipped = {p.name for g in data["workbench.model"] for p in (ROOT / "workbench" / "model").glob(g)}
     assert {f"{name}.toml" for name in ROBOT} <= shipped
 
 

@@ -157,13 +157,38 @@ def _items(when: Mapping[str, Any]) -> str:
 
 def _entry_points() -> dict[str, Any]:
     """The method entry points of the installed distributions, by name: read once per import
-    path (scanning every distribution's metadata costs about 15 ms, most of a cheap row's time)."""
-    return _scan(tuple(sys.path))
+    path (scanning every distribution's metadata costs about 15 ms, most of a cheap row's time).
+    A name two distributions declare for different objects is a clash: that method is broken,
+    its error naming both."""
+    found, clashes = _scan(tuple(sys.path))
+    _broken.update(clashes)
+    return found
 
 
 @functools.lru_cache(maxsize=8)
-def _scan(path: tuple[str, ...]) -> dict[str, Any]:
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+def _scan(path: tuple[str, ...]) -> tuple[dict[str, Any], dict[str, str]]:
+    return declared(ENTRY_POINT_GROUP, "method")
+
+
+def declared(group: str, kind: str) -> tuple[dict[str, Any], dict[str, str]]:
+    """The entry points of ``group`` by name, and the names declared twice (for two different
+    objects) with the one-line error naming both declarations; ``kind`` is the word for one."""
+    found: dict[str, Any] = {}
+    clashes: dict[str, str] = {}
+    for entry_point in entry_points(group=group):
+        earlier = found.setdefault(entry_point.name, entry_point)
+        if earlier.value.replace(" ", "") != entry_point.value.replace(" ", ""):
+            clashes[entry_point.name] = (
+                f"{kind} name {entry_point.name!r} is declared twice: by {earlier.value} ({_distribution(earlier)}) "
+                f"and by {entry_point.value} ({_distribution(entry_point)})"
+            )
+    return found, clashes
+
+
+def _distribution(entry_point: Any) -> str:
+    """The distribution that declares ``entry_point``, as a clash names it."""
+    dist = getattr(entry_point, "dist", None)
+    return f"distribution {dist.name}" if dist is not None else "an unnamed distribution"
 
 
 def _names(entry_point: Any, cls: type) -> bool:

@@ -16,22 +16,22 @@ from __future__ import annotations
 
 import functools
 import sys
-from importlib.metadata import entry_points
 from typing import Any
 
 from workbench.errors import PluginError, one_line, unknown_name
+from workbench.interface.registry import declared
 
 ENTRY_POINT_GROUP = "workbench.studies"
 
 
 @functools.lru_cache(maxsize=8)
-def _scan(path: tuple[str, ...]) -> dict[str, Any]:
-    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+def _scan(path: tuple[str, ...]) -> tuple[dict[str, Any], dict[str, str]]:
+    return declared(ENTRY_POINT_GROUP, "study")
 
 
 def _entry_points() -> dict[str, Any]:
     """The study entry points of the installed distributions, by name: read once per import path."""
-    return _scan(tuple(sys.path))
+    return _scan(tuple(sys.path))[0]
 
 
 def study_names() -> list[str]:
@@ -42,9 +42,11 @@ def study_names() -> list[str]:
 def load_study(name: str) -> Any:
     """The study called ``name``: :class:`UnknownNameError` if none is, :class:`PluginError` if its
     entry point cannot be loaded or names an object that is not that study."""
-    eps = _entry_points()
+    eps, clashes = _scan(tuple(sys.path))
     if name not in eps:
         raise unknown_name("study", name, list(eps))
+    if name in clashes:
+        raise PluginError(clashes[name])
     return _loaded(name, eps[name].value)
 
 
