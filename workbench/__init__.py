@@ -20,7 +20,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from workbench.errors import WorkbenchError
+    from workbench.errors import MethodUnavailable, WorkbenchError
     from workbench.interface.method import KnownFailure, Method
     from workbench.interface.registry import available, make, register
     from workbench.interface.stepwise import StepwiseMethod
@@ -52,6 +52,7 @@ _HOMES: dict[str, str] = {
     "Method": "workbench.interface.method",
     "Solution": "workbench.measure.solution",
     "KnownFailure": "workbench.interface.method",
+    "MethodUnavailable": "workbench.errors",
     "StepwiseMethod": "workbench.interface.stepwise",
     "HistoryRecord": "workbench.measure.history",
     "recording": "workbench.measure.history",
@@ -83,6 +84,7 @@ __all__ = [
     "HistoryRecord",
     "KnownFailure",
     "Method",
+    "MethodUnavailable",
     "Metrics",
     "Result",
     "Sequence",

@@ -6,7 +6,7 @@ study runner that fills a results folder (:mod:`.study_runner`), its progress li
 (:mod:`.progress`), and the study catalogue (:mod:`.catalogue`), which finds every study through
 the entry-point group ``workbench.studies``.
 
-May import: the store, the method interface, measurement, the task model and below; the reports
-only in :mod:`.study_runner`? No: the study runner hands a finished folder to the reports through
-the callable it is given. See docs/design.md, "Floors".
+May import: the store, the method interface, measurement, the task model and below; never the
+reports, which sit above: the study runner hands its folder to the report writer its caller gives
+(docs/design.md, "Floors").
 """
