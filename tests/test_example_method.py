@@ -43,16 +43,17 @@ def test_workbench_check_prints_the_conformance_table(workbench_main):
         "deterministic",
         "solving_again",
         "history",
+        "clock",
     ]
-    assert lines[1].split() == ["line-a"] + ["pass"] * 5 and lines[2].split() == ["toy-linear"] + ["pass"] * 5
-    assert lines[-1] == "damped-least-squares: 10 passed, 0 failed"
+    assert lines[1].split() == ["line-a"] + ["pass"] * 6 and lines[2].split() == ["toy-linear"] + ["pass"] * 6
+    assert lines[-1] == "damped-least-squares: 12 passed, 0 failed"
 
 
 def test_workbench_check_fails_a_method_that_misses_its_targets(workbench_main):
     failing = workbench_main("--load", "study_methods", "check", "test-center", "--tasks", "line-a")
     assert failing.returncode == 1, failing.stdout + failing.stderr
     assert "FAIL check_meets_constraints[line-a]: test-center on line-a: not_satisfied" in failing.stdout
-    assert failing.stdout.splitlines()[-1].endswith("4 passed, 1 failed")
+    assert failing.stdout.splitlines()[-1].endswith("5 passed, 1 failed")
 
 
 def test_example_fills_every_column(isolated_registry):

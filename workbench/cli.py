@@ -6,7 +6,8 @@ TASK METHOD`` solves a standard task (or a task file) and prints the result row;
 one JSON object with every result column, ``x`` (per sequence, per step, the articulatory vector),
 ``y`` (the achieved target-space vectors) and ``history`` (its records as the workbench evaluated
 them); ``--plot FILE`` draws the postures. ``workbench check METHOD`` runs the conformance checks
-(:mod:`workbench.testing`) as a pass/fail table. A user error prints one line on stderr and exits
+(:mod:`workbench.testing`) on its defaults, or on the configuration ``--set KEY=VALUE ...`` gives,
+as a pass/fail table. A user error prints one line on stderr and exits
 with status 2.
 """
 
@@ -57,6 +58,7 @@ EXAMPLES = {
   workbench solve --set damping=0.05 --set start=random cyclic-square pseudoinverse""",
     "check": """\
   workbench check pseudoinverse --tasks toy-linear,line-a
+  workbench check pseudoinverse --set damping=1e-3 --tasks line-a   # a configuration, not the defaults
   workbench check damped-least-squares --load examples/damped_least_squares.py""",
     "run": """\
   workbench run compare --seeds 1 --tasks toy-linear --methods pseudoinverse --out results/quick
@@ -163,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     check = _command(commands, "check", "run the conformance checks on a method and print a pass/fail table")
     check.add_argument("method", help="a registered method name (with --load FILE for your own)")
+    check.add_argument(
+        "--set",
+        dest="overrides",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="check this configuration, not the defaults: a method parameter, as 'workbench solve' takes it; "
+        "repeat it, or give several after one --set",
+    )
     check.add_argument(
         "--tasks", type=_names, metavar="A,B", help="comma-separated task names or files (default: every standard task)"
     )
@@ -522,10 +533,13 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    """The conformance checks (:mod:`workbench.testing`) as a table; status 1 if any fails."""
-    from workbench.testing import check_method
+    """The conformance checks (:mod:`workbench.testing`) of a configuration (the method with the
+    parameters of ``--set``, parsed as ``workbench solve`` parses them) as a table, its last line
+    naming the configuration; status 1 if any check fails."""
+    from workbench.testing import check_method, configuration
 
-    results = check_method(args.method, args.tasks)
+    config = configuration(args.method, _parse_overrides(args.overrides))
+    results = check_method(config, args.tasks)
     checks = list(dict.fromkeys(r.check.removeprefix("check_") for r in results))
     tasks = list(dict.fromkeys(r.task for r in results))
     verdict = {(r.check.removeprefix("check_"), r.task): r for r in results}
@@ -533,11 +547,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(f"{'task':<{width}}  " + "  ".join(checks))
     for task in tasks:
         cells = ["pass" if verdict[c, task].passed else "FAIL" for c in checks]
-        print(f"{task:<{width}}  " + "  ".join(f"{cell:<{len(c)}}" for cell, c in zip(cells, checks)))
+        print((f"{task:<{width}}  " + "  ".join(f"{cell:<{len(c)}}" for cell, c in zip(cells, checks))).rstrip())
     failures = [r for r in results if not r.passed]
     for r in failures:
         print(f"FAIL {r.check}[{r.task}]: {r.detail}")
-    print(f"{args.method}: {len(results) - len(failures)} passed, {len(failures)} failed")
+    print(f"{config.label}: {len(results) - len(failures)} passed, {len(failures)} failed")
     return 1 if failures else 0
 
 
