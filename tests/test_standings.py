@@ -125,12 +125,19 @@ def test_the_leaderboard_by_hand():
     assert a["smoothness_ratio"] == pytest.approx(np.prod(ratios_a) ** (1 / 3))
     assert b["smoothness_ratio"] == pytest.approx(math.sqrt((2 + e) / (1 + e) * 1.0))
     assert math.isnan(c["smoothness_ratio"])
-    s = TIME_SHIFT
-    assert a["wall_s"] == pytest.approx(0.003) and b["wall_s"] == pytest.approx(0.1)
-    assert c["wall_s"] == pytest.approx(2.0)  # its failed row's 2 s are left out: the other one's
+    s, limit = TIME_SHIFT, 2.0  # no limit given: the table's largest wall time
+    assert a["wall_s"] == pytest.approx(0.003) and a["wall_s_satisfied"] == pytest.approx(0.003)
+    # b's unsatisfied row counts at the limit; the satisfied rows' mean is beside it
+    assert b["wall_s"] == pytest.approx(((limit + s) * (0.1 + s) ** 2) ** (1 / 3) - s)
+    assert b["wall_s_satisfied"] == pytest.approx(0.1)
+    assert c["wall_s"] == pytest.approx(limit) and math.isnan(c["wall_s_satisfied"])  # nothing satisfied
     assert a["seconds_to_tol"] == pytest.approx(((0.001 + s) ** 2 * (0.003 + s)) ** (1 / 3) - s)
-    assert b["seconds_to_tol"] == pytest.approx(0.009)  # its satisfied rows only
-    assert math.isnan(c["seconds_to_tol"])
+    assert a["seconds_to_tol_satisfied"] == a["seconds_to_tol"]
+    assert b["seconds_to_tol"] == pytest.approx(((limit + s) * (0.009 + s) ** 2) ** (1 / 3) - s)
+    assert b["seconds_to_tol_satisfied"] == pytest.approx(0.009)  # its satisfied rows only
+    assert c["seconds_to_tol"] == pytest.approx(limit) and math.isnan(c["seconds_to_tol_satisfied"])
+    stated = leaderboard(table(), best_known(table(), NO_REFERENCES), time_limit=300.0).set_index("label")
+    assert stated.loc["c", "wall_s"] == pytest.approx(300.0) and stated.loc["a", "wall_s"] == pytest.approx(0.003)
     assert (a["known_failures"], b["known_failures"], c["known_failures"]) == (0, 1, 0)
     assert not a["batched"]
 

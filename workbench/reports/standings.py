@@ -12,8 +12,13 @@ and the comparison figure (:mod:`workbench.reports.figures`):
   1 for a trajectory smoother than a stated optimum (it uses the slack its tolerance leaves); the
   floor keeps a task whose best trajectory does not move (``S* = 0``) finite. Unsatisfied rows
   have no ratio: the smoothness of a trajectory that misses its targets ranks nothing.
-- The **common tasks** are those on which every method has a satisfied row: the ratios over them
-  compare methods on the same tasks.
+- The **common tasks** are those on which every method has a satisfied row (controls, methods
+  that are there to be beaten, left out of "every"): the ratios over them compare methods on the
+  same tasks.
+- A **charged** time counts each row that is not satisfied (failed, stopped at the time limit, or
+  returned unsatisfied) at the study's row time limit (:func:`time_limit_of`), as qpbenchmark
+  does, so that a method that gives up at once does not look fast; a satisfied row counts at its
+  own time.
 - The **shifted geometric mean** of positive values ``v_i`` with shift ``s`` is
   ``exp(mean(log(v_i + s))) - s``: a typical factor that neither a few large outliers (as in an
   arithmetic mean) nor a few tiny values (as in a plain geometric mean) dominate.
@@ -27,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from workbench.errors import WorkbenchError
+from workbench.store.results_io import read_runs, read_table
 
 SMOOTHNESS_FLOOR = 1e-6
 """``e`` of the smoothness ratio, articulatory units squared."""
@@ -96,11 +102,12 @@ def smoothness_ratios(results: pd.DataFrame, best: pd.DataFrame | None = None) -
     return pd.Series(np.where(satisfied(results), ratio, np.nan), index=results.index, name="smoothness_ratio")
 
 
-def common_tasks(results: pd.DataFrame) -> list[str]:
-    """The tasks on which every method label has at least one satisfied row."""
+def common_tasks(results: pd.DataFrame, controls=()) -> list[str]:
+    """The tasks on which every method label, but the ``controls`` (labels), has at least one
+    satisfied row."""
     good = results[satisfied(results)]
-    labels = set(results["label"])
-    return [task for task in dict.fromkeys(results["task"]) if set(good.loc[good["task"] == task, "label"]) == labels]
+    labels = set(results["label"]) - set(controls)
+    return [task for task in dict.fromkeys(results["task"]) if set(good.loc[good["task"] == task, "label"]) >= labels]
 
 
 LEADERBOARD_COLUMNS = (
@@ -112,29 +119,104 @@ LEADERBOARD_COLUMNS = (
     "common_ratio",
     "common_rows",
     "wall_s",
+    "wall_s_satisfied",
     "batched",
     "seconds_to_tol",
+    "seconds_to_tol_satisfied",
     "failed",
     "known_failures",
 )
 
+PRINTED_DIGITS = 3
+"""Significant digits the summary prints a smoothness ratio with; the leaderboard ranks by the
+ratio so rounded, so that two methods that print the same ratio are ordered by time."""
 
-def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.DataFrame:
+
+def printed(value: float, digits: int = PRINTED_DIGITS) -> float:
+    """``value`` rounded to ``digits`` significant digits, as ``f"{value:.{digits}g}"`` prints it
+    (NaN stays NaN)."""
+    return float(f"{value:.{digits}g}") if np.isfinite(value) else float(value)
+
+
+def charged(times: pd.Series, good: pd.Series, limit: float) -> pd.Series:
+    """``times`` where ``good`` (satisfied) and finite, else ``limit``: each row that is not
+    satisfied, or that has no time, counts at the row time limit."""
+    times = times.astype(float)
+    return times.where(good.astype(bool) & np.isfinite(times), float(limit))
+
+
+def row_time_limit(runs: list[dict], results: pd.DataFrame) -> tuple[float, str]:
+    """The row time limit to charge unsatisfied rows at, from a folder's run records (``runs``,
+    :func:`workbench.store.results_io.read_runs`, each with the ``time_limit`` it ran with) and
+    its ``results``, and a phrase for the page: the runs' limit; the largest if they disagree; the
+    largest ``wall_s`` of the table where no run records one (a folder of an older workbench)."""
+    limits = [
+        float(run["time_limit"])
+        for run in runs
+        if isinstance(run.get("time_limit"), (int, float)) and not isinstance(run["time_limit"], bool)
+    ]
+    unrecorded = len(runs) - len(limits)
+    if not limits:
+        walls = results["wall_s"].astype(float) if len(results) else pd.Series(dtype=float)
+        largest = float(walls.max()) if walls.notna().any() else float("nan")
+        return largest, f"the table's largest wall time, {largest:.3g} s (limit not recorded)"
+    limit = max(limits)
+    phrase = f"the row time limit, {limit:g} s"
+    if len(set(limits)) > 1:
+        phrase = (
+            f"the largest of the runs' row time limits ({', '.join(f'{v:g}' for v in sorted(set(limits)))} s), "
+            f"{limit:g} s"
+        )
+    if unrecorded:
+        phrase += f" ({unrecorded} of {len(runs)} runs did not record theirs)"
+    return limit, phrase
+
+
+def time_limit_of(folder) -> tuple[float, str]:
+    """:func:`row_time_limit` of the study folder ``folder`` (its run records and results table):
+    a function of the folder alone, as the reports are."""
+    return row_time_limit(read_runs(folder), read_table(folder, "results.csv"))
+
+
+CHARGED_NOTE = (
+    "Times charged: in wall time and seconds to tol, a row that is not satisfied (failed, stopped at the "
+    "time limit, or returned unsatisfied) counts at {phrase}, as qpbenchmark charges an unsolved problem; "
+    "the means over the satisfied rows alone are beside them."
+)
+"""The one line under the leaderboard that says how its times are charged (``phrase`` from
+:func:`row_time_limit`)."""
+
+
+def charged_note(phrase: str) -> str:
+    """:data:`CHARGED_NOTE` for the limit described by ``phrase``."""
+    return CHARGED_NOTE.format(phrase=phrase)
+
+
+def leaderboard(
+    results: pd.DataFrame, best: pd.DataFrame | None = None, time_limit: float | None = None, controls=()
+) -> pd.DataFrame:
     """Per method label over every task and seed: ``rows``; ``satisfied`` rows and their
     ``share_satisfied``; ``smoothness_ratio``, the shifted geometric mean (:data:`RATIO_SHIFT`) of
     the satisfied rows' smoothness ratios, and ``common_ratio`` the same over the satisfied rows
-    (``common_rows`` of them) of the :func:`common_tasks`; ``wall_s``, the shifted geometric mean
-    (:data:`TIME_SHIFT`) of the wall time of the rows that ran (not failed), ``batched`` if rows
-    share a batch's time; ``seconds_to_tol``, that of the satisfied rows' seconds until their
-    first answer within tolerance; ``failed`` rows; ``known_failures``, the tasks on which the
-    method declares a known failure for the label's parameters (the rows' ``known_failure``).
-    Sorted by share satisfied (most first), then smoothness ratio, then wall time."""
+    (``common_rows`` of them) of the :func:`common_tasks` (``controls`` left out of deciding
+    them); ``wall_s``, the shifted geometric mean (:data:`TIME_SHIFT`) of the **charged** wall
+    time of every row (:func:`charged`: a row that is not satisfied counts at ``time_limit``, by
+    default the largest ``wall_s`` of ``results``), and ``wall_s_satisfied`` that of the
+    satisfied rows alone; ``batched`` if rows share a batch's time; ``seconds_to_tol``, the same
+    charged mean of the seconds until the first answer within tolerance (a row that is not
+    satisfied counts at the limit), and ``seconds_to_tol_satisfied`` that of the satisfied rows;
+    ``failed`` rows; ``known_failures``, the tasks on which the method declares a known failure
+    for the label's parameters (the rows' ``known_failure``). Sorted by share satisfied (most
+    first), then the smoothness ratio as printed (:func:`printed`), then charged wall time."""
     ratios = smoothness_ratios(results, best)
-    common = results["task"].isin(common_tasks(results))
+    common = results["task"].isin(common_tasks(results, controls))
+    good = satisfied(results)
+    if time_limit is None:
+        time_limit = float(results["wall_s"].max())
     out = []
     for label, rows in results.groupby("label", sort=False):
         counted = ratios[rows.index].notna()
-        ran = rows[rows["status"] != "failed"]
+        mine = good[rows.index]
         declared = rows.loc[rows["known_failure"] != "", "task"]
         out.append(
             {
@@ -145,17 +227,21 @@ def leaderboard(results: pd.DataFrame, best: pd.DataFrame | None = None) -> pd.D
                 "smoothness_ratio": shifted_geometric_mean(ratios[rows.index], RATIO_SHIFT),
                 "common_ratio": shifted_geometric_mean(ratios[rows.index][common[rows.index]], RATIO_SHIFT),
                 "common_rows": int((counted & common[rows.index]).sum()),
-                "wall_s": shifted_geometric_mean(ran["wall_s"], TIME_SHIFT),
+                "wall_s": shifted_geometric_mean(charged(rows["wall_s"], mine, time_limit), TIME_SHIFT),
+                "wall_s_satisfied": shifted_geometric_mean(rows.loc[mine, "wall_s"], TIME_SHIFT),
                 "batched": bool((rows["shared_by"] > 1).any()),
-                "seconds_to_tol": shifted_geometric_mean(rows.loc[counted, "seconds_to_tol"], TIME_SHIFT),
+                "seconds_to_tol": shifted_geometric_mean(charged(rows["seconds_to_tol"], mine, time_limit), TIME_SHIFT),
+                "seconds_to_tol_satisfied": shifted_geometric_mean(rows.loc[mine, "seconds_to_tol"], TIME_SHIFT),
                 "failed": int((rows["status"] == "failed").sum()),
                 "known_failures": declared.nunique(),
             }
         )
     board = pd.DataFrame(out, columns=list(LEADERBOARD_COLUMNS))
-    board["_ratio"] = board["smoothness_ratio"].fillna(np.inf)
-    board = board.sort_values(["share_satisfied", "_ratio", "wall_s"], ascending=[False, True, True], kind="stable")
-    return board.drop(columns="_ratio").reset_index(drop=True)
+    board["_ratio"] = [printed(value) for value in board["smoothness_ratio"]]
+    board["_ratio"] = board["_ratio"].fillna(np.inf)
+    board["_wall"] = board["wall_s"].fillna(np.inf)
+    board = board.sort_values(["share_satisfied", "_ratio", "_wall"], ascending=[False, True, True], kind="stable")
+    return board.drop(columns=["_ratio", "_wall"]).reset_index(drop=True)
 
 
 REPORTED: dict[str, str] = {

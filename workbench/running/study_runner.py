@@ -168,7 +168,8 @@ def run_study(
             todo = [cell for cell in grid if cell.key not in store.done]
             if todo:
                 _remove_outputs(store.folder)  # they describe other rows than the folder will hold
-                store.add_run({**environment(), "rows": len(todo)})
+                # the limit these rows ran under: the reports charge unsatisfied rows at it
+                store.add_run({**environment(), "rows": len(todo), "time_limit": limit})
             with (
                 _warming_up({cell.method for cell in todo} if not dask else set()),
                 Progress(len(grid), study.name, "rows", done=len(grid) - len(todo), quiet=quiet) as progress,
