@@ -14,6 +14,11 @@
 - ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
   smoothness as a ratio to the best known for the task, and the max error, medians with
   inter-quartile whiskers on log axes.
+- ``profiles``: the performance profiles (Dolan and Moré) of smoothness and of wall time, one
+  curve per method, and their numbers as ``figures/profiles.csv``
+  (:mod:`workbench.reports.profiles`).
+- ``accuracy``: per method, the share of (task, seed) cells within each accuracy level of
+  :data:`workbench.reports.profiles.ACCURACY_LEVELS`, relative to each task's scale.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 
 from workbench.files import save_figure_file
 from workbench.measure.history import ANSWERS
+from workbench.reports import profiles as profiling
 from workbench.reports.plotting import draw_linked, draw_units, legend_handles, linked_points, square_limits
 from workbench.reports.standings import best_known, reported, satisfied, smoothness_ratios
 from workbench.running.study import FIGURES
@@ -401,6 +407,81 @@ def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
     return save_figure(figure, folder / "figures" / "evaluations")
 
 
+LINE_STYLES = ("-", "--", "-.", ":")
+"""The methods' line styles in the profile and accuracy figures, cycled with the colours so that
+curves that coincide (methods that tie on every cell) stay told apart."""
+
+
+def _line_style(k: int) -> dict:
+    return {"color": f"C{k % 10}", "ls": LINE_STYLES[k % len(LINE_STYLES)]}
+
+
+def draw_profiles(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """Two panels, the performance profiles (:mod:`workbench.reports.profiles`) of smoothness and
+    of wall time: per method ``rho(tau)`` as a step function, ``tau`` on a log axis from 1 to the
+    largest finite ratio of the panel; and ``figures/profiles.csv``, the same steps
+    (:func:`workbench.reports.profiles.profiles_frame`), beside the figure so that it goes and
+    comes back with it."""
+    figure = Figure(figsize=(11.0, 5.0), layout="constrained")
+    axes = figure.subplots(1, len(profiling.PROFILE_METRICS), sharey=True)
+    for ax, (metric, axis_label) in zip(np.atleast_1d(axes), profiling.PROFILE_METRICS.items()):
+        steps = profiling.profile(results, metric)
+        largest = max(float(taus[-1]) for taus, _ in steps.values())
+        # to the largest finite ratio, and a little beyond so that a step there shows; every ratio
+        # 1 (or none): an axis to show it on
+        high = largest * 1.15 if largest > 1.0 else 10.0
+        for k, (label, (taus, rho)) in enumerate(steps.items()):
+            ax.step(np.append(taus, high), np.append(rho, rho[-1]), where="post", lw=1.4, label=label, **_line_style(k))
+        ax.set_xscale("log")
+        ax.set_xlim(1.0, high)
+        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel(f"τ: {axis_label} (log)")
+        ax.set_title(metric, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    np.atleast_1d(axes)[0].set_ylabel("ρ(τ): share of (task, seed) cells\nwithin τ of the cell's best")
+    handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="outside lower center", ncols=min(4, max(1, len(labels))), fontsize=7)
+    figure.suptitle(
+        f"Performance profiles over {len(profiling.cells(results))} (task, seed) cells: the share of cells on "
+        "which a method is satisfied within a factor τ of the best method there.\nAn unsatisfied cell never "
+        "counts, so each curve ends at the method's share satisfied; higher and further left is better.",
+        fontsize=9,
+    )
+    paths = save_figure(figure, folder / "figures" / "profiles")
+    return [*paths, profiling.write_profiles_csv(results, folder / "figures" / profiling.PROFILES_CSV)]
+
+
+def draw_accuracy(folder: Path, results: pd.DataFrame) -> list[Path]:
+    """One line per method: the share of (task, seed) cells whose row ran with a max error within
+    each accuracy level of :data:`workbench.reports.profiles.ACCURACY_LEVELS`, relative to each
+    task's scale (its tolerance / :data:`workbench.reports.profiles.TOLERANCE_LEVEL`)."""
+    tolerances = {name: record.tolerance for name, record in _records(folder, results).items()}
+    shares = profiling.accuracy_shares(results, tolerances)
+    levels = np.array(shares.columns, dtype=float)
+    figure = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = figure.subplots()
+    for k, (label, row) in enumerate(shares.iterrows()):
+        ax.plot(levels, row.to_numpy(dtype=float), marker="o", ms=4, lw=1.4, label=label, **_line_style(k))
+    ax.set_xscale("log")
+    ax.set_xlim(levels.max() * 3, levels.min() / 3)  # tighter to the right
+    ax.set_xticks(levels, [f"{level:.0e}" for level in levels])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel(f"accuracy level, relative to each task's scale (its tolerance / {profiling.TOLERANCE_LEVEL:g}; log)")
+    ax.set_ylabel("share of (task, seed) cells with max error\nwithin level × scale (higher is better)")
+    ax.grid(alpha=0.3)
+    figure.legend(loc="outside lower center", ncols=min(3, max(1, len(shares))), fontsize=7)
+    figure.suptitle(
+        f"Accuracy at several tolerances over {len(profiling.cells(results))} (task, seed) cells, from each "
+        f"row's final max error;\nat {profiling.TOLERANCE_LEVEL:g} the share satisfied (each task's own tolerance)",
+        fontsize=9,
+    )
+    return save_figure(figure, folder / "figures" / "accuracy")
+
+
 PARALLEL_ROWS = 200
 """The rows from which :func:`draw_figures` draws in several processes: a spawned process takes
 a few seconds to import what it draws with, more than a small study's figures take."""
@@ -433,5 +514,7 @@ DRAWERS = {
     "convergence": draw_convergence,
     "comparison": draw_comparison,
     "evaluations": draw_evaluations,
+    "profiles": draw_profiles,
+    "accuracy": draw_accuracy,
 }
 """Each kind of figure (:data:`workbench.running.study.FIGURES`) and the function that draws it."""

@@ -14,7 +14,7 @@ from workbench.errors import WorkbenchError
 from workbench.interface.registry import make
 from workbench.running.runner import param_hash
 
-FIGURES = ("postures", "convergence", "comparison", "evaluations")
+FIGURES = ("postures", "convergence", "comparison", "evaluations", "profiles", "accuracy")
 
 
 @dataclass(frozen=True)
