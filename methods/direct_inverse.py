@@ -423,6 +423,10 @@ class DirectInverse(Method):
     }
 
     reusable = True
+    control = (
+        "the negative control of footnote 2: averaging the postures that reach a target misses it "
+        "where there are excess degrees of freedom"
+    )
 
     def __init__(self, params: DirectInverseParams | None = None) -> None:
         super().__init__(params)

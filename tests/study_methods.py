@@ -61,6 +61,13 @@ class Declared(Center):
     known_failures = {"toy-linear": KnownFailure("declared for a delay of 1 ms", "failed", when={"delay": 0.001})}
 
 
+@register("test-control")
+class Control(Center):
+    """test-center, declared a control (it satisfies almost nothing, on purpose)."""
+
+    control = "a test double that answers the centre of the bounds"
+
+
 @register("test-raiser")
 class Raiser(Method):
     """Always raises."""

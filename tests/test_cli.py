@@ -15,6 +15,7 @@ import pytest
 
 from workbench import load_task
 from workbench.cli import EXAMPLES, build_parser
+from workbench.interface.registry import get
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -108,6 +109,8 @@ def test_describe_shows_unit_batching_known_failures_and_every_parameter(workben
     lines = out.stdout.splitlines()
     assert lines[0].startswith("direct-inverse: A network trained on pairs (c(x), x)")
     assert "unit:     epoch (what one record of its history counts)" in lines and "batched:  no" in lines
+    control = " ".join(out.stdout[out.stdout.index("control:") :].split("class:")[0].split())
+    assert control == f"control: {get('direct-inverse').control}"  # wrapped to the terminal's width
     assert "  cyclic-square: not_satisfied (max error 0.0725 to 0.217)" in lines
     failure = lines.index("  cyclic-square: not_satisfied (max error 0.0725 to 0.217)")
     assert lines[failure + 1].startswith("      excess degrees of freedom: the network answers the mean")
@@ -120,7 +123,11 @@ def test_describe_shows_unit_batching_known_failures_and_every_parameter(workben
     ):
         assert line in lines
     learner = workbench("describe", "sequential-network").stdout
-    assert "batched:  yes" in learner and "\nRecall:\n  recall_feedback (target | sensed, default target)\n" in learner
+    assert (
+        "batched:  yes" in learner
+        and "control:  no (compared on its merits)" in learner
+        and "\nRecall:\n  recall_feedback (target | sensed, default target)\n" in learner
+    )
     assert "  warm_start (bool, default false)\n      Continue from the network" in learner
 
 

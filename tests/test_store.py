@@ -27,6 +27,7 @@ from workbench.running.runner import INFO_LIMIT, info_json, run
 from workbench.running.study_runner import run_study
 from workbench.store.columns import TIME_COLUMNS
 from workbench.store.csv_tables import CHECKSUM, csv_text, parse_table
+from workbench.store.method_records import METHODS
 from workbench.store.results_io import (
     ADDED,
     ADDED_IN_3,
@@ -739,7 +740,7 @@ def test_fresh_discards_the_earlier_rows_and_all_they_left(reference, tmp_path, 
     from study_methods import SLOW
 
     run_study(SLOW, folder, quiet=True, tasks=["line-a"], seeds=1, fresh=True)
-    assert sorted(p.name for p in folder.iterdir()) == sorted([".lock", *NAMES, DATABASE, "runs.jsonl", TASKS])
+    assert sorted(p.name for p in folder.iterdir()) == sorted([".lock", *NAMES, DATABASE, "runs.jsonl", TASKS, METHODS])
 
 
 def test_a_waiting_run_says_it_waits(tmp_path, capsys):

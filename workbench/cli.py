@@ -262,8 +262,8 @@ def cmd_list() -> int:
 
 
 def cmd_describe(args: argparse.Namespace) -> int:
-    """A method's summary (its docstring's first paragraph), unit, batching, known failures and
-    parameters (:func:`workbench.interface.parameters.parameters`)."""
+    """A method's summary (its docstring's first paragraph), unit, batching, whether it is a
+    control, known failures and parameters (:func:`workbench.interface.parameters.parameters`)."""
     import inspect
     import textwrap
 
@@ -274,6 +274,8 @@ def cmd_describe(args: argparse.Namespace) -> int:
     print(textwrap.fill(f"{cls.name}: {_plain(summary)}", _width(), subsequent_indent="  ") + "\n")
     print(f"unit:     {cls.unit} (what one record of its history counts)")
     print(f"batched:  {'yes (a study sends it the seeds of a task together)' if cls.batched else 'no'}")
+    control = cls.control or "no (compared on its merits)"
+    print(textwrap.fill(f"control:  {control}", _width(), subsequent_indent=" " * 10))
     print(f"class:    {cls.__module__}.{cls.__qualname__}\n")
     print("\n".join(_known_failure_lines(cls) + [""] + _parameter_lines(cls)))
     return 0

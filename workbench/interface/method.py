@@ -91,6 +91,11 @@ class Method(abc.ABC):
             charged to the clock of every solve that reuses it
             (:meth:`workbench.measure.history.Recording.charge`), so that its rows are those of fresh
             instances, times included. :func:`workbench.testing.check_reuse` checks it.
+        control: What the method is a control for, in a sentence (``""``, the default: a method
+            compared on its merits). A control is there to show an effect, not to compete (the
+            paper's direct inverse modelling, footnote 2, fails where there are excess degrees of
+            freedom): a study folder records it (``methods.json``), and the summary leaves it out of
+            the common tasks, on which the other methods' smoothness is compared, and names it.
     """
 
     name: ClassVar[str] = ""
@@ -99,6 +104,7 @@ class Method(abc.ABC):
     known_failures: ClassVar[Mapping[str, KnownFailure | tuple[KnownFailure, ...]]] = {}
     batched: ClassVar[bool] = False
     reusable: ClassVar[bool] = False
+    control: ClassVar[str] = ""
 
     def __init__(self, params: Any = None) -> None:
         self.params = self.Params() if params is None else params

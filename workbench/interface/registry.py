@@ -60,6 +60,10 @@ def register(name: str):
             raise WorkbenchError(f"method {name!r}: Params must be a dataclass")
         if cls.unit not in UNITS:
             raise WorkbenchError(f"method {name!r}: unit must be one of {', '.join(UNITS)}, got {cls.unit!r}")
+        if not isinstance(cls.control, str) or "\n" in cls.control:
+            raise WorkbenchError(
+                f'method {name!r}: control must be a one-line string ("": not a control), got {cls.control!r}'
+            )
         _check_annotations(name, cls)
         _check_known_failures(name, cls)
         existing = _registry.get(name)

@@ -1,16 +1,27 @@
 """``summary.md``: the leaderboard, then per task the methods side by side, from the folder's files
-alone (``results.csv``, ``runs.jsonl``).
+alone (``results.csv``, ``runs.jsonl``, ``tasks.json``, ``methods.json``).
 
-Each figure is the median over seeds with a 95% bootstrap interval of the median (2000 resamples
-of the seeds, a fixed generator, so the same rows give the same summary). The page names
-the date, the CPU, the package versions and the git commit of the runs that computed the rows
-(:mod:`workbench.store.provenance`), so the same files give the same page.
+The first screen answers who is smoothest, who is fastest and who fails where: a reading of two
+sentences computed from the leaderboard's numbers (:func:`reading`), the leaderboard with a
+legend of one line per column (:data:`LEADERBOARD_COLUMNS`, the one place that maps the board's
+columns to headers and legends), the common tasks and the controls left out of them
+(:attr:`workbench.interface.method.Method.control`, recorded in ``methods.json``), and per method
+the tasks where its rows are not satisfied (:func:`misses`). The columns' full definitions are in
+docs/summary.md, not on the page.
+
+Each figure of the task tables is the median over seeds with a 95% bootstrap interval of the
+median (2000 resamples of the seeds, a fixed generator, so the same rows give the same summary).
+The page names the date, the CPU, the package versions and the git commit of the runs that
+computed the rows (:mod:`workbench.store.provenance`), so the same files give the same page.
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -19,16 +30,17 @@ from workbench.files import write_text
 from workbench.reports.standings import (
     RATIO_SHIFT,
     REPORTED,
-    SMOOTHNESS_FLOOR,
-    TIME_SHIFT,
     best_known,
     common_tasks,
     leaderboard,
     reported,
     satisfied,
+    shifted_geometric_mean,
     smoothness_ratios,
 )
 from workbench.running.study import FIGURES
+from workbench.store.method_records import controls as control_labels
+from workbench.store.method_records import read_method_records
 from workbench.store.provenance import runs_paragraph
 from workbench.store.results_io import read_runs, read_table
 
@@ -72,50 +84,265 @@ def _g(value: float, digits: int = 3) -> str:
     return f"{value:.{digits}g}" if np.isfinite(value) else "–"
 
 
-def leaderboard_table(results: pd.DataFrame, best: pd.DataFrame) -> str:
-    """The leaderboard (:func:`workbench.reports.standings.leaderboard`) as Markdown, best first."""
-    common = common_tasks(results)
-    lines = [
-        "| method | satisfied | smoothness × best (satisfied rows) "
-        f"| × best on the {len(common)} common tasks | wall time (s) | seconds to tol | failed "
-        "| known failures |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for r in leaderboard(results, best).itertuples():
-        wall = _g(r.wall_s) + (" (batch share)" if r.batched else "")
-        lines.append(
-            f"| {r.label} | {r.satisfied}/{r.rows} ({100 * r.share_satisfied:.0f}%) "
-            f"| {_g(r.smoothness_ratio)} ({r.satisfied}) | {_g(r.common_ratio)} ({r.common_rows}) "
-            f"| {wall} | {_g(r.seconds_to_tol)} | {r.failed} | {r.known_failures} |"
+LEADERBOARD_DEFINITIONS = 'Definitions: docs/summary.md, "The leaderboard", in the edof-workbench repository.'
+TASK_DEFINITIONS = 'Definitions: docs/summary.md, "The task tables", in the edof-workbench repository.'
+REPORTED_DEFINITIONS = 'Definitions: docs/summary.md, "What the methods report", in the edof-workbench repository.'
+"""Where the page's columns are defined in full (its legends say each in a line)."""
+
+
+@dataclass(frozen=True)
+class Page:
+    """What the leaderboard's cells, legend and reading need beside a row of the board.
+
+    Attributes:
+        common: The common tasks (:func:`_common_tasks`: the controls left out).
+        controls: Label -> what it is a control for (:mod:`workbench.store.method_records`).
+        recorded: Whether the folder records its labels' controls at all (``methods.json``).
+        tasks: Label -> how many tasks it has rows on.
+    """
+
+    common: list[str]
+    controls: dict[str, str]
+    recorded: bool
+    tasks: dict[str, int]
+
+
+@dataclass(frozen=True)
+class Column:
+    """A leaderboard column: its header (``{common}``: the number of common tasks), its cell for
+    a row of :func:`_leaderboard`, and its legend line (what it is, its unit, which way is better)."""
+
+    header: str
+    cell: Callable[[Any, Page], str]
+    legend: str
+
+
+def _method_cell(r: Any, page: Page) -> str:
+    return r.label + (" (control)" if r.label in page.controls else "")
+
+
+def _known_cell(r: Any, page: Page) -> str:
+    return f"{r.known_failures} of {page.tasks[r.label]} tasks"
+
+
+LEADERBOARD_COLUMNS: tuple[Column, ...] = (
+    Column("method", _method_cell, ""),
+    Column(
+        "satisfied",
+        lambda r, page: f"{r.satisfied}/{r.rows} ({_percent(r.share_satisfied)})",
+        "rows (task × seed) within tolerance at every step with the postures in bounds, of the method's rows; "
+        "higher is better.",
+    ),
+    Column(
+        "smoothness × best, {common} common tasks",
+        lambda r, page: f"{_g(r.common_ratio)} ({r.common_rows})",
+        "smoothness (½ Σ |x_i − x_{i−1}|², articulatory units²) over the task's best-known, geometric mean over the "
+        "satisfied rows (counted in brackets) of the common tasks, which every method but the controls satisfies "
+        "at least once; 1 = the smoothest known; lower is better.",
+    ),
+    Column(
+        "smoothness × best, all satisfied rows",
+        lambda r, page: f"{_g(r.smoothness_ratio)} ({r.satisfied})",
+        "the same over all its satisfied rows, on whichever tasks it satisfies; lower is better.",
+    ),
+    Column(
+        "seconds to tol",
+        lambda r, page: _g(r.seconds_to_tol),
+        "seconds from the start of `solve` to the first answer within tolerance, geometric mean (shift 1 ms) over "
+        "the satisfied rows; lower is better.",
+    ),
+    Column(
+        "wall time (s)",
+        lambda r, page: _g(r.wall_s) + (" (batch share)" if r.batched else ""),
+        "seconds in `solve`, geometric mean (shift 1 ms) over the rows that ran; batch share: seeds solved "
+        "together share their batch's time; lower is better.",
+    ),
+    Column(
+        "failed rows",
+        lambda r, page: str(r.failed),
+        "rows without a trajectory (the method raised, broke its contract or ran past the time limit); lower is "
+        "better.",
+    ),
+    Column(
+        "known failures",
+        _known_cell,
+        "tasks (not rows), of those it ran, that the method declares it does not satisfy; declared, not measured.",
+    ),
+)
+"""The leaderboard, column by column: the one place that maps the board's columns to headers and
+legend lines."""
+
+ORDER = "Order: share satisfied (highest first), then smoothness × best over all satisfied rows, then wall time."
+"""How :func:`workbench.reports.standings.leaderboard` sorts, as the page says it."""
+
+FASTEST = "geometric mean over its satisfied rows"
+"""How the reading qualifies the fastest method's seconds to tolerance (as its column is computed)."""
+
+
+def _common_tasks(results: pd.DataFrame, controls: Mapping[str, str]) -> list[str]:
+    """The common tasks of the labels that are not controls (none if every label is one)."""
+    return common_tasks(results[~results["label"].isin(list(controls))])
+
+
+def _leaderboard(results: pd.DataFrame, best: pd.DataFrame, controls: Mapping[str, str]) -> pd.DataFrame:
+    """:func:`workbench.reports.standings.leaderboard`, with ``common_ratio`` and ``common_rows``
+    over :func:`_common_tasks` (the controls left out of the common set), controls included."""
+    board = leaderboard(results, best)
+    ratios = smoothness_ratios(results, best)
+    common = results["task"].isin(_common_tasks(results, controls))
+    for i, label in board["label"].items():
+        rows = ratios[(results["label"] == label) & common]
+        board.loc[i, "common_ratio"] = shifted_geometric_mean(rows, RATIO_SHIFT)
+        board.loc[i, "common_rows"] = int(rows.notna().sum())
+    return board.astype({"common_rows": int})
+
+
+def _count(n: int, unit: str) -> str:
+    """``"1 task"``, ``"7 tasks"``."""
+    return f"{n} {unit}{'' if n == 1 else 's'}"
+
+
+def _names(names: list[str]) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
+
+
+def _leaders(board: pd.DataFrame, column: str) -> tuple[list[str], str]:
+    """The labels with the least finite ``column`` as printed (3 significant digits: ties are what
+    the page shows equal), and that value as printed; ``([], "")`` if none is finite."""
+    finite = board[np.isfinite(board[column].astype(float))]
+    if finite.empty:
+        return [], ""
+    least = _g(float(finite[column].min()))
+    return [r.label for r in finite.itertuples() if _g(float(getattr(r, column))) == least], least
+
+
+def reading(board: pd.DataFrame, common: list[str], controls: Mapping[str, str], recorded: bool = True) -> str:
+    """Two sentences from the numbers of ``board`` (:func:`_leaderboard`): which methods (not
+    controls) are the smoothest on the ``common`` tasks and the fastest to tolerance, ties as
+    printed named together; then where the controls sit (their share satisfied against the
+    others'), or, with none, which method satisfies the fewest rows."""
+    compared = board[~board["label"].isin(list(controls))]
+    return f"{_first_sentence(compared, common)} {_second_sentence(board, compared, controls, recorded)}"
+
+
+def _first_sentence(compared: pd.DataFrame, common: list[str]) -> str:
+    if compared.empty:
+        return "Every method is a control, so none is compared."
+    fastest, seconds = _leaders(compared, "seconds_to_tol")
+    fast = (
+        f"{_names(fastest)} {'is' if len(fastest) == 1 else 'are'} the fastest to tolerance ({seconds} s, {FASTEST})"
+        if fastest
+        else "no method reaches tolerance"
+    )
+    smoothest, ratio = _leaders(compared, "common_ratio")
+    if len(compared) == 1:
+        only = compared.iloc[0]
+        smooth = (
+            f"at {_g(float(only['common_ratio']))} × the best-known smoothness on the {_count(len(common), 'task')} it "
+            "satisfies"
+            if common
+            else "satisfying no task"
         )
+        tol = f"{seconds} s to tolerance ({FASTEST})" if fastest else "never within tolerance"
+        return f"{only['label']} is the only method compared: {smooth}, {tol}."
+    if not common:
+        none = [r.label for r in compared.itertuples() if r.satisfied == 0]
+        why = (
+            f" ({_names(none)} satisfies none)" if len(none) == 1 else f" ({_names(none)} satisfy none)" if none else ""
+        )
+        return (
+            f"No task is satisfied by every method but the controls{why}, so smoothness is compared on no common "
+            f"task; {fast}."
+        )
+    verb = "is" if len(smoothest) == 1 else "are"
     return (
-        "\n".join(lines)
-        + f"\n\nCommon tasks (every method satisfies at least one seed): {', '.join(common) or 'none'}."
+        f"On the {_count(len(common), 'common task')}, {_names(smoothest)} {verb} the smoothest "
+        f"({ratio} × the best-known smoothness); {fast}."
     )
 
 
-LEADERBOARD_TEXT = (
-    "Per method and parameter set, over every task and seed. **satisfied**: the rows whose every "
-    "step's configurational error is within the task's tolerance with the postures in bounds, and "
-    "their share. **smoothness × best**: each satisfied row's smoothness S (1/2 sum |x_i - x_{i-1}|^2, "
-    "articulatory units squared) as a ratio (S + e) / (S* + e) to its task's best-known smoothness S* "
-    "(the task file's `reference_smoothness`, its exact optimum, where one is stated, else the least of "
-    "the study's satisfied rows over every method and seed; e = "
-    f"{SMOOTHNESS_FLOOR:g} keeps a task whose best trajectory does not move finite), combined over the "
-    f"method's satisfied rows (their number in brackets) by a geometric mean (shift {RATIO_SHIFT:g}: the "
-    "ratios are never near 0). 1 means the smoothest trajectory known on every task it satisfies; below 1, "
-    "smoother than a stated optimum, by the slack its tolerance leaves. Unsatisfied rows have no ratio, so "
-    "methods that satisfy different tasks are compared on different tasks: the next column restricts "
-    "every method to the **common tasks**, on which each has a satisfied seed. **wall time**: the shifted "
-    f"geometric mean exp(mean(log(t + s))) - s with s = {TIME_SHIFT * 1e3:g} ms (times below a "
-    "millisecond differ by the timer and the scheduler, not the method) of the seconds in `solve` of "
-    "every row that ran (failed rows, stopped at the time limit, are left out and counted apart); a "
-    "batched method's rows share one batch's time, so theirs is a share (the batch takes that times the "
-    "seeds). **seconds to tol**: the same mean of the satisfied rows' seconds until their first answer "
-    "within tolerance. **known failures**: the tasks on which the method declares a known failure for "
-    "the label's parameters (`Method.known_failures`). Sorted by share satisfied, then smoothness ratio, "
-    "then wall time. Lower is better in every column but satisfied."
-)
+def _percent(share: float) -> str:
+    return f"{100 * share:.0f}%"
+
+
+def _second_sentence(board: pd.DataFrame, compared: pd.DataFrame, controls: Mapping[str, str], recorded: bool) -> str:
+    rows = board[board["label"].isin(list(controls))]
+    if len(rows):
+        shares = list(dict.fromkeys(_percent(v) for v in sorted(compared["share_satisfied"])))
+        others = (
+            ""
+            if not shares
+            else f", against {shares[0]} for the other methods"
+            if len(shares) == 1
+            else f", against {shares[0]} to {shares[-1]} for the other methods"
+        )
+        each = [
+            f"{r.label} satisfies {r.satisfied} of {r.rows} rows ({_percent(r.share_satisfied)}{others})"
+            + (f" and declares known failures on {_count(r.known_failures, 'task')}" if r.known_failures else "")
+            for r in rows.itertuples()
+        ]
+        return f"The control{'s' if len(each) > 1 else ''} {'; '.join(each)}."
+    none = "No method is declared a control" if recorded else "This folder records no controls"
+    least = compared["share_satisfied"].min()
+    if least == 1:
+        return f"{none}; every method satisfies every row."
+    fewest = [f"{r.label}'s ({r.satisfied} of {r.rows})" for r in compared.itertuples() if r.share_satisfied == least]
+    return f"{none}; the lowest share of rows satisfied, {_percent(least)}, is {_names(fewest)}."
+
+
+def _headers(page: Page) -> list[str]:
+    return [column.header.format(common=len(page.common)) for column in LEADERBOARD_COLUMNS]
+
+
+def leaderboard_table(board: pd.DataFrame, page: Page) -> str:
+    """The leaderboard (:func:`_leaderboard`) as Markdown, best first."""
+    headers = _headers(page)
+    lines = ["| " + " | ".join(headers) + " |", "|---|" + "---:|" * (len(headers) - 1)]
+    for r in board.itertuples():
+        lines.append("| " + " | ".join(column.cell(r, page) for column in LEADERBOARD_COLUMNS) + " |")
+    return "\n".join(lines)
+
+
+def leaderboard_legend(page: Page) -> str:
+    """One line per column of the leaderboard (but the method's), then its order and where it is
+    defined in full."""
+    legend = [f"- **{h}**: {c.legend}" for h, c in zip(_headers(page), LEADERBOARD_COLUMNS) if c.legend]
+    return "\n".join(["The columns:", "", *legend, "", f"{ORDER} {LEADERBOARD_DEFINITIONS}"])
+
+
+def controls_line(page: Page) -> str:
+    """Which labels are controls, left out of the common tasks; or that none is (or that the
+    folder does not say)."""
+    common = f"Common tasks ({len(page.common)}): {', '.join(page.common) or 'none'}."
+    if not page.recorded:
+        return (
+            f"{common} Controls: none recorded (the folder has no methods.json, an older workbench's), so every "
+            "method counts in the common tasks."
+        )
+    if not page.controls:
+        return f"{common} Controls: none (no method of the study declares itself one)."
+    each = "; ".join(f"{label}, {what}" for label, what in page.controls.items())
+    return f"{common} Controls, left out of the common tasks: {each}."
+
+
+def misses(results: pd.DataFrame, page: Page) -> str:
+    """Who fails where: per label with a task on which some row is not satisfied, those tasks
+    grouped by what the task table's satisfied cell says; then the labels that miss nowhere."""
+    lines, clean = [], []
+    for label, group in results.groupby("label", sort=False):
+        cells: dict[str, list[str]] = {}
+        for task, rows in group.groupby("task", sort=False):
+            if not satisfied(rows).all():
+                cells.setdefault(_satisfied_cell(rows), []).append(str(task))
+        name = label + (" (control)" if label in page.controls else "")
+        if cells:
+            lines.append(f"- {name}: " + "; ".join(f"{cell} on {', '.join(tasks)}" for cell, tasks in cells.items()))
+        else:
+            clean.append(name)
+    if clean:
+        lines.append(f"- every row satisfied: {', '.join(clean)}")
+    return "\n".join(["Where rows are not satisfied (satisfied/rows per task):", "", *lines])
 
 
 def _satisfied_cell(group: pd.DataFrame) -> str:
@@ -149,12 +376,8 @@ def task_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
     """The Markdown table of one task's rows: one line per method label."""
     ratios = smoothness_ratios(rows, best)
     lines = [
-        (
-            "| method | satisfied | smoothness (satisfied rows) | × best | max error (satisfied rows) "
-            "| max error (unsatisfied rows) | smoothness (unsatisfied rows) | iterations to tol | seconds to tol "
-            "| wall time (s) |"
-        ),
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| method | " + " | ".join(header for header, _ in TASK_COLUMNS) + " |",
+        "|---|" + "---:|" * len(TASK_COLUMNS),
     ]
     for label, group in rows.groupby("label", sort=False):
         ran = group[group["status"] != "failed"]
@@ -178,8 +401,8 @@ def continuity_table(rows: pd.DataFrame) -> str:
     """The Markdown table of one task's continuity columns: per method label, the medians (with
     their bootstrap intervals) over the rows that ran."""
     lines = [
-        "| method | largest step | joint path length | drift after 10 cycles |",
-        "|---|---:|---:|---:|",
+        "| method | " + " | ".join(header for header, _ in CONTINUITY_COLUMNS) + " |",
+        "|---|" + "---:|" * len(CONTINUITY_COLUMNS),
     ]
     for label, group in rows.groupby("label", sort=False):
         ran = group[group["status"] != "failed"]
@@ -188,26 +411,48 @@ def continuity_table(rows: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-TASK_TEXT = (
-    "Per task and method: how many rows (seeds) are satisfied, of how many; then the median over seeds "
-    "with a 95% bootstrap interval of the median in brackets (none where it is too narrow to print) of "
-    "the satisfied rows' smoothness and its median ratio to the task's best-known smoothness (as in the "
-    "leaderboard) and their max configurational error (workspace units); the unsatisfied rows' max error "
-    "and smoothness, apart; iterations until the error was within tolerance, in each method's own unit "
-    "(the first answer of its history, as the workbench evaluates it, within tolerance: a learner's "
-    "answers are its free-running recalls, recorded every `recall_every` trials, 25 by default, so its "
-    "count is a multiple of that or its last trial, where the paper studies count teacher-forced "
-    "trials); seconds since `solve` began until then; and the wall time per solve. Wall time excludes "
-    "each method's one-time setup of a process (imports, compilation, cached symbolic builds), given in "
-    "the last table; a batched method's seeds (the learner's, learned together) share one batch's time, "
-    "given as the batch's seconds. A method that declares a known failure on a task is marked so, with "
-    "its reason below the table. A second table gives the continuity of the trajectories (the rows that "
-    "ran, satisfied or not): the largest articulatory step between consecutive postures, the joint-space "
-    "path length (radians, and workspace units for prismatic joints), both with the closing step of cyclic "
-    "sequences, and for cyclic tasks the drift: the largest articulatory distance between a posture of "
-    "the first performance and of the 10th, each performance continuing from the last (the "
-    "non-repeatability of per-step control); a plan (trajopt) and a feedforward map (direct-inverse) are "
-    "replayed unchanged, so 0; – where the method cannot repeat or the task has no cyclic sequence."
+TASK_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("satisfied", "rows (seeds) satisfied, of the task's rows; failed rows and a declared known failure are noted"),
+    ("smoothness (satisfied rows)", "½ Σ |x_i − x_{i−1}|², articulatory units²; lower is better"),
+    ("× best", "the satisfied rows' median ratio to the task's best-known smoothness S*; lower is better"),
+    ("max error (satisfied rows)", "the largest step error, workspace units; lower is better"),
+    ("max error (unsatisfied rows)", "the same for the rows that miss, apart"),
+    ("smoothness (unsatisfied rows)", "theirs, apart: it ranks nothing"),
+    ("iterations to tol", "records of the method's own unit until its first answer within tolerance; lower is better"),
+    ("seconds to tol", "seconds from the start of `solve` until then; lower is better"),
+    ("wall time (s)", "seconds in `solve` (a batch's, for seeds solved together), setup excluded; lower is better"),
+)
+"""The task table's columns after the method: header and legend line, in order."""
+
+CONTINUITY_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("largest step", "the largest articulatory step between consecutive postures; lower is smoother"),
+    ("joint path length", "radians (workspace units for prismatic joints), closing steps included"),
+    (
+        "drift after 10 cycles",
+        "a cyclic task's largest articulatory distance between a posture of the first performance and of the "
+        "10th; 0 = repeatable, – = cannot repeat or no cycle",
+    ),
+)
+"""The continuity table's columns after the method (the rows that ran, satisfied or not)."""
+
+
+def _legend(columns: tuple[tuple[str, str], ...]) -> list[str]:
+    return [f"- **{header}**: {text}." for header, text in columns]
+
+
+TASK_LEGEND = "\n".join(
+    [
+        "Each figure is the median over seeds, with a 95% bootstrap interval of the median in brackets where it is "
+        "wide enough to print. The first table of each task:",
+        "",
+        *_legend(TASK_COLUMNS),
+        "",
+        "The second, continuity (the rows that ran, satisfied or not):",
+        "",
+        *_legend(CONTINUITY_COLUMNS),
+        "",
+        TASK_DEFINITIONS,
+    ]
 )
 
 
@@ -244,14 +489,8 @@ def reported_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
 
 
 REPORTED_TEXT = (
-    "What the methods report of themselves (their rows' `info`), medians over the rows that ran: plant "
-    "evaluations, the calls of `c(x)` the method made to learn (a learner's identification, the check that "
-    "decides on re-identifying it, its trials and probes; not the diagnostic samples of the columns after it), "
-    "and plant Jacobians apart; its learned model's normalised value error (RMS error over the outputs' RMS "
-    "spread; 1 predicts the mean) on a check sample of the box it was identified on, its value RMS error "
-    "(workspace units) and relative Jacobian error `|J' - J|_F / |J|_F` on a held-out sample of the whole joint "
-    "box (which a model identified on part of it is not fitted to) and, after learning, at its answer's "
-    "postures (the task); and in how many rows the model failed its check and was identified again."
+    "What the methods report of themselves (their rows' `info`), medians over the rows that ran: plant calls, "
+    "and their learned model's errors against the plant (lower is better). " + REPORTED_DEFINITIONS
 )
 
 
@@ -279,12 +518,24 @@ def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str
 
 
 def summary_markdown(
-    results: pd.DataFrame, provenance: str = "", references: dict[str, float | None] | None = None
+    results: pd.DataFrame,
+    provenance: str = "",
+    references: dict[str, float | None] | None = None,
+    controls: Mapping[str, str] | None = None,
 ) -> str:
     """The whole summary page for a results table; ``references`` as for
-    :func:`workbench.reports.standings.best_known`."""
+    :func:`workbench.reports.standings.best_known`; ``controls``, label -> what it is a control
+    for (:mod:`workbench.store.method_records`), ``None`` for a folder that records none."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
     best = best_known(results, references)
+    declared = {label: what for label, what in (controls or {}).items() if label in set(results["label"])}
+    page = Page(
+        common=_common_tasks(results, declared),
+        controls=declared,
+        recorded=controls is not None,
+        tasks={str(label): rows["task"].nunique() for label, rows in results.groupby("label", sort=False)},
+    )
+    board = _leaderboard(results, best, declared)
     parts = [
         f"# Study summary: {studies}",
         "",
@@ -292,13 +543,19 @@ def summary_markdown(
         "",
         "## Leaderboard",
         "",
-        leaderboard_table(results, best),
+        reading(board, page.common, page.controls, page.recorded),
         "",
-        LEADERBOARD_TEXT,
+        leaderboard_table(board, page),
+        "",
+        controls_line(page),
+        "",
+        misses(results, page),
+        "",
+        leaderboard_legend(page),
         "",
         "## Per task",
         "",
-        TASK_TEXT,
+        TASK_LEGEND,
     ]
     for task, rows in results.groupby("task", sort=False):
         parts += _task_section(task, rows, best)
@@ -307,15 +564,18 @@ def summary_markdown(
 
 
 def write_summary(folder: str | Path) -> Path:
-    """Write ``summary.md`` in ``folder`` from its store's results and runs, and its tasks'
-    records (``tasks.json``, :mod:`workbench.store.task_records`; never a task file)."""
+    """Write ``summary.md`` in ``folder`` from its store's results and runs, and its tasks' and
+    labels' records (``tasks.json``, :mod:`workbench.store.task_records`, and ``methods.json``,
+    :mod:`workbench.store.method_records`; never a task file, never the registry)."""
     from workbench.store.task_records import task_records_for
 
     folder = Path(folder)
     results = read_table(folder, "results.csv")
     records = task_records_for(folder, results["task"])
     references = {name: record.reference_smoothness for name, record in records.items()}
-    text = summary_markdown(results, runs_paragraph(read_runs(folder)), references)
+    labels = read_method_records(folder)
+    controls = None if labels is None else control_labels(labels)
+    text = summary_markdown(results, runs_paragraph(read_runs(folder)), references, controls)
     return write_text(folder / "summary.md", text)
 
 

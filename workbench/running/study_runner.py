@@ -26,6 +26,7 @@ from workbench.model.standard_tasks import load_task
 from workbench.running.pool import DaskPool, LocalPool, batches
 from workbench.running.progress import Progress
 from workbench.running.study import MethodSpec, Study, cells
+from workbench.store.method_records import MethodRecord, write_method_records
 from workbench.store.provenance import environment
 from workbench.store.results_io import ResultStore
 from workbench.store.task_records import write_task_records
@@ -104,6 +105,18 @@ def _load(study: Study, name: str, variants: dict[str, str]) -> None:
         raise UnknownNameError(f"{error}; variants of study {study.name!r}: {', '.join(sorted(variants))}") from None
 
 
+def method_records(specs: list[MethodSpec]) -> dict[str, MethodRecord]:
+    """What the reports need of each label of ``specs`` (:mod:`workbench.store.method_records`):
+    its methods and whether one is a control (:attr:`workbench.interface.method.Method.control`,
+    the first that declares one)."""
+    records = {}
+    for label in dict.fromkeys(spec.name for spec in specs):
+        names = tuple(dict.fromkeys(spec.method for spec in specs if spec.name == label))
+        control = next((get(name).control for name in names if get(name).control), "")
+        records[label] = MethodRecord(names, control)
+    return records
+
+
 def select_tasks(study: Study, names: list[str] | None) -> list[str]:
     """The study's tasks, filtered by name; each is loaded once here so a bad one fails early."""
     tasks = list(study.tasks)
@@ -165,6 +178,7 @@ def run_study(
         store = ResultStore(Path(folder), fresh=fresh, wait=wait)
         try:
             write_task_records(store.folder, task_names, fresh=fresh)  # what the reports need of each task
+            write_method_records(store.folder, method_records(method_specs), fresh=fresh)  # and of each label
             todo = [cell for cell in grid if cell.key not in store.done]
             if todo:
                 _remove_outputs(store.folder)  # they describe other rows than the folder will hold
