@@ -16,7 +16,7 @@ from test_standings import NO_REFERENCES, table
 from workbench.errors import WorkbenchError
 from workbench.interface.method import Method
 from workbench.interface.registry import get, load_plugin, register
-from workbench.reports.summary import LEADERBOARD_COLUMNS, reading, summary_markdown, write_summary
+from workbench.reports.summary import FASTEST, LEADERBOARD_COLUMNS, reading, summary_markdown, write_summary
 from workbench.running.study import MethodSpec, Study
 from workbench.running.study_runner import method_records, run_study
 from workbench.store.method_records import (
@@ -52,7 +52,7 @@ def test_the_reading_names_the_smoothest_on_the_common_tasks_and_the_fastest():
     text = reading(b, ["t1", "t2", "t3"], {})
     assert text == (
         "On the 3 common tasks, plan is the smoothest (1 × the best-known smoothness); newton is the fastest to "
-        "tolerance (0.0008 s, geometric mean over its satisfied rows). No method is declared a control; the lowest "
+        f"tolerance (0.0008 s, {FASTEST}). No method is declared a control; the lowest "
         "share of rows satisfied, 80%, is learner's (8 of 10)."
     )
     assert text.count(". ") == 1 and text.endswith(".")  # two sentences
@@ -90,7 +90,7 @@ def test_a_method_with_no_satisfied_row_is_named_when_it_leaves_no_common_task()
     text = reading(b, [], {}, recorded=False)
     assert text == (
         "No task is satisfied by every method but the controls (b satisfies none), so smoothness is compared on no "
-        "common task; a is the fastest to tolerance (0.01 s, geometric mean over its satisfied rows). This folder "
+        f"common task; a is the fastest to tolerance (0.01 s, {FASTEST}). This folder "
         "records no controls; the lowest share of rows satisfied, 0%, is b's (0 of 4)."
     )
 
@@ -99,7 +99,7 @@ def test_a_single_method_and_a_page_of_controls_alone():
     only = board(("a", 4, 3, 1.25, 1.25, 0.5, 1))
     assert reading(only, ["t1"], {}) == (
         "a is the only method compared: at 1.25 × the best-known smoothness on the 1 task it satisfies, 0.5 s to "
-        "tolerance (geometric mean over its satisfied rows). No method is declared a control; the lowest share of "
+        f"tolerance ({FASTEST}). No method is declared a control; the lowest share of "
         "rows satisfied, 75%, is a's (3 of 4)."
     )
     nothing = board(("a", 4, 0, NAN, NAN, NAN, 0))

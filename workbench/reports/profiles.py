@@ -1,5 +1,6 @@
 """Performance profiles and accuracy at several tolerances: the distributions behind the
-leaderboard's single numbers (docs/studies.md, "Reading a study's summary").
+leaderboard's single numbers (docs/summary.md, "Performance profiles" and "Accuracy at several
+tolerances").
 
 - A **cell** is a (task, seed) pair of the study; every method label is judged on every cell, a
   cell where a label has no row counting as not satisfied there.

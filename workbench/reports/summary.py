@@ -27,15 +27,16 @@ import numpy as np
 import pandas as pd
 
 from workbench.files import write_text
+from workbench.reports.profiles import profiles_section
 from workbench.reports.standings import (
-    RATIO_SHIFT,
     REPORTED,
     best_known,
+    charged_note,
     common_tasks,
     leaderboard,
     reported,
+    row_time_limit,
     satisfied,
-    shifted_geometric_mean,
     smoothness_ratios,
 )
 from workbench.running.study import FIGURES
@@ -99,12 +100,17 @@ class Page:
         controls: Label -> what it is a control for (:mod:`workbench.store.method_records`).
         recorded: Whether the folder records its labels' controls at all (``methods.json``).
         tasks: Label -> how many tasks it has rows on.
+        time_limit: The row time limit (s) an unsatisfied row is charged at
+            (:func:`workbench.reports.standings.row_time_limit`).
+        limit_phrase: That limit as the page names it (where it comes from).
     """
 
     common: list[str]
     controls: dict[str, str]
     recorded: bool
     tasks: dict[str, int]
+    time_limit: float = float("nan")
+    limit_phrase: str = "the row time limit"
 
 
 @dataclass(frozen=True)
@@ -146,22 +152,33 @@ LEADERBOARD_COLUMNS: tuple[Column, ...] = (
         "the same over all its satisfied rows, on whichever tasks it satisfies; lower is better.",
     ),
     Column(
-        "seconds to tol",
+        "seconds to tol, charged",
         lambda r, page: _g(r.seconds_to_tol),
         "seconds from the start of `solve` to the first answer within tolerance, geometric mean (shift 1 ms) over "
-        "the satisfied rows; lower is better.",
+        "all the method's rows, a row that is not satisfied counted at the row time limit; lower is better.",
     ),
     Column(
-        "wall time (s)",
+        "seconds to tol, satisfied rows",
+        lambda r, page: _g(r.seconds_to_tol_satisfied),
+        "the same over the satisfied rows alone (a method that fails fast is not charged here); lower is better.",
+    ),
+    Column(
+        "wall time (s), charged",
         lambda r, page: _g(r.wall_s) + (" (batch share)" if r.batched else ""),
-        "seconds in `solve`, geometric mean (shift 1 ms) over the rows that ran; batch share: seeds solved "
-        "together share their batch's time; lower is better.",
+        "seconds in `solve`, geometric mean (shift 1 ms) over all the method's rows, a row that is not satisfied "
+        "counted at the row time limit; batch share: seeds solved together share their batch's time; lower is "
+        "better.",
+    ),
+    Column(
+        "wall time (s), satisfied rows",
+        lambda r, page: _g(r.wall_s_satisfied),
+        "the same over the satisfied rows alone; lower is better.",
     ),
     Column(
         "failed rows",
         lambda r, page: str(r.failed),
-        "rows without a trajectory (the method raised, broke its contract or ran past the time limit); lower is "
-        "better.",
+        "rows without a trajectory (the method raised, broke its contract or ran past the time limit; charged "
+        "the limit in the charged times); lower is better.",
     ),
     Column(
         "known failures",
@@ -172,29 +189,29 @@ LEADERBOARD_COLUMNS: tuple[Column, ...] = (
 """The leaderboard, column by column: the one place that maps the board's columns to headers and
 legend lines."""
 
-ORDER = "Order: share satisfied (highest first), then smoothness × best over all satisfied rows, then wall time."
+ORDER = (
+    "Order: share satisfied (highest first), then smoothness × best over all satisfied rows as printed (3 "
+    "digits), then charged wall time."
+)
 """How :func:`workbench.reports.standings.leaderboard` sorts, as the page says it."""
 
-FASTEST = "geometric mean over its satisfied rows"
+FASTEST = "geometric mean over all its rows, each one not satisfied charged the row time limit"
 """How the reading qualifies the fastest method's seconds to tolerance (as its column is computed)."""
 
 
 def _common_tasks(results: pd.DataFrame, controls: Mapping[str, str]) -> list[str]:
     """The common tasks of the labels that are not controls (none if every label is one)."""
-    return common_tasks(results[~results["label"].isin(list(controls))])
+    if results["label"].isin(list(controls)).all():
+        return []
+    return common_tasks(results, controls=tuple(controls))
 
 
-def _leaderboard(results: pd.DataFrame, best: pd.DataFrame, controls: Mapping[str, str]) -> pd.DataFrame:
-    """:func:`workbench.reports.standings.leaderboard`, with ``common_ratio`` and ``common_rows``
-    over :func:`_common_tasks` (the controls left out of the common set), controls included."""
-    board = leaderboard(results, best)
-    ratios = smoothness_ratios(results, best)
-    common = results["task"].isin(_common_tasks(results, controls))
-    for i, label in board["label"].items():
-        rows = ratios[(results["label"] == label) & common]
-        board.loc[i, "common_ratio"] = shifted_geometric_mean(rows, RATIO_SHIFT)
-        board.loc[i, "common_rows"] = int(rows.notna().sum())
-    return board.astype({"common_rows": int})
+def _leaderboard(
+    results: pd.DataFrame, best: pd.DataFrame, controls: Mapping[str, str], time_limit: float | None = None
+) -> pd.DataFrame:
+    """:func:`workbench.reports.standings.leaderboard` with the controls left out of the common
+    tasks and unsatisfied rows charged ``time_limit``."""
+    return leaderboard(results, best, time_limit=time_limit, controls=tuple(controls))
 
 
 def _count(n: int, unit: str) -> str:
@@ -305,10 +322,12 @@ def leaderboard_table(board: pd.DataFrame, page: Page) -> str:
 
 
 def leaderboard_legend(page: Page) -> str:
-    """One line per column of the leaderboard (but the method's), then its order and where it is
-    defined in full."""
+    """One line per column of the leaderboard (but the method's), then how its times are charged,
+    its order and where it is defined in full."""
     legend = [f"- **{h}**: {c.legend}" for h, c in zip(_headers(page), LEADERBOARD_COLUMNS) if c.legend]
-    return "\n".join(["The columns:", "", *legend, "", f"{ORDER} {LEADERBOARD_DEFINITIONS}"])
+    return "\n".join(
+        ["The columns:", "", *legend, "", charged_note(page.limit_phrase), "", f"{ORDER} {LEADERBOARD_DEFINITIONS}"]
+    )
 
 
 def controls_line(page: Page) -> str:
@@ -522,20 +541,27 @@ def summary_markdown(
     provenance: str = "",
     references: dict[str, float | None] | None = None,
     controls: Mapping[str, str] | None = None,
+    runs: list[dict] | None = None,
+    tolerances: dict[str, float] | None = None,
 ) -> str:
     """The whole summary page for a results table; ``references`` as for
     :func:`workbench.reports.standings.best_known`; ``controls``, label -> what it is a control
-    for (:mod:`workbench.store.method_records`), ``None`` for a folder that records none."""
+    for (:mod:`workbench.store.method_records`), ``None`` for a folder that records none; ``runs``,
+    the folder's run records (their row time limit, :func:`workbench.reports.standings.row_time_limit`);
+    ``tolerances``, each task's tolerance (the accuracy table's scale; without them, no such table)."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
     best = best_known(results, references)
     declared = {label: what for label, what in (controls or {}).items() if label in set(results["label"])}
+    limit, phrase = row_time_limit(runs or [], results)
     page = Page(
         common=_common_tasks(results, declared),
         controls=declared,
         recorded=controls is not None,
         tasks={str(label): rows["task"].nunique() for label, rows in results.groupby("label", sort=False)},
+        time_limit=limit,
+        limit_phrase=phrase,
     )
-    board = _leaderboard(results, best, declared)
+    board = _leaderboard(results, best, declared, limit)
     parts = [
         f"# Study summary: {studies}",
         "",
@@ -553,6 +579,7 @@ def summary_markdown(
         "",
         leaderboard_legend(page),
         "",
+        *([profiles_section(results, tolerances), ""] if tolerances is not None else []),
         "## Per task",
         "",
         TASK_LEGEND,
@@ -575,7 +602,9 @@ def write_summary(folder: str | Path) -> Path:
     references = {name: record.reference_smoothness for name, record in records.items()}
     labels = read_method_records(folder)
     controls = None if labels is None else control_labels(labels)
-    text = summary_markdown(results, runs_paragraph(read_runs(folder)), references, controls)
+    runs = read_runs(folder)
+    tolerances = {name: record.tolerance for name, record in records.items()}
+    text = summary_markdown(results, runs_paragraph(runs), references, controls, runs, tolerances)
     return write_text(folder / "summary.md", text)
 
 
