@@ -434,7 +434,8 @@ def draw_profiles(folder: Path, results: pd.DataFrame) -> list[Path]:
             ax.step(np.append(taus, high), np.append(rho, rho[-1]), where="post", lw=1.4, label=label, **_line_style(k))
         ax.set_xscale("log")
         ax.set_xlim(1.0, high)
-        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        # 1, 2, 5 per decade while they fit; past two decades the 2s and 5s would run together
+        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0) if high <= 300 else (1.0,)))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.02, 1.02)
