@@ -301,7 +301,7 @@ def _known_failure_lines(cls) -> list[str]:
     declared = declared_failures(cls)
     if not declared:
         return ["known failures: none"]
-    lines = ["known failures (those that apply to its defaults are what 'workbench check' holds it to):"]
+    lines = ["known failures ('workbench check' holds a configuration to those that apply to its parameters):"]
     for task, failures in declared.items():
         for failure in failures:
             when = f" [{assignments(failure.when)}]" if failure.when else ""
