@@ -248,8 +248,11 @@ def _names(text: str) -> list[str]:
     return names
 
 
-def _first_line(text: str) -> str:
-    return (text or "").strip().split("\n")[0].strip()
+def _summary(text: str | None) -> str:
+    """A docstring's first paragraph on one line (what ``list`` and ``describe`` show of a method)."""
+    import inspect
+
+    return " ".join(inspect.cleandoc(text or "").split("\n\n")[0].split())
 
 
 def cmd_list() -> int:
@@ -259,7 +262,7 @@ def cmd_list() -> int:
 
     print("methods:")
     for name in registry.available():
-        print(f"  {name:<22} {_first_line(registry.get(name).__doc__)}")
+        print(f"  {name:<22} {_summary(registry.get(name).__doc__)}")
     print("tasks:")
     for name in standard_task_names():
         print(f"  {name:<22} {load_task(name).description}")
@@ -275,14 +278,12 @@ def cmd_list() -> int:
 def cmd_describe(args: argparse.Namespace) -> int:
     """A method's summary (its docstring's first paragraph), unit, batching, whether it is a
     control, known failures and parameters (:func:`workbench.interface.parameters.parameters`)."""
-    import inspect
     import textwrap
 
     from workbench.interface.registry import get
 
     cls = get(args.method)
-    summary = " ".join(inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0].split())
-    print(textwrap.fill(f"{cls.name}: {_plain(summary)}", _width(), subsequent_indent="  ") + "\n")
+    print(textwrap.fill(f"{cls.name}: {_plain(_summary(cls.__doc__))}", _width(), subsequent_indent="  ") + "\n")
     print(f"unit:     {cls.unit} (what one record of its history counts)")
     print(f"batched:  {'yes (a study sends it the seeds of a task together)' if cls.batched else 'no'}")
     control = cls.control or "no (compared on its merits)"

@@ -30,6 +30,7 @@ tolerances").
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -151,14 +152,28 @@ def _share(value: float) -> str:
     return f"{100 * value:.0f}%"
 
 
-def profile_table(results: pd.DataFrame, taus=TAUS) -> str:
+HEADINGS = {"smoothness": "smoothness", "time": "wall time"}
+"""How the summary's tables head each metric's columns."""
+
+
+def _rows(labels: list[str], order: Sequence[str] | None, names: Mapping[str, str] | None) -> list[tuple[str, str]]:
+    """``(label, shown name)`` in ``order`` (the leaderboard's; labels it lacks after, as they
+    come), each shown as ``names`` has it (the leaderboard's "(control)" mark), else as itself."""
+    listed = [label for label in (order or []) if label in labels]
+    ordered = listed + [label for label in labels if label not in listed]
+    return [(label, (names or {}).get(label, label)) for label in ordered]
+
+
+def profile_table(
+    results: pd.DataFrame, taus=TAUS, order: Sequence[str] | None = None, names: Mapping[str, str] | None = None
+) -> str:
     """Per label, ``rho`` of each metric at ``taus`` (Markdown), then one line saying what it is."""
     tables = {metric: rho_at(results, metric, taus) for metric in PROFILE_METRICS}
-    heads = [f"{metric} ρ({tau:g})" for metric in PROFILE_METRICS for tau in taus]
+    heads = [f"{HEADINGS[metric]} ρ({tau:g})" for metric in PROFILE_METRICS for tau in taus]
     lines = ["| method | " + " | ".join(heads) + " |", "|---|" + "---:|" * len(heads)]
-    for label in _labels(results):
+    for label, shown in _rows(_labels(results), order, names):
         values = [_share(tables[metric].loc[label, tau]) for metric in PROFILE_METRICS for tau in taus]
-        lines.append(f"| {label} | " + " | ".join(values) + " |")
+        lines.append(f"| {shown} | " + " | ".join(values) + " |")
     return "\n".join(lines) + "\n\n" + PROFILE_NOTE.format(cells=len(cells(results)))
 
 
@@ -185,12 +200,18 @@ def accuracy_shares(results: pd.DataFrame, tolerances: dict[str, float], levels=
     return pd.DataFrame(out, index=pd.Index(_labels(results), name="label"))
 
 
-def accuracy_table(results: pd.DataFrame, tolerances: dict[str, float], levels=ACCURACY_LEVELS) -> str:
+def accuracy_table(
+    results: pd.DataFrame,
+    tolerances: dict[str, float],
+    levels=ACCURACY_LEVELS,
+    order: Sequence[str] | None = None,
+    names: Mapping[str, str] | None = None,
+) -> str:
     """:func:`accuracy_shares` as Markdown, then one line stating the rule."""
     shares = accuracy_shares(results, tolerances, levels)
     lines = ["| method | " + " | ".join(f"{level:.0e}" for level in levels) + " |", "|---|" + "---:|" * len(levels)]
-    for label, row in shares.iterrows():
-        lines.append(f"| {label} | " + " | ".join(_share(row[level]) for level in levels) + " |")
+    for label, shown in _rows(list(shares.index), order, names):
+        lines.append(f"| {shown} | " + " | ".join(_share(shares.loc[label, level]) for level in levels) + " |")
     return "\n".join(lines) + "\n\n" + ACCURACY_NOTE.format(cells=len(cells(results)))
 
 
@@ -201,16 +222,22 @@ ACCURACY_NOTE = (
 )
 
 
-def profiles_section(results: pd.DataFrame, tolerances: dict[str, float]) -> str:
-    """The summary's block of both tables, under their headings (Markdown, no trailing newline)."""
+def profiles_section(
+    results: pd.DataFrame,
+    tolerances: dict[str, float],
+    order: Sequence[str] | None = None,
+    names: Mapping[str, str] | None = None,
+) -> str:
+    """The summary's block of both tables, under their headings (Markdown, no trailing newline),
+    the methods in ``order`` and shown by ``names`` (as the leaderboard lists and marks them)."""
     return "\n".join(
         [
             "## Performance profiles",
             "",
-            profile_table(results),
+            profile_table(results, order=order, names=names),
             "",
             "## Accuracy at several tolerances",
             "",
-            accuracy_table(results, tolerances),
+            accuracy_table(results, tolerances, order=order, names=names),
         ]
     )

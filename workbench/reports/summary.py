@@ -144,7 +144,8 @@ LEADERBOARD_COLUMNS: tuple[Column, ...] = (
         lambda r, page: f"{_g(r.common_ratio)} ({r.common_rows})",
         "smoothness (½ Σ |x_i − x_{i−1}|², articulatory units²) over the task's best-known, geometric mean over the "
         "satisfied rows (counted in brackets) of the common tasks, which every method but the controls satisfies "
-        "at least once; 1 = the smoothest known; lower is better.",
+        "at least once; 1 = the smoothest known (below 1: smoother than a stated optimum, within the slack its "
+        "tolerance leaves); lower is better.",
     ),
     Column(
         "smoothness × best, all satisfied rows",
@@ -319,6 +320,12 @@ def leaderboard_table(board: pd.DataFrame, page: Page) -> str:
     for r in board.itertuples():
         lines.append("| " + " | ".join(column.cell(r, page) for column in LEADERBOARD_COLUMNS) + " |")
     return "\n".join(lines)
+
+
+def _listed(board: pd.DataFrame, page: Page) -> tuple[list[str], dict[str, str]]:
+    """The labels in the leaderboard's order, and each as its method cell shows it (the controls
+    marked), for the tables below it."""
+    return list(board["label"]), {r.label: _method_cell(r, page) for r in board.itertuples()}
 
 
 def leaderboard_legend(page: Page) -> str:
@@ -500,7 +507,8 @@ def reported_table(rows: pd.DataFrame, best: pd.DataFrame) -> str:
         cells = [_g(float(values[key].median())) for key in keys]
         lines.append(
             f"| {label} | {_satisfied_cell(group)} | {_g(float(ratios[good.index].median()) if len(good) else np.nan)} "
-            f"| {_g(float(ran['iterations'].median()))} | {_g(float(ran['wall_s'].median()))} | "
+            f"| {_plural(_g(float(ran['iterations'].median())), '/'.join(sorted(set(group['unit']))))} "
+            f"| {_g(float(ran['wall_s'].median()))} | "
             + " | ".join(cells)
             + f" | {int(values['reidentified'].sum())} of {len(values)} |"
         )
@@ -579,7 +587,7 @@ def summary_markdown(
         "",
         leaderboard_legend(page),
         "",
-        *([profiles_section(results, tolerances), ""] if tolerances is not None else []),
+        *([profiles_section(results, tolerances, *_listed(board, page)), ""] if tolerances is not None else []),
         "## Per task",
         "",
         TASK_LEGEND,
