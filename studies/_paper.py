@@ -21,7 +21,7 @@ from workbench.measure.history import HistoryRecord
 from workbench.measure.metrics import Metrics, evaluate, evaluate_history
 from workbench.measure.solution import Solution
 from workbench.model.task import Task
-from workbench.reports.reproduction import ROLES, Variant
+from workbench.paper.reproduction import ROLES, Variant
 from workbench.running.runner import Result, run
 
 QUICK_TRIALS = 600
@@ -187,7 +187,7 @@ Measured = tuple[Mapping[str, float], float, str]
 def sensitivity(
     measure: Callable[[dict, list[int]], Measured], at_protocol: Measured, seeds: list[int], **structural
 ) -> list[Variant]:
-    """A finding's sensitivity table (:class:`~workbench.reports.reproduction.Variant` rows): the
+    """A finding's sensitivity table (:class:`~workbench.paper.reproduction.Variant` rows): the
     protocol's own measurement ``at_protocol`` on all ``seeds``, and ``measure(overrides, seeds)``
     under each of :func:`studies._protocol.sensitivity_settings` on the first
     :data:`~studies._protocol.SENSITIVITY_SEEDS` of them, ``structural`` being the study's

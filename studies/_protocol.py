@@ -110,7 +110,7 @@ def protocol(**overrides) -> dict:
 
 def sensitivity_settings(**overrides) -> dict[str, tuple[str, dict]]:
     """The variants of a study's protocol run, by their role in the sensitivity table
-    (:data:`~workbench.reports.reproduction.ROLES`): the setting in words and the learner's overrides.
+    (:data:`~workbench.paper.reproduction.ROLES`): the setting in words and the learner's overrides.
     The protocol at ``alpha / 3`` and ``3 alpha``, and with momentum 0.9 (off-paper: the paper
     states steepest descent) at ``alpha (1 - 0.9)``, whose long-run step on a steady gradient is
     the protocol's."""

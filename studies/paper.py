@@ -1,6 +1,6 @@
 """``paper``: every reproduction of the paper's simulations, one after the other."""
 
-from workbench.reports.reproduction import PaperSuite
+from workbench.paper.reproduction import PaperSuite
 
 STUDY = PaperSuite(
     name="paper",

@@ -15,7 +15,7 @@ the shifted square learning stops once every step is within :data:`TO_TOLERANCE`
 **Learned.** The claim presupposes that the first sequence was learned: per seed, ``cyclic-square``
 performed in recall within tolerance before the shifted one starts (cap: the learner's 1500
 trials; the seeds that ran to the cap are run again with twice the cap for
-:attr:`~workbench.reports.reproduction.Learned.at_twice_cap`). The claim is judged on those seeds only.
+:attr:`~workbench.paper.reproduction.Learned.at_twice_cap`). The claim is judged on those seeds only.
 
 **Statistic.** A claim of typical behaviour (``kind="typical"``): the median over the learned
 seeds of the error on trial :data:`AFTER` and of the trials to tolerance after ``cyclic-square``
@@ -42,9 +42,9 @@ from workbench.measure.metrics import evaluate
 from workbench.model.constraints import TargetConstraint
 from workbench.model.standard_tasks import load_task
 from workbench.model.task import Sequence, Task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 AFTER = 5
 NEARLY, FOUND, LOOSELY = 3.0, 1.0, 10.0

@@ -41,9 +41,9 @@ from workbench.model.plants import capabilities
 from workbench.model.standard_tasks import load_task
 from workbench.model.task import Task
 from workbench.model.temporal import smoothness
+from workbench.paper.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 SHARED = np.array([0.3, 0.0])
 DIFFERENT = 0.1

@@ -40,9 +40,9 @@ from methods.sequential_network.params import SequentialNetworkParams
 from studies._paper import QUICK_TRIALS, learn, sensitivity, setting_params, shown_seed
 from studies._protocol import calibrate, protocol
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 TRIALS = SequentialNetworkParams().trials
 """The trial cap at full size: the learner's default, 1500 (:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""

@@ -35,7 +35,7 @@ sequences are so performed. The attraction claim is judged on the learned networ
 finding's learned share is the one-plan networks'; the two-basin half is judged on the two-plan
 networks that learned, and is not testable when fewer than half did; the share of two-plan
 networks that learn with twice the cap is measured on the first :data:`ABLATION_SEEDS` seeds). The claim is existential
-(:data:`~workbench.reports.reproduction.CLAIM_KINDS`): the paper shows one network ("A network with
+(:data:`~workbench.paper.reproduction.CLAIM_KINDS`): the paper shows one network ("A network with
 feedback connections from the target units to the state units can exhibit interesting nonlinear
 dynamical phenomena ... After learning the sequence shown in Figure 8, the network was
 initialized with random values"), so the reading asks at least one learned network; the stricter
@@ -56,8 +56,8 @@ from studies._paper import learn, median_seed, sensitivity, setting_params, show
 from studies._protocol import calibrate, protocol
 from workbench.model.standard_tasks import load_task
 from workbench.model.task import Task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 CYCLES = 10
 """Cycles of free running from each start."""

@@ -29,7 +29,7 @@ sequences' vertical centre beside chance (random plan vectors, uniform in [-1, 1
 sequence), and the share of the plans' variance along the vertical, horizontal and direction
 contrasts. The claim is existential (the paper reports the one network of Figure 17: "The first
 such unit clearly encodes the vertical dimension"), so the reading asks at least one learned seed
-(:data:`~workbench.reports.reproduction.CLAIM_KINDS`); the stricter reading asks the median over the
+(:data:`~workbench.paper.reproduction.CLAIM_KINDS`); the stricter reading asks the median over the
 learned seeds. The sensitivity table (alpha / 3, 3 alpha, momentum 0.9 off-paper) runs the
 verdict's reading on the first five seeds.
 """
@@ -56,9 +56,9 @@ from studies._paper import (
 from studies._protocol import calibrate, protocol
 from workbench.measure.metrics import evaluate_history, step_errors
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 PAPER_TRIALS = 650
 """The paper's count: "The results after 650 learning trials"."""

@@ -20,7 +20,7 @@ largest step error is within the task's tolerance (Fig. 9's measure; the error o
 measured on the plant: "the error vectors y* - y can still be computed correctly"); its solution
 is the postures of that trial.
 
-The claim has parts of two kinds (:data:`~workbench.reports.reproduction.CLAIM_KINDS`): "it was still
+The claim has parts of two kinds (:data:`~workbench.paper.reproduction.CLAIM_KINDS`): "it was still
 possible for the system to find an exact solution" is existential (at least one learned seed finds
 one at noise 0.5; the study's ``kind``); "it took longer to learn" and "the solution was fairly
 awkward" are typical behaviour (medians over the learned seeds: trials to tolerance, a seed that
@@ -59,9 +59,9 @@ from studies._paper import (
 from studies._protocol import calibrate, protocol
 from workbench.measure.metrics import smoothness, step_errors
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import LEARNED_QUORUM, Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 PAPER_POWER = 0.5
 TRIALS = 1500

@@ -10,7 +10,7 @@ other endpoint is free (don't-care). A seed *learned* if its recall performs the
 tolerance (satisfied); the claim is judged on those seeds only (below half of them, "not testable
 under this protocol").
 
-The claim has two parts of two kinds (:data:`~workbench.reports.reproduction.CLAIM_KINDS`). "The system
+The claim has two parts of two kinds (:data:`~workbench.paper.reproduction.CLAIM_KINDS`). "The system
 was able to find the obvious endpoint-to-button assignments" is existential (what the system can
 do): at least one learned seed finds them. "The system coarticulates: ... the other endpoint
 tends to anticipate or persevere" is typical behaviour: the median over the learned seeds of the
@@ -55,9 +55,9 @@ from studies._paper import (
 )
 from studies._protocol import calibrate, protocol
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 TRIALS = SequentialNetworkParams().trials
 """The trial cap at full size: the learner's default, 1500 (:data:`~studies._paper.QUICK_TRIALS` at reduced size)."""

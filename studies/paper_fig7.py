@@ -39,9 +39,9 @@ from workbench.measure.solution import Solution
 from workbench.model.standard_tasks import load_task
 from workbench.model.task import Task
 from workbench.model.taskfile import task_from_dict
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 TARGET = np.array([0.3, 0.0])
 ANGLES = (0, 45, 90, 135)

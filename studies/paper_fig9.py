@@ -8,7 +8,7 @@ within :data:`CAP` trials. Measured per seed: that trial (the paper: trial 77, o
 eye), the trials to the looser tolerances of :data:`TOLERANCES` (the curve of trials against
 tolerance), whether the recall (the network running freely on its plan) satisfies the task, and
 the smoothness of the recalled trajectory beside ``trajopt``'s optimum. The claim is one of
-typical behaviour (:data:`~workbench.reports.reproduction.CLAIM_KINDS`): judged by the median over the
+typical behaviour (:data:`~workbench.paper.reproduction.CLAIM_KINDS`): judged by the median over the
 seeds that learned. Beside it, the sensitivity table (``alpha / 3``, ``3 alpha`` and momentum 0.9,
 off-paper) on the first five seeds.
 """
@@ -38,9 +38,9 @@ from studies._paper import (
 )
 from studies._protocol import calibrate, protocol, sensitivity_settings
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
 from workbench.reports.plotting import draw_sequence
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 PAPER_TRIAL = 77
 CAP = 1500

@@ -66,8 +66,8 @@ from studies._protocol import calibrate, protocol
 from workbench.measure.metrics import evaluate, evaluate_history
 from workbench.measure.solution import Solution
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
-from workbench.reports.reproduction import Finding, Learned, Measure, PaperStudy, Reading, Rule
 
 CAP = 1500
 """Trials per sequence in each scheme (the learner's default cap): A alone needs up to about 1200

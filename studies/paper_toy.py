@@ -3,7 +3,7 @@
 Three output units, two steps: ``x1 + x2 = 1.6`` then ``x2 + x3 = 0.4``, each ``x`` in
 ``[0, 1]^3`` (task ``toy-linear``). Among the infinitely many pairs that meet the constraints the
 paper names the smoothest, ``[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]``, and runs no network: the claim is
-about the task's optimum (:data:`~workbench.reports.reproduction.CLAIM_KINDS`), judged by ``trajopt``'s
+about the task's optimum (:data:`~workbench.paper.reproduction.CLAIM_KINDS`), judged by ``trajopt``'s
 best-known solution. The network's answer is reported beside it, not required: the learner
 under the reproduction's protocol (:func:`studies._protocol.protocol`, steepest descent at the
 calibrated learning rate), per seed the largest component-wise distance of its recall to the
@@ -21,8 +21,8 @@ from matplotlib.figure import Figure
 from studies._paper import learn, metric_columns, optimum, sensitivity, setting_params
 from studies._protocol import calibrate, protocol, sensitivity_settings
 from workbench.model.standard_tasks import load_task
+from workbench.paper.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 from workbench.reports.figures import save_figure
-from workbench.reports.reproduction import Finding, Measure, PaperStudy, Reading, Rule
 
 PAPER_ANSWER = np.array([[1.0, 0.6, 0.0], [1.0, 0.4, 0.0]])
 TOLERANCE = 0.01

@@ -35,7 +35,7 @@ def locked(path: Path, block: bool = True):
 class PaperRun:
     """The paper studies at reduced size (``PAPER_SEEDS`` seeds, ``quick``) in one folder of the
     test run, each computed once, by whichever worker needs it first: the others read its files
-    (:func:`workbench.reports.reproduction.run_paper_study` skips a study whose finding is there for these
+    (:func:`workbench.paper.reproduction.run_paper_study` skips a study whose finding is there for these
     seeds and size). The locks that make a worker wait for another's run are files in ``locks``."""
 
     folder: Path
@@ -46,7 +46,7 @@ class PaperRun:
         return self._run(name, block=True)
 
     def _run(self, name: str, block: bool) -> tuple[dict, Path] | None:
-        from workbench.reports.reproduction import run_paper_study
+        from workbench.paper.reproduction import run_paper_study
         from workbench.running.catalogue import load_study
 
         with locked(self.locks / name, block) as held:
@@ -58,7 +58,7 @@ class PaperRun:
         """The records of ``run_suite`` over every paper study into the folder (``workbench run
         paper --quick``), which writes the suite's ``summary.md``. The studies are computed first,
         each here unless another worker is computing it (those are waited for after the others)."""
-        from workbench.reports.reproduction import run_suite
+        from workbench.paper.reproduction import run_suite
         from workbench.running.catalogue import load_study
 
         names = load_study("paper").studies

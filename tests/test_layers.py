@@ -24,7 +24,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("workbench.interface",),
     ("workbench.store",),
     ("workbench.running",),
-    ("workbench.reports",),
+    ("workbench.reports", "workbench.paper"),
     ("workbench.cli", "workbench.testing", "workbench.__main__", "workbench"),
     ("methods",),
     ("studies",),

@@ -9,7 +9,7 @@ import pytest
 from shared import PAPER_SEEDS
 
 from workbench.model.standard_tasks import load_task
-from workbench.reports.reproduction import HEADLINE_WORDS, NOT_TESTABLE, words
+from workbench.paper.reproduction import HEADLINE_WORDS, NOT_TESTABLE, words
 
 
 def _reduced(paper_run, name: str):

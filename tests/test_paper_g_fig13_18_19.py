@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workbench.reports.reproduction import ROLES
+from workbench.paper.reproduction import ROLES
 
 OURS = ("paper-fig13", "paper-fig18", "paper-fig19")
 

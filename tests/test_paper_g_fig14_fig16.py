@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 from shared import PAPER_SEEDS
 
-from workbench.reports.reproduction import NOT_TESTABLE
+from workbench.paper.reproduction import NOT_TESTABLE
 
 
 def _run(paper_run, name: str) -> tuple[dict, pd.DataFrame, Path]:

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from shared import PAPER_SEEDS
 
-from workbench.reports.reproduction import CLAIM_KINDS, HEADLINE_WORDS, words
+from workbench.paper.reproduction import CLAIM_KINDS, HEADLINE_WORDS, words
 
 SEEDS = PAPER_SEEDS
 

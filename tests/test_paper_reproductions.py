@@ -19,8 +19,7 @@ from studies._paper import median_seed, shown_seed
 from studies._protocol import calibrate
 from workbench.cli import main
 from workbench.errors import WorkbenchError
-from workbench.reports.figures import save_figure
-from workbench.reports.reproduction import (
+from workbench.paper.reproduction import (
     CLAIM_KINDS,
     HEADLINE_WORDS,
     SHORT_CLAIM_WORDS,
@@ -36,6 +35,7 @@ from workbench.reports.reproduction import (
     words,
     write_paper_summaries,
 )
+from workbench.reports.figures import save_figure
 from workbench.running.catalogue import load_study, study_names
 from workbench.store.provenance import describe
 

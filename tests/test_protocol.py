@@ -22,7 +22,7 @@ from studies._protocol import (
 )
 from workbench.interface.registry import make
 from workbench.model.standard_tasks import load_task
-from workbench.reports.reproduction import (
+from workbench.paper.reproduction import (
     NOT_TESTABLE,
     ROLES,
     Finding,

@@ -501,7 +501,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     """``workbench run`` for a paper study or the ``paper`` suite."""
     import time
 
-    from workbench.reports.reproduction import PaperSuite, run_suite, verdict_word
+    from workbench.paper.reproduction import PaperSuite, run_suite, verdict_word
     from workbench.running.catalogue import load_study
 
     for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait"):
@@ -564,7 +564,7 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
     suite's finding.json and figure_data.npz)."""
     from pathlib import Path
 
-    from workbench.reports.reproduction import paper_folders
+    from workbench.paper.reproduction import paper_folders
     from workbench.store.results_io import DATABASE
 
     folder = Path(args.folder)
@@ -598,7 +598,7 @@ def cmd_rebuild(args: argparse.Namespace) -> int:
 def _rebuild_paper(folder, command: str) -> int:
     """``report``: every summary.md of a paper folder, one line per file; ``plot``: each study's
     figures, one line per study."""
-    from workbench.reports.reproduction import redraw_paper_figures, write_paper_summaries
+    from workbench.paper.reproduction import redraw_paper_figures, write_paper_summaries
 
     if command == "report":
         for path in write_paper_summaries(folder):
