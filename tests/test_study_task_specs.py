@@ -87,6 +87,7 @@ def _rows() -> pd.DataFrame:
             "smoothness": [2.0, 4.0, 9.0, 1.0, 1.0, 1.0],
             "max_error": [0.001, 0.001, 0.5, 0.0, 0.0, 0.0],
             "iterations": [10, 20, 30, 1, 1, 1],
+            "unit": ["trial"] * 3 + ["iteration"] * 3,
             "wall_s": [1.0, 2.0, 3.0, 0.1, 0.1, 0.1],
             "known_failure": "",
             "info": [json.dumps(i) for i in info] + ["", "{}", json.dumps({"other": 1})],
@@ -112,6 +113,7 @@ def test_the_summary_tabulates_reported_figures_for_the_labels_that_report_them(
     cells = [cell.strip() for cell in lines[2].split("|")]
     # x best: the satisfied rows' ratios 2 and 4 to the best known 1 (the solver), median 3
     assert float(cells[3]) == pytest.approx(3.0, rel=1e-2)
+    assert cells[4] == "20 trials"  # the median iterations in the label's own unit
     assert float(cells[6]) == 2000 and cells[-2] == "1 of 3"
     assert reported_table(rows.assign(info=""), best_known(rows)) == ""
 
