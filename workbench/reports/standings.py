@@ -104,9 +104,11 @@ def smoothness_ratios(results: pd.DataFrame, best: pd.DataFrame | None = None) -
 
 def common_tasks(results: pd.DataFrame, controls=()) -> list[str]:
     """The tasks on which every method label, but the ``controls`` (labels), has at least one
-    satisfied row."""
+    satisfied row; none where every label is a control (nothing is then compared)."""
     good = results[satisfied(results)]
     labels = set(results["label"]) - set(controls)
+    if not labels:
+        return []
     return [task for task in dict.fromkeys(results["task"]) if set(good.loc[good["task"] == task, "label"]) >= labels]
 
 

@@ -96,7 +96,7 @@ class Page:
     """What the leaderboard's cells, legend and reading need beside a row of the board.
 
     Attributes:
-        common: The common tasks (:func:`_common_tasks`: the controls left out).
+        common: The common tasks (:func:`workbench.reports.standings.common_tasks`: the controls left out).
         controls: Label -> what it is a control for (:mod:`workbench.store.method_records`).
         recorded: Whether the folder records its labels' controls at all (``methods.json``).
         tasks: Label -> how many tasks it has rows on.
@@ -116,7 +116,8 @@ class Page:
 @dataclass(frozen=True)
 class Column:
     """A leaderboard column: its header (``{common}``: the number of common tasks), its cell for
-    a row of :func:`_leaderboard`, and its legend line (what it is, its unit, which way is better)."""
+    a row of :func:`workbench.reports.standings.leaderboard`, and its legend line (what it is, its
+    unit, which way is better)."""
 
     header: str
     cell: Callable[[Any, Page], str]
@@ -200,21 +201,6 @@ FASTEST = "geometric mean over all its rows, each one not satisfied charged the 
 """How the reading qualifies the fastest method's seconds to tolerance (as its column is computed)."""
 
 
-def _common_tasks(results: pd.DataFrame, controls: Mapping[str, str]) -> list[str]:
-    """The common tasks of the labels that are not controls (none if every label is one)."""
-    if results["label"].isin(list(controls)).all():
-        return []
-    return common_tasks(results, controls=tuple(controls))
-
-
-def _leaderboard(
-    results: pd.DataFrame, best: pd.DataFrame, controls: Mapping[str, str], time_limit: float | None = None
-) -> pd.DataFrame:
-    """:func:`workbench.reports.standings.leaderboard` with the controls left out of the common
-    tasks and unsatisfied rows charged ``time_limit``."""
-    return leaderboard(results, best, time_limit=time_limit, controls=tuple(controls))
-
-
 def _count(n: int, unit: str) -> str:
     """``"1 task"``, ``"7 tasks"``."""
     return f"{n} {unit}{'' if n == 1 else 's'}"
@@ -236,7 +222,7 @@ def _leaders(board: pd.DataFrame, column: str) -> tuple[list[str], str]:
 
 
 def reading(board: pd.DataFrame, common: list[str], controls: Mapping[str, str], recorded: bool = True) -> str:
-    """Two sentences from the numbers of ``board`` (:func:`_leaderboard`): which methods (not
+    """Two sentences from the numbers of ``board`` (:func:`workbench.reports.standings.leaderboard`): which methods (not
     controls) are the smoothest on the ``common`` tasks and the fastest to tolerance, ties as
     printed named together; then where the controls sit (their share satisfied against the
     others'), or, with none, which method satisfies the fewest rows."""
@@ -314,7 +300,7 @@ def _headers(page: Page) -> list[str]:
 
 
 def leaderboard_table(board: pd.DataFrame, page: Page) -> str:
-    """The leaderboard (:func:`_leaderboard`) as Markdown, best first."""
+    """The leaderboard (:func:`workbench.reports.standings.leaderboard`) as Markdown, best first."""
     headers = _headers(page)
     lines = ["| " + " | ".join(headers) + " |", "|---|" + "---:|" * (len(headers) - 1)]
     for r in board.itertuples():
@@ -562,14 +548,14 @@ def summary_markdown(
     declared = {label: what for label, what in (controls or {}).items() if label in set(results["label"])}
     limit, phrase = row_time_limit(runs or [], results)
     page = Page(
-        common=_common_tasks(results, declared),
+        common=common_tasks(results, controls=tuple(declared)),
         controls=declared,
         recorded=controls is not None,
         tasks={str(label): rows["task"].nunique() for label, rows in results.groupby("label", sort=False)},
         time_limit=limit,
         limit_phrase=phrase,
     )
-    board = _leaderboard(results, best, declared, limit)
+    board = leaderboard(results, best, time_limit=limit, controls=tuple(declared))
     parts = [
         f"# Study summary: {studies}",
         "",
