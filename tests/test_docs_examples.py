@@ -55,9 +55,14 @@ from pathlib import Path
 
 import pytest
 from shared import isolated_plugins
-from sybil import Example, Region, Sybil
-from sybil.evaluators.doctest import DocTestEvaluator
-from sybil.evaluators.python import PythonEvaluator
+
+# Sybil comes with the test extra (pip install -e ".[test]"); a venv installed before it was added
+# skips these examples, saying so, instead of stopping the whole collection.
+pytest.importorskip("sybil", reason="the docs examples need Sybil: pip install -e '.[test]'")
+
+from sybil import Example, Region, Sybil  # noqa: E402
+from sybil.evaluators.doctest import DocTestEvaluator  # noqa: E402
+from sybil.evaluators.python import PythonEvaluator  # noqa: E402
 from sybil.example import NotEvaluated, SybilFailure
 from sybil.parsers.markdown import CodeBlockParser, PythonCodeBlockParser, SkipParser
 
