@@ -106,7 +106,13 @@ class DirectInverseParams:
         batch_size: Minibatch size for ``adam``, >= 1.
         validation: Fraction of the samples held out to judge convergence, in [0, 1).
         rtol: Converged when the best held-out loss (the training loss if nothing is held out)
-            improved by no more than this fraction over the last ``patience`` epochs, >= 0.
+            improved by no more than this fraction over the last ``patience`` epochs, >= 0. The
+            default 0 stops only where it no longer improves at all. Measured on ``compare`` (10
+            seeds, patience 10): 1e-3 leaves ``toy-linear`` satisfied on 0 seeds and 1e-4 on 1,
+            against 6 at 0 (its loss is mostly the postures' irreducible scatter, so the fit of
+            their mean improves by far less than 1e-4 of it an epoch, and still lowers the error);
+            ``planar-2link-arc``'s best held-out loss still falls 5-17% over epochs 140-150,
+            so no such rule stops it before ``epochs``.
         patience: Epochs over which convergence is judged, >= 1.
     """
 
