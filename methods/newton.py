@@ -238,8 +238,42 @@ def solve_step(
     return count
 
 
+@numba.njit(cache=True, error_model="numpy")
+def solve_sequence(
+    k: Kinematics,
+    targets: np.ndarray,
+    start: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_iterations: int,
+    tolerance: float,
+    damping: float,
+    nullspace_gain: float,
+    visited: np.ndarray,
+    counts: np.ndarray,
+) -> int:
+    """:func:`solve_step` for each target of ``targets`` (n, target_dim) in turn, each from the
+    final posture of the one before, the first from ``start``: step ``i``'s postures go to
+    ``visited`` (at least n * max_iterations, dof) after step ``i - 1``'s, and their count to
+    ``counts[i]`` (a step that takes no iteration counts its start posture once); the number of
+    rows of ``visited`` written is returned. One call performs a whole sequence, so a study's
+    sequence of 256 steps crosses from Python into compiled code once, not 256 times."""
+    x = start
+    row = 0
+    for i in range(targets.shape[0]):
+        path = visited[row : row + max_iterations]
+        count = solve_step(k, targets[i], x, lower, upper, max_iterations, tolerance, damping, nullspace_gain, path)
+        if count == 0:
+            path[0] = x
+            count = 1
+        counts[i] = count
+        row += count
+        x = visited[row - 1]
+    return row
+
+
 COMPILE_LOCK = Path(tempfile.gettempdir()) / "edof-workbench-numba.lock"
-"""The file whose lock one process of the machine holds while it compiles :func:`solve_step`."""
+"""The file whose lock one process of the machine holds while it compiles :func:`solve_sequence`."""
 
 
 @contextmanager
@@ -261,7 +295,7 @@ def _one_process_at_a_time() -> Iterator[None]:
 
 
 def compile_kernels() -> None:
-    """Compile :func:`solve_step` for the compiled kinematics of every planar plant (they share
+    """Compile :func:`solve_sequence` for the compiled kinematics of every planar plant (they share
     one signature), or load it from Numba's cache (``cache=True``: beside this file, once per
     machine), one process at a time: the first to come compiles (about 10 s on a quiet core, a
     few times that on a loaded machine) and writes the cache, and the others wait, then load it
@@ -273,14 +307,15 @@ def compile_kernels() -> None:
         return
     from robots import load
 
-    k = load("manipulator-1").capabilities.compiled
-    dof, m = k.scale.shape[0], 2
-    with _one_process_at_a_time():
-        solve_step(k, np.zeros(m), np.zeros(dof), -np.ones(dof), np.ones(dof), 1, 0.0, 0.0, 0.0, np.empty((1, dof)))
+    robot = load("manipulator-1")
+    k, dof = robot.capabilities.compiled, robot.dof
+    targets, start, visited, counts = np.zeros((1, 2)), np.zeros(dof), np.empty((1, dof)), np.empty(1, dtype=np.int64)
+    with _one_process_at_a_time():  # the plant's bounds are read-only arrays, a type of their own to Numba
+        solve_sequence(k, targets, start, robot.lower, robot.upper, 1, 0.0, 0.0, 0.0, visited, counts)
     _compiled = True
 
 
-_compiled = False  # whether this process has compiled or loaded solve_step (compile_kernels)
+_compiled = False  # whether this process has compiled or loaded solve_sequence (compile_kernels)
 
 
 WELL_CONDITIONED = 1e-6

@@ -28,6 +28,7 @@ as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Literal
 
@@ -36,11 +37,11 @@ import numpy as np
 from methods import newton
 from robots.compiled import Kinematics
 from workbench.interface.parameters import check_stepwise
-from workbench.interface.stepwise import StepwiseMethod, start_posture
+from workbench.interface.stepwise import Performance, SequenceSolver, StepwiseMethod, performer, start_posture
 from workbench.measure.residuals import EqualityRows, StepRows, step_rows
 from workbench.model.constraints import StepConstraint
 from workbench.model.plants import capabilities
-from workbench.model.task import Task
+from workbench.model.task import Sequence, Task
 
 
 @dataclass(frozen=True)
@@ -101,26 +102,43 @@ class Pseudoinverse(StepwiseMethod):
         """Newton iterations for one step from ``x_prev``: the postures after each iteration
         (``[x_prev]`` if there are none), compiled where the step's rows are
         :class:`workbench.measure.residuals.EqualityRows`, the task has no optimality criteria and the
-        plant declares compiled kinematics, else in Python (:func:`methods.newton.iterate`)."""
+        plant declares compiled kinematics (:func:`methods.newton.solve_sequence` of one step),
+        else in Python (:func:`methods.newton.iterate`)."""
         rows = step_rows(task, step)
         compiled = self._compiled(task, rows)
-        p = self.params
         if compiled is None:
-            return newton.iterate(task, rows, x_prev, p) or [x_prev.copy()]
-        path = np.empty((p.max_iterations, x_prev.shape[0]))
-        count = newton.solve_step(
-            compiled,
-            rows.target,
-            x_prev,
-            task.plant.lower,
-            task.plant.upper,
-            p.max_iterations,
-            p.tolerance,
-            p.damping,
-            p.nullspace_gain,
-            path,
-        )
-        return path[:count] if count else x_prev[None]
+            return newton.iterate(task, rows, x_prev, self.params) or [x_prev.copy()]
+        return self._compiled_loop(task, compiled, rows.target[None], x_prev)[0]
+
+    def sequence_solver(self, task: Task, seed: int) -> SequenceSolver:
+        """A sequence whose every step takes the compiled loop is performed in one compiled call
+        (:func:`methods.newton.solve_sequence`), its seconds split over the steps by their
+        iterations; any other step by step (:meth:`solve_step`)."""
+        step_by_step = performer(self.solve_step)
+
+        def perform(task: Task, sequence: Sequence, x: np.ndarray) -> Performance:
+            rows = [step_rows(task, step) for step in sequence.steps]
+            compiled = self._compiled(task, rows[0])
+            if compiled is None or not all(isinstance(r, EqualityRows) for r in rows):
+                return step_by_step(task, sequence, x)
+            targets = rows[0].target[None] if len(rows) == 1 else np.stack([r.target for r in rows])
+            begin = time.perf_counter()
+            visited, counts = self._compiled_loop(task, compiled, targets, x)
+            return Performance(visited, counts, (time.perf_counter() - begin) / len(visited) * counts)
+
+        return perform
+
+    def _compiled_loop(
+        self, task: Task, compiled: Kinematics, targets: np.ndarray, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled Newton loop on ``targets`` (n, target_dim) from ``x``: the postures it
+        visited (:attr:`Performance.visited`) and each step's count of them."""
+        p = self.params
+        visited = np.empty((len(targets) * p.max_iterations, x.shape[0]))
+        counts = np.empty(len(targets), dtype=np.int64)
+        settings = (p.max_iterations, p.tolerance, p.damping, p.nullspace_gain)
+        lower, upper = task.plant.lower, task.plant.upper
+        return visited[: newton.solve_sequence(compiled, targets, x, lower, upper, *settings, visited, counts)], counts
 
     @staticmethod
     def _compiled(task: Task, rows: StepRows) -> Kinematics | None:

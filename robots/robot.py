@@ -176,15 +176,16 @@ class Robot:
         n = len(self.components)
         return tuple(tuple(range(k * n, (k + 1) * n)) for k in range(len(self.frames)))
 
-    @property
+    @cached_property
     def lower(self) -> np.ndarray:
-        """Lower articulatory bounds (dof,): -1, the paper's output-unit range."""
-        return np.full(self.dof, -1.0)
+        """Lower articulatory bounds (dof,): -1, the paper's output-unit range (read-only: one
+        array for every caller, which solvers read at every call)."""
+        return _read_only(np.full(self.dof, -1.0))
 
-    @property
+    @cached_property
     def upper(self) -> np.ndarray:
-        """Upper articulatory bounds (dof,): +1."""
-        return np.full(self.dof, 1.0)
+        """Upper articulatory bounds (dof,): +1 (read-only)."""
+        return _read_only(np.full(self.dof, 1.0))
 
     # -------------------------------------------------------------------------- NumPy (Pinocchio)
 
@@ -361,3 +362,9 @@ class Robot:
         angular = frame_jacobian[3:]
         axes = [np.cross(angular.T, rotation[:, k]).T for k in range(3)]  # (3, nv) each
         return np.vstack([frame_jacobian[:3], *axes])[self._axes]
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """``array``, no longer writeable."""
+    array.flags.writeable = False
+    return array

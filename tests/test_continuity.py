@@ -10,7 +10,7 @@ import pytest
 
 from workbench import Solution, load_task, make, run
 from workbench.interface.method import Method
-from workbench.interface.stepwise import solve_stepwise
+from workbench.interface.stepwise import performer, repeated, solve_stepwise
 from workbench.measure.metrics import REPEATS, judge
 from workbench.model.constraints import TargetConstraint
 from workbench.model.plants import LinearPlant
@@ -104,7 +104,7 @@ class BadRepeat(Method):
     [("raise", "repeating the cycles failed (RuntimeError: no"), ("shape", "do not fit the cyclic sequences")],
 )
 def test_a_repetition_that_fails_leaves_the_row_and_says_so(how, words):
-    result = run(BadRepeat(how), _task(True), 0)
+    result = run(BadRepeat(how), _task(True), 0, drift=True)
     assert result.metrics.status == "satisfied" and np.isnan(result.metrics.drift)
     assert words in result.metrics.message
 
@@ -112,7 +112,58 @@ def test_a_repetition_that_fails_leaves_the_row_and_says_so(how, words):
 def test_a_failed_solution_is_not_repeated_nor_blamed():
     """direct-inverse cannot take the tool-down circle's inequality: a failed row, whose message is
     the method's reason alone (its empty solution has nothing to repeat)."""
-    result = run(make("direct-inverse"), load_task("panda-circle"), 0)
+    result = run(make("direct-inverse"), load_task("panda-circle"), 0, drift=True)
     assert result.metrics.status == "failed" and np.isnan(result.metrics.drift)
     assert "cannot express the 'le' component" in result.metrics.message
     assert "contract" not in result.metrics.message
+
+
+@pytest.mark.parametrize("method", ["pseudoinverse", "jacobian-transpose"])
+def test_the_repetition_stops_exactly_when_a_cycle_ends_where_the_one_before_did(method):
+    """A deterministic per-step method's cycles stop once one ends on the posture the one before
+    ended on; what it returns is bit for bit the 10th performance of the loop that never stops,
+    and it performed fewer cycles (on a linear plant the postures settle on an exact cycle)."""
+    task, solver = _task(True), make(method)
+    solution = solver.solve(task, 0)
+    perform, performed = solver.sequence_solver(task, 0), []
+
+    def counted(task, sequence, x):
+        performed.append(1)
+        return perform(task, sequence, x)
+
+    (early,) = repeated(task, solution, REPEATS, counted, deterministic=True)
+    stopped = len(performed)
+    (full,) = repeated(task, solution, REPEATS, counted, deterministic=False)
+    assert len(performed) - stopped == REPEATS - 1  # the loop that never stops
+    assert stopped < REPEATS - 1
+    np.testing.assert_array_equal(early[0], full[0])
+
+
+@pytest.mark.parametrize("n", [4, 256])
+def test_the_compiled_sequence_is_the_step_loop_to_the_bit(n):
+    """The pseudoinverse performs a sequence of compiled steps in one call
+    (:func:`methods.newton.solve_sequence`): the same postures, iteration by iteration, as its
+    steps solved one at a time from the step before."""
+    task = load_task("cyclic-square")
+    circle = task.plant.fk(np.zeros(task.plant.dof)) + 0.2 * np.stack(
+        [np.cos(np.linspace(0, 2 * np.pi, n, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, n, endpoint=False))], 1
+    )
+    sequence = Sequence("circle", tuple(TargetConstraint.build(y) for y in circle), cyclic=True)
+    task = dataclasses.replace(task, sequences=(sequence,))
+    solver, x0 = make("pseudoinverse"), np.full(task.plant.dof, 0.1)
+    whole = solver.sequence_solver(task, 0)(task, sequence, x0)
+    steps = performer(solver.solve_step)(task, sequence, x0)
+    np.testing.assert_array_equal(whole.counts, steps.counts)
+    np.testing.assert_array_equal(whole.visited, steps.visited)
+    assert whole.counts.sum() > n  # the steps iterated
+
+
+def test_drift_is_measured_when_asked_and_its_seconds_kept():
+    """``run`` and ``solve`` leave the repetition out unless asked (a study's rows ask)."""
+    task, solver = load_task("cyclic-square"), make("pseudoinverse")
+    plain, asked = run(solver, task, 0), run(solver, task, 0, drift=True)
+    assert np.isnan(plain.metrics.drift) and np.isnan(plain.repeat_s)
+    assert asked.metrics.drift >= 0 and asked.repeat_s > 0
+    same = dict(drift=0.0, seconds_to_tol=0.0)  # the rest is the same row
+    assert dataclasses.replace(plain.metrics, **same) == dataclasses.replace(asked.metrics, **same)
+    assert np.isnan(run(solver, load_task("line-a"), 0, drift=True).repeat_s)  # nothing cyclic to repeat

@@ -64,7 +64,9 @@ def test_example_fills_every_column(isolated_registry):
     import workbench
 
     registry.load_plugin(str(EXAMPLE))
-    row = workbench.solve("cyclic-square", "damped-least-squares").row()
+    row = workbench.solve("cyclic-square", "damped-least-squares", drift=True).row()
     empty = {k for k, v in row.items() if v in ("", None) or (isinstance(v, float) and math.isnan(v))}
     assert empty == {"study", "known_failure", "message"}
-    assert row["drift"] >= 0
+    assert row["drift"] >= 0 and row["repeat_s"] > 0
+    plain = workbench.solve("cyclic-square", "damped-least-squares").row()  # drift is the studies' to ask for
+    assert math.isnan(plain["drift"]) and math.isnan(plain["repeat_s"])

@@ -155,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
         "after one --set: --set damping=0.05 start=random",
     )
     solve.add_argument("--json", action="store_true", help="print one JSON object with x and y")
+    solve.add_argument(
+        "--drift", action="store_true", help="perform cyclic sequences again to measure drift (as studies do)"
+    )
     solve.add_argument("--plot", metavar="FILE", help="draw the postures to FILE (.png, .svg, .pdf)")
     solve.add_argument(
         "--record-every",
@@ -426,7 +429,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.plot:
         _check_plot_path(args.plot)
     with _solver_output_to_stderr():
-        result = run(method, task, args.seed, record_every=args.record_every)
+        result = run(method, task, args.seed, record_every=args.record_every, drift=args.drift)
     row = result.row()
     if args.json:
         payload = dict(row)

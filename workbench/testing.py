@@ -201,6 +201,7 @@ MEASURED: dict[str, str] = {
     "row compared, within COST_RATIO: _same_cost)",
     "seconds_to_tol": "seconds read from the history's stamps, on the clock of wall_s (held like it)",
     "setup_s": "seconds measured around setup, whose one-time costs of a process the first row there pays",
+    "repeat_s": "seconds measured around the cycles repeated for drift (a study's rows; NaN in a plain run)",
     "info": "a method's info may hold timings of its own (trajopt's build_s and solve_s), so it is not compared",
 }
 """The result columns two runs of one configuration and seed need not give equal, each with why:

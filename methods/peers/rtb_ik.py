@@ -129,6 +129,7 @@ class RtbLM(StepwiseMethod):
     Params = RtbLMParams
     known_failures = peer_known_failures("rtb-lm")
     failures = (Unsupported,)
+    deterministic = False  # a failed search restarts from a random posture
 
     def setup(self, task: Task) -> None:
         """Import the Robotics Toolbox and build (and cache) the ETS chains of the task's robot."""

@@ -132,7 +132,7 @@ def compute(
         return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]
     try:
         if len(cells) == 1:
-            results = [run(method, task, first.seed, first.study, first.label, first.record_every, started)]
+            results = [run(method, task, first.seed, first.study, first.label, first.record_every, started, drift=True)]
         else:
             results = run_many(
                 method,
@@ -142,6 +142,7 @@ def compute(
                 first.label,
                 first.record_every,
                 solving=started,
+                drift=True,
             )
         outputs = [_output(cell, result) for cell, result in zip(cells, results)]
     except Exception as error:  # the runner turns a method's faults into rows; anything else still is one

@@ -127,6 +127,9 @@ class Result:
             task for its parameters (``"<status>: <reason>"``), or ``""`` where none applies.
         setup_s: Seconds in the method's one-time :meth:`~workbench.interface.method.Method.setup`
             before it (near zero once a process has paid it).
+        repeat_s: Seconds in :meth:`~workbench.interface.method.Method.repeat` after it, the cycles
+            performed again for ``drift`` (shared like ``wall_s``); NaN where ``drift`` was not asked
+            for (:func:`run`) or the task has no cyclic sequence.
         history: The solution's history as the workbench evaluated it (``None`` if there is no
             usable one).
         unit: What one history record counts (the method's ``unit``).
@@ -146,6 +149,7 @@ class Result:
     unit: str = "iteration"
     shared_by: int = 1
     known_failure: str = ""
+    repeat_s: float = float("nan")
 
     def row(self) -> dict[str, Any]:
         """The result row, with the columns of :data:`RESULT_COLUMNS` in order."""
@@ -159,6 +163,7 @@ class Result:
             param_hash=param_hash(self.params),
             wall_s=self.wall_s,
             setup_s=self.setup_s,
+            repeat_s=self.repeat_s,
             unit=self.unit,
             shared_by=self.shared_by,
             known_failure=self.known_failure,
@@ -199,6 +204,7 @@ def run(
     label: str = "",
     record_every: int = 1,
     solving: Callable[[], None] | None = None,
+    drift: bool = False,
 ) -> Result:
     """Solve ``task`` with ``method`` and ``seed``; never raises for a method's own failure.
 
@@ -207,12 +213,15 @@ def run(
     (:mod:`workbench.measure.history`, keeping the intermediate records whose iteration is a multiple of
     ``record_every``). ``study`` and ``label`` (the method's name in tables, e.g. with its
     parameter set) only mark the row; ``solving`` is called between setup and solve (a worker
-    starts the row's time limit then). A seed outside 0 .. :data:`MAX_SEED` is a
-    :class:`~workbench.errors.WorkbenchError` (:func:`check_seed`), before anything runs."""
-    return _solved(method, task, [seed], study, label, record_every, solving, batch=False)[0]
+    starts the row's time limit then). With ``drift`` the method then performs each cyclic
+    sequence again (:meth:`~workbench.interface.method.Method.repeat`, off the solve's clock, timed as
+    ``repeat_s``) for the ``drift`` column, as a study's rows do; without it ``drift`` is NaN. A seed
+    outside 0 .. :data:`MAX_SEED` is a :class:`~workbench.errors.WorkbenchError` (:func:`check_seed`),
+    before anything runs."""
+    return _solved(method, task, [seed], study, label, record_every, solving, batch=False, drift=drift)[0]
 
 
-def solve(task: Task | str | Path, method: Method | str, seed: int = 0, **params: Any) -> Result:
+def solve(task: Task | str | Path, method: Method | str, seed: int = 0, drift: bool = False, **params: Any) -> Result:
     """One call: solve ``task`` with ``method`` and ``seed``, the row :func:`run` gives.
 
     ``task`` is a :class:`~workbench.model.task.Task`, a standard or robot task's name, or a task file's
@@ -221,7 +230,8 @@ def solve(task: Task | str | Path, method: Method | str, seed: int = 0, **params
     :class:`~workbench.interface.method.Method` instance, which takes no overrides. The result is what
     ``run(make(method, **params), task, seed)`` returns; like :func:`run` it never raises for a
     method's own failure (the row says ``failed``), only for a bad task, method, parameter or
-    seed (a :class:`~workbench.errors.WorkbenchError`)."""
+    seed (a :class:`~workbench.errors.WorkbenchError`). ``drift`` measures the ``drift`` column too
+    (:func:`run`)."""
     if isinstance(method, Method):
         if params:
             raise WorkbenchError(
@@ -238,7 +248,7 @@ def solve(task: Task | str | Path, method: Method | str, seed: int = 0, **params
             kind = type(task).__name__
             raise WorkbenchError(f"solve: task must be a Task, a task's name or a task file's path, got {kind}")
         task = load_task(task)
-    return run(instance, task, seed)
+    return run(instance, task, seed, drift=drift)
 
 
 def run_many(
@@ -249,6 +259,7 @@ def run_many(
     label: str = "",
     record_every: int = 1,
     solving: Callable[[], None] | None = None,
+    drift: bool = False,
 ) -> list[Result]:
     """:func:`run` for several seeds: for a ``batched`` method through its
     :meth:`~workbench.interface.method.Method.solve_many`, one computation giving each seed the numbers of
@@ -256,10 +267,10 @@ def run_many(
     seconds) equally, and an exception fails every row; for any other method seed by seed."""
     if not method.batched:
         return [
-            run(method, task, seed, study, label, record_every, solving if k == 0 else None)
+            run(method, task, seed, study, label, record_every, solving if k == 0 else None, drift)
             for k, seed in enumerate(seeds)
         ]
-    return _solved(method, task, list(seeds), study, label, record_every, solving, batch=True)
+    return _solved(method, task, list(seeds), study, label, record_every, solving, batch=True, drift=drift)
 
 
 def _solved(
@@ -271,9 +282,11 @@ def _solved(
     record_every: int,
     solving: Callable[[], None] | None,
     batch: bool,
+    drift: bool,
 ) -> list[Result]:
     """Set up, then solve ``seeds`` (with ``solve_many`` if ``batch``, else the one seed with
-    ``solve``) on one clock, and judge each solution (:func:`_judged`)."""
+    ``solve``) on one clock, repeat the cycles if ``drift`` (:func:`_repeated`), and judge each
+    solution (:func:`_judged`)."""
 
     def result(
         seed: int,
@@ -281,6 +294,7 @@ def _solved(
         wall: float,
         solution: Solution | None = None,
         history: EvaluatedHistory | None = None,
+        repeat_s: float = float("nan"),
     ) -> Result:
         return Result(
             task.name,
@@ -297,6 +311,7 @@ def _solved(
             method.unit,
             len(seeds),
             declared_failure(method, task.name),
+            repeat_s,
         )
 
     for seed in seeds:
@@ -316,13 +331,17 @@ def _solved(
     if not isinstance(solutions, list) or len(solutions) != len(seeds):
         message = f"{BREACH}: solve_many returned {_kind(solutions)}, not a list of {len(seeds)} Solutions"
         return [result(seed, failed_metrics(message), wall) for seed in seeds]
-    repeated, notes = _repeated(method, task, solutions)
+    begin = time.perf_counter()
+    repeated, notes = _repeated(method, task, solutions) if drift else ([None] * len(seeds), [""] * len(seeds))
+    cyclic = drift and any(s.cyclic for s in task.sequences)
+    repeat_s = (time.perf_counter() - begin) / len(seeds) if cyclic else float("nan")
     results = []
     for seed, solution, again, note in zip(seeds, solutions, repeated, notes):
         metrics, history = _judged(task, solution, len(seeds), again)
         if note:
             metrics = replace(metrics, message="; ".join(filter(None, (metrics.message, note))))
-        results.append(result(seed, metrics, wall, solution if isinstance(solution, Solution) else None, history))
+        kept = solution if isinstance(solution, Solution) else None
+        results.append(result(seed, metrics, wall, kept, history, repeat_s))
     return results
 
 

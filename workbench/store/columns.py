@@ -31,6 +31,7 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "seconds_to_tol",
     "wall_s",
     "setup_s",
+    "repeat_s",
     "shared_by",
     "known_failure",
     "message",
@@ -39,7 +40,7 @@ RESULT_COLUMNS: tuple[str, ...] = (
 )
 
 
-TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "seconds_to_tol", "shared_by", "info")
+TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "repeat_s", "seconds_to_tol", "shared_by", "info")
 """The result columns that are measured times, how many rows share them (a seed learned in a
 batch or alone), and the method's ``info``, which may hold times of its own (``trajopt``'s
 ``build_s`` and ``solve_s``): all others are the same for the same seed, wherever and however it

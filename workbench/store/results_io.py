@@ -87,7 +87,7 @@ TEXT_COLUMNS = ("message", "known_failure", "info")
 DATABASE = "results.sqlite"
 LOCK = ".lock"
 RUNS = "runs.jsonl"
-FORMAT = 4
+FORMAT = 5
 """The store's layout version (``PRAGMA user_version``)."""
 ADDED_IN_3 = ("max_step", "path_length_joint", "drift")
 """Result columns added in layout 3 (the continuity metrics): NaN in the rows of an earlier layout,
@@ -95,6 +95,9 @@ measured before they existed (``--fresh`` measures them)."""
 ADDED_IN_4 = ("info",)
 """Result columns added in layout 4 (the solution's ``info``): empty in the rows of an earlier
 layout, computed before it was kept (``--fresh`` computes them again)."""
+ADDED_IN_5 = ("repeat_s",)
+"""Result columns added in layout 5 (the seconds of the cycles repeated for ``drift``): NaN in the
+rows of an earlier layout, which did not time them."""
 
 
 @dataclass(frozen=True)
@@ -113,6 +116,7 @@ an earlier version's files, without them, are read too: :func:`_parse`)."""
 ADDED = {
     3: Added(ADDED_IN_3, render(float("nan")), "the continuity columns as NaN"),
     4: Added(ADDED_IN_4, "", "an empty info column"),
+    5: Added(ADDED_IN_5, render(float("nan")), "repeat_s as NaN"),
 }
 """Per layout after :data:`EARLIEST`, the result columns it added. A store of an earlier layout is
 upgraded in place (:func:`_upgrade`) and its ``results.csv`` read (:func:`_parse`), the columns
