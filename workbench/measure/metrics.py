@@ -24,6 +24,7 @@ The result columns (docs/methods.md, "Result columns"):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,7 +32,7 @@ import numpy as np
 from workbench.measure.history import ANSWERS, KINDS, HistoryRecord
 from workbench.measure.solution import Solution
 from workbench.model import temporal
-from workbench.model.constraints import TargetConstraint
+from workbench.model.constraints import bounded_error, stacked_boxes
 from workbench.model.task import Sequence, Task
 
 BOUNDS_SLACK = 1e-9  # articulatory units a posture may leave its bounds by (round-off)
@@ -102,17 +103,18 @@ def step_errors(task: Task, sequence: Sequence, x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     rows = x.reshape(-1, x.shape[-1])  # (R n, dof), record by record, step by step
     y = np.asarray(task.plant.fk(rows)).reshape(*x.shape[:-1], -1)  # (..., n, target_dim)
-    squared = np.empty(x.shape[:-1])
-    for i, step in enumerate(sequence.steps):
-        y_i = np.ascontiguousarray(y[..., i, :]).reshape(-1, y.shape[-1])
-        if isinstance(step, TargetConstraint):
-            squared[..., i] = (step.error(y_i) ** 2).reshape(x.shape[:-2])
-        else:
-            squared[..., i] = (np.array([step.error(row) for row in y_i]) ** 2).reshape(x.shape[:-2])
+    lower, upper = _boxes(sequence)  # (E, n, k): every step's boxes, measured in one pass
+    squared = bounded_error(y[..., None, :, :], lower, upper).min(axis=-2) ** 2
     for constraint in task.constraints:
         values = np.stack([constraint.function.value(row) for row in rows])
         squared = squared + (constraint.constraint.error(values) ** 2).reshape(x.shape[:-1])
     return np.sqrt(squared)
+
+
+@functools.lru_cache(maxsize=64)
+def _boxes(sequence: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`workbench.model.constraints.stacked_boxes` of a sequence's steps, made once."""
+    return stacked_boxes(sequence.steps)
 
 
 @dataclass(frozen=True)

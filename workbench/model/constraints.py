@@ -147,7 +147,14 @@ class TargetConstraint:
 
     def error(self, y: np.ndarray) -> float | np.ndarray:
         """The step's constraint error ``|H (y* - c(x))|`` (Euclidean), workspace units."""
-        return np.linalg.norm(self.residual(y), axis=-1)
+        return bounded_error(np.asarray(y, dtype=float), self.lower, self.upper)
+
+
+def bounded_error(y: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``|clip(y, lower, upper) - y|`` over the last axis: how far ``y`` lies outside the box of a
+    :class:`TargetConstraint` (its error), workspace units; the bounds broadcast against ``y``, so
+    many steps' boxes, stacked, are measured in one pass."""
+    return np.linalg.norm(np.clip(y, lower, upper) - y, axis=-1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,3 +208,20 @@ class ButtonConstraint:
 
 
 StepConstraint = TargetConstraint | ButtonConstraint
+
+
+def stacked_boxes(steps: tuple[StepConstraint, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes of ``steps`` stacked ``(E, n, k)``: for each step, the bounds of each
+    :class:`TargetConstraint` it may be in force as (itself; a button's one per endpoint), the
+    last repeated up to ``E``, the most any step has. A step's error is the least
+    :func:`bounded_error` over its boxes (a button's: the distance to the nearer endpoint, as
+    :meth:`ButtonConstraint.error`, whose other components are free and add exact zeros)."""
+    choices = [
+        (step,) if isinstance(step, TargetConstraint) else tuple(map(step.choice, range(len(step.endpoints))))
+        for step in steps
+    ]
+    most = max(len(c) for c in choices)
+    padded = [c + c[-1:] * (most - len(c)) for c in choices]
+    lower = np.stack([[c.lower for c in each] for each in padded], axis=1)
+    upper = np.stack([[c.upper for c in each] for each in padded], axis=1)
+    return lower, upper
