@@ -103,6 +103,14 @@ ones fill the workers in at the end (under pytest-xdist the next test goes to th
 worker). Only the order changes; a test not named here keeps its place after them."""
 
 
+@pytest.hookimpl(tryfirst=True)  # before ``-m`` deselects by the marks
 def pytest_collection_modifyitems(items) -> None:
+    """Every test that needs the paper studies (``paper_run``, perhaps through another fixture)
+    marked ``slow``: the suite at reduced size costs about 100 s of CPU on two quiet cores, more
+    than the whole default run may take; ``.ci/run``'s ``python -m pytest -m slow`` runs them.
+    Then the slowest first (:data:`FIRST`)."""
+    for item in items:
+        if "paper_run" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.slow)
     rank = {name: place for place, name in enumerate(FIRST)}
     items.sort(key=lambda item: rank.get(item.nodeid.removeprefix("tests/").split("[")[0], len(FIRST)))

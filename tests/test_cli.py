@@ -153,6 +153,7 @@ def help_examples(capture) -> dict[str, list[str]]:
     return examples
 
 
+@pytest.mark.slow  # about 30 s quiet: every example of every help, a check of all tasks among them
 def test_every_help_shows_examples_and_each_one_works(workbench, capfd, tmp_path):
     examples = help_examples(capfd)
     commands = set(EXAMPLES) - {""}

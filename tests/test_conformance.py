@@ -19,8 +19,44 @@ from workbench.testing import (
     parametrize_with_checks,
 )
 
+SLOW = {
+    "direct-inverse": {"planar-2link-arc", "toy-linear", "two-arm", "cyclic-square"},
+    "sequential-network": {
+        "two-arm",
+        "planar-2link-arc",
+        "four-squares",
+        "line-b",
+        "line-a",
+        "cyclic-square",
+        "cyclic-square-cw",
+        "shifted-square",
+    },
+    "jacobian-transpose": {"shifted-square", "cyclic-square-cw", "two-arm", "cyclic-square"},
+    "trajopt": {"two-arm", "four-squares"},
+}
+"""The methods' tasks whose checks are marked ``slow`` (run by ``.ci/run``'s ``pytest -m slow``):
+over about 2 s of their checks' solves on two quiet cores each (the learners train a network per
+solve; ``--durations``, 2026-12-24: 140 of the module's 150 s). Every method keeps every check
+on its other tasks in the default run."""
 
-@parametrize_with_checks([name for name in available() if not name.startswith("test-")])
+
+def conformance_cases(methods: list[str]):
+    """:func:`parametrize_with_checks` over ``methods``, each case of a method's task in
+    :data:`SLOW` marked ``slow``, and the checks of one method on one task sent to one
+    pytest-xdist worker (an ``xdist_group``): they share its seed-0 row, solved once a process
+    (:func:`workbench.testing.solved`)."""
+    parametrize = parametrize_with_checks(methods)
+    names, cases = parametrize.args
+    params = []
+    for (check, method, task), name in zip(cases, parametrize.kwargs["ids"], strict=True):
+        marks = [pytest.mark.xdist_group(f"conformance-{method}-{task}")]
+        if task in SLOW.get(method, ()):
+            marks.append(pytest.mark.slow)
+        params.append(pytest.param(check, method, task, id=name, marks=marks))
+    return pytest.mark.parametrize(names, params)
+
+
+@conformance_cases([name for name in available() if not name.startswith("test-")])
 def test_conformance(check, method, task):
     check(method, task)
 

@@ -5,8 +5,13 @@ drift from the code (issue 29): one test per fenced block, parsed by Sybil.
   method registry restored afterwards (a block that registers a method registers it for its page
   alone).
 - ```` ```bash ````, ```` ```sh ````, ```` ```shell ```` and ```` ```console ```` blocks run each
-  command in a subprocess (``workbench`` and ``python`` of this interpreter, the repository's code
-  first on ``PYTHONPATH``) in a fresh temporary folder that holds what the examples name:
+  command in a fresh temporary folder: a ``workbench`` command in this process
+  (:func:`workbench.cli.main` through conftest's ``workbench_main``: its exit status and what it
+  writes to file descriptors 1 and 2, C libraries' writes included, with a plain interpreter's
+  warning filters and the registry of before the command, as the real command starts afresh;
+  this saves each command the interpreter's start-up and imports, about 2 s of CPU), any other
+  (``python``) in a subprocess of this interpreter, the repository's code first on
+  ``PYTHONPATH``. The folder holds what the examples name:
   ``examples/`` (the repository's, linked) and ``my-task.toml`` (the "Task files" example of
   docs/tasks.md, so that example is checked too). A ``# comment`` ends a line, a trailing ``\\``
   continues it, ``A && B`` runs B only after A succeeded; pipes, redirections and ``;`` are
@@ -19,6 +24,11 @@ drift from the code (issue 29): one test per fenced block, parsed by Sybil.
 - ``<!-- skip: next "reason" -->`` (Sybil's) before a block leaves it out, with the reason shown
   as the test's skip reason: the install and the whole-suite commands, which CI (.ci/run) runs
   anyway, and the few that cannot run here. The reason is written next to each marker.
+
+A block that runs a study (``workbench run``, however shortened) is marked ``slow``: the
+default ``python -m pytest`` leaves it out and ``.ci/run``'s ``python -m pytest -m slow`` runs it
+(the three that are not skipped took 290 of the module's 413 s of ``--durations`` on a loaded
+machine, 2026-12-24, about 75 s on two quiet cores); every other block runs by default.
 
 Long runs are shortened here, not in the pages, so that every page shows exactly what a user
 types: a grid study's ``workbench run STUDY`` gets ``--seeds 1 --workers 1`` appended and, where
@@ -51,10 +61,12 @@ import shutil
 import subprocess
 import sys
 import unittest
+from collections.abc import Callable
 from pathlib import Path
+from unittest import mock
 
 import pytest
-from shared import isolated_plugins
+from shared import Ran, isolated_plugins
 
 # Sybil comes with the test extra (pip install -e ".[test]"); a venv installed before it was added
 # skips these examples, saying so, instead of stopping the whole collection.
@@ -73,11 +85,19 @@ FULL = os.environ.get("WORKBENCH_DOCS_FULL", "") not in ("", "0")
 """``WORKBENCH_DOCS_FULL=1``: run the pages' commands as written, none shortened."""
 
 TIMEOUT = 1800.0
-"""Seconds before a hanging command is stopped: a guard against a hang, far above any command's
-time (a full-size compare study takes about 6 minutes); no result depends on it."""
+"""Seconds before a hanging subprocess (a ``python`` command) is stopped: a guard against a hang,
+far above any command's time; no result depends on it. (A ``workbench`` command runs in this
+process, where a full-size compare study takes about 6 minutes.)"""
 
 FOLDER = "_docs_folder"
 """The name of a test's working folder in its page's namespace."""
+
+WORKBENCH = "_docs_workbench"
+"""The name of a test's in-process ``workbench`` (conftest's ``workbench_main``) in its page's
+namespace."""
+
+WorkbenchMain = Callable[..., Ran]
+"""``workbench_main``: ``workbench ARGS`` run in this process, ``cwd`` its working folder."""
 
 EXIT_STATUS = re.compile(r"<!--\s*exit-status:\s*(\d+)\s*-->\s*\Z")
 """``<!-- exit-status: N -->`` right before a shell block: each of its commands exits with N."""
@@ -90,10 +110,11 @@ class ShellEvaluator:
         marker = EXIT_STATUS.search(example.document.text, 0, example.start)
         status = int(marker.group(1)) if marker else 0
         folder: Path = example.namespace[FOLDER]
+        workbench: WorkbenchMain = example.namespace[WORKBENCH]
         console = example.region.lexemes["arguments"] == "console"
         for line, expected in commands(example.parsed, console):
             for words in split_and(line):
-                ran = run_command(words, folder)
+                ran = run_command(words, folder, workbench)
                 output = ran.stdout + ran.stderr
                 if ran.returncode != status:
                     return f"$ {line}\nexit status {ran.returncode}, expected {status}; its output:\n{output}"
@@ -214,17 +235,21 @@ def shortened(words: list[str]) -> list[str]:
     return [*words, *extra]
 
 
-def run_command(words: list[str], folder: Path) -> subprocess.CompletedProcess:
-    """``words`` run in ``folder`` (leading ``NAME=VALUE`` words set the environment), shortened;
-    ``workbench`` and ``python`` are this interpreter's, the repository's code first on the path."""
+def run_command(words: list[str], folder: Path, workbench: WorkbenchMain) -> Ran | subprocess.CompletedProcess:
+    """``words`` run in ``folder`` (leading ``NAME=VALUE`` words set the environment), shortened:
+    ``workbench`` in this process (``workbench``, conftest's ``workbench_main``), ``python`` as a
+    subprocess of this interpreter, the repository's code first on the path."""
     env = dict(os.environ)
     while words and re.fullmatch(r"[A-Za-z_]\w*=.*", words[0]):
         key, _, value = words[0].partition("=")
         env[key] = value
         words = words[1:]
+    words = shortened(words)
+    if words[0] == "workbench":
+        with mock.patch.dict(os.environ, env):
+            return workbench(*words[1:], cwd=folder)
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH", "")]))
-    words = shortened(words)
     if words[0] == "python":
         words = [sys.executable, *words[1:]]
     elif shutil.which(words[0], path=env["PATH"]) is None:
@@ -246,24 +271,41 @@ def working_folder(folder: Path) -> Path:
     return folder
 
 
+def runs_a_study(example: Example) -> bool:
+    """Whether a shell block runs a study (``workbench run``, global options before it or not)."""
+    if example.region.evaluator is not SHELL:
+        return False
+    console = example.region.lexemes["arguments"] == "console"
+    for line, _ in commands(example.parsed, console):
+        for words in split_and(line):
+            rest = words[1:] if words[:1] == ["workbench"] else []
+            while rest and rest[0].startswith("-"):
+                rest = rest[2:] if rest[0] == "--load" else rest[1:]
+            if rest[:1] == ["run"]:
+                return True
+    return False
+
+
 def examples() -> list:
-    """One ``pytest.param`` per Python or shell block of every page, its id the page and line."""
+    """One ``pytest.param`` per Python or shell block of every page, its id the page and line; a
+    block that runs a study marked ``slow`` (see the module's docstring)."""
     params = []
     for page in PAGES:
         for index, example in enumerate(SYBIL.parse(page).examples()):
             if is_code(example.region):
                 name = f"{page.relative_to(ROOT).as_posix()}:{example.line}"
-                params.append(pytest.param(page, index, id=name))
+                marks = [pytest.mark.slow] if runs_a_study(example) else []
+                params.append(pytest.param(page, index, id=name, marks=marks))
     return params
 
 
 @pytest.mark.parametrize("page, index", examples())
-def test_example(page: Path, index: int, tmp_path, monkeypatch):
+def test_example(page: Path, index: int, tmp_path, monkeypatch, workbench_main):
     document = SYBIL.parse(page)
     found = list(document.examples())
     target = found[index]
     document.push_evaluator(WhatTheBlockNeeds(target.region))
-    document.namespace.update({FOLDER: working_folder(tmp_path), "__name__": "__docs__"})
+    document.namespace.update({FOLDER: working_folder(tmp_path), WORKBENCH: workbench_main, "__name__": "__docs__"})
     monkeypatch.chdir(tmp_path)
     with isolated_plugins(monkeypatch):
         for example in found[:index]:

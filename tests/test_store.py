@@ -322,6 +322,7 @@ def _wait_for_rows(folder: Path, process: subprocess.Popen, rows: int, seconds: 
         time.sleep(0.01)
 
 
+@pytest.mark.slow  # about 8 s quiet: three runs started (an interpreter and a worker each) and killed
 def test_a_killed_run_resumes_to_the_same_rows(reference, tmp_path):
     script = tmp_path / "runner.py"
     script.write_text(RUNNER.format(tests=TESTS))
@@ -351,6 +352,7 @@ def _pseudoinverse_grid(folder: Path, tasks: str, seeds: str) -> list[str]:
     return ["run", "compare", "--out", str(folder), *options.split()]
 
 
+@pytest.mark.slow  # about 30 s quiet: four real commands, each an interpreter and a worker
 def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp_path):
     """Three overlapping grids started together with --wait run one after the other; without
     --wait a run on a busy folder is refused in one line."""
@@ -409,6 +411,7 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow  # about 17 s quiet: a real command interrupted, then run again
 def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(reference, tmp_path):
     folder = tmp_path / "interrupted"
     grid = (

@@ -80,7 +80,7 @@ def test_failures_and_hangs_become_failed_rows_and_the_study_completes(tmp_path)
     run_misbehaving_study(tmp_path)
 
 
-@pytest.mark.slow  # 25-35 s on two cores
+@pytest.mark.slow  # 25-35 s on two quiet cores, and takes both while it runs
 def test_failures_and_hangs_become_the_same_rows_beside_three_cpu_bound_processes(tmp_path):
     """Under load a worker's start-up (its imports) takes longer than the time limit; the limit
     counts from when the worker starts a row, so only the hangs are stopped."""
@@ -131,6 +131,7 @@ def test_a_rebuilt_summary_and_figures_are_byte_identical_to_the_runs(tmp_path):
     assert {path: path.read_bytes() for path in written} == written
 
 
+@pytest.mark.slow  # 60-80 s on two quiet cores: every method (the learners' training) five times
 def test_every_method_gives_the_same_rows_on_one_worker_two_workers_and_a_resume(tmp_path):
     """Reproducibility of every registered method (not only the fast ones) wherever it ran."""
     from workbench import available
