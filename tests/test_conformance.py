@@ -20,7 +20,16 @@ from workbench.testing import (
 )
 
 SLOW = {
-    "direct-inverse": {"planar-2link-arc", "toy-linear", "two-arm", "cyclic-square"},
+    "direct-inverse": {
+        "planar-2link-arc",
+        "toy-linear",
+        "two-arm",
+        "cyclic-square",
+        "cyclic-square-cw",
+        "line-a",
+        "shifted-square",
+        "four-squares",
+    },
     "sequential-network": {
         "two-arm",
         "planar-2link-arc",
@@ -36,8 +45,8 @@ SLOW = {
 }
 """The methods' tasks whose checks are marked ``slow`` (run by ``.ci/run``'s ``pytest -m slow``):
 over about 2 s of their checks' solves on two quiet cores each (the learners train a network per
-solve; ``--durations``, 2026-12-24: 140 of the module's 150 s). Every method keeps every check
-on its other tasks in the default run."""
+solve; ``--durations``, 2026-12-24: 160 of the module's 170 s), and the direct inverse on every
+task but line-b. Every method keeps every check on its other tasks in the default run."""
 
 
 def conformance_cases(methods: list[str]):

@@ -62,6 +62,7 @@ def comparable(folder) -> pd.DataFrame:
     return frame.sort_values(["task", "method", "param_hash", "seed"]).reset_index(drop=True)
 
 
+@pytest.mark.slow  # about 15 s quiet: a LocalCluster and a local pool, each waiting out a hang
 def test_a_hanging_cell_on_dask_gives_the_rows_of_the_local_pool(tmp_path):
     """Only the hanging cell fails, at the time limit counted from its start; the cells queued
     behind it on the one worker are computed, not failed."""

@@ -25,7 +25,14 @@ def test_example_runs_through_workbench_solve(workbench_main):
     assert payload["params"] == {"damping": 0.02, "iterations": 200}
 
 
-@pytest.mark.parametrize("task", standard_task_names())
+SLOW_TASKS = {"cyclic-square-cw", "four-squares", "cyclic-square", "shifted-square", "two-arm"}
+"""Its checks on these tasks are marked ``slow`` (their 200-iteration solves, about 10 s of the
+module's 15 on two quiet cores); every check runs by default on the others."""
+
+
+@pytest.mark.parametrize(
+    "task", [pytest.param(t, marks=[pytest.mark.slow] if t in SLOW_TASKS else []) for t in standard_task_names()]
+)
 @pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__)
 def test_example_passes_the_conformance_checks(isolated_registry, check, task):
     registry.load_plugin(str(EXAMPLE))

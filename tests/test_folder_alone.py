@@ -15,6 +15,8 @@ from workbench.running.study import MethodSpec, Study
 from workbench.running.study_runner import run_study
 from workbench.store.task_records import TASKS
 
+pytestmark = pytest.mark.slow  # about 15 s quiet, most of it the figures; test_study.py rebuilds a folder's too
+
 TINY = Study(
     name="tiny",
     description="one drawn task, one linear, one method",

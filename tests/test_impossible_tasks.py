@@ -43,9 +43,14 @@ def impossible_tasks() -> dict[str, tuple[Task, float | None]]:
 
 
 CASES = [(m, t) for m in available() if not m.startswith("test-") for t in impossible_tasks()]  # no test doubles
+SLOW = {("direct-inverse", "units-at-bounds")}
+"""Marked ``slow``: about 12 s on two quiet cores (its training set on the bounds)."""
 
 
-@pytest.mark.parametrize("method, name", CASES, ids=[f"{m}-{t}" for m, t in CASES])
+@pytest.mark.parametrize(
+    "method, name",
+    [pytest.param(m, t, id=f"{m}-{t}", marks=[pytest.mark.slow] if (m, t) in SLOW else []) for m, t in CASES],
+)
 def test_impossible_tasks_get_honest_rows(method, name):
     task, least_error = impossible_tasks()[name]
     result = run(make(method), task, seed=0)  # never raises

@@ -68,6 +68,7 @@ def test_fig7_learned_then_judged_with_the_protocol_and_its_sensitivity(fig7):
     assert separate.distinct_pooled <= separate.postures_reaching_target
 
 
+@pytest.mark.slow  # about 10 s quiet: a learner trained twice
 def test_recall_at_a_cap_is_the_recall_of_a_run_stopped_there():
     """Continuing a run past the cap leaves its recall at the cap as a run one trial longer ends
     (a run's last trial is not applied: the network stops as the cap is spent)."""

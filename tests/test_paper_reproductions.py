@@ -313,6 +313,7 @@ def test_a_failing_study_is_a_failed_line_and_the_others_run(tmp_path):
     assert _summaries(tmp_path) == written and (tmp_path / "bad" / "summary.md") in written
 
 
+@pytest.mark.slow  # about 12 s quiet: a paper study run by the command
 def test_cli_runs_one_paper_study_and_rejects_grid_options(tmp_path, capsys):
     assert main(["run", "paper-toy", "--quick", "--seeds", "2", "--quiet", "--out", str(tmp_path)]) == 0
     assert "paper-toy" in capsys.readouterr().out and (tmp_path / "paper-toy" / "summary.md").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from functools import partial
@@ -29,29 +30,50 @@ SMALL = Study(
 )
 
 
+SMALL_RUN = pytest.mark.xdist_group("small-study")
+"""On the pytest-xdist worker that runs the tests of :func:`small_run`: it runs once there."""
+
+
 def comparable(folder) -> pd.DataFrame:
     """The result columns that must not depend on how the rows were run (all but time)."""
     return read_table(folder, "results.csv").drop(columns=list(TIME_COLUMNS)).reset_index(drop=True)
 
 
-def test_a_study_end_to_end(tmp_path):
-    done = run_study(SMALL, tmp_path, quiet=True, reports=partial(write_reports, figures=SMALL.figures))
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory):
+    """SMALL run once a process (one worker, its summary and figures written): its folder, which
+    the tests read or copy and never change, and what :func:`run_study` returned."""
+    folder = tmp_path_factory.mktemp("small")
+    done = run_study(SMALL, folder, quiet=True, reports=partial(write_reports, figures=SMALL.figures))
+    return folder, done
+
+
+def copied(folder, target):
+    """A copy of a study's folder at ``target``."""
+    shutil.copytree(folder, target)
+    return target
+
+
+@SMALL_RUN
+def test_a_study_end_to_end(small_run, tmp_path):
+    folder, done = small_run
     assert (done.total, done.computed, done.failed) == (8, 8, 0)
-    results = read_table(tmp_path, "results.csv")
+    results = read_table(folder, "results.csv")
     assert tuple(results.columns) == TABLES["results"][0] == (*RESULT_COLUMNS, "history_rows", "trajectory_rows")
     assert set(results["label"]) == {"pseudoinverse", "trajopt-2"}
     assert results["satisfied"].all()
     assert not results.duplicated(["task", "method", "param_hash", "seed"]).any()
-    trajectories = read_table(tmp_path, "trajectories.csv")
+    trajectories = read_table(folder, "trajectories.csv")
     assert len(trajectories) == 2 * 2 * (5 + 2)  # methods x seeds x (line-a + toy-linear steps)
-    assert len(read_table(tmp_path, "histories.csv")) > 8
-    summary = (tmp_path / "summary.md").read_text()
+    assert len(read_table(folder, "histories.csv")) > 8
+    summary = (folder / "summary.md").read_text()
     assert "## line-a" in summary and "## toy-linear" in summary and "| trajopt-2 | 2/2 |" in summary
-    figures = {p.relative_to(tmp_path / "figures").as_posix() for p in (tmp_path / "figures").rglob("*.*")}
+    figures = {p.relative_to(folder / "figures").as_posix() for p in (folder / "figures").rglob("*.*")}
     assert {"comparison.png", "comparison.svg", "convergence/line-a.png", "postures/toy-linear.svg"} <= figures
-    again = run_study(SMALL, tmp_path, quiet=True)
+    resumed = copied(folder, tmp_path / "resumed")
+    again = run_study(SMALL, resumed, quiet=True)
     assert (again.computed, again.skipped) == (0, 8)
-    pd.testing.assert_frame_equal(comparable(tmp_path), results.drop(columns=list(TIME_COLUMNS)))
+    pd.testing.assert_frame_equal(comparable(resumed), results.drop(columns=list(TIME_COLUMNS)))
 
 
 def run_misbehaving_study(folder) -> None:
@@ -93,41 +115,47 @@ def test_failures_and_hangs_become_the_same_rows_beside_three_cpu_bound_processe
             hog.wait()
 
 
-def test_one_worker_two_workers_and_dask_give_the_same_result_columns(tmp_path):
+@pytest.mark.slow  # about 20 s quiet: SMALL twice more, on two workers and on a Dask LocalCluster
+@SMALL_RUN
+def test_one_worker_two_workers_and_dask_give_the_same_result_columns(small_run, tmp_path):
     pytest.importorskip("distributed", reason="the dask extra is not installed")
-    run_study(SMALL, tmp_path / "one", quiet=True)
+    one = small_run[0]
     run_study(SMALL, tmp_path / "two", quiet=True, workers=2)
     run_study(SMALL, tmp_path / "dask", quiet=True, dask="local", workers=2)
-    pd.testing.assert_frame_equal(comparable(tmp_path / "two"), comparable(tmp_path / "one"))
-    pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(tmp_path / "one"))
+    pd.testing.assert_frame_equal(comparable(tmp_path / "two"), comparable(one))
+    pd.testing.assert_frame_equal(comparable(tmp_path / "dask"), comparable(one))
 
 
-def test_plot_and_report_rebuild_from_the_csvs_alone(tmp_path, workbench_main):
-    run_study(SMALL, tmp_path, quiet=True, tasks=["line-a"])
-    assert not (tmp_path / "summary.md").exists()
+@SMALL_RUN
+def test_plot_and_report_rebuild_from_the_csvs_alone(small_run, tmp_path, workbench_main):
+    folder = copied(small_run[0], tmp_path / "copy")
+    (folder / "summary.md").unlink()
+    shutil.rmtree(folder / "figures")
     printed = {}
     for command in ("report", "plot"):
-        out = workbench_main(command, str(tmp_path))
+        out = workbench_main(command, str(folder))
         assert out.returncode == 0, out.stderr
         printed[command] = out.stdout
     assert printed["report"] == (
-        f"wrote {tmp_path / 'summary.md'}\nwrote the CSV exports of {tmp_path / 'results.sqlite'}\n"
+        f"wrote {folder / 'summary.md'}\nwrote the CSV exports of {folder / 'results.sqlite'}\n"
     )
-    assert printed["plot"].endswith(f"figure files in {tmp_path / 'figures'}\n")
-    assert "## line-a" in (tmp_path / "summary.md").read_text()
-    assert (tmp_path / "figures" / "postures" / "line-a.png").stat().st_size > 10_000
+    assert printed["plot"].endswith(f"figure files in {folder / 'figures'}\n")
+    assert "## line-a" in (folder / "summary.md").read_text()
+    assert (folder / "figures" / "postures" / "line-a.png").stat().st_size > 10_000
     missing = workbench_main("plot", str(tmp_path / "nothing"))
     assert missing.returncode == 2 and "nothing" in missing.stderr and "Traceback" not in missing.stderr
 
 
-def test_a_rebuilt_summary_and_figures_are_byte_identical_to_the_runs(tmp_path):
+@SMALL_RUN
+def test_a_rebuilt_summary_and_figures_are_byte_identical_to_the_runs(small_run, tmp_path):
     """The summary and figures are functions of the folder's files alone: the run's machine and
-    commit come from runs.jsonl, not from the process that rebuilds them."""
-    run_study(SMALL, tmp_path, quiet=True, tasks=["toy-linear"], reports=partial(write_reports, figures=SMALL.figures))
-    written = {path: path.read_bytes() for path in [tmp_path / "summary.md", *(tmp_path / "figures").rglob("*.*")]}
-    (tmp_path / "summary.md").unlink()
-    write_summary(tmp_path)
-    draw_figures(tmp_path)
+    commit come from runs.jsonl, not from the process that rebuilds them (here a copy of the
+    folder, in a process that may not have run it)."""
+    folder = copied(small_run[0], tmp_path / "copy")
+    written = {path: path.read_bytes() for path in [folder / "summary.md", *(folder / "figures").rglob("*.*")]}
+    (folder / "summary.md").unlink()
+    write_summary(folder)
+    draw_figures(folder)
     assert {path: path.read_bytes() for path in written} == written
 
 
