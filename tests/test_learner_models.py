@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from methods.sequential_network import functional
 from methods.sequential_network.forward_model import articulatory_box, identify, sample_articulatory
 from methods.sequential_network.model_check import CHECK_POSTURES, Stream, held_out, model_fit, stream
 from methods.sequential_network.online import OnlineModel, Ring
@@ -151,6 +152,62 @@ def test_refits_fit_the_buffer_and_derivative_matching_brings_the_jacobian_to_th
         assert after.jacobian_error[0] < 0.85 * before.jacobian_error[0]
     else:
         assert after.value_rms[0] < 0.5 * before.value_rms[0]
+
+
+def _bits(t: torch.Tensor) -> list[int]:
+    return t.contiguous().view(torch.int64).flatten().tolist()
+
+
+def test_the_logistic_layers_backward_gives_autograds_bits():
+    """The layer's one autograd node sends back what autograd of its four operations sends back,
+    to the bit (a loss through two layers, as the forward model's, every argument differentiated)."""
+    g = torch.Generator().manual_seed(3)
+
+    def rand(*shape: int) -> torch.Tensor:
+        return (2 * torch.rand(shape, generator=g, dtype=torch.float64) - 1).requires_grad_(True)
+
+    bias, inputs, weights, bias_2, weights_2 = (
+        rand(3, 1, 8),
+        rand(3, 50, 4),
+        rand(3, 4, 8),
+        rand(3, 1, 2),
+        rand(3, 8, 2),
+    )
+    target = torch.rand(3, 50, 2, generator=g, dtype=torch.float64)
+
+    def gradients(layer) -> list[torch.Tensor]:
+        out = layer(bias_2, layer(bias, inputs, weights), weights_2)
+        return torch.autograd.grad((out - target).pow(2).sum(), (bias, inputs, weights, bias_2, weights_2))
+
+    composite = gradients(lambda b, x, w: functional._logistic(b, x, w)[0])
+    for ours, theirs in zip(gradients(functional.logistic_layer), composite):
+        assert _bits(ours) == _bits(theirs)
+
+
+def test_a_refit_of_some_networks_equals_the_whole_batchs_to_the_bit():
+    """Refitting only the active networks' models gives them the weights and Adam state a refit
+    computed for the whole batch (then masked) gives them; the others stay as they were."""
+    task = load_task("four-squares")
+    plant, seeds = task.plant, [0, 1, 2]
+    params = SequentialNetworkParams(model_refit="both", probes=2, replay_size=24, refit_steps=2, refit_rate=0.01)
+    subset, whole = (OnlineModel(_model(plant, seeds).model, plant, params, seeds) for _ in range(2))
+    rng = np.random.default_rng(0)
+    g = torch.Generator().manual_seed(1)
+    lower, upper = torch.as_tensor(plant.lower), torch.as_tensor(plant.upper)
+    for _ in range(12):
+        active = rng.random(3) < 0.6
+        x = lower + (upper - lower) * torch.rand(3, 4, plant.dof, generator=g, dtype=torch.float64)
+        y = plant.fk(x.reshape(-1, plant.dof).numpy()).reshape(3, 4, -1)
+        for online in (subset, whole):
+            online.observe(x, y, active)
+        subset.refit(active)
+        for _ in range(params.refit_steps):  # the whole batch's gradient, masked by Adam
+            leaf = whole.flat.detach().clone().requires_grad_(True)
+            (gradient,) = torch.autograd.grad(whole.loss(whole.model.packed(leaf)[0]).sum(), leaf)
+            whole._adam.step(whole.flat, gradient, active)
+        assert _bits(subset.flat) == _bits(whole.flat)
+        assert _bits(subset._adam.first) == _bits(whole._adam.first)
+        assert _bits(subset._adam.second) == _bits(whole._adam.second)
 
 
 def test_every_plant_evaluation_is_counted():

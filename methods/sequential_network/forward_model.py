@@ -102,6 +102,10 @@ class ForwardModel:
         inner = torch.bmm(delta, self.V_h.transpose(1, 2)) * g * torch.rsub(g, 1)
         return torch.bmm(inner, self.V_y.transpose(1, 2)) * self._width * z * torch.rsub(z, 1)
 
+    def subset(self, rows: torch.Tensor) -> ForwardModel:
+        """The models of the networks ``rows`` (indices into B), copied."""
+        return ForwardModel(*(getattr(self, name)[rows] for name in (*MODEL_WEIGHTS, "lo", "hi")))
+
     def packed(self, flat: torch.Tensor | None = None) -> tuple[ForwardModel, torch.Tensor]:
         """The model with its weights as views of one ``(B, total)`` tensor, in
         :data:`MODEL_WEIGHTS` order, and that tensor: ``flat`` if given (its values replace the

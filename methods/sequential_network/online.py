@@ -148,23 +148,56 @@ class OnlineModel:
 
     def refit(self, active: np.ndarray) -> None:
         """:attr:`~SequentialNetworkParams.refit_steps` Adam steps of the networks ``active``
-        (B,) on their buffers' loss."""
+        (B,) on their buffers' loss. Only those networks' models and buffers are computed (every
+        operation treats each network alike, so their numbers are those of the whole batch);
+        the others' weights and Adam state stay as they were."""
+        rows = np.flatnonzero(active)
+        if not len(rows):
+            return
+        subset = None if len(rows) == len(active) else torch.from_numpy(rows)
+        base = self.model if subset is None else self.model.subset(subset)
+        buffers = self._buffers(subset)
+        gradient = torch.zeros_like(self.flat)
         for _ in range(self._params.refit_steps):
-            leaf = self.flat.detach().clone().requires_grad_(True)
-            model, _ = self.model.packed(leaf)
-            (gradient,) = torch.autograd.grad(self.loss(model).sum(), leaf)
+            leaf = (self.flat if subset is None else self.flat[subset]).detach().clone().requires_grad_(True)
+            model, _ = base.packed(leaf)
+            (part,) = torch.autograd.grad(self._loss(model, *buffers).sum(), leaf)
+            if subset is None:
+                gradient = part
+            else:
+                gradient[subset] = part
             self._adam.step(self.flat, gradient, active)
         self.refits += active
 
     def loss(self, model: ForwardModel) -> torch.Tensor:
         """Each network's refit loss (B,) for ``model``: ``E_v``, ``E_d`` or their sum."""
-        total = torch.zeros(self.flat.shape[0], dtype=torch.float64)
-        if self.fits_values:
-            (x, y), filled = self._values.columns, self._values.filled
+        return self._loss(model, *self._buffers(None))
+
+    def _buffers(self, subset: torch.Tensor | None) -> tuple[Ring | None, Ring | None]:
+        """The value and pair buffers the loss reads (``None`` for a term it has not), of the
+        networks ``subset`` (all if ``None``)."""
+
+        def rows(ring: Ring) -> Ring:
+            if subset is None:
+                return ring
+            return Ring([column[subset] for column in ring.columns], ring.filled[subset], ring.position[subset.numpy()])
+
+        return (
+            rows(self._values) if self.fits_values else None,
+            rows(self._pairs) if self.fits_derivatives else None,
+        )
+
+    @staticmethod
+    def _loss(model: ForwardModel, values: Ring | None, pairs: Ring | None) -> torch.Tensor:
+        """Each network's ``E_v`` on ``values`` plus its ``E_d`` on ``pairs`` (B,), the terms
+        whose buffer is given."""
+        total = torch.zeros(model.V_h.shape[0], dtype=torch.float64)
+        if values is not None:
+            (x, y), filled = values.columns, values.filled
             squared = (model(x) - y).pow(2).sum(-1)
             total = total + 0.5 * (squared * filled).sum(1) / filled.sum(1).clamp(min=1)
-        if self.fits_derivatives:
-            (x, delta, change), filled = self._pairs.columns, self._pairs.filled
+        if pairs is not None:
+            (x, delta, change), filled = pairs.columns, pairs.filled
             length = delta.pow(2).sum(-1, keepdim=True).sqrt().clamp(min=1e-12)
             squared = ((model(x + delta) - model(x) - change) / length).pow(2).sum(-1)
             total = total + 0.5 * (squared * filled).sum(1) / filled.sum(1).clamp(min=1)
