@@ -17,7 +17,10 @@ weights; each network's phase, progress and multipliers live in
 from __future__ import annotations
 
 import copy
+import gc
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -199,20 +202,24 @@ class TrialRecords:
     def __init__(self, networks: int, m: int, clock: Recording) -> None:
         self.records: list[list[HistoryRecord]] = [[] for _ in range(networks)]
         self._unkept: list[list[np.ndarray | None]] = [[None] * m for _ in range(networks)]
+        self._none: list[None] = [None] * m
         self._clock = clock
 
     def trial(self, t: int, j: int, x: np.ndarray, active: np.ndarray) -> None:
         """Trial ``t`` (from 1) performed sequence ``j`` as ``x`` (B, n, dof) by the networks
         ``active`` (B,)."""
         networks = np.flatnonzero(active)
-        performed = x[networks]  # one copy of the batch; each network's record holds a view of it
-        for b, row in zip(networks.tolist(), performed):
-            self._unkept[b][j] = row
-        if self._clock.wants(t):
-            seconds, m = self._clock.seconds(), len(self._unkept[0])
-            for b in networks.tolist():
-                self.records[b].append(HistoryRecord(t, tuple(self._unkept[b]), seconds, "trial"))
-                self._unkept[b] = [None] * m
+        rows = zip(networks.tolist(), x[networks])  # one copy of the batch; each record holds a view of it
+        if not self._clock.wants(t):
+            for b, row in rows:
+                self._unkept[b][j] = row
+            return
+        seconds = self._clock.seconds()
+        for b, row in rows:
+            unkept = self._unkept[b]
+            unkept[j] = row
+            self.records[b].append(HistoryRecord(t, tuple(unkept), seconds, "trial"))
+            unkept[:] = self._none
 
     def recall(self, t: int, recalled: list[np.ndarray], networks: np.ndarray) -> None:
         """The networks ``networks`` (B,) recalled each sequence as ``recalled[j]``
@@ -281,41 +288,62 @@ def train(
     lengths = [len(s) for s in task.sequences]
     state = Training.start(B, lengths, task.plant.target_dim, params.trials + params.refine_trials)
     stop_error = params.stop_error * task.tolerance
-    for t in range(len(state.lambdas)):
-        j = t % m
-        if t and t % params.recall_every == 0:  # after t trials
-            records.recall(t, _recall(learned, task, plans, params), state.active)
-        run = teacher_forced(net, model, task, j, plans[j], forced[j])
-        shift = state.step_multipliers(j, run.residual, params)
-        now = terms(objective, model, run, j, t, shift, state.plant_rows(params))
-        lam = state.smoothness_weight(t, now.E, params)
-        net.gradient(run.q, run.h, run.a, now.articulatory_errors(lam), plans[j], out=step_views)
-        if step is not grads:  # the sum of a pass's gradients (eq. 3)
-            if j == 0:
-                grads.copy_(step)
-            else:
-                grads.add_(step)
-            if j == m - 1 and params.pass_gradient == "mean":
-                grads.div_(m)
-        state.errors[:, j] = now.errors.max(1)
-        records.trial(t + 1, j, run.x.numpy(), state.active)
-        state.trials[state.active] = t + 1
-        state.count_evaluations(lengths[j], params)
-        if online is not None:
-            online.observe(run.x, run.y, state.active)
-        if params.update == "pass" and (t + 1) % m:
+    with _collector_paused():
+        for t in range(len(state.lambdas)):
+            j = t % m
+            if t and t % params.recall_every == 0:  # after t trials
+                records.recall(t, _recall(learned, task, plans, params), state.active)
+            run = teacher_forced(net, model, task, j, plans[j], forced[j])
+            shift = state.step_multipliers(j, run.residual, params)
+            now = terms(objective, model, run, j, t, shift, state.plant_rows(params))
+            lam = state.smoothness_weight(t, now.E, params)
+            net.gradient(run.q, run.h, run.a, now.articulatory_errors(lam), plans[j], out=step_views)
+            if step is not grads:  # the sum of a pass's gradients (eq. 3)
+                if j == 0:
+                    grads.copy_(step)
+                else:
+                    grads.add_(step)
+                if j == m - 1 and params.pass_gradient == "mean":
+                    grads.div_(m)
+            state.errors[:, j] = now.errors.max(1)
+            records.trial(t + 1, j, run.x.numpy(), state.active)
+            state.trials[state.active] = t + 1
+            state.count_evaluations(lengths[j], params)
+            if online is not None:
+                online.observe(run.x, run.y, state.active)
+            if params.update == "pass" and (t + 1) % m:
+                _refit(online, t, params, state.active)
+                continue
+            state.advance(t, stop_error, params)
+            optimizer.step(weights, grads, state.active)  # done: keep these weights
+            broken = _non_finite(weights)
+            if broken.any():  # diverged: stop those networks, and zero them so the batch runs on
+                state.stop_diverged(broken, t)
+                weights[torch.from_numpy(broken)] = 0.0
             _refit(online, t, params, state.active)
-            continue
-        state.advance(t, stop_error, params)
-        optimizer.step(weights, grads, state.active)  # done: keep these weights
-        broken = _non_finite(weights)
-        if broken.any():  # diverged: stop those networks, and zero them so the batch runs on
-            state.stop_diverged(broken, t)
-            weights[torch.from_numpy(broken)] = 0.0
-        _refit(online, t, params, state.active)
-        if not state.active.any():
-            break
+            if not state.active.any():
+                break
     return state.info()
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector held off while the trials run (:func:`train`).
+
+    The trials keep one history record per network and trial, and each full collection walks
+    every object kept so far: at 1000 networks on ``cyclic-square`` the collections took about
+    two thirds of the records' cost, several microseconds per network and trial
+    (``benchmarks/sequential_network.py``). The trials make no reference cycles (their tensors,
+    arrays and records are freed by reference counting), so nothing waits on the collector;
+    it runs as before afterwards, if it ran before.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _refit(online: OnlineModel | None, t: int, params: SequentialNetworkParams, active: np.ndarray) -> None:
