@@ -4,6 +4,7 @@ the conformance suite runs it on every standard task."""
 
 from __future__ import annotations
 
+import gc
 import math
 import subprocess
 import sys
@@ -205,6 +206,32 @@ def test_trial_records_hold_the_sequences_performed_since_the_last_kept_one():
         assert trials[-2].x[1][0, 0] == 2.0 and (trials[-2].x[0] is None) == (every == 1)
         assert records.records[0][-1].kind == "recall" and records.records[0][-1].iteration == 3
         assert [r.iteration for r in records.records[1]][-1] == 2  # network 1: its own last trial
+
+
+def test_the_trials_hold_the_collector_off_and_leave_it_as_it_was(monkeypatch):
+    """The trials run with the cyclic garbage collector off, make no cycles for it to find, and
+    leave it as they found it, on or off."""
+    task = load_task("cyclic-square")
+    method = make("sequential-network", model_trials=50, model_batch=4, trials=8, stop_error=1e-9)
+    method.solve_many(task, [0, 1])  # first calls (imports, caches) out of the way
+    seen = []
+    original = learner.teacher_forced
+
+    def watched(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(learner, "teacher_forced", watched)
+    try:
+        for enabled in (True, False):
+            (gc.enable if enabled else gc.disable)()
+            gc.collect()
+            method.solve_many(task, [0, 1])
+            assert gc.isenabled() is enabled
+            assert gc.collect() == 0
+    finally:
+        gc.enable()
+    assert seen and not any(seen)
 
 
 @pytest.mark.parametrize(

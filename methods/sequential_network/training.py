@@ -42,7 +42,8 @@ PROGRESS = 0.01
 
 
 class Phase(enum.IntEnum):
-    """The phase of a network (the module's table)."""
+    """The phase of a network (the module's table). The per-network arrays are compared with a
+    member's ``value``: NumPy compares a plain int several times faster than an ``IntEnum``."""
 
     LEARN = 0
     REFINE = 1
@@ -106,21 +107,21 @@ class Training:
     @property
     def active(self) -> np.ndarray:
         """The networks still learning (B,): not :attr:`Phase.DONE`."""
-        return self.phase != Phase.DONE
+        return self.phase != Phase.DONE.value
 
     def plant_rows(self, params: SequentialNetworkParams) -> np.ndarray | None:
         """The networks (B,) that send the error back through the plant's Jacobian in their
         current phase, or ``None`` when none can."""
         if params.jacobian == "plant":
             return np.ones(len(self.phase), dtype=bool)
-        return self.phase != Phase.LEARN if params.refine_jacobian == "plant" else None
+        return self.phase != Phase.LEARN.value if params.refine_jacobian == "plant" else None
 
     def step_multipliers(self, j: int, residual: np.ndarray, params: SequentialNetworkParams) -> np.ndarray | None:
         """The refining networks' multipliers ``mu_i`` for this trial of sequence ``j`` (B, n, K;
         0 for the others), or ``None`` when none is refining; then each refining network's
         ``mu_i <- mu_i + multiplier_rate H_i (y*_i - c(x_i))`` from this trial's ``residual``
         (B, n, K), and its refinement trial counted."""
-        refining = self.phase == Phase.REFINE
+        refining = self.phase == Phase.REFINE.value
         if not (params.refine_trials and refining.any()):
             return None
         shift = np.where(refining[:, None, None], self.shifts[j], 0.0)
@@ -134,7 +135,7 @@ class Training:
         refining."""
         lam = np.multiply(params.lambda_gain, E, out=self.lambdas[t])
         if params.refine_trials:
-            np.copyto(lam, np.maximum(lam, params.lambda_floor), where=self.phase == Phase.REFINE)
+            np.copyto(lam, np.maximum(lam, params.lambda_floor), where=self.phase == Phase.REFINE.value)
         return lam
 
     def count_evaluations(self, steps: int, params: SequentialNetworkParams) -> None:
@@ -156,10 +157,10 @@ class Training:
         met = active & (error <= stop_error)
         stalled = active & (t - self.last_progress >= params.patience)
         spent = t + 1 >= params.trials
-        refining = self.phase == Phase.REFINE
+        refining = self.phase == Phase.REFINE.value
         if not (spent or met.any() or stalled.any() or refining.any()):
             return  # no network can change phase: the common case, kept cheap
-        learning, settling = self.phase == Phase.LEARN, self.phase == Phase.SETTLE
+        learning, settling = self.phase == Phase.LEARN.value, self.phase == Phase.SETTLE.value
         refine = learning & met & (params.refine_trials > 0)
         self.phase[learning & met & (params.refine_trials == 0)] = Phase.DONE
         self.phase[learning & ~met & (stalled | spent)] = Phase.DONE
