@@ -103,7 +103,7 @@ class OnlineModel:
         self._plant = plant
         self._params = params
         self._generators = [stream(seed, Stream.PROBES) for seed in seeds]
-        self._lower, self._upper = torch.as_tensor(plant.lower), torch.as_tensor(plant.upper)  # may be infinite
+        self._lower, self._upper = torch.tensor(plant.lower), torch.tensor(plant.upper)  # copies; may be infinite
         B, D, K = len(seeds), plant.dof, plant.target_dim
         self._values = Ring.empty(B, params.replay_size, (D, K))  # x, c(x)
         self._pairs = Ring.empty(B, params.replay_size, (D, D, K))  # x, delta, c(x + delta) - c(x)
