@@ -182,10 +182,10 @@ def learner(out: list[str]) -> dict[str, float]:
     """Section 3: the batched learner's microseconds per network at 1000 networks."""
     from sequential_network import time_trials  # benchmarks/sequential_network.py
 
-    per_trial, _ = time_trials(1000, 20, 3)
+    per_trial, _ = time_trials(1000, 100, 3)
     us = 1e6 * per_trial / 1000
     out += [
-        "## 3. The batched learner: cyclic-square, 1000 networks, 20 trials (median of 3)\n",
+        "## 3. The batched learner: cyclic-square, 1000 networks, 100 trials (median of 3)\n",
         f"{us:.2f} us per network per trial (budget 5).",
         "",
     ]
