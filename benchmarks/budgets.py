@@ -1,6 +1,6 @@
 """Issue 31's budgets in one run: each figure beside its reference, measured side by side.
 
-    python benchmarks/budgets.py [--targets N] [--jobs compare,paper,suite] [--out FILE]
+    python benchmarks/budgets.py [--targets N] [--jobs compare,paper,suite] [--jobs-venv DIR] [--out FILE]
 
 1. **Per-target IK.** ``N`` (300) random reachable targets of Manipulator I (seed 0), each a
    one-step task from the centre posture: the pseudoinverse's ``solve`` against the Robotics
@@ -53,10 +53,12 @@ BUDGETS = {"compare": 60.0, "paper": 45.0, "suite": 90.0}
 """Quiet-equivalent seconds each job may take on the 2-core machine (issue 31)."""
 
 JOBS: dict[str, list[str]] = {
-    "compare": ["workbench", "run", "compare", "--fresh", "--quiet", "--out", "{out}/compare"],
-    "paper": ["workbench", "run", "paper", "--fresh", "--quiet", "--out", "{out}/paper"],
-    "suite": [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+    "compare": ["{bin}/workbench", "run", "compare", "--fresh", "--quiet", "--out", "{out}/compare"],
+    "paper": ["{bin}/workbench", "run", "paper", "--fresh", "--quiet", "--out", "{out}/paper"],
+    "suite": ["{bin}/python", "-m", "pytest", "-q", "-p", "no:cacheprovider"],
 }
+"""Each job's command, run in ``--jobs-venv``'s ``bin`` (the README's install: the ``test`` extra,
+without the peers, which would add their rows to ``compare``)."""
 
 
 def one_step(task: Task, target: np.ndarray) -> Task:
@@ -192,11 +194,12 @@ def learner(out: list[str]) -> dict[str, float]:
     return {"learner_us": us}
 
 
-def jobs(names: list[str], out: list[str]) -> dict[str, float]:
-    """Section 4: each job in a subprocess, the calibration before and after it."""
+def jobs(names: list[str], venv: Path, out: list[str]) -> dict[str, float]:
+    """Section 4: each job in a subprocess of ``venv``, the calibration before and after it."""
     out += [
         "## 4. The jobs, with the calibration workload timed before and after each\n",
-        f"Calibration: `benchmarks/calibration.py`, {QUIET_SECONDS:.2f} s on the quiet machine.\n",
+        f"Calibration: `benchmarks/calibration.py`, {QUIET_SECONDS:.2f} s on the quiet machine. "
+        f"Jobs run in the venv `{venv}`.\n",
         "| job | seconds here | calibration before / after (s) | slower by | quiet-equivalent (s) | budget (s) |",
         "|---|---:|---:|---:|---:|---:|",
     ]
@@ -205,7 +208,7 @@ def jobs(names: list[str], out: list[str]) -> dict[str, float]:
     for name in names:
         with tempfile.TemporaryDirectory() as folder:
             before = calibrate()
-            command = [part.format(out=folder) for part in JOBS[name]]
+            command = [part.format(out=folder, bin=venv / "bin") for part in JOBS[name]]
             begin = time.perf_counter()
             done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True)
             seconds = time.perf_counter() - begin
@@ -215,7 +218,7 @@ def jobs(names: list[str], out: list[str]) -> dict[str, float]:
         figures[name] = quiet
         status = "" if done.returncode == 0 else f" (exit status {done.returncode})"
         out.append(
-            f"| `{' '.join(JOBS[name][:3]).replace(sys.executable, 'python')}`{status} | {seconds:.1f} | "
+            f"| `{' '.join(JOBS[name][:3]).replace('{bin}/', '')}`{status} | {seconds:.1f} | "
             f"{before:.2f} / {after:.2f} | {calibration / QUIET_SECONDS:.2f} | {quiet:.1f} | {BUDGETS[name]:.0f} |"
         )
     out.append("")
@@ -227,6 +230,9 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=300)
     parser.add_argument("--jobs", default="compare,paper,suite", help="comma-separated, or '' for none")
     parser.add_argument("--out", type=Path)
+    parser.add_argument(
+        "--jobs-venv", type=Path, default=Path(sys.prefix), help="the venv whose workbench and python run the jobs"
+    )
     args = parser.parse_args()
     names = [name for name in args.jobs.split(",") if name]
     if unknown := set(names) - set(JOBS):
@@ -241,7 +247,7 @@ def main() -> None:
     harness(out)
     learner(out)
     if names:
-        jobs(names, out)
+        jobs(names, args.jobs_venv, out)
     text = "\n".join(out)
     print(text)
     if args.out:
