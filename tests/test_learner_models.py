@@ -193,7 +193,7 @@ def test_a_refit_of_some_networks_equals_the_whole_batchs_to_the_bit():
     subset, whole = (OnlineModel(_model(plant, seeds).model, plant, params, seeds) for _ in range(2))
     rng = np.random.default_rng(0)
     g = torch.Generator().manual_seed(1)
-    lower, upper = torch.as_tensor(plant.lower), torch.as_tensor(plant.upper)
+    lower, upper = torch.tensor(plant.lower), torch.tensor(plant.upper)  # copies of the read-only bounds
     for _ in range(12):
         active = rng.random(3) < 0.6
         x = lower + (upper - lower) * torch.rand(3, 4, plant.dof, generator=g, dtype=torch.float64)
