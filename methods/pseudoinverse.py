@@ -113,15 +113,25 @@ class Pseudoinverse(StepwiseMethod):
     def sequence_solver(self, task: Task, seed: int) -> SequenceSolver:
         """A sequence whose every step takes the compiled loop is performed in one compiled call
         (:func:`methods.newton.solve_sequence`), its seconds split over the steps by their
-        iterations; any other step by step (:meth:`solve_step`)."""
+        iterations; any other step by step (:meth:`solve_step`). What a sequence's steps need
+        (their rows, the kinematics) is found once per sequence, not once per performance: the
+        cycles of :meth:`repeat` reuse it."""
         step_by_step = performer(self.solve_step)
+        prepared: dict[Sequence, tuple[Kinematics, np.ndarray] | None] = {}  # a sequence -> its loop's inputs
 
-        def perform(task: Task, sequence: Sequence, x: np.ndarray) -> Performance:
+        def prepare(sequence: Sequence) -> tuple[Kinematics, np.ndarray] | None:
             rows = [step_rows(task, step) for step in sequence.steps]
             compiled = self._compiled(task, rows[0])
             if compiled is None or not all(isinstance(r, EqualityRows) for r in rows):
+                return None
+            return compiled, rows[0].target[None] if len(rows) == 1 else np.stack([r.target for r in rows])
+
+        def perform(task: Task, sequence: Sequence, x: np.ndarray) -> Performance:
+            if sequence not in prepared:
+                prepared[sequence] = prepare(sequence)
+            if prepared[sequence] is None:
                 return step_by_step(task, sequence, x)
-            targets = rows[0].target[None] if len(rows) == 1 else np.stack([r.target for r in rows])
+            compiled, targets = prepared[sequence]
             begin = time.perf_counter()
             visited, counts = self._compiled_loop(task, compiled, targets, x)
             return Performance(visited, counts, (time.perf_counter() - begin) / len(visited) * counts)

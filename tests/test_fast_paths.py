@@ -12,7 +12,7 @@ from methods.newton import free_step
 from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams
 from robots.compiled import fk_jacobian, scratch
 from workbench import load_task
-from workbench.interface.stepwise import stepwise_history
+from workbench.interface.stepwise import Performance, performances_history
 from workbench.measure.history import Recording
 from workbench.measure.residuals import EqualityRows, GeneralRows, step_rows
 from workbench.model.constraints import TargetConstraint
@@ -152,7 +152,11 @@ def test_stepwise_history_equals_its_definition(task_name):
         for xs in solution.x
     ]  # per step made-up iterates, then its posture
     durations = [[float(rng.uniform(0.1, 1)) for _ in steps] for steps in paths]
-    history = stepwise_history(paths, durations, Recording())
+    performances = [
+        Performance(np.concatenate(steps), np.array([len(path) for path in steps]), np.array(times))
+        for steps, times in zip(paths, durations)
+    ]
+    history = performances_history(performances, Recording())
     assert [record.iteration for record in history] == list(range(1, len(history) + 1))
     for k, record in enumerate(history, start=1):
         for xs, steps in zip(record.x, paths):
@@ -162,7 +166,7 @@ def test_stepwise_history_equals_its_definition(task_name):
         )
         assert record.seconds == pytest.approx(expected, rel=1e-12)
     np.testing.assert_array_equal(np.vstack(history[-1].x), np.vstack(solution.x))
-    assert [r.iteration for r in stepwise_history(paths, durations, Recording(every=2))] == [
+    assert [r.iteration for r in performances_history(performances, Recording(every=2))] == [
         k for k in range(1, len(history) + 1) if k % 2 == 0 or k == len(history)
     ]
 

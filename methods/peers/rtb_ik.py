@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from methods.peers import Unsupported, check_task, frame_targets, peer_known_failures, position, require
-from workbench.interface.stepwise import StepwiseMethod, repeat_stepwise
+from workbench.interface.stepwise import StepwiseMethod, performer, repeated
 from workbench.measure.solution import Solution
 from workbench.model.task import Task
 
@@ -147,10 +147,12 @@ class RtbLM(StepwiseMethod):
         return solution
 
     def repeat(self, task: Task, solutions: list[Solution], cycles: int) -> list[list[np.ndarray | None]]:
-        """The step loop again, warm-started cycle after cycle (:func:`repeat_stepwise`), its
+        """The step loop again, warm-started cycle after cycle (:func:`repeated`), its
         random restarts drawn from a generator seeded as the solve's was."""
         return [
-            repeat_stepwise(task, solution, cycles, self.step_solver(task, solution.info["seed"]))
+            repeated(
+                task, solution, cycles, performer(self.step_solver(task, solution.info["seed"])), self.deterministic
+            )
             for solution in solutions
         ]
 

@@ -143,7 +143,7 @@ class Method(abc.ABC):
         not cyclic). Called after the solve, off its clock.
 
         The default, ``None``, says the method cannot repeat (``drift`` is NaN). A per-step
-        method repeats its step loop (:func:`workbench.interface.stepwise.repeat_stepwise`), a recurrent
+        method repeats its step loop (:func:`workbench.interface.stepwise.repeated`), a recurrent
         network runs on, and a method whose answer does not depend on what it did before (a
         plan, a feedforward map) gives its solution back (:func:`replayed`)."""
         return None

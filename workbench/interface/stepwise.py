@@ -69,7 +69,7 @@ class StepwiseMethod(Method):
     picks each sequence's first posture, the centre of the bounds without one) and write
     :meth:`solve_step`; register. :meth:`solve` runs the step loop and records the history
     (:func:`solve_stepwise`), and :meth:`repeat` runs it again for ``drift``
-    (:func:`repeat_stepwise`). Bounds are the method's to keep in :meth:`solve_step`; the
+    (:func:`repeated`). Bounds are the method's to keep in :meth:`solve_step`; the
     workbench rejects a posture outside them. A method that can solve a whole sequence in one call
     (compiled code) overrides :meth:`sequence_solver`.
 
@@ -196,21 +196,13 @@ def repeated(
     return out
 
 
-def repeat_stepwise(task: Task, solution: Solution, cycles: int, solve_step: StepSolver) -> list[np.ndarray | None]:
-    """:func:`repeated` with ``solve_step``'s steps one after the other (:func:`performer`), not
-    assumed deterministic."""
-    return repeated(task, solution, cycles, performer(solve_step), deterministic=False)
-
-
 def performances_history(performances: list[Performance], clock: Recording) -> list[HistoryRecord]:
     """Record ``k`` (kept as ``clock`` wants, and the last): every step's posture after ``k``
     of its iterations, with the seconds those iterations took. The records' postures are
     gathered at once from every step's path, per sequence, and their seconds are one product."""
     every_count = performances[0].counts if len(performances) == 1 else np.concatenate([p.counts for p in performances])
     longest = int(every_count.max())
-    kept = np.arange(clock.every, longest + 1, clock.every)  # the multiples of its stride, and the last
-    if not kept.size or kept[-1] != longest:
-        kept = np.append(kept, longest)
+    kept = clock.kept(longest)  # (K,)
     gathered = []  # per sequence (K, n, dof): step i's posture after min(k, n_i) of its iterations
     for p in performances:
         ends = np.cumsum(p.counts)  # where each step's path ends in ``visited``
@@ -218,15 +210,3 @@ def performances_history(performances: list[Performance], clock: Recording) -> l
     per_iteration = np.concatenate([p.seconds / p.counts for p in performances])  # (steps,)
     seconds = (np.minimum(kept[:, None], every_count) @ per_iteration).tolist()  # (K,)
     return [HistoryRecord(k, tuple(x[r] for x in gathered), seconds[r]) for r, k in enumerate(kept.tolist())]
-
-
-def stepwise_history(
-    paths: list[list[np.ndarray]], durations: list[list[float]], clock: Recording
-) -> list[HistoryRecord]:
-    """:func:`performances_history` of per sequence, per step, the postures ``(k, dof)`` after
-    each iteration and the step's seconds."""
-    performances = [
-        Performance(np.concatenate(steps), np.array([len(path) for path in steps]), np.asarray(seconds, dtype=float))
-        for steps, seconds in zip(paths, durations)
-    ]
-    return performances_history(performances, clock)

@@ -100,6 +100,12 @@ class Recording:
         """Whether an intermediate record at ``iteration`` is kept: a multiple of ``every``."""
         return iteration % self.every == 0
 
+    def kept(self, last: int) -> np.ndarray:
+        """The iterations from 1 to ``last`` whose records are kept, as an array: those
+        :meth:`wants`, and ``last``."""
+        kept = np.arange(self.every, last + 1, self.every)
+        return kept if kept.size and kept[-1] == last else np.append(kept, last)
+
     def record(
         self, iteration: int, x: Sequence[np.ndarray | None], kind: str = "iterate", start: int = 0
     ) -> HistoryRecord:
