@@ -4,8 +4,9 @@ so that ``workbench report`` and ``workbench plot`` never load a task file.
 Per task: its ``reference_smoothness`` (the best-known smoothness, :mod:`workbench.reports.standings`),
 its ``tolerance`` (the figures' dotted lines), and for the posture figures the plant's entry as the
 task file gave it (a registered robot, or a table; a URDF path made absolute), whether postures
-are drawn as links, the endpoints' dimension, and per sequence its name, its number of steps and
-the 2-D points its steps ask an endpoint to touch. A folder written before there was a
+are drawn as links, the endpoints' dimension, and per sequence its name, its number of steps, the
+2-D points its steps ask an endpoint to touch and, for an arm measured in space, the 3-D ones
+(:func:`target_points`). A folder written before there was a
 ``tasks.json`` gets one line saying to run its study again (:func:`read_task_records`).
 """
 
@@ -52,6 +53,32 @@ def _plant_entry(name: str) -> Any:
     return spec
 
 
+SPACE = ("x", "y", "z")
+"""The components of a frame's origin that make an arm's drawing 3-D when it measures all three."""
+
+
+def target_points(plant, sequence) -> np.ndarray | None:
+    """The 3-D points ``(k, 3)`` (x, y, z of a frame's origin) that ``sequence``'s steps ask the
+    endpoint frames of ``plant`` to reach, for drawings, when ``plant`` is a robot that measures
+    all three (``robots.Robot``, its capability ``pinocchio``); each step's target per frame
+    with two of its three given (a free one NaN: ``panda-pick-place``'s free heights). ``None``
+    for any other plant (its drawings are 2-D: :meth:`workbench.model.task.Sequence.touch_points`)."""
+    from workbench.model.plants import capabilities
+
+    robot = capabilities(plant).pinocchio
+    if robot is None or not set(SPACE) <= set(robot.components):
+        return None
+    width, origin = len(robot.components), [robot.components.index(axis) for axis in SPACE]
+    points = []
+    for step in sequence.steps:
+        target = np.asarray(getattr(step, "target", ()), dtype=float)
+        for start in range(0, len(target) - width + 1, width):
+            point = target[[start + k for k in origin]]
+            if np.isfinite(point).sum() >= 2:
+                points.append(point)
+    return np.array(points, dtype=float).reshape(-1, 3)
+
+
 def task_record(name: str) -> dict:
     """What the reports need of the task named ``name`` (loaded from its task file)."""
     from workbench.model.plants import drawable
@@ -66,10 +93,18 @@ def task_record(name: str) -> dict:
         "plant": _plant_entry(name),
         "drawable": drawable(task.plant),
         "endpoint_dims": dims,
-        "sequences": [
-            {"name": s.name, "steps": len(s), "buttons": s.touch_points(dims).tolist()} for s in task.sequences
-        ],
+        "sequences": [_sequence_record(task.plant, s, dims) for s in task.sequences],
     }
+
+
+def _sequence_record(plant, sequence, dims: int) -> dict:
+    """A sequence's entry of :func:`task_record` (``points`` only for an arm measured in space,
+    a free component ``null``)."""
+    record = {"name": sequence.name, "steps": len(sequence), "buttons": sequence.touch_points(dims).tolist()}
+    points = target_points(plant, sequence)
+    if points is not None:
+        record["points"] = [[v if np.isfinite(v) else None for v in point] for point in points.tolist()]
+    return record
 
 
 def write_task_records(folder: str | Path, names: list[str], fresh: bool = False) -> Path:
@@ -92,11 +127,14 @@ def write_task_records(folder: str | Path, names: list[str], fresh: bool = False
 
 @dataclass(frozen=True)
 class SequenceRecord:
-    """A sequence as the figures draw it: its name, steps and buttons ``(k, 2)``."""
+    """A sequence as the figures draw it: its name, steps, buttons ``(k, 2)`` and, for an arm
+    measured in space, the 3-D points of its targets ``(k, 3)``, NaN where free (:func:`target_points`; ``None``
+    otherwise, and in a record written before they were kept)."""
 
     name: str
     steps: int
     buttons: np.ndarray
+    points: np.ndarray | None = None
 
     def __len__(self) -> int:
         return self.steps
@@ -125,17 +163,29 @@ class TaskRecord:
             drawable=bool(record["drawable"]),
             endpoint_dims=int(record["endpoint_dims"]),
             sequences=tuple(
-                SequenceRecord(str(s["name"]), int(s["steps"]), np.array(s["buttons"], dtype=float).reshape(-1, 2))
+                SequenceRecord(
+                    str(s["name"]),
+                    int(s["steps"]),
+                    np.array(s["buttons"], dtype=float).reshape(-1, 2),
+                    None if "points" not in s else np.array(s["points"], dtype=float).reshape(-1, 3),
+                )
                 for s in record["sequences"]
             ),
         )
 
     @cached_property
+    def plant(self):
+        """The plant, built from its recorded entry (never a task file)."""
+        from workbench.model.plants import load_plant
+
+        return load_plant(self.plant_entry)
+
+    @cached_property
     def link_points(self):
         """The plant's ``link_points`` (built from its recorded entry, never a task file)."""
-        from workbench.model.plants import capabilities, load_plant
+        from workbench.model.plants import capabilities
 
-        return capabilities(load_plant(self.plant_entry)).link_points
+        return capabilities(self.plant).link_points
 
 
 def read_task_records(folder: str | Path) -> dict[str, TaskRecord]:
