@@ -1,11 +1,13 @@
-"""The workbench command line: list, describe, solve, check, run, report and plot.
+"""The workbench command line: list, describe, solve, check, run, report, plot and animate.
 
 ``workbench list`` shows methods, tasks and studies, one line each; ``workbench describe METHOD``
 a method's parameters (type, default, description), unit and known failures. ``workbench solve
 TASK METHOD`` solves a standard task (or a task file) and prints the result row; ``--json`` prints
 one JSON object with every result column, ``x`` (per sequence, per step, the articulatory vector),
 ``y`` (the achieved target-space vectors) and ``history`` (its records as the workbench evaluated
-them); ``--plot FILE`` draws the postures. ``workbench check METHOD`` runs the conformance checks
+them); ``--plot FILE`` draws the postures, ``--animate FILE`` animates them
+(:mod:`workbench.reports.animation`; ``workbench animate DIR`` does so from a study folder).
+``workbench check METHOD`` runs the conformance checks
 (:mod:`workbench.testing`) on its defaults, or on the configuration ``--set KEY=VALUE ...`` gives,
 as a pass/fail table. A user error prints one line on stderr and exits
 with status 2.
@@ -43,6 +45,7 @@ EXAMPLES = {
   workbench run compare --seeds 1 --tasks toy-linear --methods pseudoinverse --out results/quick
   workbench report results/quick                      # summary.md again, from the folder
   workbench plot results/quick                        # the figures again, from the folder
+  workbench animate results/quick                     # the arm moving, one GIF per task
 
 'workbench COMMAND --help' shows a command's options and more examples.""",
     "list": """\
@@ -68,6 +71,9 @@ EXAMPLES = {
   workbench report results/quick                      # after 'workbench run ... --out results/quick'""",
     "plot": """\
   workbench plot results/quick                        # after 'workbench run ... --out results/quick'""",
+    "animate": """\
+  workbench animate results/quick                     # after 'workbench run ... --out results/quick'
+  workbench animate results/quick --task toy-linear --method pseudoinverse --seed 0 --out toy.gif""",
 }
 """Per command ("" for ``workbench`` itself), the examples its ``--help`` ends with; the tests run
 every one that is quick and parse the others."""
@@ -160,6 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     solve.add_argument("--plot", metavar="FILE", help="draw the postures to FILE (.png, .svg, .pdf)")
     solve.add_argument(
+        "--animate", metavar="FILE", help="animate the arm through the sequence to FILE (.gif; .mp4 with ffmpeg)"
+    )
+    solve.add_argument(
         "--record-every",
         type=int,
         default=1,
@@ -201,6 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument(
+        "--animate", action="store_true", help="grid studies: also write DIR/animations/<task>.gif (seconds per task)"
+    )
+    run.add_argument(
         "--record-every",
         type=int,
         metavar="K",
@@ -211,6 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="paper studies only: reduced size (fewer trials and starts), as the tests run them",
     )
+    animate = _command(commands, "animate", "animate each task of a study folder: the methods side by side")
+    animate.add_argument("folder", metavar="DIR", help="a study folder that 'workbench run' wrote")
+    animate.add_argument("--task", metavar="T", help="only this task (default: one animation per task)")
+    animate.add_argument("--method", metavar="M", help="only this method (a label or method name; default: all)")
+    animate.add_argument("--seed", type=int, metavar="S", help="this seed (default: each method's representative)")
+    animate.add_argument("--out", metavar="PATH", help="the file, for one task (default: DIR/animations/<task>.gif)")
     for command in (describe, solve, run, check):  # --load after the command too, as in 'workbench check M --load FILE'
         command.add_argument(
             "--load",
@@ -428,6 +446,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"--record-every must be >= 1, got {args.record_every}")
     if args.plot:
         _check_plot_path(args.plot)
+    if args.animate:
+        _check_animation_path(args.animate)
     with _solver_output_to_stderr():
         result = run(method, task, args.seed, record_every=args.record_every, drift=args.drift)
     row = result.row()
@@ -449,6 +469,53 @@ def cmd_solve(args: argparse.Namespace) -> int:
         else:
             title = f"{task.name} / {method.name} (seed {args.seed})\n{row['status']}, max error {row['max_error']:.2g}"
             plot_postures(task, result.solution.x, args.plot, title)
+    if args.animate:
+        _animate_solution(task, method, result, args)
+    return 0
+
+
+def _animate_solution(task, method, result, args: argparse.Namespace) -> None:
+    """``solve --animate FILE``: the solution's cycles (:func:`workbench.reports.animation.performances`)."""
+    from workbench.reports.animation import Panel, animate, performances
+
+    row = result.row()
+    if row["status"] == "failed":
+        print(f"workbench: no animation: the method failed ({row['message']})", file=sys.stderr)
+        return
+    with _solver_output_to_stderr():
+        shown, note = performances(task, method, result.solution)
+    verdict = "satisfied" if row["status"] == "satisfied" else "NOT satisfied"
+    label = f"{method.name} (seed {args.seed}): {verdict}, max error {row['max_error']:.2g}"
+    path = animate(task, [Panel(label, shown)], args.animate, f"{task.name}: {note}")
+    print(f"wrote {path}", file=sys.stderr)
+
+
+def _check_animation_path(path: str) -> None:
+    """``--animate FILE``: a :class:`WorkbenchError` unless an animation can be written there."""
+    from workbench.files import target_problem
+
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in (".gif", ".mp4"):
+        raise WorkbenchError(f"--animate {path}: give a file name ending in .gif (or .mp4, with ffmpeg)")
+    problem = target_problem(path)
+    if problem:
+        raise WorkbenchError(f"--animate {path}: {problem}")
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    """``workbench animate DIR``: one animation per task of a study folder (or the one asked)."""
+    from pathlib import Path
+
+    from workbench.reports.animation import animate_folder
+    from workbench.store.results_io import DATABASE
+
+    folder = Path(args.folder)
+    if not any((folder / name).exists() for name in (DATABASE, "results.csv")):
+        raise WorkbenchError(f"{folder} has no {DATABASE} nor results.csv: run a grid study into it first")
+    if args.out:
+        _check_animation_path(args.out)
+    for path in animate_folder(folder, args.task, args.method, args.seed, args.out):
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0
 
 
@@ -492,6 +559,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         wait=args.wait,
         reports=lambda folder: write_reports(folder, study.figures, args.workers, args.quiet),
     )
+    if args.animate:
+        from workbench.reports.animation import animate_folder
+
+        animated = animate_folder(done.folder)
+        print(f"{len(animated)} animations in {done.folder / 'animations'}", file=sys.stderr)
     print(
         f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
         f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
@@ -507,7 +579,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     from workbench.paper.reproduction import PaperSuite, run_suite, verdict_word
     from workbench.running.catalogue import load_study
 
-    for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait"):
+    for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait", "animate"):
         if getattr(args, option) not in (None, False):
             raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
     if args.seeds is not None and not 1 <= args.seeds <= MAX_PAPER_SEEDS:
@@ -636,6 +708,7 @@ def main(argv: list[str] | None = None) -> int:
             "check": cmd_check,
             "solve": cmd_solve,
             "describe": cmd_describe,
+            "animate": cmd_animate,
         }
         status = commands[args.command](args)
         if sys.stdout is not None:  # None when stdout was closed (workbench list >&-)

@@ -37,7 +37,20 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 from workbench.files import save_figure_file
 from workbench.measure.history import ANSWERS
 from workbench.reports import profiles as profiling
-from workbench.reports.plotting import draw_linked, draw_units, legend_handles, linked_points, square_limits
+from workbench.reports.plotting import (
+    SPACE_WIDTHS,
+    arm_view,
+    cube_limits,
+    draw_linked,
+    draw_space,
+    draw_units,
+    legend_columns,
+    legend_handles,
+    linked_points,
+    space_legend,
+    space_panels,
+    square_limits,
+)
 from workbench.reports.standings import best_known, reported, satisfied, smoothness_ratios
 from workbench.running.study import FIGURES
 from workbench.store.results_io import read_table, trajectories
@@ -129,7 +142,11 @@ def _posture_panels(figure: Figure, methods: int, sequences: int) -> list[list]:
 
 
 def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
-    """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits."""
+    """``drawn``'s (row, postures per sequence), one method each, side by side on shared limits
+    (an arm in space: a row of three views per method and sequence, :func:`_space_grid`)."""
+    view = arm_view(task.plant)
+    if view is not None and view.dims == 3 and all(s.points is not None for s in task.sequences):
+        return _space_grid(task, view, drawn)
     linked = task.drawable
     sequences = len(task.sequences)
     lines, columns = _posture_shape(len(drawn), sequences)
@@ -156,18 +173,48 @@ def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
                     f"{row.smoothness:.3g}" + (f"\n{title}" if title else "")
                 )
             if linked:
-                draw_linked(ax, task.link_points, sequence.buttons, np.asarray(x), title, limits=limits)
+                draw_linked(ax, task.link_points, sequence.buttons, np.asarray(x), title, limits, unit=view.unit)
             else:
                 draw_units(ax, np.asarray(x), title)
             ax.title.set_color("black" if row.satisfied else "firebrick")
             ax.label_outer()
     if linked:
         figure.legend(handles=legend_handles(), loc="outside lower center", ncols=2, fontsize=7)
-    figure.suptitle(
+    figure.suptitle(_posture_title(task), fontsize=9)
+    return figure
+
+
+def _posture_title(task: TaskRecord) -> str:
+    return (
         f"{task.name}: each method's best seed\n(satisfied: the smoothest; otherwise the least max "
-        f"error; red: not satisfied), on shared axes",
-        fontsize=9,
+        f"error; red: not satisfied), on shared axes"
     )
+
+
+def _space_grid(task: TaskRecord, view, drawn: list[tuple]) -> Figure:
+    """:func:`_posture_grid` of an arm in space: per method and sequence a row of the three
+    views of :func:`workbench.reports.plotting.draw_space`, all on one cube of limits."""
+    targets = [sequence.points for sequence in task.sequences]
+    limits = cube_limits(view.points([np.asarray(x) for _, xs in drawn for x in xs], targets))
+    lines = len(drawn) * len(task.sequences)
+    figure = Figure(figsize=(12.0, 4.0 * lines + 1.4), layout="constrained")
+    grid = figure.add_gridspec(lines, 3, width_ratios=SPACE_WIDTHS)
+    line = 0
+    for row, xs in drawn:
+        verdict = "satisfied" if row.satisfied else "NOT satisfied"
+        for sequence, x, target in zip(task.sequences, xs, targets):
+            title = f"{row.label}, seed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, "
+            title += f"smoothness {row.smoothness:.3g}"
+            if len(task.sequences) > 1:
+                title += f"\n{sequence.name}"
+            axes = space_panels(figure, grid, line)
+            draw_space(axes, view, target, x, limits, title)
+            axes[0].title.set_color("black" if row.satisfied else "firebrick")
+            line += 1
+    handles = space_legend(view, targets)
+    columns = legend_columns(figure, [h.get_label() for h in handles])
+    figure.legend(handles=handles, loc="outside lower center", ncols=columns, fontsize=7)
+    figure.suptitle(_posture_title(task), fontsize=9)
     return figure
 
 

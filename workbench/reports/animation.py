@@ -1,0 +1,387 @@
+"""Animations of the arm moving through a task's sequences (``workbench animate``, ``solve
+--animate``, ``run --animate``).
+
+An animation is a GIF (matplotlib's animation writers: Pillow, or ffmpeg for a path ending in
+``.mp4``), one panel per method side by side on one shared clock: each panel draws the arm at the
+clock's step (a 3-D arm as an isometric view with its top and side projections,
+:mod:`workbench.reports.plotting`), the targets, the endpoint's path so far, and says the step
+and that posture's error as the workbench measures it (:func:`workbench.measure.metrics.step_errors`
+on the task). A cyclic sequence is shown over several performances where they are known (``solve
+--animate`` asks the method to repeat it, :meth:`~workbench.interface.method.Method.repeat`, as
+many cycles as fit :data:`MAX_FRAMES`, at most the :data:`~workbench.measure.metrics.REPEATS`
+that ``drift`` compares); a study stores one performance, which is what an animation of a results
+folder shows, and its title says so. A sequence of more steps than :data:`MAX_FRAMES` is
+subsampled (the path so far still passes through every step).
+
+From a results folder each method (label) is drawn at a representative seed
+(:func:`representative_rows`): the median by smoothness of its satisfied rows; a method with no
+satisfied row, its median row by smoothness over the rows that ran, and its panel says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.animation import FFMpegWriter, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from workbench.errors import WorkbenchError
+from workbench.measure.metrics import REPEATS, step_errors
+from workbench.model.task import Task
+from workbench.reports.plotting import (
+    ARM,
+    SPACE_WIDTHS,
+    TOOL,
+    TOOL_LENGTH,
+    VIEWS,
+    ArmView,
+    arm_view,
+    cube_limits,
+    frame_space_axes,
+    space_legend,
+    square_limits,
+)
+from workbench.reports.standings import satisfied
+from workbench.store.task_records import target_points
+
+MAX_FRAMES = 60
+"""The most frames an animation has: longer clocks are subsampled evenly."""
+
+FPS = 5
+"""Frames per second."""
+
+DPI = 100
+"""Dots per inch of every frame: with :data:`MAX_FRAMES`, an animation stays under about 1.5 MB."""
+
+PATH = {"color": "forestgreen", "lw": 1.6, "alpha": 0.9}
+"""How the endpoint's path so far is drawn."""
+
+ANIMATIONS = "animations"
+"""The folder of a results folder that ``workbench animate`` writes into, one file per task."""
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One method's panel: its ``label`` (two lines at most: the method, and how its row was
+    chosen) and per sequence its performances ``(cycles, n, dof)`` in the order performed."""
+
+    label: str
+    performances: list[np.ndarray]
+
+
+def performances(task: Task, method, solution) -> tuple[list[np.ndarray], str]:
+    """Per sequence of ``task``, the performances ``(cycles, n, dof)`` of ``solution`` (what
+    ``method`` last solved): a cyclic sequence as many times as fit :data:`MAX_FRAMES` (at most
+    :data:`REPEATS`, each from :meth:`Method.repeat`, continuing from the one before), another
+    once; and a note of what is shown."""
+    xs = [np.asarray(x, dtype=float) for x in solution.x]
+    wanted = [max(1, min(REPEATS, MAX_FRAMES // len(x))) if s.cyclic else 1 for x, s in zip(xs, task.sequences)]
+    out = [[x] for x in xs]
+    for cycle in range(2, max(wanted) + 1):
+        again = method.repeat(task, [solution], cycle)
+        if again is None:
+            return [x[None] for x in xs], "one performance (the method does not repeat its cycles)"
+        for j, x in enumerate(again[0]):
+            if x is not None and cycle <= wanted[j]:
+                out[j].append(np.asarray(x, dtype=float))
+    counts = sorted({len(per) for per, s in zip(out, task.sequences) if s.cyclic})
+    note = f"{'/'.join(map(str, counts))} performances of each cyclic sequence" if counts else "one performance"
+    return [np.stack(per) for per in out], note
+
+
+def representative_rows(results: pd.DataFrame) -> list[tuple[object, str]]:
+    """Per label of ``results`` (one task's rows), in order of appearance, the row to animate and
+    how it was chosen: the median by smoothness of its satisfied rows (of an even count the
+    smoother of the two middle ones; ties to the lower seed); with none satisfied, its median
+    row by smoothness over the rows that ran, said so. Labels whose rows all failed are left out."""
+    chosen = []
+    ran = results[results["status"] != "failed"]
+    for label in dict.fromkeys(ran["label"]):
+        rows = ran[ran["label"] == label]
+        good = rows[satisfied(rows)]
+        pool, rule = (good, "satisfied rows") if len(good) else (rows, "rows (none satisfied)")
+        ordered = pool.sort_values(["smoothness", "seed"], kind="stable")
+        row = ordered.iloc[(len(ordered) - 1) // 2]
+        chosen.append((row, f"seed {row.seed}\n(the median smoothness of its {len(ordered)} {rule})"))
+    return chosen
+
+
+def animate_folder(
+    folder: str | Path,
+    task: str | None = None,
+    method: str | None = None,
+    seed: int | None = None,
+    out: str | Path | None = None,
+) -> list[Path]:
+    """Animate each task of the results ``folder`` (or only ``task``), every method side by side
+    (or only ``method``, a label or a method name) at its representative seed
+    (:func:`representative_rows`), or at ``seed``; written to ``out`` (one task) or
+    ``folder/animations/<task>.gif``. The task is loaded by name, to measure each step's error."""
+    from workbench.model.standard_tasks import load_task
+    from workbench.store.results_io import read_table, trajectories
+
+    folder = Path(folder)
+    results = read_table(folder, "results.csv")
+    tasks = list(dict.fromkeys(results["task"]))
+    if task is not None:
+        if task not in tasks:
+            raise WorkbenchError(f"{folder} has no rows of task {task!r}; its tasks: {', '.join(tasks)}")
+        tasks = [task]
+    if out is not None and len(tasks) > 1:
+        raise WorkbenchError(f"--out names one file, but {folder} has {len(tasks)} tasks: add --task T")
+    cells = dict(list(read_table(folder, "trajectories.csv").groupby(["task", "method", "param_hash", "seed"])))
+    paths = []
+    for name in tasks:
+        rows = results[results["task"] == name]
+        if method is not None:
+            rows = rows[(rows["label"] == method) | (rows["method"] == method)]
+            if rows.empty:
+                raise WorkbenchError(f"{folder} has no rows of method {method!r} on task {name!r}")
+        if seed is not None:
+            rows = rows[rows["seed"] == seed]
+            picked = [(row, f"seed {seed}\n(as asked)") for _, row in rows[rows["status"] != "failed"].iterrows()]
+        else:
+            picked = representative_rows(rows)
+        panels = [
+            Panel(f"{row.label}, {how}", [x[None] for x in trajectories(cells[key])])
+            for row, how in picked
+            if (key := (row.task, row.method, row.param_hash, row.seed)) in cells
+        ]
+        if not panels:
+            raise WorkbenchError(f"{folder} has no stored trajectory to animate for task {name!r}")
+        try:
+            loaded = load_task(name)
+        except WorkbenchError as error:
+            raise WorkbenchError(f"cannot animate task {name!r}: {error} (its step errors are measured on it)")
+        target = Path(out) if out is not None else folder / ANIMATIONS / f"{name}.gif"
+        title = f"{name}: the stored performance of each method (a study keeps one; its drift column measures cycles)"
+        paths.append(animate(loaded, panels, target, title))
+    return paths
+
+
+def animate(task: Task, panels: list[Panel], path: str | Path, title: str) -> Path:
+    """Write the animation of ``panels`` on ``task`` to ``path`` (``.gif``, or ``.mp4`` where
+    ffmpeg is installed), one shared clock, at most :data:`MAX_FRAMES` frames."""
+    path = Path(path)
+    if path.suffix.lower() == ".mp4":
+        if not FFMpegWriter.isAvailable():
+            raise WorkbenchError(f"{path}: writing .mp4 needs ffmpeg, which is not installed; give a .gif path")
+        writer = FFMpegWriter(fps=FPS)
+    elif path.suffix.lower() == ".gif":
+        writer = PillowWriter(fps=FPS)
+    else:
+        raise WorkbenchError(f"{path}: an animation is written as .gif (or .mp4 with ffmpeg), not {path.suffix!r}")
+    view = arm_view(task.plant)
+    clock = _clock(panels[0].performances)
+    figure = Figure(figsize=_size(view, len(panels)), layout="constrained")
+    FigureCanvasAgg(figure)
+    drawers = _drawers(figure, task, view, panels)
+    figure.suptitle(f"{title}\nerror: the step's configurational error as the workbench measures it", fontsize=9)
+    if view is not None:
+        _legend(figure, view, task)
+    for drawer in drawers:
+        drawer.show(*clock[0])
+    figure.canvas.draw()
+    figure.set_layout_engine("none")  # the layout of the first frame, kept: no jitter, and fast
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with writer.saving(figure, str(path), DPI):
+        for frame in clock:
+            for drawer in drawers:
+                drawer.show(*frame)
+            writer.grab_frame()
+    return path
+
+
+def _clock(performances: list[np.ndarray]) -> list[tuple[int, int, int]]:
+    """The frames: (sequence, cycle, step) in the order performed, subsampled evenly to
+    :data:`MAX_FRAMES` (the last always shown)."""
+    ticks = [(j, c, i) for j, per in enumerate(performances) for c in range(per.shape[0]) for i in range(per.shape[1])]
+    if len(ticks) <= MAX_FRAMES:
+        return ticks
+    return [ticks[k] for k in np.unique(np.linspace(0, len(ticks) - 1, MAX_FRAMES).round().astype(int))]
+
+
+def _size(view: ArmView | None, count: int) -> tuple[float, float]:
+    """A figure's inches: a 3-D arm a row of three views per method; otherwise up to four
+    panels to a row."""
+    if view is not None and view.dims == 3:
+        return (10.0, 3.4 * count + 1.3)
+    columns = min(count, 4)
+    return (max(3.6 * columns, 5.0), 3.8 * -(-count // columns) + 1.3)
+
+
+def _legend(figure: Figure, view: ArmView, task: Task) -> None:
+    """The key below the panels."""
+    from matplotlib.lines import Line2D
+
+    targets = [_targets(task, view, s) for s in task.sequences]
+    handles = [h for h in space_legend(view, targets) if "first step" not in h.get_label()]
+    handles[-1 if view.tools is None else -2] = Line2D([], [], color=ARM, marker="o", lw=1.6, ms=2.5, label="arm")
+    handles.append(Line2D([], [], label="endpoint's path so far", **PATH))
+    figure.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)), fontsize=7)
+
+
+def _targets(task: Task, view: ArmView, sequence) -> np.ndarray:
+    """A sequence's target points in the view's dimensions (NaN where free)."""
+    if view.dims == 3:
+        return target_points(task.plant, sequence)
+    return sequence.touch_points(len(task.plant.endpoints[0]))
+
+
+class _Drawer:
+    """One panel's artists, moved to each frame of the clock."""
+
+    def __init__(self, axes: list, task: Task, view: ArmView | None, panel: Panel, limits) -> None:
+        self.axes, self.task, self.view, self.panel, self.limits = axes, task, view, panel, limits
+        self.errors = [step_errors(task, s, per) for s, per in zip(task.sequences, panel.performances)]
+        self.tools: list = []
+        self.arms, self.paths = [], []
+        if view is None:
+            self._units_axes()
+            return
+        self.ends = [
+            np.array([[line[-1] for line in view.lines(x)] for x in per.reshape(-1, per.shape[-1])])
+            for per in panel.performances
+        ]  # per sequence (cycles * n, endpoints, dims)
+        shown = [None, *(v for _, v in VIEWS[1:])] if view.dims == 3 else [(0, 1)]
+        self.shown = shown
+        count = self.ends[0].shape[1]  # endpoint frames, one arm each
+        nothing = np.zeros((1, view.dims))
+        for ax, projection in zip(axes, shown):
+            arms = [ax.plot(*self._split(nothing, projection), "-o", color=ARM, lw=1.8, ms=3)[0] for _ in range(count)]
+            bases = [ax.plot(*self._split(nothing, projection), "s", color="0.2", ms=5)[0] for _ in range(count)]
+            traces = [ax.plot(*self._split(nothing, projection), "-", zorder=3, **PATH)[0] for _ in range(count)]
+            self.arms.append((arms, bases))
+            self.paths.append(traces)
+        if view.dims == 3:
+            for ax, projection in zip(axes, shown):
+                for target in (_targets(task, view, s) for s in task.sequences):
+                    self._draw_targets(ax, projection, target)
+            frame_space_axes(axes, self.limits, view.unit, "")
+        else:
+            ax = axes[0]
+            for sequence in task.sequences:
+                buttons = _targets(task, view, sequence)
+                if len(buttons):
+                    ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=10, mew=1.4)
+            (xlim, ylim) = self.limits
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
+            ax.set_aspect("equal")
+            ax.set_xlabel(f"x ({view.unit})", fontsize=8)
+            ax.set_ylabel(f"y ({view.unit})", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3)
+        self.title = axes[0].set_title(" \n \n \n ", fontsize=7.5)
+
+    @staticmethod
+    def _split(points: np.ndarray, projection) -> tuple:
+        return tuple(points.T) if projection is None else (points[:, projection[0]], points[:, projection[1]])
+
+    def _draw_targets(self, ax, projection, targets: np.ndarray) -> None:
+        for point in targets:
+            free = np.flatnonzero(~np.isfinite(point))
+            if len(free) and (projection is None or free[0] in projection):
+                line = np.repeat(point[None], 2, axis=0)
+                line[:, free[0]] = self.limits[free[0]]
+                ax.plot(*self._split(line, projection), ":", color="crimson", lw=1.2)
+            else:
+                ax.plot(*self._split(point[None], projection), "o", mfc="none", mec="crimson", ms=8, mew=1.2)
+
+    def _units_axes(self) -> None:
+        ax = self.axes[0]
+        first = self.panel.performances[0]
+        ax.set_xlim(0.5, first.shape[1] + 0.5)
+        values = np.concatenate([per.reshape(-1, per.shape[-1]) for per in self.panel.performances])
+        low, high = float(values.min()), float(values.max())
+        ax.set_ylim(low - 0.05 * (high - low + 1e-9), high + 0.05 * (high - low + 1e-9))
+        self.unit_lines = [ax.plot([], [], "-o", ms=3, label=f"x{u + 1}")[0] for u in range(values.shape[1])]
+        ax.set_xlabel("step", fontsize=8)
+        ax.set_ylabel("articulatory value", fontsize=8)
+        ax.legend(fontsize=6, ncols=2)
+        ax.grid(alpha=0.3)
+        self.title = ax.set_title(" \n \n \n ", fontsize=7.5)
+
+    def show(self, sequence: int, cycle: int, step: int) -> None:
+        """Move the panel to ``step`` of ``cycle`` of ``sequence``."""
+        per = self.panel.performances[sequence]
+        x = per[cycle, step]
+        error = float(self.errors[sequence][cycle, step])
+        name = self.task.sequences[sequence].name
+        cycles = f", cycle {cycle + 1}/{per.shape[0]}" if per.shape[0] > 1 else ""
+        within = "within" if error <= self.task.tolerance else "OUTSIDE"
+        self.title.set_text(
+            f"{self.panel.label}\n{name}: step {step + 1}/{per.shape[1]}{cycles}\n"
+            f"error {error:.2g} ({within} tolerance {self.task.tolerance:g})"
+        )
+        self.title.set_color("black" if error <= self.task.tolerance else "firebrick")
+        if self.view is None:
+            for unit, line in enumerate(self.unit_lines):
+                line.set_data(np.arange(1, step + 2), per[cycle, : step + 1, unit])
+            return
+        lines = self.view.lines(x)
+        so_far = self.ends[sequence][: cycle * per.shape[1] + step + 1]  # (k, endpoints, dims)
+        for tool in self.tools:
+            tool.remove()
+        self.tools = []
+        span = float(np.ptp(self.limits[0]))
+        for ax, projection, (arms, bases), traces in zip(self.axes, self.shown, self.arms, self.paths):
+            for k, line in enumerate(lines):
+                self._set(arms[k], line, projection)
+                self._set(bases[k], line[:1], projection)
+                self._set(traces[k], so_far[:, k], projection)
+            if self.view.tools is not None:
+                for origin, axis in self.view.tools(x):
+                    self.tools.append(self._arrow(ax, projection, origin, TOOL_LENGTH * span * axis))
+
+    def _set(self, artist, points: np.ndarray, projection) -> None:
+        if projection is None:
+            artist.set_data_3d(*points.T)
+        else:
+            artist.set_data(points[:, projection[0]], points[:, projection[1]])
+
+    def _arrow(self, ax, projection, origin: np.ndarray, vector: np.ndarray):
+        if projection is None:
+            return ax.quiver(*origin, *vector, color=TOOL, lw=1.4, arrow_length_ratio=0.35)
+        a, b = projection
+        return ax.annotate(
+            "",
+            (origin[a] + vector[a], origin[b] + vector[b]),
+            (origin[a], origin[b]),
+            arrowprops={"arrowstyle": "-|>", "color": TOOL, "lw": 1.4, "shrinkA": 0, "shrinkB": 0},
+        )
+
+
+def _shared_limits(task: Task, view: ArmView | None, panels: list[Panel]):
+    """One set of limits for every panel: around every posture of every panel and the targets
+    (a cube for a 3-D arm, a square otherwise); ``None`` for a plant drawn as its units."""
+    if view is None:
+        return None
+    xs = [per.reshape(-1, per.shape[-1]) for panel in panels for per in panel.performances]
+    points = view.points(xs, [_targets(task, view, s) for s in task.sequences])
+    return cube_limits(points) if view.dims == 3 else square_limits(points)
+
+
+def _drawers(figure: Figure, task: Task, view: ArmView | None, panels: list[Panel]) -> list[_Drawer]:
+    """Each panel's axes (a row of :data:`VIEWS` for a 3-D arm) and its drawer, on shared limits."""
+    limits = _shared_limits(task, view, panels)
+    if view is not None and view.dims == 3:
+        grid = figure.add_gridspec(len(panels), 3, width_ratios=SPACE_WIDTHS)
+        rows = [
+            [
+                figure.add_subplot(grid[k, 0], projection="3d"),
+                figure.add_subplot(grid[k, 1]),
+                figure.add_subplot(grid[k, 2]),
+            ]
+            for k in range(len(panels))
+        ]
+        return [_Drawer(axes, task, view, panel, limits) for axes, panel in zip(rows, panels)]
+    columns = min(len(panels), 4)
+    axes = figure.subplots(-(-len(panels) // columns), columns, squeeze=False).ravel()
+    for ax in axes[len(panels) :]:
+        ax.set_visible(False)
+    return [_Drawer([ax], task, view, panel, limits) for ax, panel in zip(axes, panels)]
