@@ -20,12 +20,13 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits import mplot3d  # noqa: F401 (registers the "3d" projection)
 
 from robots.models import BUILDERS
-from robots.robot import AXES, Robot
+from robots.robot import AXES, FRAME_AXES, Robot
 from workbench.files import save_figure_file, target_problem
 from workbench.model.plants import Plant, capabilities
 from workbench.model.task import Sequence, Task
@@ -214,24 +215,26 @@ def arm_view(plant: Plant) -> ArmView | None:
         axes = list(dict.fromkeys(c[0] for c in robot.components if c not in AXES))  # "Zz" -> "Z"
         if not axes:
             return ArmView(robot.link_points, 3, unit)
-        measuring = Robot(
-            robot.model, robot.frames, " ".join(f"{a}{w}" for a in axes for w in AXES), robot.articulation
-        )
+        columns = tuple(FRAME_AXES.index(a) for a in axes)
         constrained = ", ".join(c for c in robot.components if c not in AXES)
         label = f"tool axis: {' and '.join(axes)} of {', '.join(robot.frames)} (the task constrains {constrained})"
-        return ArmView(robot.link_points, 3, unit, partial(_tool_axes, robot, measuring, len(axes)), label)
+        tools = partial(_tool_axes, robot, robot.model.createData(), columns)
+        return ArmView(robot.link_points, 3, unit, tools, label)
     if declared.link_points is not None:
         return ArmView(declared.link_points, 2, unit)
     return None
 
 
-def _tool_axes(robot: Robot, measuring: Robot, count: int, x: np.ndarray) -> np.ndarray:
-    """Per frame of ``robot`` and each of its ``count`` measured axes, the frame's origin and the
-    axis's world unit vector at posture ``x``: ``(frames * count, 2, 3)``."""
-    origins = np.asarray(robot.fk(x)).reshape(len(robot.frames), -1)
-    origins = origins[:, [robot.components.index(a) for a in AXES]]
-    directions = np.asarray(measuring.fk(x)).reshape(len(robot.frames), count, 3)
-    return np.stack([np.repeat(origins, count, axis=0), directions.reshape(-1, 3)], axis=1)
+def _tool_axes(robot: Robot, data: pin.Data, columns: tuple[int, ...], x: np.ndarray) -> np.ndarray:
+    """Per endpoint frame of ``robot`` and each of its axes ``columns`` (0, 1, 2: X, Y, Z), the
+    frame's origin and the axis's world unit vector at posture ``x``: ``(frames * axes, 2, 3)``
+    (Pinocchio's frame placement, in ``data``, a scratch buffer of the drawing's own)."""
+    pin.framesForwardKinematics(robot.model, data, robot.to_joint(np.asarray(x, dtype=float)))
+    out = []
+    for frame in robot.frames:
+        placement = data.oMf[robot.model.getFrameId(frame)]
+        out += [(placement.translation, placement.rotation[:, column]) for column in columns]
+    return np.array(out, dtype=float)
 
 
 TOOL_LENGTH = 0.08
