@@ -559,16 +559,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         wait=args.wait,
         reports=lambda folder: write_reports(folder, study.figures, args.workers, args.quiet),
     )
-    if args.animate:
-        from workbench.reports.animation import animate_folder
-
-        animated = animate_folder(done.folder)
-        print(f"{len(animated)} animations in {done.folder / 'animations'}", file=sys.stderr)
     print(
         f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
         f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
         f"see {done.folder / 'summary.md'} and {done.folder / 'figures'}"
     )
+    if args.animate:
+        from workbench.reports.animation import animate_folder
+
+        print(f"{len(animate_folder(done.folder))} animations in {done.folder / 'animations'}")
     return 0
 
 

@@ -28,6 +28,7 @@ import pandas as pd
 from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from workbench.errors import WorkbenchError
 from workbench.measure.metrics import REPEATS, step_errors
@@ -103,10 +104,12 @@ def representative_rows(results: pd.DataFrame) -> list[tuple[object, str]]:
     for label in dict.fromkeys(ran["label"]):
         rows = ran[ran["label"] == label]
         good = rows[satisfied(rows)]
-        pool, rule = (good, "satisfied rows") if len(good) else (rows, "rows (none satisfied)")
+        pool = good if len(good) else rows
         ordered = pool.sort_values(["smoothness", "seed"], kind="stable")
         row = ordered.iloc[(len(ordered) - 1) // 2]
-        chosen.append((row, f"seed {row.seed}\n(the median smoothness of its {len(ordered)} {rule})"))
+        rows_said = f"{len(ordered)} {'satisfied ' if len(good) else ''}row{'s' if len(ordered) > 1 else ''}"
+        rule = f"the median smoothness of its {rows_said}" + ("" if len(good) else ", none satisfied")
+        chosen.append((row, f"seed {row.seed}\n({rule})"))
     return chosen
 
 
@@ -158,7 +161,7 @@ def animate_folder(
         except WorkbenchError as error:
             raise WorkbenchError(f"cannot animate task {name!r}: {error} (its step errors are measured on it)")
         target = Path(out) if out is not None else folder / ANIMATIONS / f"{name}.gif"
-        title = f"{name}: the stored performance of each method (a study keeps one; its drift column measures cycles)"
+        title = f"{name}: each method's stored performance\n(a study keeps one; its drift column measures the cycles)"
         paths.append(animate(loaded, panels, target, title))
     return paths
 
@@ -209,9 +212,9 @@ def _size(view: ArmView | None, count: int) -> tuple[float, float]:
     """A figure's inches: a 3-D arm a row of three views per method; otherwise up to four
     panels to a row."""
     if view is not None and view.dims == 3:
-        return (10.0, 3.4 * count + 1.3)
+        return (10.0, 3.4 * count + 1.5)
     columns = min(count, 4)
-    return (max(3.6 * columns, 5.0), 3.8 * -(-count // columns) + 1.3)
+    return (max(3.6 * columns, 6.0), 3.8 * -(-count // columns) + 1.5)
 
 
 def _legend(figure: Figure, view: ArmView, task: Task) -> None:
@@ -300,6 +303,8 @@ class _Drawer:
         low, high = float(values.min()), float(values.max())
         ax.set_ylim(low - 0.05 * (high - low + 1e-9), high + 0.05 * (high - low + 1e-9))
         self.unit_lines = [ax.plot([], [], "-o", ms=3, label=f"x{u + 1}")[0] for u in range(values.shape[1])]
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.tick_params(labelsize=7)
         ax.set_xlabel("step", fontsize=8)
         ax.set_ylabel("articulatory value", fontsize=8)
         ax.legend(fontsize=6, ncols=2)

@@ -73,6 +73,11 @@ def linked_points(link_points, buttons: np.ndarray, x: np.ndarray) -> np.ndarray
     return np.vstack(points)
 
 
+ARM = (0.1, 0.2, 0.6)
+"""The colour of the arm; a step's shade goes from :data:`FIRST_SHADE` (step 1) to 1."""
+
+FIRST_SHADE = 0.35
+
 STEP_LABEL_OFFSET = 10.0
 """Points between an endpoint and its step number, beyond the hand along the last link: clear of
 the button circle (11 points across) the endpoint sits on, and of the arm itself."""
@@ -132,9 +137,9 @@ def draw_linked(
             ax.plot(line[:, 0], line[:, 1], "-o", color=colour, lw=1.6, ms=2.5)
         base = lines[0][0]
         ax.plot(base[0], base[1], "s", color=(0.2, 0.2, 0.2, shade), ms=6)
-        if numbers:
+        if numbers:  # opaque, so that step 1's number reads as well as the last's
             for line in lines:
-                _number_step(ax, step, line, colour)
+                _number_step(ax, step, line, ARM)
     if len(buttons):
         ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=11, mew=1.5)
     xlim, ylim = limits or square_limits(linked_points(link_points, buttons, x))
@@ -245,11 +250,6 @@ VIEWS = (("isometric", None), ("top (x-y)", (0, 1)), ("side (x-z)", (0, 2)))
 
 ISOMETRIC = {"elev": 35.264, "azim": -45.0}
 """The isometric view's elevation and azimuth (degrees): the three axes equally foreshortened."""
-
-ARM = (0.1, 0.2, 0.6)
-"""The colour of the arm; a step's shade goes from :data:`FIRST_SHADE` (step 1) to 1."""
-
-FIRST_SHADE = 0.35
 
 SPACE_WIDTHS = (1.35, 1.0, 1.0)
 """The widths of a 3-D drawing's panels: the isometric view wider, room for its z label."""
