@@ -36,15 +36,17 @@ from workbench.model.task import Task
 from workbench.reports.plotting import (
     ARM,
     SPACE_WIDTHS,
-    TOOL,
     TOOL_LENGTH,
     VIEWS,
     ArmView,
     arm_view,
     cube_limits,
+    draw_targets,
     frame_space_axes,
+    projected,
     space_legend,
     square_limits,
+    tool_arrow,
 )
 from workbench.reports.standings import satisfied
 from workbench.store.task_records import target_points
@@ -255,15 +257,15 @@ class _Drawer:
         count = self.ends[0].shape[1]  # endpoint frames, one arm each
         nothing = np.zeros((1, view.dims))
         for ax, projection in zip(axes, shown):
-            arms = [ax.plot(*self._split(nothing, projection), "-o", color=ARM, lw=1.8, ms=3)[0] for _ in range(count)]
-            bases = [ax.plot(*self._split(nothing, projection), "s", color="0.2", ms=5)[0] for _ in range(count)]
-            traces = [ax.plot(*self._split(nothing, projection), "-", zorder=3, **PATH)[0] for _ in range(count)]
+            arms = [ax.plot(*projected(nothing, projection), "-o", color=ARM, lw=1.8, ms=3)[0] for _ in range(count)]
+            bases = [ax.plot(*projected(nothing, projection), "s", color="0.2", ms=5)[0] for _ in range(count)]
+            traces = [ax.plot(*projected(nothing, projection), "-", zorder=3, **PATH)[0] for _ in range(count)]
             self.arms.append((arms, bases))
             self.paths.append(traces)
         if view.dims == 3:
             for ax, projection in zip(axes, shown):
                 for target in (_targets(task, view, s) for s in task.sequences):
-                    self._draw_targets(ax, projection, target)
+                    draw_targets(ax, projection, target, self.limits)
             frame_space_axes(axes, self.limits, view.unit, "")
         else:
             ax = axes[0]
@@ -280,20 +282,6 @@ class _Drawer:
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)
         self.title = axes[0].set_title(" \n \n \n ", fontsize=7.5)
-
-    @staticmethod
-    def _split(points: np.ndarray, projection) -> tuple:
-        return tuple(points.T) if projection is None else (points[:, projection[0]], points[:, projection[1]])
-
-    def _draw_targets(self, ax, projection, targets: np.ndarray) -> None:
-        for point in targets:
-            free = np.flatnonzero(~np.isfinite(point))
-            if len(free) and (projection is None or free[0] in projection):
-                line = np.repeat(point[None], 2, axis=0)
-                line[:, free[0]] = self.limits[free[0]]
-                ax.plot(*self._split(line, projection), ":", color="crimson", lw=1.2)
-            else:
-                ax.plot(*self._split(point[None], projection), "o", mfc="none", mec="crimson", ms=8, mew=1.2)
 
     def _units_axes(self) -> None:
         ax = self.axes[0]
@@ -341,24 +329,13 @@ class _Drawer:
                 self._set(traces[k], so_far[:, k], projection)
             if self.view.tools is not None:
                 for origin, axis in self.view.tools(x):
-                    self.tools.append(self._arrow(ax, projection, origin, TOOL_LENGTH * span * axis))
+                    self.tools.append(tool_arrow(ax, projection, origin, TOOL_LENGTH * span * axis))
 
     def _set(self, artist, points: np.ndarray, projection) -> None:
         if projection is None:
             artist.set_data_3d(*points.T)
         else:
             artist.set_data(points[:, projection[0]], points[:, projection[1]])
-
-    def _arrow(self, ax, projection, origin: np.ndarray, vector: np.ndarray):
-        if projection is None:
-            return ax.quiver(*origin, *vector, color=TOOL, lw=1.4, arrow_length_ratio=0.35)
-        a, b = projection
-        return ax.annotate(
-            "",
-            (origin[a] + vector[a], origin[b] + vector[b]),
-            (origin[a], origin[b]),
-            arrowprops={"arrowstyle": "-|>", "color": TOOL, "lw": 1.4, "shrinkA": 0, "shrinkB": 0},
-        )
 
 
 def _shared_limits(task: Task, view: ArmView | None, panels: list[Panel]):

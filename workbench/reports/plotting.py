@@ -297,7 +297,7 @@ def frame_space_axes(axes: list, limits: np.ndarray, unit: str, title: str) -> N
         ax.set_title(name, fontsize=8)
 
 
-def _projected(points: np.ndarray, view) -> tuple:
+def projected(points: np.ndarray, view) -> tuple:
     """The coordinates of ``points`` ``(k, 3)`` one view draws: all three, or the pair it shows."""
     return tuple(points.T) if view is None else (points[:, view[0]], points[:, view[1]])
 
@@ -325,13 +325,13 @@ def draw_space(
         for step, (shade, lines) in enumerate(zip(shades, postures), 1):
             colour = (*ARM, shade)
             for line in lines:
-                ax.plot(*_projected(line, shown), "-o", color=colour, lw=1.4, ms=2.0)
+                ax.plot(*projected(line, shown), "-o", color=colour, lw=1.4, ms=2.0)
                 if shown in numbered:
                     _number_space(ax, shown, step, line[-1], centre, span)
-            ax.plot(*_projected(lines[0][:1], shown), "s", color=(0.2, 0.2, 0.2, shade), ms=5)
+            ax.plot(*projected(lines[0][:1], shown), "s", color=(0.2, 0.2, 0.2, shade), ms=5)
             if view.tools is not None:
                 _draw_tools(ax, shown, view.tools(x[step - 1]), span, shade)
-        _draw_targets(ax, shown, targets, limits)
+        draw_targets(ax, shown, targets, limits)
     frame_space_axes(axes, limits, view.unit, title)
 
 
@@ -369,33 +369,37 @@ def _number_space(ax, shown, step: int, end: np.ndarray, centre: np.ndarray, spa
 def _draw_tools(ax, shown, tools: np.ndarray, span: float, shade: float) -> None:
     """Each (origin, unit axis) of ``tools`` as an arrow :data:`TOOL_LENGTH` of ``span`` long."""
     for origin, axis in tools:
-        vector = TOOL_LENGTH * span * axis
-        if shown is None:
-            ax.quiver(*origin, *vector, color=TOOL, alpha=shade, lw=1.2, arrow_length_ratio=0.35)
-        else:
-            a, b = shown
-            ax.annotate(
-                "",
-                (origin[a] + vector[a], origin[b] + vector[b]),
-                (origin[a], origin[b]),
-                arrowprops={"arrowstyle": "-|>", "color": TOOL, "alpha": shade, "lw": 1.2, "shrinkA": 0, "shrinkB": 0},
-            )
+        tool_arrow(ax, shown, origin, TOOL_LENGTH * span * axis, shade)
 
 
-def _draw_targets(ax, shown, targets: np.ndarray, limits: np.ndarray) -> None:
+def tool_arrow(ax, shown, origin: np.ndarray, vector: np.ndarray, alpha: float = 1.0):
+    """An arrow from ``origin`` along ``vector`` (3-D) in a view of :data:`VIEWS` (``shown``:
+    ``None`` for the isometric one, else the pair of axes it shows); the artist, to remove."""
+    if shown is None:
+        return ax.quiver(*origin, *vector, color=TOOL, alpha=alpha, lw=1.3, arrow_length_ratio=0.35)
+    a, b = shown
+    return ax.annotate(
+        "",
+        (origin[a] + vector[a], origin[b] + vector[b]),
+        (origin[a], origin[b]),
+        arrowprops={"arrowstyle": "-|>", "color": TOOL, "alpha": alpha, "lw": 1.3, "shrinkA": 0, "shrinkB": 0},
+    )
+
+
+def draw_targets(ax, shown, targets: np.ndarray, limits: np.ndarray) -> None:
     """``targets`` (k, 3) as hollow circles; one with a free component as a dotted line along
     that axis, across the limits (a point in a projection that does not show the free axis)."""
     for point in targets:
         free = np.flatnonzero(~np.isfinite(point))
         if not len(free):
-            ax.plot(*_projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
+            ax.plot(*projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
             continue
         line = np.repeat(point[None], 2, axis=0)
         line[:, free[0]] = limits[free[0]]
         if shown is not None and free[0] not in shown:
-            ax.plot(*_projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
+            ax.plot(*projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
         else:
-            ax.plot(*_projected(line, shown), ":", color="crimson", lw=1.3)
+            ax.plot(*projected(line, shown), ":", color="crimson", lw=1.3)
 
 
 def space_legend(view: ArmView, targets: list[np.ndarray]) -> list[Line2D]:
