@@ -63,6 +63,10 @@ DPI = 100
 PATH = {"color": "forestgreen", "lw": 1.6, "alpha": 0.9}
 """How the endpoint's path so far is drawn."""
 
+BASE_PATH = {"color": "0.35", "lw": 1.0, "ls": ":"}
+"""How the base's path so far is drawn: a base that moves (the paper's arms translate theirs)
+and does not come back to where it started shows a cycle's drift."""
+
 ANIMATIONS = "animations"
 """The folder of a results folder that ``workbench animate`` writes into, one file per task."""
 
@@ -78,22 +82,23 @@ class Panel:
 
 def performances(task: Task, method, solution) -> tuple[list[np.ndarray], str]:
     """Per sequence of ``task``, the performances ``(cycles, n, dof)`` of ``solution`` (what
-    ``method`` last solved): a cyclic sequence as many times as fit :data:`MAX_FRAMES` (at most
-    :data:`REPEATS`, each from :meth:`Method.repeat`, continuing from the one before), another
-    once; and a note of what is shown."""
+    ``method`` last solved): each cyclic sequence as many times as every sequence's steps fit
+    :data:`MAX_FRAMES` (at most :data:`REPEATS`), the later ones from :meth:`Method.repeat`, each
+    continuing from the one before, as ``drift`` repeats them; another sequence once. And a note
+    of what is shown."""
     xs = [np.asarray(x, dtype=float) for x in solution.x]
-    wanted = [max(1, min(REPEATS, MAX_FRAMES // len(x))) if s.cyclic else 1 for x, s in zip(xs, task.sequences)]
+    if not any(s.cyclic for s in task.sequences):
+        return [x[None] for x in xs], "one performance"
+    cycles = max(1, min(REPEATS, MAX_FRAMES // sum(len(x) for x in xs)))
     out = [[x] for x in xs]
-    for cycle in range(2, max(wanted) + 1):
+    for cycle in range(2, cycles + 1):
         again = method.repeat(task, [solution], cycle)
         if again is None:
-            return [x[None] for x in xs], "one performance (the method does not repeat its cycles)"
-        for j, x in enumerate(again[0]):
-            if x is not None and cycle <= wanted[j]:
-                out[j].append(np.asarray(x, dtype=float))
-    counts = sorted({len(per) for per, s in zip(out, task.sequences) if s.cyclic})
-    note = f"{'/'.join(map(str, counts))} performances of each cyclic sequence" if counts else "one performance"
-    return [np.stack(per) for per in out], note
+            return [x[None] for x in xs], "one performance (the method does not repeat its cycles: no drift)"
+        for per, x in zip(out, again[0]):
+            if x is not None:
+                per.append(np.asarray(x, dtype=float))
+    return [np.stack(per) for per in out], f"{cycles} performances of each cyclic sequence, as drift repeats them"
 
 
 def representative_rows(results: pd.DataFrame) -> list[tuple[object, str]]:
@@ -227,6 +232,7 @@ def _legend(figure: Figure, view: ArmView, task: Task) -> None:
     handles = [h for h in space_legend(view, targets) if "first step" not in h.get_label()]
     handles[-1 if view.tools is None else -2] = Line2D([], [], color=ARM, marker="o", lw=1.6, ms=2.5, label="arm")
     handles.append(Line2D([], [], label="endpoint's path so far", **PATH))
+    handles.append(Line2D([], [], label="base's path so far", **BASE_PATH))
     figure.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)), fontsize=7)
 
 
@@ -248,10 +254,10 @@ class _Drawer:
         if view is None:
             self._units_axes()
             return
-        self.ends = [
-            np.array([[line[-1] for line in view.lines(x)] for x in per.reshape(-1, per.shape[-1])])
-            for per in panel.performances
-        ]  # per sequence (cycles * n, endpoints, dims)
+        drawn = [[view.lines(x) for x in per.reshape(-1, per.shape[-1])] for per in panel.performances]
+        self.ends = [np.array([[line[-1] for line in lines] for lines in seq]) for seq in drawn]
+        self.bases = [np.array([[line[0] for line in lines] for lines in seq]) for seq in drawn]
+        # per sequence (cycles * n, endpoints, dims): where each endpoint and its arm's base went
         shown = [None, *(v for _, v in VIEWS[1:])] if view.dims == 3 else [(0, 1)]
         self.shown = shown
         count = self.ends[0].shape[1]  # endpoint frames, one arm each
@@ -260,6 +266,7 @@ class _Drawer:
             arms = [ax.plot(*projected(nothing, projection), "-o", color=ARM, lw=1.8, ms=3)[0] for _ in range(count)]
             bases = [ax.plot(*projected(nothing, projection), "s", color="0.2", ms=5)[0] for _ in range(count)]
             traces = [ax.plot(*projected(nothing, projection), "-", zorder=3, **PATH)[0] for _ in range(count)]
+            traces += [ax.plot(*projected(nothing, projection), **BASE_PATH)[0] for _ in range(count)]
             self.arms.append((arms, bases))
             self.paths.append(traces)
         if view.dims == 3:
@@ -317,7 +324,8 @@ class _Drawer:
                 line.set_data(np.arange(1, step + 2), per[cycle, : step + 1, unit])
             return
         lines = self.view.lines(x)
-        so_far = self.ends[sequence][: cycle * per.shape[1] + step + 1]  # (k, endpoints, dims)
+        now = cycle * per.shape[1] + step + 1
+        ends, bases_so_far = self.ends[sequence][:now], self.bases[sequence][:now]  # (now, endpoints, dims)
         for tool in self.tools:
             tool.remove()
         self.tools = []
@@ -326,7 +334,8 @@ class _Drawer:
             for k, line in enumerate(lines):
                 self._set(arms[k], line, projection)
                 self._set(bases[k], line[:1], projection)
-                self._set(traces[k], so_far[:, k], projection)
+                self._set(traces[k], ends[:, k], projection)
+                self._set(traces[len(lines) + k], bases_so_far[:, k], projection)
             if self.view.tools is not None:
                 for origin, axis in self.view.tools(x):
                     self.tools.append(tool_arrow(ax, projection, origin, TOOL_LENGTH * span * axis))
