@@ -58,7 +58,11 @@ FPS = 5
 """Frames per second."""
 
 DPI = 100
-"""Dots per inch of every frame: with :data:`MAX_FRAMES`, an animation stays under about 1.5 MB."""
+"""Dots per inch of every frame, fewer where a frame would exceed :data:`MAX_PIXELS`: with
+:data:`MAX_FRAMES`, an animation stays under about 1.5 MB."""
+
+MAX_PIXELS = 1.4e6
+"""The most pixels a frame has (many methods side by side are drawn at fewer dots per inch)."""
 
 PATH = {"color": "forestgreen", "lw": 1.6, "alpha": 0.9}
 """How the endpoint's path so far is drawn."""
@@ -66,6 +70,9 @@ PATH = {"color": "forestgreen", "lw": 1.6, "alpha": 0.9}
 BASE_PATH = {"color": "0.35", "lw": 1.0, "ls": ":"}
 """How the base's path so far is drawn: a base that moves (the paper's arms translate theirs)
 and does not come back to where it started shows a cycle's drift."""
+
+OTHER_TARGETS = 0.2
+"""The opacity of the targets of the sequences not being performed (the current one's: 1)."""
 
 ANIMATIONS = "animations"
 """The folder of a results folder that ``workbench animate`` writes into, one file per task."""
@@ -136,6 +143,8 @@ def animate_folder(
 
     folder = Path(folder)
     results = read_table(folder, "results.csv")
+    if results.empty:
+        raise WorkbenchError(f"{folder} has no complete rows (see any warning above): 'workbench run' computes them")
     tasks = list(dict.fromkeys(results["task"]))
     if task is not None:
         if task not in tasks:
@@ -198,7 +207,8 @@ def animate(task: Task, panels: list[Panel], path: str | Path, title: str) -> Pa
     figure.canvas.draw()
     figure.set_layout_engine("none")  # the layout of the first frame, kept: no jitter, and fast
     path.parent.mkdir(parents=True, exist_ok=True)
-    with writer.saving(figure, str(path), DPI):
+    width, height = figure.get_size_inches()
+    with writer.saving(figure, str(path), min(DPI, float(np.sqrt(MAX_PIXELS / (width * height))))):
         for frame in clock:
             for drawer in drawers:
                 drawer.show(*frame)
@@ -251,6 +261,7 @@ class _Drawer:
         self.errors = [step_errors(task, s, per) for s, per in zip(task.sequences, panel.performances)]
         self.tools: list = []
         self.arms, self.paths = [], []
+        self.targets: list[list] = [[] for _ in task.sequences]  # per sequence its targets' artists
         if view is None:
             self._units_axes()
             return
@@ -271,15 +282,17 @@ class _Drawer:
             self.paths.append(traces)
         if view.dims == 3:
             for ax, projection in zip(axes, shown):
-                for target in (_targets(task, view, s) for s in task.sequences):
-                    draw_targets(ax, projection, target, self.limits)
+                for j, sequence in enumerate(task.sequences):
+                    self.targets[j] += draw_targets(ax, projection, _targets(task, view, sequence), self.limits)
             frame_space_axes(axes, self.limits, view.unit, "")
         else:
             ax = axes[0]
-            for sequence in task.sequences:
+            for j, sequence in enumerate(task.sequences):
                 buttons = _targets(task, view, sequence)
                 if len(buttons):
-                    ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=10, mew=1.4)
+                    self.targets[j] += ax.plot(
+                        buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=10, mew=1.4
+                    )
             (xlim, ylim) = self.limits
             ax.set_xlim(*xlim)
             ax.set_ylim(*ylim)
@@ -323,6 +336,9 @@ class _Drawer:
             for unit, line in enumerate(self.unit_lines):
                 line.set_data(np.arange(1, step + 2), per[cycle, : step + 1, unit])
             return
+        for j, artists in enumerate(self.targets):  # the sequence performed in full, the others faint
+            for artist in artists:
+                artist.set_alpha(1.0 if j == sequence else OTHER_TARGETS)
         lines = self.view.lines(x)
         now = cycle * per.shape[1] + step + 1
         ends, bases_so_far = self.ends[sequence][:now], self.bases[sequence][:now]  # (now, endpoints, dims)

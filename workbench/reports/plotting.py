@@ -386,20 +386,20 @@ def tool_arrow(ax, shown, origin: np.ndarray, vector: np.ndarray, alpha: float =
     )
 
 
-def draw_targets(ax, shown, targets: np.ndarray, limits: np.ndarray) -> None:
+def draw_targets(ax, shown, targets: np.ndarray, limits: np.ndarray) -> list:
     """``targets`` (k, 3) as hollow circles; one with a free component as a dotted line along
-    that axis, across the limits (a point in a projection that does not show the free axis)."""
+    that axis, across the limits (a point in a projection that does not show the free axis).
+    The artists drawn."""
+    drawn = []
     for point in targets:
         free = np.flatnonzero(~np.isfinite(point))
-        if not len(free):
-            ax.plot(*projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
-            continue
-        line = np.repeat(point[None], 2, axis=0)
-        line[:, free[0]] = limits[free[0]]
-        if shown is not None and free[0] not in shown:
-            ax.plot(*projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
+        if len(free) and (shown is None or free[0] in shown):
+            line = np.repeat(point[None], 2, axis=0)
+            line[:, free[0]] = limits[free[0]]
+            drawn += ax.plot(*projected(line, shown), ":", color="crimson", lw=1.3)
         else:
-            ax.plot(*projected(line, shown), ":", color="crimson", lw=1.3)
+            drawn += ax.plot(*projected(point[None], shown), "o", mfc="none", mec="crimson", ms=9, mew=1.3)
+    return drawn
 
 
 def space_legend(view: ArmView, targets: list[np.ndarray]) -> list[Line2D]:
