@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from functools import partial
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -16,7 +17,9 @@ from workbench.errors import WorkbenchError
 from workbench.measure.metrics import step_errors
 from workbench.model.standard_tasks import load_task
 from workbench.reports import animation
-from workbench.reports.plotting import VIEWS, _space_figure, arm_view, numbered_projection
+from workbench.reports.figures import _posture_grid
+from workbench.reports.plotting import VIEWS, _flat_figure, _space_figure, arm_view, numbered_projection
+from workbench.store.task_records import TaskRecord, task_record
 
 MEGABYTE = 1e6
 
@@ -173,3 +176,25 @@ def test_solve_animates_the_panda_circle_in_3d_over_several_cycles(tmp_path, wor
     with Image.open(tmp_path / "a.gif") as gif:
         assert gif.n_frames >= 16 and gif.size[0] >= 800
     assert (tmp_path / "a.gif").stat().st_size < 1.5 * MEGABYTE
+
+
+def _inside(figure) -> bool:
+    box, frame = figure.legends[0].get_window_extent(), figure.bbox
+    return box.x0 >= frame.x0 and box.x1 <= frame.x1 and box.y0 >= frame.y0 and box.y1 <= frame.y1
+
+
+def test_a_planar_postures_figure_keeps_its_legend_inside_a_narrow_figure():
+    task = load_task("cyclic-square")
+    xs = [np.zeros((len(s), task.plant.dof)) for s in task.sequences]
+    figure = _flat_figure(task, arm_view(task.plant), xs)
+    FigureCanvasAgg(figure).draw()
+    assert figure.get_figwidth() <= 5.0 and _inside(figure)
+
+
+def test_the_study_postures_figure_draws_an_arm_in_space_in_3d_from_its_record():
+    record = TaskRecord.of(task_record("panda-pick-place"))
+    assert record.sequences[0].points.shape == (4, 3) and np.isnan(record.sequences[0].points[1, 2])  # height free
+    row = SimpleNamespace(label="synthetic", seed=0, satisfied=False, max_error=0.5, smoothness=1.0)
+    figure = _posture_grid(record, [(row, [np.zeros((4, record.plant.dof))])])
+    FigureCanvasAgg(figure).draw()
+    assert figure.axes[0].name == "3d" and "(m)" in figure.axes[1].get_xlabel() and _inside(figure)
