@@ -102,13 +102,7 @@ def _number_step(ax, step: int, line: np.ndarray, colour) -> None:
 
 
 def draw_sequence(
-    ax,
-    task: Task,
-    sequence: Sequence,
-    x: np.ndarray,
-    title: str,
-    limits: tuple | None = None,
-    numbers: bool = True,
+    ax, task: Task, sequence: Sequence, x: np.ndarray, title: str, limits: tuple | None = None, numbers: bool = True
 ) -> None:
     """Overlay ``x`` (n, dof), the postures of ``sequence``'s steps, on ``ax``, light (first step)
     to dark (last), with the base (square), the buttons (circles) and, if ``numbers``, each step's
