@@ -14,17 +14,12 @@ step to ``numpy.linalg.pinv``.
 
 from __future__ import annotations
 
-import fcntl
-import os
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
+from methods.compiled_path import one_process_at_a_time
 from robots.compiled import Kinematics, fk_jacobian, scratch
 
 if TYPE_CHECKING:
@@ -272,28 +267,6 @@ def solve_sequence(
     return row
 
 
-COMPILE_LOCK = Path(tempfile.gettempdir()) / "edof-workbench-numba.lock"
-"""The file whose lock one process of the machine holds while it compiles :func:`solve_sequence`."""
-
-
-@contextmanager
-def _one_process_at_a_time() -> Iterator[None]:
-    """Hold the machine's compilation lock (an advisory ``fcntl`` lock on :data:`COMPILE_LOCK`,
-    as the results store's) for the block; other processes that want it wait. Where the lock file
-    cannot be opened (a temporary folder not writable), processes compile side by side, as
-    without it."""
-    try:
-        handle = os.open(COMPILE_LOCK, os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError:
-        yield
-        return
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(handle)  # releases the lock
-
-
 def compile_kernels() -> None:
     """Compile :func:`solve_sequence` for the compiled kinematics of every planar plant (they share
     one signature), or load it from Numba's cache (``cache=True``: beside this file, once per
@@ -310,7 +283,7 @@ def compile_kernels() -> None:
     robot = load("manipulator-1")
     k, dof = robot.capabilities.compiled, robot.dof
     targets, start, visited, counts = np.zeros((1, 2)), np.zeros(dof), np.empty((1, dof)), np.empty(1, dtype=np.int64)
-    with _one_process_at_a_time():  # the plant's bounds are read-only arrays, a type of their own to Numba
+    with one_process_at_a_time():  # the plant's bounds are read-only arrays, a type of their own to Numba
         solve_sequence(k, targets, start, robot.lower, robot.upper, 1, 0.0, 0.0, 0.0, visited, counts)
     _compiled = True
 

@@ -28,20 +28,20 @@ as warm starts and the null-space pull make it; ``trajopt`` gives the smoothest 
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
+from functools import partial
 from typing import Literal
 
 import numpy as np
 
 from methods import newton
+from methods.compiled_path import compiled_kinematics, compiled_performer
 from robots.compiled import Kinematics
 from workbench.interface.parameters import check_stepwise
-from workbench.interface.stepwise import Performance, SequenceSolver, StepwiseMethod, performer, start_posture
-from workbench.measure.residuals import EqualityRows, StepRows, step_rows
+from workbench.interface.stepwise import SequenceSolver, StepwiseMethod, performer, start_posture
+from workbench.measure.residuals import step_rows
 from workbench.model.constraints import StepConstraint
-from workbench.model.plants import capabilities
-from workbench.model.task import Sequence, Task
+from workbench.model.task import Task
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,7 @@ class Pseudoinverse(StepwiseMethod):
         that a process's first row is timed like its tenth."""
         self.warm_up()
         step = task.sequences[0].steps[0]
-        path = self._compiled(task, step_rows(task, step)) is not None
+        path = compiled_kinematics(task, step_rows(task, step)) is not None
         if path not in _WARM_PATHS:
             self.solve_step(task, step, start_posture(task, "center", None))
             _WARM_PATHS.add(path)
@@ -105,38 +105,16 @@ class Pseudoinverse(StepwiseMethod):
         plant declares compiled kinematics (:func:`methods.newton.solve_sequence` of one step),
         else in Python (:func:`methods.newton.iterate`)."""
         rows = step_rows(task, step)
-        compiled = self._compiled(task, rows)
+        compiled = compiled_kinematics(task, rows)
         if compiled is None:
             return newton.iterate(task, rows, x_prev, self.params) or [x_prev.copy()]
         return self._compiled_loop(task, compiled, rows.target[None], x_prev)[0]
 
     def sequence_solver(self, task: Task, seed: int) -> SequenceSolver:
         """A sequence whose every step takes the compiled loop is performed in one compiled call
-        (:func:`methods.newton.solve_sequence`), its seconds split over the steps by their
-        iterations; any other step by step (:meth:`solve_step`). What a sequence's steps need
-        (their rows, the kinematics) is found once per sequence, not once per performance: the
-        cycles of :meth:`repeat` reuse it."""
-        step_by_step = performer(self.solve_step)
-        prepared: dict[Sequence, tuple[Kinematics, np.ndarray] | None] = {}  # a sequence -> its loop's inputs
-
-        def prepare(sequence: Sequence) -> tuple[Kinematics, np.ndarray] | None:
-            rows = [step_rows(task, step) for step in sequence.steps]
-            compiled = self._compiled(task, rows[0])
-            if compiled is None or not all(isinstance(r, EqualityRows) for r in rows):
-                return None
-            return compiled, rows[0].target[None] if len(rows) == 1 else np.stack([r.target for r in rows])
-
-        def perform(task: Task, sequence: Sequence, x: np.ndarray) -> Performance:
-            if sequence not in prepared:
-                prepared[sequence] = prepare(sequence)
-            if prepared[sequence] is None:
-                return step_by_step(task, sequence, x)
-            compiled, targets = prepared[sequence]
-            begin = time.perf_counter()
-            visited, counts = self._compiled_loop(task, compiled, targets, x)
-            return Performance(visited, counts, (time.perf_counter() - begin) / len(visited) * counts)
-
-        return perform
+        (:func:`methods.newton.solve_sequence`; :func:`methods.compiled_path.compiled_performer`),
+        any other step by step (:meth:`solve_step`)."""
+        return compiled_performer(task, performer(self.solve_step), partial(self._compiled_loop, task))
 
     def _compiled_loop(
         self, task: Task, compiled: Kinematics, targets: np.ndarray, x: np.ndarray
@@ -149,11 +127,3 @@ class Pseudoinverse(StepwiseMethod):
         settings = (p.max_iterations, p.tolerance, p.damping, p.nullspace_gain)
         lower, upper = task.plant.lower, task.plant.upper
         return visited[: newton.solve_sequence(compiled, targets, x, lower, upper, *settings, visited, counts)], counts
-
-    @staticmethod
-    def _compiled(task: Task, rows: StepRows) -> Kinematics | None:
-        """The plant's compiled kinematics where the step takes the compiled loop (its rows are
-        :class:`workbench.measure.residuals.EqualityRows`, the task has no optimality criteria, the plant
-        declares compiled kinematics), else ``None``: the one place that picks the path."""
-        compiled = capabilities(task.plant).compiled
-        return compiled if isinstance(rows, EqualityRows) and not task.criteria else None

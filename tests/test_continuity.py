@@ -140,17 +140,19 @@ def test_the_repetition_stops_exactly_when_a_cycle_ends_where_the_one_before_did
 
 
 @pytest.mark.parametrize("n", [4, 256])
-def test_the_compiled_sequence_is_the_step_loop_to_the_bit(n):
-    """The pseudoinverse performs a sequence of compiled steps in one call
-    (:func:`methods.newton.solve_sequence`): the same postures, iteration by iteration, as its
-    steps solved one at a time from the step before."""
+@pytest.mark.parametrize("name", ["pseudoinverse", "jacobian-transpose"])
+def test_the_compiled_sequence_is_the_step_loop_to_the_bit(name, n):
+    """The per-step methods perform a sequence of compiled steps in one call
+    (:func:`methods.newton.solve_sequence`, :func:`methods.jacobian_transpose.descend_sequence`):
+    the same postures, iteration by iteration, as its steps solved one at a time from the step
+    before."""
     task = load_task("cyclic-square")
     circle = task.plant.fk(np.zeros(task.plant.dof)) + 0.2 * np.stack(
         [np.cos(np.linspace(0, 2 * np.pi, n, endpoint=False)), np.sin(np.linspace(0, 2 * np.pi, n, endpoint=False))], 1
     )
     sequence = Sequence("circle", tuple(TargetConstraint.build(y) for y in circle), cyclic=True)
     task = dataclasses.replace(task, sequences=(sequence,))
-    solver, x0 = make("pseudoinverse"), np.full(task.plant.dof, 0.1)
+    solver, x0 = make(name), np.full(task.plant.dof, 0.1)
     whole = solver.sequence_solver(task, 0)(task, sequence, x0)
     steps = performer(solver.solve_step)(task, sequence, x0)
     np.testing.assert_array_equal(whole.counts, steps.counts)

@@ -1,6 +1,6 @@
 """The fast paths held to the general paths they stand in for: the robots' closed-form kinematics
 (batched NumPy, compiled Numba) to Pinocchio, the per-step methods' equality rows to the general
-rows, the pseudoinverse's compiled iterations to its Python ones, and the per-step history to its
+rows, the per-step methods' compiled iterations to their Python ones, and the per-step history to its
 definition. (Every declared capability is also held to the plant protocol in ``test_plants.py``.)"""
 
 from __future__ import annotations
@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from methods.jacobian_transpose import JacobianTranspose, JacobianTransposeParams
 from methods.newton import free_step
 from methods.pseudoinverse import Pseudoinverse, PseudoinverseParams
 from robots.compiled import fk_jacobian, scratch
@@ -103,15 +104,27 @@ def test_equality_rows_evaluate_a_posture_changed_in_place_afresh():
     assert rows.residual(x).error == pytest.approx(0.0, abs=1e-12)
 
 
-@pytest.mark.parametrize("task_name", ("cyclic-square", "two-arm"))
+COMPILED_METHODS = {
+    "plain": Pseudoinverse(PseudoinverseParams()),
+    "nullspace": Pseudoinverse(PseudoinverseParams(nullspace_gain=0.3)),
+    "transpose": JacobianTranspose(JacobianTransposeParams(max_iterations=300)),
+    "transpose-fixed": JacobianTranspose(JacobianTransposeParams(step_rule="fixed", alpha=0.3, max_iterations=300)),
+}
+"""The compiled loops' configurations, each against its Python path (the fixed step on
+Manipulator I only: on the two-armed plant 0.3 meets no target within 300 iterations)."""
+
+
 @pytest.mark.parametrize(
-    "params", [PseudoinverseParams(), PseudoinverseParams(nullspace_gain=0.3)], ids=["plain", "nullspace"]
+    "task_name, method",
+    [(task, method) for method in COMPILED_METHODS.values() for task in ("cyclic-square", "two-arm")][:-1],
+    ids=[f"{name}-{task}" for name in COMPILED_METHODS for task in ("cyclic-square", "two-arm")][:-1],
 )
-def test_compiled_single_step_equals_the_general_path(task_name, params, monkeypatch):
+def test_compiled_single_step_equals_the_general_path(task_name, method, monkeypatch):
     """Reachable targets, targets at the edge of the workspace (units near their bounds) and
-    unreachable ones beyond it, from random starts: the compiled iterations
-    (:mod:`methods.newton`) and the Python ones on the general rows (Pinocchio's kinematics)
-    solve the same targets, in the same number of iterations, with every iterate equal to 1e-9.
+    unreachable ones beyond it, from random starts: the compiled iterations (the pseudoinverse's
+    :mod:`methods.newton`, the Jacobian transpose's :func:`methods.jacobian_transpose.descend_step`)
+    and the Python ones on the general rows (Pinocchio's kinematics) solve the same targets, in
+    the same number of iterations, with every iterate equal to 1e-9.
 
     They differ by rounding only (the closed-form kinematics and Pinocchio's agree to 1e-15), but
     at a clamped local minimum, where an unsolved target's iterations end, a rounding difference
@@ -119,13 +132,14 @@ def test_compiled_single_step_equals_the_general_path(task_name, params, monkeyp
     """
     robot = load_task(task_name).plant
     rng = np.random.default_rng(5)
-    edge = robot.fk(np.sign(rng.uniform(-1, 1, (20, robot.dof))) * rng.uniform(0.9, 1, (20, robot.dof)))
-    targets = np.vstack([robot.fk(rng.uniform(-1, 1, (20, robot.dof))), edge, 1.2 * edge])
+    n = 20 if isinstance(method, Pseudoinverse) else 8  # the transpose's Python iterations are many, and slow
+    edge = robot.fk(np.sign(rng.uniform(-1, 1, (n, robot.dof))) * rng.uniform(0.9, 1, (n, robot.dof)))
+    targets = np.vstack([robot.fk(rng.uniform(-1, 1, (n, robot.dof))), edge, 1.2 * edge])
     starts = rng.uniform(-1, 1, targets.shape[:1] + (robot.dof,))
-    method = Pseudoinverse(params)
+    params = method.params
     tasks = [one_step(robot, target) for target in targets]
     fast = [method.solve_step(task, task.sequences[0].steps[0], x0) for task, x0 in zip(tasks, starts)]
-    monkeypatch.setattr("methods.pseudoinverse.step_rows", GeneralRows)
+    monkeypatch.setattr(f"{type(method).__module__}.step_rows", GeneralRows)
     solved = clamped = 0
     for task, target, x0, fast_path in zip(tasks, targets, starts, fast):
         general_path = np.stack(method.solve_step(task, task.sequences[0].steps[0], x0))
@@ -137,7 +151,7 @@ def test_compiled_single_step_equals_the_general_path(task_name, params, monkeyp
             solved += 1
         assert np.all(np.abs(fast_path) <= 1.0)
         clamped += np.any(np.abs(fast_path) == 1.0)
-    assert solved >= 10 and clamped >= 10  # reachable targets were solved, and the bounds were active
+    assert solved >= n // 2 and clamped >= n // 2  # reachable targets were solved, and the bounds were active
 
 
 @pytest.mark.parametrize("task_name", ("cyclic-square", "cyclic-square-cw", "two-arm"))
