@@ -28,6 +28,14 @@ Motion = Literal["revolute", "prismatic"]
 AXIS_TOLERANCE = 1e-9
 """How far from 1 an unaligned joint's axis norm may be (Pinocchio does not normalise it)."""
 
+MAX_JOINTS = 2000
+"""The most joints a plant may have; a larger model or URDF is refused in one line
+(:func:`check_joint_count`). Building a plant and a pseudoinverse solve grow linearly with the
+joints up to it (benchmarks/README.md, "Issue 32: plants of many joints": 2000 links build in
+about a second and solve within 0.4 GB). The bound is set by Pinocchio's URDF parser, which
+recurses once per link and overflows an 8 MB stack (a segmentation fault, no message) on a chain
+of between 3750 and 4000 links: the limit keeps half of that in reserve."""
+
 _UNIT_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
@@ -107,6 +115,13 @@ def joint_motion(model: pin.Model, joint_id: int) -> tuple[Motion, np.ndarray]:
         f"joint {name!r} has type {joint.shortname()}; only revolute and prismatic joints with "
         "one coordinate are supported."
     )
+
+
+def check_joint_count(count: int, what: str) -> None:
+    """RobotError naming ``what`` (e.g. "the URDF arm.urdf") if its ``count`` joints exceed
+    :data:`MAX_JOINTS`."""
+    if count > MAX_JOINTS:
+        raise RobotError(f"{what} has {count} joints; a plant may have at most {MAX_JOINTS}.")
 
 
 def check_joints(model: pin.Model) -> None:
@@ -218,6 +233,68 @@ def evaluate(program: Program, q: Any, ops: Ops) -> Any:
                 axis, component = divmod(code - 3, 3)
                 outputs.append(ops.select(ops.column(frame, axis), (component,)))
     return ops.concat(outputs)
+
+
+def poses(program: Program, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per joint step of ``program``, its world pose after its motion at joint coordinates ``q``
+    (nq,): the rotation (3, 3) and origin (3,), Pinocchio's ``oMi`` of that joint (see
+    :func:`evaluate`), in one pass over the steps: time and memory linear in their number."""
+    identity, zero = np.eye(3), np.zeros(3)
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    for step in program.joints:
+        rotation, position = out[step.parent] if step.parent >= 0 else (identity, zero)
+        position = position + rotation @ step.translation
+        rotation = rotation @ step.rotation
+        qi = q[step.q_index]
+        if step.motion == "revolute":
+            k = _cross_matrix(step.axis)
+            rotation = rotation @ (identity + np.sin(qi) * k + (1.0 - np.cos(qi)) * (k @ k))
+        else:
+            position = position + rotation @ (qi * step.axis)
+        out.append((rotation, position))
+    return out
+
+
+def chain(program: Program, step: int) -> list[int]:
+    """The joint steps from the world to ``step`` (-1: none), root first."""
+    steps = []
+    while step >= 0:
+        steps.append(step)
+        step = program.joints[step].parent
+    return steps[::-1]
+
+
+def joint_kinematics(program: Program, q: np.ndarray, nq: int) -> tuple[np.ndarray, np.ndarray]:
+    """``y`` (K,) and ``dy/dq`` (K, nq) at one posture ``q`` (nq,), from :func:`poses`: the
+    plant's NumPy kinematics where Pinocchio's ``Data`` would be too large
+    (:data:`robots.robot.PINOCCHIO_JOINTS`). Time and memory grow linearly with the joints.
+
+    A revolute joint of world axis ``w`` at ``p`` moves an origin ``o`` as ``w x (o - p)`` and a
+    frame axis ``a`` as ``w x a``; a prismatic joint of world axis ``w`` moves an origin as ``w``
+    and no axis: the columns of Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian.
+    """
+    world = poses(program, q)
+    values = np.empty(len(program.endpoints) * len(program.coords))
+    jacobian, row = np.zeros((len(values), nq)), 0
+    for endpoint in program.endpoints:
+        rotation, position = world[endpoint.parent] if endpoint.parent >= 0 else (np.eye(3), np.zeros(3))
+        origin = position + rotation @ endpoint.translation
+        frame = rotation @ endpoint.rotation
+        steps = chain(program, endpoint.parent)
+        columns = [program.joints[j].q_index for j in steps]
+        axes = np.array([world[j][0] @ program.joints[j].axis for j in steps]).reshape(-1, 3)
+        revolute = np.array([program.joints[j].motion == "revolute" for j in steps], dtype=bool)
+        at = np.array([world[j][1] for j in steps]).reshape(-1, 3)
+        moves_origin = np.where(revolute[:, None], np.cross(axes, origin - at), axes)  # (m, 3)
+        for code in program.coords:
+            if code < 3:
+                values[row], jacobian[row, columns] = origin[code], moves_origin[:, code]
+            else:
+                axis, component = divmod(code - 3, 3)
+                turns = np.where(revolute[:, None], np.cross(axes, frame[:, axis]), 0.0)
+                values[row], jacobian[row, columns] = frame[component, axis], turns[:, component]
+            row += 1
+    return values, jacobian
 
 
 def _cross_matrix(axis: np.ndarray) -> np.ndarray:

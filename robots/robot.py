@@ -18,12 +18,15 @@ from robots.errors import RobotError
 from robots.kinematics import (
     CasadiOps,
     TorchOps,
+    chain,
+    check_joint_count,
     check_joints,
     compile_model,
     evaluate,
-    joint_motion,
+    joint_kinematics,
     planar,
     planar_kinematics,
+    poses,
 )
 from robots.plant import Capabilities
 
@@ -42,6 +45,13 @@ COMPONENTS = (*AXES, *(f"{a}{w}" for a in FRAME_AXES for w in AXES))
 """The components of an endpoint frame a target can measure: ``x``, ``y``, ``z``, its origin in
 the world (workspace units); ``Xx`` .. ``Zz``, the world ``x``, ``y`` or ``z`` component of its
 own ``X``, ``Y`` or ``Z`` axis (a unit vector: ``Zz = -1`` is a tool pointing straight down)."""
+
+PINOCCHIO_JOINTS = 64
+"""The most joint coordinates for which a robot's NumPy kinematics come from Pinocchio. Above it
+Pinocchio's ``Data`` is too large to hold (it allocates four nv x nv x nv tensors of second-order
+dynamics derivatives, 32 nv^3 bytes: 8.4 MB at 64, 32 GB at 1000), so values and Jacobians come
+from the compiled model (:func:`robots.kinematics.joint_kinematics`, linear in the joints) and the
+robot declares no Pinocchio model to the peer methods, which would build a ``Data`` of their own."""
 
 
 def component_codes(coords: str | Sequence[str]) -> tuple[int, ...]:
@@ -69,7 +79,9 @@ class Robot:
     (:data:`COMPONENTS`): its origin's world coordinates (workspace units) and the world components
     of its own axes (unit vectors).
 
-    NumPy values and Jacobians come straight from Pinocchio; :meth:`casadi_fk` and :meth:`torch_fk`
+    NumPy values and Jacobians come straight from Pinocchio (from the compiled model above
+    :data:`PINOCCHIO_JOINTS` joints, where Pinocchio's work buffers grow as their cube, and for
+    :meth:`link_points`); :meth:`casadi_fk` and :meth:`torch_fk`
     are generated from the same model by :mod:`robots.kinematics`. The robot keeps its own copy of
     the model, whose position limits it sets to the joint interval the articulation maps [-1, 1]
     onto; treat ``model`` as read-only. One Robot holds one ``pin.Data`` scratch buffer, so do not
@@ -92,7 +104,9 @@ class Robot:
         articulation: Articulation,
         name: str | None = None,
     ) -> None:
-        """Wrap a copy of ``model``; RobotError if a frame, coords, joint or articulation is bad."""
+        """Wrap a copy of ``model``; RobotError if a frame, coords, joint or articulation is bad, or
+        if the model has more joints than :data:`robots.kinematics.MAX_JOINTS`."""
+        check_joint_count(model.njoints - 1, f"the model {model.name!r}")
         check_joints(model)
         if articulation.dof != model.nq:
             raise RobotError(
@@ -113,7 +127,6 @@ class Robot:
         """The components measured per frame (:data:`COMPONENTS`), in target order."""
         self.articulation: Articulation = articulation
         self.model.lowerPositionLimit, self.model.upperPositionLimit = articulation.joint_limits(self.lower, self.upper)
-        self._data = self.model.createData()
         self._frame_ids = tuple(self.model.getFrameId(frame) for frame in frames)
         self._axes = list(codes)
         self._rows = [slice(rows[0], rows[-1] + 1) for rows in self.endpoints]
@@ -125,6 +138,18 @@ class Robot:
         self._compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
         self._casadi_fk: casadi.Function | None = None
         self._casadi_joint_fk: casadi.Function | None = None
+
+    @cached_property
+    def _data(self) -> pin.Data:
+        """Pinocchio's work buffers, made at the first Pinocchio call (never above
+        :data:`PINOCCHIO_JOINTS`, where their size grows as the cube of the joints)."""
+        return self.model.createData()
+
+    @property
+    def uses_pinocchio(self) -> bool:
+        """Whether :meth:`fk` and :meth:`jacobian` come from Pinocchio (at most
+        :data:`PINOCCHIO_JOINTS` joint coordinates), not from the compiled model."""
+        return self.dof <= PINOCCHIO_JOINTS
 
     @property
     def coords(self) -> str:
@@ -140,9 +165,9 @@ class Robot:
         """What the robot offers beyond the plant protocol (:class:`robots.plant.Capabilities`):
         :meth:`batch_fk`, :meth:`fk_jacobian` unchecked, :attr:`articulation` with
         :meth:`casadi_joint_fk`, :meth:`link_points` (when the targets are origin coordinates only:
-        a polyline ends at its target, which a frame axis is not), itself as the Pinocchio plant,
-        and, for a planar model measuring origins only (every rotation about z, as the paper's
-        arms), the compiled closed form of :mod:`robots.compiled`.
+        a polyline ends at its target, which a frame axis is not), itself as the Pinocchio plant
+        (where :attr:`uses_pinocchio`), and, for a planar model measuring origins only (every
+        rotation about z, as the paper's arms), the compiled closed form of :mod:`robots.compiled`.
 
         Pinocchio is the general path of every kinematics here; the closed forms of a planar
         model are its fast paths, chosen here and in :meth:`batch_fk` alone, and held to it by
@@ -155,7 +180,7 @@ class Robot:
             articulation=self.articulation,
             casadi_joint_fk=self.casadi_joint_fk,
             link_points=self.link_points if self._program.positions_only else None,
-            pinocchio=self,
+            pinocchio=self if self.uses_pinocchio else None,
         )
 
     # ------------------------------------------------------------------------------- dimensions
@@ -200,20 +225,22 @@ class Robot:
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """dy/dx: (dof,) -> (target_dim, dof), or (N, dof) -> (N, target_dim, dof).
 
-        Pinocchio's frame Jacobian (LOCAL_WORLD_ALIGNED, translational rows ``coords``) times the
-        articulation's diagonal dq/dx, the chain rule through asin.
+        Pinocchio's frame Jacobian (LOCAL_WORLD_ALIGNED, translational rows ``coords``; above
+        :data:`PINOCCHIO_JOINTS` the compiled model's) times the articulation's diagonal dq/dx, the
+        chain rule through asin.
         """
         x = checks.configuration(x, self.dof, "x")
         q = np.atleast_2d(self.to_joint(x))
         dq_dx = np.atleast_2d(self.articulation.dq_dx(x))
         jacobians = np.empty((len(q), self.target_dim, self.dof))
         for n, (qn, dn) in enumerate(zip(q, dq_dx)):
-            jacobians[n] = self._pinocchio(qn, dn)[1]
+            jacobians[n] = self._kinematics(qn, dn)[1]
         return jacobians if x.ndim == 2 else jacobians[0]
 
     def fk_jacobian(self, x: np.ndarray, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """``y = c(x)`` (target_dim,) and ``dy/dx`` (target_dim, dof) at one posture x (dof,),
-        from one Pinocchio pass per endpoint frame: equal bit for bit to :meth:`fk` and
+        from one Pinocchio pass per endpoint frame (one pass of the compiled model above
+        :data:`PINOCCHIO_JOINTS`): equal bit for bit to :meth:`fk` and
         :meth:`jacobian`, at about the cost of the Jacobian alone.
 
         ``check=False`` skips the input checks, for a solver's iterates (float arrays (dof,)
@@ -223,7 +250,7 @@ class Robot:
             x = checks.configuration(x, self.dof, "x")
             if x.ndim != 1:
                 raise RobotError(f"fk_jacobian takes one posture, shape ({self.dof},); got {x.shape}.")
-        return self._pinocchio(self.articulation.to_joint(x, check), self.articulation.dq_dx(x, check))
+        return self._kinematics(self.articulation.to_joint(x, check), self.articulation.dq_dx(x, check))
 
     def batch_fk(self, x: np.ndarray) -> np.ndarray:
         """:meth:`fk` vectorised over a batch, for the learner (the capability ``batch_fk``):
@@ -260,17 +287,19 @@ class Robot:
         x = checks.configuration(x, self.dof, "x")
         if x.ndim != 1:
             raise RobotError(f"link_points draws one posture, shape ({self.dof},); got {x.shape}.")
-        pin.forwardKinematics(self.model, self._data, self.to_joint(x))
+        program = self._program
+        world = poses(program, self.to_joint(x))
         polylines = []
-        for fid in self._frame_ids:
-            chain = [self.model.frames[fid].parentJoint]
-            while chain[-1] != 0:
-                chain.append(self.model.parents[chain[-1]])
-            chain = chain[::-1]  # root (0) ... the frame's joint
-            revolute = [j for j in chain[1:] if joint_motion(self.model, j)[0] == "revolute"]
-            start = chain.index(revolute[0]) if revolute else 0
-            points = [self._data.oMi[j].translation for j in chain[start:]]
-            points.append(pin.updateFramePlacement(self.model, self._data, fid).translation)
+        for endpoint in program.endpoints:
+            steps = chain(program, endpoint.parent)
+            revolute = [k for k, j in enumerate(steps) if program.joints[j].motion == "revolute"]
+            points = (
+                [world[j][1] for j in steps[revolute[0] :]]
+                if revolute
+                else [np.zeros(3), *(world[j][1] for j in steps)]
+            )
+            rotation, position = world[endpoint.parent] if endpoint.parent >= 0 else (np.eye(3), np.zeros(3))
+            points.append(position + rotation @ endpoint.translation)
             points = np.array(points)[:, [code for code in self._axes if code < 3] or [0, 1]]
             keep = np.r_[True, np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-12]
             polylines.append(points[keep])
@@ -325,13 +354,18 @@ class Robot:
         batch = np.atleast_2d(q)
         y = np.empty((len(batch), self.target_dim))
         for n, qn in enumerate(batch):
-            y[n] = self._pinocchio(qn)[0]
+            y[n] = self._kinematics(qn)[0]
         return y if q.ndim == 2 else y[0]
 
-    def _pinocchio(self, q: np.ndarray, dq_dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    def _kinematics(self, q: np.ndarray, dq_dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """``y`` (target_dim,) at joint coordinates q (dof,) and, given the diagonal ``dq_dx``,
-        ``dy/dx`` (target_dim, dof): ``computeFrameJacobian`` computes the joint placements as
-        ``forwardKinematics`` does, to the same bits."""
+        ``dy/dx`` (target_dim, dof): from Pinocchio, whose ``computeFrameJacobian`` computes the
+        joint placements as ``forwardKinematics`` does, to the same bits; above
+        :data:`PINOCCHIO_JOINTS`, from :func:`robots.kinematics.joint_kinematics`, whose ``y`` is
+        the same with or without the Jacobian."""
+        if not self.uses_pinocchio:
+            y, dy_dq = joint_kinematics(self._program, q, self.dof)
+            return y, None if dq_dx is None else dy_dq * dq_dx
         y = np.empty(self.target_dim)
         if dq_dx is None:
             pin.forwardKinematics(self.model, self._data, q)
