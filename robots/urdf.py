@@ -10,15 +10,17 @@ import numpy as np
 import pinocchio as pin
 
 from robots.errors import RobotError
-from robots.kinematics import joint_motion
+from robots.kinematics import check_joint_count, joint_motion
 
 ROOT_LINK = "base_link"
 """Name of the URDF link fixed to the world (Pinocchio's universe)."""
 
 
 def read_urdf(path: str | Path) -> pin.Model:
-    """The Pinocchio model of the URDF file ``path``; RobotError if it is missing or invalid, or
-    if a joint has a ``<mimic>`` element (see :func:`_refuse_mimic`)."""
+    """The Pinocchio model of the URDF file ``path``; RobotError if it is missing or invalid, if
+    a joint has a ``<mimic>`` element (see :func:`_refuse_mimic`), or if it has more joints than
+    :data:`robots.kinematics.MAX_JOINTS` (Pinocchio's parser would overflow the stack on a long
+    chain)."""
     path = Path(path)
     if not path.is_file():
         raise RobotError(f"there is no URDF file at {path}.")
@@ -27,6 +29,8 @@ def read_urdf(path: str | Path) -> pin.Model:
     except ET.ParseError as error:
         raise RobotError(f"the URDF {path} is not well-formed XML: {error}.") from None
     _refuse_mimic(root, path)
+    # before Pinocchio's parser, which recurses once per link: every joint counts, fixed ones too
+    check_joint_count(sum(1 for _ in root.iter("joint")), f"the URDF {path} (fixed joints included)")
     try:
         return pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as error:
