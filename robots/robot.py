@@ -133,6 +133,9 @@ class Robot:
         contiguous = self._axes == list(range(self._axes[0], self._axes[0] + len(self._axes)))
         self._axes_index = slice(self._axes[0], self._axes[-1] + 1) if contiguous else self._axes
         self._program = compile_model(self.model, self._frame_ids, self._axes)
+        self.uses_pinocchio: bool = self.model.nq <= PINOCCHIO_JOINTS
+        """Whether :meth:`fk` and :meth:`jacobian` come from Pinocchio (at most
+        :data:`PINOCCHIO_JOINTS` joint coordinates), not from the compiled model."""
 
         self._planar = planar(self._program)
         self._compiled: Kinematics | None = None if self._planar is None else kinematics(self._planar, articulation)
@@ -144,12 +147,6 @@ class Robot:
         """Pinocchio's work buffers, made at the first Pinocchio call (never above
         :data:`PINOCCHIO_JOINTS`, where their size grows as the cube of the joints)."""
         return self.model.createData()
-
-    @property
-    def uses_pinocchio(self) -> bool:
-        """Whether :meth:`fk` and :meth:`jacobian` come from Pinocchio (at most
-        :data:`PINOCCHIO_JOINTS` joint coordinates), not from the compiled model."""
-        return self.dof <= PINOCCHIO_JOINTS
 
     @property
     def coords(self) -> str:
