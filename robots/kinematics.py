@@ -30,11 +30,12 @@ AXIS_TOLERANCE = 1e-9
 
 MAX_JOINTS = 2000
 """The most joints a plant may have; a larger model or URDF is refused in one line
-(:func:`check_joint_count`). Building a plant and a pseudoinverse solve grow linearly with the
-joints up to it (benchmarks/README.md, "Issue 32: plants of many joints": 2000 links build in
-about a second and solve within 0.4 GB). The bound is set by Pinocchio's URDF parser, which
-recurses once per link and overflows an 8 MB stack (a segmentation fault, no message) on a chain
-of between 3750 and 4000 links: the limit keeps half of that in reserve."""
+(:func:`check_joint_count`). Building a robot grows linearly with its joints up to it
+(benchmarks/README.md, "Issue 32: plants of many joints": a chain of 1999 links is read and
+built in 0.4 s, and a pseudoinverse solve on it stays within 0.43 GB of RSS). The bound is set
+by Pinocchio's URDF parser, which recurses once per link and overflows an 8 MB stack (a
+segmentation fault, no message) on a chain of between 3750 and 4000 links: the limit keeps half
+of that in reserve."""
 
 _UNIT_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 

@@ -81,10 +81,10 @@ class Robot:
 
     NumPy values and Jacobians come straight from Pinocchio (from the compiled model above
     :data:`PINOCCHIO_JOINTS` joints, where Pinocchio's work buffers grow as their cube, and for
-    :meth:`link_points`); :meth:`casadi_fk` and :meth:`torch_fk`
-    are generated from the same model by :mod:`robots.kinematics`. The robot keeps its own copy of
-    the model, whose position limits it sets to the joint interval the articulation maps [-1, 1]
-    onto; treat ``model`` as read-only. One Robot holds one ``pin.Data`` scratch buffer, so do not
+    :meth:`link_points`); :meth:`casadi_fk` and :meth:`torch_fk` are generated from the same model
+    by :mod:`robots.kinematics`. The robot keeps its own copy of the model, whose position limits
+    it sets to the joint interval the articulation maps [-1, 1] onto; treat ``model`` as
+    read-only. One Robot holds one ``pin.Data`` scratch buffer (made at its first use), so do not
     share an instance between threads.
 
     Attributes:
