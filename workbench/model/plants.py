@@ -54,16 +54,22 @@ CHECK_TOLERANCE = 1e-9
 capability's values stand from the protocol's: rounding, never a different map."""
 
 
-def check_capabilities(plant: Plant, count: int = 16, seed: int = 0) -> None:
-    """:class:`PlantError` naming the first capability ``plant`` declares that disagrees with
-    the protocol, at ``count`` postures drawn from ``seed`` within the bounds (an unbounded side
-    2 from the other, or at -1 and 1). Declaring a capability on a plant of your own? Call this
-    in your tests, as the workbench's do for its plants."""
-    declared = capabilities(plant)
+def postures(plant: Plant, count: int, seed: int = 0) -> np.ndarray:
+    """``count`` postures ``(count, dof)`` drawn from ``seed`` uniformly within the plant's
+    bounds (an unbounded side 2 from the other, or at -1 and 1)."""
     lower, upper = plant.lower, plant.upper
     low = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper - 2.0, -1.0))
     high = np.where(np.isfinite(upper), upper, low + 2.0)
-    x = np.random.default_rng(seed).uniform(low, high, (count, plant.dof))
+    return np.random.default_rng(seed).uniform(low, high, (count, plant.dof))
+
+
+def check_capabilities(plant: Plant, count: int = 16, seed: int = 0) -> None:
+    """:class:`PlantError` naming the first capability ``plant`` declares that disagrees with
+    the protocol, at ``count`` :func:`postures` drawn from ``seed``. Declaring a capability on a
+    plant of your own? Call this in your tests, as the workbench's do for its plants."""
+    declared = capabilities(plant)
+    lower, upper = plant.lower, plant.upper
+    x = postures(plant, count, seed)
     y, J = np.asarray(plant.fk(x)), np.asarray(plant.jacobian(x))
 
     def agree(what: str, got: Any, expected: np.ndarray) -> None:
