@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
+import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +23,11 @@ ROOT_LINK = "base_link"
 
 def read_urdf(path: str | Path) -> pin.Model:
     """The Pinocchio model of the URDF file ``path``; RobotError if it is missing or invalid, or
-    if a joint has a ``<mimic>`` element (see :func:`_refuse_mimic`)."""
+    if a joint has a ``<mimic>`` element (see :func:`_refuse_mimic`).
+
+    The parser (urdfdom) writes its reasons to file descriptor 2; they are captured while it
+    parses, and the first becomes the RobotError's reason (what it writes on a success, such as a
+    warning, is dropped)."""
     path = Path(path)
     if not path.is_file():
         raise RobotError(f"there is no URDF file at {path}.")
@@ -27,10 +36,53 @@ def read_urdf(path: str | Path) -> pin.Model:
     except ET.ParseError as error:
         raise RobotError(f"the URDF {path} is not well-formed XML: {error}.") from None
     _refuse_mimic(root, path)
-    try:
-        return pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as error:
-        raise RobotError(f"Pinocchio could not read the URDF {path}: {error}") from None
+    with _native_stderr() as parser_output:
+        try:
+            return pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as error:
+            failure = str(error)
+    reason = first_reason(parser_output.text) or failure
+    raise RobotError(f"Pinocchio could not read the URDF {path}: {reason}")
+
+
+class _Captured:
+    """What :func:`_native_stderr` captured: ``text``, set when the block ends."""
+
+    text = ""
+
+
+_STDERR_LOCK = threading.Lock()
+"""File descriptor 2 is the process's: one capture at a time, or two threads would restore each
+other's redirection."""
+
+
+@contextlib.contextmanager
+def _native_stderr() -> Iterator[_Captured]:
+    """Capture what is written to file descriptor 2 in the block (urdfdom's C++ messages, which
+    Python's ``sys.stderr`` never sees) into a temporary file, restoring the descriptor after."""
+    captured = _Captured()
+    with _STDERR_LOCK, tempfile.TemporaryFile() as capture:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            captured.text = capture.read().decode("utf-8", errors="replace")
+
+
+def first_reason(output: str) -> str:
+    """The first reason urdfdom gives in ``output`` (its ``Error:`` lines, each followed by an
+    ``at line N in file.cpp`` line), as one sentence; "" if it gave none."""
+    for line in output.splitlines():
+        if line.startswith("Error:"):
+            reason = " ".join(line.removeprefix("Error:").split()).rstrip(".")
+            if reason:
+                return f"{reason}."
+    return ""
 
 
 def _refuse_mimic(robot: ET.Element, path: Path) -> None:

@@ -22,9 +22,29 @@ from workbench.errors import TaskError
 from workbench.model.arrays import float_array
 from workbench.model.constraints import ButtonConstraint, StepConstraint, TargetConstraint
 from workbench.model.functions import BUILT_IN, ArticulatoryFunction, check_function
-from workbench.model.plants import Plant
+from workbench.model.plants import Plant, postures
 
 DEFAULT_TOLERANCE = 0.01  # workspace units
+
+MAX_MAGNITUDE = 1e150
+"""The largest magnitude of a target, a bound or a gain: the square root of float64's largest
+number (1.8e308) is 1.34e154, and a sum of such squares over a few components already overflows
+(two components of 1.3e154 do), so the limit leaves room for sums over 10^8 components."""
+
+
+def check_magnitude(value: float, field: str) -> None:
+    """Raise :class:`TaskError` naming ``field`` if the number ``value`` is beyond
+    :data:`MAX_MAGNITUDE` in magnitude."""
+    if abs(value) > MAX_MAGNITUDE:
+        raise TaskError(
+            f"{field} is {value:g}; it must be at most {MAX_MAGNITUDE:g} in magnitude "
+            "(sums of squares beyond it overflow float64)"
+        )
+
+
+MOVING_POSTURES = 4
+"""How many postures within the plant's bounds :meth:`Task._check_moves` tries before it calls a
+plant's targets unmovable."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,6 +245,8 @@ class Task:
     def __post_init__(self) -> None:
         if not isinstance(self.plant, Plant):
             raise TaskError(f"plant must be a plant object, got {type(self.plant).__name__}")
+        self._check_bounds()
+        self._check_moves()
         if not self.sequences:
             raise TaskError("sequences is empty: a task needs at least one sequence")
         if not np.isfinite(self.tolerance) or self.tolerance <= 0:
@@ -263,6 +285,36 @@ class Task:
             if not np.allclose(Gamma, Gamma.T) or np.any(np.linalg.eigvalsh(Gamma) <= 0):
                 raise TaskError("gain (Gamma) must be symmetric positive definite")
             object.__setattr__(self, "gain", Gamma)
+
+    def _check_moves(self) -> None:
+        """Raise :class:`TaskError` naming the task if its plant has no unit, or none that moves
+        its targets: a URDF of only fixed joints, or endpoint frames fixed to the base. "Moves" is
+        a Jacobian not zero (within 1e-12 of the targets' scale) at one of
+        :data:`MOVING_POSTURES` postures within the bounds."""
+        plant = self.plant
+        if plant.dof < 1:
+            raise TaskError(
+                f"task {self.name!r}: plant {plant.name!r} has no degrees of freedom (a URDF of only fixed "
+                "joints?); a task needs at least one unit that moves its targets"
+            )
+        x = postures(plant, MOVING_POSTURES)
+        with np.errstate(all="ignore"):
+            scale = max(1.0, float(np.nanmax(np.abs(np.asarray(plant.fk(x), dtype=float)), initial=0.0)))
+            moving = np.abs(np.asarray(plant.jacobian(x), dtype=float)) > 1e-12 * scale
+        if not np.any(moving):
+            raise TaskError(
+                f"task {self.name!r}: no unit of plant {plant.name!r} moves its targets (their Jacobian is zero at "
+                f"{MOVING_POSTURES} postures; are its endpoint frames fixed to the base?)"
+            )
+
+    def _check_bounds(self) -> None:
+        """Raise :class:`TaskError` naming the first finite bound of the plant beyond
+        :data:`MAX_MAGNITUDE` (an infinite one is an open side, allowed)."""
+        for side in ("lower", "upper"):
+            bounds = np.asarray(getattr(self.plant, side), dtype=float)
+            beyond = np.flatnonzero(np.isfinite(bounds) & (np.abs(bounds) > MAX_MAGNITUDE))
+            if beyond.size:
+                check_magnitude(float(bounds[beyond[0]]), f"plant.{side}[{beyond[0]}]")
 
     def _check_user_function(self, function: ArticulatoryFunction, field: str) -> None:
         """A function of the user's (not one of the built-ins) held to its own contract:

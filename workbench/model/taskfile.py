@@ -28,6 +28,7 @@ method's smoothness as a ratio to it).
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,7 @@ from workbench.model.task import (
     Sequence,
     Smoothness,
     Task,
+    check_magnitude,
 )
 
 MAX_STEPS = 100_000  # per sequence: larger files are refused rather than exhausting memory
@@ -79,7 +81,7 @@ def load_task_file(path: str | Path) -> Task:
     """Read a task file; a malformed one raises :class:`TaskFileError` naming the field."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark, if any, is not TOML
     except FileNotFoundError:
         raise TaskFileError(f"task file {str(path)!r} does not exist") from None
     except IsADirectoryError:
@@ -195,13 +197,13 @@ def _smoothness(data: Any) -> Smoothness:
         else _matrix_or_vector(weight, "smoothness.weight"),
         mask=_vector(table["mask"], "smoothness.mask") if "mask" in table else None,
         domain=_string(table.get("domain", "articulatory"), "smoothness.domain"),
-        posture=_vector(table["posture"], "smoothness.posture") if "posture" in table else None,
+        posture=_vector(table["posture"], "smoothness.posture", bounded=True) if "posture" in table else None,
         posture_weight=_number(table.get("posture_weight", 0.0), "smoothness.posture_weight"),
     )
 
 
 def _gain(value: Any, k: int) -> np.ndarray:
-    gain = _matrix_or_vector(value, "gain")
+    gain = _matrix_or_vector(value, "gain", bounded=True)
     return np.diag(gain) if gain.ndim == 1 else gain
 
 
@@ -217,7 +219,7 @@ def _function(table: dict, where: str, default: str | None = None) -> tuple[str,
     if kind == "linear":
         return kind, LinearMap(_matrix_or_vector(_required(table, "matrix", where), f"{where}.matrix"))
     if kind == "norm":
-        center = _vector(table["center"], f"{where}.center") if "center" in table else None
+        center = _vector(table["center"], f"{where}.center", bounded=True) if "center" in table else None
         return kind, SquaredDistance(center)
     raise TaskFileError(f"{where}.function must be 'articulatory', 'linear' or 'norm', got {kind!r}")
 
@@ -247,11 +249,11 @@ def _criterion(data: Any, n: int) -> Criterion:
     if function.dim != 1:
         raise TaskFileError(f"{where}.function must be scalar; use 'norm'")
     schedule = GainSchedule(
-        initial=_number(table.get("gain", 1.0), f"{where}.gain"),
+        initial=_number(table.get("gain", 1.0), f"{where}.gain", bounded=True),
         kind=_string(table.get("schedule", "linear"), f"{where}.schedule"),
         horizon=_number(table.get("horizon", 100.0), f"{where}.horizon"),
     )
-    return Criterion(function, _number(table.get("target", 0.0), f"{where}.target"), schedule)
+    return Criterion(function, _number(table.get("target", 0.0), f"{where}.target", bounded=True), schedule)
 
 
 # -- scalar and array readers, each naming its field -------------------------------------------
@@ -295,28 +297,36 @@ def _bool(value: Any, field: str) -> bool:
     return value
 
 
-def _number(value: Any, field: str) -> float:
+def _number(value: Any, field: str, bounded: bool = False) -> float:
+    """A finite number; if ``bounded`` (targets and gains, whose squares are summed), at most
+    :data:`~workbench.model.task.MAX_MAGNITUDE` in magnitude."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise TaskFileError(f"{field} must be a number, got {value!r}")
-    if not np.isfinite(value):
-        overflow = " (a number beyond 1.8e308 reads as inf)" if np.isinf(value) else ""
-        raise TaskFileError(f"{field} must be finite, got {value!r}{overflow}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond float64's range
+        number = math.copysign(math.inf, value)
+    if not math.isfinite(number):
+        overflow = " (a number beyond 1.8e308 reads as inf)" if math.isinf(number) else ""
+        raise TaskFileError(f"{field} must be finite, got {number!r}{overflow}")
+    if bounded:
+        check_magnitude(number, field)
+    return number
 
 
-def _vector(value: Any, field: str) -> np.ndarray:
+def _vector(value: Any, field: str, bounded: bool = False) -> np.ndarray:
     items = _list(value, field)
-    return np.array([_number(v, f"{field}[{i}]") for i, v in enumerate(items)])
+    return np.array([_number(v, f"{field}[{i}]", bounded) for i, v in enumerate(items)])
 
 
-def _matrix_or_vector(value: Any, field: str) -> np.ndarray:
+def _matrix_or_vector(value: Any, field: str, bounded: bool = False) -> np.ndarray:
     items = _list(value, field)
     if items and all(isinstance(row, list) for row in items):
-        rows = [_vector(row, f"{field}[{i}]") for i, row in enumerate(items)]
+        rows = [_vector(row, f"{field}[{i}]", bounded) for i, row in enumerate(items)]
         if len({len(r) for r in rows}) != 1:
             raise TaskFileError(f"{field} rows have different lengths")
         return np.stack(rows)
-    return _vector(items, field)
+    return _vector(items, field, bounded)
 
 
 def _rows(value: Any, field: str, width: int, count: int | None = None, allow_free: bool = True) -> list[np.ndarray]:
@@ -339,7 +349,7 @@ def _rows(value: Any, field: str, width: int, count: int | None = None, allow_fr
                 expected = "a number or '*'" if allow_free else "a number"
                 raise TaskFileError(f"{field}[{i}][{j}] must be {expected}, got {v!r}")
             else:
-                values.append(_number(v, f"{field}[{i}][{j}]"))
+                values.append(_number(v, f"{field}[{i}][{j}]", bounded=True))
         out.append(np.array(values))
     return out
 
