@@ -23,6 +23,7 @@ import pytest
 from shared import built_once
 
 from workbench.cli import main
+from workbench.errors import WorkbenchError
 from workbench.interface.registry import load_plugin
 from workbench.measure.metrics import BREACH
 from workbench.running.study import MethodSpec, Study
@@ -405,3 +406,72 @@ def test_plot_without_the_store_and_one_of_its_tables_is_one_line(table, study_f
         == f"workbench: error: {folder} has no complete rows (see any warning above): 'workbench run' computes them"
     )
     assert (folder / "results.csv.quarantine").exists()
+
+
+# -- a plant with no degrees of freedom: one line on every path, before any row ----------------
+
+RIGID_URDF = """<robot name="rigid">
+  <link name="base_link"/><link name="tip"/>
+  <joint name="j1" type="fixed"><parent link="base_link"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+RIGID_WORDS = "rigid.toml: task 'rigid': plant 'rigid' has no degrees of freedom (a URDF of only fixed joints?)"
+
+
+@pytest.fixture
+def rigid_task(tmp_path) -> Path:
+    """A task file whose plant is a URDF of only fixed joints."""
+    (tmp_path / "rigid.urdf").write_text(RIGID_URDF)
+    path = tmp_path / "rigid.toml"
+    path.write_text(
+        'name = "rigid"\nplant = { urdf = "rigid.urdf", frames = ["tip"] }\n[[sequences]]\ntargets = [[0.3, 0, 0]]\n'
+    )
+    return path
+
+
+def _rigid_study(task: Path) -> Study:
+    return Study("rigid", "a plant without a unit", tasks=(str(task),), seeds=1, methods=(MethodSpec("pseudoinverse"),))
+
+
+@pytest.mark.parametrize("command", ["solve", "check", "run"])
+def test_a_plant_without_a_unit_is_one_line_on_every_command(command, rigid_task, tmp_path, capfd, monkeypatch):
+    monkeypatch.setattr("workbench.running.catalogue.load_study", lambda name: _rigid_study(rigid_task))
+    argv = {
+        "solve": ["solve", str(rigid_task), "pseudoinverse"],
+        "check": ["check", "pseudoinverse", "--tasks", str(rigid_task)],
+        "run": ["run", "rigid", "--out", str(tmp_path / "out"), "--quiet"],
+    }[command]
+    assert _status(argv) == 2
+    captured = capfd.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1 and RIGID_WORDS in captured.err, captured.err
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_study_refuses_a_plant_without_a_unit_before_any_row(rigid_task, tmp_path):
+    with pytest.raises(WorkbenchError, match=r"task 'rigid': plant 'rigid' has no degrees of freedom"):
+        run_study(_rigid_study(rigid_task), tmp_path / "out", quiet=True, workers=1)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow  # a process of its own; test_hostile_task_files.py reads descriptor 2 in process (capfd)
+def test_the_urdf_parsers_own_output_stays_off_the_real_commands_stderr(tmp_path):
+    """urdfdom writes from C++ to file descriptor 2: a real process shows all that reaches it."""
+    (tmp_path / "arm.urdf").write_text(
+        RIGID_URDF.replace('type="fixed"', 'type="revolute"').replace("/></joint>", '/><axis xyz="0 0 1"/></joint>')
+    )
+    task = tmp_path / "arm.toml"
+    task.write_text(
+        'name = "a"\nplant = { urdf = "arm.urdf", frames = ["tip"] }\n[[sequences]]\ntargets = [[0.3, 0, 0]]\n'
+    )
+    out = subprocess.run(
+        [sys.executable, "-m", "workbench", "solve", str(task), "pseudoinverse"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr == (
+        f"workbench: error: {task}: plant.urdf: Pinocchio could not read the URDF {tmp_path / 'arm.urdf'}: "
+        "Joint [j1] is of type REVOLUTE but it does not specify limits.\n"
+    )

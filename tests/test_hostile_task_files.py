@@ -1,8 +1,11 @@
 """A corpus of malformed and hostile task files: each is refused with one line on stderr that
-names the field, exit status 2, no traceback, and nothing written."""
+names the field, exit status 2, no traceback, and nothing written; then hostile URDF files that a
+task file names, refused the same way with the parser's own reason and nothing else on file
+descriptor 2 (urdfdom writes there from C++); and a byte-order mark, accepted."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -113,6 +116,40 @@ CORPUS: dict[str, tuple[str | bytes, str]] = {
         HEAD + "[smoothness]\nposture = [0, 0, 0, 0, 0, 0]\nposture_weight = 1e308\n" + SEQ,
         "smoothness.posture_weight is too large",
     ),
+    "integer-overflow": (HEAD + "[[sequences]]\ntargets = [[0.3, 1" + "0" * 400 + "]]\n", "must be finite, got inf"),
+    "target-squares-overflow": (
+        HEAD + "[[sequences]]\ntargets = [[1e300, 0.1]]\n",
+        "sequences[0].targets[0][0] is 1e+300; it must be at most 1e+150 in magnitude",
+    ),
+    "target-sum-of-squares-overflow": (  # each square is finite, their sum is not
+        HEAD + "[[sequences]]\ntargets = [[1.3e154, 1.3e154]]\n",
+        "sequences[0].targets[0][0] is 1.3e+154; it must be at most 1e+150",
+    ),
+    "range-squares-overflow": (
+        HEAD + '[[sequences]]\ntargets = [["*", 0.1]]\nkinds = [["range", "eq"]]\n'
+        'lower = [[-1e200, "*"]]\nupper = [[0.2, "*"]]\n',
+        "sequences[0].lower[0][0] is -1e+200",
+    ),
+    "button-squares-overflow": (ARM2 + "[[sequences]]\nbuttons = [[1e300, 0.1]]\n", "buttons[0][0] is 1e+300"),
+    "constraint-squares-overflow": (
+        HEAD + SEQ + '[[constraints]]\nfunction = "articulatory"\ncomponents = [0]\ntargets = [1e300]\n',
+        "constraints[0].targets[0][0] is 1e+300",
+    ),
+    "criterion-center-overflow": (
+        HEAD + SEQ + '[[criteria]]\nfunction = "norm"\ncenter = [1e300, 0, 0, 0, 0, 0]\n',
+        "criteria[0].center[0] is 1e+300",
+    ),
+    "criterion-gain-overflow": (HEAD + SEQ + "[[criteria]]\ngain = 1e200\n", "criteria[0].gain is 1e+200"),
+    "gain-squares-overflow": (HEAD + "gain = [1e300, 1]\n" + SEQ, "gain[0] is 1e+300; it must be at most 1e+150"),
+    "posture-squares-overflow": (
+        HEAD + "[smoothness]\nposture = [1e300, 0, 0, 0, 0, 0]\n" + SEQ,
+        "smoothness.posture[0] is 1e+300",
+    ),
+    "bound-squares-overflow": (
+        'name = "t"\nplant = { linear = [[1.0, 1.0]], lower = -1e300, upper = 1.0 }\n'
+        "[[sequences]]\ntargets = [[0.5]]\n",
+        "plant.lower[0] is -1e+300; it must be at most 1e+150 in magnitude",
+    ),
     "huge-sequence": (
         HEAD + "[[sequences]]\ntargets = [" + "[0.3, 0.1], " * 100_001 + "]\n",
         "has 100001 entries; at most 100000 are allowed",
@@ -137,6 +174,86 @@ def test_hostile_task_file(name, tmp_path, capsys):
     assert captured.err.count("\n") == 1 and words in captured.err, captured.err
     assert "Traceback" not in captured.err
     assert not out.exists()
+
+
+def test_a_byte_order_mark_is_read_as_none(tmp_path, capsys):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + (HEAD + SEQ).encode())
+    assert main(["solve", str(path), "pseudoinverse", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["status"] == "satisfied"
+
+
+# -- hostile URDF files: the parser's reason in the one line, nothing else on descriptor 2 ------
+
+
+def _urdf(joint: str) -> str:
+    """A URDF of the link ``l1`` on the joint ``j1`` (its elements ``joint``) and the endpoint
+    ``tip`` 0.3 beyond it on a fixed joint."""
+    return f"""<robot name="r">
+  <link name="base_link"/><link name="l1"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/>{joint}</joint>
+  <joint name="t" type="fixed"><parent link="l1"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+
+
+AXIS = '<axis xyz="0 0 1"/>'
+LIMIT = '<limit lower="-1" upper="1" effort="1" velocity="1"/>'
+FIXED_ONLY = """<robot name="rigid">
+  <link name="base_link"/><link name="tip"/>
+  <joint name="j1" type="fixed"><parent link="base_link"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+ON_THE_BASE = f"""<robot name="beside">
+  <link name="base_link"/><link name="tip"/><link name="l1"/><link name="l2"/>
+  <joint name="t" type="fixed"><parent link="base_link"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/>{AXIS}{LIMIT}</joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>{AXIS}{LIMIT}</joint>
+</robot>
+"""
+
+URDF_CORPUS: dict[str, tuple[str, str]] = {
+    # name: (URDF contents, words the one-line message must contain)
+    "limit-nan": (
+        _urdf(AXIS + '<limit lower="nan" upper="1" effort="1" velocity="1"/>'),
+        "could not read the URDF {urdf}: joint [j1]: lower value (nan) is not a valid float.",
+    ),
+    "limit-inf": (
+        _urdf(AXIS + '<limit lower="-1" upper="inf" effort="1" velocity="1"/>'),
+        "joint [j1]: upper value (inf) is not a valid float.",
+    ),
+    "origin-nan": (
+        _urdf('<origin xyz="nan 0 0"/>' + AXIS + LIMIT),
+        "Unable to parse component [nan] to a double (while parsing a vector value).",
+    ),
+    "revolute-without-limit": (_urdf(AXIS), "Joint [j1] is of type REVOLUTE but it does not specify limits."),
+    "two-roots": (
+        _urdf(AXIS + LIMIT).replace('<link name="tip"/>', '<link name="tip"/><link name="loose"/>'),
+        "Failed to find root link: Two root links found: [base_link] and [loose].",
+    ),
+    "only-fixed-joints": (
+        FIXED_ONLY,
+        "task 't': plant 'rigid' has no degrees of freedom (a URDF of only fixed joints?)",
+    ),
+    "endpoint-on-the-base": (ON_THE_BASE, "task 't': no unit of plant 'beside' moves its targets"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(URDF_CORPUS))
+def test_hostile_urdf(name, tmp_path, capfd):
+    content, words = URDF_CORPUS[name]
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(content)
+    path = tmp_path / "t.toml"
+    path.write_text(
+        'name = "t"\nplant = { urdf = "arm.urdf", frames = ["tip"] }\n[[sequences]]\ntargets = [[0.3, 0, 0]]\n'
+    )
+    status = main(["solve", str(path), "pseudoinverse", "--json"])
+    captured = capfd.readouterr()  # descriptors 1 and 2: what C++ writes too
+    assert status == 2
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1 and captured.err.startswith(f"workbench: error: {path}: "), captured.err
+    assert words.format(urdf=urdf) in captured.err, captured.err
 
 
 def test_a_folder_and_the_real_command(tmp_path):

@@ -305,7 +305,7 @@ def _number(value: Any, field: str, bounded: bool = False) -> float:
     try:
         number = float(value)
     except OverflowError:  # an integer beyond float64's range
-        number = math.copysign(math.inf, value)
+        number = math.inf if value > 0 else -math.inf
     if not math.isfinite(number):
         overflow = " (a number beyond 1.8e308 reads as inf)" if math.isinf(number) else ""
         raise TaskFileError(f"{field} must be finite, got {number!r}{overflow}")
