@@ -371,7 +371,9 @@ class Robot:
             return y, None
         J = np.empty((self.target_dim, self.dof))
         for fid, rows in zip(self._frame_ids, self._rows):
+            # (6, nv); Pinocchio returns a one-joint model's as a vector (6,)
             frame_jacobian = pin.computeFrameJacobian(self.model, self._data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            frame_jacobian = frame_jacobian.reshape(6, -1)
             placement = pin.updateFramePlacement(self.model, self._data, fid)
             J[rows] = self._measured_jacobian(frame_jacobian, placement.rotation) * dq_dx
             y[rows] = self._measured(placement)

@@ -34,8 +34,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import pytest
-from hypothesis import HealthCheck, assume, event, example, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 import robots
@@ -323,23 +322,15 @@ GOOD = f"revolute {AXIS}{LIMIT}"
 @example((_chain(f'revolute {AXIS}<limit lower="-inf" upper="inf" effort="1" velocity="1"/>', GOOD), ["tip"]))
 @example((_chain(f'revolute <origin xyz="nan 0 0"/>{AXIS}{LIMIT}', GOOD), ["tip"]))
 @example((_chain(f"revolute {AXIS}", GOOD), ["tip"]))  # a revolute joint without <limit>
+@example((_chain(f"revolute {AXIS}{LIMIT}"), ["tip"]))  # one unit: a one-column Jacobian
 def test_any_urdf_a_task_names_loads_or_is_refused_in_one_line(tree):
     document, frames = tree
-    assume(_movable(document) != 1)  # see test_a_one_unit_urdf_has_a_jacobian
     loads_or_refuses(urdf_task(frames), {"arm.urdf": document})
 
 
-def _movable(document: str) -> int:
-    """How many revolute and prismatic joints ``document`` declares."""
-    return document.count('type="revolute"') + document.count('type="prismatic"')
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="robots/robot.py (_pinocchio): Pinocchio returns a one-column frame Jacobian as a 1-D array, which "
-    "J[rows] = ... cannot broadcast; a URDF of one unit loads but has no Jacobian (found by the URDF fuzzing)",
-)
 def test_a_one_unit_urdf_has_a_jacobian(tmp_path):
+    """Found by the URDF fuzzing: Pinocchio returns a one-joint model's frame Jacobian as a
+    vector, which the robot now reshapes to (6, 1)."""
     path = tmp_path / "arm.urdf"
     path.write_text(_chain(f"revolute {AXIS}{LIMIT}"))
     robot = robots.from_urdf(path, "tip")

@@ -143,7 +143,7 @@ class Smoothness:
         else:
             Lambda = weight
         G = np.ones(dof) if self.mask is None else np.asarray(self.mask, dtype=float)
-        return Lambda @ np.diag(G)
+        return Lambda * G  # = Lambda @ diag(G), without the cubic product (a chain of 2000 units)
 
     def check(self, dof: int) -> None:
         """Raise :class:`TaskError` naming the field that does not fit ``dof`` units."""
@@ -155,9 +155,16 @@ class Smoothness:
         matrix = self.matrix(dof)
         if not np.all(np.isfinite(matrix)):
             raise TaskError("smoothness.weight must be finite")
-        symmetric = 0.5 * matrix + 0.5 * matrix.T  # halves first: no overflow
-        scale = max(1.0, float(np.abs(symmetric).max()))  # eigenvalues of 1e308 entries overflow; the signs do not
-        if np.any(np.linalg.eigvalsh(symmetric / scale) < -0.5e-12 / scale):  # as eigvalsh(M + M.T) < -1e-12
+        if weight.ndim < 2:  # diagonal: its entries are its eigenvalues (no cubic eigvalsh on a long chain)
+            eigenvalues, bound = np.diagonal(matrix), -0.5e-12
+        else:
+            symmetric = 0.5 * matrix + 0.5 * matrix.T  # halves first: no overflow
+            scale = max(1.0, float(np.abs(symmetric).max()))  # eigenvalues of 1e308 entries overflow; the signs do not
+            eigenvalues, bound = (
+                np.linalg.eigvalsh(symmetric / scale),
+                -0.5e-12 / scale,
+            )  # as eigvalsh(M + M.T) < -1e-12
+        if np.any(eigenvalues < bound):
             raise TaskError("smoothness.weight must be positive semi-definite")
         if self.mask is not None:
             mask = float_array(self.mask, "smoothness.mask", (dof,))
