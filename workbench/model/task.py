@@ -160,10 +160,8 @@ class Smoothness:
         else:
             symmetric = 0.5 * matrix + 0.5 * matrix.T  # halves first: no overflow
             scale = max(1.0, float(np.abs(symmetric).max()))  # eigenvalues of 1e308 entries overflow; the signs do not
-            eigenvalues, bound = (
-                np.linalg.eigvalsh(symmetric / scale),
-                -0.5e-12 / scale,
-            )  # as eigvalsh(M + M.T) < -1e-12
+            eigenvalues = np.linalg.eigvalsh(symmetric / scale)
+            bound = -0.5e-12 / scale  # as eigvalsh(M + M.T) < -1e-12
         if np.any(eigenvalues < bound):
             raise TaskError("smoothness.weight must be positive semi-definite")
         if self.mask is not None:
