@@ -99,7 +99,12 @@ class DirectInverseParams:
     Attributes:
         hidden: Sizes of the hidden (tanh) layers, each >= 1.
         samples: Training pairs ``(c(x), x)``, >= 2.
-        epochs: Largest number of training epochs, >= 1.
+        epochs: Largest number of training epochs, >= 1. Only ``planar-2link-arc`` (the positive
+            control) trains to it on ``compare``; the other tasks converge first. Measured on 10
+            seeds (issue 31): at 100 it is still met on 10 of 10 (largest error 0.0068 against
+            0.0052 at 150, tolerance 0.01) for two thirds of the CPU; with 1000 samples instead
+            of 2000, half the CPU, ``toy-linear`` is met on 3 seeds, not 6. The control's
+            margin was kept over its cost.
         optimizer: ``lbfgs`` (full batch, strong-Wolfe line search) or ``adam`` (minibatches).
         learning_rate: Step scale > 0; ``None`` for the optimiser's usual value (1 for L-BFGS,
             1e-2 for Adam).
