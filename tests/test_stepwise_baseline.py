@@ -9,6 +9,8 @@ import math
 import pytest
 from stepwise_baseline import CASES, FILE, METRICS, measure, tasks
 
+from workbench import robot_task_names
+
 RECORDED = json.loads(FILE.read_text())
 
 
@@ -19,7 +21,19 @@ def _same(now, then) -> bool:
     return now == then
 
 
-@pytest.mark.parametrize("case, task", [(case, task) for case in sorted(CASES) for task in tasks(case)])
+LONG = set(robot_task_names()) | {"two-arm"}
+"""Tasks whose cases take seconds each (the robots' Pinocchio kinematics, and the two-armed plant's
+buttons, which take the per-step methods' Python path): marked slow, run by CI's slow set."""
+
+
+@pytest.mark.parametrize(
+    "case, task",
+    [
+        pytest.param(case, task, marks=pytest.mark.slow) if task in LONG else (case, task)
+        for case in sorted(CASES)
+        for task in tasks(case)
+    ],
+)
 def test_the_stepwise_methods_give_the_rows_recorded_before_the_base_class(case, task):
     now, then = measure(*CASES[case], task), RECORDED[case][task]
     assert len(now) == len(then)
