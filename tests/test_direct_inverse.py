@@ -18,6 +18,7 @@ from workbench.testing import solved
 SMALL = dict(samples=200, epochs=3, hidden=[8])  # for tests of plumbing, not of accuracy
 
 
+@pytest.mark.slow  # 150 epochs of a full training: 10-20 s a seed
 @pytest.mark.parametrize("seed", [0, 1])  # measured over seeds 0-4: max error 0.0015-0.0045
 def test_positive_control_meets_the_non_redundant_targets(seed):
     # seed 0 without the argument: the same cached run as the conformance checks

@@ -111,13 +111,18 @@ COMPILED_METHODS = {
     "transpose-fixed": JacobianTranspose(JacobianTransposeParams(step_rule="fixed", alpha=0.3, max_iterations=300)),
 }
 """The compiled loops' configurations, each against its Python path (the fixed step on
-Manipulator I only: on the two-armed plant 0.3 meets no target within 300 iterations)."""
+Manipulator I only: on the two-armed plant 0.3 meets no target within 300 iterations). The
+transpose's Armijo cases are marked slow: its Python iterations take 5-20 s."""
 
 
 @pytest.mark.parametrize(
     "task_name, method",
-    [(task, method) for method in COMPILED_METHODS.values() for task in ("cyclic-square", "two-arm")][:-1],
-    ids=[f"{name}-{task}" for name in COMPILED_METHODS for task in ("cyclic-square", "two-arm")][:-1],
+    [
+        pytest.param(task, method, id=f"{name}-{task}", marks=pytest.mark.slow if name == "transpose" else ())
+        for name, method in COMPILED_METHODS.items()
+        for task in ("cyclic-square", "two-arm")
+        if (name, task) != ("transpose-fixed", "two-arm")
+    ],
 )
 def test_compiled_single_step_equals_the_general_path(task_name, method, monkeypatch):
     """Reachable targets, targets at the edge of the workspace (units near their bounds) and

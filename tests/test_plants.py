@@ -86,6 +86,7 @@ def test_a_plant_with_the_protocol_alone_declares_nothing_and_its_forms_agree():
     np.testing.assert_allclose(arm.torch_fk(torch.from_numpy(x)).numpy(), arm.fk(x), atol=1e-15)
 
 
+@pytest.mark.slow  # every method's solve on the general paths: 10-25 s
 def test_every_method_works_with_a_plant_that_implements_only_the_protocol():
     """A cyclic square within the three-link arm's reach, through the protocol alone: the
     solvers satisfy it, the learners learn it (to their own accuracy), and the peers, which need
