@@ -7,6 +7,8 @@ the CLI can print it on one line and exit with status 2.
 
 from __future__ import annotations
 
+import difflib
+
 
 class WorkbenchError(ValueError):
     """Base class of every error the workbench raises for bad input."""
@@ -48,6 +50,14 @@ def one_line(error: BaseException) -> str:
 
 
 def unknown_name(kind: str, name: str, known: list[str]) -> UnknownNameError:
-    """Build the error for an unknown ``kind`` called ``name``, listing what is available."""
+    """Build the error for an unknown ``kind`` called ``name``: the closest known name, if one is
+    close (:func:`did_you_mean`), then what is available."""
     listing = ", ".join(sorted(known)) or "none"
-    return UnknownNameError(f"unknown {kind} {name!r}; available: {listing}")
+    return UnknownNameError(f"unknown {kind} {name!r}{did_you_mean(name, known)}; available: {listing}")
+
+
+def did_you_mean(name: object, known: list[str]) -> str:
+    """``" (did you mean 'X'?)"`` for the known name closest to a mistyped ``name``
+    (:func:`difflib.get_close_matches` at its default cutoff, 0.6), or ``""`` if none is close."""
+    close = difflib.get_close_matches(str(name), list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
