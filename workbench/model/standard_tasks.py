@@ -35,10 +35,17 @@ def robot_task_names() -> list[str]:
     return sorted(p.stem for p in _robot_task_folder().glob("*.toml"))
 
 
-def load_task(name_or_path: str | Path) -> Task:
-    """A standard or robot task by name, or any task file by path (``.toml``)."""
+def is_task_file(name_or_path: str | Path) -> bool:
+    """Whether ``name_or_path`` names a task file rather than a registered task: it ends in
+    ``.toml`` or is an existing path."""
     text = str(name_or_path)
-    if text.endswith(".toml") or Path(text).exists():
+    return text.endswith(".toml") or Path(text).exists()
+
+
+def load_task(name_or_path: str | Path) -> Task:
+    """A standard or robot task by name, or any task file by path (:func:`is_task_file`)."""
+    text = str(name_or_path)
+    if is_task_file(text):
         return load_task_file(text)
     for folder, names in ((_task_folder(), standard_task_names()), (_robot_task_folder(), robot_task_names())):
         if text in names:

@@ -126,7 +126,7 @@ def compute(
 
     first = cells[0]
     try:
-        task = load_task(first.task)
+        task = load_task(first.source)
         method = _instance(first)
     except Exception as error:  # cannot happen for a validated grid, but never lose the worker
         return [failed_output(cell, f"{type(error).__name__}: {error}", 0.0) for cell in cells]

@@ -72,9 +72,12 @@ def task_record(name: str) -> dict:
     }
 
 
-def write_task_records(folder: str | Path, names: list[str], fresh: bool = False) -> Path:
+def write_task_records(
+    folder: str | Path, names: list[str], fresh: bool = False, files: dict[str, str] | None = None
+) -> Path:
     """Add to ``folder``'s :data:`TASKS` a record of each task of ``names`` it lacks (all anew if
-    ``fresh``); a task already recorded keeps its first record, as its rows do."""
+    ``fresh``); a task already recorded keeps its first record, as its rows do. ``files`` gives, by
+    task name, the task file of a task a run was given by file (its record is read from there)."""
     path = Path(folder) / TASKS
     records: dict[str, dict] = {}
     if not fresh and path.exists():
@@ -86,7 +89,7 @@ def write_task_records(folder: str | Path, names: list[str], fresh: bool = False
             records = {}
     for name in names:
         if name not in records:
-            records[name] = task_record(name)
+            records[name] = task_record((files or {}).get(name, name))
     return write_text(path, json.dumps({"format": TASKS_FORMAT, "tasks": records}, indent=1) + "\n")
 
 
