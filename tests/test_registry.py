@@ -78,9 +78,10 @@ def test_entry_point_methods_are_found_and_loaded_lazily(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(registry, "_registry", dict(registry._registry))  # undone after the test
     make("pseudoinverse")
+    assert "third_party_ik" not in sys.modules  # making another method does not import it
     with pytest.raises(UnknownNameError, match="available: .*zero-ik"):
         make("newton")
-    assert "third_party_ik" not in sys.modules  # neither making another method nor a typo imports it
+    assert "third_party_ik" in sys.modules  # a typo lists only what can be made: every entry point is tried
     method = make("zero-ik")
     assert type(method).name == "zero-ik" and "third_party_ik" in sys.modules
     assert "zero-ik" in available()

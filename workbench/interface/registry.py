@@ -246,8 +246,8 @@ def get(name: str) -> type[Method]:
         if name in eps and not _names(eps[name], _registry[name]):
             _load_entry_point(name, eps[name])  # the same class under another path, or a clash naming both
         return _registry[name]
-    if name not in eps:  # the names it lists import no plugin: a typo loads nothing
-        raise unknown_name("method", name, sorted((set(_registry) | set(eps)) - set(_broken) - set(_unavailable)))
+    if name not in eps:  # a typo: list only what can be made here, so every entry point is tried (quietly)
+        raise unknown_name("method", name, available(warn=False))
     return _load_entry_point(name, eps[name])
 
 
