@@ -87,12 +87,28 @@ class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr and exit status 2, and whose
     ``--set`` takes one or more ``KEY=VALUE`` words (:func:`_one_pair_per_set`)."""
 
+    words: list[str] = []  # the words being parsed, for error()
+
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"workbench: error: {message} (see 'workbench --help')\n")
+        self.exit(2, f"workbench: error: {message}{_list_hint(message, self.words)} (see 'workbench --help')\n")
 
     def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
         words = sys.argv[1:] if args is None else list(args)
+        _Parser.words = words
         return super().parse_known_args(_one_pair_per_set(words), namespace)
+
+
+LISTS = ("--tasks", "--methods")
+"""The options that take several names: comma-separated (``--tasks a,b``), never space-separated,
+since a name list that took the next words would take a positional argument after it as one
+more name (``workbench check --tasks line-a two-arm pseudoinverse``)."""
+
+
+def _list_hint(message: str, words: list[str]) -> str:
+    """For words left over after one of :data:`LISTS` (``--tasks a b``), how to give several."""
+    if message.startswith("unrecognized arguments") and any(w.split("=")[0] in LISTS for w in words):
+        return "; --tasks and --methods take comma-separated names: --tasks a,b"
+    return ""
 
 
 def _one_pair_per_set(words: list[str]) -> list[str]:
@@ -185,7 +201,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="DIR", help="output folder (default: results/STUDY)")
     run.add_argument("--seeds", type=int, metavar="N", help="number of seeds (default: the study's)")
     run.add_argument("--methods", type=_names, metavar="A,B", help="comma-separated method names or labels")
-    run.add_argument("--tasks", type=_names, metavar="A,B", help="comma-separated task names")
+    run.add_argument(
+        "--tasks",
+        type=_names,
+        metavar="A,B",
+        help="comma-separated task names of the study, or task files (.toml) of your own, keyed by their task names",
+    )
     run.add_argument(
         "--workers",
         type=int,
@@ -258,23 +279,36 @@ def _summary(text: str | None) -> str:
     return " ".join(inspect.cleandoc(text or "").split("\n\n")[0].split())
 
 
+SENTENCE_END = re.compile(r"(?<=[a-z0-9)\]][.!?])\s+(?=[A-Z])")
+"""Where a sentence ends: a full stop (or ! ?) after a lower-case letter, a digit or a closing
+bracket, then space and a capital. So "Figs. 8-9", "eq. (8)" and "M. I. Jordan" do not end one."""
+
+
+def _first_sentence(text: str) -> str:
+    """The first whole sentence of a description (:data:`SENTENCE_END`), on one line: what
+    ``list`` shows, never cut inside a sentence."""
+    return SENTENCE_END.split(" ".join(text.split()), maxsplit=1)[0]
+
+
 def cmd_list() -> int:
+    """Methods, tasks, robot tasks and studies, one line each: the name and the first whole
+    sentence of its description (:func:`_first_sentence`)."""
     from workbench.interface import registry
     from workbench.model.standard_tasks import load_task, robot_task_names, standard_task_names
     from workbench.running.catalogue import load_study, study_names
 
     print("methods:")
     for name in registry.available():
-        print(f"  {name:<22} {_summary(registry.get(name).__doc__)}")
+        print(f"  {name:<22} {_first_sentence(_summary(registry.get(name).__doc__))}")
     print("tasks:")
     for name in standard_task_names():
-        print(f"  {name:<22} {load_task(name).description}")
+        print(f"  {name:<22} {_first_sentence(load_task(name).description)}")
     print("robot tasks:")
     for name in robot_task_names():
-        print(f"  {name:<22} {load_task(name).description}")
+        print(f"  {name:<22} {_first_sentence(load_task(name).description)}")
     print("studies:")
     for name in study_names():
-        print(f"  {name:<22} {load_study(name).description}")
+        print(f"  {name:<22} {_first_sentence(load_study(name).description)}")
     return 0
 
 
@@ -548,17 +582,30 @@ def cmd_check(args: argparse.Namespace) -> int:
     results = check_method(config, args.tasks)
     checks = list(dict.fromkeys(r.check.removeprefix("check_") for r in results))
     tasks = list(dict.fromkeys(r.task for r in results))
+    named = _task_names(tasks)
     verdict = {(r.check.removeprefix("check_"), r.task): r for r in results}
-    width = max(len(t) for t in tasks + ["task"])
+    width = max(len(t) for t in [*named.values(), "task"])
     print(f"{'task':<{width}}  " + "  ".join(checks))
     for task in tasks:
         cells = ["pass" if verdict[c, task].passed else "FAIL" for c in checks]
-        print((f"{task:<{width}}  " + "  ".join(f"{cell:<{len(c)}}" for cell, c in zip(cells, checks))).rstrip())
+        print((f"{named[task]:<{width}}  " + "  ".join(f"{cell:<{len(c)}}" for cell, c in zip(cells, checks))).rstrip())
     failures = [r for r in results if not r.passed]
     for r in failures:
-        print(f"FAIL {r.check}[{r.task}]: {r.detail}")
+        print(f"FAIL {r.check}[{named[r.task]}]: {r.detail}")
     print(f"{config.label}: {len(results) - len(failures)} passed, {len(failures)} failed")
     return 1 if failures else 0
+
+
+def _task_names(tasks: list[str]) -> dict[str, str]:
+    """Per task as given (a name or a task file), the name ``check`` shows: the task's own name, or
+    for a file whose task shares its name with another of ``tasks``, the file as given."""
+    from collections import Counter
+
+    from workbench.model.standard_tasks import load_task
+
+    own = {task: load_task(task).name for task in tasks}
+    shared = Counter(own.values())
+    return {task: name if shared[name] == 1 else task for task, name in own.items()}
 
 
 def cmd_rebuild(args: argparse.Namespace) -> int:

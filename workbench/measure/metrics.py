@@ -369,8 +369,41 @@ def judge(
         iterations=iterations,
         iterations_to_tol=float(history.iteration[first]) if first is not None else float("nan"),
         seconds_to_tol=float(history.seconds[first]) if first is not None else float("nan"),
-        message=solution.message,
+        message=solution.message if satisfied else missed(task, steps, solution),
     ), history
+
+
+MODEL_ERROR = "model_value_rms_task"
+"""The ``Solution.info`` key in which a method that learns a model of the plant reports that model's
+error where it answered: the RMS distance, in workspace units, between the endpoints its model
+predicts and the plant's at the postures it returned (the sequential network's forward model,
+:mod:`methods.sequential_network.model_check`). A row that misses its targets names it."""
+
+
+def missed(task: Task, steps: list[np.ndarray], solution: Solution) -> str:
+    """The message of a row that is not satisfied, composed here for every method: where it missed
+    worst (the sequence, the step counted from 1, its error and by how much it exceeds the
+    tolerance), how many steps missed in how many sequences, the method's model error if it
+    reports one (:data:`MODEL_ERROR`), then the method's own message. ``steps`` is per sequence
+    the answer's step errors ``(1, n)`` (:func:`_per_sequence`)."""
+    errors = [np.asarray(each[0], dtype=float) for each in steps]
+    j = int(np.argmax([each.max() for each in errors]))
+    i = int(np.argmax(errors[j]))
+    worst = float(errors[j][i])
+    over = [int(np.count_nonzero(each > task.tolerance)) for each in errors]
+    total = sum(len(each) for each in errors)
+    where = f"sequence {task.sequences[j].name!r} step {i + 1} of {len(errors[j])}"
+    spread = f", in {sum(1 for n in over if n)} of {len(errors)} sequences" if len(errors) > 1 else ""
+    parts = [
+        f"missed the tolerance {task.tolerance:.3g}: worst at {where}, error {worst:.3g} "
+        f"({worst - task.tolerance:.3g} over); {sum(over)} of {total} steps over{spread}"
+    ]
+    model_error = solution.info.get(MODEL_ERROR) if isinstance(solution.info, dict) else None
+    if isinstance(model_error, (int, float)) and not isinstance(model_error, bool):
+        parts.append(f"its model of the plant errs by {float(model_error):.3g} RMS at the postures it returned")
+    if solution.message:
+        parts.append(solution.message)
+    return "; ".join(parts)
 
 
 def evaluate(task: Task, solution: Solution) -> Metrics:

@@ -7,6 +7,7 @@ parameter hash, seed).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -159,6 +160,14 @@ class Cell:
     seed: int
     param_hash: str  # hash of the method's full parameters (defaults and overrides)
     record_every: int = 1  # history stride (not part of the row's identity)
+    task_file: str = ""  # the file a task given to this run by file is loaded from; "": by ``task``
+
+    @property
+    def source(self) -> str:
+        """What loads the cell's task (:func:`workbench.model.standard_tasks.load_task`): its file,
+        for a task a run was given by file (``workbench run STUDY --tasks mine.toml``), whose rows
+        are keyed by the task's own name; otherwise ``task`` itself."""
+        return self.task_file or self.task
 
     @property
     def overrides(self) -> dict[str, Any]:
@@ -173,10 +182,18 @@ class Cell:
 
 
 def cells(
-    study: Study, methods: list[MethodSpec], tasks: list[str], seeds: int, record_every: int | None = None
+    study: Study,
+    methods: list[MethodSpec],
+    tasks: list[str],
+    seeds: int,
+    record_every: int | None = None,
+    files: Mapping[str, str] | None = None,
 ) -> list[Cell]:
     """The grid, in a fixed order: task, then method, then seed. Two specs (by label) of one
-    method with the same full parameters are an error: their rows would have one key."""
+    method with the same full parameters are an error: their rows would have one key. ``files``
+    gives, by task name, the task file of each task of ``tasks`` that a run was given by file
+    (:attr:`Cell.task_file`)."""
+    files = files or {}
     hashes = [param_hash(make(spec.method, **spec.params).param_dict()) for spec in methods]
     seen: dict[tuple[str, str], str] = {}
     for spec, digest in zip(methods, hashes):
@@ -195,6 +212,7 @@ def cells(
             seed,
             digest,
             record_every or study.record_every,
+            files.get(task, ""),
         )
         for task in tasks
         for spec, digest in zip(methods, hashes)

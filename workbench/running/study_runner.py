@@ -20,9 +20,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from workbench.errors import UnknownNameError, WorkbenchError
+from workbench.errors import UnknownNameError, WorkbenchError, did_you_mean
 from workbench.interface.registry import available, get, loaded_plugins
-from workbench.model.standard_tasks import load_task
+from workbench.model.standard_tasks import is_task_file, load_task, robot_task_names, standard_task_names
 from workbench.running.pool import DaskPool, LocalPool, batches
 from workbench.running.progress import Progress
 from workbench.running.study import MethodSpec, Study, cells
@@ -78,7 +78,10 @@ def select_methods(study: Study, names: list[str] | None) -> list[MethodSpec]:
     known = {spec.method for spec in specs} | {spec.name for spec in specs}
     unknown = [n for n in names if n not in known]
     if unknown:
-        raise UnknownNameError(f"study {study.name!r} has no method {unknown[0]!r}; it has: {', '.join(sorted(known))}")
+        raise UnknownNameError(
+            f"study {study.name!r} has no method {unknown[0]!r}{did_you_mean(unknown[0], sorted(known))}; "
+            f"it has: {', '.join(sorted(known))}"
+        )
     return [spec for spec in specs if spec.method in names or spec.name in names]
 
 
@@ -117,17 +120,37 @@ def method_records(specs: list[MethodSpec]) -> dict[str, MethodRecord]:
     return records
 
 
-def select_tasks(study: Study, names: list[str] | None) -> list[str]:
-    """The study's tasks, filtered by name; each is loaded once here so a bad one fails early."""
-    tasks = list(study.tasks)
-    if names:
-        unknown = [n for n in names if n not in tasks]
-        if unknown:
-            raise UnknownNameError(f"study {study.name!r} has no task {unknown[0]!r}; it has: {', '.join(tasks)}")
-        tasks = [t for t in tasks if t in names]
+def select_tasks(study: Study, names: list[str] | None) -> tuple[list[str], dict[str, str]]:
+    """The study's tasks, filtered by ``names``, and the tasks of the task files among ``names``:
+    the task names (the study's in its order, then the files' in the order given) and, per task
+    given by file, its file (absolute). Each task is loaded once here so that a bad one fails
+    early. A file's task is keyed by its own name, which may be neither another task's of the run
+    nor a registered task's (rows, ``tasks.json`` and declared failures are keyed by task name): a
+    clash is one line."""
+    names = names or []
+    files = {name: str(Path(name).resolve()) for name in names if name not in study.tasks and is_task_file(name)}
+    unknown = [n for n in names if n not in study.tasks and n not in files]
+    if unknown:
+        raise UnknownNameError(
+            f"study {study.name!r} has no task {unknown[0]!r}{did_you_mean(unknown[0], list(study.tasks))}; "
+            f"it has: {', '.join(study.tasks)} (or give a task file, .toml)"
+        )
+    tasks = [name for name in study.tasks if not names or name in names]
     for name in tasks:
         load_task(name)
-    return tasks
+    taken = {name: "a registered task" for name in standard_task_names() + robot_task_names()}
+    taken.update({name: f"a task of study {study.name!r}" for name in study.tasks})
+    by_file: dict[str, str] = {}
+    for name in dict.fromkeys(n for n in names if n in files):
+        task = load_task(files[name])
+        if task.name in taken:
+            raise WorkbenchError(
+                f"task file {name} names its task {task.name!r}, as {taken[task.name]} is named: "
+                "rows are keyed by task name, so give the file's task a name of its own"
+            )
+        taken[task.name] = f"the task of {name}"
+        by_file[task.name] = files[name]
+    return tasks + list(by_file), by_file
 
 
 def run_study(
@@ -169,15 +192,15 @@ def run_study(
         Interrupted: On Ctrl-C, once the rows computed so far are stored and exported.
     """
     limit = study.time_limit if time_limit is None else time_limit
-    method_specs, task_names = select_methods(study, methods), select_tasks(study, tasks)
+    method_specs, (task_names, task_files) = select_methods(study, methods), select_tasks(study, tasks)
     _check_arguments(seeds, workers, limit, record_every, len(method_specs) * len(task_names) * (seeds or study.seeds))
-    grid = cells(study, method_specs, task_names, seeds or study.seeds, record_every)
+    grid = cells(study, method_specs, task_names, seeds or study.seeds, record_every, task_files)
     plugins = loaded_plugins()
     executor = DaskPool(dask, workers, limit, plugins) if dask else LocalPool(workers, limit, plugins)
     with executor:  # a Dask scheduler that cannot be reached is an error before anything is written
         store = ResultStore(Path(folder), fresh=fresh, wait=wait)
         try:
-            write_task_records(store.folder, task_names, fresh=fresh)  # what the reports need of each task
+            write_task_records(store.folder, task_names, fresh, task_files)  # what the reports need of each task
             write_method_records(store.folder, method_records(method_specs), fresh=fresh)  # and of each label
             todo = [cell for cell in grid if cell.key not in store.done]
             if todo:
