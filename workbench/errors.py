@@ -49,11 +49,13 @@ def one_line(error: BaseException) -> str:
     return f"{type(error).__name__}: {lines[0]}" if lines else type(error).__name__
 
 
-def unknown_name(kind: str, name: str, known: list[str]) -> UnknownNameError:
-    """Build the error for an unknown ``kind`` called ``name``: the closest known name, if one is
-    close (:func:`did_you_mean`), then what is available."""
+def unknown_name(kind: str, name: str, known: list[str], near: list[str] | None = None) -> UnknownNameError:
+    """Build the error for an unknown ``kind`` called ``name``: the closest of ``known`` (and of
+    ``near``, names the caller lists itself), if one is close (:func:`did_you_mean`), then what is
+    available."""
     listing = ", ".join(sorted(known)) or "none"
-    return UnknownNameError(f"unknown {kind} {name!r}{did_you_mean(name, known)}; available: {listing}")
+    hint = did_you_mean(name, [*known, *(near or [])])
+    return UnknownNameError(f"unknown {kind} {name!r}{hint}; available: {listing}")
 
 
 def did_you_mean(name: object, known: list[str]) -> str:

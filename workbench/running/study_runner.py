@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from workbench.errors import UnknownNameError, WorkbenchError, did_you_mean
+from workbench.errors import UnknownNameError, WorkbenchError, did_you_mean, unknown_name
 from workbench.interface.registry import available, get, loaded_plugins
 from workbench.model.standard_tasks import is_task_file, load_task, robot_task_names, standard_task_names
 from workbench.running.pool import DaskPool, LocalPool, batches
@@ -102,9 +102,10 @@ def _load(study: Study, name: str, variants: dict[str, str]) -> None:
     lists the study's variants (by label) beside the registered methods."""
     try:
         get(name)
-    except UnknownNameError as error:
+    except UnknownNameError:
         if not variants:
             raise
+        error = unknown_name("method", name, available(warn=False), near=sorted(variants))
         raise UnknownNameError(f"{error}; variants of study {study.name!r}: {', '.join(sorted(variants))}") from None
 
 
