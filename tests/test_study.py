@@ -251,7 +251,9 @@ def test_a_study_run_with_an_unknown_method_lists_the_variants(tmp_path, monkeyp
     monkeypatch.setattr(catalogue, "load_study", lambda name: VARIANTS)
     ran = workbench_main("run", "variants", "--methods", "pseudoinverse-0.2", "--out", str(tmp_path / "out"))
     assert ran.returncode == 2 and ran.stdout == ""
-    assert ran.stderr.startswith("workbench: error: unknown method 'pseudoinverse-0.2'; available: ")
+    assert ran.stderr.startswith(
+        "workbench: error: unknown method 'pseudoinverse-0.2' (did you mean 'pseudoinverse-0.1'?); available: "
+    )
     assert ran.stderr.endswith("; variants of study 'variants': declared-1ms, pseudoinverse-0.1\n")
     assert not (tmp_path / "out").exists()
 
