@@ -257,8 +257,7 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
     if isinstance(spec, Plant):
         return spec
     if isinstance(spec, str):
-        if spec not in robots.available():
-            raise unknown_name("plant", spec, robots.available())
+        _check_robot(spec)
         return robots.load(spec)
     if not isinstance(spec, dict):
         raise PlantError(f"plant must be a name or a table, got {spec!r}")
@@ -270,8 +269,7 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
     if "robot" in spec:
         _only_keys(spec, {"robot", "coords"})
         name = spec["robot"]
-        if not isinstance(name, str) or name not in robots.available():
-            raise unknown_name("plant", name, robots.available())
+        _check_robot(name)
         try:
             return robots.load(name, coords=_coords(spec.get("coords")))
         except robots.RobotError as error:
@@ -290,6 +288,22 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
         except robots.RobotError as error:
             raise PlantError(f"plant.urdf: {error}") from None
     raise PlantError("plant table must have a 'linear', 'robot' or 'urdf' key")
+
+
+def _check_robot(name: Any) -> None:
+    """A :class:`PlantError` unless ``name`` is a registered robot (:func:`robots.available`) or
+    one of example-robot-data's that can be loaded here (``erd:NAME``, :mod:`robots.example_robots`:
+    the package installed, the name known)."""
+    import robots
+    from robots import example_robots
+
+    if isinstance(name, str) and name.startswith(example_robots.PREFIX):
+        try:
+            example_robots.description(name)
+        except robots.RobotError as error:
+            raise PlantError(f"plant: {error}") from None
+    elif not isinstance(name, str) or name not in robots.available():
+        raise unknown_name("plant", name, robots.available())
 
 
 def _coords(value: Any) -> str | list[str] | None:
