@@ -10,9 +10,20 @@ A :class:`Robot` maps the paper's articulatory units x (each in [-1, 1]) through
 and Jacobians from Pinocchio and CasADi and Torch versions generated from the same model.
 """
 
+from collections.abc import Sequence
+
+from robots import example_robots, loading
 from robots.articulation import Articulation
 from robots.errors import RobotError
-from robots.loading import available, from_urdf, load
+from robots.loading import available, from_urdf
 from robots.robot import Robot
 
 __all__ = ["Articulation", "Robot", "RobotError", "available", "from_urdf", "load"]
+
+
+def load(name: str, coords: str | Sequence[str] | None = None) -> Robot:
+    """The registered robot ``name`` (:func:`robots.loading.load`), or with the optional extra one
+    of example-robot-data's by its name ``erd:NAME`` (:mod:`robots.example_robots`)."""
+    if name.startswith(example_robots.PREFIX):
+        return example_robots.load(name, coords)
+    return loading.load(name, coords)

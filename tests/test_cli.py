@@ -41,6 +41,8 @@ def test_list_shows_methods_tasks_and_studies(workbench):
     assert any(line.split()[0] == "pseudoinverse" for line in lines[1:] if line.startswith("  "))
     for name in ("toy-linear", "cyclic-square", "two-arm", "planar-2link-arc", "four-squares"):
         assert any(line.split() and line.split()[0] == name for line in lines), name
+    described = {line.split()[0]: line.split(maxsplit=1)[1] for line in lines if line.startswith("  ")}
+    assert described["trajopt"].endswith("the smoothest trajectory that meets every constraint.")  # a whole sentence
 
 
 def test_solve_json_reports_a_satisfied_trajectory_within_bounds(workbench, tmp_path):
@@ -231,3 +233,50 @@ def test_version_and_a_closed_pipe_end_quietly():
         [sys.executable, "-m", "workbench", "list"], stdout=reader.stdin, stderr=subprocess.PIPE, text=True, timeout=60
     )
     assert listing.returncode == 0 and listing.stderr == "", listing.stderr
+
+
+MINE = 'name = "{name}"\nplant = "manipulator-1"\n[[sequences]]\ntargets = [[0.3, 0.1], [0.35, 0.0]]\n'
+
+
+def test_a_study_takes_task_files_keyed_by_their_task_names(tmp_path):
+    from workbench.running.catalogue import load_study
+    from workbench.running.study import cells
+    from workbench.running.study_runner import select_tasks
+
+    (tmp_path / "mine.toml").write_text(MINE.format(name="mine"))
+    study = load_study("compare")
+    tasks, files = select_tasks(study, ["line-a", str(tmp_path / "mine.toml"), "cyclic-square"])
+    assert tasks == ["cyclic-square", "line-a", "mine"] and files == {"mine": str(tmp_path / "mine.toml")}
+    grid = cells(study, [spec for spec in study.specs("pseudoinverse")], tasks, 1, files=files)
+    assert [(c.task, c.source) for c in grid] == [
+        ("cyclic-square", "cyclic-square"),
+        ("line-a", "line-a"),
+        ("mine", str(tmp_path / "mine.toml")),
+    ]
+
+
+@pytest.mark.parametrize("name, words", [("line-a", "a task of study 'compare'"), ("ur5-square", "a registered task")])
+def test_a_task_file_whose_name_clashes_is_refused_in_one_line(workbench_main, tmp_path, name, words):
+    (tmp_path / "mine.toml").write_text(MINE.format(name=name))
+    ran = workbench_main(
+        "run", "compare", "--tasks", f"cyclic-square,{tmp_path / 'mine.toml'}", "--out", str(tmp_path / "out")
+    )
+    assert ran.returncode == 2 and ran.stderr.count("\n") == 1 and not (tmp_path / "out").exists()
+    assert f"names its task {name!r}, as {words} is named" in ran.stderr
+
+
+@pytest.mark.slow
+def test_run_compare_on_a_task_file_of_ones_own(workbench_main, tmp_path):
+    """docs/studies.md, "A study on your own tasks": rows, tasks.json and figures under the task's name."""
+    import pandas as pd
+
+    (tmp_path / "mine.toml").write_text(MINE.format(name="mine"))
+    ran = workbench_main(
+        "run", "compare", "--seeds", "1", "--workers", "1", "--quiet", "--methods", "pseudoinverse",
+        "--tasks", "toy-linear,mine.toml", "--out", "out", cwd=tmp_path,
+    )  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
+    rows = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert sorted(rows.task) == ["mine", "toy-linear"] and set(rows.status) == {"satisfied"}
+    assert set(json.loads((tmp_path / "out" / "tasks.json").read_text())["tasks"]) == {"mine", "toy-linear"}
+    assert (tmp_path / "out" / "figures" / "postures" / "mine.png").exists()

@@ -1,4 +1,4 @@
-"""The workbench command line: list, describe, solve, check, run, report and plot.
+"""The workbench command line: list, robots, describe, solve, check, run, report and plot.
 
 ``workbench list`` shows methods, tasks and studies, one line each; ``workbench describe METHOD``
 a method's parameters (type, default, description), unit and known failures. ``workbench solve
@@ -48,6 +48,9 @@ EXAMPLES = {
     "list": """\
   workbench list
   workbench --load examples/damped_least_squares.py list   # with the methods a file registers""",
+    "robots": """\
+  workbench robots                                    # the repository's robots, and example-robot-data's
+  pip install -e '.[robots]' && workbench robots      # with the extra: erd:panda, erd:ur5, ...""",
     "describe": """\
   workbench describe pseudoinverse
   workbench describe sequential-network
@@ -155,6 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _command(commands, "list", "methods, tasks and studies, one line each")
+    _command(commands, "robots", "the robots a task file's plant may name, with their DOF and endpoint frames")
     describe = _command(commands, "describe", "a method's parameters (type, default, meaning), unit and known failures")
     describe.add_argument("method", help="a registered method name (with --load FILE for your own)")
     solve = _command(commands, "solve", "solve one task with one method and print the result row")
@@ -309,6 +313,34 @@ def cmd_list() -> int:
     print("studies:")
     for name in study_names():
         print(f"  {name:<22} {_first_sentence(load_study(name).description)}")
+    return 0
+
+
+def cmd_robots() -> int:
+    """The robots by name, one line each: the repository's (:func:`robots.available`), then with
+    the optional extra example-robot-data's (:mod:`robots.example_robots`), each with its DOF,
+    endpoint frames and where it is described; without the extra, one line saying how to add it."""
+    import robots
+    from robots import example_robots
+    from robots.loading import DESCRIBED
+
+    print('the repository\'s robots (plant = "NAME" in a task file):')
+    for name in robots.available():
+        robot = robots.load(name)
+        source = f"robots/descriptions/{name}.urdf" if name in DESCRIBED else "built in code (robots/models.py)"
+        print(f"  {name:<16} {robot.dof} DOF  {', '.join(robot.frames):<20} {source}")
+    installed = example_robots.version()
+    if installed is None:
+        print(
+            f"example-robot-data's arms ({', '.join(example_robots.names())}): not installed; "
+            f"{example_robots.INSTALL} adds them"
+        )
+        return 0
+    print(f'example-robot-data {installed} (plant = "erd:NAME"; files under {example_robots.folder()}):')
+    for name in example_robots.names():
+        robot, arm = robots.load(name), example_robots.description(name)
+        held = f"; held: {', '.join(arm.held)}" if arm.held else ""
+        print(f"  {name:<16} {robot.dof} DOF  {', '.join(robot.frames):<20} {arm.urdf} ({arm.about}{held})")
     return 0
 
 
@@ -677,6 +709,7 @@ def main(argv: list[str] | None = None) -> int:
             load_plugin(plugin)
         commands = {
             "list": lambda _: cmd_list(),
+            "robots": lambda _: cmd_robots(),
             "run": cmd_run,
             "plot": cmd_rebuild,
             "report": cmd_rebuild,
