@@ -37,6 +37,7 @@ paper's simulations."""
 EXAMPLES = {
     "": """\
   workbench list                                      # methods, tasks and studies
+  workbench robots                                    # the robots a task file's plant may name
   workbench describe pseudoinverse                    # a method's parameters and known failures
   workbench solve cyclic-square pseudoinverse --set damping=0.05
   workbench check jacobian-transpose --tasks line-a,two-arm
