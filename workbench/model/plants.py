@@ -54,16 +54,22 @@ CHECK_TOLERANCE = 1e-9
 capability's values stand from the protocol's: rounding, never a different map."""
 
 
-def check_capabilities(plant: Plant, count: int = 16, seed: int = 0) -> None:
-    """:class:`PlantError` naming the first capability ``plant`` declares that disagrees with
-    the protocol, at ``count`` postures drawn from ``seed`` within the bounds (an unbounded side
-    2 from the other, or at -1 and 1). Declaring a capability on a plant of your own? Call this
-    in your tests, as the workbench's do for its plants."""
-    declared = capabilities(plant)
+def postures(plant: Plant, count: int, seed: int = 0) -> np.ndarray:
+    """``count`` postures ``(count, dof)`` drawn from ``seed`` uniformly within the plant's
+    bounds (an unbounded side 2 from the other, or at -1 and 1)."""
     lower, upper = plant.lower, plant.upper
     low = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper - 2.0, -1.0))
     high = np.where(np.isfinite(upper), upper, low + 2.0)
-    x = np.random.default_rng(seed).uniform(low, high, (count, plant.dof))
+    return np.random.default_rng(seed).uniform(low, high, (count, plant.dof))
+
+
+def check_capabilities(plant: Plant, count: int = 16, seed: int = 0) -> None:
+    """:class:`PlantError` naming the first capability ``plant`` declares that disagrees with
+    the protocol, at ``count`` :func:`postures` drawn from ``seed``. Declaring a capability on a
+    plant of your own? Call this in your tests, as the workbench's do for its plants."""
+    declared = capabilities(plant)
+    lower, upper = plant.lower, plant.upper
+    x = postures(plant, count, seed)
     y, J = np.asarray(plant.fk(x)), np.asarray(plant.jacobian(x))
 
     def agree(what: str, got: Any, expected: np.ndarray) -> None:
@@ -257,8 +263,7 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
     if isinstance(spec, Plant):
         return spec
     if isinstance(spec, str):
-        if spec not in robots.available():
-            raise unknown_name("plant", spec, robots.available())
+        _check_robot(spec)
         return robots.load(spec)
     if not isinstance(spec, dict):
         raise PlantError(f"plant must be a name or a table, got {spec!r}")
@@ -270,8 +275,7 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
     if "robot" in spec:
         _only_keys(spec, {"robot", "coords"})
         name = spec["robot"]
-        if not isinstance(name, str) or name not in robots.available():
-            raise unknown_name("plant", name, robots.available())
+        _check_robot(name)
         try:
             return robots.load(name, coords=_coords(spec.get("coords")))
         except robots.RobotError as error:
@@ -290,6 +294,22 @@ def load_plant(spec: Any, base_dir: Path | None = None) -> Plant:
         except robots.RobotError as error:
             raise PlantError(f"plant.urdf: {error}") from None
     raise PlantError("plant table must have a 'linear', 'robot' or 'urdf' key")
+
+
+def _check_robot(name: Any) -> None:
+    """A :class:`PlantError` unless ``name`` is a registered robot (:func:`robots.available`) or
+    one of example-robot-data's that can be loaded here (``erd:NAME``, :mod:`robots.example_robots`:
+    the package installed, the name known)."""
+    import robots
+    from robots import example_robots
+
+    if isinstance(name, str) and name.startswith(example_robots.PREFIX):
+        try:
+            example_robots.description(name)
+        except robots.RobotError as error:
+            raise PlantError(f"plant: {error}") from None
+    elif not isinstance(name, str) or name not in robots.available():
+        raise unknown_name("plant", name, robots.available())
 
 
 def _coords(value: Any) -> str | list[str] | None:

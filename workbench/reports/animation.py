@@ -137,8 +137,10 @@ def animate_folder(
     """Animate each task of the results ``folder`` (or only ``task``), every method side by side
     (or only ``method``, a label or a method name) at its representative seed
     (:func:`representative_rows`), or at ``seed``; written to ``out`` (one task) or
-    ``folder/animations/<task>.gif``. The task is loaded by name, to measure each step's error."""
-    from workbench.model.standard_tasks import load_task
+    ``folder/animations/<task>.gif``. Each task is loaded, to measure each step's error: by name,
+    or from ``task`` when it is a task file (a study run on one's own task keys its rows by the
+    task's name)."""
+    from workbench.model.standard_tasks import is_task_file, load_task
     from workbench.store.results_io import read_table, trajectories
 
     folder = Path(folder)
@@ -146,6 +148,10 @@ def animate_folder(
     if results.empty:
         raise WorkbenchError(f"{folder} has no complete rows (see any warning above): 'workbench run' computes them")
     tasks = list(dict.fromkeys(results["task"]))
+    given = {}
+    if task is not None and is_task_file(task):
+        given = {load_task(task).name: task}
+        task = next(iter(given))
     if task is not None:
         if task not in tasks:
             raise WorkbenchError(f"{folder} has no rows of task {task!r}; its tasks: {', '.join(tasks)}")
@@ -173,9 +179,12 @@ def animate_folder(
         if not panels:
             raise WorkbenchError(f"{folder} has no stored trajectory to animate for task {name!r}")
         try:
-            loaded = load_task(name)
+            loaded = load_task(given.get(name, name))
         except WorkbenchError as error:
-            raise WorkbenchError(f"cannot animate task {name!r}: {error} (its step errors are measured on it)")
+            raise WorkbenchError(
+                f"cannot animate task {name!r}, whose step errors are measured on it ({error}); "
+                f"if it came from a task file, give it: --task FILE.toml"
+            ) from None
         target = Path(out) if out is not None else folder / ANIMATIONS / f"{name}.gif"
         title = f"{name}: each method's stored performance\n(a study keeps one; its drift column measures the cycles)"
         paths.append(animate(loaded, panels, target, title))
