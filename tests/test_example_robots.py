@@ -55,8 +55,9 @@ def test_the_repositorys_flange_poses_are_example_robot_datas_on_random_postures
 
 @needs_extra
 def test_the_descriptions_limits_differ_only_at_the_ur5_elbow():
-    """What the cross-check found besides the poses (docs/tasks.md, "Robots by name from example-robot-data"): the Panda's
-    limits are example-robot-data's; the UR5's too but the elbow's, +-2 pi here and +-pi there."""
+    """What the cross-check found besides the poses (docs/tasks.md, "Robots by name from
+    example-robot-data"): the Panda's limits are example-robot-data's; the UR5's too but the
+    elbow's, +-2 pi here and +-pi there."""
     for name, differ in (("panda", []), ("ur5", ["elbow_joint"])):
         ours, theirs = robots.load(name).model, robots.load(f"erd:{name}").model
         found = [
