@@ -223,6 +223,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--time-limit", type=float, metavar="SECONDS", help="seconds per row (default: the study's)")
     run.add_argument("--fresh", action="store_true", help="discard earlier rows in DIR instead of resuming")
     run.add_argument(
+        "--recompute-changed",
+        action="store_true",
+        help="resuming, compute again the rows of DIR whose task file or method version changed (else refused)",
+    )
+    run.add_argument(
         "--wait", action="store_true", help="if another run is writing DIR, wait for it to end instead of refusing"
     )
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -557,6 +562,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         time_limit=args.time_limit,
         record_every=args.record_every,
         wait=args.wait,
+        recompute_changed=args.recompute_changed,
         reports=lambda folder: write_reports(folder, study.figures, args.workers, args.quiet),
     )
     print(
@@ -574,7 +580,7 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
     from workbench.paper.reproduction import PaperSuite, run_suite, verdict_word
     from workbench.running.catalogue import load_study
 
-    for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait"):
+    for option in ("methods", "tasks", "dask", "time_limit", "record_every", "wait", "recompute_changed"):
         if getattr(args, option) not in (None, False):
             raise WorkbenchError(f"--{option.replace('_', '-')} does not apply to paper study {study.name!r}")
     if args.seeds is not None and not 1 <= args.seeds <= MAX_PAPER_SEEDS:

@@ -96,6 +96,10 @@ class Method(abc.ABC):
             paper's direct inverse modelling, footnote 2, fails where there are excess degrees of
             freedom): a study folder records it (``methods.json``), and the summary leaves it out of
             the common tasks, on which the other methods' smoothness is compared, and names it.
+        version: The version of what the method computes (``"1"`` by default): bump it when a
+            change alters the method's rows without a parameter changing. Each row records it,
+            and a study resumed over rows of another version refuses, or recomputes them
+            (:mod:`workbench.store.inputs`).
     """
 
     name: ClassVar[str] = ""
@@ -105,6 +109,7 @@ class Method(abc.ABC):
     batched: ClassVar[bool] = False
     reusable: ClassVar[bool] = False
     control: ClassVar[str] = ""
+    version: ClassVar[str] = "1"
 
     def __init__(self, params: Any = None) -> None:
         self.params = self.Params() if params is None else params

@@ -42,7 +42,7 @@ from workbench.reports.standings import (
 from workbench.running.study import FIGURES
 from workbench.store.method_records import controls as control_labels
 from workbench.store.method_records import read_method_records
-from workbench.store.provenance import runs_paragraph
+from workbench.store.provenance import code_sentence, runs_paragraph
 from workbench.store.results_io import read_runs, read_table
 
 RESAMPLES = 2000
@@ -598,7 +598,9 @@ def write_summary(folder: str | Path) -> Path:
     controls = None if labels is None else control_labels(labels)
     runs = read_runs(folder)
     tolerances = {name: record.tolerance for name, record in records.items()}
-    text = summary_markdown(results, runs_paragraph(runs), references, controls, runs, tolerances)
+    code = code_sentence(zip(results["code"], results["method"], results["method_version"]))
+    provenance = " ".join(filter(None, (runs_paragraph(runs), code)))
+    text = summary_markdown(results, provenance, references, controls, runs, tolerances)
     return write_text(folder / "summary.md", text)
 
 

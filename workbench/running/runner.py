@@ -29,6 +29,7 @@ from workbench.measure.solution import Solution
 from workbench.model.standard_tasks import load_task
 from workbench.model.task import Task
 from workbench.store.columns import RESULT_COLUMNS
+from workbench.store.provenance import code_identity
 
 INFO_LIMIT = 64 * 1024
 """The most characters of a row's ``info`` (:func:`info_json`)."""
@@ -133,6 +134,12 @@ class Result:
         history: The solution's history as the workbench evaluated it (``None`` if there is no
             usable one).
         unit: What one history record counts (the method's ``unit``).
+        method_version: The method's :attr:`~workbench.interface.method.Method.version` (``""``
+            for a row no method computed: a study's store then stamps the run's).
+
+    The row also names the code that computed it (``code``: the package version and git commit,
+    :func:`workbench.store.provenance.code_identity`) and leaves ``task_hash`` empty: a study's
+    store stamps the hash of the task's content as the run read it (:mod:`workbench.store.inputs`).
     """
 
     task: str
@@ -150,6 +157,7 @@ class Result:
     shared_by: int = 1
     known_failure: str = ""
     repeat_s: float = float("nan")
+    method_version: str = ""
 
     def row(self) -> dict[str, Any]:
         """The result row, with the columns of :data:`RESULT_COLUMNS` in order."""
@@ -169,6 +177,9 @@ class Result:
             known_failure=self.known_failure,
             info="" if self.solution is None else info_json(self.solution.info),
             params=json.dumps(self.params, sort_keys=True, default=str),
+            task_hash="",
+            method_version=self.method_version,
+            code=code_identity(),
         )
         return {column: values[column] for column in RESULT_COLUMNS}
 
@@ -312,6 +323,7 @@ def _solved(
             len(seeds),
             declared_failure(method, task.name),
             repeat_s,
+            str(method.version),
         )
 
     for seed in seeds:

@@ -26,6 +26,7 @@ from workbench.model.standard_tasks import is_task_file, load_task, robot_task_n
 from workbench.running.pool import DaskPool, LocalPool, batches
 from workbench.running.progress import Progress
 from workbench.running.study import MethodSpec, Study, cells
+from workbench.store.inputs import Inputs, check_resume
 from workbench.store.method_records import MethodRecord, write_method_records
 from workbench.store.provenance import environment
 from workbench.store.results_io import ResultStore
@@ -169,6 +170,7 @@ def run_study(
     reports: Callable[[Path], object] | None = None,
     record_every: int | None = None,
     wait: bool = False,
+    recompute_changed: bool = False,
 ) -> StudyRun:
     """Run (or resume) ``study`` into ``folder``; then, with ``reports``, write its reports.
 
@@ -188,6 +190,9 @@ def run_study(
             hands them in; without it the folder holds rows and records only.
         record_every: Keep every k-th intermediate history record (the study's own by default).
         wait: If another run is writing ``folder``, wait for it to end instead of refusing.
+        recompute_changed: Discard and compute again the folder's rows of this grid whose task
+            content or method version differs from the current one (without it, a resume over
+            such rows is refused in one line: :func:`workbench.store.inputs.check_resume`).
 
     Raises:
         Interrupted: On Ctrl-C, once the rows computed so far are stored and exported.
@@ -201,6 +206,10 @@ def run_study(
     with executor:  # a Dask scheduler that cannot be reached is an error before anything is written
         store = ResultStore(Path(folder), fresh=fresh, wait=wait)
         try:
+            inputs = Inputs.of(
+                {t: task_files.get(t, t) for t in task_names}, {s.method: get(s.method).version for s in method_specs}
+            )
+            check_resume(store, inputs, (cell.key for cell in grid), recompute_changed)  # no row of other inputs kept
             write_task_records(store.folder, task_names, fresh, task_files)  # what the reports need of each task
             write_method_records(store.folder, method_records(method_specs), fresh=fresh)  # and of each label
             todo = [cell for cell in grid if cell.key not in store.done]

@@ -37,8 +37,17 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "message",
     "info",
     "params",
+    "task_hash",
+    "method_version",
+    "code",
 )
 
+
+IDENTITY_COLUMNS: tuple[str, ...] = ("task_hash", "method_version", "code")
+"""The result columns that say what computed a row (:mod:`workbench.store.inputs`): the hash of its
+task's content and its method's ``version``, which a resume checks (a row of another task content
+or method version is not resumed), and the package version and git commit of the code, which it
+does not (a commit changes with every edit): provenance for the summary."""
 
 TIME_COLUMNS: tuple[str, ...] = ("wall_s", "setup_s", "repeat_s", "seconds_to_tol", "shared_by", "info")
 """The result columns that are measured times, how many rows share them (a seed learned in a

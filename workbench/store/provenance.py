@@ -11,9 +11,12 @@ files give the same summary, byte for byte.
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import os
 import platform
 import subprocess
+from collections import Counter
+from collections.abc import Iterable
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -52,6 +55,18 @@ def _commit() -> str:
     return commit + (" (with uncommitted changes)" if dirty else "")
 
 
+@functools.cache
+def code_identity() -> str:
+    """The package version and git commit of this process's code, as a row's ``code`` column
+    (``edof-workbench 0.1.0 at commit f079a1f``): read once per process, so that each worker
+    names the code that computed its rows."""
+    try:
+        version = metadata.version("edof-workbench")
+    except metadata.PackageNotFoundError:
+        version = "(not installed)"
+    return f"edof-workbench {version} at commit {_commit()}"
+
+
 def environment() -> dict[str, Any]:
     """This process's date (UTC, to the minute), CPU, Python, package versions and git commit."""
     versions = {}
@@ -86,3 +101,22 @@ def runs_paragraph(runs: list[dict[str, Any]]) -> str:
     if len(runs) == 1:
         return describe(runs[0])
     return " ".join(f"Run {k} ({run.get('rows', '?')} rows): {describe(run)}" for k, run in enumerate(runs, 1))
+
+
+def code_sentence(rows: Iterable[tuple[str, str, str]]) -> str:
+    """The summary's sentence on which code computed which rows, from each row's ``code``,
+    ``method`` and ``method_version``: how many rows each code (package version and commit)
+    computed, and each method's versions with their rows; ``""`` for no rows."""
+    rows = list(rows)
+    if not rows:
+        return ""
+    unrecorded = "code unrecorded (rows of an earlier layout)"
+    codes = Counter(code or unrecorded for code, _, _ in rows)
+    versions = Counter((method, version or "unrecorded") for _, method, version in rows)
+    by_code = "; ".join(f"{code} ({_count(n)})" for code, n in sorted(codes.items()))
+    by_method = ", ".join(f"{method} {version} ({_count(n)})" for (method, version), n in sorted(versions.items()))
+    return f"Rows computed by {by_code}; method versions: {by_method}."
+
+
+def _count(n: int) -> str:
+    return f"{n} row{'s' if n != 1 else ''}"

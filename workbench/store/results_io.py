@@ -16,7 +16,9 @@ and ``runs``, the machine and software of each run that computed rows
 **The store** is ``results.sqlite`` (SQLite from the standard library, in WAL mode, each commit
 synced to disk). A cell's rows go in one transaction, so a cell is in the store whole or not at
 all, whenever the process is killed; the key (study, task, method, parameter hash, seed) is the
-results table's primary key, so no cell can be there twice. Readers (``workbench report`` and
+results table's primary key, so no cell can be there twice. Each row also records what computed it
+(its task's content hash, its method's version, the code: :mod:`workbench.store.inputs`), which a
+resume checks. Readers (``workbench report`` and
 ``plot``, even while a run writes) see only committed cells.
 
 **One run at a time** writes a folder: :class:`ResultStore` holds an exclusive lock on
@@ -44,6 +46,7 @@ import os
 import sqlite3
 import sys
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,8 +55,9 @@ import pandas as pd
 
 from workbench.errors import WorkbenchError
 from workbench.files import TEMPORARY_SUFFIX, atomic_path, remove_stale_temporaries, write_bytes
-from workbench.store.columns import RESULT_COLUMNS
+from workbench.store.columns import IDENTITY_COLUMNS, RESULT_COLUMNS
 from workbench.store.csv_tables import BadLine, TableError, csv_text, parse_table, render
+from workbench.store.inputs import Inputs
 
 KEY = ("study", "task", "method", "param_hash", "seed")
 CELL_COLUMNS = ("history_rows", "trajectory_rows")
@@ -82,12 +86,13 @@ TABLES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 INTEGER_COLUMNS = ("seed", "record", "sequence", "step")
 """Columns stored as SQLite integers (they order the rows); every other field is stored as the
 text its CSV export shows (:func:`workbench.store.csv_tables.render`)."""
-TEXT_COLUMNS = ("message", "known_failure", "info")
-"""Result columns that are free text: an empty cell reads as ``""``, not NaN."""
+TEXT_COLUMNS = ("message", "known_failure", "info", *IDENTITY_COLUMNS)
+"""Result columns that are text: an empty cell reads as ``""``, not NaN (and a task hash of digits
+alone, or a method version ``2``, as text)."""
 DATABASE = "results.sqlite"
 LOCK = ".lock"
 RUNS = "runs.jsonl"
-FORMAT = 5
+FORMAT = 6
 """The store's layout version (``PRAGMA user_version``)."""
 ADDED_IN_3 = ("max_step", "path_length_joint", "drift")
 """Result columns added in layout 3 (the continuity metrics): NaN in the rows of an earlier layout,
@@ -98,6 +103,10 @@ layout, computed before it was kept (``--fresh`` computes them again)."""
 ADDED_IN_5 = ("repeat_s",)
 """Result columns added in layout 5 (the seconds of the cycles repeated for ``drift``): NaN in the
 rows of an earlier layout, which did not time them."""
+ADDED_IN_6 = IDENTITY_COLUMNS
+"""Result columns added in layout 6 (what computed a row: its task's content hash, its method's
+version, the code's version and commit; :mod:`workbench.store.inputs`): empty in the rows of an
+earlier layout, which a resume keeps unchecked, with a warning."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +126,7 @@ ADDED = {
     3: Added(ADDED_IN_3, render(float("nan")), "the continuity columns as NaN"),
     4: Added(ADDED_IN_4, "", "an empty info column"),
     5: Added(ADDED_IN_5, render(float("nan")), "repeat_s as NaN"),
+    6: Added(ADDED_IN_6, "", "no record of their task's content, method version or code"),
 }
 """Per layout after :data:`EARLIEST`, the result columns it added. A store of an earlier layout is
 upgraded in place (:func:`_upgrade`) and its ``results.csv`` read (:func:`_parse`), the columns
@@ -244,10 +254,28 @@ class ResultStore:
         except BaseException:
             self.close()
             raise
+        self.inputs: Inputs | None = None
+        """What this run computes from (:func:`workbench.store.inputs.check_resume` sets it): each
+        row appended is stamped with it."""
+
+    def identities(self) -> list[tuple[tuple, str, str]]:
+        """Per stored cell, its key, task hash and method version (``""`` where not recorded)."""
+        rows = self.connection.execute(f'SELECT {_order("results")}, "task_hash", "method_version" FROM results')
+        return [(tuple(row[: len(KEY)]), row[len(KEY)] or "", row[len(KEY) + 1] or "") for row in rows]
+
+    def discard(self, keys: Iterable[tuple]) -> None:
+        """Remove the cells ``keys`` (their rows of every table) in one transaction."""
+        keys = list(keys)
+        where = " AND ".join(f'"{c}" = ?' for c in KEY)
+        with self._transaction():
+            for table in TABLES:
+                self.connection.executemany(f"DELETE FROM {table} WHERE {where}", keys)
+        self.done.difference_update(keys)
 
     def append(self, output: CellOutput) -> None:
         """Add one cell (its result, history and trajectory rows) in one transaction."""
-        row = {**output.row, "history_rows": len(output.history), "trajectory_rows": len(output.trajectory)}
+        stamped = output.row if self.inputs is None else self.inputs.stamped(output.row)
+        row = {**stamped, "history_rows": len(output.history), "trajectory_rows": len(output.trajectory)}
         history = [{**record, "record": index} for index, record in enumerate(output.history)]
         with self._transaction():
             for table, rows in (("histories", history), ("trajectories", output.trajectory), ("results", [row])):

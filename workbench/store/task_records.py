@@ -93,6 +93,21 @@ def write_task_records(
     return write_text(path, json.dumps({"format": TASKS_FORMAT, "tasks": records}, indent=1) + "\n")
 
 
+def forget_task_records(folder: str | Path, names: set[str]) -> None:
+    """Remove the records of tasks ``names`` from ``folder``'s :data:`TASKS`, so that the next
+    :func:`write_task_records` writes them anew: a task whose rows are computed again from another
+    content (:func:`workbench.store.inputs.check_resume`)."""
+    path = Path(folder) / TASKS
+    if not names or not path.exists():
+        return
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        records = {name: record for name, record in data["tasks"].items() if name not in names}
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return  # unreadable: write_task_records writes it anew anyway
+    write_text(path, json.dumps({**data, "tasks": records}, indent=1) + "\n")
+
+
 @dataclass(frozen=True)
 class SequenceRecord:
     """A sequence as the figures draw it: its name, steps and buttons ``(k, 2)``."""
