@@ -140,6 +140,11 @@ def test_with_the_option_exactly_the_edited_tasks_rows_are_computed_again(in_pro
     assert run_study(tiny(task), out, quiet=True).computed == 0  # the folder now agrees with its inputs
 
 
+def versioned_method() -> type:
+    """A copy of ``pseudoinverse`` registered as ``test-versioned`` (the registry is the test's)."""
+    return register("test-versioned")(type("Versioned", (get("pseudoinverse"),), {"__doc__": "A versioned copy."}))
+
+
 def test_a_bumped_method_version_is_refused_and_recomputed_alone(in_process, isolated_registry, tmp_path, capsys):
     versioned = versioned_method()
     task = write_task(tmp_path)
@@ -185,11 +190,6 @@ def test_rows_of_tasks_outside_the_resumed_grid_are_not_looked_at(in_process, tm
     write_task(tmp_path, target=0.6)
     done = run_study(tiny(task), out, quiet=True, tasks=["toy-linear"])
     assert (done.computed, done.skipped) == (0, 2)
-
-
-def versioned_method() -> type:
-    """A copy of ``pseudoinverse`` registered as ``test-versioned`` (the registry is the test's)."""
-    return register("test-versioned")(type("Versioned", (get("pseudoinverse"),), {"__doc__": "A versioned copy."}))
 
 
 def layout_5(folder: Path) -> None:

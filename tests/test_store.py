@@ -31,6 +31,7 @@ from workbench.store.method_records import METHODS
 from workbench.store.results_io import (
     ADDED,
     ADDED_IN_3,
+    ADDED_IN_6,
     DATABASE,
     FORMAT,
     KEY,
@@ -233,13 +234,16 @@ def added_since(layout: int) -> list[str]:
 def assert_same_rows_but_added(folder: Path, reference: Path, layout: int) -> None:
     """The rows of ``folder`` are those of ``reference``, with the columns added after ``layout``
     as an earlier version's rows hold them once read: the continuity columns (layout 3) NaN, the
-    info (layout 4) empty."""
+    info (layout 4) empty, the task hash, method version and code (layout 6) empty."""
     results = read_table(folder, "results.csv")
     since = added_since(layout)
     if "drift" in since:
         assert results[list(ADDED_IN_3)].isna().all().all()
     if "info" in since:
         assert (results["info"] == "").all() and (read_table(reference, "results.csv")["info"] != "").all()
+    if "task_hash" in since:  # layout 6: what computed a row, unrecorded before
+        assert (results[list(ADDED_IN_6)] == "").all().all()
+        assert (read_table(reference, "results.csv")[list(ADDED_IN_6)] != "").all().all()
     expected = read_table(reference, "results.csv").drop(columns=since)
     pd.testing.assert_frame_equal(results.drop(columns=since), expected)
     for name in ("histories.csv", "trajectories.csv"):
@@ -255,9 +259,9 @@ def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(ref
     assert_same_rows_but_added(folder, reference, 2)
 
 
-@pytest.mark.parametrize("layout", [2, 3])
+@pytest.mark.parametrize("layout", [2, 3, 5])
 def test_an_earlier_layouts_folder_is_read_with_the_columns_added_since_filled(reference, tmp_path, capsys, layout):
-    """A store of layout 2 or 3 is upgraded in place; that layout's checked CSVs (no store) are
+    """A store of layout 2, 3 or 5 is upgraded in place; that layout's checked CSVs (no store) are
     read."""
     since = added_since(layout)
     upgraded = tmp_path / "store"

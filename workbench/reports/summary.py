@@ -12,7 +12,8 @@ docs/summary.md, not on the page.
 Each figure of the task tables is the median over seeds with a 95% bootstrap interval of the
 median (2000 resamples of the seeds, a fixed generator, so the same rows give the same summary).
 The page names the date, the CPU, the package versions and the git commit of the runs that
-computed the rows (:mod:`workbench.store.provenance`), so the same files give the same page.
+computed the rows, and how many rows each code (package version and commit) and each method
+version computed (:mod:`workbench.store.provenance`), so the same files give the same page.
 """
 
 from __future__ import annotations
