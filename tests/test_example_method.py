@@ -65,7 +65,8 @@ def test_workbench_check_fails_a_method_that_misses_its_targets(workbench_main):
 
 def test_example_fills_every_column(isolated_registry):
     """The guide's method, with its ``repeat``, gets every numeric column, ``drift`` included; only
-    the columns that are empty for any plain run (no study, no known failure, no message) are."""
+    the columns that are empty for any plain run (no study, no known failure, no message, no task
+    hash: a study's store stamps it) are."""
     import math
 
     import workbench
@@ -73,7 +74,7 @@ def test_example_fills_every_column(isolated_registry):
     registry.load_plugin(str(EXAMPLE))
     row = workbench.solve("cyclic-square", "damped-least-squares", drift=True).row()
     empty = {k for k, v in row.items() if v in ("", None) or (isinstance(v, float) and math.isnan(v))}
-    assert empty == {"study", "known_failure", "message"}
+    assert empty == {"study", "known_failure", "message", "task_hash"}
     assert row["drift"] >= 0 and row["repeat_s"] > 0
     plain = workbench.solve("cyclic-square", "damped-least-squares").row()  # drift is the studies' to ask for
     assert math.isnan(plain["drift"]) and math.isnan(plain["repeat_s"])
