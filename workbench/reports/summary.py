@@ -12,7 +12,8 @@ docs/summary.md, not on the page.
 Each figure of the task tables is the median over seeds with a 95% bootstrap interval of the
 median (2000 resamples of the seeds, a fixed generator, so the same rows give the same summary).
 The page names the date, the CPU, the package versions and the git commit of the runs that
-computed the rows (:mod:`workbench.store.provenance`), so the same files give the same page.
+computed the rows, and how many rows each code (package version and commit) and each method
+version computed (:mod:`workbench.store.provenance`), so the same files give the same page.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from workbench.reports.standings import (
 from workbench.running.study import FIGURES
 from workbench.store.method_records import controls as control_labels
 from workbench.store.method_records import read_method_records
-from workbench.store.provenance import runs_paragraph
+from workbench.store.provenance import code_sentence, runs_paragraph
 from workbench.store.results_io import read_runs, read_table
 
 RESAMPLES = 2000
@@ -598,7 +599,9 @@ def write_summary(folder: str | Path) -> Path:
     controls = None if labels is None else control_labels(labels)
     runs = read_runs(folder)
     tolerances = {name: record.tolerance for name, record in records.items()}
-    text = summary_markdown(results, runs_paragraph(runs), references, controls, runs, tolerances)
+    code = code_sentence(zip(results["code"], results["method"], results["method_version"]))
+    provenance = " ".join(filter(None, (runs_paragraph(runs), code)))
+    text = summary_markdown(results, provenance, references, controls, runs, tolerances)
     return write_text(folder / "summary.md", text)
 
 
