@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from workbench.reports.figures import best_rows
@@ -28,19 +29,54 @@ def test_the_best_seed_is_the_smoothest_satisfied_else_the_least_error():
     assert chosen == {"a": 1, "b": 9, "c": 3}
 
 
-def test_a_multi_start_curve_is_its_best_so_far_ending_at_the_answer_it_returns():
-    from workbench.reports.figures import ERROR_FLOOR, _curves
+def test_a_multi_start_curve_is_its_best_so_far_and_the_answer_it_returns_stands_apart():
+    from workbench.reports.figures import ERROR_FLOOR, _curves, _returned
 
     records = pd.DataFrame(
         {
             "seed": [0] * 6 + [1] * 3,
             "iteration": [1, 2, 3, 4, 5, 5, 1, 2, 2],
+            "seconds": [0.1, 0.2, 0.3, 0.4, 0.5, 0.5, 0.2, 0.4, 0.4],
             "kind": ["iterate"] * 5 + ["result"] + ["iterate", "iterate", "result"],
+            # seed 0 returns 0.3 (its rule chose it: trajopt's smoothest within tolerance), not its 0
             "error": [1.0, 0.5, 0.8, 0.0, 0.2, 0.3, 0.9, 0.4, 0.4],
         }
     )
     curves = _curves(records, "iteration", best_so_far=True)
-    assert curves[0].tolist() == [1.0, 0.5, 0.5, ERROR_FLOOR, 0.3]  # a zero at the floor; the answer last
+    assert curves[0].tolist() == [1.0, 0.5, 0.5, ERROR_FLOOR, ERROR_FLOOR]  # a zero at the floor; never rises
     assert curves[1].tolist() == [0.9, 0.4, 0.4, 0.4, 0.4]  # carried forward after it stopped
+    assert _returned(records, "iteration") == (3.5, 0.35)  # medians over the seeds' result records
+    assert _returned(records[records["kind"] == "iterate"], "seconds") is None
     plain = _curves(records[records["kind"] == "iterate"], "iteration")
     assert plain[0].tolist() == [1.0, 0.5, 0.8, ERROR_FLOOR, 0.2]
+
+
+def test_best_so_far_curves_never_rise_on_every_seed_and_both_axes():
+    from workbench.reports.figures import _curves
+
+    rng = np.random.default_rng(3)
+    records = pd.DataFrame(
+        {
+            "seed": np.repeat(np.arange(4), 50),
+            "iteration": np.tile(np.arange(1, 51), 4),
+            "seconds": np.cumsum(rng.uniform(0.0, 0.01, 200)),
+            "kind": np.tile(["iterate"] * 49 + ["result"], 4),
+            "error": rng.lognormal(-10, 4, 200) * rng.choice([0.0, 1.0], 200, p=[0.1, 0.9]),
+        }
+    )
+    for by in ("iteration", "seconds"):
+        curves = _curves(records, by, best_so_far=True)
+        steps = np.diff(curves.to_numpy(), axis=0)
+        assert (steps[~np.isnan(steps)] <= 0).all()
+        assert not (np.diff(_curves(records, by).to_numpy(), axis=0) <= 0).all()  # the plain ones do rise
+
+
+def test_a_median_is_over_the_same_seeds_all_along():
+    from workbench.reports.figures import common_seeds
+
+    curves = pd.DataFrame(
+        {0: [0.2, 1e-12, 1e-12, 1e-12], 1: [np.nan, np.nan, 0.2, 1e-12], 2: [np.nan] * 4},
+        index=[0.001, 0.002, 0.003, 0.004],
+    )
+    kept = common_seeds(curves)
+    assert kept.index.tolist() == [0.003, 0.004] and kept.columns.tolist() == [0, 1]

@@ -32,10 +32,11 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.legend import Legend
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from workbench.files import save_figure_file
-from workbench.measure.history import ANSWERS
+from workbench.measure.history import ANSWERS, UNITS
 from workbench.reports import profiles as profiling
 from workbench.reports.plotting import draw_linked, draw_units, legend_handles, linked_points, square_limits
 from workbench.reports.standings import best_known, reported, satisfied, smoothness_ratios
@@ -44,6 +45,8 @@ from workbench.store.results_io import read_table, trajectories
 from workbench.store.task_records import TaskRecord, task_records_for
 
 FORMATS = (".png", ".svg")
+DPI = 120
+"""Dots per inch of the PNG files."""
 
 ERROR_FLOOR = 1e-12
 """Where the figures draw a max error below it, exactly 0 included (workspace units), on their
@@ -68,12 +71,42 @@ def save_figure(figure: Figure, stem: Path) -> list[Path]:
     date and fixed SVG identifiers, so the same data give the same files, byte for byte."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
+    settle_layout(figure)
     with matplotlib.rc_context({"svg.hashsalt": "workbench"}):  # the same figure, the same bytes
         for suffix in FORMATS:
             path = stem.with_suffix(suffix)
-            save_figure_file(figure, path, dpi=120, metadata={"Date": None} if suffix in (".svg", ".pdf") else None)
+            save_figure_file(figure, path, dpi=DPI, metadata={"Date": None} if suffix in (".svg", ".pdf") else None)
             paths.append(path)
     return paths
+
+
+def settle_layout(figure: Figure) -> None:
+    """Lay ``figure`` out once, at :data:`DPI`, and keep that layout for every format it is saved
+    in: its layout engine (constrained layout, which measures every text of the figure, twice)
+    would otherwise run again at each save, the most of what saving costs after drawing."""
+    engine = figure.get_layout_engine()
+    if engine is None or not engine.adjust_compatible:
+        return
+    figure.set_dpi(DPI)
+    engine.execute(figure)
+    figure.set_layout_engine("none")
+
+
+def figure_legend(figure: Figure, handles: list, labels: list[str], most: int, **options) -> Legend:
+    """``figure``'s legend below its axes (``loc="outside lower center"``) in as many columns, at
+    most ``most``, as fit across the figure, measured: a legend wider than the figure is cut at
+    both edges (constrained layout makes room below the axes, never beside)."""
+    renderer = figure._get_renderer()
+    for columns in range(min(most, len(labels)), 1, -1):
+        legend = figure.legend(handles, labels, loc="outside lower center", ncols=columns, **options)
+        if legend.get_window_extent(renderer).width <= LEGEND_SHARE * figure.bbox.width:
+            return legend
+        legend.remove()
+    return figure.legend(handles, labels, loc="outside lower center", ncols=1, **options)
+
+
+LEGEND_SHARE = 0.97
+"""The most of a figure's width a legend below it may take (:func:`figure_legend`)."""
 
 
 def best_rows(results: pd.DataFrame) -> pd.DataFrame:
@@ -174,20 +207,25 @@ def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
 def _curves(histories: pd.DataFrame, by: str, best_so_far: bool = False) -> pd.DataFrame:
     """``by`` (iteration or seconds) x seed table of evaluated errors, zeros at :data:`ERROR_FLOOR`,
     each seed carried forward after it stopped; ``best_so_far``: each seed's running least error
-    over its iterates (a multi-start method's starts in turn: how soon any of them came within
-    tolerance), ending at its ``result`` record, the answer it returns."""
-
-    def table(records: pd.DataFrame) -> pd.DataFrame:
-        return records.pivot_table(index=by, columns="seed", values="error", aggfunc="last").sort_index()
-
-    if not best_so_far:
-        return table(histories).ffill().clip(lower=ERROR_FLOOR)
-    results = histories["kind"] == "result"
-    curves = table(histories[~results]).cummin()  # NaN where a seed has no record stays NaN
-    answers = table(histories[results])
-    curves = curves.combine_first(answers)  # the results' iterations join the index
-    curves.update(answers)  # each seed's answer at its result record, carried forward below
+    over its answers (a multi-start method's starts in turn: how soon any of them came within
+    tolerance), which never rises. The answer such a method returns is the one its own rule
+    chooses (trajopt's: the smoothest start within tolerance, not the least error), drawn apart
+    (:func:`_returned`)."""
+    curves = histories.pivot_table(
+        index=by, columns="seed", values="error", aggfunc="min" if best_so_far else "last"
+    ).sort_index()
+    if best_so_far:
+        curves = curves.cummin()  # NaN where a seed has no record stays NaN, filled forward below
     return curves.ffill().clip(lower=ERROR_FLOOR)
+
+
+def _returned(histories: pd.DataFrame, by: str) -> tuple[float, float] | None:
+    """Where (``by``) the answer a method returns stands and its error, each the median over the
+    seeds of their ``result`` records (the error at least :data:`ERROR_FLOOR`); None without one."""
+    answers = histories[histories["kind"] == "result"]
+    if answers.empty:
+        return None
+    return float(answers[by].median()), max(float(answers["error"].median()), ERROR_FLOOR)
 
 
 def _curve_records(histories: pd.DataFrame) -> pd.DataFrame:
@@ -196,48 +234,76 @@ def _curve_records(histories: pd.DataFrame) -> pd.DataFrame:
     return histories[histories["kind"].isin(ANSWERS)]
 
 
+def _convergence_axes(figure: Figure, units: list[str]) -> tuple[dict[str, object], object]:
+    """Per unit of progress (iteration, trial, epoch) an axes of its own, and one axes against
+    seconds for every method: side by side for one unit, else the units' in a row above the
+    seconds' (as wide as them all); every one the same height, on the same error axis."""
+    mosaic = [[*units, "seconds"]] if len(units) <= 1 else [units, ["seconds"] * len(units)]
+    axes = figure.subplot_mosaic(mosaic, sharey=True)
+    for ax in axes.values():
+        ax.tick_params(labelleft=True)  # the seconds' panel is not beside the units': its own labels
+    return {unit: axes[unit] for unit in units}, axes["seconds"]
+
+
 def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
-    """Per task two panels: the workbench's evaluated max error against each method's own unit
-    (iterations, trials, epochs), and against seconds since ``solve`` began on one axis for all."""
+    """Per task: the workbench's evaluated max error against each method's own unit, one panel per
+    unit (iterations, trials, epochs: unlike units never share an axis), and against seconds
+    since ``solve`` began, one panel for all. A multi-start method's curve is its best so far
+    over its starts in turn, and a diamond marks the answer it returns."""
     histories = read_table(folder, "histories.csv")
     records = _records(folder, results)
     labels = results.drop_duplicates(["method", "param_hash"]).set_index(["method", "param_hash"])["label"]
     paths = []
-    for task, rows in results.groupby("task", sort=False):
-        figure = Figure(figsize=(11.0, 5.2), layout="constrained")
-        by_unit, by_time = figure.subplots(1, 2, sharey=True)
-        units = set()
-        for k, ((method, param_hash), group) in enumerate(
-            histories[histories["task"] == task].groupby(["method", "param_hash"], sort=False)
-        ):
+    for task in dict.fromkeys(results["task"]):
+        groups = list(histories[histories["task"] == task].groupby(["method", "param_hash"], sort=False))
+        units = sorted({str(group["unit"].iloc[0]) for _, group in groups}, key=UNITS.index)
+        figure = Figure(figsize=(11.0, 5.2 if len(units) <= 1 else 8.4), layout="constrained")
+        by_unit, by_time = _convergence_axes(figure, units)
+        handles: dict[str, object] = {}
+        for k, ((method, param_hash), group) in enumerate(groups):
             label, unit = labels.get((method, param_hash), method), str(group["unit"].iloc[0])
-            units.add(unit)
             colour = f"C{k % 10}"
             several = group["start"].nunique() > 1  # a multi-start method: its starts' iterates in turn
-            name = f"{label} ({unit}s{', best so far over its starts in turn' if several else ''})"
-            for ax, by in ((by_unit, "iteration"), (by_time, "seconds")):
-                _draw_band(
-                    ax, _curves(_curve_records(group), by, best_so_far=several), colour, name if ax is by_unit else None
-                )
+            answers = _curve_records(group)
+            for ax, by in ((by_unit[unit], "iteration"), (by_time, "seconds")):
+                drawn = _draw_band(ax, _curves(answers, by, best_so_far=several), colour)
+                if drawn is not None:
+                    seeds, line = drawn
+                    best = "; least error so far over its starts in turn" if several else ""
+                    handles.setdefault(f"{label} ({seeds} seeds{best})", line)
+                returned = _returned(answers, by) if several else None
+                if returned is not None:
+                    (mark,) = ax.plot(*returned, "D", color=colour, mec="k", mew=0.6, ms=6, zorder=3)
+                    handles.setdefault(f"{label}: the answer it returns (median over seeds)", mark)
             learning = group[group["kind"] == "trial"]
             if len(learning):  # a learner: its teacher-forced trials, dashed
-                _draw_band(
-                    by_unit, _curves(learning, "iteration"), colour, f"{label}: teacher-forced trials", dashed=True
-                )
+                drawn = _draw_band(by_unit[unit], _curves(learning, "iteration"), colour, dashed=True)
+                if drawn is not None:
+                    handles.setdefault(f"{label}: teacher-forced trials ({drawn[0]} seeds)", drawn[1])
         tolerance = records[task].tolerance
-        for ax in (by_unit, by_time):
-            ax.axhline(tolerance, color="k", ls=":", lw=1, label=f"tolerance {tolerance:g}" if ax is by_unit else None)
+        for unit, ax in [*by_unit.items(), ("seconds", by_time)]:
+            line = ax.axhline(tolerance, color="k", ls=":", lw=1)
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")
-        by_unit.set_xlabel(f"the method's own unit: {', '.join(sorted(units))} (log)")
-        by_time.set_xlabel("seconds since solve began (log)")
-        by_unit.set_ylabel(
-            "max configurational error (workspace units)\nas the workbench evaluates it "
-            f"(log; below {ERROR_FLOOR:g},\n0 included: drawn at {ERROR_FLOOR:g})"
+            ax.set_xlabel(f"{unit} since solve began (log)" if unit == "seconds" else f"{unit}s (log)")
+        handles[f"tolerance {tolerance:g}"] = line
+        beside = len(units) <= 1  # the panels side by side, else the units' above the seconds'
+        leftmost = [by_unit[units[0]]] if units else []
+        for ax in leftmost if beside and units else [*leftmost, by_time]:
+            ax.set_ylabel(
+                "max configurational error\n(workspace units; log;\n"
+                f"below {ERROR_FLOOR:g}, 0 included: at {ERROR_FLOOR:g})",
+                fontsize=8,
+            )
+        figure_legend(figure, list(handles.values()), list(handles), most=3, fontsize=7)
+        figure.suptitle(
+            f"{task}: convergence, each method's max error as the workbench evaluates it against its own unit "
+            f"({'left' if beside else 'above'}) and seconds ({'right' if beside else 'below'});\n"
+            "median and inter-quartile range over seeds, each curve from where every seed has answered; "
+            "lower is better",
+            fontsize=9,
         )
-        figure.legend(loc="outside lower center", ncols=3, fontsize=7)
-        figure.suptitle(f"{task}: convergence, median and inter-quartile range over seeds; lower is better", fontsize=9)
         paths += save_figure(figure, folder / "figures" / "convergence" / _slug(task))
     return paths
 
@@ -261,14 +327,24 @@ def row_quantiles(values: np.ndarray, qs: tuple[float, ...]) -> np.ndarray:
     return out
 
 
-def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str | None, dashed: bool = False) -> None:
-    """The median over seeds of ``curves`` with its inter-quartile band (``dashed``: a learner's
-    trials, no band); markers where there are three records or fewer, so that a method that
-    answers at once still shows."""
+def common_seeds(curves: pd.DataFrame) -> pd.DataFrame:
+    """``curves`` (``by`` x seed) where every seed has a value: from the last seed's first record
+    on (a seed without any value left out), so that a median is over the same seeds all along
+    (over whichever seeds had answered by then, it jumps as each one joins, and against seconds
+    the seeds start at different times)."""
+    return curves.dropna(axis=1, how="all").dropna()
+
+
+def _draw_band(ax, curves: pd.DataFrame, colour: str, dashed: bool = False) -> tuple[int, object] | None:
+    """The median over seeds of ``curves`` (:func:`common_seeds`) with its inter-quartile band
+    (``dashed``: a learner's trials, no band); markers where there are three records or fewer, so
+    that a method that answers at once still shows. The seeds drawn and the median's line; None
+    where nothing is drawn."""
+    curves = common_seeds(curves)
     if curves.empty:
-        return
+        return None
     q25, q50, q75 = row_quantiles(curves.to_numpy(dtype=float), (0.25, 0.5, 0.75))
-    ax.plot(
+    (line,) = ax.plot(
         curves.index,
         q50,
         lw=1.0 if dashed else 1.6,
@@ -276,10 +352,10 @@ def _draw_band(ax, curves: pd.DataFrame, colour: str, label: str | None, dashed:
         color=colour,
         marker="o" if len(curves) <= 3 else None,
         ms=4,
-        label=None if label is None else f"{label} ({curves.shape[1]} seeds)",
     )
     if not dashed:
         ax.fill_between(curves.index, q25, q75, color=colour, alpha=0.2, lw=0)
+    return curves.shape[1], line
 
 
 def _quartiles(values: pd.Series) -> tuple[float, float, float]:
@@ -444,7 +520,7 @@ def draw_profiles(folder: Path, results: pd.DataFrame) -> list[Path]:
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(axes)[0].set_ylabel("ρ(τ): share of (task, seed) cells\nwithin τ of the cell's best")
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
-    figure.legend(handles, labels, loc="outside lower center", ncols=min(4, max(1, len(labels))), fontsize=7)
+    figure_legend(figure, handles, labels, most=4, fontsize=7)
     figure.suptitle(
         f"Performance profiles over {len(profiling.cells(results))} (task, seed) cells: the share of cells on "
         "which a method is satisfied within a factor τ of the best method there.\nAn unsatisfied cell never "
@@ -474,7 +550,7 @@ def draw_accuracy(folder: Path, results: pd.DataFrame) -> list[Path]:
     ax.set_xlabel(f"accuracy level, relative to each task's scale (its tolerance / {profiling.TOLERANCE_LEVEL:g}; log)")
     ax.set_ylabel("share of (task, seed) cells with max error\nwithin level × scale (higher is better)")
     ax.grid(alpha=0.3)
-    figure.legend(loc="outside lower center", ncols=min(3, max(1, len(shares))), fontsize=7)
+    figure_legend(figure, *ax.get_legend_handles_labels(), most=3, fontsize=7)
     figure.suptitle(
         f"Accuracy at several tolerances over {len(profiling.cells(results))} (task, seed) cells, from each "
         f"row's final max error;\nat {profiling.TOLERANCE_LEVEL:g} the share satisfied (each task's own tolerance)",
