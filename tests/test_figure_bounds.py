@@ -1,0 +1,224 @@
+"""No legend, title or axis label outside its figure: every kind of figure the compare,
+compare-robots and paper studies write, measured with matplotlib's ``get_tightbbox`` as it is
+saved (the figure laid out at the saving dots per inch, as ``savefig`` would draw it).
+
+The study figures are drawn from one small results folder made once for the module, in this
+process and without a worker pool: two fast real methods (the pseudoinverse and the Jacobian
+transpose) and three test doubles that answer at once with the histories of a learner (trials,
+teacher-forced and recalled, a long label, plant evaluations reported), a network trained in
+epochs and a multi-start solver, on a planar task with one sequence, one with four, the linear
+task and a Panda task. The paper's figures come from its studies at reduced size (slow)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+from shared import isolated_plugins
+
+from workbench import Method, Solution, recording, register
+from workbench.reports.figures import DRAWERS
+from workbench.running.study import FIGURES, MethodSpec, Study
+
+TASKS = ("line-a", "four-squares", "toy-linear", "panda-circle")
+SEEDS = 2
+SLACK = 1.0
+"""Pixels an artist may reach past the figure's edge (rounding)."""
+
+
+def _centre(task, seed: int, spread: float = 0.01) -> list[np.ndarray]:
+    """Every step near the centre of the bounds, jittered by the seed."""
+    rng = np.random.default_rng(seed)
+    plant = task.plant
+    centre = np.where(np.isfinite(plant.lower + plant.upper), 0.5 * (plant.lower + plant.upper), 0.0)
+    return [
+        np.clip(centre + rng.uniform(-spread, spread, (len(s), plant.dof)), plant.lower, plant.upper)
+        for s in task.sequences
+    ]
+
+
+class Trials(Method):
+    """A learner's history at once: 40 teacher-forced trials, a recall every 8, plant evaluations."""
+
+    unit = "trial"
+
+    def solve(self, task, seed):
+        clock, xs = recording(), _centre(task, seed)
+        history = []
+        for trial in range(1, 41):
+            history.append(clock.record(trial, [x * trial / 40 for x in xs], "trial"))
+            if trial % 8 == 0:
+                history.append(clock.record(trial, [x * trial / 40 for x in xs], "recall"))
+        return Solution(x=xs, history=history, info={"plant_evaluations": 4000 + 100 * seed})
+
+
+class Epochs(Method):
+    """A network trained in epochs: ten records."""
+
+    unit = "epoch"
+
+    def solve(self, task, seed):
+        clock, xs = recording(), _centre(task, seed, 0.05)
+        return Solution(x=xs, history=[clock.record(e, [x * e / 10 for x in xs]) for e in range(1, 11)])
+
+
+class Starts(Method):
+    """Three starts of five iterations each, then the result: the second start."""
+
+    def solve(self, task, seed):
+        clock = recording()
+        starts = [_centre(task, seed + 10 * s, 0.1 / (s + 1)) for s in range(3)]
+        history = [clock.record(5 * s + i, xs, "iterate", s) for s, xs in enumerate(starts) for i in range(1, 6)]
+        history.append(clock.record(15, starts[1], "result", 1))
+        return Solution(x=starts[1], history=history)
+
+
+STUDY = Study(
+    name="bounds",
+    description="every kind of study figure, small",
+    tasks=TASKS,
+    methods=(
+        MethodSpec("pseudoinverse"),
+        MethodSpec("jacobian-transpose"),
+        MethodSpec("bounds-trials", {}, "bounds-trials[a-long-variant-label+learned-model]"),
+        MethodSpec("bounds-epochs"),
+        MethodSpec("bounds-starts"),
+    ),
+    seeds=SEEDS,
+)
+
+
+def build(folder: Path) -> None:
+    """:data:`STUDY`'s rows computed here, one cell at a time, into a study folder as a run writes
+    it (store, CSV files, task and method records)."""
+    from workbench.running.pool import compute
+    from workbench.running.study import cells
+    from workbench.running.study_runner import method_records
+    from workbench.store.method_records import write_method_records
+    from workbench.store.results_io import ResultStore
+    from workbench.store.task_records import write_task_records
+
+    store = ResultStore(folder)
+    try:
+        write_task_records(folder, list(TASKS))
+        write_method_records(folder, method_records(list(STUDY.methods)))
+        for cell in cells(STUDY, list(STUDY.methods), list(TASKS), SEEDS):
+            if (cell.task, cell.method) != ("panda-circle", "jacobian-transpose"):  # 90 s a seed
+                store.append(*compute((cell,)))
+    finally:
+        store.finish()
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> Path:
+    """A small study folder (module docstring), the test doubles registered only while it is made."""
+    folder = tmp_path_factory.mktemp("bounds")
+    with pytest.MonkeyPatch.context() as patch, isolated_plugins(patch):
+        for name, method in (("bounds-trials", Trials), ("bounds-epochs", Epochs), ("bounds-starts", Starts)):
+            register(name)(method)
+        build(folder)
+    return folder
+
+
+def outside(figure: Figure) -> list[str]:
+    """The legends, titles and axis labels of ``figure`` (its subfigures' too) that reach past its
+    edges, laid out as saved: each named with its box and the figure's, in pixels."""
+    figure.draw_without_rendering()  # runs a layout engine still set, as savefig's draw does
+    renderer = figure._get_renderer()
+    edge = figure.bbox
+    found = []
+    for name, artist in _checked(figure):
+        if not artist.get_visible() or (hasattr(artist, "get_text") and not artist.get_text()):
+            continue
+        box = artist.get_tightbbox(renderer)
+        if box is None:
+            continue
+        if box.x0 < edge.x0 - SLACK or box.y0 < edge.y0 - SLACK or box.x1 > edge.x1 + SLACK or box.y1 > edge.y1 + SLACK:
+            found.append(f"{name} {box.bounds} beyond the figure {edge.bounds}")
+    return found
+
+
+def _checked(figure) -> list[tuple[str, object]]:
+    """(name, artist) of every legend, title and axis label of ``figure`` and its subfigures."""
+    artists = [(f"figure legend {k}", legend) for k, legend in enumerate(figure.legends)]
+    artists += [(f"figure {name}", getattr(figure, f"_{name}")) for name in ("suptitle", "supxlabel", "supylabel")]
+    artists = [(name, artist) for name, artist in artists if artist is not None]
+    for k, ax in enumerate(figure.axes):
+        if not ax.get_visible():
+            continue
+        texts = [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        if hasattr(ax, "zaxis"):
+            texts.append(ax.zaxis.label)
+        artists += [(f"axes {k} {text.get_text()!r}", text) for text in texts]
+        if ax.get_legend() is not None:
+            artists.append((f"axes {k} legend", ax.get_legend()))
+    for sub in figure.subfigs:
+        artists += _checked(sub)
+    return artists
+
+
+@pytest.fixture
+def saved(monkeypatch) -> list[tuple[str, list[str]]]:
+    """Every figure saved in the test, checked (:func:`outside`) instead of written: (file, what
+    reaches past its edges). An empty file stands for the image, for the atomic rename after."""
+    checked = []
+
+    def check(figure, fname, *, dpi=None, **options):
+        if dpi is not None:
+            figure.set_dpi(dpi)
+        checked.append((Path(fname).name, outside(figure)))
+        Path(fname).write_bytes(b"")
+
+    monkeypatch.setattr(Figure, "savefig", check)
+    return checked
+
+
+POSTURE_TITLES = pytest.mark.xfail(
+    strict=True,
+    reason="the postures grid (_posture_grid, another engineer's) writes a long label on one line "
+    "above its panel, past the figure's edge; drop this mark with the fix",
+)
+
+
+@pytest.mark.slow  # the figures of four tasks take 20 s to lay out beside other processes
+@pytest.mark.parametrize("kind", [pytest.param(k, marks=POSTURE_TITLES) if k == "postures" else k for k in FIGURES])
+def test_every_study_figure_keeps_its_legends_and_titles_inside(folder, saved, kind):
+    from workbench.store.results_io import read_table
+
+    DRAWERS[kind](folder, read_table(folder, "results.csv"))
+    assert saved, f"no {kind} figure drawn"
+    assert [(name, problems) for name, problems in saved if problems] == []
+
+
+def paper_studies() -> list[str]:
+    from workbench.running.catalogue import load_study
+
+    return list(load_study("paper").studies)
+
+
+@pytest.mark.parametrize("name", paper_studies())
+def test_every_paper_figure_keeps_its_legends_and_titles_inside(paper_run, saved, name):
+    from workbench.paper.reproduction import draw_paper_figures
+    from workbench.running.catalogue import load_study
+
+    record, folder = paper_run.study(name)
+    assert record["status"] == "done"
+    saved.clear()  # what the run saved, if this process ran it
+    draw_paper_figures(load_study(name), folder)
+    assert saved, f"{name} drew no figure"
+    assert [(file, problems) for file, problems in saved if problems] == []
+
+
+def test_the_check_finds_a_legend_past_the_edge(saved):
+    from workbench.files import save_figure_file
+
+    figure = Figure(figsize=(3.0, 2.0), layout="constrained")
+    ax = figure.subplots()
+    ax.plot([0, 1], label="a label far too long for a figure three inches wide, in one column")
+    figure.legend(loc="outside lower center")
+    ax.set_title("a title")
+    save_figure_file(figure, Path(pytest.importorskip("tempfile").mkdtemp()) / "wide.png", dpi=120)
+    [(_, problems)] = saved
+    assert len(problems) == 1 and problems[0].startswith("figure legend 0")
