@@ -192,6 +192,27 @@ def test_every_study_figure_keeps_its_legends_and_titles_inside(folder, saved, k
     assert [(name, problems) for name, problems in saved if problems] == []
 
 
+@pytest.mark.slow
+def test_convergence_panels_hold_one_unit_each_and_name_each_curve_once(folder, saved, monkeypatch):
+    from workbench.reports import figures
+    from workbench.store.results_io import read_table
+
+    drawn = []
+    monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append((stem.name, figure)) or [])
+    figures.draw_convergence(folder, read_table(folder, "results.csv"))
+    assert [name for name, _ in drawn] == list(TASKS)
+    for name, figure in drawn:
+        xlabels = sorted(ax.get_xlabel() for ax in figure.axes)
+        assert xlabels == ["epochs (log)", "iterations (log)", "seconds since solve began (log)", "trials (log)"]
+        [legend] = figure.legends
+        labels = [text.get_text() for text in legend.get_texts()]
+        assert "bounds-starts: the answer it returns (median over seeds)" in labels
+        assert f"bounds-starts ({SEEDS} seeds; least error so far over its starts in turn)" in labels
+        assert not [label for label in labels if label.count("(") > 1 or ") (" in label]
+        unit = "m" if name.startswith("panda") else "workspace units"
+        assert unit in figure.axes[0].get_ylabel() and f"({unit};" in figure.axes[0].get_ylabel()
+
+
 def paper_studies() -> list[str]:
     from workbench.running.catalogue import load_study
 

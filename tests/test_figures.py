@@ -80,3 +80,12 @@ def test_a_median_is_over_the_same_seeds_all_along():
     )
     kept = common_seeds(curves)
     assert kept.index.tolist() == [0.003, 0.004] and kept.columns.tolist() == [0, 1]
+
+
+def test_errors_are_in_metres_for_a_urdf_robot_and_workspace_units_for_the_papers_arms():
+    from workbench.reports.figures import _length_units, length_unit
+    from workbench.store.task_records import TaskRecord, task_record
+
+    panda, arm = TaskRecord.of(task_record("panda-circle")), TaskRecord.of(task_record("line-a"))
+    assert (length_unit(panda), length_unit(arm)) == ("m", "workspace units")
+    assert _length_units([panda, arm]) == "each task's: m or workspace units"

@@ -32,6 +32,7 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import PlaceHolderLayoutEngine
 from matplotlib.legend import Legend
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
@@ -49,8 +50,25 @@ DPI = 120
 """Dots per inch of the PNG files."""
 
 ERROR_FLOOR = 1e-12
-"""Where the figures draw a max error below it, exactly 0 included (workspace units), on their
-log axes."""
+"""Where the figures draw a max error below it, exactly 0 included (the task's length unit), on
+their log axes."""
+
+
+def length_unit(record: TaskRecord) -> str:
+    """The unit of a task's lengths and errors: metres for a robot read from a URDF (the Panda, the
+    UR5, a user's arm: URDF lengths are metres), workspace units for the paper's arms (built in
+    code, :data:`robots.models.BUILDERS`) and every other plant."""
+    from robots.models import BUILDERS
+    from workbench.model.plants import capabilities, load_plant
+
+    robot = capabilities(load_plant(record.plant_entry)).pinocchio
+    return "m" if robot is not None and robot.name not in BUILDERS else "workspace units"
+
+
+def _length_units(records: list[TaskRecord]) -> str:
+    """The length unit of ``records``' tasks, or both named where they differ."""
+    units = sorted({length_unit(record) for record in records})
+    return units[0] if len(units) == 1 else "each task's: " + " or ".join(units)
 
 
 def _records(folder: Path, results: pd.DataFrame) -> dict[str, TaskRecord]:
@@ -85,7 +103,7 @@ def settle_layout(figure: Figure) -> None:
     in: its layout engine (constrained layout, which measures every text of the figure, twice)
     would otherwise run again at each save, the most of what saving costs after drawing."""
     engine = figure.get_layout_engine()
-    if engine is None or not engine.adjust_compatible:
+    if engine is None or isinstance(engine, PlaceHolderLayoutEngine):  # none, or laid out already
         return
     figure.set_dpi(DPI)
     engine.execute(figure)
@@ -292,7 +310,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
         leftmost = [by_unit[units[0]]] if units else []
         for ax in leftmost if beside and units else [*leftmost, by_time]:
             ax.set_ylabel(
-                "max configurational error\n(workspace units; log;\n"
+                f"max configurational error\n({length_unit(records[task])}; log;\n"
                 f"below {ERROR_FLOOR:g}, 0 included: at {ERROR_FLOOR:g})",
                 fontsize=8,
             )
@@ -415,7 +433,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     error_ax.set_yscale("log")
     error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
     error_ax.set_ylabel(
-        f"max error, all rows (workspace units;\nlog; lower is better;\nbelow {ERROR_FLOOR:g}, 0 included: "
+        f"max error, all rows ({_length_units([records[task] for task in tasks])};\nlog; lower is better;\n"
+        f"below {ERROR_FLOOR:g}, 0 included: "
         f"drawn at {ERROR_FLOOR:g})"
     )
     for i, task in enumerate(tasks):
