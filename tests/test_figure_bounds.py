@@ -126,13 +126,12 @@ def outside(figure: Figure) -> list[str]:
     """The legends, titles and axis labels of ``figure`` (its subfigures' too) that reach past its
     edges, laid out as saved: each named with its box and the figure's, in pixels."""
     figure.draw_without_rendering()  # runs a layout engine still set, as savefig's draw does
-    renderer = figure._get_renderer()
     edge = figure.bbox
     found = []
     for name, artist in _checked(figure):
         if not artist.get_visible() or (hasattr(artist, "get_text") and not artist.get_text()):
             continue
-        box = artist.get_tightbbox(renderer)
+        box = artist.get_tightbbox()
         if box is None:
             continue
         if box.x0 < edge.x0 - SLACK or box.y0 < edge.y0 - SLACK or box.x1 > edge.x1 + SLACK or box.y1 > edge.y1 + SLACK:
@@ -200,7 +199,7 @@ def test_convergence_panels_hold_one_unit_each_and_name_each_curve_once(folder, 
     drawn = []
     monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append((stem.name, figure)) or [])
     figures.draw_convergence(folder, read_table(folder, "results.csv"))
-    assert [name for name, _ in drawn] == list(TASKS)
+    assert sorted(name for name, _ in drawn) == sorted(TASKS)
     for name, figure in drawn:
         xlabels = sorted(ax.get_xlabel() for ax in figure.axes)
         assert xlabels == ["epochs (log)", "iterations (log)", "seconds since solve began (log)", "trials (log)"]

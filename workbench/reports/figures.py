@@ -7,10 +7,13 @@
   least max error; an unsatisfied method's title in red).
 - ``convergence/<task>``: the workbench's evaluated max configurational error of each history
   record, against the method's own unit (iteration, trial, epoch) and against seconds since
-  ``solve`` began; per method the median over seeds with the inter-quartile band; a seed that
-  stopped early keeps its last value; a multi-start method's is its best error so far over its
-  starts in turn. A learner's curve is its free-running recall (ending at the row's value), its
-  teacher-forced trials dashed beside it.
+  ``solve`` began, one panel per unit and one for seconds (unlike units never share an axis);
+  per method the median over seeds with the inter-quartile band, from where every seed has
+  answered (a median over the same seeds all along); a seed that stopped early keeps its last
+  value; a multi-start method's is its least error so far over its starts in turn, which never
+  rises, with a diamond at the answer it returns (its own rule's choice: trajopt's smoothest start
+  within tolerance). A learner's curve is its free-running recall (ending at the row's value), its
+  teacher-forced trials dashed beside it. Errors in the task's length unit (:func:`length_unit`).
 - ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
   smoothness as a ratio to the best known for the task, and the max error, medians with
   inter-quartile whiskers on log axes.
@@ -114,10 +117,9 @@ def figure_legend(figure: Figure, handles: list, labels: list[str], most: int, *
     """``figure``'s legend below its axes (``loc="outside lower center"``) in as many columns, at
     most ``most``, as fit across the figure, measured: a legend wider than the figure is cut at
     both edges (constrained layout makes room below the axes, never beside)."""
-    renderer = figure._get_renderer()
     for columns in range(min(most, len(labels)), 1, -1):
         legend = figure.legend(handles, labels, loc="outside lower center", ncols=columns, **options)
-        if legend.get_window_extent(renderer).width <= LEGEND_SHARE * figure.bbox.width:
+        if legend.get_window_extent().width <= LEGEND_SHARE * figure.bbox.width:
             return legend
         legend.remove()
     return figure.legend(handles, labels, loc="outside lower center", ncols=1, **options)
@@ -248,7 +250,8 @@ def _returned(histories: pd.DataFrame, by: str) -> tuple[float, float] | None:
 
 def _curve_records(histories: pd.DataFrame) -> pd.DataFrame:
     """The records a convergence curve draws: the method's answers (iterates, recalls, results;
-    not a learner's teacher-forced trials, which are drawn apart), so that it ends at the row."""
+    not a learner's teacher-forced trials, which are drawn apart), so that a curve that is not a
+    best so far ends at the row."""
     return histories[histories["kind"].isin(ANSWERS)]
 
 
@@ -256,10 +259,11 @@ def _convergence_axes(figure: Figure, units: list[str]) -> tuple[dict[str, objec
     """Per unit of progress (iteration, trial, epoch) an axes of its own, and one axes against
     seconds for every method: side by side for one unit, else the units' in a row above the
     seconds' (as wide as them all); every one the same height, on the same error axis."""
-    mosaic = [[*units, "seconds"]] if len(units) <= 1 else [units, ["seconds"] * len(units)]
-    axes = figure.subplot_mosaic(mosaic, sharey=True)
-    for ax in axes.values():
-        ax.tick_params(labelleft=True)  # the seconds' panel is not beside the units': its own labels
+    beside = len(units) <= 1
+    axes = figure.subplot_mosaic([[*units, "seconds"]] if beside else [units, ["seconds"] * len(units)], sharey=True)
+    if not beside:  # the seconds' panel is below the units', not beside them: its own labels, and theirs
+        for ax in axes.values():
+            ax.tick_params(labelleft=True)
     return {unit: axes[unit] for unit in units}, axes["seconds"]
 
 
