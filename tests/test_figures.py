@@ -89,3 +89,35 @@ def test_errors_are_in_metres_for_a_urdf_robot_and_workspace_units_for_the_paper
     panda, arm = TaskRecord.of(task_record("panda-circle")), TaskRecord.of(task_record("line-a"))
     assert (length_unit(panda), length_unit(arm)) == ("m", "workspace units")
     assert _length_units([panda, arm]) == "each task's: m or workspace units"
+
+
+def test_a_figure_legend_takes_the_most_columns_that_fit_across_the_figure():
+    from matplotlib.figure import Figure
+
+    from workbench.reports.figures import LEGEND_SHARE, figure_legend
+
+    labels = [f"method {k} with a label of some length (10 seeds)" for k in range(6)]
+    for inches, most in ((4.0, 4), (16.0, 4), (16.0, 2)):
+        figure = Figure(figsize=(inches, 3.0), layout="constrained")
+        ax = figure.subplots()
+        handles = [ax.plot([0, 1], [k, k])[0] for k in range(len(labels))]
+        legend = figure_legend(figure, handles, labels, most=most, fontsize=7)
+        assert figure.legends == [legend] and legend.get_window_extent().width <= LEGEND_SHARE * figure.bbox.width
+        columns = len({round(text.get_window_extent().x0) for text in legend.get_texts()})
+        assert columns == (1 if inches == 4.0 else most)  # 4 inches: one column; 16: all it may
+
+
+def test_a_saved_figure_is_laid_out_once_for_both_formats(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    from workbench.reports.figures import FORMATS, save_figure
+
+    runs = []
+    execute = ConstrainedLayoutEngine.execute
+    monkeypatch.setattr(ConstrainedLayoutEngine, "execute", lambda self, fig: runs.append(fig) or execute(self, fig))
+    figure = Figure(figsize=(3.0, 2.0), layout="constrained")
+    figure.subplots().set_title("a title")
+    paths = save_figure(figure, tmp_path / "one")
+    assert [p.suffix for p in paths] == list(FORMATS) and all(p.stat().st_size > 1000 for p in paths)
+    assert runs == [figure]
