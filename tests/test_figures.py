@@ -103,6 +103,7 @@ def test_a_figure_legend_takes_the_most_columns_that_fit_across_the_figure():
         handles = [ax.plot([0, 1], [k, k])[0] for k in range(len(labels))]
         legend = figure_legend(figure, handles, labels, most=most, fontsize=7)
         assert figure.legends == [legend] and legend.get_window_extent().width <= LEGEND_SHARE * figure.bbox.width
+        figure.draw_without_rendering()  # places the legend's texts
         columns = len({round(text.get_window_extent().x0) for text in legend.get_texts()})
         assert columns == (1 if inches == 4.0 else most)  # 4 inches: one column; 16: all it may
 
