@@ -231,7 +231,7 @@ def test_every_paper_figure_keeps_its_legends_and_titles_inside(paper_run, saved
     assert [(file, problems) for file, problems in saved if problems] == []
 
 
-def test_the_check_finds_a_legend_past_the_edge(saved):
+def test_the_check_finds_a_legend_past_the_edge(saved, tmp_path):
     from workbench.files import save_figure_file
 
     figure = Figure(figsize=(3.0, 2.0), layout="constrained")
@@ -239,6 +239,6 @@ def test_the_check_finds_a_legend_past_the_edge(saved):
     ax.plot([0, 1], label="a label far too long for a figure three inches wide, in one column")
     figure.legend(loc="outside lower center")
     ax.set_title("a title")
-    save_figure_file(figure, Path(pytest.importorskip("tempfile").mkdtemp()) / "wide.png", dpi=120)
+    save_figure_file(figure, tmp_path / "wide.png", dpi=120)
     [(_, problems)] = saved
     assert len(problems) == 1 and problems[0].startswith("figure legend 0")
