@@ -88,7 +88,7 @@ def test_errors_are_in_metres_for_a_urdf_robot_and_workspace_units_for_the_paper
 
     panda, arm = TaskRecord.of(task_record("panda-circle")), TaskRecord.of(task_record("line-a"))
     assert (length_unit(panda), length_unit(arm)) == ("m", "workspace units")
-    assert _length_units([panda, arm]) == "each task's: m or workspace units"
+    assert _length_units([panda, arm]) == "m or workspace units, by task"
 
 
 def test_a_figure_legend_takes_the_most_columns_that_fit_across_the_figure():

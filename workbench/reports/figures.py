@@ -71,7 +71,7 @@ def length_unit(record: TaskRecord) -> str:
 def _length_units(records: list[TaskRecord]) -> str:
     """The length unit of ``records``' tasks, or both named where they differ."""
     units = sorted({length_unit(record) for record in records})
-    return units[0] if len(units) == 1 else "each task's: " + " or ".join(units)
+    return units[0] if len(units) == 1 else " or ".join(units) + ", by task"
 
 
 def _records(folder: Path, results: pd.DataFrame) -> dict[str, TaskRecord]:
@@ -437,9 +437,8 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     error_ax.set_yscale("log")
     error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
     error_ax.set_ylabel(
-        f"max error, all rows ({_length_units([records[task] for task in tasks])};\nlog; lower is better;\n"
-        f"below {ERROR_FLOOR:g}, 0 included: "
-        f"drawn at {ERROR_FLOOR:g})"
+        f"max error, all rows (lower is better;\n{_length_units([records[task] for task in tasks])}; log;\n"
+        f"below {ERROR_FLOOR:g}, 0 included: drawn at {ERROR_FLOOR:g})"
     )
     for i, task in enumerate(tasks):
         error_ax.hlines(records[task].tolerance, i - 0.45, i + 0.45, colors="k", linestyles=":", lw=1)
