@@ -83,18 +83,18 @@ def test_a_median_is_over_the_same_seeds_all_along():
 
 
 def test_errors_are_in_metres_for_a_urdf_robot_and_workspace_units_for_the_papers_arms():
-    from workbench.reports.figures import _length_units, length_unit
+    from workbench.reports.figures import _length_units, record_length_unit
     from workbench.store.task_records import TaskRecord, task_record
 
     panda, arm = TaskRecord.of(task_record("panda-circle")), TaskRecord.of(task_record("line-a"))
-    assert (length_unit(panda), length_unit(arm)) == ("m", "workspace units")
+    assert (record_length_unit(panda), record_length_unit(arm)) == ("m", "workspace units")
     assert _length_units([panda, arm]) == "m or workspace units, by task"
 
 
 def test_a_figure_legend_takes_the_most_columns_that_fit_across_the_figure():
     from matplotlib.figure import Figure
 
-    from workbench.reports.figures import LEGEND_SHARE, figure_legend
+    from workbench.reports.plotting import LEGEND_SHARE, figure_legend
 
     labels = [f"method {k} with a label of some length (10 seeds)" for k in range(6)]
     for inches, most in ((4.0, 4), (16.0, 4), (16.0, 2)):

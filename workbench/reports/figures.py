@@ -13,7 +13,7 @@
   value; a multi-start method's is its least error so far over its starts in turn, which never
   rises, with a diamond at the answer it returns (its own rule's choice: trajopt's smoothest start
   within tolerance). A learner's curve is its free-running recall (ending at the row's value), its
-  teacher-forced trials dashed beside it. Errors in the task's length unit (:func:`length_unit`).
+  teacher-forced trials dashed beside it. Errors in the task's length unit (:func:`record_length_unit`).
 - ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
   smoothness as a ratio to the best known for the task, and the max error, medians with
   inter-quartile whiskers on log axes.
@@ -36,7 +36,6 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import PlaceHolderLayoutEngine
-from matplotlib.legend import Legend
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from workbench.files import save_figure_file
@@ -49,8 +48,9 @@ from workbench.reports.plotting import (
     draw_linked,
     draw_space,
     draw_units,
-    legend_columns,
+    figure_legend,
     legend_handles,
+    length_unit,
     linked_points,
     space_legend,
     space_panels,
@@ -70,20 +70,17 @@ ERROR_FLOOR = 1e-12
 their log axes."""
 
 
-def length_unit(record: TaskRecord) -> str:
-    """The unit of a task's lengths and errors: metres for a robot read from a URDF (the Panda, the
-    UR5, a user's arm: URDF lengths are metres), workspace units for the paper's arms (built in
-    code, :data:`robots.models.BUILDERS`) and every other plant."""
-    from robots.models import BUILDERS
-    from workbench.model.plants import capabilities, load_plant
+def record_length_unit(record: TaskRecord) -> str:
+    """The unit of a recorded task's lengths and errors (:func:`workbench.reports.plotting.length_unit`
+    of its plant)."""
+    from workbench.model.plants import load_plant
 
-    robot = capabilities(load_plant(record.plant_entry)).pinocchio
-    return "m" if robot is not None and robot.name not in BUILDERS else "workspace units"
+    return length_unit(load_plant(record.plant_entry))
 
 
 def _length_units(records: list[TaskRecord]) -> str:
     """The length unit of ``records``' tasks, or both named where they differ."""
-    units = sorted({length_unit(record) for record in records})
+    units = sorted({record_length_unit(record) for record in records})
     return units[0] if len(units) == 1 else " or ".join(units) + ", by task"
 
 
@@ -124,22 +121,6 @@ def settle_layout(figure: Figure) -> None:
     figure.set_dpi(DPI)
     engine.execute(figure)
     figure.set_layout_engine("none")
-
-
-def figure_legend(figure: Figure, handles: list, labels: list[str], most: int, **options) -> Legend:
-    """``figure``'s legend below its axes (``loc="outside lower center"``) in as many columns, at
-    most ``most``, as fit across the figure, measured: a legend wider than the figure is cut at
-    both edges (constrained layout makes room below the axes, never beside)."""
-    for columns in range(min(most, len(labels)), 1, -1):
-        legend = figure.legend(handles, labels, loc="outside lower center", ncols=columns, **options)
-        if legend.get_window_extent().width <= LEGEND_SHARE * figure.bbox.width:
-            return legend
-        legend.remove()
-    return figure.legend(handles, labels, loc="outside lower center", ncols=1, **options)
-
-
-LEGEND_SHARE = 0.97
-"""The most of a figure's width a legend below it may take (:func:`figure_legend`)."""
 
 
 def best_rows(results: pd.DataFrame) -> pd.DataFrame:
@@ -265,8 +246,7 @@ def _space_grid(task: TaskRecord, view, drawn: list[tuple]) -> Figure:
             axes[0].title.set_color("black" if row.satisfied else "firebrick")
             line += 1
     handles = space_legend(view, targets)
-    columns = legend_columns(figure, [h.get_label() for h in handles])
-    figure.legend(handles=handles, loc="outside lower center", ncols=columns, fontsize=7)
+    figure_legend(figure, handles, [h.get_label() for h in handles], most=len(handles), fontsize=7)
     figure.suptitle(_posture_title(task), fontsize=9)
     return figure
 
@@ -361,7 +341,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
         leftmost = [by_unit[units[0]]] if units else []
         for ax in leftmost if beside and units else [*leftmost, by_time]:
             ax.set_ylabel(
-                f"max configurational error\n({length_unit(records[task])}; log;\n"
+                f"max configurational error\n({record_length_unit(records[task])}; log;\n"
                 f"below {ERROR_FLOOR:g}, 0 included: at {ERROR_FLOOR:g})",
                 fontsize=8,
             )

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from matplotlib.figure import Figure
+from matplotlib.legend import Legend
 from matplotlib.lines import Line2D
 from mpl_toolkits import mplot3d  # noqa: F401 (registers the "3d" projection)
 
@@ -407,12 +408,20 @@ def space_legend(view: ArmView, targets: list[np.ndarray]) -> list[Line2D]:
     return handles
 
 
-def legend_columns(figure: Figure, labels: list[str], fontsize: float = 7) -> int:
-    """How many columns of ``labels`` fit across ``figure`` (about 0.6 of the font size a
-    character, and the key's sample), so that a legend below the panels is never cut."""
-    inches = figure.get_figwidth() - 0.3
-    width = max(len(label) for label in labels) * 0.6 * fontsize / 72 + 0.5
-    return max(1, min(len(labels), int(inches // width)))
+def figure_legend(figure: Figure, handles: list, labels: list[str], most: int, **options) -> Legend:
+    """``figure``'s legend below its axes (``loc="outside lower center"``) in as many columns, at
+    most ``most``, as fit across the figure, measured: a legend wider than the figure is cut at
+    both edges (constrained layout makes room below the axes, never beside)."""
+    for columns in range(min(most, len(labels)), 1, -1):
+        legend = figure.legend(handles, labels, loc="outside lower center", ncols=columns, **options)
+        if legend.get_window_extent().width <= LEGEND_SHARE * figure.bbox.width:
+            return legend
+        legend.remove()
+    return figure.legend(handles, labels, loc="outside lower center", ncols=1, **options)
+
+
+LEGEND_SHARE = 0.97
+"""The most of a figure's width a legend below it may take (:func:`figure_legend`)."""
 
 
 def plot_postures(
@@ -455,8 +464,7 @@ def _flat_figure(task: Task, view: ArmView | None, xs: list[np.ndarray]) -> Figu
         ax.set_visible(False)
     if view is not None:
         handles = legend_handles()
-        columns = legend_columns(figure, [h.get_label() for h in handles])
-        figure.legend(handles=handles, loc="outside lower center", ncols=columns, fontsize=7)
+        figure_legend(figure, handles, [h.get_label() for h in handles], most=len(handles), fontsize=7)
     return figure
 
 
@@ -470,6 +478,5 @@ def _space_figure(task: Task, view: ArmView, xs: list[np.ndarray]) -> Figure:
         axes = space_panels(figure, grid, row)
         draw_space(axes, view, target, x, limits, f"{sequence.name} ({len(sequence)} steps)")
     handles = space_legend(view, targets)
-    columns = legend_columns(figure, [h.get_label() for h in handles])
-    figure.legend(handles=handles, loc="outside lower center", ncols=columns, fontsize=7)
+    figure_legend(figure, handles, [h.get_label() for h in handles], most=len(handles), fontsize=7)
     return figure
