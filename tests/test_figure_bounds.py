@@ -174,15 +174,8 @@ def saved(monkeypatch) -> list[tuple[str, list[str]]]:
     return checked
 
 
-POSTURE_TITLES = pytest.mark.xfail(
-    strict=True,
-    reason="the postures grid (_posture_grid, another engineer's) writes a long label on one line "
-    "above its panel, past the figure's edge; drop this mark with the fix",
-)
-
-
 @pytest.mark.slow  # the figures of four tasks take 20 s to lay out beside other processes
-@pytest.mark.parametrize("kind", [pytest.param(k, marks=POSTURE_TITLES) if k == "postures" else k for k in FIGURES])
+@pytest.mark.parametrize("kind", FIGURES)
 def test_every_study_figure_keeps_its_legends_and_titles_inside(folder, saved, kind):
     from workbench.store.results_io import read_table
 

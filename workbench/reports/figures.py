@@ -203,7 +203,7 @@ def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
             title = sequence.name if sequences > 1 else ""
             if k == 0:
                 title = (
-                    f"{row.label}, seed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, smoothness "
+                    f"{_wrapped(row.label)}\nseed {row.seed}: {verdict}\nmax error {row.max_error:.2g}, smoothness "
                     f"{row.smoothness:.3g}" + (f"\n{title}" if title else "")
                 )
             if linked:
@@ -216,6 +216,12 @@ def _posture_grid(task: TaskRecord, drawn: list[tuple]) -> Figure:
         figure.legend(handles=legend_handles(), loc="outside lower center", ncols=2, fontsize=7)
     figure.suptitle(_posture_title(task), fontsize=9)
     return figure
+
+
+def _wrapped(label: str, width: int = 26) -> str:
+    """A variant's long label (``sequential-network[planar-base+learned-model]``) broken before
+    its bracket, so that a panel's title stays within its column."""
+    return label.replace("[", "\n[", 1) if len(label) > width else label
 
 
 def _posture_title(task: TaskRecord) -> str:

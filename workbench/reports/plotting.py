@@ -99,7 +99,16 @@ def _number_step(ax, step: int, line: np.ndarray, colour) -> None:
         color=colour,
         ha="center",
         va="center",
+        zorder=4,  # over the later steps' links, which may pass over this endpoint
     )
+
+
+def on_one_line(points: np.ndarray, tolerance: float = 1e-9) -> bool:
+    """Whether the points ``(k, 2)`` lie on one straight line (their spread across it at most
+    ``tolerance`` of their spread along it): an arm drawn so overlaps itself step after step."""
+    centred = points - points.mean(axis=0)
+    spread = np.linalg.svd(centred, compute_uv=False)
+    return len(spread) > 1 and spread[0] > 0 and spread[1] <= tolerance * spread[0]
 
 
 def draw_sequence(
@@ -137,6 +146,17 @@ def draw_linked(
                 _number_step(ax, step, line, ARM)
     if len(buttons):
         ax.plot(buttons[:, 0], buttons[:, 1], "o", mfc="none", mec="crimson", ms=11, mew=1.5)
+    if on_one_line(np.vstack([line[:, :2] for posture in x for line in link_points(posture)])):
+        ax.text(
+            0.5,
+            0.96,
+            "every posture lies on one line:\ndrawn over one another",
+            transform=ax.transAxes,
+            ha="center",
+            va="top",
+            fontsize=6.5,
+            color="0.3",
+        )
     xlim, ylim = limits or square_limits(linked_points(link_points, buttons, x))
     ax.set_aspect("equal")
     ax.set_xlim(*xlim)
