@@ -603,7 +603,40 @@ def _check_plot_path(path: str) -> None:
         raise WorkbenchError(f"--plot {path}: {problem}")
 
 
+@contextmanager
+def _sigterm_as_ctrl_c() -> Iterator[None]:
+    """While the block runs, SIGTERM (what ``timeout`` and batch schedulers send) raises
+    :class:`~workbench.running.study_runner.Terminated` in the main thread, so that a run stops as
+    on Ctrl-C: the rows stored and exported, the workers ended, one line, then exit status 143
+    (128 + 15; :func:`main`). A second SIGTERM while it stops is ignored, so that it does not cut
+    the stop short. Outside the main thread (where no handler can be set) nothing changes."""
+    import signal
+    import threading
+
+    from workbench.running.study_runner import Terminated
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(number: int, frame: object) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    with _sigterm_as_ctrl_c():
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``workbench run``: a grid study, a paper study or the paper suite."""
     import time
 
     from workbench.reports.summary import write_reports
@@ -805,9 +838,11 @@ def main(argv: list[str] | None = None) -> int:
     except (WorkbenchError, robots.RobotError) as error:
         print(f"workbench: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt as interrupt:  # Ctrl-C: one line, and the workers are already ended
+    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM: one line, and the workers are already ended
+        import signal
+
         print(f"workbench: {interrupt.args[0] if interrupt.args else 'interrupted'}", file=sys.stderr)
-        return 130
+        return 128 + getattr(interrupt, "signal", signal.SIGINT)  # 130, or 143 (Terminated)
     except BrokenPipeError:  # the reader closed the pipe (workbench list | head): end quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
         return 0

@@ -11,7 +11,7 @@ heavy modules (and the plugins) once when it starts. A row's time limit counts f
 worker starts solving the row, which the worker tells the parent with a :data:`STARTED` message: a
 worker's start-up and a method's one-time setup are not counted, however long the machine's load
 makes them (they have a bound of their own, :data:`STARTUP_LIMIT`). A cell that runs past
-the time limit has its worker terminated and replaced, and becomes a ``failed`` row saying so; a
+the time limit has its worker killed and replaced, and becomes a ``failed`` row saying so; a
 worker that dies (a crash in native code) gives a ``failed`` row too, and so does one that has not
 started its work item within :data:`STARTUP_LIMIT` (a start-up that hangs).
 
@@ -49,7 +49,7 @@ STARTUP_LIMIT = 600.0
 """Seconds a work item may wait for its worker to start solving it: a freshly spawned worker's
 imports of the heavy modules and the plugins, and a method's one-time setup (a first compilation
 of the pseudoinverse's Newton loop takes about 20 s, more on a loaded machine). One that has not
-started solving by then is taken to hang: it is terminated and the item's cells become ``failed``
+started solving by then is taken to hang: it is killed and the item's cells become ``failed``
 rows."""
 
 _HEAVY_MODULES = (
@@ -231,16 +231,40 @@ def _start_up(plugins: tuple[str, ...]) -> None:
     _limit_threads()
 
 
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+"""The signals that stop a run: Ctrl-C (SIGINT, which a terminal sends to its whole process group)
+and SIGTERM (what ``timeout`` sends to the group, and a batch scheduler to every process of a job).
+They are the parent's to handle; a worker ignores them (:func:`ignore_stop_signals`)."""
+
+
+def ignore_stop_signals() -> None:
+    """Ignore :data:`STOP_SIGNALS` in this worker process, and unblock them (a local worker starts
+    with them blocked: :meth:`LocalPool._start`). The parent stops the run in order and ends its
+    workers (:class:`LocalPool` kills a busy one, :class:`DaskPool` closes its LocalCluster), so a
+    worker never dies of them by itself: it would die with a traceback, or fail its row with a
+    "worker died" that a resume would not compute again."""
+    for number in STOP_SIGNALS:
+        signal.signal(number, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run in each worker process of the LocalCluster that ``--dask local``
+    starts (:class:`DaskPool`): :func:`ignore_stop_signals` there too, so that a Ctrl-C or SIGTERM
+    to the command's process group does not end Dask's workers with their own tracebacks while
+    the command stops the run."""
+    ignore_stop_signals()
+
+
 def _worker(connection: Connection, plugins: tuple[str, ...]) -> None:
     """A worker process. It starts up (:func:`_start_up`), then answers each work item received on
     ``connection`` with two messages: :data:`STARTED` when the method is set up and starts solving,
     then the item's list of outputs; it returns when it receives ``None``.
 
-    Ctrl-C is the parent's to handle (it reaches every process of the terminal's group): a worker
-    ignores it and is ended by the parent. A worker whose parent has died ends itself
-    (:func:`_end_with_parent`)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked from its start (Pool._start)
+    Ctrl-C and SIGTERM are the parent's to handle: a worker ignores them
+    (:func:`ignore_stop_signals`) and is ended by the parent. A worker whose parent has died ends
+    itself (:func:`_end_with_parent`)."""
+    ignore_stop_signals()
     _end_with_parent(os.getppid())
     _start_up(plugins)
     try:
@@ -330,7 +354,7 @@ class LocalPool:
     to stop the worker; the worker answers an item with :data:`STARTED`, then with the item's list
     of :class:`~workbench.store.results_io.CellOutput` (see :func:`_worker`). An item's clock starts when
     :data:`STARTED` arrives, so a worker's start-up is not counted; until then the item waits at
-    most ``startup_limit`` seconds. A worker that reaches either bound is terminated, and its
+    most ``startup_limit`` seconds. A worker that reaches either bound is killed, and its
     item's cells become ``failed`` rows. A free worker takes the next work item, or one a little
     further on of a ``reusable`` method whose model it has kept (:func:`_take`).
     """
@@ -353,10 +377,10 @@ class LocalPool:
     def _start(self) -> tuple[BaseProcess, Connection]:
         parent, child = self._context.Pipe()
         process = self._context.Process(target=_worker, args=(child, self.plugins), daemon=True)
-        # A Ctrl-C while the child still starts up (unpickling, importing, before _worker ignores
-        # it) would end it with a traceback: it starts with SIGINT blocked (the mask survives exec)
-        # and unblocks it once ignored.
-        masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        # A Ctrl-C or SIGTERM while the child still starts up (unpickling, importing, before
+        # _worker ignores them) would end it, with a traceback for Ctrl-C: it starts with them
+        # blocked (the mask survives exec) and unblocks them once ignored.
+        masked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
             process.start()
         finally:
@@ -402,20 +426,24 @@ class LocalPool:
                 now = time.monotonic()
                 for connection, job in list(busy.items()):
                     if now >= job.deadline(self.time_limit, self.startup_limit):
-                        job.process.terminate()
+                        job.process.kill()  # it ignores SIGTERM (ignore_stop_signals)
                         job.process.join(timeout=5)
                         connection.close()
                         del busy[connection]
                         yield from job.failed(stop_reason(job.started, self.time_limit, self.startup_limit), now)
-        finally:
-            for process, connection in idle + [(job.process, connection) for connection, job in busy.items()]:
+        finally:  # done, or stopped (Ctrl-C, SIGTERM, the caller closed the generator)
+            for job in busy.values():  # its item's outputs are not wanted any more
+                job.process.kill()
+            for process, connection in idle:
                 try:
                     connection.send(None)
                 except (BrokenPipeError, OSError):
                     pass
+            for process, connection in idle + [(job.process, connection) for connection, job in busy.items()]:
                 process.join(timeout=2)
                 if process.is_alive():
-                    process.terminate()
+                    process.kill()
+                    process.join(timeout=2)
                 connection.close()
 
 
@@ -545,6 +573,7 @@ class DaskPool:
                     processes=True,
                     dashboard_address=None,
                     silence_logs=logging.ERROR,
+                    preload=[__name__],  # its dask_setup: the workers leave Ctrl-C and SIGTERM to this process
                 )
                 self._client = Client(self._cluster, set_as_default=False)
             except Exception as error:

@@ -5,7 +5,8 @@ written. Rows are stored as each cell finishes (:class:`workbench.store.results_
 run at a time per folder, a cell whole or not at all); a rerun into the same folder skips the
 cells already there (key: study, task, method, parameter hash, seed) unless ``fresh``; a method
 that raises, hangs past the time limit or crashes its process becomes a ``failed`` row carrying
-the reason. Ctrl-C keeps what is stored (:class:`Interrupted`). The CSV exports, the summary and
+the reason. Ctrl-C, or SIGTERM through the command line (:class:`Terminated`), keeps what is stored
+(:class:`Interrupted`). The CSV exports, the summary and
 the figures are then written from the store alone (:mod:`workbench.reports.summary`,
 :mod:`workbench.reports.figures`), as ``workbench report`` and ``workbench plot`` do.
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import math
 import shutil
+import signal
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -39,9 +41,20 @@ MAX_TIME_LIMIT = 1e6
 """The largest per-row time limit, in seconds (about 11 days)."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread by the command line's handler (:mod:`workbench.cli`), so
+    that a run stops as Ctrl-C stops it; ``signal`` is the signal's number."""
+
+    signal = signal.SIGTERM
+
+
 class Interrupted(KeyboardInterrupt):
-    """A run stopped by Ctrl-C after storing and exporting the rows it had; the message says how
-    many and that a rerun resumes."""
+    """A run stopped by Ctrl-C or SIGTERM after storing and exporting the rows it had; the message
+    says how many and that a rerun resumes, ``signal`` which of the two stopped it."""
+
+    def __init__(self, message: str, signal: int) -> None:
+        super().__init__(message)
+        self.signal = signal
 
 
 @dataclass(frozen=True)
@@ -195,7 +208,8 @@ def run_study(
             such rows is refused in one line: :func:`workbench.store.inputs.check_resume`).
 
     Raises:
-        Interrupted: On Ctrl-C, once the rows computed so far are stored and exported.
+        Interrupted: On Ctrl-C (or :class:`Terminated`), once the rows computed so far are
+            stored and exported and the workers ended.
     """
     limit = study.time_limit if time_limit is None else time_limit
     method_specs, (task_names, task_files) = select_methods(study, methods), select_tasks(study, tasks)
@@ -226,11 +240,12 @@ def run_study(
                     for output in finished:
                         store.append(output)
                         progress.advance(failed=output.row["status"] == "failed")
-                except KeyboardInterrupt:
+                except KeyboardInterrupt as stop:  # Ctrl-C, or Terminated
                     store.export()
                     kept = sum(cell.key in store.done for cell in grid)
                     raise Interrupted(
-                        f"interrupted; {kept} of {len(grid)} rows kept in {store.folder}; rerun to resume"
+                        f"interrupted; {kept} of {len(grid)} rows kept in {store.folder}; rerun to resume",
+                        getattr(stop, "signal", signal.SIGINT),
                     ) from None
             store.export()
             if reports is not None:  # with the folder still held, so that no other run changes it meanwhile
