@@ -1,9 +1,12 @@
 """LocalPool's clocks: a row's time limit counts from when its worker starts it; a worker's
-start-up has its own bound; a worker that dies gives failed rows with its exit code."""
+start-up has its own bound; a worker that dies gives failed rows with its exit code; a worker
+ignores the stop signals (its parent's to handle)."""
 
 from __future__ import annotations
 
 import time
+
+import pytest
 
 from workbench.interface.registry import load_plugin
 from workbench.running.pool import LocalPool, batches
@@ -60,3 +63,12 @@ def test_a_free_worker_takes_the_reusable_work_it_kept_the_model_of_first():
     assert _take(queue, kept) == item("line-b", "trajopt", 0)  # nothing else it kept: the next one
     assert _take(queue, kept) == later[0] and ("direct-inverse", (), 0) in kept  # and now it keeps seed 0's
     assert queue == [later[1]]
+
+
+@pytest.mark.slow  # about 3 s: a worker spawned
+def test_a_worker_signalled_by_itself_with_sigterm_or_ctrl_c_computes_its_rows(tmp_path):
+    """Stop signals are the parent's to handle: a worker that gets one (here, from itself, once
+    started) ignores it, instead of dying and failing its rows as a worker that died."""
+    source = "import os, signal\nos.kill(os.getpid(), signal.SIGTERM)\nos.kill(os.getpid(), signal.SIGINT)\n"
+    rows, _ = run_quick_rows(tmp_path, source, time_limit=30.0)
+    assert [(row["seed"], row["status"] != "failed") for row in rows] == [(0, True), (1, True)], rows
