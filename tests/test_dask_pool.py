@@ -1,7 +1,7 @@
 """DaskPool's clocks and errors: a row's time limit counts from when its method starts solving on a
 Dask worker, only the row past it fails (its worker restarted, the rows queued behind it still
 computed), as on local processes; a scheduler that cannot be reached or an address that is not one
-is a one-line error that writes nothing."""
+is a one-line error that writes nothing; a worker killed in the middle of a study costs no row."""
 
 from __future__ import annotations
 
@@ -153,3 +153,52 @@ def test_a_task_that_errors_on_dask_is_a_failed_row_with_its_error(scheduler):
     assert rows[0]["message"].startswith("dask: PluginError: plugin module 'no_such_plugin_module' cannot be")
     rows = [output.row for output in DaskPool(scheduler, 1, 30.0, ("study_methods",)).run(quick_items())]
     assert len(rows) == 1 and rows[0]["status"] != "failed", rows[0]["message"]
+
+
+FAULT = Study(
+    "fault",
+    "a grid long enough for a worker to be killed in its middle",
+    tasks=("line-a", "cyclic-square"),
+    seeds=3,
+    methods=(MethodSpec("test-center", {"delay": 1.0}), MethodSpec("pseudoinverse")),
+)
+
+
+@pytest.mark.slow  # about 40 s quiet: a LocalCluster whose worker is killed, and the local pool
+def test_a_dask_worker_killed_in_the_middle_of_a_study_gives_every_row_of_the_local_pool(tmp_path):
+    """A worker's process killed (SIGKILL, as the kernel's OOM killer does) while it solves a row:
+    its nanny starts another, the scheduler runs the lost work item again, and the study ends
+    with every row, equal to the local pool's, none failed."""
+    import os
+    import signal
+    import threading
+
+    from distributed import Client, LocalCluster
+
+    from workbench.store.results_io import stored_rows
+
+    local = run_study(FAULT, tmp_path / "local", quiet=True, workers=2)
+    folder = tmp_path / "dask"
+    killed: list[int] = []
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster, set_as_default=False) as client,
+    ):
+        address, victim = sorted(client.run(os.getpid).items())[0]
+
+        def kill_once_rows_are_in() -> None:  # and the victim is solving one
+            deadline = time.monotonic() + 300
+            while time.monotonic() < deadline and not (
+                stored_rows(folder) >= 3 and client.processing([address]).get(address)
+            ):
+                time.sleep(0.02)
+            os.kill(victim, signal.SIGKILL)
+            killed.append(victim)
+
+        killer = threading.Thread(target=kill_once_rows_are_in, daemon=True)
+        killer.start()
+        dask = run_study(FAULT, folder, quiet=True, workers=2, dask=cluster.scheduler_address)
+        killer.join()
+        assert killed and victim not in client.run(os.getpid).values()  # it was killed, and replaced
+    assert stored_rows(folder) == 12 and (local.failed, dask.failed) == (0, 0)
+    pd.testing.assert_frame_equal(comparable(folder), comparable(tmp_path / "local"))
