@@ -1,0 +1,281 @@
+"""A stateful test (Hypothesis's ``RuleBasedStateMachine``) of a study folder's life: runs that
+finish, are interrupted (Ctrl-C) or killed after a random number of rows, files of the folder
+damaged (the store, its journal or a CSV export truncated, garbled, a digit changed, or
+removed), resumes and
+reports, in any order, on a small study (the pseudoinverse and a test method on ``toy-linear``,
+3 seeds: 6 rows, about 0.2 s a run, computed in this process). After every run and report the
+rows of the folder are a clean run's (every column but the measured times), none duplicated,
+none invented, each cell whole (its result, history and trajectory rows together); a folder
+refused in one line (a CSV that is not a workbench table) is put right as the line says; and at
+the end of every example one more run completes the folder to the clean run's rows exactly.
+
+The store's own file (``results.sqlite``) is truncated, removed, or garbled a whole page at a
+time: damage that SQLite's integrity check sees, after which the store is rebuilt from the CSV
+exports. A few bytes changed inside a row's text there (a digit of a trajectory's JSON) keep the
+file's structure, and SQLite keeps no checksum of its rows: the store reads the changed value as
+stored, an invented row (``test_a_digit_changed_inside_the_store_file_is_not_seen``, an expected
+failure, pins it). The CSV exports (one checksum a line) and the journal (SQLite checksums each
+frame of it) take every damage.
+
+A kill here is a ``BaseException`` the runner does not catch, raised between two rows: the store
+is not exported, as after ``kill -9`` (whose real processes ``tests/test_store.py`` and
+``benchmarks/soak.py`` kill). ``tests/test_store.py`` holds the fixed corruption corpus; this
+module draws sequences of them.
+
+Examples: ``WORKBENCH_FUZZ_EXAMPLES`` (the environment variable the suite's other fuzz tests
+read too) sets how many sequences Hypothesis draws, 2 by default, each of up to 8 steps (a few
+seconds in all); for example ``WORKBENCH_FUZZ_EXAMPLES=200 python -m pytest -n 0 -q
+tests/test_store_states.py`` (about 5 minutes).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from unittest import mock
+
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, precondition, rule
+
+from workbench.errors import WorkbenchError
+from workbench.interface.registry import load_plugin
+from workbench.running import study_runner
+from workbench.running.pool import compute
+from workbench.running.study import MethodSpec, Study
+from workbench.store.columns import TIME_COLUMNS
+from workbench.store.results_io import DATABASE, KEY, TABLES, read_table
+
+load_plugin("study_methods")
+
+EXAMPLES = int(os.environ.get("WORKBENCH_FUZZ_EXAMPLES", "2"))
+"""How many sequences of steps Hypothesis draws (see the module's docstring)."""
+
+STUDY = Study(
+    "states",
+    "a study small enough to run many times over",
+    tasks=("toy-linear",),
+    seeds=3,
+    methods=(MethodSpec("pseudoinverse"), MethodSpec("test-center")),
+)
+ROWS = 6
+
+FILES = (DATABASE, f"{DATABASE}-wal", "results.csv", "histories.csv", "trajectories.csv")
+"""What a corruption picks from: the store, its journal, the CSV exports."""
+
+PAGE = 4096
+"""SQLite's page size: the store's own file is damaged a page at a time."""
+
+DIGIT = re.compile(rb"[0-9]")
+
+NAMES = tuple(f"{table}.csv" for table in TABLES)
+"""The three tables, as :func:`read_table` names them."""
+
+POSITION = {"results.csv": (), "histories.csv": ("unit", "record"), "trajectories.csv": ("sequence", "step")}
+"""What tells a cell's lines of each table apart, beside the cell's key."""
+
+
+def changed_digit(content: bytes, at: int) -> bytes:
+    """``content`` with its digit at ``at`` one more (9 becomes 0)."""
+    return content[:at] + str((int(content[at : at + 1]) + 1) % 10).encode() + content[at + 1 :]
+
+
+class Killed(BaseException):
+    """A kill between two rows: nothing of the runner catches it."""
+
+
+class InProcess:
+    """An executor computing the work items in this process (as :class:`LocalPool` would in its
+    workers), stopping after ``stop_after`` items with Ctrl-C (``KeyboardInterrupt``) or a kill."""
+
+    def __init__(self, stop_after: int | None, stop: type[BaseException]) -> None:
+        self.stop_after, self.stop = stop_after, stop
+
+    def __call__(self, *args, **kwargs) -> InProcess:  # the constructor run_study calls
+        return self
+
+    def __enter__(self) -> InProcess:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        pass
+
+    def run(self, items) -> Iterator:
+        for done, item in enumerate(items):
+            if done == self.stop_after:
+                raise self.stop
+            yield from compute(item)
+
+
+def comparable(folder: Path) -> dict[str, pd.DataFrame]:
+    """Each table without the measured times, sorted by key and position."""
+    tables = {}
+    for name in NAMES:
+        frame = read_table(folder, name).drop(columns=[*TIME_COLUMNS, "seconds"], errors="ignore")
+        tables[name] = frame.sort_values([*KEY, *POSITION[name]]).reset_index(drop=True)
+    return tables
+
+
+def run(folder: Path, stop_after: int | None = None, stop: type[BaseException] = KeyboardInterrupt) -> str:
+    """Run (resume) the study into ``folder`` in this process; how it ended."""
+    quiet = contextlib.redirect_stderr(io.StringIO())  # the store's warnings of what it repaired
+    with (
+        mock.patch.object(study_runner, "LocalPool", InProcess(stop_after, stop)),
+        mock.patch.object(study_runner, "_warming_up", lambda methods: contextlib.nullcontext()),
+        quiet,
+    ):
+        try:
+            study_runner.run_study(STUDY, folder, quiet=True)
+        except study_runner.Interrupted:
+            return "interrupted"
+        except Killed:
+            return "killed"
+    return "finished"
+
+
+@pytest.fixture(scope="module")
+def clean() -> dict[str, pd.DataFrame]:
+    """The tables of an uninterrupted run."""
+    folder = Path(tempfile.mkdtemp(prefix="clean-"))
+    try:
+        assert run(folder) == "finished"
+        return comparable(folder)
+    finally:
+        shutil.rmtree(folder)
+
+
+class FolderLife(RuleBasedStateMachine):
+    """One study folder, run, stopped, damaged, resumed and reported on (see the module)."""
+
+    reference: dict[str, pd.DataFrame]  # the clean run's tables, set by the test
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.folder = Path(tempfile.mkdtemp(prefix="states-"))
+
+    def teardown(self) -> None:
+        try:
+            self._run()
+            tables = comparable(self.folder)
+            for name in NAMES:  # the folder completed to exactly the clean run's rows
+                pd.testing.assert_frame_equal(tables[name], self.reference[name], obj=name)
+        finally:
+            shutil.rmtree(self.folder)
+
+    @rule(stop_after=st.none() | st.integers(0, ROWS), kill=st.booleans())
+    def run_study(self, stop_after: int | None, kill: bool) -> None:
+        self._run(stop_after, Killed if kill else KeyboardInterrupt)
+        self._check_rows()
+
+    @precondition(lambda self: any((self.folder / name).exists() for name in FILES))
+    @rule(
+        data=st.data(),
+        how=st.sampled_from(["truncate", "garble", "change a digit", "remove"]),
+        at=st.floats(0.0, 1.0),
+        garbage=st.binary(min_size=1, max_size=16),
+    )
+    def corrupt(self, data, how: str, at: float, garbage: bytes) -> None:
+        path = self.folder / data.draw(st.sampled_from([n for n in FILES if (self.folder / n).exists()]), label="file")
+        content = path.read_bytes()
+        where = int(at * len(content))
+        if path.name == DATABASE and how in ("garble", "change a digit"):  # a whole page: see the module
+            start = where - where % PAGE
+            page = (garbage * PAGE)[: len(content[start : start + PAGE])]
+            path.write_bytes(content[:start] + page + content[start + PAGE :])
+        elif how == "truncate":
+            path.write_bytes(content[:where])
+        elif how == "garble":
+            path.write_bytes(content[:where] + garbage + content[where + len(garbage) :])
+        elif how == "change a digit":  # the first at or after ``where``: bit rot that keeps the file's shape
+            digit = DIGIT.search(content, where) or DIGIT.search(content)
+            if digit is not None:
+                path.write_bytes(changed_digit(content, digit.start()))
+        else:
+            path.unlink()
+
+    @rule()
+    def report(self) -> None:
+        """``workbench report DIR``: the summary and the exports from what the folder holds, or one
+        line (status 2) when it holds no complete row."""
+        from workbench.cli import main
+
+        for _ in NAMES:
+            err = io.StringIO()
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+                status = main(["report", str(self.folder)])
+            if status != 2 or not self._move_refused(err.getvalue().splitlines()[-1]):
+                break
+        if status == 2:
+            assert " has no " in err.getvalue().splitlines()[-1], err.getvalue()  # no rows yet
+        else:
+            assert status == 0, err.getvalue()
+            self._check_rows()
+
+    def _run(self, stop_after: int | None = None, stop: type[BaseException] = KeyboardInterrupt) -> None:
+        """Run the study (:func:`run`); a CSV refused in one line as not a workbench table is moved
+        away, as the line says, and the run started again."""
+        for _ in NAMES:
+            try:
+                run(self.folder, stop_after, stop)
+                return
+            except WorkbenchError as error:
+                assert self._move_refused(str(error)), error
+        run(self.folder, stop_after, stop)
+
+    def _move_refused(self, message: str) -> bool:
+        """Move away the CSV file that ``message`` refuses as not a workbench table; whether it
+        named one."""
+        found = re.search(r"(\S+\.csv): its first line is not the header of a workbench table", message)
+        if found is not None:
+            Path(found.group(1)).rename(found.group(1) + ".moved")
+        return found is not None
+
+    def _check_rows(self) -> None:
+        """The folder's rows are the clean run's for their keys: none duplicated, none invented,
+        each cell whole."""
+        tables = comparable(self.folder)
+        cells = tables["results.csv"][list(KEY)]
+        assert not cells.duplicated().any(), cells
+        keys = set(map(tuple, cells.itertuples(index=False)))
+        for name in NAMES:
+            frame, reference = tables[name], self.reference[name]
+            assert not frame.duplicated([*KEY, *POSITION[name]]).any(), name
+            assert set(map(tuple, frame[list(KEY)].itertuples(index=False))) <= keys, f"{name}: lines of no cell"
+            wanted = reference[[tuple(row) in keys for row in reference[list(KEY)].itertuples(index=False)]]
+            if frame.empty:  # no cell yet (read without types)
+                assert wanted.empty, name
+            else:
+                pd.testing.assert_frame_equal(frame, wanted.reset_index(drop=True), obj=name)
+
+
+def test_a_folder_run_stopped_damaged_resumed_and_reported_keeps_the_clean_runs_rows(clean):
+    FolderLife.reference = clean
+    FolderLife.TestCase.settings = settings(
+        max_examples=EXAMPLES,
+        stateful_step_count=8,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
+    FolderLife.TestCase().runTest()
+
+
+@pytest.mark.xfail(strict=True, reason="SQLite keeps no checksum of a row: a changed digit of a stored text is read")
+def test_a_digit_changed_inside_the_store_file_is_not_seen(clean, tmp_path):
+    """What the state machine leaves out: a digit of a trajectory's posture (JSON text) changed in
+    ``results.sqlite`` itself is read back as if stored so; a store that checked its rows would
+    refuse or repair the file and this test would pass."""
+    assert run(tmp_path) == "finished"
+    content = (tmp_path / DATABASE).read_bytes()
+    posture = re.search(rb"\[\[?-?[0-9]\.[0-9]", content)
+    (tmp_path / DATABASE).write_bytes(changed_digit(content, posture.end() - 1))
+    with contextlib.redirect_stderr(io.StringIO()):
+        read = comparable(tmp_path)
+    pd.testing.assert_frame_equal(read["trajectories.csv"], clean["trajectories.csv"])
