@@ -20,10 +20,12 @@ from pathlib import Path
 
 import pytest
 
+from workbench.interface.registry import load_plugin
 from workbench.running import study_runner
 from workbench.running.pool import compute
 from workbench.store.results_io import KEY, read_table, stored_rows
 
+load_plugin("study_methods")  # the test methods, in this process (as the other test modules load them)
 TESTS = os.path.dirname(__file__)
 PLUGIN = os.path.join(TESTS, "study_methods.py")
 
@@ -82,7 +84,7 @@ def test_sigterm_stops_a_run_as_ctrl_c_does_one_line_the_csv_and_its_status(
     monkeypatch.setattr(study_runner, "LocalPool", SignalledPool(number))
     folder = tmp_path / "stopped"
     ran = workbench_main(
-        *("--load", PLUGIN, "run", "compare", "--out", str(folder), "--tasks", "line-a"),
+        *("run", "compare", "--out", str(folder), "--tasks", "line-a"),
         *("--methods", "test-center", "--seeds", "3", "--quiet"),
     )
     assert ran.returncode == status, ran.stderr

@@ -1,32 +1,33 @@
-"""A stateful test (Hypothesis's ``RuleBasedStateMachine``) of a study folder's life: runs that
-finish, are interrupted (Ctrl-C) or killed after a random number of rows, files of the folder
-damaged (the store, its journal or a CSV export truncated, garbled, a digit changed, or
-removed), resumes and
-reports, in any order, on a small study (the pseudoinverse and a test method on ``toy-linear``,
-3 seeds: 6 rows, about 0.2 s a run, computed in this process). After every run and report the
-rows of the folder are a clean run's (every column but the measured times), none duplicated,
-none invented, each cell whole (its result, history and trajectory rows together); a folder
-refused in one line (a CSV that is not a workbench table) is put right as the line says; and at
-the end of every example one more run completes the folder to the clean run's rows exactly.
+"""A stateful test (Hypothesis's ``RuleBasedStateMachine``) of a study folder's life on a small
+study (the pseudoinverse and a test method on ``toy-linear``, 3 seeds: 6 rows, about 0.2 s a run,
+computed in this process): runs that finish, are interrupted (Ctrl-C) or killed after a random
+number of rows; an export truncated, garbled, a digit changed or removed; the store or its journal
+truncated, garbled or removed; the folder copied without its store; resumes and reports; in any
+order. After every run and report the folder's rows are a clean run's (every column but the
+measured times, compared exactly), none duplicated, none invented, each cell whole (its result,
+history and trajectory rows together); a CSV refused in one line as not a workbench table is
+moved away, as the line says; and at the end of every example one more run completes the folder
+to exactly the clean run's rows. One sequence is pinned as a test of its own (a digit of an export
+changed, then the store rebuilt from the exports), so that a small example count still covers
+what the exports' checksums are for.
 
-The store's own file (``results.sqlite``) is truncated, removed, or garbled a whole page at a
-time: damage that SQLite's integrity check sees, after which the store is rebuilt from the CSV
+The store's own file (``results.sqlite``) is garbled a whole page at a time: damage that breaks
+its structure, which SQLite's integrity check sees, after which the store is rebuilt from the
 exports. A few bytes changed inside a row's text there (a digit of a trajectory's JSON) keep the
-file's structure, and SQLite keeps no checksum of its rows: the store reads the changed value as
-stored, an invented row (``test_a_digit_changed_inside_the_store_file_is_not_seen``, an expected
-failure, pins it). The CSV exports (one checksum a line) and the journal (SQLite checksums each
-frame of it) take every damage.
+structure, and SQLite keeps no checksum of a row: the store reads the changed value as stored,
+an invented row (``test_a_digit_changed_inside_the_store_file_is_not_seen``, an expected failure,
+pins it). The exports (one checksum a line) and the journal (SQLite checksums each of its frames)
+take every damage.
 
 A kill here is a ``BaseException`` the runner does not catch, raised between two rows: the store
 is not exported, as after ``kill -9`` (whose real processes ``tests/test_store.py`` and
 ``benchmarks/soak.py`` kill). ``tests/test_store.py`` holds the fixed corruption corpus; this
-module draws sequences of them.
+module draws sequences of damage.
 
 Examples: ``WORKBENCH_FUZZ_EXAMPLES`` (the environment variable the suite's other fuzz tests
 read too) sets how many sequences Hypothesis draws, 2 by default, each of up to 8 steps (a few
-seconds in all); for example ``WORKBENCH_FUZZ_EXAMPLES=200 python -m pytest -n 0 -q
-tests/test_store_states.py`` (about 5 minutes).
-"""
+seconds); ``WORKBENCH_FUZZ_EXAMPLES=100 python -m pytest -n 0 -q tests/test_store_states.py``
+takes about 3 minutes."""
 
 from __future__ import annotations
 
@@ -44,7 +45,7 @@ import pandas as pd
 import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, precondition, rule
+from hypothesis.stateful import RuleBasedStateMachine, initialize, precondition, rule
 
 from workbench.errors import WorkbenchError
 from workbench.interface.registry import load_plugin
@@ -68,8 +69,8 @@ STUDY = Study(
 )
 ROWS = 6
 
-FILES = (DATABASE, f"{DATABASE}-wal", "results.csv", "histories.csv", "trajectories.csv")
-"""What a corruption picks from: the store, its journal, the CSV exports."""
+STORE = (DATABASE, f"{DATABASE}-wal")
+"""The store and its journal."""
 
 PAGE = 4096
 """SQLite's page size: the store's own file is damaged a page at a time."""
@@ -142,14 +143,11 @@ def run(folder: Path, stop_after: int | None = None, stop: type[BaseException] =
 
 
 @pytest.fixture(scope="module")
-def clean() -> dict[str, pd.DataFrame]:
+def clean(tmp_path_factory) -> dict[str, pd.DataFrame]:
     """The tables of an uninterrupted run."""
-    folder = Path(tempfile.mkdtemp(prefix="clean-"))
-    try:
-        assert run(folder) == "finished"
-        return comparable(folder)
-    finally:
-        shutil.rmtree(folder)
+    folder = tmp_path_factory.mktemp("clean")
+    assert run(folder) == "finished"
+    return comparable(folder)
 
 
 class FolderLife(RuleBasedStateMachine):
@@ -166,40 +164,70 @@ class FolderLife(RuleBasedStateMachine):
             self._run()
             tables = comparable(self.folder)
             for name in NAMES:  # the folder completed to exactly the clean run's rows
-                pd.testing.assert_frame_equal(tables[name], self.reference[name], obj=name)
+                pd.testing.assert_frame_equal(tables[name], self.reference[name], obj=name, check_exact=True)
         finally:
             shutil.rmtree(self.folder)
+
+    @initialize(stop_after=st.none() | st.integers(0, ROWS))
+    def first_run(self, stop_after: int | None) -> None:
+        """Every example starts with a run (finished or stopped), whose files the damage meets."""
+        self.run_study(stop_after, kill=False)
 
     @rule(stop_after=st.none() | st.integers(0, ROWS), kill=st.booleans())
     def run_study(self, stop_after: int | None, kill: bool) -> None:
         self._run(stop_after, Killed if kill else KeyboardInterrupt)
         self._check_rows()
 
-    @precondition(lambda self: any((self.folder / name).exists() for name in FILES))
+    @precondition(lambda self: any((self.folder / name).exists() for name in NAMES))
     @rule(
         data=st.data(),
         how=st.sampled_from(["truncate", "garble", "change a digit", "remove"]),
         at=st.floats(0.0, 1.0),
         garbage=st.binary(min_size=1, max_size=16),
     )
-    def corrupt(self, data, how: str, at: float, garbage: bytes) -> None:
-        path = self.folder / data.draw(st.sampled_from([n for n in FILES if (self.folder / n).exists()]), label="file")
+    def damage_an_export(self, data, how: str, at: float, garbage: bytes) -> None:
+        path = self.folder / data.draw(st.sampled_from([n for n in NAMES if (self.folder / n).exists()]), label="file")
         content = path.read_bytes()
         where = int(at * len(content))
-        if path.name == DATABASE and how in ("garble", "change a digit"):  # a whole page: see the module
-            start = where - where % PAGE
-            page = (garbage * PAGE)[: len(content[start : start + PAGE])]
-            path.write_bytes(content[:start] + page + content[start + PAGE :])
-        elif how == "truncate":
+        if how == "truncate":
             path.write_bytes(content[:where])
         elif how == "garble":
             path.write_bytes(content[:where] + garbage + content[where + len(garbage) :])
-        elif how == "change a digit":  # the first at or after ``where``: bit rot that keeps the file's shape
+        elif how == "change a digit":  # the first at or after ``where``: bit rot that keeps the line's shape
             digit = DIGIT.search(content, where) or DIGIT.search(content)
             if digit is not None:
                 path.write_bytes(changed_digit(content, digit.start()))
         else:
             path.unlink()
+
+    @precondition(lambda self: any((self.folder / name).exists() for name in STORE))
+    @rule(
+        data=st.data(),
+        how=st.sampled_from(["truncate", "garble", "remove"]),
+        at=st.floats(0.0, 1.0),
+        garbage=st.binary(min_size=1, max_size=16),
+    )
+    def damage_the_store(self, data, how: str, at: float, garbage: bytes) -> None:
+        """The store or its journal truncated, removed (a folder copied without them) or garbled:
+        the store a whole page at a time (see the module), the journal anywhere."""
+        path = self.folder / data.draw(st.sampled_from([n for n in STORE if (self.folder / n).exists()]), label="file")
+        content = path.read_bytes()
+        where = int(at * len(content))
+        if how == "truncate":
+            path.write_bytes(content[:where])
+        elif how == "garble":
+            start, size = (where - where % PAGE, PAGE) if path.name == DATABASE else (where, len(garbage))
+            path.write_bytes(content[:start] + (garbage * size)[:size] + content[start + size :])
+        else:
+            path.unlink()
+
+    @precondition(lambda self: (self.folder / DATABASE).exists())
+    @rule()
+    def copy_without_the_store(self) -> None:
+        """The folder as a user copies or commits it: the CSV exports without the store, which
+        the next run or report rebuilds from them."""
+        for name in STORE:
+            (self.folder / name).unlink(missing_ok=True)
 
     @rule()
     def report(self) -> None:
@@ -253,7 +281,7 @@ class FolderLife(RuleBasedStateMachine):
             if frame.empty:  # no cell yet (read without types)
                 assert wanted.empty, name
             else:
-                pd.testing.assert_frame_equal(frame, wanted.reset_index(drop=True), obj=name)
+                pd.testing.assert_frame_equal(frame, wanted.reset_index(drop=True), obj=name, check_exact=True)
 
 
 def test_a_folder_run_stopped_damaged_resumed_and_reported_keeps_the_clean_runs_rows(clean):
@@ -278,4 +306,19 @@ def test_a_digit_changed_inside_the_store_file_is_not_seen(clean, tmp_path):
     (tmp_path / DATABASE).write_bytes(changed_digit(content, posture.end() - 1))
     with contextlib.redirect_stderr(io.StringIO()):
         read = comparable(tmp_path)
-    pd.testing.assert_frame_equal(read["trajectories.csv"], clean["trajectories.csv"])
+    pd.testing.assert_frame_equal(read["trajectories.csv"], clean["trajectories.csv"], check_exact=True)
+
+
+def test_a_changed_digit_of_an_export_rebuilt_into_a_store_is_seen(clean, tmp_path):
+    """One sequence pinned, the one the store's line checksums are for: a digit of a result
+    changed in ``results.csv`` (not a measured time), the store lost, a run rebuilding it from the
+    exports. Without the checksums the changed row would be read as computed."""
+    FolderLife.reference = clean
+    state = FolderLife()
+    state.first_run(stop_after=None)
+    content = (state.folder / "results.csv").read_bytes()
+    max_error = content.index(b",satisfied,True,") + len(b",satisfied,True,")  # the first row's first digit of it
+    (state.folder / "results.csv").write_bytes(changed_digit(content, max_error))
+    state.copy_without_the_store()
+    state.run_study(stop_after=0, kill=False)
+    state.teardown()

@@ -605,11 +605,12 @@ def _check_plot_path(path: str) -> None:
 
 @contextmanager
 def _sigterm_as_ctrl_c() -> Iterator[None]:
-    """While the block runs, SIGTERM (what ``timeout`` and batch schedulers send) raises
-    :class:`~workbench.running.study_runner.Terminated` in the main thread, so that a run stops as
-    on Ctrl-C: the rows stored and exported, the workers ended, one line, then exit status 143
-    (128 + 15; :func:`main`). A second SIGTERM while it stops is ignored, so that it does not cut
-    the stop short. Outside the main thread (where no handler can be set) nothing changes."""
+    """While the block (a grid study's run) runs, SIGTERM (what ``timeout`` and batch schedulers
+    send) raises :class:`~workbench.running.study_runner.Terminated` in the main thread, so that the
+    run stops as on Ctrl-C: the rows stored and exported, the workers ended, one line, then exit
+    status 143 (128 + 15; :func:`main`). A second SIGTERM while it stops is ignored, so that it
+    does not cut the stop short. Outside the main thread (where no handler can be set) nothing
+    changes."""
     import signal
     import threading
 
@@ -631,12 +632,6 @@ def _sigterm_as_ctrl_c() -> Iterator[None]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    with _sigterm_as_ctrl_c():
-        return _run(args)
-
-
-def _run(args: argparse.Namespace) -> int:
-    """``workbench run``: a grid study, a paper study or the paper suite."""
     import time
 
     from workbench.reports.summary import write_reports
@@ -651,22 +646,23 @@ def _run(args: argparse.Namespace) -> int:
         return _run_paper(study, folder, args, start)
     if args.quick:
         raise WorkbenchError(f"--quick applies to paper studies; {study.name!r} is a grid study")
-    done = run_study(
-        study,
-        folder,
-        seeds=args.seeds,
-        methods=args.methods,
-        tasks=args.tasks,
-        workers=args.workers,
-        dask=args.dask,
-        fresh=args.fresh,
-        quiet=args.quiet,
-        time_limit=args.time_limit,
-        record_every=args.record_every,
-        wait=args.wait,
-        recompute_changed=args.recompute_changed,
-        reports=lambda folder: write_reports(folder, study.figures, args.workers, args.quiet),
-    )
+    with _sigterm_as_ctrl_c():  # a paper run keeps SIGTERM's default action: its processes end at once
+        done = run_study(
+            study,
+            folder,
+            seeds=args.seeds,
+            methods=args.methods,
+            tasks=args.tasks,
+            workers=args.workers,
+            dask=args.dask,
+            fresh=args.fresh,
+            quiet=args.quiet,
+            time_limit=args.time_limit,
+            record_every=args.record_every,
+            wait=args.wait,
+            recompute_changed=args.recompute_changed,
+            reports=lambda folder: write_reports(folder, study.figures, args.workers, args.quiet),
+        )
     print(
         f"{study.name}: {done.total} rows in {done.folder} ({done.computed} computed, {done.skipped} "
         f"already there, {done.failed} failed) in {time.perf_counter() - start:.1f} s; "
