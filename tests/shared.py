@@ -1,10 +1,13 @@
 """Helpers of the fixtures in ``conftest.py``: the paper studies at reduced size run once per test
-run (shared by every pytest-xdist worker), and the command line run in-process."""
+run (shared by every pytest-xdist worker), and the command line run in-process; and of the tests
+that signal a real command: its process group's live processes, the child's default signal
+actions."""
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import signal
 import sys
 import warnings
 from dataclasses import dataclass
@@ -144,3 +147,25 @@ def built_once(folder: Path, build) -> Path:
             build(folder)
             done.touch()
     return folder
+
+
+def group_processes(group: int) -> list[int]:
+    """The live processes of process group ``group`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == group and fields[0] != "Z":
+                found.append(int(entry.name))
+    return found
+
+
+def default_signals() -> None:
+    """SIGINT's and SIGTERM's default actions in a child (``preexec_fn``): a shell starts
+    background jobs (CI's, perhaps this suite) with SIGINT ignored, and a child inherits that, so
+    a Ctrl-C would never reach it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -19,6 +19,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import pytest
+from shared import default_signals, group_processes
 
 from workbench.interface.registry import load_plugin
 from workbench.running import study_runner
@@ -115,27 +116,6 @@ def _command(folder: Path, *options: str) -> list[str]:
     ]
 
 
-def _group_processes(group: int) -> list[int]:
-    """The live processes of process group ``group`` (Linux /proc)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == group and fields[0] != "Z":
-                found.append(int(entry.name))
-    return found
-
-
-def _default_signals() -> None:
-    """SIGINT's and SIGTERM's default actions in the child: a shell starts background jobs (CI's,
-    perhaps this suite) with SIGINT ignored, and a child inherits that."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 def _wait_for_rows(folder: Path, process: subprocess.Popen, rows: int, seconds: float = 300) -> None:
     """Poll the store until it has ``rows`` rows (or the process ended, or ``seconds`` passed)."""
     deadline = time.monotonic() + seconds
@@ -166,7 +146,7 @@ def test_sigterm_to_a_real_run_keeps_its_rows_in_one_line_ends_every_worker_and_
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        preexec_fn=_default_signals,
+        preexec_fn=default_signals,
     )
     _wait_for_rows(folder, process, 2)
     assert process.poll() is None, process.communicate()
@@ -179,9 +159,9 @@ def test_sigterm_to_a_real_run_keeps_its_rows_in_one_line_ends_every_worker_and_
     kept = int(err.split("interrupted; ")[1].split(" of ")[0])
     assert kept == stored_rows(folder) >= 2 and len(read_table(folder, "results.csv")) == kept
     deadline = time.monotonic() + 30
-    while _group_processes(process.pid) and time.monotonic() < deadline:
+    while group_processes(process.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _group_processes(process.pid)  # no worker left behind
+    assert not group_processes(process.pid)  # no worker left behind
     resumed = subprocess.run(_command(folder, "--quiet"), capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
     assert f"({12 - kept} computed, {kept} already there, 0 failed)" in resumed.stdout

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from shared import default_signals, group_processes
 
 from workbench.errors import WorkbenchError
 from workbench.interface.registry import load_plugin, make
@@ -395,26 +396,6 @@ def test_a_second_store_on_a_busy_folder_is_refused_and_a_waiting_one_gets_it(tm
     ResultStore(tmp_path, wait=True).close()
 
 
-def _group_processes(group: int) -> list[int]:
-    """The live processes of process group ``group`` (Linux /proc)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == group and fields[0] != "Z":
-                found.append(int(entry.name))
-    return found
-
-
-def _default_sigint() -> None:
-    """Ctrl-C's default action in the child: a shell starts background jobs (CI's, perhaps this
-    suite) with SIGINT ignored, and a child inherits that, so a Ctrl-C would never reach it."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 @pytest.mark.slow  # about 17 s quiet: a real command interrupted, then run again
 def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(reference, tmp_path):
     folder = tmp_path / "interrupted"
@@ -439,7 +420,7 @@ def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        preexec_fn=_default_sigint,
+        preexec_fn=default_signals,
     )
     _wait_for_rows(folder, process, 3)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
@@ -450,9 +431,9 @@ def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(
     kept = int(last.split("interrupted; ")[1].split(" of ")[0])
     assert kept == stored_rows(folder) >= 3 and len(pd.read_csv(folder / "results.csv")) == kept
     deadline = time.monotonic() + 30
-    while _group_processes(process.pid) and time.monotonic() < deadline:
+    while group_processes(process.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _group_processes(process.pid)  # no worker left behind
+    assert not group_processes(process.pid)  # no worker left behind
     resumed = subprocess.run(_cli(*grid), capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0 and f"({12 - kept} computed, {kept} already there, 0 failed)" in resumed.stdout
     results = read_table(folder, "results.csv")
@@ -464,13 +445,13 @@ def test_workers_end_when_their_parent_is_killed(tmp_path):
     script.write_text(RUNNER.format(tests=TESTS))
     process = subprocess.Popen([sys.executable, str(script), str(tmp_path / "orphans")], start_new_session=True)
     _wait_for_rows(tmp_path / "orphans", process, 1)
-    assert len(_group_processes(process.pid)) >= 2  # the runner and its worker
+    assert len(group_processes(process.pid)) >= 2  # the runner and its worker
     os.kill(process.pid, signal.SIGKILL)  # the parent alone: its workers are orphaned
     process.wait()
     deadline = time.monotonic() + 30
-    while _group_processes(process.pid) and time.monotonic() < deadline:
+    while group_processes(process.pid) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _group_processes(process.pid)
+    assert not group_processes(process.pid)
 
 
 # --- what a run refuses before it writes anything -----------------------------------------------
