@@ -328,7 +328,7 @@ def test_every_page_has_its_examples_and_every_marker_its_place_and_reason():
     for param in examples():
         counted[param.values[0].relative_to(ROOT).as_posix()] += 1
     assert counted["README.md"] >= 5 and counted["docs/usage.md"] >= 2 and counted["docs/adding-a-method.md"] >= 2
-    assert counted["docs/tasks.md"] == 0  # its blocks are TOML
+    assert counted["docs/tasks.md"] == 1  # its blocks are TOML but for `workbench robots`
     for page in PAGES:
         text = page.read_text(encoding="utf-8")
         for marker in re.finditer(r"<!--\s*skip:\s*(\w+)(.*?)-->", text, re.S):
