@@ -14,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,7 @@ from workbench.store.results_io import (
     DATABASE,
     FORMAT,
     KEY,
+    QUARANTINE,
     TABLES,
     CellOutput,
     FolderBusyError,
@@ -259,21 +261,24 @@ def test_an_earlier_versions_csvs_without_checksums_are_taken_with_a_warning(ref
     assert_same_rows_but_added(folder, reference, 2)
 
 
-@pytest.mark.parametrize("layout", [2, 3, 5])
+@pytest.mark.parametrize("layout", [2, 3, 5, 6])
 def test_an_earlier_layouts_folder_is_read_with_the_columns_added_since_filled(reference, tmp_path, capsys, layout):
-    """A store of layout 2, 3 or 5 is upgraded in place; that layout's checked CSVs (no store) are
-    read."""
+    """A store of layout 2, 3, 5 or 6 (before the rows' checksums) is upgraded in place, its rows
+    read unchecked; that layout's checked CSVs (no store) are read."""
     since = added_since(layout)
     upgraded = tmp_path / "store"
     shutil.copytree(reference, upgraded)
     with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
-        kept = ", ".join(f'"{c}"' for c in TABLES["results"][0] if c not in since)
-        connection.executescript(
-            f"CREATE TABLE old AS SELECT {kept} FROM results; DROP TABLE results; ALTER TABLE old RENAME TO results;"
-            f"PRAGMA user_version = {layout};"
-        )
+        for table, (columns, _) in TABLES.items():
+            kept = ", ".join(f'"{c}"' for c in columns if c not in since)
+            connection.executescript(
+                f"CREATE TABLE old AS SELECT {kept} FROM {table}; DROP TABLE {table}; "
+                f"ALTER TABLE old RENAME TO {table};"
+            )
+        connection.execute(f"PRAGMA user_version = {layout}")
     ResultStore(upgraded).finish()
-    assert f"earlier version (layout {layout})" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"earlier version (layout {layout})" in err and "no checksums (they are read unchecked)" in err, err
     assert_same_rows_but_added(upgraded, reference, layout)
     with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
         assert connection.execute("PRAGMA user_version").fetchone()[0] == FORMAT
@@ -288,13 +293,52 @@ def test_an_earlier_layouts_folder_is_read_with_the_columns_added_since_filled(r
     assert_same_rows_but_added(rebuilt, reference, layout)
 
 
+def changed_field(folder: Path, table: str) -> tuple:
+    """One stored field of ``table``'s middle row changed, its checksum not: what a changed digit
+    inside the file does to a row; the row's cell key."""
+    with contextlib.closing(sqlite3.connect(folder / DATABASE)) as connection:
+        rowid, *key = connection.execute(
+            f"SELECT rowid, {', '.join(KEY)} FROM {table} LIMIT 1 OFFSET (SELECT count(*) / 2 FROM {table})"
+        ).fetchone()
+        field = {"results": "max_error", "histories": "error", "trajectories": "x"}[table]
+        connection.execute(f"UPDATE {table} SET {field} = {field} || '1' WHERE rowid = ?", (rowid,))
+        connection.commit()
+    return tuple(key)
+
+
+@pytest.mark.parametrize("table", TABLES)
+def test_a_stored_row_that_does_not_match_its_checksum_is_quarantined_with_its_cell(reference, tmp_path, capsys, table):
+    """The run that opens the store moves the row and the other rows of its cell to the store's
+    quarantine file, with one warning line naming the file and the rows, and computes the cell
+    again (``test_store_states.py`` resumes such a folder); the export too finds a row changed
+    after the store was opened."""
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    key = changed_field(folder, table)
+    where = " AND ".join(f'"{c}" = ?' for c in KEY)
+    with contextlib.closing(sqlite3.connect(reference / DATABASE)) as connection:
+        sizes = {t: connection.execute(f"SELECT count(*) FROM {t} WHERE {where}", key).fetchone()[0] for t in TABLES}
+    store = ResultStore(folder)
+    assert store.done == cells_of(reference) - {key}
+    (warning,) = capsys.readouterr().err.splitlines()
+    assert f"1 rows of {folder / DATABASE} do not match their checksum" in warning and QUARANTINE in warning
+    quarantined = [json.loads(line) for line in (folder / QUARANTINE).read_text().splitlines()]
+    assert Counter(r["table"] for r in quarantined) == Counter({t: n for t, n in sizes.items() if n})
+    assert [r["table"] for r in quarantined if r["reason"] == "its checksum does not match"] == [table]
+    later = changed_field(folder, "trajectories")  # changed while the run holds the store: its export sees it
+    store.finish()
+    assert "1 rows of" in capsys.readouterr().err
+    assert cells_of(folder) == cells_of(reference) - {key, later}
+    assert _parse_back(folder) and len(read_table(folder, "results.csv")) == len(cells_of(reference)) - 2
+
+
 def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, tmp_path):
     folder = tmp_path / "copy"
     shutil.copytree(reference, folder)
     holder = ResultStore(folder)  # a run holds the folder, with a cell written but not committed
     holder.connection.execute("BEGIN IMMEDIATE")
     try:
-        columns = TABLES["results"][0]
+        columns = (*TABLES["results"][0], CHECKSUM)
         values = ["x"] * len(columns)
         values[columns.index("seed")] = 99
         holder.connection.execute(f"INSERT INTO results VALUES ({', '.join('?' * len(columns))})", values)

@@ -11,13 +11,14 @@ to exactly the clean run's rows. One sequence is pinned as a test of its own (a 
 changed, then the store rebuilt from the exports), so that a small example count still covers
 what the exports' checksums are for.
 
-The store's own file (``results.sqlite``) is garbled a whole page at a time: damage that breaks
+The store's own file (``results.sqlite``) is garbled a whole page at a time (damage that breaks
 its structure, which SQLite's integrity check sees, after which the store is rebuilt from the
-exports. A few bytes changed inside a row's text there (a digit of a trajectory's JSON) keep the
-structure, and SQLite keeps no checksum of a row: the store reads the changed value as stored,
-an invented row (``test_a_digit_changed_inside_the_store_file_is_not_seen``, an expected failure,
-pins it). The exports (one checksum a line) and the journal (SQLite checksums each of its frames)
-take every damage.
+exports) or has one digit changed anywhere: in a row's text (a digit of a trajectory's JSON), which
+keeps the structure and is seen by the row's checksum (its cell quarantined and computed again),
+or in an index, a page's header or the schema, which SQLite's checks see.
+``test_a_digit_changed_inside_the_store_file_is_seen_and_its_cell_computed_again`` pins the first
+case. The exports (one checksum a line) and the journal (SQLite checksums each of its frames) take
+every damage.
 
 A kill here is a ``BaseException`` the runner does not catch, raised between two rows: the store
 is not exported, as after ``kill -9`` (whose real processes ``tests/test_store.py`` and
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import re
 import shutil
@@ -53,7 +55,7 @@ from workbench.running import study_runner
 from workbench.running.pool import compute
 from workbench.running.study import MethodSpec, Study
 from workbench.store.columns import TIME_COLUMNS
-from workbench.store.results_io import DATABASE, KEY, TABLES, read_table
+from workbench.store.results_io import DATABASE, KEY, QUARANTINE, TABLES, read_table
 
 load_plugin("study_methods")
 
@@ -203,13 +205,14 @@ class FolderLife(RuleBasedStateMachine):
     @precondition(lambda self: any((self.folder / name).exists() for name in STORE))
     @rule(
         data=st.data(),
-        how=st.sampled_from(["truncate", "garble", "remove"]),
+        how=st.sampled_from(["truncate", "garble", "change a digit", "remove"]),
         at=st.floats(0.0, 1.0),
         garbage=st.binary(min_size=1, max_size=16),
     )
     def damage_the_store(self, data, how: str, at: float, garbage: bytes) -> None:
-        """The store or its journal truncated, removed (a folder copied without them) or garbled:
-        the store a whole page at a time (see the module), the journal anywhere."""
+        """The store or its journal truncated, removed (a folder copied without them), garbled
+        (the store a whole page at a time: see the module; the journal anywhere) or one digit
+        changed (the first at or after ``at``)."""
         path = self.folder / data.draw(st.sampled_from([n for n in STORE if (self.folder / n).exists()]), label="file")
         content = path.read_bytes()
         where = int(at * len(content))
@@ -218,6 +221,10 @@ class FolderLife(RuleBasedStateMachine):
         elif how == "garble":
             start, size = (where - where % PAGE, PAGE) if path.name == DATABASE else (where, len(garbage))
             path.write_bytes(content[:start] + (garbage * size)[:size] + content[start + size :])
+        elif how == "change a digit":
+            digit = DIGIT.search(content, where) or DIGIT.search(content)
+            if digit is not None:
+                path.write_bytes(changed_digit(content, digit.start()))
         else:
             path.unlink()
 
@@ -295,18 +302,33 @@ def test_a_folder_run_stopped_damaged_resumed_and_reported_keeps_the_clean_runs_
     FolderLife.TestCase().runTest()
 
 
-@pytest.mark.xfail(strict=True, reason="SQLite keeps no checksum of a row: a changed digit of a stored text is read")
-def test_a_digit_changed_inside_the_store_file_is_not_seen(clean, tmp_path):
-    """What the state machine leaves out: a digit of a trajectory's posture (JSON text) changed in
-    ``results.sqlite`` itself is read back as if stored so; a store that checked its rows would
-    refuse or repair the file and this test would pass."""
+def test_a_digit_changed_inside_the_store_file_is_seen_and_its_cell_computed_again(clean, tmp_path):
+    """A digit of a trajectory's posture (JSON text) changed in ``results.sqlite`` itself keeps the
+    file's structure (SQLite's checks pass), but not the row's checksum: the row is not read back,
+    its cell's rows are quarantined with one warning line (by the first read of its table, which
+    opens the store for a moment: the reads after it see none of the cell), and a resume computes
+    the cell again."""
     assert run(tmp_path) == "finished"
     content = (tmp_path / DATABASE).read_bytes()
     posture = re.search(rb"\[\[?-?[0-9]\.[0-9]", content)
     (tmp_path / DATABASE).write_bytes(changed_digit(content, posture.end() - 1))
-    with contextlib.redirect_stderr(io.StringIO()):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):  # the read that meets the row repairs the store, then reads it
+        read_table(tmp_path, "trajectories.csv")
         read = comparable(tmp_path)
-    pd.testing.assert_frame_equal(read["trajectories.csv"], clean["trajectories.csv"], check_exact=True)
+    warnings = err.getvalue().splitlines()
+    assert len(warnings) == 1 and "1 rows of" in warnings[0] and QUARANTINE in warnings[0], warnings
+    quarantined = [json.loads(line) for line in (tmp_path / QUARANTINE).read_text().splitlines()]
+    assert [r["reason"] for r in quarantined].count("its checksum does not match") == 1
+    (lost,) = {tuple(str(r["row"][c]) for c in KEY) for r in quarantined}  # one cell, all its rows
+    for name in NAMES:  # no row of that cell is read; every other is the clean run's
+        keys = read[name][list(KEY)].astype(str).apply(tuple, axis=1)
+        expected = clean[name][clean[name][list(KEY)].astype(str).apply(tuple, axis=1) != lost]
+        pd.testing.assert_frame_equal(read[name], expected.reset_index(drop=True), obj=name, check_exact=True)
+        assert lost not in set(keys)
+    assert run(tmp_path) == "finished"  # the resume computes the cell again
+    for name, frame in comparable(tmp_path).items():
+        pd.testing.assert_frame_equal(frame, clean[name], obj=name, check_exact=True)
 
 
 def test_a_changed_digit_of_an_export_rebuilt_into_a_store_is_seen(clean, tmp_path):

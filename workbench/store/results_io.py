@@ -16,7 +16,13 @@ and ``runs``, the machine and software of each run that computed rows
 **The store** is ``results.sqlite`` (SQLite from the standard library, in WAL mode, each commit
 synced to disk). A cell's rows go in one transaction, so a cell is in the store whole or not at
 all, whenever the process is killed; the key (study, task, method, parameter hash, seed) is the
-results table's primary key, so no cell can be there twice. Each row also records what computed it
+results table's primary key, so no cell can be there twice. Every row of the three tables carries
+a checksum of its fields (``crc32``, the rule of the CSV lines': :func:`workbench.store.csv_tables.checksum`
+over the text of its stored fields), verified whenever it is read: SQLite checks its pages' structure,
+not what a row's text says, so a digit changed inside the file (bit rot, an edit, a damaged copy)
+would otherwise be read as stored. A row that does not match is never returned: it and the other rows
+of its cell are moved to ``results.sqlite.quarantine`` (one JSON line each), with one warning line,
+and the cell is computed again by the next run (:func:`_quarantine_damaged`). Each row also records what computed it
 (its task's content hash, its method's version, the code: :mod:`workbench.store.inputs`), which a
 resume checks. Readers (``workbench report`` and
 ``plot``, even while a run writes) see only committed cells.
@@ -56,7 +62,7 @@ import pandas as pd
 from workbench.errors import WorkbenchError
 from workbench.files import TEMPORARY_SUFFIX, atomic_path, remove_stale_temporaries, write_bytes
 from workbench.store.columns import IDENTITY_COLUMNS, RESULT_COLUMNS
-from workbench.store.csv_tables import BadLine, TableError, csv_text, parse_table, render
+from workbench.store.csv_tables import CHECKSUM, BadLine, TableError, checksum, csv_text, parse_table, render
 from workbench.store.inputs import Inputs
 
 KEY = ("study", "task", "method", "param_hash", "seed")
@@ -92,7 +98,7 @@ alone, or a method version ``2``, as text)."""
 DATABASE = "results.sqlite"
 LOCK = ".lock"
 RUNS = "runs.jsonl"
-FORMAT = 6
+FORMAT = 7
 """The store's layout version (``PRAGMA user_version``)."""
 ADDED_IN_3 = ("max_step", "path_length_joint", "drift")
 """Result columns added in layout 3 (the continuity metrics): NaN in the rows of an earlier layout,
@@ -107,6 +113,12 @@ ADDED_IN_6 = IDENTITY_COLUMNS
 """Result columns added in layout 6 (what computed a row: its task's content hash, its method's
 version, the code's version and commit; :mod:`workbench.store.inputs`): empty in the rows of an
 earlier layout, which a resume keeps unchecked, with a warning."""
+ADDED_IN_7 = (CHECKSUM,)
+"""The column added to every table in layout 7: each row's checksum (:func:`_stored`). The rows of an
+earlier layout hold ``""`` there and are read unchecked (the upgrade's warning says so): their
+fields were never summed when written, and summing them now would vouch for whatever the file holds."""
+QUARANTINE = f"{DATABASE}.quarantine"
+"""Where the rows whose checksum does not match go, with the other rows of their cells."""
 
 
 @dataclass(frozen=True)
@@ -127,8 +139,10 @@ ADDED = {
     4: Added(ADDED_IN_4, "", "an empty info column"),
     5: Added(ADDED_IN_5, render(float("nan")), "repeat_s as NaN"),
     6: Added(ADDED_IN_6, "", "no record of their task's content, method version or code"),
+    7: Added((), "", "no checksums (they are read unchecked)"),
 }
-"""Per layout after :data:`EARLIEST`, the result columns it added. A store of an earlier layout is
+"""Per layout after :data:`EARLIEST`, the result columns it added (layout 7 added none, but a
+checksum to every table: :data:`ADDED_IN_7`). A store of an earlier layout is
 upgraded in place (:func:`_upgrade`) and its ``results.csv`` read (:func:`_parse`), the columns
 added since holding their :attr:`Added.fill`."""
 
@@ -168,14 +182,38 @@ def _sql_value(column: str, value: Any) -> Any:
     return int(value) if column in INTEGER_COLUMNS else render(value)
 
 
+def _stored(table: str, field: Any) -> list[Any]:
+    """A row of ``table`` as the store keeps it: its fields (``field(column)`` each, as
+    :func:`_sql_value` stores it), then their checksum."""
+    values = [_sql_value(c, field(c)) for c in TABLES[table][0]]
+    return [*values, checksum(_texts(values))]
+
+
+def _texts(values: Iterable[Any]) -> list[str]:
+    """The text of stored fields, as :func:`render` gives it for what SQLite holds and returns
+    (text, an integer, or NULL for none): what a row's checksum sums."""
+    return ["" if v is None else str(v) for v in values]
+
+
+def _matches(row: tuple) -> bool:
+    """Whether a stored row (its fields, then its checksum) matches its checksum; a row of an
+    earlier layout (``""``: :data:`ADDED_IN_7`) is taken unchecked."""
+    return not row[-1] or checksum(_texts(row[:-1])) == row[-1]
+
+
+def _insert(table: str) -> str:
+    """The SQL that adds a row of ``table`` (as :func:`_stored` gives it)."""
+    return f"INSERT INTO {table} VALUES ({', '.join('?' * (len(TABLES[table][0]) + 1))})"
+
+
 def _order(table: str) -> str:
     """The table's key columns, quoted for SQL: its primary key and its order."""
     return ", ".join(f'"{c}"' for c in TABLES[table][1])
 
 
 def _names(table: str) -> str:
-    """The table's columns, quoted for SQL."""
-    return ", ".join(f'"{c}"' for c in TABLES[table][0])
+    """The table's columns, then its checksum, quoted for SQL."""
+    return ", ".join(f'"{c}"' for c in (*TABLES[table][0], CHECKSUM))
 
 
 def _schema(connection: sqlite3.Connection) -> None:
@@ -184,7 +222,10 @@ def _schema(connection: sqlite3.Connection) -> None:
             f'"{c}" INTEGER NOT NULL' if c in INTEGER_COLUMNS else f'"{c}" TEXT NOT NULL' if c in key else f'"{c}"'
             for c in columns
         )
-        connection.execute(f"CREATE TABLE IF NOT EXISTS {table} ({declared}, PRIMARY KEY ({_order(table)}))")
+        connection.execute(
+            f"CREATE TABLE IF NOT EXISTS {table} ({declared}, \"{CHECKSUM}\" TEXT NOT NULL DEFAULT '', "
+            f"PRIMARY KEY ({_order(table)}))"
+        )
     connection.execute("CREATE TABLE IF NOT EXISTS runs (id INTEGER PRIMARY KEY, record TEXT NOT NULL)")
     connection.execute("CREATE TABLE IF NOT EXISTS exports (name TEXT PRIMARY KEY, sha256 TEXT NOT NULL)")
     connection.execute(f"PRAGMA user_version = {FORMAT}")
@@ -201,10 +242,13 @@ def _connect(path: Path, read_only: bool = False) -> sqlite3.Connection:
     return connection
 
 
-def _check(connection: sqlite3.Connection) -> str:
-    """Why the store cannot be used (damaged, another layout), or ``""``."""
+def _check(connection: sqlite3.Connection, thorough: bool = False) -> str:
+    """Why the store cannot be used (damaged, another layout), or ``""``. ``thorough`` (a run
+    opening the store) also checks that each index holds what its table does (``integrity_check``,
+    not ``quick_check``): the runs look up and add cells by their key's index, while the readers
+    read the tables alone (:func:`_rows`)."""
     try:
-        verdict = connection.execute("PRAGMA quick_check").fetchone()[0]
+        verdict = connection.execute(f"PRAGMA {'integrity_check' if thorough else 'quick_check'}").fetchone()[0]
         version = connection.execute("PRAGMA user_version").fetchone()[0]
         tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
     except sqlite3.DatabaseError as error:
@@ -279,11 +323,7 @@ class ResultStore:
         history = [{**record, "record": index} for index, record in enumerate(output.history)]
         with self._transaction():
             for table, rows in (("histories", history), ("trajectories", output.trajectory), ("results", [row])):
-                columns = TABLES[table][0]
-                self.connection.executemany(
-                    f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
-                    [[_sql_value(c, r.get(c)) for c in columns] for r in rows],
-                )
+                self.connection.executemany(_insert(table), [_stored(table, r.get) for r in rows])
         self.done.add(_key(output.row))
 
     def add_run(self, record: dict[str, Any]) -> None:
@@ -371,7 +411,9 @@ def _open(folder: Path) -> sqlite3.Connection:
         except sqlite3.DatabaseError as error:
             connection, reason = None, str(error)
         else:
-            reason = _upgrade(connection) or _check(connection)
+            reason = (
+                _upgrade(connection) or _check(connection, thorough=True) or _quarantine_damaged(connection, folder)
+            )
         if not reason:
             return connection
         if connection is not None:
@@ -403,13 +445,16 @@ def _upgrade(connection: sqlite3.Connection) -> str:
     if version not in range(EARLIEST, FORMAT):
         return ""
     held = _layout_columns("results", version)
-    columns = TABLES["results"][0]
+    columns = (*TABLES["results"][0], CHECKSUM)
     kept = ", ".join(f'"{c}"' if c in held else "?" for c in columns)
     fills = [_fill(c) for c in columns if c not in held]
     earlier = f"results_layout_{version}"
     try:
         connection.execute("BEGIN IMMEDIATE")
         try:
+            for table in ("histories", "trajectories"):  # their rows gain an empty checksum: read unchecked
+                if CHECKSUM not in {row[1] for row in connection.execute(f"PRAGMA table_info({table})")}:
+                    connection.execute(f"ALTER TABLE {table} ADD COLUMN \"{CHECKSUM}\" TEXT NOT NULL DEFAULT ''")
             connection.execute(f"ALTER TABLE results RENAME TO {earlier}")
             _schema(connection)
             connection.execute(f"INSERT INTO results SELECT {kept} FROM {earlier}", fills)
@@ -456,16 +501,11 @@ def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
         rows, bad[table] = _parse(folder, table)
         tables[table] = _unique(table, rows, bad[table])
     counts = {table: Counter(_row_key(table, row) for row in tables[table]) for table in ("histories", "trajectories")}
-    columns = TABLES["results"][0]
-    history_at, trajectory_at = columns.index("history_rows"), columns.index("trajectory_rows")
-    complete = set()
     for row in tables["results"]:
-        key = _row_key("results", row)
-        found = (str(counts["histories"][key]), str(counts["trajectories"][key]))
-        if row[history_at] == row[trajectory_at] == "":  # an earlier version's file has no counts
-            row[history_at], row[trajectory_at] = found
-        if (row[history_at], row[trajectory_at]) == found:
-            complete.add(key)
+        if row[HISTORY_AT] == row[TRAJECTORY_AT] == "":  # an earlier version's file has no counts
+            key = _row_key("results", row)
+            row[HISTORY_AT], row[TRAJECTORY_AT] = str(counts["histories"][key]), str(counts["trajectories"][key])
+    complete = _complete(((_row_key("results", row), row) for row in tables["results"]), counts)
     with contextlib.closing(connection.cursor()) as cursor:
         cursor.execute("BEGIN IMMEDIATE")
         for table, rows in tables.items():
@@ -476,10 +516,7 @@ def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
                 for row in rows
                 if _row_key(table, row) not in complete
             ]
-            cursor.executemany(
-                f"INSERT INTO {table} VALUES ({', '.join('?' * len(columns))})",
-                [[_sql_value(c, v) for c, v in zip(columns, row)] for row in kept],
-            )
+            cursor.executemany(_insert(table), [_stored(table, dict(zip(columns, row)).get) for row in kept])
         for record in _read_runs_file(folder):
             cursor.execute("INSERT INTO runs (record) VALUES (?)", (json.dumps(record, sort_keys=True),))
         for name in (*(f"{table}.csv" for table in TABLES), RUNS):  # read: their next export replaces them
@@ -488,6 +525,99 @@ def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
         cursor.execute("COMMIT")
     for table, lines in bad.items():
         _quarantine(folder / f"{table}.csv", lines)
+
+
+HISTORY_AT, TRAJECTORY_AT = (TABLES["results"][0].index(c) for c in CELL_COLUMNS)
+"""Where a result row holds its counts of history and trajectory rows."""
+
+
+def _complete(results: Iterable[tuple[tuple, Any]], counts: dict[str, Counter]) -> set[tuple]:
+    """The cells whose result row (``results``: per row, its cell's key and its fields) counts
+    exactly the history and trajectory rows ``counts`` found of the cell (by table, then key)."""
+    return {
+        key
+        for key, row in results
+        if (str(row[HISTORY_AT]), str(row[TRAJECTORY_AT]))
+        == (str(counts["histories"][key]), str(counts["trajectories"][key]))
+    }
+
+
+def _quarantine_damaged(connection: sqlite3.Connection, folder: Path) -> str:
+    """Move the rows that do not match their checksum, with the other rows of their cells (and of
+    any cell without all its rows), to :data:`QUARANTINE` (a JSON line each: table, reason, fields,
+    checksum), then out of the store in one transaction, with one warning line; call with the
+    folder's lock held. ``""``, or why the rows cannot be read (the store is then set aside and
+    rebuilt, as a damaged one)."""
+    try:
+        found: dict[str, list[tuple[int, tuple, bool]]] = {}
+        results = []
+        for table, (columns, _) in TABLES.items():
+            at = [columns.index(c) for c in KEY]
+            found[table] = []
+            for rowid, *row in connection.execute(f"SELECT rowid, {_names(table)} FROM {table}"):
+                key, matches = tuple(row[p] for p in at), _matches(row)
+                found[table].append((rowid, key, matches))
+                if matches and table == "results":
+                    results.append((key, row))
+        counts = {table: Counter(key for _, key, ok in found[table] if ok) for table in ("histories", "trajectories")}
+        complete = _complete(results, counts)
+        out = {
+            table: [(rowid, ok) for rowid, key, ok in rows if not ok or key not in complete]
+            for table, rows in found.items()
+        }
+        if not any(out.values()):
+            return ""
+        side = folder / QUARANTINE
+        with open(side, "a", encoding="utf-8") as handle:  # kept before the rows leave the store
+            for table, rows in out.items():
+                for rowid, ok in rows:
+                    *values, stored = connection.execute(
+                        f"SELECT {_names(table)} FROM {table} WHERE rowid = ?", (rowid,)
+                    ).fetchone()
+                    reason = (
+                        "a row of a cell whose other rows are missing or damaged"
+                        if ok
+                        else "its checksum does not match"
+                    )
+                    record = {
+                        "table": table,
+                        "reason": reason,
+                        "row": dict(zip(TABLES[table][0], values)),
+                        CHECKSUM: stored,
+                    }
+                    handle.write(json.dumps(record, ensure_ascii=False) + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        connection.execute("BEGIN IMMEDIATE")
+        try:
+            for table, rows in out.items():
+                connection.executemany(f"DELETE FROM {table} WHERE rowid = ?", [(rowid,) for rowid, _ in rows])
+        except BaseException:
+            connection.execute("ROLLBACK")
+            raise
+        connection.execute("COMMIT")
+    except sqlite3.DatabaseError as error:
+        return f"reading its rows: {error}"
+    damaged = sum(not ok for rows in out.values() for _, ok in rows)
+    others = sum(ok for rows in out.values() for _, ok in rows)
+    cells = len({key for rows in found.values() for _, key, ok in rows if not ok or key not in complete})
+    _warn(
+        f"{damaged} rows of {folder / DATABASE} do not match their checksum (a field changed since it was written: "
+        f"bit rot, an edit, a damaged copy); they and {others} other rows of their cells are moved to {QUARANTINE}, "
+        f"and those {cells} cells are computed again by the next run"
+    )
+    return ""
+
+
+def _read(connection: sqlite3.Connection, table: str) -> tuple[list[tuple], list[tuple]]:
+    """The rows of ``table`` (fields, then checksum) in key order, read from the table alone (not
+    its index, which the readers' quick check does not compare with it): those that match their
+    checksum, and those that do not."""
+    rows = connection.execute(f"SELECT {_names(table)} FROM {table} NOT INDEXED ORDER BY {_order(table)}").fetchall()
+    kept, damaged = [], []
+    for row in rows:
+        (kept if _matches(row) else damaged).append(row)
+    return kept, damaged
 
 
 def _parse(folder: Path, table: str) -> tuple[list[list[str]], list[BadLine]]:
@@ -616,11 +746,21 @@ def export(connection: sqlite3.Connection, folder: Path) -> None:
     nothing in the folder is overwritten unseen."""
     connection.execute("BEGIN")
     try:
-        texts = {f"{table}.csv": _table_text(connection, table) for table in TABLES}
-        texts[RUNS] = "".join(record + "\n" for (record,) in connection.execute("SELECT record FROM runs ORDER BY id"))
+        tables = {table: _read(connection, table) for table in TABLES}
+        runs = "".join(record + "\n" for (record,) in connection.execute("SELECT record FROM runs ORDER BY id"))
         exported = dict(connection.execute("SELECT name, sha256 FROM exports"))
     finally:
         connection.execute("COMMIT")
+    if any(damaged for _, damaged in tables.values()):  # changed since the store was opened: out, then export
+        reason = _quarantine_damaged(connection, folder)
+        if reason:
+            raise StoreError(f"cannot read the store {folder / DATABASE}: {reason}")
+        return export(connection, folder)
+    texts = {
+        f"{table}.csv": csv_text(TABLES[table][0], (_texts(row[:-1]) for row in rows))
+        for table, (rows, _) in tables.items()
+    }
+    texts[RUNS] = runs
     for name, text in texts.items():
         path, data = folder / name, text.encode("utf-8")
         if path.exists() and _sha256(path.read_bytes()) not in (exported.get(name), _sha256(data)):
@@ -645,11 +785,6 @@ def _free_name(folder: Path, name: str) -> Path:
         number += 1
         path = folder / f"{name}-{number}"
     return path
-
-
-def _table_text(connection: sqlite3.Connection, table: str) -> str:
-    rows = connection.execute(f"SELECT {_names(table)} FROM {table} ORDER BY {_order(table)}")
-    return csv_text(TABLES[table][0], ([render(v) for v in row] for row in rows))
 
 
 @contextlib.contextmanager
@@ -687,11 +822,22 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
     table = name.removesuffix(".csv")
     if table not in TABLES:
         raise KeyError(f"no table {name!r}; the tables are {', '.join(f'{t}.csv' for t in TABLES)}")
+    with reading(folder) as connection:
+        rows, damaged = _read(connection, table)
+    if damaged and _repaired(Path(folder)):
+        with reading(folder) as connection:
+            rows, damaged = _read(connection, table)
+    if damaged:  # the folder cannot be repaired now: the damaged rows' cells are left out of this read
+        cells = {_row_key(table, list(row)) for row in damaged}
+        rows = [row for row in rows if _row_key(table, list(row)) not in cells]
+        _warn(
+            f"{len(damaged)} rows of {Path(folder) / DATABASE} do not match their checksum: their {len(cells)} cells "
+            f"are left out of {name} (the next run moves them to {QUARANTINE} and computes them again)"
+        )
     buffer = io.StringIO()  # the rows as CSV text (the export without its checksums), then typed as pandas types it
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(TABLES[table][0])
-    with reading(folder) as connection:
-        writer.writerows(connection.execute(f"SELECT {_names(table)} FROM {table} ORDER BY {_order(table)}"))
+    writer.writerows(row[:-1] for row in rows)
     buffer.seek(0)
     frame = pd.read_csv(
         buffer, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)}, keep_default_na=True
@@ -700,6 +846,17 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
         if column in frame:
             frame[column] = frame[column].fillna("")
     return frame
+
+
+def _repaired(folder: Path) -> bool:
+    """Open ``folder``'s store for a moment, which moves its damaged rows to :data:`QUARANTINE`
+    (:func:`_quarantine_damaged`); whether it could (not while a run holds the folder, nor when
+    it cannot be written)."""
+    try:
+        ResultStore(folder).close()
+    except (FolderBusyError, StoreError):
+        return False
+    return True
 
 
 def stored_rows(folder: str | Path) -> int:
