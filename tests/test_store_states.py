@@ -208,11 +208,13 @@ class FolderLife(RuleBasedStateMachine):
         how=st.sampled_from(["truncate", "garble", "change a digit", "remove"]),
         at=st.floats(0.0, 1.0),
         garbage=st.binary(min_size=1, max_size=16),
+        digit=st.integers(0, 2**16),
     )
-    def damage_the_store(self, data, how: str, at: float, garbage: bytes) -> None:
+    def damage_the_store(self, data, how: str, at: float, garbage: bytes, digit: int) -> None:
         """The store or its journal truncated, removed (a folder copied without them), garbled
-        (the store a whole page at a time: see the module; the journal anywhere) or one digit
-        changed (the first at or after ``at``)."""
+        (the store a whole page at a time: see the module; the journal anywhere) or one of its
+        digits changed (the ``digit``-th, modulo their number: ``at`` is drawn near 0 and 1 most
+        often, where the store's first digit is its header's)."""
         path = self.folder / data.draw(st.sampled_from([n for n in STORE if (self.folder / n).exists()]), label="file")
         content = path.read_bytes()
         where = int(at * len(content))
@@ -222,9 +224,9 @@ class FolderLife(RuleBasedStateMachine):
             start, size = (where - where % PAGE, PAGE) if path.name == DATABASE else (where, len(garbage))
             path.write_bytes(content[:start] + (garbage * size)[:size] + content[start + size :])
         elif how == "change a digit":
-            digit = DIGIT.search(content, where) or DIGIT.search(content)
-            if digit is not None:
-                path.write_bytes(changed_digit(content, digit.start()))
+            digits = [found.start() for found in DIGIT.finditer(content)]
+            if digits:
+                path.write_bytes(changed_digit(content, digits[digit % len(digits)]))
         else:
             path.unlink()
 
