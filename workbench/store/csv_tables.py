@@ -48,9 +48,19 @@ def render(value: Any) -> str:
     return str(value).encode("utf-8", "backslashreplace").decode("utf-8")  # a lone surrogate as \\udcff
 
 
+SEPARATOR = chr(31)
+"""What joins the fields a checksum sums: the unit separator."""
+
+
 def checksum(fields: Sequence[str]) -> str:
-    """The CRC-32 of ``fields`` joined by the unit separator (``\\x1f``), as 8 hex digits."""
-    return f"{zlib.crc32(chr(31).join(fields).encode('utf-8', 'surrogatepass')):08x}"
+    """The CRC-32 of ``fields`` joined by the :data:`SEPARATOR` (``\\x1f``), as 8 hex digits."""
+    return joined_checksum(SEPARATOR.join(fields))
+
+
+def joined_checksum(text: str) -> str:
+    """:func:`checksum` of fields already joined by the :data:`SEPARATOR` (the store joins its
+    rows' fields in SQL: :mod:`workbench.store.results_io`)."""
+    return f"{zlib.crc32(text.encode('utf-8', 'surrogatepass')):08x}"
 
 
 def csv_text(columns: Sequence[str], rows: Iterable[Sequence[str]]) -> str:

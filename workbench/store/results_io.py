@@ -62,7 +62,17 @@ import pandas as pd
 from workbench.errors import WorkbenchError
 from workbench.files import TEMPORARY_SUFFIX, atomic_path, remove_stale_temporaries, write_bytes
 from workbench.store.columns import IDENTITY_COLUMNS, RESULT_COLUMNS
-from workbench.store.csv_tables import CHECKSUM, BadLine, TableError, checksum, csv_text, parse_table, render
+from workbench.store.csv_tables import (
+    CHECKSUM,
+    SEPARATOR,
+    BadLine,
+    TableError,
+    checksum,
+    csv_text,
+    joined_checksum,
+    parse_table,
+    render,
+)
 from workbench.store.inputs import Inputs
 
 KEY = ("study", "task", "method", "param_hash", "seed")
@@ -195,10 +205,17 @@ def _texts(values: Iterable[Any]) -> list[str]:
     return ["" if v is None else str(v) for v in values]
 
 
-def _matches(row: tuple) -> bool:
-    """Whether a stored row (its fields, then its checksum) matches its checksum; a row of an
-    earlier layout (``""``: :data:`ADDED_IN_7`) is taken unchecked."""
-    return not row[-1] or checksum(_texts(row[:-1])) == row[-1]
+def _matches(table: str) -> str:
+    """SQL for whether a row of ``table`` matches its checksum (:func:`_stored`): its fields' text
+    (:func:`_texts`: SQLite writes an integer as its digits, NULL here as ``''``) joined in SQL and
+    summed by :func:`joined_checksum`, one call a row. A row of an earlier layout (``''``:
+    :data:`ADDED_IN_7`) is taken unchecked."""
+    joined = f" || char({ord(SEPARATOR)}) || ".join(f"ifnull(\"{c}\", '')" for c in TABLES[table][0])
+    return f'("{CHECKSUM}" = \'\' OR "{CHECKSUM}" = {CHECKSUM_SQL}({joined}))'
+
+
+CHECKSUM_SQL = "workbench_checksum"
+"""The SQL function (:func:`joined_checksum`) that every connection to a store has (:func:`_connect`)."""
 
 
 def _insert(table: str) -> str:
@@ -239,6 +256,7 @@ def _connect(path: Path, read_only: bool = False) -> sqlite3.Connection:
         connection = sqlite3.connect(path, isolation_level=None, timeout=60)
         connection.execute("PRAGMA journal_mode = WAL")
         connection.execute("PRAGMA synchronous = FULL")
+    connection.create_function(CHECKSUM_SQL, 1, joined_checksum, deterministic=True)
     return connection
 
 
@@ -505,7 +523,9 @@ def _rebuild(connection: sqlite3.Connection, folder: Path) -> None:
         if row[HISTORY_AT] == row[TRAJECTORY_AT] == "":  # an earlier version's file has no counts
             key = _row_key("results", row)
             row[HISTORY_AT], row[TRAJECTORY_AT] = str(counts["histories"][key]), str(counts["trajectories"][key])
-    complete = _complete(((_row_key("results", row), row) for row in tables["results"]), counts)
+    complete = _complete(
+        ((_row_key("results", row), row[HISTORY_AT], row[TRAJECTORY_AT]) for row in tables["results"]), counts
+    )
     with contextlib.closing(connection.cursor()) as cursor:
         cursor.execute("BEGIN IMMEDIATE")
         for table, rows in tables.items():
@@ -531,14 +551,13 @@ HISTORY_AT, TRAJECTORY_AT = (TABLES["results"][0].index(c) for c in CELL_COLUMNS
 """Where a result row holds its counts of history and trajectory rows."""
 
 
-def _complete(results: Iterable[tuple[tuple, Any]], counts: dict[str, Counter]) -> set[tuple]:
-    """The cells whose result row (``results``: per row, its cell's key and its fields) counts
-    exactly the history and trajectory rows ``counts`` found of the cell (by table, then key)."""
+def _complete(results: Iterable[tuple[tuple, Any, Any]], counts: dict[str, Counter]) -> set[tuple]:
+    """The cells whose result row (``results``: per row, its cell's key and its counts of history
+    and trajectory rows) counts exactly the rows ``counts`` found of the cell (by table, then key)."""
     return {
         key
-        for key, row in results
-        if (str(row[HISTORY_AT]), str(row[TRAJECTORY_AT]))
-        == (str(counts["histories"][key]), str(counts["trajectories"][key]))
+        for key, histories, trajectories in results
+        if (str(histories), str(trajectories)) == (str(counts["histories"][key]), str(counts["trajectories"][key]))
     }
 
 
@@ -546,77 +565,81 @@ def _quarantine_damaged(connection: sqlite3.Connection, folder: Path) -> str:
     """Move the rows that do not match their checksum, with the other rows of their cells (and of
     any cell without all its rows), to :data:`QUARANTINE` (a JSON line each: table, reason, fields,
     checksum), then out of the store in one transaction, with one warning line; call with the
-    folder's lock held. ``""``, or why the rows cannot be read (the store is then set aside and
-    rebuilt, as a damaged one)."""
+    folder's lock held, after the store's ``integrity_check`` (the indexes that find a cell's rows
+    are then their tables'). ``""``, or why the rows cannot be read (the store is then set aside
+    and rebuilt, as a damaged one)."""
+    keys = ", ".join(f'"{c}"' for c in KEY)
+    where = " AND ".join(f'"{c}" = ?' for c in KEY)
     try:
-        found: dict[str, list[tuple[int, tuple, bool]]] = {}
-        results = []
-        for table, (columns, _) in TABLES.items():
-            at = [columns.index(c) for c in KEY]
-            found[table] = []
-            for rowid, *row in connection.execute(f"SELECT rowid, {_names(table)} FROM {table}"):
-                key, matches = tuple(row[p] for p in at), _matches(row)
-                found[table].append((rowid, key, matches))
-                if matches and table == "results":
-                    results.append((key, row))
-        counts = {table: Counter(key for _, key, ok in found[table] if ok) for table in ("histories", "trajectories")}
-        complete = _complete(results, counts)
-        out = {
-            table: [(rowid, ok) for rowid, key, ok in rows if not ok or key not in complete]
-            for table, rows in found.items()
+        damaged = {
+            key
+            for table in TABLES
+            for key in connection.execute(f"SELECT {keys} FROM {table} WHERE NOT {_matches(table)}")
         }
-        if not any(out.values()):
+        counts = {
+            table: Counter(
+                {
+                    tuple(row[:-1]): row[-1]
+                    for row in connection.execute(f"SELECT {keys}, count(*) FROM {table} GROUP BY {keys}")
+                }
+            )
+            for table in ("histories", "trajectories")
+        }
+        results = [
+            (tuple(row[:-2]), *row[-2:])
+            for row in connection.execute(f"SELECT {keys}, history_rows, trajectory_rows FROM results")
+        ]
+        cells = {key for key, _, _ in results} | set(counts["histories"]) | set(counts["trajectories"])
+        out = sorted(cells - _complete(results, counts) | damaged)
+        if not out:
             return ""
-        side = folder / QUARANTINE
-        with open(side, "a", encoding="utf-8") as handle:  # kept before the rows leave the store
-            for table, rows in out.items():
-                for rowid, ok in rows:
-                    *values, stored = connection.execute(
-                        f"SELECT {_names(table)} FROM {table} WHERE rowid = ?", (rowid,)
-                    ).fetchone()
-                    reason = (
-                        "a row of a cell whose other rows are missing or damaged"
-                        if ok
-                        else "its checksum does not match"
-                    )
-                    record = {
-                        "table": table,
-                        "reason": reason,
-                        "row": dict(zip(TABLES[table][0], values)),
-                        CHECKSUM: stored,
-                    }
-                    handle.write(json.dumps(record, ensure_ascii=False) + "\n")
+        reasons: Counter = Counter()
+        with open(folder / QUARANTINE, "a", encoding="utf-8") as handle:  # kept before the rows leave the store
+            for table in TABLES:
+                for key in out:
+                    query = f"SELECT {_names(table)}, {_matches(table)} FROM {table} WHERE {where}"
+                    for *values, stored, matches in connection.execute(query, key):
+                        reasons[bool(matches)] += 1
+                        reason = (
+                            "a row of a cell whose other rows are missing or damaged"
+                            if matches
+                            else "its checksum does not match"
+                        )
+                        record = {
+                            "table": table,
+                            "reason": reason,
+                            "row": dict(zip(TABLES[table][0], values)),
+                            CHECKSUM: stored,
+                        }
+                        handle.write(json.dumps(record, ensure_ascii=False) + "\n")
             handle.flush()
             os.fsync(handle.fileno())
         connection.execute("BEGIN IMMEDIATE")
         try:
-            for table, rows in out.items():
-                connection.executemany(f"DELETE FROM {table} WHERE rowid = ?", [(rowid,) for rowid, _ in rows])
+            for table in TABLES:
+                connection.executemany(f"DELETE FROM {table} WHERE {where}", out)
         except BaseException:
             connection.execute("ROLLBACK")
             raise
         connection.execute("COMMIT")
     except sqlite3.DatabaseError as error:
         return f"reading its rows: {error}"
-    damaged = sum(not ok for rows in out.values() for _, ok in rows)
-    others = sum(ok for rows in out.values() for _, ok in rows)
-    cells = len({key for rows in found.values() for _, key, ok in rows if not ok or key not in complete})
     _warn(
-        f"{damaged} rows of {folder / DATABASE} do not match their checksum (a field changed since it was written: "
-        f"bit rot, an edit, a damaged copy); they and {others} other rows of their cells are moved to {QUARANTINE}, "
-        f"and those {cells} cells are computed again by the next run"
+        f"{reasons[False]} rows of {folder / DATABASE} do not match their checksum (a field changed since it was "
+        f"written: bit rot, an edit, a damaged copy); they and {reasons[True]} other rows of their cells are moved to "
+        f"{QUARANTINE}, and those {len(out)} cells are computed again by the next run"
     )
     return ""
 
 
 def _read(connection: sqlite3.Connection, table: str) -> tuple[list[tuple], list[tuple]]:
-    """The rows of ``table`` (fields, then checksum) in key order, read from the table alone (not
-    its index, which the readers' quick check does not compare with it): those that match their
-    checksum, and those that do not."""
-    rows = connection.execute(f"SELECT {_names(table)} FROM {table} NOT INDEXED ORDER BY {_order(table)}").fetchall()
+    """The rows of ``table`` (fields, checksum, whether they match) in key order, read from the
+    table alone (not its index, which the readers' quick check does not compare with it): those
+    that match their checksum, and those that do not."""
+    query = f"SELECT {_names(table)}, {_matches(table)} FROM {table} NOT INDEXED ORDER BY {_order(table)}"
     kept, damaged = [], []
-    for row in rows:
-        (kept if _matches(row) else damaged).append(row)
+    for row in connection.execute(query):
+        (kept if row[-1] else damaged).append(row)
     return kept, damaged
 
 
@@ -757,7 +780,7 @@ def export(connection: sqlite3.Connection, folder: Path) -> None:
             raise StoreError(f"cannot read the store {folder / DATABASE}: {reason}")
         return export(connection, folder)
     texts = {
-        f"{table}.csv": csv_text(TABLES[table][0], (_texts(row[:-1]) for row in rows))
+        f"{table}.csv": csv_text(TABLES[table][0], (_texts(row[:-2]) for row in rows))
         for table, (rows, _) in tables.items()
     }
     texts[RUNS] = runs
@@ -837,7 +860,7 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
     buffer = io.StringIO()  # the rows as CSV text (the export without its checksums), then typed as pandas types it
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(TABLES[table][0])
-    writer.writerows(row[:-1] for row in rows)
+    writer.writerows(row[:-2] for row in rows)
     buffer.seek(0)
     frame = pd.read_csv(
         buffer, dtype={"param_hash": str, "study": str, **dict.fromkeys(TEXT_COLUMNS, str)}, keep_default_na=True
