@@ -48,6 +48,7 @@ import fcntl
 import hashlib
 import io
 import json
+import operator
 import os
 import sqlite3
 import sys
@@ -634,12 +635,13 @@ def _quarantine_damaged(connection: sqlite3.Connection, folder: Path) -> str:
 
 def _read(connection: sqlite3.Connection, table: str) -> tuple[list[tuple], list[tuple]]:
     """The rows of ``table`` (fields, checksum, whether they match) in key order, read from the
-    table alone (not its index, which the readers' quick check does not compare with it): those
-    that match their checksum, and those that do not."""
-    query = f"SELECT {_names(table)}, {_matches(table)} FROM {table} NOT INDEXED ORDER BY {_order(table)}"
+    table alone, not through its index (which the readers' quick check does not compare with it),
+    and sorted here (faster than SQLite's sorter, which moves whole rows): those that match their
+    checksum, and those that do not."""
     kept, damaged = [], []
-    for row in connection.execute(query):
+    for row in connection.execute(f"SELECT {_names(table)}, {_matches(table)} FROM {table}"):
         (kept if row[-1] else damaged).append(row)
+    kept.sort(key=operator.itemgetter(*(TABLES[table][0].index(c) for c in TABLES[table][1])))
     return kept, damaged
 
 
