@@ -278,7 +278,8 @@ def test_an_earlier_layouts_folder_is_read_with_the_columns_added_since_filled(r
         connection.execute(f"PRAGMA user_version = {layout}")
     ResultStore(upgraded).finish()
     err = capsys.readouterr().err
-    assert f"earlier version (layout {layout})" in err and "no checksums (they are read unchecked)" in err, err
+    assert f"earlier version (layout {layout})" in err, err
+    assert "an empty checksum, so that they are read unchecked" in err, err
     assert_same_rows_but_added(upgraded, reference, layout)
     with contextlib.closing(sqlite3.connect(upgraded / DATABASE)) as connection:
         assert connection.execute("PRAGMA user_version").fetchone()[0] == FORMAT

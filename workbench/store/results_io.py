@@ -150,7 +150,7 @@ ADDED = {
     4: Added(ADDED_IN_4, "", "an empty info column"),
     5: Added(ADDED_IN_5, render(float("nan")), "repeat_s as NaN"),
     6: Added(ADDED_IN_6, "", "no record of their task's content, method version or code"),
-    7: Added((), "", "no checksums (they are read unchecked)"),
+    7: Added((), "", "an empty checksum, so that they are read unchecked"),
 }
 """Per layout after :data:`EARLIEST`, the result columns it added (layout 7 added none, but a
 checksum to every table: :data:`ADDED_IN_7`). A store of an earlier layout is
