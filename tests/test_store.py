@@ -322,15 +322,31 @@ def test_a_stored_row_that_does_not_match_its_checksum_is_quarantined_with_its_c
     store = ResultStore(folder)
     assert store.done == cells_of(reference) - {key}
     (warning,) = capsys.readouterr().err.splitlines()
-    assert f"1 rows of {folder / DATABASE} do not match their checksum" in warning and QUARANTINE in warning
+    assert f"1 row of {folder / DATABASE} does not match a checksum" in warning and QUARANTINE in warning
     quarantined = [json.loads(line) for line in (folder / QUARANTINE).read_text().splitlines()]
     assert Counter(r["table"] for r in quarantined) == Counter({t: n for t, n in sizes.items() if n})
     assert [r["table"] for r in quarantined if r["reason"] == "its checksum does not match"] == [table]
     later = changed_field(folder, "trajectories")  # changed while the run holds the store: its export sees it
     store.finish()
-    assert "1 rows of" in capsys.readouterr().err
+    assert "1 row of" in capsys.readouterr().err
     assert cells_of(folder) == cells_of(reference) - {key, later}
     assert _parse_back(folder) and len(read_table(folder, "results.csv")) == len(cells_of(reference)) - 2
+
+
+def test_a_reader_leaves_out_the_cell_of_a_damaged_row_while_a_run_holds_the_folder(reference, tmp_path, capsys):
+    folder = tmp_path / "copy"
+    shutil.copytree(reference, folder)
+    holder = ResultStore(folder)  # a run holds the folder: the reader cannot quarantine the row
+    try:
+        key = changed_field(folder, "histories")
+        histories = read_table(folder, "histories.csv")
+    finally:
+        holder.close()
+    keys = set(histories[list(KEY)].astype(str).apply(tuple, axis=1))
+    assert tuple(map(str, key)) not in keys and len(keys) == len(cells_of(reference)) - 1
+    (warning,) = capsys.readouterr().err.splitlines()
+    assert "1 row of" in warning and "1 cell left out of histories.csv" in warning, warning
+    assert not (folder / QUARANTINE).exists()
 
 
 def test_report_and_plot_read_only_committed_rows_while_a_run_writes(reference, tmp_path):

@@ -319,7 +319,7 @@ def test_a_digit_changed_inside_the_store_file_is_seen_and_its_cell_computed_aga
         read_table(tmp_path, "trajectories.csv")
         read = comparable(tmp_path)
     warnings = err.getvalue().splitlines()
-    assert len(warnings) == 1 and "1 rows of" in warnings[0] and QUARANTINE in warnings[0], warnings
+    assert len(warnings) == 1 and "1 row of" in warnings[0] and QUARANTINE in warnings[0], warnings
     quarantined = [json.loads(line) for line in (tmp_path / QUARANTINE).read_text().splitlines()]
     assert [r["reason"] for r in quarantined].count("its checksum does not match") == 1
     (lost,) = {tuple(str(r["row"][c]) for c in KEY) for r in quarantined}  # one cell, all its rows

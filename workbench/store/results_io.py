@@ -179,6 +179,11 @@ def _warn(message: str) -> None:
     print(f"workbench: warning: {message}", file=sys.stderr, flush=True)
 
 
+def _counted(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless ``n`` is 1."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def _key(values: dict[str, Any]) -> tuple:
     return (
         str(values["study"]),
@@ -626,9 +631,10 @@ def _quarantine_damaged(connection: sqlite3.Connection, folder: Path) -> str:
     except sqlite3.DatabaseError as error:
         return f"reading its rows: {error}"
     _warn(
-        f"{reasons[False]} rows of {folder / DATABASE} do not match their checksum (a field changed since it was "
-        f"written: bit rot, an edit, a damaged copy); they and {reasons[True]} other rows of their cells are moved to "
-        f"{QUARANTINE}, and those {len(out)} cells are computed again by the next run"
+        f"{_counted(reasons[False], 'row')} of {folder / DATABASE} {'does' if reasons[False] == 1 else 'do'} not match "
+        "a checksum (a field changed since it was written: bit rot, an edit, a damaged copy); with the "
+        f"{_counted(reasons[True], 'other row')} of {_counted(len(out), 'cell')} it is moved to {QUARANTINE}, "
+        "and the next run computes the cells again"
     )
     return ""
 
@@ -856,8 +862,9 @@ def read_table(folder: str | Path, name: str) -> pd.DataFrame:
         cells = {_row_key(table, list(row)) for row in damaged}
         rows = [row for row in rows if _row_key(table, list(row)) not in cells]
         _warn(
-            f"{len(damaged)} rows of {Path(folder) / DATABASE} do not match their checksum: their {len(cells)} cells "
-            f"are left out of {name} (the next run moves them to {QUARANTINE} and computes them again)"
+            f"{_counted(len(damaged), 'row')} of {Path(folder) / DATABASE} not matching a checksum, while a run "
+            f"holds the folder: {_counted(len(cells), 'cell')} left out of {name} (the next run moves them to "
+            f"{QUARANTINE} and computes them again)"
         )
     buffer = io.StringIO()  # the rows as CSV text (the export without its checksums), then typed as pandas types it
     writer = csv.writer(buffer, lineterminator="\n")
