@@ -630,10 +630,12 @@ def _quarantine_damaged(connection: sqlite3.Connection, folder: Path) -> str:
         connection.execute("COMMIT")
     except sqlite3.DatabaseError as error:
         return f"reading its rows: {error}"
+    one = reasons[False] == 1
     _warn(
-        f"{_counted(reasons[False], 'row')} of {folder / DATABASE} {'does' if reasons[False] == 1 else 'do'} not match "
-        "a checksum (a field changed since it was written: bit rot, an edit, a damaged copy); with the "
-        f"{_counted(reasons[True], 'other row')} of {_counted(len(out), 'cell')} it is moved to {QUARANTINE}, "
+        f"{_counted(reasons[False], 'row')} of {folder / DATABASE} {'does' if one else 'do'} not match a checksum "
+        "(a field changed since it was written: bit rot, an edit, a damaged copy); with the "
+        f"{_counted(reasons[True], 'other row')} of {_counted(len(out), 'cell')} {'it is' if one else 'they are'} "
+        f"moved to {QUARANTINE}, "
         "and the next run computes the cells again"
     )
     return ""
