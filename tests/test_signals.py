@@ -168,3 +168,38 @@ def test_sigterm_to_a_real_run_keeps_its_rows_in_one_line_ends_every_worker_and_
     results = read_table(folder, "results.csv")
     assert len(results) == 12 and not results.duplicated(list(KEY)).any()
     assert (results["status"] != "failed").all(), results["message"].tolist()
+
+
+@pytest.mark.slow  # 20-60 s: the paper suite at reduced size until its first study is done
+@pytest.mark.parametrize(
+    "target, number", [("group", signal.SIGTERM), ("alone", signal.SIGTERM), ("group", signal.SIGINT)]
+)
+def test_a_signalled_paper_suite_keeps_its_finished_studies_in_one_line_and_ends_its_workers(tmp_path, target, number):
+    """The paper suite's processes run whole studies: on SIGTERM (or Ctrl-C) it ends them at once,
+    keeps the studies that finished (each its own folder, which a rerun keeps), and says so in
+    one line with status 143 (130)."""
+    folder = tmp_path / "paper"
+    command = [sys.executable, "-m", "workbench", "run", "paper", "--quick", "--seeds", "1"]
+    process = subprocess.Popen(
+        [*command, "--out", str(folder), "--workers", "2", "--quiet"],
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_signals,
+    )
+    deadline = time.monotonic() + 600
+    while not list(folder.glob("*/finding.json")) and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert process.poll() is None, process.communicate()
+    (os.killpg if target == "group" else os.kill)(process.pid, number)
+    out, err = process.communicate(timeout=300)
+    assert process.returncode == 128 + number, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    kept = int(err.removeprefix("workbench: interrupted; ").split(" of ")[0])
+    assert err == f"workbench: interrupted; {kept} of 11 paper studies kept in {folder}; rerun to run the others\n"
+    assert kept == len(list(folder.glob("*/finding.json"))) >= 1
+    deadline = time.monotonic() + 30
+    while group_processes(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not group_processes(process.pid)  # no study's process left behind

@@ -605,7 +605,7 @@ def _check_plot_path(path: str) -> None:
 
 @contextmanager
 def _sigterm_as_ctrl_c() -> Iterator[None]:
-    """While the block (a grid study's run) runs, SIGTERM (what ``timeout`` and batch schedulers
+    """While the block (a study's run) runs, SIGTERM (what ``timeout`` and batch schedulers
     send) raises :class:`~workbench.running.study_runner.Terminated` in the main thread, so that the
     run stops as on Ctrl-C: the rows stored and exported, the workers ended, one line, then exit
     status 143 (128 + 15; :func:`main`). A second SIGTERM while it stops is ignored, so that it
@@ -646,7 +646,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_paper(study, folder, args, start)
     if args.quick:
         raise WorkbenchError(f"--quick applies to paper studies; {study.name!r} is a grid study")
-    with _sigterm_as_ctrl_c():  # a paper run keeps SIGTERM's default action: its processes end at once
+    with _sigterm_as_ctrl_c():
         done = run_study(
             study,
             folder,
@@ -689,20 +689,21 @@ def _run_paper(study, folder: str, args: argparse.Namespace, start: float) -> in
         raise WorkbenchError(
             f"--seeds must be from 1 to {MAX_PAPER_SEEDS} for paper study {study.name!r}, got {args.seeds}"
         )
-    if isinstance(study, PaperSuite):
-        records = run_suite(
-            [load_study(n) for n in study.studies],
-            folder,
-            args.seeds,
-            args.quick,
-            args.fresh,
-            args.quiet,
-            workers=args.workers,
-        )
-        summary = f"{folder}/summary.md"
-    else:
-        records = run_suite([study], folder, args.seeds, args.quick, args.fresh, args.quiet)
-        summary = f"{folder}/{study.name}/summary.md"
+    with _sigterm_as_ctrl_c():
+        if isinstance(study, PaperSuite):
+            records = run_suite(
+                [load_study(n) for n in study.studies],
+                folder,
+                args.seeds,
+                args.quick,
+                args.fresh,
+                args.quiet,
+                workers=args.workers,
+            )
+            summary = f"{folder}/summary.md"
+        else:
+            records = run_suite([study], folder, args.seeds, args.quick, args.fresh, args.quiet)
+            summary = f"{folder}/{study.name}/summary.md"
     for record in records:
         word = verdict_word(record)
         print(f"{record['study']:<20} {word.upper() if record['status'] == 'failed' else word:<14} {record['verdict']}")

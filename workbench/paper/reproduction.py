@@ -684,7 +684,10 @@ def run_suite(
     workers: int = 1,
 ) -> list[dict]:
     """Run every study into ``folder/<name>``; a study that raises becomes a failed record (the
-    others run on). Writes ``folder/summary.md``, the table of claims and measurements.
+    others run on). Writes ``folder/summary.md``, the table of claims and measurements. Ctrl-C or
+    SIGTERM (:func:`workbench.cli` raises it as a KeyboardInterrupt) ends the studies running at
+    once and raises :class:`workbench.running.study_runner.Interrupted`, whose one line counts the
+    studies that finished (each kept in its folder: a rerun runs only the others).
 
     With ``workers > 1`` the studies run side by side in that many spawned processes, each with
     one Torch thread (as a grid study's workers), and their records come back in the order of
@@ -700,34 +703,61 @@ def run_suite(
     records: list[dict | None] = [None] * len(studies)
     with Progress(len(studies), "paper", "studies", quiet=quiet) as progress:
         if workers == 1:
-            for k, study in enumerate(studies):
-                progress.running(study.name)
-                records[k] = _reproduced(study, folder, seeds, quick, fresh)
-                progress.advance(failed=records[k]["status"] == "failed")
+            try:
+                for k, study in enumerate(studies):
+                    progress.running(study.name)
+                    records[k] = _reproduced(study, folder, seeds, quick, fresh)
+                    progress.advance(failed=records[k]["status"] == "failed")
+            except KeyboardInterrupt as stop:
+                raise _interrupted(records, folder, stop) from None
         else:
             context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(workers, mp_context=context, initializer=_one_torch_thread) as pool:
-                futures = {
-                    pool.submit(_reproduced_by_name, study.name, folder, seeds, quick, fresh): k
-                    for k, study in enumerate(studies)
-                }
-                for future in as_completed(futures):
-                    k = futures[future]
-                    try:
-                        records[k] = future.result()
-                    except Exception as error:  # the process itself died: still the study's record
-                        records[k] = _failed_record(studies[k], folder, error)
-                    progress.advance(failed=records[k]["status"] == "failed")
+            with ProcessPoolExecutor(workers, mp_context=context, initializer=_suite_worker_start) as pool:
+                try:
+                    futures = {
+                        pool.submit(_reproduced_by_name, study.name, folder, seeds, quick, fresh): k
+                        for k, study in enumerate(studies)
+                    }
+                    for future in as_completed(futures):
+                        k = futures[future]
+                        try:
+                            records[k] = future.result()
+                        except Exception as error:  # the process itself died: still the study's record
+                            records[k] = _failed_record(studies[k], folder, error)
+                        progress.advance(failed=records[k]["status"] == "failed")
+                except KeyboardInterrupt as stop:  # Ctrl-C or SIGTERM: end the studies running now, at once
+                    for child in multiprocessing.active_children():
+                        child.kill()
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise _interrupted(records, folder, stop) from None
     _write_suite_order(folder, [study.name for study in studies])
     write_paper_summaries(folder)
     return records
 
 
-def _one_torch_thread() -> None:
-    """A suite worker's start: Torch on one thread, so that two workers do not share each core."""
+def _suite_worker_start() -> None:
+    """A suite worker's start: Torch on one thread, so that two workers do not share each core;
+    Ctrl-C and SIGTERM left to the suite's process (the worker ignores them, so a signal to the
+    process group prints no worker's traceback), which ends its workers itself."""
+    import signal
+
     import torch
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     torch.set_num_threads(1)
+
+
+def _interrupted(records: list[dict | None], folder: Path, stop: KeyboardInterrupt) -> KeyboardInterrupt:
+    """The suite's stop on Ctrl-C or SIGTERM (``stop``), with one line: how many of its studies
+    had finished (each kept in its folder, so a rerun runs only the others)."""
+    import signal
+
+    from workbench.running.study_runner import Interrupted
+
+    finished = sum(record is not None for record in records)
+    message = f"interrupted; {finished} of {len(records)} paper studies kept in {folder}; rerun to run the others"
+    return Interrupted(message, getattr(stop, "signal", signal.SIGINT))
 
 
 def _registered(study: PaperStudy) -> bool:
