@@ -83,11 +83,12 @@ def test_a_median_is_over_the_same_seeds_all_along():
 
 
 def test_errors_are_in_metres_for_a_urdf_robot_and_workspace_units_for_the_papers_arms():
-    from workbench.reports.figures import _length_units, record_length_unit
+    from workbench.reports.figures import _length_units
+    from workbench.reports.plotting import length_unit
     from workbench.store.task_records import TaskRecord, task_record
 
     panda, arm = TaskRecord.of(task_record("panda-circle")), TaskRecord.of(task_record("line-a"))
-    assert (record_length_unit(panda), record_length_unit(arm)) == ("m", "workspace units")
+    assert (length_unit(panda.plant), length_unit(arm.plant)) == ("m", "workspace units")
     assert _length_units([panda, arm]) == "m or workspace units, by task"
 
 

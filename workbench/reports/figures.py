@@ -13,7 +13,8 @@
   value; a multi-start method's is its least error so far over its starts in turn, which never
   rises, with a diamond at the answer it returns (its own rule's choice: trajopt's smoothest start
   within tolerance). A learner's curve is its free-running recall (ending at the row's value), its
-  teacher-forced trials dashed beside it. Errors in the task's length unit (:func:`record_length_unit`).
+  teacher-forced trials dashed beside it. Errors in the task's length unit
+  (:func:`workbench.reports.plotting.length_unit`).
 - ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
   smoothness as a ratio to the best known for the task, and the max error, medians with
   inter-quartile whiskers on log axes.
@@ -70,17 +71,9 @@ ERROR_FLOOR = 1e-12
 their log axes."""
 
 
-def record_length_unit(record: TaskRecord) -> str:
-    """The unit of a recorded task's lengths and errors (:func:`workbench.reports.plotting.length_unit`
-    of its plant)."""
-    from workbench.model.plants import load_plant
-
-    return length_unit(load_plant(record.plant_entry))
-
-
 def _length_units(records: list[TaskRecord]) -> str:
     """The length unit of ``records``' tasks, or both named where they differ."""
-    units = sorted({record_length_unit(record) for record in records})
+    units = sorted({length_unit(record.plant) for record in records})
     return units[0] if len(units) == 1 else " or ".join(units) + ", by task"
 
 
@@ -347,7 +340,7 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
         leftmost = [by_unit[units[0]]] if units else []
         for ax in leftmost if beside and units else [*leftmost, by_time]:
             ax.set_ylabel(
-                f"max configurational error\n({record_length_unit(records[task])}; log;\n"
+                f"max configurational error\n({length_unit(records[task].plant)}; log;\n"
                 f"below {ERROR_FLOOR:g}, 0 included: at {ERROR_FLOOR:g})",
                 fontsize=8,
             )
