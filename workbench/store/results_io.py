@@ -357,14 +357,8 @@ class ResultStore:
 
     @contextlib.contextmanager
     def _transaction(self):
-        with _sqlite_errors(self.folder):
-            self.connection.execute("BEGIN IMMEDIATE")
-            try:
-                yield
-            except BaseException:
-                self.connection.execute("ROLLBACK")
-                raise
-            self.connection.execute("COMMIT")
+        with _sqlite_errors(self.folder), _immediate(self.connection):
+            yield
 
     def export(self) -> None:
         """Write the CSV files and ``runs.jsonl`` from the store, each atomically."""
@@ -389,6 +383,19 @@ class ResultStore:
             self.export()
         finally:
             self.close()
+
+
+@contextlib.contextmanager
+def _immediate(connection: sqlite3.Connection):
+    """A write transaction on ``connection`` for the block (``BEGIN IMMEDIATE``: the write lock at
+    once), committed at its end, rolled back if it raises."""
+    connection.execute("BEGIN IMMEDIATE")
+    try:
+        yield
+    except BaseException:
+        connection.execute("ROLLBACK")
+        raise
+    connection.execute("COMMIT")
 
 
 @contextlib.contextmanager
@@ -474,8 +481,7 @@ def _upgrade(connection: sqlite3.Connection) -> str:
     fills = [_fill(c) for c in columns if c not in held]
     earlier = f"results_layout_{version}"
     try:
-        connection.execute("BEGIN IMMEDIATE")
-        try:
+        with _immediate(connection):
             for table in ("histories", "trajectories"):  # their rows gain an empty checksum: read unchecked
                 if CHECKSUM not in {row[1] for row in connection.execute(f"PRAGMA table_info({table})")}:
                     connection.execute(f"ALTER TABLE {table} ADD COLUMN \"{CHECKSUM}\" TEXT NOT NULL DEFAULT ''")
@@ -483,10 +489,6 @@ def _upgrade(connection: sqlite3.Connection) -> str:
             _schema(connection)
             connection.execute(f"INSERT INTO results SELECT {kept} FROM {earlier}", fills)
             connection.execute(f"DROP TABLE {earlier}")
-        except BaseException:
-            connection.execute("ROLLBACK")
-            raise
-        connection.execute("COMMIT")
     except sqlite3.DatabaseError as error:
         return f"upgrading layout {version}: {error}"
     gained = " and ".join(added.named for layout, added in ADDED.items() if layout > version)
@@ -620,14 +622,9 @@ def _quarantine_damaged(connection: sqlite3.Connection, folder: Path) -> str:
                         handle.write(json.dumps(record, ensure_ascii=False) + "\n")
             handle.flush()
             os.fsync(handle.fileno())
-        connection.execute("BEGIN IMMEDIATE")
-        try:
+        with _immediate(connection):
             for table in TABLES:
                 connection.executemany(f"DELETE FROM {table} WHERE {where}", out)
-        except BaseException:
-            connection.execute("ROLLBACK")
-            raise
-        connection.execute("COMMIT")
     except sqlite3.DatabaseError as error:
         return f"reading its rows: {error}"
     one = reasons[False] == 1
