@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from dataclasses import replace
 
 import numpy as np
@@ -178,3 +179,32 @@ def test_run_gives_the_method_its_clock_and_stride():
     seconds = result.history.seconds
     assert 0 <= seconds[0] <= seconds[1] <= result.wall_s
     assert recording() is not recording()  # outside a run, each call starts a clock of its own
+
+
+@register("test-collecting")
+class Collecting(Method):
+    """Keeps a cycle of its own, then reports what the garbage collector can reach during its solve."""
+
+    def solve(self, task, seed):
+        mine = []
+        mine.append(mine)  # a cycle made by the solve: garbage the solve's collections must reach
+        self.frozen = gc.get_freeze_count()
+        self.reaches_mine = any(o is mine for o in gc.get_objects())
+        return Solution(x=[np.zeros((len(s), task.plant.dof)) for s in task.sequences])
+
+
+def test_a_solve_s_collections_reach_only_what_the_solve_made_and_what_was_frozen_stays_frozen():
+    before = [[] for _ in range(10_000)]  # the process's earlier objects (a long-lived worker's)
+    method = Collecting()
+    run(method, load_task("line-a"), 0)
+    assert method.frozen >= len(before)  # out of the collector's reach while the solve ran
+    assert method.reaches_mine  # what the solve made is collected as usual
+    assert gc.get_freeze_count() == 0  # and the earlier objects are thawed when it returns
+    gc.freeze()  # frozen by somebody else: the run leaves them as they are
+    try:
+        frozen = gc.get_freeze_count()
+        run(method, load_task("line-a"), 0)
+        assert method.frozen <= frozen  # nothing more frozen (what refcounting freed leaves the count)
+        assert 0 < gc.get_freeze_count() <= frozen  # nor thawed
+    finally:
+        gc.unfreeze()

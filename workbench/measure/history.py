@@ -24,6 +24,7 @@ is then known to within ``k``.
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -120,13 +121,29 @@ _current: ContextVar[Recording | None] = ContextVar("workbench_recording", defau
 
 @contextmanager
 def recording_of_solve(every: int = 1) -> Iterator[Recording]:
-    """Open the recording of one ``solve`` (the runner does, around the call)."""
+    """Open the recording of one ``solve`` (the runner does, around the call), with the objects
+    that existed before it out of the garbage collector's reach (:func:`gc.freeze`) until it
+    closes.
+
+    A collection of the oldest generation scans every tracked object of the process, and in a
+    long-lived process (a study's worker, a test session: some 400,000 objects) it takes about
+    0.3 s; one that fell inside a solve of a millisecond charged that solve three hundred times
+    its cost, for objects it never made. With the process's earlier objects frozen, a collection
+    during the solve scans only what the solve allocated, so the solve is charged for collecting
+    its own garbage and nobody else's. Freezing and thawing move whole lists (constant time);
+    where something else froze objects already (``gc.get_freeze_count()`` above 0), they are
+    left as they are and nothing is frozen or thawed here."""
+    freeze = gc.get_freeze_count() == 0
+    if freeze:
+        gc.freeze()
     opened = Recording(every)
     token = _current.set(opened)
     try:
         yield opened
     finally:
         _current.reset(token)
+        if freeze:
+            gc.unfreeze()
 
 
 def recording() -> Recording:
