@@ -18,6 +18,7 @@ import fcntl
 import os
 import tempfile
 import time
+import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -69,13 +70,18 @@ def compiled_performer(task: Task, step_by_step: SequenceSolver, loop: SequenceL
     return perform
 
 
-COMPILE_LOCK = Path(tempfile.gettempdir()) / "edof-workbench-numba.lock"
-"""The file whose lock one process of the machine holds while it compiles a kernel."""
+COMPILE_LOCK = (
+    Path(tempfile.gettempdir())
+    / f"edof-workbench-numba-{zlib.crc32(str(Path(__file__).resolve().parent).encode()):08x}.lock"
+)
+"""The file whose lock one process of the machine holds while it compiles a kernel of this
+checkout: one per folder of these modules (Numba caches beside them), so that a second checkout
+or clone, compiling its own cache, does not keep this one's processes waiting."""
 
 
 @contextmanager
 def one_process_at_a_time() -> Iterator[None]:
-    """Hold the machine's compilation lock (an advisory ``fcntl`` lock on :data:`COMPILE_LOCK`,
+    """Hold the checkout's compilation lock (an advisory ``fcntl`` lock on :data:`COMPILE_LOCK`,
     as the results store's) for the block; other processes that want it wait. Where the lock file
     cannot be opened (a temporary folder not writable), processes compile side by side, as
     without it."""

@@ -229,7 +229,7 @@ def descend_sequence(
 
 def compile_kernel() -> None:
     """Compile :func:`descend_sequence`, or load it from Numba's cache, one process of the
-    machine at a time (as :func:`methods.newton.compile_kernels`)."""
+    checkout at a time (as :func:`methods.newton.compile_kernels`)."""
     global _compiled
     if _compiled:
         return

@@ -82,8 +82,8 @@ class Pseudoinverse(StepwiseMethod):
 
     @classmethod
     def warm_up(cls) -> None:
-        """Compile the Newton loop, or load it from Numba's cache, one process of the machine at
-        a time (:func:`methods.newton.compile_kernels`)."""
+        """Compile the Newton loop, or load it from Numba's cache, one process of the checkout
+        at a time (:func:`methods.newton.compile_kernels`)."""
         newton.compile_kernels()
 
     def setup(self, task: Task) -> None:

@@ -21,8 +21,16 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
     """Every core by default when pytest-xdist is loaded: ``-n auto --maxprocesses=4 --dist
     loadgroup`` unless the command line gave ``-n`` (``-n 0``: this process); nothing without
     pytest-xdist (``-p no:xdist``), whose options then do not exist. Before xdist's own hook, which
-    turns these options into workers; not in a worker (which has ``workerinput``)."""
-    if not config.pluginmanager.hasplugin("xdist") or hasattr(config, "workerinput"):
+    turns these options into workers. A worker parses the command line again, without what this
+    hook set, so it is told (:func:`pytest_configure_node`) to send its tests' groups: without
+    that, the controller saw no ``xdist_group`` and spread a group's tests over the workers, each
+    of which then built the group's shared fixture again (found 2026-12-24: ``small_run`` twice,
+    about 10 s of a worker on two quiet cores)."""
+    if hasattr(config, "workerinput"):
+        if config.workerinput.get("edof_loadgroup"):
+            config.option.loadgroup = True  # what xdist's worker reads to send the groups
+        return
+    if not config.pluginmanager.hasplugin("xdist"):
         return
     if config.option.numprocesses is None:
         config.option.numprocesses = "auto"
@@ -30,6 +38,13 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
             config.option.maxprocesses = 4
         if config.option.dist == "no":
             config.option.dist = "loadgroup"
+
+
+@pytest.hookimpl(optionalhook=True)  # pytest-xdist's hook: absent with -p no:xdist
+def pytest_configure_node(node) -> None:
+    """Tell each worker whether the tests are sent by group (``--dist loadgroup``), which its own
+    parse of the command line does not know when :func:`pytest_cmdline_main` chose it."""
+    node.workerinput["edof_loadgroup"] = node.config.option.dist == "loadgroup"
 
 
 @pytest.fixture(scope="session")

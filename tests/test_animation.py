@@ -67,6 +67,13 @@ def test_the_3d_figure_has_three_views_in_metres_and_its_legend_inside(space_fig
     assert any("tool axis" in text.get_text() for text in legend.get_texts())
 
 
+def test_the_isometric_view_s_z_label_keeps_clear_of_the_top_view_s_y_label(space_figure):
+    iso, top = space_figure.axes[:2]
+    renderer = space_figure.canvas.get_renderer()
+    z, y = iso.zaxis.label.get_window_extent(renderer), top.yaxis.label.get_window_extent(renderer)
+    assert z.x1 + 5 <= y.x0, f"z label ends at {z.x1:.0f} px, the top view's y label begins at {y.x0:.0f} px"
+
+
 def test_every_step_is_numbered_step_1_too(space_figure, circle):
     steps = {str(k) for k in range(1, len(circle.sequences[0]) + 1)}
     iso, top, side = space_figure.axes[:3]

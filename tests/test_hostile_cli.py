@@ -325,6 +325,11 @@ WRITE_ERRORS = {
 }
 
 
+STUDY_FOLDER = pytest.mark.xdist_group("hostile-cli-study")
+"""On one pytest-xdist worker, the tests that copy :func:`study_folder`: it is built there while the
+other workers go on, instead of their waiting for its lock."""
+
+
 def _failing_replace(number: int) -> Callable[..., None]:
     """``os.replace`` as it fails on a full disk (or read-only ...): the error names the source."""
 
@@ -344,6 +349,7 @@ def test_a_write_error_of_the_plot_is_one_line_naming_the_file(number, tmp_path,
     assert list(tmp_path.iterdir()) == []  # neither the figure nor its temporary file
 
 
+@STUDY_FOLDER
 def test_a_full_disk_writing_the_summary_is_one_line(study_folder, tmp_path, capsys, monkeypatch):
     folder = tmp_path / "study"
     shutil.copytree(study_folder, folder)
@@ -378,6 +384,7 @@ def study_folder(run_folder) -> Path:
     return built_once(run_folder / "hostile-cli-study", run)
 
 
+@STUDY_FOLDER
 @pytest.mark.parametrize("table", ["histories.csv", "trajectories.csv"])
 def test_plot_and_report_without_one_of_the_exports_read_the_store_and_report_writes_it_again(
     table, study_folder, tmp_path, capsys
@@ -390,6 +397,7 @@ def test_plot_and_report_without_one_of_the_exports_read_the_store_and_report_wr
     assert capsys.readouterr().err == "" and (folder / table).read_bytes() == exported
 
 
+@STUDY_FOLDER
 @pytest.mark.parametrize("table", ["histories.csv", "trajectories.csv"])
 def test_plot_without_the_store_and_one_of_its_tables_is_one_line(table, study_folder, tmp_path, capsys):
     """Copied without its store, a folder is rebuilt from its CSVs: with a table gone, no cell is

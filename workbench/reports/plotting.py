@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.legend import Legend
 from matplotlib.lines import Line2D
 from mpl_toolkits import mplot3d  # noqa: F401 (registers the "3d" projection)
@@ -269,6 +270,10 @@ ISOMETRIC = {"elev": 35.264, "azim": -45.0}
 SPACE_WIDTHS = (1.35, 1.0, 1.0)
 """The widths of a 3-D drawing's panels: the isometric view wider, room for its z label."""
 
+SPACE_GAP = 0.05
+"""The space between a 3-D drawing's panels, a share of the figure's width (constrained layout's
+``wspace``; its default, 0.02, let the isometric view's z label touch the next panel's y label)."""
+
 TOOL = "darkorange"
 """The colour of a tool-axis arrow."""
 
@@ -284,6 +289,9 @@ def cube_limits(points: np.ndarray, margin: float = 0.06) -> np.ndarray:
 def space_panels(figure: Figure, grid, row: int, column: int = 0) -> list:
     """The three axes of one 3-D drawing (:data:`VIEWS`) in ``grid`` (a gridspec), on ``row``,
     from ``column``: a 3-D axes, then two 2-D ones."""
+    engine = figure.get_layout_engine()
+    if isinstance(engine, ConstrainedLayoutEngine):
+        engine.set(wspace=SPACE_GAP)  # its layout does not see the 3-D axes' z label
     axes = [figure.add_subplot(grid[row, column], projection="3d")]
     return axes + [figure.add_subplot(grid[row, column + k]) for k in (1, 2)]
 
