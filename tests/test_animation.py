@@ -67,9 +67,22 @@ def test_the_3d_figure_has_three_views_in_metres_and_its_legend_inside(space_fig
     assert any("tool axis" in text.get_text() for text in legend.get_texts())
 
 
-def test_the_isometric_view_s_z_label_keeps_clear_of_the_top_view_s_y_label(space_figure):
-    iso, top = space_figure.axes[:2]
-    renderer = space_figure.canvas.get_renderer()
+@pytest.fixture(scope="module")
+def animation_figure(circle, circle_postures):
+    """An animation's figure of the circle, at its first frame (one panel of one cycle)."""
+    figure = Figure(figsize=(10.0, 4.9), layout="constrained")
+    panel = animation.Panel("moving", [circle_postures[0][None]])
+    for drawer in animation._drawers(figure, circle, arm_view(circle.plant), [panel]):
+        drawer.show(0, 0, 0)
+    FigureCanvasAgg(figure).draw()
+    return figure
+
+
+@pytest.mark.parametrize("drawing", ["space_figure", "animation_figure"])
+def test_the_isometric_view_s_z_label_keeps_clear_of_the_top_view_s_y_label(drawing, request):
+    figure = request.getfixturevalue(drawing)
+    iso, top = figure.axes[:2]
+    renderer = figure.canvas.get_renderer()
     z, y = iso.zaxis.label.get_window_extent(renderer), top.yaxis.label.get_window_extent(renderer)
     assert z.x1 + 5 <= y.x0, f"z label ends at {z.x1:.0f} px, the top view's y label begins at {y.x0:.0f} px"
 

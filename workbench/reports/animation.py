@@ -45,6 +45,7 @@ from workbench.reports.plotting import (
     frame_space_axes,
     projected,
     space_legend,
+    space_panels,
     square_limits,
     tool_arrow,
 )
@@ -387,14 +388,7 @@ def _drawers(figure: Figure, task: Task, view: ArmView | None, panels: list[Pane
     limits = _shared_limits(task, view, panels)
     if view is not None and view.dims == 3:
         grid = figure.add_gridspec(len(panels), 3, width_ratios=SPACE_WIDTHS)
-        rows = [
-            [
-                figure.add_subplot(grid[k, 0], projection="3d"),
-                figure.add_subplot(grid[k, 1]),
-                figure.add_subplot(grid[k, 2]),
-            ]
-            for k in range(len(panels))
-        ]
+        rows = [space_panels(figure, grid, k) for k in range(len(panels))]
         return [_Drawer(axes, task, view, panel, limits) for axes, panel in zip(rows, panels)]
     columns = min(len(panels), 4)
     axes = figure.subplots(-(-len(panels) // columns), columns, squeeze=False).ravel()
