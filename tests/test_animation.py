@@ -159,6 +159,13 @@ def test_a_planar_animation_has_a_frame_per_step_and_cycle(square_cycles, tmp_pa
     path = animation.animate(task, [panel], tmp_path / "square.gif", "synthetic")
     with Image.open(path) as gif:
         assert gif.n_frames == 3 * steps
+        durations = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            durations.append(gif.info["duration"])
+    frame_ms = 1000 / animation.FPS
+    assert durations[:-1] == [frame_ms] * (3 * steps - 1)  # every step its frame
+    assert durations[-1] == frame_ms * (1 + animation.HOLD_FRAMES)  # the last held, then the loop
     assert path.stat().st_size < 1.5 * MEGABYTE
 
 

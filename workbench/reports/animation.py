@@ -58,6 +58,10 @@ MAX_FRAMES = 60
 FPS = 5
 """Frames per second."""
 
+HOLD_FRAMES = FPS
+"""How many more frames the last one is shown (a second), so that the motion's end can be read
+before the animation starts again (a GIF writer merges them into one frame of longer duration)."""
+
 DPI = 100
 """Dots per inch of every frame, fewer where a frame would exceed :data:`MAX_PIXELS`: with
 :data:`MAX_FRAMES`, an animation stays under about 1.5 MB."""
@@ -222,6 +226,8 @@ def animate(task: Task, panels: list[Panel], path: str | Path, title: str) -> Pa
         for frame in clock:
             for drawer in drawers:
                 drawer.show(*frame)
+            writer.grab_frame()
+        for _ in range(HOLD_FRAMES):  # the last posture held before the loop starts again
             writer.grab_frame()
     return path
 
