@@ -286,7 +286,13 @@ def evaluate_history(task: Task, history: list[HistoryRecord], share: int = 1) -
     functions of the result row. A sequence a record leaves out (``None``) stands as in the
     previous record of the same kind. The records' seconds are divided by ``share``: the number
     of seeds whose batch shared the clock, as their ``wall_s`` is."""
-    error, smooth, cost, _ = _per_sequence(task, [record.x for record in history])
+    return _evaluated(task, history, share, *_per_sequence(task, [record.x for record in history])[:3])
+
+
+def _evaluated(
+    task: Task, history: list[HistoryRecord], share: int, error: np.ndarray, smooth: np.ndarray, cost: np.ndarray
+) -> EvaluatedHistory:
+    """:func:`evaluate_history` from its records' figures per sequence (:func:`_per_sequence`)."""
     kinds = tuple(record.kind for record in history)
     for kind in set(kinds):
         rows = [r for r, k in enumerate(kinds) if k == kind]
@@ -339,16 +345,19 @@ def judge(
     if problem:
         return failed_metrics(f"{BREACH}: {problem}"), None
     problem = _check_history(task, solution)
-    history = evaluate_history(task, solution.history, share) if not problem else None
     iterations = solution.history[-1].iteration if solution.history and not problem else 0
     if solution.status == "failed":
+        history = evaluate_history(task, solution.history, share) if not problem else None
         return failed_metrics(solution.message or "the method reported failure", iterations), history
     problem = problem or _check_trajectory(task, solution.x, "solution")
     if problem:
         return failed_metrics(f"{BREACH}: {problem}", iterations), None
     xs = [np.asarray(x, dtype=float) for x in solution.x]
     joint = [task.plant.to_joint(x) for x in xs]
-    worst, smooth, cost, steps = _per_sequence(task, [xs])
+    # the records and the answer in one pass (a posture's figures do not depend on what it is stacked with)
+    error, smooth, cost, steps = _per_sequence(task, [*(record.x for record in solution.history), xs])
+    history = _evaluated(task, solution.history, share, error[:-1], smooth[:-1], cost[:-1])
+    worst, smooth, cost, steps = error[-1:], smooth[-1:], cost[-1:], [each[-1:] for each in steps]
     errors = np.concatenate([each[0] for each in steps])
     max_error = float(worst.max())
     satisfied = max_error <= task.tolerance

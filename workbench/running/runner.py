@@ -184,10 +184,11 @@ class Result:
         return {column: values[column] for column in RESULT_COLUMNS}
 
 
-def declared_failure(method: Method, task_name: str) -> str:
-    """The method's declared known failure on ``task_name`` for its parameters
-    (:func:`~workbench.interface.method.known_failure`) as ``"<status>: <reason>"``, or ``""``."""
-    failure = known_failure(method, task_name, method.param_dict())
+def declared_failure(method: Method, task_name: str, params: dict[str, Any] | None = None) -> str:
+    """The method's declared known failure on ``task_name`` for its parameters (``params``, its
+    :meth:`~workbench.interface.method.Method.param_dict` if not given;
+    :func:`~workbench.interface.method.known_failure`) as ``"<status>: <reason>"``, or ``""``."""
+    failure = known_failure(method, task_name, method.param_dict() if params is None else params)
     return "" if failure is None else f"{failure.status}: {failure.reason}"
 
 
@@ -310,7 +311,7 @@ def _solved(
         return Result(
             task.name,
             method.name,
-            method.param_dict(),
+            dict(params),
             seed,
             metrics,
             wall,
@@ -321,13 +322,15 @@ def _solved(
             history,
             method.unit,
             len(seeds),
-            declared_failure(method, task.name),
+            failure,
             repeat_s,
             str(method.version),
         )
 
     for seed in seeds:
         check_seed(seed)
+    params = method.param_dict()  # once: dataclasses.asdict copies deeply (each row gets a dict of its own)
+    failure = declared_failure(method, task.name, params)
     setup_s, problem = _setup(method, task)
     if problem:
         return [result(seed, failed_metrics(f"setup: {problem}"), 0.0) for seed in seeds]
