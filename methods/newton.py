@@ -270,7 +270,7 @@ def solve_sequence(
 def compile_kernels() -> None:
     """Compile :func:`solve_sequence` for the compiled kinematics of every planar plant (they share
     one signature), or load it from Numba's cache (``cache=True``: beside this file, once per
-    machine), one process at a time: the first to come compiles (about 10 s on a quiet core, a
+    machine), one process at a time: the first to come compiles (about 16 s on a quiet core, a
     few times that on a loaded machine) and writes the cache, and the others wait, then load it
     (under a second). A study's parent calls it as its workers start (:meth:`Method.warm_up`), so
     that on a new machine its workers find the kernels compiled instead of each compiling them

@@ -88,7 +88,7 @@ class Pseudoinverse(StepwiseMethod):
 
     def setup(self, task: Task) -> None:
         """Load the compiled Newton loop (:meth:`warm_up`: from the cache, or compiled on a
-        machine's first run, about 10 s), then, the first time this process takes the task's
+        machine's first run, about 16 s of one core), then, the first time this process takes the task's
         path (compiled or Python), solve its first step once from the centre, result unused, so
         that a process's first row is timed like its tenth."""
         self.warm_up()
