@@ -521,7 +521,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.plot:
         _check_plot_path(args.plot)
     if args.animate:
-        _check_animation_path(args.animate)
+        from workbench.reports.animation import check_animation_path
+
+        check_animation_path(args.animate, "--animate")
     with _solver_output_to_stderr():
         result = run(method, task, args.seed, record_every=args.record_every, drift=args.drift)
     row = result.row()
@@ -564,30 +566,18 @@ def _animate_solution(task, method, result, args: argparse.Namespace) -> None:
     print(f"wrote {path}", file=sys.stderr)
 
 
-def _check_animation_path(path: str) -> None:
-    """``--animate FILE``: a :class:`WorkbenchError` unless an animation can be written there."""
-    from workbench.files import target_problem
-
-    suffix = os.path.splitext(path)[1].lower()
-    if suffix not in (".gif", ".mp4"):
-        raise WorkbenchError(f"--animate {path}: give a file name ending in .gif (or .mp4, with ffmpeg)")
-    problem = target_problem(path)
-    if problem:
-        raise WorkbenchError(f"--animate {path}: {problem}")
-
-
 def cmd_animate(args: argparse.Namespace) -> int:
     """``workbench animate DIR``: one animation per task of a study folder (or the one asked)."""
     from pathlib import Path
 
-    from workbench.reports.animation import animate_folder
+    from workbench.reports.animation import animate_folder, check_animation_path
     from workbench.store.results_io import DATABASE
 
     folder = Path(args.folder)
     if not any((folder / name).exists() for name in (DATABASE, "results.csv")):
         raise WorkbenchError(f"{folder} has no {DATABASE} nor results.csv: run a grid study into it first")
     if args.out:
-        _check_animation_path(args.out)
+        check_animation_path(args.out, "--out")
     for path in animate_folder(folder, args.task, args.method, args.seed, args.out):
         print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0

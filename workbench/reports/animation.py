@@ -144,7 +144,8 @@ def animate_folder(
     (:func:`representative_rows`), or at ``seed``; written to ``out`` (one task) or
     ``folder/animations/<task>.gif``. Each task is loaded, to measure each step's error: by name,
     or from ``task`` when it is a task file (a study run on one's own task keys its rows by the
-    task's name)."""
+    task's name), and must be the content its rows were computed on (:func:`_task_of_rows`).
+    Every task is checked before the first file is written."""
     from workbench.model.standard_tasks import is_task_file, load_task
     from workbench.store.results_io import read_table, trajectories
 
@@ -164,7 +165,7 @@ def animate_folder(
     if out is not None and len(tasks) > 1:
         raise WorkbenchError(f"--out names one file, but {folder} has {len(tasks)} tasks: add --task T")
     cells = dict(list(read_table(folder, "trajectories.csv").groupby(["task", "method", "param_hash", "seed"])))
-    paths = []
+    jobs = []
     for name in tasks:
         rows = results[results["task"] == name]
         if method is not None:
@@ -172,42 +173,75 @@ def animate_folder(
             if rows.empty:
                 raise WorkbenchError(f"{folder} has no rows of method {method!r} on task {name!r}")
         if seed is not None:
-            rows = rows[rows["seed"] == seed]
-            picked = [(row, f"seed {seed}\n(as asked)") for _, row in rows[rows["status"] != "failed"].iterrows()]
+            asked = rows[(rows["seed"] == seed) & (rows["status"] != "failed")]
+            picked = [(row, f"seed {seed}\n(as asked)") for _, row in asked.iterrows()]
         else:
             picked = representative_rows(rows)
         panels = [
-            Panel(f"{row.label}, {how}", [x[None] for x in trajectories(cells[key])])
+            Panel(f"{row.label}, {how}", [x[None] for x in trajectories(cells[_cell(row)])])
             for row, how in picked
-            if (key := (row.task, row.method, row.param_hash, row.seed)) in cells
+            if _cell(row) in cells
         ]
         if not panels:
-            raise WorkbenchError(f"{folder} has no stored trajectory to animate for task {name!r}")
-        try:
-            loaded = load_task(given.get(name, name))
-        except WorkbenchError as error:
             raise WorkbenchError(
-                f"cannot animate task {name!r}, whose step errors are measured on it ({error}); "
-                f"if it came from a task file, give it: --task FILE.toml"
-            ) from None
+                f"{folder} has no stored trajectory to animate for task {name!r}{_at(seed, rows, cells)}"
+            )
+        loaded = _task_of_rows(folder, name, given.get(name), [row for row, _ in picked])
         target = Path(out) if out is not None else folder / ANIMATIONS / f"{name}.gif"
         title = f"{name}: each method's stored performance\n(a study keeps one; its drift column measures the cycles)"
-        paths.append(animate(loaded, panels, target, title))
-    return paths
+        jobs.append((loaded, panels, target, title))
+    return [animate(*job) for job in jobs]
+
+
+def _cell(row) -> tuple:
+    """The key of a result row's trajectory rows (task, method, parameter hash, seed)."""
+    return (row.task, row.method, row.param_hash, row.seed)
+
+
+def _at(seed: int | None, rows: pd.DataFrame, cells: dict) -> str:
+    """What the message of no stored trajectory adds: the seed asked and the seeds stored, if one was asked."""
+    if seed is None:
+        return ""
+    stored = sorted({int(row.seed) for row in rows.itertuples() if row.status != "failed" and _cell(row) in cells})
+    return f" at seed {seed} (its stored seeds: {', '.join(map(str, stored)) or 'none'})"
+
+
+def _task_of_rows(folder: Path, name: str, file: str | None, rows: list) -> Task:
+    """The task ``name`` loaded (from ``file`` where given), refused in one line unless it is the
+    content that ``rows`` were computed on (their ``task_hash``,
+    :func:`workbench.store.inputs.task_hash`, as ``workbench run`` refuses a resume): otherwise
+    the stored postures would be drawn against other targets, and their errors measured on
+    another task. Rows of an earlier layout, with no hash, are not checked."""
+    from workbench.model.standard_tasks import load_task
+    from workbench.store.inputs import RECOMPUTE, task_hash
+
+    try:
+        loaded = load_task(file or name)
+    except WorkbenchError as error:
+        raise WorkbenchError(
+            f"cannot animate task {name!r}, whose step errors are measured on it ({error}); "
+            f"if it came from a task file, give it: --task FILE.toml"
+        ) from None
+    stored = {row.task_hash for row in rows} - {""}
+    if stored and stored != {task_hash(file or name)}:
+        what = f"the task file {file}" if file else f"task {name!r}"
+        raise WorkbenchError(
+            f"{what} differs from the task that {folder}'s rows of {name!r} were computed on (its content "
+            f"changed since): give the task file as it was then (--task FILE.toml), or compute those rows again "
+            f"from it (workbench run {rows[0].study} --tasks {file or name} {RECOMPUTE} --out {folder}, with the "
+            f"run's other options)"
+        )
+    return loaded
 
 
 def animate(task: Task, panels: list[Panel], path: str | Path, title: str) -> Path:
     """Write the animation of ``panels`` on ``task`` to ``path`` (``.gif``, or ``.mp4`` where
     ffmpeg is installed), one shared clock, at most :data:`MAX_FRAMES` frames."""
     path = Path(path)
-    if path.suffix.lower() == ".mp4":
-        if not FFMpegWriter.isAvailable():
-            raise WorkbenchError(f"{path}: writing .mp4 needs ffmpeg, which is not installed; give a .gif path")
-        writer = FFMpegWriter(fps=FPS)
-    elif path.suffix.lower() == ".gif":
-        writer = PillowWriter(fps=FPS)
-    else:
-        raise WorkbenchError(f"{path}: an animation is written as .gif (or .mp4 with ffmpeg), not {path.suffix!r}")
+    problem = _format_problem(path)
+    if problem:
+        raise WorkbenchError(f"{path}: {problem}")
+    writer = FFMpegWriter(fps=FPS) if path.suffix.lower() == ".mp4" else PillowWriter(fps=FPS)
     view = arm_view(task.plant)
     clock = _clock(panels[0].performances)
     figure = Figure(figsize=_size(view, len(panels)), layout="constrained")
@@ -230,6 +264,29 @@ def animate(task: Task, panels: list[Panel], path: str | Path, title: str) -> Pa
         for _ in range(HOLD_FRAMES):  # the last posture held before the loop starts again
             writer.grab_frame()
     return path
+
+
+def _format_problem(path: Path) -> str:
+    """Why no animation can be written in the format ``path`` names, or ``""``: its suffix is
+    neither ``.gif`` nor ``.mp4``, or it is ``.mp4`` and ffmpeg is not installed."""
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        return "give a file name ending in .gif (or .mp4, with ffmpeg)"
+    if suffix == ".mp4" and not FFMpegWriter.isAvailable():
+        return "writing .mp4 needs ffmpeg, which is not installed; give a .gif path"
+    return ""
+
+
+def check_animation_path(path: str | Path, option: str) -> None:
+    """A one-line :class:`WorkbenchError` naming ``option`` (the command line's, as typed:
+    ``--animate``, ``--out``) unless an animation can be written at ``path``: its format
+    (:func:`_format_problem`) and its folder (:func:`workbench.files.target_problem`). For the
+    commands to call before they compute or write anything."""
+    from workbench.files import target_problem
+
+    problem = _format_problem(Path(path)) or target_problem(path)
+    if problem:
+        raise WorkbenchError(f"{option} {path}: {problem}")
 
 
 def _clock(performances: list[np.ndarray]) -> list[tuple[int, int, int]]:
