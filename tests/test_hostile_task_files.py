@@ -172,8 +172,47 @@ def test_hostile_task_file(name, tmp_path, capsys):
     assert status == 2
     assert captured.out == ""
     assert captured.err.count("\n") == 1 and words in captured.err, captured.err
+    assert captured.err.startswith(named(path)), captured.err
     assert "Traceback" not in captured.err
     assert not out.exists()
+
+
+def named(path) -> tuple[str, str]:
+    """The starts of a one-line error that names the task file ``path`` first: ``PATH: field ...``,
+    or for a file not read as TOML, ``task file 'PATH' ...``."""
+    return f"workbench: error: {path}: ", f"workbench: error: task file {str(path)!r} "
+
+
+STRUCTURE = {
+    # a kind of structure error: (the bad file's contents, its message after "PATH: ")
+    "target": (HEAD + '[[sequences]]\ntargets = [[0.3, 0.1], [0.2, "x"]]\n', "sequences[0].targets[1][1] must be"),
+    "unknown-key": (HEAD + "tolerence = 0.1\n" + SEQ, "task has unknown key 'tolerence'"),
+    "missing-key": ('plant = "manipulator-1"\n' + SEQ, "task is missing the required key 'name'"),
+    "width": (HEAD + "[[sequences]]\ntargets = [[0.3, 0.1, 0.0]]\n", "sequences[0].targets[0] has 3 entries"),
+    "table": (HEAD + "[sequences]\ntargets = [[0.3, 0.1]]\n", "sequences must be a list, got dict"),
+}
+"""One of each kind of structure error: an entry's type, an unknown key, a missing key, a row's
+width, a table's type (a kind's, a plant's and a tolerance's errors named the file before)."""
+
+
+@pytest.mark.parametrize("kind", sorted(STRUCTURE))
+@pytest.mark.parametrize("command", ["solve", "check", "run"])
+def test_a_structure_error_names_the_file_among_several(kind, command, tmp_path, capsys):
+    """Of two task files given together, the bad one is named first in the one line."""
+    good, bad = tmp_path / "mine.toml", tmp_path / "bad.toml"
+    good.write_text(HEAD.replace('"t"', '"mine"') + SEQ)
+    bad.write_text(STRUCTURE[kind][0])
+    out = tmp_path / "out"
+    argv = {
+        "solve": ["solve", str(bad), "pseudoinverse"],
+        "check": ["check", "pseudoinverse", "--tasks", f"{good},{bad}"],
+        "run": ["run", "compare", "--tasks", f"{good},{bad}", "--seeds", "1", "--methods", "pseudoinverse"],
+    }[command]
+    status = main([*argv, "--workers", "1", "--out", str(out)] if command == "run" else argv)
+    captured = capsys.readouterr()
+    assert status == 2 and captured.out == ""
+    assert captured.err.startswith(f"workbench: error: {bad}: {STRUCTURE[kind][1]}"), captured.err
+    assert captured.err.count("\n") == 1 and not out.exists()
 
 
 def test_a_byte_order_mark_is_read_as_none(tmp_path, capsys):

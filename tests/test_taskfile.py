@@ -192,9 +192,12 @@ BAD = [
 
 
 @pytest.mark.parametrize("text, words", BAD, ids=[w for _, w in BAD])
-def test_bad_task_files_are_refused_naming_the_field(tmp_path, text, words):
-    with pytest.raises(TaskFileError, match=words):
-        load_task_file(write(tmp_path, text))
+def test_bad_task_files_are_refused_naming_the_file_and_the_field(tmp_path, text, words):
+    path = write(tmp_path, text)
+    with pytest.raises(TaskFileError, match=words) as refused:
+        load_task_file(path)
+    # the file first: as "PATH: field ...", or for a file not read as TOML, "task file 'PATH' ..."
+    assert str(refused.value).startswith((f"{path}: ", f"task file {str(path)!r} ")), refused.value
 
 
 def test_missing_file_and_unknown_name():

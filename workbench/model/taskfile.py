@@ -78,7 +78,10 @@ CRITERION_KEYS = {"function", "center", "target", "gain", "schedule", "horizon"}
 
 
 def load_task_file(path: str | Path) -> Task:
-    """Read a task file; a malformed one raises :class:`TaskFileError` naming the field."""
+    """Read a task file; a malformed one raises :class:`TaskFileError` naming the file and then
+    the field (``"PATH: sequences[0].targets[1][1] must be ..."``), so that a user given several
+    task files can tell which one is wrong: a file that cannot be read or parsed is named in the
+    message's own words (``"task file 'PATH' does not exist"``)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark, if any, is not TOML
@@ -94,17 +97,21 @@ def load_task_file(path: str | Path) -> Task:
         raise TaskFileError(f"task file {str(path)!r} is not valid TOML: {error}") from None
     except RecursionError:
         raise TaskFileError(f"task file {str(path)!r} nests arrays or tables too deeply to read") from None
-    return task_from_dict(data, base_dir=path.parent, source=str(path))
+    try:
+        return task_from_dict(data, base_dir=path.parent)
+    except TaskFileError as error:
+        raise TaskFileError(f"{path}: {error}") from None
 
 
-def task_from_dict(data: dict[str, Any], base_dir: Path | None = None, source: str = "task") -> Task:
-    """Build a :class:`Task` from the parsed TOML table ``data``."""
+def task_from_dict(data: dict[str, Any], base_dir: Path | None = None) -> Task:
+    """Build a :class:`Task` from the parsed TOML table ``data`` (a relative URDF path is read from
+    ``base_dir``); a malformed one raises :class:`TaskFileError` naming the field."""
     try:
         return _build(data, base_dir)
     except TaskFileError:
         raise
-    except WorkbenchError as error:
-        raise TaskFileError(f"{source}: {error}") from None
+    except WorkbenchError as error:  # a plant's, a kind's or the task's own check
+        raise TaskFileError(str(error)) from None
 
 
 def _build(data: dict[str, Any], base_dir: Path | None) -> Task:
