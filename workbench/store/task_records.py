@@ -6,8 +6,10 @@ its ``tolerance`` (the figures' dotted lines), and for the posture figures the p
 task file gave it (a registered robot, or a table; a URDF path made absolute), whether postures
 are drawn as links, the endpoints' dimension, and per sequence its name, its number of steps, the
 2-D points its steps ask an endpoint to touch and, for an arm measured in space, the 3-D ones
-(:func:`target_points`). A folder written before there was a
-``tasks.json`` gets one line saying to run its study again (:func:`read_task_records`).
+(:func:`target_points`). A folder whose ``tasks.json`` is missing (written before there was
+one), damaged, or of another format gets one line saying which, and to run its study into it
+again as before: a resume, which keeps every row and writes the records anew
+(:func:`read_task_records`, :func:`write_task_records`).
 """
 
 from __future__ import annotations
@@ -119,9 +121,9 @@ def write_task_records(
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             if data.get("format") == TASKS_FORMAT:
-                records = dict(data["tasks"])
+                records = {name: record for name, record in data["tasks"].items() if _readable(record)}
         except (ValueError, KeyError, TypeError, AttributeError):
-            records = {}
+            records = {}  # damaged or of another format: written anew
     for name in names:
         if name not in records:
             records[name] = task_record((files or {}).get(name, name))
@@ -206,30 +208,66 @@ class TaskRecord:
         return capabilities(self.plant).link_points
 
 
+def _readable(record: Any) -> bool:
+    """Whether ``record`` reads as a :class:`TaskRecord` (one that does not is written anew)."""
+    try:
+        TaskRecord.of(record)
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return False
+    return True
+
+
+def _rerun(folder: Path, tasks: str = "") -> str:
+    """What mends ``folder``'s :data:`TASKS`: a resume (:func:`write_task_records` writes what it
+    lacks or cannot read, and every row is kept), never ``--fresh``, which would discard the rows."""
+    return (
+        f"run its study into it again with the options it was run with{tasks}: a resume, which keeps "
+        f"its rows and writes {TASKS} anew (workbench run STUDY ... --out {folder})"
+    )
+
+
 def read_task_records(folder: str | Path) -> dict[str, TaskRecord]:
-    """``folder``'s :data:`TASKS`, by task name; a :class:`WorkbenchError` (one line) if it has
-    none of this schema (a folder written by an older workbench)."""
+    """``folder``'s :data:`TASKS`, by task name; a :class:`WorkbenchError` (one line) if it is
+    missing (a folder written by an older workbench), cannot be read, is damaged, or is of
+    another format, saying which and how to mend it (:func:`_rerun`)."""
     folder = Path(folder)
     path = folder / TASKS
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-        if data.get("format") != TASKS_FORMAT:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise WorkbenchError(
+            f"{folder} has no {TASKS} (a folder written by an older workbench?): {_rerun(folder)}"
+        ) from None
+    except OSError as error:  # a rerun could not write it either
+        raise WorkbenchError(f"{path} cannot be read: {error.strerror or error}") from None
+    except UnicodeDecodeError:
+        raise WorkbenchError(f"{folder} has a damaged {TASKS} (not UTF-8 text): {_rerun(folder)}") from None
+    try:
+        data = json.loads(text)
+    except ValueError as error:
+        raise WorkbenchError(f"{folder} has a damaged {TASKS} (not JSON: {error}): {_rerun(folder)}") from None
+    found = data.get("format") if isinstance(data, dict) else None
+    if isinstance(found, int) and not isinstance(found, bool) and found != TASKS_FORMAT:
+        raise WorkbenchError(
+            f"{folder} has a {TASKS} of format {found}, not {TASKS_FORMAT} (written by another version of "
+            f"the workbench): {_rerun(folder)}"
+        )
+    try:
+        if found != TASKS_FORMAT:
             raise ValueError
         return {name: TaskRecord.of(record) for name, record in data["tasks"].items()}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        raise WorkbenchError(
-            f"{folder} has no {TASKS} of format {TASKS_FORMAT} (written by an older workbench): run its "
-            f"study into it again to report it (workbench run STUDY --fresh --out {folder})"
-        ) from None
+    except (ValueError, KeyError, TypeError, AttributeError):
+        raise WorkbenchError(f"{folder} has a damaged {TASKS} (not a record of each task): {_rerun(folder)}") from None
 
 
 def task_records_for(folder: str | Path, tasks) -> dict[str, TaskRecord]:
     """:func:`read_task_records`, checked to hold every task of ``tasks``."""
+    folder = Path(folder)
     records = read_task_records(folder)
     missing = [t for t in dict.fromkeys(tasks) if t not in records]
     if missing:
         raise WorkbenchError(
-            f"{Path(folder) / TASKS} has no record of task {missing[0]!r} (rows from an older workbench): "
-            f"run its study into {folder} again with --fresh"
+            f"{folder} holds rows of task {missing[0]!r} but its {TASKS} no record of it (rows from an older "
+            f"workbench?): {_rerun(folder, f', its tasks including {missing[0]!r}')}"
         )
     return records
