@@ -86,6 +86,18 @@ def test_the_task_file_the_rows_were_computed_on_is_loaded_to_animate_them(folde
     assert task.name == "mine" and len(task.sequences[0]) == 3
 
 
+@pytest.mark.slow  # two animations written (seconds under load)
+def test_a_run_s_task_files_animate_its_tasks_of_its_own(folder, tmp_path):
+    """As ``workbench run STUDY --tasks ...,mine.toml --animate`` animates its folder: with the
+    run's task files, each task of a file of one's own is loaded from it (without them, the
+    test above: refused)."""
+    import shutil
+
+    copy = shutil.copytree(folder, tmp_path / "study")
+    written = animation.animate_folder(copy, task_files=["cyclic-square", str(folder.parent / "mine.toml")])
+    assert sorted(path.name for path in written) == ["cyclic-square.gif", "mine.gif"]
+
+
 def test_rows_of_an_earlier_layout_are_animated_on_the_task_as_given(folder, edited):
     from workbench.store.results_io import read_table
 

@@ -76,6 +76,9 @@ CASES: dict[str, Case] = {
     # solve: the parameters
     "set-no-equals": Case((*SOLVE, "--set", "damping"), "--set expects KEY=VALUE, got 'damping'"),
     "set-no-key": Case((*SOLVE, "--set", "=3"), "--set expects KEY=VALUE, got '=3'"),
+    "set-twice": Case(
+        (*SOLVE, "--set", "start=center", "start=random"), "--set start is given twice ('center', then 'random')"
+    ),
     "set-unknown": Case((*SOLVE, "--set", "colour=red"), "has no parameter 'colour'"),
     "iterations-huge": Case(
         (*SOLVE, "--set", f"max_iterations={10**30}"),

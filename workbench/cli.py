@@ -452,7 +452,10 @@ def _parse_overrides(pairs: list[str]) -> dict[str, str]:
         key, sep, value = pair.partition("=")
         if not sep or not key:
             raise WorkbenchError(f"--set expects KEY=VALUE, got {pair!r}")
-        overrides[key.strip()] = value.strip()
+        key, value = key.strip(), value.strip()
+        if key in overrides:
+            raise WorkbenchError(f"--set {key} is given twice ({overrides[key]!r}, then {value!r}): give it once")
+        overrides[key] = value
     return overrides
 
 
@@ -661,7 +664,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.animate:
         from workbench.reports.animation import animate_folder
 
-        print(f"{len(animate_folder(done.folder))} animations in {done.folder / 'animations'}")
+        written = animate_folder(done.folder, task_files=args.tasks or ())
+        print(f"{len(written)} animations in {done.folder / 'animations'}")
     return 0
 
 

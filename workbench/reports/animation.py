@@ -20,6 +20,7 @@ satisfied row, its median row by smoothness over the rows that ran, and its pane
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -138,14 +139,16 @@ def animate_folder(
     method: str | None = None,
     seed: int | None = None,
     out: str | Path | None = None,
+    task_files: Sequence[str] = (),
 ) -> list[Path]:
     """Animate each task of the results ``folder`` (or only ``task``), every method side by side
     (or only ``method``, a label or a method name) at its representative seed
     (:func:`representative_rows`), or at ``seed``; written to ``out`` (one task) or
     ``folder/animations/<task>.gif``. Each task is loaded, to measure each step's error: by name,
-    or from ``task`` when it is a task file (a study run on one's own task keys its rows by the
-    task's name), and must be the content its rows were computed on (:func:`_task_of_rows`).
-    Every task is checked before the first file is written."""
+    or from its task file, ``task`` when it is one or one of ``task_files`` (``run --tasks``'s: a
+    study run on one's own task keys its rows by the task's name), and must be the content its
+    rows were computed on (:func:`_task_of_rows`). Every task is checked before the first file
+    is written."""
     from workbench.model.standard_tasks import is_task_file, load_task
     from workbench.store.results_io import read_table, trajectories
 
@@ -154,10 +157,10 @@ def animate_folder(
     if results.empty:
         raise WorkbenchError(f"{folder} has no complete rows (see any warning above): 'workbench run' computes them")
     tasks = list(dict.fromkeys(results["task"]))
-    given = {}
+    given = {load_task(file).name: file for file in task_files if is_task_file(file)}
     if task is not None and is_task_file(task):
-        given = {load_task(task).name: task}
-        task = next(iter(given))
+        file, task = task, load_task(task).name
+        given[task] = file
     if task is not None:
         if task not in tasks:
             raise WorkbenchError(f"{folder} has no rows of task {task!r}; its tasks: {', '.join(tasks)}")
