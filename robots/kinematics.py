@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Literal, Protocol
 
 import numpy as np
@@ -82,9 +83,10 @@ class Program:
     endpoints: tuple[Endpoint, ...]
     coords: tuple[int, ...]
 
-    @property
+    @cached_property
     def positions_only(self) -> bool:
-        """Whether every component is an origin coordinate (no frame axis)."""
+        """Whether every component is an origin coordinate (no frame axis): read at every posture
+        the plant evaluates, so found once."""
         return all(code < 3 for code in self.coords)
 
 

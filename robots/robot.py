@@ -348,10 +348,17 @@ class Robot:
     # -------------------------------------------------------------------------------- private
 
     def _joint_fk(self, q: np.ndarray) -> np.ndarray:
+        """``y`` of each row of ``q``, each distinct posture of a batch evaluated once (a history's
+        records repeat the postures of steps that stopped: the pseudoinverse's on a 256-step circle
+        and its answer hold 510 distinct postures in 768 rows). Each row's ``y`` is its own
+        evaluation's, to the bit, whatever it is batched with."""
         batch = np.atleast_2d(q)
-        y = np.empty((len(batch), self.target_dim))
-        for n, qn in enumerate(batch):
+        distinct, where = _distinct_rows(batch) if len(batch) > DISTINCT_FROM else (batch, None)
+        y = np.empty((len(distinct), self.target_dim))
+        for n, qn in enumerate(distinct):
             y[n] = self._kinematics(qn)[0]
+        if where is not None:
+            y = y[where]
         return y if q.ndim == 2 else y[0]
 
     def _kinematics(self, q: np.ndarray, dq_dx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
@@ -395,6 +402,20 @@ class Robot:
         angular = frame_jacobian[3:]
         axes = [np.cross(angular.T, rotation[:, k]).T for k in range(3)]  # (3, nv) each
         return np.vstack([frame_jacobian[:3], *axes])[self._axes]
+
+
+DISTINCT_FROM = 8
+"""Batches of more rows than this are evaluated posture by distinct posture (:meth:`Robot._joint_fk`);
+for fewer, finding the distinct ones costs more than a repeated evaluation saves."""
+
+
+def _distinct_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``rows`` (N, n), equal bit for bit, and where each row is among them:
+    ``distinct[where] == rows``."""
+    rows = np.ascontiguousarray(rows)
+    keys = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+    _, first, where = np.unique(keys, return_index=True, return_inverse=True)
+    return rows[first], where.ravel()
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:

@@ -517,3 +517,16 @@ def test_paper_articulation_and_limits() -> None:
     np.testing.assert_allclose(limits.to_joint([[-1, -1], [1, 1]]), [[-0.5, 0.0], [0.7, 0.4]])
     # An optimiser's relaxed bound (IPOPT's default relaxation is 1e-8) is clipped, not refused.
     np.testing.assert_allclose(Articulation.asin(1).to_joint([1 + 1e-8]), [np.pi / 2])
+
+
+@pytest.mark.parametrize("name", ["manipulator-1", "panda"])
+def test_a_batch_evaluates_each_distinct_posture_once_to_the_bits_of_one_by_one(name, monkeypatch):
+    robot = robots.load(name)
+    x = np.random.default_rng(3).uniform(robot.lower, robot.upper, (12, robot.dof))
+    batch = np.concatenate([x, x[2:9], x[:1], -0.0 * x[:1] + x[:1]])  # 21 rows, 12 distinct
+    one_by_one = np.stack([robot.fk(row) for row in batch])
+    calls = []
+    evaluate = robot._kinematics
+    monkeypatch.setattr(robot, "_kinematics", lambda q, *rest: calls.append(q) or evaluate(q, *rest))
+    assert np.array_equal(robot.fk(batch), one_by_one)
+    assert len(calls) == 12
