@@ -37,7 +37,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import PlaceHolderLayoutEngine
-from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+from matplotlib.textpath import TextToPath
+from matplotlib.ticker import Formatter, FuncFormatter, Locator, MaxNLocator, NullFormatter
 
 from workbench.files import save_figure_file
 from workbench.measure.history import ANSWERS, UNITS
@@ -69,6 +70,101 @@ DPI = 120
 ERROR_FLOOR = 1e-12
 """Where the figures draw a max error below it, exactly 0 included (the task's length unit), on
 their log axes."""
+
+
+TICK_GAP = 1.0
+"""The least space between two neighbouring tick labels of a log axis (:class:`LogTicks`), in
+ems of their font: one blank label's height (a y axis) or a wide letter (an x axis)."""
+
+_TEXT = TextToPath()
+
+
+def log_labels(ticks: np.ndarray) -> list[str]:
+    """The labels of a log axis's major ``ticks``: plain numbers where every tick is from 0.001
+    to 9999 ("1", "1.05", "2.5", "0.01"), else powers of ten for all ("10⁻¹²", "3×10⁻⁵", in
+    mathtext), so that one axis never mixes the two."""
+    if all(1e-3 <= abs(tick) < 1e4 for tick in ticks):
+        return [f"{tick:.4g}" for tick in ticks]
+    labels = []
+    for tick in ticks:
+        mantissa, exponent = f"{tick:.3e}".split("e")
+        power = f"10^{{{int(exponent)}}}"
+        labels.append(f"${power}$" if float(mantissa) == 1.0 else f"${float(mantissa):g}\\times{power}$")
+    return labels
+
+
+class LogLabels(Formatter):
+    """A log axis's major tick labels, :func:`log_labels` of the ticks drawn."""
+
+    def set_locs(self, locs) -> None:
+        super().set_locs(locs)
+        self.labels = dict(zip(self.locs, log_labels(np.asarray(self.locs, dtype=float))))
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return self.labels.get(x) or log_labels(np.array([x]))[0]
+
+
+def log_tick_sets(low: float, high: float) -> list[np.ndarray]:
+    """Candidate major ticks of a log axis from ``low`` to ``high``, densest first, each within
+    the range: on a span under a decade, evenly stepped plain numbers (1, 2, 2.5 or 5 times a
+    power of ten, as a linear axis has them: a log axis of 1 to 1.3 gets 1.05, 1.1, ...); then
+    1, 2 and 5 per decade; then every decade, every second, third, ...; empty sets dropped."""
+    decades = np.log10(high / low)
+    sets = []
+    if decades < 1.0:
+        sets += [MaxNLocator(bins, steps=[1, 2, 2.5, 5, 10]).tick_values(low, high) for bins in (10, 6, 4, 2)]
+    first, last = int(np.floor(np.log10(low))), int(np.ceil(np.log10(high)))
+    sets.append(np.array([m * 10.0**k for k in range(first, last + 1) for m in (1.0, 2.0, 5.0)]))
+    exponents = np.arange(first, last + 1)
+    sets += [10.0 ** exponents[exponents % stride == 0] for stride in (1, 2, 3, 4, 5, 6, 10, 20, 50)]
+    slack = 1e-9 * (high - low)
+    inside = [ticks[(ticks >= low - slack) & (ticks <= high + slack)] for ticks in sets]
+    return [ticks for ticks in inside if len(ticks)]
+
+
+class LogTicks(Locator):
+    """The major ticks of a log axis whose labels (:func:`log_labels`) never collide: the densest
+    of :func:`log_tick_sets` whose labels, measured in the axis's tick font, fit the axis as it
+    is drawn (on an x axis their widths, on a y axis their heights, :data:`TICK_GAP` apart); the
+    sparsest where none does. Chosen at each draw, so from the axis's final limits and size."""
+
+    def __call__(self) -> np.ndarray:
+        return self.tick_values(*self.axis.get_view_interval())
+
+    def tick_values(self, vmin: float, vmax: float) -> np.ndarray:
+        low, high = sorted((float(vmin), float(vmax)))
+        if not 0.0 < low < high:
+            return np.array([high]) if high > 0 else np.array([])
+        sets = log_tick_sets(low, high)
+        if not sets:
+            return np.array([])
+        return next((ticks for ticks in sets if self._fits(ticks, low, high)), sets[-1])
+
+    def _fits(self, ticks: np.ndarray, low: float, high: float) -> bool:
+        """Whether the labels of ``ticks`` stand apart on :attr:`axis` (True without one)."""
+        if self.axis is None or len(ticks) < 2:
+            return True
+        font = self.axis.majorTicks[0].label1.get_fontproperties()
+        pixels = self.axis.axes.figure.dpi / 72.0  # per point
+        across = 0 if self.axis.axis_name == "x" else 1  # a label's width, or its height
+        labels = log_labels(ticks)
+        sizes = np.array([_TEXT.get_text_width_height_descent(t, font, t.startswith("$"))[across] for t in labels])
+        box = self.axis.axes.bbox
+        length = box.width if across == 0 else box.height
+        where = length * np.log10(ticks / low) / np.log10(high / low)
+        needed = pixels * (0.5 * (sizes[1:] + sizes[:-1]) + TICK_GAP * font.get_size_in_points())
+        return bool(np.all(np.diff(where) >= needed))
+
+
+def log_scale(ax, which: str) -> None:
+    """Put ``ax``'s ``which`` axis ("x" or "y") on a log scale whose major tick labels never
+    collide (:class:`LogTicks`, labelled by :class:`LogLabels`) and whose minor ticks carry none:
+    the one way every log axis of the study figures is ticked."""
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    axis.set_major_locator(LogTicks())
+    axis.set_major_formatter(LogLabels())
+    axis.set_minor_formatter(NullFormatter())
 
 
 def _length_units(records: list[TaskRecord]) -> str:
@@ -331,8 +427,8 @@ def draw_convergence(folder: Path, results: pd.DataFrame) -> list[Path]:
         tolerance = records[task].tolerance
         for unit, ax in [*by_unit.items(), ("seconds", by_time)]:
             line = ax.axhline(tolerance, color="k", ls=":", lw=1)
-            ax.set_xscale("log")
-            ax.set_yscale("log")
+            log_scale(ax, "x")
+            log_scale(ax, "y")
             ax.grid(alpha=0.3, which="both")
             ax.set_xlabel(f"{unit} since solve began (log)" if unit == "seconds" else f"{unit}s (log)")
         handles[f"tolerance {tolerance:g}"] = line
@@ -452,7 +548,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
     column = max(2.0, 0.6 + 0.065 * max(len(label) for label in labels))
     columns = max(1, min(5, len(labels), int(inches // column)))
     share_ax.legend(fontsize=8, ncols=columns, loc="lower left", bbox_to_anchor=(0, 1.02))
-    ratio_ax.set_yscale("log")
+    log_scale(ratio_ax, "y")
     ratio_ax.axhline(1.0, color="k", lw=0.8)
     low, high = ratio_ax.get_ylim()
     ceiling = max(high, 2.0)
@@ -460,7 +556,7 @@ def draw_comparison(folder: Path, results: pd.DataFrame) -> list[Path]:
         ratio_ax.plot(x, ceiling, "x", color=colour, ms=7, mew=2, clip_on=False)
     ratio_ax.set_ylim(min(low, 0.95), ceiling * 1.3)
     ratio_ax.set_ylabel("smoothness ÷ best known,\nsatisfied rows (log; lower is better)")
-    error_ax.set_yscale("log")
+    log_scale(error_ax, "y")
     error_ax.axhline(ERROR_FLOOR, color="0.6", lw=0.6, ls="--")
     error_ax.set_ylabel(
         f"max error, all rows (lower is better;\n{_length_units([records[task] for task in tasks])}; log;\n"
@@ -508,11 +604,8 @@ def draw_evaluations(folder: Path, results: pd.DataFrame) -> list[Path]:
             missed = mine[mine["ratio"].isna()]
             at_top = np.full(len(missed), top)
             ax.plot(missed["evaluations"], at_top, "o", mfc="none", color=colour, ms=6)
-        ax.set_yscale("log")
+        log_scale(ax, "y")
         ax.set_ylim(0.9, top * 1.05)
-        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value / 1000:g}k"))
         ax.axhline(1.0, color="k", lw=0.8)
@@ -556,12 +649,8 @@ def draw_profiles(folder: Path, results: pd.DataFrame) -> list[Path]:
         high = largest * 1.15 if largest > 1.0 else 10.0
         for k, (label, (taus, rho)) in enumerate(steps.items()):
             ax.step(np.append(taus, high), np.append(rho, rho[-1]), where="post", lw=1.4, label=label, **_line_style(k))
-        ax.set_xscale("log")
+        log_scale(ax, "x")  # readable ticks over any range: 1.05, 1.1, ... on a narrow one
         ax.set_xlim(1.0, high)
-        # 1, 2, 5 per decade while they fit; past two decades the 2s and 5s would run together
-        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0) if high <= 300 else (1.0,)))
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel(f"τ: {axis_label} (log)")
         ax.set_title(metric, fontsize=9)
