@@ -235,3 +235,89 @@ def test_the_check_finds_a_legend_past_the_edge(saved, tmp_path):
     save_figure_file(figure, tmp_path / "wide.png", dpi=120)
     [(_, problems)] = saved
     assert len(problems) == 1 and problems[0].startswith("figure legend 0")
+
+
+def colliding_tick_labels(figure: Figure, dpi: float = 120) -> list[str]:
+    """The pairs of tick labels (major and minor) of one axis of ``figure`` that overlap or touch
+    (boxes within a pixel), laid out as saved at ``dpi``: each named with both texts."""
+    figure.set_dpi(dpi)
+    figure.draw_without_rendering()
+    found = []
+    for k, ax in enumerate(figure.axes):
+        if not ax.get_visible() or hasattr(ax, "zaxis"):
+            continue
+        for axis in (ax.xaxis, ax.yaxis):
+            low, high = sorted(axis.get_view_interval())
+            shown = [
+                tick.label1
+                for tick in axis.get_major_ticks() + axis.get_minor_ticks()
+                if tick.label1.get_visible() and tick.label1.get_text() and low <= tick.get_loc() <= high
+            ]
+            boxes = [(label.get_text(), label.get_window_extent().padded(1.0)) for label in shown]
+            found += [
+                f"axes {k} {axis.axis_name}: {a!r} touches {b!r}"
+                for i, (a, box) in enumerate(boxes)
+                for b, other in boxes[i + 1 :]
+                if box.overlaps(other)
+            ]
+    return found
+
+
+def labelled_ticks(axis) -> list[tuple[float, str]]:
+    """(value, text) of every labelled major tick within ``axis``'s view, drawn."""
+    axis.axes.figure.draw_without_rendering()
+    low, high = sorted(axis.get_view_interval())
+    ticks = axis.get_major_ticks()
+    return [(t.get_loc(), t.label1.get_text()) for t in ticks if t.label1.get_text() and low <= t.get_loc() <= high]
+
+
+# a convergence panel's seconds (the review's "3×10⁻⁵4×10⁻⁵"), a profile's narrow tau, a ratio
+# panel under a decade, a max error over twelve decades, wall times over six
+SPANS = ((7e-6, 7e-5), (1.0, 1.17), (1.0, 1.37), (0.95, 2.6), (1e-12, 1.0), (1e-3, 1e3), (2.0, 9.0))
+
+
+@pytest.mark.parametrize("which", ("x", "y"))
+@pytest.mark.parametrize("span", SPANS)
+def test_log_axis_tick_labels_never_touch_and_label_at_least_two_ticks(span, which):
+    from workbench.reports.figures import log_scale
+
+    figure = Figure(figsize=(2.5, 2.0) if which == "x" else (2.0, 2.5), layout="constrained")  # axes 2 inches
+    ax = figure.subplots()
+    (ax.plot(span, [1, 2]) if which == "x" else ax.plot([1, 2], span))
+    log_scale(ax, which)
+    (ax.set_xlim if which == "x" else ax.set_ylim)(*span)
+    assert colliding_tick_labels(figure) == []
+    labelled = labelled_ticks(ax.xaxis if which == "x" else ax.yaxis)
+    assert len(labelled) >= 2, labelled
+
+
+@pytest.mark.parametrize(
+    ("span", "plain"),
+    [((0.95, 2.6), True), ((1.0, 1.17), True), ((1e-3, 9e3), True), ((7e-6, 7e-5), False), ((1e-12, 1.0), False)],
+)
+def test_a_log_axis_is_labelled_in_plain_numbers_or_powers_of_ten_never_both(span, plain):
+    from workbench.reports.figures import log_scale
+
+    figure = Figure(figsize=(3.0, 5.0), layout="constrained")
+    ax = figure.subplots()
+    log_scale(ax, "y")
+    ax.set_ylim(*span)
+    texts = [text for _, text in labelled_ticks(ax.yaxis)]
+    powers = [text for text in texts if "10^" in text]
+    assert powers == ([] if plain else texts), texts
+    if plain:
+        assert all(float(text) > 0 for text in texts)  # "2", "1.5", never "2×10⁰"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", FIGURES)
+def test_no_two_tick_labels_of_a_study_figure_touch(folder, monkeypatch, kind):
+    from workbench.reports import figures
+    from workbench.store.results_io import read_table
+
+    drawn = []
+    monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append((stem.name, figure)) or [])
+    monkeypatch.setattr(figures.profiling, "write_profiles_csv", lambda *_: None)
+    DRAWERS[kind](folder, read_table(folder, "results.csv"))
+    assert drawn, f"no {kind} figure drawn"
+    assert [(name, found) for name, figure in drawn if (found := colliding_tick_labels(figure))] == []

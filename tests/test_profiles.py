@@ -168,3 +168,25 @@ def test_the_drawn_csv_and_figures(tmp_path):
     assert text == profiles.profiles_csv(results)
     frame = pd.read_csv(io.StringIO(text))
     assert list(frame.columns) == ["metric", "label", "tau", "rho"]
+
+
+def test_a_narrow_profile_labels_its_steps_readably(tmp_path, monkeypatch):
+    """One task, one seed: the steps at tau 1.02 and 1.26 (the review's profiles.csv) can be read
+    off the axis: at least two labelled ticks within each panel's range, none touching."""
+    from test_figure_bounds import colliding_tick_labels, labelled_ticks
+
+    from workbench.reports import figures
+
+    drawn = []
+    monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append(figure) or [])
+    results = table(
+        [("t", "a", 0, "satisfied", 1.0 - E, 0.01 - S, 1e-9), ("t", "b", 0, "satisfied", 1.02 - E, 0.0126 - S, 1e-9)]
+    )
+    draw_profiles(tmp_path, results)
+    [figure] = drawn
+    assert colliding_tick_labels(figure) == []
+    for ax in figure.axes:
+        low, high = ax.get_xlim()
+        labelled = labelled_ticks(ax.xaxis)
+        assert len(labelled) >= 2 and all(low <= value <= high for value, _ in labelled), labelled
+        assert all(float(text) >= 1 for _, text in labelled)  # plain numbers: 1, 1.05, 1.1, ...

@@ -27,6 +27,7 @@
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import re
 from concurrent.futures import ProcessPoolExecutor
@@ -36,6 +37,7 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
 from matplotlib.layout_engine import PlaceHolderLayoutEngine
 from matplotlib.textpath import TextToPath
 from matplotlib.ticker import Formatter, FuncFormatter, Locator, MaxNLocator, NullFormatter
@@ -76,7 +78,19 @@ TICK_GAP = 1.0
 """The least space between two neighbouring tick labels of a log axis (:class:`LogTicks`), in
 ems of their font: one blank label's height (a y axis) or a wide letter (an x axis)."""
 
+SMALLEST_LABEL = 0.6
+"""The least width or height of a tick label, in ems (one digit's width): a cheap bound that
+rules a set of ticks out before its labels are measured (:meth:`LogTicks._fits`)."""
+
 _TEXT = TextToPath()
+
+
+@functools.lru_cache(maxsize=4096)
+def label_size(text: str, font: FontProperties) -> tuple[float, float]:
+    """The width and height of ``text`` (mathtext between ``$``) in ``font``, in points;
+    remembered, as parsing mathtext takes milliseconds a label (matplotlib keeps its last 50)."""
+    width, height, _ = _TEXT.get_text_width_height_descent(text, font, text.startswith("$"))
+    return float(width), float(height)
 
 
 def log_labels(ticks: np.ndarray) -> list[str]:
@@ -96,9 +110,10 @@ def log_labels(ticks: np.ndarray) -> list[str]:
 class LogLabels(Formatter):
     """A log axis's major tick labels, :func:`log_labels` of the ticks drawn."""
 
+    labels: dict[float, str] = {}
+
     def set_locs(self, locs) -> None:
-        super().set_locs(locs)
-        self.labels = dict(zip(self.locs, log_labels(np.asarray(self.locs, dtype=float))))
+        self.labels = dict(zip(locs, log_labels(np.asarray(locs, dtype=float))))
 
     def __call__(self, x: float, pos: int | None = None) -> str:
         return self.labels.get(x) or log_labels(np.array([x]))[0]
@@ -108,13 +123,13 @@ def log_tick_sets(low: float, high: float) -> list[np.ndarray]:
     """Candidate major ticks of a log axis from ``low`` to ``high``, densest first, each within
     the range: on a span under a decade, evenly stepped plain numbers (1, 2, 2.5 or 5 times a
     power of ten, as a linear axis has them: a log axis of 1 to 1.3 gets 1.05, 1.1, ...); then
-    1, 2 and 5 per decade; then every decade, every second, third, ...; empty sets dropped."""
+    1, 2 and 5 per decade; 1 and 3; then every decade, every second, third, ...; empty sets dropped."""
     decades = np.log10(high / low)
     sets = []
     if decades < 1.0:
         sets += [MaxNLocator(bins, steps=[1, 2, 2.5, 5, 10]).tick_values(low, high) for bins in (10, 6, 4, 2)]
     first, last = int(np.floor(np.log10(low))), int(np.ceil(np.log10(high)))
-    sets.append(np.array([m * 10.0**k for k in range(first, last + 1) for m in (1.0, 2.0, 5.0)]))
+    sets += [np.array([m * 10.0**k for k in range(first, last + 1) for m in subs]) for subs in ((1, 2, 5), (1, 3))]
     exponents = np.arange(first, last + 1)
     sets += [10.0 ** exponents[exponents % stride == 0] for stride in (1, 2, 3, 4, 5, 6, 10, 20, 50)]
     slack = 1e-9 * (high - low)
@@ -145,15 +160,17 @@ class LogTicks(Locator):
         if self.axis is None or len(ticks) < 2:
             return True
         font = self.axis.majorTicks[0].label1.get_fontproperties()
-        pixels = self.axis.axes.figure.dpi / 72.0  # per point
+        em = font.get_size_in_points() * self.axis.axes.figure.dpi / 72.0  # pixels
         across = 0 if self.axis.axis_name == "x" else 1  # a label's width, or its height
-        labels = log_labels(ticks)
-        sizes = np.array([_TEXT.get_text_width_height_descent(t, font, t.startswith("$"))[across] for t in labels])
         box = self.axis.axes.bbox
         length = box.width if across == 0 else box.height
-        where = length * np.log10(ticks / low) / np.log10(high / low)
-        needed = pixels * (0.5 * (sizes[1:] + sizes[:-1]) + TICK_GAP * font.get_size_in_points())
-        return bool(np.all(np.diff(where) >= needed))
+        apart = np.diff(length * np.log10(ticks / low) / np.log10(high / low))
+        if apart.min() < (SMALLEST_LABEL + TICK_GAP) * em:
+            return False
+        sizes = (
+            np.array([label_size(text, font)[across] for text in log_labels(ticks)]) * em / font.get_size_in_points()
+        )
+        return bool(np.all(apart >= 0.5 * (sizes[1:] + sizes[:-1]) + TICK_GAP * em))
 
 
 def log_scale(ax, which: str) -> None:
