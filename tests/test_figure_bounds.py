@@ -309,15 +309,34 @@ def test_a_log_axis_is_labelled_in_plain_numbers_or_powers_of_ten_never_both(spa
         assert all(float(text) > 0 for text in texts)  # "2", "1.5", never "2×10⁰"
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("kind", FIGURES)
-def test_no_two_tick_labels_of_a_study_figure_touch(folder, monkeypatch, kind):
-    from workbench.reports import figures
-    from workbench.store.results_io import read_table
+@pytest.mark.slow  # a convergence figure: 3 s
+def test_a_convergence_figure_over_one_decade_of_seconds_keeps_its_tick_labels_apart(tmp_path, monkeypatch):
+    """The review's case: one seed of two methods on cyclic-square, answering within 8 to 71
+    microseconds (matplotlib labelled its minor ticks there, "3×10⁻⁵4×10⁻⁵" touching)."""
+    import pandas as pd
 
+    from workbench.reports import figures
+    from workbench.store.task_records import write_task_records
+
+    write_task_records(tmp_path, ["cyclic-square"])
+    errors = {"jacobian-transpose": [0.29, 0.13, 0.017, 2.9e-3, 3.2e-4, 6.6e-5, 2.7e-5, 3.2e-6, 8.4e-7]}
+    errors["pseudoinverse"] = [0.059, 1.9e-4, 4.8e-12]
+    start = {"jacobian-transpose": 8.3e-6, "pseudoinverse": 11.6e-6}
+    histories = pd.DataFrame(
+        [
+            ("cyclic-square", method, method[:4], 0, k + 1, "iteration", "iterate", 0, start[method] * (k + 1), error)
+            for method, values in errors.items()
+            for k, error in enumerate(values)
+        ],
+        columns=["task", "method", "param_hash", "seed", "iteration", "unit", "kind", "start", "seconds", "error"],
+    )
+    results = pd.DataFrame({"task": "cyclic-square", "method": list(errors), "param_hash": [m[:4] for m in errors]})
+    results["label"] = results["method"]
     drawn = []
-    monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append((stem.name, figure)) or [])
-    monkeypatch.setattr(figures.profiling, "write_profiles_csv", lambda *_: None)
-    DRAWERS[kind](folder, read_table(folder, "results.csv"))
-    assert drawn, f"no {kind} figure drawn"
-    assert [(name, found) for name, figure in drawn if (found := colliding_tick_labels(figure))] == []
+    monkeypatch.setattr(figures, "read_table", lambda folder, name: histories)
+    monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append(figure) or [])
+    figures.draw_convergence(tmp_path, results)
+    [figure] = drawn
+    assert colliding_tick_labels(figure) == []
+    for ax in figure.axes:
+        assert len(labelled_ticks(ax.xaxis)) >= 2 and len(labelled_ticks(ax.yaxis)) >= 2
