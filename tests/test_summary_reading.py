@@ -203,3 +203,21 @@ def test_a_study_records_its_controls_and_the_summary_reads_them(tmp_path):
     assert "Common tasks (0): none. Controls: none recorded" in (tmp_path / "summary.md").read_text()
     run_study(study, tmp_path, quiet=True, reports=write_summary)  # a resume records them again
     assert (tmp_path / "summary.md").read_bytes() == written
+
+
+def test_the_summary_names_each_tasks_own_length_unit(tmp_path, monkeypatch):
+    """A folder of a paper arm's task and a URDF robot's: each task's errors in its own unit, as
+    its figures have them (metres for the Panda, workspace units for line-a), and the legend
+    names no unit of its own."""
+    from workbench.reports import summary
+    from workbench.store.task_records import write_task_records
+
+    write_task_records(tmp_path, ["line-a", "panda-circle"])
+    rows = table().replace({"task": {"t1": "line-a", "t2": "panda-circle"}}).assign(code="c", method_version="1")
+    monkeypatch.setattr(summary, "read_table", lambda folder, name: rows)
+    monkeypatch.setattr(summary, "read_runs", lambda folder: [])
+    text = write_summary(tmp_path).read_text()
+    legend, line_a, panda = text.split("\n## line-a\n")[0], *text.split("\n## line-a\n")[1].split("\n## panda-circle\n")
+    assert "Max errors in workspace units." in line_a and "Max errors in m." not in line_a
+    assert "Max errors in m." in panda and "workspace units" not in panda.split("\n## ")[0]
+    assert "workspace units" not in legend

@@ -428,7 +428,10 @@ TASK_COLUMNS: tuple[tuple[str, str], ...] = (
     ("satisfied", "rows (seeds) satisfied, of the task's rows; failed rows and a declared known failure are noted"),
     ("smoothness (satisfied rows)", "½ Σ |x_i − x_{i−1}|², articulatory units²; lower is better"),
     ("× best", "the satisfied rows' median ratio to the task's best-known smoothness S*; lower is better"),
-    ("max error (satisfied rows)", "the largest step error, workspace units; lower is better"),
+    (
+        "max error (satisfied rows)",
+        "the largest step error, in the task's length unit (named under its heading); lower is better",
+    ),
     ("max error (unsatisfied rows)", "the same for the rows that miss, apart"),
     ("smoothness (unsatisfied rows)", "theirs, apart: it ranks nothing"),
     ("iterations to tol", "records of the method's own unit until its first answer within tolerance; lower is better"),
@@ -439,7 +442,7 @@ TASK_COLUMNS: tuple[tuple[str, str], ...] = (
 
 CONTINUITY_COLUMNS: tuple[tuple[str, str], ...] = (
     ("largest step", "the largest articulatory step between consecutive postures; lower is smoother"),
-    ("joint path length", "radians (workspace units for prismatic joints), closing steps included"),
+    ("joint path length", "radians (the task's length unit for prismatic joints), closing steps included"),
     (
         "drift after 10 cycles",
         "a cyclic task's largest articulatory distance between a posture of the first performance and of the "
@@ -508,14 +511,17 @@ REPORTED_TEXT = (
 )
 
 
-def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame) -> list[str]:
+def _task_section(task: str, rows: pd.DataFrame, best: pd.DataFrame, unit: str | None = None) -> list[str]:
+    """One task's part of the page: its heading, best-known smoothness and length ``unit`` (the
+    unit its errors are in; unnamed where not given), then its tables and notes."""
     reference = best.loc[task]
     known = (
         f"{_g(float(reference['smoothness']), 4)} ({reference['source']})"
         if reference["source"]
         else "none (no reference is stated and no row is satisfied)"
     )
-    parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.", "", task_table(rows, best)]
+    lengths = f" Max errors in {unit}." if unit else ""
+    parts = ["", f"## {task}", "", f"Best-known smoothness S*: {known}.{lengths}", "", task_table(rows, best)]
     parts += ["", continuity_table(rows)]
     table = reported_table(rows, best)
     if table:
@@ -538,12 +544,14 @@ def summary_markdown(
     controls: Mapping[str, str] | None = None,
     runs: list[dict] | None = None,
     tolerances: dict[str, float] | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> str:
     """The whole summary page for a results table; ``references`` as for
     :func:`workbench.reports.standings.best_known`; ``controls``, label -> what it is a control
     for (:mod:`workbench.store.method_records`), ``None`` for a folder that records none; ``runs``,
     the folder's run records (their row time limit, :func:`workbench.reports.standings.row_time_limit`);
-    ``tolerances``, each task's tolerance (the accuracy table's scale; without them, no such table)."""
+    ``tolerances``, each task's tolerance (the accuracy table's scale; without them, no such table);
+    ``units``, each task's length unit, named in its section (:func:`workbench.reports.plotting.length_unit`)."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
     best = best_known(results, references)
     declared = {label: what for label, what in (controls or {}).items() if label in set(results["label"])}
@@ -580,7 +588,7 @@ def summary_markdown(
         TASK_LEGEND,
     ]
     for task, rows in results.groupby("task", sort=False):
-        parts += _task_section(task, rows, best)
+        parts += _task_section(task, rows, best, (units or {}).get(task))
     parts += ["", "## One-time setup", "", setup_table(results)]
     return "\n".join(parts) + "\n"
 
@@ -589,6 +597,7 @@ def write_summary(folder: str | Path) -> Path:
     """Write ``summary.md`` in ``folder`` from its store's results and runs, and its tasks' and
     labels' records (``tasks.json``, :mod:`workbench.store.task_records`, and ``methods.json``,
     :mod:`workbench.store.method_records`; never a task file, never the registry)."""
+    from workbench.reports.plotting import length_unit  # the figures' unit: one home (imports matplotlib)
     from workbench.store.task_records import task_records_for
 
     folder = Path(folder)
@@ -599,9 +608,10 @@ def write_summary(folder: str | Path) -> Path:
     controls = None if labels is None else control_labels(labels)
     runs = read_runs(folder)
     tolerances = {name: record.tolerance for name, record in records.items()}
+    units = {name: length_unit(record.plant) for name, record in records.items()}
     code = code_sentence(zip(results["code"], results["method"], results["method_version"]))
     provenance = " ".join(filter(None, (runs_paragraph(runs), code)))
-    text = summary_markdown(results, provenance, references, controls, runs, tolerances)
+    text = summary_markdown(results, provenance, references, controls, runs, tolerances, units)
     return write_text(folder / "summary.md", text)
 
 
