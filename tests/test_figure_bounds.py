@@ -238,29 +238,25 @@ def test_the_check_finds_a_legend_past_the_edge(saved, tmp_path):
 
 
 def colliding_tick_labels(figure: Figure, dpi: float = 120) -> list[str]:
-    """The pairs of tick labels (major and minor) of one axis of ``figure`` that overlap or touch
-    (boxes within a pixel), laid out as saved at ``dpi``: each named with both texts."""
+    """The pairs of tick labels (major and minor, of one axis or of two: panels side by side) of
+    ``figure`` that overlap or touch (boxes within a pixel), laid out as saved at ``dpi``: each
+    named with its axes, its axis and both texts."""
     figure.set_dpi(dpi)
     figure.draw_without_rendering()
-    found = []
+    boxes = []
     for k, ax in enumerate(figure.axes):
         if not ax.get_visible() or hasattr(ax, "zaxis"):
             continue
         for axis in (ax.xaxis, ax.yaxis):
             low, high = sorted(axis.get_view_interval())
-            shown = [
-                tick.label1
+            boxes += [
+                (f"axes {k} {axis.axis_name} {tick.label1.get_text()!r}", tick.label1.get_window_extent().padded(1.0))
                 for tick in axis.get_major_ticks() + axis.get_minor_ticks()
                 if tick.label1.get_visible() and tick.label1.get_text() and low <= tick.get_loc() <= high
             ]
-            boxes = [(label.get_text(), label.get_window_extent().padded(1.0)) for label in shown]
-            found += [
-                f"axes {k} {axis.axis_name}: {a!r} touches {b!r}"
-                for i, (a, box) in enumerate(boxes)
-                for b, other in boxes[i + 1 :]
-                if box.overlaps(other)
-            ]
-    return found
+    return [
+        f"{a} touches {b}" for i, (a, box) in enumerate(boxes) for b, other in boxes[i + 1 :] if box.overlaps(other)
+    ]
 
 
 def labelled_ticks(axis) -> list[tuple[float, str]]:
@@ -289,6 +285,26 @@ def test_log_axis_tick_labels_never_touch_and_label_at_least_two_ticks(span, whi
     assert colliding_tick_labels(figure) == []
     labelled = labelled_ticks(ax.xaxis if which == "x" else ax.yaxis)
     assert len(labelled) >= 2, labelled
+
+
+@pytest.mark.parametrize("span", ((5e-4, 3.6e-2), (0.8, 50.0)))
+def test_log_x_tick_labels_reach_at_most_half_an_em_past_the_axes(span):
+    """ur5-square's convergence panels side by side: the seconds' first label (5×10⁻⁴, at the
+    axis's left end) reached into the gap as far as the iterations' last (50, at its right end)."""
+    from workbench.reports.figures import OVERHANG, log_scale
+
+    figure = Figure(figsize=(5.5, 3.0), layout="constrained")
+    ax = figure.subplots()
+    log_scale(ax, "x")
+    ax.set_xlim(*span)
+    labelled = labelled_ticks(ax.xaxis)
+    em = ax.xaxis.get_major_ticks()[0].label1.get_fontsize() * figure.dpi / 72
+    box = ax.get_window_extent()
+    for tick in ax.xaxis.get_major_ticks():
+        if tick.label1.get_text() and span[0] <= tick.get_loc() <= span[1]:
+            extent = tick.label1.get_window_extent()
+            assert box.x0 - OVERHANG * em <= extent.x0 and extent.x1 <= box.x1 + OVERHANG * em, tick.label1.get_text()
+    assert len(labelled) >= 2
 
 
 @pytest.mark.parametrize(

@@ -78,6 +78,10 @@ TICK_GAP = 1.0
 """The least space between two neighbouring tick labels of a log axis (:class:`LogTicks`), in
 ems of their font: one blank label's height (a y axis) or a wide letter (an x axis)."""
 
+OVERHANG = 0.5
+"""How far a log x axis's tick label may reach past the axis's end, in ems (:class:`LogTicks`):
+half of :data:`TICK_GAP`, so that two panels side by side keep their labels apart."""
+
 SMALLEST_LABEL = 0.6
 """The least width or height of a tick label, in ems (one digit's width): a cheap bound that
 rules a set of ticks out before its labels are measured (:meth:`LogTicks._fits`)."""
@@ -140,8 +144,10 @@ def log_tick_sets(low: float, high: float) -> list[np.ndarray]:
 class LogTicks(Locator):
     """The major ticks of a log axis whose labels (:func:`log_labels`) never collide: the densest
     of :func:`log_tick_sets` whose labels, measured in the axis's tick font, fit the axis as it
-    is drawn (on an x axis their widths, on a y axis their heights, :data:`TICK_GAP` apart); the
-    sparsest where none does. Chosen at each draw, so from the axis's final limits and size."""
+    is drawn (on an x axis their widths, on a y axis their heights, :data:`TICK_GAP` apart; on an
+    x axis, without a tick whose label would reach more than :data:`OVERHANG` past an end, into
+    a panel beside); the sparsest where none does. Chosen at each draw, so from the axis's final
+    limits and size."""
 
     def __call__(self) -> np.ndarray:
         return self.tick_values(*self.axis.get_view_interval())
@@ -153,24 +159,35 @@ class LogTicks(Locator):
         sets = log_tick_sets(low, high)
         if not sets:
             return np.array([])
-        return next((ticks for ticks in sets if self._fits(ticks, low, high)), sets[-1])
+        if self.axis is None:
+            return sets[0]
+        shown = (self._shown(ticks, low, high) for ticks in sets)
+        return next((ticks for ticks in shown if ticks is not None), sets[-1])
 
-    def _fits(self, ticks: np.ndarray, low: float, high: float) -> bool:
-        """Whether the labels of ``ticks`` stand apart on :attr:`axis` (True without one)."""
-        if self.axis is None or len(ticks) < 2:
-            return True
+    def _shown(self, ticks: np.ndarray, low: float, high: float) -> np.ndarray | None:
+        """``ticks`` less those whose labels would reach past an x axis's ends, if the labels of
+        the rest stand apart on :attr:`axis`; else None."""
         font = self.axis.majorTicks[0].label1.get_fontproperties()
         em = font.get_size_in_points() * self.axis.axes.figure.dpi / 72.0  # pixels
         across = 0 if self.axis.axis_name == "x" else 1  # a label's width, or its height
         box = self.axis.axes.bbox
         length = box.width if across == 0 else box.height
-        apart = np.diff(length * np.log10(ticks / low) / np.log10(high / low))
-        if apart.min() < (SMALLEST_LABEL + TICK_GAP) * em:
-            return False
-        sizes = (
-            np.array([label_size(text, font)[across] for text in log_labels(ticks)]) * em / font.get_size_in_points()
-        )
-        return bool(np.all(apart >= 0.5 * (sizes[1:] + sizes[:-1]) + TICK_GAP * em))
+        where = length * np.log10(ticks / low) / np.log10(high / low)
+        if len(ticks) > 1 and np.diff(where).min() < (SMALLEST_LABEL + TICK_GAP) * em:
+            return None  # too close for any label: not worth measuring
+        sizes = self._sizes(ticks, font, across) * em / font.get_size_in_points()
+        if across == 0:
+            inside = (where - sizes / 2 >= -OVERHANG * em) & (where + sizes / 2 <= length + OVERHANG * em)
+            ticks, where = ticks[inside], where[inside]
+            sizes = self._sizes(ticks, font, across) * em / font.get_size_in_points()
+        if not len(ticks) or np.any(np.diff(where) < 0.5 * (sizes[1:] + sizes[:-1]) + TICK_GAP * em):
+            return None
+        return ticks
+
+    @staticmethod
+    def _sizes(ticks: np.ndarray, font: FontProperties, across: int) -> np.ndarray:
+        """The widths (``across`` 0) or heights (1) of the labels of ``ticks``, in points."""
+        return np.array([label_size(text, font)[across] for text in log_labels(ticks)])
 
 
 def log_scale(ax, which: str) -> None:
