@@ -23,6 +23,9 @@
   (:mod:`workbench.reports.profiles`).
 - ``accuracy``: per method, the share of (task, seed) cells within each accuracy level of
   :data:`workbench.reports.profiles.ACCURACY_LEVELS`, relative to each task's scale.
+
+Every log axis but the accuracy levels' (ticked at the levels) is set up by :func:`log_scale`:
+as many labelled ticks as stand apart, measured as drawn, in plain numbers or powers of ten.
 """
 
 from __future__ import annotations
@@ -84,7 +87,7 @@ half of :data:`TICK_GAP`, so that two panels side by side keep their labels apar
 
 SMALLEST_LABEL = 0.6
 """The least width or height of a tick label, in ems (one digit's width): a cheap bound that
-rules a set of ticks out before its labels are measured (:meth:`LogTicks._fits`)."""
+rules a set of ticks out before its labels are measured (:meth:`LogTicks._shown`)."""
 
 _TEXT = TextToPath()
 
@@ -114,7 +117,8 @@ def log_labels(ticks: np.ndarray) -> list[str]:
 class LogLabels(Formatter):
     """A log axis's major tick labels, :func:`log_labels` of the ticks drawn."""
 
-    labels: dict[float, str] = {}
+    def __init__(self) -> None:
+        self.labels: dict[float, str] = {}
 
     def set_locs(self, locs) -> None:
         self.labels = dict(zip(locs, log_labels(np.asarray(locs, dtype=float))))
