@@ -235,3 +235,124 @@ def test_the_check_finds_a_legend_past_the_edge(saved, tmp_path):
     save_figure_file(figure, tmp_path / "wide.png", dpi=120)
     [(_, problems)] = saved
     assert len(problems) == 1 and problems[0].startswith("figure legend 0")
+
+
+def colliding_tick_labels(figure: Figure, dpi: float = 120) -> list[str]:
+    """The pairs of tick labels (major and minor, of one axis or of two: panels side by side) of
+    ``figure`` that overlap or touch (boxes within a pixel), laid out as saved at ``dpi``: each
+    named with its axes, its axis and both texts."""
+    figure.set_dpi(dpi)
+    figure.draw_without_rendering()
+    boxes = []
+    for k, ax in enumerate(figure.axes):
+        if not ax.get_visible() or hasattr(ax, "zaxis"):
+            continue
+        for axis in (ax.xaxis, ax.yaxis):
+            low, high = sorted(axis.get_view_interval())
+            boxes += [
+                (f"axes {k} {axis.axis_name} {tick.label1.get_text()!r}", tick.label1.get_window_extent().padded(1.0))
+                for tick in axis.get_major_ticks() + axis.get_minor_ticks()
+                if tick.label1.get_visible() and tick.label1.get_text() and low <= tick.get_loc() <= high
+            ]
+    return [
+        f"{a} touches {b}" for i, (a, box) in enumerate(boxes) for b, other in boxes[i + 1 :] if box.overlaps(other)
+    ]
+
+
+def labelled_ticks(axis) -> list[tuple[float, str]]:
+    """(value, text) of every labelled major tick within ``axis``'s view, drawn."""
+    axis.axes.figure.draw_without_rendering()
+    low, high = sorted(axis.get_view_interval())
+    ticks = axis.get_major_ticks()
+    return [(t.get_loc(), t.label1.get_text()) for t in ticks if t.label1.get_text() and low <= t.get_loc() <= high]
+
+
+# a convergence panel's seconds (the review's "3×10⁻⁵4×10⁻⁵"), a profile's narrow tau, a ratio
+# panel under a decade, a max error over twelve decades, wall times over six
+SPANS = ((7e-6, 7e-5), (1.0, 1.17), (1.0, 1.37), (0.95, 2.6), (1e-12, 1.0), (1e-3, 1e3), (2.0, 9.0))
+
+
+@pytest.mark.parametrize("which", ("x", "y"))
+@pytest.mark.parametrize("span", SPANS)
+def test_log_axis_tick_labels_never_touch_and_label_at_least_two_ticks(span, which):
+    from workbench.reports.figures import log_scale
+
+    figure = Figure(figsize=(2.5, 2.0) if which == "x" else (2.0, 2.5), layout="constrained")  # axes 2 inches
+    ax = figure.subplots()
+    (ax.plot(span, [1, 2]) if which == "x" else ax.plot([1, 2], span))
+    log_scale(ax, which)
+    (ax.set_xlim if which == "x" else ax.set_ylim)(*span)
+    assert colliding_tick_labels(figure) == []
+    labelled = labelled_ticks(ax.xaxis if which == "x" else ax.yaxis)
+    assert len(labelled) >= 2, labelled
+
+
+@pytest.mark.parametrize("span", ((5e-4, 3.6e-2), (0.8, 50.0)))
+def test_log_x_tick_labels_reach_at_most_half_an_em_past_the_axes(span):
+    """ur5-square's convergence panels side by side: the seconds' first label (5×10⁻⁴, at the
+    axis's left end) reached into the gap as far as the iterations' last (50, at its right end)."""
+    from workbench.reports.figures import OVERHANG, log_scale
+
+    figure = Figure(figsize=(5.5, 3.0), layout="constrained")
+    ax = figure.subplots()
+    log_scale(ax, "x")
+    ax.set_xlim(*span)
+    labelled = labelled_ticks(ax.xaxis)
+    em = ax.xaxis.get_major_ticks()[0].label1.get_fontsize() * figure.dpi / 72
+    box = ax.get_window_extent()
+    for tick in ax.xaxis.get_major_ticks():
+        if tick.label1.get_text() and span[0] <= tick.get_loc() <= span[1]:
+            extent = tick.label1.get_window_extent()
+            assert box.x0 - OVERHANG * em <= extent.x0 and extent.x1 <= box.x1 + OVERHANG * em, tick.label1.get_text()
+    assert len(labelled) >= 2
+
+
+@pytest.mark.parametrize(
+    ("span", "plain"),
+    [((0.95, 2.6), True), ((1.0, 1.17), True), ((1e-3, 9e3), True), ((7e-6, 7e-5), False), ((1e-12, 1.0), False)],
+)
+def test_a_log_axis_is_labelled_in_plain_numbers_or_powers_of_ten_never_both(span, plain):
+    from workbench.reports.figures import log_scale
+
+    figure = Figure(figsize=(3.0, 5.0), layout="constrained")
+    ax = figure.subplots()
+    log_scale(ax, "y")
+    ax.set_ylim(*span)
+    texts = [text for _, text in labelled_ticks(ax.yaxis)]
+    powers = [text for text in texts if "10^" in text]
+    assert powers == ([] if plain else texts), texts
+    if plain:
+        assert all(float(text) > 0 for text in texts)  # "2", "1.5", never "2×10⁰"
+
+
+@pytest.mark.slow  # a convergence figure: 3 s
+def test_a_convergence_figure_over_one_decade_of_seconds_keeps_its_tick_labels_apart(tmp_path, monkeypatch):
+    """The review's case: one seed of two methods on cyclic-square, answering within 8 to 71
+    microseconds (matplotlib labelled its minor ticks there, "3×10⁻⁵4×10⁻⁵" touching)."""
+    import pandas as pd
+
+    from workbench.reports import figures
+    from workbench.store.task_records import write_task_records
+
+    write_task_records(tmp_path, ["cyclic-square"])
+    errors = {"jacobian-transpose": [0.29, 0.13, 0.017, 2.9e-3, 3.2e-4, 6.6e-5, 2.7e-5, 3.2e-6, 8.4e-7]}
+    errors["pseudoinverse"] = [0.059, 1.9e-4, 4.8e-12]
+    start = {"jacobian-transpose": 8.3e-6, "pseudoinverse": 11.6e-6}
+    histories = pd.DataFrame(
+        [
+            ("cyclic-square", method, method[:4], 0, k + 1, "iteration", "iterate", 0, start[method] * (k + 1), error)
+            for method, values in errors.items()
+            for k, error in enumerate(values)
+        ],
+        columns=["task", "method", "param_hash", "seed", "iteration", "unit", "kind", "start", "seconds", "error"],
+    )
+    results = pd.DataFrame({"task": "cyclic-square", "method": list(errors), "param_hash": [m[:4] for m in errors]})
+    results["label"] = results["method"]
+    drawn = []
+    monkeypatch.setattr(figures, "read_table", lambda folder, name: histories)
+    monkeypatch.setattr(figures, "save_figure", lambda figure, stem: drawn.append(figure) or [])
+    figures.draw_convergence(tmp_path, results)
+    [figure] = drawn
+    assert colliding_tick_labels(figure) == []
+    for ax in figure.axes:
+        assert len(labelled_ticks(ax.xaxis)) >= 2 and len(labelled_ticks(ax.yaxis)) >= 2
