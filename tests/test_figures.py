@@ -83,8 +83,8 @@ def test_a_median_is_over_the_same_seeds_all_along():
 
 
 def test_errors_are_in_metres_for_a_urdf_robot_and_workspace_units_for_the_papers_arms():
+    from workbench.model.plants import length_unit
     from workbench.reports.figures import _length_units
-    from workbench.reports.plotting import length_unit
     from workbench.store.task_records import TaskRecord, task_record
 
     panda, arm = TaskRecord.of(task_record("panda-circle")), TaskRecord.of(task_record("line-a"))

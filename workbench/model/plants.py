@@ -43,6 +43,17 @@ def capabilities(plant: Plant) -> Capabilities:
     return declared
 
 
+def length_unit(plant: Plant) -> str:
+    """The unit of a plant's lengths, as its figures and summaries name it: metres for a robot
+    read from a URDF (whose lengths are metres, by the format's definition: the Panda, the UR5, a
+    user's arm), workspace units for the paper's arms (built in code,
+    :data:`robots.models.BUILDERS`) and every other plant."""
+    from robots.models import BUILDERS
+
+    robot = capabilities(plant).pinocchio
+    return "m" if robot is not None and robot.name not in BUILDERS else "workspace units"
+
+
 def drawable(plant: Plant) -> bool:
     """Whether postures of ``plant`` are drawn as its links (it declares ``link_points``), not
     as each unit's value over the steps."""

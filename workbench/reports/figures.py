@@ -14,7 +14,7 @@
   rises, with a diamond at the answer it returns (its own rule's choice: trajopt's smoothest start
   within tolerance). A learner's curve is its free-running recall (ending at the row's value), its
   teacher-forced trials dashed beside it. Errors in the task's length unit
-  (:func:`workbench.reports.plotting.length_unit`).
+  (:func:`workbench.model.plants.length_unit`).
 - ``comparison``: per task and method, the share of seeds satisfied, the satisfied rows'
   smoothness as a ratio to the best known for the task, and the max error, medians with
   inter-quartile whiskers on log axes.
@@ -47,6 +47,7 @@ from matplotlib.ticker import Formatter, FuncFormatter, Locator, MaxNLocator, Nu
 
 from workbench.files import save_figure_file
 from workbench.measure.history import ANSWERS, UNITS
+from workbench.model.plants import length_unit
 from workbench.reports import profiles as profiling
 from workbench.reports.plotting import (
     SPACE_WIDTHS,
@@ -57,7 +58,6 @@ from workbench.reports.plotting import (
     draw_units,
     figure_legend,
     legend_handles,
-    length_unit,
     linked_points,
     space_legend,
     space_panels,

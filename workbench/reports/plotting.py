@@ -27,10 +27,9 @@ from matplotlib.legend import Legend
 from matplotlib.lines import Line2D
 from mpl_toolkits import mplot3d  # noqa: F401 (registers the "3d" projection)
 
-from robots.models import BUILDERS
 from robots.robot import AXES, FRAME_AXES, Robot
 from workbench.files import save_figure_file, target_problem
-from workbench.model.plants import Plant, capabilities
+from workbench.model.plants import Plant, capabilities, length_unit
 from workbench.model.task import Sequence, Task
 from workbench.store.task_records import target_points
 
@@ -133,7 +132,7 @@ def draw_linked(
     unit: str = "workspace units",
 ) -> None:
     """:func:`draw_sequence` from a plant's ``link_points`` and a sequence's ``buttons`` (k, 2);
-    the axes' lengths in ``unit`` (:func:`length_unit`)."""
+    the axes' lengths in ``unit`` (:func:`workbench.model.plants.length_unit`)."""
     shades = np.linspace(0.35, 1.0, len(x))
     for step, (shade, posture) in enumerate(zip(shades, x), 1):
         colour = (0.1, 0.2, 0.6, shade)
@@ -192,14 +191,6 @@ def draw_units(ax, x: np.ndarray, title: str) -> None:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=9)
-
-
-def length_unit(plant: Plant) -> str:
-    """The unit of a drawing's lengths: metres for a robot read from a URDF (whose lengths are
-    metres, by the format's definition: the Panda, the UR5, a user's arm), workspace units for
-    the paper's arms (built in code, :data:`robots.models.BUILDERS`) and every other plant."""
-    robot = capabilities(plant).pinocchio
-    return "m" if robot is not None and robot.name not in BUILDERS else "workspace units"
 
 
 @dataclass(frozen=True)

@@ -551,7 +551,7 @@ def summary_markdown(
     for (:mod:`workbench.store.method_records`), ``None`` for a folder that records none; ``runs``,
     the folder's run records (their row time limit, :func:`workbench.reports.standings.row_time_limit`);
     ``tolerances``, each task's tolerance (the accuracy table's scale; without them, no such table);
-    ``units``, each task's length unit, named in its section (:func:`workbench.reports.plotting.length_unit`)."""
+    ``units``, each task's length unit, named in its section (:func:`workbench.model.plants.length_unit`)."""
     studies = ", ".join(sorted(results["study"].dropna().astype(str).unique())) or "(none)"
     best = best_known(results, references)
     declared = {label: what for label, what in (controls or {}).items() if label in set(results["label"])}
@@ -597,7 +597,7 @@ def write_summary(folder: str | Path) -> Path:
     """Write ``summary.md`` in ``folder`` from its store's results and runs, and its tasks' and
     labels' records (``tasks.json``, :mod:`workbench.store.task_records`, and ``methods.json``,
     :mod:`workbench.store.method_records`; never a task file, never the registry)."""
-    from workbench.reports.plotting import length_unit  # the figures' unit: one home (imports matplotlib)
+    from workbench.model.plants import length_unit
     from workbench.store.task_records import task_records_for
 
     folder = Path(folder)
