@@ -275,11 +275,13 @@ class Robot:
         """For drawing posture x (dof,): per endpoint frame, the polyline (k, d) in the measured
         origin axes (x and y when none is measured).
 
-        The polyline is the arm as the paper draws it: it starts at the origin of the first
-        revolute joint on the path to the frame (the arm's base, wherever the prismatic joints
-        before it have moved it; the world origin for a chain of prismatic joints only), goes
-        through the origin of each later joint and ends at the frame, with consecutive duplicate
-        points removed.
+        The polyline is the arm as the paper draws it: it starts at its base, goes through the
+        origin of each revolute joint and of each joint after the first revolute one, and ends at
+        the frame, with consecutive duplicate points removed. The base is the world origin (the
+        robot's root, where a fixed-base arm such as the Panda stands, its first link drawn up to
+        the shoulder) unless prismatic joints before the first revolute one move the arm (the
+        paper's arms translate theirs): then it is that joint's origin, wherever they have moved
+        it.
         """
         x = checks.configuration(x, self.dof, "x")
         if x.ndim != 1:
@@ -290,11 +292,8 @@ class Robot:
         for endpoint in program.endpoints:
             steps = chain(program, endpoint.parent)
             revolute = [k for k, j in enumerate(steps) if program.joints[j].motion == "revolute"]
-            points = (
-                [world[j][1] for j in steps[revolute[0] :]]
-                if revolute
-                else [np.zeros(3), *(world[j][1] for j in steps)]
-            )
+            moved = bool(revolute) and revolute[0] > 0  # prismatic joints carry the base
+            points = [*([] if moved else [np.zeros(3)]), *(world[j][1] for j in steps[revolute[0] if moved else 0 :])]
             rotation, position = world[endpoint.parent] if endpoint.parent >= 0 else (np.eye(3), np.zeros(3))
             points.append(position + rotation @ endpoint.translation)
             points = np.array(points)[:, [code for code in self._axes if code < 3] or [0, 1]]

@@ -220,7 +220,8 @@ PUBLISHED = {  # the endpoint's pose by the DH table, the first joint's origin, 
 @pytest.mark.parametrize("name", REAL_ROBOTS)
 def test_real_arms_match_their_published_dh_tables(name: str) -> None:
     """The endpoint frame's whole pose (its origin is y) at zero and random joint angles, the
-    units spanning the published limits, and the drawing from the first joint to the endpoint."""
+    units spanning the published limits, and the drawing from the robot's root (its first link up to
+    the first joint, where the published table starts) to the endpoint."""
     pose, base, q_min, q_max = PUBLISHED[name]
     robot = robots.load(name)
     q = np.vstack([np.zeros(robot.dof), np.random.default_rng(14).uniform(q_min, q_max, (5, robot.dof))])
@@ -232,7 +233,8 @@ def test_real_arms_match_their_published_dh_tables(name: str) -> None:
         np.testing.assert_allclose(data.oMf[frame].homogeneous, expected, rtol=0, atol=1e-12)
         np.testing.assert_allclose(y_n, expected[:3, 3], rtol=0, atol=1e-12)
     np.testing.assert_allclose(robot.to_joint(np.stack([-np.ones(robot.dof), np.ones(robot.dof)])), [q_min, q_max])
-    np.testing.assert_allclose(robot.link_points(np.zeros(robot.dof))[0][0], base, atol=1e-15)
+    drawn = robot.link_points(np.zeros(robot.dof))[0]
+    np.testing.assert_allclose(drawn[:2], [np.zeros(3), base], atol=1e-15)  # the root, then the first joint
 
 
 @pytest.mark.parametrize("name", REAL_ROBOTS)
