@@ -181,10 +181,19 @@ def harness(out: list[str], repeats: int = 30) -> dict[str, float]:
 
 
 def learner(out: list[str]) -> dict[str, float]:
-    """Section 3: the batched learner's microseconds per network at 1000 networks."""
+    """Section 3: the batched learner's microseconds per network at 1000 networks, on one Torch
+    thread as a study's workers run it (``OMP_NUM_THREADS`` set in :func:`main` comes too late
+    once Torch is imported: at 07:20 on 2026-12-24, beside a CI run, Torch's own threads made it
+    100 us instead of about 12)."""
+    import torch
     from sequential_network import time_trials  # benchmarks/sequential_network.py
 
-    per_trial, _ = time_trials(1000, 100, 3)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        per_trial, _ = time_trials(1000, 100, 3)
+    finally:
+        torch.set_num_threads(threads)
     us = 1e6 * per_trial / 1000
     out += [
         "## 3. The batched learner: cyclic-square, 1000 networks, 100 trials (median of 3)\n",
