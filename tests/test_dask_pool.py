@@ -129,6 +129,7 @@ def test_an_address_is_checked_before_connecting():
             DaskPool(address, 1, 1.0).__enter__()
 
 
+@pytest.mark.slow  # 8.6 s quiet (its 3 s bound, then the worker's restart); the local pool's test_pool twin is quick
 @pytest.mark.xdist_group("dask-scheduler")  # the two tests of the module's scheduler on one worker
 def test_a_setup_that_hangs_on_dask_gives_failed_rows_at_the_start_up_limit(tmp_path, scheduler):
     """The method's setup (here, loading a plugin) has its own bound, as on local processes."""

@@ -98,6 +98,7 @@ def run_misbehaving_study(folder) -> None:
     assert "Failed rows:" in (folder / "summary.md").read_text()
 
 
+@pytest.mark.slow  # 7.8 s quiet (hangs past a 3 s bound); test_pool's hang and death tests are the quick ones
 def test_failures_and_hangs_become_failed_rows_and_the_study_completes(tmp_path):
     run_misbehaving_study(tmp_path)
 
