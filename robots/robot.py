@@ -292,8 +292,9 @@ class Robot:
         for endpoint in program.endpoints:
             steps = chain(program, endpoint.parent)
             revolute = [k for k, j in enumerate(steps) if program.joints[j].motion == "revolute"]
-            moved = bool(revolute) and revolute[0] > 0  # prismatic joints carry the base
-            points = [*([] if moved else [np.zeros(3)]), *(world[j][1] for j in steps[revolute[0] if moved else 0 :])]
+            carried = revolute[0] if revolute else 0  # the prismatic joints before the first revolute one
+            base = [] if carried else [np.zeros(3)]  # they carry the base; else the robot's root
+            points = [*base, *(world[j][1] for j in steps[carried:])]
             rotation, position = world[endpoint.parent] if endpoint.parent >= 0 else (np.eye(3), np.zeros(3))
             points.append(position + rotation @ endpoint.translation)
             points = np.array(points)[:, [code for code in self._axes if code < 3] or [0, 1]]

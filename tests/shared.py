@@ -8,7 +8,9 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import signal
+import subprocess
 import sys
+import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -169,3 +171,13 @@ def default_signals() -> None:
     a Ctrl-C would never reach it."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def wait_for_rows(folder: Path, process: subprocess.Popen, rows: int, seconds: float = 300) -> None:
+    """Poll ``folder``'s store until it has ``rows`` rows, or ``process`` ended, or ``seconds``
+    passed: for the tests that signal or kill a run part-way."""
+    from workbench.store.results_io import stored_rows
+
+    deadline = time.monotonic() + seconds
+    while stored_rows(folder) < rows and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from workbench.model.standard_tasks import load_task
 from workbench.reports import animation
 
 TASK = """\
@@ -82,7 +83,8 @@ def test_the_task_file_the_rows_were_computed_on_is_loaded_to_animate_them(folde
 
     rows = [row for _, row in read_table(folder, "results.csv").iterrows() if row.task == "mine"]
     assert rows and all(row.task_hash for row in rows)
-    task = animation._task_of_rows(folder, "mine", str(folder.parent / "mine.toml"), rows)
+    file = str(folder.parent / "mine.toml")
+    task = animation._task_of_rows(folder, "mine", (file, load_task(file)), rows)
     assert task.name == "mine" and len(task.sequences[0]) == 3
 
 
@@ -104,7 +106,7 @@ def test_rows_of_an_earlier_layout_are_animated_on_the_task_as_given(folder, edi
     rows = [row.copy() for _, row in read_table(folder, "results.csv").iterrows() if row.task == "mine"]
     for row in rows:
         row["task_hash"] = ""  # recorded no content: nothing to compare
-    assert animation._task_of_rows(folder, "mine", str(edited), rows).name == "mine"
+    assert animation._task_of_rows(folder, "mine", (str(edited), load_task(edited)), rows).name == "mine"
 
 
 @pytest.mark.parametrize("name", ["a.png", "a", "a.GIFF"])

@@ -19,7 +19,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import pytest
-from shared import default_signals, group_processes
+from shared import default_signals, group_processes, wait_for_rows
 
 from workbench.interface.registry import load_plugin
 from workbench.running import study_runner
@@ -116,13 +116,6 @@ def _command(folder: Path, *options: str) -> list[str]:
     ]
 
 
-def _wait_for_rows(folder: Path, process: subprocess.Popen, rows: int, seconds: float = 300) -> None:
-    """Poll the store until it has ``rows`` rows (or the process ended, or ``seconds`` passed)."""
-    deadline = time.monotonic() + seconds
-    while stored_rows(folder) < rows and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-
-
 @pytest.mark.slow  # 20-35 s each on a loaded machine: a real command signalled, then run again to its end
 @pytest.mark.parametrize(
     "executor, number, target",
@@ -148,7 +141,7 @@ def test_sigterm_to_a_real_run_keeps_its_rows_in_one_line_ends_every_worker_and_
         text=True,
         preexec_fn=default_signals,
     )
-    _wait_for_rows(folder, process, 2)
+    wait_for_rows(folder, process, 2)
     assert process.poll() is None, process.communicate()
     (os.killpg if target == "group" else os.kill)(process.pid, number)
     out, err = process.communicate(timeout=300)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from shared import default_signals, group_processes
+from shared import default_signals, group_processes, wait_for_rows
 
 from workbench.errors import WorkbenchError
 from workbench.interface.registry import load_plugin, make
@@ -382,12 +382,6 @@ RUNNER = textwrap.dedent("""
 """)
 
 
-def _wait_for_rows(folder: Path, process: subprocess.Popen, rows: int, seconds: float = 180) -> None:
-    deadline = time.monotonic() + seconds
-    while stored_rows(folder) < rows and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-
-
 @pytest.mark.slow  # about 8 s quiet: three runs started (an interpreter and a worker each) and killed
 def test_a_killed_run_resumes_to_the_same_rows(reference, tmp_path):
     script = tmp_path / "runner.py"
@@ -397,7 +391,7 @@ def test_a_killed_run_resumes_to_the_same_rows(reference, tmp_path):
     thresholds = sorted(np.random.default_rng(7).choice(np.arange(1, 11), size=3, replace=False))
     for threshold in thresholds:  # SIGKILL the runner and its workers at random points
         process = subprocess.Popen([sys.executable, str(script), str(resumed)], start_new_session=True)
-        _wait_for_rows(resumed, process, threshold)
+        wait_for_rows(resumed, process, threshold)
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
             kills += 1
@@ -433,7 +427,7 @@ def test_three_runs_at_once_on_one_folder_lose_and_double_nothing(reference, tmp
         )
         for tasks, seeds in grids
     ]
-    _wait_for_rows(folder, processes[0], 1)
+    wait_for_rows(folder, processes[0], 1)
     refused = subprocess.run(
         _cli(*_pseudoinverse_grid(folder, "line-a", "1")), capture_output=True, text=True, timeout=300
     )
@@ -483,7 +477,7 @@ def test_ctrl_c_keeps_the_rows_in_one_line_ends_the_workers_and_a_rerun_resumes(
         text=True,
         preexec_fn=default_signals,
     )
-    _wait_for_rows(folder, process, 3)
+    wait_for_rows(folder, process, 3)
     os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
     out, err = process.communicate(timeout=120)
     assert process.returncode == 130, err
@@ -505,7 +499,7 @@ def test_workers_end_when_their_parent_is_killed(tmp_path):
     script = tmp_path / "runner.py"
     script.write_text(RUNNER.format(tests=TESTS))
     process = subprocess.Popen([sys.executable, str(script), str(tmp_path / "orphans")], start_new_session=True)
-    _wait_for_rows(tmp_path / "orphans", process, 1)
+    wait_for_rows(tmp_path / "orphans", process, 1)
     assert len(group_processes(process.pid)) >= 2  # the runner and its worker
     os.kill(process.pid, signal.SIGKILL)  # the parent alone: its workers are orphaned
     process.wait()

@@ -157,10 +157,12 @@ def animate_folder(
     if results.empty:
         raise WorkbenchError(f"{folder} has no complete rows (see any warning above): 'workbench run' computes them")
     tasks = list(dict.fromkeys(results["task"]))
-    given = {load_task(file).name: file for file in task_files if is_task_file(file)}
-    if task is not None and is_task_file(task):
-        file, task = task, load_task(task).name
-        given[task] = file
+    given: dict[str, tuple[str, Task]] = {}  # a task's name -> its task file, and the task read from it
+    for file in [*task_files, *([task] if task is not None else [])]:
+        if is_task_file(file):
+            loaded = load_task(file)
+            given[loaded.name] = (file, loaded)
+            task = loaded.name if file == task else task
     if task is not None:
         if task not in tasks:
             raise WorkbenchError(f"{folder} has no rows of task {task!r}; its tasks: {', '.join(tasks)}")
@@ -209,22 +211,24 @@ def _at(seed: int | None, rows: pd.DataFrame, cells: dict) -> str:
     return f" at seed {seed} (its stored seeds: {', '.join(map(str, stored)) or 'none'})"
 
 
-def _task_of_rows(folder: Path, name: str, file: str | None, rows: list) -> Task:
-    """The task ``name`` loaded (from ``file`` where given), refused in one line unless it is the
-    content that ``rows`` were computed on (their ``task_hash``,
+def _task_of_rows(folder: Path, name: str, given: tuple[str, Task] | None, rows: list) -> Task:
+    """The task ``name`` (``given``: read from its task file, else loaded by name), refused in one
+    line unless it is the content that ``rows`` were computed on (their ``task_hash``,
     :func:`workbench.store.inputs.task_hash`, as ``workbench run`` refuses a resume): otherwise
     the stored postures would be drawn against other targets, and their errors measured on
     another task. Rows of an earlier layout, with no hash, are not checked."""
     from workbench.model.standard_tasks import load_task
     from workbench.store.inputs import RECOMPUTE, task_hash
 
-    try:
-        loaded = load_task(file or name)
-    except WorkbenchError as error:
-        raise WorkbenchError(
-            f"cannot animate task {name!r}, whose step errors are measured on it ({error}); "
-            f"if it came from a task file, give it: --task FILE.toml"
-        ) from None
+    file, loaded = given or (None, None)
+    if loaded is None:
+        try:
+            loaded = load_task(name)
+        except WorkbenchError as error:
+            raise WorkbenchError(
+                f"cannot animate task {name!r}, whose step errors are measured on it ({error}); "
+                f"if it came from a task file, give it: --task FILE.toml"
+            ) from None
     stored = {row.task_hash for row in rows} - {""}
     if stored and stored != {task_hash(file or name)}:
         what = f"the task file {file}" if file else f"task {name!r}"

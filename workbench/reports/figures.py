@@ -183,6 +183,7 @@ class LogTicks(Locator):
         if across == 0:
             inside = (where - sizes / 2 >= -OVERHANG * em) & (where + sizes / 2 <= length + OVERHANG * em)
             ticks, where = ticks[inside], where[inside]
+            # measured again: without the ticks trimmed, the rest may be labelled in plain numbers
             sizes = self._sizes(ticks, font, across) * em / font.get_size_in_points()
         if not len(ticks) or np.any(np.diff(where) < 0.5 * (sizes[1:] + sizes[:-1]) + TICK_GAP * em):
             return None

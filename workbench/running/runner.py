@@ -186,9 +186,9 @@ class Result:
 
 def declared_failure(method: Method, task_name: str, params: dict[str, Any] | None = None) -> str:
     """The method's declared known failure on ``task_name`` for its parameters (``params``, its
-    :meth:`~workbench.interface.method.Method.param_dict` if not given;
-    :func:`~workbench.interface.method.known_failure`) as ``"<status>: <reason>"``, or ``""``."""
-    failure = known_failure(method, task_name, method.param_dict() if params is None else params)
+    own if not given: :func:`~workbench.interface.method.known_failure`) as
+    ``"<status>: <reason>"``, or ``""``."""
+    failure = known_failure(method, task_name, params)
     return "" if failure is None else f"{failure.status}: {failure.reason}"
 
 
