@@ -601,11 +601,9 @@ def run_paper_study(
     if count < 1:
         raise WorkbenchError(f"--seeds must be >= 1, got {count}")
     folder = Path(folder)
-    done = folder / FINDING
-    if done.exists() and not fresh:
-        record = json.loads(done.read_text(encoding="utf-8"))
-        if record.get("seeds") == count and record.get("quick") == quick and record.get("format") == FORMAT:
-            return record | {"skipped": True}
+    kept = None if fresh else _kept(folder, count, quick)
+    if kept is not None:
+        return kept | {"skipped": True}
     folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     finding = study.reproduce(list(range(count)), quick)
@@ -638,7 +636,7 @@ def run_paper_study(
         ],
         "figures": [p.name for p in figures],
     }
-    _write(done, json.dumps(record, indent=1))
+    _write(folder / FINDING, json.dumps(record, indent=1))  # last: the folder is whole
     write_paper_summaries(folder)
     return record
 
@@ -709,7 +707,7 @@ def run_suite(
                     records[k] = _reproduced(study, folder, seeds, quick, fresh)
                     progress.advance(failed=records[k]["status"] == "failed")
             except KeyboardInterrupt as stop:
-                raise _interrupted(records, folder, stop) from None
+                raise _interrupted(studies, folder, seeds, quick, stop) from None
         else:
             context = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(workers, mp_context=context, initializer=_suite_worker_start) as pool:
@@ -729,7 +727,7 @@ def run_suite(
                     for child in multiprocessing.active_children():
                         child.kill()
                     pool.shutdown(wait=True, cancel_futures=True)
-                    raise _interrupted(records, folder, stop) from None
+                    raise _interrupted(studies, folder, seeds, quick, stop) from None
     _write_suite_order(folder, [study.name for study in studies])
     write_paper_summaries(folder)
     return records
@@ -748,15 +746,30 @@ def _suite_worker_start() -> None:
     torch.set_num_threads(1)
 
 
-def _interrupted(records: list[dict | None], folder: Path, stop: KeyboardInterrupt) -> KeyboardInterrupt:
+def _kept(folder: Path, count: int, quick: bool) -> dict | None:
+    """The ``finding.json`` record of the study in ``folder`` if a run of ``count`` seeds at the
+    ``quick`` size skips it (made with those seeds and size, of this :data:`FORMAT`; written last,
+    so the folder is whole), else ``None``."""
+    done = folder / FINDING
+    if not done.exists():
+        return None
+    record = json.loads(done.read_text(encoding="utf-8"))
+    same = record.get("seeds") == count and record.get("quick") == quick and record.get("format") == FORMAT
+    return record if same else None
+
+
+def _interrupted(
+    studies: list[PaperStudy], folder: Path, seeds: int | None, quick: bool, stop: KeyboardInterrupt
+) -> KeyboardInterrupt:
     """The suite's stop on Ctrl-C or SIGTERM (``stop``), with one line: how many of its studies
-    had finished (each kept in its folder, so a rerun runs only the others)."""
+    are kept in their folders, those a rerun skips (:func:`_kept`: counted on disk, so that a study
+    whose process wrote its record just before the stop, before its parent heard of it, counts)."""
     import signal
 
     from workbench.running.study_runner import Interrupted
 
-    finished = sum(record is not None for record in records)
-    message = f"interrupted; {finished} of {len(records)} paper studies kept in {folder}; rerun to run the others"
+    finished = sum(_kept(folder / study.name, seeds or study.seeds, quick) is not None for study in studies)
+    message = f"interrupted; {finished} of {len(studies)} paper studies kept in {folder}; rerun to run the others"
     return Interrupted(message, getattr(stop, "signal", signal.SIGINT))
 
 
